@@ -1,0 +1,39 @@
+"""The robot model of Section II: kinematics (8)-(10), dynamics (12), (16)-(17), motors (18)-(20), and the
+linear parametrisation (23)-(25) that the adaptive controllers rely on."""
+
+from .dynamics import (
+    coriolis_matrix,
+    forward_dynamics,
+    friction_power,
+    kinetic_energy,
+    mass_matrix,
+    motor_power,
+    motor_torques,
+)
+from .kinematics import body_velocity, geometry_of, wheel_matrix, wheel_matrix_inverse, wheel_speeds
+from .regressor import lambda0, parameter_vector, regressor
+from .robot import PAPER_WHEEL_ANGLES, Geometry, Physics, Robot, paper_geometry, paper_robot
+
+__all__ = [
+    "PAPER_WHEEL_ANGLES",
+    "Geometry",
+    "Physics",
+    "Robot",
+    "body_velocity",
+    "coriolis_matrix",
+    "forward_dynamics",
+    "friction_power",
+    "geometry_of",
+    "kinetic_energy",
+    "lambda0",
+    "mass_matrix",
+    "motor_power",
+    "motor_torques",
+    "paper_geometry",
+    "paper_robot",
+    "parameter_vector",
+    "regressor",
+    "wheel_matrix",
+    "wheel_matrix_inverse",
+    "wheel_speeds",
+]

@@ -1,0 +1,66 @@
+"""Kinematics of Section II-A: the wheel matrix H(theta) of (9), its inverse (10), and the map (8)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._checks import finite_scalar, vector
+from .robot import Geometry, Robot
+
+
+def geometry_of(robot: Robot | Geometry) -> Geometry:
+    """The known geometry of ``robot``: a :class:`Robot` is reduced to its geometry, a :class:`Geometry` kept.
+
+    Functions that a controller calls take their geometry through this, so they cannot read the physics.
+    """
+    if isinstance(robot, Robot):
+        return robot.geometry
+    if isinstance(robot, Geometry):
+        return robot
+    raise ValueError(f"robot = {robot!r}: must be an omniadapt Robot or Geometry")
+
+
+def wheel_matrix(theta: float, robot: Robot | Geometry) -> np.ndarray:
+    """H(theta) of (9): row i is [sin(theta + alpha_i), -cos(theta + alpha_i), -l] (ERRATA 2).
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        With omega = H xi_dot / r the wheel speeds (8).
+    """
+    g = geometry_of(robot)
+    theta = finite_scalar("theta", theta)
+    ang = theta + np.asarray(g.alpha)
+    return np.column_stack([np.sin(ang), -np.cos(ang), np.full(ang.shape, -g.l)])
+
+
+def wheel_matrix_inverse(theta: float, robot: Robot | Geometry) -> np.ndarray:
+    """H^-1(theta) of (10), corrected per ERRATA 3; the Moore-Penrose pseudo-inverse when N != 3.
+
+    For the paper's equally spaced wheels the closed form
+    [[2/3 S_th, 2/3 S_th+2pi/3, 2/3 S_th-2pi/3], [-2/3 C_th, -2/3 C_th+2pi/3, -2/3 C_th-2pi/3], [-1/(3l)]*3]
+    is used; for other angles with N = 3 the exact inverse, for N > 3 the pseudo-inverse (3, N).
+    """
+    g = geometry_of(robot)
+    H = wheel_matrix(theta, g)
+    if g.n_wheels != 3:
+        return np.linalg.pinv(H)
+    al = np.asarray(g.alpha)
+    if np.allclose(al, [0.0, 2 * np.pi / 3, -2 * np.pi / 3], atol=1e-15):
+        ang = float(theta) + al
+        return np.vstack([2.0 / 3.0 * np.sin(ang), -2.0 / 3.0 * np.cos(ang), np.full(3, -1.0 / (3.0 * g.l))])
+    return np.linalg.inv(H)
+
+
+def wheel_speeds(theta: float, xi_dot: np.ndarray, robot: Robot | Geometry) -> np.ndarray:
+    """Wheel angular velocities omega = H(theta) xi_dot / r of (8), shape (N,) [rad/s]."""
+    g = geometry_of(robot)
+    xi_dot = vector("xi_dot", xi_dot, 3)
+    return wheel_matrix(theta, g) @ xi_dot / g.r
+
+
+def body_velocity(theta: float, omega: np.ndarray, robot: Robot | Geometry) -> np.ndarray:
+    """World-frame velocity xi_dot = r H^-1(theta) omega, the inverse of (8) (least squares for N > 3)."""
+    g = geometry_of(robot)
+    omega = vector("omega", omega, g.n_wheels)
+    return g.r * (wheel_matrix_inverse(theta, g) @ omega)

@@ -1,0 +1,162 @@
+"""The robot description: what a controller may know (geometry) kept apart from what it may not (physics).
+
+Section II of Huang & Hung. The geometry -- wheel radius r, centre-to-wheel distance l and wheel axis angles
+alpha_i -- is what a designer measures and a controller is built from. The physics -- mass m, yaw inertia J,
+centre-of-mass offset (d, phi) and DC-motor constants a_i, b_i of (18) -- is uncertain: only the true plant
+and the explicitly named oracle baseline may read it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._checks import finite_scalar, finite_tuple
+
+#: Wheel axis angles of the paper's robot, wheels 1, 2, 3 (ERRATA 2).
+PAPER_WHEEL_ANGLES: tuple[float, float, float] = (0.0, 2.0 * math.pi / 3.0, -2.0 * math.pi / 3.0)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Known geometry of an omnidirectional platform with N >= 3 wheels.
+
+    Parameters
+    ----------
+    r : float
+        Wheel radius [m], > 0.
+    l : float
+        Distance from the geometric centre P to each wheel [m], > 0.
+    alpha : tuple of float
+        Angle of each wheel's position vector from the body x-axis [rad]; row i of H is
+        [sin(theta + alpha_i), -cos(theta + alpha_i), -l] (9), ERRATA 2. Default: the paper's (0, 2pi/3, -2pi/3).
+    """
+
+    r: float
+    l: float
+    alpha: tuple[float, ...] = PAPER_WHEEL_ANGLES
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "r", _positive("r", self.r))
+        object.__setattr__(self, "l", _positive("l", self.l))
+        alpha = finite_tuple("alpha", self.alpha)
+        if len(alpha) < 3:
+            raise ValueError(f"alpha = {self.alpha!r}: needs at least 3 wheel angles (the platform has 3 DOF)")
+        object.__setattr__(self, "alpha", alpha)
+        rank = np.linalg.matrix_rank(_wheel_rows(alpha, self.l), tol=1e-9)
+        if rank < 3:
+            raise ValueError(
+                f"alpha = {alpha!r}: wheel geometry has rank {rank}, must have rank 3 "
+                "(spread the wheel angles so the platform can move in every direction)"
+            )
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels N."""
+        return len(self.alpha)
+
+
+@dataclass(frozen=True)
+class Physics:
+    """Uncertain physical parameters: never visible to an adaptive controller.
+
+    Parameters
+    ----------
+    m : float
+        Platform mass [kg], > 0.
+    J : float
+        Yaw moment of inertia about the centre of mass [kg m^2], > 0.
+    d : float
+        Distance from the geometric centre P to the centre of mass P_c [m], >= 0 (2).
+    phi : float
+        Angle of P_c from the body x-axis [rad] (2).
+    a : tuple of float
+        Motor torque-per-volt constants a_i of (18) [N m / V], nonzero.
+    b : tuple of float
+        Motor back-EMF/viscous constants b_i of (18) [N m s / rad], >= 0.
+    """
+
+    m: float
+    J: float
+    d: float
+    phi: float
+    a: tuple[float, ...]
+    b: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "m", _positive("m", self.m))
+        object.__setattr__(self, "J", _positive("J", self.J))
+        d = finite_scalar("d", self.d)
+        if d < 0.0:
+            raise ValueError(f"d = {self.d!r}: must be >= 0 (it is a distance; put the direction in phi)")
+        object.__setattr__(self, "d", d)
+        object.__setattr__(self, "phi", finite_scalar("phi", self.phi))
+        a = finite_tuple("a", self.a)
+        for i, ai in enumerate(a):
+            if ai == 0.0:
+                raise ValueError(f"a[{i}] = {ai!r}: must be nonzero (a motor with a = 0 cannot be driven)")
+        b = finite_tuple("b", self.b)
+        for i, bi in enumerate(b):
+            if bi < 0.0:
+                raise ValueError(f"b[{i}] = {bi!r}: must be >= 0 (a negative b would feed energy in)")
+        if len(a) != len(b):
+            raise ValueError(f"a has {len(a)} entries and b has {len(b)}: give one a_i and one b_i per wheel")
+        object.__setattr__(self, "a", a)
+        object.__setattr__(self, "b", b)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A true plant: known geometry plus uncertain physics.
+
+    Build variants with :func:`dataclasses.replace`, e.g.
+    ``replace(robot, physics=replace(robot.physics, d=0.3))``.
+    """
+
+    geometry: Geometry
+    physics: Physics = field(repr=True)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.geometry, Geometry):
+            raise ValueError(f"geometry = {self.geometry!r}: must be a omniadapt.model.Geometry")
+        if not isinstance(self.physics, Physics):
+            raise ValueError(f"physics = {self.physics!r}: must be a omniadapt.model.Physics")
+        n = self.geometry.n_wheels
+        if len(self.physics.a) != n:
+            raise ValueError(
+                f"physics.a has {len(self.physics.a)} entries but geometry.alpha has {n} wheels: "
+                "give one motor constant per wheel"
+            )
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels N."""
+        return self.geometry.n_wheels
+
+
+def paper_robot() -> Robot:
+    """The robot of Section IV: m = 8, J = 14, r = 0.08, l = 0.3, d = 0.15, phi = pi/4,
+    a = (0.1, 0.2, 0.3), b = (0.2, 0.1, 0.15), wheels at (0, 2pi/3, -2pi/3)."""
+    return Robot(
+        geometry=Geometry(r=0.08, l=0.3, alpha=PAPER_WHEEL_ANGLES),
+        physics=Physics(m=8.0, J=14.0, d=0.15, phi=math.pi / 4.0, a=(0.1, 0.2, 0.3), b=(0.2, 0.1, 0.15)),
+    )
+
+
+def paper_geometry() -> Geometry:
+    """The known geometry of the Section IV robot (what its controller is built from)."""
+    return paper_robot().geometry
+
+
+def _positive(name: str, value: object) -> float:
+    x = finite_scalar(name, value)
+    if x <= 0.0:
+        raise ValueError(f"{name} = {value!r}: must be > 0")
+    return x
+
+
+def _wheel_rows(alpha: tuple[float, ...], l: float) -> np.ndarray:
+    al = np.asarray(alpha)
+    return np.column_stack([np.sin(al), -np.cos(al), np.full(al.shape, -l)])

@@ -1,0 +1,69 @@
+"""Every validation rule of the robot description rejects a bad value with a message naming it."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from omniadapt.model import Geometry, Physics, Robot, paper_robot
+
+GOOD_PHYS = dict(m=8.0, J=14.0, d=0.15, phi=0.7, a=(0.1, 0.2, 0.3), b=(0.2, 0.1, 0.15))
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("r", 0.0, r"r = 0.0: must be > 0"),
+        ("r", -1.0, r"r = -1.0: must be > 0"),
+        ("l", float("nan"), r"l = nan: must be a finite number"),
+        ("l", "abc", r"l = 'abc': must be a finite number"),
+        ("alpha", (0.0, 1.0), r"alpha = .*at least 3"),
+        ("alpha", (0.0, 0.0, 0.0), r"rank 1, must have rank 3"),
+        ("alpha", (0.0, math.pi, 0.0), r"rank 2, must have rank 3"),
+        ("alpha", (0.0, float("inf"), 1.0), r"alpha\[1\] = inf: must be a finite number"),
+    ],
+)
+def test_geometry_rules(field, value, message):
+    kwargs = dict(r=0.08, l=0.3)
+    kwargs[field] = value
+    with pytest.raises(ValueError, match=message):
+        Geometry(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("m", 0.0, r"m = 0.0: must be > 0"),
+        ("J", -2.0, r"J = -2.0: must be > 0"),
+        ("d", -0.1, r"d = -0.1: must be >= 0"),
+        ("phi", float("inf"), r"phi = inf: must be a finite number"),
+        ("a", (0.1, 0.0, 0.3), r"a\[1\] = 0.0: must be nonzero"),
+        ("b", (0.1, -0.1, 0.3), r"b\[1\] = -0.1: must be >= 0"),
+        ("b", (0.1, 0.2), r"a has 3 entries and b has 2"),
+        ("m", None, r"m = None: must be a finite number"),
+        ("a", 0.3, r"a = 0.3: must be a sequence"),
+    ],
+)
+def test_physics_rules(field, value, message):
+    kwargs = dict(GOOD_PHYS)
+    kwargs[field] = value
+    with pytest.raises(ValueError, match=message):
+        Physics(**kwargs)
+
+
+def test_robot_wheel_count_must_match():
+    g4 = Geometry(r=0.08, l=0.3, alpha=(0.0, 1.5, 3.0, 4.5))
+    with pytest.raises(ValueError, match="physics.a has 3 entries but geometry.alpha has 4 wheels"):
+        Robot(g4, Physics(**GOOD_PHYS))
+    with pytest.raises(ValueError, match="geometry"):
+        Robot("paper", Physics(**GOOD_PHYS))
+
+
+def test_paper_robot_values_and_immutability():
+    robot = paper_robot()
+    assert (robot.physics.m, robot.physics.J, robot.geometry.r, robot.geometry.l) == (8.0, 14.0, 0.08, 0.3)
+    assert robot.physics.a == (0.1, 0.2, 0.3) and robot.physics.b == (0.2, 0.1, 0.15)
+    assert robot.physics.phi == pytest.approx(math.pi / 4)
+    with pytest.raises(AttributeError):
+        robot.physics.m = 1.0  # type: ignore[misc]
