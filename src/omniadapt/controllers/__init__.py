@@ -1,0 +1,37 @@
+"""Controllers of Section III and the baselines needed to judge them.
+
+- :class:`SingularityFreeAdaptive`: the proposed law (26)-(30);
+- :class:`PureAdaptiveLinearizing`: Fig. 5's singular baseline;
+- :class:`CertaintyEquivalenceAdaptive`: the textbook adaptive law with projection;
+- :class:`ComputedTorqueOracle`: full knowledge of the true robot;
+- :class:`InverseKinematicsPID`: inverse kinematics with wheel-speed PIDs (ref. [3]).
+"""
+
+from .base import Controller, Reference, Tracking, tracking
+from .certainty_equivalence import CertaintyEquivalenceAdaptive
+from .gains import AdaptiveGains
+from .oracle import ComputedTorqueOracle
+from .paper import LambdaBoundWarning, check_lambda0, paper_controller, paper_gains
+from .pid import InverseKinematicsPID
+from .pure_adaptive import PureAdaptiveLinearizing
+from .singularity_free import SingularityFreeAdaptive
+from .switching import rho, rho_over_x
+
+__all__ = [
+    "AdaptiveGains",
+    "CertaintyEquivalenceAdaptive",
+    "ComputedTorqueOracle",
+    "Controller",
+    "InverseKinematicsPID",
+    "LambdaBoundWarning",
+    "PureAdaptiveLinearizing",
+    "Reference",
+    "SingularityFreeAdaptive",
+    "Tracking",
+    "check_lambda0",
+    "paper_controller",
+    "paper_gains",
+    "rho",
+    "rho_over_x",
+    "tracking",
+]

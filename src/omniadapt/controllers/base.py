@@ -1,0 +1,84 @@
+"""What every controller shares: the reference triple, the tracking signals (21)-(24) and the interface.
+
+A controller is a frozen object built from what a real controller knows (geometry, gains, initial estimates).
+It is evaluated as pure functions of (t, x, xc, ref):
+
+- ``x = [xi, xi_dot]``, shape (6,): the measured state;
+- ``xc``, shape (n_states,): the controller's own states (adaptive estimates, integrators);
+- ``ref = (xi_d, xi_d_dot, xi_d_ddot)``: the reference and its derivatives at t.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..model import Geometry
+from ..model.kinematics import wheel_matrix
+from ..model.regressor import regressor
+
+Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """The controller interface used by the simulator."""
+
+    @property
+    def n_states(self) -> int: ...
+
+    def initial_state(self) -> np.ndarray: ...
+
+    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray: ...
+
+    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray: ...
+
+    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """Tracking signals at one instant: e (21), S (22), psi and psi_dot (23), H(theta), H S and Y (24)."""
+
+    e: np.ndarray
+    e_dot: np.ndarray
+    S: np.ndarray
+    psi: np.ndarray
+    psi_dot: np.ndarray
+    H: np.ndarray
+    HS: np.ndarray
+    Y: np.ndarray
+
+
+def tracking(x: np.ndarray, ref: Reference, Lam: np.ndarray, geometry: Geometry) -> Tracking:
+    """Compute the signals of (21)-(24) from the measured state and the reference."""
+    x = np.asarray(x, dtype=float)
+    if x.shape != (6,):
+        raise ValueError(f"x must have shape (6,) = [xi, xi_dot], got {x.shape}")
+    xi, xi_dot = x[:3], x[3:]
+    xi_d, xi_d_dot, xi_d_ddot = (np.asarray(r, dtype=float) for r in ref)
+    e = xi - xi_d  # (21)
+    e_dot = xi_dot - xi_d_dot
+    S = e_dot + Lam @ e  # (22)
+    psi = -xi_d_dot + Lam @ e  # (23): S = xi_dot + psi
+    psi_dot = -xi_d_ddot + Lam @ e_dot
+    H = wheel_matrix(xi[2], geometry)
+    Y = regressor(xi, xi_dot, psi, psi_dot, geometry)  # (24), ERRATA 5
+    return Tracking(e=e, e_dot=e_dot, S=S, psi=psi, psi_dot=psi_dot, H=H, HS=H @ S, Y=Y)
+
+
+def require_geometry(owner: str, geometry: object) -> Geometry:
+    """Controllers are built from the known geometry only; a full Robot (with its true physics) is refused."""
+    if not isinstance(geometry, Geometry):
+        raise TypeError(
+            f"{owner} takes the known geometry (omniadapt.model.Geometry), got {type(geometry).__name__}: "
+            "pass robot.geometry -- a controller must not see the true m, J, d, phi, a, b"
+        )
+    if geometry.n_wheels != 3:
+        raise ValueError(
+            f"{owner} pairs S_i with wheel i and is defined for exactly 3 wheels (ERRATA 14), "
+            f"got {geometry.n_wheels}"
+        )
+    return geometry

@@ -1,0 +1,82 @@
+"""The textbook certainty-equivalence adaptive law: invert the estimated input matrix H^T I_a_hat / r."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import finite_scalar
+from ..model import Geometry
+from ..model.kinematics import wheel_matrix_inverse
+from .base import Reference, require_geometry, tracking
+from .gains import AdaptiveGains
+
+
+@dataclass(frozen=True)
+class CertaintyEquivalenceAdaptive:
+    """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 H^-T w.
+
+    Derivation of the a_hat law from V of (31). With I_a = I_a_hat - A_tilde and the control above,
+    (1/r) S^T H^T I_a u = -S^T w - (1/r) a_tilde^T (H S * u), so, using (23), P2 and theta_hat_dot =
+    Gamma_theta Y^T S,
+
+        V_dot = -k_s ||S||^2 - (1/r) a_tilde^T (H S * u) + a_tilde^T Gamma_a^-1 a_hat_dot.
+
+    Choosing a_hat_dot = (1/r) Gamma_a (H S * u) cancels the cross term: V_dot = -k_s ||S||^2. The projection
+    stops a_hat_i from decreasing once a_hat_i <= a_min; when it acts, a_tilde_i <= 0 (if a_min <= a_i) and the
+    removed update was negative, so it only adds a_tilde_i (-update_i)/gamma_i <= 0 to V_dot. This argument needs a
+    diagonal Gamma_a. The law is singular only as a_hat_i -> 0, which the projection prevents.
+
+    Uses Lam, k_s, Gamma_a (diagonal), Gamma_theta and the initial estimates of ``gains``.
+    """
+
+    geometry: Geometry
+    gains: AdaptiveGains
+    a_min: float = 0.01
+
+    def __post_init__(self) -> None:
+        require_geometry(type(self).__name__, self.geometry)
+        if not isinstance(self.gains, AdaptiveGains):
+            raise TypeError(f"gains must be an AdaptiveGains, got {type(self.gains).__name__}")
+        a_min = finite_scalar("a_min", self.a_min)
+        if a_min <= 0.0:
+            raise ValueError(f"a_min = {a_min!r}: must be > 0 (it keeps I_a_hat invertible)")
+        object.__setattr__(self, "a_min", a_min)
+        Ga = self.gains.Gamma_a
+        if np.any(Ga != np.diag(np.diag(Ga))):
+            raise ValueError("Gamma_a must be diagonal for the projection of CertaintyEquivalenceAdaptive")
+        if np.any(self.gains.a_hat0 < a_min):
+            raise ValueError(f"a_hat0 = {self.gains.a_hat0.tolist()}: every entry must be >= a_min = {a_min}")
+
+    @property
+    def n_states(self) -> int:
+        return 10
+
+    def initial_state(self) -> np.ndarray:
+        return np.concatenate([self.gains.theta_hat0, self.gains.a_hat0])
+
+    def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
+        g, r = self.gains, self.geometry.r
+        xc = np.asarray(xc, dtype=float)
+        theta_hat, a_hat = xc[:7], xc[7:]
+        tr = tracking(x, ref, g.Lam, self.geometry)
+        w = g.k_s * tr.S + tr.Y @ theta_hat
+        Hinv = wheel_matrix_inverse(float(np.asarray(x)[2]), self.geometry)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            u = -r * (Hinv.T @ w) / a_hat
+        update = np.diag(g.Gamma_a) * (tr.HS * u) / r
+        a_hat_dot = np.where((a_hat <= self.a_min) & (update < 0.0), 0.0, update)  # projection
+        return {"S": tr.S, "HS": tr.HS, "w": w, "u": u, "a_hat_dot": a_hat_dot,
+                "theta_hat_dot": g.Gamma_theta @ (tr.Y.T @ tr.S)}
+
+    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
+        return self._signals(t, x, xc, ref)["u"]
+
+    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
+        s = self._signals(t, x, xc, ref)
+        return np.concatenate([s["theta_hat_dot"], s["a_hat_dot"]])
+
+    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
+        s = self._signals(t, x, xc, ref)
+        return {k: s[k] for k in ("S", "HS", "w")}

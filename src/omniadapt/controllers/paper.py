@@ -1,0 +1,74 @@
+"""Section IV's controller configuration and the lambda_0 check of (25) (ERRATA 8, 10)."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+
+import numpy as np
+
+from ..model import Geometry, Robot, lambda0, paper_geometry
+from .gains import AdaptiveGains
+from .singularity_free import SingularityFreeAdaptive
+
+#: Printed in Section IV.
+PAPER_LAM = 2.0
+PAPER_K_S = 2.0
+PAPER_DELTA = 0.1  # ERRATA 11
+PAPER_LAMBDA0 = 0.1  # violates (25) for the paper's robot: ERRATA 8
+
+#: Not in the paper (ERRATA 10): chosen by studies/sensitivity.py, table in studies/SENSITIVITY.md.
+CHOSEN_GAMMA_A = 0.1
+CHOSEN_GAMMA_THETA = 1.0
+CHOSEN_EPS = 0.01
+CHOSEN_A_HAT0 = (0.15, 0.15, 0.15)
+CHOSEN_THETA_HAT0 = (0.0,) * 7
+
+
+class LambdaBoundWarning(UserWarning):
+    """A lambda_0 larger than the smallest eigenvalue of H^T I_a H: (25), and with it Theorem 1, fails."""
+
+
+def paper_gains(**overrides: object) -> AdaptiveGains:
+    """The Section IV gains with the documented choices for what the paper omits; override any field."""
+    gains = AdaptiveGains(
+        Lam=np.full(3, PAPER_LAM),
+        k_s=PAPER_K_S,
+        delta=PAPER_DELTA,
+        lam0=PAPER_LAMBDA0,
+        eps=CHOSEN_EPS,
+        Gamma_a=np.full(3, CHOSEN_GAMMA_A),
+        Gamma_theta=np.full(7, CHOSEN_GAMMA_THETA),
+        theta_hat0=np.array(CHOSEN_THETA_HAT0),
+        a_hat0=np.array(CHOSEN_A_HAT0),
+    )
+    return replace(gains, **overrides) if overrides else gains
+
+
+def paper_controller(geometry: Geometry | None = None, **overrides: object) -> SingularityFreeAdaptive:
+    """The singularity-free adaptive controller configured for Section IV.
+
+    Lam = 2I, k_s = 2, delta = 0.1, lam0 = 0.1 as printed (lam0 violates (25): ERRATA 8); Gamma_a, Gamma_theta,
+    eps and the initial estimates as chosen in ``studies/SENSITIVITY.md`` (ERRATA 10). Keyword overrides replace
+    fields of the gains, e.g. ``paper_controller(lam0=0.04, eps=0.0)``.
+    """
+    return SingularityFreeAdaptive(geometry or paper_geometry(), paper_gains(**overrides))
+
+
+def check_lambda0(lam0: float, nominal_robot: Robot, *, warn: bool = True) -> float:
+    """Compare a lambda_0 with the bound of (25) for a nominal robot; return the bound.
+
+    Warns with :class:`LambdaBoundWarning` when ``lam0`` exceeds it, since Theorem 1's inequality (36) then
+    no longer follows. The bound depends on the motor constants a, which a real controller only knows
+    nominally: use a conservative nominal robot.
+    """
+    bound = lambda0(nominal_robot)
+    if warn and lam0 > bound:
+        warnings.warn(
+            f"lambda_0 = {lam0:g} exceeds the smallest eigenvalue {bound:.4g} of H^T I_a H for the nominal robot: "
+            f"(25) fails by a factor {lam0 / bound:.2f} and Theorem 1 is not guaranteed (ERRATA 8). "
+            f"Use lam0 <= {bound:.4g}.",
+            LambdaBoundWarning,
+            stacklevel=2,
+        )
+    return bound

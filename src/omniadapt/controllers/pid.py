@@ -1,0 +1,83 @@
+"""The early-design baseline of ref. [3]: inverse kinematics plus one PID per wheel on the speed error."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import finite_scalar, finite_tuple
+from ..model import Geometry
+from ..model.kinematics import wheel_matrix
+from .base import Reference, require_geometry
+
+
+@dataclass(frozen=True)
+class InverseKinematicsPID:
+    """Kinematic outer loop, PID inner loops, no dynamic model.
+
+    1. Body-velocity command from the pose error: xi_dot_c = xi_d_dot - K_pose (xi - xi_d).
+    2. Wheel speed commands from (8): omega_c = H(theta) xi_dot_c / r; measured omega = H(theta) xi_dot / r.
+    3. Per wheel, on e_w = omega_c - omega: u_pid = kp e_w + ki I + kd (e_w - f)/tau_d, where f is e_w
+       through a first-order filter (tau_d) so the derivative needs no acceleration measurement.
+    4. u = clip(u_pid, -u_limit, u_limit); anti-windup by back-calculation: I_dot = e_w + k_aw (u - u_pid).
+
+    Controller state xc = [I (3), f (3)].
+    """
+
+    geometry: Geometry
+    K_pose: tuple[float, float, float] = (2.0, 2.0, 2.0)
+    kp: float = 6.0
+    ki: float = 20.0
+    kd: float = 0.0
+    tau_d: float = 0.01
+    u_limit: float = 24.0
+    k_aw: float = 1.0
+
+    def __post_init__(self) -> None:
+        require_geometry(type(self).__name__, self.geometry)
+        K = finite_tuple("K_pose", np.broadcast_to(np.asarray(self.K_pose, dtype=float), (3,)).tolist())
+        if min(K) <= 0.0:
+            raise ValueError(f"K_pose = {K}: every entry must be > 0")
+        object.__setattr__(self, "K_pose", K)
+        for name in ("kp", "ki", "kd", "k_aw"):
+            value = finite_scalar(name, getattr(self, name))
+            if value < 0.0:
+                raise ValueError(f"{name} = {value!r}: must be >= 0")
+            object.__setattr__(self, name, value)
+        for name in ("tau_d", "u_limit"):
+            value = float(getattr(self, name))
+            if not value > 0.0:
+                raise ValueError(f"{name} = {value!r}: must be > 0")
+            object.__setattr__(self, name, value)
+
+    @property
+    def n_states(self) -> int:
+        return 6
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(6)
+
+    def _signals(self, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
+        x, xc = np.asarray(x, dtype=float), np.asarray(xc, dtype=float)
+        xi_d, xi_d_dot, _ = (np.asarray(v, dtype=float) for v in ref)
+        e = x[:3] - xi_d
+        H = wheel_matrix(x[2], self.geometry)
+        omega_c = H @ (xi_d_dot - np.asarray(self.K_pose) * e) / self.geometry.r  # (8)
+        e_w = omega_c - H @ x[3:] / self.geometry.r
+        integ, filt = xc[:3], xc[3:]
+        u_pid = self.kp * e_w + self.ki * integ + self.kd * (e_w - filt) / self.tau_d
+        u = np.clip(u_pid, -self.u_limit, self.u_limit)
+        return {"e": e, "omega_c": omega_c, "e_w": e_w, "u_pid": u_pid, "u": u,
+                "integ_dot": e_w + self.k_aw * (u - u_pid), "filt_dot": (e_w - filt) / self.tau_d}
+
+    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
+        return self._signals(x, xc, ref)["u"]
+
+    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
+        s = self._signals(x, xc, ref)
+        return np.concatenate([s["integ_dot"], s["filt_dot"]])
+
+    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
+        s = self._signals(x, xc, ref)
+        return {k: s[k] for k in ("omega_c", "e_w", "u_pid")}
