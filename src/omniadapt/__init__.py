@@ -4,8 +4,55 @@ Implements Huang & Hung, "Singularity-Free Adaptive Control for Uncertain Omnidi
 with the corrections of ``shared/paper/ERRATA.md``.
 """
 
+from .controllers import (
+    AdaptiveGains,
+    CertaintyEquivalenceAdaptive,
+    ComputedTorqueOracle,
+    InverseKinematicsPID,
+    PureAdaptiveLinearizing,
+    SingularityFreeAdaptive,
+    check_lambda0,
+    paper_controller,
+    paper_gains,
+)
 from .model import Geometry, Physics, Robot, paper_robot
+from .references import (
+    PAPER_INITIAL_STATE,
+    Circle,
+    FigureEight,
+    QuinticMove,
+    RotatingCircle,
+    WaypointSpline,
+    paper_reference,
+)
+from .simulation import DivergenceLimits, Metrics, SimResult, simulate
 
 __version__ = "0.1.0"
 
-__all__ = ["Geometry", "Physics", "Robot", "__version__", "paper_robot"]
+__all__ = [
+    "PAPER_INITIAL_STATE",
+    "AdaptiveGains",
+    "CertaintyEquivalenceAdaptive",
+    "Circle",
+    "ComputedTorqueOracle",
+    "DivergenceLimits",
+    "FigureEight",
+    "Geometry",
+    "InverseKinematicsPID",
+    "Metrics",
+    "Physics",
+    "PureAdaptiveLinearizing",
+    "QuinticMove",
+    "Robot",
+    "RotatingCircle",
+    "SimResult",
+    "SingularityFreeAdaptive",
+    "WaypointSpline",
+    "__version__",
+    "check_lambda0",
+    "paper_controller",
+    "paper_gains",
+    "paper_reference",
+    "paper_robot",
+    "simulate",
+]

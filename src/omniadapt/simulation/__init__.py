@@ -1,0 +1,7 @@
+"""Closed-loop simulation (Section IV): :func:`simulate`, its :class:`SimResult` and metrics."""
+
+from .metrics import Metrics, compute_metrics
+from .result import SimResult
+from .simulate import DivergenceLimits, output_grid, simulate
+
+__all__ = ["DivergenceLimits", "Metrics", "SimResult", "compute_metrics", "output_grid", "simulate"]

@@ -1,0 +1,32 @@
+"""The Lyapunov function V of (31), evaluated with the true parameters (only the simulator knows them)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..controllers import ComputedTorqueOracle
+from ..controllers.gains import AdaptiveGains
+from ..model import Robot, mass_matrix, parameter_vector
+
+
+def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_d: np.ndarray,
+                    xi_d_dot: np.ndarray) -> np.ndarray | None:
+    """V(t) = (S^T M S + a_tilde^T Gamma_a^-1 a_tilde + theta_tilde^T Gamma_theta^-1 theta_tilde)/2 (31).
+
+    For the oracle only S^T M S / 2 (it has no estimates); None for controllers without a sliding surface.
+    """
+    gains = getattr(controller, "gains", None)
+    if isinstance(gains, AdaptiveGains):
+        Lam = gains.Lam
+    elif isinstance(controller, ComputedTorqueOracle):
+        Lam = controller.Lam
+    else:
+        return None
+    S = x[:, 3:] - xi_d_dot + (x[:, :3] - xi_d) @ Lam.T
+    V = np.array([0.5 * s @ mass_matrix(th, robot) @ s for s, th in zip(S, x[:, 2], strict=True)])
+    if isinstance(gains, AdaptiveGains) and xc.shape[1] == 10:
+        th_err = xc[:, :7] - parameter_vector(robot)
+        a_err = xc[:, 7:] - np.asarray(robot.physics.a)
+        V += 0.5 * np.einsum("ni,ni->n", th_err, np.linalg.solve(gains.Gamma_theta, th_err.T).T)
+        V += 0.5 * np.einsum("ni,ni->n", a_err, np.linalg.solve(gains.Gamma_a, a_err.T).T)
+    return V

@@ -1,0 +1,145 @@
+"""The immutable result of a closed-loop run: what was run, next to what came out."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model import Robot
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """One closed-loop run.
+
+    Arrays are read-only and sampled on the output grid ``t`` (n,). States are the true plant's.
+
+    Attributes
+    ----------
+    t : (n,) time [s]
+    x : (n, 6) true state [xi, xi_dot]
+    xc : (n, n_states) controller states (theta_hat, a_hat for the adaptive laws)
+    u : (n, 3) voltages applied to the motors (after saturation) [V]
+    u_cmd : (n, 3) voltages the controller asked for [V]
+    xi_d, xi_d_dot, xi_d_ddot : (n, 3) reference and its derivatives
+    diagnostics : dict of (n, 3) arrays, the controller's internal signals (rho_bar, u_a, u_r, ...)
+    V : (n,) Lyapunov function (31) with the true parameters, or None for a controller it does not apply to
+    status : "ok" or "diverged"; message says why; diverged_at is the time of divergence or None
+    robot, controller, reference, options : everything that was run
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    xc: np.ndarray
+    u: np.ndarray
+    u_cmd: np.ndarray
+    xi_d: np.ndarray
+    xi_d_dot: np.ndarray
+    xi_d_ddot: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    V: np.ndarray | None
+    status: str
+    message: str
+    diverged_at: float | None
+    robot: Robot
+    controller: Any
+    reference: Any
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("t", "x", "xc", "u", "u_cmd", "xi_d", "xi_d_dot", "xi_d_ddot", "V"):
+            arr = getattr(self, name)
+            if arr is not None:
+                arr = np.array(arr, dtype=float)
+                arr.setflags(write=False)
+                object.__setattr__(self, name, arr)
+        diags = {}
+        for k, v in self.diagnostics.items():
+            v = np.array(v, dtype=float)
+            v.setflags(write=False)
+            diags[k] = v
+        object.__setattr__(self, "diagnostics", diags)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def xi(self) -> np.ndarray:
+        return self.x[:, :3]
+
+    @property
+    def xi_dot(self) -> np.ndarray:
+        return self.x[:, 3:]
+
+    @property
+    def e(self) -> np.ndarray:
+        """Tracking error e = xi - xi_d (21), (n, 3)."""
+        return self.xi - self.xi_d
+
+    @property
+    def theta_hat(self) -> np.ndarray | None:
+        """Estimates of theta (23), (n, 7), for the adaptive controllers."""
+        return self.xc[:, :7] if self.xc.shape[1] == 10 else None
+
+    @property
+    def a_hat(self) -> np.ndarray | None:
+        """Estimates of the motor constants a, (n, 3), for the adaptive controllers."""
+        return self.xc[:, 7:] if self.xc.shape[1] == 10 else None
+
+    def metrics(self, **kwargs: Any):
+        """Performance metrics of this run: see :func:`omniadapt.simulation.metrics.compute_metrics`."""
+        from .metrics import compute_metrics
+
+        return compute_metrics(self, **kwargs)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The time series as named 1-D columns (the CSV layout)."""
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for i, name in enumerate(("x", "y", "theta")):
+            cols[name] = self.xi[:, i]
+            cols[f"{name}_dot"] = self.xi_dot[:, i]
+            cols[f"{name}_d"] = self.xi_d[:, i]
+            cols[f"e_{name}"] = self.e[:, i]
+        for i in range(self.u.shape[1]):
+            cols[f"u{i + 1}"] = self.u[:, i]
+            cols[f"u_cmd{i + 1}"] = self.u_cmd[:, i]
+        for i in range(self.xc.shape[1]):
+            cols[f"xc{i}"] = self.xc[:, i]
+        for k, v in self.diagnostics.items():
+            for i in range(v.shape[1]):
+                cols[f"{k}{i + 1}"] = v[:, i]
+        if self.V is not None:
+            cols["V"] = self.V
+        return cols
+
+    def to_dict(self) -> dict[str, Any]:
+        """A pandas-free dict: the arrays, the diagnostics, the status and a plain description of the run."""
+        return {
+            "t": self.t, "x": self.x, "xc": self.xc, "u": self.u, "u_cmd": self.u_cmd, "xi_d": self.xi_d,
+            "xi_d_dot": self.xi_d_dot, "xi_d_ddot": self.xi_d_ddot, "e": self.e, "V": self.V,
+            "diagnostics": dict(self.diagnostics), "status": self.status, "message": self.message,
+            "diverged_at": self.diverged_at, "options": dict(self.options),
+        }
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the time series to ``path`` (one row per output time, a header line of column names)."""
+        path = Path(path)
+        cols = self.columns()
+        names = list(cols)
+        data = np.column_stack([cols[n] for n in names]) if len(self.t) else np.zeros((0, len(names)))
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(names)
+            writer.writerows([[f"{v:.10g}" for v in row] for row in data])
+        return path
+
+    def plot(self, kind: str = "errors"):
+        """A Matplotlib figure of this run (``kind``: errors, voltages, path): see :mod:`omniadapt.plots`."""
+        from .. import plots
+
+        return plots.plot_result(self, kind)
