@@ -38,6 +38,12 @@ class Controller(Protocol):
     def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]: ...
 
 
+def project_state(controller: Controller, xc: np.ndarray) -> np.ndarray:
+    """Apply a controller's projection after a discrete state update (``project_state`` if it defines one)."""
+    project = getattr(controller, "project_state", None)
+    return xc if project is None else project(xc)
+
+
 @dataclass(frozen=True)
 class Tracking:
     """Tracking signals at one instant: e (21), S (22), psi and psi_dot (23), H(theta), H S and Y (24)."""

@@ -70,6 +70,13 @@ class CertaintyEquivalenceAdaptive:
         return {"S": tr.S, "HS": tr.HS, "w": w, "u": u, "a_hat_dot": a_hat_dot,
                 "theta_hat_dot": g.Gamma_theta @ (tr.Y.T @ tr.S)}
 
+    def project_state(self, xc: np.ndarray) -> np.ndarray:
+        """The projection for discrete updates (sampled mode): a forward-Euler step may jump below a_min, so
+        the updated a_hat is clipped back to a_min, the discrete counterpart of stopping its decrease."""
+        xc = np.array(xc, dtype=float)
+        xc[7:] = np.maximum(xc[7:], self.a_min)
+        return xc
+
     def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
         return self._signals(t, x, xc, ref)["u"]
 

@@ -18,9 +18,9 @@ PAPER_DELTA = 0.1  # ERRATA 11
 PAPER_LAMBDA0 = 0.1  # violates (25) for the paper's robot: ERRATA 8
 
 #: Not in the paper (ERRATA 10): chosen by studies/sensitivity.py, table in studies/SENSITIVITY.md.
-CHOSEN_GAMMA_A = 0.1
-CHOSEN_GAMMA_THETA = 1.0
-CHOSEN_EPS = 0.01
+CHOSEN_GAMMA_A = 1.0
+CHOSEN_GAMMA_THETA = 0.1
+CHOSEN_EPS = 0.05
 CHOSEN_A_HAT0 = (0.15, 0.15, 0.15)
 CHOSEN_THETA_HAT0 = (0.0,) * 7
 

@@ -398,6 +398,9 @@ def run_sampled(P, ckind, C, rkind, R, x0, xc0, Ts, n, stride, sub, u_max, noise
         _rk4(P, x, us, Ts / sub, sub, k1, k2, k3, k4, tmp)
         for i in range(nc):
             xc[i] += Ts * dxc[i]
+        if ckind == CE:  # CertaintyEquivalenceAdaptive.project_state
+            for i in range(3):
+                xc[7 + i] = max(xc[7 + i], C[C_AMIN])
         for i in range(6):
             if not (abs(x[i]) <= lim_state):
                 return rows, BAD_STATE, t + Ts
@@ -457,13 +460,12 @@ def _rms(v, scale):
 
 @njit(cache=True)
 def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, lim_state, lim_volt, min_step,
-                   max_steps, out_z, out_u, out_diag):
+                   max_steps, out_z):
     """Adaptive Dormand-Prince 5(4) with scipy's RK45 step control and initial step; dense output on ``grid``.
 
     Returns (rows, status, t_div, n_rhs)."""
     nz = z0.shape[0]
     nc = nz - 6
-    ndg = out_diag.shape[1]
     ref = np.empty(9)
     u = np.empty(3)
     us = np.empty(3)

@@ -53,8 +53,7 @@ class FastPlan:
         Z = np.zeros((n, len(z0)))
         rows, code, t_div, n_rhs = k.run_continuous(
             self.P, self.ckind, self.C, self.rkind, self.R, z0, t_final, options["rtol"], options["atol"], grid,
-            -1.0 if u_max is None else u_max, limits.state, limits.voltage, limits.min_step, limits.max_steps, Z,
-            np.zeros((0, 3)), np.zeros((0, 0)))
+            -1.0 if u_max is None else u_max, limits.state, limits.voltage, limits.min_step, limits.max_steps, Z)
         options["rhs_evaluations"] = int(n_rhs)
         U = np.zeros((rows, 3))
         D = np.zeros((rows, self.n_diag))

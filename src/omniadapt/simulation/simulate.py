@@ -14,6 +14,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
 from .._checks import finite_scalar, vector
 from ..controllers import Controller
+from ..controllers.base import project_state
 from ..model import Robot, forward_dynamics
 from .lyapunov import lyapunov_series
 from .result import SimResult
@@ -91,7 +92,7 @@ def simulate(
     mode : "continuous" or "sampled"
         continuous: plant and controller states integrated together by SciPy (``method``, ``rtol``, ``atol``).
         sampled: the controller runs every ``sample_time`` s with zero-order hold; its states advance by forward
-        Euler, xc_k+1 = xc_k + T dxc/dt(t_k); the plant is integrated by classical RK4 with ``plant_substeps``
+        Euler, xc_k+1 = xc_k + T dxc/dt(t_k) (followed by the controller's ``project_state``, if any); the plant is integrated by classical RK4 with ``plant_substeps``
         steps per sample.
     output_dt : float
         Spacing of the output grid [s] (in sampled mode rounded to a whole number of samples).
@@ -281,7 +282,8 @@ def draw_noise(noise, rng, n: int) -> np.ndarray:
 
 def _run_sampled(robot, controller, reference, x0, t_final, output_dt, u_max, noise, rng, limits, options):
     """Sample k at t_k = k T: measure, evaluate the controller, record (every stride-th sample and the last),
-    hold u over [t_k, t_k+1] while RK4 integrates the plant, advance xc by forward Euler."""
+    hold u over [t_k, t_k+1] while RK4 integrates the plant, advance xc by forward Euler (then the controller's
+    projection, if it has one)."""
     Ts, sub = options["sample_time"], options["plant_substeps"]
     n, stride = sample_plan(t_final, Ts, output_dt)
     noise_arr = draw_noise(noise, rng, n)
@@ -306,7 +308,7 @@ def _run_sampled(robot, controller, reference, x0, t_final, output_dt, u_max, no
                 break
             dxc = controller.state_derivative(t, meas, xc, ref)
             x = _rk4_plant(robot, x, _saturate(u, u_max), Ts / sub, sub)
-            xc = xc + Ts * dxc
+            xc = project_state(controller, xc + Ts * dxc)
             if not (np.all(np.isfinite(x)) and np.max(np.abs(x)) <= limits.state and np.all(np.isfinite(xc))):
                 raise _Diverged(t + Ts, "state non-finite or beyond the state limit")
     except _Diverged as exc:

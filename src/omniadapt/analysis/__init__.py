@@ -1,0 +1,1 @@
+"""Analyses beyond the paper: the sensitivity study behind paper_controller(), robustness campaigns."""
