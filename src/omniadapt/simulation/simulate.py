@@ -92,8 +92,8 @@ def simulate(
     mode : "continuous" or "sampled"
         continuous: plant and controller states integrated together by SciPy (``method``, ``rtol``, ``atol``).
         sampled: the controller runs every ``sample_time`` s with zero-order hold; its states advance by forward
-        Euler, xc_k+1 = xc_k + T dxc/dt(t_k) (followed by the controller's ``project_state``, if any); the plant is integrated by classical RK4 with ``plant_substeps``
-        steps per sample.
+        Euler, xc_k+1 = xc_k + T dxc/dt(t_k) (followed by the controller's ``project_state``, if any); the
+        plant is integrated by classical RK4 with ``plant_substeps`` steps per sample.
     output_dt : float
         Spacing of the output grid [s] (in sampled mode rounded to a whole number of samples).
     u_max : float, optional
