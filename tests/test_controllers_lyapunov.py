@@ -9,6 +9,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
+from omniadapt.analysis.theorem1 import adverse_states, lambda0_finding, lyapunov_rate
 from omniadapt.controllers import (
     AdaptiveGains,
     CertaintyEquivalenceAdaptive,
@@ -17,36 +18,6 @@ from omniadapt.controllers import (
 )
 from omniadapt.model import forward_dynamics, lambda0, mass_matrix, paper_robot, parameter_vector
 from strategies import pose, robots, vec3
-
-
-def mass_matrix_rate(theta, theta_dot, robot):
-    """dM/dt of (17), differentiated by hand: only the m d entries move, at rate theta_dot."""
-    p = robot.physics
-    s, c = np.sin(theta + p.phi), np.cos(theta + p.phi)
-    md = p.m * p.d
-    return theta_dot * np.array([[0, 0, -md * c], [0, 0, -md * s], [-md * c, -md * s, 0]])
-
-
-def lyapunov_rate(robot, ctrl, t, x, xc, ref):
-    """V_dot of (31) from the true dynamics; returns (V_dot, -k_s ||S||^2, scale of the summed terms)."""
-    g = ctrl.gains
-    xi_d, xi_d_dot, xi_d_ddot = ref
-    u = ctrl.output(t, x, xc, ref)
-    xi_ddot = forward_dynamics(x[:3], x[3:], u, robot)
-    e, e_dot = x[:3] - xi_d, x[3:] - xi_d_dot
-    S = e_dot + g.Lam @ e
-    S_dot = xi_ddot - xi_d_ddot + g.Lam @ e_dot
-    dxc = ctrl.state_derivative(t, x, xc, ref)
-    a_tilde = xc[7:] - np.asarray(robot.physics.a)
-    th_tilde = xc[:7] - parameter_vector(robot)
-    terms = np.array([
-        S @ mass_matrix(x[2], robot) @ S_dot,
-        0.5 * S @ mass_matrix_rate(x[2], x[5], robot) @ S,
-        a_tilde @ np.linalg.solve(g.Gamma_a, dxc[7:]),
-        th_tilde @ np.linalg.solve(g.Gamma_theta, dxc[:7]),
-    ])
-    return terms.sum(), -g.k_s * (S @ S), np.abs(terms).sum()
-
 
 estimates = st.tuples(*[st.floats(-20, 20)] * 7).map(np.array)
 a_estimates = st.tuples(*[st.floats(-1, 1)] * 3).map(np.array)
@@ -68,25 +39,6 @@ def test_theorem1_inequality_36_when_lambda0_is_valid(robot, x, th, a_hat, ref, 
     assert V_dot <= bound + 1e-10 * (1.0 + scale)
 
 
-def _adverse_states(robot, rng, n):
-    """States where (25) is needed most: S along the weakest eigenvector of H^T I_a H, |z| << delta so that
-    rho_bar ~ 0 and u_r carries the loop, and theta_hat chosen so that Y theta_hat points along S."""
-    from omniadapt.controllers.base import tracking
-    from omniadapt.model import wheel_matrix
-
-    for _ in range(n):
-        xi = rng.uniform(-1, 1, 3)
-        ref = (rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.2, 0.2, 3))
-        H = wheel_matrix(xi[2], robot)
-        weakest = np.linalg.eigh(H.T @ np.diag(robot.physics.a) @ H)[1][:, 0]
-        S = rng.uniform(0.05, 1.0) * weakest
-        xi_dot = S + ref[1] - 2.0 * (xi - ref[0])  # S = xi_dot - xi_d_dot + Lam e with Lam = 2 I
-        x = np.concatenate([xi, xi_dot])
-        Y = tracking(x, ref, np.eye(3) * 2.0, robot.geometry).Y
-        th = np.linalg.pinv(Y) @ (rng.uniform(0.1, 5.0) * S)
-        yield x, np.concatenate([th, rng.uniform(-1e-4, 1e-4, 3)]), ref
-
-
 def test_paper_lambda0_breaks_36():
     """ERRATA 8: with lam0 = 0.1 > 0.0422 the robust term is too weak and V_dot > -k_s ||S||^2 at some states.
 
@@ -95,7 +47,7 @@ def test_paper_lambda0_breaks_36():
     paper = SingularityFreeAdaptive(robot.geometry, paper_gains(eps=0.0))
     valid = SingularityFreeAdaptive(robot.geometry, paper_gains(eps=0.0, lam0=0.04))
     violations, checked = 0, 0
-    for x, xc, ref in _adverse_states(robot, rng, 100):
+    for x, xc, ref in adverse_states(robot, rng, 100, 2.0 * np.eye(3)):
         V_dot, bound, scale = lyapunov_rate(robot, paper, 0.0, x, xc, ref)
         if V_dot > bound + 1e-6 * (1 + scale):  # far above round-off
             violations += 1
@@ -104,6 +56,47 @@ def test_paper_lambda0_breaks_36():
         checked += 1
     # With rho_bar ~ 0 the robust term supplies only sqrt(3) * 0.0422 / 0.1 = 73 % of what (35) claims.
     assert violations > 0.9 * checked, f"only {violations}/{checked} violations"
+
+
+def test_lyapunov_rate_is_the_derivative_of_V_along_the_flow():
+    """lyapunov_rate against a central difference of V (31) along the closed-loop vector field."""
+    robot, rng = paper_robot(), np.random.default_rng(11)
+    ctrl = SingularityFreeAdaptive(robot.geometry, paper_gains())
+    theta, a = parameter_vector(robot), np.asarray(robot.physics.a)
+    g = ctrl.gains
+
+    def V(t, x, xc, ref_fn):
+        xi_d, xi_d_dot, _ = ref_fn(t)
+        S = x[3:] - xi_d_dot + g.Lam @ (x[:3] - xi_d)
+        th, ah = xc[:7] - theta, xc[7:] - a
+        return 0.5 * (S @ mass_matrix(x[2], robot) @ S + ah @ np.linalg.solve(g.Gamma_a, ah)
+                      + th @ np.linalg.solve(g.Gamma_theta, th))
+
+    def ref_fn(t):
+        return (np.array([np.cos(t), np.sin(t), 0.1 * t]), np.array([-np.sin(t), np.cos(t), 0.1]),
+                np.array([-np.cos(t), -np.sin(t), 0.0]))
+
+    for _ in range(20):
+        t = rng.uniform(0, 5)
+        x, xc = rng.normal(size=6), np.concatenate([rng.uniform(0, 10, 7), rng.uniform(0.05, 0.5, 3)])
+        ref = ref_fn(t)
+        u = ctrl.output(t, x, xc, ref)
+        dx = np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, robot)])
+        dxc = ctrl.state_derivative(t, x, xc, ref)
+        h = 1e-6
+        fd = (V(t + h, x + h * dx, xc + h * dxc, ref_fn) - V(t - h, x - h * dx, xc - h * dxc, ref_fn)) / (2 * h)
+        V_dot, _, scale = lyapunov_rate(robot, ctrl, t, x, xc, ref)
+        assert V_dot == pytest.approx(fd, abs=1e-6 * (1 + scale))  # O(h^2) truncation, O(eps/h) round-off
+
+
+def test_lambda0_finding_reports_the_violation():
+    robot = paper_robot()
+    finding = lambda0_finding(robot, SingularityFreeAdaptive(robot.geometry, paper_gains(eps=0.0)), n_states=50)
+    assert finding["violation_factor"] == pytest.approx(0.1 / 0.0422, rel=2e-3)
+    assert finding["adverse_states_violating_36"] > 45
+    valid = lambda0_finding(robot, SingularityFreeAdaptive(robot.geometry, paper_gains(eps=0.0, lam0=0.04)),
+                            n_states=50)
+    assert valid["adverse_states_violating_36"] == 0
 
 
 @given(x=st.tuples(pose, vec3).map(np.concatenate), th=estimates, ref=ref_triples,
