@@ -1,17 +1,23 @@
-"""Entry point of the ``omniadapt`` command."""
+"""Entry point of the ``omniadapt`` command. Bad input exits with status 2 and one message, no traceback."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..model import lambda0, paper_robot, parameter_vector
+
+EPILOG = """exit status: 0 done; 2 bad input (the message names what is wrong); 3 the simulated run diverged
+(its files are still written, with status and time in summary.json)."""
 
 
-def _summary(_: argparse.Namespace) -> int:
+def _model(_: argparse.Namespace) -> int:
+    from ..model import lambda0, paper_robot, parameter_vector
+
     robot = paper_robot()
     g, p = robot.geometry, robot.physics
     print("Section IV robot (Huang & Hung)")
@@ -23,25 +29,108 @@ def _summary(_: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    reproduce(Path(args.out), mode=args.mode, animate=args.animate)
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from ..scenario import load_scenario
+    from ..simulation import simulate
+    from .output import metrics_row, print_table, save_figure
+
+    scenario = load_scenario(args.scenario)
+    try:
+        result = simulate(**scenario.simulate_args())
+    except ValueError as exc:
+        raise _BadInput(f"{args.scenario}: [simulation] {exc}") from None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result.to_csv(out / "run.csv")
+    for kind in ("errors", "voltages", "path"):
+        save_figure(result.plot(kind), out / kind)
+    if args.animate:
+        from ..animate import animate
+
+        animate(result, out / "run.gif")
+    row = metrics_row(result)
+    (out / "summary.json").write_text(json.dumps(
+        {"scenario": str(args.scenario), "result": row, "options": {k: v for k, v in result.options.items()
+                                                                  if k != "rng_state"}}, indent=2, default=str))
+    print_table({type(scenario.controller).__name__: row})
+    print(f"wrote {out}/: run.csv, errors, voltages, path (.png, .pdf), summary.json")
+    return 0 if result.status == "ok" else 3
+
+
+class _BadInput(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own usage errors: exit 2 with one line
+        self.print_usage(sys.stderr)
+        raise _BadInput(message)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="omniadapt",
-        description="Model, simulate and control uncertain three-wheel omnidirectional robots (Huang & Hung).",
+        description="Model, simulate and control uncertain three-wheel omnidirectional robots "
+                    "(Huang & Hung, singularity-free adaptive control).",
+        epilog=EPILOG,
     )
     parser.add_argument("--version", action="version", version=f"omniadapt {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    p = sub.add_parser("model", help="print the Section IV robot model summary")
-    p.set_defaults(func=_summary)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    p = sub.add_parser("model", help="print the Section IV robot model summary",
+                       description="Print the Section IV robot, its parameter vector (23) and the bound of (25).")
+    p.set_defaults(func=_model)
+    p = sub.add_parser(
+        "reproduce", help="run Section IV and write Figs. 3-5, CSVs and summary.json",
+        description="Run Section IV (60 s) for the proposed law, Fig. 5's pure adaptive baseline and three "
+                    "extensions (certainty equivalence, computed-torque oracle, inverse-kinematics PID). Writes "
+                    "fig3/fig4/fig5/path/comparison as PNG and PDF, <controller>.csv, summary.json (metrics, "
+                    "every assumption the paper omits, the lambda_0 finding) and prints a table.",
+        epilog=EPILOG)
+    p.add_argument("--out", default="reproduce-out", help="output folder (default: %(default)s)")
+    p.add_argument("--mode", choices=("continuous", "sampled"), default="continuous",
+                   help="continuous as in the paper (default) or sampled at 1 kHz")
+    p.add_argument("--animate", action="store_true", help="also write proposed.gif of the robot moving")
+    p.set_defaults(func=_reproduce)
+    p = sub.add_parser(
+        "simulate", help="run a scenario file (TOML)",
+        description="Run the scenario in SCENARIO.toml. Sections: [robot] ('paper', or preset = 'paper' plus any "
+                    "of r, l, alpha, m, J, d, phi, a, b); [controller] kind = proposed | pure_adaptive | "
+                    "certainty_equivalence | oracle | pid, plus its gains (Lam, k_s, delta, lam0, eps, Gamma_a, "
+                    "Gamma_theta, theta_hat0, a_hat0; a_min; K_pose, kp, ki, kd, tau_d, u_limit, k_aw); "
+                    "[reference] kind = circle | rotating_circle | figure_eight | quintic | spline, plus its "
+                    "parameters; [simulation] t_final, x0, mode, sample_time, method, rtol, atol, output_dt, "
+                    "u_max, noise_std = [std_xi, std_xi_dot], seed, plant_substeps, backend. See examples/.",
+        epilog=EPILOG)
+    p.add_argument("scenario", help="path of the scenario file")
+    p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
+    p.add_argument("--animate", action="store_true", help="also write run.gif of the robot moving")
+    p.set_defaults(func=_simulate)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ..scenario import ScenarioError
+
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
-    return int(args.func(args))
+    try:
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 0
+        return int(args.func(args))
+    except (_BadInput, ScenarioError) as exc:
+        print(f"omniadapt: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"omniadapt: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -377,9 +377,7 @@ def run_sampled(P, ckind, C, rkind, R, x0, xc0, Ts, n, stride, sub, u_max, noise
         reference_eval(rkind, R, t, ref)
         controller_eval(ckind, C, t, meas, xc, ref, u, dxc, diag, w)
         code = _check(u, x, lim_state, lim_volt)
-        if k % stride == 0 or k == n:
-            if code == NONFINITE_U:
-                return rows, code, t
+        if (k % stride == 0 or k == n or code != OK) and code != NONFINITE_U:
             out_t[rows] = t
             for i in range(6):
                 out_x[rows, i] = x[i]
@@ -460,10 +458,10 @@ def _rms(v, scale):
 
 @njit(cache=True)
 def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, lim_state, lim_volt, min_step,
-                   max_steps, out_z):
+                   max_steps, out_t, out_z):
     """Adaptive Dormand-Prince 5(4) with scipy's RK45 step control and initial step; dense output on ``grid``.
 
-    Returns (rows, status, t_div, n_rhs)."""
+    On divergence the last accepted state is appended as a final row. Returns (rows, status, t_div, n_rhs)."""
     nz = z0.shape[0]
     nc = nz - 6
     ref = np.empty(9)
@@ -487,7 +485,7 @@ def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, 
     if code != OK:
         return 0, code, t, n_rhs
     # The first grid row is the initial state.
-    rows = 0
+    out_t[0] = 0.0
     for i in range(nz):
         out_z[0, i] = y[i]
     rows = 1
@@ -522,7 +520,7 @@ def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, 
         rejected = False
         while True:
             if h_abs < min_h:
-                return rows, SMALL_STEP, t, n_rhs
+                return _last_row(t, y, rows, out_t, out_z), SMALL_STEP, t, n_rhs
             t_new = t + h_abs
             if t_new > t_final:
                 t_new = t_final
@@ -540,7 +538,7 @@ def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, 
                                    K[s], ref, u, us, dxc, diag, w)
                 n_rhs += 1
                 if code != OK:
-                    return rows, code, t + DP_C[s] * h, n_rhs
+                    return _last_row(t, y, rows, out_t, out_z), code, t + DP_C[s] * h, n_rhs
             for i in range(nz):
                 acc = 0.0
                 for j in range(6):
@@ -550,7 +548,7 @@ def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, 
                                us, dxc, diag, w)
             n_rhs += 1
             if code != OK:
-                return rows, code, t_new, n_rhs
+                return _last_row(t, y, rows, out_t, out_z), code, t_new, n_rhs
             for i in range(nz):
                 scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
                 acc = 0.0
@@ -579,6 +577,7 @@ def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, 
                     q += acc * pw
                     pw *= th
                 out_z[rows, i] = y[i] + h * q
+            out_t[rows] = grid[g]
             rows += 1
             g += 1
         for i in range(nz):
@@ -590,10 +589,21 @@ def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, 
             if not (abs(y[i]) <= lim_state):
                 return rows, BAD_STATE, t, n_rhs
         if t < t_final and h < min_step:
-            return rows, SMALL_STEP, t, n_rhs
+            return _last_row(t, y, rows, out_t, out_z), SMALL_STEP, t, n_rhs
         if steps >= max_steps:
-            return rows, MAX_STEPS, t, n_rhs
+            return _last_row(t, y, rows, out_t, out_z), MAX_STEPS, t, n_rhs
     return rows, OK, t, n_rhs
+
+
+@njit(cache=True)
+def _last_row(t, y, rows, out_t, out_z):
+    """Append the last accepted state after a divergence, if it is later than the last recorded row."""
+    if rows > 0 and t > out_t[rows - 1]:
+        out_t[rows] = t
+        for i in range(y.shape[0]):
+            out_z[rows, i] = y[i]
+        return rows + 1
+    return rows
 
 
 @njit(cache=True)

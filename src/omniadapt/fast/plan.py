@@ -49,23 +49,23 @@ class FastPlan:
     def continuous(self, robot, controller, reference, x0, t_final, output_dt, u_max, limits, options):
         grid = output_grid(t_final, output_dt)
         z0 = np.concatenate([x0, controller.initial_state()])
-        n = len(grid)
-        Z = np.zeros((n, len(z0)))
+        n = len(grid) + 1  # room for the last accepted state of a diverged run
+        T, Z = np.zeros(n), np.zeros((n, len(z0)))
         rows, code, t_div, n_rhs = k.run_continuous(
             self.P, self.ckind, self.C, self.rkind, self.R, z0, t_final, options["rtol"], options["atol"], grid,
-            -1.0 if u_max is None else u_max, limits.state, limits.voltage, limits.min_step, limits.max_steps, Z)
+            -1.0 if u_max is None else u_max, limits.state, limits.voltage, limits.min_step, limits.max_steps, T, Z)
         options["rhs_evaluations"] = int(n_rhs)
         U = np.zeros((rows, 3))
         D = np.zeros((rows, self.n_diag))
-        k.outputs_on_rows(self.ckind, self.C, self.rkind, self.R, grid[:rows], Z[:rows], rows, U, D)
+        k.outputs_on_rows(self.ckind, self.C, self.rkind, self.R, T[:rows], Z[:rows], rows, U, D)
         status, message = _status(code, limits)
-        return (grid[:rows], Z[:rows, :6], Z[:rows, 6:], status, message, None if code == k.OK else float(t_div),
+        return (T[:rows], Z[:rows, :6], Z[:rows, 6:], status, message, None if code == k.OK else float(t_div),
                 U, _diag_dict(self.ckind, D))
 
     def sampled(self, robot, controller, reference, x0, t_final, output_dt, u_max, noise, rng, limits, options):
         Ts, sub = options["sample_time"], options["plant_substeps"]
         n, stride = sample_plan(t_final, Ts, output_dt)
-        n_rows = n // stride + 2
+        n_rows = n // stride + 3  # strided rows, the last sample, a divergence row
         xc0 = controller.initial_state()
         T, X = np.zeros(n_rows), np.zeros((n_rows, 6))
         XC, U, D = np.zeros((n_rows, len(xc0))), np.zeros((n_rows, 3)), np.zeros((n_rows, self.n_diag))

@@ -44,16 +44,24 @@ class _Diverged(Exception):
         self.t, self.reason = t, reason
 
 
-def _check_finite(t: float, x: np.ndarray, u: np.ndarray, limits: DivergenceLimits) -> None:
+def _divergence(x: np.ndarray, u: np.ndarray, limits: DivergenceLimits) -> str | None:
+    """Why (x, u) counts as diverged, or None."""
     if not np.all(np.isfinite(u)):
-        raise _Diverged(t, f"non-finite voltage u = {u.tolist()} (control singularity)")
+        return f"non-finite voltage u = {u.tolist()} (control singularity)"
     if np.max(np.abs(u)) > limits.voltage:
-        raise _Diverged(t, f"voltage |u| = {np.max(np.abs(u)):.3g} V beyond {limits.voltage:g} V "
-                           "(control singularity or instability)")
+        return (f"voltage |u| = {np.max(np.abs(u)):.3g} V beyond {limits.voltage:g} V "
+                "(control singularity or instability)")
     if not np.all(np.isfinite(x)):
-        raise _Diverged(t, "non-finite state")
+        return "non-finite state"
     if np.max(np.abs(x)) > limits.state:
-        raise _Diverged(t, f"state magnitude {np.max(np.abs(x)):.3g} beyond {limits.state:g}")
+        return f"state magnitude {np.max(np.abs(x)):.3g} beyond {limits.state:g}"
+    return None
+
+
+def _check_finite(t: float, x: np.ndarray, u: np.ndarray, limits: DivergenceLimits) -> None:
+    reason = _divergence(x, u, limits)
+    if reason is not None:
+        raise _Diverged(t, reason)
 
 
 def simulate(
@@ -251,6 +259,9 @@ def _run_continuous(robot, controller, reference, x0, t_final, output_dt, u_max,
                 raise _Diverged(solver.t, f"more than {limits.max_steps} solver steps")
     except _Diverged as exc:
         status, message, t_div = "diverged", exc.reason, float(exc.t)
+        if solver.t > rows_t[-1]:  # keep the last accepted state: the closest look at the blow-up
+            rows_t.append(float(solver.t))
+            rows_z.append(solver.y.copy())
     options["rhs_evaluations"] = evals[0]
     Z = np.array(rows_z)
     return np.array(rows_t), Z[:, :6], Z[:, 6:6 + n_c], status, message, t_div
@@ -297,13 +308,16 @@ def _run_sampled(robot, controller, reference, x0, t_final, output_dt, u_max, no
             ref = reference(t)
             with np.errstate(all="ignore"):
                 u = controller.output(t, meas, xc, ref)
-            if (k % stride == 0 or k == n) and np.all(np.isfinite(u)):
+            reason = _divergence(x, u, limits)
+            # Record every stride-th sample, the last, and the one that diverges (unless its u is not finite).
+            if (k % stride == 0 or k == n or reason is not None) and np.all(np.isfinite(u)):
                 rows_t.append(t)
                 rows_x.append(x.copy())
                 rows_xc.append(xc.copy())
                 rows_u.append(u)
                 rows_d.append(controller.diagnostics(t, meas, xc, ref))
-            _check_finite(t, x, u, limits)
+            if reason is not None:
+                raise _Diverged(t, reason)
             if k == n:
                 break
             dxc = controller.state_derivative(t, meas, xc, ref)

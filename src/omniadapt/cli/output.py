@@ -1,0 +1,48 @@
+"""Shared output helpers of the commands: figures, the metrics row of summary.json, the terminal table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def save_figure(fig, stem: Path) -> None:
+    """Write ``stem``.png and ``stem``.pdf."""
+    fig.savefig(stem.with_suffix(".png"), dpi=120)
+    fig.savefig(stem.with_suffix(".pdf"))
+
+
+def metrics_row(result) -> dict:
+    """The summary fields of one run."""
+    m = result.metrics()
+    return {
+        "status": result.status,
+        "diverged_at": result.diverged_at,
+        "message": result.message,
+        "final_error": m.final_error,
+        "rms_error": list(m.rms_error),
+        "max_abs_voltage": m.max_abs_voltage,
+        "settling_time": m.settling_time,
+        "control_energy": m.control_energy,
+        "total_variation": m.total_variation,
+    }
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, list):
+        return "/".join(f"{x:.2g}" for x in v)
+    return str(v)
+
+
+def print_table(rows: dict) -> None:
+    cols = ("status", "diverged_at", "final_error", "rms_error", "max_abs_voltage", "settling_time",
+            "control_energy")
+    table = [["controller", *cols]] + [[name, *(_fmt(r[c]) for c in cols)] for name, r in rows.items()]
+    widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
+    for i, row in enumerate(table):
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))
+        if i == 0:
+            print("  ".join("-" * w for w in widths))

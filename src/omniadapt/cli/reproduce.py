@@ -1,0 +1,127 @@
+"""``omniadapt reproduce``: Section IV, Figs. 3-5, for the proposed law, Fig. 5's baseline and the extensions."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.theorem1 import lambda0_finding, lyapunov_rate
+from ..controllers import (
+    CertaintyEquivalenceAdaptive,
+    ComputedTorqueOracle,
+    InverseKinematicsPID,
+    PureAdaptiveLinearizing,
+    paper_controller,
+)
+from ..controllers import paper as paper_mod
+from ..model import lambda0, paper_robot
+from ..references import PAPER_INITIAL_STATE, paper_reference
+from ..simulation import simulate
+from ..simulation.simulate import DEFAULT_ATOL, DEFAULT_RTOL
+from .output import metrics_row, print_table, save_figure
+from .progress import Progress
+
+HORIZON = 60.0
+
+
+def section4_controllers(robot):
+    """The controllers of the reproduction; the last three are extensions beyond the paper."""
+    proposed = paper_controller(robot.geometry)
+    return {
+        "proposed": proposed,
+        "pure_adaptive": PureAdaptiveLinearizing(robot.geometry, proposed.gains),
+        "certainty_equivalence": CertaintyEquivalenceAdaptive(robot.geometry, proposed.gains),
+        "oracle": ComputedTorqueOracle(robot, Lam=proposed.gains.Lam, k_s=proposed.gains.k_s),
+        "pid": InverseKinematicsPID(robot.geometry),
+    }
+
+
+def along_run_36(robot, controller, result, stride: int = 10) -> dict:
+    """(36) at the recorded states of a run, outside the boundary layer: how many samples break it."""
+    checked = broken = 0
+    eps = controller.gains.eps
+    for k in range(0, len(result.t), stride):
+        ref = (result.xi_d[k], result.xi_d_dot[k], result.xi_d_ddot[k])
+        if np.linalg.norm(result.diagnostics["S"][k]) < max(eps, 1e-9):
+            continue
+        V_dot, bound, scale = lyapunov_rate(robot, controller, result.t[k], result.x[k], result.xc[k], ref)
+        checked += 1
+        broken += V_dot > bound + 1e-6 * (1.0 + scale)
+    return {"samples_checked": checked, "samples_violating_36": int(broken)}
+
+
+def _closer_look(robot, controller, result, mode):
+    """A diverged run again up to its divergence on a 500-point grid, so the figure shows the blow-up. The
+    trajectory is the same: the output grid does not steer the solver, and sampled runs are deterministic."""
+    if result.diverged_at is None:
+        return result
+    t_end = result.diverged_at
+    dt = t_end / 500 if mode == "continuous" else result.options["sample_time"]
+    return simulate(robot, controller, paper_reference(), PAPER_INITIAL_STATE, t_end + dt, mode=mode, output_dt=dt)
+
+
+def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    robot = paper_robot()
+    ctrls = section4_controllers(robot)
+    bar = Progress(len(ctrls) + 2)
+    results = {}
+    for name, ctrl in ctrls.items():
+        results[name] = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, HORIZON, mode=mode)
+        results[name].to_csv(out / f"{name}.csv")
+        bar.advance(name)
+    proposed, pure = results["proposed"], results["pure_adaptive"]
+    save_figure(proposed.plot("errors"), out / "fig3")
+    fig4 = proposed.plot("voltages")
+    fig4.axes[0].set_title("Driving voltages of the proposed design (Fig. 4)")
+    save_figure(fig4, out / "fig4")
+    from ..plots import comparison, path, voltages
+
+    save_figure(voltages(_closer_look(robot, ctrls["pure_adaptive"], pure, mode),
+                         "Driving voltages of pure adaptive control (Fig. 5)"), out / "fig5")
+    save_figure(path(proposed, "Section IV path, proposed design"), out / "path")
+    save_figure(comparison(results), out / "comparison")
+    bar.advance("figures")
+    if animate:
+        from ..animate import animate as make_gif
+
+        make_gif(proposed, out / "proposed.gif")
+    finding = lambda0_finding(robot, paper_controller(robot.geometry, eps=0.0))
+    finding.update(along_run_36(robot, ctrls["proposed"], proposed))
+    bar.advance("lambda_0 check")
+    bar.close()
+    g = ctrls["proposed"].gains
+    summary = {
+        "controllers": {name: dict(metrics_row(res), extension=name not in ("proposed", "pure_adaptive"))
+                        for name, res in results.items()},
+        "assumptions": {
+            "printed_in_paper": {"Lam": 2.0, "k_s": 2.0, "delta": 0.1, "lambda0": 0.1, "robot": "Section IV",
+                                 "reference": "0.5 [cos 0.2t, sin 0.2t, 0]", "x0": PAPER_INITIAL_STATE.tolist()},
+            "chosen_here (ERRATA 10, studies/SENSITIVITY.md)": {
+                "Gamma_a": np.diag(g.Gamma_a).tolist(), "Gamma_theta": np.diag(g.Gamma_theta).tolist(),
+                "theta_hat0": g.theta_hat0.tolist(), "a_hat0": g.a_hat0.tolist(),
+                "eps (Remark 2 boundary layer, ERRATA 9)": g.eps,
+                "horizon_s": HORIZON, "mode": mode,
+                "solver": f"RK45 (Dormand-Prince), rtol {DEFAULT_RTOL:g}, atol {DEFAULT_ATOL:g}"
+                if mode == "continuous" else "ZOH at 1 kHz, forward-Euler adaptation, RK4 plant",
+                "baselines share the proposed law's gains and initial estimates": True,
+            },
+            "lambda0_finding (ERRATA 8)": dict(
+                finding, lambda0_bound=round(lambda0(robot), 6),
+                note="The paper's lambda0 = 0.1 exceeds the bound of (25), so (35)-(36) do not follow: "
+                     "adverse_states_violating_36 counts constructed states where V_dot > -k_s ||S||^2 with the "
+                     "exact law; along the Section IV run itself the inequality was not observed to fail "
+                     "(samples_violating_36). Use lam0 <= lambda0_bound for the guarantee."),
+            "paper_module_constants": {"CHOSEN_EPS": paper_mod.CHOSEN_EPS},
+        },
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print_table(summary["controllers"])
+    print(f"\nlambda_0: paper {finding['lambda0_used']:g}, bound of (25) {finding['lambda0_bound']:.4f} "
+          f"(factor {finding['violation_factor']:.2f}); (36) fails at {finding['adverse_states_violating_36']}"
+          f"/{finding['adverse_states_checked']} adverse states, {finding['samples_violating_36']}"
+          f"/{finding['samples_checked']} samples of the run.")
+    print(f"wrote {out}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per controller, summary.json")
+    return summary

@@ -1,0 +1,224 @@
+"""Scenario files (TOML): robot, controller, reference and simulation options in one place.
+
+A :class:`ScenarioError` names the section, the key, the value and what is accepted. See ``examples/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers import (
+    CertaintyEquivalenceAdaptive,
+    ComputedTorqueOracle,
+    InverseKinematicsPID,
+    PureAdaptiveLinearizing,
+    SingularityFreeAdaptive,
+    paper_gains,
+)
+from .model import Geometry, Physics, Robot, paper_robot
+from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be run, with a message a user can act on."""
+
+
+GAIN_KEYS = tuple(f.name for f in dataclasses.fields(paper_gains()))
+CONTROLLER_KEYS = {
+    "proposed": GAIN_KEYS,
+    "pure_adaptive": GAIN_KEYS,
+    "certainty_equivalence": (*GAIN_KEYS, "a_min"),
+    "oracle": ("Lam", "k_s"),
+    "pid": ("K_pose", "kp", "ki", "kd", "tau_d", "u_limit", "k_aw"),
+}
+ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b")
+SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
+                   "noise_std", "seed", "plant_substeps", "backend")
+SECTIONS = ("robot", "controller", "reference", "simulation")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one run needs: pass ``simulate(**scenario.simulate_args())``."""
+
+    robot: Robot
+    controller: Any
+    reference: Any
+    x0: np.ndarray
+    t_final: float
+    options: dict[str, Any]
+    source: dict[str, Any]
+
+    def simulate_args(self) -> dict[str, Any]:
+        opts = dict(self.options)
+        seed = opts.pop("seed", None)
+        if seed is not None:
+            opts["rng"] = np.random.default_rng(seed)
+        if "noise_std" in opts:
+            opts["noise_std"] = tuple(opts["noise_std"])
+        return dict(robot=self.robot, controller=self.controller, reference=self.reference, x0=self.x0,
+                    t_final=self.t_final, **opts)
+
+
+def _is_number(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_type(section: str, key: str, value: object, kind: str) -> None:
+    ok = {
+        "number": _is_number(value),
+        "numbers": isinstance(value, list) and all(_is_number(v) for v in value),
+        "matrix": _is_number(value) or (isinstance(value, list) and all(
+            _is_number(v) or (isinstance(v, list) and all(_is_number(w) for w in v)) for v in value)),
+        "string": isinstance(value, str),
+        "int": isinstance(value, int) and not isinstance(value, bool),
+    }[kind]
+    if not ok:
+        want = {"number": "a number", "numbers": "a list of numbers", "matrix": "a number, a list or a matrix",
+                "string": "a string", "int": "a whole number"}[kind]
+        raise ScenarioError(f"[{section}] {key} = {value!r}: must be {want}")
+
+
+def _unknown(section: str, table: dict, accepted: tuple[str, ...]) -> None:
+    for key in table:
+        if key not in accepted:
+            raise ScenarioError(f"[{section}] unknown key {key!r}; accepted: {', '.join(accepted)}")
+
+
+def _build(section: str, factory, **kwargs):
+    try:
+        return factory(**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"[{section}] {exc}") from None
+
+
+def _robot(spec: object) -> Robot:
+    if spec == "paper" or spec is None:
+        return paper_robot()
+    if isinstance(spec, str):
+        raise ScenarioError(f"[robot] robot = {spec!r}: the only preset is 'paper' (or give a [robot] table)")
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"[robot] must be 'paper' or a table with keys {', '.join(ROBOT_KEYS)}")
+    _unknown("robot", spec, ROBOT_KEYS)
+    preset = spec.get("preset")
+    if preset not in (None, "paper"):
+        raise ScenarioError(f"[robot] preset = {preset!r}: the only preset is 'paper'")
+    for key, value in spec.items():
+        if key != "preset":
+            _check_type("robot", key, value, "numbers" if key in ("alpha", "a", "b") else "number")
+    base = paper_robot() if preset == "paper" else None
+    g_fields = {k: spec[k] for k in ("r", "l", "alpha") if k in spec}
+    p_fields = {k: spec[k] for k in ("m", "J", "d", "phi", "a", "b") if k in spec}
+    if base is None:
+        missing = [k for k in ("r", "l", "m", "J", "d", "phi", "a", "b") if k not in spec]
+        if missing:
+            raise ScenarioError(f"[robot] missing {', '.join(missing)} (or set preset = 'paper' to start from "
+                                "the Section IV robot)")
+        geometry = _build("robot", Geometry, **{k: tuple(v) if isinstance(v, list) else v for k, v in g_fields.items()})
+        physics = _build("robot", Physics, **{k: tuple(v) if isinstance(v, list) else v for k, v in p_fields.items()})
+    else:
+        geometry = _build("robot", lambda **kw: dataclasses.replace(base.geometry, **kw),
+                          **{k: tuple(v) if isinstance(v, list) else v for k, v in g_fields.items()})
+        physics = _build("robot", lambda **kw: dataclasses.replace(base.physics, **kw),
+                         **{k: tuple(v) if isinstance(v, list) else v for k, v in p_fields.items()})
+    return _build("robot", Robot, geometry=geometry, physics=physics)
+
+
+def _controller(spec: dict, robot: Robot):
+    if not isinstance(spec, dict):
+        raise ScenarioError("[controller] must be a table with a kind")
+    kind = spec.get("kind", "proposed")
+    if kind not in CONTROLLER_KEYS:
+        raise ScenarioError(f"[controller] kind = {kind!r}: accepted: {', '.join(CONTROLLER_KEYS)}")
+    params = {k: v for k, v in spec.items() if k != "kind"}
+    _unknown("controller", params, CONTROLLER_KEYS[kind])
+    for key, value in params.items():
+        _check_type("controller", key, value, "matrix" if key in ("Lam", "Gamma_a", "Gamma_theta", "K_pose",
+                                                                   "theta_hat0", "a_hat0") else "number")
+    geometry = robot.geometry
+    if kind == "pid":
+        if "K_pose" in params:
+            params["K_pose"] = tuple(np.broadcast_to(np.asarray(params["K_pose"], float), (3,)).tolist())
+        return _build("controller", InverseKinematicsPID, geometry=geometry, **params)
+    if kind == "oracle":
+        return _build("controller", ComputedTorqueOracle, true_robot=robot, Lam=params.get("Lam", 2.0),
+                      k_s=params.get("k_s", 2.0))
+    a_min = params.pop("a_min", None)
+    arrays = {k: np.asarray(v, dtype=float) for k, v in params.items()}
+    gains = _build("controller", paper_gains, **arrays)
+    cls = {"proposed": SingularityFreeAdaptive, "pure_adaptive": PureAdaptiveLinearizing,
+           "certainty_equivalence": CertaintyEquivalenceAdaptive}[kind]
+    extra = {} if a_min is None else {"a_min": a_min}
+    return _build("controller", cls, geometry=geometry, gains=gains, **extra)
+
+
+def _reference(spec: dict):
+    if not isinstance(spec, dict):
+        raise ScenarioError("[reference] must be a table with a kind")
+    kind = spec.get("kind", "circle")
+    if kind not in REFERENCE_KINDS:
+        raise ScenarioError(f"[reference] kind = {kind!r}: accepted: {', '.join(REFERENCE_KINDS)}")
+    cls = REFERENCE_KINDS[kind]
+    accepted = tuple(f.name for f in dataclasses.fields(cls) if f.init)
+    params = {k: v for k, v in spec.items() if k != "kind"}
+    _unknown("reference", params, accepted)
+    for key, value in params.items():
+        _check_type("reference", key, value, "matrix" if isinstance(value, list) else "number")
+    conv = {k: (tuple(tuple(w) if isinstance(w, list) else w for w in v) if isinstance(v, list) else v)
+            for k, v in params.items()}
+    return _build("reference", cls, **conv)
+
+
+def _simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
+    if not isinstance(spec, dict):
+        raise ScenarioError("[simulation] must be a table")
+    _unknown("simulation", spec, SIMULATION_KEYS)
+    types = {"t_final": "number", "x0": "numbers", "mode": "string", "sample_time": "number", "method": "string",
+             "rtol": "number", "atol": "number", "output_dt": "number", "u_max": "number", "noise_std": "matrix",
+             "seed": "int", "plant_substeps": "int", "backend": "string"}
+    for key, value in spec.items():
+        _check_type("simulation", key, value, types[key])
+    opts = dict(spec)
+    x0 = np.asarray(opts.pop("x0", PAPER_INITIAL_STATE), dtype=float)
+    if x0.shape != (6,):
+        raise ScenarioError(f"[simulation] x0 = {spec['x0']!r}: must list 6 numbers [x, y, theta, x_dot, y_dot, "
+                            "theta_dot]")
+    t_final = float(opts.pop("t_final", 60.0))
+    if "noise_std" in opts:
+        ns = opts["noise_std"]
+        if not (isinstance(ns, list) and len(ns) == 2):
+            raise ScenarioError(f"[simulation] noise_std = {ns!r}: must be [std_xi, std_xi_dot] (numbers or 3-lists)")
+        if "seed" not in opts:
+            raise ScenarioError("[simulation] noise_std needs seed = <integer> so the noise is reproducible")
+    return x0, t_final, opts
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    return parse_scenario(data)
+
+
+def parse_scenario(data: dict) -> Scenario:
+    """Validate a scenario given as a dict (the parsed TOML)."""
+    for key in data:
+        if key not in SECTIONS:
+            raise ScenarioError(f"unknown section or key {key!r}; accepted: {', '.join(SECTIONS)}")
+    robot = _robot(data.get("robot", "paper"))
+    controller = _controller(data.get("controller", {"kind": "proposed"}), robot)
+    reference = _reference(data.get("reference", {"kind": "circle"}))
+    x0, t_final, options = _simulation(data.get("simulation", {}))
+    return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
+                    options=options, source=data)
