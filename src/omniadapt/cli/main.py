@@ -32,7 +32,9 @@ def _model(_: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
-    reproduce(Path(args.out), mode=args.mode, animate=args.animate)
+    if args.frames < 2:
+        raise _BadInput(f"--frames {args.frames}: must be at least 2")
+    reproduce(Path(args.out), mode=args.mode, animate=args.animate, frames=args.frames)
     return 0
 
 
@@ -41,6 +43,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from ..simulation import simulate
     from .output import metrics_row, print_table, save_figure
 
+    if args.frames < 2:
+        raise _BadInput(f"--frames {args.frames}: must be at least 2")
     scenario = load_scenario(args.scenario)
     try:
         result = simulate(**scenario.simulate_args())
@@ -54,7 +58,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.animate:
         from ..animate import animate
 
-        animate(result, out / "run.gif")
+        animate(result, out / "run.gif", frames=args.frames)
     row = metrics_row(result)
     (out / "summary.json").write_text(json.dumps(
         {"scenario": str(args.scenario), "result": row, "options": {k: v for k, v in result.options.items()
@@ -97,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("continuous", "sampled"), default="continuous",
                    help="continuous as in the paper (default) or sampled at 1 kHz")
     p.add_argument("--animate", action="store_true", help="also write proposed.gif of the robot moving")
+    p.add_argument("--frames", type=int, default=120, help="frames of the GIF (default: %(default)s)")
     p.set_defaults(func=_reproduce)
     p = sub.add_parser(
         "simulate", help="run a scenario file (TOML)",
@@ -111,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="path of the scenario file")
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
     p.add_argument("--animate", action="store_true", help="also write run.gif of the robot moving")
+    p.add_argument("--frames", type=int, default=120, help="frames of the GIF (default: %(default)s)")
     p.set_defaults(func=_simulate)
     return parser
 

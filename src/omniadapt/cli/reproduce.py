@@ -62,7 +62,7 @@ def _closer_look(robot, controller, result, mode):
     return simulate(robot, controller, paper_reference(), PAPER_INITIAL_STATE, t_end + dt, mode=mode, output_dt=dt)
 
 
-def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False) -> dict:
+def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, frames: int = 120) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     robot = paper_robot()
     ctrls = section4_controllers(robot)
@@ -87,7 +87,7 @@ def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False) -> 
     if animate:
         from ..animate import animate as make_gif
 
-        make_gif(proposed, out / "proposed.gif")
+        make_gif(proposed, out / "proposed.gif", frames=frames)
     finding = lambda0_finding(robot, paper_controller(robot.geometry, eps=0.0))
     finding.update(along_run_36(robot, ctrls["proposed"], proposed))
     bar.advance("lambda_0 check")
