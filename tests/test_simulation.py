@@ -178,3 +178,17 @@ def test_metrics_on_known_signals():
     assert m.control_energy == pytest.approx(20 + 4 * 10, rel=1e-3)
     assert m.max_abs_voltage == 2.0 and m.total_variation == pytest.approx(2.0)
     assert m.rms_error[0] == pytest.approx(np.sqrt((1 - np.exp(-40)) / 40), rel=1e-2)
+
+
+def test_lyapunov_series_matches_mass_matrix_form(section4):
+    """The vectorised V of (31) against S^T M S / 2 + the estimate terms, assembled with mass_matrix."""
+    from omniadapt.model import parameter_vector
+
+    res = section4["continuous"]
+    g, robot = res.controller.gains, res.robot
+    for k in (0, 17, len(res.t) - 1):
+        S = res.diagnostics["S"][k]
+        th, a = res.xc[k, :7] - parameter_vector(robot), res.xc[k, 7:] - np.asarray(robot.physics.a)
+        expected = 0.5 * (S @ mass_matrix(res.x[k, 2], robot) @ S + th @ np.linalg.solve(g.Gamma_theta, th)
+                          + a @ np.linalg.solve(g.Gamma_a, a))
+        assert res.V[k] == pytest.approx(expected, rel=1e-12)

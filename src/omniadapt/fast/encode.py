@@ -27,11 +27,14 @@ DIAGNOSTICS = {
 
 def robot_params(robot: Robot) -> np.ndarray:
     p, g = robot.physics, robot.geometry
-    return np.array([p.m, p.J, p.d, p.phi, *p.a, *p.b, g.r, g.l, *g.alpha], dtype=float)
+    al = np.asarray(g.alpha)
+    return np.array([p.m, p.J, p.d, p.phi, *p.a, *p.b, g.r, g.l, *al, *np.cos(al), *np.sin(al), np.cos(p.phi),
+                     np.sin(p.phi)], dtype=float)
 
 
 def _geometry(g: Geometry) -> list[float]:
-    return [g.r, g.l, *g.alpha]
+    al = np.asarray(g.alpha)
+    return [g.r, g.l, *np.cos(al), *np.sin(al)]
 
 
 def controller_params(controller) -> tuple[int, np.ndarray] | None:
@@ -41,8 +44,8 @@ def controller_params(controller) -> tuple[int, np.ndarray] | None:
         kind = {SingularityFreeAdaptive: k.SF, PureAdaptiveLinearizing: k.PURE,
                 CertaintyEquivalenceAdaptive: k.CE}[type(controller)]
         a_min = getattr(controller, "a_min", 0.0)
-        flat = [*g.Lam.ravel(), g.k_s, g.delta, g.lam0, g.eps, *g.Gamma_a.ravel(), *g.Gamma_theta.ravel(),
-                *_geometry(controller.geometry), a_min]
+        flat = [*g.Lam.ravel(), g.k_s, g.delta, g.lam0, g.eps, *g.Gamma_a.ravel(), *g.Gamma_theta.ravel(), a_min,
+                *_geometry(controller.geometry)]
         return kind, np.array(flat, dtype=float)
     if isinstance(controller, ComputedTorqueOracle):
         rob = controller.true_robot

@@ -18,40 +18,48 @@ REF_CIRCLE, REF_EIGHT, REF_QUINTIC, REF_SPLINE = 0, 1, 2, 3
 # Status codes of a run.
 OK, NONFINITE_U, BIG_U, BAD_STATE, SMALL_STEP, MAX_STEPS = 0, 1, 2, 3, 4, 5
 
-# Robot parameter layout: m, J, d, phi, a1..a3, b1..b3, r, l, alpha1..alpha3.
-P_M, P_J, P_D, P_PHI, P_A, P_B, P_R, P_L, P_ALPHA = 0, 1, 2, 3, 4, 7, 10, 11, 12
+# Robot parameter layout: m, J, d, phi, a1..a3, b1..b3, r, l, alpha1..alpha3, then cos/sin of alpha_i and of
+# phi, so that one sin and one cos of theta per call give every angle by the addition formulas.
+P_M, P_J, P_D, P_PHI, P_A, P_B, P_R, P_L, P_ALPHA, P_CA, P_SA, P_CPHI, P_SPHI = (
+    0, 1, 2, 3, 4, 7, 10, 11, 12, 15, 18, 21, 22)
 
-# Adaptive-controller layout (SF, PURE, CE): Lam 9, k_s, delta, lam0, eps, Gamma_a 9, Gamma_theta 49, r, l,
-# alpha 3, a_min.
-C_LAM, C_KS, C_DELTA, C_LAM0, C_EPS, C_GA, C_GT, C_R, C_L, C_ALPHA, C_AMIN = 0, 9, 10, 11, 12, 13, 22, 71, 72, 73, 76
-# Oracle layout: Lam 9, k_s, theta 7, a 3, r, l, alpha 3.
-O_LAM, O_KS, O_TH, O_A, O_R, O_L, O_ALPHA = 0, 9, 10, 17, 20, 21, 22
-# PID layout: K_pose 3, kp, ki, kd, tau_d, u_limit, k_aw, r, l, alpha 3.
-Q_K, Q_KP, Q_KI, Q_KD, Q_TAU, Q_ULIM, Q_KAW, Q_R, Q_L, Q_ALPHA = 0, 3, 4, 5, 6, 7, 8, 9, 10, 11
+# Every controller layout ends with the geometry r, l, then cos(alpha_i) 3 and sin(alpha_i) 3.
+# Adaptive-controller layout (SF, PURE, CE): Lam 9, k_s, delta, lam0, eps, Gamma_a 9, Gamma_theta 49, a_min, geometry.
+C_LAM, C_KS, C_DELTA, C_LAM0, C_EPS, C_GA, C_GT, C_AMIN, C_R, C_L, C_CA = 0, 9, 10, 11, 12, 13, 22, 71, 72, 73, 74
+# Oracle layout: Lam 9, k_s, theta 7, a 3, geometry.
+O_LAM, O_KS, O_TH, O_A, O_R, O_L, O_CA = 0, 9, 10, 17, 20, 21, 22
+# PID layout: K_pose 3, kp, ki, kd, tau_d, u_limit, k_aw, geometry.
+Q_K, Q_KP, Q_KI, Q_KD, Q_TAU, Q_ULIM, Q_KAW, Q_R, Q_L, Q_CA = 0, 3, 4, 5, 6, 7, 8, 9, 10, 11
+
+# Small helpers are inlined at the Numba IR level: calls between jitted functions that pass many arrays are
+# not free (measured: the split controllers ran 1.8x slower without it).
+JIT = dict(cache=True, error_model="numpy", inline="always")
 
 SERIES_BELOW = 1e-3  # as controllers.switching._SERIES_BELOW
 MAX_DIAG = 18  # the most diagnostics any controller writes (SF: six 3-vectors)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def plant_rhs(P, x, u, out):
     """d/dt [xi, xi_dot] of (20), as model.forward_dynamics: M solved in closed form,
     J theta_ddot = f3 + d S f1 - d C f2 with f = H^T tau / r - V xi_dot, then the two translational rows."""
     th, xd, yd, thd = x[2], x[3], x[4], x[5]
     r, l = P[P_R], P[P_L]
+    st, ct = math.sin(th), math.cos(th)
     f1 = 0.0
     f2 = 0.0
     f3 = 0.0
     for i in range(3):
-        ang = th + P[P_ALPHA + i]
-        s, c = math.sin(ang), math.cos(ang)
+        s = st * P[P_CA + i] + ct * P[P_SA + i]  # sin(theta + alpha_i)
+        c = ct * P[P_CA + i] - st * P[P_SA + i]
         omega = (s * xd - c * yd - l * thd) / r  # (8)
         tau = P[P_A + i] * u[i] - P[P_B + i] * omega  # (18)
         f1 += s * tau
         f2 -= c * tau
         f3 -= l * tau
     m, J, d = P[P_M], P[P_J], P[P_D]
-    S, C = math.sin(th + P[P_PHI]), math.cos(th + P[P_PHI])
+    S = st * P[P_CPHI] + ct * P[P_SPHI]  # sin(theta + phi)
+    C = ct * P[P_CPHI] - st * P[P_SPHI]
     md = m * d
     f1 = f1 / r + md * C * thd * thd  # -V xi_dot, (17)
     f2 = f2 / r + md * S * thd * thd
@@ -65,7 +73,7 @@ def plant_rhs(P, x, u, out):
     out[5] = thdd
 
 
-@njit(cache=True)
+@njit(**JIT)
 def reference_eval(kind, R, t, ref):
     """ref[0:3] = xi_d, ref[3:6] = xi_d_dot, ref[6:9] = xi_d_ddot, as the classes of omniadapt.references."""
     for k in range(9):
@@ -123,19 +131,8 @@ def reference_eval(kind, R, t, ref):
             ref[6 + i] = (6 * c0 * h + 2 * c1) * inside
 
 
-@njit(cache=True)
-def _rho_over_x(x, delta):
-    """controllers.switching.rho_over_x for one scalar."""
-    u = x / delta
-    if abs(u) < SERIES_BELOW:
-        return (u / delta) * (1.0 - u * u * (0.5 - u * u / 6.0))
-    if math.isinf(x):
-        return 0.0
-    return -math.expm1(-u * u) / x
-
-
-@njit(cache=True)
-def _tracking(C, lam, r, l, alpha, x, ref, w):
+@njit(**JIT)
+def _tracking(C, lam, r, l, ca, x, ref, w):
     """(21)-(24) into the work array: S w[0:3], psi w[3:6], psi_dot w[6:9], sin/cos of theta+alpha_i
     w[9:12]/w[12:15], H S w[15:18], Y (3 x 7, row-major) w[18:39], e w[39:42]."""
     for i in range(3):
@@ -149,12 +146,11 @@ def _tracking(C, lam, r, l, alpha, x, ref, w):
         w[3 + i] = -ref[3 + i] + le  # (23)
         w[6 + i] = -ref[6 + i] + led
     th, thd = x[2], x[5]
-    for i in range(3):
-        ang = th + C[alpha + i]
-        w[9 + i] = math.sin(ang)
-        w[12 + i] = math.cos(ang)
-        w[15 + i] = w[9 + i] * w[0] - w[12 + i] * w[1] - l * w[2]
     s, c = math.sin(th), math.cos(th)
+    for i in range(3):
+        w[9 + i] = s * C[ca + i] + c * C[ca + 3 + i]  # sin(theta + alpha_i)
+        w[12 + i] = c * C[ca + i] - s * C[ca + 3 + i]
+        w[15 + i] = w[9 + i] * w[0] - w[12 + i] * w[1] - l * w[2]
     p0, p1, p2 = w[6], w[7], w[8]
     q2 = w[5]
     Y = 18
@@ -178,7 +174,7 @@ def _tracking(C, lam, r, l, alpha, x, ref, w):
         w[Y + 14 + 4 + i] = l * hx * inv_r2
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _solve_HT(w, l, rhs0, rhs1, rhs2, v):
     """v = H^-T rhs by Cramer's rule on H^T (rows of H: [s_i, -c_i, -l])."""
     # H^T columns are the rows of H; solve H^T v = rhs.
@@ -191,51 +187,59 @@ def _solve_HT(w, l, rhs0, rhs1, rhs2, v):
     v[2] = (a00 * (a11 * rhs2 - rhs1 * a21) - a01 * (a10 * rhs2 - rhs1 * a20) + rhs0 * (a10 * a21 - a11 * a20)) / det
 
 
-@njit(cache=True)
-def controller_eval(kind, C, t, x, xc, ref, u, dxc, diag, w):
-    """u (3), dxc (n_states) and diag of one controller, as the classes of omniadapt.controllers."""
-    if kind == PID:
-        r, l = C[Q_R], C[Q_L]
-        for i in range(3):
-            w[39 + i] = x[i] - ref[i]
-        for i in range(3):
-            ang = x[2] + C[Q_ALPHA + i]
-            s, c = math.sin(ang), math.cos(ang)
-            vx = ref[3] - C[Q_K] * w[39]
-            vy = ref[4] - C[Q_K + 1] * w[40]
-            vt = ref[5] - C[Q_K + 2] * w[41]
-            oc = (s * vx - c * vy - l * vt) / r  # (8)
-            ew = oc - (s * x[3] - c * x[4] - l * x[5]) / r
-            upid = C[Q_KP] * ew + C[Q_KI] * xc[i] + C[Q_KD] * (ew - xc[3 + i]) / C[Q_TAU]
-            lim = C[Q_ULIM]
-            ui = min(max(upid, -lim), lim)
-            u[i] = ui
-            dxc[i] = ew + C[Q_KAW] * (ui - upid)
-            dxc[3 + i] = (ew - xc[3 + i]) / C[Q_TAU]
-            diag[i] = oc
-            diag[3 + i] = ew
-            diag[6 + i] = upid
-        return
-    if kind == ORACLE:
-        r, l = C[O_R], C[O_L]
-        _tracking(C, O_LAM, r, l, O_ALPHA, x, ref, w)
-        ks = C[O_KS]
-        for i in range(3):
-            yt = 0.0
-            for j in range(7):
-                yt += w[18 + 7 * i + j] * C[O_TH + j]
-            w[42 + i] = ks * w[i] + yt
-        _solve_HT(w, l, w[42], w[43], w[44], w[45:48])
-        for i in range(3):
-            u[i] = -r * w[45 + i] / C[O_A + i]
-            diag[i] = w[i]
-            diag[3 + i] = w[15 + i]
-            diag[6 + i] = w[42 + i]
-        return
+
+@njit(**JIT)
+def _pid(C, x, xc, ref, u, dxc, diag, w):
+    """InverseKinematicsPID."""
+    r, l = C[Q_R], C[Q_L]
+    for i in range(3):
+        w[39 + i] = x[i] - ref[i]
+    st, ct = math.sin(x[2]), math.cos(x[2])
+    vx = ref[3] - C[Q_K] * w[39]
+    vy = ref[4] - C[Q_K + 1] * w[40]
+    vt = ref[5] - C[Q_K + 2] * w[41]
+    for i in range(3):
+        s = st * C[Q_CA + i] + ct * C[Q_CA + 3 + i]
+        c = ct * C[Q_CA + i] - st * C[Q_CA + 3 + i]
+        oc = (s * vx - c * vy - l * vt) / r  # (8)
+        ew = oc - (s * x[3] - c * x[4] - l * x[5]) / r
+        upid = C[Q_KP] * ew + C[Q_KI] * xc[i] + C[Q_KD] * (ew - xc[3 + i]) / C[Q_TAU]
+        lim = C[Q_ULIM]
+        ui = min(max(upid, -lim), lim)
+        u[i] = ui
+        dxc[i] = ew + C[Q_KAW] * (ui - upid)
+        dxc[3 + i] = (ew - xc[3 + i]) / C[Q_TAU]
+        diag[i] = oc
+        diag[3 + i] = ew
+        diag[6 + i] = upid
+
+
+@njit(**JIT)
+def _oracle(C, x, ref, u, diag, w):
+    """ComputedTorqueOracle: u = -r I_a^-1 H^-T (k_s S + Y theta)."""
+    r, l = C[O_R], C[O_L]
+    _tracking(C, O_LAM, r, l, O_CA, x, ref, w)
+    ks = C[O_KS]
+    for i in range(3):
+        yt = 0.0
+        for j in range(7):
+            yt += w[18 + 7 * i + j] * C[O_TH + j]
+        w[42 + i] = ks * w[i] + yt
+    _solve_HT(w, l, w[42], w[43], w[44], w[45:48])
+    for i in range(3):
+        u[i] = -r * w[45 + i] / C[O_A + i]
+        diag[i] = w[i]
+        diag[3 + i] = w[15 + i]
+        diag[6 + i] = w[42 + i]
+
+
+@njit(**JIT)
+def _adaptive_common(C, x, xc, ref, dxc, diag, w):
+    """(21)-(24) and theta_hat_dot = Gamma_theta Y^T S (30), shared by the three adaptive laws.
+    Leaves Y theta_hat in w[48:51] and w = k_s S + Y theta_hat in w[42:45]; diag[0:9] = S, H S, w."""
     r, l = C[C_R], C[C_L]
-    _tracking(C, C_LAM, r, l, C_ALPHA, x, ref, w)
+    _tracking(C, C_LAM, r, l, C_CA, x, ref, w)
     ks = C[C_KS]
-    # Y theta_hat -> w[48:51]; w = k_s S + Y theta_hat -> w[42:45]; Y^T S -> w[51:58]
     for i in range(3):
         yt = 0.0
         for j in range(7):
@@ -247,73 +251,102 @@ def controller_eval(kind, C, t, x, xc, ref, u, dxc, diag, w):
         for i in range(3):
             acc += w[18 + 7 * i + j] * w[i]
         w[51 + j] = acc
-    for j in range(7):  # (30): theta_hat_dot = Gamma_theta Y^T S
+    for j in range(7):
         acc = 0.0
         for k in range(7):
             acc += C[C_GT + 7 * j + k] * w[51 + k]
         dxc[j] = acc
-    if kind == SF:
-        delta = C[C_DELTA]
-        gap2, nS2, nY2 = 0.0, 0.0, 0.0
-        for i in range(3):
-            z = w[15 + i] * xc[7 + i]
-            rb = -math.expm1(-(z / delta) ** 2) if abs(z / delta) < 1e150 else 1.0  # (29)
-            ro = _rho_over_x(z, delta)
-            w[58 + i] = ro
-            u[i] = -r * ro * w[i] * w[42 + i]  # u_a (28)
-            diag[9 + i] = rb
-            diag[12 + i] = u[i]
-            gap2 += (1.0 - rb) ** 2
-            nS2 += w[i] * w[i]
-            nY2 += w[48 + i] * w[48 + i]
-        nS = math.sqrt(nS2)
-        layer = max(nS, C[C_EPS])  # Remark 2, ERRATA 9
-        gain = math.sqrt(nY2) / layer if layer > 0.0 else 0.0
-        coef = -(r / C[C_LAM0]) * math.sqrt(gap2)
-        for i in range(3):
-            ur = coef * (ks * w[15 + i] + gain * w[15 + i])  # u_r (28)
-            diag[15 + i] = ur
-            u[i] += ur
-            w[61 + i] = w[58 + i] * w[15 + i] * w[i] * w[42 + i]
-        for i in range(3):  # (30): a_hat_dot = -Gamma_a (rho(z)/z * HS * S * w)
-            acc = 0.0
-            for k in range(3):
-                acc += C[C_GA + 3 * i + k] * w[61 + k]
-            dxc[7 + i] = -acc
-        for i in range(3):
-            diag[i] = w[i]
-            diag[3 + i] = w[15 + i]
-            diag[6 + i] = w[42 + i]
-        return
-    if kind == PURE:
-        for i in range(3):
-            z = w[15 + i] * xc[7 + i]
-            u[i] = -r * w[i] * w[42 + i] / z if z != 0.0 else (-r * w[i] * w[42 + i]) * math.inf
-            w[61 + i] = w[i] * w[42 + i] / xc[7 + i] if xc[7 + i] != 0.0 else math.inf
-            diag[9 + i] = z
-        for i in range(3):
-            acc = 0.0
-            for k in range(3):
-                acc += C[C_GA + 3 * i + k] * w[61 + k]
-            dxc[7 + i] = -acc
-        for i in range(3):
-            diag[i] = w[i]
-            diag[3 + i] = w[15 + i]
-            diag[6 + i] = w[42 + i]
-        return
-    # CE: u = -r I_a_hat^-1 H^-T w, a_hat_dot = Gamma_a (H S * u) / r with projection at a_min
+    for i in range(3):
+        diag[i] = w[i]
+        diag[3 + i] = w[15 + i]
+        diag[6 + i] = w[42 + i]
+
+
+@njit(**JIT)
+def _gamma_a(C, w, dxc, sign):
+    """dxc[7:10] = sign * Gamma_a w[61:64]."""
+    for i in range(3):
+        acc = 0.0
+        for k in range(3):
+            acc += C[C_GA + 3 * i + k] * w[61 + k]
+        dxc[7 + i] = sign * acc
+
+
+@njit(**JIT)
+def _singularity_free(C, x, xc, ref, u, dxc, diag, w):
+    """SingularityFreeAdaptive, (27)-(30)."""
+    _adaptive_common(C, x, xc, ref, dxc, diag, w)
+    r, ks, delta = C[C_R], C[C_KS], C[C_DELTA]
+    gap2, nS2, nY2 = 0.0, 0.0, 0.0
+    for i in range(3):
+        z = w[15 + i] * xc[7 + i]
+        q = z / delta
+        if abs(q) < SERIES_BELOW:  # one expm1 serves rho (29) and rho/z, as switching.rho_over_x
+            ro = (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0))
+            rb = ro * z
+        else:
+            rb = -math.expm1(-q * q)
+            ro = rb / z
+        w[58 + i] = ro
+        u[i] = -r * ro * w[i] * w[42 + i]  # u_a (28)
+        diag[9 + i] = rb
+        diag[12 + i] = u[i]
+        gap2 += (1.0 - rb) ** 2
+        nS2 += w[i] * w[i]
+        nY2 += w[48 + i] * w[48 + i]
+    layer = max(math.sqrt(nS2), C[C_EPS])  # Remark 2, ERRATA 9
+    gain = math.sqrt(nY2) / layer if layer > 0.0 else 0.0
+    coef = -(r / C[C_LAM0]) * math.sqrt(gap2)
+    for i in range(3):
+        ur = coef * (ks + gain) * w[15 + i]  # u_r (28)
+        diag[15 + i] = ur
+        u[i] += ur
+        w[61 + i] = w[58 + i] * w[15 + i] * w[i] * w[42 + i]
+    _gamma_a(C, w, dxc, -1.0)  # (30): a_hat_dot = -Gamma_a (rho(z)/z * HS * S * w)
+
+
+@njit(**JIT)
+def _pure_adaptive(C, x, xc, ref, u, dxc, diag, w):
+    """PureAdaptiveLinearizing: the formula, singular at z = 0 (inf or nan, never clipped)."""
+    _adaptive_common(C, x, xc, ref, dxc, diag, w)
+    r = C[C_R]
+    for i in range(3):
+        z = w[15 + i] * xc[7 + i]
+        u[i] = -r * w[i] * w[42 + i] / z
+        w[61 + i] = w[i] * w[42 + i] / xc[7 + i]
+        diag[9 + i] = z
+    _gamma_a(C, w, dxc, -1.0)
+
+
+@njit(**JIT)
+def _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w):
+    """CertaintyEquivalenceAdaptive: u = -r I_a_hat^-1 H^-T w, a_hat_dot = Gamma_a (H S * u) / r, projected."""
+    _adaptive_common(C, x, xc, ref, dxc, diag, w)
+    r, l = C[C_R], C[C_L]
     _solve_HT(w, l, w[42], w[43], w[44], w[45:48])
     for i in range(3):
         a_hat = xc[7 + i]
         u[i] = -r * w[45 + i] / a_hat
         upd = C[C_GA + 4 * i] * w[15 + i] * u[i] / r
         dxc[7 + i] = 0.0 if (a_hat <= C[C_AMIN] and upd < 0.0) else upd
-        diag[i] = w[i]
-        diag[3 + i] = w[15 + i]
-        diag[6 + i] = w[42 + i]
 
 
-@njit(cache=True)
+@njit(**JIT)
+def controller_eval(kind, C, t, x, xc, ref, u, dxc, diag, w):
+    """u (3), dxc (n_states) and diag of one controller, as the classes of omniadapt.controllers."""
+    if kind == SF:
+        _singularity_free(C, x, xc, ref, u, dxc, diag, w)
+    elif kind == PURE:
+        _pure_adaptive(C, x, xc, ref, u, dxc, diag, w)
+    elif kind == CE:
+        _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w)
+    elif kind == ORACLE:
+        _oracle(C, x, ref, u, diag, w)
+    else:
+        _pid(C, x, xc, ref, u, dxc, diag, w)
+
+
+@njit(**JIT)
 def _check(u, x, lim_state, lim_volt):
     for i in range(3):
         if not math.isfinite(u[i]):
@@ -327,13 +360,13 @@ def _check(u, x, lim_state, lim_volt):
     return OK
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _saturate(u, u_max, out):
     for i in range(3):
         out[i] = u[i] if u_max <= 0.0 else min(max(u[i], -u_max), u_max)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
     for _ in range(n):
         plant_rhs(P, x, u, k1)
@@ -350,7 +383,7 @@ def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
             x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_sampled(P, ckind, C, rkind, R, x0, xc0, Ts, n, stride, sub, u_max, noise, lim_state, lim_volt,
                 out_t, out_x, out_xc, out_u, out_diag):
     """The sampled-data loop of simulation.simulate._run_sampled. Returns (rows, status, t_div).
@@ -408,7 +441,7 @@ def run_sampled(P, ckind, C, rkind, R, x0, xc0, Ts, n, stride, sub, u_max, noise
     return rows, OK, n * Ts
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _closed_rhs(P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
     """d/dt [x, xc] of the continuous closed loop; returns a status code (nonzero: diverged)."""
     reference_eval(rkind, R, t, ref)
@@ -447,7 +480,7 @@ DP_P = np.array([
 ])
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _rms(v, scale):
     acc = 0.0
     for i in range(v.shape[0]):
@@ -456,7 +489,7 @@ def _rms(v, scale):
     return math.sqrt(acc / v.shape[0])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, lim_state, lim_volt, min_step,
                    max_steps, out_t, out_z):
     """Adaptive Dormand-Prince 5(4) with scipy's RK45 step control and initial step; dense output on ``grid``.
@@ -595,7 +628,7 @@ def run_continuous(P, ckind, C, rkind, R, z0, t_final, rtol, atol, grid, u_max, 
     return rows, OK, t, n_rhs
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _last_row(t, y, rows, out_t, out_z):
     """Append the last accepted state after a divergence, if it is later than the last recorded row."""
     if rows > 0 and t > out_t[rows - 1]:
@@ -606,7 +639,7 @@ def _last_row(t, y, rows, out_t, out_z):
     return rows
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def outputs_on_rows(ckind, C, rkind, R, t, z, rows, out_u, out_diag):
     """Controller voltages and diagnostics at recorded rows of the continuous mode (from the true state)."""
     nc = z.shape[1] - 6
@@ -624,7 +657,7 @@ def outputs_on_rows(ckind, C, rkind, R, t, z, rows, out_u, out_diag):
             out_diag[k, i] = diag[i]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def run_sampled_batch(P_all, ckind, C_all, rkind, R, X0, XC0, Ts, n, stride, sub, u_max, noise_all, lim_state,
                       lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows_out, status_out, tdiv_out):
     """run_sampled over runs in parallel (prange): run j uses P_all[j], C_all[j], X0[j], XC0[j], noise_all[j]."""

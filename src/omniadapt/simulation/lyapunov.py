@@ -6,7 +6,7 @@ import numpy as np
 
 from ..controllers import ComputedTorqueOracle
 from ..controllers.gains import AdaptiveGains
-from ..model import Robot, mass_matrix, parameter_vector
+from ..model import Robot, parameter_vector
 
 
 def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_d: np.ndarray,
@@ -23,7 +23,12 @@ def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_
     else:
         return None
     S = x[:, 3:] - xi_d_dot + (x[:, :3] - xi_d) @ Lam.T
-    V = np.array([0.5 * s @ mass_matrix(th, robot) @ s for s, th in zip(S, x[:, 2], strict=True)])
+    p = robot.physics
+    md = p.m * p.d
+    ang = x[:, 2] + p.phi
+    # S^T M S with M of (17), expanded so that a whole run is one vectorised expression.
+    V = 0.5 * (p.m * (S[:, 0] ** 2 + S[:, 1] ** 2) + (p.J + p.m * p.d**2) * S[:, 2] ** 2
+               + 2.0 * md * S[:, 2] * (-np.sin(ang) * S[:, 0] + np.cos(ang) * S[:, 1]))
     if isinstance(gains, AdaptiveGains) and xc.shape[1] == 10:
         th_err = xc[:, :7] - parameter_vector(robot)
         a_err = xc[:, 7:] - np.asarray(robot.physics.a)
