@@ -25,13 +25,14 @@ from .references import (
     WaypointSpline,
     paper_reference,
 )
-from .simulation import DivergenceLimits, Metrics, SimResult, simulate
+from .simulation import BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch
 
 __version__ = "0.1.0"
 
 __all__ = [
     "PAPER_INITIAL_STATE",
     "AdaptiveGains",
+    "BatchResult",
     "CertaintyEquivalenceAdaptive",
     "Circle",
     "ComputedTorqueOracle",
@@ -55,4 +56,5 @@ __all__ = [
     "paper_reference",
     "paper_robot",
     "simulate",
+    "simulate_batch",
 ]

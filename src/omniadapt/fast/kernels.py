@@ -668,3 +668,16 @@ def run_sampled_batch(P_all, ckind, C_all, rkind, R, X0, XC0, Ts, n, stride, sub
         rows_out[j] = rows
         status_out[j] = code
         tdiv_out[j] = tdiv
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def run_continuous_batch(P_all, ckind, C_all, rkind, R, Z0, t_final, rtol, atol, grid, u_max, lim_state, lim_volt,
+                         min_step, max_steps, out_t, out_z, out_u, out_diag, rows_out, status_out, tdiv_out):
+    """run_continuous over runs in parallel, with the voltages and diagnostics on the recorded rows."""
+    for j in prange(P_all.shape[0]):
+        rows, code, tdiv, _ = run_continuous(P_all[j], ckind, C_all[j], rkind, R, Z0[j], t_final, rtol, atol, grid,
+                                             u_max, lim_state, lim_volt, min_step, max_steps, out_t[j], out_z[j])
+        outputs_on_rows(ckind, C_all[j], rkind, R, out_t[j], out_z[j], rows, out_u[j], out_diag[j])
+        rows_out[j] = rows
+        status_out[j] = code
+        tdiv_out[j] = tdiv
