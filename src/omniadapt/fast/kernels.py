@@ -235,23 +235,53 @@ def _oracle(C, x, ref, u, diag, w):
 
 @njit(**JIT)
 def _adaptive_common(C, x, xc, ref, dxc, diag, w):
-    """(21)-(24) and theta_hat_dot = Gamma_theta Y^T S (30), shared by the three adaptive laws.
-    Leaves Y theta_hat in w[48:51] and w = k_s S + Y theta_hat in w[42:45]; diag[0:9] = S, H S, w."""
-    r, l = C[C_R], C[C_L]
-    _tracking(C, C_LAM, r, l, C_CA, x, ref, w)
-    ks = C[C_KS]
+    """(21)-(24) and theta_hat_dot = Gamma_theta Y^T S (30), shared by the three adaptive laws, in scalars.
+
+    The sparsity of Y (24) is written out: its friction columns are -(H_i xi_dot / r^2) H_i^T, so
+    (Y^T S)_(4+i) = -(H_i xi_dot)(H S)_i / r^2. Leaves S in w[0:3], sin/cos(theta + alpha_i) in w[9:15],
+    H S in w[15:18], w = k_s S + Y theta_hat in w[42:45], Y theta_hat in w[48:51]; diag[0:9] = S, H S, w."""
+    r, l, ks, L, CA = C[C_R], C[C_L], C[C_KS], C_LAM, C_CA
+    e0, e1, e2 = x[0] - ref[0], x[1] - ref[1], x[2] - ref[2]
+    d0, d1, d2 = x[3] - ref[3], x[4] - ref[4], x[5] - ref[5]
+    le0 = C[L] * e0 + C[L + 1] * e1 + C[L + 2] * e2
+    le1 = C[L + 3] * e0 + C[L + 4] * e1 + C[L + 5] * e2
+    le2 = C[L + 6] * e0 + C[L + 7] * e1 + C[L + 8] * e2
+    S0, S1, S2 = d0 + le0, d1 + le1, d2 + le2  # (22)
+    q2 = -ref[5] + le2  # psi_3 (23); only its rotation entry enters V psi
+    p0 = -ref[6] + C[L] * d0 + C[L + 1] * d1 + C[L + 2] * d2  # psi_dot
+    p1 = -ref[7] + C[L + 3] * d0 + C[L + 4] * d1 + C[L + 5] * d2
+    p2 = -ref[8] + C[L + 6] * d0 + C[L + 7] * d1 + C[L + 8] * d2
+    th, thd = x[2], x[5]
+    s, c = math.sin(th), math.cos(th)
+    ir2 = 1.0 / (r * r)
+    # Y theta_hat and Y^T S over the inertia columns (ERRATA 5), as model.regressor
+    y02, y03 = -s * p2 - c * thd * q2, -c * p2 + s * thd * q2
+    y12, y13 = c * p2 - s * thd * q2, -s * p2 - c * thd * q2
+    y22, y23 = -s * p0 + c * p1, -c * p0 - s * p1
+    t = xc
+    yt0 = p0 * t[0] + y02 * t[2] + y03 * t[3]
+    yt1 = p1 * t[0] + y12 * t[2] + y13 * t[3]
+    yt2 = p2 * t[1] + y22 * t[2] + y23 * t[3]
+    w[51] = p0 * S0 + p1 * S1
+    w[52] = p2 * S2
+    w[53] = y02 * S0 + y12 * S1 + y22 * S2
+    w[54] = y03 * S0 + y13 * S1 + y23 * S2
     for i in range(3):
-        yt = 0.0
-        for j in range(7):
-            yt += w[18 + 7 * i + j] * xc[j]
-        w[48 + i] = yt
-        w[42 + i] = ks * w[i] + yt
-    for j in range(7):
-        acc = 0.0
-        for i in range(3):
-            acc += w[18 + 7 * i + j] * w[i]
-        w[51 + j] = acc
-    for j in range(7):
+        sa = s * C[CA + i] + c * C[CA + 3 + i]  # sin(theta + alpha_i)
+        ca = c * C[CA + i] - s * C[CA + 3 + i]
+        hs = sa * S0 - ca * S1 - l * S2
+        f = (sa * x[3] - ca * x[4] - l * x[5]) * ir2 * t[4 + i]  # b_i column: -(H_i xi_dot / r^2) H_i^T
+        yt0 -= f * sa
+        yt1 += f * ca
+        yt2 += f * l
+        w[55 + i] = -(sa * x[3] - ca * x[4] - l * x[5]) * ir2 * hs
+        w[9 + i] = sa
+        w[12 + i] = ca
+        w[15 + i] = hs
+    w[0], w[1], w[2] = S0, S1, S2
+    w[48], w[49], w[50] = yt0, yt1, yt2
+    w[42], w[43], w[44] = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
+    for j in range(7):  # (30): theta_hat_dot = Gamma_theta Y^T S
         acc = 0.0
         for k in range(7):
             acc += C[C_GT + 7 * j + k] * w[51 + k]
@@ -681,3 +711,13 @@ def run_continuous_batch(P_all, ckind, C_all, rkind, R, Z0, t_final, rtol, atol,
         rows_out[j] = rows
         status_out[j] = code
         tdiv_out[j] = tdiv
+
+
+@njit(cache=True, error_model="numpy")
+def controller_step_io(kind, C, io, work):
+    """controller_eval on one packed buffer io = [t, x (6), xc (nc), ref (9) | u (3), dxc (nc), diag (18)]:
+    four arguments keep the Python-to-Numba call overhead near its floor (ControllerStep.run)."""
+    nc = (io.shape[0] - 37) // 2
+    a = 7 + nc
+    controller_eval(kind, C, io[0], io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc],
+                    io[a + 12 + nc:], work)
