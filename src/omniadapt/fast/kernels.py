@@ -32,8 +32,10 @@ O_LAM, O_KS, O_TH, O_A, O_R, O_L, O_CA = 0, 9, 10, 17, 20, 21, 22
 Q_K, Q_KP, Q_KI, Q_KD, Q_TAU, Q_ULIM, Q_KAW, Q_R, Q_L, Q_CA = 0, 3, 4, 5, 6, 7, 8, 9, 10, 11
 
 # Small helpers are inlined at the Numba IR level: calls between jitted functions that pass many arrays are
-# not free (measured: the split controllers ran 1.8x slower without it).
+# not free (measured: the split controllers ran 1.8x slower without it). controller_eval itself is not: each
+# call site that inlines it pays its ~4 s compile again.
 JIT = dict(cache=True, error_model="numpy", inline="always")
+KERNEL = dict(cache=True, error_model="numpy")
 
 SERIES_BELOW = 1e-3  # as controllers.switching._SERIES_BELOW
 MAX_DIAG = 18  # the most diagnostics any controller writes (SF: six 3-vectors)
@@ -361,7 +363,7 @@ def _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w):
         dxc[7 + i] = 0.0 if (a_hat <= C[C_AMIN] and upd < 0.0) else upd
 
 
-@njit(**JIT)
+@njit(**KERNEL)
 def controller_eval(kind, C, t, x, xc, ref, u, dxc, diag, w):
     """u (3), dxc (n_states) and diag of one controller, as the classes of omniadapt.controllers."""
     if kind == SF:

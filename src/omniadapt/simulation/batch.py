@@ -95,9 +95,9 @@ def simulate_batch(
 
     Other arguments are those of :func:`simulate`. Each run gets the metrics of :meth:`SimResult.metrics`.
     """
+    from ..fast import kernels as k
     from ..fast.encode import controller_params, reference_params, robot_params
     from ..fast.plan import DIAGNOSTICS, _status, plan
-    from ..fast import kernels as k
 
     X0 = np.asarray(x0s, dtype=float)
     sizes = [len(v) for v in (robots, controllers) if isinstance(v, (list, tuple))]

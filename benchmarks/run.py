@@ -1,0 +1,331 @@
+"""Benchmarks of omniadapt: one command, one process, medians over repeats, written to benchmarks/RESULTS.md.
+
+    python benchmarks/run.py            # full (about 5 minutes: the NumPy reference paths are slow)
+    python benchmarks/run.py --quick    # fewer repeats, reference paths on a 6 s horizon instead of 60 s
+
+Speed is measured here, never in tests. The machine is shared and noisy: every number is a median over
+repeats, and each ratio compares two measurements taken in this same process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import omniadapt
+from omniadapt import PAPER_INITIAL_STATE, paper_reference, paper_robot, simulate, simulate_batch
+from omniadapt.cli.reproduce import section4_controllers
+from omniadapt.fast import ControllerStep, kernels
+from omniadapt.fast.plan import plan
+from omniadapt.model import forward_dynamics
+
+HERE = Path(__file__).resolve().parent
+HORIZON = 60.0
+
+
+def median_time(fn, repeats: int) -> float:
+    fn()  # warm-up (compilation, caches)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def once(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def python_control_runs(robot, ctrl, horizon):
+    """The same closed loop through python-control: continuous nlsys, and a discrete-time nlsys at 1 kHz whose
+    update is the sampled mode's rule (ZOH, RK4 plant step, forward-Euler controller states)."""
+    import control as ct
+
+    ref = paper_reference()
+    nz = 6 + ctrl.n_states
+    z0 = np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()])
+    grid = np.arange(int(round(horizon / 0.01)) + 1) * 0.01
+
+    def rhs(t, z, u, params):
+        x, xc = z[:6], z[6:]
+        r = ref(t)
+        v = ctrl.output(t, x, xc, r)
+        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], v, robot), ctrl.state_derivative(t, x, xc, r)])
+
+    cont = ct.nlsys(rhs, None, inputs=0, states=nz, outputs=nz, name="closed_loop")
+
+    def continuous():
+        ct.input_output_response(cont, grid, 0.0, z0, solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
+
+    Ts = 1e-3
+
+    def step(t, z, u, params):
+        x, xc = z[:6], z[6:]
+        r = ref(t)
+        v = ctrl.output(t, x, xc, r)
+        f = lambda y: np.concatenate([y[3:], forward_dynamics(y[:3], y[3:], v, robot)])
+        k1 = f(x)
+        k2 = f(x + 0.5 * Ts * k1)
+        k3 = f(x + 0.5 * Ts * k2)
+        k4 = f(x + Ts * k3)
+        return np.concatenate([x + Ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4), xc + Ts * ctrl.state_derivative(t, x, xc, r)])
+
+    disc = ct.nlsys(step, None, inputs=0, states=nz, outputs=nz, dt=Ts, name="sampled_loop")
+    tgrid = np.arange(int(round(horizon / Ts)) + 1) * Ts
+
+    def sampled():
+        ct.input_output_response(disc, tgrid, 0.0, z0)
+
+    return continuous, sampled
+
+
+def solve_ivp_runs(robot, ctrl, horizon):
+    """Plain solve_ivp on the same closed loop: NumPy right-hand side (RK45), and the compiled right-hand side
+    of the fast path called from solve_ivp (RK45 and LSODA)."""
+    ref = paper_reference()
+    z0 = np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()])
+    grid = np.arange(int(round(horizon / 0.01)) + 1) * 0.01
+
+    def rhs(t, z):
+        x, xc = z[:6], z[6:]
+        r = ref(t)
+        v = ctrl.output(t, x, xc, r)
+        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], v, robot), ctrl.state_derivative(t, x, xc, r)])
+
+    fp = plan(robot, ctrl, ref)
+    bufs = [np.empty(9), np.empty(3), np.empty(3), np.empty(10), np.zeros(18), np.zeros(64)]
+
+    def rhs_compiled(t, z):
+        out = np.empty_like(z)
+        kernels._closed_rhs(fp.P, fp.ckind, fp.C, fp.rkind, fp.R, t, z, len(z) - 6, -1.0, 1e6, 1e6, out, *bufs)
+        return out
+
+    def numpy_rk45():
+        solve_ivp(rhs, (0, horizon), z0, method="RK45", rtol=1e-8, atol=1e-10, t_eval=grid)
+
+    def compiled(method):
+        return lambda: solve_ivp(rhs_compiled, (0, horizon), z0, method=method, rtol=1e-8, atol=1e-10, t_eval=grid)
+
+    return numpy_rk45, compiled("RK45"), compiled("LSODA")
+
+
+def fresh_process_seconds(code: str, env=None) -> float:
+    """Wall time of a fresh interpreter running ``code`` (import + work), as a subprocess."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
+    ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
+    args = ap.parse_args()
+    reps = 3 if args.quick else 7
+    slow_horizon = 6.0 if args.quick else HORIZON
+    robot = paper_robot()
+    ctrls = section4_controllers(robot)
+    ref = paper_reference()
+    lines = []
+    add = lines.append
+    add("# Benchmarks")
+    add("")
+    add(f"Generated by `python benchmarks/run.py{' --quick' if args.quick else ''}` on {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, omniadapt {omniadapt.__version__}, "
+        f"{time.strftime('%Y-%m-%d')}. Medians of {reps} repeats after a warm-up (compilation excluded), except "
+        "where a row says one run. Ratios are against python-control on the same closed loop, measured in this "
+        "same process.")
+    add("")
+
+    # 1. Section IV for every controller, both modes, fast path and NumPy reference path
+    print("Section IV, fast path ...", flush=True)
+    fast = {}
+    for name, ctrl in ctrls.items():
+        for mode in ("sampled", "continuous"):
+            fast[name, mode] = median_time(
+                lambda c=ctrl, m=mode: simulate(robot, c, ref, PAPER_INITIAL_STATE, HORIZON, mode=m), reps)
+    print("Section IV, NumPy reference path (slow) ...", flush=True)
+    slow = {}
+    for name, ctrl in ctrls.items():
+        for mode in ("sampled", "continuous"):
+            slow[name, mode] = once(lambda c=ctrl, m=mode: simulate(robot, c, ref, PAPER_INITIAL_STATE, slow_horizon,
+                                                                    mode=m, backend="numpy"))
+    print("python-control and solve_ivp on the proposed closed loop ...", flush=True)
+    pc_cont, pc_samp = python_control_runs(robot, ctrls["proposed"], slow_horizon)
+    t_pc_cont, t_pc_samp = once(pc_cont), once(pc_samp)
+    np_rk45, c_rk45, c_lsoda = solve_ivp_runs(robot, ctrls["proposed"], slow_horizon)
+    t_np_rk45 = once(np_rk45)
+    t_c_rk45 = median_time(c_rk45, max(1, reps // 2))
+    t_c_lsoda = median_time(c_lsoda, max(1, reps // 2))
+    scale = HORIZON / slow_horizon  # slow paths on a shorter horizon are scaled up linearly (stated in the table)
+
+    add(f"## Section IV, {HORIZON:g} s of simulated time")
+    add("")
+    add("The sampled mode runs the controller at 1 kHz with an RK4 plant step; the continuous mode integrates with "
+        "Dormand-Prince 5(4), rtol 1e-8, atol 1e-10 (the proposed law's boundary layer makes that ~37k steps).")
+    add("")
+    add("| controller | mode | fast path [ms] | NumPy reference [ms] | reference / fast |")
+    add("|---|---|---|---|---|")
+    for (name, mode), t in fast.items():
+        s = slow[name, mode] * scale
+        add(f"| {name} | {mode} | {t * 1e3:.1f} | {s * 1e3:.0f} (one run) | {s / t:.0f}x |")
+    add("")
+    note = "" if slow_horizon == HORIZON else f" (measured on {slow_horizon:g} s, scaled x{scale:g})"
+    add(f"## The proposed closed loop through other tools{note}")
+    add("")
+    add("| path | time [ms] | python-control / this |")
+    add("|---|---|---|")
+    rows = [
+        ("omniadapt fast path, sampled 1 kHz", fast["proposed", "sampled"], t_pc_samp * scale),
+        ("python-control discrete nlsys at 1 kHz (same update rule), one run", t_pc_samp * scale, t_pc_samp * scale),
+        ("omniadapt fast path, continuous", fast["proposed", "continuous"], t_pc_cont * scale),
+        ("python-control nlsys + input_output_response (RK45, same tolerances), one run", t_pc_cont * scale,
+         t_pc_cont * scale),
+        ("solve_ivp RK45, NumPy right-hand side, one run", t_np_rk45 * scale, t_pc_cont * scale),
+        ("solve_ivp RK45, compiled right-hand side", t_c_rk45 * scale, t_pc_cont * scale),
+        ("solve_ivp LSODA, compiled right-hand side", t_c_lsoda * scale, t_pc_cont * scale),
+    ]
+    for label, t, base in rows:
+        add(f"| {label} | {t * 1e3:.1f} | {base / t:.0f}x |")
+    add("")
+    samp_ratio = t_pc_samp * scale / fast["proposed", "sampled"]
+    cont_ratio = t_pc_cont * scale / fast["proposed", "continuous"]
+
+    # 2. batch rate
+    print("batch ...", flush=True)
+    rng = np.random.default_rng(0)
+    n_runs = 64 if args.quick else 256
+    robots = [replace(robot, physics=replace(robot.physics, m=robot.physics.m * rng.uniform(0.7, 1.3),
+                                             d=rng.uniform(0.0, 0.3))) for _ in range(n_runs)]
+    batch_t = {}
+    for dt in (0.01, 1.0):
+        batch_t[dt] = median_time(lambda d=dt: simulate_batch(robots, ctrls["proposed"], ref, PAPER_INITIAL_STATE,
+                                                              100.0, output_dt=d), max(1, reps // 2))
+    import numba
+
+    numba.set_num_threads(1)
+    batch_1 = median_time(lambda: simulate_batch(robots[: n_runs // 4], ctrls["proposed"], ref, PAPER_INITIAL_STATE,
+                                                 100.0), max(1, reps // 2)) * 4
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    add("## Batch: 100-s runs at 1 kHz (sampled), proposed law, random true robots")
+    add("")
+    add("| configuration | runs/s |")
+    add("|---|---|")
+    add(f"| {numba.config.NUMBA_NUM_THREADS} threads, output every 0.01 s (metrics from 10,001 rows) | "
+        f"{n_runs / batch_t[0.01]:.1f} |")
+    add(f"| {numba.config.NUMBA_NUM_THREADS} threads, output every 1 s | {n_runs / batch_t[1.0]:.1f} |")
+    add(f"| 1 thread, output every 0.01 s | {n_runs / batch_1:.1f} |")
+    add("")
+
+    # 3. controller step
+    print("controller step ...", flush=True)
+    step = ControllerStep(ctrls["proposed"])
+    step.xc[:] = step.initial_state
+    step.x[:] = PAPER_INITIAL_STATE
+    step.ref[:] = np.concatenate(ref(0.0))
+    run = step.run
+    n_calls = 200_000
+
+    def calls():
+        for _ in range(n_calls):
+            run()
+
+    t_step = median_time(calls, reps) / n_calls
+    xs, xcs, r9 = PAPER_INITIAL_STATE.copy(), step.initial_state.copy(), np.concatenate(ref(0.0))
+
+    def calls_copy():
+        for _ in range(n_calls // 4):
+            step(0.0, xs, xcs, r9)
+
+    t_step_copy = median_time(calls_copy, reps) / (n_calls // 4)
+    c = ctrls["proposed"]
+    x_ref = ref(0.0)
+
+    def numpy_calls():
+        for _ in range(2000):
+            c.output(0.0, xs, xcs, x_ref)
+            c.state_derivative(0.0, xs, xcs, x_ref)
+
+    t_numpy = median_time(numpy_calls, reps) / 2000
+    add("## Controller step from Python (proposed law: u and the update laws)")
+    add("")
+    add("| call | time [us] |")
+    add("|---|---|")
+    add(f"| `ControllerStep.run()` on its buffer | {t_step * 1e6:.2f} |")
+    add(f"| `ControllerStep(t, x, xc, ref)` (copies in and out) | {t_step_copy * 1e6:.2f} |")
+    add(f"| NumPy reference `output` + `state_derivative` | {t_numpy * 1e6:.1f} |")
+    add("")
+
+    # 4. start-up and end to end
+    print("start-up and reproduce ...", flush=True)
+    code = ("import time; t0 = time.perf_counter(); import omniadapt as o; t1 = time.perf_counter(); "
+            "o.simulate(o.paper_robot(), o.paper_controller(), o.paper_reference(), o.PAPER_INITIAL_STATE, 0.1, "
+            "mode='sampled'); o.simulate(o.paper_robot(), o.paper_controller(), o.paper_reference(), "
+            "o.PAPER_INITIAL_STATE, 0.1); print(time.perf_counter() - t1)")
+    warm = [float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+                  .stdout.strip()) for _ in range(3)]
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        cold = float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                                    env=env).stdout.strip())
+    with tempfile.TemporaryDirectory() as out:
+        exe = [sys.executable, "-m", "omniadapt", "reproduce", "--out", out]
+        subprocess.run(exe, check=True, capture_output=True)
+        e2e = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            subprocess.run(exe, check=True, capture_output=True)
+            e2e.append(time.perf_counter() - t0)
+    add("## Start-up")
+    add("")
+    add("| what | seconds |")
+    add("|---|---|")
+    add(f"| first sampled + continuous call in a fresh process, warm Numba cache (median of 3) | "
+        f"{statistics.median(warm):.2f} |")
+    add(f"| the same with an empty cache (compiles everything it calls) | {cold:.1f} |")
+    add(f"| `omniadapt reproduce` end to end, fresh process (median of 3) | {statistics.median(e2e):.1f} |")
+    add("")
+
+    # 5. targets
+    batch_rate = n_runs / batch_t[0.01]
+    add("## Targets")
+    add("")
+    add("| target | measured | met |")
+    add("|---|---|---|")
+    targets = [
+        ("Section IV sampled 1 kHz <= 40 ms", f"{fast['proposed', 'sampled'] * 1e3:.1f} ms",
+         fast["proposed", "sampled"] <= 0.040),
+        (">= 50x python-control (sampled)", f"{samp_ratio:.0f}x", samp_ratio >= 50),
+        (">= 20x python-control (continuous)", f"{cont_ratio:.0f}x", cont_ratio >= 20),
+        (">= 60 runs/s batch (100 s at 1 kHz)", f"{batch_rate:.1f} runs/s", batch_rate >= 60),
+        ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
+        ("first call, warm cache <= 1 s", f"{statistics.median(warm):.2f} s", statistics.median(warm) <= 1.0),
+        ("reproduce end to end <= 10 s", f"{statistics.median(e2e):.1f} s", statistics.median(e2e) <= 10.0),
+    ]
+    for label, value, ok in targets:
+        add(f"| {label} | {value} | {'yes' if ok else '**no**'} |")
+    add("")
+    add(f"The SIMD ceiling quoted for this machine is 158 runs/s (hand-vectorised AVX-512, 8 runs per vector); "
+        f"the batch here reaches {batch_rate / 158:.0%} of it with one run per thread in scalar code. What would "
+        "close the rest: lay the batch out structure-of-arrays and step 8 runs per vector in lock-step "
+        "(the loop has no data-dependent branches except the divergence checks), and record outputs sparsely.")
+    Path(args.out).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
