@@ -42,13 +42,24 @@ def test_each_run_equals_simulate(mode):
     assert batch.metric("final_error").shape == (5,)
 
 
-def test_metrics_without_kept_results_match():
+@pytest.mark.parametrize("u_max", [None, 2.0])
+def test_metrics_computed_in_the_kernel_match(u_max):
+    """Without kept results the sampled batch computes metrics inside the parallel loop; they equal
+    compute_metrics on the full result up to summation order (1e-12 relative)."""
     rs = robots(3, seed=1)
-    a = simulate_batch(rs, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 2.0)
-    b = simulate_batch(rs, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 2.0, keep_results=True)
+    kw = dict(u_max=u_max, t_final=12.0)
+    a = simulate_batch(rs, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, **kw)
+    b = simulate_batch(rs, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, keep_results=True, **kw)
     for ra, rb in zip(a.runs, b.runs, strict=True):
-        assert ra.result is None
-        assert ra.metrics == rb.metrics
+        assert ra.result is None and ra.status == rb.status
+        da, db = ra.metrics.as_dict(), rb.metrics.as_dict()
+        assert da.keys() == db.keys()
+        for key in da:
+            if isinstance(db[key], (float, tuple)):
+                np.testing.assert_allclose(da[key], db[key], rtol=1e-12, err_msg=key)
+            else:
+                assert da[key] == db[key], key
+        assert rb.metrics.settling_time is not None  # the settling branch is exercised
 
 
 def test_noise_seeds_per_run():

@@ -723,3 +723,72 @@ def controller_step_io(kind, C, io, work):
     a = 7 + nc
     controller_eval(kind, C, io[0], io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc],
                     io[a + 12 + nc:], work)
+
+
+N_METRICS = 15  # rms 3, max 3, final per axis 3, settling, energy, max |u|, total variation, final, spare
+
+
+@njit(cache=True, error_model="numpy")
+def metrics_on_rows(t, x, u, rows, rkind, R, final_window, settle_tol, u_max, out):
+    """simulation.metrics.compute_metrics on recorded rows (u saturated at u_max > 0 first), into ``out``:
+    [rms_error 3, max_error 3, final_error_axes 3, settling_time (nan: never), control_energy, max |u|,
+    total_variation, final_error, 0]."""
+    ref = np.empty(9)
+    for i in range(N_METRICS):
+        out[i] = 0.0
+    if rows == 0:  # as compute_metrics: errors undefined, effort zero
+        for i in range(10):
+            out[i] = math.nan
+        out[13] = math.nan
+        return
+    t_last = t[rows - 1]
+    last_above = -1
+    prev = np.empty(3)
+    prev_sq = 0.0
+    for k in range(rows):
+        reference_eval(rkind, R, t[k], ref)
+        worst = 0.0
+        for i in range(3):
+            e = abs(x[k, i] - ref[i])
+            out[i] += e * e
+            out[3 + i] = max(out[3 + i], e)
+            if t[k] >= t_last - final_window:
+                out[6 + i] = max(out[6 + i], e)
+            worst = max(worst, e)
+        if worst >= settle_tol:
+            last_above = k
+        sq = 0.0
+        for i in range(3):
+            ui = u[k, i] if u_max <= 0.0 else min(max(u[k, i], -u_max), u_max)
+            sq += ui * ui
+            out[11] = max(out[11], abs(ui))
+            if k > 0:
+                out[12] += abs(ui - prev[i])
+            prev[i] = ui
+        if k > 0:
+            out[10] += 0.5 * (sq + prev_sq) * (t[k] - t[k - 1])
+        prev_sq = sq
+    for i in range(3):
+        out[i] = math.sqrt(out[i] / rows)
+    out[9] = t[0] if last_above < 0 else (math.nan if last_above == rows - 1 else t[last_above + 1])
+    out[13] = max(out[6], max(out[7], out[8]))
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def run_sampled_batch_metrics(P_all, ckind, C_all, rkind, R, X0, XC0, Ts, n, stride, sub, u_max, noise_all,
+                              lim_state, lim_volt, final_window, settle_tol, metrics_out, status_out, tdiv_out,
+                              rows_max, nd):
+    """run_sampled over runs in parallel keeping only each run's metrics: the rows of one run live in per-thread
+    scratch arrays, so memory does not grow with the number of runs."""
+    nc = XC0.shape[1]
+    for j in prange(P_all.shape[0]):
+        T = np.empty(rows_max)
+        X = np.empty((rows_max, 6))
+        XC = np.empty((rows_max, nc))
+        U = np.empty((rows_max, 3))
+        D = np.empty((rows_max, nd))
+        rows, code, tdiv = run_sampled(P_all[j], ckind, C_all[j], rkind, R, X0[j], XC0[j], Ts, n, stride, sub,
+                                       u_max, noise_all[j], lim_state, lim_volt, T, X, XC, U, D)
+        metrics_on_rows(T, X, U, rows, rkind, R, final_window, settle_tol, u_max, metrics_out[j])
+        status_out[j] = code
+        tdiv_out[j] = tdiv

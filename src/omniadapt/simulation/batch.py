@@ -49,6 +49,18 @@ class BatchResult:
         return np.array([np.nan if v is None else v for v in vals], dtype=float)
 
 
+FINAL_WINDOW, SETTLE_TOL = 10.0, 0.01  # the defaults of compute_metrics
+
+
+def _metrics_from_row(row: np.ndarray, status: str, t_div: float | None) -> Metrics:
+    """A Metrics from the kernel's metrics_on_rows layout."""
+    return Metrics(status=status, diverged_at=t_div, rms_error=tuple(map(float, row[0:3])),
+                   max_error=tuple(map(float, row[3:6])), final_error=float(row[13]),
+                   final_error_axes=tuple(map(float, row[6:9])),
+                   settling_time=None if np.isnan(row[9]) else float(row[9]), control_energy=float(row[10]),
+                   max_abs_voltage=float(row[11]), total_variation=float(row[12]))
+
+
 def _broadcast(name: str, value, n: int) -> list:
     if isinstance(value, (list, tuple)) and not (name == "x0s" and np.ndim(value) == 1):
         if len(value) != n:
@@ -154,12 +166,26 @@ def simulate_batch(
     for lo in range(0, n, chunk):
         hi = min(n, lo + chunk)
         m = hi - lo
-        T, X = np.zeros((m, rows_max)), np.zeros((m, rows_max, 6))
-        XC, U, D = np.zeros((m, rows_max, nc)), np.zeros((m, rows_max, 3)), np.zeros((m, rows_max, nd))
         rows, codes, tdiv = np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m)
+        noise_all = None
         if mode == "sampled":
             noise_all = (np.stack([draw_noise(noise, np.random.default_rng(seeds[j]), n_s) for j in range(lo, hi)])
                          if noise is not None else np.zeros((m, 0, 6)))
+        if mode == "sampled" and not keep_results:
+            # Metrics computed inside the parallel loop: nothing per row crosses back to Python.
+            M = np.zeros((m, k.N_METRICS))
+            k.run_sampled_batch_metrics(P_all[lo:hi], ckind, C_all[lo:hi], rkind, R, X0[lo:hi], XC0[lo:hi],
+                                        sample_time, n_s, stride, plant_substeps, u_lim, noise_all, limits.state,
+                                        limits.voltage, FINAL_WINDOW, SETTLE_TOL, M, codes, tdiv, rows_max, nd)
+            for j in range(m):
+                status, message = _status(int(codes[j]), limits)
+                t_div = None if codes[j] == k.OK else float(tdiv[j])
+                runs.append(BatchRun(index=lo + j, status=status, message=message, diverged_at=t_div,
+                                     metrics=_metrics_from_row(M[j], status, t_div)))
+            continue
+        T, X = np.zeros((m, rows_max)), np.zeros((m, rows_max, 6))
+        XC, U, D = np.zeros((m, rows_max, nc)), np.zeros((m, rows_max, 3)), np.zeros((m, rows_max, nd))
+        if mode == "sampled":
             k.run_sampled_batch(P_all[lo:hi], ckind, C_all[lo:hi], rkind, R, X0[lo:hi], XC0[lo:hi], sample_time,
                                 n_s, stride, plant_substeps, u_lim, noise_all, limits.state, limits.voltage, T, X,
                                 XC, U, D, rows, codes, tdiv)
