@@ -52,12 +52,14 @@ def test_modes_agree_on_section4(section4):
 def test_pure_adaptive_fails_within_seconds(mode, backend):
     """Fig. 5: the baseline ends diverged, or with voltages an order of magnitude above the proposed law's.
 
-    Measured: continuous, |u| > 1e6 V at 0.013 s. Sampled at 1 kHz the loop is chaotic near its singular set,
-    so the two backends part after ~0.1 s (round-off amplified ~1e4 per 10 ms): the fast path exceeds the 1e6 V
-    limit at 5.8 s, the NumPy path peaks at 236 V within 1 s and then loses the track (final error 0.84 m)."""
+    Measured: continuous, |u| > 1e6 V at 0.013 s. Sampled at 1 kHz the loop is chaotic near its singular set
+    (round-off grows ~1e4 per 10 ms), so the backends' trajectories part after ~0.1 s and their details depend
+    on round-off; what both show, with every sample recorded, is held voltages of 1e3-6e3 V within 2 s (the
+    proposed law peaks at 20.1 V) and a lost track (final error 0.4-0.8 m)."""
     robot = paper_robot()
     res = simulate(robot, PureAdaptiveLinearizing(robot.geometry, paper_gains()), paper_reference(),
-                   PAPER_INITIAL_STATE, 10.0, mode=mode, backend=backend)
+                   PAPER_INITIAL_STATE, 10.0, mode=mode, backend=backend,
+                   output_dt=1e-3 if mode == "sampled" else 0.01)
     proposed_peak = 20.1  # Section IV, studies/SENSITIVITY.md
     if res.status == "diverged":
         assert 0.0 < res.diverged_at < 10.0
@@ -65,6 +67,7 @@ def test_pure_adaptive_fails_within_seconds(mode, backend):
     else:
         assert mode == "sampled"
         assert np.max(np.abs(res.u[res.t < 2.0])) > 10 * proposed_peak
+        assert res.metrics().final_error > 0.05  # 20x the proposed law's 2.7e-3
     # What was computed before a blow-up is kept, and nothing non-finite is written.
     assert len(res.t) >= 1 and (res.diverged_at is None or res.t[-1] <= res.diverged_at)
     for arr in (res.x, res.xc, res.u, res.V, *res.diagnostics.values()):

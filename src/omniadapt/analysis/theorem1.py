@@ -58,11 +58,14 @@ def adverse_states(robot: Robot, rng: np.random.Generator, n: int, Lam: np.ndarr
 def lambda0_finding(robot: Robot, controller, *, n_states: int = 200, seed: int = 0) -> dict[str, float]:
     """How the controller's lambda_0 compares with (25), and how often (36) then fails at adverse states."""
     rng = np.random.default_rng(seed)
-    fails = 0
+    fails, worst = 0, -np.inf
     for x, xc, ref in adverse_states(robot, rng, n_states, controller.gains.Lam):
         V_dot, bound, scale = lyapunov_rate(robot, controller, 0.0, x, xc, ref)
         fails += V_dot > bound + 1e-6 * (1.0 + scale)
-    bound = lambda0(robot)
-    return {"lambda0_used": controller.gains.lam0, "lambda0_bound": bound,
-            "violation_factor": controller.gains.lam0 / bound,
-            "adverse_states_checked": n_states, "adverse_states_violating_36": int(fails)}
+        worst = max(worst, (V_dot - bound) / abs(bound))
+    lam_bound = lambda0(robot)
+    return {"lambda0_used": controller.gains.lam0, "lambda0_bound": lam_bound,
+            "violation_factor": controller.gains.lam0 / lam_bound,
+            "adverse_states_checked": n_states, "adverse_states_violating_36": int(fails),
+            # (V_dot + k_s ||S||^2) / (k_s ||S||^2) at its largest: > 0 breaks (36), > 1 would make V grow
+            "max_excess_over_36": float(worst)}
