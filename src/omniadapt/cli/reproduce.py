@@ -38,7 +38,7 @@ def section4_controllers(robot):
     }
 
 
-def along_run_36(robot, controller, result, stride: int = 10) -> dict:
+def along_run_36(robot, controller, result, stride: int = 1) -> dict:
     """(36) at the recorded states of a run, outside the boundary layer: how many samples break it."""
     checked = broken = 0
     eps = controller.gains.eps
