@@ -29,11 +29,15 @@ def _model(_: argparse.Namespace) -> int:
     return 0
 
 
+def _check_frames(args: argparse.Namespace) -> None:
+    if args.frames < 2:
+        raise _BadInput(f"--frames {args.frames}: must be at least 2")
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
-    if args.frames < 2:
-        raise _BadInput(f"--frames {args.frames}: must be at least 2")
+    _check_frames(args)
     reproduce(Path(args.out), mode=args.mode, animate=args.animate, frames=args.frames)
     return 0
 
@@ -43,8 +47,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from ..simulation import simulate
     from .output import metrics_row, print_table, save_figure
 
-    if args.frames < 2:
-        raise _BadInput(f"--frames {args.frames}: must be at least 2")
+    _check_frames(args)
     scenario = load_scenario(args.scenario)
     try:
         result = simulate(**scenario.simulate_args())

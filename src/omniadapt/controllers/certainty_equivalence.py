@@ -7,14 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import finite_scalar
-from ..model import Geometry
 from ..model.kinematics import wheel_matrix_inverse
-from .base import Reference, require_geometry, tracking
-from .gains import AdaptiveGains
+from .adaptive import AdaptiveLaw
+from .base import Reference, tracking
 
 
 @dataclass(frozen=True)
-class CertaintyEquivalenceAdaptive:
+class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 H^-T w.
 
     Derivation of the a_hat law from V of (31). With I_a = I_a_hat - A_tilde and the control above,
@@ -31,14 +30,11 @@ class CertaintyEquivalenceAdaptive:
     Uses Lam, k_s, Gamma_a (diagonal), Gamma_theta and the initial estimates of ``gains``.
     """
 
-    geometry: Geometry
-    gains: AdaptiveGains
     a_min: float = 0.01
+    DIAGNOSTICS = ("S", "HS", "w")
 
     def __post_init__(self) -> None:
-        require_geometry(type(self).__name__, self.geometry)
-        if not isinstance(self.gains, AdaptiveGains):
-            raise TypeError(f"gains must be an AdaptiveGains, got {type(self.gains).__name__}")
+        super().__post_init__()
         a_min = finite_scalar("a_min", self.a_min)
         if a_min <= 0.0:
             raise ValueError(f"a_min = {a_min!r}: must be > 0 (it keeps I_a_hat invertible)")
@@ -48,13 +44,6 @@ class CertaintyEquivalenceAdaptive:
             raise ValueError("Gamma_a must be diagonal for the projection of CertaintyEquivalenceAdaptive")
         if np.any(self.gains.a_hat0 < a_min):
             raise ValueError(f"a_hat0 = {self.gains.a_hat0.tolist()}: every entry must be >= a_min = {a_min}")
-
-    @property
-    def n_states(self) -> int:
-        return 10
-
-    def initial_state(self) -> np.ndarray:
-        return np.concatenate([self.gains.theta_hat0, self.gains.a_hat0])
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r
@@ -76,14 +65,3 @@ class CertaintyEquivalenceAdaptive:
         xc = np.array(xc, dtype=float)
         xc[7:] = np.maximum(xc[7:], self.a_min)
         return xc
-
-    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        return self._signals(t, x, xc, ref)["u"]
-
-    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        s = self._signals(t, x, xc, ref)
-        return np.concatenate([s["theta_hat_dot"], s["a_hat_dot"]])
-
-    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
-        s = self._signals(t, x, xc, ref)
-        return {k: s[k] for k in ("S", "HS", "w")}

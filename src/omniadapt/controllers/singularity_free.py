@@ -6,37 +6,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Geometry
-from .base import Reference, require_geometry, tracking
-from .gains import AdaptiveGains
+from .adaptive import AdaptiveLaw
+from .base import Reference, tracking
 from .switching import rho, rho_over_x
 
 
 @dataclass(frozen=True)
-class SingularityFreeAdaptive:
+class SingularityFreeAdaptive(AdaptiveLaw):
     """u = u_a + u_r of (27)-(29) with the update laws (30).
 
     u_a = -r rho(z)/z * S * w and u_r = -(r/lam0) ||1 - rho_bar|| (k_s H S + ||Y theta_hat|| H S / max(||S||, eps)),
     with z = (H S) * a_hat, w = k_s S + Y theta_hat, rho_bar = rho(z). Writing rho_bar * [(HS) * a_hat]^-1 as
     rho(z)/z keeps every term finite at z = 0 (ERRATA 7). Controller state xc = [theta_hat (7), a_hat (3)].
+    Diagnostics: S, HS, w = k_s S + Y theta_hat, rho_bar, u_a, u_r.
     """
 
-    geometry: Geometry
-    gains: AdaptiveGains
+    DIAGNOSTICS = ("S", "HS", "w", "rho_bar", "u_a", "u_r")
 
-    def __post_init__(self) -> None:
-        require_geometry(type(self).__name__, self.geometry)
-        if not isinstance(self.gains, AdaptiveGains):
-            raise TypeError(f"gains must be an AdaptiveGains, got {type(self.gains).__name__}")
-
-    @property
-    def n_states(self) -> int:
-        return 10
-
-    def initial_state(self) -> np.ndarray:
-        return np.concatenate([self.gains.theta_hat0, self.gains.a_hat0])
-
-    def _signals(self, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
+    def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r
         xc = np.asarray(xc, dtype=float)
         theta_hat, a_hat = xc[:7], xc[7:]
@@ -65,17 +52,3 @@ class SingularityFreeAdaptive:
             "theta_hat_dot": g.Gamma_theta @ (Y.T @ S),  # (30)
             "a_hat_dot": -(g.Gamma_a @ (r_over * HS * S * w)),  # (30) with rho_bar*(HS)/((HS)*a_hat) = rho(z)/z*HS
         }
-
-    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        """Wheel voltages u of (27), shape (3,) [V]."""
-        return self._signals(x, xc, ref)["u"]
-
-    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        """[theta_hat_dot, a_hat_dot] of (30), shape (10,)."""
-        s = self._signals(x, xc, ref)
-        return np.concatenate([s["theta_hat_dot"], s["a_hat_dot"]])
-
-    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
-        """S, HS, w = k_s S + Y theta_hat, rho_bar, u_a, u_r (each shape (3,))."""
-        s = self._signals(x, xc, ref)
-        return {k: s[k] for k in ("S", "HS", "w", "rho_bar", "u_a", "u_r")}
