@@ -122,3 +122,21 @@ def test_help(tmp_path, args):
 def test_model_summary(tmp_path):
     proc = run("model", cwd=tmp_path)
     assert proc.returncode == 0 and "0.0422" in proc.stdout
+
+
+def test_progress_bar_only_on_a_terminal():
+    import io
+
+    from omniadapt.cli.progress import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty, pipe = Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        bar = Progress(2, stream=stream, delay=0.0)
+        bar.advance("a")
+        bar.advance("b")
+        bar.close()
+    assert "2/2" in tty.getvalue() and pipe.getvalue() == ""

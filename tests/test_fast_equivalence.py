@@ -163,3 +163,16 @@ def test_unsupported_combinations_fall_back():
     res = simulate(robot, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.05, method="DOP853")
     assert res.options["backend"] == "numpy"
     assert controller_params(object()) is None
+
+
+def test_long_runs_agree_by_metrics():
+    """20 s of Section IV: the chattering-free default layer keeps both paths together (measured: states
+    agree to ~1e-9), so the metrics agree far inside the 1e-6 relative bar set here."""
+    robot, ctrl = paper_robot(), paper_controller()
+    fast = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, 20.0, backend="numba")
+    ref = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, 20.0, backend="numpy")
+    a, b = fast.metrics().as_dict(), ref.metrics().as_dict()
+    for key in ("rms_error", "max_error", "final_error", "control_energy", "max_abs_voltage", "total_variation"):
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-6, err_msg=key)
+    assert a["settling_time"] == pytest.approx(b["settling_time"], abs=0.011)  # one output step
+

@@ -46,22 +46,29 @@ def _simulate(args: argparse.Namespace) -> int:
     from ..scenario import load_scenario
     from ..simulation import simulate
     from .output import metrics_row, print_table, save_figure
+    from .progress import Progress
 
     _check_frames(args)
     scenario = load_scenario(args.scenario)
+    bar = Progress(3 + args.animate)
     try:
         result = simulate(**scenario.simulate_args())
     except ValueError as exc:
         raise _BadInput(f"{args.scenario}: [simulation] {exc}") from None
+    bar.advance("simulated")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.to_csv(out / "run.csv")
+    bar.advance("run.csv")
     for kind in ("errors", "voltages", "path"):
         save_figure(result.plot(kind), out / kind)
+    bar.advance("figures")
     if args.animate:
         from ..animate import animate
 
         animate(result, out / "run.gif", frames=args.frames)
+        bar.advance("run.gif")
+    bar.close()
     row = metrics_row(result)
     (out / "summary.json").write_text(json.dumps(
         {"scenario": str(args.scenario), "result": row, "options": {k: v for k, v in result.options.items()
