@@ -176,8 +176,10 @@ def main() -> None:
 
     add(f"## Section IV, {HORIZON:g} s of simulated time")
     add("")
+    n_rhs = simulate(robot, ctrls["proposed"], ref, PAPER_INITIAL_STATE, HORIZON).options["rhs_evaluations"]
     add("The sampled mode runs the controller at 1 kHz with an RK4 plant step; the continuous mode integrates with "
-        "Dormand-Prince 5(4), rtol 1e-8, atol 1e-10 (the proposed law's boundary layer makes that ~37k steps).")
+        f"Dormand-Prince 5(4), rtol 1e-8, atol 1e-10 ({n_rhs} right-hand sides for the proposed law, whose "
+        "boundary layer makes the loop stiff).")
     add("")
     add("| controller | mode | fast path [ms] | NumPy reference [ms] | reference / fast |")
     add("|---|---|---|---|---|")
@@ -326,6 +328,21 @@ def main() -> None:
         "(the loop has no data-dependent branches except the divergence checks), and record outputs sparsely.")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+    if not args.quick:
+        _quote_in_readme(lines)
+
+
+def _quote_in_readme(lines: list[str]) -> None:
+    """Copy the Targets table into the README between its BENCHMARK markers, so the two never disagree."""
+    readme = HERE.parent / "README.md"
+    text = readme.read_text()
+    start, end = "<!-- BENCHMARK -->", "<!-- /BENCHMARK -->"
+    if start not in text or end not in text:
+        return
+    i = lines.index("## Targets")
+    table = "\n".join(lines[i + 2:])
+    head, rest = text.split(start, 1)
+    readme.write_text(head + start + "\n" + table.strip() + "\n" + end + rest.split(end, 1)[1])
 
 
 if __name__ == "__main__":
