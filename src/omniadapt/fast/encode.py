@@ -29,7 +29,7 @@ def robot_params(robot: Robot) -> np.ndarray:
     p, g = robot.physics, robot.geometry
     al = np.asarray(g.alpha)
     return np.array([p.m, p.J, p.d, p.phi, *p.a, *p.b, g.r, g.l, *al, *np.cos(al), *np.sin(al), np.cos(p.phi),
-                     np.sin(p.phi)], dtype=float)
+                     np.sin(p.phi), 1.0 / g.r, 1.0 / p.m, 1.0 / p.J], dtype=float)
 
 
 def _geometry(g: Geometry) -> list[float]:

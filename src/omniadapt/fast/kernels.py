@@ -20,8 +20,9 @@ OK, NONFINITE_U, BIG_U, BAD_STATE, SMALL_STEP, MAX_STEPS = 0, 1, 2, 3, 4, 5
 
 # Robot parameter layout: m, J, d, phi, a1..a3, b1..b3, r, l, alpha1..alpha3, then cos/sin of alpha_i and of
 # phi, so that one sin and one cos of theta per call give every angle by the addition formulas.
-P_M, P_J, P_D, P_PHI, P_A, P_B, P_R, P_L, P_ALPHA, P_CA, P_SA, P_CPHI, P_SPHI = (
-    0, 1, 2, 3, 4, 7, 10, 11, 12, 15, 18, 21, 22)
+# Last, the reciprocals 1/r, 1/m, 1/J: the right-hand side multiplies instead of dividing (nine divisions a call).
+P_M, P_J, P_D, P_PHI, P_A, P_B, P_R, P_L, P_ALPHA, P_CA, P_SA, P_CPHI, P_SPHI, P_IR, P_IM, P_IJ = (
+    0, 1, 2, 3, 4, 7, 10, 11, 12, 15, 18, 21, 22, 23, 24, 25)
 
 # Every controller layout ends with the geometry r, l, then cos(alpha_i) 3 and sin(alpha_i) 3.
 # Adaptive-controller layout (SF, PURE, CE): Lam 9, k_s, delta, lam0, eps, Gamma_a 9, Gamma_theta 49, a_min, geometry.
@@ -46,7 +47,7 @@ def plant_rhs(P, x, u, out):
     """d/dt [xi, xi_dot] of (20), as model.forward_dynamics: M solved in closed form,
     J theta_ddot = f3 + d S f1 - d C f2 with f = H^T tau / r - V xi_dot, then the two translational rows."""
     th, xd, yd, thd = x[2], x[3], x[4], x[5]
-    r, l = P[P_R], P[P_L]
+    ir, l = P[P_IR], P[P_L]
     st, ct = math.sin(th), math.cos(th)
     f1 = 0.0
     f2 = 0.0
@@ -54,24 +55,24 @@ def plant_rhs(P, x, u, out):
     for i in range(3):
         s = st * P[P_CA + i] + ct * P[P_SA + i]  # sin(theta + alpha_i)
         c = ct * P[P_CA + i] - st * P[P_SA + i]
-        omega = (s * xd - c * yd - l * thd) / r  # (8)
+        omega = (s * xd - c * yd - l * thd) * ir  # (8)
         tau = P[P_A + i] * u[i] - P[P_B + i] * omega  # (18)
         f1 += s * tau
         f2 -= c * tau
         f3 -= l * tau
-    m, J, d = P[P_M], P[P_J], P[P_D]
+    m, d = P[P_M], P[P_D]
     S = st * P[P_CPHI] + ct * P[P_SPHI]  # sin(theta + phi)
     C = ct * P[P_CPHI] - st * P[P_SPHI]
     md = m * d
-    f1 = f1 / r + md * C * thd * thd  # -V xi_dot, (17)
-    f2 = f2 / r + md * S * thd * thd
-    f3 = f3 / r
-    thdd = (f3 + d * S * f1 - d * C * f2) / J
+    f1 = f1 * ir + md * C * thd * thd  # -V xi_dot, (17)
+    f2 = f2 * ir + md * S * thd * thd
+    f3 = f3 * ir
+    thdd = (f3 + d * S * f1 - d * C * f2) * P[P_IJ]
     out[0] = xd
     out[1] = yd
     out[2] = thd
-    out[3] = f1 / m + d * S * thdd
-    out[4] = f2 / m - d * C * thdd
+    out[3] = f1 * P[P_IM] + d * S * thdd
+    out[4] = f2 * P[P_IM] - d * C * thdd
     out[5] = thdd
 
 
