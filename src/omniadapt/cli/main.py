@@ -70,9 +70,10 @@ def _simulate(args: argparse.Namespace) -> int:
         bar.advance("run.gif")
     bar.close()
     row = metrics_row(result)
+    options = {k: v for k, v in result.options.items() if k != "rng_state"}
     (out / "summary.json").write_text(json.dumps(
-        {"scenario": str(args.scenario), "result": row, "options": {k: v for k, v in result.options.items()
-                                                                  if k != "rng_state"}}, indent=2, default=str))
+        {"scenario": str(args.scenario), "result": row, "options": options, "scenario_file": scenario.source},
+        indent=2, default=str))
     print_table({type(scenario.controller).__name__: row})
     print(f"wrote {out}/: run.csv, errors, voltages, path (.png, .pdf), summary.json")
     return 0 if result.status == "ok" else 3

@@ -15,7 +15,6 @@ from ..controllers import (
     PureAdaptiveLinearizing,
     paper_controller,
 )
-from ..controllers import paper as paper_mod
 from ..model import lambda0, paper_robot
 from ..references import PAPER_INITIAL_STATE, paper_reference
 from ..simulation import simulate
@@ -114,7 +113,6 @@ def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, fra
                      "adverse_states_violating_36 counts constructed states where V_dot > -k_s ||S||^2 with the "
                      "exact law; along the Section IV run itself the inequality was not observed to fail "
                      "(samples_violating_36). Use lam0 <= lambda0_bound for the guarantee."),
-            "paper_module_constants": {"CHOSEN_EPS": paper_mod.CHOSEN_EPS},
         },
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

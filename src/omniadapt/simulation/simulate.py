@@ -98,7 +98,9 @@ def simulate(
     x0 : (6,)
         Initial state [xi, xi_dot].
     mode : "continuous" or "sampled"
-        continuous: plant and controller states integrated together by SciPy (``method``, ``rtol``, ``atol``).
+        continuous: plant and controller states integrated together by an adaptive solver (``method``, ``rtol``,
+        ``atol``): SciPy's OdeSolver classes on the NumPy path; on the fast path (RK45 only) a compiled
+        Dormand-Prince 5(4) with SciPy's step-size control and dense output.
         sampled: the controller runs every ``sample_time`` s with zero-order hold; its states advance by forward
         Euler, xc_k+1 = xc_k + T dxc/dt(t_k) (followed by the controller's ``project_state``, if any); the
         plant is integrated by classical RK4 with ``plant_substeps`` steps per sample.
