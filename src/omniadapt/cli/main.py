@@ -89,6 +89,11 @@ class _Parser(argparse.ArgumentParser):
         raise _BadInput(message)
 
 
+def _animation_args(p: argparse.ArgumentParser, gif: str) -> None:
+    p.add_argument("--animate", action="store_true", help=f"also write {gif} of the robot moving")
+    p.add_argument("--frames", type=int, default=120, help="frames of the GIF (default: %(default)s)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="omniadapt",
@@ -111,8 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="reproduce-out", help="output folder (default: %(default)s)")
     p.add_argument("--mode", choices=("continuous", "sampled"), default="continuous",
                    help="continuous as in the paper (default) or sampled at 1 kHz")
-    p.add_argument("--animate", action="store_true", help="also write proposed.gif of the robot moving")
-    p.add_argument("--frames", type=int, default=120, help="frames of the GIF (default: %(default)s)")
+    _animation_args(p, "proposed.gif")
     p.set_defaults(func=_reproduce)
     p = sub.add_parser(
         "simulate", help="run a scenario file (TOML)",
@@ -126,8 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG)
     p.add_argument("scenario", help="path of the scenario file")
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
-    p.add_argument("--animate", action="store_true", help="also write run.gif of the robot moving")
-    p.add_argument("--frames", type=int, default=120, help="frames of the GIF (default: %(default)s)")
+    _animation_args(p, "run.gif")
     p.set_defaults(func=_simulate)
     return parser
 

@@ -9,7 +9,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..model import Geometry
-from .base import Reference, require_geometry
+from .base import Reference, require_geometry, tracking
 from .gains import AdaptiveGains
 
 
@@ -39,6 +39,14 @@ class AdaptiveLaw:
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         raise NotImplementedError
+
+    def _common(self, x: np.ndarray, xc: np.ndarray, ref: Reference):
+        """(21)-(24) and the estimates: (tracking, a_hat, Y theta_hat, w = k_s S + Y theta_hat, theta_hat_dot),
+        with theta_hat_dot = Gamma_theta Y^T S of (30), shared by all three laws."""
+        xc = np.asarray(xc, dtype=float)
+        tr = tracking(x, ref, self.gains.Lam, self.geometry)
+        Y_theta = tr.Y @ xc[:7]
+        return tr, xc[7:], Y_theta, self.gains.k_s * tr.S + Y_theta, self.gains.Gamma_theta @ (tr.Y.T @ tr.S)
 
     def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
         """Wheel voltages u, shape (3,) [V]."""

@@ -9,7 +9,7 @@ import numpy as np
 from .._checks import finite_scalar
 from ..model.kinematics import wheel_matrix_inverse
 from .adaptive import AdaptiveLaw
-from .base import Reference, tracking
+from .base import Reference
 
 
 @dataclass(frozen=True)
@@ -47,17 +47,14 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r
-        xc = np.asarray(xc, dtype=float)
-        theta_hat, a_hat = xc[:7], xc[7:]
-        tr = tracking(x, ref, g.Lam, self.geometry)
-        w = g.k_s * tr.S + tr.Y @ theta_hat
+        tr, a_hat, _, w, theta_hat_dot = self._common(x, xc, ref)
         Hinv = wheel_matrix_inverse(float(np.asarray(x)[2]), self.geometry)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             u = -r * (Hinv.T @ w) / a_hat
         update = np.diag(g.Gamma_a) * (tr.HS * u) / r
         a_hat_dot = np.where((a_hat <= self.a_min) & (update < 0.0), 0.0, update)  # projection
         return {"S": tr.S, "HS": tr.HS, "w": w, "u": u, "a_hat_dot": a_hat_dot,
-                "theta_hat_dot": g.Gamma_theta @ (tr.Y.T @ tr.S)}
+                "theta_hat_dot": theta_hat_dot}
 
     def project_state(self, xc: np.ndarray) -> np.ndarray:
         """The projection for discrete updates (sampled mode): a forward-Euler step may jump below a_min, so

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .adaptive import AdaptiveLaw
-from .base import Reference, tracking
+from .base import Reference
 
 
 @dataclass(frozen=True)
@@ -23,13 +23,10 @@ class PureAdaptiveLinearizing(AdaptiveLaw):
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r
-        xc = np.asarray(xc, dtype=float)
-        theta_hat, a_hat = xc[:7], xc[7:]
-        tr = tracking(x, ref, g.Lam, self.geometry)
-        w = g.k_s * tr.S + tr.Y @ theta_hat
+        tr, a_hat, _, w, theta_hat_dot = self._common(x, xc, ref)
         z = tr.HS * a_hat
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             u = -r * tr.S * w / z
             a_hat_dot = -(g.Gamma_a @ (tr.S * w / a_hat))
         return {"S": tr.S, "HS": tr.HS, "w": w, "z": z, "u": u, "a_hat_dot": a_hat_dot,
-                "theta_hat_dot": g.Gamma_theta @ (tr.Y.T @ tr.S)}
+                "theta_hat_dot": theta_hat_dot}

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .adaptive import AdaptiveLaw
-from .base import Reference, tracking
+from .base import Reference
 from .switching import rho, rho_over_x
 
 
@@ -25,12 +25,8 @@ class SingularityFreeAdaptive(AdaptiveLaw):
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r
-        xc = np.asarray(xc, dtype=float)
-        theta_hat, a_hat = xc[:7], xc[7:]
-        tr = tracking(x, ref, g.Lam, self.geometry)
-        S, HS, Y = tr.S, tr.HS, tr.Y
-        Y_theta = Y @ theta_hat
-        w = g.k_s * S + Y_theta
+        tr, a_hat, Y_theta, w, theta_hat_dot = self._common(x, xc, ref)
+        S, HS = tr.S, tr.HS
         z = HS * a_hat
         rho_bar = rho(z, g.delta)  # (29)
         r_over = rho_over_x(z, g.delta)  # rho_bar * [(HS) * a_hat]^-1, ERRATA 7
@@ -49,6 +45,6 @@ class SingularityFreeAdaptive(AdaptiveLaw):
             "u_a": u_a,
             "u_r": u_r,
             "u": u_a + u_r,  # (27)
-            "theta_hat_dot": g.Gamma_theta @ (Y.T @ S),  # (30)
+            "theta_hat_dot": theta_hat_dot,  # (30)
             "a_hat_dot": -(g.Gamma_a @ (r_over * HS * S * w)),  # (30) with rho_bar*(HS)/((HS)*a_hat) = rho(z)/z*HS
         }
