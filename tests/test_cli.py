@@ -140,3 +140,14 @@ def test_progress_bar_only_on_a_terminal():
         bar.advance("b")
         bar.close()
     assert "2/2" in tty.getvalue() and pipe.getvalue() == ""
+
+
+def test_run_singular_at_start_writes_valid_json(tmp_path):
+    (tmp_path / "s.toml").write_text('robot = "paper"\n[controller]\nkind = "pure_adaptive"\na_hat0 = [0, 0, 0]\n'
+                                     '[simulation]\nt_final = 1.0\n')
+    proc = run("simulate", "s.toml", "--out", "o", cwd=tmp_path)
+    assert proc.returncode == 3
+    text = (tmp_path / "o" / "summary.json").read_text()
+    assert "NaN" not in text
+    summary = json.loads(text)
+    assert summary["result"]["status"] == "diverged" and summary["result"]["final_error"] is None

@@ -195,3 +195,16 @@ def test_lyapunov_series_matches_mass_matrix_form(section4):
         expected = 0.5 * (S @ mass_matrix(res.x[k, 2], robot) @ S + th @ np.linalg.solve(g.Gamma_theta, th)
                           + a @ np.linalg.solve(g.Gamma_a, a))
         assert res.V[k] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_singular_at_the_first_instant(mode, backend):
+    """a_hat(0) = 0 makes the pure law non-finite at t = 0: the run ends at once, diverged, with no NaN rows."""
+    robot = paper_robot()
+    ctrl = PureAdaptiveLinearizing(robot.geometry, paper_gains(a_hat0=np.zeros(3)))
+    res = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, 1.0, mode=mode, backend=backend)
+    assert res.status == "diverged" and res.diverged_at == 0.0
+    assert "non-finite" in res.message
+    for arr in (res.x, res.u, *res.diagnostics.values()):
+        assert np.all(np.isfinite(arr))

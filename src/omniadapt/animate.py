@@ -10,8 +10,10 @@ from matplotlib.figure import Figure
 
 
 def animate(result, path: str | Path, *, frames: int = 120, fps: int = 20) -> Path:
-    """Write an animated GIF of ``result`` to ``path``."""
+    """Write an animated GIF of ``result`` to ``path``; a run without a single recorded state raises ValueError."""
     path = Path(path)
+    if len(result.t) == 0:
+        raise ValueError(f"nothing to animate: the run recorded no state ({result.message})")
     g, p = result.robot.geometry, result.robot.physics
     idx = np.unique(np.linspace(0, len(result.t) - 1, min(frames, len(result.t))).astype(int))
     fig = Figure(figsize=(5, 5), layout="constrained")

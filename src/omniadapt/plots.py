@@ -57,7 +57,8 @@ def path(result, title: str = "Path") -> Figure:
     ax = fig.subplots()
     ax.plot(result.xi_d[:, 0], result.xi_d[:, 1], "k--", lw=1, label="reference")
     ax.plot(result.xi[:, 0], result.xi[:, 1], lw=1.2, label="robot")
-    ax.plot(*result.xi[0, :2], "o", color="C1", label="start")
+    if len(result.t):
+        ax.plot(*result.xi[0, :2], "o", color="C1", label="start")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")

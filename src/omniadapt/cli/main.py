@@ -66,7 +66,10 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.animate:
         from ..animate import animate
 
-        animate(result, out / "run.gif", frames=args.frames)
+        try:
+            animate(result, out / "run.gif", frames=args.frames)
+        except ValueError as exc:
+            print(f"omniadapt: no run.gif: {exc}", file=sys.stderr)
         bar.advance("run.gif")
     bar.close()
     row = metrics_row(result)

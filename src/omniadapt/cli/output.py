@@ -11,10 +11,19 @@ def save_figure(fig, stem: Path) -> None:
     fig.savefig(stem.with_suffix(".pdf"))
 
 
+def _json_safe(v):
+    """NaN (an error undefined because a run ended before its first row) becomes null, never a NaN literal."""
+    if isinstance(v, float) and v != v:
+        return None
+    if isinstance(v, list):
+        return [_json_safe(x) for x in v]
+    return v
+
+
 def metrics_row(result) -> dict:
-    """The summary fields of one run."""
+    """The summary fields of one run (JSON-safe)."""
     m = result.metrics()
-    return {
+    row = {
         "status": result.status,
         "diverged_at": result.diverged_at,
         "message": result.message,
@@ -25,6 +34,7 @@ def metrics_row(result) -> dict:
         "control_energy": m.control_energy,
         "total_variation": m.total_variation,
     }
+    return {k: _json_safe(v) for k, v in row.items()}
 
 
 def _fmt(v) -> str:
@@ -33,7 +43,7 @@ def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:.3g}"
     if isinstance(v, list):
-        return "/".join(f"{x:.2g}" for x in v)
+        return "/".join("-" if x is None else f"{x:.2g}" for x in v)
     return str(v)
 
 

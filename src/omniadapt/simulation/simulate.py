@@ -237,6 +237,7 @@ def _run_continuous(robot, controller, reference, x0, t_final, output_dt, u_max,
     rows_t, rows_z = [0.0], [z0]
     k = 1
     status, message, t_div = "ok", "reached t_final", None
+    solver = None
     try:
         solver = solver_cls(rhs, 0.0, z0, t_final, rtol=options["rtol"], atol=options["atol"])
         steps = 0
@@ -261,7 +262,7 @@ def _run_continuous(robot, controller, reference, x0, t_final, output_dt, u_max,
                 raise _Diverged(solver.t, f"more than {limits.max_steps} solver steps")
     except _Diverged as exc:
         status, message, t_div = "diverged", exc.reason, float(exc.t)
-        if solver.t > rows_t[-1]:  # keep the last accepted state: the closest look at the blow-up
+        if solver is not None and solver.t > rows_t[-1]:  # keep the last accepted state: closest to the blow-up
             rows_t.append(float(solver.t))
             rows_z.append(solver.y.copy())
     options["rhs_evaluations"] = evals[0]
@@ -360,7 +361,7 @@ def assemble(robot, controller, reference, options, t, X, XC, status, message, t
         t, X, XC, u_cmd = t[keep], X[keep], XC[keep], u_cmd[keep]
         xi_d, xi_d_dot, xi_d_ddot = xi_d[keep], xi_d_dot[keep], xi_d_ddot[keep]
         diags = {k: np.array(v)[keep] for k, v in diags.items()}
-    diags = {k: np.array(v).reshape(len(t), -1) for k, v in diags.items()}
+    diags = {k: np.array(v, dtype=float).reshape(len(t), 3) for k, v in diags.items()}  # all are 3-vectors
     u = _saturate(u_cmd, u_max)
     V = lyapunov_series(robot, controller, X, XC, xi_d, xi_d_dot)
     return SimResult(t=t, x=X, xc=XC, u=u, u_cmd=u_cmd, xi_d=xi_d, xi_d_dot=xi_d_dot, xi_d_ddot=xi_d_ddot,
