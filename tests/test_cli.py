@@ -87,6 +87,10 @@ BROKEN = [
     ('robot = "paper"\n[simulation]\nnoise_std = [0.1, 0.1]\nmode = "sampled"\n', "needs seed"),
     ('robot = "paper"\n[simulate]\nt_final = 1\n', "unknown section or key 'simulate'"),
     ('robot = "paper"\n[simulation\n', "not valid TOML"),
+    ('robot = "paper"\n[controller]\nLam = [[1, 0], [0]]\n', r"\[controller\]"),
+    ('robot = "paper"\n[controller]\nkind = "pid"\nK_pose = [1, 2]\n', r"K_pose = \[1, 2\]: must be a number or"),
+    ('robot = "paper"\n[reference]\nkind = "spline"\ntimes = [0, 1]\nwaypoints = [[0, 0], [1, 1]]\n',
+     "waypoints"),
 ]
 
 

@@ -144,14 +144,17 @@ def _controller(spec: dict, robot: Robot):
     geometry = robot.geometry
     if kind == "pid":
         if "K_pose" in params:
-            params["K_pose"] = tuple(np.broadcast_to(np.asarray(params["K_pose"], float), (3,)).tolist())
+            K = params["K_pose"]
+            if not (_is_number(K) or (isinstance(K, list) and len(K) == 3 and all(_is_number(k) for k in K))):
+                raise ScenarioError(f"[controller] K_pose = {K!r}: must be a number or a list of 3 numbers")
+            params["K_pose"] = tuple(np.broadcast_to(np.asarray(K, float), (3,)).tolist())
         return _build("controller", InverseKinematicsPID, geometry=geometry, **params)
     if kind == "oracle":
         return _build("controller", ComputedTorqueOracle, true_robot=robot, Lam=params.get("Lam", 2.0),
                       k_s=params.get("k_s", 2.0))
     a_min = params.pop("a_min", None)
-    arrays = {k: np.asarray(v, dtype=float) for k, v in params.items()}
-    gains = _build("controller", paper_gains, **arrays)
+    gains = _build("controller", lambda **kw: paper_gains(**{k: np.asarray(v, dtype=float) for k, v in kw.items()}),
+                   **params)
     cls = {"proposed": SingularityFreeAdaptive, "pure_adaptive": PureAdaptiveLinearizing,
            "certainty_equivalence": CertaintyEquivalenceAdaptive}[kind]
     extra = {} if a_min is None else {"a_min": a_min}
@@ -213,6 +216,15 @@ def load_scenario(path: str | Path) -> Scenario:
 
 def parse_scenario(data: dict) -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML)."""
+    try:
+        return _parse(data)
+    except ScenarioError:
+        raise
+    except (ValueError, TypeError) as exc:  # e.g. a ragged matrix: still one message, never a traceback
+        raise ScenarioError(str(exc)) from None
+
+
+def _parse(data: dict) -> Scenario:
     for key in data:
         if key not in SECTIONS:
             raise ScenarioError(f"unknown section or key {key!r}; accepted: {', '.join(SECTIONS)}")
