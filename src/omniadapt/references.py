@@ -1,8 +1,7 @@
 """Reference trajectories xi_d(t) with exact first and second derivatives.
 
 Each reference is a frozen dataclass; ``ref(t)`` returns ``(xi_d, xi_d_dot, xi_d_ddot)``, each shape (3,), and
-``ref.evaluate(t_array)`` the same as arrays of shape (n, 3). ``kind`` and ``params()`` describe it for the fast
-path and for summaries.
+``ref.evaluate(t_array)`` the same as arrays of shape (n, 3). ``kind`` names it in scenario files.
 """
 
 from __future__ import annotations
@@ -30,10 +29,6 @@ class _Reference:
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p, v, a = self.evaluate(np.array([float(t)]))
         return p[0], v[0], a[0]
-
-    def params(self) -> dict[str, object]:
-        """The reference's parameters as plain Python values (for JSON and scenario files)."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 
 def _positive(name: str, value: object) -> float:
@@ -186,9 +181,6 @@ class WaypointSpline(_Reference):
         inside = ((t >= self.times[0]) & (t <= self.times[-1]))[:, None]
         sp = self._spline
         return sp(tc), sp(tc, 1) * inside, sp(tc, 2) * inside
-
-    def params(self) -> dict[str, object]:
-        return {"times": list(self.times), "waypoints": [list(w) for w in self.waypoints]}
 
 
 def paper_reference() -> Circle:
