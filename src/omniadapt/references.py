@@ -38,6 +38,17 @@ def _positive(name: str, value: object) -> float:
     return x
 
 
+def _check_planar(ref, size: str) -> None:
+    """Validate the fields a planar periodic reference shares: a positive size, omega, [x, y] centre, heading."""
+    object.__setattr__(ref, size, _positive(size, getattr(ref, size)))
+    object.__setattr__(ref, "omega", finite_scalar("omega", ref.omega))
+    c = finite_tuple("center", ref.center)
+    if len(c) != 2:
+        raise ValueError(f"center = {ref.center!r}: must be [x, y]")
+    object.__setattr__(ref, "center", c)
+    object.__setattr__(ref, "heading", finite_scalar("heading", ref.heading))
+
+
 @dataclass(frozen=True)
 class Circle(_Reference):
     """centre + radius [cos(omega t + phase), sin(omega t + phase)], heading held at ``heading`` [rad]."""
@@ -50,14 +61,8 @@ class Circle(_Reference):
     kind = "circle"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "omega", finite_scalar("omega", self.omega))
-        c = finite_tuple("center", self.center)
-        if len(c) != 2:
-            raise ValueError(f"center = {self.center!r}: must be [x, y]")
-        object.__setattr__(self, "center", c)
+        _check_planar(self, "radius")
         object.__setattr__(self, "phase", finite_scalar("phase", self.phase))
-        object.__setattr__(self, "heading", finite_scalar("heading", self.heading))
 
     def evaluate(self, t):
         t = np.asarray(t, dtype=float)
@@ -99,13 +104,7 @@ class FigureEight(_Reference):
     kind = "figure_eight"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", _positive("amplitude", self.amplitude))
-        object.__setattr__(self, "omega", finite_scalar("omega", self.omega))
-        c = finite_tuple("center", self.center)
-        if len(c) != 2:
-            raise ValueError(f"center = {self.center!r}: must be [x, y]")
-        object.__setattr__(self, "center", c)
-        object.__setattr__(self, "heading", finite_scalar("heading", self.heading))
+        _check_planar(self, "amplitude")
 
     def evaluate(self, t):
         t = np.asarray(t, dtype=float)
