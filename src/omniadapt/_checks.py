@@ -19,6 +19,14 @@ def finite_scalar(name: str, value: object) -> float:
     return x
 
 
+def positive_scalar(name: str, value: object) -> float:
+    """A finite number > 0, or ``ValueError`` naming ``name`` and the value."""
+    x = finite_scalar(name, value)
+    if x <= 0.0:
+        raise ValueError(f"{name} = {x!r}: must be > 0")
+    return x
+
+
 def finite_tuple(name: str, values: Sequence[object]) -> tuple[float, ...]:
     """Return ``values`` as a tuple of floats; every entry must be a finite number."""
     if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ._checks import finite_scalar, finite_tuple
+from ._checks import finite_scalar, finite_tuple, positive_scalar
 
 #: Section IV's initial state [xi(0), xi_dot(0)] (ERRATA 12).
 PAPER_INITIAL_STATE = np.array([0.2, 0.3, 0.1, 0.0, 0.1, 0.2])
@@ -31,16 +31,9 @@ class _Reference:
         return p[0], v[0], a[0]
 
 
-def _positive(name: str, value: object) -> float:
-    x = finite_scalar(name, value)
-    if x <= 0.0:
-        raise ValueError(f"{name} = {value!r}: must be > 0")
-    return x
-
-
 def _check_planar(ref, size: str) -> None:
     """Validate the fields a planar periodic reference shares: a positive size, omega, [x, y] centre, heading."""
-    object.__setattr__(ref, size, _positive(size, getattr(ref, size)))
+    object.__setattr__(ref, size, positive_scalar(size, getattr(ref, size)))
     object.__setattr__(ref, "omega", finite_scalar("omega", ref.omega))
     c = finite_tuple("center", ref.center)
     if len(c) != 2:
@@ -135,7 +128,7 @@ class QuinticMove(_Reference):
             if len(v) != 3:
                 raise ValueError(f"{name} = {getattr(self, name)!r}: must be [x, y, theta]")
             object.__setattr__(self, name, v)
-        object.__setattr__(self, "duration", _positive("duration", self.duration))
+        object.__setattr__(self, "duration", positive_scalar("duration", self.duration))
         object.__setattr__(self, "t0", finite_scalar("t0", self.t0))
 
     def evaluate(self, t):

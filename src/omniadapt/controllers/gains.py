@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .._checks import finite_scalar, frozen, spd_matrix, vector
+from .._checks import finite_scalar, frozen, positive_scalar, spd_matrix, vector
 
 N_THETA = 7  # entries of theta in (23) for three wheels
 
@@ -51,10 +51,7 @@ class AdaptiveGains:
         set_ = lambda name, value: object.__setattr__(self, name, value)
         set_("Lam", spd_matrix("Lam", self.Lam, 3))
         for name in ("k_s", "delta", "lam0"):
-            value = finite_scalar(name, getattr(self, name))
-            if value <= 0.0:
-                raise ValueError(f"{name} = {value!r}: must be > 0")
-            set_(name, value)
+            set_(name, positive_scalar(name, getattr(self, name)))
         eps = finite_scalar("eps", self.eps)
         if eps < 0.0:
             raise ValueError(f"eps = {eps!r}: must be >= 0 (0 is the exact law of (28))")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import finite_scalar, spd_matrix
+from .._checks import positive_scalar, spd_matrix
 from ..model import Robot, parameter_vector
 from ..model.kinematics import wheel_matrix_inverse
 from .base import Reference, require_geometry, tracking
@@ -28,10 +28,7 @@ class ComputedTorqueOracle:
             raise TypeError("ComputedTorqueOracle needs the true robot (an omniadapt Robot) as true_robot")
         require_geometry(type(self).__name__, self.true_robot.geometry)
         object.__setattr__(self, "Lam", spd_matrix("Lam", self.Lam, 3))
-        k_s = finite_scalar("k_s", self.k_s)
-        if k_s <= 0.0:
-            raise ValueError(f"k_s = {k_s!r}: must be > 0")
-        object.__setattr__(self, "k_s", k_s)
+        object.__setattr__(self, "k_s", positive_scalar("k_s", self.k_s))
 
     @property
     def n_states(self) -> int:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import finite_scalar, finite_tuple
+from .._checks import finite_scalar, finite_tuple, positive_scalar
 
 #: Wheel axis angles of the paper's robot, wheels 1, 2, 3 (ERRATA 2).
 PAPER_WHEEL_ANGLES: tuple[float, float, float] = (0.0, 2.0 * math.pi / 3.0, -2.0 * math.pi / 3.0)
@@ -39,8 +39,8 @@ class Geometry:
     alpha: tuple[float, ...] = PAPER_WHEEL_ANGLES
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "r", _positive("r", self.r))
-        object.__setattr__(self, "l", _positive("l", self.l))
+        object.__setattr__(self, "r", positive_scalar("r", self.r))
+        object.__setattr__(self, "l", positive_scalar("l", self.l))
         alpha = finite_tuple("alpha", self.alpha)
         if len(alpha) < 3:
             raise ValueError(f"alpha = {self.alpha!r}: needs at least 3 wheel angles (the platform has 3 DOF)")
@@ -86,8 +86,8 @@ class Physics:
     b: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "m", _positive("m", self.m))
-        object.__setattr__(self, "J", _positive("J", self.J))
+        object.__setattr__(self, "m", positive_scalar("m", self.m))
+        object.__setattr__(self, "J", positive_scalar("J", self.J))
         d = finite_scalar("d", self.d)
         if d < 0.0:
             raise ValueError(f"d = {self.d!r}: must be >= 0 (it is a distance; put the direction in phi)")
@@ -148,13 +148,6 @@ def paper_robot() -> Robot:
 def paper_geometry() -> Geometry:
     """The known geometry of the Section IV robot (what its controller is built from)."""
     return paper_robot().geometry
-
-
-def _positive(name: str, value: object) -> float:
-    x = finite_scalar(name, value)
-    if x <= 0.0:
-        raise ValueError(f"{name} = {value!r}: must be > 0")
-    return x
 
 
 def _wheel_rows(alpha: tuple[float, ...], l: float) -> np.ndarray:

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..model import Robot
 from .metrics import Metrics, compute_metrics
-from .simulate import DivergenceLimits, _noise, assemble, draw_noise, output_grid, sample_plan, simulate
+from .simulate import DivergenceLimits, assemble, check_options, draw_noise, output_grid, sample_plan
 
 
 @dataclass(frozen=True)
@@ -125,20 +125,20 @@ def simulate_batch(
     X0 = np.broadcast_to(X0, (n, 6)).copy() if X0.shape in ((6,), (1, 6), (n, 6)) else None
     if X0 is None:
         raise ValueError(f"x0s must have shape (6,) or ({n}, 6), got {np.shape(x0s)}")
-    if mode not in ("continuous", "sampled"):
-        raise ValueError(f"mode = {mode!r}: must be 'continuous' or 'sampled'")
     limits = limits or DivergenceLimits()
     kinds = {type(c) for c in controllers}
     if len(kinds) != 1:
         raise ValueError(f"one controller kind per batch, got {sorted(t.__name__ for t in kinds)}")
     if plan(robots[0], controllers[0], reference) is None:
         raise ValueError("simulate_batch needs a controller and reference the fast path supports")
-    # Validate every option once through simulate's own checks, on a 1-sample probe run.
+    # simulate's own checks, per run (they are cheap); the placeholder rng only lets the noise options pass,
+    # the runs draw from their own SeedSequence streams below.
     probe_rng = np.random.default_rng(0) if noise_std is not None else None
-    simulate(robots[0], controllers[0], reference, X0[0], min(t_final, 10 * sample_time), mode=mode,
-             sample_time=min(sample_time, t_final), output_dt=output_dt, u_max=u_max, noise_std=noise_std,
-             rng=probe_rng, rtol=rtol, atol=atol, plant_substeps=plant_substeps, limits=limits)
-    noise = _noise(noise_std, probe_rng, mode)
+    for j in range(n):
+        _, _, _, _, noise, limits, _ = check_options(
+            robots[j], X0[j], t_final, mode=mode, sample_time=sample_time, method="RK45", rtol=rtol, atol=atol,
+            output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=probe_rng, plant_substeps=plant_substeps,
+            limits=limits, backend="numba")
     if noise is not None and seed is None:
         raise ValueError("noise_std needs seed = <int>: each run draws from SeedSequence(seed).spawn(n_runs)")
     seeds = np.random.SeedSequence(seed).spawn(n) if noise is not None else [None] * n

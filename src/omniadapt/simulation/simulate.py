@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
-from .._checks import finite_scalar, vector
+from .._checks import finite_scalar, positive_scalar, vector
 from ..controllers import Controller
 from ..controllers.base import project_state
 from ..model import Robot, forward_dynamics
@@ -125,6 +125,34 @@ def simulate(
         With ``status`` "ok" or "diverged" (and ``diverged_at``, ``message``); what was computed up to a
         divergence is kept.
     """
+    x0, t_final, output_dt, u_max, noise, limits, options = check_options(
+        robot, x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
+        output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
+        limits=limits, backend=backend)
+
+    fast = None
+    if backend != "numpy":
+        from .. import fast as fast_mod
+
+        fast = fast_mod.plan(robot, controller, reference, method=method if mode == "continuous" else None)
+        if fast is None and backend == "numba":
+            raise ValueError("backend='numba' does not support this controller, reference or method; "
+                             "use backend='numpy' or 'auto'")
+    options["backend"] = "numba" if fast is not None else "numpy"
+
+    if mode == "continuous":
+        runner = fast.continuous if fast is not None else _run_continuous
+        raw = runner(robot, controller, reference, x0, t_final, output_dt, u_max, limits, options)
+    else:
+        runner = fast.sampled if fast is not None else _run_sampled
+        raw = runner(robot, controller, reference, x0, t_final, output_dt, u_max, noise, rng, limits, options)
+    return assemble(robot, controller, reference, options, *raw)
+
+
+def check_options(robot, x0, t_final, *, mode, sample_time, method, rtol, atol, output_dt, u_max, noise_std, rng,
+                  plant_substeps, limits, backend):
+    """Validate the arguments of :func:`simulate` (each failure a ValueError naming the argument); return
+    (x0, t_final, output_dt, u_max, noise, limits, options) with the options dict that the result records."""
     if not isinstance(robot, Robot):
         raise ValueError(f"robot = {robot!r}: must be an omniadapt Robot (the true plant)")
     if robot.n_wheels != 3:
@@ -132,12 +160,8 @@ def simulate(
     x0 = vector("x0", x0, 6)
     if not np.all(np.isfinite(x0)):
         raise ValueError(f"x0 = {x0.tolist()}: must be finite")
-    t_final = finite_scalar("t_final", t_final)
-    if t_final <= 0.0:
-        raise ValueError(f"t_final = {t_final!r}: must be > 0")
-    output_dt = finite_scalar("output_dt", output_dt)
-    if output_dt <= 0.0:
-        raise ValueError(f"output_dt = {output_dt!r}: must be > 0")
+    t_final = positive_scalar("t_final", t_final)
+    output_dt = positive_scalar("output_dt", output_dt)
     if mode not in ("continuous", "sampled"):
         raise ValueError(f"mode = {mode!r}: must be 'continuous' or 'sampled'")
     if u_max is not None:
@@ -167,24 +191,7 @@ def simulate(
         options.update(sample_time=sample_time, plant_substeps=int(plant_substeps))
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'auto', 'numba' or 'numpy'")
-
-    fast = None
-    if backend != "numpy":
-        from .. import fast as fast_mod
-
-        fast = fast_mod.plan(robot, controller, reference, method=method if mode == "continuous" else None)
-        if fast is None and backend == "numba":
-            raise ValueError("backend='numba' does not support this controller, reference or method; "
-                             "use backend='numpy' or 'auto'")
-    options["backend"] = "numba" if fast is not None else "numpy"
-
-    if mode == "continuous":
-        runner = fast.continuous if fast is not None else _run_continuous
-        raw = runner(robot, controller, reference, x0, t_final, output_dt, u_max, limits, options)
-    else:
-        runner = fast.sampled if fast is not None else _run_sampled
-        raw = runner(robot, controller, reference, x0, t_final, output_dt, u_max, noise, rng, limits, options)
-    return assemble(robot, controller, reference, options, *raw)
+    return x0, t_final, output_dt, u_max, noise, limits, options
 
 
 def _noise(noise_std, rng, mode):
