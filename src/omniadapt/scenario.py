@@ -98,7 +98,7 @@ def _build(section: str, factory, **kwargs):
         raise ScenarioError(f"[{section}] {exc}") from None
 
 
-def _robot(spec: object) -> Robot:
+def parse_robot(spec: object) -> Robot:
     if spec == "paper" or spec is None:
         return paper_robot()
     if isinstance(spec, str):
@@ -130,7 +130,7 @@ def _robot(spec: object) -> Robot:
     return _build("robot", Robot, geometry=geometry, physics=physics)
 
 
-def _controller(spec: dict, robot: Robot):
+def parse_controller(spec: dict, robot: Robot):
     if not isinstance(spec, dict):
         raise ScenarioError("[controller] must be a table with a kind")
     kind = spec.get("kind", "proposed")
@@ -161,7 +161,7 @@ def _controller(spec: dict, robot: Robot):
     return _build("controller", cls, geometry=geometry, gains=gains, **extra)
 
 
-def _reference(spec: dict):
+def parse_reference(spec: dict):
     if not isinstance(spec, dict):
         raise ScenarioError("[reference] must be a table with a kind")
     kind = spec.get("kind", "circle")
@@ -178,7 +178,7 @@ def _reference(spec: dict):
     return _build("reference", cls, **conv)
 
 
-def _simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
+def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     if not isinstance(spec, dict):
         raise ScenarioError("[simulation] must be a table")
     _unknown("simulation", spec, SIMULATION_KEYS)
@@ -228,9 +228,9 @@ def _parse(data: dict) -> Scenario:
     for key in data:
         if key not in SECTIONS:
             raise ScenarioError(f"unknown section or key {key!r}; accepted: {', '.join(SECTIONS)}")
-    robot = _robot(data.get("robot", "paper"))
-    controller = _controller(data.get("controller", {"kind": "proposed"}), robot)
-    reference = _reference(data.get("reference", {"kind": "circle"}))
-    x0, t_final, options = _simulation(data.get("simulation", {}))
+    robot = parse_robot(data.get("robot", "paper"))
+    controller = parse_controller(data.get("controller", {"kind": "proposed"}), robot)
+    reference = parse_reference(data.get("reference", {"kind": "circle"}))
+    x0, t_final, options = parse_simulation(data.get("simulation", {}))
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
                     options=options, source=data)
