@@ -1,0 +1,64 @@
+"""Rows of the SoA block buffer: one float64 buffer per block of L runs, each quantity a row of L lanes.
+
+Every offset is a module constant, so the kernels index ``B[(ROW + i) * L + j]`` with compile-time constants
+and LLVM can prove that the rows of a lane loop never alias.
+"""
+
+from __future__ import annotations
+
+import math
+
+from . import kernels as k
+
+L = 16  # lanes per block: measured best of 8 / 16 / 32 on this AVX-512 machine (notes/soa.md)
+
+N_P = 26  # kernels.P_* layout (encode.robot_params)
+N_C = 82  # kernels.C_* layout (the adaptive laws; the oracle's O_* layout is shorter)
+RP = 0
+RC = RP + N_P
+RX = RC + N_C  # true state x (6)
+RXC = RX + 6  # controller state (10)
+RMEAS = RXC + 10  # measured state (6)
+RU = RMEAS + 6  # commanded voltage (3)
+RDXC = RU + 3  # d/dt xc (10), then the candidate new xc
+RDIAG = RDXC + 10  # diagnostics (kernels.MAX_DIAG)
+RYS = RDIAG + k.MAX_DIAG  # Y^T S (7), the input of the Gamma_theta product
+RXN = RYS + 7  # RK4 state (6)
+RALIVE = RXN + 6  # 1.0 while the run goes on
+RCODE = RALIVE + 1  # status code of this sample
+RSTATUS = RCODE + 1  # final status code
+RTDIV = RSTATUS + 1  # time of divergence
+RREC = RTDIV + 1  # 1.0 if this sample is a recorded row
+ROK = RREC + 1  # scratch: the new state passed its checks
+RSE2 = ROK + 1  # sum e_i^2 (3)
+RMAXE = RSE2 + 3  # max |e_i| (3)
+RSETTLE = RMAXE + 3  # time of the first row after the last one above settle_tol
+RPEND = RSETTLE + 1  # 1.0 if the last row was above settle_tol
+RENERGY = RPEND + 1  # trapezoid of ||u||^2
+RMAXU = RENERGY + 1  # max |u_i|
+RTV = RMAXU + 1  # total variation of u
+RPREVU = RTV + 1  # previous row's saturated u (3)
+RPREVSQ = RPREVU + 3  # and its ||u||^2
+RPREVT = RPREVSQ + 1  # and its time
+RNROWS = RPREVT + 1  # rows recorded
+RTLAST = RNROWS + 1  # time of the last row
+N_ROWS = RTLAST + 1
+BLOCK = N_ROWS * L  # floats per block
+
+# Absolute rows of the robot and controller parameters (kernels.P_*, C_*, O_*).
+PM, PD, PA, PB, PL = RP + k.P_M, RP + k.P_D, RP + k.P_A, RP + k.P_B, RP + k.P_L
+PCA, PSA, PCPHI, PSPHI = RP + k.P_CA, RP + k.P_SA, RP + k.P_CPHI, RP + k.P_SPHI
+PIR, PIM, PIJ = RP + k.P_IR, RP + k.P_IM, RP + k.P_IJ
+CLAM, CKS, CDELTA, CLAM0, CEPS = RC + k.C_LAM, RC + k.C_KS, RC + k.C_DELTA, RC + k.C_LAM0, RC + k.C_EPS
+CGA, CGT, CAMIN, CR, CL, CCA = RC + k.C_GA, RC + k.C_GT, RC + k.C_AMIN, RC + k.C_R, RC + k.C_L, RC + k.C_CA
+OKS, OTH, OA, OR, OL, OCA = RC + k.O_KS, RC + k.O_TH, RC + k.O_A, RC + k.O_R, RC + k.O_L, RC + k.O_CA
+
+# The ring of the last W recorded rows of each lane: |e_0|, |e_1|, |e_2|, t (for the final-window metric).
+RING_FIELDS = 4
+
+
+def ring_size(final_window: float, sample_time: float, stride: int, n: int) -> int:
+    """Rows that can fall within ``final_window`` of a run's last row (grid rows, the last sample and a
+    divergence row, with one to spare for round-off), at most the rows a run can have."""
+    per = final_window / (stride * sample_time)
+    return int(min(math.floor(per) + 4, n // stride + 3))

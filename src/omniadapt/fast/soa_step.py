@@ -1,0 +1,747 @@
+"""The step of the SoA batch kernel (see :mod:`omniadapt.fast.soa`), in one of two builds.
+
+This file is loaded twice, as ``omniadapt.fast.soa_step`` (IEEE arithmetic) and as
+``omniadapt.fast.soa_step_fast`` (fastmath = {contract, arcp, nsz, afn}, never nnan/ninf: the divergence test
+must see NaN). Numba fixes fastmath per compiled function and keys its cache by module and function name, so
+the only way to cache two builds of one source is two modules; :func:`omniadapt.fast.soa.step_module` makes the
+second. Lane functions are ``inline="always"`` (their IR is inlined, so the build's flags and the lane loop's
+vectorisation apply to them); each stage is a separately compiled function, because Numba's inlining pass is
+superlinear in the size of the function it inlines into (one fully inlined step took minutes to compile).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from . import kernels as k
+from .soa_layout import (
+    CAMIN,
+    CCA,
+    CDELTA,
+    CEPS,
+    CGA,
+    CGT,
+    CKS,
+    CL,
+    CLAM,
+    CLAM0,
+    CR,
+    OA,
+    OCA,
+    OKS,
+    OL,
+    OR,
+    OTH,
+    PA,
+    PB,
+    PCA,
+    PCPHI,
+    PD,
+    PIJ,
+    PIM,
+    PIR,
+    PL,
+    PM,
+    PSA,
+    PSPHI,
+    RALIVE,
+    RCODE,
+    RDIAG,
+    RDXC,
+    RENERGY,
+    RMAXE,
+    RMAXU,
+    RMEAS,
+    RNROWS,
+    ROK,
+    RPEND,
+    RPREVSQ,
+    RPREVT,
+    RPREVU,
+    RREC,
+    RSE2,
+    RSETTLE,
+    RSTATUS,
+    RTDIV,
+    RTLAST,
+    RTV,
+    RU,
+    RX,
+    RXC,
+    RXN,
+    RYS,
+    L,
+)
+from .vecmath import expm1, sincos
+
+FAST = __name__.endswith("_fast")
+FASTMATH = {"contract", "arcp", "nsz", "afn"} if FAST else False
+INF = math.inf
+jit = njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Lane functions (lane j of a block) and stages (loops over lanes 0..nl-1: nl = L in the SoA kernel, 1 in the
+# twin). All are inline="always": Numba inlines their IR into each build, whose fastmath flags then apply.
+@lane
+def _plant_rhs(B, j, x2, x3, x4, x5, u0, u1, u2):
+    """d/dt [xi, xi_dot] of (20), as kernels.plant_rhs: (8), (18), then M solved in closed form."""
+    st, ct = sincos(x2)
+    ir, l = B[PIR * L + j], B[PL * L + j]
+    s0 = st * B[PCA * L + j] + ct * B[PSA * L + j]  # sin(theta + alpha_i)
+    c0 = ct * B[PCA * L + j] - st * B[PSA * L + j]
+    s1 = st * B[(PCA + 1) * L + j] + ct * B[(PSA + 1) * L + j]
+    c1 = ct * B[(PCA + 1) * L + j] - st * B[(PSA + 1) * L + j]
+    s2 = st * B[(PCA + 2) * L + j] + ct * B[(PSA + 2) * L + j]
+    c2 = ct * B[(PCA + 2) * L + j] - st * B[(PSA + 2) * L + j]
+    tau0 = B[PA * L + j] * u0 - B[PB * L + j] * ((s0 * x3 - c0 * x4 - l * x5) * ir)  # (18) with omega of (8)
+    tau1 = B[(PA + 1) * L + j] * u1 - B[(PB + 1) * L + j] * ((s1 * x3 - c1 * x4 - l * x5) * ir)
+    tau2 = B[(PA + 2) * L + j] * u2 - B[(PB + 2) * L + j] * ((s2 * x3 - c2 * x4 - l * x5) * ir)
+    f1 = s0 * tau0 + s1 * tau1 + s2 * tau2
+    f2 = -(c0 * tau0) - c1 * tau1 - c2 * tau2
+    f3 = -(l * tau0) - l * tau1 - l * tau2
+    m, d = B[PM * L + j], B[PD * L + j]
+    S = st * B[PCPHI * L + j] + ct * B[PSPHI * L + j]  # sin(theta + phi)
+    C = ct * B[PCPHI * L + j] - st * B[PSPHI * L + j]
+    md = m * d
+    f1 = f1 * ir + md * C * x5 * x5  # -V xi_dot, (17)
+    f2 = f2 * ir + md * S * x5 * x5
+    f3 = f3 * ir
+    thdd = (f3 + d * S * f1 - d * C * f2) * B[PIJ * L + j]
+    im = B[PIM * L + j]
+    return x3, x4, x5, f1 * im + d * S * thdd, f2 * im - d * C * thdd, thdd
+
+
+@lane
+def _saturate(u, u_max):
+    """kernels._saturate: min(max(u, -u_max), u_max) (Numba's max/min as selects), none for u_max <= 0."""
+    v = -u_max if -u_max > u else u
+    v = u_max if u_max < v else v
+    return u if u_max <= 0.0 else v
+
+
+@lane
+def _rk4(B, nl, h, u_max):
+    """One classical RK4 step of length h on the rows RXN, holding the saturated voltage (kernels._rk4)."""
+    hh = 0.5 * h
+    h6 = h / 6.0
+    for j in range(nl):
+        x0, x1, x2 = B[RXN * L + j], B[(RXN + 1) * L + j], B[(RXN + 2) * L + j]
+        x3, x4, x5 = B[(RXN + 3) * L + j], B[(RXN + 4) * L + j], B[(RXN + 5) * L + j]
+        u0 = _saturate(B[RU * L + j], u_max)
+        u1 = _saturate(B[(RU + 1) * L + j], u_max)
+        u2 = _saturate(B[(RU + 2) * L + j], u_max)
+        a0, a1, a2, a3, a4, a5 = _plant_rhs(B, j, x2, x3, x4, x5, u0, u1, u2)
+        b0, b1, b2, b3, b4, b5 = _plant_rhs(B, j, x2 + hh * a2, x3 + hh * a3, x4 + hh * a4, x5 + hh * a5,
+                                            u0, u1, u2)
+        c0, c1, c2, c3, c4, c5 = _plant_rhs(B, j, x2 + hh * b2, x3 + hh * b3, x4 + hh * b4, x5 + hh * b5,
+                                            u0, u1, u2)
+        d0, d1, d2, d3, d4, d5 = _plant_rhs(B, j, x2 + h * c2, x3 + h * c3, x4 + h * c4, x5 + h * c5, u0, u1, u2)
+        B[RXN * L + j] = x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        B[(RXN + 1) * L + j] = x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        B[(RXN + 2) * L + j] = x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        B[(RXN + 3) * L + j] = x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        B[(RXN + 4) * L + j] = x4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        B[(RXN + 5) * L + j] = x5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+
+
+@lane
+def _tracking(B, j, TH, R_, L_, CA_, adaptive, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    """(21)-(24) at the measured state, and Y theta for the theta in rows TH.. (as kernels._adaptive_common:
+    the sparsity of Y written out). Returns S, sin/cos(theta + alpha_i), H S, Y theta; an adaptive law also
+    gets Y^T S in the rows RYS (the input of (30))."""
+    m2, m3, m4, m5 = B[(RMEAS + 2) * L + j], B[(RMEAS + 3) * L + j], B[(RMEAS + 4) * L + j], B[(RMEAS + 5) * L + j]
+    e0, e1, e2 = B[RMEAS * L + j] - r0, B[(RMEAS + 1) * L + j] - r1, m2 - r2  # (21)
+    d0, d1, d2 = m3 - r3, m4 - r4, m5 - r5
+    l00, l01, l02 = B[CLAM * L + j], B[(CLAM + 1) * L + j], B[(CLAM + 2) * L + j]  # Lam: first in both layouts
+    l10, l11, l12 = B[(CLAM + 3) * L + j], B[(CLAM + 4) * L + j], B[(CLAM + 5) * L + j]
+    l20, l21, l22 = B[(CLAM + 6) * L + j], B[(CLAM + 7) * L + j], B[(CLAM + 8) * L + j]
+    le0 = l00 * e0 + l01 * e1 + l02 * e2
+    le1 = l10 * e0 + l11 * e1 + l12 * e2
+    le2 = l20 * e0 + l21 * e1 + l22 * e2
+    S0, S1, S2 = d0 + le0, d1 + le1, d2 + le2  # (22)
+    q2 = -r5 + le2  # psi_3 (23): only its rotation entry enters V psi
+    p0 = -r6 + l00 * d0 + l01 * d1 + l02 * d2  # psi_dot
+    p1 = -r7 + l10 * d0 + l11 * d1 + l12 * d2
+    p2 = -r8 + l20 * d0 + l21 * d1 + l22 * d2
+    s, c = sincos(m2)
+    l = B[L_ * L + j]
+    r = B[R_ * L + j]
+    ir2 = 1.0 / (r * r)
+    # The inertia columns of Y (24), ERRATA 5, as model.regressor
+    y02, y03 = -s * p2 - c * m5 * q2, -c * p2 + s * m5 * q2
+    y12, y13 = c * p2 - s * m5 * q2, -s * p2 - c * m5 * q2
+    y22, y23 = -s * p0 + c * p1, -c * p0 - s * p1
+    t0, t2, t3 = B[TH * L + j], B[(TH + 2) * L + j], B[(TH + 3) * L + j]
+    yt0 = p0 * t0 + y02 * t2 + y03 * t3
+    yt1 = p1 * t0 + y12 * t2 + y13 * t3
+    yt2 = p2 * B[(TH + 1) * L + j] + y22 * t2 + y23 * t3
+    sn0 = s * B[CA_ * L + j] + c * B[(CA_ + 3) * L + j]  # sin(theta + alpha_i)
+    cs0 = c * B[CA_ * L + j] - s * B[(CA_ + 3) * L + j]
+    sn1 = s * B[(CA_ + 1) * L + j] + c * B[(CA_ + 4) * L + j]
+    cs1 = c * B[(CA_ + 1) * L + j] - s * B[(CA_ + 4) * L + j]
+    sn2 = s * B[(CA_ + 2) * L + j] + c * B[(CA_ + 5) * L + j]
+    cs2 = c * B[(CA_ + 2) * L + j] - s * B[(CA_ + 5) * L + j]
+    hs0 = sn0 * S0 - cs0 * S1 - l * S2  # H S
+    hs1 = sn1 * S0 - cs1 * S1 - l * S2
+    hs2 = sn2 * S0 - cs2 * S1 - l * S2
+    g0 = (sn0 * m3 - cs0 * m4 - l * m5) * ir2  # H_i xi_dot / r^2: the friction columns are -g_i H_i^T
+    g1 = (sn1 * m3 - cs1 * m4 - l * m5) * ir2
+    g2 = (sn2 * m3 - cs2 * m4 - l * m5) * ir2
+    f0, f1, f2 = g0 * B[(TH + 4) * L + j], g1 * B[(TH + 5) * L + j], g2 * B[(TH + 6) * L + j]
+    yt0 = yt0 - f0 * sn0 - f1 * sn1 - f2 * sn2
+    yt1 = yt1 + f0 * cs0 + f1 * cs1 + f2 * cs2
+    yt2 = yt2 + f0 * l + f1 * l + f2 * l
+    if adaptive:  # Y^T S
+        B[RYS * L + j] = p0 * S0 + p1 * S1
+        B[(RYS + 1) * L + j] = p2 * S2
+        B[(RYS + 2) * L + j] = y02 * S0 + y12 * S1 + y22 * S2
+        B[(RYS + 3) * L + j] = y03 * S0 + y13 * S1 + y23 * S2
+        B[(RYS + 4) * L + j] = -g0 * hs0
+        B[(RYS + 5) * L + j] = -g1 * hs1
+        B[(RYS + 6) * L + j] = -g2 * hs2
+    return S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2
+
+
+@lane
+def _solve_HT(sn0, sn1, sn2, cs0, cs1, cs2, l, rhs0, rhs1, rhs2):
+    """v = H^-T rhs by Cramer's rule on H^T (rows of H: [s_i, -c_i, -l]), as kernels._solve_HT."""
+    a00, a01, a02 = sn0, sn1, sn2
+    a10, a11, a12 = -cs0, -cs1, -cs2
+    a20, a21, a22 = -l, -l, -l
+    det = a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
+    v0 = (rhs0 * (a11 * a22 - a12 * a21) - a01 * (rhs1 * a22 - a12 * rhs2) + a02 * (rhs1 * a21 - a11 * rhs2)) / det
+    v1 = (a00 * (rhs1 * a22 - a12 * rhs2) - rhs0 * (a10 * a22 - a12 * a20) + a02 * (a10 * rhs2 - rhs1 * a20)) / det
+    v2 = (a00 * (a11 * rhs2 - rhs1 * a21) - a01 * (a10 * rhs2 - rhs1 * a20) + rhs0 * (a10 * a21 - a11 * a20)) / det
+    return v0, v1, v2
+
+
+@lane
+def _rho(z, delta):
+    """(rho(z), rho(z)/z) of (26), as kernels._singularity_free: the series below |z/delta| = 1e-3, one expm1
+    above (ERRATA 7); both are computed and one is selected."""
+    q = z / delta
+    ro_s = (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0))
+    rb_d = -expm1(-q * q)
+    small = abs(q) < k.SERIES_BELOW
+    return (ro_s * z if small else rb_d), (ro_s if small else rb_d / z)
+
+
+@lane
+def _sf(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    """SingularityFreeAdaptive, (27)-(30) with the Remark 2 layer (ERRATA 9), as kernels._singularity_free."""
+    S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
+        B, j, RXC, CR, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    r, ks, delta = B[CR * L + j], B[CKS * L + j], B[CDELTA * L + j]
+    w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
+    rb0, ro0 = _rho(hs0 * B[(RXC + 7) * L + j], delta)  # z = (H S) * a_hat
+    rb1, ro1 = _rho(hs1 * B[(RXC + 8) * L + j], delta)
+    rb2, ro2 = _rho(hs2 * B[(RXC + 9) * L + j], delta)
+    ua0, ua1, ua2 = -r * ro0 * S0 * w0, -r * ro1 * S1 * w1, -r * ro2 * S2 * w2  # u_a (28)
+    gap2 = (1.0 - rb0) * (1.0 - rb0) + (1.0 - rb1) * (1.0 - rb1) + (1.0 - rb2) * (1.0 - rb2)
+    nS = math.sqrt(S0 * S0 + S1 * S1 + S2 * S2)
+    eps = B[CEPS * L + j]
+    layer = eps if eps > nS else nS  # max(||S||, eps): Remark 2, ERRATA 9
+    gain = math.sqrt(yt0 * yt0 + yt1 * yt1 + yt2 * yt2) / layer
+    gain = gain if layer > 0.0 else 0.0
+    cg = -(r / B[CLAM0 * L + j]) * math.sqrt(gap2) * (ks + gain)
+    ur0, ur1, ur2 = cg * hs0, cg * hs1, cg * hs2  # u_r (28)
+    B[RU * L + j] = ua0 + ur0  # (27)
+    B[(RU + 1) * L + j] = ua1 + ur1
+    B[(RU + 2) * L + j] = ua2 + ur2
+    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+    B[(RDIAG + 9) * L + j], B[(RDIAG + 10) * L + j], B[(RDIAG + 11) * L + j] = rb0, rb1, rb2
+    B[(RDIAG + 12) * L + j], B[(RDIAG + 13) * L + j], B[(RDIAG + 14) * L + j] = ua0, ua1, ua2
+    B[(RDIAG + 15) * L + j], B[(RDIAG + 16) * L + j], B[(RDIAG + 17) * L + j] = ur0, ur1, ur2
+    # (30): a_hat_dot = -Gamma_a (rho(z)/z * HS * S * w), ERRATA 7
+    _gamma_a(B, j, -(ro0 * hs0 * S0 * w0), -(ro1 * hs1 * S1 * w1), -(ro2 * hs2 * S2 * w2))
+
+
+@lane
+def _gamma_a(B, j, v0, v1, v2):
+    """d/dt a_hat = Gamma_a v, rows RDXC + 7..9."""
+    for i in range(3):
+        B[(RDXC + 7 + i) * L + j] = (B[(CGA + 3 * i) * L + j] * v0 + B[(CGA + 3 * i + 1) * L + j] * v1
+                                     + B[(CGA + 3 * i + 2) * L + j] * v2)
+
+
+@lane
+def _pure(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    """PureAdaptiveLinearizing (ERRATA 13): singular at z = 0 (inf or nan, never clipped)."""
+    S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
+        B, j, RXC, CR, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    r, ks = B[CR * L + j], B[CKS * L + j]
+    w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
+    a0, a1, a2 = B[(RXC + 7) * L + j], B[(RXC + 8) * L + j], B[(RXC + 9) * L + j]
+    z0, z1, z2 = hs0 * a0, hs1 * a1, hs2 * a2
+    B[RU * L + j] = -r * S0 * w0 / z0
+    B[(RU + 1) * L + j] = -r * S1 * w1 / z1
+    B[(RU + 2) * L + j] = -r * S2 * w2 / z2
+    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+    B[(RDIAG + 9) * L + j], B[(RDIAG + 10) * L + j], B[(RDIAG + 11) * L + j] = z0, z1, z2
+    _gamma_a(B, j, -(S0 * w0 / a0), -(S1 * w1 / a1), -(S2 * w2 / a2))
+
+
+@lane
+def _ce(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    """CertaintyEquivalenceAdaptive: u = -r I_a_hat^-1 H^-T w; a_hat_dot = Gamma_a (H S * u) / r, held at 0
+    when a_hat <= a_min and it would decrease (the projection; Gamma_a is diagonal)."""
+    S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
+        B, j, RXC, CR, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    r, l, ks = B[CR * L + j], B[CL * L + j], B[CKS * L + j]
+    w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
+    v0, v1, v2 = _solve_HT(sn0, sn1, sn2, cs0, cs1, cs2, l, w0, w1, w2)
+    a_min = B[CAMIN * L + j]
+    a0, a1, a2 = B[(RXC + 7) * L + j], B[(RXC + 8) * L + j], B[(RXC + 9) * L + j]
+    u0, u1, u2 = -r * v0 / a0, -r * v1 / a1, -r * v2 / a2
+    B[RU * L + j], B[(RU + 1) * L + j], B[(RU + 2) * L + j] = u0, u1, u2
+    d0 = B[CGA * L + j] * hs0 * u0 / r
+    d1 = B[(CGA + 4) * L + j] * hs1 * u1 / r
+    d2 = B[(CGA + 8) * L + j] * hs2 * u2 / r
+    B[(RDXC + 7) * L + j] = 0.0 if (a0 <= a_min) & (d0 < 0.0) else d0
+    B[(RDXC + 8) * L + j] = 0.0 if (a1 <= a_min) & (d1 < 0.0) else d1
+    B[(RDXC + 9) * L + j] = 0.0 if (a2 <= a_min) & (d2 < 0.0) else d2
+    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+
+
+@lane
+def _oracle(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    """ComputedTorqueOracle: u = -r I_a^-1 H^-T (k_s S + Y theta), with the true theta and a."""
+    S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
+        B, j, OTH, OR, OL, OCA, False, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    r, l, ks = B[OR * L + j], B[OL * L + j], B[OKS * L + j]
+    w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
+    v0, v1, v2 = _solve_HT(sn0, sn1, sn2, cs0, cs1, cs2, l, w0, w1, w2)
+    B[RU * L + j] = -r * v0 / B[OA * L + j]
+    B[(RU + 1) * L + j] = -r * v1 / B[(OA + 1) * L + j]
+    B[(RU + 2) * L + j] = -r * v2 / B[(OA + 2) * L + j]
+    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+
+
+@lane
+def _gamma_theta(B, nl):
+    """d/dt theta_hat = Gamma_theta Y^T S (30), rows RDXC + 0..6: one lane loop per product term, summed in
+    kernels' order (0 + G[a, 0] y_0 + G[a, 1] y_1 + ...)."""
+    for a in range(7):
+        for j in range(nl):
+            B[(RDXC + a) * L + j] = 0.0
+        for c in range(7):
+            g, y, o = (CGT + 7 * a + c) * L, (RYS + c) * L, (RDXC + a) * L
+            for j in range(nl):
+                B[o + j] += B[g + j] * B[y + j]
+
+
+@lane
+def _codes(B, nl, lim_state, lim_volt):
+    """kernels._check per alive lane (0 for a frozen one): non-finite u, else |u| > lim_volt, else a state
+    beyond lim_state. NaN-safe: NaN fails every test. Returns how many lanes have a nonzero code."""
+    events = 0
+    for j in range(nl):
+        u0, u1, u2 = B[RU * L + j], B[(RU + 1) * L + j], B[(RU + 2) * L + j]
+        finite = (abs(u0) < INF) & (abs(u1) < INF) & (abs(u2) < INF)
+        big = (abs(u0) > lim_volt) | (abs(u1) > lim_volt) | (abs(u2) > lim_volt)
+        ok_x = ((abs(B[RX * L + j]) <= lim_state) & (abs(B[(RX + 1) * L + j]) <= lim_state)
+                & (abs(B[(RX + 2) * L + j]) <= lim_state) & (abs(B[(RX + 3) * L + j]) <= lim_state)
+                & (abs(B[(RX + 4) * L + j]) <= lim_state) & (abs(B[(RX + 5) * L + j]) <= lim_state))
+        code = k.NONFINITE_U if not finite else (k.BIG_U if big else (k.OK if ok_x else k.BAD_STATE))
+        code = code if B[RALIVE * L + j] != 0.0 else k.OK
+        B[RCODE * L + j] = code
+        events += 1 if code != k.OK else 0
+    return events
+
+
+@lane
+def _rows(B, nl, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2):
+    """Sample t is a row of a lane if run_sampled would record it (alive; on the grid or stopping; u finite).
+    Fold it into compute_metrics' quantities, in metrics_on_rows' order of operations, and into the ring."""
+    for j in range(nl):
+        code = B[RCODE * L + j]
+        rec = (B[RALIVE * L + j] != 0.0) & (on_grid | (code != k.OK)) & (code != k.NONFINITE_U)
+        B[RREC * L + j] = 1.0 if rec else 0.0
+        first = B[RNROWS * L + j] == 0.0
+        e0 = abs(B[RX * L + j] - x_r0)
+        e1 = abs(B[(RX + 1) * L + j] - x_r1)
+        e2 = abs(B[(RX + 2) * L + j] - x_r2)
+        se0, se1, se2 = B[RSE2 * L + j], B[(RSE2 + 1) * L + j], B[(RSE2 + 2) * L + j]
+        B[RSE2 * L + j] = se0 + e0 * e0 if rec else se0
+        B[(RSE2 + 1) * L + j] = se1 + e1 * e1 if rec else se1
+        B[(RSE2 + 2) * L + j] = se2 + e2 * e2 if rec else se2
+        me0, me1, me2 = B[RMAXE * L + j], B[(RMAXE + 1) * L + j], B[(RMAXE + 2) * L + j]
+        B[RMAXE * L + j] = (e0 if e0 > me0 else me0) if rec else me0
+        B[(RMAXE + 1) * L + j] = (e1 if e1 > me1 else me1) if rec else me1
+        B[(RMAXE + 2) * L + j] = (e2 if e2 > me2 else me2) if rec else me2
+        q0, q1, q2, q3 = ring[slot, 0, j], ring[slot, 1, j], ring[slot, 2, j], ring[slot, 3, j]
+        ring[slot, 0, j] = e0 if rec else q0
+        ring[slot, 1, j] = e1 if rec else q1
+        ring[slot, 2, j] = e2 if rec else q2
+        ring[slot, 3, j] = t if rec else q3
+        worst = e0 if e0 > e1 else e1
+        worst = e2 if e2 > worst else worst
+        above = worst >= settle_tol
+        pend = B[RPEND * L + j] != 0.0
+        settle = B[RSETTLE * L + j]
+        B[RSETTLE * L + j] = t if (rec & pend & (not above)) else settle  # first row after the last above
+        B[RPEND * L + j] = (1.0 if above else 0.0) if rec else (1.0 if pend else 0.0)
+        us0 = _saturate(B[RU * L + j], u_max)
+        us1 = _saturate(B[(RU + 1) * L + j], u_max)
+        us2 = _saturate(B[(RU + 2) * L + j], u_max)
+        sq = us0 * us0 + us1 * us1 + us2 * us2
+        p0, p1, p2 = B[RPREVU * L + j], B[(RPREVU + 1) * L + j], B[(RPREVU + 2) * L + j]
+        both = rec & (not first)
+        psq, pt = B[RPREVSQ * L + j], B[RPREVT * L + j]
+        energy, tv = B[RENERGY * L + j], B[RTV * L + j]
+        B[RENERGY * L + j] = energy + 0.5 * (sq + psq) * (t - pt) if both else energy  # trapezoid
+        B[RTV * L + j] = ((tv + abs(us0 - p0)) + abs(us1 - p1)) + abs(us2 - p2) if both else tv
+        mu = B[RMAXU * L + j]
+        a0, a1, a2 = abs(us0), abs(us1), abs(us2)
+        m = a0 if a0 > mu else mu
+        m = a1 if a1 > m else m
+        m = a2 if a2 > m else m
+        B[RMAXU * L + j] = m if rec else mu
+        B[RPREVU * L + j] = us0 if rec else p0
+        B[(RPREVU + 1) * L + j] = us1 if rec else p1
+        B[(RPREVU + 2) * L + j] = us2 if rec else p2
+        B[RPREVSQ * L + j] = sq if rec else psq
+        B[RPREVT * L + j] = t if rec else pt
+        tl = B[RTLAST * L + j]
+        B[RTLAST * L + j] = t if rec else tl
+        B[RNROWS * L + j] = B[RNROWS * L + j] + (1.0 if rec else 0.0)
+
+
+@lane
+def _stop(B, nl, t):
+    """A lane with a nonzero code stops at t with that status (kernels.run_sampled returns there)."""
+    for j in range(nl):
+        code = B[RCODE * L + j]
+        stop = code != k.OK
+        st, td, al = B[RSTATUS * L + j], B[RTDIV * L + j], B[RALIVE * L + j]
+        B[RSTATUS * L + j] = code if stop else st
+        B[RTDIV * L + j] = t if stop else td
+        B[RALIVE * L + j] = 0.0 if stop else al
+
+
+@lane
+def _commit(B, nl, nc, project, Ts, t_next, lim_state):
+    """xc + Ts dxc (then the CE projection max(xc, a_min)), the state checks of run_sampled, and the commit: an
+    alive lane takes its new state or stops with BAD_STATE at t_next; a frozen lane keeps its last state.
+    Loops over states are outside the lane loops (nc is not a constant of the lane loop). Returns how many
+    lanes stopped."""
+    for j in range(nl):
+        ok = ((abs(B[RXN * L + j]) <= lim_state) & (abs(B[(RXN + 1) * L + j]) <= lim_state)
+              & (abs(B[(RXN + 2) * L + j]) <= lim_state) & (abs(B[(RXN + 3) * L + j]) <= lim_state)
+              & (abs(B[(RXN + 4) * L + j]) <= lim_state) & (abs(B[(RXN + 5) * L + j]) <= lim_state))
+        B[ROK * L + j] = 1.0 if ok else 0.0
+    for i in range(nc):
+        if project and i >= 7:
+            for j in range(nl):
+                v = B[(RXC + i) * L + j] + Ts * B[(RDXC + i) * L + j]
+                a_min = B[CAMIN * L + j]
+                v = a_min if a_min > v else v  # Numba's max(v, a_min): NaN stays NaN
+                B[(RDXC + i) * L + j] = v  # the candidate xc
+                B[ROK * L + j] = B[ROK * L + j] if abs(v) < INF else 0.0
+        else:
+            for j in range(nl):
+                v = B[(RXC + i) * L + j] + Ts * B[(RDXC + i) * L + j]
+                B[(RDXC + i) * L + j] = v
+                B[ROK * L + j] = B[ROK * L + j] if abs(v) < INF else 0.0
+    died_n = 0
+    for j in range(nl):
+        alive = B[RALIVE * L + j] != 0.0
+        ok = B[ROK * L + j] != 0.0
+        keep = alive & ok
+        for i in range(6):
+            old = B[(RX + i) * L + j]
+            B[(RX + i) * L + j] = B[(RXN + i) * L + j] if keep else old
+        died = alive & (not ok)
+        st, td = B[RSTATUS * L + j], B[RTDIV * L + j]
+        B[RSTATUS * L + j] = k.BAD_STATE if died else st
+        B[RTDIV * L + j] = t_next if died else td
+        B[RALIVE * L + j] = 1.0 if keep else 0.0
+        B[ROK * L + j] = 1.0 if keep else 0.0
+        died_n += 1 if died else 0
+    for i in range(nc):
+        for j in range(nl):
+            old = B[(RXC + i) * L + j]
+            B[(RXC + i) * L + j] = B[(RDXC + i) * L + j] if B[ROK * L + j] != 0.0 else old
+    return died_n
+
+
+@lane
+def _measure(B, nl, noise, ridx, kk, has_noise):
+    """The measured state: x plus this sample's noise (rows RMEAS)."""
+    for i in range(6):
+        if has_noise:
+            for j in range(nl):
+                B[(RMEAS + i) * L + j] = B[(RX + i) * L + j] + noise[ridx[j], kk, i]
+        else:
+            for j in range(nl):
+                B[(RMEAS + i) * L + j] = B[(RX + i) * L + j]
+
+
+@lane
+def _write_series(B, nl, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
+    """Append the row to each recording lane's series (after _rows counted it)."""
+    for j in range(nl):
+        if B[RREC * L + j] != 0.0:
+            run, row = ridx[j], int(B[RNROWS * L + j]) - 1
+            out_t[run, row] = t
+            for i in range(6):
+                out_x[run, row, i] = B[(RX + i) * L + j]
+            for i in range(nc):
+                out_xc[run, row, i] = B[(RXC + i) * L + j]
+            for i in range(3):
+                out_u[run, row, i] = B[(RU + i) * L + j]
+            for i in range(nd):
+                out_diag[run, row, i] = B[(RDIAG + i) * L + j]
+
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Stages, each compiled on its own: *_L over the L lanes of a block (a compile-time trip count, so LLVM
+# vectorises the lane loop without a remainder), *_1 over lane 0 alone (the twin).
+@jit
+def sf_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    for j in range(L):
+        _sf(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def sf_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _sf(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def pure_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    for j in range(L):
+        _pure(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def pure_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _pure(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def ce_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    for j in range(L):
+        _ce(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def ce_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _ce(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def oracle_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    for j in range(L):
+        _oracle(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def oracle_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _oracle(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+
+
+@jit
+def gamma_theta_L(B):
+    _gamma_theta(B, L)
+
+
+@jit
+def gamma_theta_1(B):
+    _gamma_theta(B, 1)
+
+
+@jit
+def codes_L(B, lim_state, lim_volt):
+    return _codes(B, L, lim_state, lim_volt)
+
+
+@jit
+def codes_1(B, lim_state, lim_volt):
+    return _codes(B, 1, lim_state, lim_volt)
+
+
+@jit
+def rows_L(B, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2):
+    _rows(B, L, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2)
+
+
+@jit
+def rows_1(B, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2):
+    _rows(B, 1, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2)
+
+
+@jit
+def stop_L(B, t):
+    _stop(B, L, t)
+
+
+@jit
+def stop_1(B, t):
+    _stop(B, 1, t)
+
+
+@jit
+def rk4_L(B, h, u_max):
+    _rk4(B, L, h, u_max)
+
+
+@jit
+def rk4_1(B, h, u_max):
+    _rk4(B, 1, h, u_max)
+
+
+@jit
+def commit_L(B, nc, project, Ts, t_next, lim_state):
+    return _commit(B, L, nc, project, Ts, t_next, lim_state)
+
+
+@jit
+def commit_1(B, nc, project, Ts, t_next, lim_state):
+    return _commit(B, 1, nc, project, Ts, t_next, lim_state)
+
+
+@jit
+def measure_L(B, noise, ridx, kk, has_noise):
+    _measure(B, L, noise, ridx, kk, has_noise)
+
+
+@jit
+def measure_1(B, noise, ridx, kk, has_noise):
+    _measure(B, 1, noise, ridx, kk, has_noise)
+
+
+@jit
+def series_L(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
+    _write_series(B, L, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
+
+
+@jit
+def series_1(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
+    _write_series(B, 1, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
+
+
+@jit
+def start_rk4_L(B):
+    """RXN = x, then the substeps."""
+    for i in range(6):
+        for j in range(L):
+            B[(RXN + i) * L + j] = B[(RX + i) * L + j]
+
+
+@jit
+def start_rk4_1(B):
+    for i in range(6):
+        B[(RXN + i) * L] = B[(RX + i) * L]
+
+
+@jit
+def alive_L(B):
+    n = 0
+    for j in range(L):
+        n += 1 if B[RALIVE * L + j] != 0.0 else 0
+    return n
+
+
+def make_driver(kind: int, lockstep: bool):
+    """The sampled-mode loop of kernels.run_sampled for one controller kind, over blocks [b_lo, b_hi) and samples
+    [k0, k1). lockstep=True is the SoA kernel (L lanes, masks, nogil: the driver runs block ranges on threads);
+    lockstep=False is the scalar twin (one run in lane 0, returning as soon as it stops, as run_sampled does).
+
+    ``kind`` and ``lockstep`` are closure constants: Numba prunes the other branches before typing, so only the
+    stages this kind uses are compiled, and each (kind, lockstep, build) is its own cache entry."""
+    nc = 0 if kind == k.ORACLE else 10
+    project = kind == k.CE
+
+    @njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
+    def drive(Bs, rings, b_lo, b_hi, ref, noise, ridx, k0, k1, n, stride, sub, Ts, u_max, lim_state, lim_volt,
+              settle_tol, series, nd, out_t, out_x, out_xc, out_u, out_diag, done):
+        KIND, NC, PROJECT, LOCKSTEP = kind, nc, project, lockstep
+        has_noise = noise.shape[1] > 0
+        h = Ts / sub
+        for b in range(b_lo, b_hi):
+            if done[b]:
+                continue
+            B, ring, rid = Bs[b], rings[b], ridx[b]
+            for k_ in range(k0, k1):
+                t = k_ * Ts
+                kk = k_ - k0
+                r0, r1, r2, r3, r4, r5, r6, r7, r8 = (ref[kk, 0], ref[kk, 1], ref[kk, 2], ref[kk, 3], ref[kk, 4],
+                                                      ref[kk, 5], ref[kk, 6], ref[kk, 7], ref[kk, 8])
+                if LOCKSTEP:
+                    measure_L(B, noise, rid, kk, has_noise)
+                    if KIND == k.SF:
+                        sf_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    elif KIND == k.PURE:
+                        pure_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    elif KIND == k.CE:
+                        ce_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    else:
+                        oracle_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    if KIND != k.ORACLE:
+                        gamma_theta_L(B)
+                    events = codes_L(B, lim_state, lim_volt)
+                else:
+                    measure_1(B, noise, rid, kk, has_noise)
+                    if KIND == k.SF:
+                        sf_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    elif KIND == k.PURE:
+                        pure_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    elif KIND == k.CE:
+                        ce_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    else:
+                        oracle_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                    if KIND != k.ORACLE:
+                        gamma_theta_1(B)
+                    events = codes_1(B, lim_state, lim_volt)
+                on_grid = (k_ % stride == 0) or (k_ == n)
+                if on_grid or events > 0:
+                    slot = ((k_ + stride - 1) // stride) % ring.shape[0]  # rows in order: ceil(k / stride)
+                    if LOCKSTEP:
+                        rows_L(B, ring, slot, t, on_grid, u_max, settle_tol, r0, r1, r2)
+                        if series:
+                            series_L(B, rid, t, NC, nd, out_t, out_x, out_xc, out_u, out_diag)
+                        if events > 0:
+                            stop_L(B, t)
+                    else:
+                        rows_1(B, ring, slot, t, on_grid, u_max, settle_tol, r0, r1, r2)
+                        if series:
+                            series_1(B, rid, t, NC, nd, out_t, out_x, out_xc, out_u, out_diag)
+                        if events > 0:
+                            stop_1(B, t)
+                            done[b] = True
+                            break
+                if k_ == n:
+                    done[b] = True
+                    break
+                if LOCKSTEP:
+                    start_rk4_L(B)
+                    for _ in range(sub):
+                        rk4_L(B, h, u_max)
+                    commit_L(B, NC, PROJECT, Ts, t + Ts, lim_state)
+                    if alive_L(B) == 0:
+                        done[b] = True
+                        break
+                else:
+                    start_rk4_1(B)
+                    for _ in range(sub):
+                        rk4_1(B, h, u_max)
+                    if commit_1(B, NC, PROJECT, Ts, t + Ts, lim_state) > 0:
+                        done[b] = True
+                        break
+        return 0
+
+    return drive
