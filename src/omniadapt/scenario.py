@@ -22,6 +22,7 @@ from .controllers import (
     paper_gains,
 )
 from .model import Geometry, Physics, Robot, paper_robot
+from .plants.spec import parse_plant
 from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
 
 
@@ -40,7 +41,7 @@ CONTROLLER_KEYS = {
 ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
                    "noise_std", "seed", "plant_substeps", "backend")
-SECTIONS = ("robot", "controller", "reference", "simulation")
+SECTIONS = ("robot", "plant", "controller", "reference", "simulation")
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,7 @@ class Scenario:
     t_final: float
     options: dict[str, Any]
     source: dict[str, Any]
+    plant: Any = None  # what simulate drives: the robot itself (analytic model) unless [plant] says otherwise
 
     def simulate_args(self) -> dict[str, Any]:
         opts = dict(self.options)
@@ -62,7 +64,8 @@ class Scenario:
             opts["rng"] = np.random.default_rng(seed)
         if "noise_std" in opts:
             opts["noise_std"] = tuple(opts["noise_std"])
-        return dict(robot=self.robot, controller=self.controller, reference=self.reference, x0=self.x0,
+        plant = self.robot if self.plant is None else self.plant
+        return dict(robot=plant, controller=self.controller, reference=self.reference, x0=self.x0,
                     t_final=self.t_final, **opts)
 
 
@@ -229,8 +232,9 @@ def _parse(data: dict) -> Scenario:
         if key not in SECTIONS:
             raise ScenarioError(f"unknown section or key {key!r}; accepted: {', '.join(SECTIONS)}")
     robot = parse_robot(data.get("robot", "paper"))
+    plant = parse_plant(data.get("plant"), robot)
     controller = parse_controller(data.get("controller", {"kind": "proposed"}), robot)
     reference = parse_reference(data.get("reference", {"kind": "circle"}))
     x0, t_final, options = parse_simulation(data.get("simulation", {}))
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
-                    options=options, source=data)
+                    options=options, source=data, plant=plant)

@@ -1,0 +1,521 @@
+"""A high-fidelity plant: the robot of Section II rebuilt in MuJoCo, with passive rollers, contact and friction.
+
+The model is built programmatically (``mujoco.MjSpec``) from the same :class:`~omniadapt.model.Robot` the analytic
+plant uses, so the two cannot drift apart. What it keeps from the paper and what it adds:
+
+- **Base** (a free body). Its frame origin is the geometric centre P (the paper's P0) at axle height; the output
+  is [xi, xi_dot] of P in the world frame, exactly what the analytic plant reports.
+- **Mass and inertia.** The paper's J is the yaw inertia about the centre of mass: (12) writes
+  T = 1/2 (m |v_c|^2 + J theta_dot^2) with v_c the velocity of P_c, and (17) has J + m d^2, the parallel-axis
+  inertia about P. So the whole robot (base + wheels + rollers) is given total mass m, centre of mass at (d, phi)
+  in the body frame and yaw inertia J about that centre of mass: the wheels' share is subtracted from the base.
+  ``tests/test_mujoco_plant.py`` checks that MuJoCo's planar mass matrix equals M of (17).
+- **Wheels.** N = len(alpha) wheels at distance l, angles alpha_i, spinning about the radial axis e_i. Positive
+  hinge speed rolls the wheel centre along (sin(theta + alpha_i), -cos(theta + alpha_i)), so that
+  r omega_i = (H xi_dot)_i of (8)-(9) when nothing slips.
+- **Rollers.** Each wheel carries ``rollers`` passive rollers on hinge joints whose axes are tangent to the rim;
+  they are the only collision geometry (spheres, so a roller's contact is always right below its centre). The
+  ring of roller centres is sized so that the *mean* rolling radius over one roller pitch is exactly r
+  (R_c sinc(pi/N) + rho = r): the discreteness leaves a ripple in the rolling radius of
+  R_c (1 - cos(pi/N)) (0.5 mm for 20 rollers on the paper's wheel), not a bias.
+- **Motors.** A ``general`` actuator per wheel with gain a_i and velocity bias -b_i on the wheel hinge realises
+  tau_i = a_i u_i - b_i omega_i of (18) exactly (omega_i the hinge speed: the motor's shaft speed).
+- **What the paper neglects and MuJoCo does not:** wheel and roller inertia (assumption (13); set by
+  ``wheel_mass``), finite friction (``friction``), soft contact, and the normal loads. With the centre of mass at
+  ground level (``com_height = 0``, the default) the normal loads stay at their static values, because the
+  ground forces then have no moment arm about the centre of mass; a higher centre of mass adds load transfer.
+
+Only sampled-data closed loops can run on this plant (no right-hand side: contact makes the dynamics
+non-smooth), with a step ``dt`` a whole multiple of ``timestep``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .._checks import finite_scalar, positive_scalar, vector
+from ..model import Robot, wheel_matrix
+
+GRAVITY = 9.81
+
+# Collision bits: rollers touch the floor only (never each other, never the base).
+_FLOOR_BITS = (1, 2)  # contype, conaffinity
+_ROLLER_BITS = (2, 1)
+
+# Share of a wheel's mass in its rollers (the rest is the hub), and the roller sphere radius as a fraction of r.
+_ROLLER_MASS_SHARE = 0.4
+_ROLLER_RADIUS_SHARE = 0.5
+
+# Contact impedance (solimp d0, d_width, width [m]): a roller entering contact starts soft (d = 0.1) and stiffens
+# over its first 0.1 mm of penetration. With the default (0.9, 0.95, 1 mm) every roller entering or leaving
+# contact jolts the normal force, and the paper's wheel 3, which carries 1 % of the weight, loses contact.
+_SOLIMP = [0.1, 0.99, 1e-4, 0.5, 2.0]
+
+# Damping of the base while it settles, per unit mass or inertia [1/s]: about critical for the contact modes.
+_SETTLE_DAMPING = 100.0
+
+
+def _require_mujoco() -> None:
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        raise ImportError("MujocoPlant needs the mujoco package: pip install 'omniadapt[mujoco]'") from None
+
+
+def static_wheel_loads(robot: Robot, gravity: float = GRAVITY) -> np.ndarray:
+    """Normal force on each wheel of a three-wheel robot at rest on flat ground [N], shape (3,).
+
+    The three contacts lie below the wheel centres l (cos alpha_i, sin alpha_i); force and moment balance about
+    the vertical fix the loads uniquely. They do not depend on how the mass is split between base and wheels,
+    only on the total mass m and the centre of mass (d, phi). A negative entry means the centre of mass lies
+    outside the support triangle (the robot tips over).
+    """
+    if robot.n_wheels != 3:
+        raise ValueError(f"static_wheel_loads needs 3 wheels (statically determinate), got {robot.n_wheels}")
+    g, p = robot.geometry, robot.physics
+    al = np.asarray(g.alpha)
+    A = np.vstack([np.ones(3), g.l * np.cos(al), g.l * np.sin(al)])
+    b = p.m * gravity * np.array([1.0, p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
+    return np.linalg.solve(A, b)
+
+
+@dataclass(frozen=True)
+class MujocoPlant:
+    """The robot in MuJoCo: a free base on passive-roller omni wheels over a flat floor with Coulomb friction.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot (geometry and physics) the model is built from.
+    rollers : int
+        Passive rollers per wheel (>= 6; the Menagerie's robot_soccer_kit has 20).
+    friction : float
+        Coulomb coefficient mu between rollers and floor (> 0; elliptic cone, so a contact slips when its
+        tangential force would exceed mu N).
+    timestep : float
+        MuJoCo's step [s]; every ``run.step(u, dt)`` must be a whole number of these.
+    wheel_mass : float
+        Mass of each wheel with its rollers [kg], part of m (the base gets m - N wheel_mass). The paper neglects
+        the wheels' dynamics (13); this sets how much they add (spin inertia 1/2 wheel_mass R^2 order).
+    com_height : float
+        Height of the centre of mass above the floor [m], >= 0. 0 keeps the normal loads static (the planar model
+        has no load transfer); a positive value adds the tipping moments of a real platform.
+    contact_timeconst : float, optional
+        Time constant of MuJoCo's soft contact (solref) [s]; default 2 timestep, the stiffest MuJoCo advises.
+    noslip_iterations : int
+        Iterations of MuJoCo's no-slip post-processor (0 turns it off). It removes the creep of soft friction
+        (a contact that holds still should not drift), so that slip means real Coulomb slip.
+    settle_time : float
+        Time the robot rests on the floor at ``start`` before t = 0 (to let the soft contacts reach their
+        static depth); its planar pose is then reset exactly to x0.
+    """
+
+    robot: Robot
+    rollers: int = 20
+    friction: float = 1.0
+    timestep: float = 1e-3
+    wheel_mass: float = 0.05
+    com_height: float = 0.0
+    contact_timeconst: float | None = None
+    noslip_iterations: int = 4
+    settle_time: float = 0.3
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        _require_mujoco()
+        if not isinstance(self.robot, Robot):
+            raise ValueError(f"robot = {self.robot!r}: must be an omniadapt Robot (the model is built from it)")
+        if isinstance(self.rollers, bool) or int(self.rollers) != self.rollers or self.rollers < 6:
+            raise ValueError(f"rollers = {self.rollers!r}: must be a whole number >= 6 (rollers per wheel)")
+        object.__setattr__(self, "rollers", int(self.rollers))
+        object.__setattr__(self, "friction", positive_scalar("friction", self.friction))
+        ts = positive_scalar("timestep", self.timestep)
+        if ts > 0.01:
+            raise ValueError(f"timestep = {ts!r}: must be <= 0.01 s (contact needs small steps; 1e-3 is typical)")
+        object.__setattr__(self, "timestep", ts)
+        object.__setattr__(self, "wheel_mass", positive_scalar("wheel_mass", self.wheel_mass))
+        h = finite_scalar("com_height", self.com_height)
+        if h < 0.0:
+            raise ValueError(f"com_height = {h!r}: must be >= 0 (height of the centre of mass above the floor)")
+        object.__setattr__(self, "com_height", h)
+        if self.contact_timeconst is None:
+            object.__setattr__(self, "contact_timeconst", 2.0 * ts)
+        tc = positive_scalar("contact_timeconst", self.contact_timeconst)
+        if tc < 2.0 * ts * (1 - 1e-9):
+            raise ValueError(f"contact_timeconst = {tc!r}: must be >= 2 timestep = {2 * ts:g} s (MuJoCo's "
+                             "soft contact is unstable when stiffer than its step allows)")
+        object.__setattr__(self, "contact_timeconst", tc)
+        ns = self.noslip_iterations
+        if isinstance(ns, bool) or int(ns) != ns or ns < 0:
+            raise ValueError(f"noslip_iterations = {ns!r}: must be a whole number >= 0")
+        object.__setattr__(self, "noslip_iterations", int(ns))
+        st = finite_scalar("settle_time", self.settle_time)
+        if st < 0.0:
+            raise ValueError(f"settle_time = {st!r}: must be >= 0")
+        object.__setattr__(self, "settle_time", st)
+        n = self.robot.n_wheels
+        p = self.robot.physics
+        if n * self.wheel_mass >= p.m:
+            raise ValueError(f"wheel_mass = {self.wheel_mass!r}: the {n} wheels would weigh at least the whole "
+                             f"robot (m = {p.m!r} kg); give each wheel less than m / {n}")
+        if n == 3 and np.min(static_wheel_loads(self.robot)) <= 0.0:
+            raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the triangle of wheel "
+                             "contacts, so the robot would tip over; move it inside (smaller d)")
+        self._layout()  # raises if the base inertia would be negative
+
+    def __getstate__(self):  # the compiled model is rebuilt on demand, never pickled
+        state = dict(self.__dict__)
+        state["_cache"] = {}
+        return state
+
+    # ------------------------------------------------------------------ layout and model
+    def _layout(self) -> dict:
+        """Masses, positions and inertias of base, hubs and rollers, so that the whole robot has mass m, centre
+        of mass (d, phi) and yaw inertia J about it (the convention of (12) and (17))."""
+        if "layout" in self._cache:
+            return self._cache["layout"]
+        g, p = self.robot.geometry, self.robot.physics
+        n, N = self.robot.n_wheels, self.rollers
+        rho = _ROLLER_RADIUS_SHARE * g.r
+        R_c = g.r - rho
+        # Barrel rollers: ellipsoids with semi-axes (a, rho, rho), a along the roller's axis. a^2 = rho r makes the
+        # lowest point of a roller tilted by gamma lie at depth r - gamma^4 R_c r / (8 rho) + O(gamma^6) below
+        # the axle: the ring rolls like a wheel of radius r with a ripple of 6 um for 20 rollers (spheres: 0.5 mm).
+        a_roll = math.sqrt(rho * g.r)
+        m_r = _ROLLER_MASS_SHARE * self.wheel_mass / N
+        m_hub = self.wheel_mass - N * m_r
+        I_r = (0.2 * m_r * 2 * rho**2, 0.2 * m_r * (a_roll**2 + rho**2))  # solid ellipsoid: about its axis, across
+        I_hub = (0.25 * m_hub * R_c**2, 0.25 * m_hub * R_c**2, 0.5 * m_hub * R_c**2)  # a disc; local z = axle
+        al = np.asarray(g.alpha)
+        p_w = np.column_stack([g.l * np.cos(al), g.l * np.sin(al)])  # wheel centres, body frame
+        com = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
+        m_b = p.m - n * self.wheel_mass
+        com_b = (p.m * com - self.wheel_mass * p_w.sum(axis=0)) / m_b
+        # The wheel frames sit at axle height z = 0 of the body frame, the floor at z = -(R_c + rho).
+        z0 = R_c + rho
+        z_com = self.com_height - z0
+        z_b = p.m * z_com / m_b
+        # Yaw inertia of one wheel about its own vertical axis: hub, plus N rollers on a ring of radius R_c in a
+        # vertical plane (sum of sin^2 over a regular ring = N/2, whatever the wheel's angle).
+        I_w_yaw = I_hub[0] + N * (0.5 * (I_r[0] + I_r[1]) + 0.5 * m_r * R_c**2)
+        J_wheels = float(np.sum(self.wheel_mass * np.sum((p_w - com) ** 2, axis=1) + I_w_yaw))
+        Izz_b = p.J - J_wheels - m_b * float(np.sum((com_b - com) ** 2))
+        if Izz_b <= 0.0:
+            raise ValueError(f"J = {p.J!r}: too small for wheels of wheel_mass = {self.wheel_mass!r} kg at l = "
+                             f"{g.l!r} m (their share alone is {J_wheels:.4g} kg m^2); lower wheel_mass")
+        layout = dict(rho=rho, a_roll=a_roll, R_c=R_c, m_r=m_r, m_hub=m_hub, I_r=I_r, I_hub=I_hub, p_w=p_w, m_b=m_b,
+                      com_b=np.array([*com_b, z_b]), Izz_b=Izz_b, z0=z0, J_wheels=J_wheels)
+        self._cache["layout"] = layout
+        return layout
+
+    @property
+    def model(self):
+        """The compiled ``mujoco.MjModel`` (built once per plant)."""
+        if "model" not in self._cache:
+            self._cache["model"] = self.spec().compile()
+        return self._cache["model"]
+
+    def _settle_model(self):
+        """The model with heavy damping on the base's six degrees of freedom, used only to settle at rest: the
+        robot's large roll inertia (J/2 or more) would otherwise rock on the soft contacts for seconds."""
+        if "settle" not in self._cache:
+            m = copy.copy(self.model)
+            m.dof_damping[:6] = [_SETTLE_DAMPING * self.robot.physics.m] * 3 + [_SETTLE_DAMPING * self.robot.physics.J] * 3
+            self._cache["settle"] = m
+        return self._cache["settle"]
+
+    def spec(self):
+        """A fresh ``mujoco.MjSpec`` of this plant (edit it to experiment; the plant itself stays as built)."""
+        import mujoco
+
+        L = self._layout()
+        g, p = self.robot.geometry, self.robot.physics
+        spec = mujoco.MjSpec()
+        spec.modelname = "omniadapt_robot"
+        opt = spec.option
+        opt.timestep = self.timestep
+        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # the motor's -b omega is treated implicitly
+        opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # |f_t| <= mu f_n: the Coulomb criterion the tests compare with
+        opt.noslip_iterations = self.noslip_iterations
+        opt.gravity = [0.0, 0.0, -GRAVITY]
+        solref = [self.contact_timeconst, 1.0]
+
+        spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+        spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                                contype=_FLOOR_BITS[0], conaffinity=_FLOOR_BITS[1],
+                                friction=[self.friction, 0.0, 0.0], solref=solref, solimp=_SOLIMP, rgba=[0.85, 0.85, 0.8, 1])
+
+        base = spec.worldbody.add_body(name="base", pos=[0, 0, L["z0"]])
+        base.add_freejoint(name="base")
+        base.mass = L["m_b"]
+        base.ipos = L["com_b"].tolist()
+        Izz = L["Izz_b"]
+        base.inertia = [0.6 * Izz, 0.6 * Izz, Izz]  # a flat body: roll/pitch inertia satisfy A + B >= C
+        base.explicitinertial = True
+        base.add_geom(name="chassis", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.8 * g.l, 0.01, 0],
+                      pos=[0, 0, 0.02], contype=0, conaffinity=0, mass=0, rgba=[0.2, 0.45, 0.8, 1])
+        base.add_geom(name="com_marker", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0],
+                      pos=[p.d * math.cos(p.phi), p.d * math.sin(p.phi), 0.04], contype=0, conaffinity=0, mass=0,
+                      rgba=[0.85, 0.2, 0.15, 1])
+        base.add_site(name="P", pos=[0, 0, 0])
+
+        for i, alpha in enumerate(g.alpha):
+            e = np.array([math.cos(alpha), math.sin(alpha), 0.0])  # the axle, radial
+            x_w = np.array([-math.sin(alpha), math.cos(alpha), 0.0])
+            y_w = np.array([0.0, 0.0, 1.0])
+            quat = np.zeros(4)
+            mujoco.mju_mat2Quat(quat, np.column_stack([x_w, y_w, e]).ravel())
+            wheel = base.add_body(name=f"wheel{i + 1}", pos=(g.l * e).tolist(), quat=quat.tolist())
+            wheel.add_joint(name=f"wheel{i + 1}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+            wheel.mass = L["m_hub"]
+            wheel.ipos = [0, 0, 0]
+            wheel.inertia = list(L["I_hub"])
+            wheel.explicitinertial = True
+            wheel.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[L["R_c"], 0.25 * L["rho"], 0],
+                           contype=0, conaffinity=0, mass=0, rgba=[0.25, 0.25, 0.25, 1])
+            # A spoke, so that the wheel's spin shows in renderings.
+            wheel.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1 * L["R_c"], 0.9 * L["R_c"], 0.3 * L["rho"]],
+                           contype=0, conaffinity=0, mass=0, rgba=[0.95, 0.75, 0.1, 1])
+            for k in range(self.rollers):
+                beta = 2.0 * math.pi * k / self.rollers
+                # Roller 0 is at the bottom (-y of the wheel frame); the roller frame's x axis is its spin axis,
+                # tangent to the ring.
+                pos = L["R_c"] * np.array([math.sin(beta), -math.cos(beta), 0.0])
+                roller = wheel.add_body(name=f"roller{i + 1}_{k}", pos=pos.tolist(),
+                                        quat=[math.cos(0.5 * beta), 0.0, 0.0, math.sin(0.5 * beta)])
+                roller.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=[1, 0, 0])
+                roller.mass = L["m_r"]
+                roller.ipos = [0, 0, 0]
+                roller.inertia = [L["I_r"][0], L["I_r"][1], L["I_r"][1]]
+                roller.explicitinertial = True
+                roller.add_geom(name=f"roller{i + 1}_{k}", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                                size=[L["a_roll"], L["rho"], L["rho"]], contype=_ROLLER_BITS[0],
+                                conaffinity=_ROLLER_BITS[1], condim=3, friction=[self.friction, 0.0, 0.0],
+                                solref=solref, solimp=_SOLIMP, mass=0, rgba=[0.1, 0.1, 0.1, 0.5])
+            act = spec.add_actuator(name=f"motor{i + 1}", target=f"wheel{i + 1}",
+                                    trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            act.gainprm[0] = p.a[i]  # tau = a u ...
+            act.biasprm[:3] = [0.0, 0.0, -p.b[i]]  # ... - b omega  (18)
+        for i in range(len(g.alpha)):
+            # Per wheel: how many roller contacts it has with the floor, and their net force (world frame).
+            sens = spec.add_sensor(name=f"contact{i + 1}", type=mujoco.mjtSensor.mjSENS_CONTACT,
+                                   objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=f"wheel{i + 1}",
+                                   reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="floor")
+            sens.intprm[:3] = [3, 3, 1]  # data = found | force, reduce = net force, one result
+        cam = spec.worldbody.add_camera(name="overview", pos=[0.0, -2.2, 2.2], xyaxes=[1, 0, 0, 0, 0.7, 0.7])
+        cam.fovy = 45
+        return spec
+
+    # ------------------------------------------------------------------ the Plant contract
+    def start(self, x0: np.ndarray) -> MujocoRun:
+        """A fresh run from x0 = [xi, xi_dot] (6,) of P: the robot settles on the floor at rest, then its planar
+        pose is set to xi and every wheel and roller speed to the rolling that xi_dot implies."""
+        return MujocoRun(self, vector("x0", x0, 6))
+
+    def __repr__(self) -> str:
+        return (f"MujocoPlant(rollers={self.rollers}, friction={self.friction:g}, timestep={self.timestep:g}, "
+                f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g})")
+
+
+def _yaw(quat: np.ndarray) -> float:
+    w, x, y, z = quat
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class MujocoRun:
+    """The working memory of one run on a :class:`MujocoPlant`: a ``mujoco.MjData`` plus the diagnostics.
+
+    Besides the plant-run contract (``output``, ``step``, ``summary``) it exposes the current per-wheel
+    ``wheel_slip()``, ``wheel_loads()`` and ``wheel_contacts()``, and ``data`` for anything else.
+    """
+
+    def __init__(self, plant: MujocoPlant, x0: np.ndarray) -> None:
+        import mujoco
+
+        if not np.all(np.isfinite(x0)):
+            raise ValueError(f"x0 = {x0.tolist()}: must be finite")
+        self._mj = mujoco
+        self.plant = plant
+        self.model = m = plant.model
+        self.data = d = mujoco.MjData(m)
+        g = plant.robot.geometry
+        self._r, self._l = g.r, g.l
+        self._alpha = np.asarray(g.alpha)
+        self._n = n = plant.robot.n_wheels
+        self._wheel_dof = np.array([m.jnt_dofadr[m.joint(f"wheel{i + 1}").id] for i in range(n)])
+        self._wheel_dof_list = self._wheel_dof.tolist()
+        self._alpha_list = self._alpha.tolist()
+        self._base = m.body("base").id
+        self._sensor = np.array([m.sensor_adr[m.sensor(f"contact{i + 1}").id] for i in range(n)])
+        self._failed: str | None = None
+        self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # a live view: .number counts the events
+        # Settle at rest (u = 0): only the vertical sinks into the soft contacts; then place the robot at x0.
+        mujoco.mj_resetData(m, d)
+        n_settle = int(round(plant.settle_time / plant.timestep))
+        if n_settle:
+            mujoco.mj_step(plant._settle_model(), d, nstep=n_settle)
+        self._theta = float(x0[2])
+        self._place(x0)
+        d.time = 0.0
+        self._x = self._measure()
+        self._samples = 0
+        self._slip_sq = np.zeros(n)
+        self._slip_max = np.zeros(n)
+        self._slip_max_t = np.zeros(n)
+        self._lost = np.zeros(n, dtype=int)
+        self._lost_first: list[float | None] = [None] * n
+        self._load_min = self.wheel_loads()
+        self._tilt_max = 0.0
+        self._cos_tilt_min = 1.0
+
+    def _place(self, x0: np.ndarray) -> None:
+        """Rotate and translate the settled robot about the vertical to xi0 (a symmetry of a robot at rest on a
+        flat floor), then give base, wheels and rollers the velocities of rolling without slip at xi_dot0."""
+        mj, m, d = self._mj, self.model, self.data
+        xi, xi_dot = x0[:3], x0[3:]
+        q = d.qpos[3:7].copy()
+        half = 0.5 * (xi[2] - _yaw(q))
+        qn = np.zeros(4)
+        mj.mju_mulQuat(qn, np.array([math.cos(half), 0.0, 0.0, math.sin(half)]), q)
+        d.qpos[0:2] = xi[:2]
+        d.qpos[3:7] = qn
+        d.qvel[:] = 0.0
+        d.qvel[0:2] = xi_dot[:2]
+        R = np.zeros(9)
+        mj.mju_quat2Mat(R, qn)
+        d.qvel[3:6] = R.reshape(3, 3).T @ np.array([0.0, 0.0, xi_dot[2]])  # free-joint spin is in the body frame
+        d.qvel[self._wheel_dof] = wheel_matrix(xi[2], self.plant.robot) @ xi_dot / self._r  # (8)
+        mj.mj_forward(m, d)
+        # Spin each roller so that its lowest point does not move across the rolling direction, as the floor
+        # would impose on a roller in contact (a roller off the floor spins freely anyway).
+        rho = self.plant._layout()["rho"]
+        jacp = np.zeros((3, m.nv))
+        for b in range(m.nbody):
+            if not m.body(b).name.startswith("roller"):
+                continue
+            dof = m.body_dofadr[b]
+            mj.mj_jac(m, d, jacp, None, d.xpos[b] - np.array([0.0, 0.0, rho]), b)
+            w = jacp[:2, dof]
+            if w @ w > 1e-14:
+                d.qvel[dof] -= (jacp[:2] @ d.qvel) @ w / (w @ w)
+        mj.mj_forward(m, d)
+
+    def _measure(self) -> np.ndarray:
+        """[xi, xi_dot] of P from MuJoCo's state, theta unwrapped to stay continuous with the previous sample."""
+        d = self.data
+        qpos, qvel = d.qpos, d.qvel
+        yaw = _yaw(qpos[3:7])
+        self._theta += _wrap(yaw - self._theta)
+        R = d.xmat[self._base]
+        wz = R[6] * qvel[3] + R[7] * qvel[4] + R[8] * qvel[5]  # world z of the body-frame angular velocity
+        return np.array([qpos[0], qpos[1], self._theta, qvel[0], qvel[1], wz])
+
+    # ------------------------------------------------------------------ PlantRun contract
+    @property
+    def time(self) -> float:
+        """Simulated time since x0 [s]."""
+        return float(self.data.time)
+
+    def output(self) -> np.ndarray:
+        """[xi, xi_dot] of P in the world frame, shape (6,), a fresh array; theta is continuous (unwrapped)
+        from x0's. All NaN once the physics has failed (see ``summary()['failure']``)."""
+        if self._failed is not None:
+            return np.full(6, np.nan)
+        return self._x.copy()
+
+    def step(self, u: np.ndarray, dt: float) -> None:
+        """Hold the voltages u (N,) for dt seconds: dt / timestep MuJoCo steps (dt must be a whole multiple)."""
+        ts = self.plant.timestep
+        nstep = int(round(dt / ts)) if math.isfinite(dt) else 0
+        if nstep < 1 or abs(nstep * ts - dt) > 1e-9 * max(1.0, dt):
+            raise ValueError(f"dt = {dt!r}: must be a whole multiple of the plant's timestep {ts:g} s "
+                             f"(e.g. sample_time = {max(1, nstep) * ts:g})")
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self._n,):
+            raise ValueError(f"u must have shape ({self._n},), got {u.shape}")
+        if self._failed is not None:
+            return
+        if not np.all(np.isfinite(u)):
+            self._failed = f"non-finite voltage u = {u.tolist()} at t = {self.time:.6g} s"
+            return
+        d = self.data
+        d.ctrl[:] = u
+        before = self._badqacc.number
+        self._mj.mj_step(self.model, d, nstep=nstep)
+        if self._badqacc.number != before or not math.isfinite(float(np.sum(d.qpos))):
+            # MuJoCo resets the state after a bad acceleration: never report that teleport as the robot's motion.
+            self._failed = (f"MuJoCo's physics became unstable (bad acceleration) near t = {d.time:.6g} s; "
+                            "lower the voltages or the timestep")
+            return
+        self._x = self._measure()
+        self._record()
+
+    def summary(self) -> dict:
+        """JSON-safe diagnostics of the run so far, sampled at the end of each ``step``, per wheel: slip
+        |r omega_i - (H xi_dot)_i| RMS and maximum [m/s] (and when the maximum happened), the fraction of samples
+        with no roller touching the floor and the first such time, the smallest normal load [N]; the largest tilt
+        of the base [deg]; and the failure, if the physics failed (else None)."""
+        k = max(self._samples, 1)
+        return {
+            "plant": "mujoco",
+            "samples": self._samples,
+            "slip_rms": np.sqrt(self._slip_sq / k).tolist(),
+            "slip_max": self._slip_max.tolist(),
+            "slip_max_t": self._slip_max_t.tolist(),
+            "contact_lost": bool(np.any(self._lost)),
+            "contact_loss_fraction": (self._lost / k).tolist(),
+            "contact_loss_first_t": list(self._lost_first),
+            "normal_load_min": self._load_min.tolist(),
+            "tilt_max_deg": math.degrees(self._tilt_max),
+            "failure": self._failed,
+        }
+
+    # ------------------------------------------------------------------ per-wheel diagnostics, now
+    def wheel_slip(self) -> np.ndarray:
+        """Slip speed of each wheel now, |r omega_i - (H xi_dot)_i| [m/s], shape (N,): how far the rolling
+        constraint (8) is from holding (including the tiny rolling-radius ripple and contact compliance)."""
+        th, xd, yd, thd = self._x[2], self._x[3], self._x[4], self._x[5]
+        qvel, r, l = self.data.qvel, self._r, self._l
+        return np.array([abs(r * qvel[dof] - (math.sin(th + al) * xd - math.cos(th + al) * yd - l * thd))  # (8)-(9)
+                         for dof, al in zip(self._wheel_dof_list, self._alpha_list, strict=True)])
+
+    def wheel_loads(self) -> np.ndarray:
+        """Normal force of the floor on each wheel now [N], shape (N,) (from MuJoCo contact sensors)."""
+        return -self.data.sensordata[self._sensor + 3]
+
+    def wheel_contacts(self) -> np.ndarray:
+        """Whether each wheel touches the floor now (some roller in contact), shape (N,) bool."""
+        return self.data.sensordata[self._sensor] > 0.0
+
+    def _record(self) -> None:
+        slip = self.wheel_slip()
+        t = self.data.time
+        self._samples += 1
+        self._slip_sq += slip * slip
+        worse = slip > self._slip_max
+        if worse.any():
+            self._slip_max[worse] = slip[worse]
+            self._slip_max_t[worse] = t
+        sd = self.data.sensordata
+        off = sd[self._sensor] <= 0.0
+        if off.any():
+            self._lost += off
+            for i in np.flatnonzero(off):
+                if self._lost_first[i] is None:
+                    self._lost_first[i] = float(t)
+        np.minimum(self._load_min, -sd[self._sensor + 3], out=self._load_min)
+        cz = self.data.xmat[self._base, 8]  # cos of the tilt: the base's z axis against the vertical
+        if cz < self._cos_tilt_min:
+            self._cos_tilt_min = cz
+            self._tilt_max = math.acos(max(-1.0, min(1.0, cz)))

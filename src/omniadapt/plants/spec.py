@@ -1,0 +1,58 @@
+"""The [plant] section of scenario and campaign files: which plant a run drives, and its options.
+
+    [plant]                 # absent, or kind = "analytic": the model of Section II (the robot itself)
+    kind = "mujoco"         # the MuJoCo robot of omniadapt.plants.mujoco (needs: pip install omniadapt[mujoco])
+    friction = 0.8          # any MujocoPlant option: rollers, friction, timestep, wheel_mass, com_height,
+    rollers = 16            # contact_timeconst, noslip_iterations, settle_time
+
+A campaign draws uncertain values (friction, rollers, timestep, ...) and passes the table with them filled in.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..model import Robot
+
+#: Options of each plant kind and the type a scenario value must have ("number" or "int").
+PLANT_KEYS: dict[str, dict[str, str]] = {
+    "analytic": {},
+    "mujoco": {"rollers": "int", "friction": "number", "timestep": "number", "wheel_mass": "number",
+               "com_height": "number", "contact_timeconst": "number", "noslip_iterations": "int",
+               "settle_time": "number"},
+}
+
+
+def parse_plant(spec: object, robot: Robot) -> Any:
+    """The plant a [plant] table describes, built from ``robot``: ``robot`` itself for the analytic model (the
+    default), a :class:`~omniadapt.plants.mujoco.MujocoPlant` for kind = "mujoco". Raises ScenarioError."""
+    from ..scenario import ScenarioError
+
+    if spec is None:
+        return robot
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"[plant] must be a table with a kind ({', '.join(PLANT_KEYS)}), got {spec!r}")
+    kind = spec.get("kind", "analytic")
+    if kind not in PLANT_KEYS:
+        raise ScenarioError(f"[plant] kind = {kind!r}: accepted: {', '.join(PLANT_KEYS)}")
+    accepted = PLANT_KEYS[kind]
+    params = {k: v for k, v in spec.items() if k != "kind"}
+    for key, value in params.items():
+        if key not in accepted:
+            listed = ", ".join(accepted) if accepted else "none (the analytic plant has no options)"
+            raise ScenarioError(f"[plant] unknown key {key!r} for kind = {kind!r}; accepted: {listed}")
+        is_int = isinstance(value, int) and not isinstance(value, bool)
+        if accepted[key] == "int" and not is_int:
+            raise ScenarioError(f"[plant] {key} = {value!r}: must be a whole number")
+        if accepted[key] == "number" and not (is_int or isinstance(value, float)):
+            raise ScenarioError(f"[plant] {key} = {value!r}: must be a number")
+    if kind == "analytic":
+        return robot
+    from .mujoco import MujocoPlant
+
+    try:
+        return MujocoPlant(robot, **params)
+    except ImportError as exc:
+        raise ScenarioError(f"[plant] kind = 'mujoco': {exc}") from None
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"[plant] {exc}") from None
