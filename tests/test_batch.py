@@ -84,9 +84,6 @@ def test_diverging_runs_are_reported():
 
 def test_bad_input():
     robot = paper_robot()
-    with pytest.raises(ValueError, match="one controller kind per batch"):
-        simulate_batch(robot, [paper_controller(), PureAdaptiveLinearizing(robot.geometry, paper_gains())],
-                       paper_reference(), PAPER_INITIAL_STATE, 1.0)
     with pytest.raises(ValueError, match="disagree on the number of runs"):
         simulate_batch(robots(2), [paper_controller()] * 3, paper_reference(), PAPER_INITIAL_STATE, 1.0)
     with pytest.raises(ValueError, match="give n_runs"):
@@ -94,6 +91,22 @@ def test_bad_input():
     with pytest.raises(ValueError, match="needs seed"):
         simulate_batch(robot, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 1.0, n_runs=2,
                        noise_std=(0.1, 0.1))
-    with pytest.raises(ValueError, match="fast path supports"):
-        simulate_batch(robot, paper_controller(), lambda t: paper_reference()(t), PAPER_INITIAL_STATE, 1.0,
-                       n_runs=2)
+    with pytest.raises(ValueError, match="at least one"):
+        simulate_batch([], paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 1.0)
+    with pytest.raises(ValueError, match="chunk = -1"):
+        simulate_batch(robot, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 1.0, n_runs=2, chunk=-1)
+
+
+def test_batches_the_compiled_loop_cannot_run_go_one_by_one():
+    """Mixed kinds and a user's reference function run through simulate, one run after another, and say so."""
+    robot = paper_robot()
+    mixed = [paper_controller(), PureAdaptiveLinearizing(robot.geometry, paper_gains())]
+    batch = simulate_batch(robot, mixed, paper_reference(), PAPER_INITIAL_STATE, 1.0, mode="continuous")
+    assert [r.kernel for r in batch.runs] == ["simulate", "simulate"]
+    assert batch.statuses == ["ok", "diverged"]
+    assert batch[0].metrics == simulate(robot, mixed[0], paper_reference(), PAPER_INITIAL_STATE, 1.0).metrics()
+    single = simulate(robot, mixed[0], paper_reference(), PAPER_INITIAL_STATE, 1.0, mode="sampled")
+    own = simulate_batch(robot, paper_controller(), lambda t: paper_reference()(t), PAPER_INITIAL_STATE, 1.0,
+                         n_runs=2)
+    assert [r.kernel for r in own.runs] == ["simulate", "simulate"]
+    assert own[0].metrics == single.metrics()

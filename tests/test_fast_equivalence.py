@@ -125,7 +125,7 @@ def test_short_runs_agree(name, mode):
     fast = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, backend="numba", **kw)
     ref = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, backend="numpy", **kw)
     assert fast.status == ref.status
-    assert fast.options["backend"] == "numba" and ref.options["backend"] == "numpy"
+    assert fast.backend == "numba" and ref.backend == "numpy"
     n = min(len(fast.t), len(ref.t))
     assert abs(len(fast.t) - len(ref.t)) <= 1
     assert n > 0
@@ -138,7 +138,7 @@ def test_short_runs_agree(name, mode):
     if fast.status == "diverged":
         assert fast.diverged_at == pytest.approx(ref.diverged_at, rel=1e-6)
     if mode == "continuous" and not switching:
-        assert fast.options["rhs_evaluations"] == ref.options["rhs_evaluations"]
+        assert fast.stats["rhs_evaluations"] == ref.stats["rhs_evaluations"]
 
 
 def test_sampled_with_noise_and_saturation_agree():
@@ -157,11 +157,11 @@ def test_unsupported_combinations_fall_back():
     robot = paper_robot()
     custom = lambda t: paper_reference()(t)  # a user's own callable: no kernel
     res = simulate(robot, paper_controller(), custom, PAPER_INITIAL_STATE, 0.05)
-    assert res.options["backend"] == "numpy"
+    assert res.backend == "numpy"
     with pytest.raises(ValueError, match="backend='numba' does not support"):
         simulate(robot, paper_controller(), custom, PAPER_INITIAL_STATE, 0.05, backend="numba")
     res = simulate(robot, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.05, method="DOP853")
-    assert res.options["backend"] == "numpy"
+    assert res.backend == "numpy"
     assert controller_params(object()) is None
 
 

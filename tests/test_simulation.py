@@ -74,7 +74,7 @@ def test_pure_adaptive_fails_within_seconds(mode, backend):
         assert np.all(np.isfinite(arr))
     if mode == "continuous":
         # No crawl towards the singularity: the run stops after a bounded amount of work.
-        assert res.options["rhs_evaluations"] < 100_000
+        assert res.stats["rhs_evaluations"] < 100_000
 
 
 def test_V_nonincreasing_outside_boundary_layer_when_lambda0_valid():
@@ -134,10 +134,10 @@ def test_saturation_and_noise():
     (dict(method="Euler"), "method = 'Euler'"),
     (dict(mode="sampled", sample_time=0.0), "sample_time = 0.0"),
     (dict(backend="gpu"), "backend = 'gpu'"),
-    (dict(robot="paper"), "robot = 'paper'"),
+    (dict(plant="paper"), "plant = 'paper'"),
 ])
 def test_bad_options_name_the_argument(kwargs, message):
-    args = dict(robot=paper_robot(), controller=paper_controller(), reference=paper_reference(),
+    args = dict(plant=paper_robot(), controller=paper_controller(), reference=paper_reference(),
                 x0=PAPER_INITIAL_STATE, t_final=1.0)
     args.update(kwargs)
     with pytest.raises(ValueError, match=message):

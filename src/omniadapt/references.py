@@ -13,6 +13,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ._checks import finite_scalar, finite_tuple, positive_scalar
+from .registry import REFERENCES, register_reference
 
 #: Section IV's initial state [xi(0), xi_dot(0)] (ERRATA 12).
 PAPER_INITIAL_STATE = np.array([0.2, 0.3, 0.1, 0.0, 0.1, 0.2])
@@ -42,6 +43,7 @@ def _check_planar(ref, size: str) -> None:
     object.__setattr__(ref, "heading", finite_scalar("heading", ref.heading))
 
 
+@register_reference("circle", kernel="circle")
 @dataclass(frozen=True)
 class Circle(_Reference):
     """centre + radius [cos(omega t + phase), sin(omega t + phase)], heading held at ``heading`` [rad]."""
@@ -68,6 +70,7 @@ class Circle(_Reference):
         return p, v, a
 
 
+@register_reference("rotating_circle", kernel="circle")
 @dataclass(frozen=True)
 class RotatingCircle(Circle):
     """A circle whose heading turns at ``heading_rate`` [rad/s] from ``heading``: exercises the rotation DOF."""
@@ -86,6 +89,7 @@ class RotatingCircle(Circle):
         return p, v, a
 
 
+@register_reference("figure_eight", kernel="figure_eight")
 @dataclass(frozen=True)
 class FigureEight(_Reference):
     """Lemniscate of Gerono: x = A sin(omega t), y = (A/2) sin(2 omega t), heading held at ``heading``."""
@@ -110,6 +114,7 @@ class FigureEight(_Reference):
         return p, v, a
 
 
+@register_reference("quintic", kernel="quintic")
 @dataclass(frozen=True)
 class QuinticMove(_Reference):
     """Rest-to-rest move from ``start`` to ``goal`` (each [x, y, theta]) over ``duration`` from ``t0``:
@@ -143,6 +148,7 @@ class QuinticMove(_Reference):
         return np.asarray(self.start)[None, :] + delta * s, delta * ds, delta * dds
 
 
+@register_reference("spline", kernel="spline")
 @dataclass(frozen=True)
 class WaypointSpline(_Reference):
     """C2 cubic spline through ``waypoints`` (K x [x, y, theta]) at strictly increasing ``times``, at rest at
@@ -180,6 +186,5 @@ def paper_reference() -> Circle:
     return Circle(radius=0.5, omega=0.2)
 
 
-REFERENCE_KINDS: dict[str, type[_Reference]] = {
-    cls.kind: cls for cls in (Circle, RotatingCircle, FigureEight, QuinticMove, WaypointSpline)
-}
+#: Scenario name -> class, read from the registry (omniadapt.registry.REFERENCES).
+REFERENCE_KINDS: dict[str, type[_Reference]] = {name: e.cls for name, e in REFERENCES.items()}

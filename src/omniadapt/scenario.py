@@ -13,30 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import (
-    CertaintyEquivalenceAdaptive,
-    ComputedTorqueOracle,
-    InverseKinematicsPID,
-    PureAdaptiveLinearizing,
-    SingularityFreeAdaptive,
-    paper_gains,
-)
+from . import controllers as _controllers  # noqa: F401  (registers the controller kinds)
 from .model import Geometry, Physics, Robot, paper_robot
 from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
+from .registry import CONTROLLERS
 
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be run, with a message a user can act on."""
 
 
-GAIN_KEYS = tuple(f.name for f in dataclasses.fields(paper_gains()))
-CONTROLLER_KEYS = {
-    "proposed": GAIN_KEYS,
-    "pure_adaptive": GAIN_KEYS,
-    "certainty_equivalence": (*GAIN_KEYS, "a_min"),
-    "oracle": ("Lam", "k_s"),
-    "pid": ("K_pose", "kp", "ki", "kd", "tau_d", "u_limit", "k_aw"),
-}
+#: Scenario keys per controller kind, read from the registry.
+CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
 ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
                    "noise_std", "seed", "plant_substeps", "backend")
@@ -62,7 +50,7 @@ class Scenario:
             opts["rng"] = np.random.default_rng(seed)
         if "noise_std" in opts:
             opts["noise_std"] = tuple(opts["noise_std"])
-        return dict(robot=self.robot, controller=self.controller, reference=self.reference, x0=self.x0,
+        return dict(plant=self.robot, controller=self.controller, reference=self.reference, x0=self.x0,
                     t_final=self.t_final, **opts)
 
 
@@ -130,46 +118,29 @@ def parse_robot(spec: object) -> Robot:
     return _build("robot", Robot, geometry=geometry, physics=physics)
 
 
-def parse_controller(spec: dict, robot: Robot):
+def _kind_table(section: str, spec: object, default: str, kinds) -> tuple[str, dict]:
+    """The ``kind`` of a [controller] or [reference] table, checked against ``kinds``, and its other keys."""
     if not isinstance(spec, dict):
-        raise ScenarioError("[controller] must be a table with a kind")
-    kind = spec.get("kind", "proposed")
-    if kind not in CONTROLLER_KEYS:
-        raise ScenarioError(f"[controller] kind = {kind!r}: accepted: {', '.join(CONTROLLER_KEYS)}")
-    params = {k: v for k, v in spec.items() if k != "kind"}
-    _unknown("controller", params, CONTROLLER_KEYS[kind])
+        raise ScenarioError(f"[{section}] must be a table with a kind")
+    kind = spec.get("kind", default)
+    if kind not in kinds:
+        raise ScenarioError(f"[{section}] kind = {kind!r}: accepted: {', '.join(kinds)}")
+    return kind, {k: v for k, v in spec.items() if k != "kind"}
+
+
+def parse_controller(spec: dict, robot: Robot):
+    kind, params = _kind_table("controller", spec, "proposed", CONTROLLERS)
+    entry = CONTROLLERS[kind]
+    _unknown("controller", params, tuple(entry.keys))
     for key, value in params.items():
-        _check_type("controller", key, value, "matrix" if key in ("Lam", "Gamma_a", "Gamma_theta", "K_pose",
-                                                                   "theta_hat0", "a_hat0") else "number")
-    geometry = robot.geometry
-    if kind == "pid":
-        if "K_pose" in params:
-            K = params["K_pose"]
-            if not (_is_number(K) or (isinstance(K, list) and len(K) == 3 and all(_is_number(k) for k in K))):
-                raise ScenarioError(f"[controller] K_pose = {K!r}: must be a number or a list of 3 numbers")
-            params["K_pose"] = tuple(np.broadcast_to(np.asarray(K, float), (3,)).tolist())
-        return _build("controller", InverseKinematicsPID, geometry=geometry, **params)
-    if kind == "oracle":
-        return _build("controller", ComputedTorqueOracle, true_robot=robot, Lam=params.get("Lam", 2.0),
-                      k_s=params.get("k_s", 2.0))
-    a_min = params.pop("a_min", None)
-    gains = _build("controller", lambda **kw: paper_gains(**{k: np.asarray(v, dtype=float) for k, v in kw.items()}),
-                   **params)
-    cls = {"proposed": SingularityFreeAdaptive, "pure_adaptive": PureAdaptiveLinearizing,
-           "certainty_equivalence": CertaintyEquivalenceAdaptive}[kind]
-    extra = {} if a_min is None else {"a_min": a_min}
-    return _build("controller", cls, geometry=geometry, gains=gains, **extra)
+        _check_type("controller", key, value, entry.keys[key])
+    return _build("controller", entry.build, cls=entry.cls, params=params, robot=robot)
 
 
 def parse_reference(spec: dict):
-    if not isinstance(spec, dict):
-        raise ScenarioError("[reference] must be a table with a kind")
-    kind = spec.get("kind", "circle")
-    if kind not in REFERENCE_KINDS:
-        raise ScenarioError(f"[reference] kind = {kind!r}: accepted: {', '.join(REFERENCE_KINDS)}")
+    kind, params = _kind_table("reference", spec, "circle", REFERENCE_KINDS)
     cls = REFERENCE_KINDS[kind]
     accepted = tuple(f.name for f in dataclasses.fields(cls) if f.init)
-    params = {k: v for k, v in spec.items() if k != "kind"}
     _unknown("reference", params, accepted)
     for key, value in params.items():
         _check_type("reference", key, value, "matrix" if isinstance(value, list) else "number")

@@ -64,8 +64,8 @@ def run_case(mode: str = "continuous", sample_time: float | None = None, **setti
         if name in kw:
             kw[name] = np.full(n, float(kw[name]))
     ctrl = paper_controller(robot.geometry, **kw)
-    res = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, HORIZON, mode=mode,
-                   sample_time=sample_time or DEFAULT_SAMPLE_TIME)
+    timing = {"sample_time": sample_time or DEFAULT_SAMPLE_TIME} if mode == "sampled" else {}
+    res = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, HORIZON, mode=mode, **timing)
     m = res.metrics()
     return Case(settings=settings, mode=mode, sample_time=sample_time if mode == "sampled" else None,
                 status=res.status, final_error=m.final_error,

@@ -28,7 +28,7 @@ def metrics_row(result) -> dict:
         "diverged_at": result.diverged_at,
         "message": result.message,
         "final_error": m.final_error,
-        "rms_error": list(m.rms_error),
+        "rms_error": None if m.rms_error is None else list(m.rms_error),
         "max_abs_voltage": m.max_abs_voltage,
         "settling_time": m.settling_time,
         "control_energy": m.control_energy,

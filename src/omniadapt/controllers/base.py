@@ -22,20 +22,64 @@ from ..model.regressor import regressor
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+@dataclass(frozen=True)
+class Signals:
+    """Everything a controller computes at one instant, computed once: the voltages u (3,) [V], the state
+    derivative dxc (n_states,) and the diagnostics (each (3,), keys in the order of ``DIAGNOSTICS``)."""
+
+    u: np.ndarray
+    dxc: np.ndarray
+    diag: dict[str, np.ndarray]
+
+
 @runtime_checkable
 class Controller(Protocol):
-    """The controller interface used by the simulator."""
+    """The controller contract used by the simulator: what a user-written controller implements.
 
-    @property
-    def n_states(self) -> int: ...
+    ``STATE_NAMES`` and ``DIAGNOSTICS`` are class attributes; CSV headers, ``SimResult.theta_hat``/``a_hat``
+    and the Lyapunov function read them, never a shape. ``project_state(xc)`` is optional (the discrete
+    projection after the sampled mode's Euler step).
+    """
+
+    STATE_NAMES: tuple[str, ...]
+    DIAGNOSTICS: tuple[str, ...]
 
     def initial_state(self) -> np.ndarray: ...
 
-    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray: ...
+    def evaluate(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> Signals: ...
 
-    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray: ...
 
-    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]: ...
+class ControllerViews:
+    """``n_states``, ``output``, ``state_derivative`` and ``diagnostics`` as thin views on ``evaluate``."""
+
+    STATE_NAMES: tuple[str, ...] = ()
+    DIAGNOSTICS: tuple[str, ...] = ()
+
+    @property
+    def n_states(self) -> int:
+        return len(self.STATE_NAMES)
+
+    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
+        """Wheel voltages u, shape (3,) [V]."""
+        return self.evaluate(t, x, xc, ref).u
+
+    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
+        """d/dt of the controller state, shape (n_states,)."""
+        return self.evaluate(t, x, xc, ref).dxc
+
+    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
+        """The internal signals named in ``DIAGNOSTICS`` (each shape (3,))."""
+        return self.evaluate(t, x, xc, ref).diag
+
+
+def n_states(controller) -> int:
+    """The number of controller states, from the contract's ``STATE_NAMES``."""
+    return len(type(controller).STATE_NAMES)
+
+
+def state_index(controller, prefix: str) -> list[int]:
+    """Indices of the states whose names start with ``prefix`` (e.g. "theta_hat_")."""
+    return [i for i, name in enumerate(type(controller).STATE_NAMES) if name.startswith(prefix)]
 
 
 def project_state(controller: Controller, xc: np.ndarray) -> np.ndarray:

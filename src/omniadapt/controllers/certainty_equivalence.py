@@ -8,10 +8,13 @@ import numpy as np
 
 from .._checks import finite_scalar
 from ..model.kinematics import wheel_matrix_inverse
-from .adaptive import AdaptiveLaw
+from ..registry import register_controller
+from .adaptive import GAIN_KEYS, AdaptiveLaw, build_adaptive
 from .base import Reference
 
 
+@register_controller("certainty_equivalence", keys={**GAIN_KEYS, "a_min": "number"}, build=build_adaptive,
+                     kernel="certainty_equivalence", order=2)
 @dataclass(frozen=True)
 class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 H^-T w.

@@ -4,17 +4,25 @@ true robot, and its name says so."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from .._checks import positive_scalar, spd_matrix
 from ..model import Robot, parameter_vector
 from ..model.kinematics import wheel_matrix_inverse
-from .base import Reference, require_geometry, tracking
+from ..registry import register_controller
+from .base import ControllerViews, Reference, Signals, require_geometry, tracking
 
 
+def _build(cls, params: dict, robot: Robot):
+    """Scenario builder: the oracle reads the scenario's true robot (its one deliberate exception)."""
+    return cls(true_robot=robot, Lam=params.get("Lam", 2.0), k_s=params.get("k_s", 2.0))
+
+
+@register_controller("oracle", keys={"Lam": "matrix", "k_s": "number"}, build=_build, kernel="oracle", order=3)
 @dataclass(frozen=True, eq=False)
-class ComputedTorqueOracle:
+class ComputedTorqueOracle(ControllerViews):
     """u = -r I_a^-1 H^-T (k_s S + Y theta) with the true theta and a, so that in closed loop (23) becomes
     M S_dot + (V + k_s I) S = 0: the best that full knowledge buys. No controller states.
     """
@@ -22,6 +30,8 @@ class ComputedTorqueOracle:
     true_robot: Robot
     Lam: np.ndarray
     k_s: float
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ()
+    DIAGNOSTICS: ClassVar[tuple[str, ...]] = ("S", "HS", "w")
 
     def __post_init__(self) -> None:
         if not isinstance(self.true_robot, Robot):
@@ -30,10 +40,6 @@ class ComputedTorqueOracle:
         object.__setattr__(self, "Lam", spd_matrix("Lam", self.Lam, 3))
         object.__setattr__(self, "k_s", positive_scalar("k_s", self.k_s))
 
-    @property
-    def n_states(self) -> int:
-        return 0
-
     def initial_state(self) -> np.ndarray:
         return np.zeros(0)
 
@@ -41,16 +47,13 @@ class ComputedTorqueOracle:
         geom = self.true_robot.geometry
         tr = tracking(x, ref, self.Lam, geom)
         w = self.k_s * tr.S + tr.Y @ parameter_vector(self.true_robot)
-        u = -geom.r * (wheel_matrix_inverse(float(np.asarray(x)[2]), geom).T @ w) / np.asarray(
-            self.true_robot.physics.a)
+        u = (
+            -geom.r
+            * (wheel_matrix_inverse(float(np.asarray(x)[2]), geom).T @ w)
+            / np.asarray(self.true_robot.physics.a)
+        )
         return {"S": tr.S, "HS": tr.HS, "w": w, "u": u}
 
-    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        return self._signals(x, ref)["u"]
-
-    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        return np.zeros(0)
-
-    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
+    def evaluate(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> Signals:
         s = self._signals(x, ref)
-        return {k: s[k] for k in ("S", "HS", "w")}
+        return Signals(u=s["u"], dxc=np.zeros(0), diag={k: s[k] for k in self.DIAGNOSTICS})

@@ -3,17 +3,33 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from .._checks import finite_scalar, finite_tuple
 from ..model import Geometry
 from ..model.kinematics import wheel_matrix
-from .base import Reference, require_geometry
+from ..registry import register_controller
+from .base import ControllerViews, Reference, Signals, require_geometry
+
+_KEYS = {"K_pose": "matrix", "kp": "number", "ki": "number", "kd": "number", "tau_d": "number",
+         "u_limit": "number", "k_aw": "number"}
 
 
+def _build(cls, params: dict, robot):
+    """Scenario builder: K_pose may be one number or three."""
+    params = dict(params)
+    if "K_pose" in params:
+        K = params["K_pose"]
+        if not (isinstance(K, (int, float)) or (isinstance(K, list) and len(K) == 3)):
+            raise ValueError(f"K_pose = {K!r}: must be a number or a list of 3 numbers")
+        params["K_pose"] = tuple(np.broadcast_to(np.asarray(K, float), (3,)).tolist())
+    return cls(geometry=robot.geometry, **params)
+
+@register_controller("pid", keys=_KEYS, build=_build, kernel="pid", order=4)
 @dataclass(frozen=True)
-class InverseKinematicsPID:
+class InverseKinematicsPID(ControllerViews):
     """Kinematic outer loop, PID inner loops, no dynamic model.
 
     1. Body-velocity command from the pose error: xi_dot_c = xi_d_dot - K_pose (xi - xi_d).
@@ -33,6 +49,9 @@ class InverseKinematicsPID:
     tau_d: float = 0.01
     u_limit: float = 24.0
     k_aw: float = 1.0
+    STATE_NAMES: ClassVar[tuple[str, ...]] = ("integral_1", "integral_2", "integral_3",
+                                              "rate_filter_1", "rate_filter_2", "rate_filter_3")
+    DIAGNOSTICS: ClassVar[tuple[str, ...]] = ("omega_c", "e_w", "u_pid")
 
     def __post_init__(self) -> None:
         require_geometry(type(self).__name__, self.geometry)
@@ -51,10 +70,6 @@ class InverseKinematicsPID:
                 raise ValueError(f"{name} = {value!r}: must be > 0")
             object.__setattr__(self, name, value)
 
-    @property
-    def n_states(self) -> int:
-        return 6
-
     def initial_state(self) -> np.ndarray:
         return np.zeros(6)
 
@@ -71,13 +86,7 @@ class InverseKinematicsPID:
         return {"e": e, "omega_c": omega_c, "e_w": e_w, "u_pid": u_pid, "u": u,
                 "integ_dot": e_w + self.k_aw * (u - u_pid), "filt_dot": (e_w - filt) / self.tau_d}
 
-    def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        return self._signals(x, xc, ref)["u"]
-
-    def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
+    def evaluate(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> Signals:
         s = self._signals(x, xc, ref)
-        return np.concatenate([s["integ_dot"], s["filt_dot"]])
-
-    def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
-        s = self._signals(x, xc, ref)
-        return {k: s[k] for k in ("omega_c", "e_w", "u_pid")}
+        return Signals(u=s["u"], dxc=np.concatenate([s["integ_dot"], s["filt_dot"]]),
+                       diag={k: s[k] for k in self.DIAGNOSTICS})

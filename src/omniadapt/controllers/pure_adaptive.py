@@ -6,10 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .adaptive import AdaptiveLaw
+from ..registry import register_controller
+from .adaptive import GAIN_KEYS, AdaptiveLaw, build_adaptive
 from .base import Reference
 
 
+@register_controller("pure_adaptive", keys=GAIN_KEYS, build=build_adaptive, kernel="pure_adaptive", order=1)
 @dataclass(frozen=True)
 class PureAdaptiveLinearizing(AdaptiveLaw):
     """u_i = -r S_i w_i / ((H S)_i a_hat_i), a_hat_dot = -Gamma_a S * w * a_hat^-1, theta_hat_dot = Gamma_theta Y^T S.
@@ -28,5 +30,4 @@ class PureAdaptiveLinearizing(AdaptiveLaw):
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             u = -r * tr.S * w / z
             a_hat_dot = -(g.Gamma_a @ (tr.S * w / a_hat))
-        return {"S": tr.S, "HS": tr.HS, "w": w, "z": z, "u": u, "a_hat_dot": a_hat_dot,
-                "theta_hat_dot": theta_hat_dot}
+        return {"S": tr.S, "HS": tr.HS, "w": w, "z": z, "u": u, "a_hat_dot": a_hat_dot, "theta_hat_dot": theta_hat_dot}

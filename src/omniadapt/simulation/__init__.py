@@ -3,14 +3,17 @@
 from .batch import BatchResult, BatchRun, simulate_batch
 from .metrics import Metrics, compute_metrics
 from .result import SimResult
-from .simulate import DivergenceLimits, output_grid, simulate
+from .simulate import Budget, DivergenceLimits, output_grid, simulate
+from .status import Stop
 
 __all__ = [
     "BatchResult",
     "BatchRun",
+    "Budget",
     "DivergenceLimits",
     "Metrics",
     "SimResult",
+    "Stop",
     "compute_metrics",
     "output_grid",
     "simulate",

@@ -4,19 +4,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
+from ..fast import loops
 from ..model import Robot
-from .metrics import Metrics, compute_metrics
-from .simulate import DivergenceLimits, assemble, check_options, draw_noise, output_grid, sample_plan
+from .backends import numba as numba_backend
+from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics
+from .raw import RawRun
+from .simulate import assemble, prepare, simulate
+from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_run, draw_noise
+from .status import Stop, lost_track_message
 
 
 @dataclass(frozen=True)
 class BatchRun:
-    """One run of a batch: its status, the time it diverged, its metrics, and its SimResult if kept."""
+    """One run of a batch: its status, the time it diverged (or lost track), its metrics, which loop ran it
+    ("scalar": the compiled loop, one run per thread; "simulate": one simulate() call after another), and its
+    SimResult if kept."""
 
     index: int
     status: str
@@ -24,6 +30,7 @@ class BatchRun:
     diverged_at: float | None
     metrics: Metrics
     result: Any = None
+    kernel: str = "scalar"
 
 
 @dataclass(frozen=True)
@@ -49,18 +56,6 @@ class BatchResult:
         return np.array([np.nan if v is None else v for v in vals], dtype=float)
 
 
-FINAL_WINDOW, SETTLE_TOL = 10.0, 0.01  # the defaults of compute_metrics
-
-
-def _metrics_from_row(row: np.ndarray, status: str, t_div: float | None) -> Metrics:
-    """A Metrics from the kernel's metrics_on_rows layout."""
-    return Metrics(status=status, diverged_at=t_div, rms_error=tuple(map(float, row[0:3])),
-                   max_error=tuple(map(float, row[3:6])), final_error=float(row[13]),
-                   final_error_axes=tuple(map(float, row[6:9])),
-                   settling_time=None if np.isnan(row[9]) else float(row[9]), control_energy=float(row[10]),
-                   max_abs_voltage=float(row[11]), total_variation=float(row[12]))
-
-
 def _broadcast(name: str, value, n: int) -> list:
     if isinstance(value, (list, tuple)) and not (name == "x0s" and np.ndim(value) == 1):
         if len(value) != n:
@@ -69,8 +64,39 @@ def _broadcast(name: str, value, n: int) -> list:
     return [value] * n
 
 
+def _seeds(seed, n: int, noise_std) -> list:
+    """One noise seed per run: SeedSequence(seed).spawn(n) for an int, or the given sequence."""
+    if noise_std is None:
+        return [None] * n
+    if seed is None:
+        raise ValueError("noise_std needs seed = <int> (run j draws from SeedSequence(seed).spawn(n_runs)[j]) or "
+                         "a sequence of one seed per run")
+    if isinstance(seed, (list, tuple)):
+        if len(seed) != n:
+            raise ValueError(f"seed has {len(seed)} entries, expected {n} (one per run) or a single int")
+        return list(seed)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed = {seed!r}: must be an int >= 0, or a sequence of one seed per run")
+    return list(np.random.SeedSequence(int(seed)).spawn(n))
+
+
+def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None) -> Metrics:
+    """Metrics from the streaming accumulator of fast/loops (the compiled twin of metrics_from_arrays)."""
+    rows = acc[loops.A_ROWS]
+    if rows == 0:
+        return Metrics(status, t_div, None, None, None, None, None, None, None, None)
+    final = None if status == "diverged" else tuple(float(v) for v in acc[loops.A_FINAL:loops.A_FINAL + 3])
+    settle = None if status == "diverged" or acc[loops.A_PENDING] == 1.0 else float(acc[loops.A_SETTLE])
+    return Metrics(status=status, diverged_at=t_div,
+                   rms_error=tuple(float(np.sqrt(v / rows)) for v in acc[loops.A_SUMSQ:loops.A_SUMSQ + 3]),
+                   max_error=tuple(float(v) for v in acc[loops.A_MAXE:loops.A_MAXE + 3]),
+                   final_error=None if final is None else max(final), final_error_axes=final,
+                   settling_time=settle, control_energy=float(acc[loops.A_ENERGY]),
+                   max_abs_voltage=float(acc[loops.A_MAXU]), total_variation=float(acc[loops.A_TV]))
+
+
 def simulate_batch(
-    robots: Robot | Sequence[Robot],
+    plants: Robot | Sequence[Robot],
     controllers,
     reference,
     x0s,
@@ -78,15 +104,16 @@ def simulate_batch(
     *,
     n_runs: int | None = None,
     mode: str = "sampled",
-    sample_time: float = 1e-3,
+    sample_time: float | None = None,
     output_dt: float = 0.01,
     u_max: float | None = None,
     noise_std=None,
-    seed: int | None = None,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    seed=None,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
     plant_substeps: int = 1,
     limits: DivergenceLimits | None = None,
+    budget: Budget | None = None,
     keep_results: bool = False,
     chunk: int = 64,
 ) -> BatchResult:
@@ -94,126 +121,175 @@ def simulate_batch(
 
     Parameters
     ----------
-    robots, controllers : one, or a sequence with one per run
-        All controllers must be of one kind (one compiled loop serves the batch); gains and geometry may differ.
+    plants, controllers : one, or a sequence with one per run
+        Robots (analytic plants) with controllers of one registered kind run on the compiled loop, in parallel;
+        anything else (a MujocoPlant, an unregistered controller, mixed kinds) runs one :func:`simulate` call
+        after another, and each BatchRun says which (``kernel``).
     x0s : (6,) or (n_runs, 6)
     n_runs : int, optional
         Needed only when every other argument is a single value.
-    noise_std, seed : as in :func:`simulate`; run j draws its noise from ``SeedSequence(seed).spawn(n)[j]``.
+    noise_std, seed : as in :func:`simulate`; ``seed`` an int (run j draws its noise from
+        ``SeedSequence(seed).spawn(n)[j]``) or a sequence of one int/SeedSequence per run (run j draws exactly as
+        ``simulate(..., rng=np.random.default_rng(seed[j]))``).
     keep_results : bool
-        Also return each run's full :class:`SimResult` (memory: ~0.3 kB per output row).
+        Also return each run's full :class:`SimResult` (counted against ``budget.output_rows`` over the batch).
     chunk : int
         Runs computed per parallel call: bounds the memory held at once.
 
     Other arguments are those of :func:`simulate`. Each run gets the metrics of :meth:`SimResult.metrics`.
     """
-    from ..fast import kernels as k
-    from ..fast.encode import controller_params, reference_params, robot_params
-    from ..fast.plan import DIAGNOSTICS, _status, plan
-
     X0 = np.asarray(x0s, dtype=float)
-    sizes = [len(v) for v in (robots, controllers) if isinstance(v, (list, tuple))]
+    sizes = [len(v) for v in (plants, controllers) if isinstance(v, (list, tuple))]
     if X0.ndim == 2:
         sizes.append(len(X0))
     n = n_runs if n_runs is not None else (sizes[0] if sizes else None)
     if n is None:
-        raise ValueError("give n_runs, or one of robots, controllers, x0s per run")
+        raise ValueError("give n_runs, or one of plants, controllers, x0s per run")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"the batch has {n!r} runs: give at least one (n_runs >= 1, or non-empty per-run lists)")
     if any(s != n for s in sizes):
         raise ValueError(f"per-run arguments disagree on the number of runs: {sizes} (n_runs = {n})")
-    robots = _broadcast("robots", robots, n)
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ValueError(f"chunk = {chunk!r}: must be a whole number >= 1 (runs per parallel call)")
+    plants = _broadcast("plants", plants, n)
     controllers = _broadcast("controllers", controllers, n)
-    X0 = np.broadcast_to(X0, (n, 6)).copy() if X0.shape in ((6,), (1, 6), (n, 6)) else None
-    if X0 is None:
+    if X0.shape not in ((6,), (1, 6), (n, 6)):
         raise ValueError(f"x0s must have shape (6,) or ({n}, 6), got {np.shape(x0s)}")
+    X0 = np.broadcast_to(X0, (n, 6)).copy()
     limits = limits or DivergenceLimits()
-    kinds = {type(c) for c in controllers}
-    if len(kinds) != 1:
-        raise ValueError(f"one controller kind per batch, got {sorted(t.__name__ for t in kinds)}")
-    if plan(robots[0], controllers[0], reference) is None:
-        raise ValueError("simulate_batch needs a controller and reference the fast path supports")
-    # simulate's own checks, per run (they are cheap); the placeholder rng only lets the noise options pass,
-    # the runs draw from their own SeedSequence streams below.
-    probe_rng = np.random.default_rng(0) if noise_std is not None else None
-    for j in range(n):
-        _, _, _, _, noise, limits, _ = check_options(
-            robots[j], X0[j], t_final, mode=mode, sample_time=sample_time, method="RK45", rtol=rtol, atol=atol,
-            output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=probe_rng, plant_substeps=plant_substeps,
-            limits=limits, backend="numba")
-    if noise is not None and seed is None:
-        raise ValueError("noise_std needs seed = <int>: each run draws from SeedSequence(seed).spawn(n_runs)")
-    seeds = np.random.SeedSequence(seed).spawn(n) if noise is not None else [None] * n
-
-    P_all = np.array([robot_params(r) for r in robots])
-    enc = [controller_params(c) for c in controllers]
-    ckind = enc[0][0]
-    C_all = np.array([e[1] for e in enc])
-    rkind, R = reference_params(reference)
-    XC0 = np.array([c.initial_state() for c in controllers]).reshape(n, -1)
-    nc, nd = XC0.shape[1], 3 * len(DIAGNOSTICS[ckind])
-    u_lim = -1.0 if u_max is None else float(u_max)
-    options = dict(mode=mode, t_final=t_final, output_dt=output_dt, u_max=u_max, noise_std=noise_std, seed=seed,
-                   backend="numba", x0=None)
-    if mode == "sampled":
-        n_s, stride = sample_plan(t_final, sample_time, output_dt)
-        rows_max = n_s // stride + 3
-        options.update(sample_time=sample_time, plant_substeps=plant_substeps)
-    else:
-        grid = output_grid(t_final, output_dt)
-        rows_max = len(grid) + 1
-        options.update(method="RK45", rtol=rtol, atol=atol)
-
-    runs: list[BatchRun] = []
+    budget = budget or Budget()
+    seeds = _seeds(seed, n, noise_std)
+    probe_rng = np.random.default_rng(0) if noise_std is not None else None  # lets the noise options pass
+    opts = dict(mode=mode, sample_time=sample_time if mode == "sampled" or sample_time is not None else None,
+                method="RK45", rtol=rtol, atol=atol, output_dt=output_dt, u_max=u_max, noise_std=noise_std,
+                plant_substeps=plant_substeps, limits=limits, budget=budget)
+    if mode == "sampled" and sample_time is None:
+        opts["sample_time"] = 1e-3
+    prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto")
+                for j in range(n)]
+    specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
+                       **{k: v for k, v in opts.items()}) for j in range(n)]
+    if keep_results:
+        rows = n * (specs[0].t_final / specs[0].output_dt + 3)
+        budget.refuse(f"keep_results for {n} runs", rows, "output_rows", "keep fewer runs or use a larger output_dt")
+    options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run"}
+    kinds = {fp.ckind if fp is not None else None for _, fp, _, _ in prepared}
+    if None in kinds or len(kinds) != 1:
+        runs = [_one_by_one(j, plants[j], controllers[j], reference, X0[j], t_final, opts, seeds[j], keep_results)
+                for j in range(n)]
+        return BatchResult(runs=tuple(runs), options=options)
+    runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
+    runs = []
     for lo in range(0, n, chunk):
-        hi = min(n, lo + chunk)
-        m = hi - lo
-        rows, codes, tdiv = np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m)
-        noise_all = None
-        if mode == "sampled":
-            noise_all = (np.stack([draw_noise(noise, np.random.default_rng(seeds[j]), n_s) for j in range(lo, hi)])
-                         if noise is not None else np.zeros((m, 0, 6)))
-        if mode == "sampled" and not keep_results:
-            # Metrics computed inside the parallel loop: nothing per row crosses back to Python.
-            M = np.zeros((m, k.N_METRICS))
-            k.run_sampled_batch_metrics(P_all[lo:hi], ckind, C_all[lo:hi], rkind, R, X0[lo:hi], XC0[lo:hi],
-                                        sample_time, n_s, stride, plant_substeps, u_lim, noise_all, limits.state,
-                                        limits.voltage, FINAL_WINDOW, SETTLE_TOL, M, codes, tdiv, rows_max, nd)
-            for j in range(m):
-                status, message = _status(int(codes[j]), limits)
-                t_div = None if codes[j] == k.OK else float(tdiv[j])
-                runs.append(BatchRun(index=lo + j, status=status, message=message, diverged_at=t_div,
-                                     metrics=_metrics_from_row(M[j], status, t_div)))
-            continue
-        T, X = np.zeros((m, rows_max)), np.zeros((m, rows_max, 6))
-        XC, U, D = np.zeros((m, rows_max, nc)), np.zeros((m, rows_max, 3)), np.zeros((m, rows_max, nd))
-        if mode == "sampled":
-            k.run_sampled_batch(P_all[lo:hi], ckind, C_all[lo:hi], rkind, R, X0[lo:hi], XC0[lo:hi], sample_time,
-                                n_s, stride, plant_substeps, u_lim, noise_all, limits.state, limits.voltage, T, X,
-                                XC, U, D, rows, codes, tdiv)
-        else:
-            Z0 = np.concatenate([X0[lo:hi], XC0[lo:hi]], axis=1)
-            Z = np.zeros((m, rows_max, 6 + nc))
-            k.run_continuous_batch(P_all[lo:hi], ckind, C_all[lo:hi], rkind, R, Z0, t_final, rtol, atol, grid,
-                                   u_lim, limits.state, limits.voltage, limits.min_step, limits.max_steps, T, Z, U,
-                                   D, rows, codes, tdiv)
-            X, XC = Z[:, :, :6], Z[:, :, 6:]
-        for j in range(m):
-            r = int(rows[j])
-            status, message = _status(int(codes[j]), limits)
-            t_div = None if codes[j] == k.OK else float(tdiv[j])
-            t = T[j, :r]
-            diags = {name: D[j, :r, 3 * i:3 * i + 3] for i, name in enumerate(DIAGNOSTICS[ckind])}
-            idx = lo + j
-            if keep_results:
-                opts = dict(options, x0=X0[idx].tolist())
-                res = assemble(robots[idx], controllers[idx], reference, opts, t, X[j, :r], XC[j, :r], status,
-                               message, t_div, U[j, :r], diags)
-                metrics = res.metrics()
-            else:
-                res = None
-                xi_d = reference.evaluate(t)[0]
-                u = U[j, :r] if u_max is None else np.clip(U[j, :r], -u_max, u_max)
-                metrics = compute_metrics(SimpleNamespace(t=t, e=X[j, :r, :3] - xi_d, u=u, status=status,
-                                                          diverged_at=t_div))
-            runs.append(BatchRun(index=idx, status=status, message=message, diverged_at=t_div, metrics=metrics,
-                                 result=res))
+        idx = range(lo, min(n, lo + chunk))
+        runs.extend(runner(idx, prepared, controllers, reference, specs, seeds, keep_results))
     return BatchResult(runs=tuple(runs), options=options)
+
+
+def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
+    kw = {k: v for k, v in opts.items() if k not in ("method",) or opts["mode"] == "continuous"}
+    if kw["mode"] == "continuous":
+        kw.pop("sample_time")
+        kw.pop("plant_substeps")
+    if kw["noise_std"] is not None:
+        kw["rng"] = np.random.default_rng(seed)
+    res = simulate(plant, controller, reference, x0, t_final, **kw)
+    return BatchRun(index=j, status=res.status, message=res.message, diverged_at=res.diverged_at,
+                    metrics=res.metrics(), result=res if keep else None, kernel="simulate")
+
+
+def _status(code: int, t_stop: float, lost_at: float | None, bound: float, limits, peak=None):
+    stop = Stop(code)
+    if stop is not Stop.OK:
+        return stop.status, stop.message(limits, peak), float(t_stop)
+    if lost_at is not None:
+        return "lost_track", lost_track_message(lost_at, bound), lost_at
+    return "ok", stop.message(limits), None
+
+
+def _bound(spec, reference) -> float:
+    xi_d0 = np.asarray(reference(0.0)[0], dtype=float)
+    return spec.limits.track_bound(spec.x0[:3] - xi_d0)
+
+
+def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
+    """Runs ``idx`` on the compiled sampled loop, in parallel, CHUNK samples per call."""
+    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
+    n, stride, Ts = spec.n_samples, spec.stride, spec.sample_time
+    P = np.array([prepared[j][1].P for j in idx])
+    C = np.array([prepared[j][1].C for j in idx])
+    X = np.array([specs[j].x0 for j in idx])
+    XC = np.array([controllers[j].initial_state() for j in idx], dtype=float).reshape(m, -1)
+    nc = XC.shape[1]
+    cap = n // stride + 3 if keep else 0
+    T, XR = np.zeros((m, cap)), np.zeros((m, cap, 6))
+    XCR, U, D = np.zeros((m, cap, nc)), np.zeros((m, cap, 3)), np.zeros((m, cap, fp0.n_diag))
+    rows, codes, tstop = np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m)
+    acc = np.array([loops.new_accumulator() for _ in idx])
+    bounds = np.array([_bound(specs[j], reference) for j in idx])
+    rngs = [np.random.default_rng(seeds[j]) if spec.noise is not None else None for j in idx]
+    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    for k0 in range(0, n + 1, numba_backend.CHUNK):
+        k1 = min(n + 1, k0 + numba_backend.CHUNK)
+        noise = (np.stack([draw_noise(spec.noise, r, k1 - k0) for r in rngs]) if spec.noise is not None
+                 else np.zeros((m, 0, 6)))
+        loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride,
+                                  spec.plant_substeps, u_lim, noise, spec.limits.state, spec.limits.voltage, T, XR,
+                                  XCR, U, D, rows, codes, tstop, acc, n * Ts - FINAL_WINDOW, SETTLE_TOL, bounds)
+        if np.all(codes != Stop.OK):
+            break
+    out = []
+    for i, j in enumerate(idx):
+        lost = acc[i, loops.A_LOST]
+        peak = float(acc[i, loops.A_MAXU]) if codes[i] == Stop.BIG_U else None
+        status, message, t_div = _status(int(codes[i]), tstop[i], lost if lost >= 0 else None, bounds[i],
+                                         spec.limits, peak)
+        res = None
+        if keep:
+            r = int(rows[i])
+            raw = RawRun(t=T[i, :r], x=XR[i, :r], xc=XCR[i, :r], stop=Stop(int(codes[i])),
+                         t_stop=None if codes[i] == Stop.OK else float(tstop[i]), u_cmd=U[i, :r],
+                         diag=prepared[j][1].diag_dict(D[i, :r]),
+                         stats={"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[i, r - 1])))}
+                                                if codes[i] == Stop.BIG_U else {})})
+            res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+        metrics = res.metrics() if keep else _metrics_from_accumulator(acc[i], status, t_div)
+        out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div, metrics=metrics,
+                            result=res))
+    return out
+
+
+def _continuous_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
+    """Runs ``idx`` on the compiled continuous loop, in parallel, STEPS_PER_CALL steps per call."""
+    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
+    grid = spec.grid()
+    P = np.array([prepared[j][1].P for j in idx])
+    C = np.array([prepared[j][1].C for j in idx])
+    Y = np.array([np.concatenate([specs[j].x0, controllers[j].initial_state()]) for j in idx], dtype=float)
+    F, CARRY = np.zeros_like(Y), np.zeros((m, loops.N_CARRY))
+    T, Z = np.zeros((m, len(grid) + 1)), np.zeros((m, len(grid) + 1, Y.shape[1]))
+    codes, tstop = np.zeros(m, np.int64), np.zeros(m)
+    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    lim = spec.limits
+    while True:
+        loops.continuous_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, Y, F, CARRY, spec.t_final, spec.rtol,
+                                     spec.atol, grid, u_lim, lim.state, lim.voltage, lim.min_step,
+                                     lim.steps_per_second, numba_backend.STEPS_PER_CALL, T, Z, codes, tstop)
+        if np.all((codes != Stop.OK) | (CARRY[:, loops.K_T] >= spec.t_final)):
+            break
+    rows = CARRY[:, loops.K_ROWS].astype(np.int64)
+    U, D = np.zeros((m, T.shape[1], 3)), np.zeros((m, T.shape[1], fp0.n_diag))
+    loops.outputs_on_rows_batch(fp0.ckind, C, fp0.rkind, fp0.R, T, Z, rows, U, D)
+    out = []
+    for i, j in enumerate(idx):
+        r = rows[i]
+        stats = {"rhs_evaluations": int(CARRY[i, loops.K_RHS]), "steps": int(CARRY[i, loops.K_STEPS])}
+        if codes[i] == Stop.BIG_U:
+            stats["peak_voltage"] = float(CARRY[i, loops.K_PEAK])
+        raw = RawRun(t=T[i, :r], x=Z[i, :r, :6], xc=Z[i, :r, 6:], stop=Stop(int(codes[i])),
+                     t_stop=None if codes[i] == Stop.OK else float(tstop[i]), u_cmd=U[i, :r],
+                     diag=prepared[j][1].diag_dict(D[i, :r]), stats=stats)
+        res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+        out.append(BatchRun(index=j, status=res.status, message=res.message, diverged_at=res.diverged_at,
+                            metrics=res.metrics(), result=res if keep else None))
+    return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..controllers import ComputedTorqueOracle
+from ..controllers.base import state_index
 from ..controllers.gains import AdaptiveGains
 from ..model import Robot, parameter_vector
 
@@ -13,25 +13,26 @@ def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_
                     xi_d_dot: np.ndarray) -> np.ndarray | None:
     """V(t) = (S^T M S + a_tilde^T Gamma_a^-1 a_tilde + theta_tilde^T Gamma_theta^-1 theta_tilde)/2 (31).
 
-    For the oracle only S^T M S / 2 (it has no estimates); None for controllers without a sliding surface.
+    The sliding surface needs the controller's Lam (its ``gains.Lam``, or ``Lam``); the estimate terms are
+    added for the states named theta_hat_* and a_hat_* (STATE_NAMES). None for a controller without a sliding
+    surface, or where V overflows a float (absurd physical parameters).
     """
     gains = getattr(controller, "gains", None)
-    if isinstance(gains, AdaptiveGains):
-        Lam = gains.Lam
-    elif isinstance(controller, ComputedTorqueOracle):
-        Lam = controller.Lam
-    else:
+    Lam = gains.Lam if isinstance(gains, AdaptiveGains) else getattr(controller, "Lam", None)
+    if Lam is None:
         return None
-    S = x[:, 3:] - xi_d_dot + (x[:, :3] - xi_d) @ Lam.T
+    S = x[:, 3:] - xi_d_dot + (x[:, :3] - xi_d) @ np.asarray(Lam).T
     p = robot.physics
     md = p.m * p.d
     ang = x[:, 2] + p.phi
-    # S^T M S with M of (17), expanded so that a whole run is one vectorised expression.
-    V = 0.5 * (p.m * (S[:, 0] ** 2 + S[:, 1] ** 2) + (p.J + p.m * p.d**2) * S[:, 2] ** 2
-               + 2.0 * md * S[:, 2] * (-np.sin(ang) * S[:, 0] + np.cos(ang) * S[:, 1]))
-    if isinstance(gains, AdaptiveGains) and xc.shape[1] == 10:
-        th_err = xc[:, :7] - parameter_vector(robot)
-        a_err = xc[:, 7:] - np.asarray(robot.physics.a)
-        V += 0.5 * np.einsum("ni,ni->n", th_err, np.linalg.solve(gains.Gamma_theta, th_err.T).T)
-        V += 0.5 * np.einsum("ni,ni->n", a_err, np.linalg.solve(gains.Gamma_a, a_err.T).T)
-    return V
+    with np.errstate(over="ignore", invalid="ignore"):
+        # S^T M S with M of (17), expanded so that a whole run is one vectorised expression.
+        V = 0.5 * (p.m * (S[:, 0] ** 2 + S[:, 1] ** 2) + (p.J + p.m * p.d**2) * S[:, 2] ** 2
+                   + 2.0 * md * S[:, 2] * (-np.sin(ang) * S[:, 0] + np.cos(ang) * S[:, 1]))
+        th, a = state_index(controller, "theta_hat_"), state_index(controller, "a_hat_")
+        if isinstance(gains, AdaptiveGains) and len(th) == 7 and len(a) == 3:
+            th_err = xc[:, th] - parameter_vector(robot)
+            a_err = xc[:, a] - np.asarray(robot.physics.a)
+            V += 0.5 * np.einsum("ni,ni->n", th_err, np.linalg.solve(gains.Gamma_theta, th_err.T).T)
+            V += 0.5 * np.einsum("ni,ni->n", a_err, np.linalg.solve(gains.Gamma_a, a_err.T).T)
+    return V if np.all(np.isfinite(V)) else None

@@ -1,4 +1,8 @@
-"""Performance metrics of a run: errors, settling, effort, chattering, divergence."""
+"""Performance metrics of a run: errors, settling, effort, chattering, divergence.
+
+:func:`compute_metrics` is the one implementation; the compiled batch accumulates the same quantities row by
+row (fast/loops.metrics_add) and is tested against it.
+"""
 
 from __future__ import annotations
 
@@ -6,59 +10,82 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+FINAL_WINDOW = 10.0  # [s] final_error is taken over the last FINAL_WINDOW seconds
+SETTLE_TOL = 0.01  # [m or rad] settling: max_i |e_i| stays below this
+
 
 @dataclass(frozen=True)
 class Metrics:
-    """Metrics of one run. Errors per axis are [x, y, theta] in [m, m, rad].
+    """Metrics of one run. Errors per axis are [x, y, theta] in [m, m, rad]. A field that means nothing for the
+    run is None: the final error and settling time of a diverged run, everything of a run with no rows.
 
     final_error is max_i |e_i| over the last ``final_window`` seconds (the whole run if shorter);
     settling_time the first time after which max_i |e_i| stays below ``settle_tol`` (None if never);
-    control_energy = int ||u||^2 dt [V^2 s]; total_variation = sum_k ||u_k+1 - u_k||_1 [V] (chattering).
+    control_energy = int ||u||^2 dt [V^2 s]; total_variation = sum_k ||u_k+1 - u_k||_1 [V] (chattering);
+    max_abs_voltage the peak |u_i| applied, or, for a run stopped by the voltage limit, the |u| that tripped it.
+    Errors and effort of a diverged run cover only the time before it diverged.
     """
 
     status: str
     diverged_at: float | None
-    rms_error: tuple[float, float, float]
-    max_error: tuple[float, float, float]
-    final_error: float
-    final_error_axes: tuple[float, float, float]
+    rms_error: tuple[float, float, float] | None
+    max_error: tuple[float, float, float] | None
+    final_error: float | None
+    final_error_axes: tuple[float, float, float] | None
     settling_time: float | None
-    control_energy: float
-    max_abs_voltage: float
-    total_variation: float
+    control_energy: float | None
+    max_abs_voltage: float | None
+    total_variation: float | None
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
 
 
-def compute_metrics(result, *, final_window: float = 10.0, settle_tol: float = 0.01) -> Metrics:
+def compute_metrics(result, *, final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL) -> Metrics:
     """Metrics of a :class:`SimResult` (on its output grid)."""
-    t, e, u = result.t, result.e, result.u
+    return metrics_from_arrays(result.t, result.e, result.u, result.status, result.diverged_at,
+                               peak_voltage=getattr(result, "stats", {}).get("peak_voltage"), final_window=final_window,
+                               settle_tol=settle_tol)
+
+
+def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak_voltage: float | None = None,
+                        final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL) -> Metrics:
+    """Metrics of recorded rows: times t (n,), errors e (n, 3), applied voltages u (n, 3)."""
     if len(t) == 0:
-        nan3 = (float("nan"),) * 3
-        return Metrics(result.status, result.diverged_at, nan3, nan3, float("nan"), nan3, None, 0.0, 0.0, 0.0)
+        return Metrics(status, diverged_at, None, None, None, None, None, None, peak_voltage, None)
     abs_e = np.abs(e)
-    last = t >= t[-1] - final_window
-    final_axes = tuple(float(v) for v in abs_e[last].max(axis=0))
-    worst = abs_e.max(axis=1)
-    above = np.nonzero(worst >= settle_tol)[0]
-    if len(above) == 0:
-        settling = float(t[0])
-    elif above[-1] == len(t) - 1:
-        settling = None
-    else:
-        settling = float(t[above[-1] + 1])
+    final_axes = settling = None
+    if status != "diverged":
+        last = t >= t[-1] - final_window
+        final_axes = tuple(float(v) for v in abs_e[last].max(axis=0))
+        worst = abs_e.max(axis=1)
+        above = np.nonzero(worst >= settle_tol)[0]
+        if len(above) == 0:
+            settling = float(t[0])
+        elif above[-1] < len(t) - 1:
+            settling = float(t[above[-1] + 1])
     sq = np.sum(u * u, axis=1)
     energy = float(np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
+    peak = float(np.max(np.abs(u)))
+    if peak_voltage is not None:
+        peak = max(peak, float(peak_voltage))
     return Metrics(
-        status=result.status,
-        diverged_at=result.diverged_at,
+        status=status,
+        diverged_at=diverged_at,
         rms_error=tuple(float(v) for v in np.sqrt(np.mean(e * e, axis=0))),
         max_error=tuple(float(v) for v in abs_e.max(axis=0)),
-        final_error=max(final_axes),
+        final_error=None if final_axes is None else max(final_axes),
         final_error_axes=final_axes,
         settling_time=settling,
         control_energy=energy,
-        max_abs_voltage=float(np.max(np.abs(u))),
+        max_abs_voltage=peak,
         total_variation=float(np.sum(np.abs(np.diff(u, axis=0)))),
     )
+
+
+def lost_track_at(t: np.ndarray, e: np.ndarray, bound: float) -> float | None:
+    """The first recorded time at which max_i |e_i| passes ``bound`` (None if never)."""
+    if len(t) == 0:
+        return None
+    over = np.nonzero(~(np.max(np.abs(e), axis=1) <= bound))[0]
+    return float(t[over[0]]) if len(over) else None

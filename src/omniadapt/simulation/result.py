@@ -28,8 +28,12 @@ class SimResult:
     xi_d, xi_d_dot, xi_d_ddot : (n, 3) reference and its derivatives
     diagnostics : dict of (n, 3) arrays, the controller's internal signals (rho_bar, u_a, u_r, ...)
     V : (n,) Lyapunov function (31) with the true parameters, or None for a controller it does not apply to
-    status : "ok" or "diverged"; message says why; diverged_at is the time of divergence or None
-    robot, controller, reference, options : everything that was run
+    status : "ok", "diverged" or "lost_track"; message says why; diverged_at is the time the run diverged or
+        lost track, or None
+    robot, controller, reference, options : everything that was run (robot: the robot the plant realises)
+    plant : the plant that was driven (an AnalyticPlant for a Robot)
+    stats : solver counters (rhs_evaluations, steps), the plant's own summary ("plant"), "peak_voltage"
+    backend : "numba" or "numpy"; backend_reason says why the NumPy path ran ("" if asked for or compiled)
     """
 
     t: np.ndarray
@@ -49,6 +53,10 @@ class SimResult:
     controller: Any
     reference: Any
     options: dict[str, Any] = field(default_factory=dict)
+    plant: Any = None
+    stats: dict[str, Any] = field(default_factory=dict)
+    backend: str = "numpy"
+    backend_reason: str = ""
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "xc", "u", "u_cmd", "xi_d", "xi_d_dot", "xi_d_ddot", "V"):
@@ -82,14 +90,23 @@ class SimResult:
         return self.xi - self.xi_d
 
     @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the controller states (the columns of ``xc``), from the controller's STATE_NAMES."""
+        return tuple(type(self.controller).STATE_NAMES)
+
+    def _states(self, prefix: str) -> np.ndarray | None:
+        idx = [i for i, name in enumerate(self.state_names) if name.startswith(prefix)]
+        return self.xc[:, idx] if idx else None
+
+    @property
     def theta_hat(self) -> np.ndarray | None:
-        """Estimates of theta (23), (n, 7), for the adaptive controllers."""
-        return self.xc[:, :7] if self.xc.shape[1] == 10 else None
+        """Estimates of theta (23), (n, 7): the states named theta_hat_*, or None."""
+        return self._states("theta_hat_")
 
     @property
     def a_hat(self) -> np.ndarray | None:
-        """Estimates of the motor constants a, (n, 3), for the adaptive controllers."""
-        return self.xc[:, 7:] if self.xc.shape[1] == 10 else None
+        """Estimates of the motor constants a, (n, 3): the states named a_hat_*, or None."""
+        return self._states("a_hat_")
 
     def metrics(self, **kwargs: Any):
         """Performance metrics of this run: see :func:`omniadapt.simulation.metrics.compute_metrics`."""
@@ -108,8 +125,8 @@ class SimResult:
         for i in range(self.u.shape[1]):
             cols[f"u{i + 1}"] = self.u[:, i]
             cols[f"u_cmd{i + 1}"] = self.u_cmd[:, i]
-        for i in range(self.xc.shape[1]):
-            cols[f"xc{i}"] = self.xc[:, i]
+        for i, name in enumerate(self.state_names):
+            cols[name] = self.xc[:, i]
         for k, v in self.diagnostics.items():
             for i in range(v.shape[1]):
                 cols[f"{k}{i + 1}"] = v[:, i]
@@ -123,7 +140,8 @@ class SimResult:
             "t": self.t, "x": self.x, "xc": self.xc, "u": self.u, "u_cmd": self.u_cmd, "xi_d": self.xi_d,
             "xi_d_dot": self.xi_d_dot, "xi_d_ddot": self.xi_d_ddot, "e": self.e, "V": self.V,
             "diagnostics": dict(self.diagnostics), "status": self.status, "message": self.message,
-            "diverged_at": self.diverged_at, "options": dict(self.options),
+            "diverged_at": self.diverged_at, "options": dict(self.options), "stats": dict(self.stats),
+            "backend": self.backend, "backend_reason": self.backend_reason,
         }
 
     def to_csv(self, path: str | Path) -> Path:

@@ -1,0 +1,439 @@
+"""Compiled simulation loops: the sampled-data loop, the adaptive Dormand-Prince loop of the continuous mode,
+streaming metrics, and their parallel batch versions.
+
+Every loop advances a bounded chunk per call (samples, or solver steps) and keeps its state in arrays the caller
+owns, so a long run is many short calls: Ctrl-C is honoured between them, and measurement noise is drawn per
+chunk, never for a whole run. Mirrors simulation/backends/numpy.py; tested against it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import (
+    BAD_STATE,
+    BIG_U,
+    JIT,
+    KERNEL,
+    MAX_DIAG,
+    MAX_STEPS,
+    NONFINITE_U,
+    OK,
+    SMALL_STEP,
+    WS_SIZE,
+    _check,
+    _saturate,
+    controller_eval,
+    controller_project,
+    plant_rhs,
+    reference_eval,
+)
+
+# Slots of a streaming-metrics accumulator (simulation.metrics.compute_metrics over the recorded rows).
+A_SUMSQ, A_MAXE, A_FINAL = 0, 3, 6        # sum of e_i^2, max |e_i|, max |e_i| in the final window (3 each)
+A_SETTLE, A_PENDING = 9, 10               # settling time so far; 1 while the last row was above the tolerance
+A_ENERGY, A_MAXU, A_TV, A_ROWS = 11, 12, 13, 14
+A_PREV_T, A_PREV_SQ, A_PREV_U = 15, 16, 17  # the previous row: time, ||u||^2, u (3)
+A_LOST = 20                               # first time max|e_i| passed the tracking bound, -1 if never
+N_ACC = 24
+
+# Slots of the continuous loop's carried state.
+K_T, K_H, K_STEPS, K_RHS, K_GRID, K_ROWS, K_STARTED, K_PEAK = 0, 1, 2, 3, 4, 5, 6, 7  # K_PEAK: |u| that tripped
+N_CARRY = 8
+
+
+def new_accumulator() -> np.ndarray:
+    acc = np.zeros(N_ACC)
+    acc[A_LOST] = -1.0
+    return acc
+
+
+@njit(**JIT)
+def _workspace(nc):
+    """Scratch for one loop: measurement, reference, u, saturated u, dxc, diagnostics, controller workspace."""
+    return (np.empty(6), np.empty(9), np.empty(3), np.empty(3), np.empty(max(nc, 1)), np.zeros(MAX_DIAG),
+            np.zeros(WS_SIZE))
+
+
+@njit(**JIT)
+def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound):
+    """Add one recorded row (time t, true state x, reference, applied voltages u) to the accumulator."""
+    first = acc[A_ROWS] == 0.0
+    worst = 0.0
+    for i in range(3):
+        e = abs(x[i] - ref[i])
+        acc[A_SUMSQ + i] += e * e
+        acc[A_MAXE + i] = max(acc[A_MAXE + i], e)
+        if t >= final_from:
+            acc[A_FINAL + i] = max(acc[A_FINAL + i], e)
+        worst = max(worst, e)
+    if first:
+        acc[A_SETTLE] = t
+    if worst >= settle_tol:
+        acc[A_PENDING] = 1.0
+    elif acc[A_PENDING] == 1.0:
+        acc[A_SETTLE] = t
+        acc[A_PENDING] = 0.0
+    if acc[A_LOST] < 0.0 and not (worst <= track_bound):
+        acc[A_LOST] = t
+    sq = 0.0
+    for i in range(3):
+        sq += u[i] * u[i]
+        acc[A_MAXU] = max(acc[A_MAXU], abs(u[i]))
+        if not first:
+            acc[A_TV] += abs(u[i] - acc[A_PREV_U + i])
+        acc[A_PREV_U + i] = u[i]
+    if not first:
+        acc[A_ENERGY] += 0.5 * (sq + acc[A_PREV_SQ]) * (t - acc[A_PREV_T])
+    acc[A_PREV_SQ] = sq
+    acc[A_PREV_T] = t
+    acc[A_ROWS] += 1.0
+
+
+@njit(**JIT)
+def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
+    """Classical RK4, n steps of h, with u held (the sampled mode's plant)."""
+    for _ in range(n):
+        plant_rhs(P, x, u, k1)
+        for i in range(6):
+            tmp[i] = x[i] + 0.5 * h * k1[i]
+        plant_rhs(P, tmp, u, k2)
+        for i in range(6):
+            tmp[i] = x[i] + 0.5 * h * k2[i]
+        plant_rhs(P, tmp, u, k3)
+        for i in range(6):
+            tmp[i] = x[i] + h * k3[i]
+        plant_rhs(P, tmp, u, k4)
+        for i in range(6):
+            x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(**KERNEL)
+def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, sub, u_max, noise, lim_state, lim_volt,
+                  out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from, settle_tol, track_bound):
+    """Samples k0 <= k < k1 (k1 <= n + 1) of the sampled-data loop, advancing x and xc in place.
+
+    ``noise`` is (k1 - k0, 6) of scaled measurement noise, or (0, 6). Rows are written to out_* from index
+    ``rows`` when out_t has room (a zero-length out_t records none); ``acc`` (N_ACC, or length 0) accumulates
+    the metrics of the recorded rows. u_max <= 0 means no saturation. Returns (rows, code, t_stop)."""
+    nc = xc.shape[0]
+    meas, ref, u, us, dxc, diag, w = _workspace(nc)
+    k1_, k2_, k3_, k4_, tmp = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    has_noise = noise.shape[0] > 0
+    record = out_t.shape[0] > 0
+    metrics = acc.shape[0] > 0
+    for k in range(k0, k1):
+        t = k * Ts
+        for i in range(6):
+            meas[i] = x[i] + noise[k - k0, i] if has_noise else x[i]
+        reference_eval(rkind, R, t, ref)
+        controller_eval(ckind, C, t, meas, xc, ref, u, dxc, diag, w)
+        code = _check(u, x, lim_state, lim_volt)
+        if (k % stride == 0 or k == n or code != OK) and code != NONFINITE_U:
+            if record:
+                out_t[rows] = t
+                for i in range(6):
+                    out_x[rows, i] = x[i]
+                for i in range(nc):
+                    out_xc[rows, i] = xc[i]
+                for i in range(3):
+                    out_u[rows, i] = u[i]
+                for i in range(out_diag.shape[1]):
+                    out_diag[rows, i] = diag[i]
+            if metrics:
+                _saturate(u, u_max, us)
+                metrics_add(acc, t, x, ref, us, final_from, settle_tol, track_bound)
+                if code == BIG_U:  # the peak voltage records the value that tripped the limit
+                    for i in range(3):
+                        acc[A_MAXU] = max(acc[A_MAXU], abs(u[i]))
+            rows += 1
+        if code != OK:
+            return rows, code, t
+        if k == n:
+            break
+        _saturate(u, u_max, us)
+        _rk4(P, x, us, Ts / sub, sub, k1_, k2_, k3_, k4_, tmp)
+        for i in range(nc):
+            xc[i] += Ts * dxc[i]
+        controller_project(ckind, C, xc)
+        for i in range(6):
+            if not (abs(x[i]) <= lim_state):
+                return rows, BAD_STATE, t + Ts
+        for i in range(nc):
+            if not math.isfinite(xc[i]):
+                return rows, BAD_STATE, t + Ts
+    return rows, OK, (k1 - 1) * Ts
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def sampled_batch_chunk(P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, sub, u_max, noise_all,
+                        lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, codes, tstop, acc_all,
+                        final_from, settle_tol, bounds):
+    """sampled_chunk over runs in parallel (prange); runs whose code is no longer OK are skipped."""
+    for j in prange(P_all.shape[0]):
+        if codes[j] != OK:
+            continue
+        r, c, ts = sampled_chunk(P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts, stride, sub,
+                                 u_max, noise_all[j], lim_state, lim_volt, out_t[j], out_x[j], out_xc[j],
+                                 out_u[j], out_diag[j], rows[j], acc_all[j], final_from, settle_tol, bounds[j])
+        rows[j] = r
+        codes[j] = c
+        tstop[j] = ts
+
+
+@njit(**KERNEL)
+def _closed_rhs(P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
+    """d/dt [x, xc] of the continuous closed loop; returns a status code (nonzero: diverged)."""
+    reference_eval(rkind, R, t, ref)
+    xc = z[6:]
+    controller_eval(ckind, C, t, z, xc, ref, u, dxc, diag, w)
+    code = _check(u, z, lim_state, lim_volt)
+    if code != OK:
+        return code
+    _saturate(u, u_max, us)
+    plant_rhs(P, z, us, out)
+    for i in range(nc):
+        out[6 + i] = dxc[i]
+    return OK
+
+
+# Dormand-Prince 5(4) tableau, error weights and quartic dense output: identical to scipy.integrate.RK45.
+DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+DP_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+])
+DP_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+DP_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+DP_P = np.array([
+    [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0.0, 0.0, 0.0, 0.0],
+    [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
+])
+
+
+@njit(**JIT)
+def _rms(v, scale):
+    acc = 0.0
+    for i in range(v.shape[0]):
+        q = v[i] / scale[i]
+        acc += q * q
+    return math.sqrt(acc / v.shape[0])
+
+
+@njit(**KERNEL)
+def _last_row(t, y, rows, out_t, out_z):
+    """Append the last accepted state after a divergence, if it is later than the last recorded row."""
+    if rows > 0 and t > out_t[rows - 1]:
+        out_t[rows] = t
+        for i in range(y.shape[0]):
+            out_z[rows, i] = y[i]
+        return rows + 1
+    return rows
+
+
+@njit(**KERNEL)
+def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max, lim_state, lim_volt,
+                     min_step, steps_per_second, max_steps_call, out_t, out_z):
+    """Up to ``max_steps_call`` accepted steps of adaptive Dormand-Prince 5(4) with scipy's RK45 step control and
+    initial step, dense output on ``grid``. ``y`` (state), ``f`` (its derivative) and ``carry`` (N_CARRY: t,
+    h_abs, steps, rhs count, grid index, rows, started) persist between calls; start with carry all zero and
+    y = z0. Stops with MAX_STEPS once steps > steps_per_second * (t + 1 s). On divergence the last accepted
+    state is appended as a final row. Returns (code, t_stop); code OK with carry[K_T] < t_final: call again."""
+    nz = y.shape[0]
+    nc = nz - 6
+    _, ref, u, us, dxc, diag, w = _workspace(nc)
+    K = np.zeros((7, nz))
+    y_new = np.empty(nz)
+    ytmp = np.empty(nz)
+    f1 = np.empty(nz)
+    scale = np.empty(nz)
+    err = np.empty(nz)
+    t, h_abs, steps, n_rhs = carry[K_T], carry[K_H], int(carry[K_STEPS]), int(carry[K_RHS])
+    g, rows = int(carry[K_GRID]), int(carry[K_ROWS])
+    if carry[K_STARTED] == 0.0:
+        carry[K_STARTED] = 1.0
+        code = _closed_rhs(P, ckind, C, rkind, R, t, y, nc, u_max, lim_state, lim_volt, f, ref, u, us, dxc, diag,
+                           w)
+        carry[K_RHS] = 1.0
+        if code != OK:
+            carry[K_PEAK] = max(abs(u[0]), max(abs(u[1]), abs(u[2])))
+            return code, t
+        out_t[0] = 0.0  # the first grid row is the initial state
+        for i in range(nz):
+            out_z[0, i] = y[i]
+        rows, g, n_rhs = 1, 1, 1
+        # select_initial_step (scipy.integrate._ivp.common), error-estimator order 4
+        for i in range(nz):
+            scale[i] = atol + abs(y[i]) * rtol
+        d0 = _rms(y, scale)
+        d1 = _rms(f, scale)
+        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        h0 = min(h0, t_final)
+        for i in range(nz):
+            ytmp[i] = y[i] + h0 * f[i]
+        code = _closed_rhs(P, ckind, C, rkind, R, h0, ytmp, nc, u_max, lim_state, lim_volt, f1, ref, u, us, dxc,
+                           diag, w)
+        n_rhs += 1
+        carry[K_RHS], carry[K_ROWS], carry[K_GRID] = n_rhs, rows, g
+        if code != OK:
+            carry[K_PEAK] = max(abs(u[0]), max(abs(u[1]), abs(u[2])))
+            return code, h0
+        for i in range(nz):
+            err[i] = f1[i] - f[i]
+        d2 = _rms(err, scale) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** (1.0 / 5.0)
+        h_abs = min(100 * h0, h1, t_final)
+    code, t_stop = OK, t
+    done_here = 0
+    while t < t_final and done_here < max_steps_call:
+        min_h = 10 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs < min_h:
+            h_abs = min_h
+        rejected = False
+        failed = False
+        while True:
+            if h_abs < min_h:
+                code, t_stop, failed = SMALL_STEP, t, True
+                break
+            t_new = t + h_abs
+            if t_new > t_final:
+                t_new = t_final
+            h = t_new - t
+            h_abs = abs(h)
+            for i in range(nz):
+                K[0, i] = f[i]
+            for s in range(1, 6):
+                for i in range(nz):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * DP_A[s, j]
+                    ytmp[i] = y[i] + h * acc
+                code = _closed_rhs(P, ckind, C, rkind, R, t + DP_C[s] * h, ytmp, nc, u_max, lim_state, lim_volt,
+                                   K[s], ref, u, us, dxc, diag, w)
+                n_rhs += 1
+                if code != OK:
+                    t_stop, failed = t + DP_C[s] * h, True
+                    break
+            if failed:
+                break
+            for i in range(nz):
+                acc = 0.0
+                for j in range(6):
+                    acc += K[j, i] * DP_B[j]
+                y_new[i] = y[i] + h * acc
+            code = _closed_rhs(P, ckind, C, rkind, R, t_new, y_new, nc, u_max, lim_state, lim_volt, K[6], ref, u,
+                               us, dxc, diag, w)
+            n_rhs += 1
+            if code != OK:
+                t_stop, failed = t_new, True
+                break
+            for i in range(nz):
+                scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+                acc = 0.0
+                for j in range(7):
+                    acc += K[j, i] * DP_E[j]
+                err[i] = acc * h
+            en = _rms(err, scale)
+            if en < 1.0:
+                factor = 10.0 if en == 0.0 else min(10.0, 0.9 * en ** -0.2)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            h_abs *= max(0.2, 0.9 * en ** -0.2)
+            rejected = True
+        if failed:
+            rows = _last_row(t, y, rows, out_t, out_z)
+            break
+        # dense output on the grid points in (t, t_new]
+        while g < grid.shape[0] and grid[g] <= t_new + 1e-12:
+            th = (grid[g] - t) / h
+            for i in range(nz):
+                q = 0.0
+                pw = th
+                for j in range(4):
+                    acc = 0.0
+                    for k in range(7):
+                        acc += K[k, i] * DP_P[k, j]
+                    q += acc * pw
+                    pw *= th
+                out_z[rows, i] = y[i] + h * q
+            out_t[rows] = grid[g]
+            rows += 1
+            g += 1
+        for i in range(nz):
+            y[i] = y_new[i]
+            f[i] = K[6, i]
+        t = t_new
+        steps += 1
+        done_here += 1
+        t_stop = t
+        bad = False
+        for i in range(6):
+            if not (abs(y[i]) <= lim_state):
+                bad = True
+        if bad:
+            code = BAD_STATE
+            break
+        if t < t_final and h < min_step:
+            code = SMALL_STEP
+            rows = _last_row(t, y, rows, out_t, out_z)
+            break
+        if steps > steps_per_second * (t + 1.0):
+            code = MAX_STEPS
+            rows = _last_row(t, y, rows, out_t, out_z)
+            break
+    if code == BIG_U:
+        carry[K_PEAK] = max(abs(u[0]), max(abs(u[1]), abs(u[2])))
+    carry[K_T], carry[K_H], carry[K_STEPS], carry[K_RHS] = t, h_abs, steps, n_rhs
+    carry[K_GRID], carry[K_ROWS] = g, rows
+    return code, t_stop
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def continuous_batch_chunk(P_all, ckind, C_all, rkind, R, Y, F, CARRY, t_final, rtol, atol, grid, u_max, lim_state,
+                           lim_volt, min_step, steps_per_second, max_steps_call, out_t, out_z, codes, tstop):
+    """continuous_chunk over runs in parallel; runs that stopped (code not OK, or t_final reached) are skipped."""
+    for j in prange(P_all.shape[0]):
+        if codes[j] != OK or CARRY[j, K_T] >= t_final:
+            continue
+        c, ts = continuous_chunk(P_all[j], ckind, C_all[j], rkind, R, Y[j], F[j], CARRY[j], t_final, rtol, atol,
+                                 grid, u_max, lim_state, lim_volt, min_step, steps_per_second, max_steps_call,
+                                 out_t[j], out_z[j])
+        codes[j] = c
+        tstop[j] = ts
+
+
+@njit(**KERNEL)
+def outputs_on_rows(ckind, C, rkind, R, t, z, rows, out_u, out_diag):
+    """Controller voltages and diagnostics at recorded rows of the continuous mode (from the true state)."""
+    nc = z.shape[1] - 6
+    _, ref, u, _, dxc, diag, w = _workspace(nc)
+    for k in range(rows):
+        reference_eval(rkind, R, t[k], ref)
+        controller_eval(ckind, C, t[k], z[k, :6], z[k, 6:], ref, u, dxc, diag, w)
+        for i in range(3):
+            out_u[k, i] = u[i]
+        for i in range(out_diag.shape[1]):
+            out_diag[k, i] = diag[i]
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def outputs_on_rows_batch(ckind, C_all, rkind, R, T, Z, rows, out_u, out_diag):
+    for j in prange(T.shape[0]):
+        outputs_on_rows(ckind, C_all[j], rkind, R, T[j], Z[j], rows[j], out_u[j], out_diag[j])

@@ -1,0 +1,58 @@
+"""The analytic plant: the model of Section II, (8)-(20), integrated by classical RK4 within a sample."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..model import Robot, forward_dynamics
+
+
+@dataclass(frozen=True)
+class AnalyticPlant:
+    """The rigid, no-slip robot of (8)-(20); ``substeps`` RK4 steps per sample in sampled mode.
+
+    ``simulate(robot, ...)`` means ``simulate(AnalyticPlant(robot, plant_substeps), ...)``.
+    """
+
+    robot: Robot
+    substeps: int = 1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, Robot):
+            raise ValueError(f"AnalyticPlant needs an omniadapt Robot, got {type(self.robot).__name__}")
+        if self.robot.n_wheels != 3:
+            raise ValueError(f"the simulator drives three-wheel robots (ERRATA 14), got {self.robot.n_wheels} wheels")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"plant_substeps = {self.substeps!r}: must be a whole number >= 1")
+
+    def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """d/dt [xi, xi_dot] of (20) with the motors (18)-(19)."""
+        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, self.robot)])
+
+    def start(self, x0: np.ndarray) -> _AnalyticRun:
+        return _AnalyticRun(self, np.array(x0, dtype=float))
+
+
+class _AnalyticRun:
+    def __init__(self, plant: AnalyticPlant, x0: np.ndarray) -> None:
+        self.plant, self.x = plant, x0
+
+    def output(self) -> np.ndarray:
+        return self.x.copy()
+
+    def step(self, u: np.ndarray, dt: float) -> None:
+        n = self.plant.substeps
+        h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
+        for _ in range(n):
+            k1 = f(x)
+            k2 = f(x + 0.5 * h * k1)
+            k3 = f(x + 0.5 * h * k2)
+            k4 = f(x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.x = x
+
+    def summary(self) -> dict[str, Any]:
+        return {}

@@ -1,0 +1,46 @@
+"""The plant contract: what the simulation loop needs of a plant, and nothing more.
+
+Like MuJoCo's model and data, a plant is the fixed description, and :meth:`Plant.start` returns the working
+memory of one run, which the loop steps. The sampled mode needs only :class:`Plant`; the continuous mode, whose
+solver integrates plant and controller together, also needs a right-hand side (:class:`ContinuousPlant`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class PlantRun(Protocol):
+    """One run of a plant: its mutable state."""
+
+    def output(self) -> np.ndarray:
+        """(6,) true [xi, xi_dot] of the reference point P, world frame: what is recorded, and what the
+        controller measures (plus noise)."""
+        ...
+
+    def step(self, u: np.ndarray, dt: float) -> None:
+        """Advance ``dt`` seconds with the applied voltages ``u`` (3,) held (already saturated)."""
+        ...
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-safe diagnostics of the run so far ({} if none); recorded as ``SimResult.stats["plant"]``."""
+        ...
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """A plant for the sampled mode. ``robot`` is the robot it realises (for V of (31) and reports)."""
+
+    robot: Any
+
+    def start(self, x0: np.ndarray) -> PlantRun: ...
+
+
+@runtime_checkable
+class ContinuousPlant(Plant, Protocol):
+    """A plant for the continuous mode as well: d/dt [xi, xi_dot] as a pure function."""
+
+    def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray: ...

@@ -1,0 +1,93 @@
+"""Registries of the controller and reference kinds: scenario names, scenario keys, builders, compiled kernels.
+
+Each class registers itself next to its own definition (``@register_controller`` / ``@register_reference``).
+Scenario files, the CLI help and the fast path read these tables; nothing else lists the kinds. The fast path
+is keyed by *exact type*: a subclass of a registered class is not registered, so it runs on the NumPy
+reference path (its overrides are honoured) and the result says why.
+
+This module sits below every other one (it imports nothing of omniadapt), so any layer may read it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """A controller kind: its scenario name, class, scenario keys (name -> "number" | "matrix"), the builder
+    ``build(cls, params, robot)`` used by scenario files, and the name of its compiled kernel (None: NumPy
+    only)."""
+
+    name: str
+    cls: type
+    keys: dict[str, str]
+    build: Callable[[dict[str, Any], Any], Any]
+    kernel: str | None
+    order: int = 100
+
+
+@dataclass(frozen=True)
+class ReferenceEntry:
+    """A reference kind: its scenario name, class and compiled kernel name (None: NumPy only)."""
+
+    name: str
+    cls: type
+    kernel: str | None
+
+
+CONTROLLERS: dict[str, ControllerEntry] = {}
+REFERENCES: dict[str, ReferenceEntry] = {}
+
+
+def register_controller(name: str, *, keys: dict[str, str], build: Callable, kernel: str | None = None,
+                        order: int = 100):
+    """Class decorator: register a controller kind under the scenario name ``name`` (``order`` places it in
+    listings such as the CLI help and error messages)."""
+
+    def deco(cls: type) -> type:
+        if name in CONTROLLERS and CONTROLLERS[name].cls is not cls:
+            raise ValueError(f"controller kind {name!r} is already registered to {CONTROLLERS[name].cls.__name__}")
+        CONTROLLERS[name] = ControllerEntry(name=name, cls=cls, keys=dict(keys), build=build, kernel=kernel,
+                                            order=order)
+        ordered = sorted(CONTROLLERS.values(), key=lambda e: e.order)
+        CONTROLLERS.clear()
+        CONTROLLERS.update((e.name, e) for e in ordered)
+        return cls
+
+    return deco
+
+
+def register_reference(name: str, *, kernel: str | None = None):
+    """Class decorator: register a reference kind under the scenario name ``name``."""
+
+    def deco(cls: type) -> type:
+        REFERENCES[name] = ReferenceEntry(name=name, cls=cls, kernel=kernel)
+        return cls
+
+    return deco
+
+
+def _by_type(table: dict, obj: object):
+    for entry in table.values():
+        if type(obj) is entry.cls:
+            return entry
+    return None
+
+
+def controller_entry(controller: object) -> ControllerEntry | None:
+    """The entry registered for exactly ``type(controller)``, or None."""
+    return _by_type(CONTROLLERS, controller)
+
+
+def reference_entry(reference: object) -> ReferenceEntry | None:
+    """The entry registered for exactly ``type(reference)``, or None."""
+    return _by_type(REFERENCES, reference)
+
+
+def kind_name(obj: object) -> str:
+    """The scenario name of a controller or reference object, or its class name if it is not registered."""
+    entry = controller_entry(obj) or reference_entry(obj)
+    return entry.name if entry is not None else type(obj).__name__

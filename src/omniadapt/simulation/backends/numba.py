@@ -1,0 +1,107 @@
+"""The compiled backend: the same loops on the Numba kernels of omniadapt.fast, for the registered kinds.
+
+Long runs are many short compiled calls (CHUNK samples, or STEPS_PER_CALL solver steps), so Ctrl-C is honoured
+between calls and noise is drawn per chunk.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...fast import loops
+from ...fast.encode import robot_params
+from ...fast.registry import controller_kernel, reference_kernel
+from ...plants.analytic import AnalyticPlant
+from ..raw import RawRun
+from ..spec import RunSpec, draw_noise
+from ..status import Stop
+
+CHUNK = 10_000  # samples per compiled call: ~3 ms each at Section IV's cost
+STEPS_PER_CALL = 2_000  # accepted Dormand-Prince steps per compiled call
+
+
+@dataclass(frozen=True)
+class FastPlan:
+    """Encoded robot, controller and reference, ready for the kernels."""
+
+    P: np.ndarray
+    ckind: int
+    C: np.ndarray
+    rkind: int
+    R: np.ndarray
+    diagnostics: tuple[str, ...]
+
+    @property
+    def n_diag(self) -> int:
+        return 3 * len(self.diagnostics)
+
+    def diag_dict(self, D: np.ndarray) -> dict[str, np.ndarray]:
+        return {name: D[:, 3 * i:3 * i + 3] for i, name in enumerate(self.diagnostics)}
+
+
+def plan(plant, controller, reference, mode: str, method: str | None = "RK45") -> tuple[FastPlan | None, str]:
+    """(FastPlan, "") when the compiled loops can run this combination, else (None, why not)."""
+    if type(plant) is not AnalyticPlant:
+        return None, f"plant {type(plant).__name__} has no compiled loop (only the analytic plant has)"
+    if mode == "continuous" and method != "RK45":
+        return None, f"method {method!r}: the compiled continuous loop is Dormand-Prince 5(4) (RK45) only"
+    ckern, why = controller_kernel(controller)
+    if ckern is None:
+        return None, why
+    rkern, why = reference_kernel(reference)
+    if rkern is None:
+        return None, why
+    return FastPlan(P=robot_params(plant.robot), ckind=ckern.kind, C=ckern.encode(controller), rkind=rkern.kind,
+                    R=rkern.encode(reference), diagnostics=ckern.diagnostics), ""
+
+
+def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
+    n, stride, Ts = spec.n_samples, spec.stride, spec.sample_time
+    n_rows = n // stride + 3  # strided rows, the last sample, a divergence row
+    x, xc = spec.x0.copy(), controller.initial_state().astype(float)
+    T, X = np.zeros(n_rows), np.zeros((n_rows, 6))
+    XC, U, D = np.zeros((n_rows, len(xc))), np.zeros((n_rows, 3)), np.zeros((n_rows, fp.n_diag))
+    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    rows, code, t_stop = 0, Stop.OK, None
+    for k0 in range(0, n + 1, CHUNK):
+        k1 = min(n + 1, k0 + CHUNK)
+        noise = draw_noise(spec.noise, rng, k1 - k0)
+        rows, code, t_stop = loops.sampled_chunk(
+            fp.P, fp.ckind, fp.C, fp.rkind, fp.R, x, xc, k0, k1, n, Ts, stride, spec.plant_substeps, u_lim, noise,
+            spec.limits.state, spec.limits.voltage, T, X, XC, U, D, rows, np.zeros(0), 0.0, 0.0, 0.0)
+        if code != Stop.OK:
+            break
+    stop = Stop(code)
+    stats = {"plant": {}}
+    if stop is Stop.BIG_U:
+        stats["peak_voltage"] = float(np.max(np.abs(U[rows - 1])))
+    return RawRun(t=T[:rows], x=X[:rows], xc=XC[:rows], stop=stop, t_stop=None if stop is Stop.OK else float(t_stop),
+                  u_cmd=U[:rows], diag=fp.diag_dict(D[:rows]), stats=stats)
+
+
+def run_continuous(fp: FastPlan, plant, controller, spec: RunSpec) -> RawRun:
+    grid = spec.grid()
+    y = np.concatenate([spec.x0, controller.initial_state()]).astype(float)
+    f = np.zeros_like(y)
+    carry = np.zeros(loops.N_CARRY)
+    n = len(grid) + 1  # room for the last accepted state of a diverged run
+    T, Z = np.zeros(n), np.zeros((n, len(y)))
+    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    lim = spec.limits
+    while True:
+        code, t_stop = loops.continuous_chunk(
+            fp.P, fp.ckind, fp.C, fp.rkind, fp.R, y, f, carry, spec.t_final, spec.rtol, spec.atol, grid, u_lim,
+            lim.state, lim.voltage, lim.min_step, lim.steps_per_second, STEPS_PER_CALL, T, Z)
+        if code != Stop.OK or carry[loops.K_T] >= spec.t_final:
+            break
+    rows = int(carry[loops.K_ROWS])
+    U, D = np.zeros((rows, 3)), np.zeros((rows, fp.n_diag))
+    loops.outputs_on_rows(fp.ckind, fp.C, fp.rkind, fp.R, T[:rows], Z[:rows], rows, U, D)
+    stop = Stop(code)
+    stats = {"rhs_evaluations": int(carry[loops.K_RHS]), "steps": int(carry[loops.K_STEPS])}
+    if stop is Stop.BIG_U:  # the voltage that tripped, at a solver trial point
+        stats["peak_voltage"] = float(carry[loops.K_PEAK])
+    return RawRun(t=T[:rows], x=Z[:rows, :6], xc=Z[:rows, 6:], stop=stop,
+                  t_stop=None if stop is Stop.OK else float(t_stop), u_cmd=U, diag=fp.diag_dict(D), stats=stats)

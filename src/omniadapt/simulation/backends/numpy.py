@@ -1,0 +1,144 @@
+"""The readable reference implementation of both simulation modes, for any plant and controller that satisfy
+the contracts (omniadapt.plants.base, omniadapt.controllers.base)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
+
+from ...controllers.base import project_state
+from ..raw import RawRun
+from ..spec import RunSpec, draw_noise
+from ..status import Stop
+
+SOLVERS = {"RK45": RK45, "DOP853": DOP853, "RK23": RK23, "LSODA": LSODA, "Radau": Radau, "BDF": BDF}
+NOISE_CHUNK = 10_000  # samples of noise drawn at a time: memory stays bounded however long the run
+
+
+class _Stopped(Exception):
+    def __init__(self, t: float, stop: Stop, peak: float | None = None):
+        super().__init__(stop.name)
+        self.t, self.stop, self.peak = t, stop, peak
+
+
+def divergence(x: np.ndarray, u: np.ndarray, limits) -> Stop:
+    """Why (x, u) counts as diverged (Stop.OK if it does not), in the compiled loops' order."""
+    if not np.all(np.isfinite(u)):
+        return Stop.NONFINITE_U
+    if np.max(np.abs(u)) > limits.voltage:
+        return Stop.BIG_U
+    if not np.all(np.abs(x) <= limits.state):
+        return Stop.BAD_STATE
+    return Stop.OK
+
+
+def _reference(reference, t: float):
+    ref = reference(t)
+    if not all(np.all(np.isfinite(r)) for r in ref):
+        raise _Stopped(t, Stop.NONFINITE_REF)
+    return ref
+
+
+def _saturate(u: np.ndarray, u_max: float | None) -> np.ndarray:
+    return u if u_max is None else np.clip(u, -u_max, u_max)
+
+
+def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
+    """Plant and controller states integrated together by SciPy's ``spec.method``; outputs by dense output."""
+    limits = spec.limits
+    n_c = controller.n_states
+    z0 = np.concatenate([spec.x0, controller.initial_state()])
+    evals = [0]
+
+    def rhs(t, z):
+        evals[0] += 1
+        x, xc = z[:6], z[6:]
+        sig = controller.evaluate(t, x, xc, _reference(reference, t))
+        stop = divergence(x, sig.u, limits)
+        if stop is not Stop.OK:
+            raise _Stopped(t, stop, float(np.max(np.abs(sig.u))) if stop is Stop.BIG_U else None)
+        return np.concatenate([plant.rhs(t, x, _saturate(sig.u, spec.u_max)), sig.dxc])
+
+    grid = spec.grid()
+    rows_t, rows_z = [0.0], [z0]
+    k, steps = 1, 0
+    stop, t_stop, peak = Stop.OK, None, None
+    solver = None
+    try:
+        solver = SOLVERS[spec.method](rhs, 0.0, z0, spec.t_final, rtol=spec.rtol, atol=spec.atol)
+        while solver.status == "running":
+            t_prev = solver.t
+            solver.step()
+            steps += 1
+            if solver.status == "failed":
+                raise _Stopped(solver.t, Stop.SOLVER_FAILED)
+            if not np.all(np.isfinite(solver.y)) or np.max(np.abs(solver.y[:6])) > limits.state:
+                raise _Stopped(solver.t, Stop.BAD_STATE)
+            dense = None
+            while k < len(grid) and grid[k] <= solver.t + 1e-12:
+                dense = dense or solver.dense_output()
+                rows_t.append(grid[k])
+                rows_z.append(dense(grid[k]))
+                k += 1
+            if solver.status == "running" and solver.t - t_prev < limits.min_step:
+                raise _Stopped(solver.t, Stop.SMALL_STEP)
+            if steps > limits.steps_per_second * (solver.t + 1.0):
+                raise _Stopped(solver.t, Stop.MAX_STEPS)
+    except _Stopped as exc:
+        stop, t_stop, peak = exc.stop, float(exc.t), exc.peak
+        if solver is not None and solver.t > rows_t[-1]:  # keep the last accepted state: closest to the blow-up
+            rows_t.append(float(solver.t))
+            rows_z.append(solver.y.copy())
+    Z = np.array(rows_z).reshape(len(rows_t), 6 + n_c)
+    stats = {"rhs_evaluations": evals[0], "steps": steps}
+    if peak is not None:
+        stats["peak_voltage"] = peak
+    return RawRun(t=np.array(rows_t), x=Z[:, :6], xc=Z[:, 6:], stop=stop, t_stop=t_stop, stats=stats)
+
+
+def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
+    """Sample k at t_k = k T: measure, evaluate the controller, record (every stride-th sample, the last, and
+    the one that diverges), hold u over [t_k, t_k+1] while the plant steps, advance xc by forward Euler (then
+    the controller's projection, if it has one)."""
+    limits, Ts, n, stride = spec.limits, spec.sample_time, spec.n_samples, spec.stride
+    run = plant.start(spec.x0)
+    xc = controller.initial_state()
+    rows_t, rows_x, rows_xc, rows_u, rows_d = [], [], [], [], []
+    stop, t_stop, peak = Stop.OK, None, None
+    noise = np.zeros((0, 6))
+    try:
+        for k in range(n + 1):
+            if spec.noise is not None and k % NOISE_CHUNK == 0:
+                noise = draw_noise(spec.noise, rng, min(NOISE_CHUNK, n + 1 - k))
+            t = k * Ts
+            x = run.output()
+            meas = x + noise[k % NOISE_CHUNK] if len(noise) else x
+            ref = _reference(reference, t)
+            with np.errstate(all="ignore"):
+                sig = controller.evaluate(t, meas, xc, ref)
+            reason = divergence(x, sig.u, limits)
+            if (k % stride == 0 or k == n or reason is not Stop.OK) and np.all(np.isfinite(sig.u)):
+                rows_t.append(t)
+                rows_x.append(x)
+                rows_xc.append(xc.copy())
+                rows_u.append(sig.u)
+                rows_d.append(sig.diag)
+            if reason is not Stop.OK:
+                raise _Stopped(t, reason, float(np.max(np.abs(sig.u))) if reason is Stop.BIG_U else None)
+            if k == n:
+                break
+            run.step(_saturate(sig.u, spec.u_max), Ts)
+            xc = project_state(controller, xc + Ts * sig.dxc)
+            x_next = run.output()
+            if not (np.all(np.abs(x_next) <= limits.state) and np.all(np.isfinite(xc))):
+                raise _Stopped(t + Ts, Stop.BAD_STATE)
+    except _Stopped as exc:
+        stop, t_stop, peak = exc.stop, float(exc.t), exc.peak
+    m = len(rows_t)
+    diag = {key: np.array([d[key] for d in rows_d]).reshape(m, 3) for key in type(controller).DIAGNOSTICS}
+    stats = {"plant": run.summary()}
+    if peak is not None:
+        stats["peak_voltage"] = peak
+    return RawRun(t=np.array(rows_t), x=np.array(rows_x).reshape(m, 6),
+                  xc=np.array(rows_xc).reshape(m, controller.n_states), stop=stop, t_stop=t_stop,
+                  u_cmd=np.array(rows_u).reshape(m, 3), diag=diag, stats=stats)

@@ -1,0 +1,204 @@
+"""What a run asks for, validated once: :class:`RunSpec`, the divergence limits and the resource budget.
+
+Every request is checked, and its cost estimated, before any work starts: a request past the budget is refused
+with a ValueError that names the argument, the estimate, the limit and how to raise it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._checks import positive_scalar, vector
+
+SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
+
+# Default tolerances of the continuous mode: the errors of interest reach ~1e-4 m inside the boundary layer, so
+# rtol 1e-8 / atol 1e-10 keep integration error several orders below every plotted or reported quantity.
+DEFAULT_RTOL = 1e-8
+DEFAULT_ATOL = 1e-10
+
+
+@dataclass(frozen=True)
+class DivergenceLimits:
+    """When a run stops as diverged, or is reported as having lost track.
+
+    state, voltage : a state entry or a voltage beyond these (or non-finite) stops the run ("diverged").
+    min_step : [s] a continuous-mode step below this stops it (stiff blow-up or singularity).
+    steps_per_second : continuous mode: more than this many accepted steps per simulated second (counted as
+        steps > steps_per_second * (t + 1 s)) stops it. The Section IV run takes ~150 per second; a chattering
+        exact law (eps = 0) takes ~1e6.
+    track : [m or rad] a run that stays finite but whose max_i |e_i| passes max(track, 10 * max_i |e_i(0)|) is
+        reported as "lost_track", with the time it first passed.
+    """
+
+    state: float = 1e6
+    voltage: float = 1e6
+    min_step: float = 1e-10
+    steps_per_second: float = 1e4
+    track: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("state", "voltage", "min_step", "steps_per_second", "track"):
+            object.__setattr__(self, name, positive_scalar(f"DivergenceLimits.{name}", getattr(self, name)))
+
+    def track_bound(self, e0: np.ndarray) -> float:
+        """The lost-track bound for a run whose initial error is ``e0``."""
+        return max(self.track, 10.0 * float(np.max(np.abs(e0))))
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Resource limits checked before a run starts (raise them with ``budget=Budget(...)``).
+
+    plant_steps : samples x plant_substeps of a sampled run on the compiled path (1e9 is ~5 min there).
+    plant_steps_numpy : the same on the NumPy reference path (~0.3 ms a sample: 2e7 is ~1-2 h).
+    output_rows : rows recorded per run (~0.4 kB each: 2e6 is ~0.8 GB), and rows kept over a whole batch.
+    """
+
+    plant_steps: float = 1e9
+    plant_steps_numpy: float = 2e7
+    output_rows: float = 2e6
+
+    def refuse(self, what: str, estimate: float, limit_name: str, hint: str) -> None:
+        limit = getattr(self, limit_name)
+        if estimate > limit:
+            raise ValueError(f"{what}: needs {estimate:.3g}, beyond the budget {limit_name} = {limit:.3g}; {hint}, "
+                             f"or raise it with budget=Budget({limit_name}=...)")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """The validated options of one run (see :func:`omniadapt.simulate` for their meaning)."""
+
+    mode: str
+    x0: np.ndarray
+    t_final: float
+    output_dt: float
+    u_max: float | None
+    noise: tuple[np.ndarray, np.ndarray] | None
+    limits: DivergenceLimits
+    budget: Budget
+    sample_time: float | None = None
+    plant_substeps: int = 1
+    method: str | None = None
+    rtol: float | None = None
+    atol: float | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def n_samples(self) -> int:
+        """Samples after t = 0 of the sampled mode (sample k at k * sample_time, k = 0..n)."""
+        return int(math.floor(self.t_final / self.sample_time + 1e-9))
+
+    @property
+    def stride(self) -> int:
+        """Samples per output row of the sampled mode."""
+        return max(1, int(round(self.output_dt / self.sample_time)))
+
+    def grid(self) -> np.ndarray:
+        return output_grid(self.t_final, self.output_dt)
+
+    def record(self) -> dict:
+        """The options as plain values, as the result records them."""
+        out = {"mode": self.mode, "t_final": self.t_final, "output_dt": self.output_dt, "u_max": self.u_max,
+               "noise_std": None if self.noise is None else [self.noise[0].tolist(), self.noise[1].tolist()],
+               "x0": self.x0.tolist()}
+        if self.mode == "continuous":
+            out.update(method=self.method, rtol=self.rtol, atol=self.atol)
+        else:
+            out.update(sample_time=self.sample_time, plant_substeps=self.plant_substeps)
+        return {**out, **self.extra}
+
+
+def output_grid(t_final: float, dt: float) -> np.ndarray:
+    """Multiples of ``dt`` up to and including ``t_final`` (to round-off)."""
+    n = int(math.floor(t_final / dt + 1e-9))
+    return np.arange(n + 1) * dt
+
+
+def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45", rtol=DEFAULT_RTOL,
+              atol=DEFAULT_ATOL, output_dt=0.01, u_max=None, noise_std=None, rng=None, plant_substeps=1,
+              limits=None, budget=None, numpy_path=False) -> RunSpec:
+    """Validate the options of a run (each failure a ValueError naming the argument) and check its budget."""
+    if mode not in ("continuous", "sampled"):
+        raise ValueError(f"mode = {mode!r}: must be 'continuous' or 'sampled'")
+    x0 = vector("x0", x0, 6)
+    if not np.all(np.isfinite(x0)):
+        raise ValueError(f"x0 = {x0.tolist()}: must be finite")
+    t_final = positive_scalar("t_final", t_final)
+    output_dt = positive_scalar("output_dt", output_dt)
+    if u_max is not None:
+        u_max = positive_scalar("u_max", u_max)
+    limits = DivergenceLimits() if limits is None else limits
+    if not isinstance(limits, DivergenceLimits):
+        raise ValueError(f"limits = {limits!r}: must be a DivergenceLimits")
+    budget = Budget() if budget is None else budget
+    if not isinstance(budget, Budget):
+        raise ValueError(f"budget = {budget!r}: must be a Budget")
+    noise = _noise(noise_std, rng, mode)
+    if mode == "continuous":
+        if sample_time is not None:
+            raise ValueError(f"sample_time = {sample_time!r} has no meaning in mode='continuous'; drop it, or use "
+                             "mode='sampled'")
+        if plant_substeps != 1:
+            raise ValueError(f"plant_substeps = {plant_substeps!r} has no meaning in mode='continuous'")
+        if method not in SOLVER_NAMES:
+            raise ValueError(f"method = {method!r}: must be one of {', '.join(SOLVER_NAMES)}")
+        rtol, atol = positive_scalar("rtol", rtol), positive_scalar("atol", atol)
+        rows = t_final / output_dt + 2
+        budget.refuse(f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
+                      "use a larger output_dt or a shorter t_final")
+        return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=None,
+                       limits=limits, budget=budget, method=method, rtol=rtol, atol=atol)
+    sample_time = 1e-3 if sample_time is None else positive_scalar("sample_time", sample_time)
+    if sample_time > t_final:
+        raise ValueError(f"sample_time = {sample_time!r}: must be <= t_final = {t_final!r}")
+    if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, (int, np.integer, float)) or \
+            plant_substeps != int(plant_substeps) or plant_substeps < 1:
+        raise ValueError(f"plant_substeps = {plant_substeps!r}: must be a whole number >= 1")
+    plant_substeps = int(plant_substeps)
+    steps = (t_final / sample_time + 1) * plant_substeps
+    name = "plant_steps_numpy" if numpy_path else "plant_steps"
+    budget.refuse(f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
+                  f"{plant_substeps}", steps, name, "use a larger sample_time, fewer plant_substeps or a shorter "
+                  "t_final")
+    stride = max(1, int(round(output_dt / sample_time)))
+    rows = t_final / sample_time / stride + 3
+    budget.refuse(f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
+                  "use a larger output_dt or a shorter t_final")
+    return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
+                   budget=budget, sample_time=sample_time, plant_substeps=plant_substeps)
+
+
+def _noise(noise_std, rng, mode):
+    if noise_std is None:
+        return None
+    if mode != "sampled":
+        raise ValueError("noise_std needs mode='sampled': measurement noise is drawn once per sample")
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("noise_std needs rng = numpy.random.default_rng(seed), a seeded Generator")
+    try:
+        s_xi, s_xid = noise_std
+    except (TypeError, ValueError):
+        raise ValueError(f"noise_std = {noise_std!r}: must be a pair (std_xi, std_xi_dot)") from None
+    out = []
+    for name, s in (("noise_std[0] (std of xi)", s_xi), ("noise_std[1] (std of xi_dot)", s_xid)):
+        try:
+            arr = np.broadcast_to(np.asarray(s, dtype=float), (3,)).copy()
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {s!r}: must be a number or 3 numbers") from None
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise ValueError(f"{name} = {arr.tolist()}: must be finite and >= 0")
+        out.append(arr)
+    return out[0], out[1]
+
+
+def draw_noise(noise, rng, n: int) -> np.ndarray:
+    """(n, 6) measurement noise for the next n samples. Drawn chunk by chunk from one Generator, the stream is
+    the same however the run is chunked, so every backend and the batch see the same noise."""
+    if noise is None:
+        return np.zeros((0, 6))
+    return rng.standard_normal((n, 6)) * np.concatenate(noise)
