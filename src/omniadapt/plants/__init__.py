@@ -1,11 +1,26 @@
-"""Plants the controllers drive: the analytic model of Section II (a Robot), and (optional extra) MuJoCo.
+"""Plants the controllers drive: the analytic model of Section II, and (optional extra) MuJoCo.
 
-``MujocoPlant`` is imported lazily: importing omniadapt never needs the mujoco package.
+See :mod:`omniadapt.plants.base` for the contract a plant satisfies.
 """
 
 from __future__ import annotations
 
-__all__ = ["MujocoPlant"]
+from .analytic import AnalyticPlant
+from .base import ContinuousPlant, Plant, PlantRun
+
+__all__ = ["AnalyticPlant", "ContinuousPlant", "MujocoPlant", "Plant", "PlantRun", "as_plant"]
+
+
+def as_plant(plant, plant_substeps: int = 1):
+    """A Robot becomes the analytic plant; anything satisfying :class:`Plant` is taken as it is."""
+    from ..model import Robot
+
+    if isinstance(plant, Robot):
+        return AnalyticPlant(plant, plant_substeps)
+    if not (hasattr(plant, "start") and hasattr(plant, "robot")):
+        raise ValueError(f"plant = {plant!r}: must be an omniadapt Robot (the analytic plant) or an object with "
+                         "`robot` and `start(x0)` (see omniadapt.plants.Plant)")
+    return plant
 
 
 def __getattr__(name: str):
