@@ -358,6 +358,7 @@ class MujocoRun:
         self._alpha_list = self._alpha.tolist()
         self._base = m.body("base").id
         self._sensor = np.array([m.sensor_adr[m.sensor(f"contact{i + 1}").id] for i in range(n)])
+        self._sensor_list = self._sensor.tolist()
         self._failed: str | None = None
         self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # a live view: .number counts the events
         # Settle at rest (u = 0): only the vertical sinks into the soft contacts; then place the robot at x0.
@@ -370,12 +371,12 @@ class MujocoRun:
         d.time = 0.0
         self._x = self._measure()
         self._samples = 0
-        self._slip_sq = np.zeros(n)
-        self._slip_max = np.zeros(n)
-        self._slip_max_t = np.zeros(n)
-        self._lost = np.zeros(n, dtype=int)
+        self._slip_sq = [0.0] * n
+        self._slip_max = [0.0] * n
+        self._slip_max_t = [0.0] * n
+        self._lost = [0] * n
         self._lost_first: list[float | None] = [None] * n
-        self._load_min = self.wheel_loads()
+        self._load_min = self.wheel_loads().tolist()
         self._tilt_max = 0.0
         self._cos_tilt_min = 1.0
 
@@ -414,12 +415,13 @@ class MujocoRun:
     def _measure(self) -> np.ndarray:
         """[xi, xi_dot] of P from MuJoCo's state, theta unwrapped to stay continuous with the previous sample."""
         d = self.data
-        qpos, qvel = d.qpos, d.qvel
-        yaw = _yaw(qpos[3:7])
+        x, y, _, qw, qx, qy, qz = d.qpos[:7].tolist()
+        vx, vy, _, wx, wy, wz = d.qvel[:6].tolist()
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._theta += _wrap(yaw - self._theta)
-        R = d.xmat[self._base]
-        wz = R[6] * qvel[3] + R[7] * qvel[4] + R[8] * qvel[5]  # world z of the body-frame angular velocity
-        return np.array([qpos[0], qpos[1], self._theta, qvel[0], qvel[1], wz])
+        R6, R7, R8 = d.xmat[self._base, 6:9].tolist()
+        self._xl = [x, y, self._theta, vx, vy, R6 * wx + R7 * wy + R8 * wz]  # world z of the body-frame spin
+        return np.array(self._xl)
 
     # ------------------------------------------------------------------ PlantRun contract
     @property
@@ -446,7 +448,7 @@ class MujocoRun:
             raise ValueError(f"u must have shape ({self._n},), got {u.shape}")
         if self._failed is not None:
             return
-        if not np.all(np.isfinite(u)):
+        if not math.isfinite(float(u.sum())):
             self._failed = f"non-finite voltage u = {u.tolist()} at t = {self.time:.6g} s"
             return
         d = self.data
@@ -470,13 +472,13 @@ class MujocoRun:
         return {
             "plant": "mujoco",
             "samples": self._samples,
-            "slip_rms": np.sqrt(self._slip_sq / k).tolist(),
-            "slip_max": self._slip_max.tolist(),
-            "slip_max_t": self._slip_max_t.tolist(),
-            "contact_lost": bool(np.any(self._lost)),
-            "contact_loss_fraction": (self._lost / k).tolist(),
+            "slip_rms": [math.sqrt(v / k) for v in self._slip_sq],
+            "slip_max": list(self._slip_max),
+            "slip_max_t": list(self._slip_max_t),
+            "contact_lost": any(self._lost),
+            "contact_loss_fraction": [v / k for v in self._lost],
             "contact_loss_first_t": list(self._lost_first),
-            "normal_load_min": self._load_min.tolist(),
+            "normal_load_min": [max(0.0, v) for v in self._load_min],
             "tilt_max_deg": math.degrees(self._tilt_max),
             "failure": self._failed,
         }
@@ -485,7 +487,7 @@ class MujocoRun:
     def wheel_slip(self) -> np.ndarray:
         """Slip speed of each wheel now, |r omega_i - (H xi_dot)_i| [m/s], shape (N,): how far the rolling
         constraint (8) is from holding (including the tiny rolling-radius ripple and contact compliance)."""
-        th, xd, yd, thd = self._x[2], self._x[3], self._x[4], self._x[5]
+        _, _, th, xd, yd, thd = self._xl
         qvel, r, l = self.data.qvel, self._r, self._l
         return np.array([abs(r * qvel[dof] - (math.sin(th + al) * xd - math.cos(th + al) * yd - l * thd))  # (8)-(9)
                          for dof, al in zip(self._wheel_dof_list, self._alpha_list, strict=True)])
@@ -499,23 +501,28 @@ class MujocoRun:
         return self.data.sensordata[self._sensor] > 0.0
 
     def _record(self) -> None:
-        slip = self.wheel_slip()
-        t = self.data.time
+        """Fold the current slip, contact and tilt into the run's diagnostics (plain floats: ~3 us a step)."""
+        d = self.data
+        t = d.time
+        qvel, sd = d.qvel, d.sensordata
+        _, _, th, xd, yd, thd = self._xl
+        r, l = self._r, self._l
         self._samples += 1
-        self._slip_sq += slip * slip
-        worse = slip > self._slip_max
-        if worse.any():
-            self._slip_max[worse] = slip[worse]
-            self._slip_max_t[worse] = t
-        sd = self.data.sensordata
-        off = sd[self._sensor] <= 0.0
-        if off.any():
-            self._lost += off
-            for i in np.flatnonzero(off):
+        for i in range(self._n):
+            ang = th + self._alpha_list[i]
+            slip = abs(float(qvel[self._wheel_dof_list[i]]) * r - (math.sin(ang) * xd - math.cos(ang) * yd - l * thd))
+            self._slip_sq[i] += slip * slip
+            if slip > self._slip_max[i]:
+                self._slip_max[i], self._slip_max_t[i] = slip, t
+            adr = self._sensor_list[i]
+            if sd[adr] <= 0.0:
+                self._lost[i] += 1
                 if self._lost_first[i] is None:
                     self._lost_first[i] = float(t)
-        np.minimum(self._load_min, -sd[self._sensor + 3], out=self._load_min)
-        cz = self.data.xmat[self._base, 8]  # cos of the tilt: the base's z axis against the vertical
+            load = -float(sd[adr + 3])
+            if load < self._load_min[i]:
+                self._load_min[i] = load
+        cz = d.xmat[self._base, 8]  # cos of the tilt: the base's z axis against the vertical
         if cz < self._cos_tilt_min:
             self._cos_tilt_min = cz
             self._tilt_max = math.acos(max(-1.0, min(1.0, cz)))

@@ -13,6 +13,7 @@ import numpy as np
 from ..plants import as_plant
 from .backends import numba as numba_backend
 from .backends import numpy as numpy_backend
+from .backends import plant_loop
 from .lyapunov import lyapunov_series
 from .metrics import lost_track_at
 from .raw import RawRun
@@ -97,7 +98,15 @@ def simulate(
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
-    if fp is not None:
+    step = None
+    if fp is None and mode == "sampled" and backend == "numpy" and reason:
+        # A plant without a compiled loop (MuJoCo's): step it from Python, the controller on its kernel.
+        step, why = plant_loop.plan(plant, controller, reference)
+        if step is not None:
+            backend, reason = "numba", f"{reason}: stepped from Python, the controller on its compiled kernel"
+    if step is not None:
+        raw = plant_loop.run_sampled(step, plant, controller, reference, spec, rng)
+    elif fp is not None:
         raw = (numba_backend.run_continuous(fp, plant, controller, spec) if mode == "continuous"
                else numba_backend.run_sampled(fp, plant, controller, spec, rng))
     else:

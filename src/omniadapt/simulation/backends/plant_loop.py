@@ -1,0 +1,97 @@
+"""The sampled loop for a plant without a compiled loop (e.g. ``MujocoPlant``), its controller on the compiled
+kernel.
+
+The plant is stepped from Python as in :func:`.numpy.run_sampled`, and this loop is that one line for line (the
+same samples, recorded rows, noise draws, projection and stop order). Only the controller differs: one call of
+its compiled kernel (:class:`omniadapt.fast.ControllerStep`, ~1 us) instead of a NumPy evaluation (~100 us), and
+the reference is evaluated vectorised a chunk at a time. On MuJoCo's robot that halves a Section IV run.
+``tests/test_mujoco_plant.py`` checks it against the NumPy loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...controllers.base import project_state
+from ...fast import ControllerStep
+from ...fast.registry import controller_kernel, reference_kernel
+from ...plants.analytic import AnalyticPlant
+from ..raw import RawRun
+from ..spec import RunSpec, draw_noise
+from ..status import Stop
+from .numpy import NOISE_CHUNK, _saturate, divergence
+
+
+def plan(plant, controller, reference) -> tuple[ControllerStep | None, str]:
+    """(ControllerStep, "") when the controller and reference have compiled kernels and the plant is not the
+    analytic one (which has its own, fully compiled loop), else (None, why not)."""
+    if isinstance(plant, AnalyticPlant):
+        return None, "the analytic plant runs on the compiled loop"
+    ckern, why = controller_kernel(controller)
+    if ckern is None:
+        return None, why
+    rkern, why = reference_kernel(reference)
+    if rkern is None or not hasattr(reference, "evaluate"):
+        return None, why or f"reference {type(reference).__name__} has no vectorised evaluate"
+    if ckern.diagnostics != type(controller).DIAGNOSTICS:
+        return None, f"controller {type(controller).__name__}: its kernel writes other diagnostics"
+    return ControllerStep(controller), ""
+
+
+def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpec, rng) -> RawRun:
+    """:func:`.numpy.run_sampled` with ``step`` evaluating the controller."""
+    limits, Ts, n, stride = spec.limits, spec.sample_time, spec.n_samples, spec.stride
+    run = plant.start(spec.x0)
+    xc = controller.initial_state().astype(float)
+    n_d = len(type(controller).DIAGNOSTICS)
+    io_t, io_x, io_xc, io_ref, io_u, io_dxc, io_diag = step.io[:1], step.x, step.xc, step.ref, step.u, step.dxc, \
+        step.diag
+    rows_t, rows_x, rows_xc, rows_u, rows_d = [], [], [], [], []
+    stop, t_stop, peak = Stop.OK, None, None
+    noise = np.zeros((0, 6))
+    refs = np.zeros((0, 9))
+    for k in range(n + 1):
+        c = k % NOISE_CHUNK
+        if c == 0:
+            m = min(NOISE_CHUNK, n + 1 - k)
+            if spec.noise is not None:
+                noise = draw_noise(spec.noise, rng, m)
+            refs = np.hstack(reference.evaluate((k + np.arange(m)) * Ts))
+        t = k * Ts
+        x = run.output()
+        io_ref[:] = refs[c]
+        if not np.all(np.isfinite(io_ref)):
+            stop, t_stop = Stop.NONFINITE_REF, t
+            break
+        io_t[0] = t
+        io_x[:] = x + noise[c] if len(noise) else x
+        io_xc[:] = xc
+        step.run()
+        u = io_u.copy()
+        reason = divergence(x, u, limits)
+        if (k % stride == 0 or k == n or reason is not Stop.OK) and np.all(np.isfinite(u)):
+            rows_t.append(t)
+            rows_x.append(x)
+            rows_xc.append(xc.copy())
+            rows_u.append(u)
+            rows_d.append(io_diag.copy())
+        if reason is not Stop.OK:
+            stop, t_stop = reason, t
+            peak = float(np.max(np.abs(u))) if reason is Stop.BIG_U else None
+            break
+        if k == n:
+            break
+        run.step(_saturate(u, spec.u_max), Ts)
+        xc = project_state(controller, xc + Ts * io_dxc)
+        if not (np.all(np.abs(run.output()) <= limits.state) and np.all(np.isfinite(xc))):
+            stop, t_stop = Stop.BAD_STATE, t + Ts
+            break
+    m = len(rows_t)
+    D = np.array(rows_d).reshape(m, 3 * n_d)
+    diag = {key: D[:, 3 * i:3 * i + 3] for i, key in enumerate(type(controller).DIAGNOSTICS)}
+    stats = {"plant": run.summary()}
+    if peak is not None:
+        stats["peak_voltage"] = peak
+    return RawRun(t=np.array(rows_t), x=np.array(rows_x).reshape(m, 6),
+                  xc=np.array(rows_xc).reshape(m, controller.n_states), stop=stop, t_stop=t_stop,
+                  u_cmd=np.array(rows_u).reshape(m, 3), diag=diag, stats=stats)
