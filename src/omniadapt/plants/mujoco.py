@@ -56,6 +56,9 @@ _ROLLER_RADIUS_SHARE = 0.5
 # contact jolts the normal force, and the paper's wheel 3, which carries 1 % of the weight, loses contact.
 _SOLIMP = [0.1, 0.99, 1e-4, 0.5, 2.0]
 
+# A base tilted beyond this [rad] lies on its side: the planar output means nothing any more.
+_TIPPED = math.radians(45.0)
+
 # Damping of the base while it settles, per unit mass or inertia [1/s]: about critical for the contact modes.
 _SETTLE_DAMPING = 100.0
 
@@ -67,20 +70,26 @@ def _require_mujoco() -> None:
         raise ImportError("MujocoPlant needs the mujoco package: pip install 'omniadapt[mujoco]'") from None
 
 
-def static_wheel_loads(robot: Robot, gravity: float = GRAVITY) -> np.ndarray:
-    """Normal force on each wheel of a three-wheel robot at rest on flat ground [N], shape (3,).
+def normal_loads(robot: Robot, com_acceleration=(0.0, 0.0), com_height: float = 0.0,
+                 gravity: float = GRAVITY) -> np.ndarray:
+    """Normal force the floor must exert on each wheel of a three-wheel robot [N], shape (3,).
 
-    The three contacts lie below the wheel centres l (cos alpha_i, sin alpha_i); force and moment balance about
-    the vertical fix the loads uniquely. They do not depend on how the mass is split between base and wheels,
-    only on the total mass m and the centre of mass (d, phi). A negative entry means the centre of mass lies
-    outside the support triangle (the robot tips over).
+    Force balance and moment balance about the two horizontal axes, for contacts below the wheel centres
+    l (cos alpha_i, sin alpha_i), the weight at the centre of mass (d, phi) and its d'Alembert force
+    -m a_c at height ``com_height``: sum N_i = m g, sum N_i p_i = m g c - m h a_c. At rest (a_c = 0), or with the
+    centre of mass at floor level (h = 0), these are the static loads: they depend only on m and (d, phi), not
+    on how the mass is split between base and wheels. Neglected: the spin angular momentum of wheels and rollers
+    and the base's yaw-tilt products of inertia. A negative entry means that wheel would lift (the robot tips).
     """
     if robot.n_wheels != 3:
-        raise ValueError(f"static_wheel_loads needs 3 wheels (statically determinate), got {robot.n_wheels}")
+        raise ValueError(f"normal_loads needs 3 wheels (statically determinate), got {robot.n_wheels}")
     g, p = robot.geometry, robot.physics
+    a_c = vector("com_acceleration", com_acceleration, 2)
+    h = finite_scalar("com_height", com_height)
     al = np.asarray(g.alpha)
     A = np.vstack([np.ones(3), g.l * np.cos(al), g.l * np.sin(al)])
-    b = p.m * gravity * np.array([1.0, p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
+    c = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
+    b = p.m * np.concatenate([[gravity], gravity * c - h * a_c])
     return np.linalg.solve(A, b)
 
 
@@ -163,7 +172,7 @@ class MujocoPlant:
         if n * self.wheel_mass >= p.m:
             raise ValueError(f"wheel_mass = {self.wheel_mass!r}: the {n} wheels would weigh at least the whole "
                              f"robot (m = {p.m!r} kg); give each wheel less than m / {n}")
-        if n == 3 and np.min(static_wheel_loads(self.robot)) <= 0.0:
+        if n == 3 and np.min(normal_loads(self.robot)) <= 0.0:
             raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the triangle of wheel "
                              "contacts, so the robot would tip over; move it inside (smaller d)")
         self._layout()  # raises if the base inertia would be negative
@@ -360,7 +369,8 @@ class MujocoRun:
         self._sensor = np.array([m.sensor_adr[m.sensor(f"contact{i + 1}").id] for i in range(n)])
         self._sensor_list = self._sensor.tolist()
         self._failed: str | None = None
-        self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # a live view: .number counts the events
+        self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live views: .number counts the events
+        self._badctrl = d.warning[mujoco.mjtWarning.mjWARN_BADCTRL]
         # Settle at rest (u = 0): only the vertical sinks into the soft contacts; then place the robot at x0.
         mujoco.mj_resetData(m, d)
         n_settle = int(round(plant.settle_time / plant.timestep))
@@ -453,15 +463,20 @@ class MujocoRun:
             return
         d = self.data
         d.ctrl[:] = u
-        before = self._badqacc.number
+        t0, before, ctrl_before = d.time, self._badqacc.number, self._badctrl.number
         self._mj.mj_step(self.model, d, nstep=nstep)
+        if self._badctrl.number != ctrl_before:  # MuJoCo zeroes a control beyond 1e10 instead of applying it
+            self._failed = f"voltage u = {u.tolist()} beyond what MuJoCo applies (1e10) at t = {t0:.6g} s"
+            return
         if self._badqacc.number != before or not math.isfinite(float(np.sum(d.qpos))):
             # MuJoCo resets the state after a bad acceleration: never report that teleport as the robot's motion.
-            self._failed = (f"MuJoCo's physics became unstable (bad acceleration) near t = {d.time:.6g} s; "
-                            "lower the voltages or the timestep")
+            self._failed = (f"MuJoCo's physics became unstable (bad acceleration) between t = {t0:.6g} and "
+                            f"{t0 + dt:.6g} s; lower the voltages or the timestep")
             return
         self._x = self._measure()
         self._record()
+        if self._tilt_max > _TIPPED:
+            self._failed = f"the robot tipped over (tilt {math.degrees(self._tilt_max):.0f} deg) at t = {d.time:.6g} s"
 
     def summary(self) -> dict:
         """JSON-safe diagnostics of the run so far, sampled at the end of each ``step``, per wheel: slip
