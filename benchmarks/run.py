@@ -123,6 +123,55 @@ def solve_ivp_runs(robot, ctrl, horizon):
     return numpy_rk45, compiled("RK45"), compiled("LSODA")
 
 
+def mujoco_section4(reps: int) -> dict | None:
+    """The 60-s Section IV run (proposed law, sampled at 1 kHz) on MujocoPlant: median wall and CPU seconds over
+    ``reps`` runs, MuJoCo's share (its steps alone), and the same run through the NumPy reference loop (one run).
+    None without the mujoco package."""
+    try:
+        from omniadapt.plants.mujoco import MujocoPlant
+    except ImportError:
+        return None
+    robot = paper_robot()
+    plant, ctrl, ref = MujocoPlant(robot), section4_controllers(robot)["proposed"], paper_reference()
+
+    def run(backend="auto"):
+        return simulate(plant, ctrl, ref, PAPER_INITIAL_STATE, HORIZON, mode="sampled", backend=backend)
+
+    walls, cpus = [], []
+    res = run()  # warm-up: compiles the controller kernel if the cache is cold
+    for _ in range(reps):
+        w, c = time.perf_counter(), time.process_time()
+        res = run()
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    import mujoco
+
+    data = plant.start(PAPER_INITIAL_STATE).data
+    c = time.process_time()
+    mujoco.mj_step(plant.model, data, nstep=int(HORIZON / plant.timestep))
+    physics = time.process_time() - c
+    c = time.process_time()
+    run("numpy")
+    numpy_cpu = time.process_time() - c
+    return {"wall": statistics.median(walls), "cpu": statistics.median(cpus), "physics_cpu": physics,
+            "numpy_cpu": numpy_cpu, "final_error": res.metrics().final_error, "backend": res.backend}
+
+
+def mujoco_rows(m: dict | None) -> list[str]:
+    """The MuJoCo section of RESULTS.md."""
+    if m is None:
+        return ["## Section IV on MujocoPlant", "", "Not measured: the mujoco package is not installed.", ""]
+    return [
+        "## Section IV on MujocoPlant (60 s, proposed law sampled at 1 kHz, 20 rollers per wheel, mu = 1)", "",
+        "| path | wall [s] | CPU [s] |", "|---|---|---|",
+        f"| simulate, controller on its compiled kernel, plant stepped from Python (median) | {m['wall']:.2f} | "
+        f"{m['cpu']:.2f} |",
+        f"| of which MuJoCo's 60,000 steps alone | - | {m['physics_cpu']:.2f} |",
+        f"| simulate(backend='numpy'), the NumPy reference loop (one run) | - | {m['numpy_cpu']:.2f} |", "",
+        f"Final error {m['final_error']:.2g} (the analytic plant's, same mode: see the Section IV table). Wall time "
+        "on a shared machine exceeds CPU time when other jobs run.", ""]
+
+
 def fresh_process_seconds(code: str, env=None) -> float:
     """Wall time of a fresh interpreter running ``code`` (import + work), as a subprocess."""
     t0 = time.perf_counter()
@@ -134,7 +183,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
+    ap.add_argument("--mujoco-only", action="store_true",
+                    help="time only the Section IV run on MujocoPlant and print its rows (writes nothing)")
     args = ap.parse_args()
+    if args.mujoco_only:
+        print("\n".join(mujoco_rows(mujoco_section4(3 if args.quick else 5))))
+        return
     reps = 3 if args.quick else 7
     slow_horizon = 6.0 if args.quick else HORIZON
     robot = paper_robot()
@@ -303,7 +357,12 @@ def main() -> None:
     add(f"| `omniadapt reproduce` end to end, fresh process (median of 3) | {statistics.median(e2e):.1f} |")
     add("")
 
-    # 5. targets
+    # 5. the contact-rich plant
+    print("Section IV on MujocoPlant ...", flush=True)
+    mj = mujoco_section4(max(1, reps // 2))
+    lines.extend(mujoco_rows(mj))
+
+    # 6. targets
     batch_rate = n_runs / batch_t[0.01]
     add("## Targets")
     add("")
@@ -319,6 +378,9 @@ def main() -> None:
         ("first call, warm cache <= 1 s", f"{statistics.median(warm):.2f} s", statistics.median(warm) <= 1.0),
         ("reproduce end to end <= 10 s", f"{statistics.median(e2e):.1f} s", statistics.median(e2e) <= 10.0),
     ]
+    if mj is not None:
+        targets.append(("Section IV on MujocoPlant (60 s) <= 10 s", f"{mj['wall']:.1f} s (CPU {mj['cpu']:.1f} s)",
+                        mj["wall"] <= 10.0))
     for label, value, ok in targets:
         add(f"| {label} | {value} | {'yes' if ok else '**no**'} |")
     add("")

@@ -4,8 +4,10 @@ analytic model where the model's assumptions hold, and where they stop holding (
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import pickle
+import re
 
 import numpy as np
 import pytest
@@ -313,3 +315,77 @@ def test_plant_pickles_without_its_compiled_model(robot):
     _ = plant.model
     clone = pickle.loads(pickle.dumps(plant))
     assert clone == plant and clone.model.nv == plant.model.nv
+
+
+# ---------------------------------------------------------------------------------------------- files and CLI
+def _cli(*args: str, cwd):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "omniadapt", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_plant_section_of_a_scenario(robot):
+    from omniadapt.scenario import ScenarioError, parse_scenario
+
+    s = parse_scenario({"plant": {"kind": "mujoco", "friction": 0.6, "rollers": 24}})
+    assert isinstance(s.plant, MujocoPlant) and s.plant.friction == 0.6 and s.plant.rollers == 24
+    assert s.simulate_args()["plant"] is s.plant
+    assert parse_scenario({}).simulate_args()["plant"] == s.robot  # no [plant]: the analytic model
+    for bad, message in [
+        ({"kind": "bullet"}, "kind = 'bullet': accepted: analytic, mujoco"),
+        ({"kind": "mujoco", "mu": 1.0}, "unknown key 'mu' for kind = 'mujoco'"),
+        ({"kind": "mujoco", "rollers": 20.5}, "rollers = 20.5: must be a whole number"),
+        ({"kind": "mujoco", "friction": "high"}, "friction = 'high': must be a number"),
+        ({"kind": "mujoco", "friction": -1.0}, "[plant] friction = -1.0: must be > 0"),
+        ({"friction": 1.0}, "accepted: none"),
+    ]:
+        with pytest.raises(ScenarioError, match=re.escape(message)):
+            parse_scenario({"plant": bad})
+
+
+def test_simulate_a_mujoco_scenario_with_a_rendered_gif(tmp_path):
+    """`omniadapt simulate` on a [plant] kind = "mujoco" scenario: files, the plant's diagnostics in
+    summary.json, and run.gif rendered by MuJoCo (or one line saying why not, where no OpenGL works)."""
+    (tmp_path / "s.toml").write_text('[plant]\nkind = "mujoco"\nfriction = 2.0\n[simulation]\nmode = "sampled"\n'
+                                     't_final = 1.0\n')
+    proc = _cli("simulate", "s.toml", "--out", "o", "--animate", "--frames", "4", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["plant"]["plant"] == "mujoco" and len(summary["plant"]["slip_rms"]) == 3
+    gif = tmp_path / "o" / "run.gif"
+    if gif.exists():
+        from PIL import Image
+
+        with Image.open(gif) as im:
+            assert im.n_frames == 4 and im.size == (480, 360)
+            im.seek(3)
+            assert np.asarray(im.convert("RGB")).std() > 10  # a picture, not a blank frame
+    else:
+        assert proc.stderr.count("\n") == 1 and "no run.gif: no OpenGL backend" in proc.stderr
+
+
+def test_mujoco_scenario_in_continuous_mode_exits_2(tmp_path):
+    (tmp_path / "s.toml").write_text('[plant]\nkind = "mujoco"\n[simulation]\nmode = "continuous"\nt_final = 1.0\n')
+    proc = _cli("simulate", "s.toml", "--out", "o", cwd=tmp_path)
+    assert proc.returncode == 2 and "mode='sampled'" in proc.stderr and "Traceback" not in proc.stderr
+    proc = _cli("reproduce", "--plant", "mujoco", "--mode", "continuous", cwd=tmp_path)
+    assert proc.returncode == 2 and "--mode sampled" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_reproduce_on_mujoco_writes_figures_3_to_5_and_the_plant_comparison(tmp_path):
+    """The reproduction on the MuJoCo plant (a 2-s horizon here; the CLI runs 60 s)."""
+    from omniadapt.cli.reproduce import reproduce_mujoco
+
+    summary = reproduce_mujoco(tmp_path, horizon=2.0)
+    for stem in ("fig3", "fig4", "fig5", "path", "plants"):
+        for ext in ("png", "pdf"):
+            assert (tmp_path / f"{stem}.{ext}").stat().st_size > 1000
+    for name in ("mujoco_proposed", "mujoco_pure_adaptive", "analytic_proposed"):
+        assert (tmp_path / f"{name}.csv").stat().st_size > 100
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    assert on_disk == json.loads(json.dumps(summary))
+    assert on_disk["plant"]["kind"] == "mujoco" and on_disk["plant"]["friction"] == 1.0
+    assert on_disk["runs"]["mujoco_proposed"]["plant"]["plant"] == "mujoco"
+    assert on_disk["runs"]["analytic_proposed"]["plant"] == {}

@@ -90,6 +90,30 @@ def comparison(results: dict, title: str = "All controllers on Section IV") -> F
     return fig
 
 
+def plant_comparison(results: dict, title: str = "Section IV on two plants, proposed design") -> Figure:
+    """The same controller's tracking errors on several plants ({label: result}): e_x, e_y, e_theta and the
+    error norm on a log scale, one curve per plant."""
+    fig = Figure(figsize=(7.5, 8), layout="constrained")
+    axs = fig.subplots(4, 1, sharex=True)
+    for j, (label, res) in enumerate(results.items()):
+        style = dict(lw=1.1 if j == 0 else 0.9, color=f"C{j}", ls="-" if j == 0 else "--")
+        for i, ax in enumerate(axs[:3]):
+            ax.plot(res.t, res.e[:, i], label=label, **style)
+        axs[3].semilogy(res.t, np.maximum(np.linalg.norm(res.e, axis=1), 1e-12), label=label, **style)
+        for ax in axs:
+            _mark_divergence(ax, res)
+    for ax, (name, unit) in zip(axs[:3], AXES, strict=True):
+        ax.axhline(0, color="0.6", lw=0.6)
+        ax.set_ylabel(f"{name} [{unit}]")
+    axs[3].set_ylabel("||e|| [m, rad]")
+    for ax in axs:
+        ax.grid(alpha=0.3, which="both")
+    axs[0].legend(fontsize=8)
+    axs[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    return fig
+
+
 def plot_result(result, kind: str = "errors") -> Figure:
     """One figure of one result: kind = errors, voltages or path."""
     makers = {"errors": tracking_errors, "voltages": voltages, "path": path}

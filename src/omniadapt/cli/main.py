@@ -38,7 +38,15 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     _check_frames(args)
-    reproduce(Path(args.out), mode=args.mode, animate=args.animate, frames=args.frames)
+    mode = args.mode or ("sampled" if args.plant == "mujoco" else "continuous")
+    if args.plant == "mujoco":
+        if mode != "sampled":
+            raise _BadInput("--plant mujoco runs only with --mode sampled (contact has no right-hand side)")
+        try:
+            import mujoco  # noqa: F401
+        except ImportError:
+            raise _BadInput("--plant mujoco needs the mujoco package: pip install 'omniadapt[mujoco]'") from None
+    reproduce(Path(args.out), mode=mode, animate=args.animate, frames=args.frames, plant=args.plant)
     return 0
 
 
@@ -67,7 +75,14 @@ def _simulate(args: argparse.Namespace) -> int:
         from ..animate import animate
 
         try:
-            animate(result, out / "run.gif", frames=args.frames)
+            if type(scenario.plant).__name__ == "MujocoPlant":  # rendered by MuJoCo itself
+                from ..plants.render import render_gif
+
+                note = render_gif(scenario.plant, result, out / "run.gif", frames=args.frames)
+                if note is not None:
+                    print(f"omniadapt: no run.gif: {note}", file=sys.stderr)
+            else:
+                animate(result, out / "run.gif", frames=args.frames)
         except ValueError as exc:
             print(f"omniadapt: no run.gif: {exc}", file=sys.stderr)
         bar.advance("run.gif")
@@ -75,7 +90,8 @@ def _simulate(args: argparse.Namespace) -> int:
     row = metrics_row(result)
     options = {k: v for k, v in result.options.items() if k != "rng_state"}
     (out / "summary.json").write_text(json.dumps(
-        {"scenario": str(args.scenario), "result": row, "options": options, "scenario_file": scenario.source},
+        {"scenario": str(args.scenario), "result": row, "options": options, "plant": result.stats.get("plant", {}),
+         "scenario_file": scenario.source},
         indent=2, default=str))
     print_table({type(scenario.controller).__name__: row})
     print(f"wrote {out}/: run.csv, errors, voltages, path (.png, .pdf), summary.json")
@@ -117,8 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "every assumption the paper omits, the lambda_0 finding) and prints a table.",
         epilog=EPILOG)
     p.add_argument("--out", default="reproduce-out", help="output folder (default: %(default)s)")
-    p.add_argument("--mode", choices=("continuous", "sampled"), default="continuous",
-                   help="continuous as in the paper (default) or sampled at 1 kHz")
+    p.add_argument("--mode", choices=("continuous", "sampled"), default=None,
+                   help="continuous as in the paper (default) or sampled at 1 kHz (the only mode of --plant mujoco)")
+    p.add_argument("--plant", choices=("analytic", "mujoco"), default="analytic",
+                   help="the model of Section II (default), or the robot in MuJoCo with rollers, contact and "
+                        "friction: Figs. 3-5 on it, plus plants.png with both plants' errors")
     _animation_args(p, "proposed.gif")
     p.set_defaults(func=_reproduce)
     p = sub.add_parser(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -51,17 +52,22 @@ def along_run_36(robot, controller, result, stride: int = 1) -> dict:
     return {"samples_checked": checked, "samples_violating_36": int(broken)}
 
 
-def _closer_look(robot, controller, result, mode):
+def _closer_look(plant, controller, result, mode):
     """A diverged run again up to its divergence on a 500-point grid, so the figure shows the blow-up. The
     trajectory is the same: the output grid does not steer the solver, and sampled runs are deterministic."""
     if result.diverged_at is None:
         return result
     t_end = result.diverged_at
     dt = t_end / 500 if mode == "continuous" else result.options["sample_time"]
-    return simulate(robot, controller, paper_reference(), PAPER_INITIAL_STATE, t_end + dt, mode=mode, output_dt=dt)
+    return simulate(plant, controller, paper_reference(), PAPER_INITIAL_STATE, t_end + dt, mode=mode, output_dt=dt)
 
 
-def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, frames: int = 120) -> dict:
+def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, frames: int = 120,
+              plant: str = "analytic") -> dict:
+    if plant == "mujoco":
+        return reproduce_mujoco(out, animate=animate, frames=frames)
+    if plant != "analytic":
+        raise ValueError(f"plant = {plant!r}: must be 'analytic' or 'mujoco'")
     out.mkdir(parents=True, exist_ok=True)
     robot = paper_robot()
     ctrls = section4_controllers(robot)
@@ -122,4 +128,69 @@ def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, fra
           f"/{finding['adverse_states_checked']} adverse states, {finding['samples_violating_36']}"
           f"/{finding['samples_checked']} samples of the run.")
     print(f"wrote {out}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per controller, summary.json")
+    return summary
+
+
+def reproduce_mujoco(out: Path, *, animate: bool = False, frames: int = 120, horizon: float = HORIZON,
+                     **plant_options) -> dict:
+    """Section IV on the MuJoCo plant (sampled at 1 kHz: contact has no right-hand side): Figs. 3-5 for it, the
+    proposed law's errors on both plants together (plants.png), CSVs, summary.json with the plant's diagnostics,
+    and with ``animate`` a GIF rendered by MuJoCo (skipped, with one line saying why, without OpenGL)."""
+    from ..plants.mujoco import MujocoPlant
+    from ..plots import plant_comparison, path, voltages
+
+    out.mkdir(parents=True, exist_ok=True)
+    robot = paper_robot()
+    mj = MujocoPlant(robot, **plant_options)
+    proposed = paper_controller(robot.geometry)
+    pure = PureAdaptiveLinearizing(robot.geometry, proposed.gains)
+    bar = Progress(4 + animate)
+    ref = paper_reference()
+    runs = {
+        "mujoco_proposed": simulate(mj, proposed, ref, PAPER_INITIAL_STATE, horizon, mode="sampled"),
+        "mujoco_pure_adaptive": None,
+        "analytic_proposed": simulate(robot, proposed, ref, PAPER_INITIAL_STATE, horizon, mode="sampled"),
+    }
+    bar.advance("proposed law on both plants")
+    runs["mujoco_pure_adaptive"] = simulate(mj, pure, ref, PAPER_INITIAL_STATE, horizon, mode="sampled")
+    bar.advance("pure adaptive on MuJoCo")
+    for name, res in runs.items():
+        res.to_csv(out / f"{name}.csv")
+    res = runs["mujoco_proposed"]
+    fig3 = res.plot("errors")
+    fig3.suptitle("Tracking errors on the MuJoCo plant (Fig. 3)")
+    save_figure(fig3, out / "fig3")
+    fig4 = res.plot("voltages")
+    fig4.axes[0].set_title("Driving voltages of the proposed design, MuJoCo plant (Fig. 4)")
+    save_figure(fig4, out / "fig4")
+    save_figure(voltages(_closer_look(mj, pure, runs["mujoco_pure_adaptive"], "sampled"),
+                         "Driving voltages of pure adaptive control, MuJoCo plant (Fig. 5)"), out / "fig5")
+    save_figure(path(res, "Section IV path on the MuJoCo plant, proposed design"), out / "path")
+    save_figure(plant_comparison({"MuJoCo plant": res, "analytic plant": runs["analytic_proposed"]}),
+                out / "plants")
+    bar.advance("figures")
+    gif_note = None
+    if animate:
+        from ..plants.render import render_gif
+
+        gif_note = render_gif(mj, res, out / "proposed.gif", frames=frames)
+        bar.advance("proposed.gif" if gif_note is None else "no GIF")
+    bar.close()
+    summary = {
+        "horizon_s": horizon,
+        "plant": {"kind": "mujoco", **{f.name: getattr(mj, f.name) for f in dataclasses.fields(mj)
+                                      if f.init and f.name != "robot"}},
+        "runs": {name: dict(metrics_row(r), plant=r.stats.get("plant", {})) for name, r in runs.items()},
+        "note": "Sampled at 1 kHz (ZOH, forward-Euler adaptation); the analytic run is the same loop on the model "
+                "of (20) with an RK4 step. slip_* = |r omega_i - (H xi_dot)_i| per wheel [m/s].",
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print_table({name: metrics_row(r) for name, r in runs.items()})
+    s = res.stats["plant"]
+    print(f"\nMuJoCo plant: slip max per wheel {', '.join(f'{v:.3g}' for v in s['slip_max'])} m/s; wheel off the "
+          f"floor {', '.join(f'{100 * v:.1f}' for v in s['contact_loss_fraction'])} % of the samples")
+    if gif_note is not None:
+        print(f"omniadapt: no proposed.gif: {gif_note}")
+    print(f"wrote {out}/: fig3, fig4, fig5, path, plants (.png, .pdf), one CSV per run, summary.json"
+          + (", proposed.gif" if animate and gif_note is None else ""))
     return summary

@@ -74,7 +74,7 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
             rows_x.append(x)
             rows_xc.append(xc.copy())
             rows_u.append(u)
-            rows_d.append(io_diag.copy())
+            rows_d.append(io_diag[:3 * n_d].copy())
         if reason is not Stop.OK:
             stop, t_stop = reason, t
             peak = float(np.max(np.abs(u))) if reason is Stop.BIG_U else None
