@@ -105,8 +105,10 @@ def test_batches_the_compiled_loop_cannot_run_go_one_by_one():
     assert [r.kernel for r in batch.runs] == ["simulate", "simulate"]
     assert batch.statuses == ["ok", "diverged"]
     assert batch[0].metrics == simulate(robot, mixed[0], paper_reference(), PAPER_INITIAL_STATE, 1.0).metrics()
-    single = simulate(robot, mixed[0], paper_reference(), PAPER_INITIAL_STATE, 1.0, mode="sampled")
-    own = simulate_batch(robot, paper_controller(), lambda t: paper_reference()(t), PAPER_INITIAL_STATE, 1.0,
-                         n_runs=2)
+    def own_reference(t):
+        return paper_reference()(t)
+
+    own = simulate_batch(robot, paper_controller(), own_reference, PAPER_INITIAL_STATE, 1.0, n_runs=2)
     assert [r.kernel for r in own.runs] == ["simulate", "simulate"]
-    assert own[0].metrics == single.metrics()
+    single = simulate(robot, paper_controller(), own_reference, PAPER_INITIAL_STATE, 1.0, mode="sampled")
+    assert single.backend == "numpy" and own[0].metrics == single.metrics()
