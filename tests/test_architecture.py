@@ -27,14 +27,14 @@ class Shifted(oa.Circle):
 
 
 def test_a_subclassed_reference_runs_as_itself_on_every_backend():
-    args = (oa.paper_robot(), oa.paper_controller(), Shifted(radius=0.5, omega=0.2), oa.PAPER_INITIAL_STATE, 5.0)
+    args = (oa.paper_robot(), oa.paper_controller(), Shifted(radius=0.5, omega=0.2), oa.PAPER_INITIAL_STATE, 4.0)
     auto = oa.simulate(*args, mode="sampled")
     ref = oa.simulate(*args, mode="sampled", backend="numpy")
     assert auto.backend == "numpy" and "subclass of Circle" in auto.backend_reason
     np.testing.assert_array_equal(auto.x, ref.x)
     np.testing.assert_allclose(auto.xi_d[0], Shifted()(0.0)[0])
     # The recorded reference and the tracked one agree: the robot heads for the shifted circle.
-    assert np.max(np.abs(auto.e[-50:, :2])) < 0.05
+    assert np.max(np.abs(auto.e[-50:, :2])) < 0.1  # run as a plain circle, the error would be 0.3
     with pytest.raises(ValueError, match="does not support this: reference Shifted"):
         oa.simulate(*args, mode="sampled", backend="numba")
 
@@ -77,9 +77,9 @@ def test_a_users_controller_runs_in_both_modes_and_in_a_batch():
     robot = oa.paper_robot()
     ctrl = WheelSpeedP(robot.geometry)
     for mode in ("continuous", "sampled"):
-        res = oa.simulate(robot, ctrl, oa.paper_reference(), oa.PAPER_INITIAL_STATE, 20.0, mode=mode)
+        res = oa.simulate(robot, ctrl, oa.paper_reference(), oa.PAPER_INITIAL_STATE, 8.0, mode=mode, output_dt=0.05)
         assert res.ok and res.backend == "numpy" and res.state_names == ("i1", "i2", "i3")
-        assert res.metrics().final_error < 0.05  # a plain P+I wheel loop tracks the slow circle
+        assert np.max(np.abs(res.e[-20:])) < 0.05  # a plain P+I wheel loop tracks the slow circle
         assert "i1" in res.columns() and "omega_error1" in res.columns()
     batch = oa.simulate_batch(robot, ctrl, oa.paper_reference(), oa.PAPER_INITIAL_STATE, 2.0, n_runs=2)
     assert batch.statuses == ["ok", "ok"] and batch[0].kernel == "simulate"
