@@ -26,9 +26,10 @@ from scipy.integrate import solve_ivp
 import omniadapt
 from omniadapt import PAPER_INITIAL_STATE, paper_reference, paper_robot, simulate, simulate_batch
 from omniadapt.cli.reproduce import section4_controllers
-from omniadapt.fast import ControllerStep, kernels
-from omniadapt.fast.plan import plan
+from omniadapt.fast import ControllerStep, loops
 from omniadapt.model import forward_dynamics
+from omniadapt.plants import AnalyticPlant
+from omniadapt.simulation.backends.numba import plan
 
 HERE = Path(__file__).resolve().parent
 HORIZON = 60.0
@@ -63,8 +64,8 @@ def python_control_runs(robot, ctrl, horizon):
     def rhs(t, z, u, params):
         x, xc = z[:6], z[6:]
         r = ref(t)
-        v = ctrl.output(t, x, xc, r)
-        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], v, robot), ctrl.state_derivative(t, x, xc, r)])
+        sig = ctrl.evaluate(t, x, xc, r)
+        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], sig.u, robot), sig.dxc])
 
     cont = ct.nlsys(rhs, None, inputs=0, states=nz, outputs=nz, name="closed_loop")
 
@@ -103,15 +104,15 @@ def solve_ivp_runs(robot, ctrl, horizon):
     def rhs(t, z):
         x, xc = z[:6], z[6:]
         r = ref(t)
-        v = ctrl.output(t, x, xc, r)
-        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], v, robot), ctrl.state_derivative(t, x, xc, r)])
+        sig = ctrl.evaluate(t, x, xc, r)
+        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], sig.u, robot), sig.dxc])
 
-    fp = plan(robot, ctrl, ref)
+    fp, _ = plan(AnalyticPlant(robot), ctrl, ref, "continuous")
     bufs = [np.empty(9), np.empty(3), np.empty(3), np.empty(10), np.zeros(18), np.zeros(64)]
 
     def rhs_compiled(t, z):
         out = np.empty_like(z)
-        kernels._closed_rhs(fp.P, fp.ckind, fp.C, fp.rkind, fp.R, t, z, len(z) - 6, -1.0, 1e6, 1e6, out, *bufs)
+        loops._closed_rhs(fp.P, fp.ckind, fp.C, fp.rkind, fp.R, t, z, len(z) - 6, -1.0, 1e6, 1e6, out, *bufs)
         return out
 
     def numpy_rk45():
@@ -176,7 +177,7 @@ def main() -> None:
 
     add(f"## Section IV, {HORIZON:g} s of simulated time")
     add("")
-    n_rhs = simulate(robot, ctrls["proposed"], ref, PAPER_INITIAL_STATE, HORIZON).options["rhs_evaluations"]
+    n_rhs = simulate(robot, ctrls["proposed"], ref, PAPER_INITIAL_STATE, HORIZON).stats["rhs_evaluations"]
     add("The sampled mode runs the controller at 1 kHz with an RK4 plant step; the continuous mode integrates with "
         f"Dormand-Prince 5(4), rtol 1e-8, atol 1e-10 ({n_rhs} right-hand sides for the proposed law, whose "
         "boundary layer makes the loop stiff).")
@@ -260,8 +261,7 @@ def main() -> None:
 
     def numpy_calls():
         for _ in range(2000):
-            c.output(0.0, xs, xcs, x_ref)
-            c.state_derivative(0.0, xs, xcs, x_ref)
+            c.evaluate(0.0, xs, xcs, x_ref)
 
     t_numpy = median_time(numpy_calls, reps) / 2000
     add("## Controller step from Python (proposed law: u and the update laws)")
@@ -270,7 +270,7 @@ def main() -> None:
     add("|---|---|")
     add(f"| `ControllerStep.run()` on its buffer | {t_step * 1e6:.2f} |")
     add(f"| `ControllerStep(t, x, xc, ref)` (copies in and out) | {t_step_copy * 1e6:.2f} |")
-    add(f"| NumPy reference `output` + `state_derivative` | {t_numpy * 1e6:.1f} |")
+    add(f"| NumPy reference `evaluate` (u, dxc and diagnostics at once) | {t_numpy * 1e6:.1f} |")
     add("")
 
     # 4. start-up and end to end
