@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._format import fmt
 from ..controllers.paper import paper_controller
 from ..model import paper_robot
 from ..references import PAPER_INITIAL_STATE, paper_reference
@@ -144,14 +145,6 @@ def run_study() -> dict:
             "initial_cases": init_cases}
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
-
-
 def report(study: dict) -> str:
     """SENSITIVITY.md: the rules, the chosen values and the three tables."""
     cols = ("status", "final_error", "rms_error", "max_abs_voltage", "total_variation", "control_energy")
@@ -160,8 +153,8 @@ def report(study: dict) -> str:
     def table(cases, keys):
         lines = ["| " + " | ".join(keys) + " | mode | T [s] " + head, "|" + "---|" * (len(keys) + 2 + len(cols))]
         for c in cases:
-            vals = [_fmt(c.settings.get(k)) for k in keys] + [c.mode, _fmt(c.sample_time)]
-            vals += [_fmt(getattr(c, k)) for k in cols]
+            vals = [fmt(c.settings.get(k)) for k in keys] + [c.mode, fmt(c.sample_time)]
+            vals += [fmt(getattr(c, k)) for k in cols]
             lines.append("| " + " | ".join(vals) + " |")
         return "\n".join(lines)
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .._format import fmt
+
 
 def save_figure(fig, stem: Path) -> None:
     """Write ``stem``.png and ``stem``.pdf."""
@@ -37,20 +39,10 @@ def metrics_row(result) -> dict:
     return {k: _json_safe(v) for k, v in row.items()}
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    if isinstance(v, list):
-        return "/".join("-" if x is None else f"{x:.2g}" for x in v)
-    return str(v)
-
-
 def print_table(rows: dict) -> None:
     cols = ("status", "diverged_at", "final_error", "rms_error", "max_abs_voltage", "settling_time",
             "control_energy")
-    table = [["controller", *cols]] + [[name, *(_fmt(r[c]) for c in cols)] for name, r in rows.items()]
+    table = [["controller", *cols]] + [[name, *(fmt(r[c]) for c in cols)] for name, r in rows.items()]
     widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
     for i, row in enumerate(table):
         print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))
