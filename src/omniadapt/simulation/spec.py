@@ -29,15 +29,16 @@ class DivergenceLimits:
     min_step : [s] a continuous-mode step below this stops it (stiff blow-up or singularity).
     steps_per_second : continuous mode: more than this many accepted steps per simulated second (counted as
         steps > steps_per_second * (t + 1 s)) stops it. The Section IV run takes ~150 per second; a chattering
-        exact law (eps = 0) takes ~1e6.
-    track : [m or rad] a run that stays finite but whose max_i |e_i| passes max(track, 10 * max_i |e_i(0)|) is
-        reported as "lost_track", with the time it first passed.
+        exact law (eps = 0) takes ~1e6, and is stopped within seconds of wall time instead of running for hours.
+    track : [m or rad] a run that stays finite but whose max_i |e_i| passes max(track, 2 * max_i |e_i(0)|) is
+        reported as "lost_track", with the time it first passed (the factor 2 lets a run that starts far away
+        close in without being flagged).
     """
 
     state: float = 1e6
     voltage: float = 1e6
     min_step: float = 1e-10
-    steps_per_second: float = 1e4
+    steps_per_second: float = 5e3
     track: float = 1.0
 
     def __post_init__(self) -> None:
@@ -46,7 +47,7 @@ class DivergenceLimits:
 
     def track_bound(self, e0: np.ndarray) -> float:
         """The lost-track bound for a run whose initial error is ``e0``."""
-        return max(self.track, 10.0 * float(np.max(np.abs(e0))))
+        return max(self.track, 2.0 * float(np.max(np.abs(e0))))
 
 
 @dataclass(frozen=True)

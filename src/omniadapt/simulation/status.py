@@ -41,4 +41,4 @@ class Stop(IntEnum):
 
 def lost_track_message(t: float, bound: float) -> str:
     return (f"lost track at t = {t:.6g} s: max |e_i| passed {bound:.3g} (m or rad), the bound of "
-            "DivergenceLimits.track (or 10x the initial error, if larger)")
+            "DivergenceLimits.track (or twice the initial error, if larger)")
