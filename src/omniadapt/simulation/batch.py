@@ -80,11 +80,11 @@ def _seeds(seed, n: int, noise_std) -> list:
     return list(np.random.SeedSequence(int(seed)).spawn(n))
 
 
-def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None) -> Metrics:
+def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None, t_lost: float | None) -> Metrics:
     """Metrics from the streaming accumulator of fast/loops (the compiled twin of metrics_from_arrays)."""
     rows = acc[loops.A_ROWS]
     if rows == 0:
-        return Metrics(status, t_div, None, None, None, None, None, None, None, None)
+        return Metrics(status, t_div, None, None, None, None, None, None, None, None, t_lost)
     final = None if status == "diverged" else tuple(float(v) for v in acc[loops.A_FINAL:loops.A_FINAL + 3])
     settle = None if status == "diverged" or acc[loops.A_PENDING] == 1.0 else float(acc[loops.A_SETTLE])
     return Metrics(status=status, diverged_at=t_div,
@@ -92,7 +92,8 @@ def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None)
                    max_error=tuple(float(v) for v in acc[loops.A_MAXE:loops.A_MAXE + 3]),
                    final_error=None if final is None else max(final), final_error_axes=final,
                    settling_time=settle, control_energy=float(acc[loops.A_ENERGY]),
-                   max_abs_voltage=float(acc[loops.A_MAXU]), total_variation=float(acc[loops.A_TV]))
+                   max_abs_voltage=float(acc[loops.A_MAXU]), total_variation=float(acc[loops.A_TV]),
+                   lost_track_at=t_lost)
 
 
 def simulate_batch(
@@ -203,7 +204,7 @@ def _status(code: int, t_stop: float, lost_at: float | None, bound: float, limit
     if stop is not Stop.OK:
         return stop.status, stop.message(limits, peak), float(t_stop)
     if lost_at is not None:
-        return "lost_track", lost_track_message(lost_at, bound), lost_at
+        return "lost_track", lost_track_message(lost_at, bound), None
     return "ok", stop.message(limits), None
 
 
@@ -253,7 +254,8 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
                          stats={"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[i, r - 1])))}
                                                 if codes[i] == Stop.BIG_U else {})})
             res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
-        metrics = res.metrics() if keep else _metrics_from_accumulator(acc[i], status, t_div)
+        t_lost = float(lost) if status == "lost_track" else None
+        metrics = res.metrics() if keep else _metrics_from_accumulator(acc[i], status, t_div, t_lost)
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div, metrics=metrics,
                             result=res))
     return out

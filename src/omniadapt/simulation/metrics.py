@@ -23,7 +23,8 @@ class Metrics:
     settling_time the first time after which max_i |e_i| stays below ``settle_tol`` (None if never);
     control_energy = int ||u||^2 dt [V^2 s]; total_variation = sum_k ||u_k+1 - u_k||_1 [V] (chattering);
     max_abs_voltage the peak |u_i| applied, or, for a run stopped by the voltage limit, the |u| that tripped it.
-    Errors and effort of a diverged run cover only the time before it diverged.
+    Errors and effort of a diverged run cover only the time before it diverged. lost_track_at is the first
+    time the error passed the lost-track bound (status "lost_track"), else None.
     """
 
     status: str
@@ -36,6 +37,7 @@ class Metrics:
     control_energy: float | None
     max_abs_voltage: float | None
     total_variation: float | None
+    lost_track_at: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -45,14 +47,15 @@ def compute_metrics(result, *, final_window: float = FINAL_WINDOW, settle_tol: f
     """Metrics of a :class:`SimResult` (on its output grid)."""
     return metrics_from_arrays(result.t, result.e, result.u, result.status, result.diverged_at,
                                peak_voltage=getattr(result, "stats", {}).get("peak_voltage"), final_window=final_window,
-                               settle_tol=settle_tol)
+                               settle_tol=settle_tol, lost_track_at=getattr(result, "lost_track_at", None))
 
 
 def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak_voltage: float | None = None,
-                        final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL) -> Metrics:
+                        final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL,
+                        lost_track_at: float | None = None) -> Metrics:
     """Metrics of recorded rows: times t (n,), errors e (n, 3), applied voltages u (n, 3)."""
     if len(t) == 0:
-        return Metrics(status, diverged_at, None, None, None, None, None, None, peak_voltage, None)
+        return Metrics(status, diverged_at, None, None, None, None, None, None, peak_voltage, None, lost_track_at)
     abs_e = np.abs(e)
     final_axes = settling = None
     if status != "diverged":
@@ -80,6 +83,7 @@ def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak
         control_energy=energy,
         max_abs_voltage=peak,
         total_variation=float(np.sum(np.abs(np.diff(u, axis=0)))),
+        lost_track_at=lost_track_at,
     )
 
 

@@ -28,8 +28,8 @@ class SimResult:
     xi_d, xi_d_dot, xi_d_ddot : (n, 3) reference and its derivatives
     diagnostics : dict of (n, 3) arrays, the controller's internal signals (rho_bar, u_a, u_r, ...)
     V : (n,) Lyapunov function (31) with the true parameters, or None for a controller it does not apply to
-    status : "ok", "diverged" or "lost_track"; message says why; diverged_at is the time the run diverged or
-        lost track, or None
+    status : "ok", "diverged" or "lost_track"; message says why; diverged_at is the time the run diverged (it
+        stops there), lost_track_at the first time its error passed the lost-track bound (it runs on)
     robot, controller, reference, options : everything that was run (robot: the robot the plant realises)
     plant : the plant that was driven (an AnalyticPlant for a Robot)
     stats : solver counters (rhs_evaluations, steps), the plant's own summary ("plant"), "peak_voltage"
@@ -57,6 +57,7 @@ class SimResult:
     stats: dict[str, Any] = field(default_factory=dict)
     backend: str = "numpy"
     backend_reason: str = ""
+    lost_track_at: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "xc", "u", "u_cmd", "xi_d", "xi_d_dot", "xi_d_ddot", "V"):

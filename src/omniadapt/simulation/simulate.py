@@ -169,15 +169,16 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
         diags = {k: v[keep] for k, v in diags.items()}
     u = u_cmd if spec.u_max is None else np.clip(u_cmd, -spec.u_max, spec.u_max)
     status, message, t_div = raw.stop.status, raw.stop.message(spec.limits, raw.stats.get("peak_voltage")), raw.t_stop
+    t_lost = None
     if raw.stop is Stop.OK:
         xi_d0 = _reference_rows(reference, np.array([0.0]))[0][0]
         bound = spec.limits.track_bound(spec.x0[:3] - xi_d0)
         t_lost = lost_track_at(t, X[:, :3] - xi_d, bound)
         if t_lost is not None:
-            status, message, t_div = "lost_track", lost_track_message(t_lost, bound), t_lost
+            status, message = "lost_track", lost_track_message(t_lost, bound)
     robot = plant.robot
     V = lyapunov_series(robot, controller, X, XC, xi_d, xi_d_dot)
     return SimResult(t=t, x=X, xc=XC, u=u, u_cmd=u_cmd, xi_d=xi_d, xi_d_dot=xi_d_dot, xi_d_ddot=xi_d_ddot,
                      diagnostics=diags, V=V, status=status, message=message, diverged_at=t_div, robot=robot,
                      controller=controller, reference=reference, options=options, plant=plant,
-                     stats=dict(raw.stats), backend=backend, backend_reason=reason)
+                     stats=dict(raw.stats), backend=backend, backend_reason=reason, lost_track_at=t_lost)

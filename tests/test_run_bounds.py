@@ -1,0 +1,108 @@
+"""Issue 9, simulate side: budgets before work, honest statuses, noise drawn per chunk."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import omniadapt as oa
+from omniadapt.simulation import Budget, DivergenceLimits
+from omniadapt.simulation.spec import draw_noise
+
+R, F, X0 = oa.paper_robot(), oa.paper_reference(), oa.PAPER_INITIAL_STATE
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    (dict(mode="sampled", sample_time=1e-12), "sample_time = 1e-12 s .* beyond the budget plant_steps"),
+    (dict(mode="sampled", plant_substeps=10**7), "plant_substeps = 10000000: needs 6e\\+11"),
+    (dict(t_final=1e9), "t_final = 1e\\+09 s at output_dt = 0.01 s: needs 1e\\+11, beyond the budget output_rows"),
+    (dict(output_dt=1e-9), "output_dt = 1e-09 s: needs 6e\\+10"),
+    (dict(sample_time=1e-3), "sample_time = 0.001 has no meaning in mode='continuous'"),
+])
+def test_requests_past_the_budget_are_refused_before_work(kwargs, message):
+    args = {"t_final": 60.0, **kwargs}
+    with pytest.raises(ValueError, match=message):
+        oa.simulate(R, oa.paper_controller(), F, X0, **args)
+
+
+def test_a_raised_budget_lets_a_refused_request_through():
+    with pytest.raises(ValueError, match="plant_steps_numpy"):
+        oa.simulate(R, oa.paper_controller(), F, X0, 60.0, mode="sampled", backend="numpy",
+                    budget=Budget(plant_steps_numpy=1e4))
+    res = oa.simulate(R, oa.paper_controller(), F, X0, 0.5, mode="sampled", budget=Budget(output_rows=100))
+    assert res.ok and len(res.t) == 51
+
+
+def test_the_step_budget_is_a_rate_and_stops_a_chattering_loop():
+    """eps = 0 (the exact law) chatters: it is stopped by the steps-per-second budget, with the reason, soon."""
+    res = oa.simulate(R, oa.paper_controller(eps=0.0), F, X0, 60.0)
+    assert res.status == "diverged" and "solver steps per simulated second" in res.message
+    assert res.stats["steps"] <= DivergenceLimits().steps_per_second * (res.diverged_at + 1.0) + 1
+    assert res.diverged_at < 5.0
+    # A healthy run of the same loop takes ~150 steps per simulated second: far inside the budget.
+    ok = oa.simulate(R, oa.paper_controller(), F, X0, 60.0)
+    assert ok.ok and ok.stats["steps"] < 0.1 * DivergenceLimits().steps_per_second * 60
+
+
+def test_a_run_that_loses_track_says_so_with_the_time():
+    """The pure adaptive law sampled at 1 kHz stays finite but ends ~2 m off: 'lost_track', not 'ok'."""
+    ctrl = oa.PureAdaptiveLinearizing(R.geometry, oa.paper_gains())
+    res = oa.simulate(R, ctrl, F, X0, 20.0, mode="sampled")
+    assert res.status == "lost_track" and res.diverged_at is None
+    first = res.t[np.argmax(np.max(np.abs(res.e), axis=1) > 1.0)]
+    assert res.lost_track_at == pytest.approx(first) and f"t = {first:.6g} s" in res.message
+    assert res.metrics().lost_track_at == res.lost_track_at
+    batch = oa.simulate_batch(R, ctrl, F, X0, 20.0, n_runs=1)
+    assert batch[0].status == "lost_track" and batch[0].metrics.lost_track_at == res.lost_track_at
+
+
+def test_diverged_metrics_cover_only_the_time_before():
+    ctrl = oa.PureAdaptiveLinearizing(R.geometry, oa.paper_gains())
+    for backend in ("numba", "numpy"):
+        m = oa.simulate(R, ctrl, F, X0, 5.0, backend=backend).metrics()
+        assert m.status == "diverged" and m.final_error is None and m.settling_time is None
+        assert m.max_abs_voltage > DivergenceLimits().voltage  # the value that tripped the limit
+        assert m.max_error[0] == pytest.approx(0.3, abs=1e-3)  # only the first 13 ms: the initial error
+
+
+def test_a_non_finite_reference_is_blamed_on_the_reference():
+    def bad(t):
+        return np.array([np.nan, 0.0, 0.0]), np.zeros(3), np.zeros(3)
+
+    for mode in ("continuous", "sampled"):
+        res = oa.simulate(R, oa.paper_controller(), bad, X0, 1.0, mode=mode)
+        assert res.status == "diverged" and "the reference returned a non-finite value" in res.message
+
+
+def test_noise_drawn_in_chunks_is_the_stream_drawn_at_once():
+    noise = (np.array([1e-3, 2e-3, 3e-3]), np.array([1e-2, 2e-2, 3e-2]))
+    whole = draw_noise(noise, np.random.default_rng(3), 25_000)
+    rng = np.random.default_rng(3)
+    parts = np.concatenate([draw_noise(noise, rng, n) for n in (10_000, 10_000, 5_000)])
+    np.testing.assert_array_equal(whole, parts)
+    # And the two backends (both chunked) see the same noise over a run longer than one chunk.
+    kw = dict(mode="sampled", noise_std=noise, output_dt=0.1)
+    a = oa.simulate(R, oa.paper_controller(), F, X0, 12.0, rng=np.random.default_rng(5), **kw)
+    b = oa.simulate(R, oa.paper_controller(), F, X0, 12.0, rng=np.random.default_rng(5), backend="numpy", **kw)
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-8)
+
+
+def test_bad_objects_and_batch_arguments_name_what_is_wrong():
+    with pytest.raises(ValueError, match="controller = None: must satisfy"):
+        oa.simulate(R, None, F, X0, 1.0)
+    with pytest.raises(ValueError, match="reference = 42: must be callable"):
+        oa.simulate(R, oa.paper_controller(), 42, X0, 1.0)
+    with pytest.raises(ValueError, match="at least one"):
+        oa.simulate_batch([], oa.paper_controller(), F, X0, 1.0)
+    with pytest.raises(ValueError, match="chunk = -1"):
+        oa.simulate_batch(R, oa.paper_controller(), F, X0, 1.0, n_runs=2, chunk=-1)
+    with pytest.raises(ValueError, match="keep_results for 10000 runs"):
+        oa.simulate_batch(R, oa.paper_controller(), F, X0, 2.0, n_runs=10_000, keep_results=True)
+
+
+def test_V_that_overflows_is_not_written():
+    from dataclasses import replace
+
+    huge = replace(R, physics=replace(R.physics, m=1e300))
+    res = oa.simulate(huge, oa.paper_controller(), F, X0, 0.05, mode="sampled")
+    assert res.V is None and "V" not in res.columns()
