@@ -10,6 +10,8 @@ the reference is evaluated vectorised a chunk at a time. On MuJoCo's robot that 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...controllers.base import project_state
@@ -57,12 +59,13 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
             if spec.noise is not None:
                 noise = draw_noise(spec.noise, rng, m)
             refs = np.hstack(reference.evaluate((k + np.arange(m)) * Ts))
+            refs_ok = np.isfinite(refs).all(axis=1)
         t = k * Ts
         x = run.output()
-        io_ref[:] = refs[c]
-        if not np.all(np.isfinite(io_ref)):
+        if not refs_ok[c]:
             stop, t_stop = Stop.NONFINITE_REF, t
             break
+        io_ref[:] = refs[c]
         io_t[0] = t
         io_x[:] = x + noise[c] if len(noise) else x
         io_xc[:] = xc
@@ -83,7 +86,8 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
             break
         run.step(_saturate(u, spec.u_max), Ts)
         xc = project_state(controller, xc + Ts * io_dxc)
-        if not (np.all(np.abs(run.output()) <= limits.state) and np.all(np.isfinite(xc))):
+        # max() of a NaN is NaN, which fails the comparison: one reduction checks finite and within the limit.
+        if not (np.max(np.abs(run.output())) <= limits.state and math.isfinite(float(xc.sum()))):
             stop, t_stop = Stop.BAD_STATE, t + Ts
             break
     m = len(rows_t)
