@@ -300,9 +300,9 @@ def test_centre_of_mass_outside_the_support_triangle_is_refused(robot):
 
 @pytest.mark.parametrize(("volts", "match"), [(3e4, "tipped over"), (1e8, "unstable"), (1e12, "beyond")])
 def test_physical_failure_is_reported_not_hidden(robot, volts, match):
-    """Absurd voltages tip the robot over (3e4 V: the spin-up reaction of the wheels), make MuJoCo's step fail (1e8 V; MuJoCo would silently reset
-    to the initial pose) or exceed what MuJoCo applies (1e12 V; it would silently apply 0). The run then outputs
-    NaN, so the loop stops as diverged, and the summary names the failure."""
+    """Absurd voltages tip the robot over (3e4 V: the reaction of the wheels spinning up), make MuJoCo's step
+    fail (1e8 V; MuJoCo would silently reset to the initial pose) or exceed what MuJoCo applies (1e12 V; it would
+    silently apply 0). The run then outputs NaN, so the loop stops as diverged, and the summary names it."""
     run = MujocoPlant(robot).start(PAPER_INITIAL_STATE)
     for _ in range(300):
         run.step(np.array([volts, -volts, volts]), 1e-3)
@@ -389,3 +389,32 @@ def test_reproduce_on_mujoco_writes_figures_3_to_5_and_the_plant_comparison(tmp_
     assert on_disk["plant"]["kind"] == "mujoco" and on_disk["plant"]["friction"] == 1.0
     assert on_disk["runs"]["mujoco_proposed"]["plant"]["plant"] == "mujoco"
     assert on_disk["runs"]["analytic_proposed"]["plant"] == {}
+
+
+def test_omniadapt_works_without_mujoco(tmp_path):
+    """mujoco is an optional extra: with it unimportable, omniadapt imports and runs, and asking for the MuJoCo
+    plant says how to install it (a ScenarioError in a scenario file)."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+sys.modules["mujoco"] = None  # any import of mujoco now raises ImportError
+import omniadapt
+from omniadapt.plants import MujocoPlant
+from omniadapt.scenario import ScenarioError, parse_scenario
+assert parse_scenario({}).plant is not None
+try:
+    MujocoPlant(omniadapt.paper_robot())
+except ImportError as exc:
+    assert "pip install 'omniadapt[mujoco]'" in str(exc), exc
+else:
+    raise AssertionError("no ImportError")
+try:
+    parse_scenario({"plant": {"kind": "mujoco"}})
+except ScenarioError as exc:
+    assert "omniadapt[mujoco]" in str(exc), exc
+print("ok")
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr

@@ -137,7 +137,7 @@ def reproduce_mujoco(out: Path, *, animate: bool = False, frames: int = 120, hor
     proposed law's errors on both plants together (plants.png), CSVs, summary.json with the plant's diagnostics,
     and with ``animate`` a GIF rendered by MuJoCo (skipped, with one line saying why, without OpenGL)."""
     from ..plants.mujoco import MujocoPlant
-    from ..plots import plant_comparison, path, voltages
+    from ..plots import path, plant_comparison, voltages
 
     out.mkdir(parents=True, exist_ok=True)
     robot = paper_robot()

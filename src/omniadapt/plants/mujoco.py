@@ -34,7 +34,6 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 
@@ -234,7 +233,8 @@ class MujocoPlant:
         robot's large roll inertia (J/2 or more) would otherwise rock on the soft contacts for seconds."""
         if "settle" not in self._cache:
             m = copy.copy(self.model)
-            m.dof_damping[:6] = [_SETTLE_DAMPING * self.robot.physics.m] * 3 + [_SETTLE_DAMPING * self.robot.physics.J] * 3
+            p = self.robot.physics
+            m.dof_damping[:6] = [_SETTLE_DAMPING * p.m] * 3 + [_SETTLE_DAMPING * p.J] * 3
             self._cache["settle"] = m
         return self._cache["settle"]
 
@@ -257,7 +257,8 @@ class MujocoPlant:
         spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
         spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                                 contype=_FLOOR_BITS[0], conaffinity=_FLOOR_BITS[1],
-                                friction=[self.friction, 0.0, 0.0], solref=solref, solimp=_SOLIMP, rgba=[0.85, 0.85, 0.8, 1])
+                                friction=[self.friction, 0.0, 0.0], solref=solref, solimp=_SOLIMP,
+                                rgba=[0.85, 0.85, 0.8, 1])
 
         base = spec.worldbody.add_body(name="base", pos=[0, 0, L["z0"]])
         base.add_freejoint(name="base")

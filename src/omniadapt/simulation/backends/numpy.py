@@ -136,6 +136,12 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
         stop, t_stop, peak = exc.stop, float(exc.t), exc.peak
     m = len(rows_t)
     diag = {key: np.array([d[key] for d in rows_d]).reshape(m, 3) for key in type(controller).DIAGNOSTICS}
+    return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak)
+
+
+def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak) -> RawRun:
+    """The RawRun of a sampled loop over a PlantRun, from its recorded rows (diag: name -> (rows, 3))."""
+    m = len(rows_t)
     stats = {"plant": run.summary()}
     if peak is not None:
         stats["peak_voltage"] = peak

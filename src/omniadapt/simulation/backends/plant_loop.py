@@ -21,7 +21,7 @@ from ...plants.analytic import AnalyticPlant
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
-from .numpy import NOISE_CHUNK, _saturate, divergence
+from .numpy import NOISE_CHUNK, _saturate, divergence, sampled_raw
 
 
 def plan(plant, controller, reference) -> tuple[ControllerStep | None, str]:
@@ -90,12 +90,6 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
         if not (np.max(np.abs(run.output())) <= limits.state and math.isfinite(float(xc.sum()))):
             stop, t_stop = Stop.BAD_STATE, t + Ts
             break
-    m = len(rows_t)
-    D = np.array(rows_d).reshape(m, 3 * n_d)
+    D = np.array(rows_d).reshape(len(rows_t), 3 * n_d)
     diag = {key: D[:, 3 * i:3 * i + 3] for i, key in enumerate(type(controller).DIAGNOSTICS)}
-    stats = {"plant": run.summary()}
-    if peak is not None:
-        stats["peak_voltage"] = peak
-    return RawRun(t=np.array(rows_t), x=np.array(rows_x).reshape(m, 6),
-                  xc=np.array(rows_xc).reshape(m, controller.n_states), stop=stop, t_stop=t_stop,
-                  u_cmd=np.array(rows_u).reshape(m, 3), diag=diag, stats=stats)
+    return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak)
