@@ -220,8 +220,9 @@ def test_section4_closed_loop_tracks_the_circle(robot):
 
     The start is violent: the law asks up to 19 N of wheel 3, which carries 0.89 N, so wheel 3 slips (up to
     ~24 m/s of slip, voltages ~150 V) and spends a large share of the first seconds off the floor. The adaptation
-    still brings the robot onto the circle. Measured: final error (max |e_i| over the last 10 s) 2.1e-3 on MuJoCo,
-    2.7e-3 on the analytic plant in the same mode. Bound 1e-2: tracking within the boundary layer's ultimate
+    still brings the robot onto the circle, after ~24 s instead of 3.4 s. Measured: final error (max |e_i| over the
+    last 10 s) 2.1e-3 on MuJoCo, 2.7e-3 on the analytic plant in the same mode (friction sweep, 60 s each:
+    mu = 0.3 and 0.5 lose track, mu = 2 settles in 8.8 s, mu = 5 in 3.0 s, mu = 25 is the analytic loop). Bound 1e-2: tracking within the boundary layer's ultimate
     bound (eps = 0.05 on S, ERRATA 9) to a factor of a few, against an initial error of 0.3. The one 60-s
     MuJoCo run of the suite: ~6 s of CPU."""
     ctrl, ref = paper_controller(robot.geometry), paper_reference()
@@ -235,6 +236,20 @@ def test_section4_closed_loop_tracks_the_circle(robot):
     assert plant["failure"] is None
     assert plant["slip_max"][2] > 1.0 and plant["contact_lost"]  # the slip the analytic model cannot have
     assert plant["slip_max_t"][2] < 30.0  # and it is a start-up transient
+
+
+def test_closed_loop_at_high_friction_follows_the_analytic_closed_loop(robot):
+    """With mu = 30 (the start asks 19 N of wheel 3, whose load is 0.89 N: mu >= 21), the first 10 s of
+    Section IV on MuJoCo retrace the analytic closed loop: poses within 2.0 mm and 1.0e-3 rad measured (wheel 3
+    still slips briefly, 0.4 m/s at t = 0.75 s, when the spin-up of the wheels unloads it to 0.06 N).
+    Tolerance 5 mm, 3e-3 rad. (60 s at mu = 25: final error 2.66e-3 on both plants, settling 3.4 s on both.)"""
+    ctrl, ref = paper_controller(robot.geometry), paper_reference()
+    an = simulate(robot, ctrl, ref, PAPER_INITIAL_STATE, 10.0, mode="sampled")
+    mj = simulate(MujocoPlant(robot, friction=30.0), ctrl, ref, PAPER_INITIAL_STATE, 10.0, mode="sampled")
+    assert mj.status == "ok"
+    np.testing.assert_allclose(mj.x[:, :2], an.x[:, :2], rtol=0, atol=5e-3)
+    np.testing.assert_allclose(mj.x[:, 2], an.x[:, 2], rtol=0, atol=3e-3)
+    assert not mj.stats["plant"]["contact_lost"]
 
 
 # ---------------------------------------------------------------------------------------------- contract
