@@ -222,9 +222,9 @@ def test_section4_closed_loop_tracks_the_circle(robot):
     ~24 m/s of slip, voltages ~150 V) and spends a large share of the first seconds off the floor. The adaptation
     still brings the robot onto the circle, after ~24 s instead of 3.4 s. Measured: final error (max |e_i| over the
     last 10 s) 2.1e-3 on MuJoCo, 2.7e-3 on the analytic plant in the same mode (friction sweep, 60 s each:
-    mu = 0.3 and 0.5 lose track, mu = 2 settles in 8.8 s, mu = 5 in 3.0 s, mu = 25 is the analytic loop). Bound 1e-2: tracking within the boundary layer's ultimate
-    bound (eps = 0.05 on S, ERRATA 9) to a factor of a few, against an initial error of 0.3. The one 60-s
-    MuJoCo run of the suite: ~6 s of CPU."""
+    mu = 0.3 and 0.5 lose track, mu = 2 settles in 8.8 s, mu = 5 in 3.0 s, mu = 25 is the analytic loop).
+    Bound 1e-2: tracking within the boundary layer's ultimate bound (eps = 0.05 on S, ERRATA 9) to a factor of
+    a few, against an initial error of 0.3. The one 60-s MuJoCo run of the suite: ~6 s of CPU."""
     ctrl, ref = paper_controller(robot.geometry), paper_reference()
     res = simulate(MujocoPlant(robot), ctrl, ref, PAPER_INITIAL_STATE, 60.0, mode="sampled")
     analytic = simulate(robot, ctrl, ref, PAPER_INITIAL_STATE, 60.0, mode="sampled")
@@ -260,7 +260,8 @@ def test_plant_loop_matches_the_numpy_reference_loop(robot):
     kw = dict(mode="sampled", noise_std=(1e-3, 1e-2), output_dt=1e-3)
     fast = simulate(plant, ctrl, ref, PAPER_INITIAL_STATE, 0.3, rng=np.random.default_rng(4), **kw)
     slow = simulate(plant, ctrl, ref, PAPER_INITIAL_STATE, 0.3, rng=np.random.default_rng(4), backend="numpy", **kw)
-    assert fast.backend == "numba" and "compiled kernel" in fast.backend_reason and slow.backend == "numpy"
+    assert "the controller on its compiled kernel" in fast.backend_reason and slow.backend_reason == ""
+    assert fast.backend == slow.backend == "numpy"  # both are the NumPy path's Python loop
     for a, b in ((fast.x, slow.x), (fast.xc, slow.xc), (fast.u, slow.u)):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-8)
     for key in fast.diagnostics:

@@ -102,8 +102,8 @@ def simulate(
     if fp is None and mode == "sampled" and backend == "numpy" and reason:
         # A plant without a compiled loop (MuJoCo's): step it from Python, the controller on its kernel.
         step, why = plant_loop.plan(plant, controller, reference)
-        if step is not None:
-            backend, reason = "numba", f"{reason}: stepped from Python, the controller on its compiled kernel"
+        if step is not None:  # still the NumPy path's loop: the reason says what ran compiled
+            reason = f"{reason}: stepped from Python, the controller on its compiled kernel"
     if step is not None:
         raw = plant_loop.run_sampled(step, plant, controller, reference, spec, rng)
     elif fp is not None:

@@ -4,7 +4,9 @@ kernel.
 The plant is stepped from Python as in :func:`.numpy.run_sampled`, and this loop is that one line for line (the
 same samples, recorded rows, noise draws, projection and stop order). Only the controller differs: one call of
 its compiled kernel (:class:`omniadapt.fast.ControllerStep`, ~1 us) instead of a NumPy evaluation (~100 us), and
-the reference is evaluated vectorised a chunk at a time. On MuJoCo's robot that halves a Section IV run.
+the reference is evaluated vectorised a chunk at a time. On MuJoCo's robot that takes a 60-s Section IV run
+from 14 s to 6 s of CPU. ``SimResult.backend`` stays "numpy" (this is the NumPy path's loop) and
+``backend_reason`` says that the controller ran compiled.
 ``tests/test_mujoco_plant.py`` checks it against the NumPy loop.
 """
 
