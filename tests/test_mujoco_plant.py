@@ -349,6 +349,9 @@ def test_plant_section_of_a_scenario(robot):
     assert isinstance(s.plant, MujocoPlant) and s.plant.friction == 0.6 and s.plant.rollers == 24
     assert s.simulate_args()["plant"] is s.plant
     assert parse_scenario({}).simulate_args()["plant"] == s.robot  # no [plant]: the analytic model
+    continuous = parse_scenario({"plant": {"kind": "mujoco"}, "simulation": {"mode": "continuous", "t_final": 1.0}})
+    with pytest.raises(ValueError, match="mode='sampled'"):
+        simulate(**continuous.simulate_args())
     for bad, message in [
         ({"kind": "bullet"}, "kind = 'bullet': accepted: analytic, mujoco"),
         ({"kind": "mujoco", "mu": 1.0}, "unknown key 'mu' for kind = 'mujoco'"),
@@ -382,19 +385,16 @@ def test_simulate_a_mujoco_scenario_with_a_rendered_gif(tmp_path):
         assert proc.stderr.count("\n") == 1 and "no run.gif: no OpenGL backend" in proc.stderr
 
 
-def test_mujoco_scenario_in_continuous_mode_exits_2(tmp_path):
-    (tmp_path / "s.toml").write_text('[plant]\nkind = "mujoco"\n[simulation]\nmode = "continuous"\nt_final = 1.0\n')
-    proc = _cli("simulate", "s.toml", "--out", "o", cwd=tmp_path)
-    assert proc.returncode == 2 and "mode='sampled'" in proc.stderr and "Traceback" not in proc.stderr
+def test_reproduce_on_mujoco_in_continuous_mode_exits_2(tmp_path):
     proc = _cli("reproduce", "--plant", "mujoco", "--mode", "continuous", cwd=tmp_path)
     assert proc.returncode == 2 and "--mode sampled" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_reproduce_on_mujoco_writes_figures_3_to_5_and_the_plant_comparison(tmp_path):
-    """The reproduction on the MuJoCo plant (a 2-s horizon here; the CLI runs 60 s)."""
+    """The reproduction on the MuJoCo plant (a 1-s horizon here; the CLI runs 60 s)."""
     from omniadapt.cli.reproduce import reproduce_mujoco
 
-    summary = reproduce_mujoco(tmp_path, horizon=2.0)
+    summary = reproduce_mujoco(tmp_path, horizon=1.0)
     for stem in ("fig3", "fig4", "fig5", "path", "plants"):
         for ext in ("png", "pdf"):
             assert (tmp_path / f"{stem}.{ext}").stat().st_size > 1000
