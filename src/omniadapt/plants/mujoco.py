@@ -13,17 +13,25 @@ plant uses, so the two cannot drift apart. What it keeps from the paper and what
 - **Wheels.** N = len(alpha) wheels at distance l, angles alpha_i, spinning about the radial axis e_i. Positive
   hinge speed rolls the wheel centre along (sin(theta + alpha_i), -cos(theta + alpha_i)), so that
   r omega_i = (H xi_dot)_i of (8)-(9) when nothing slips.
-- **Rollers.** Each wheel carries ``rollers`` passive rollers on hinge joints whose axes are tangent to the rim;
-  they are the only collision geometry (spheres, so a roller's contact is always right below its centre). The
-  ring of roller centres is sized so that the *mean* rolling radius over one roller pitch is exactly r
-  (R_c sinc(pi/N) + rho = r): the discreteness leaves a ripple in the rolling radius of
-  R_c (1 - cos(pi/N)) (0.5 mm for 20 rollers on the paper's wheel), not a bias.
+- **Rollers.** Each wheel carries ``rollers`` passive rollers on hinge joints whose axes are tangent to the rim
+  (the Menagerie's robot_soccer_kit models its omni wheels the same way); they are the only collision geometry.
+  Each roller is a barrel: an ellipsoid with semi-axes (a, rho, rho) along (axis, radial, lateral), centred on a
+  ring of radius R_c = r - rho. With a^2 = rho r the lowest point of a roller tilted by gamma from the vertical
+  lies r - gamma^4 R_c r / (8 rho) below the axle, so the ring rolls like a wheel of radius r with a ripple of
+  6 um for 20 rollers (spheres would give R_c (1 - cos(pi/N)) = 0.5 mm, enough to bounce the paper's nearly
+  unloaded wheel 3 off the floor).
+- **Contact.** Coulomb friction ``friction`` on an elliptic cone (a contact slips when its tangential force
+  would pass mu N), MuJoCo's no-slip post-processor (no creep while a contact holds), and soft contacts of time
+  constant ``contact_timeconst`` whose impedance ramps up over the first 0.1 mm of penetration (see _SOLIMP);
+  the loaded rollers sink ~0.08 mm.
 - **Motors.** A ``general`` actuator per wheel with gain a_i and velocity bias -b_i on the wheel hinge realises
   tau_i = a_i u_i - b_i omega_i of (18) exactly (omega_i the hinge speed: the motor's shaft speed).
 - **What the paper neglects and MuJoCo does not:** wheel and roller inertia (assumption (13); set by
   ``wheel_mass``), finite friction (``friction``), soft contact, and the normal loads. With the centre of mass at
   ground level (``com_height = 0``, the default) the normal loads stay at their static values, because the
   ground forces then have no moment arm about the centre of mass; a higher centre of mass adds load transfer.
+  Note the paper's robot: d = 0.15 m is the inradius l/2 of the wheels' triangle, so its centre of mass sits
+  5 mm inside the support triangle and wheel 3 carries 0.89 N of the 78.5 N weight (:func:`normal_loads`).
 
 Only sampled-data closed loops can run on this plant (no right-hand side: contact makes the dynamics
 non-smooth), with a step ``dt`` a whole multiple of ``timestep``.
@@ -46,7 +54,7 @@ GRAVITY = 9.81
 _FLOOR_BITS = (1, 2)  # contype, conaffinity
 _ROLLER_BITS = (2, 1)
 
-# Share of a wheel's mass in its rollers (the rest is the hub), and the roller sphere radius as a fraction of r.
+# Share of a wheel's mass in its rollers (the rest is the hub), and the rollers' cross-section radius rho / r.
 _ROLLER_MASS_SHARE = 0.4
 _ROLLER_RADIUS_SHARE = 0.5
 
@@ -101,7 +109,8 @@ class MujocoPlant:
     robot : Robot
         The true robot (geometry and physics) the model is built from.
     rollers : int
-        Passive rollers per wheel (>= 6; the Menagerie's robot_soccer_kit has 20).
+        Passive rollers per wheel (>= 6; the Menagerie's robot_soccer_kit has 20). Fewer than ~16 make the
+        rolling bumpy enough (12: a 46 um ripple) to lift the paper's wheel 3 now and then.
     friction : float
         Coulomb coefficient mu between rollers and floor (> 0; elliptic cone, so a contact slips when its
         tangential force would exceed mu N).
@@ -109,7 +118,9 @@ class MujocoPlant:
         MuJoCo's step [s]; every ``run.step(u, dt)`` must be a whole number of these.
     wheel_mass : float
         Mass of each wheel with its rollers [kg], part of m (the base gets m - N wheel_mass). The paper neglects
-        the wheels' dynamics (13); this sets how much they add (spin inertia 1/2 wheel_mass R^2 order).
+        the wheels' dynamics (13); this sets how much they add. The default 0.05 kg (0.6 % of m) keeps the
+        open-loop residual smallest: 0.2 kg adds spin inertia (0.22 % of the distance travelled), 0.01 kg makes
+        the rollers so light that their soft contacts give (0.44 %).
     com_height : float
         Height of the centre of mass above the floor [m], >= 0. 0 keeps the normal loads static (the planar model
         has no load transfer); a positive value adds the tipping moments of a real platform.
