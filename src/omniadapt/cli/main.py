@@ -135,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
     _animation_args(p, "run.gif")
     p.set_defaults(func=_simulate)
+    from .export_c import add_parser as add_export_c
+
+    add_export_c(sub)
     return parser
 
 

@@ -1,0 +1,66 @@
+"""``omniadapt export-c``: write an adaptive controller as dependency-free C99 (see :mod:`omniadapt.export`)."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+
+DESCRIPTION = (
+    "Write <prefix>_controller.h, <prefix>_controller.c, example_main.c and README.md: the controller as C99 with "
+    "no heap, no mutable globals and math.h only (oa_default_params, oa_init, oa_output, oa_update). The "
+    "controller is the [controller] of a scenario file, or a kind with the Section IV gains (default: proposed). "
+    "Exportable kinds: proposed, pure_adaptive, certainty_equivalence.")
+
+
+def add_parser(sub) -> None:
+    """Register the subcommand on the subparsers ``sub`` of the main parser."""
+    p = sub.add_parser("export-c", help="write the controller as dependency-free C99", description=DESCRIPTION,
+                       epilog="exit status: 0 done; 2 bad input (the message names what is wrong).")
+    p.add_argument("--out", required=True, help="output folder (created if needed)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--scenario", metavar="FILE.toml", help="export the [controller] of this scenario file")
+    which.add_argument("--controller", metavar="KIND",
+                       help="export this kind with the Section IV gains (default: proposed)")
+    p.add_argument("--prefix", default="oa", help="prefix of the C names and files (default: %(default)s)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..export import SUPPORTED_KINDS, check_prefix, export_c, law_of
+    from .main import _BadInput
+
+    try:
+        prefix = check_prefix(args.prefix)
+    except ValueError:
+        raise _BadInput(f"--prefix {args.prefix!r}: must be a lower-case C identifier of at most 31 characters "
+                        "(letters, digits, single underscores, starting with a letter), e.g. oa") from None
+    controller, source, option = _controller(args, SUPPORTED_KINDS)
+    try:
+        law_of(controller)
+    except ValueError as exc:
+        raise _BadInput(f"{option}: {exc}") from None
+    command = shlex.join(["omniadapt", "export-c", *option.split(" ", 1), "--prefix", prefix, "--out", args.out])
+    paths = export_c(controller, args.out, prefix, source=source, command=command)
+    print(f"wrote {args.out}/: {', '.join(p.name for p in paths)}")
+    print(f"build: cc -std=c99 -O2 -c {paths[1]}")
+    return 0
+
+
+def _controller(args: argparse.Namespace, supported: tuple[str, ...]):
+    """(controller, source sentence, the option that chose it) from --scenario or --controller."""
+    from ..scenario import CONTROLLER_KEYS, load_scenario, parse_controller
+    from .main import _BadInput
+
+    if args.scenario is not None:
+        scenario = load_scenario(args.scenario)  # ScenarioError: one line, exit 2 (main)
+        kind = scenario.source.get("controller", {}).get("kind", "proposed")
+        return scenario.controller, f"Built from the scenario {args.scenario} ([controller] kind = {kind!r}).", \
+            f"--scenario {args.scenario}"
+    kind = args.controller or "proposed"
+    if kind not in supported:
+        known = " (it has no C export)" if kind in CONTROLLER_KEYS else ""
+        raise _BadInput(f"--controller {kind!r}{known}: exportable kinds are {', '.join(supported)}")
+    from ..model import paper_robot
+
+    controller = parse_controller({"kind": kind}, paper_robot())
+    return controller, f"Built from --controller {kind}: the Section IV gains and geometry.", f"--controller {kind}"

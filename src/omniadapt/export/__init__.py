@@ -1,0 +1,40 @@
+"""The adaptive laws as dependency-free C99, for microcontrollers and real-time loops (issue 15).
+
+``export_c(controller, out_dir, prefix="oa")`` (or ``omniadapt export-c``) writes ``oa_controller.h``,
+``oa_controller.c``, ``example_main.c`` and a ``README.md`` with this interface::
+
+    #define OA_NXC 10
+    typedef struct { ...gains, geometry, bounds... } oa_params;   /* nothing of the true robot */
+    typedef struct { double xc[OA_NXC]; } oa_state;               /* xc in the Python controller's order */
+    void oa_default_params(oa_params *p);
+    void oa_init(const oa_params *p, oa_state *s);
+    void oa_output(const oa_params *p, const oa_state *s, double t, const double x[6], const double ref[9],
+                   double u[3]);
+    void oa_update(const oa_params *p, oa_state *s, double t, const double x[6], const double ref[9], double dt);
+
+``x = [xi, xi_dot]``, ``ref = [xi_d, xi_d_dot, xi_d_ddot]``. ``oa_update`` is the sampled mode's step
+xc += dt dxc/dt followed by the controller's projection (``simulate`` in ``mode="sampled"``). A prefix renames
+every symbol and file consistently (``foo`` gives ``FOO_NXC``, ``foo_params``, ``foo_controller.h``).
+Supported: SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive (exactly these
+classes); anything else, or an option the generator does not know set away from its default, is refused.
+
+Why a hand-written template and not SymPy's C code printer
+----------------------------------------------------------
+The laws are short (a few dozen lines each), but their numerics are in the branches: the series of rho(z)/z below
+|z/delta| = 1e-3 (ERRATA 7), max(||S||, eps) with its S = 0 case (ERRATA 9), the a_min projection, the division
+the singular baseline must not hide. SymPy would print those as nested ternaries of a common-subexpression soup
+that nobody can review against the paper, and it would choose the operation order -- which decides whether the C
+agrees with the NumPy reference to round-off. The templates in :mod:`.c_source` are plain C with the paper's
+symbols and equation numbers, written in the operation order of the reference (``controllers/*.py``) and of the
+compiled kernel that ``ControllerStep`` runs, so the tests can hold them to 1e-12. The only generated parts are
+the parameter values (shortest round-trip decimal literals, so each double reads back exactly) and the law's
+own members, body and projection, chosen from a table (:data:`.generate._LAWS`): an option of a law (e.g. a
+dead zone) is one more member, one more fragment in that table.
+
+Compiling and loading the export from Python (tests, benchmarks, hardware-in-the-loop checks):
+:func:`omniadapt.export.build.compile_shared` and :class:`omniadapt.export.build.CController`.
+"""
+
+from .generate import SUPPORTED_KINDS, Field, check_prefix, export_c, fields, generate_c, law_of
+
+__all__ = ["SUPPORTED_KINDS", "Field", "check_prefix", "export_c", "fields", "generate_c", "law_of"]

@@ -1,0 +1,371 @@
+"""The C99 text of an exported controller: one skeleton per file, one small body per adaptive law.
+
+Every file is written with the default prefix ``oa`` spelled out (``oa_params``, ``OA_NXC``), so each template
+reads, and compiles, as the C it becomes; :func:`rename` then swaps the prefix on word boundaries.
+
+The law bodies mirror the NumPy reference line by line (``controllers/singularity_free.py``,
+``pure_adaptive.py``, ``certainty_equivalence.py``, ``switching.py``), and the shared tracking step mirrors
+``controllers/base.tracking`` and ``model/regressor.regressor`` in the operation order of the compiled kernel
+(``fast/kernels._adaptive_common``), so that the C agrees with both to a few units in the last place.
+"""
+
+from __future__ import annotations
+
+import re
+
+#: The prefix the templates are written with.
+DEFAULT_PREFIX = "oa"
+
+HEADER = """\
+/* oa_controller.h: @LAW@ exported by omniadapt @VERSION@.
+ *
+ * @SOURCE@
+ * Huang & Hung, "Singularity-Free Adaptive Control for Uncertain Omnidirectional Mobile Robots"; equation
+ * numbers in comments are the paper's, ERRATA items those of omniadapt's shared/paper/ERRATA.md.
+ *
+ * Dependency-free C99: no heap, no mutable globals, math.h only. All state lives in the caller's oa_state.
+ * Regenerate rather than edit: @COMMAND@
+ */
+#ifndef OA_CONTROLLER_H
+#define OA_CONTROLLER_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Controller states, in the order of the Python controller's state:
+@STATE_NAMES@ */
+#define OA_NXC @NXC@
+#define OA_THETA_HAT 0 /* index of theta_hat_1 in xc: estimates of theta of (23) */
+#define OA_A_HAT 7     /* index of a_hat_1 in xc: estimates of the motor constants a_i of (18) */
+
+/* What the controller knows: gains, geometry, bounds. Nothing of the true robot (m, J, d, phi, a, b). */
+typedef struct {
+@FIELDS@
+} oa_params;
+
+/* Everything that changes during a run. xc is the first member. */
+typedef struct {
+    double xc[OA_NXC];
+} oa_state;
+
+/* The exported values as an initialiser, e.g. for a const in flash: static const oa_params P = OA_DEFAULTS; */
+#define OA_DEFAULTS { \\
+@DEFAULTS@ \\
+}
+
+/* Fill *p with the exported values (OA_DEFAULTS). */
+void oa_default_params(oa_params *p);
+
+/* Set the initial estimates: xc = [theta_hat0, a_hat0]. */
+void oa_init(const oa_params *p, oa_state *s);
+
+/* Wheel voltages u [V] at time t [s] from the measured x = [xi, xi_dot] = [x, y, theta, x_dot, y_dot,
+ * theta_dot] (world frame; m, rad, m/s, rad/s) and ref = [xi_d, xi_d_dot, xi_d_ddot]. Does not change *s. */
+void oa_output(const oa_params *p, const oa_state *s, double t,
+               const double x[6], const double ref[9], double u[3]);
+
+/* Advance the estimates over one sample of dt seconds: xc += dt * dxc/dt(t, x, xc, ref) (forward Euler, as
+ * omniadapt's sampled mode); then the projection: @PROJECTION_DOC@.
+ * Call it after oa_output, with the same t, x and ref. */
+void oa_update(const oa_params *p, oa_state *s, double t,
+               const double x[6], const double ref[9], double dt);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* OA_CONTROLLER_H */
+"""
+
+SOURCE = """\
+/* oa_controller.c: @LAW@ exported by omniadapt @VERSION@ (see oa_controller.h). */
+#include <math.h>
+
+#include "oa_controller.h"
+
+/* The signals of (21)-(24) at one instant, shared by the three adaptive laws. */
+typedef struct {
+    double S[3];       /* S = e_dot + Lam e (22) */
+    double HS[3];      /* H(theta) S, H of (9): row i = [sin(theta + alpha_i), -cos(theta + alpha_i), -l] */
+    double Y_theta[3]; /* Y theta_hat, Y of (24) corrected per ERRATA 5 */
+    double w[3];       /* w = k_s S + Y theta_hat */
+    double sa[3];      /* sin(theta + alpha_i) */
+    double ca[3];      /* cos(theta + alpha_i) */
+} signals;
+
+/* (21)-(24), w, and theta_hat_dot = Gamma_theta Y^T S of (30), as controllers/base.tracking,
+ * model/regressor.regressor and AdaptiveLaw._common. Y of (24) is written out by its nonzero entries, in the
+ * operation order of the compiled kernel (fast/kernels._adaptive_common), so that sums that cancel round alike. */
+static void tracking(const oa_params *p, const double xc[OA_NXC], const double x[6], const double ref[9],
+                     signals *g, double theta_hat_dot[7])
+{
+    const double *th = xc + OA_THETA_HAT;
+    double e[3], e_dot[3], psi[3], psi_dot[3], YtS[7];
+    double s = sin(x[2]), c = cos(x[2]), thd = x[5], inv_r2 = 1.0 / (p->r * p->r);
+    double y02, y03, y12, y13, y22, y23, yt0, yt1, yt2;
+    int i, j;
+
+    for (i = 0; i < 3; ++i) {
+        e[i] = x[i] - ref[i]; /* (21) */
+        e_dot[i] = x[3 + i] - ref[3 + i];
+    }
+    for (i = 0; i < 3; ++i) {
+        const double *L = p->Lam + 3 * i;
+        double Le = L[0] * e[0] + L[1] * e[1] + L[2] * e[2];
+        double Le_dot = L[0] * e_dot[0] + L[1] * e_dot[1] + L[2] * e_dot[2];
+        g->S[i] = e_dot[i] + Le;           /* (22) */
+        psi[i] = -ref[3 + i] + Le;         /* (23): S = xi_dot + psi */
+        psi_dot[i] = -ref[6 + i] + Le_dot;
+    }
+    /* Y of (24), ERRATA 5: Y theta = M psi_dot + V psi - H^T I_b H xi_dot / r^2 with V at the measured
+     * theta_dot, theta = [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, b_2, b_3]. Columns 0-3 (inertia): */
+    y02 = -s * psi_dot[2] - c * thd * psi[2]; /* Y[0][0] = psi_dot[0], Y[1][0] = psi_dot[1], Y[2][1] = psi_dot[2] */
+    y03 = -c * psi_dot[2] + s * thd * psi[2];
+    y12 = c * psi_dot[2] - s * thd * psi[2];
+    y13 = -s * psi_dot[2] - c * thd * psi[2];
+    y22 = -s * psi_dot[0] + c * psi_dot[1];
+    y23 = -c * psi_dot[0] - s * psi_dot[1];
+    yt0 = psi_dot[0] * th[0] + y02 * th[2] + y03 * th[3];
+    yt1 = psi_dot[1] * th[0] + y12 * th[2] + y13 * th[3];
+    yt2 = psi_dot[2] * th[1] + y22 * th[2] + y23 * th[3];
+    YtS[0] = psi_dot[0] * g->S[0] + psi_dot[1] * g->S[1];
+    YtS[1] = psi_dot[2] * g->S[2];
+    YtS[2] = y02 * g->S[0] + y12 * g->S[1] + y22 * g->S[2];
+    YtS[3] = y03 * g->S[0] + y13 * g->S[1] + y23 * g->S[2];
+    for (i = 0; i < 3; ++i) { /* H(theta) by the addition formulas: one sin and one cos per call */
+        double hx, f;
+        g->sa[i] = s * p->cos_alpha[i] + c * p->sin_alpha[i];
+        g->ca[i] = c * p->cos_alpha[i] - s * p->sin_alpha[i];
+        g->HS[i] = g->sa[i] * g->S[0] - g->ca[i] * g->S[1] - p->l * g->S[2];
+        /* column 4 + i (friction b_i): -(H_i xi_dot / r^2) H_i^T */
+        hx = g->sa[i] * x[3] - g->ca[i] * x[4] - p->l * x[5];
+        f = hx * inv_r2 * th[4 + i];
+        yt0 -= f * g->sa[i];
+        yt1 += f * g->ca[i];
+        yt2 += f * p->l;
+        YtS[4 + i] = -hx * inv_r2 * g->HS[i];
+    }
+    g->Y_theta[0] = yt0;
+    g->Y_theta[1] = yt1;
+    g->Y_theta[2] = yt2;
+    for (i = 0; i < 3; ++i) g->w[i] = p->k_s * g->S[i] + g->Y_theta[i];
+    for (j = 0; j < 7; ++j) { /* (30) */
+        double acc = 0.0;
+        for (i = 0; i < 7; ++i) acc += p->Gamma_theta[7 * j + i] * YtS[i];
+        theta_hat_dot[j] = acc;
+    }
+}
+@HELPERS@
+/* The wheel voltages u (3) and the state derivative dxc (OA_NXC) of @LAW@. */
+static void law(const oa_params *p, const double xc[OA_NXC], const double x[6], const double ref[9],
+                double u[3], double dxc[OA_NXC])
+{
+@LAW_BODY@
+}
+
+void oa_default_params(oa_params *p)
+{
+    static const oa_params defaults = OA_DEFAULTS; /* read-only */
+    *p = defaults;
+}
+
+void oa_init(const oa_params *p, oa_state *s)
+{
+    int k;
+    for (k = 0; k < 7; ++k) s->xc[OA_THETA_HAT + k] = p->theta_hat0[k];
+    for (k = 0; k < 3; ++k) s->xc[OA_A_HAT + k] = p->a_hat0[k];
+}
+
+void oa_output(const oa_params *p, const oa_state *s, double t,
+               const double x[6], const double ref[9], double u[3])
+{
+    double dxc[OA_NXC];
+    (void)t; /* the adaptive laws are time-invariant: t enters through ref */
+    law(p, s->xc, x, ref, u, dxc);
+}
+
+void oa_update(const oa_params *p, oa_state *s, double t,
+               const double x[6], const double ref[9], double dt)
+{
+    double u[3], dxc[OA_NXC];
+    int k;
+    (void)t;
+    law(p, s->xc, x, ref, u, dxc);
+    for (k = 0; k < OA_NXC; ++k) s->xc[k] += dt * dxc[k]; /* the sampled mode's forward-Euler step */
+@PROJECTION@}
+"""
+
+# -- the three laws --------------------------------------------------------------------------------------------
+
+SINGULARITY_FREE_HELPERS = """
+/* rho(z)/z of (26) without dividing 0 by 0 (ERRATA 7), as controllers/switching.rho_over_x: below
+ * |z/delta| = 1e-3 the series (z/delta^2)(1 - q^2/2 + q^4/6) is exact to q^6/24 < 1e-19 relative. */
+static double rho_over_z(double z, double rho_bar, double delta)
+{
+    double q = z / delta;
+    return fabs(q) < 1e-3 ? (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0)) : rho_bar / z;
+}
+"""
+
+SINGULARITY_FREE = """\
+    /* u = u_a + u_r of (27)-(28) with the update laws (30), as controllers/singularity_free.py. */
+    signals g;
+    const double *a_hat = xc + OA_A_HAT;
+    double ro[3], v[3], rho_bar[3], nS2 = 0.0, nY2 = 0.0, gap2 = 0.0, layer, coef;
+    int i, k;
+
+    tracking(p, xc, x, ref, &g, dxc);
+    for (i = 0; i < 3; ++i) {
+        double z = g.HS[i] * a_hat[i], q = z / p->delta;
+        rho_bar[i] = -expm1(-q * q);           /* (29): rho_bar_i = rho((H S)_i a_hat_i), rho of (26) */
+        ro[i] = rho_over_z(z, rho_bar[i], p->delta); /* rho_bar * [(HS) * a_hat]^-1, ERRATA 7 */
+        nS2 += g.S[i] * g.S[i];
+        nY2 += g.Y_theta[i] * g.Y_theta[i];
+        gap2 += (1.0 - rho_bar[i]) * (1.0 - rho_bar[i]);
+    }
+    layer = sqrt(nS2);
+    if (p->eps > layer) layer = p->eps; /* Remark 2: H S / max(||S||, eps), ERRATA 9; eps = 0 is the exact law */
+    coef = -(p->r / p->lam0) * sqrt(gap2);
+    for (i = 0; i < 3; ++i) {
+        double unit = layer > 0.0 ? g.HS[i] / layer : 0.0; /* S = 0 exactly: H S = 0, the zero selection */
+        double u_a = -p->r * ro[i] * g.S[i] * g.w[i];                    /* (28) */
+        double u_r = coef * (p->k_s * g.HS[i] + sqrt(nY2) * unit);      /* (28) */
+        u[i] = u_a + u_r;                                                /* (27) */
+        v[i] = ro[i] * g.HS[i] * g.S[i] * g.w[i];
+    }
+    for (i = 0; i < 3; ++i) { /* (30): a_hat_dot = -Gamma_a (rho(z)/z * H S * S * w) */
+        double acc = 0.0;
+        for (k = 0; k < 3; ++k) acc += p->Gamma_a[3 * i + k] * v[k];
+        dxc[OA_A_HAT + i] = -acc;
+    }"""
+
+PURE_ADAPTIVE = """\
+    /* Fig. 5's baseline (ERRATA 13), as controllers/pure_adaptive.py: u_i = -r S_i w_i / ((H S)_i a_hat_i),
+     * a_hat_dot = -Gamma_a (S * w / a_hat). Singular where (H S)_i a_hat_i crosses zero: the formula's value
+     * (huge, inf or nan) is returned, never a clipped one -- the caller must check it. */
+    signals g;
+    const double *a_hat = xc + OA_A_HAT;
+    double v[3];
+    int i, k;
+
+    tracking(p, xc, x, ref, &g, dxc);
+    for (i = 0; i < 3; ++i) {
+        double z = g.HS[i] * a_hat[i];
+        u[i] = -p->r * g.S[i] * g.w[i] / z;
+        v[i] = g.S[i] * g.w[i] / a_hat[i];
+    }
+    for (i = 0; i < 3; ++i) {
+        double acc = 0.0;
+        for (k = 0; k < 3; ++k) acc += p->Gamma_a[3 * i + k] * v[k];
+        dxc[OA_A_HAT + i] = -acc;
+    }"""
+
+CERTAINTY_EQUIVALENCE_HELPERS = """
+/* v = H(theta)^-T w by Cramer's rule on H^T (det H = -(3 sqrt(3)/2) l for the paper's wheels, never 0). */
+static void solve_HT(const signals *g, double l, const double w[3], double v[3])
+{
+    /* A = H^T: column i of A is row i of H = [sa_i, -ca_i, -l]. */
+    double a00 = g->sa[0], a01 = g->sa[1], a02 = g->sa[2];
+    double a10 = -g->ca[0], a11 = -g->ca[1], a12 = -g->ca[2];
+    double a20 = -l, a21 = -l, a22 = -l;
+    double c0 = a11 * a22 - a12 * a21, c1 = a10 * a22 - a12 * a20, c2 = a10 * a21 - a11 * a20;
+    double det = a00 * c0 - a01 * c1 + a02 * c2;
+    v[0] = (w[0] * c0 - a01 * (w[1] * a22 - a12 * w[2]) + a02 * (w[1] * a21 - a11 * w[2])) / det;
+    v[1] = (a00 * (w[1] * a22 - a12 * w[2]) - w[0] * c1 + a02 * (a10 * w[2] - w[1] * a20)) / det;
+    v[2] = (a00 * (a11 * w[2] - w[1] * a21) - a01 * (a10 * w[2] - w[1] * a20) + w[0] * c2) / det;
+}
+"""
+
+CERTAINTY_EQUIVALENCE = """\
+    /* The certainty-equivalence law, as controllers/certainty_equivalence.py: u = -r I_a_hat^-1 H^-T w,
+     * a_hat_dot = Gamma_a (H S * u) / r with Gamma_a diagonal, and a_hat_dot_i = 0 while a_hat_i <= a_min
+     * would decrease (the projection). */
+    signals g;
+    const double *a_hat = xc + OA_A_HAT;
+    double v[3];
+    int i;
+
+    tracking(p, xc, x, ref, &g, dxc);
+    solve_HT(&g, p->l, g.w, v);
+    for (i = 0; i < 3; ++i) {
+        double update;
+        u[i] = -p->r * v[i] / a_hat[i];
+        update = p->Gamma_a_diag[i] * (g.HS[i] * u[i]) / p->r;
+        dxc[OA_A_HAT + i] = (a_hat[i] <= p->a_min && update < 0.0) ? 0.0 : update;
+    }"""
+
+CERTAINTY_EQUIVALENCE_PROJECTION = """\
+    for (k = 0; k < 3; ++k) { /* CertaintyEquivalenceAdaptive.project_state: a_hat = max(a_hat, a_min) */
+        if (s->xc[OA_A_HAT + k] < p->a_min) s->xc[OA_A_HAT + k] = p->a_min; /* nan stays nan, as np.maximum */
+    }
+"""
+
+EXAMPLE_MAIN = """\
+/* example_main.c: the shape of a sampled control loop around the exported controller. It runs on a desktop as
+ * it is (the sensor and motor functions below are stand-ins); on a robot, replace them with your drivers and
+ * call one tick per timer interrupt.
+ *
+ *   cc -std=c99 -O2 example_main.c oa_controller.c -lm -o example && ./example
+ */
+#include <math.h>
+#include <stdio.h>
+
+#include "oa_controller.h"
+
+#define T_SAMPLE 1e-3 /* s: the period the controller was simulated with */
+
+/* Stand-in trajectory: the Section IV circle xi_d = (0.5 cos 0.2t, 0.5 sin 0.2t, 0). */
+static void trajectory(double t, double ref[9])
+{
+    double c = cos(0.2 * t), s = sin(0.2 * t);
+    double r[9] = {0.5 * c, 0.5 * s, 0.0, -0.1 * s, 0.1 * c, 0.0, -0.02 * c, -0.02 * s, 0.0};
+    int k;
+    for (k = 0; k < 9; ++k) ref[k] = r[k];
+}
+
+/* Stand-in sensor: the robot sits 2 cm off the trajectory. Replace with your pose estimator. */
+static void read_state(double t, double x[6])
+{
+    double ref[9];
+    int k;
+    trajectory(t, ref);
+    for (k = 0; k < 6; ++k) x[k] = ref[k] + (k < 2 ? 0.02 : 0.0);
+}
+
+/* Stand-in actuator: replace with your motor driver (clip to the supply voltage there). */
+static void write_voltages(const double u[3])
+{
+    (void)u;
+}
+
+int main(void)
+{
+    oa_params p;
+    oa_state s;
+    double x[6], ref[9], u[3] = {0.0, 0.0, 0.0};
+    long k;
+
+    oa_default_params(&p);
+    oa_init(&p, &s);
+    for (k = 0; k < 1000; ++k) { /* on a robot: one iteration per T_SAMPLE timer tick */
+        double t = k * T_SAMPLE;
+        read_state(t, x);
+        trajectory(t, ref);
+        oa_output(&p, &s, t, x, ref, u);
+        write_voltages(u);
+        oa_update(&p, &s, t, x, ref, T_SAMPLE);
+    }
+    printf("after 1 s: u = [%.6g, %.6g, %.6g] V, a_hat = [%.6g, %.6g, %.6g]\\n", u[0], u[1], u[2],
+           s.xc[OA_A_HAT], s.xc[OA_A_HAT + 1], s.xc[OA_A_HAT + 2]);
+    return (isfinite(u[0]) && isfinite(u[1]) && isfinite(u[2])) ? 0 : 1;
+}
+"""
+
+
+def rename(text: str, prefix: str) -> str:
+    """Swap the template prefix ``oa_`` / ``OA_`` for ``prefix_`` / ``PREFIX_`` at the start of identifiers."""
+    if prefix == DEFAULT_PREFIX:
+        return text
+    text = re.sub(r"\boa_", prefix + "_", text)
+    return re.sub(r"\bOA_", prefix.upper() + "_", text)

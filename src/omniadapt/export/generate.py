@@ -1,0 +1,276 @@
+"""Render an adaptive controller into ``<prefix>_controller.h/.c``, ``example_main.c`` and ``README.md``."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import re
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive
+from ..controllers.gains import AdaptiveGains
+from . import c_source as src
+
+#: Geometry and gain fields of every law, in struct order; the law adds its own (see ``_LAWS``).
+_THETA_NAMES = ("theta_hat_1", "theta_hat_2", "theta_hat_3", "theta_hat_4", "theta_hat_5", "theta_hat_6",
+                "theta_hat_7", "a_hat_1", "a_hat_2", "a_hat_3")
+
+
+@dataclass(frozen=True)
+class Field:
+    """One member of ``oa_params``: its name, the values exported for it, and its comment (meaning, units)."""
+
+    name: str
+    values: tuple[float, ...]
+    doc: str
+    row: int = 0  # values per line in the initialiser (0: all on one line)
+
+    @property
+    def size(self) -> int:
+        return len(self.values)
+
+
+@dataclass(frozen=True)
+class Law:
+    """How one controller class becomes C: the gain fields it reads, its body and its discrete projection."""
+
+    name: str  # the class name, as written in the files
+    kind: str  # the scenario kind
+    gains: tuple[str, ...]  # oa_params members taken from the gains, in struct order
+    body: str
+    helpers: str = ""
+    projection: str = ""
+    projection_doc: str = "none for this law"
+    extra: tuple[str, ...] = ()  # controller attributes exported as members, after the gains
+
+
+_COMMON_HEAD = ("Lam", "k_s")
+_COMMON_TAIL = ("Gamma_theta", "theta_hat0", "a_hat0")
+
+_LAWS: dict[type, Law] = {
+    SingularityFreeAdaptive: Law(
+        "SingularityFreeAdaptive", "proposed", (*_COMMON_HEAD, "delta", "lam0", "eps", "Gamma_a", *_COMMON_TAIL),
+        src.SINGULARITY_FREE, helpers=src.SINGULARITY_FREE_HELPERS),
+    PureAdaptiveLinearizing: Law(
+        "PureAdaptiveLinearizing", "pure_adaptive", (*_COMMON_HEAD, "Gamma_a", *_COMMON_TAIL), src.PURE_ADAPTIVE),
+    CertaintyEquivalenceAdaptive: Law(
+        "CertaintyEquivalenceAdaptive", "certainty_equivalence", (*_COMMON_HEAD, "Gamma_a_diag", *_COMMON_TAIL),
+        src.CERTAINTY_EQUIVALENCE, helpers=src.CERTAINTY_EQUIVALENCE_HELPERS,
+        projection=src.CERTAINTY_EQUIVALENCE_PROJECTION,
+        projection_doc="a_hat_i = max(a_hat_i, a_min) (CertaintyEquivalenceAdaptive.project_state)",
+        extra=("a_min",)),
+}
+
+#: Scenario kinds that can be exported.
+SUPPORTED_KINDS = tuple(law.kind for law in _LAWS.values())
+
+_DOCS = {
+    "Lam": "Lambda of the sliding surface (22), row-major 3 x 3 [1/s]",
+    "k_s": "feedback gain k_s of (28)",
+    "delta": "transition width delta of rho (26) (ERRATA 11)",
+    "lam0": "lambda_0 of (25), as assumed by u_r of (28) (ERRATA 8)",
+    "eps": "Remark 2 boundary layer: H S / max(||S||, eps); 0 is the exact law (ERRATA 9)",
+    "Gamma_a": "adaptation gain Gamma_a of a_hat (30), row-major 3 x 3",
+    "Gamma_a_diag": "diagonal of the adaptation gain Gamma_a of a_hat (the projection needs it diagonal)",
+    "Gamma_theta": "adaptation gain Gamma_theta of theta_hat (30), row-major 7 x 7",
+    "theta_hat0": "initial theta_hat: [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, b_2, b_3] (23)",
+    "a_hat0": "initial a_hat: motor torque-per-volt constants a_i (18) [N m / V]",
+    "a_min": "lower bound that the projection keeps a_hat_i above [N m / V]",
+    "r": "wheel radius [m]",
+    "l": "distance from the centre P to each wheel [m]",
+    "cos_alpha": "cos(alpha_i): direction of wheel i from the body x-axis (ERRATA 2)",
+    "sin_alpha": "sin(alpha_i)",
+}
+
+# Options of the adaptive laws the generator knows, with the members that carry them. An option it does not know
+# (e.g. one added to the laws later) is refused when set away from its default, never silently dropped.
+_KNOWN_GAINS = ("Lam", "k_s", "delta", "lam0", "eps", "Gamma_a", "Gamma_theta", "theta_hat0", "a_hat0")
+_KNOWN_ATTRIBUTES = ("geometry", "gains", "a_min")
+
+_PREFIX = re.compile(r"[a-z][a-z0-9]*(_[a-z0-9]+)*")
+
+
+def law_of(controller) -> Law:
+    """The :class:`Law` that exports ``controller``; ValueError naming the supported laws otherwise."""
+    law = _LAWS.get(type(controller))
+    if law is None:
+        names = ", ".join(f"{law.name} ({law.kind!r})" for law in _LAWS.values())
+        what = type(controller).__name__
+        hint = (" (a subclass may change the law, so only these exact classes are exported)"
+                if isinstance(controller, tuple(_LAWS)) else "")
+        raise ValueError(f"cannot export {what} to C: supported are the adaptive laws {names}{hint}")
+    _refuse_unknown_options(controller)
+    return law
+
+
+def check_prefix(prefix: str) -> str:
+    """A prefix for the C names: lower-case letters, digits and single underscores, starting with a letter."""
+    if not isinstance(prefix, str) or not _PREFIX.fullmatch(prefix) or len(prefix) > 31:
+        raise ValueError(f"prefix = {prefix!r}: must be a lower-case C identifier of at most 31 characters "
+                         "(letters, digits, single underscores, starting with a letter), e.g. 'oa'")
+    return prefix
+
+
+def _refuse_unknown_options(controller) -> None:
+    for owner, known in ((controller, _KNOWN_ATTRIBUTES), (controller.gains, _KNOWN_GAINS)):
+        for f in dataclasses.fields(owner):
+            if f.name in known or not f.init:
+                continue
+            default = f.default if f.default is not dataclasses.MISSING else (
+                f.default_factory() if f.default_factory is not dataclasses.MISSING else dataclasses.MISSING)
+            value = getattr(owner, f.name)
+            if default is dataclasses.MISSING or not _equal(value, default):
+                raise ValueError(f"cannot export {type(controller).__name__} to C: option {f.name} = {value!r} "
+                                 "is not supported by the C export yet (leave it at its default)")
+
+
+def _equal(a, b) -> bool:
+    try:
+        return bool(np.array_equal(np.asarray(a, dtype=object), np.asarray(b, dtype=object)))
+    except Exception:  # noqa: BLE001 -- an option whose values cannot be compared counts as set
+        return False
+
+
+def state_names(controller) -> tuple[str, ...]:
+    """Names of the controller states, in the order of ``xc``."""
+    names = getattr(type(controller), "STATE_NAMES", None)
+    return tuple(names) if names else _THETA_NAMES
+
+
+def fields(controller) -> list[Field]:
+    """The members of ``oa_params`` for ``controller``, with the values it was built with."""
+    law = law_of(controller)
+    g: AdaptiveGains = controller.gains
+    values = {
+        "Lam": (g.Lam.ravel(), 3),
+        "k_s": ([g.k_s], 0),
+        "delta": ([g.delta], 0),
+        "lam0": ([g.lam0], 0),
+        "eps": ([g.eps], 0),
+        "Gamma_a": (g.Gamma_a.ravel(), 3),
+        "Gamma_a_diag": (np.diag(g.Gamma_a), 0),
+        "Gamma_theta": (g.Gamma_theta.ravel(), 7),
+        "theta_hat0": (g.theta_hat0, 0),
+        "a_hat0": (g.a_hat0, 0),
+    }
+    geo = controller.geometry
+    al = np.asarray(geo.alpha, dtype=float)
+    out = [Field(name, tuple(float(v) for v in values[name][0]), _DOCS[name], values[name][1]) for name in law.gains]
+    out += [Field(name, (float(getattr(controller, name)),), _DOCS[name]) for name in law.extra]
+    out += [Field("r", (geo.r,), _DOCS["r"]), Field("l", (geo.l,), _DOCS["l"]),
+            Field("cos_alpha", tuple(np.cos(al).tolist()), _DOCS["cos_alpha"]),
+            Field("sin_alpha", tuple(np.sin(al).tolist()), _DOCS["sin_alpha"])]
+    return out
+
+
+def c_double(v: float) -> str:
+    """A C double literal that reads back as exactly ``v`` (Python's shortest round-trip repr)."""
+    if not math.isfinite(v):
+        raise ValueError(f"cannot write the non-finite value {v!r} as a C constant")
+    return repr(float(v))  # always has a '.' or an exponent, e.g. 2.0, 0.1, 1e-05
+
+
+def _members(fs: Sequence[Field]) -> str:
+    decls = [f"double {f.name}[{f.size}];" if f.size > 1 else f"double {f.name};" for f in fs]
+    width = max(len(d) for d in decls)
+    return "\n".join(f"    {d:<{width}} /* {f.doc} */" for d, f in zip(decls, fs, strict=True))
+
+
+def _initialiser(fs: Sequence[Field]) -> str:
+    lines = []
+    for f in fs:
+        vals = [c_double(v) for v in f.values]
+        if f.size == 1:
+            lines.append(f"    .{f.name} = {vals[0]},")
+        elif f.row and f.size > f.row:
+            rows = [", ".join(vals[i:i + f.row]) for i in range(0, f.size, f.row)]
+            lines.append(f"    .{f.name} = {{{rows[0]},")
+            lines += [f"        {r}," for r in rows[1:-1]]
+            lines.append(f"        {rows[-1]}}},")
+        else:
+            lines.append(f"    .{f.name} = {{{', '.join(vals)}}},")
+    width = max(len(line) for line in lines)
+    return " \\\n".join(f"{line:<{width}}" for line in lines)
+
+
+def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | None = None,
+               command: str | None = None) -> dict[str, str]:
+    """The exported files of ``controller`` as ``{file name: text}``.
+
+    Parameters
+    ----------
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+        Exactly one of these classes (a subclass may change the law and is refused).
+    prefix : str
+        Names of the C symbols and files: ``oa`` gives ``oa_params``, ``OA_NXC``, ``oa_controller.h``.
+    source, command : str, optional
+        What the controller was built from and the command that regenerates it, for the file headers.
+    """
+    from .. import __version__
+    from .readme import readme
+
+    prefix = check_prefix(prefix)
+    law = law_of(controller)
+    fs = fields(controller)
+    names = state_names(controller)
+    if len(names) != 10:  # the templates index theta_hat at 0..6 and a_hat at 7..9
+        raise ValueError(f"{law.name} has {len(names)} states; the C templates expect 10 (theta_hat 7, a_hat 3)")
+    source = source or f"Built from {law.name} with the gains and geometry exported in OA_DEFAULTS."
+    command = command or f"omniadapt export-c --controller {law.kind} --prefix {prefix} --out DIR"
+    subst = {
+        "@LAW@": law.name,
+        "@VERSION@": __version__,
+        "@SOURCE@": source,
+        "@COMMAND@": command,
+        "@NXC@": str(len(names)),
+        "@STATE_NAMES@": "\n".join(f" *   xc[{i}] {n}" for i, n in enumerate(names)),
+        "@FIELDS@": _members(fs),
+        "@DEFAULTS@": _initialiser(fs),
+        "@PROJECTION_DOC@": law.projection_doc,
+        "@HELPERS@": law.helpers,
+        "@LAW_BODY@": law.body,
+        "@PROJECTION@": law.projection,
+    }
+
+    def render(text: str) -> str:
+        for key, value in subst.items():
+            text = text.replace(key, value)
+        return src.rename(text, prefix)
+
+    return {
+        f"{prefix}_controller.h": render(src.HEADER),
+        f"{prefix}_controller.c": render(src.SOURCE),
+        "example_main.c": render(src.EXAMPLE_MAIN),
+        "README.md": readme(law, fs, names, prefix, source, command, __version__),
+    }
+
+
+def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_PREFIX, *, source: str | None = None,
+             command: str | None = None) -> list[Path]:
+    """Write the files of :func:`generate_c` into ``out_dir`` (created if needed); return their paths.
+
+    Everything is rendered before anything is written, and each file is written to a temporary name and then
+    renamed, so an error or Ctrl-C never leaves a partial file.
+    """
+    files = generate_c(controller, prefix, source=source, command=command)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, text in files.items():
+        path = out / name
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        paths.append(path)
+    return paths
