@@ -1,0 +1,182 @@
+"""The plant, any controller and the closed loop as python-control systems (``pip install omniadapt[control]``).
+
+Control engineers analyse loops in python-control (``input_output_response``, ``linearize``, ``interconnect``,
+``find_eqpt``); these functions hand them omniadapt's model and controllers there, with named signals:
+
+- :func:`plant_system`: states and outputs ``x, y, theta, x_dot, y_dot, theta_dot`` (xi, xi_dot of (20)), inputs
+  ``u[0], u[1], u[2]`` (wheel voltages [V]);
+- :func:`controller_system`: inputs ``x ... theta_dot`` (the measurement), outputs ``u[0..2]``, states the
+  controller's own (``controller.STATE_NAMES``: theta_hat_1..7, a_hat_1..3 for the adaptive laws); the reference
+  is evaluated inside, at the system's time;
+- :func:`closed_loop`: the two joined by ``control.interconnect`` on those names; outputs xi, xi_dot and u.
+
+``dt = 0`` gives continuous-time systems (the controller states integrated with the plant, as
+``simulate(..., mode="continuous")``). ``dt = T > 0`` gives discrete-time systems with the sampled mode's update:
+u held over the sample, the plant advanced by classical RK4 (``substeps`` steps per sample), the controller
+states by forward Euler followed by the controller's projection (``simulate(..., mode="sampled",
+sample_time=T)``). Example, the Section IV loop and its linearisation on the circle::
+
+    import control as ct, numpy as np
+    from omniadapt import PAPER_INITIAL_STATE, paper_controller, paper_reference, paper_robot
+    from omniadapt.interop.control import closed_loop
+
+    robot, ctrl, ref = paper_robot(), paper_controller(), paper_reference()
+    loop = closed_loop(robot, ctrl, ref)
+    t = np.linspace(0.0, 5.0, 501)
+    resp = ct.input_output_response(loop, t, 0.0, [PAPER_INITIAL_STATE, ctrl.initial_state()],
+                                    solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
+    xi_d, xi_d_dot, _ = ref(0.0)                                      # on the circle, estimates at theta, a
+    lin = ct.linearize(loop, np.concatenate([xi_d, xi_d_dot, ctrl.initial_state()]), [], t=0.0)
+    np.linalg.eigvals(lin.A)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..controllers.base import project_state
+from ..model import Robot, forward_dynamics
+
+#: Names of the measured signals: the plant's states and outputs, the controller's inputs.
+XI = ("x", "y", "theta")
+XI_DOT = ("x_dot", "y_dot", "theta_dot")
+STATE = XI + XI_DOT
+#: Names of the wheel voltages: the controller's outputs, the plant's inputs.
+U = ("u[0]", "u[1]", "u[2]")
+
+
+def _control():
+    try:
+        import control
+    except ImportError:  # pragma: no cover - exercised only without the extra
+        raise ImportError("omniadapt.interop.control needs python-control: pip install 'omniadapt[control]'") from None
+    return control
+
+
+def _check_dt(dt) -> float:
+    dt = float(dt)
+    if not np.isfinite(dt) or dt < 0.0:
+        raise ValueError(f"dt = {dt!r}: must be 0 (continuous time) or the sample time T > 0 [s]")
+    return dt
+
+
+def _check_substeps(substeps) -> int:
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps = {substeps!r}: must be a whole number >= 1")
+    return int(substeps)
+
+
+def _rk4(robot: Robot, x: np.ndarray, u: np.ndarray, h: float, n: int) -> np.ndarray:
+    """n classical RK4 steps of h with u held, as simulate's sampled mode."""
+    f = lambda y: np.concatenate([y[3:], forward_dynamics(y[:3], y[3:], u, robot)])
+    for _ in range(n):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+def plant_system(robot: Robot, dt: float = 0, *, substeps: int = 1, name: str = "plant"):
+    """The true plant (8)-(20) as a ``control.NonlinearIOSystem``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot (its physics drives the plant; a controller never sees it).
+    dt : float
+        0: continuous time, d/dt [xi, xi_dot] = [xi_dot, forward_dynamics]. T > 0: discrete time, one sample of T
+        with u held, by ``substeps`` classical RK4 steps.
+    """
+    ct = _control()
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot = {robot!r}: must be an omniadapt Robot (the true plant)")
+    if robot.n_wheels != 3:
+        raise ValueError(f"the plant systems drive three-wheel robots (ERRATA 14), got {robot.n_wheels} wheels")
+    dt, substeps = _check_dt(dt), _check_substeps(substeps)
+    if dt == 0.0:
+        def update(t, x, u, params):
+            return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, robot)])
+    else:
+        def update(t, x, u, params):
+            return _rk4(robot, np.asarray(x, dtype=float), np.asarray(u, dtype=float), dt / substeps, substeps)
+    return ct.nlsys(update, lambda t, x, u, params: x, inputs=U, outputs=STATE, states=STATE, dt=dt, name=name)
+
+
+class _RecentEvaluations:
+    """u and dxc/dt of the controller at (t, x, xc), remembering the last few points.
+
+    python-control's interconnect resolves the signals by iteration: per step it asks the controller for its
+    output at zero input, then several times at the true measurement, and for its update at the same point. With
+    the last points remembered, the controller and the reference run once per distinct point (2 instead of ~7
+    evaluations a step). The controller is a pure function of (t, x, xc), so this changes no number.
+    """
+
+    SIZE = 4
+
+    def __init__(self, controller, reference) -> None:
+        self.controller, self.reference = controller, reference
+        self._memo: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+    def __call__(self, t: float, x: np.ndarray, xc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, xc = np.asarray(x, dtype=float), np.asarray(xc, dtype=float)
+        key = (float(t), x.tobytes(), xc.tobytes())
+        value = self._memo.get(key)
+        if value is None:
+            c, ref = self.controller, self.reference(t)
+            evaluate = getattr(c, "evaluate", None)
+            if evaluate is not None:
+                sig = evaluate(t, x, xc, ref)
+                value = (sig.u, sig.dxc)
+            else:
+                value = (c.output(t, x, xc, ref), c.state_derivative(t, x, xc, ref))
+            if len(self._memo) >= self.SIZE:
+                del self._memo[next(iter(self._memo))]  # the oldest
+            self._memo[key] = value
+        return value
+
+
+def controller_system(controller, reference, dt: float = 0, *, name: str = "controller"):
+    """Any omniadapt controller as a ``control.NonlinearIOSystem``: inputs the measured [xi, xi_dot], outputs u.
+
+    Parameters
+    ----------
+    controller
+        One of :mod:`omniadapt.controllers`.
+    reference : callable
+        ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``, evaluated inside at the system's time.
+    dt : float
+        0: continuous time, the states' derivative is ``controller.state_derivative``. T > 0: discrete time, the
+        sampled mode's update xc + T dxc/dt followed by the controller's projection.
+    """
+    ct = _control()
+    dt = _check_dt(dt)
+    n = int(controller.n_states)
+    names = tuple(getattr(type(controller), "STATE_NAMES", ()) or (f"xc[{i}]" for i in range(n)))
+    at = _RecentEvaluations(controller, reference)
+
+    def output(t, xc, x, params):
+        return at(t, x, xc)[0]
+
+    if n == 0:
+        update = None
+    elif dt == 0.0:
+        def update(t, xc, x, params):
+            return at(t, x, xc)[1]
+    else:
+        def update(t, xc, x, params):
+            return project_state(controller, np.asarray(xc, dtype=float) + dt * at(t, x, xc)[1])
+    return ct.nlsys(update, output, inputs=STATE, outputs=U, states=names, dt=dt, name=name)
+
+
+def closed_loop(robot: Robot, controller, reference, dt: float = 0, *, substeps: int = 1, name: str = "closed_loop"):
+    """Plant and controller joined by ``control.interconnect`` on the signal names; no external inputs.
+
+    States: the plant's (x ... theta_dot) then the controller's; outputs: x ... theta_dot and u[0..2]. Initial
+    state for ``input_output_response``: ``[x0, controller.initial_state()]``.
+    """
+    ct = _control()
+    plant = plant_system(robot, dt, substeps=substeps)
+    ctrl = controller_system(controller, reference, dt)
+    return ct.interconnect([plant, ctrl], inplist=[], outlist=[*STATE, *U], outputs=[*STATE, *U], name=name)
