@@ -123,6 +123,123 @@ def solve_ivp_runs(robot, ctrl, horizon):
     return numpy_rk45, compiled("RK45"), compiled("LSODA")
 
 
+C_HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "oa_controller.h"
+
+/* argv: rows file (float64 rows x[6], ref[9]), rows, passes, repeats. Prints ns per oa_output + oa_update,
+ * one line per repeat: each pass replays the recorded run from oa_init, as the controller ran it. */
+int main(int argc, char **argv)
+{
+    static double rows[20000][15];
+    oa_params p;
+    oa_state s;
+    double u[3];
+    volatile double sink = 0.0;
+    long n, passes, k, pass;
+    int reps, r;
+    FILE *f;
+    if (argc != 5) return 2;
+    n = atol(argv[2]);
+    passes = atol(argv[3]);
+    reps = atoi(argv[4]);
+    if (n < 1 || n > 20000 || !(f = fopen(argv[1], "rb"))) return 2;
+    if (fread(rows, sizeof(double) * 15, (size_t)n, f) != (size_t)n) return 2;
+    fclose(f);
+    oa_default_params(&p);
+    for (r = 0; r < reps; ++r) {
+        struct timespec t0, t1;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        for (pass = 0; pass < passes; ++pass) {
+            oa_init(&p, &s);
+            for (k = 0; k < n; ++k) {
+                oa_output(&p, &s, k * 1e-3, rows[k], rows[k] + 6, u);
+                sink += u[0];
+                oa_update(&p, &s, k * 1e-3, rows[k], rows[k] + 6, 1e-3);
+            }
+        }
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        printf("%.3f\n", ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / (double)(n * passes));
+    }
+    return sink == sink ? 0 : 1;
+}
+"""
+
+
+def c_controller_step(ctrl, reps: int) -> tuple[float, str] | None:
+    """Median ns per oa_output + oa_update of the exported C, in a compiled harness (tight loop, no Python)
+    replaying the first second of the sampled Section IV run; None (and why) when there is no C compiler."""
+    from omniadapt.export import export_c
+    from omniadapt.export.build import compile_c, find_compiler
+
+    cc = find_compiler()
+    if cc is None:
+        return None
+    res = simulate(paper_robot(), ctrl, paper_reference(), PAPER_INITIAL_STATE, 1.0, mode="sampled", output_dt=1e-3)
+    rows = np.hstack([res.x, res.xi_d, res.xi_d_dot, res.xi_d_ddot])[:1000]
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        export_c(ctrl, d)
+        (d / "harness.c").write_text(C_HARNESS)
+        np.ascontiguousarray(rows, dtype=np.float64).tofile(d / "rows.bin")
+        exe = compile_c([d / "harness.c", d / "oa_controller.c"], d / "harness", flags=("-O2",))
+        out = subprocess.run([str(exe), str(d / "rows.bin"), str(len(rows)), "1000", str(reps)], check=True,
+                             capture_output=True, text=True).stdout
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    return statistics.median(float(v) for v in out.split()), f"{version}, -O2, separate compilation units"
+
+
+def controller_step_section(ctrl, ref, reps: int) -> tuple[list[str], float]:
+    """The controller-step table (ControllerStep from Python, the NumPy reference, the exported C in a compiled
+    loop) and the ControllerStep.run() time [s] for the targets."""
+    step = ControllerStep(ctrl)
+    step.xc[:] = step.initial_state
+    step.x[:] = PAPER_INITIAL_STATE
+    step.ref[:] = np.concatenate(ref(0.0))
+    run = step.run
+    n_calls = 200_000
+
+    def calls():
+        for _ in range(n_calls):
+            run()
+
+    t_step = median_time(calls, reps) / n_calls
+    xs, xcs, r9 = PAPER_INITIAL_STATE.copy(), step.initial_state.copy(), np.concatenate(ref(0.0))
+
+    def calls_copy():
+        for _ in range(n_calls // 4):
+            step(0.0, xs, xcs, r9)
+
+    t_step_copy = median_time(calls_copy, reps) / (n_calls // 4)
+    x_ref = ref(0.0)
+
+    def numpy_calls():
+        for _ in range(2000):
+            ctrl.output(0.0, xs, xcs, x_ref)
+            ctrl.state_derivative(0.0, xs, xcs, x_ref)
+
+    t_numpy = median_time(numpy_calls, reps) / 2000
+    c_step = c_controller_step(ctrl, reps)
+    lines = ["## Controller step (proposed law: u and the update laws)", "",
+             "| call | time [us] |", "|---|---|",
+             f"| `ControllerStep.run()` on its buffer, from Python (u and dxc in one call) | {t_step * 1e6:.2f} |",
+             f"| `ControllerStep(t, x, xc, ref)` (copies in and out) | {t_step_copy * 1e6:.2f} |",
+             f"| NumPy reference `output` + `state_derivative` | {t_numpy * 1e6:.1f} |"]
+    if c_step is None:
+        lines.append("| exported C `oa_output` + `oa_update` | not measured: no C compiler |")
+    else:
+        ns, how = c_step
+        lines.append(f"| exported C `oa_output` + `oa_update`, compiled loop ({how}) | {ns / 1e3:.3f} |")
+    lines += ["", "The C row replays the first second of the sampled Section IV run (1,000 recorded measurements, "
+              "from `oa_init`) 1,000 times per repeat, with no Python in the loop; `oa_output` and `oa_update` "
+              "each evaluate the law, so the pair does the work of two `ControllerStep.run()` calls.", ""]
+    return lines, t_step
+
+
 def fresh_process_seconds(code: str, env=None) -> float:
     """Wall time of a fresh interpreter running ``code`` (import + work), as a subprocess."""
     t0 = time.perf_counter()
@@ -134,8 +251,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
+    ap.add_argument("--only-c-step", action="store_true",
+                    help="only measure the exported C controller beside ControllerStep; print, write nothing")
     args = ap.parse_args()
     reps = 3 if args.quick else 7
+    if args.only_c_step:
+        step_lines, _ = controller_step_section(section4_controllers(paper_robot())["proposed"], paper_reference(),
+                                                reps)
+        print("\n".join(step_lines))
+        return
     slow_horizon = 6.0 if args.quick else HORIZON
     robot = paper_robot()
     ctrls = section4_controllers(robot)
@@ -236,42 +360,8 @@ def main() -> None:
 
     # 3. controller step
     print("controller step ...", flush=True)
-    step = ControllerStep(ctrls["proposed"])
-    step.xc[:] = step.initial_state
-    step.x[:] = PAPER_INITIAL_STATE
-    step.ref[:] = np.concatenate(ref(0.0))
-    run = step.run
-    n_calls = 200_000
-
-    def calls():
-        for _ in range(n_calls):
-            run()
-
-    t_step = median_time(calls, reps) / n_calls
-    xs, xcs, r9 = PAPER_INITIAL_STATE.copy(), step.initial_state.copy(), np.concatenate(ref(0.0))
-
-    def calls_copy():
-        for _ in range(n_calls // 4):
-            step(0.0, xs, xcs, r9)
-
-    t_step_copy = median_time(calls_copy, reps) / (n_calls // 4)
-    c = ctrls["proposed"]
-    x_ref = ref(0.0)
-
-    def numpy_calls():
-        for _ in range(2000):
-            c.output(0.0, xs, xcs, x_ref)
-            c.state_derivative(0.0, xs, xcs, x_ref)
-
-    t_numpy = median_time(numpy_calls, reps) / 2000
-    add("## Controller step from Python (proposed law: u and the update laws)")
-    add("")
-    add("| call | time [us] |")
-    add("|---|---|")
-    add(f"| `ControllerStep.run()` on its buffer | {t_step * 1e6:.2f} |")
-    add(f"| `ControllerStep(t, x, xc, ref)` (copies in and out) | {t_step_copy * 1e6:.2f} |")
-    add(f"| NumPy reference `output` + `state_derivative` | {t_numpy * 1e6:.1f} |")
-    add("")
+    step_lines, t_step = controller_step_section(ctrls["proposed"], ref, reps)
+    lines += step_lines
 
     # 4. start-up and end to end
     print("start-up and reproduce ...", flush=True)
