@@ -28,7 +28,8 @@ from omniadapt import (
 from omniadapt.export import export_c, generate_c, law_of
 from omniadapt.export.build import STRICT_FLAGS, CController, compile_c, compile_shared, find_compiler
 from omniadapt.fast import ControllerStep
-from omniadapt.model import Geometry, forward_dynamics
+from omniadapt.model import Geometry
+from omniadapt.plants import AnalyticPlant
 from omniadapt.scenario import parse_controller
 
 CC = find_compiler()
@@ -201,26 +202,17 @@ def test_defaults_and_init_are_the_controllers_values(built):
         np.testing.assert_array_equal(cc.xc, ctrl.initial_state())
 
 
-def _rk4(robot, x, u, h):
-    f = lambda y: np.concatenate([y[3:], forward_dynamics(y[:3], y[3:], u, robot)])
-    k1 = f(x)
-    k2 = f(x + 0.5 * h * k1)
-    k3 = f(x + 0.5 * h * k2)
-    k4 = f(x + h * k3)
-    return x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
 @needs_cc
 def test_c_controller_drives_the_plant_like_sampled_simulate(built):
-    """Section IV for 10 s at 1 kHz: the C controller in the loop, the analytic plant stepped by RK4 here."""
+    """Section IV for 10 s at 1 kHz: the C controller in the loop, driving the analytic plant (its RK4 step)."""
     ctrl, cc, _ = built["proposed"]
     robot, reference, T, n = paper_robot(), paper_reference(), 1e-3, 10_000
     R = np.hstack(reference.evaluate(np.arange(n + 1) * T))
     cc.init()
-    x = np.array(PAPER_INITIAL_STATE)
+    plant = AnalyticPlant(robot).start(PAPER_INITIAL_STATE)
     xs, us, xcs = [], [], []
     for k in range(n + 1):
-        t = k * T
+        t, x = k * T, plant.output()
         u = cc.output(t, x, R[k])
         if k % 10 == 0:
             xs.append(x)
@@ -229,7 +221,7 @@ def test_c_controller_drives_the_plant_like_sampled_simulate(built):
         if k == n:
             break
         cc.update(t, x, R[k], T)
-        x = _rk4(robot, x, u, T)
+        plant.step(u, T)
     res = simulate(robot, ctrl, reference, PAPER_INITIAL_STATE, 10.0, mode="sampled", sample_time=T, output_dt=0.01)
     assert res.status == "ok"
     # Same arithmetic to a few ulps per sample; 1e-9 (the issue's bar) leaves room for 10,000 samples of growth.

@@ -8,6 +8,7 @@ import pytest
 from omniadapt import (
     PAPER_INITIAL_STATE,
     CertaintyEquivalenceAdaptive,
+    ComputedTorqueOracle,
     InverseKinematicsPID,
     paper_controller,
     paper_gains,
@@ -61,14 +62,15 @@ def test_continuous_closed_loop_matches_simulate(section4):
 
 
 @pytest.mark.parametrize("make, T", [
-    (lambda g: paper_controller(g), 0.01),
+    (lambda r: paper_controller(r.geometry), 0.01),
     # its projection in the discrete update; at T = 0.01 this law diverges (t = 0.42 s), at 0.005 it does not
-    (lambda g: CertaintyEquivalenceAdaptive(g, paper_gains()), 0.005),
-    (lambda g: InverseKinematicsPID(g), 0.01),  # any controller, not only the adaptive laws
-], ids=["proposed", "certainty_equivalence", "pid"])
+    (lambda r: CertaintyEquivalenceAdaptive(r.geometry, paper_gains()), 0.005),
+    (lambda r: InverseKinematicsPID(r.geometry), 0.01),  # any controller, not only the adaptive laws
+    (lambda r: ComputedTorqueOracle(r, Lam=2.0, k_s=2.0), 0.01),  # no states: a static system
+], ids=["proposed", "certainty_equivalence", "pid", "oracle"])
 def test_sampled_closed_loop_matches_sampled_simulate(make, T):
     robot, ref = paper_robot(), paper_reference()
-    ctrl = make(robot.geometry)
+    ctrl = make(robot)
     t = np.arange(int(round(HORIZON / T)) + 1) * T
     resp = ct.input_output_response(closed_loop(robot, ctrl, ref, dt=T), t, 0.0,
                                     [PAPER_INITIAL_STATE, ctrl.initial_state()])
@@ -76,7 +78,7 @@ def test_sampled_closed_loop_matches_sampled_simulate(make, T):
     assert res.status == "ok"
     # the same update rule (u held, one RK4 step, Euler + projection for xc): equal to round-off
     np.testing.assert_allclose(resp.states[:6].T, res.x, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(resp.states[6:].T, res.xc, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(resp.states[6:].T.reshape(len(t), -1), res.xc, rtol=0, atol=1e-6)
     np.testing.assert_allclose(resp.outputs[6:].T, res.u_cmd, rtol=0, atol=1e-6 * np.max(np.abs(res.u_cmd)))
 
 
@@ -121,5 +123,5 @@ def test_bad_arguments():
         closed_loop(robot, ctrl, ref, dt=-0.1)
     with pytest.raises(ValueError, match="substeps"):
         plant_system(robot, 0.01, substeps=0)
-    with pytest.raises(ValueError, match="must be an omniadapt Robot"):
+    with pytest.raises(ValueError, match="must be an omniadapt Robot or AnalyticPlant"):
         plant_system(robot.geometry)

@@ -9,7 +9,7 @@ DESCRIPTION = (
     "Write <prefix>_controller.h, <prefix>_controller.c, example_main.c and README.md: the controller as C99 with "
     "no heap, no mutable globals and math.h only (oa_default_params, oa_init, oa_output, oa_update). The "
     "controller is the [controller] of a scenario file, or a kind with the Section IV gains (default: proposed). "
-    "Exportable kinds: proposed, pure_adaptive, certainty_equivalence.")
+    "Exportable kinds: the adaptive laws proposed, pure_adaptive, certainty_equivalence.")
 
 
 def add_parser(sub) -> None:
@@ -48,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _controller(args: argparse.Namespace, supported: tuple[str, ...]):
     """(controller, source sentence, the option that chose it) from --scenario or --controller."""
-    from ..scenario import CONTROLLER_KEYS, load_scenario, parse_controller
+    from ..registry import CONTROLLERS
+    from ..scenario import load_scenario, parse_controller
     from .main import _BadInput
 
     if args.scenario is not None:
@@ -58,7 +59,7 @@ def _controller(args: argparse.Namespace, supported: tuple[str, ...]):
             f"--scenario {args.scenario}"
     kind = args.controller or "proposed"
     if kind not in supported:
-        known = " (it has no C export)" if kind in CONTROLLER_KEYS else ""
+        known = " (it has no C export)" if kind in CONTROLLERS else ""
         raise _BadInput(f"--controller {kind!r}{known}: exportable kinds are {', '.join(supported)}")
     from ..model import paper_robot
 

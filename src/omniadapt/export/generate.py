@@ -13,13 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import registry
 from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive
 from ..controllers.gains import AdaptiveGains
 from . import c_source as src
-
-#: Geometry and gain fields of every law, in struct order; the law adds its own (see ``_LAWS``).
-_THETA_NAMES = ("theta_hat_1", "theta_hat_2", "theta_hat_3", "theta_hat_4", "theta_hat_5", "theta_hat_6",
-                "theta_hat_7", "a_hat_1", "a_hat_2", "a_hat_3")
 
 
 @dataclass(frozen=True)
@@ -40,8 +37,7 @@ class Field:
 class Law:
     """How one controller class becomes C: the gain fields it reads, its body and its discrete projection."""
 
-    name: str  # the class name, as written in the files
-    kind: str  # the scenario kind
+    cls: type  # the controller class, exactly
     gains: tuple[str, ...]  # oa_params members taken from the gains, in struct order
     body: str
     helpers: str = ""
@@ -49,23 +45,32 @@ class Law:
     projection_doc: str = "none for this law"
     extra: tuple[str, ...] = ()  # controller attributes exported as members, after the gains
 
+    @property
+    def name(self) -> str:
+        return self.cls.__name__
+
+    @property
+    def kind(self) -> str:
+        """The scenario kind of the class (omniadapt.registry)."""
+        return next(e.name for e in registry.CONTROLLERS.values() if e.cls is self.cls)
+
 
 _COMMON_HEAD = ("Lam", "k_s")
 _COMMON_TAIL = ("Gamma_theta", "theta_hat0", "a_hat0")
 
-_LAWS: dict[type, Law] = {
-    SingularityFreeAdaptive: Law(
-        "SingularityFreeAdaptive", "proposed", (*_COMMON_HEAD, "delta", "lam0", "eps", "Gamma_a", *_COMMON_TAIL),
+_LAWS: dict[type, Law] = {law.cls: law for law in (
+    Law(
+        SingularityFreeAdaptive, (*_COMMON_HEAD, "delta", "lam0", "eps", "Gamma_a", *_COMMON_TAIL),
         src.SINGULARITY_FREE, helpers=src.SINGULARITY_FREE_HELPERS),
-    PureAdaptiveLinearizing: Law(
-        "PureAdaptiveLinearizing", "pure_adaptive", (*_COMMON_HEAD, "Gamma_a", *_COMMON_TAIL), src.PURE_ADAPTIVE),
-    CertaintyEquivalenceAdaptive: Law(
-        "CertaintyEquivalenceAdaptive", "certainty_equivalence", (*_COMMON_HEAD, "Gamma_a_diag", *_COMMON_TAIL),
+    Law(
+        PureAdaptiveLinearizing, (*_COMMON_HEAD, "Gamma_a", *_COMMON_TAIL), src.PURE_ADAPTIVE),
+    Law(
+        CertaintyEquivalenceAdaptive, (*_COMMON_HEAD, "Gamma_a_diag", *_COMMON_TAIL),
         src.CERTAINTY_EQUIVALENCE, helpers=src.CERTAINTY_EQUIVALENCE_HELPERS,
         projection=src.CERTAINTY_EQUIVALENCE_PROJECTION,
         projection_doc="a_hat_i = max(a_hat_i, a_min) (CertaintyEquivalenceAdaptive.project_state)",
         extra=("a_min",)),
-}
+)}
 
 #: Scenario kinds that can be exported.
 SUPPORTED_KINDS = tuple(law.kind for law in _LAWS.values())
@@ -138,9 +143,8 @@ def _equal(a, b) -> bool:
 
 
 def state_names(controller) -> tuple[str, ...]:
-    """Names of the controller states, in the order of ``xc``."""
-    names = getattr(type(controller), "STATE_NAMES", None)
-    return tuple(names) if names else _THETA_NAMES
+    """Names of the controller states, in the order of ``xc`` (the contract's ``STATE_NAMES``)."""
+    return tuple(type(controller).STATE_NAMES)
 
 
 def fields(controller) -> list[Field]:
@@ -219,8 +223,9 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
     law = law_of(controller)
     fs = fields(controller)
     names = state_names(controller)
-    if len(names) != 10:  # the templates index theta_hat at 0..6 and a_hat at 7..9
-        raise ValueError(f"{law.name} has {len(names)} states; the C templates expect 10 (theta_hat 7, a_hat 3)")
+    expected = (*(f"theta_hat_{i}" for i in range(1, 8)), *(f"a_hat_{i}" for i in range(1, 4)))
+    if names != expected:  # the templates index theta_hat at 0..6 (OA_THETA_HAT) and a_hat at 7..9 (OA_A_HAT)
+        raise ValueError(f"{law.name} has the states {names}; the C templates expect {expected}")
     source = source or f"Built from {law.name} with the gains and geometry exported in OA_DEFAULTS."
     command = command or f"omniadapt export-c --controller {law.kind} --prefix {prefix} --out DIR"
     subst = {

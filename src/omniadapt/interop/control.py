@@ -34,8 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..controllers.base import project_state
-from ..model import Robot, forward_dynamics
+from ..controllers.base import n_states, project_state
+from ..model import Robot
+from ..plants import AnalyticPlant
 
 #: Names of the measured signals: the plant's states and outputs, the controller's inputs.
 XI = ("x", "y", "theta")
@@ -66,41 +67,34 @@ def _check_substeps(substeps) -> int:
     return int(substeps)
 
 
-def _rk4(robot: Robot, x: np.ndarray, u: np.ndarray, h: float, n: int) -> np.ndarray:
-    """n classical RK4 steps of h with u held, as simulate's sampled mode."""
-    f = lambda y: np.concatenate([y[3:], forward_dynamics(y[:3], y[3:], u, robot)])
-    for _ in range(n):
-        k1 = f(x)
-        k2 = f(x + 0.5 * h * k1)
-        k3 = f(x + 0.5 * h * k2)
-        k4 = f(x + h * k3)
-        x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
-
-
-def plant_system(robot: Robot, dt: float = 0, *, substeps: int = 1, name: str = "plant"):
+def plant_system(plant: Robot | AnalyticPlant, dt: float = 0, *, substeps: int = 1, name: str = "plant"):
     """The true plant (8)-(20) as a ``control.NonlinearIOSystem``.
 
     Parameters
     ----------
-    robot : Robot
-        The true robot (its physics drives the plant; a controller never sees it).
+    plant : Robot or AnalyticPlant
+        The true robot (its physics drives the plant; a controller never sees it); a Robot means
+        ``AnalyticPlant(robot, substeps)``. Plants with hidden states (e.g. a MuJoCo model) have no such
+        state-space form and are refused.
     dt : float
-        0: continuous time, d/dt [xi, xi_dot] = [xi_dot, forward_dynamics]. T > 0: discrete time, one sample of T
-        with u held, by ``substeps`` classical RK4 steps.
+        0: continuous time, d/dt [xi, xi_dot] = ``plant.rhs``. T > 0: discrete time, one sample of T with u held,
+        by the plant's own step (``substeps`` classical RK4 steps, as simulate's sampled mode).
     """
     ct = _control()
-    if not isinstance(robot, Robot):
-        raise ValueError(f"robot = {robot!r}: must be an omniadapt Robot (the true plant)")
-    if robot.n_wheels != 3:
-        raise ValueError(f"the plant systems drive three-wheel robots (ERRATA 14), got {robot.n_wheels} wheels")
-    dt, substeps = _check_dt(dt), _check_substeps(substeps)
+    dt = _check_dt(dt)
+    if isinstance(plant, Robot):
+        plant = AnalyticPlant(plant, _check_substeps(substeps))
+    if type(plant) is not AnalyticPlant:
+        raise ValueError(f"plant = {type(plant).__name__}: must be an omniadapt Robot or AnalyticPlant (its state "
+                         "is [xi, xi_dot]; a plant with hidden states has no python-control state-space form here)")
     if dt == 0.0:
         def update(t, x, u, params):
-            return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, robot)])
+            return plant.rhs(t, x, u)
     else:
         def update(t, x, u, params):
-            return _rk4(robot, np.asarray(x, dtype=float), np.asarray(u, dtype=float), dt / substeps, substeps)
+            run = plant.start(x)
+            run.step(np.asarray(u, dtype=float), dt)
+            return run.output()
     return ct.nlsys(update, lambda t, x, u, params: x, inputs=U, outputs=STATE, states=STATE, dt=dt, name=name)
 
 
@@ -124,13 +118,8 @@ class _RecentEvaluations:
         key = (float(t), x.tobytes(), xc.tobytes())
         value = self._memo.get(key)
         if value is None:
-            c, ref = self.controller, self.reference(t)
-            evaluate = getattr(c, "evaluate", None)
-            if evaluate is not None:
-                sig = evaluate(t, x, xc, ref)
-                value = (sig.u, sig.dxc)
-            else:
-                value = (c.output(t, x, xc, ref), c.state_derivative(t, x, xc, ref))
+            sig = self.controller.evaluate(t, x, xc, self.reference(t))
+            value = (sig.u, sig.dxc)
             if len(self._memo) >= self.SIZE:
                 del self._memo[next(iter(self._memo))]  # the oldest
             self._memo[key] = value
@@ -143,7 +132,8 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
     Parameters
     ----------
     controller
-        One of :mod:`omniadapt.controllers`.
+        Any controller of the contract (:class:`omniadapt.controllers.Controller`: ``evaluate``, ``STATE_NAMES``,
+        optionally ``project_state``).
     reference : callable
         ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``, evaluated inside at the system's time.
     dt : float
@@ -152,8 +142,8 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
     """
     ct = _control()
     dt = _check_dt(dt)
-    n = int(controller.n_states)
-    names = tuple(getattr(type(controller), "STATE_NAMES", ()) or (f"xc[{i}]" for i in range(n)))
+    n = n_states(controller)
+    names = tuple(type(controller).STATE_NAMES)
     at = _RecentEvaluations(controller, reference)
 
     def output(t, xc, x, params):
@@ -167,16 +157,17 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
     else:
         def update(t, xc, x, params):
             return project_state(controller, np.asarray(xc, dtype=float) + dt * at(t, x, xc)[1])
-    return ct.nlsys(update, output, inputs=STATE, outputs=U, states=names, dt=dt, name=name)
+    return ct.nlsys(update, output, inputs=STATE, outputs=U, states=names if n else None, dt=dt, name=name)
 
 
-def closed_loop(robot: Robot, controller, reference, dt: float = 0, *, substeps: int = 1, name: str = "closed_loop"):
+def closed_loop(plant: Robot | AnalyticPlant, controller, reference, dt: float = 0, *, substeps: int = 1,
+                name: str = "closed_loop"):
     """Plant and controller joined by ``control.interconnect`` on the signal names; no external inputs.
 
     States: the plant's (x ... theta_dot) then the controller's; outputs: x ... theta_dot and u[0..2]. Initial
     state for ``input_output_response``: ``[x0, controller.initial_state()]``.
     """
     ct = _control()
-    plant = plant_system(robot, dt, substeps=substeps)
     ctrl = controller_system(controller, reference, dt)
-    return ct.interconnect([plant, ctrl], inplist=[], outlist=[*STATE, *U], outputs=[*STATE, *U], name=name)
+    return ct.interconnect([plant_system(plant, dt, substeps=substeps), ctrl], inplist=[], outlist=[*STATE, *U],
+                           outputs=[*STATE, *U], name=name)
