@@ -133,7 +133,8 @@ C_HARNESS = r"""
 #include "oa_controller.h"
 
 /* argv: rows file (float64 rows x[6], ref[9]), rows, passes, repeats. Prints ns per oa_output + oa_update,
- * one line per repeat: each pass replays the recorded run from oa_init, as the controller ran it. */
+ * one line per repeat: each pass replays the recorded run from oa_init, as the controller ran it. The clock is
+ * this process's CPU time: on a shared machine, wall time would count the other processes' turns too. */
 int main(int argc, char **argv)
 {
     static double rows[20000][15];
@@ -154,7 +155,7 @@ int main(int argc, char **argv)
     oa_default_params(&p);
     for (r = 0; r < reps; ++r) {
         struct timespec t0, t1;
-        clock_gettime(CLOCK_MONOTONIC, &t0);
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t0);
         for (pass = 0; pass < passes; ++pass) {
             oa_init(&p, &s);
             for (k = 0; k < n; ++k) {
@@ -163,7 +164,7 @@ int main(int argc, char **argv)
                 oa_update(&p, &s, k * 1e-3, rows[k], rows[k] + 6, 1e-3);
             }
         }
-        clock_gettime(CLOCK_MONOTONIC, &t1);
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t1);
         printf("%.3f\n", ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / (double)(n * passes));
     }
     return sink == sink ? 0 : 1;
@@ -233,7 +234,8 @@ def controller_step_section(ctrl, ref, reps: int) -> tuple[list[str], float]:
         lines.append("| exported C `oa_output` + `oa_update` | not measured: no C compiler |")
     else:
         ns, how = c_step
-        lines.append(f"| exported C `oa_output` + `oa_update`, compiled loop ({how}) | {ns / 1e3:.3f} |")
+        lines.append(f"| exported C `oa_output` + `oa_update`, compiled loop ({how}; process CPU time) | "
+                     f"{ns / 1e3:.3f} |")
     lines += ["", "The C row replays the first second of the sampled Section IV run (1,000 recorded measurements, "
               "from `oa_init`) 1,000 times per repeat, with no Python in the loop; `oa_output` and `oa_update` "
               "each evaluate the law, so the pair does the work of two `ControllerStep.run()` calls.", ""]
