@@ -25,9 +25,13 @@ sample_time=T)``). Example, the Section IV loop and its linearisation on the cir
     t = np.linspace(0.0, 5.0, 501)
     resp = ct.input_output_response(loop, t, 0.0, [PAPER_INITIAL_STATE, ctrl.initial_state()],
                                     solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10))
-    xi_d, xi_d_dot, _ = ref(0.0)                                      # on the circle, estimates at theta, a
+    xi_d, xi_d_dot, _ = ref(0.0)                        # on the circle (S = 0), at the initial estimates
     lin = ct.linearize(loop, np.concatenate([xi_d, xi_d_dot, ctrl.initial_state()]), [], t=0.0)
-    np.linalg.eigvals(lin.A)
+    np.linalg.eigvals(lin.A)    # -6.07, -4.41, -0.70, -0.33 +- 0.51j, -0.23 and ten at 0
+
+Ten eigenvalues are 0 at any point with S = 0: there every estimate enters u only multiplied by S or H S, and
+a_hat_dot is quadratic in S (tests/test_interop_control.py derives and checks it). It is the frozen-time
+Jacobian of a time-varying loop: an indication, not a stability proof.
 """
 
 from __future__ import annotations
