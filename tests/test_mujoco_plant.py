@@ -315,10 +315,11 @@ def test_centre_of_mass_outside_the_support_triangle_is_refused(robot):
 
 
 @pytest.mark.parametrize(("volts", "match"), [(3e4, "tipped over"), (1e8, "unstable"), (1e12, "beyond")])
-def test_physical_failure_is_reported_not_hidden(robot, volts, match):
+def test_physical_failure_is_reported_not_hidden(robot, volts, match, tmp_path, monkeypatch):
     """Absurd voltages tip the robot over (3e4 V: the reaction of the wheels spinning up), make MuJoCo's step
     fail (1e8 V; MuJoCo would silently reset to the initial pose) or exceed what MuJoCo applies (1e12 V; it would
     silently apply 0). The run then outputs NaN, so the loop stops as diverged, and the summary names it."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warnings to MUJOCO_LOG.TXT in the working directory
     run = MujocoPlant(robot).start(PAPER_INITIAL_STATE)
     for _ in range(300):
         run.step(np.array([volts, -volts, volts]), 1e-3)
