@@ -37,7 +37,12 @@ def test_section4_proposed_converges(section4, mode):
     # Ultimate boundedness inside the eps = 0.05 layer (ERRATA 9): measured 2.7e-3 in both modes; the bound
     # is 5e-3, two orders below the initial error 0.3.
     assert m.final_error < 5e-3
-    assert np.max(np.abs(res.e[0])) == pytest.approx(0.3)
+    # And it gets there at the rate the gains set (Lam = 2, k_s = 2): max_i |e_i| falls below 1 cm for good at
+    # 3.41 s in both modes (measured), 2 cm at 3.03 s. A wrong sign, gain or update law moves these by seconds.
+    assert 2.5 < m.settling_time < 4.5
+    assert 2.5 < res.metrics(settle_tol=0.02).settling_time < m.settling_time
+    # Once settled it stays settled: below 5 mm over every later 10 s window (measured at most 4.8e-3 on [10, 20]).
+    assert np.max(np.abs(res.e[res.t >= 10.0])) < 5e-3
     assert np.all(np.isfinite(res.u)) and m.max_abs_voltage < 24.0  # the study's voltage budget holds
 
 
@@ -61,6 +66,11 @@ def test_pure_adaptive_fails_within_seconds(mode, backend):
                    PAPER_INITIAL_STATE, 10.0, mode=mode, backend=backend,
                    output_dt=1e-3 if mode == "sampled" else 0.01)
     proposed_peak = 20.1  # Section IV, studies/SENSITIVITY.md
+    if mode == "continuous":
+        # The voltage limit trips at the singular time t* = 0.0126154868 s of an independent integration
+        # (test_divergence.py derives it and the 1e-6 s tolerance); not a collapsed step or the state limit.
+        assert res.status == "diverged" and "voltage" in res.message and "step" not in res.message
+        assert res.diverged_at == pytest.approx(0.0126154868, abs=1e-6)
     if res.status == "diverged":
         assert 0.0 < res.diverged_at < 10.0
         assert "singularity" in res.message or "state" in res.message
@@ -150,6 +160,14 @@ def test_divergence_limits_stop_a_run_and_keep_its_past():
                    limits=DivergenceLimits(voltage=5.0))
     assert res.status == "diverged" and "5 V" in res.message
     assert len(res.t) > 0 and np.all(np.isfinite(res.x))
+    # When: the unlimited run's |u| crosses 5 V between its 98 and 99 ms grid points; the limit is checked at
+    # the solver's stages, so it trips within the step after the last accepted state (the last row kept).
+    full = simulate(robot, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.2, output_dt=1e-3)
+    k = int(np.argmax(np.max(np.abs(full.u_cmd), axis=1) > 5.0))
+    assert full.t[k] == pytest.approx(0.099)
+    assert res.t[-1] <= full.t[k] and full.t[k - 1] <= res.diverged_at <= res.t[-1] + 0.02
+    # Its past is the unlimited run's, on the grid rows before the last accepted state.
+    np.testing.assert_allclose(res.x[:-1], full.x[::10][: len(res.t) - 1], rtol=0, atol=1e-12)
 
 
 def test_exports(tmp_path, section4):
