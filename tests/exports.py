@@ -60,14 +60,14 @@ def expected_columns(res, *, states: bool = True) -> dict[str, np.ndarray]:
 
 
 def read_csv(path: Path) -> tuple[list[str], dict[str, np.ndarray]]:
-    """The header and each column, read by name."""
+    """The header and each column, looked up by its name in the header."""
     with Path(path).open(newline="") as fh:
-        reader = csv.DictReader(fh)
+        reader = csv.reader(fh)
+        header = next(reader)
         rows = list(reader)
-        header = list(reader.fieldnames or [])
-    for row in rows:
-        assert None not in row and None not in row.values(), "a row with more or fewer fields than the header"
-    return header, {name: np.array([float(r[name]) for r in rows]) for name in header}
+    assert all(len(row) == len(header) for row in rows), "a row with more or fewer fields than the header"
+    data = np.array(rows, dtype=float).reshape(len(rows), len(header))
+    return header, {name: data[:, i] for i, name in enumerate(header)}
 
 
 def assert_csv_matches(path: Path, res) -> None:
@@ -127,9 +127,10 @@ def check_png(path: Path, size_inches, dpi: float = 120.0, colors: tuple[str, ..
     image = mpimg.imread(path)
     w, h = (round(s * dpi) for s in size_inches)
     assert image.shape[:2] == (h, w), (path, image.shape, (h, w))
-    assert len(np.unique(_pixels(image), axis=0)) > 50, f"{path} is (nearly) blank"
+    px = _pixels(image)
+    assert len(np.unique(px[:, 0] * 65536 + px[:, 1] * 256 + px[:, 2])) > 50, f"{path} is (nearly) blank"
     for c in colors:
-        assert color_count(image, c) > 100, f"{path}: no line in #{c}"
+        assert color_count(image, c) > 100, f"{path}: no line in #{c}"  # a 1 px line across the axes: > 300
     return image
 
 

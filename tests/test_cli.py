@@ -8,9 +8,36 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from exports import (
+    ADAPTIVE_STATES,
+    STATE_NAMES,
+    assert_csv_matches,
+    assert_summary_matches,
+    check_pdf,
+    check_png,
+    color_count,
+    load_json,
+    read_csv,
+)
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+C = ("1f77b4", "ff7f0e", "2ca02c", "d62728", "9467bd")  # Matplotlib's default line colours C0-C4
+STATE_SETS = {"proposed": ADAPTIVE_STATES, "pure_adaptive": ADAPTIVE_STATES,
+              "certainty_equivalence": ADAPTIVE_STATES, "oracle": (), "pid": STATE_NAMES["InverseKinematicsPID"]}
+
+
+def figure_sizes() -> dict[str, tuple[float, float]]:
+    """Inches of each figure the commands save, from the plotting functions themselves."""
+    from omniadapt import PAPER_INITIAL_STATE, paper_controller, paper_reference, paper_robot, simulate
+    from omniadapt.plots import comparison
+
+    res = simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.05)
+    sizes = {kind: tuple(res.plot(kind).get_size_inches()) for kind in ("errors", "voltages", "path")}
+    sizes["comparison"] = tuple(comparison({"proposed": res}).get_size_inches())
+    return sizes
 
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -29,12 +56,29 @@ def reproduced(tmp_path_factory):
 def test_reproduce_writes_everything(reproduced):
     proc, out = reproduced
     assert proc.returncode == 0, proc.stderr
-    for stem in ("fig3", "fig4", "fig5", "path", "comparison"):
-        for ext in ("png", "pdf"):
-            assert (out / f"{stem}.{ext}").stat().st_size > 1000
-    for name in ("proposed", "pure_adaptive", "certainty_equivalence", "oracle", "pid"):
-        assert (out / f"{name}.csv").stat().st_size > 100
+    # Each figure decodes at its figure's size (saved at 120 dpi) and shows its data lines; each PDF is one page.
+    sizes = figure_sizes()
+    lines = {"fig3": C[:1], "fig4": C[:3], "fig5": C[:3], "path": C[:1] + ("000000",), "comparison": C}
+    for stem, kind in (("fig3", "errors"), ("fig4", "voltages"), ("fig5", "voltages"), ("path", "path"),
+                       ("comparison", "comparison")):
+        check_png(out / f"{stem}.png", sizes[kind], colors=lines[stem])
+        check_pdf(out / f"{stem}.pdf", sizes[kind])
+    # Fig. 5 marks the divergence in crimson; Fig. 3 (the proposed law, no divergence) does not.
+    import matplotlib.image as mpimg
+
+    assert color_count(mpimg.imread(out / "fig5.png"), "dc143c") > 30  # measured 99: a dashed line and its label
+    assert color_count(mpimg.imread(out / "fig3.png"), "dc143c") == 0
     summary = json.loads((out / "summary.json").read_text())
+    for name in ("proposed", "pure_adaptive", "certainty_equivalence", "oracle", "pid"):
+        header, cols = read_csv(out / f"{name}.csv")
+        assert {"t", "x", "y", "theta", "x_d", "e_x", "u1", "u_cmd3", *STATE_SETS[name]} <= set(header), name
+        assert all(np.all(np.isfinite(c)) for c in cols.values())
+        row = summary["controllers"][name]
+        if row["status"] == "ok":  # 60 s on the 10 ms grid
+            np.testing.assert_allclose(cols["t"], np.arange(6001) * 0.01, atol=1e-9)
+        else:
+            assert cols["t"][-1] <= row["diverged_at"]
+        np.testing.assert_allclose(cols["e_x"], cols["x"] - cols["x_d"], atol=2e-9)
     ctrls = summary["controllers"]
     for row in ctrls.values():
         assert {"status", "diverged_at", "final_error", "rms_error", "max_abs_voltage", "settling_time",
@@ -57,7 +101,59 @@ def test_simulate_example(tmp_path):
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["result"]["status"] == "ok" and summary["result"]["final_error"] < 0.01
-    assert (tmp_path / "o" / "run.csv").exists() and (tmp_path / "o" / "errors.png").exists()
+    header, cols = read_csv(tmp_path / "o" / "run.csv")
+    np.testing.assert_allclose(cols["t"], np.arange(6001) * 0.01, atol=1e-9)  # the example's 60 s
+    sizes = figure_sizes()
+    for kind in ("errors", "voltages", "path"):
+        check_png(tmp_path / "o" / f"{kind}.png", sizes[kind])
+        check_pdf(tmp_path / "o" / f"{kind}.pdf", sizes[kind])
+
+
+def _shortened(example: Path, folder: Path, t_final: float = 1.0) -> Path:
+    """A copy of an example with t_final cut to keep the suite lean; everything else as written."""
+    import re
+    import tomllib
+
+    text = example.read_text()
+    short, n = re.subn(r"(?m)^t_final\s*=.*$", f"t_final = {t_final}", text)
+    if n == 0:
+        short = text + f"\n[simulation]\nt_final = {t_final}\n" if "[simulation]" not in text else text.replace(
+            "[simulation]", f"[simulation]\nt_final = {t_final}", 1)
+    a, b = tomllib.loads(text), tomllib.loads(short)
+    a.setdefault("simulation", {}).pop("t_final", None)
+    assert b["simulation"].pop("t_final") == t_final and a == b  # only t_final changed
+    path = folder / example.name
+    path.write_text(short)
+    return path
+
+
+EXPECTED_STATUS = {"pure_adaptive.toml": "diverged"}  # its own comment: expect "diverged" (exit 3)
+
+
+@pytest.mark.parametrize("example", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_every_example_runs_through_the_cli(tmp_path, capsys, example):
+    """Each file in examples/, cut to 1 s, through the command's main(): the exit status its run deserves,
+    summary.json equal to the Metrics of the same scenario run here, run.csv equal to its SimResult column by
+    column, and the figures decodable at their sizes."""
+    from omniadapt.cli.main import main
+    from omniadapt.scenario import load_scenario
+    from omniadapt.simulation import simulate
+
+    path = _shortened(example, tmp_path)
+    code = main(["simulate", str(path), "--out", str(tmp_path / "o")])
+    assert capsys.readouterr().err == ""
+    res = simulate(**load_scenario(path).simulate_args())
+    assert res.status == EXPECTED_STATUS.get(example.name, "ok")
+    assert code == (0 if res.ok else 3)
+    summary = load_json(tmp_path / "o" / "summary.json")
+    assert summary["result"]["status"] == res.status and summary["result"]["message"] == res.message
+    assert_summary_matches(summary["result"], res.metrics())
+    assert summary["options"]["t_final"] == 1.0
+    assert_csv_matches(tmp_path / "o" / "run.csv", res)
+    sizes = figure_sizes()
+    for kind in ("errors", "voltages", "path"):
+        check_png(tmp_path / "o" / f"{kind}.png", sizes[kind])
+        check_pdf(tmp_path / "o" / f"{kind}.pdf", sizes[kind])
 
 
 def test_diverged_run_exits_3_and_keeps_files(tmp_path):
@@ -71,7 +167,15 @@ def test_animate_writes_a_gif(tmp_path):
     (tmp_path / "s.toml").write_text('robot = "paper"\n[simulation]\nt_final = 2.0\n')
     proc = run("simulate", "s.toml", "--out", "o", "--animate", "--frames", "12", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / "o" / "run.gif").read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    from PIL import Image, ImageSequence
+
+    with Image.open(tmp_path / "o" / "run.gif") as gif:
+        assert gif.format == "GIF" and gif.n_frames == 12  # --frames 12 (the run has 201 rows)
+        frames = [np.asarray(f.convert("RGB"), dtype=int) for f in ImageSequence.Iterator(gif)]
+    assert len({f.shape for f in frames}) == 1 and frames[0].shape[0] == frames[0].shape[1] > 100  # 5 x 5 in
+    # The robot moves: consecutive frames differ, and the first from the last in many pixels.
+    assert all(np.any(f != g) for f, g in zip(frames, frames[1:]))
+    assert np.mean(np.any(frames[0] != frames[-1], axis=2)) > 0.002
 
 
 BROKEN = [

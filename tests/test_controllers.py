@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from dataclasses import replace
 
@@ -21,7 +22,16 @@ from omniadapt.controllers import (
     paper_controller,
     paper_gains,
 )
-from omniadapt.model import Geometry, Physics, Robot, mass_matrix, paper_robot, parameter_vector, wheel_matrix_inverse
+from omniadapt.model import (
+    Geometry,
+    Physics,
+    Robot,
+    mass_matrix,
+    paper_robot,
+    parameter_vector,
+    regressor,
+    wheel_matrix_inverse,
+)
 
 X0 = np.array([0.2, 0.3, 0.1, 0.0, 0.1, 0.2])
 
@@ -53,16 +63,32 @@ def test_controllers_cannot_see_the_true_robot():
 
 
 def test_outputs_do_not_change_with_the_true_physics():
+    """Two robots with the same geometry and very different physics: every controller that a scenario or the
+    reproduction builds for them is the same and computes the same, except the oracle, which is meant to read
+    the physics (and so shows that these states would expose a controller that does)."""
+    from omniadapt.cli.reproduce import section4_controllers
+    from omniadapt.scenario import parse_controller
+
     a, rng = paper_robot(), np.random.default_rng(3)
     b = replace(a, physics=Physics(m=2.0, J=1.0, d=0.4, phi=-1.0, a=(1.0, 1.0, 2.0), b=(0.0, 0.5, 0.0)))
-    for ca, cb in zip(adaptive_controllers(a.geometry), adaptive_controllers(b.geometry), strict=True):
-        assert ca == cb
-        for _ in range(5):
-            x = rng.normal(size=6)
-            xc = ca.initial_state() + 0.1 * rng.normal(size=ca.n_states)
-            ref = circle(rng.uniform(0, 50))
-            np.testing.assert_array_equal(ca.output(1.0, x, xc, ref), cb.output(1.0, x, xc, ref))
-            np.testing.assert_array_equal(ca.state_derivative(1.0, x, xc, ref), cb.state_derivative(1.0, x, xc, ref))
+    built = {robot: {kind: parse_controller({"kind": kind}, robot)
+                     for kind in ("proposed", "pure_adaptive", "certainty_equivalence", "pid", "oracle")}
+             for robot in (a, b)}
+    for robot in (a, b):
+        built[robot].update({f"reproduce_{k}": v for k, v in section4_controllers(robot).items()})
+    states = [(rng.normal(size=6), 0.1 * rng.normal(size=10), circle(rng.uniform(0, 50))) for _ in range(5)]
+    for name, ca in built[a].items():
+        cb = built[b][name]
+        differ = False
+        for x, noise, ref in states:
+            xc = ca.initial_state() + noise[: ca.n_states]
+            ua, ub = ca.output(1.0, x, xc, ref), cb.output(1.0, x, xc, ref)
+            da, db = ca.state_derivative(1.0, x, xc, ref), cb.state_derivative(1.0, x, xc, ref)
+            differ |= not np.array_equal(ua, ub)
+            if "oracle" not in name:
+                np.testing.assert_array_equal(ua, ub, err_msg=name)
+                np.testing.assert_array_equal(da, db, err_msg=name)
+        assert differ == ("oracle" in name), name
 
 
 def test_three_wheels_required():
@@ -86,13 +112,63 @@ def test_controllers_are_pure():
         np.testing.assert_array_equal(x, x_copy)
 
 
-def test_diagnostics_of_the_proposed_law_add_up():
-    ctrl = paper_controller()
-    d = ctrl.diagnostics(0.0, X0, ctrl.initial_state(), circle(0.0))
-    assert set(d) == {"S", "HS", "w", "rho_bar", "u_a", "u_r"}
-    np.testing.assert_allclose(d["u_a"] + d["u_r"], ctrl.output(0.0, X0, ctrl.initial_state(), circle(0.0)),
-                               rtol=1e-15)
-    assert np.all((d["rho_bar"] >= 0) & (d["rho_bar"] <= 1))
+def _law_28(ctrl, x, xc, ref):
+    """(27)-(30) written out from the paper with the Remark 2 layer (ERRATA 7, 9): H of (9) (ERRATA 2), the
+    regressor Y of (24) (checked against the dynamics in test_dynamics_properties.py), rho of (26)."""
+    g, geo = ctrl.gains, ctrl.geometry
+    xi_d, xi_d_dot, xi_d_ddot = ref
+    e, e_dot = x[:3] - xi_d, x[3:] - xi_d_dot
+    S = e_dot + g.Lam @ e  # (22)
+    psi, psi_dot = -xi_d_dot + g.Lam @ e, -xi_d_ddot + g.Lam @ e_dot  # (23)
+    th = x[2]
+    H = np.array([[np.sin(th + al), -np.cos(th + al), -geo.l] for al in geo.alpha])
+    Y = regressor(x[:3], x[3:], psi, psi_dot, geo)
+    Y_theta = Y @ xc[:7]
+    w = g.k_s * S + Y_theta
+    HS = H @ S
+    z = HS * xc[7:]
+    rho_bar = np.array([-math.expm1(-((zi / g.delta) ** 2)) for zi in z])  # (26), (29), 1 - e^(-q^2) exactly
+    u_a = -geo.r * rho_bar / z * S * w  # (28), z != 0 at the states used
+    unit = HS / max(np.linalg.norm(S), g.eps)  # Remark 2: HS/||S|| -> HS/max(||S||, eps)
+    u_r = -(geo.r / g.lam0) * np.linalg.norm(1.0 - rho_bar) * (g.k_s * HS + np.linalg.norm(Y_theta) * unit)
+    a_hat_dot = -g.Gamma_a @ (rho_bar * HS / z * S * w)  # (30)
+    theta_hat_dot = g.Gamma_theta @ (Y.T @ S)
+    return {"S": S, "HS": HS, "w": w, "rho_bar": rho_bar, "u_a": u_a, "u_r": u_r, "u": u_a + u_r,
+            "dxc": np.concatenate([theta_hat_dot, a_hat_dot])}
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("eps", [0.05, 0.0])
+def test_diagnostics_of_the_proposed_law_match_the_paper(backend, eps):
+    """u_a, u_r, rho_bar, S, H S, w, u and the update laws, each against (22)-(30) written out above, at
+    states outside and inside the boundary layer ||S|| < eps (where the layer changes u_r) and with
+    z = (H S) * a_hat in both the switching (|z| ~ delta) and the saturated (rho ~ 1) ranges."""
+    from omniadapt.fast import ControllerStep
+
+    ctrl = paper_controller(eps=eps)
+    step = ControllerStep(ctrl)
+    rng = np.random.default_rng(8)
+    checked_inside = 0
+    for scale in (1.0, 0.01, 0.002):  # ||S|| ~ 1, ~0.02 (inside the 0.05 layer), ~0.004
+        for _ in range(6):
+            t = rng.uniform(0, 30)
+            ref = circle(t)
+            x = np.concatenate([ref[0], ref[1]]) + scale * rng.normal(size=6)
+            xc = ctrl.initial_state() + np.concatenate([0.5 * rng.normal(size=7), 0.1 * rng.uniform(0, 1, 3)])
+            want = _law_28(ctrl, x, xc, ref)
+            checked_inside += np.linalg.norm(want["S"]) < 0.05
+            if backend == "numpy":
+                d = ctrl.diagnostics(t, x, xc, ref)
+                u, dxc = ctrl.output(t, x, xc, ref), ctrl.state_derivative(t, x, xc, ref)
+            else:
+                u, dxc = step(t, x, xc, np.concatenate(ref))
+                d = {k: step.diag[3 * i:3 * i + 3] for i, k in enumerate(("S", "HS", "w", "rho_bar", "u_a", "u_r"))}
+            assert set(d) == {"S", "HS", "w", "rho_bar", "u_a", "u_r"}
+            for key in d:
+                np.testing.assert_allclose(d[key], want[key], rtol=1e-10, atol=1e-13, err_msg=key)
+            np.testing.assert_allclose(u, want["u"], rtol=1e-10, atol=1e-13)
+            np.testing.assert_allclose(dxc, want["dxc"], rtol=1e-10, atol=1e-13)
+    assert checked_inside >= 6  # the layer (eps = 0.05) or its absence (eps = 0) was exercised
 
 
 def _oracle(robot, k_s=2.0):
@@ -183,4 +259,7 @@ def test_pid_tracks_the_circle():
     t = np.linspace(0, 30, 301)
     _, X, _ = integrate(robot, InverseKinematicsPID(robot.geometry), X0, 30.0, t, rtol=1e-7)
     final = max(np.max(np.abs(X[-50:, :3][k] - circle(t[-50 + k])[0])) for k in range(50))
-    assert final < 0.02  # a model-free baseline: tracks, but with a residual lag error
+    # A model-free baseline: tracks, with a residual lag error of 8.3e-4 over the last 5 s (measured; the
+    # integration at rtol 1e-7 moves it by 1e-8). 1.2e-3 leaves 45 % of margin and still fails a PID that
+    # lags twice as much.
+    assert final < 1.2e-3
