@@ -151,8 +151,11 @@ def test_every_example_runs_through_the_cli(tmp_path, capsys, example):
     assert summary["options"]["t_final"] == 1.0
     assert_csv_matches(tmp_path / "o" / "run.csv", res)
     sizes = figure_sizes()
+    # Data lines: three error panels in C0, three voltages; a path (robot C0, reference black) only when the
+    # run went somewhere (the pure law stops after 13 ms).
+    lines = {"errors": C[:1], "voltages": C[:3], "path": (C[0], "000000") if res.ok else ()}
     for kind in ("errors", "voltages", "path"):
-        check_png(tmp_path / "o" / f"{kind}.png", sizes[kind])
+        check_png(tmp_path / "o" / f"{kind}.png", sizes[kind], colors=lines[kind])
         check_pdf(tmp_path / "o" / f"{kind}.pdf", sizes[kind])
 
 
