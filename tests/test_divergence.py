@@ -31,7 +31,7 @@ CATEGORIES = {  # which limit a message names
     "voltage": r"voltage",
     "state": r"\bstate\b",
     "min_step": r"step size|collapsed",
-    "max_steps": r"solver steps",
+    "steps_per_second": r"solver steps",
 }
 
 
@@ -44,8 +44,8 @@ def category(message: str) -> str:
 def test_documented_defaults():
     d = DivergenceLimits()
     assert (d.state, d.voltage, d.min_step) == (1e6, 1e6, 1e-10)
-    # max_steps is becoming a per-simulated-second budget (issue 9): its value is not pinned here.
-    assert {f.name for f in fields(DivergenceLimits)} >= {"state", "voltage", "min_step", "max_steps"}
+    # The step budget (steps_per_second, issue 9) and the lost-track bound are not pinned here.
+    assert {f.name for f in fields(DivergenceLimits)} >= {"state", "voltage", "min_step", "steps_per_second"}
 
 
 @pytest.fixture(scope="module")
@@ -101,8 +101,8 @@ def test_each_limit_trips_on_its_own(unlimited, mode, backend, limit, level):
     np.testing.assert_allclose(res.u[:grid], full.u[:grid], rtol=0, atol=1e-10)
 
 
-def _first_rk45_step() -> float:
-    """Where SciPy's RK45 ends its first step on Section IV at the default tolerances (rtol 1e-8, atol 1e-10)."""
+def _rk45_steps(n: int) -> list[float]:
+    """Where SciPy's RK45 ends its first n steps on Section IV at the default tolerances (rtol 1e-8, atol 1e-10)."""
     robot, ctrl, ref = paper_robot(), paper_controller(), paper_reference()
 
     def f(t, z):
@@ -111,20 +111,29 @@ def _first_rk45_step() -> float:
                                ctrl.state_derivative(t, x, xc, r)])
 
     solver = RK45(f, 0.0, np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()]), 1.0, rtol=1e-8, atol=1e-10)
-    solver.step()
-    return float(solver.t)
+    out = []
+    for _ in range(n):
+        solver.step()
+        out.append(float(solver.t))
+    return out
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize(("limit", "value"), [("min_step", 1e-2), ("max_steps", 1)])
+@pytest.mark.parametrize(("limit", "value"), [("min_step", 1e-2), ("steps_per_second", 1.0), ("steps_per_second", 5.0)])
 def test_solver_limits_trip_on_their_own(backend, limit, value):
-    """min_step above the first step size, or a budget of one step: the run stops after its first step
-    (SciPy's RK45 on the same problem ends it at 2.7 ms), with that limit named."""
+    """min_step above the first step size stops the run after its first step (SciPy's RK45 on the same problem
+    ends it at 2.7 ms). A budget of s steps per simulated second stops it after the first step k with
+    k > s (t_k + 1 s): for s = 1 the 2nd step, for s = 5 the 6th. Each with that limit named."""
+    steps = _rk45_steps(8)
+    if limit == "min_step":
+        expected = steps[0]
+    else:
+        expected = next(t for k, t in enumerate(steps, start=1) if k > value * (t + 1.0))
     res = simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 1.0,
                    backend=backend, limits=DivergenceLimits(**{limit: value}))
     assert res.status == "diverged" and category(res.message) == limit
-    assert res.diverged_at == pytest.approx(_first_rk45_step(), rel=1e-12)
-    assert res.t[0] == 0.0 and res.t[-1] == res.diverged_at  # the initial row and the last accepted state
+    assert res.diverged_at == pytest.approx(expected, rel=1e-12)
+    assert res.t[0] == 0.0 and res.t[-1] == res.diverged_at  # the initial row ... the last accepted state
 
 
 def test_defaults_do_not_trip_on_section4(unlimited):

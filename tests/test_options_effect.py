@@ -23,7 +23,7 @@ from omniadapt import (
     simulate,
 )
 from omniadapt.model import forward_dynamics, wheel_matrix
-from omniadapt.simulation.simulate import SOLVERS
+from omniadapt.simulation.spec import SOLVER_NAMES
 
 BACKENDS = ["numba", "numpy"]
 
@@ -209,7 +209,7 @@ def test_output_dt_sets_the_grid_not_the_trajectory(backend):
     np.testing.assert_allclose(a.t, np.arange(101) * 0.01, rtol=0, atol=1e-12)
     np.testing.assert_allclose(b.t, np.arange(21) * 0.05, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.x[::5], b.x, rtol=0, atol=1e-13)
-    assert a.options["rhs_evaluations"] == b.options["rhs_evaluations"]
+    assert a.stats["rhs_evaluations"] == b.stats["rhs_evaluations"]
     kw = dict(mode="sampled", sample_time=1e-3, backend=backend)
     c = simulate(robot, ctrl, ref, PAPER_INITIAL_STATE, 0.5, output_dt=1e-3, **kw)
     d = simulate(robot, ctrl, ref, PAPER_INITIAL_STATE, 0.5, output_dt=0.0042, **kw)  # 4 samples per row
@@ -257,7 +257,7 @@ def rk45():
     return _run(method="RK45", backend="numpy")
 
 
-@pytest.mark.parametrize("method", sorted(SOLVERS))
+@pytest.mark.parametrize("method", sorted(SOLVER_NAMES))
 def test_each_method_is_used_and_meets_the_tolerance(method, exact, rk45):
     """Every method reaches the default accuracy (measured errors 1e-9 to 4e-8 at rtol 1e-8 over 1 s; 1e-7
     allowed) and is the one that ran: its solution is not RK45's bit for bit, nor is its work."""
@@ -266,7 +266,7 @@ def test_each_method_is_used_and_meets_the_tolerance(method, exact, rk45):
     assert _error(res, exact) < 1e-7
     if method != "RK45":
         assert np.max(np.abs(res.x - rk45.x)) > 0.0
-        assert res.options["rhs_evaluations"] != rk45.options["rhs_evaluations"]
+        assert res.stats["rhs_evaluations"] != rk45.stats["rhs_evaluations"]
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -277,7 +277,7 @@ def test_rtol_controls_the_error(backend, exact):
     e_loose, e_tight = _error(loose, exact), _error(tight, exact)
     assert e_loose < 20 * 1e-5 and e_tight < 20 * 1e-8
     assert e_tight < e_loose / 100
-    assert tight.options["rhs_evaluations"] > loose.options["rhs_evaluations"]
+    assert tight.stats["rhs_evaluations"] > loose.stats["rhs_evaluations"]
     assert loose.options["rtol"] == 1e-5
 
 
@@ -289,5 +289,5 @@ def test_atol_controls_the_error(backend, exact):
     e_loose, e_tight = _error(loose, exact), _error(tight, exact)
     assert e_loose < 50 * 1e-4 and e_tight < 50 * 1e-8
     assert e_tight < e_loose / 100
-    assert tight.options["rhs_evaluations"] > loose.options["rhs_evaluations"]
+    assert tight.stats["rhs_evaluations"] > loose.stats["rhs_evaluations"]
     assert loose.options["atol"] == 1e-4

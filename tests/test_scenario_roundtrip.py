@@ -156,7 +156,11 @@ def test_simulation_keys_reach_the_run_sampled():
         "sampled", 2e-3, 0.01, 5.0, 3)
     assert o["noise_std"] == SIM_SAMPLED["noise_std"]
     assert getattr(res, "backend", o.get("backend")) == "numba"
-    assert o["rng_state"] == np.random.default_rng(5).bit_generator.state  # the seed, before any draw
+    # The seed: the same run with rng = default_rng(5) given directly is the same, bit for bit.
+    args = {**sc.simulate_args(), "rng": np.random.default_rng(5)}
+    np.testing.assert_array_equal(omniadapt.simulate(**args).u_cmd, res.u_cmd)
+    args["rng"] = np.random.default_rng(6)
+    assert not np.array_equal(omniadapt.simulate(**args).u_cmd, res.u_cmd)
     np.testing.assert_allclose(np.diff(res.t), 0.01, rtol=1e-9)
     np.testing.assert_array_equal(res.x[0], X0)
     assert np.max(np.abs(res.u)) <= 5.0
