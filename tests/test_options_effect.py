@@ -196,6 +196,19 @@ def test_noise_std_per_channel_is_measured_in_the_measurement(backend):
     np.testing.assert_allclose(_measurement_from_pid(clean, ctrl), clean.x, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_recorded_rng_state_replays_the_noise(backend):
+    """options["rng_state"] is the Generator's state when the run began: a Generator set to it replays the run
+    bit for bit (a state recorded after the draws would replay nothing)."""
+    robot, ctrl = paper_robot(), paper_controller()
+    kw = dict(mode="sampled", noise_std=(1e-3, 1e-2), backend=backend)
+    a = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, 0.2, rng=np.random.default_rng(9), **kw)
+    replay = np.random.default_rng()
+    replay.bit_generator.state = a.options["rng_state"]
+    b = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, 0.2, rng=replay, **kw)
+    np.testing.assert_array_equal(b.u_cmd, a.u_cmd)
+
+
 # ------------------------------------------------------------------------------------------------ output_dt
 
 @pytest.mark.parametrize("backend", BACKENDS)
