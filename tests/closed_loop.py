@@ -14,8 +14,8 @@ def circle(t: float):
     return (0.5 * np.array([c, s, 0.0]), 0.1 * np.array([-s, c, 0.0]), 0.02 * np.array([-c, -s, 0.0]))
 
 
-def integrate(robot, controller, x0, t_final, t_eval, ref=circle, rtol=1e-9):
-    n = controller.n_states
+def rhs(robot, controller, ref=circle):
+    """d/dt [x, xc] of the closed loop, from forward_dynamics and the controller's own methods."""
 
     def f(t, z):
         x, xc = z[:6], z[6:]
@@ -24,7 +24,13 @@ def integrate(robot, controller, x0, t_final, t_eval, ref=circle, rtol=1e-9):
         return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, robot),
                                controller.state_derivative(t, x, xc, r)])
 
+    return f
+
+
+def integrate(robot, controller, x0, t_final, t_eval, ref=circle, rtol=1e-9):
+    n = controller.n_states
     z0 = np.concatenate([x0, controller.initial_state()])
-    sol = solve_ivp(f, (0.0, t_final), z0, method="DOP853", rtol=rtol, atol=1e-10, t_eval=t_eval)
+    sol = solve_ivp(rhs(robot, controller, ref), (0.0, t_final), z0, method="DOP853", rtol=rtol, atol=1e-10,
+                    t_eval=t_eval)
     assert sol.success, sol.message
     return sol.t, sol.y[:6].T, sol.y[6:6 + n].T

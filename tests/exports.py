@@ -22,7 +22,7 @@ STATE_NAMES = {  # the controllers' STATE_NAMES (issue 8), in the order of xc
     "PureAdaptiveLinearizing": ADAPTIVE_STATES,
     "CertaintyEquivalenceAdaptive": ADAPTIVE_STATES,
     "ComputedTorqueOracle": (),
-    "InverseKinematicsPID": tuple(f"integral_{i}" for i in range(1, 4)) + tuple(f"rate_filter_{i}" for i in range(1, 4)),
+    "InverseKinematicsPID": (*(f"integral_{i}" for i in range(1, 4)), *(f"rate_filter_{i}" for i in range(1, 4))),
 }
 DIAGNOSTIC_NAMES = {
     "SingularityFreeAdaptive": ("S", "HS", "w", "rho_bar", "u_a", "u_r"),

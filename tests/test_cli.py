@@ -177,7 +177,7 @@ def test_animate_writes_a_gif(tmp_path):
         frames = [np.asarray(f.convert("RGB"), dtype=int) for f in ImageSequence.Iterator(gif)]
     assert len({f.shape for f in frames}) == 1 and frames[0].shape[0] == frames[0].shape[1] > 100  # 5 x 5 in
     # The robot moves: consecutive frames differ, and the first from the last in many pixels.
-    assert all(np.any(f != g) for f, g in zip(frames, frames[1:]))
+    assert all(np.any(f != g) for f, g in zip(frames, frames[1:], strict=False))
     assert np.mean(np.any(frames[0] != frames[-1], axis=2)) > 0.002
 
 

@@ -79,6 +79,9 @@ def test_outputs_do_not_change_with_the_true_physics():
     states = [(rng.normal(size=6), 0.1 * rng.normal(size=10), circle(rng.uniform(0, 50))) for _ in range(5)]
     for name, ca in built[a].items():
         cb = built[b][name]
+        if "oracle" not in name:  # built from the same inputs: the same gains, geometry and initial state
+            assert ca == cb, name
+            np.testing.assert_array_equal(ca.initial_state(), cb.initial_state(), err_msg=name)
         differ = False
         for x, noise, ref in states:
             xc = ca.initial_state() + noise[: ca.n_states]

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import RK45, solve_ivp
 
+import closed_loop
 from omniadapt import (
     PAPER_INITIAL_STATE,
     DivergenceLimits,
@@ -24,7 +25,6 @@ from omniadapt import (
     paper_robot,
     simulate,
 )
-from omniadapt.model import forward_dynamics
 
 BACKENDS = ["numba", "numpy"]
 CATEGORIES = {  # which limit a message names
@@ -103,13 +103,8 @@ def test_each_limit_trips_on_its_own(unlimited, mode, backend, limit, level):
 
 def _rk45_steps(n: int) -> list[float]:
     """Where SciPy's RK45 ends its first n steps on Section IV at the default tolerances (rtol 1e-8, atol 1e-10)."""
-    robot, ctrl, ref = paper_robot(), paper_controller(), paper_reference()
-
-    def f(t, z):
-        x, xc, r = z[:6], z[6:], ref(t)
-        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], ctrl.output(t, x, xc, r), robot),
-                               ctrl.state_derivative(t, x, xc, r)])
-
+    ctrl = paper_controller()
+    f = closed_loop.rhs(paper_robot(), ctrl, paper_reference())
     solver = RK45(f, 0.0, np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()]), 1.0, rtol=1e-8, atol=1e-10)
     out = []
     for _ in range(n):
@@ -149,13 +144,8 @@ def pure_singular_time():
     robot = paper_robot()
     ctrl = PureAdaptiveLinearizing(robot.geometry, paper_gains())
     ref = paper_reference()
-
-    def f(t, z):
-        x, xc, r = z[:6], z[6:], ref(t)
-        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], ctrl.output(t, x, xc, r), robot),
-                               ctrl.state_derivative(t, x, xc, r)])
-
-    sol = solve_ivp(f, (0.0, 0.1), np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()]), method="DOP853",
+    z0 = np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()])
+    sol = solve_ivp(closed_loop.rhs(robot, ctrl, ref), (0.0, 0.1), z0, method="DOP853",
                     rtol=1e-12, atol=1e-14)
     assert sol.status == -1  # the integrator cannot pass the singularity
     x_end, xc_end = sol.y[:6, -1], sol.y[6:, -1]

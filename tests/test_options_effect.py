@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+import closed_loop
 from omniadapt import (
     PAPER_INITIAL_STATE,
     CertaintyEquivalenceAdaptive,
@@ -56,8 +57,9 @@ def test_u_max_bounds_the_plant_input_continuous(backend):
     assert saturated.mean() > 0.3  # measured 42 % of the samples: the limit is active
     acc = (res.x[2:, 3:] - res.x[:-2, 3:]) / (2 * h)  # central differences, O(h^2) ~ 1e-6 on smooth stretches
     X, U = res.x[1:-1], res.u_cmd[1:-1]
-    clipped = np.array([forward_dynamics(x[:3], x[3:], np.clip(u, -u_max, u_max), robot) for x, u in zip(X, U)])
-    raw = np.array([forward_dynamics(x[:3], x[3:], u, robot) for x, u in zip(X, U)])
+    clipped = np.array([forward_dynamics(x[:3], x[3:], np.clip(u, -u_max, u_max), robot)
+                        for x, u in zip(X, U, strict=True)])
+    raw = np.array([forward_dynamics(x[:3], x[3:], u, robot) for x, u in zip(X, U, strict=True)])
     # Where a wheel enters or leaves saturation the acceleration has a kink and the difference quotient an O(h)
     # error: measured 4.7e-3 there; elsewhere 1.8e-6 median, 1.3e-4 at most (the fast start), for accelerations
     # ~1.4 m/s^2.
@@ -84,11 +86,11 @@ def test_sampled_plant_follows_the_held_clipped_input(backend):
     np.testing.assert_allclose(np.diff(res.t), Ts, rtol=1e-9)
     np.testing.assert_array_equal(res.u, np.clip(res.u_cmd, -u_max, u_max))
     assert np.mean(np.abs(res.u_cmd) > u_max) > 0.2  # saturation active (measured 55 % of the samples)
-    nxt = np.array([_plant_flow(robot, x, u, Ts) for x, u in zip(res.x[:-1], res.u[:-1])])
+    nxt = np.array([_plant_flow(robot, x, u, Ts) for x, u in zip(res.x[:-1], res.u[:-1], strict=True)])
     # Two RK4 steps of 1 ms against eight: the simulator's own truncation per sample (measured 1.9e-14).
     np.testing.assert_allclose(res.x[1:], nxt, rtol=0, atol=1e-12)
     # The raw command would have moved it elsewhere (the check can fail).
-    raw = np.array([_plant_flow(robot, x, u, Ts, n=1) for x, u in zip(res.x[:-1], res.u_cmd[:-1])])
+    raw = np.array([_plant_flow(robot, x, u, Ts, n=1) for x, u in zip(res.x[:-1], res.u_cmd[:-1], strict=True)])
     assert np.max(np.abs(res.x[1:] - raw)) > 1e-6
 
 
@@ -108,10 +110,10 @@ def test_sampled_controller_is_zoh_with_forward_euler(backend, kind):
                    output_dt=Ts, backend=backend)
     assert res.ok
     refs = [(res.xi_d[k], res.xi_d_dot[k], res.xi_d_ddot[k]) for k in range(len(res.t))]
-    u = np.array([ctrl.output(t, x, xc, r) for t, x, xc, r in zip(res.t, res.x, res.xc, refs)])
+    u = np.array([ctrl.output(t, x, xc, r) for t, x, xc, r in zip(res.t, res.x, res.xc, refs, strict=True)])
     _close(res.u_cmd, u)
     step = np.array([xc + Ts * ctrl.state_derivative(t, x, xc, r)
-                     for t, x, xc, r in zip(res.t[:-1], res.x[:-1], res.xc[:-1], refs[:-1])])
+                     for t, x, xc, r in zip(res.t[:-1], res.x[:-1], res.xc[:-1], refs[:-1], strict=True)])
     if kind == "certainty_equivalence":
         assert np.any(step[:, 7:] < 0.145)  # the projection has work to do
         step[:, 7:] = np.maximum(step[:, 7:], 0.145)
@@ -242,15 +244,10 @@ HORIZON = 0.5
 def exact():
     """Section IV over 0.5 s by SciPy's DOP853 at rtol 1e-13, atol 1e-14, outside omniadapt.simulate: the
     states and estimates at t = 0, 0.1, ..., 0.5 to ~1e-12."""
-    robot, ctrl, ref = paper_robot(), paper_controller(), paper_reference()
-
-    def f(t, z):
-        x, xc, r = z[:6], z[6:], ref(t)
-        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], ctrl.output(t, x, xc, r), robot),
-                               ctrl.state_derivative(t, x, xc, r)])
-
+    ctrl = paper_controller()
     t = np.linspace(0.0, HORIZON, 6)
-    sol = solve_ivp(f, (0.0, HORIZON), np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()]),
+    z0 = np.concatenate([PAPER_INITIAL_STATE, ctrl.initial_state()])
+    sol = solve_ivp(closed_loop.rhs(paper_robot(), ctrl, paper_reference()), (0.0, HORIZON), z0,
                     method="DOP853", rtol=1e-13, atol=1e-14, t_eval=t)
     assert sol.success
     return sol.y.T
@@ -283,24 +280,17 @@ def test_each_method_is_used_and_meets_the_tolerance(method, exact, rk45):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_rtol_controls_the_error(backend, exact):
-    """Error against the independent integration: below 20 rtol (measured 0.6-2.4 rtol over 1 s, atol tight),
-    and a thousandfold smaller rtol gives a >= 100 times smaller error with more work."""
-    loose, tight = _run(rtol=1e-5, atol=1e-13, backend=backend), _run(rtol=1e-8, atol=1e-13, backend=backend)
-    e_loose, e_tight = _error(loose, exact), _error(tight, exact)
-    assert e_loose < 20 * 1e-5 and e_tight < 20 * 1e-8
-    assert e_tight < e_loose / 100
-    assert tight.stats["rhs_evaluations"] > loose.stats["rhs_evaluations"]
-    assert loose.options["rtol"] == 1e-5
-
-
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_atol_controls_the_error(backend, exact):
-    """With rtol out of the way (1e-12), atol sets the error: below 50 atol (measured 3-7 atol), and a
-    10^4 times smaller atol gives a >= 100 times smaller error with more work."""
-    loose, tight = _run(rtol=1e-12, atol=1e-4, backend=backend), _run(rtol=1e-12, atol=1e-8, backend=backend)
-    e_loose, e_tight = _error(loose, exact), _error(tight, exact)
-    assert e_loose < 50 * 1e-4 and e_tight < 50 * 1e-8
-    assert e_tight < e_loose / 100
-    assert tight.stats["rhs_evaluations"] > loose.stats["rhs_evaluations"]
-    assert loose.options["atol"] == 1e-4
+@pytest.mark.parametrize(("option", "loose", "tight", "other", "bound"), [
+    ("rtol", 1e-5, 1e-8, {"atol": 1e-13}, 20.0),
+    ("atol", 1e-4, 1e-8, {"rtol": 1e-12}, 50.0),
+])
+def test_tolerances_control_the_error(backend, exact, option, loose, tight, other, bound):
+    """Error against the independent integration, with the other tolerance out of the way: below 20 rtol
+    (measured 0.6-2.4 rtol over 1 s) or 50 atol (measured 3-7 atol); the tighter tolerance gives a >= 100 times
+    smaller error, with more work."""
+    runs = {v: _run(**{option: v}, **other, backend=backend) for v in (loose, tight)}
+    errors = {v: _error(res, exact) for v, res in runs.items()}
+    assert errors[loose] < bound * loose and errors[tight] < bound * tight
+    assert errors[tight] < errors[loose] / 100
+    assert runs[tight].stats["rhs_evaluations"] > runs[loose].stats["rhs_evaluations"]
+    assert runs[loose].options[option] == loose

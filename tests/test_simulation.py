@@ -37,11 +37,12 @@ def test_section4_proposed_converges(section4, mode):
     # Ultimate boundedness inside the eps = 0.05 layer (ERRATA 9): measured 2.7e-3 in both modes; the bound
     # is 5e-3, two orders below the initial error 0.3.
     assert m.final_error < 5e-3
-    # And it gets there at the rate the gains set (Lam = 2, k_s = 2): max_i |e_i| falls below 1 cm for good at
-    # 3.41 s in both modes (measured), 2 cm at 3.03 s. A wrong sign, gain or update law moves these by seconds.
+    # And it gets there at the rate Lam = 2 sets: max_i |e_i| falls below 1 cm for good at 3.41 s in both modes
+    # (measured), below 2 cm at 3.03 s (Lam = 1.5: 2.45 s; k_s barely matters, 3.54 s at k_s = 1).
     assert 2.5 < m.settling_time < 4.5
     assert 2.5 < res.metrics(settle_tol=0.02).settling_time < m.settling_time
-    # Once settled it stays settled: below 5 mm over every later 10 s window (measured at most 4.8e-3 on [10, 20]).
+    # Once settled it stays settled: below 5 mm from 10 s on (measured at most 4.8e-3, on [10, 20]; a layer
+    # eps = 0.1 gives 8.2e-3 there while its final error, 3.9e-3, would still pass the bound above).
     assert np.max(np.abs(res.e[res.t >= 10.0])) < 5e-3
     assert np.all(np.isfinite(res.u)) and m.max_abs_voltage < 24.0  # the study's voltage budget holds
 
