@@ -94,6 +94,7 @@ def simulate(
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None)
+    rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
@@ -104,8 +105,8 @@ def simulate(
         raw = (numpy_backend.run_continuous(plant, controller, reference, spec) if mode == "continuous"
                else numpy_backend.run_sampled(plant, controller, reference, spec, rng))
     options = spec.record()
-    if rng is not None:
-        options["rng_state"] = rng.bit_generator.state
+    if rng_state is not None:
+        options["rng_state"] = rng_state
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
