@@ -26,9 +26,10 @@ from scipy.integrate import solve_ivp
 import omniadapt
 from omniadapt import PAPER_INITIAL_STATE, paper_reference, paper_robot, simulate, simulate_batch
 from omniadapt.cli.reproduce import section4_controllers
-from omniadapt.fast import ControllerStep, kernels
-from omniadapt.fast.plan import plan
+from omniadapt.fast import ControllerStep, loops
 from omniadapt.model import forward_dynamics
+from omniadapt.plants import AnalyticPlant
+from omniadapt.simulation.backends.numba import plan
 
 HERE = Path(__file__).resolve().parent
 HORIZON = 60.0
@@ -63,8 +64,8 @@ def python_control_runs(robot, ctrl, horizon):
     def rhs(t, z, u, params):
         x, xc = z[:6], z[6:]
         r = ref(t)
-        v = ctrl.output(t, x, xc, r)
-        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], v, robot), ctrl.state_derivative(t, x, xc, r)])
+        sig = ctrl.evaluate(t, x, xc, r)
+        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], sig.u, robot), sig.dxc])
 
     cont = ct.nlsys(rhs, None, inputs=0, states=nz, outputs=nz, name="closed_loop")
 
@@ -103,15 +104,15 @@ def solve_ivp_runs(robot, ctrl, horizon):
     def rhs(t, z):
         x, xc = z[:6], z[6:]
         r = ref(t)
-        v = ctrl.output(t, x, xc, r)
-        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], v, robot), ctrl.state_derivative(t, x, xc, r)])
+        sig = ctrl.evaluate(t, x, xc, r)
+        return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], sig.u, robot), sig.dxc])
 
-    fp = plan(robot, ctrl, ref)
+    fp, _ = plan(AnalyticPlant(robot), ctrl, ref, "continuous")
     bufs = [np.empty(9), np.empty(3), np.empty(3), np.empty(10), np.zeros(18), np.zeros(64)]
 
     def rhs_compiled(t, z):
         out = np.empty_like(z)
-        kernels._closed_rhs(fp.P, fp.ckind, fp.C, fp.rkind, fp.R, t, z, len(z) - 6, -1.0, 1e6, 1e6, out, *bufs)
+        loops._closed_rhs(fp.P, fp.ckind, fp.C, fp.rkind, fp.R, t, z, len(z) - 6, -1.0, 1e6, 1e6, out, *bufs)
         return out
 
     def numpy_rk45():
@@ -121,6 +122,173 @@ def solve_ivp_runs(robot, ctrl, horizon):
         return lambda: solve_ivp(rhs_compiled, (0, horizon), z0, method=method, rtol=1e-8, atol=1e-10, t_eval=grid)
 
     return numpy_rk45, compiled("RK45"), compiled("LSODA")
+
+
+def mujoco_section4(reps: int) -> dict | None:
+    """The 60-s Section IV run (proposed law, sampled at 1 kHz) on MujocoPlant: median wall and CPU seconds over
+    ``reps`` runs, MuJoCo's share (its steps alone), and the same run through the NumPy reference loop (one run).
+    None without the mujoco package."""
+    try:
+        from omniadapt.plants.mujoco import MujocoPlant
+    except ImportError:
+        return None
+    robot = paper_robot()
+    plant, ctrl, ref = MujocoPlant(robot), section4_controllers(robot)["proposed"], paper_reference()
+
+    def run(backend="auto"):
+        return simulate(plant, ctrl, ref, PAPER_INITIAL_STATE, HORIZON, mode="sampled", backend=backend)
+
+    walls, cpus = [], []
+    res = run()  # warm-up: compiles the controller kernel if the cache is cold
+    for _ in range(reps):
+        w, c = time.perf_counter(), time.process_time()
+        res = run()
+        walls.append(time.perf_counter() - w)
+        cpus.append(time.process_time() - c)
+    import mujoco
+
+    data = plant.start(PAPER_INITIAL_STATE).data
+    c = time.process_time()
+    mujoco.mj_step(plant.model, data, nstep=int(HORIZON / plant.timestep))
+    physics = time.process_time() - c
+    c = time.process_time()
+    run("numpy")
+    numpy_cpu = time.process_time() - c
+    return {"wall": statistics.median(walls), "cpu": statistics.median(cpus), "physics_cpu": physics,
+            "numpy_cpu": numpy_cpu, "final_error": res.metrics().final_error, "backend": res.backend}
+
+
+def mujoco_rows(m: dict | None) -> list[str]:
+    """The MuJoCo section of RESULTS.md."""
+    if m is None:
+        return ["## Section IV on MujocoPlant", "", "Not measured: the mujoco package is not installed.", ""]
+    return [
+        "## Section IV on MujocoPlant (60 s, proposed law sampled at 1 kHz, 20 rollers per wheel, mu = 1)", "",
+        "| path | wall [s] | CPU [s] |", "|---|---|---|",
+        f"| simulate, controller on its compiled kernel, plant stepped from Python (median) | {m['wall']:.2f} | "
+        f"{m['cpu']:.2f} |",
+        f"| of which MuJoCo's 60,000 steps alone | - | {m['physics_cpu']:.2f} |",
+        f"| simulate(backend='numpy'), the NumPy reference loop (one run) | - | {m['numpy_cpu']:.2f} |", "",
+        f"Final error {m['final_error']:.2g} (the analytic plant's, same mode: see the Section IV table). Wall time "
+        "on a shared machine exceeds CPU time when other jobs run.", ""]
+
+
+C_HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "oa_controller.h"
+
+/* argv: rows file (float64 rows x[6], ref[9]), rows, passes, repeats. Prints ns per oa_output + oa_update,
+ * one line per repeat: each pass replays the recorded run from oa_init, as the controller ran it. The clock is
+ * this process's CPU time: on a shared machine, wall time would count the other processes' turns too. */
+int main(int argc, char **argv)
+{
+    static double rows[20000][15];
+    oa_params p;
+    oa_state s;
+    double u[3];
+    volatile double sink = 0.0;
+    long n, passes, k, pass;
+    int reps, r;
+    FILE *f;
+    if (argc != 5) return 2;
+    n = atol(argv[2]);
+    passes = atol(argv[3]);
+    reps = atoi(argv[4]);
+    if (n < 1 || n > 20000 || !(f = fopen(argv[1], "rb"))) return 2;
+    if (fread(rows, sizeof(double) * 15, (size_t)n, f) != (size_t)n) return 2;
+    fclose(f);
+    oa_default_params(&p);
+    for (r = 0; r < reps; ++r) {
+        struct timespec t0, t1;
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t0);
+        for (pass = 0; pass < passes; ++pass) {
+            oa_init(&p, &s);
+            for (k = 0; k < n; ++k) {
+                oa_output(&p, &s, k * 1e-3, rows[k], rows[k] + 6, u);
+                sink += u[0];
+                oa_update(&p, &s, k * 1e-3, rows[k], rows[k] + 6, 1e-3);
+            }
+        }
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t1);
+        printf("%.3f\n", ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / (double)(n * passes));
+    }
+    return sink == sink ? 0 : 1;
+}
+"""
+
+
+def c_controller_step(ctrl, reps: int) -> tuple[float, str] | None:
+    """Median ns per oa_output + oa_update of the exported C, in a compiled harness (tight loop, no Python)
+    replaying the first second of the sampled Section IV run; None (and why) when there is no C compiler."""
+    from omniadapt.export import export_c
+    from omniadapt.export.build import compile_c, find_compiler
+
+    cc = find_compiler()
+    if cc is None:
+        return None
+    res = simulate(paper_robot(), ctrl, paper_reference(), PAPER_INITIAL_STATE, 1.0, mode="sampled", output_dt=1e-3)
+    rows = np.hstack([res.x, res.xi_d, res.xi_d_dot, res.xi_d_ddot])[:1000]
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        export_c(ctrl, d)
+        (d / "harness.c").write_text(C_HARNESS)
+        np.ascontiguousarray(rows, dtype=np.float64).tofile(d / "rows.bin")
+        exe = compile_c([d / "harness.c", d / "oa_controller.c"], d / "harness", flags=("-O2",))
+        out = subprocess.run([str(exe), str(d / "rows.bin"), str(len(rows)), "1000", str(reps)], check=True,
+                             capture_output=True, text=True).stdout
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    return statistics.median(float(v) for v in out.split()), f"{version}, -O2, separate compilation units"
+
+
+def controller_step_section(ctrl, ref, reps: int) -> tuple[list[str], float]:
+    """The controller-step table (ControllerStep from Python, the NumPy reference, the exported C in a compiled
+    loop) and the ControllerStep.run() time [s] for the targets."""
+    step = ControllerStep(ctrl)
+    step.xc[:] = step.initial_state
+    step.x[:] = PAPER_INITIAL_STATE
+    step.ref[:] = np.concatenate(ref(0.0))
+    run = step.run
+    n_calls = 200_000
+
+    def calls():
+        for _ in range(n_calls):
+            run()
+
+    t_step = median_time(calls, reps) / n_calls
+    xs, xcs, r9 = PAPER_INITIAL_STATE.copy(), step.initial_state.copy(), np.concatenate(ref(0.0))
+
+    def calls_copy():
+        for _ in range(n_calls // 4):
+            step(0.0, xs, xcs, r9)
+
+    t_step_copy = median_time(calls_copy, reps) / (n_calls // 4)
+    x_ref = ref(0.0)
+
+    def numpy_calls():
+        for _ in range(2000):
+            ctrl.evaluate(0.0, xs, xcs, x_ref)
+
+    t_numpy = median_time(numpy_calls, reps) / 2000
+    c_step = c_controller_step(ctrl, reps)
+    lines = ["## Controller step (proposed law: u and the update laws)", "",
+             "| call | time [us] |", "|---|---|",
+             f"| `ControllerStep.run()` on its buffer, from Python (u and dxc in one call) | {t_step * 1e6:.2f} |",
+             f"| `ControllerStep(t, x, xc, ref)` (copies in and out) | {t_step_copy * 1e6:.2f} |",
+             f"| NumPy reference `evaluate` (u, dxc and diagnostics at once) | {t_numpy * 1e6:.1f} |"]
+    if c_step is None:
+        lines.append("| exported C `oa_output` + `oa_update` | not measured: no C compiler |")
+    else:
+        ns, how = c_step
+        lines.append(f"| exported C `oa_output` + `oa_update`, compiled loop ({how}; process CPU time) | "
+                     f"{ns / 1e3:.3f} |")
+    lines += ["", "The C row replays the first second of the sampled Section IV run (1,000 recorded measurements, "
+              "from `oa_init`) 1,000 times per repeat, with no Python in the loop; `oa_output` and `oa_update` "
+              "each evaluate the law, so the pair does the work of two `ControllerStep.run()` calls.", ""]
+    return lines, t_step
 
 
 def fresh_process_seconds(code: str, env=None) -> float:
@@ -134,8 +302,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
+    ap.add_argument("--mujoco-only", action="store_true",
+                    help="time only the Section IV run on MujocoPlant and print its rows (writes nothing)")
+    ap.add_argument("--only-c-step", action="store_true",
+                    help="only measure the exported C controller beside ControllerStep; print, write nothing")
     args = ap.parse_args()
+    if args.mujoco_only:
+        print("\n".join(mujoco_rows(mujoco_section4(3 if args.quick else 5))))
+        return
     reps = 3 if args.quick else 7
+    if args.only_c_step:
+        step_lines, _ = controller_step_section(section4_controllers(paper_robot())["proposed"], paper_reference(),
+                                                reps)
+        print("\n".join(step_lines))
+        return
     slow_horizon = 6.0 if args.quick else HORIZON
     robot = paper_robot()
     ctrls = section4_controllers(robot)
@@ -176,7 +356,7 @@ def main() -> None:
 
     add(f"## Section IV, {HORIZON:g} s of simulated time")
     add("")
-    n_rhs = simulate(robot, ctrls["proposed"], ref, PAPER_INITIAL_STATE, HORIZON).options["rhs_evaluations"]
+    n_rhs = simulate(robot, ctrls["proposed"], ref, PAPER_INITIAL_STATE, HORIZON).stats["rhs_evaluations"]
     add("The sampled mode runs the controller at 1 kHz with an RK4 plant step; the continuous mode integrates with "
         f"Dormand-Prince 5(4), rtol 1e-8, atol 1e-10 ({n_rhs} right-hand sides for the proposed law, whose "
         "boundary layer makes the loop stiff).")
@@ -236,42 +416,8 @@ def main() -> None:
 
     # 3. controller step
     print("controller step ...", flush=True)
-    step = ControllerStep(ctrls["proposed"])
-    step.xc[:] = step.initial_state
-    step.x[:] = PAPER_INITIAL_STATE
-    step.ref[:] = np.concatenate(ref(0.0))
-    run = step.run
-    n_calls = 200_000
-
-    def calls():
-        for _ in range(n_calls):
-            run()
-
-    t_step = median_time(calls, reps) / n_calls
-    xs, xcs, r9 = PAPER_INITIAL_STATE.copy(), step.initial_state.copy(), np.concatenate(ref(0.0))
-
-    def calls_copy():
-        for _ in range(n_calls // 4):
-            step(0.0, xs, xcs, r9)
-
-    t_step_copy = median_time(calls_copy, reps) / (n_calls // 4)
-    c = ctrls["proposed"]
-    x_ref = ref(0.0)
-
-    def numpy_calls():
-        for _ in range(2000):
-            c.output(0.0, xs, xcs, x_ref)
-            c.state_derivative(0.0, xs, xcs, x_ref)
-
-    t_numpy = median_time(numpy_calls, reps) / 2000
-    add("## Controller step from Python (proposed law: u and the update laws)")
-    add("")
-    add("| call | time [us] |")
-    add("|---|---|")
-    add(f"| `ControllerStep.run()` on its buffer | {t_step * 1e6:.2f} |")
-    add(f"| `ControllerStep(t, x, xc, ref)` (copies in and out) | {t_step_copy * 1e6:.2f} |")
-    add(f"| NumPy reference `output` + `state_derivative` | {t_numpy * 1e6:.1f} |")
-    add("")
+    step_lines, t_step = controller_step_section(ctrls["proposed"], ref, reps)
+    lines += step_lines
 
     # 4. start-up and end to end
     print("start-up and reproduce ...", flush=True)
@@ -303,7 +449,12 @@ def main() -> None:
     add(f"| `omniadapt reproduce` end to end, fresh process (median of 3) | {statistics.median(e2e):.1f} |")
     add("")
 
-    # 5. targets
+    # 5. the contact-rich plant
+    print("Section IV on MujocoPlant ...", flush=True)
+    mj = mujoco_section4(max(1, reps // 2))
+    lines.extend(mujoco_rows(mj))
+
+    # 6. targets
     batch_rate = n_runs / batch_t[0.01]
     add("## Targets")
     add("")
@@ -319,6 +470,10 @@ def main() -> None:
         ("first call, warm cache <= 1 s", f"{statistics.median(warm):.2f} s", statistics.median(warm) <= 1.0),
         ("reproduce end to end <= 10 s", f"{statistics.median(e2e):.1f} s", statistics.median(e2e) <= 10.0),
     ]
+    if mj is not None:
+        # CPU time, like the C harness: on the shared machine wall time counts the other processes' turns too.
+        targets.append(("Section IV on MujocoPlant (60 s) <= 10 s of CPU",
+                        f"{mj['cpu']:.1f} s (wall {mj['wall']:.1f} s)", mj["cpu"] <= 10.0))
     for label, value, ok in targets:
         add(f"| {label} | {value} | {'yes' if ok else '**no**'} |")
     add("")
