@@ -1,34 +1,33 @@
 """Structure-of-arrays (SoA) kernel of the sampled mode: L runs step in lock-step, one per vector lane.
 
-The loop is simulation.simulate._run_sampled (and kernels.run_sampled), reorganised for SIMD:
+The loop is fast/loops.sampled_chunk (and simulation/backends/numpy's sampled loop), reorganised for SIMD:
 
-- A block of L runs lives in one flat float64 buffer ``B``. Each quantity is a row of L lanes at an offset
-  that is a compile-time constant (``(ROW + i) * L + j``), so LLVM sees no aliasing and vectorises every
+- A block of L runs lives in one flat float64 buffer (:mod:`omniadapt.fast.soa_layout`). Each quantity is a
+  row of L lanes at an offset that is a compile-time constant, so LLVM sees no aliasing and vectorises every
   ``for j in range(L)`` loop.
-- Each stage of a sample is one straight-line lane loop without branches: the controller, the divergence
-  test, the recorded row, one RK4 substep of the plant, the Euler step of the controller states. A run that
-  diverges is frozen by a select on its ``alive`` row (its state stops changing) and its status and time
-  are recorded; the others go on. The divergence test is NaN-safe (``not (abs(x) <= limit)``).
+- Each stage of a sample is a straight-line lane loop without branches (:mod:`omniadapt.fast.soa_step`): the
+  measurement, the controller, the divergence test, the recorded row, the RK4 stages of the plant, the Euler
+  step of the controller states. A run that stops is frozen by a select on its ``alive`` row (its state stops
+  changing), its status and time are kept, and the others go on. The divergence test is NaN-safe.
 - sin, cos and expm1 are the branch-free polynomials of :mod:`omniadapt.fast.vecmath`: libm calls do not
   vectorise in this build.
-- The reference is the same for every run of a batch: it is tabulated once per window of samples by the
-  scalar kernel (libm), outside the lane loops.
-- The metrics of simulation.metrics.compute_metrics are accumulated on the output grid inside the loop. The
-  final-window maximum needs the last rows of each run, whose end is only known when it stops: a ring of
-  the last W rows of |e| per lane keeps them. Series (t, x, xc, u, diagnostics) are written only if asked.
+- The reference is the same for every run of a batch: it is tabulated once per batch (or per window of
+  samples, for long runs) by the scalar kernel (libm), outside the lane loops.
+- The metrics are accumulated in the loop on the output grid, as fast/loops.metrics_add does; series (t, x,
+  xc, u, diagnostics) are written only when asked for.
 
 Two builds of one source: ``fast=False`` (IEEE, no fastmath) equals :func:`run_twin` bit for bit, a scalar
-loop over the same lane functions with early exits instead of masks; ``fast=True`` adds
+loop over the same lane functions that stops where run_sampled stops instead of masking; ``fast=True`` adds
 fastmath = {contract, arcp, nsz, afn} (never nnan/ninf: the divergence test must see NaN).
 
-Lanes never interact, and every lane runs the same instructions (L is a multiple of the vector width), so
-a run gives the same bits at any lane position and in any batch size: a run replays alone, with one live lane.
+Lanes never interact, and every lane runs the same instructions (L is a multiple of the vector width, so no
+lane falls into a remainder loop), so a run gives the same bits at any lane position and in any batch size: a
+run replays alone, through the same build, with one live lane.
 """
 
 from __future__ import annotations
 
 import importlib.util
-import math
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -38,36 +37,44 @@ import numpy as np
 from numba import njit
 
 from . import kernels as k
-from . import soa_step
+from . import loops, soa_step
 from .soa_layout import (
     BLOCK,
     RALIVE,
+    RBOUND,
     RC,
     RENERGY,
-    RING_FIELDS,
+    RFINAL,
+    RLOST,
     RMAXE,
     RMAXU,
     RNROWS,
     RP,
     RPEND,
-    RSE2,
+    RPREVSQ,
+    RPREVT,
+    RPREVU,
     RSETTLE,
     RSTATUS,
+    RSUMSQ,
     RTDIV,
-    RTLAST,
     RTV,
     RX,
     RXC,
     L,
-    ring_size,
 )
+from .vecmath import SINCOS_RANGE  # |theta| beyond it is NaN: limits.state must stay below
 
 KINDS = (k.SF, k.PURE, k.CE, k.ORACLE)  # the controller kinds served (the PID runs on the scalar kernel)
 
+WINDOW = 16384  # samples per kernel call: Ctrl-C is honoured between calls, noise is drawn per window
+NOISE_FLOATS = 1 << 22  # at most 32 MB of noise per window
+REF_CACHE_BYTES = 64 << 20  # the whole horizon's reference is tabulated at once below this size
+
 
 def step_module(fast: bool):
-    """The step in the fastmath build (``omniadapt.fast.soa_step_fast``, the same file loaded under a second
-    name, see soa_step's docstring) or the IEEE build (``omniadapt.fast.soa_step``)."""
+    """The step in the fastmath build (``omniadapt.fast.soa_step_fast``: the same file loaded under a second
+    name, see soa_step's docstring) or in the IEEE build (``omniadapt.fast.soa_step``)."""
     if not fast:
         return soa_step
     name = "omniadapt.fast.soa_step_fast"
@@ -91,15 +98,24 @@ def driver(kind: int, fast: bool, lockstep: bool = True):
     return _DRIVERS[key]
 
 
+def unsupported(ckind: int, lim_state: float) -> str:
+    """Why the SoA kernel cannot run this batch, or ""."""
+    if ckind not in KINDS:
+        return "the SoA kernel serves the three adaptive laws and the oracle, not this controller"
+    if not lim_state < SINCOS_RANGE:
+        return (f"DivergenceLimits.state = {lim_state:g} lets the heading pass {SINCOS_RANGE:g} rad, beyond the "
+                "range of the SoA kernel's sin/cos")
+    return ""
+
+
 # ---------------------------------------------------------------------------------------------------------
-# Packing, the reference table and the metrics at the end (one build: no arithmetic worth vectorising).
+# Packing, the reference table and the metrics at the end (one build: nothing here is worth vectorising).
 @njit(cache=True, error_model="numpy")
-def pack(Bs, rings, P_all, C_all, X0, XC0, ridx):
-    """Fill each block from its runs (ridx[b, j] = the run of lane j; a padding lane repeats a run and starts
-    frozen, so it computes harmless numbers and records nothing)."""
-    nb = Bs.shape[0]
+def pack(Bs, P_all, C_all, X0, XC0, bounds, ridx):
+    """Fill each block from its runs: ridx[b, j] is the run in lane j. A padding lane (past the last run)
+    repeats a run and starts frozen, so it computes harmless numbers and records nothing."""
     nr = P_all.shape[0]
-    for b in range(nb):
+    for b in range(Bs.shape[0]):
         B = Bs[b]
         B[:] = 0.0
         for j in range(L):
@@ -112,16 +128,15 @@ def pack(Bs, rings, P_all, C_all, X0, XC0, ridx):
                 B[(RX + i) * L + j] = X0[run, i]
             for i in range(XC0.shape[1]):
                 B[(RXC + i) * L + j] = XC0[run, i]
-            real = (b * L + j) < nr
-            B[RALIVE * L + j] = 1.0 if real else 0.0
+            B[RALIVE * L + j] = 1.0 if b * L + j < nr else 0.0
             B[RSTATUS * L + j] = k.OK
-        rings[b, :, 3, :] = -np.inf  # no row yet: never inside a final window
-        rings[b, :, 0:3, :] = 0.0
+            B[RBOUND * L + j] = bounds[run]
+            B[RLOST * L + j] = -1.0
 
 
 @njit(cache=True, error_model="numpy")
 def reference_table(rkind, R, Ts, k0, k1, out):
-    """out[k - k0] = [xi_d, xi_d_dot, xi_d_ddot] at t = k Ts, by the scalar kernel (libm), once per window."""
+    """out[k - k0] = [xi_d, xi_d_dot, xi_d_ddot] at t = k Ts, by the scalar kernel (libm)."""
     ref = np.empty(9)
     for kk in range(k1 - k0):
         k.reference_eval(rkind, R, (k0 + kk) * Ts, ref)
@@ -130,49 +145,34 @@ def reference_table(rkind, R, Ts, k0, k1, out):
 
 
 @njit(cache=True, error_model="numpy")
-def finish(Bs, rings, n_runs, final_window, metrics_out, status_out, tdiv_out):
-    """Per run: status, divergence time and the kernels.metrics_on_rows layout [rms 3, max 3, final axes 3,
-    settling (nan: never), energy, max |u|, total variation, final, 0]."""
-    W = rings.shape[1]
+def unpack(Bs, n_runs, acc, codes, tstop, rows):
+    """Per run: the metrics accumulator in fast/loops' layout (A_*), the status code, when it stopped, rows."""
     for run in range(n_runs):
-        b, j = run // L, run % L
-        B = Bs[b]
-        out = metrics_out[run]
-        status_out[run] = int(B[RSTATUS * L + j])
-        tdiv_out[run] = B[RTDIV * L + j]
-        for i in range(k.N_METRICS):
-            out[i] = 0.0
-        rows = B[RNROWS * L + j]
-        if rows == 0.0:  # as compute_metrics: errors undefined, effort zero
-            for i in range(10):
-                out[i] = math.nan
-            out[13] = math.nan
-            continue
-        t_last = B[RTLAST * L + j]
+        B, j = Bs[run // L], run % L
+        a = acc[run]
         for i in range(3):
-            out[i] = math.sqrt(B[(RSE2 + i) * L + j] / rows)
-            out[3 + i] = B[(RMAXE + i) * L + j]
-            acc = 0.0
-            for s in range(W):
-                if rings[b, s, 3, j] >= t_last - final_window:
-                    acc = max(acc, rings[b, s, i, j])
-            out[6 + i] = acc
-        out[9] = math.nan if B[RPEND * L + j] != 0.0 else B[RSETTLE * L + j]
-        out[10] = B[RENERGY * L + j]
-        out[11] = B[RMAXU * L + j]
-        out[12] = B[RTV * L + j]
-        out[13] = max(out[6], max(out[7], out[8]))
+            a[loops.A_SUMSQ + i] = B[(RSUMSQ + i) * L + j]
+            a[loops.A_MAXE + i] = B[(RMAXE + i) * L + j]
+            a[loops.A_FINAL + i] = B[(RFINAL + i) * L + j]
+            a[loops.A_PREV_U + i] = B[(RPREVU + i) * L + j]
+        a[loops.A_SETTLE] = B[RSETTLE * L + j]
+        a[loops.A_PENDING] = B[RPEND * L + j]
+        a[loops.A_ENERGY] = B[RENERGY * L + j]
+        a[loops.A_MAXU] = B[RMAXU * L + j]
+        a[loops.A_TV] = B[RTV * L + j]
+        a[loops.A_ROWS] = B[RNROWS * L + j]
+        a[loops.A_PREV_T] = B[RPREVT * L + j]
+        a[loops.A_PREV_SQ] = B[RPREVSQ * L + j]
+        a[loops.A_LOST] = B[RLOST * L + j]
+        codes[run] = int(B[RSTATUS * L + j])
+        tstop[run] = B[RTDIV * L + j]
+        rows[run] = int(B[RNROWS * L + j])
 
 
 # ---------------------------------------------------------------------------------------------------------
-# The driver.
-WINDOW = 8192  # samples per kernel call: bounds the reference table and the noise drawn at once
-NOISE_FLOATS = 1 << 22  # at most 32 MB of noise per window
-REF_CACHE_BYTES = 64 << 20  # tabulate the whole horizon's reference at once below this size
-
-
+# The drivers.
 def reference_full(rkind: int, R: np.ndarray, Ts: float, n: int) -> np.ndarray | None:
-    """The reference at every sample 0..n if that table is small enough to keep, else None."""
+    """The reference at every sample 0..n if that table is small enough to keep for a whole batch, else None."""
     if (n + 1) * 9 * 8 > REF_CACHE_BYTES:
         return None
     out = np.empty((n + 1, 9))
@@ -188,30 +188,33 @@ def _series_arrays(m, n, stride, nc, nd, series):
     return np.zeros((0, 0)), np.zeros((0, 0, 6)), np.zeros((0, 0, 0)), np.zeros((0, 0, 3)), np.zeros((0, 0, 0))
 
 
-def run(P_all, ckind, C_all, rkind, R, X0, XC0, Ts, n, stride, sub, u_max, lim_state, lim_volt, final_window,
-        settle_tol, *, noise_scale=None, rngs=None, series=False, nd=0, fast=True, ref_full=None):
-    """Run m sampled-mode closed loops in blocks of L lanes.
+def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
+        settle_tol, final_from, *, noise=None, rngs=None, series=False, nd=0, fast=True, ref_full=None):
+    """Run m sampled-mode closed loops in blocks of L lanes, the blocks split over numba.get_num_threads()
+    threads.
 
-    Parameters are those of kernels.run_sampled_batch_metrics, per run (P_all, C_all, X0, XC0 with m rows),
-    plus ``rngs`` (one numpy Generator per run) and ``noise_scale`` (6,) for measurement noise, drawn window by
-    window in the order of simulation.simulate.draw_noise. Returns (metrics (m, N_METRICS), status codes,
-    divergence times, series) where series is None or (rows, T, X, XC, U, D) as run_sampled_batch writes them.
+    Arguments are those of fast/loops.sampled_batch_chunk, per run (P_all, C_all, X0, XC0, bounds with m rows),
+    with the whole horizon at once: ``noise`` (the run's scale (std_xi, std_xi_dot), as RunSpec.noise) and
+    ``rngs`` (one numpy Generator per run) give measurement noise, drawn window by window with
+    simulation.spec.draw_noise's formula, so each run sees the stream simulate() would draw. Returns
+    (acc (m, loops.N_ACC), status codes, stop times, rows, series) with series None or (T, X, XC, U, D) as
+    sampled_batch_chunk writes them.
     """
-    if ckind not in KINDS:
-        raise ValueError(f"the SoA kernel serves controller kinds {KINDS}, got {ckind}")
+    why = unsupported(ckind, lim_state)
+    if why:
+        raise ValueError(why)
     m = P_all.shape[0]
     nb = -(-m // L)
     ridx = np.minimum(np.arange(nb * L), m - 1).reshape(nb, L).astype(np.int64)
     Bs = np.zeros((nb, BLOCK))
-    rings = np.zeros((nb, ring_size(final_window, Ts, stride, n), RING_FIELDS, L))
     XC0 = np.ascontiguousarray(XC0, dtype=float).reshape(m, -1)
-    pack(Bs, rings, np.ascontiguousarray(P_all, float), np.ascontiguousarray(C_all, float),
-         np.ascontiguousarray(X0, float), XC0, ridx)
+    pack(Bs, np.ascontiguousarray(P_all, float), np.ascontiguousarray(C_all, float),
+         np.ascontiguousarray(X0, float), XC0, np.ascontiguousarray(bounds, float), ridx)
     T, X, XC, U, D = _series_arrays(m, n, stride, XC0.shape[1], nd, series)
-    advance = driver(ckind, fast)
+    drive = driver(ckind, fast)
     done = np.zeros(nb, dtype=np.bool_)
-    noisy = rngs is not None
-    window = WINDOW if not noisy else int(min(WINDOW, max(64, NOISE_FLOATS // (6 * m))))
+    scale = None if noise is None else np.concatenate(noise)
+    window = WINDOW if scale is None else int(min(WINDOW, max(64, NOISE_FLOATS // (6 * m))))
     u_lim = -1.0 if u_max is None else float(u_max)
     n_threads = min(numba.get_num_threads(), nb)
     cuts = np.linspace(0, nb, n_threads + 1).round().astype(int)
@@ -225,52 +228,44 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, Ts, n, stride, sub, u_max, lim_s
             else:
                 ref = np.empty((k1 - k0, 9))
                 reference_table(rkind, R, Ts, k0, k1, ref)
-            if noisy:
-                noise = np.stack([g.standard_normal((k1 - k0, 6)) * noise_scale for g in rngs])
-            else:
-                noise = np.zeros((1, 0, 6))
-            args = (ref, noise, ridx, k0, k1, n, stride, sub, Ts, u_lim, lim_state, lim_volt, settle_tol, series,
-                    nd, T, X, XC, U, D, done)
+            nz = (np.stack([g.standard_normal((k1 - k0, 6)) * scale for g in rngs]) if scale is not None
+                  else np.zeros((1, 0, 6)))
+            args = (ref, nz, ridx, k0, k1, n, stride, sub, Ts, u_lim, lim_state, lim_volt, settle_tol, final_from,
+                    series, nd, T, X, XC, U, D, done)
             if pool is None:
-                advance(Bs, rings, 0, nb, *args)
+                drive(Bs, 0, nb, *args)
             else:
-                for f in [pool.submit(advance, Bs, rings, lo, hi, *args) for lo, hi in spans]:
+                for f in [pool.submit(drive, Bs, lo, hi, *args) for lo, hi in spans]:
                     f.result()
             if done.all():
                 break
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
-    M = np.zeros((m, k.N_METRICS))
-    codes, tdiv = np.zeros(m, np.int64), np.zeros(m)
-    finish(Bs, rings, m, final_window, M, codes, tdiv)
-    out = None
-    if series:
-        rows = np.array([int(Bs[r // L, RNROWS * L + r % L]) for r in range(m)], dtype=np.int64)
-        out = (rows, T, X, XC, U, D)
-    return M, codes, tdiv, out
+    acc = np.zeros((m, loops.N_ACC))
+    codes, tstop, rows = np.zeros(m, np.int64), np.zeros(m), np.zeros(m, np.int64)
+    unpack(Bs, m, acc, codes, tstop, rows)
+    return acc, codes, tstop, rows, ((T, X, XC, U, D) if series else None)
 
 
-def run_twin(P, ckind, C, rkind, R, x0, xc0, Ts, n, stride, sub, u_max, lim_state, lim_volt, final_window,
-             settle_tol, *, noise=None, series=False, nd=0):
-    """One run through the scalar twin (IEEE build, lane 0, early exits): what run(..., fast=False) must equal
-    bit for bit. ``noise`` is the run's (n + 1, 6) pre-scaled noise (simulation.simulate.draw_noise), or None.
-    Returns the metrics row, the status code, the divergence time and the series (as run)."""
+def run_twin(P, ckind, C, rkind, R, x0, xc0, bound, Ts, n, stride, sub, u_max, lim_state, lim_volt, settle_tol,
+             final_from, *, noise=None, series=False, nd=0):
+    """One run through the scalar twin (IEEE build, lane 0, stopping where run_sampled stops): what
+    run(..., fast=False) equals bit for bit. ``noise`` is the run's (n + 1, 6) scaled noise, or None.
+    Returns what :func:`run` returns, for one run."""
     ridx = np.zeros((1, L), dtype=np.int64)
     Bs = np.zeros((1, BLOCK))
-    rings = np.zeros((1, ring_size(final_window, Ts, stride, n), RING_FIELDS, L))
     xc0 = np.asarray(xc0, dtype=float).reshape(1, -1)
-    pack(Bs, rings, np.asarray(P, float)[None], np.asarray(C, float)[None], np.asarray(x0, float)[None], xc0,
-         ridx)
+    pack(Bs, np.asarray(P, float)[None], np.asarray(C, float)[None], np.asarray(x0, float)[None], xc0,
+         np.array([float(bound)]), ridx)
     ref = np.empty((n + 1, 9))
     reference_table(rkind, R, Ts, 0, n + 1, ref)
     T, X, XC, U, D = _series_arrays(1, n, stride, xc0.shape[1], nd, series)
     nz = np.zeros((1, 0, 6)) if noise is None else np.ascontiguousarray(noise, dtype=float)[None]
     twin = driver(ckind, False, lockstep=False)
-    twin(Bs, rings, 0, 1, ref, nz, ridx, 0, n + 1, n, stride, sub, Ts, -1.0 if u_max is None else float(u_max),
-         lim_state, lim_volt, settle_tol, series, nd, T, X, XC, U, D, np.zeros(1, dtype=np.bool_))
-    M = np.zeros((1, k.N_METRICS))
-    codes, tdiv = np.zeros(1, np.int64), np.zeros(1)
-    finish(Bs, rings, 1, final_window, M, codes, tdiv)
-    out = (np.array([int(Bs[0, RNROWS * L])]), T, X, XC, U, D) if series else None
-    return M[0], int(codes[0]), float(tdiv[0]), out
+    twin(Bs, 0, 1, ref, nz, ridx, 0, n + 1, n, stride, sub, Ts, -1.0 if u_max is None else float(u_max), lim_state,
+         lim_volt, settle_tol, final_from, series, nd, T, X, XC, U, D, np.zeros(1, dtype=np.bool_))
+    acc = np.zeros((1, loops.N_ACC))
+    codes, tstop, rows = np.zeros(1, np.int64), np.zeros(1), np.zeros(1, np.int64)
+    unpack(Bs, 1, acc, codes, tstop, rows)
+    return acc, codes, tstop, rows, ((T, X, XC, U, D) if series else None)

@@ -6,8 +6,6 @@ and LLVM can prove that the rows of a lane loop never alias.
 
 from __future__ import annotations
 
-import math
-
 from . import kernels as k
 
 L = 16  # lanes per block: measured best of 8 / 16 / 32 on this AVX-512 machine (notes/soa.md)
@@ -23,26 +21,31 @@ RU = RMEAS + 6  # commanded voltage (3)
 RDXC = RU + 3  # d/dt xc (10), then the candidate new xc
 RDIAG = RDXC + 10  # diagnostics (kernels.MAX_DIAG)
 RYS = RDIAG + k.MAX_DIAG  # Y^T S (7), the input of the Gamma_theta product
-RXN = RYS + 7  # RK4 state (6)
-RALIVE = RXN + 6  # 1.0 while the run goes on
+RXN = RYS + 7  # RK4: the substep's start state (6)
+RSTG = RXN + 6  # RK4: the stage state (6; entries 2..5 are read)
+RACC = RSTG + 6  # RK4: k1 + 2 k2 + 2 k3 + k4 so far (6)
+RALIVE = RACC + 6  # 1.0 while the run goes on
 RCODE = RALIVE + 1  # status code of this sample
 RSTATUS = RCODE + 1  # final status code
-RTDIV = RSTATUS + 1  # time of divergence
+RTDIV = RSTATUS + 1  # when it stopped
 RREC = RTDIV + 1  # 1.0 if this sample is a recorded row
 ROK = RREC + 1  # scratch: the new state passed its checks
-RSE2 = ROK + 1  # sum e_i^2 (3)
-RMAXE = RSE2 + 3  # max |e_i| (3)
-RSETTLE = RMAXE + 3  # time of the first row after the last one above settle_tol
-RPEND = RSETTLE + 1  # 1.0 if the last row was above settle_tol
+RBOUND = ROK + 1  # the run's lost-track bound (DivergenceLimits.track_bound)
+# The streaming metrics of fast/loops.metrics_add, one lane each (same quantities, same order of operations).
+RSUMSQ = RBOUND + 1  # sum e_i^2 (3)
+RMAXE = RSUMSQ + 3  # max |e_i| (3)
+RFINAL = RMAXE + 3  # max |e_i| over the final window (3)
+RSETTLE = RFINAL + 3  # settling time so far
+RPEND = RSETTLE + 1  # 1.0 while the last row was above settle_tol
 RENERGY = RPEND + 1  # trapezoid of ||u||^2
 RMAXU = RENERGY + 1  # max |u_i|
 RTV = RMAXU + 1  # total variation of u
-RPREVU = RTV + 1  # previous row's saturated u (3)
-RPREVSQ = RPREVU + 3  # and its ||u||^2
-RPREVT = RPREVSQ + 1  # and its time
-RNROWS = RPREVT + 1  # rows recorded
-RTLAST = RNROWS + 1  # time of the last row
-N_ROWS = RTLAST + 1
+RNROWS = RTV + 1  # rows recorded
+RPREVT = RNROWS + 1  # the previous row: time, ||u||^2, u (3)
+RPREVSQ = RPREVT + 1
+RPREVU = RPREVSQ + 1
+RLOST = RPREVU + 3  # first time max |e_i| passed the bound, -1 if never
+N_ROWS = RLOST + 1
 BLOCK = N_ROWS * L  # floats per block
 
 # Absolute rows of the robot and controller parameters (kernels.P_*, C_*, O_*).
@@ -52,13 +55,3 @@ PIR, PIM, PIJ = RP + k.P_IR, RP + k.P_IM, RP + k.P_IJ
 CLAM, CKS, CDELTA, CLAM0, CEPS = RC + k.C_LAM, RC + k.C_KS, RC + k.C_DELTA, RC + k.C_LAM0, RC + k.C_EPS
 CGA, CGT, CAMIN, CR, CL, CCA = RC + k.C_GA, RC + k.C_GT, RC + k.C_AMIN, RC + k.C_R, RC + k.C_L, RC + k.C_CA
 OKS, OTH, OA, OR, OL, OCA = RC + k.O_KS, RC + k.O_TH, RC + k.O_A, RC + k.O_R, RC + k.O_L, RC + k.O_CA
-
-# The ring of the last W recorded rows of each lane: |e_0|, |e_1|, |e_2|, t (for the final-window metric).
-RING_FIELDS = 4
-
-
-def ring_size(final_window: float, sample_time: float, stride: int, n: int) -> int:
-    """Rows that can fall within ``final_window`` of a run's last row (grid rows, the last sample and a
-    divergence row, with one to spare for round-off), at most the rows a run can have."""
-    per = final_window / (stride * sample_time)
-    return int(min(math.floor(per) + 4, n // stride + 3))

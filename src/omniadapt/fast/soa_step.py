@@ -16,6 +16,7 @@ import math
 from numba import njit
 
 from . import kernels as k
+from .kernels import CE, ORACLE, PURE, SF
 from .soa_layout import (
     CAMIN,
     CCA,
@@ -46,26 +47,29 @@ from .soa_layout import (
     PM,
     PSA,
     PSPHI,
+    RACC,
     RALIVE,
+    RBOUND,
     RCODE,
     RDIAG,
     RDXC,
     RENERGY,
+    RFINAL,
+    RLOST,
     RMAXE,
     RMAXU,
     RMEAS,
     RNROWS,
-    ROK,
     RPEND,
     RPREVSQ,
     RPREVT,
     RPREVU,
     RREC,
-    RSE2,
     RSETTLE,
     RSTATUS,
+    RSTG,
+    RSUMSQ,
     RTDIV,
-    RTLAST,
     RTV,
     RU,
     RX,
@@ -79,7 +83,10 @@ from .vecmath import expm1, sincos
 FAST = __name__.endswith("_fast")
 FASTMATH = {"contract", "arcp", "nsz", "afn"} if FAST else False
 INF = math.inf
-jit = njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+# Stages are not cached on their own: both builds share this file, and Numba keys a cache entry by file,
+# function and bytecode, not by flags. Each driver (a closure whose cells include the build) is cached with the
+# stages compiled into it, so a warm start loads one entry per (kind, build) and compiles nothing.
+jit = njit(error_model="numpy", fastmath=FASTMATH)
 lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 
 
@@ -124,28 +131,53 @@ def _saturate(u, u_max):
 
 
 @lane
+def _rk4_stage(B, j, first, last, c, wgt, h6, u_max):
+    """One stage of classical RK4 (kernels' _rk4, in its order of operations) for lane j: k = f(stage state)
+    with the saturated voltage held; acc = k1, then acc + 2 k2, + 2 k3, + k4; the next stage state x + c k, or
+    after the last stage x + (h/6) acc. The stage state is x itself for the first stage."""
+    x2, x3, x4, x5 = B[(RXN + 2) * L + j], B[(RXN + 3) * L + j], B[(RXN + 4) * L + j], B[(RXN + 5) * L + j]
+    s2 = x2 if first else B[(RSTG + 2) * L + j]
+    s3 = x3 if first else B[(RSTG + 3) * L + j]
+    s4 = x4 if first else B[(RSTG + 4) * L + j]
+    s5 = x5 if first else B[(RSTG + 5) * L + j]
+    u0 = _saturate(B[RU * L + j], u_max)
+    u1 = _saturate(B[(RU + 1) * L + j], u_max)
+    u2 = _saturate(B[(RU + 2) * L + j], u_max)
+    k0, k1, k2, k3, k4, k5 = _plant_rhs(B, j, s2, s3, s4, s5, u0, u1, u2)
+    a0 = k0 if first else B[RACC * L + j] + wgt * k0
+    a1 = k1 if first else B[(RACC + 1) * L + j] + wgt * k1
+    a2 = k2 if first else B[(RACC + 2) * L + j] + wgt * k2
+    a3 = k3 if first else B[(RACC + 3) * L + j] + wgt * k3
+    a4 = k4 if first else B[(RACC + 4) * L + j] + wgt * k4
+    a5 = k5 if first else B[(RACC + 5) * L + j] + wgt * k5
+    B[RACC * L + j], B[(RACC + 1) * L + j], B[(RACC + 2) * L + j] = a0, a1, a2
+    B[(RACC + 3) * L + j], B[(RACC + 4) * L + j], B[(RACC + 5) * L + j] = a3, a4, a5
+    B[(RSTG + 2) * L + j] = x2 + c * k2
+    B[(RSTG + 3) * L + j] = x3 + c * k3
+    B[(RSTG + 4) * L + j] = x4 + c * k4
+    B[(RSTG + 5) * L + j] = x5 + c * k5
+    if last:
+        x0, x1 = B[RXN * L + j], B[(RXN + 1) * L + j]
+        B[RXN * L + j] = x0 + h6 * a0
+        B[(RXN + 1) * L + j] = x1 + h6 * a1
+        B[(RXN + 2) * L + j] = x2 + h6 * a2
+        B[(RXN + 3) * L + j] = x3 + h6 * a3
+        B[(RXN + 4) * L + j] = x4 + h6 * a4
+        B[(RXN + 5) * L + j] = x5 + h6 * a5
+
+
+@lane
 def _rk4(B, nl, h, u_max):
-    """One classical RK4 step of length h on the rows RXN, holding the saturated voltage (kernels._rk4)."""
+    """One classical RK4 step of length h on the rows RXN: four lane loops, one per stage (one inlined
+    right-hand side instead of four, and fewer live registers per loop)."""
     hh = 0.5 * h
     h6 = h / 6.0
-    for j in range(nl):
-        x0, x1, x2 = B[RXN * L + j], B[(RXN + 1) * L + j], B[(RXN + 2) * L + j]
-        x3, x4, x5 = B[(RXN + 3) * L + j], B[(RXN + 4) * L + j], B[(RXN + 5) * L + j]
-        u0 = _saturate(B[RU * L + j], u_max)
-        u1 = _saturate(B[(RU + 1) * L + j], u_max)
-        u2 = _saturate(B[(RU + 2) * L + j], u_max)
-        a0, a1, a2, a3, a4, a5 = _plant_rhs(B, j, x2, x3, x4, x5, u0, u1, u2)
-        b0, b1, b2, b3, b4, b5 = _plant_rhs(B, j, x2 + hh * a2, x3 + hh * a3, x4 + hh * a4, x5 + hh * a5,
-                                            u0, u1, u2)
-        c0, c1, c2, c3, c4, c5 = _plant_rhs(B, j, x2 + hh * b2, x3 + hh * b3, x4 + hh * b4, x5 + hh * b5,
-                                            u0, u1, u2)
-        d0, d1, d2, d3, d4, d5 = _plant_rhs(B, j, x2 + h * c2, x3 + h * c3, x4 + h * c4, x5 + h * c5, u0, u1, u2)
-        B[RXN * L + j] = x0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
-        B[(RXN + 1) * L + j] = x1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
-        B[(RXN + 2) * L + j] = x2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
-        B[(RXN + 3) * L + j] = x3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-        B[(RXN + 4) * L + j] = x4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
-        B[(RXN + 5) * L + j] = x5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+    for s in range(4):
+        first, last = s == 0, s == 3
+        c = h if s == 2 else hh  # the next stage is at x + c k
+        wgt = 1.0 if last else 2.0
+        for j in range(nl):
+            _rk4_stage(B, j, first, last, c, wgt, h6, u_max)
 
 
 @lane
@@ -331,15 +363,17 @@ def _oracle(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
 
 @lane
 def _gamma_theta(B, nl):
-    """d/dt theta_hat = Gamma_theta Y^T S (30), rows RDXC + 0..6: one lane loop per product term, summed in
-    kernels' order (0 + G[a, 0] y_0 + G[a, 1] y_1 + ...)."""
-    for a in range(7):
-        for j in range(nl):
-            B[(RDXC + a) * L + j] = 0.0
-        for c in range(7):
-            g, y, o = (CGT + 7 * a + c) * L, (RYS + c) * L, (RDXC + a) * L
-            for j in range(nl):
-                B[o + j] += B[g + j] * B[y + j]
+    """d/dt theta_hat = Gamma_theta Y^T S (30), rows RDXC + 0..6, summed in kernels' order
+    (0 + G[a, 0] y_0 + G[a, 1] y_1 + ...). The loops over a and c have constant trip counts: LLVM unrolls them,
+    so every offset in the lane loop is a constant."""
+    for j in range(nl):
+        y0, y1, y2, y3 = B[RYS * L + j], B[(RYS + 1) * L + j], B[(RYS + 2) * L + j], B[(RYS + 3) * L + j]
+        y4, y5, y6 = B[(RYS + 4) * L + j], B[(RYS + 5) * L + j], B[(RYS + 6) * L + j]
+        for a in range(7):
+            g = CGT + 7 * a
+            B[(RDXC + a) * L + j] = (B[g * L + j] * y0 + B[(g + 1) * L + j] * y1 + B[(g + 2) * L + j] * y2
+                                     + B[(g + 3) * L + j] * y3 + B[(g + 4) * L + j] * y4
+                                     + B[(g + 5) * L + j] * y5 + B[(g + 6) * L + j] * y6)
 
 
 @lane
@@ -362,9 +396,10 @@ def _codes(B, nl, lim_state, lim_volt):
 
 
 @lane
-def _rows(B, nl, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2):
+def _rows(B, nl, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
     """Sample t is a row of a lane if run_sampled would record it (alive; on the grid or stopping; u finite).
-    Fold it into compute_metrics' quantities, in metrics_on_rows' order of operations, and into the ring."""
+    Fold it into the lane's metrics exactly as fast/loops.metrics_add does (same operations, same order), with
+    the applied (saturated) voltage; a row stopped by the voltage limit also records the |u| that tripped."""
     for j in range(nl):
         code = B[RCODE * L + j]
         rec = (B[RALIVE * L + j] != 0.0) & (on_grid | (code != k.OK)) & (code != k.NONFINITE_U)
@@ -373,49 +408,68 @@ def _rows(B, nl, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2):
         e0 = abs(B[RX * L + j] - x_r0)
         e1 = abs(B[(RX + 1) * L + j] - x_r1)
         e2 = abs(B[(RX + 2) * L + j] - x_r2)
-        se0, se1, se2 = B[RSE2 * L + j], B[(RSE2 + 1) * L + j], B[(RSE2 + 2) * L + j]
-        B[RSE2 * L + j] = se0 + e0 * e0 if rec else se0
-        B[(RSE2 + 1) * L + j] = se1 + e1 * e1 if rec else se1
-        B[(RSE2 + 2) * L + j] = se2 + e2 * e2 if rec else se2
-        me0, me1, me2 = B[RMAXE * L + j], B[(RMAXE + 1) * L + j], B[(RMAXE + 2) * L + j]
-        B[RMAXE * L + j] = (e0 if e0 > me0 else me0) if rec else me0
-        B[(RMAXE + 1) * L + j] = (e1 if e1 > me1 else me1) if rec else me1
-        B[(RMAXE + 2) * L + j] = (e2 if e2 > me2 else me2) if rec else me2
-        q0, q1, q2, q3 = ring[slot, 0, j], ring[slot, 1, j], ring[slot, 2, j], ring[slot, 3, j]
-        ring[slot, 0, j] = e0 if rec else q0
-        ring[slot, 1, j] = e1 if rec else q1
-        ring[slot, 2, j] = e2 if rec else q2
-        ring[slot, 3, j] = t if rec else q3
-        worst = e0 if e0 > e1 else e1
+        fin = t >= final_from
+        v = B[RSUMSQ * L + j]
+        B[RSUMSQ * L + j] = v + e0 * e0 if rec else v
+        v = B[RMAXE * L + j]
+        B[RMAXE * L + j] = (e0 if e0 > v else v) if rec else v
+        v = B[RFINAL * L + j]
+        B[RFINAL * L + j] = (e0 if e0 > v else v) if (rec & fin) else v
+        v = B[(RSUMSQ + 1) * L + j]
+        B[(RSUMSQ + 1) * L + j] = v + e1 * e1 if rec else v
+        v = B[(RMAXE + 1) * L + j]
+        B[(RMAXE + 1) * L + j] = (e1 if e1 > v else v) if rec else v
+        v = B[(RFINAL + 1) * L + j]
+        B[(RFINAL + 1) * L + j] = (e1 if e1 > v else v) if (rec & fin) else v
+        v = B[(RSUMSQ + 2) * L + j]
+        B[(RSUMSQ + 2) * L + j] = v + e2 * e2 if rec else v
+        v = B[(RMAXE + 2) * L + j]
+        B[(RMAXE + 2) * L + j] = (e2 if e2 > v else v) if rec else v
+        v = B[(RFINAL + 2) * L + j]
+        B[(RFINAL + 2) * L + j] = (e2 if e2 > v else v) if (rec & fin) else v
+        worst = e0 if e0 > 0.0 else 0.0
+        worst = e1 if e1 > worst else worst
         worst = e2 if e2 > worst else worst
         above = worst >= settle_tol
         pend = B[RPEND * L + j] != 0.0
         settle = B[RSETTLE * L + j]
-        B[RSETTLE * L + j] = t if (rec & pend & (not above)) else settle  # first row after the last above
-        B[RPEND * L + j] = (1.0 if above else 0.0) if rec else (1.0 if pend else 0.0)
-        us0 = _saturate(B[RU * L + j], u_max)
-        us1 = _saturate(B[(RU + 1) * L + j], u_max)
-        us2 = _saturate(B[(RU + 2) * L + j], u_max)
+        settle = t if first else settle
+        settle = t if (pend & (not above)) else settle
+        B[RSETTLE * L + j] = settle if rec else B[RSETTLE * L + j]
+        B[RPEND * L + j] = (1.0 if above else 0.0) if rec else B[RPEND * L + j]
+        lost = B[RLOST * L + j]
+        B[RLOST * L + j] = t if (rec & (lost < 0.0) & (not (worst <= B[RBOUND * L + j]))) else lost
+        c0, c1, c2 = B[RU * L + j], B[(RU + 1) * L + j], B[(RU + 2) * L + j]
+        sat = u_max > 0.0  # kernels._saturate: min(max(u, -u_max), u_max), Numba's max/min as selects
+        v0 = -u_max if -u_max > c0 else c0
+        v1 = -u_max if -u_max > c1 else c1
+        v2 = -u_max if -u_max > c2 else c2
+        us0 = (u_max if u_max < v0 else v0) if sat else c0
+        us1 = (u_max if u_max < v1 else v1) if sat else c1
+        us2 = (u_max if u_max < v2 else v2) if sat else c2
         sq = us0 * us0 + us1 * us1 + us2 * us2
         p0, p1, p2 = B[RPREVU * L + j], B[(RPREVU + 1) * L + j], B[(RPREVU + 2) * L + j]
         both = rec & (not first)
-        psq, pt = B[RPREVSQ * L + j], B[RPREVT * L + j]
-        energy, tv = B[RENERGY * L + j], B[RTV * L + j]
-        B[RENERGY * L + j] = energy + 0.5 * (sq + psq) * (t - pt) if both else energy  # trapezoid
-        B[RTV * L + j] = ((tv + abs(us0 - p0)) + abs(us1 - p1)) + abs(us2 - p2) if both else tv
         mu = B[RMAXU * L + j]
-        a0, a1, a2 = abs(us0), abs(us1), abs(us2)
-        m = a0 if a0 > mu else mu
-        m = a1 if a1 > m else m
-        m = a2 if a2 > m else m
+        m = abs(us0) if abs(us0) > mu else mu
+        m = abs(us1) if abs(us1) > m else m
+        m = abs(us2) if abs(us2) > m else m
+        big = code == k.BIG_U  # the peak records the value that tripped the limit
+        m = abs(c0) if big & (abs(c0) > m) else m
+        m = abs(c1) if big & (abs(c1) > m) else m
+        m = abs(c2) if big & (abs(c2) > m) else m
         B[RMAXU * L + j] = m if rec else mu
+        tv = B[RTV * L + j]
+        B[RTV * L + j] = ((tv + abs(us0 - p0)) + abs(us1 - p1)) + abs(us2 - p2) if both else tv
+        energy = B[RENERGY * L + j]
+        B[RENERGY * L + j] = energy + 0.5 * (sq + B[RPREVSQ * L + j]) * (t - B[RPREVT * L + j]) if both else energy
         B[RPREVU * L + j] = us0 if rec else p0
         B[(RPREVU + 1) * L + j] = us1 if rec else p1
         B[(RPREVU + 2) * L + j] = us2 if rec else p2
-        B[RPREVSQ * L + j] = sq if rec else psq
-        B[RPREVT * L + j] = t if rec else pt
-        tl = B[RTLAST * L + j]
-        B[RTLAST * L + j] = t if rec else tl
+        v = B[RPREVSQ * L + j]
+        B[RPREVSQ * L + j] = sq if rec else v
+        v = B[RPREVT * L + j]
+        B[RPREVT * L + j] = t if rec else v
         B[RNROWS * L + j] = B[RNROWS * L + j] + (1.0 if rec else 0.0)
 
 
@@ -435,45 +489,33 @@ def _stop(B, nl, t):
 def _commit(B, nl, nc, project, Ts, t_next, lim_state):
     """xc + Ts dxc (then the CE projection max(xc, a_min)), the state checks of run_sampled, and the commit: an
     alive lane takes its new state or stops with BAD_STATE at t_next; a frozen lane keeps its last state.
-    Loops over states are outside the lane loops (nc is not a constant of the lane loop). Returns how many
-    lanes stopped."""
+    nc and project are constants of each caller, so the loops over states unroll. Returns how many stopped."""
+    died_n = 0
     for j in range(nl):
         ok = ((abs(B[RXN * L + j]) <= lim_state) & (abs(B[(RXN + 1) * L + j]) <= lim_state)
               & (abs(B[(RXN + 2) * L + j]) <= lim_state) & (abs(B[(RXN + 3) * L + j]) <= lim_state)
               & (abs(B[(RXN + 4) * L + j]) <= lim_state) & (abs(B[(RXN + 5) * L + j]) <= lim_state))
-        B[ROK * L + j] = 1.0 if ok else 0.0
-    for i in range(nc):
-        if project and i >= 7:
-            for j in range(nl):
-                v = B[(RXC + i) * L + j] + Ts * B[(RDXC + i) * L + j]
-                a_min = B[CAMIN * L + j]
+        a_min = B[CAMIN * L + j]
+        for i in range(nc):
+            v = B[(RXC + i) * L + j] + Ts * B[(RDXC + i) * L + j]
+            if project and i >= 7:
                 v = a_min if a_min > v else v  # Numba's max(v, a_min): NaN stays NaN
-                B[(RDXC + i) * L + j] = v  # the candidate xc
-                B[ROK * L + j] = B[ROK * L + j] if abs(v) < INF else 0.0
-        else:
-            for j in range(nl):
-                v = B[(RXC + i) * L + j] + Ts * B[(RDXC + i) * L + j]
-                B[(RDXC + i) * L + j] = v
-                B[ROK * L + j] = B[ROK * L + j] if abs(v) < INF else 0.0
-    died_n = 0
-    for j in range(nl):
+            ok = ok & (abs(v) < INF)
+            B[(RDXC + i) * L + j] = v  # the candidate xc
         alive = B[RALIVE * L + j] != 0.0
-        ok = B[ROK * L + j] != 0.0
         keep = alive & ok
         for i in range(6):
             old = B[(RX + i) * L + j]
             B[(RX + i) * L + j] = B[(RXN + i) * L + j] if keep else old
+        for i in range(nc):
+            old = B[(RXC + i) * L + j]
+            B[(RXC + i) * L + j] = B[(RDXC + i) * L + j] if keep else old
         died = alive & (not ok)
         st, td = B[RSTATUS * L + j], B[RTDIV * L + j]
         B[RSTATUS * L + j] = k.BAD_STATE if died else st
         B[RTDIV * L + j] = t_next if died else td
         B[RALIVE * L + j] = 1.0 if keep else 0.0
-        B[ROK * L + j] = 1.0 if keep else 0.0
         died_n += 1 if died else 0
-    for i in range(nc):
-        for j in range(nl):
-            old = B[(RXC + i) * L + j]
-            B[(RXC + i) * L + j] = B[(RDXC + i) * L + j] if B[ROK * L + j] != 0.0 else old
     return died_n
 
 
@@ -505,6 +547,22 @@ def _write_series(B, nl, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
             for i in range(nd):
                 out_diag[run, row, i] = B[(RDIAG + i) * L + j]
 
+
+
+@lane
+def _start_rk4(B, nl):
+    """The substeps start from x (rows RXN)."""
+    for i in range(6):
+        for j in range(nl):
+            B[(RXN + i) * L + j] = B[(RX + i) * L + j]
+
+
+@lane
+def _alive(B, nl):
+    n = 0
+    for j in range(nl):
+        n += 1 if B[RALIVE * L + j] != 0.0 else 0
+    return n
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -575,13 +633,13 @@ def codes_1(B, lim_state, lim_volt):
 
 
 @jit
-def rows_L(B, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2):
-    _rows(B, L, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2)
+def rows_L(B, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
+    _rows(B, L, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2)
 
 
 @jit
-def rows_1(B, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2):
-    _rows(B, 1, ring, slot, t, on_grid, u_max, settle_tol, x_r0, x_r1, x_r2)
+def rows_1(B, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
+    _rows(B, 1, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2)
 
 
 @jit
@@ -605,13 +663,33 @@ def rk4_1(B, h, u_max):
 
 
 @jit
-def commit_L(B, nc, project, Ts, t_next, lim_state):
-    return _commit(B, L, nc, project, Ts, t_next, lim_state)
+def commit_adaptive_L(B, Ts, t_next, lim_state):
+    return _commit(B, L, 10, False, Ts, t_next, lim_state)
 
 
 @jit
-def commit_1(B, nc, project, Ts, t_next, lim_state):
-    return _commit(B, 1, nc, project, Ts, t_next, lim_state)
+def commit_adaptive_1(B, Ts, t_next, lim_state):
+    return _commit(B, 1, 10, False, Ts, t_next, lim_state)
+
+
+@jit
+def commit_ce_L(B, Ts, t_next, lim_state):
+    return _commit(B, L, 10, True, Ts, t_next, lim_state)
+
+
+@jit
+def commit_ce_1(B, Ts, t_next, lim_state):
+    return _commit(B, 1, 10, True, Ts, t_next, lim_state)
+
+
+@jit
+def commit_oracle_L(B, Ts, t_next, lim_state):
+    return _commit(B, L, 0, False, Ts, t_next, lim_state)
+
+
+@jit
+def commit_oracle_1(B, Ts, t_next, lim_state):
+    return _commit(B, 1, 0, False, Ts, t_next, lim_state)
 
 
 @jit
@@ -636,90 +714,86 @@ def series_1(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
 
 @jit
 def start_rk4_L(B):
-    """RXN = x, then the substeps."""
-    for i in range(6):
-        for j in range(L):
-            B[(RXN + i) * L + j] = B[(RX + i) * L + j]
+    _start_rk4(B, L)
 
 
 @jit
 def start_rk4_1(B):
-    for i in range(6):
-        B[(RXN + i) * L] = B[(RX + i) * L]
+    _start_rk4(B, 1)
 
 
 @jit
 def alive_L(B):
-    n = 0
-    for j in range(L):
-        n += 1 if B[RALIVE * L + j] != 0.0 else 0
-    return n
+    return _alive(B, L)
+
+
+@jit
+def alive_1(B):
+    return _alive(B, 1)
 
 
 def make_driver(kind: int, lockstep: bool):
-    """The sampled-mode loop of kernels.run_sampled for one controller kind, over blocks [b_lo, b_hi) and samples
-    [k0, k1). lockstep=True is the SoA kernel (L lanes, masks, nogil: the driver runs block ranges on threads);
-    lockstep=False is the scalar twin (one run in lane 0, returning as soon as it stops, as run_sampled does).
+    """The sampled-mode loop of fast/loops.sampled_chunk for one controller kind, over blocks [b_lo, b_hi) and
+    samples [k0, k1). lockstep=True is the SoA kernel (L lanes, masks, nogil: the caller runs disjoint block
+    ranges on threads); lockstep=False is the scalar twin (one run in lane 0, stopping as soon as it stops).
 
     ``kind`` and ``lockstep`` are closure constants: Numba prunes the other branches before typing, so only the
     stages this kind uses are compiled, and each (kind, lockstep, build) is its own cache entry."""
-    nc = 0 if kind == k.ORACLE else 10
-    project = kind == k.CE
+    nc = 0 if kind == ORACLE else 10
+    fast = FAST  # returned by the driver, hence a closure cell: the two builds' drivers are two cache entries
 
     @njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
-    def drive(Bs, rings, b_lo, b_hi, ref, noise, ridx, k0, k1, n, stride, sub, Ts, u_max, lim_state, lim_volt,
-              settle_tol, series, nd, out_t, out_x, out_xc, out_u, out_diag, done):
-        KIND, NC, PROJECT, LOCKSTEP = kind, nc, project, lockstep
+    def drive(Bs, b_lo, b_hi, ref, noise, ridx, k0, k1, n, stride, sub, Ts, u_max, lim_state, lim_volt,
+              settle_tol, final_from, series, nd, out_t, out_x, out_xc, out_u, out_diag, done):
         has_noise = noise.shape[1] > 0
         h = Ts / sub
         for b in range(b_lo, b_hi):
             if done[b]:
                 continue
-            B, ring, rid = Bs[b], rings[b], ridx[b]
+            B, rid = Bs[b], ridx[b]
             for k_ in range(k0, k1):
                 t = k_ * Ts
                 kk = k_ - k0
                 r0, r1, r2, r3, r4, r5, r6, r7, r8 = (ref[kk, 0], ref[kk, 1], ref[kk, 2], ref[kk, 3], ref[kk, 4],
                                                       ref[kk, 5], ref[kk, 6], ref[kk, 7], ref[kk, 8])
-                if LOCKSTEP:
+                if lockstep:
                     measure_L(B, noise, rid, kk, has_noise)
-                    if KIND == k.SF:
+                    if kind == SF:
                         sf_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    elif KIND == k.PURE:
+                    elif kind == PURE:
                         pure_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    elif KIND == k.CE:
+                    elif kind == CE:
                         ce_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    else:
+                    elif kind == ORACLE:
                         oracle_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    if KIND != k.ORACLE:
+                    if kind != ORACLE:
                         gamma_theta_L(B)
                     events = codes_L(B, lim_state, lim_volt)
                 else:
                     measure_1(B, noise, rid, kk, has_noise)
-                    if KIND == k.SF:
+                    if kind == SF:
                         sf_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    elif KIND == k.PURE:
+                    elif kind == PURE:
                         pure_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    elif KIND == k.CE:
+                    elif kind == CE:
                         ce_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    else:
+                    elif kind == ORACLE:
                         oracle_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    if KIND != k.ORACLE:
+                    if kind != ORACLE:
                         gamma_theta_1(B)
                     events = codes_1(B, lim_state, lim_volt)
                 on_grid = (k_ % stride == 0) or (k_ == n)
                 if on_grid or events > 0:
-                    slot = ((k_ + stride - 1) // stride) % ring.shape[0]  # rows in order: ceil(k / stride)
-                    if LOCKSTEP:
-                        rows_L(B, ring, slot, t, on_grid, u_max, settle_tol, r0, r1, r2)
+                    if lockstep:
+                        rows_L(B, t, on_grid, u_max, settle_tol, final_from, r0, r1, r2)
                         if series:
-                            series_L(B, rid, t, NC, nd, out_t, out_x, out_xc, out_u, out_diag)
+                            series_L(B, rid, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
                         if events > 0:
                             stop_L(B, t)
                     else:
-                        rows_1(B, ring, slot, t, on_grid, u_max, settle_tol, r0, r1, r2)
+                        rows_1(B, t, on_grid, u_max, settle_tol, final_from, r0, r1, r2)
                         if series:
-                            series_1(B, rid, t, NC, nd, out_t, out_x, out_xc, out_u, out_diag)
+                            series_1(B, rid, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
                         if events > 0:
                             stop_1(B, t)
                             done[b] = True
@@ -727,11 +801,16 @@ def make_driver(kind: int, lockstep: bool):
                 if k_ == n:
                     done[b] = True
                     break
-                if LOCKSTEP:
+                if lockstep:
                     start_rk4_L(B)
                     for _ in range(sub):
                         rk4_L(B, h, u_max)
-                    commit_L(B, NC, PROJECT, Ts, t + Ts, lim_state)
+                    if kind == CE:
+                        commit_ce_L(B, Ts, t + Ts, lim_state)
+                    elif kind == ORACLE:
+                        commit_oracle_L(B, Ts, t + Ts, lim_state)
+                    else:
+                        commit_adaptive_L(B, Ts, t + Ts, lim_state)
                     if alive_L(B) == 0:
                         done[b] = True
                         break
@@ -739,9 +818,15 @@ def make_driver(kind: int, lockstep: bool):
                     start_rk4_1(B)
                     for _ in range(sub):
                         rk4_1(B, h, u_max)
-                    if commit_1(B, NC, PROJECT, Ts, t + Ts, lim_state) > 0:
+                    if kind == CE:
+                        died = commit_ce_1(B, Ts, t + Ts, lim_state)
+                    elif kind == ORACLE:
+                        died = commit_oracle_1(B, Ts, t + Ts, lim_state)
+                    else:
+                        died = commit_adaptive_1(B, Ts, t + Ts, lim_state)
+                    if died > 0:
                         done[b] = True
                         break
-        return 0
+        return fast
 
     return drive

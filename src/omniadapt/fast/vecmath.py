@@ -87,49 +87,24 @@ INF = float("inf")
 
 
 @njit(inline="always")
-def _kernel_sin(x, y):
-    """sin(x + y) for |x| <= ~pi/4, y the tail of x (fdlibm __kernel_sin with iy = 1)."""
-    z = x * x
-    w = z * z
-    r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6)
-    v = z * x
-    return x - ((z * (0.5 * y - v * r) - y) - v * S1)
-
-
-@njit(inline="always")
-def _kernel_cos(x, y):
-    """cos(x + y) for |x| <= ~pi/4 (fdlibm __kernel_cos)."""
-    z = x * x
-    w = z * z
-    r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6))
-    hz = 0.5 * z
-    w = 1.0 - hz
-    return w + (((1.0 - w) - hz) + (z * r - x * y))
-
-
-@njit(inline="always")
-def _exponent(x):
-    return (f64_bits(x) >> 52) & 0x7FF
-
-
-@njit(inline="always")
 def sincos(x):
-    """(sin x, cos x), each within 1 ulp for |x| <= SINCOS_RANGE; NaN outside it."""
+    """(sin x, cos x), each within 1 ulp for |x| <= SINCOS_RANGE; NaN outside it. One flat body (no nested
+    inline calls: Numba's inlining pass is what costs compile time)."""
     big = x * INVPIO2 + TOINT
     fn = big - TOINT  # rint(x / (pi/2))
     n = f64_bits(big)  # its low bits are fn mod 4 (two's complement for fn < 0)
-    # Round 1: good to 85 bits.
+    # Round 1 of the reduction: good to 85 bits.
     r = x - fn * PIO2_1
     w = fn * PIO2_1T
     y = r - w
-    ex = _exponent(x)
-    second = ex - _exponent(y) > 16  # cancellation: take round 2 (118 bits)
+    ex = (f64_bits(x) >> 52) & 0x7FF
+    second = ex - ((f64_bits(y) >> 52) & 0x7FF) > 16  # cancellation: round 2 (118 bits)
     t = r
     w2 = fn * PIO2_2
     r2 = t - w2
     w2 = fn * PIO2_2T - ((t - r2) - w2)
     y2 = r2 - w2
-    third = second & (ex - _exponent(y2) > 49)  # more cancellation: round 3 (151 bits, all cases)
+    third = second & (ex - ((f64_bits(y2) >> 52) & 0x7FF) > 49)  # more: round 3 (151 bits, every case)
     t = r2
     w3 = fn * PIO2_3
     r3 = t - w3
@@ -139,8 +114,16 @@ def sincos(x):
     w = w3 if third else (w2 if second else w)
     y0 = y3 if third else (y2 if second else y)
     y1 = (r - y0) - w
-    ks = _kernel_sin(y0, y1)
-    kc = _kernel_cos(y0, y1)
+    # fdlibm __kernel_sin (iy = 1) and __kernel_cos on y0 + y1
+    z = y0 * y0
+    zz = z * z
+    rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6)
+    v = z * y0
+    ks = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * S1)
+    rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6))
+    hz = 0.5 * z
+    wc = 1.0 - hz
+    kc = wc + (((1.0 - wc) - hz) + (z * rc - y0 * y1))
     odd = (n & 1) != 0
     s = kc if odd else ks
     c = ks if odd else kc
@@ -227,20 +210,31 @@ def exp(x):
 
 @njit(inline="always")
 def expm1(x):
-    """e^x - 1 to <= 1 ulp for x <= 709.78 (inf above), exactly -1 below -40, NaN for NaN."""
+    """e^x - 1 to <= 2 ulp (<= 1 ulp for x <= 0) for x <= 709.78 (inf above), exactly -1 below -40, NaN for
+    NaN. The body of _exp_core is repeated here, flat: one nested inline call less per use (compile time)."""
     xc = -40.0 if x < -40.0 else x
     big = xc > 709.78
     xc = 0.0 if big else xc
-    scale, tail, r_hi, r_lo, p = _exp_core(xc, 0)
+    kd = INVLN2N * xc + TOINT
+    ki = f64_bits(kd)
+    kd = kd - TOINT
+    r_hi = xc + kd * NEGLN2HIN
+    r_lo = kd * NEGLN2LON
+    r = r_hi + r_lo
+    idx = 2 * (ki & (EXP_N - 1))
+    tail = bits_f64(EXP_TABLE[idx])
+    scale = bits_f64(EXP_TABLE[idx + 1] + (ki << 45))
+    r2 = r * r
+    p = r2 * (EXP_C2 + r * EXP_C3) + r2 * r2 * (EXP_C4 + r * EXP_C5)
     tmp = tail + (r_hi + r_lo) + p
-    sm1 = scale - 1.0  # exact for scale >= 0.5 (Sterbenz); below, the result is near -1 anyway
+    sm1 = scale - 1.0  # exact for scale >= 0.5 (Sterbenz)
     # e^x - 1 = (scale - 1 + r_hi) + (r_lo + tail + p + (scale - 1) tmp). Where k = +-1 the leading sum
     # cancels and is then exact (Sterbenz), so only small terms are rounded: the error stays near 1 ulp of
     # the result instead of 1 ulp of r.
     hi = sm1 + r_hi
     lo = ((r_lo + tail) + p) + sm1 * tmp
     # Below scale = 1/2 the result is in (-1, -1/2): e^x - 1 rounded once from e^x (< 1/2, so its own error
-    # is under half an ulp of the result) is better than the two roundings of scale - 1 + r_hi.
+    # is under half an ulp of the result) beats the two roundings of scale - 1 + r_hi.
     near_m1 = (scale + scale * tmp) - 1.0
     return INF if big else (near_m1 if scale < 0.5 else hi + lo)
 

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 
-from ..fast import loops
+from ..fast import loops, soa
 from ..model import Robot
 from .backends import numba as numba_backend
 from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics
@@ -21,8 +22,10 @@ from .status import Stop, lost_track_message
 @dataclass(frozen=True)
 class BatchRun:
     """One run of a batch: its status, the time it diverged (or lost track), its metrics, which loop ran it
-    ("scalar": the compiled loop, one run per thread; "simulate": one simulate() call after another), and its
-    SimResult if kept."""
+    ("scalar": the compiled loop, one run per thread; "soa": the lock-step SIMD kernel, fastmath build;
+    "soa_exact": its IEEE build; "simulate": one simulate() call after another), and its SimResult if kept.
+    Replaying a run through the same kernel (e.g. ``simulate_batch([plant], ctrl, ..., kernel=run.kernel)``)
+    gives the same bits."""
 
     index: int
     status: str
@@ -117,6 +120,7 @@ def simulate_batch(
     budget: Budget | None = None,
     keep_results: bool = False,
     chunk: int = 64,
+    kernel: str = "auto",
 ) -> BatchResult:
     """Run many closed loops (different true robots, initial states, gains, noise seeds) in parallel.
 
@@ -136,6 +140,13 @@ def simulate_batch(
         Also return each run's full :class:`SimResult` (counted against ``budget.output_rows`` over the batch).
     chunk : int
         Runs computed per parallel call: bounds the memory held at once.
+    kernel : "auto", "scalar", "soa" or "soa_exact"
+        The compiled sampled loop: "scalar" runs one run per thread and equals :func:`simulate` bit for bit;
+        "soa" steps 16 runs in lock-step per SIMD vector (omniadapt.fast.soa; polynomial sin/cos/exp, fastmath),
+        ~5x faster, equal to "scalar" to round-off; "soa_exact" is its IEEE build (no fastmath). A run gives the
+        same bits through the same kernel whatever the batch around it, so it replays alone. "auto" takes "soa"
+        for sampled batches without ``keep_results`` that it serves (the adaptive laws and the oracle), else
+        "scalar".
 
     Other arguments are those of :func:`simulate`. Each run gets the metrics of :meth:`SimResult.metrics`.
     """
@@ -150,6 +161,8 @@ def simulate_batch(
         raise ValueError(f"the batch has {n!r} runs: give at least one (n_runs >= 1, or non-empty per-run lists)")
     if any(s != n for s in sizes):
         raise ValueError(f"per-run arguments disagree on the number of runs: {sizes} (n_runs = {n})")
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel = {kernel!r}: must be one of {', '.join(map(repr, KERNELS))}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"chunk = {chunk!r}: must be a whole number >= 1 (runs per parallel call)")
     plants = _broadcast("plants", plants, n)
@@ -176,15 +189,38 @@ def simulate_batch(
     options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run"}
     kinds = {fp.ckind if fp is not None else None for _, fp, _, _ in prepared}
     if None in kinds or len(kinds) != 1:
+        if kernel in ("soa", "soa_exact"):
+            raise ValueError(f"kernel = {kernel!r} needs runs of one controller kind with a compiled kernel on "
+                             "analytic plants (Robots); use kernel='auto'")
         runs = [_one_by_one(j, plants[j], controllers[j], reference, X0[j], t_final, opts, seeds[j], keep_results)
                 for j in range(n)]
         return BatchResult(runs=tuple(runs), options=options)
-    runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
+    chosen = _choose_kernel(kernel, mode, kinds.pop(), specs[0], keep_results)
+    options["kernel"] = chosen
+    if chosen != "scalar":
+        runner = partial(_soa_chunk, fast=chosen == "soa", ref=soa.reference_full(
+            prepared[0][1].rkind, prepared[0][1].R, specs[0].sample_time, specs[0].n_samples))
+    else:
+        runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
     runs = []
     for lo in range(0, n, chunk):
         idx = range(lo, min(n, lo + chunk))
         runs.extend(runner(idx, prepared, controllers, reference, specs, seeds, keep_results))
     return BatchResult(runs=tuple(runs), options=options)
+
+
+KERNELS = ("auto", "scalar", "soa", "soa_exact")
+
+
+def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:
+    """The compiled loop a batch runs on; a kernel asked for by name that cannot serve it is a ValueError."""
+    why = "the SoA kernel runs the sampled mode only" if mode != "sampled" else \
+        soa.unsupported(ckind, spec.limits.state)
+    if kernel == "auto":
+        return "soa" if not why and not keep else "scalar"
+    if kernel != "scalar" and why:
+        raise ValueError(f"kernel = {kernel!r}: {why}; use kernel='scalar' or 'auto'")
+    return kernel
 
 
 def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
@@ -258,6 +294,46 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
         metrics = res.metrics() if keep else _metrics_from_accumulator(acc[i], status, t_div, t_lost)
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div, metrics=metrics,
                             result=res))
+    return out
+
+
+def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, *, fast, ref):
+    """Runs ``idx`` on the SoA kernel (omniadapt.fast.soa): blocks of 16 runs in lock-step, over the threads.
+
+    The metrics are the kernel's accumulator with or without ``keep``, so a run replayed alone gives the same
+    metrics to the last bit; with ``keep`` the result also holds the series (its own .metrics() agrees to
+    round-off)."""
+    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
+    P = np.array([prepared[j][1].P for j in idx])
+    C = np.array([prepared[j][1].C for j in idx])
+    X = np.array([specs[j].x0 for j in idx])
+    XC = np.array([controllers[j].initial_state() for j in idx], dtype=float).reshape(m, -1)
+    bounds = np.array([_bound(specs[j], reference) for j in idx])
+    rngs = [np.random.default_rng(seeds[j]) for j in idx] if spec.noise is not None else None
+    n, Ts = spec.n_samples, spec.sample_time
+    acc, codes, tstop, rows, series = soa.run(
+        P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, bounds, Ts, n, spec.stride, spec.plant_substeps, spec.u_max,
+        spec.limits.state, spec.limits.voltage, SETTLE_TOL, n * Ts - FINAL_WINDOW, noise=spec.noise, rngs=rngs,
+        series=keep, nd=fp0.n_diag, fast=fast, ref_full=ref)
+    out = []
+    for i, j in enumerate(idx):
+        lost = acc[i, loops.A_LOST]
+        peak = float(acc[i, loops.A_MAXU]) if codes[i] == Stop.BIG_U else None
+        status, message, t_div = _status(int(codes[i]), tstop[i], lost if lost >= 0 else None, bounds[i],
+                                         spec.limits, peak)
+        res = None
+        if keep:
+            T, XR, XCR, U, D = (a[i, :rows[i]] for a in series)
+            raw = RawRun(t=T, x=XR, xc=XCR, stop=Stop(int(codes[i])),
+                         t_stop=None if codes[i] == Stop.OK else float(tstop[i]), u_cmd=U,
+                         diag=prepared[j][1].diag_dict(D),
+                         stats={"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[-1])))}
+                                                if codes[i] == Stop.BIG_U else {})})
+            res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+        t_lost = float(lost) if status == "lost_track" else None
+        out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div,
+                            metrics=_metrics_from_accumulator(acc[i], status, t_div, t_lost), result=res,
+                            kernel="soa" if fast else "soa_exact"))
     return out
 
 
