@@ -40,9 +40,11 @@ from . import kernels as k
 from . import loops, soa_step
 from .soa_layout import (
     BLOCK,
+    N_DER,
     RALIVE,
     RBOUND,
     RC,
+    RDER,
     RENERGY,
     RFINAL,
     RLOST,
@@ -51,6 +53,7 @@ from .soa_layout import (
     RNROWS,
     RP,
     RPEND,
+    RPK,
     RPREVSQ,
     RPREVT,
     RPREVU,
@@ -110,8 +113,39 @@ def unsupported(ckind: int, lim_state: float) -> str:
 
 # ---------------------------------------------------------------------------------------------------------
 # Packing, the reference table and the metrics at the end (one build: nothing here is worth vectorising).
+def derived(ckind: int, C_all: np.ndarray) -> np.ndarray:
+    """The reciprocals the lane loops multiply by (rows RDER..: 1/delta, 1/r^2, r/lam0, 1/r, 1/a), per run."""
+    D = np.zeros((C_all.shape[0], N_DER))
+    if ckind == k.ORACLE:
+        r = C_all[:, k.O_R]
+        D[:, 4:7] = 1.0 / C_all[:, k.O_A:k.O_A + 3]
+    else:
+        r = C_all[:, k.C_R]
+        D[:, 0] = 1.0 / C_all[:, k.C_DELTA]
+        D[:, 2] = r / C_all[:, k.C_LAM0]
+    D[:, 1] = 1.0 / (r * r)
+    D[:, 3] = 1.0 / r
+    return D
+
+
+def plant_derived(P_all: np.ndarray) -> np.ndarray:
+    """The plant's body-frame constants per run (rows RPK, RPG, RPMD): with the rows of H0 = H(0),
+    [sin alpha_i, -cos alpha_i, -l] (ERRATA 2), K = H0^T diag(b) H0 / r^2 (upper triangle, 6),
+    G = H0^T diag(a) / r (9, row-major) and m d."""
+    m = P_all.shape[0]
+    H0 = np.empty((m, 3, 3))
+    H0[:, :, 0] = P_all[:, k.P_SA:k.P_SA + 3]
+    H0[:, :, 1] = -P_all[:, k.P_CA:k.P_CA + 3]
+    H0[:, :, 2] = -P_all[:, k.P_L, None]
+    a, b, r = P_all[:, k.P_A:k.P_A + 3], P_all[:, k.P_B:k.P_B + 3], P_all[:, k.P_R]
+    K = np.einsum("nip,ni,niq->npq", H0, b, H0) / (r * r)[:, None, None]
+    G = np.einsum("nip,ni->npi", H0, a) / r[:, None, None]
+    iu = np.triu_indices(3)
+    return np.concatenate([K[:, iu[0], iu[1]], G.reshape(m, 9), (P_all[:, k.P_M] * P_all[:, k.P_D])[:, None]], axis=1)
+
+
 @njit(cache=True, error_model="numpy")
-def pack(Bs, P_all, C_all, X0, XC0, bounds, ridx):
+def pack(Bs, P_all, Q_all, C_all, D_all, X0, XC0, bounds, ridx):
     """Fill each block from its runs: ridx[b, j] is the run in lane j. A padding lane (past the last run)
     repeats a run and starts frozen, so it computes harmless numbers and records nothing."""
     nr = P_all.shape[0]
@@ -122,8 +156,12 @@ def pack(Bs, P_all, C_all, X0, XC0, bounds, ridx):
             run = ridx[b, j]
             for i in range(P_all.shape[1]):
                 B[(RP + i) * L + j] = P_all[run, i]
+            for i in range(Q_all.shape[1]):
+                B[(RPK + i) * L + j] = Q_all[run, i]  # the plant's body-frame constants
             for i in range(C_all.shape[1]):
                 B[(RC + i) * L + j] = C_all[run, i]
+            for i in range(N_DER):
+                B[(RDER + i) * L + j] = D_all[run, i]
             for i in range(6):
                 B[(RX + i) * L + j] = X0[run, i]
             for i in range(XC0.shape[1]):
@@ -208,8 +246,10 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     ridx = np.minimum(np.arange(nb * L), m - 1).reshape(nb, L).astype(np.int64)
     Bs = np.zeros((nb, BLOCK))
     XC0 = np.ascontiguousarray(XC0, dtype=float).reshape(m, -1)
-    pack(Bs, np.ascontiguousarray(P_all, float), np.ascontiguousarray(C_all, float),
-         np.ascontiguousarray(X0, float), XC0, np.ascontiguousarray(bounds, float), ridx)
+    C_all = np.ascontiguousarray(C_all, float)
+    P_all = np.ascontiguousarray(P_all, float)
+    pack(Bs, P_all, plant_derived(P_all), C_all, derived(ckind, C_all), np.ascontiguousarray(X0, float), XC0,
+         np.ascontiguousarray(bounds, float), ridx)
     T, X, XC, U, D = _series_arrays(m, n, stride, XC0.shape[1], nd, series)
     drive = driver(ckind, fast)
     done = np.zeros(nb, dtype=np.bool_)
@@ -256,7 +296,9 @@ def run_twin(P, ckind, C, rkind, R, x0, xc0, bound, Ts, n, stride, sub, u_max, l
     ridx = np.zeros((1, L), dtype=np.int64)
     Bs = np.zeros((1, BLOCK))
     xc0 = np.asarray(xc0, dtype=float).reshape(1, -1)
-    pack(Bs, np.asarray(P, float)[None], np.asarray(C, float)[None], np.asarray(x0, float)[None], xc0,
+    C = np.asarray(C, float)[None]
+    P = np.asarray(P, float)[None]
+    pack(Bs, P, plant_derived(P), C, derived(ckind, C), np.asarray(x0, float)[None], xc0,
          np.array([float(bound)]), ridx)
     ref = np.empty((n + 1, 9))
     reference_table(rkind, R, Ts, 0, n + 1, ref)

@@ -31,8 +31,20 @@ RTDIV = RSTATUS + 1  # when it stopped
 RREC = RTDIV + 1  # 1.0 if this sample is a recorded row
 ROK = RREC + 1  # scratch: the new state passed its checks
 RBOUND = ROK + 1  # the run's lost-track bound (DivergenceLimits.track_bound)
+# Reciprocals of controller parameters, computed once per run (fast/soa.derived): the lane loops multiply
+# instead of dividing (a vector division costs ~10 multiplications).
+RDER = RBOUND + 1
+RIDELTA, RIR2, RRLAM0, RIR, RIA = RDER, RDER + 1, RDER + 2, RDER + 3, RDER + 4  # 1/delta, 1/r^2, r/lam0, 1/r, 1/a
+N_DER = 7
+# The plant in the body frame (H(theta) = H0 Q(theta), ERRATA 2), per run (fast/soa.plant_derived):
+# K = H0^T diag(b) H0 / r^2 (6: K00 K01 K02 K11 K12 K22), G = H0^T diag(a) / r (9, row-major), m d.
+RPK = RDER + N_DER
+RPG = RPK + 6
+RPMD = RPG + 9
+RUS = RPMD + 1  # this sample's applied (saturated) voltage (3)
+RGU = RUS + 3  # and G us, the body-frame generalized input force, held over the sample (3)
 # The streaming metrics of fast/loops.metrics_add, one lane each (same quantities, same order of operations).
-RSUMSQ = RBOUND + 1  # sum e_i^2 (3)
+RSUMSQ = RGU + 3  # sum e_i^2 (3)
 RMAXE = RSUMSQ + 3  # max |e_i| (3)
 RFINAL = RMAXE + 3  # max |e_i| over the final window (3)
 RSETTLE = RFINAL + 3  # settling time so far

@@ -20,32 +20,22 @@ from .kernels import CE, ORACLE, PURE, SF
 from .soa_layout import (
     CAMIN,
     CCA,
-    CDELTA,
     CEPS,
     CGA,
     CGT,
     CKS,
     CL,
     CLAM,
-    CLAM0,
     CR,
-    OA,
     OCA,
     OKS,
     OL,
     OR,
     OTH,
-    PA,
-    PB,
-    PCA,
     PCPHI,
     PD,
     PIJ,
     PIM,
-    PIR,
-    PL,
-    PM,
-    PSA,
     PSPHI,
     RACC,
     RALIVE,
@@ -55,16 +45,25 @@ from .soa_layout import (
     RDXC,
     RENERGY,
     RFINAL,
+    RGU,
+    RIA,
+    RIDELTA,
+    RIR,
+    RIR2,
     RLOST,
     RMAXE,
     RMAXU,
     RMEAS,
     RNROWS,
     RPEND,
+    RPG,
+    RPK,
+    RPMD,
     RPREVSQ,
     RPREVT,
     RPREVU,
     RREC,
+    RRLAM0,
     RSETTLE,
     RSTATUS,
     RSTG,
@@ -72,6 +71,7 @@ from .soa_layout import (
     RTDIV,
     RTV,
     RU,
+    RUS,
     RX,
     RXC,
     RXN,
@@ -81,6 +81,7 @@ from .soa_layout import (
 from .vecmath import expm1, sincos
 
 FAST = __name__.endswith("_fast")
+SIXTH = 1.0 / 6.0
 FASTMATH = {"contract", "arcp", "nsz", "afn"} if FAST else False
 INF = math.inf
 # Stages are not cached on their own: both builds share this file, and Numba keys a cache entry by file,
@@ -94,32 +95,26 @@ lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 # Lane functions (lane j of a block) and stages (loops over lanes 0..nl-1: nl = L in the SoA kernel, 1 in the
 # twin). All are inline="always": Numba inlines their IR into each build, whose fastmath flags then apply.
 @lane
-def _plant_rhs(B, j, x2, x3, x4, x5, u0, u1, u2):
-    """d/dt [xi, xi_dot] of (20), as kernels.plant_rhs: (8), (18), then M solved in closed form."""
-    st, ct = sincos(x2)
-    ir, l = B[PIR * L + j], B[PL * L + j]
-    s0 = st * B[PCA * L + j] + ct * B[PSA * L + j]  # sin(theta + alpha_i)
-    c0 = ct * B[PCA * L + j] - st * B[PSA * L + j]
-    s1 = st * B[(PCA + 1) * L + j] + ct * B[(PSA + 1) * L + j]
-    c1 = ct * B[(PCA + 1) * L + j] - st * B[(PSA + 1) * L + j]
-    s2 = st * B[(PCA + 2) * L + j] + ct * B[(PSA + 2) * L + j]
-    c2 = ct * B[(PCA + 2) * L + j] - st * B[(PSA + 2) * L + j]
-    tau0 = B[PA * L + j] * u0 - B[PB * L + j] * ((s0 * x3 - c0 * x4 - l * x5) * ir)  # (18) with omega of (8)
-    tau1 = B[(PA + 1) * L + j] * u1 - B[(PB + 1) * L + j] * ((s1 * x3 - c1 * x4 - l * x5) * ir)
-    tau2 = B[(PA + 2) * L + j] * u2 - B[(PB + 2) * L + j] * ((s2 * x3 - c2 * x4 - l * x5) * ir)
-    f1 = s0 * tau0 + s1 * tau1 + s2 * tau2
-    f2 = -(c0 * tau0) - c1 * tau1 - c2 * tau2
-    f3 = -(l * tau0) - l * tau1 - l * tau2
-    m, d = B[PM * L + j], B[PD * L + j]
+def _plant_rhs(B, j, th, xd, yd, thd):
+    """d/dt [xi, xi_dot] of (20) at the stage state, the voltage held (G us in rows RGU). The same model as
+    kernels.plant_rhs, written in the body frame: with H(theta) = H0 Q(theta) (ERRATA 2), the generalized force
+    H^T tau / r of (8), (18) is Q^T (G us - K Q xi_dot) with G = H0^T diag(a) / r and K = H0^T diag(b) H0 / r^2
+    fixed per run, so a right-hand side costs one rotation each way instead of the three wheels. Then, as
+    there, -V xi_dot (17) and M solved in closed form."""
+    st, ct = sincos(th)
+    v0 = ct * xd + st * yd  # Q xi_dot: body-frame velocity
+    v1 = ct * yd - st * xd
+    w0 = B[RGU * L + j] - (B[RPK * L + j] * v0 + B[(RPK + 1) * L + j] * v1 + B[(RPK + 2) * L + j] * thd)
+    w1 = B[(RGU + 1) * L + j] - (B[(RPK + 1) * L + j] * v0 + B[(RPK + 3) * L + j] * v1 + B[(RPK + 4) * L + j] * thd)
+    w2 = B[(RGU + 2) * L + j] - (B[(RPK + 2) * L + j] * v0 + B[(RPK + 4) * L + j] * v1 + B[(RPK + 5) * L + j] * thd)
+    d, md = B[PD * L + j], B[RPMD * L + j]
     S = st * B[PCPHI * L + j] + ct * B[PSPHI * L + j]  # sin(theta + phi)
     C = ct * B[PCPHI * L + j] - st * B[PSPHI * L + j]
-    md = m * d
-    f1 = f1 * ir + md * C * x5 * x5  # -V xi_dot, (17)
-    f2 = f2 * ir + md * S * x5 * x5
-    f3 = f3 * ir
-    thdd = (f3 + d * S * f1 - d * C * f2) * B[PIJ * L + j]
+    f1 = (ct * w0 - st * w1) + md * C * thd * thd  # Q^T w, then -V xi_dot (17)
+    f2 = (st * w0 + ct * w1) + md * S * thd * thd
+    thdd = (w2 + d * S * f1 - d * C * f2) * B[PIJ * L + j]
     im = B[PIM * L + j]
-    return x3, x4, x5, f1 * im + d * S * thdd, f2 * im - d * C * thdd, thdd
+    return xd, yd, thd, f1 * im + d * S * thdd, f2 * im - d * C * thdd, thdd
 
 
 @lane
@@ -131,19 +126,16 @@ def _saturate(u, u_max):
 
 
 @lane
-def _rk4_stage(B, j, first, last, c, wgt, h6, u_max):
+def _rk4_stage(B, j, first, last, c, wgt, h6):
     """One stage of classical RK4 (kernels' _rk4, in its order of operations) for lane j: k = f(stage state)
-    with the saturated voltage held; acc = k1, then acc + 2 k2, + 2 k3, + k4; the next stage state x + c k, or
+    with the applied voltage held; acc = k1, then acc + 2 k2, + 2 k3, + k4; the next stage state x + c k, or
     after the last stage x + (h/6) acc. The stage state is x itself for the first stage."""
     x2, x3, x4, x5 = B[(RXN + 2) * L + j], B[(RXN + 3) * L + j], B[(RXN + 4) * L + j], B[(RXN + 5) * L + j]
     s2 = x2 if first else B[(RSTG + 2) * L + j]
     s3 = x3 if first else B[(RSTG + 3) * L + j]
     s4 = x4 if first else B[(RSTG + 4) * L + j]
     s5 = x5 if first else B[(RSTG + 5) * L + j]
-    u0 = _saturate(B[RU * L + j], u_max)
-    u1 = _saturate(B[(RU + 1) * L + j], u_max)
-    u2 = _saturate(B[(RU + 2) * L + j], u_max)
-    k0, k1, k2, k3, k4, k5 = _plant_rhs(B, j, s2, s3, s4, s5, u0, u1, u2)
+    k0, k1, k2, k3, k4, k5 = _plant_rhs(B, j, s2, s3, s4, s5)
     a0 = k0 if first else B[RACC * L + j] + wgt * k0
     a1 = k1 if first else B[(RACC + 1) * L + j] + wgt * k1
     a2 = k2 if first else B[(RACC + 2) * L + j] + wgt * k2
@@ -167,7 +159,7 @@ def _rk4_stage(B, j, first, last, c, wgt, h6, u_max):
 
 
 @lane
-def _rk4(B, nl, h, u_max):
+def _rk4(B, nl, h):
     """One classical RK4 step of length h on the rows RXN: four lane loops, one per stage (one inlined
     right-hand side instead of four, and fewer live registers per loop)."""
     hh = 0.5 * h
@@ -177,11 +169,11 @@ def _rk4(B, nl, h, u_max):
         c = h if s == 2 else hh  # the next stage is at x + c k
         wgt = 1.0 if last else 2.0
         for j in range(nl):
-            _rk4_stage(B, j, first, last, c, wgt, h6, u_max)
+            _rk4_stage(B, j, first, last, c, wgt, h6)
 
 
 @lane
-def _tracking(B, j, TH, R_, L_, CA_, adaptive, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def _tracking(B, j, TH, L_, CA_, adaptive, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     """(21)-(24) at the measured state, and Y theta for the theta in rows TH.. (as kernels._adaptive_common:
     the sparsity of Y written out). Returns S, sin/cos(theta + alpha_i), H S, Y theta; an adaptive law also
     gets Y^T S in the rows RYS (the input of (30))."""
@@ -201,8 +193,7 @@ def _tracking(B, j, TH, R_, L_, CA_, adaptive, r0, r1, r2, r3, r4, r5, r6, r7, r
     p2 = -r8 + l20 * d0 + l21 * d1 + l22 * d2
     s, c = sincos(m2)
     l = B[L_ * L + j]
-    r = B[R_ * L + j]
-    ir2 = 1.0 / (r * r)
+    ir2 = B[RIR2 * L + j]  # 1 / r^2
     # The inertia columns of Y (24), ERRATA 5, as model.regressor
     y02, y03 = -s * p2 - c * m5 * q2, -c * p2 + s * m5 * q2
     y12, y13 = c * p2 - s * m5 * q2, -s * p2 - c * m5 * q2
@@ -245,33 +236,34 @@ def _solve_HT(sn0, sn1, sn2, cs0, cs1, cs2, l, rhs0, rhs1, rhs2):
     a10, a11, a12 = -cs0, -cs1, -cs2
     a20, a21, a22 = -l, -l, -l
     det = a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
-    v0 = (rhs0 * (a11 * a22 - a12 * a21) - a01 * (rhs1 * a22 - a12 * rhs2) + a02 * (rhs1 * a21 - a11 * rhs2)) / det
-    v1 = (a00 * (rhs1 * a22 - a12 * rhs2) - rhs0 * (a10 * a22 - a12 * a20) + a02 * (a10 * rhs2 - rhs1 * a20)) / det
-    v2 = (a00 * (a11 * rhs2 - rhs1 * a21) - a01 * (a10 * rhs2 - rhs1 * a20) + rhs0 * (a10 * a21 - a11 * a20)) / det
+    idet = 1.0 / det  # one division instead of three
+    v0 = (rhs0 * (a11 * a22 - a12 * a21) - a01 * (rhs1 * a22 - a12 * rhs2) + a02 * (rhs1 * a21 - a11 * rhs2)) * idet
+    v1 = (a00 * (rhs1 * a22 - a12 * rhs2) - rhs0 * (a10 * a22 - a12 * a20) + a02 * (a10 * rhs2 - rhs1 * a20)) * idet
+    v2 = (a00 * (a11 * rhs2 - rhs1 * a21) - a01 * (a10 * rhs2 - rhs1 * a20) + rhs0 * (a10 * a21 - a11 * a20)) * idet
     return v0, v1, v2
 
 
 @lane
-def _rho(z, delta):
+def _rho(z, inv_delta):
     """(rho(z), rho(z)/z) of (26), as kernels._singularity_free: the series below |z/delta| = 1e-3, one expm1
     above (ERRATA 7); both are computed and one is selected."""
-    q = z / delta
-    ro_s = (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0))
+    q = z * inv_delta
+    ro_s = (q * inv_delta) * (1.0 - q * q * (0.5 - q * q * SIXTH))
     rb_d = -expm1(-q * q)
     small = abs(q) < k.SERIES_BELOW
     return (ro_s * z if small else rb_d), (ro_s if small else rb_d / z)
 
 
 @lane
-def _sf(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     """SingularityFreeAdaptive, (27)-(30) with the Remark 2 layer (ERRATA 9), as kernels._singularity_free."""
     S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
-        B, j, RXC, CR, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-    r, ks, delta = B[CR * L + j], B[CKS * L + j], B[CDELTA * L + j]
+        B, j, RXC, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    r, ks, idelta = B[CR * L + j], B[CKS * L + j], B[RIDELTA * L + j]
     w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
-    rb0, ro0 = _rho(hs0 * B[(RXC + 7) * L + j], delta)  # z = (H S) * a_hat
-    rb1, ro1 = _rho(hs1 * B[(RXC + 8) * L + j], delta)
-    rb2, ro2 = _rho(hs2 * B[(RXC + 9) * L + j], delta)
+    rb0, ro0 = _rho(hs0 * B[(RXC + 7) * L + j], idelta)  # z = (H S) * a_hat
+    rb1, ro1 = _rho(hs1 * B[(RXC + 8) * L + j], idelta)
+    rb2, ro2 = _rho(hs2 * B[(RXC + 9) * L + j], idelta)
     ua0, ua1, ua2 = -r * ro0 * S0 * w0, -r * ro1 * S1 * w1, -r * ro2 * S2 * w2  # u_a (28)
     gap2 = (1.0 - rb0) * (1.0 - rb0) + (1.0 - rb1) * (1.0 - rb1) + (1.0 - rb2) * (1.0 - rb2)
     nS = math.sqrt(S0 * S0 + S1 * S1 + S2 * S2)
@@ -279,17 +271,18 @@ def _sf(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     layer = eps if eps > nS else nS  # max(||S||, eps): Remark 2, ERRATA 9
     gain = math.sqrt(yt0 * yt0 + yt1 * yt1 + yt2 * yt2) / layer
     gain = gain if layer > 0.0 else 0.0
-    cg = -(r / B[CLAM0 * L + j]) * math.sqrt(gap2) * (ks + gain)
+    cg = -B[RRLAM0 * L + j] * math.sqrt(gap2) * (ks + gain)
     ur0, ur1, ur2 = cg * hs0, cg * hs1, cg * hs2  # u_r (28)
     B[RU * L + j] = ua0 + ur0  # (27)
     B[(RU + 1) * L + j] = ua1 + ur1
     B[(RU + 2) * L + j] = ua2 + ur2
-    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
-    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
-    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
-    B[(RDIAG + 9) * L + j], B[(RDIAG + 10) * L + j], B[(RDIAG + 11) * L + j] = rb0, rb1, rb2
-    B[(RDIAG + 12) * L + j], B[(RDIAG + 13) * L + j], B[(RDIAG + 14) * L + j] = ua0, ua1, ua2
-    B[(RDIAG + 15) * L + j], B[(RDIAG + 16) * L + j], B[(RDIAG + 17) * L + j] = ur0, ur1, ur2
+    if diag:  # the diagnostics, only when series are recorded
+        B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+        B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+        B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+        B[(RDIAG + 9) * L + j], B[(RDIAG + 10) * L + j], B[(RDIAG + 11) * L + j] = rb0, rb1, rb2
+        B[(RDIAG + 12) * L + j], B[(RDIAG + 13) * L + j], B[(RDIAG + 14) * L + j] = ua0, ua1, ua2
+        B[(RDIAG + 15) * L + j], B[(RDIAG + 16) * L + j], B[(RDIAG + 17) * L + j] = ur0, ur1, ur2
     # (30): a_hat_dot = -Gamma_a (rho(z)/z * HS * S * w), ERRATA 7
     _gamma_a(B, j, -(ro0 * hs0 * S0 * w0), -(ro1 * hs1 * S1 * w1), -(ro2 * hs2 * S2 * w2))
 
@@ -303,10 +296,10 @@ def _gamma_a(B, j, v0, v1, v2):
 
 
 @lane
-def _pure(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     """PureAdaptiveLinearizing (ERRATA 13): singular at z = 0 (inf or nan, never clipped)."""
     S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
-        B, j, RXC, CR, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        B, j, RXC, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     r, ks = B[CR * L + j], B[CKS * L + j]
     w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
     a0, a1, a2 = B[(RXC + 7) * L + j], B[(RXC + 8) * L + j], B[(RXC + 9) * L + j]
@@ -314,19 +307,20 @@ def _pure(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     B[RU * L + j] = -r * S0 * w0 / z0
     B[(RU + 1) * L + j] = -r * S1 * w1 / z1
     B[(RU + 2) * L + j] = -r * S2 * w2 / z2
-    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
-    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
-    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
-    B[(RDIAG + 9) * L + j], B[(RDIAG + 10) * L + j], B[(RDIAG + 11) * L + j] = z0, z1, z2
+    if diag:  # the diagnostics, only when series are recorded
+        B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+        B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+        B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+        B[(RDIAG + 9) * L + j], B[(RDIAG + 10) * L + j], B[(RDIAG + 11) * L + j] = z0, z1, z2
     _gamma_a(B, j, -(S0 * w0 / a0), -(S1 * w1 / a1), -(S2 * w2 / a2))
 
 
 @lane
-def _ce(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     """CertaintyEquivalenceAdaptive: u = -r I_a_hat^-1 H^-T w; a_hat_dot = Gamma_a (H S * u) / r, held at 0
     when a_hat <= a_min and it would decrease (the projection; Gamma_a is diagonal)."""
     S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
-        B, j, RXC, CR, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        B, j, RXC, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     r, l, ks = B[CR * L + j], B[CL * L + j], B[CKS * L + j]
     w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
     v0, v1, v2 = _solve_HT(sn0, sn1, sn2, cs0, cs1, cs2, l, w0, w1, w2)
@@ -334,31 +328,34 @@ def _ce(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     a0, a1, a2 = B[(RXC + 7) * L + j], B[(RXC + 8) * L + j], B[(RXC + 9) * L + j]
     u0, u1, u2 = -r * v0 / a0, -r * v1 / a1, -r * v2 / a2
     B[RU * L + j], B[(RU + 1) * L + j], B[(RU + 2) * L + j] = u0, u1, u2
-    d0 = B[CGA * L + j] * hs0 * u0 / r
-    d1 = B[(CGA + 4) * L + j] * hs1 * u1 / r
-    d2 = B[(CGA + 8) * L + j] * hs2 * u2 / r
+    ir = B[RIR * L + j]
+    d0 = B[CGA * L + j] * hs0 * u0 * ir
+    d1 = B[(CGA + 4) * L + j] * hs1 * u1 * ir
+    d2 = B[(CGA + 8) * L + j] * hs2 * u2 * ir
     B[(RDXC + 7) * L + j] = 0.0 if (a0 <= a_min) & (d0 < 0.0) else d0
     B[(RDXC + 8) * L + j] = 0.0 if (a1 <= a_min) & (d1 < 0.0) else d1
     B[(RDXC + 9) * L + j] = 0.0 if (a2 <= a_min) & (d2 < 0.0) else d2
-    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
-    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
-    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+    if diag:  # the diagnostics, only when series are recorded
+        B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+        B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+        B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
 
 
 @lane
-def _oracle(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     """ComputedTorqueOracle: u = -r I_a^-1 H^-T (k_s S + Y theta), with the true theta and a."""
     S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
-        B, j, OTH, OR, OL, OCA, False, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        B, j, OTH, OL, OCA, False, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     r, l, ks = B[OR * L + j], B[OL * L + j], B[OKS * L + j]
     w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
     v0, v1, v2 = _solve_HT(sn0, sn1, sn2, cs0, cs1, cs2, l, w0, w1, w2)
-    B[RU * L + j] = -r * v0 / B[OA * L + j]
-    B[(RU + 1) * L + j] = -r * v1 / B[(OA + 1) * L + j]
-    B[(RU + 2) * L + j] = -r * v2 / B[(OA + 2) * L + j]
-    B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
-    B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
-    B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
+    B[RU * L + j] = -r * v0 * B[RIA * L + j]  # 1 / a_i, the true motor constants
+    B[(RU + 1) * L + j] = -r * v1 * B[(RIA + 1) * L + j]
+    B[(RU + 2) * L + j] = -r * v2 * B[(RIA + 2) * L + j]
+    if diag:  # the diagnostics, only when series are recorded
+        B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
+        B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
+        B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
 
 
 @lane
@@ -550,11 +547,19 @@ def _write_series(B, nl, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
 
 
 @lane
-def _start_rk4(B, nl):
-    """The substeps start from x (rows RXN)."""
-    for i in range(6):
-        for j in range(nl):
+def _start_rk4(B, nl, u_max):
+    """Before the plant step: the substeps start from x (rows RXN); the applied voltage us = sat(u) and the
+    body-frame input force G us, both held over the sample."""
+    for j in range(nl):
+        for i in range(6):
             B[(RXN + i) * L + j] = B[(RX + i) * L + j]
+        us0 = _saturate(B[RU * L + j], u_max)
+        us1 = _saturate(B[(RU + 1) * L + j], u_max)
+        us2 = _saturate(B[(RU + 2) * L + j], u_max)
+        B[RUS * L + j], B[(RUS + 1) * L + j], B[(RUS + 2) * L + j] = us0, us1, us2
+        for i in range(3):
+            B[(RGU + i) * L + j] = (B[(RPG + 3 * i) * L + j] * us0 + B[(RPG + 3 * i + 1) * L + j] * us1
+                                    + B[(RPG + 3 * i + 2) * L + j] * us2)
 
 
 @lane
@@ -569,47 +574,47 @@ def _alive(B, nl):
 # Stages, each compiled on its own: *_L over the L lanes of a block (a compile-time trip count, so LLVM
 # vectorises the lane loop without a remainder), *_1 over lane 0 alone (the twin).
 @jit
-def sf_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def sf_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     for j in range(L):
-        _sf(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
-def sf_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _sf(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+def sf_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _sf(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
-def pure_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def pure_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     for j in range(L):
-        _pure(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
-def pure_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _pure(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+def pure_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _pure(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
-def ce_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def ce_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     for j in range(L):
-        _ce(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
-def ce_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _ce(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+def ce_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _ce(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
-def oracle_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def oracle_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     for j in range(L):
-        _oracle(B, j, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
-def oracle_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _oracle(B, 0, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+def oracle_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _oracle(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
 
 
 @jit
@@ -653,13 +658,13 @@ def stop_1(B, t):
 
 
 @jit
-def rk4_L(B, h, u_max):
-    _rk4(B, L, h, u_max)
+def rk4_L(B, h):
+    _rk4(B, L, h)
 
 
 @jit
-def rk4_1(B, h, u_max):
-    _rk4(B, 1, h, u_max)
+def rk4_1(B, h):
+    _rk4(B, 1, h)
 
 
 @jit
@@ -713,13 +718,13 @@ def series_1(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
 
 
 @jit
-def start_rk4_L(B):
-    _start_rk4(B, L)
+def start_rk4_L(B, u_max):
+    _start_rk4(B, L, u_max)
 
 
 @jit
-def start_rk4_1(B):
-    _start_rk4(B, 1)
+def start_rk4_1(B, u_max):
+    _start_rk4(B, 1, u_max)
 
 
 @jit
@@ -759,26 +764,26 @@ def make_driver(kind: int, lockstep: bool):
                 if lockstep:
                     measure_L(B, noise, rid, kk, has_noise)
                     if kind == SF:
-                        sf_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        sf_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     elif kind == PURE:
-                        pure_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        pure_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     elif kind == CE:
-                        ce_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        ce_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     elif kind == ORACLE:
-                        oracle_L(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        oracle_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     if kind != ORACLE:
                         gamma_theta_L(B)
                     events = codes_L(B, lim_state, lim_volt)
                 else:
                     measure_1(B, noise, rid, kk, has_noise)
                     if kind == SF:
-                        sf_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        sf_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     elif kind == PURE:
-                        pure_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        pure_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     elif kind == CE:
-                        ce_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        ce_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     elif kind == ORACLE:
-                        oracle_1(B, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        oracle_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                     if kind != ORACLE:
                         gamma_theta_1(B)
                     events = codes_1(B, lim_state, lim_volt)
@@ -802,9 +807,9 @@ def make_driver(kind: int, lockstep: bool):
                     done[b] = True
                     break
                 if lockstep:
-                    start_rk4_L(B)
+                    start_rk4_L(B, u_max)
                     for _ in range(sub):
-                        rk4_L(B, h, u_max)
+                        rk4_L(B, h)
                     if kind == CE:
                         commit_ce_L(B, Ts, t + Ts, lim_state)
                     elif kind == ORACLE:
@@ -815,9 +820,9 @@ def make_driver(kind: int, lockstep: bool):
                         done[b] = True
                         break
                 else:
-                    start_rk4_1(B)
+                    start_rk4_1(B, u_max)
                     for _ in range(sub):
-                        rk4_1(B, h, u_max)
+                        rk4_1(B, h)
                     if kind == CE:
                         died = commit_ce_1(B, Ts, t + Ts, lim_state)
                     elif kind == ORACLE:

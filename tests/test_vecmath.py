@@ -1,0 +1,102 @@
+"""The branch-free sin, cos, exp and expm1 of omniadapt.fast.vecmath against NumPy (glibc), in ulps.
+
+The bounds are the accuracy vecmath states: sin/cos <= 1 ulp on |x| <= SINCOS_RANGE, exp <= 1 ulp, expm1 <= 1 ulp
+for x <= 0 (the range the singularity-free law feeds it: -(z/delta)^2) and <= 2 ulp above. glibc's results are
+themselves within ~0.5 ulp, so "1 ulp from glibc" allows our 0.5-0.9 ulp plus its rounding.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from omniadapt.fast import vecmath as vm
+
+
+def ulps(ours, ref):
+    """|ours - ref| in units of the spacing at ref (0 where both are zero)."""
+    ours, ref = np.asarray(ours), np.asarray(ref)
+    return np.where(ours == ref, 0.0, np.abs(ours - ref) / np.spacing(np.abs(ref)))
+
+
+def sincos(x):
+    s, c = np.empty_like(x), np.empty_like(x)
+    vm.sincos_array(x, s, c)
+    return s, c
+
+
+def exps(x):
+    e, m = np.empty_like(x), np.empty_like(x)
+    vm.exp_array(x, e, m)
+    return e, m
+
+
+@pytest.mark.parametrize("half_width", [math.pi / 4, 20.0, 1e3, vm.SINCOS_RANGE])
+def test_sin_cos_within_one_ulp(rng, half_width):
+    x = rng.uniform(-half_width, half_width, 200_000)
+    s, c = sincos(x)
+    assert ulps(s, np.sin(x)).max() <= 1.0
+    assert ulps(c, np.cos(x)).max() <= 1.0
+
+
+def test_sin_cos_near_multiples_of_half_pi(rng):
+    """Where x - n pi/2 cancels, the second and third rounds of the reduction must be taken (a two-part
+    reduction loses up to ~30 bits there). x within a few ulps of n pi/2, n up to 2^20."""
+    n = rng.integers(-(2**20) + 2, 2**20 - 2, 100_000)
+    x = n * (math.pi / 2)
+    x = x + rng.integers(-4, 5, x.size) * np.spacing(x)
+    s, c = sincos(x)
+    assert ulps(s, np.sin(x)).max() <= 1.0
+    assert ulps(c, np.cos(x)).max() <= 1.0
+    # ... and the cancellation is real: there |sin| or |cos| is ~1e-16 of |x|
+    assert np.min(np.minimum(np.abs(np.sin(x)), np.abs(np.cos(x))) / np.abs(x)) < 1e-15
+
+
+def test_sin_cos_special_values():
+    x = np.array([0.0, -0.0, 5e-324, -1e-300, np.nan, np.inf, -np.inf, 2e6, -1e300])
+    s, c = sincos(x)
+    assert s[0] == 0.0 and c[0] == 1.0 and s[2] == 5e-324 and s[3] == -1e-300 and c[3] == 1.0
+    assert np.all(np.isnan(s[4:])) and np.all(np.isnan(c[4:]))  # NaN, inf and beyond SINCOS_RANGE
+
+
+@pytest.mark.parametrize("lo, hi", [(-0.05, 0.05), (-40.0, 0.0), (-708.3, 709.7)])
+def test_exp_expm1(rng, lo, hi):
+    x = rng.uniform(lo, hi, 200_000)
+    e, m = exps(x)
+    assert ulps(e, np.exp(x)).max() <= 1.0
+    neg = x <= 0
+    assert ulps(m[neg], np.expm1(x[neg])).max() <= 1.0
+    assert ulps(m[~neg], np.expm1(x[~neg])).max(initial=0.0) <= 2.0
+
+
+def test_expm1_keeps_relative_accuracy_near_zero():
+    """-(z/delta)^2 spans many decades near 0, where exp(x) - 1 would lose every digit."""
+    x = -np.logspace(-300, 1.5, 20_000)
+    _, m = exps(x)
+    assert ulps(m, np.expm1(x)).max() <= 1.0
+
+
+def test_exp_special_values():
+    x = np.array([0.0, np.nan, np.inf, -np.inf, 710.0, -746.0, -1e300, -40.0, -41.0, -730.0])
+    e, m = exps(x)
+    assert e[0] == 1.0 and m[0] == 0.0
+    assert np.isnan(e[1]) and np.isnan(m[1])
+    assert e[2] == np.inf and m[2] == np.inf and e[4] == np.inf and m[4] == np.inf
+    assert e[3] == 0.0 and m[3] == -1.0 and e[5] == 0.0 and e[6] == 0.0
+    assert m[7] == np.expm1(-40.0) == -1.0 and m[8] == -1.0
+    assert 0.0 < e[9] < 1e-300 and abs(e[9] - np.exp(-730.0)) <= np.spacing(np.exp(-730.0))  # subnormal
+
+
+def test_exp_table_from_an_independent_derivation():
+    """Each table pair represents 2^(i/128) = scale (1 + tail) to far below an ulp: 2^(i/128) from mpmath at
+    200 bits (vecmath generates the table with Python's decimal module), read back from the stored bits."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.prec = 200
+    tail = vm.EXP_TABLE.view(np.float64)
+    for i in range(vm.EXP_N):
+        scale = float(np.int64(vm.EXP_TABLE[2 * i + 1] + (i << 45)).view(np.float64))
+        exact = mpmath.power(2, mpmath.mpf(i) / vm.EXP_N)
+        assert abs(mpmath.mpf(scale) * (1 + mpmath.mpf(float(tail[2 * i]))) / exact - 1) < mpmath.mpf(2) ** -100
+        assert abs(tail[2 * i]) < 2.0**-53  # below half an ulp of 1: scale is 2^(i/128) correctly rounded
