@@ -2,6 +2,7 @@
 
     python benchmarks/run.py            # full (about 5 minutes: the NumPy reference paths are slow)
     python benchmarks/run.py --quick    # fewer repeats, reference paths on a 6 s horizon instead of 60 s
+    python benchmarks/run.py --soa-only # only the batch kernels side by side and the SoA stage profile (prints)
 
 Speed is measured here, never in tests. The machine is shared and noisy: every number is a median over
 repeats, and each ratio compares two measurements taken in this same process.
@@ -291,6 +292,175 @@ def controller_step_section(ctrl, ref, reps: int) -> tuple[list[str], float]:
     return lines, t_step
 
 
+def _batch_robots(n_runs: int, seed: int = 0) -> list:
+    robot = paper_robot()
+    rng = np.random.default_rng(seed)
+    return [replace(robot, physics=replace(robot.physics, m=robot.physics.m * rng.uniform(0.7, 1.3),
+                                           d=rng.uniform(0.0, 0.3))) for _ in range(n_runs)]
+
+
+def batch_kernels(n_runs: int, reps: int, kernels=("scalar", "soa", "soa_exact")) -> dict[str, float]:
+    """runs/s of 100-s runs at 1 kHz (proposed law, random true robots) per batch kernel: each repeat runs every
+    kernel once, in turn, so that the machine's load falls on all of them alike; medians over the repeats."""
+    robots, ctrl = _batch_robots(n_runs), section4_controllers(paper_robot())["proposed"]
+    run = lambda kern, m=n_runs: simulate_batch(robots[:m], ctrl, paper_reference(), PAPER_INITIAL_STATE, 100.0,
+                                                kernel=kern)
+    for kern in kernels:  # compile (or load the cache) outside the timing
+        simulate_batch(robots[:2], ctrl, paper_reference(), PAPER_INITIAL_STATE, 0.1, kernel=kern)
+    times: dict[str, list[float]] = {kern: [] for kern in kernels}
+    for _ in range(reps):
+        for kern in kernels:
+            times[kern].append(once(lambda k=kern: run(k)))
+    return {kern: n_runs / statistics.median(t) for kern, t in times.items()}
+
+
+def soa_stage_profile(reps: int = 7, n_calls: int = 20_000) -> list[tuple[str, float]]:
+    """CPU time per run and sample of each stage of the SoA kernel (fastmath build, proposed law), from one block
+    of L lanes called n_calls times in a compiled loop; the minimum over reps (the machine is shared)."""
+    from numba import njit
+
+    from omniadapt.fast import soa
+    from omniadapt.fast.encode import robot_params
+    from omniadapt.fast.registry import controller_kernel
+    from omniadapt.fast.soa_layout import BLOCK, CCA, CL, RMEAS, ROK, RX, RXC, L
+
+    mod = soa.step_module(True)
+    flags = dict(error_model="numpy", fastmath=mod.FASTMATH)
+    ctrl = section4_controllers(paper_robot())["proposed"]
+    kern = controller_kernel(ctrl)[0]
+    P = np.array([robot_params(r) for r in _batch_robots(L)])
+    C = np.tile(kern.encode(ctrl), (L, 1))
+    X = np.tile(PAPER_INITIAL_STATE, (L, 1)) + 0.05 * np.random.default_rng(1).normal(size=(L, 6))
+    Bs = np.zeros((1, BLOCK))
+    soa.pack(Bs, P, soa.plant_derived(P), C, soa.derived(kern.kind, C), X, np.tile(ctrl.initial_state(), (L, 1)),
+             np.ones(L), np.arange(L).reshape(1, L))
+    B0 = Bs[0]
+    B0[RMEAS * L:(RMEAS + 6) * L] = B0[RX * L:(RX + 6) * L]
+    r = np.concatenate(paper_reference()(0.3))
+    sf_L, rk4_L, rows_L, commit_L = mod.sf_L, mod.rk4_L, mod.rows_L, mod.commit_adaptive_L
+    tracking, gamma_theta, lane_sf = mod._tracking, mod._gamma_theta, mod._sf
+
+    @njit(**flags)
+    def p_tracking(B, n, r):
+        acc = 0.0
+        for _ in range(n):
+            for j in range(L):
+                out = tracking(B, j, RXC, CL, CCA, True, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+                B[ROK * L + j] = out[9] + out[12]  # keep the results live
+        return acc
+
+    @njit(**flags)
+    def p_law(B, n, r):
+        for _ in range(n):
+            for j in range(L):
+                lane_sf(B, j, False, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+
+    @njit(**flags)
+    def p_update(B, n):
+        for _ in range(n):
+            gamma_theta(B, L)
+
+    @njit(**flags)
+    def p_controller_stage(B, n, noise, ridx, r):
+        k = 0
+        for _ in range(n):
+            k += sf_L(B, noise, ridx, 0, False, False, 1e6, 1e6, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7],
+                      r[8])
+        return k
+
+    @njit(**flags)
+    def p_plant(B, n):
+        for _ in range(n):
+            rk4_L(B, True, -1.0, 1e-3)
+
+    @njit(**flags)
+    def p_rows_commit(B, n):
+        k = 0
+        for i in range(n):
+            if i % 10 == 0:  # a recorded row every 10th sample, as at output_dt = 0.01 s
+                rows_L(B, 0.5, True, -1.0, 0.01, 90.0, 0.1, 0.2, 0.3)
+            k += commit_L(B, 0.0, 1e-3, 1e6)
+        return k
+
+    ref_tab = np.empty((100_001, 9))
+    kind_r, R = soa.k.REF_CIRCLE, np.array([0.5, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    noise, ridx = np.zeros((1, 0, 6)), np.arange(L)
+    cases = [("tracking and regressor Y theta_hat, Y^T S: (21)-(24)", lambda B: p_tracking(B, n_calls, r)),
+             ("... with the control law (27)-(29) and a_hat_dot (30)", lambda B: p_law(B, n_calls, r)),
+             ("update law theta_hat_dot = Gamma_theta Y^T S (30)", lambda B: p_update(B, n_calls)),
+             ("controller stage: measurement, the two above, divergence test", lambda B: p_controller_stage(
+                 B, n_calls, noise, ridx, r)),
+             ("plant: one RK4 step, four right-hand sides of (20)", lambda B: p_plant(B, n_calls)),
+             ("metrics row (every 10th sample), Euler step of xc, state checks, commit",
+              lambda B: p_rows_commit(B, n_calls))]
+    out = []
+    for label, fn in cases:
+        B = B0.copy()
+        fn(B)  # compile
+        best = min(_cpu(lambda fn=fn: fn(B0.copy())) for _ in range(reps))
+        out.append((label, best / n_calls / L))
+    soa.reference_table(kind_r, R, 1e-3, 0, 100_001, ref_tab)
+    best = min(_cpu(lambda: soa.reference_table(kind_r, R, 1e-3, 0, 100_001, ref_tab)) for _ in range(reps))
+    out.append(("reference, tabulated once per batch (per run of a 256-run batch)", best / 100_001 / 256))
+    return out
+
+
+def _cpu(fn) -> float:
+    t0 = time.process_time()
+    fn()
+    return time.process_time() - t0
+
+
+def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
+    """The batch kernels side by side in this process, one of them in a fresh process with 512-bit vectors, and
+    the SoA stage profile."""
+    reps = 3 if quick else 5
+    n_runs = 64 if quick else 256
+    load0 = os.getloadavg()
+    rates = batch_kernels(n_runs, reps)
+    load1 = os.getloadavg()
+    wide = _wide_vector_rates(max(32, n_runs // 4), reps)
+    prof = soa_stage_profile()
+    import numba
+
+    lines = ["## Batch kernels side by side: 100-s runs at 1 kHz, proposed law, random true robots", "",
+             f"{n_runs} runs, {numba.config.NUMBA_NUM_THREADS} threads, metrics only (output every 0.01 s); "
+             f"medians of {reps} repeats, the kernels taking turns within each repeat. Load average "
+             f"{load0[0]:.1f} before, {load1[0]:.1f} after (the machine is shared: ratios are the robust numbers).",
+             "", "| kernel | runs/s | / scalar |", "|---|---|---|"]
+    names = {"scalar": "scalar (one run per thread, libm)", "soa": "SoA, 16 lanes, fastmath (the default)",
+             "soa_exact": "SoA, 16 lanes, IEEE (bit-identical to its scalar twin)"}
+    for kern, rate in rates.items():
+        lines.append(f"| {names[kern]} | {rate:.0f} | {rate / rates['scalar']:.2f}x |")
+    if wide is not None:
+        lines.append(f"| SoA fastmath, 512-bit vectors (NUMBA_CPU_FEATURES=host,-prefer-256-bit; fresh process, "
+                     f"{max(32, n_runs // 4)} runs) | {wide['soa']:.0f} | {wide['soa'] / wide['scalar']:.2f}x |")
+    lines += ["", "SoA stage profile (fastmath build, CPU time per run and sample, minimum of 7):", "",
+              "| stage | ns |", "|---|---|"]
+    lines += [f"| {label} | {t * 1e9:.1f} |" for label, t in prof]
+    total = sum(t for label, t in prof if label.startswith(("controller stage", "plant", "metrics", "reference")))
+    lines += [f"| per run and sample (controller stage + plant + metrics/commit + reference) | {total * 1e9:.1f} |",
+              ""]
+    return lines, {**rates, **({"soa_512": wide["soa"]} if wide else {})}
+
+
+def _wide_vector_rates(n_runs: int, reps: int) -> dict[str, float] | None:
+    """batch_kernels in a fresh process with LLVM's 256-bit preference off (zmm registers): NUMBA_CPU_FEATURES is
+    read once per process, and the cache keys on it, so this needs its own process (and compiles there)."""
+    import llvmlite.binding as ll
+
+    feats = ll.get_host_cpu_features().flatten()
+    if "+avx512f" not in feats:
+        return None
+    code = (f"import sys, json; sys.path.insert(0, {str(HERE)!r}); import run; "
+            f"print(json.dumps(run.batch_kernels({n_runs}, {reps}, ('scalar', 'soa'))))")
+    env = dict(os.environ, NUMBA_CPU_FEATURES=feats + ",-prefer-256-bit")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env)
+    import json
+
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def fresh_process_seconds(code: str, env=None) -> float:
     """Wall time of a fresh interpreter running ``code`` (import + work), as a subprocess."""
     t0 = time.perf_counter()
@@ -304,11 +474,16 @@ def main() -> None:
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
     ap.add_argument("--mujoco-only", action="store_true",
                     help="time only the Section IV run on MujocoPlant and print its rows (writes nothing)")
+    ap.add_argument("--soa-only", action="store_true",
+                    help="only the batch kernels side by side and the SoA stage profile; print, write nothing")
     ap.add_argument("--only-c-step", action="store_true",
                     help="only measure the exported C controller beside ControllerStep; print, write nothing")
     args = ap.parse_args()
     if args.mujoco_only:
         print("\n".join(mujoco_rows(mujoco_section4(3 if args.quick else 5))))
+        return
+    if args.soa_only:
+        print("\n".join(soa_section(args.quick)[0]))
         return
     reps = 3 if args.quick else 7
     if args.only_c_step:

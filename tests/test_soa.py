@@ -100,9 +100,9 @@ STAGES = {"proposed": "sf", "pure": "pure", "ce": "ce", "oracle": "oracle"}
 
 
 def controller_step(mod, kind, B, ref, lanes):
-    getattr(mod, f"{STAGES[kind]}_{lanes}")(B, True, *ref)
-    if kind != "oracle":
-        getattr(mod, f"gamma_theta_{lanes}")(B)
+    """Measurement (no noise), the controller with its diagnostics, the Gamma_theta product, the test."""
+    getattr(mod, f"{STAGES[kind]}_{lanes}")(B, np.zeros((1, 0, 6)), np.zeros(L, np.int64), 0, False, True, 1e6, 1e6,
+                                             *ref)
 
 
 @pytest.mark.parametrize("kind", ["proposed", "pure", "ce", "oracle"])
@@ -142,13 +142,11 @@ def test_plant_step_matches_the_numpy_reference_and_the_twin(rng):
     out = {}
     for name, mod in (("exact", exact), ("fast", fast)):
         Bm = B.copy()
-        mod.start_rk4_L(Bm, u_max)
-        mod.rk4_L(Bm, h)
+        mod.rk4_L(Bm, True, u_max, h)
         out[name] = rows(Bm, RXN, 6)
     for j, robot in enumerate(robots):
         B1 = lane_alone(B, j)
-        exact.start_rk4_1(B1, u_max)
-        exact.rk4_1(B1, h)
+        exact.rk4_1(B1, True, u_max, h)
         twin = rows(B1, RXN, 6, 0)
         np.testing.assert_array_equal(out["exact"][:, j], twin)
         close(out["fast"][:, j] - x[j], twin - x[j], 1e-12)  # the increments: x itself would hide them

@@ -84,10 +84,11 @@ FAST = __name__.endswith("_fast")
 SIXTH = 1.0 / 6.0
 FASTMATH = {"contract", "arcp", "nsz", "afn"} if FAST else False
 INF = math.inf
-# Stages are not cached on their own: both builds share this file, and Numba keys a cache entry by file,
-# function and bytecode, not by flags. Each driver (a closure whose cells include the build) is cached with the
-# stages compiled into it, so a warm start loads one entry per (kind, build) and compiles nothing.
-jit = njit(error_model="numpy", fastmath=FASTMATH)
+# Numba keys a cache entry by file, function and bytecode, not by flags, and both builds share this file: only
+# the IEEE build caches its stages (the fastmath build never reads those entries). Each driver is a closure
+# whose cells include the build, so both builds' drivers are cached, with their stages compiled into them: a
+# warm start loads one entry per (kind, build) and compiles nothing.
+jit = njit(cache=not FAST, error_model="numpy", fastmath=FASTMATH)
 lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 
 
@@ -572,69 +573,122 @@ def _alive(B, nl):
 
 # ---------------------------------------------------------------------------------------------------------
 # Stages, each compiled on its own: *_L over the L lanes of a block (a compile-time trip count, so LLVM
-# vectorises the lane loop without a remainder), *_1 over lane 0 alone (the twin).
+# vectorises the lane loop without a remainder), *_1 over lane 0 alone (the twin). Three calls per sample
+# (controller, plant, commit) and one per recorded row: each call costs ~10 ns, a sample of a block ~1 us.
 @jit
-def sf_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+def sf_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    """Measure, the controller (u, d/dt xc, diagnostics), the divergence test: how many lanes stop."""
+    _measure(B, L, noise, ridx, kk, has_noise)
     for j in range(L):
         _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def sf_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _sf(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def pure_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    for j in range(L):
-        _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def pure_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _pure(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def ce_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    for j in range(L):
-        _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def ce_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _ce(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def oracle_L(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    for j in range(L):
-        _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def oracle_1(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _oracle(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def gamma_theta_L(B):
     _gamma_theta(B, L)
-
-
-@jit
-def gamma_theta_1(B):
-    _gamma_theta(B, 1)
-
-
-@jit
-def codes_L(B, lim_state, lim_volt):
     return _codes(B, L, lim_state, lim_volt)
 
 
 @jit
-def codes_1(B, lim_state, lim_volt):
+def sf_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise)
+    _sf(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    _gamma_theta(B, 1)
     return _codes(B, 1, lim_state, lim_volt)
+
+
+@jit
+def pure_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, L, noise, ridx, kk, has_noise)
+    for j in range(L):
+        _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    _gamma_theta(B, L)
+    return _codes(B, L, lim_state, lim_volt)
+
+
+@jit
+def pure_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise)
+    _pure(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    _gamma_theta(B, 1)
+    return _codes(B, 1, lim_state, lim_volt)
+
+
+@jit
+def ce_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, L, noise, ridx, kk, has_noise)
+    for j in range(L):
+        _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    _gamma_theta(B, L)
+    return _codes(B, L, lim_state, lim_volt)
+
+
+@jit
+def ce_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise)
+    _ce(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    _gamma_theta(B, 1)
+    return _codes(B, 1, lim_state, lim_volt)
+
+
+@jit
+def oracle_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, L, noise, ridx, kk, has_noise)
+    for j in range(L):
+        _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    return _codes(B, L, lim_state, lim_volt)
+
+
+@jit
+def oracle_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise)
+    _oracle(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    return _codes(B, 1, lim_state, lim_volt)
+
+
+@jit
+def rk4_L(B, first, u_max, h):
+    """One RK4 substep of the plant; the first also saturates u and forms G us (held over the sample)."""
+    if first:
+        _start_rk4(B, L, u_max)
+    _rk4(B, L, h)
+
+
+@jit
+def rk4_1(B, first, u_max, h):
+    if first:
+        _start_rk4(B, 1, u_max)
+    _rk4(B, 1, h)
+
+
+@jit
+def commit_adaptive_L(B, Ts, t_next, lim_state):
+    """The Euler step of xc, the state checks and the commit: how many lanes are still alive."""
+    _commit(B, L, 10, False, Ts, t_next, lim_state)
+    return _alive(B, L)
+
+
+@jit
+def commit_adaptive_1(B, Ts, t_next, lim_state):
+    return _commit(B, 1, 10, False, Ts, t_next, lim_state)  # how many stopped
+
+
+@jit
+def commit_ce_L(B, Ts, t_next, lim_state):
+    _commit(B, L, 10, True, Ts, t_next, lim_state)
+    return _alive(B, L)
+
+
+@jit
+def commit_ce_1(B, Ts, t_next, lim_state):
+    return _commit(B, 1, 10, True, Ts, t_next, lim_state)  # how many stopped
+
+
+@jit
+def commit_oracle_L(B, Ts, t_next, lim_state):
+    _commit(B, L, 0, False, Ts, t_next, lim_state)
+    return _alive(B, L)
+
+
+@jit
+def commit_oracle_1(B, Ts, t_next, lim_state):
+    return _commit(B, 1, 0, False, Ts, t_next, lim_state)  # how many stopped
 
 
 @jit
@@ -658,56 +712,6 @@ def stop_1(B, t):
 
 
 @jit
-def rk4_L(B, h):
-    _rk4(B, L, h)
-
-
-@jit
-def rk4_1(B, h):
-    _rk4(B, 1, h)
-
-
-@jit
-def commit_adaptive_L(B, Ts, t_next, lim_state):
-    return _commit(B, L, 10, False, Ts, t_next, lim_state)
-
-
-@jit
-def commit_adaptive_1(B, Ts, t_next, lim_state):
-    return _commit(B, 1, 10, False, Ts, t_next, lim_state)
-
-
-@jit
-def commit_ce_L(B, Ts, t_next, lim_state):
-    return _commit(B, L, 10, True, Ts, t_next, lim_state)
-
-
-@jit
-def commit_ce_1(B, Ts, t_next, lim_state):
-    return _commit(B, 1, 10, True, Ts, t_next, lim_state)
-
-
-@jit
-def commit_oracle_L(B, Ts, t_next, lim_state):
-    return _commit(B, L, 0, False, Ts, t_next, lim_state)
-
-
-@jit
-def commit_oracle_1(B, Ts, t_next, lim_state):
-    return _commit(B, 1, 0, False, Ts, t_next, lim_state)
-
-
-@jit
-def measure_L(B, noise, ridx, kk, has_noise):
-    _measure(B, L, noise, ridx, kk, has_noise)
-
-
-@jit
-def measure_1(B, noise, ridx, kk, has_noise):
-    _measure(B, 1, noise, ridx, kk, has_noise)
-
-
-@jit
 def series_L(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
     _write_series(B, L, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
 
@@ -715,26 +719,6 @@ def series_L(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
 @jit
 def series_1(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
     _write_series(B, 1, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
-
-
-@jit
-def start_rk4_L(B, u_max):
-    _start_rk4(B, L, u_max)
-
-
-@jit
-def start_rk4_1(B, u_max):
-    _start_rk4(B, 1, u_max)
-
-
-@jit
-def alive_L(B):
-    return _alive(B, L)
-
-
-@jit
-def alive_1(B):
-    return _alive(B, 1)
 
 
 def make_driver(kind: int, lockstep: bool):
@@ -762,31 +746,31 @@ def make_driver(kind: int, lockstep: bool):
                 r0, r1, r2, r3, r4, r5, r6, r7, r8 = (ref[kk, 0], ref[kk, 1], ref[kk, 2], ref[kk, 3], ref[kk, 4],
                                                       ref[kk, 5], ref[kk, 6], ref[kk, 7], ref[kk, 8])
                 if lockstep:
-                    measure_L(B, noise, rid, kk, has_noise)
                     if kind == SF:
-                        sf_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        events = sf_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                      r4, r5, r6, r7, r8)
                     elif kind == PURE:
-                        pure_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        events = pure_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                        r4, r5, r6, r7, r8)
                     elif kind == CE:
-                        ce_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        events = ce_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                      r4, r5, r6, r7, r8)
                     elif kind == ORACLE:
-                        oracle_L(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    if kind != ORACLE:
-                        gamma_theta_L(B)
-                    events = codes_L(B, lim_state, lim_volt)
+                        events = oracle_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                          r4, r5, r6, r7, r8)
                 else:
-                    measure_1(B, noise, rid, kk, has_noise)
                     if kind == SF:
-                        sf_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        events = sf_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                      r4, r5, r6, r7, r8)
                     elif kind == PURE:
-                        pure_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        events = pure_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                        r4, r5, r6, r7, r8)
                     elif kind == CE:
-                        ce_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                        events = ce_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                      r4, r5, r6, r7, r8)
                     elif kind == ORACLE:
-                        oracle_1(B, series, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-                    if kind != ORACLE:
-                        gamma_theta_1(B)
-                    events = codes_1(B, lim_state, lim_volt)
+                        events = oracle_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
+                                          r4, r5, r6, r7, r8)
                 on_grid = (k_ % stride == 0) or (k_ == n)
                 if on_grid or events > 0:
                     if lockstep:
@@ -806,23 +790,22 @@ def make_driver(kind: int, lockstep: bool):
                 if k_ == n:
                     done[b] = True
                     break
-                if lockstep:
-                    start_rk4_L(B, u_max)
-                    for _ in range(sub):
-                        rk4_L(B, h)
-                    if kind == CE:
-                        commit_ce_L(B, Ts, t + Ts, lim_state)
-                    elif kind == ORACLE:
-                        commit_oracle_L(B, Ts, t + Ts, lim_state)
+                for i_sub in range(sub):
+                    if lockstep:
+                        rk4_L(B, i_sub == 0, u_max, h)
                     else:
-                        commit_adaptive_L(B, Ts, t + Ts, lim_state)
-                    if alive_L(B) == 0:
+                        rk4_1(B, i_sub == 0, u_max, h)
+                if lockstep:
+                    if kind == CE:
+                        alive = commit_ce_L(B, Ts, t + Ts, lim_state)
+                    elif kind == ORACLE:
+                        alive = commit_oracle_L(B, Ts, t + Ts, lim_state)
+                    else:
+                        alive = commit_adaptive_L(B, Ts, t + Ts, lim_state)
+                    if alive == 0:
                         done[b] = True
                         break
                 else:
-                    start_rk4_1(B, u_max)
-                    for _ in range(sub):
-                        rk4_1(B, h)
                     if kind == CE:
                         died = commit_ce_1(B, Ts, t + Ts, lim_state)
                     elif kind == ORACLE:
