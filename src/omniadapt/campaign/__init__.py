@@ -1,0 +1,36 @@
+"""Robustness campaigns: many uncertain robots, every controller on the same draws, a resumable store, a report.
+
+- :func:`load_campaign` reads a campaign file (TOML; see :mod:`omniadapt.campaign.spec`);
+- :func:`run_campaign` runs it into ``DIR/campaign.sqlite`` (resumable, chunked, through an executor:
+  :mod:`omniadapt.campaign.executors`);
+- :func:`open_store` reads a store back (``.runs()``, ``.to_dataframe()``, ``.to_xarray()``);
+- :func:`write_report` writes ``report.html``, ``summary.json`` and the figures from the store alone;
+- :func:`replay` runs one stored run again, bit for bit.
+"""
+
+from .distributions import CampaignError
+from .replay import replay
+from .report import write_report
+from .executors import ChunkJob, ChunkResult, LocalExecutor, run_chunk
+from .runner import CampaignInterrupted, run_campaign
+from .spec import Campaign, Parameter, load_campaign, parse_campaign
+from .store import CampaignStore, open_store
+
+__all__ = [
+    "Campaign",
+    "CampaignError",
+    "CampaignInterrupted",
+    "CampaignStore",
+    "ChunkJob",
+    "ChunkResult",
+    "LocalExecutor",
+    "Parameter",
+    "load_campaign",
+    "open_store",
+    "parse_campaign",
+    "replay",
+    "run_campaign",
+    "run_chunk",
+    "write_report",
+]
+

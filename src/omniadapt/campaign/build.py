@@ -1,0 +1,114 @@
+"""From one draw's sampled values to a runnable closed loop: the scenario file of the run, and its objects.
+
+Both come from one function, :meth:`RunBuilder.scenario`: a run is built by parsing the scenario dict it would
+write, so that ``omniadapt campaign replay`` (which writes that dict as TOML) runs exactly what the campaign ran.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..references import PAPER_INITIAL_STATE
+from ..scenario import parse_controller, parse_reference, parse_robot, parse_simulation
+from .spec import Campaign
+
+# Keyword options of simulate_batch that a scenario's [simulation] table may set.
+BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps")
+PHYSICS = ("m", "J", "d", "phi")
+
+
+@dataclass(frozen=True, eq=False)
+class RunSpec:
+    """One run, ready for simulate_batch: ``group`` is equal for runs one batch call can serve together."""
+
+    robot: Any
+    controller: Any
+    reference: Any
+    x0: np.ndarray
+    t_final: float
+    options: dict
+    seed: int | None  # the noise seed, None for a noise-free run
+    group: tuple
+
+
+def _key(value: object) -> str:
+    return json.dumps(value, sort_keys=True)
+
+
+class RunBuilder:
+    """Builds the runs of one campaign, caching robots and controllers shared by several runs of a chunk."""
+
+    def __init__(self, campaign: Campaign):
+        n = campaign.normalized
+        self.campaign = campaign
+        self.base_robot = parse_robot(n["robot"])
+        self.reference_spec = n["reference"]
+        self.reference = parse_reference(n["reference"])
+        self.sim = n["simulation"]
+        self.overrides = n["controller"]
+        self.fixed = n.get("fixed", {})
+        self.noisy = "noise_std" in self.sim or any(p.key == "noise_std" for p in campaign.parameters)
+        x0 = self.sim.get("x0", PAPER_INITIAL_STATE.tolist())
+        self.x0 = [float(v) for v in x0]
+        self._robots: dict[str, Any] = {}
+        self._controllers: dict[str, Any] = {}
+
+    def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
+        """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
+        g, p = self.base_robot.geometry, self.base_robot.physics
+        phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
+        x0 = list(self.x0)
+        base_noise = self.sim.get("noise_std", [0.0, 0.0])
+        noise = list(base_noise)
+        sim = {k: v for k, v in self.sim.items() if k not in ("x0", "noise_std")}
+        ctrl = {"kind": controller, **self.overrides.get(controller, {})}
+        vectors = {"a": phys["a"], "b": phys["b"], "x0": x0, "noise_std": noise}
+        for key, comps in self.fixed.items():
+            for i, v in comps.items():
+                vectors[key][int(i)] = v
+        for prm in self.campaign.parameters:
+            v = float(params[prm.name])
+            if prm.key in PHYSICS:
+                phys[prm.key] = v
+            elif prm.key in ("a", "b") and prm.component is None:  # shared: one value for every wheel
+                phys[prm.key] = [v] * len(phys[prm.key])
+            elif prm.key in vectors:
+                vectors[prm.key][prm.component] = v
+            elif prm.key in ("sample_time", "u_max"):
+                sim[prm.key] = v
+            else:
+                kind, gain = prm.key.split(".", 1)
+                if kind == controller:
+                    ctrl[gain] = v
+        sim["x0"] = x0
+        if self.noisy:
+            sim["noise_std"] = noise
+            sim["seed"] = int(seed)
+        sim["backend"] = "numba"
+        robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
+        return {"robot": robot, "controller": ctrl, "reference": self.reference_spec, "simulation": sim}
+
+    def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
+        """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""
+        sc = self.scenario(params, controller, seed)
+        rkey = _key(sc["robot"])
+        robot = self._robots.get(rkey)
+        if robot is None:
+            robot = self._robots[rkey] = parse_robot(sc["robot"])
+        # The oracle is built from the true robot; every other controller from the geometry alone.
+        ckey = _key(sc["controller"]) + (rkey if controller == "oracle" else "")
+        ctrl = self._controllers.get(ckey)
+        if ctrl is None:
+            ctrl = self._controllers[ckey] = parse_controller(sc["controller"], robot)
+        x0, t_final, opts = parse_simulation(sc["simulation"])
+        options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
+        if "noise_std" in options:
+            options["noise_std"] = tuple(options["noise_std"])
+        group = (controller, _key({k: v for k, v in options.items()}))
+        return RunSpec(robot=robot, controller=ctrl, reference=self.reference, x0=x0, t_final=t_final,
+                       options=options, seed=int(seed) if self.noisy else None, group=group)

@@ -1,0 +1,120 @@
+"""The work of one chunk: build its runs, group them into simulate_batch calls, turn the results into rows.
+
+Runs share a batch call when the call's options agree (controller kind, sample_time, u_max, noise_std, ...):
+one compiled loop serves one kind and one set of options. A batch that raises is split into single runs, so
+one bad run becomes one ``"error"`` row and never takes its neighbours with it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..simulation import simulate, simulate_batch
+from ..simulation.metrics import Metrics
+from .build import RunBuilder, RunSpec
+from .metrics import batch_metrics
+from .spec import Campaign
+
+METRIC_NAMES = tuple(f for f in Metrics.__dataclass_fields__ if f not in ("status", "diverged_at"))
+
+# simulate_batch takes one noise seed per run (CONTRACTS.md) once the lead's core refactor lands; until then a
+# noisy run goes through simulate on the same compiled kernel, with its metrics from the batch's metrics kernel.
+PER_RUN_SEEDS = False
+
+
+def _error(exc: BaseException) -> dict:
+    return {"status": "error", "diverged_at": None, "message": f"{type(exc).__name__}: {exc}", "kernel": "",
+            **{f: None for f in METRIC_NAMES}}
+
+
+def _outcome(status: str, message: str, diverged_at, metrics: Metrics, kernel: str) -> dict:
+    return {"status": status, "diverged_at": diverged_at, "message": message, "kernel": kernel,
+            **{f: getattr(metrics, f) for f in METRIC_NAMES}}
+
+
+def simulate_run(spec: RunSpec):
+    """The run as one :func:`simulate` call on the compiled backend: the same kernel and the same noise as in its
+    batch, so the same bits (this is what ``replay`` runs)."""
+    rng = np.random.default_rng(spec.seed) if spec.seed is not None else None
+    return simulate(spec.robot, spec.controller, spec.reference, spec.x0, spec.t_final, backend="numba", rng=rng,
+                    **spec.options)
+
+
+def _batch(specs: list[RunSpec]) -> list[dict]:
+    s0 = specs[0]
+    if s0.seed is not None and not PER_RUN_SEEDS:
+        out = []
+        for s in specs:
+            res = simulate_run(s)
+            out.append(_outcome(res.status, res.message, res.diverged_at, batch_metrics(res), "scalar"))
+        return out
+    kwargs = dict(s0.options)
+    if s0.seed is not None:
+        kwargs["seed"] = [s.seed for s in specs]
+    batch = simulate_batch([s.robot for s in specs], [s.controller for s in specs], s0.reference,
+                           np.array([s.x0 for s in specs]), s0.t_final, chunk=max(len(specs), 1), **kwargs)
+    return [_outcome(r.status, r.message, r.diverged_at, r.metrics, getattr(r, "kernel", "scalar"))
+            for r in batch.runs]
+
+
+def _run_group(specs: list[RunSpec]) -> list[dict]:
+    try:
+        return _batch(specs)
+    except Exception as exc:  # isolate the run that fails: every other run of the group still gets its metrics
+        if len(specs) == 1:
+            return [_error(exc)]
+    out = []
+    for s in specs:
+        try:
+            out.extend(_batch([s]))
+        except Exception as exc:  # a run's own failure is data (status "error"), never a crash of the chunk
+            out.append(_error(exc))
+    return out
+
+
+def series_arrays(result) -> dict[str, np.ndarray]:
+    """The time series of a SimResult as named arrays (the layout of the ``series/*.npz`` files)."""
+    out = {name: np.asarray(getattr(result, name)) for name in ("t", "x", "xc", "u", "u_cmd", "xi_d", "e")}
+    if result.V is not None:
+        out["V"] = np.asarray(result.V)
+    for key, val in result.diagnostics.items():
+        out[f"diag_{key}"] = np.asarray(val)
+    out["status"] = np.array(result.status)
+    out["message"] = np.array(result.message)
+    out["diverged_at"] = np.array(np.nan if result.diverged_at is None else result.diverged_at)
+    return out
+
+
+def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, float]], series: str):
+    """(rows in the order of ``pairs``, series) of one chunk."""
+    builder = RunBuilder(campaign)
+    rows: dict[tuple[int, str], dict] = {}
+    specs: dict[tuple[int, str], RunSpec] = {}
+    groups: dict[tuple, list[tuple[int, str]]] = {}
+    for draw, ctrl in pairs:
+        key = (int(draw), ctrl)
+        try:
+            spec = builder.build(params[draw], ctrl, campaign.noise_seed(draw))
+        except Exception as exc:  # a sampled value the robot or controller refuses
+            rows[key] = _error(exc)
+            continue
+        specs[key] = spec
+        groups.setdefault(spec.group, []).append(key)
+    for members in groups.values():
+        for key, outcome in zip(members, _run_group([specs[k] for k in members]), strict=True):
+            rows[key] = outcome
+    out_series: dict[tuple[int, str], dict[str, np.ndarray]] = {}
+    for key, row in rows.items():
+        if key in specs and (series == "all" or (series == "diverged" and row["status"] == "diverged")):
+            try:
+                out_series[key] = series_arrays(simulate_run(specs[key]))
+            except Exception:  # the row already says what happened; a missing series file is not an error
+                pass
+    ordered = []
+    for draw, ctrl in pairs:
+        key = (int(draw), ctrl)
+        ordered.append({"draw": key[0], "controller": ctrl, "params": dict(params[draw]),
+                        "noise_seed": campaign.noise_seed(draw), **rows[key]})
+    return ordered, out_series

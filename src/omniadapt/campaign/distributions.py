@@ -1,0 +1,218 @@
+"""The distributions of a campaign's ``[uncertain]`` table, as inverse CDFs of a uniform design.
+
+Every sampling method (random, Sobol, Latin hypercube) produces points ``u`` in the unit cube; a parameter's
+value is its distribution's quantile function at ``u`` (SciPy's ``ppf``). One code path therefore serves every
+method, and the grid method reads its ``values`` directly.
+
+A distribution is an inline TOML table:
+``{dist = "uniform", low, high}``, ``{dist = "loguniform", low, high}``,
+``{dist = "normal", mean, std, low?, high?}`` (truncated to [low, high] when given),
+``{dist = "choice", values = [...]}`` (equally likely), or ``{values = [...]}`` (the levels of a grid).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from ..scenario import ScenarioError
+
+
+class CampaignError(ScenarioError):
+    """A campaign file or store that cannot be used: one line naming the key, the value and what is accepted."""
+
+
+KEYS = {
+    "uniform": ("low", "high"),
+    "loguniform": ("low", "high"),
+    "normal": ("mean", "std", "low", "high"),
+    "choice": ("values",),
+}
+REQUIRED = {"uniform": ("low", "high"), "loguniform": ("low", "high"), "normal": ("mean", "std"),
+            "choice": ("values",)}
+# Keep ppf finite for an unbounded normal when a design point sits exactly on 0 (random and Sobol include 0).
+_U_EDGE = 2.0 ** -54
+
+
+def show(value: object) -> str:
+    """A value as it reads in TOML: ``{dist = "uniform", low = 1, high = 2}``."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {show(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(show(v) for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value)
+
+
+def is_number(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _number(where: str, table: dict, key: str) -> float:
+    v = table[key]
+    if not is_number(v) or not math.isfinite(v):
+        raise CampaignError(f"{where} = {show(table)}: {key} = {show(v)} must be a finite number")
+    return float(v)
+
+
+@dataclass(frozen=True)
+class Uniform:
+    low: float
+    high: float
+    kind = "uniform"
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return stats.uniform(loc=self.low, scale=self.high - self.low).ppf(u)
+
+    def support(self) -> tuple[float, float]:
+        return self.low, self.high
+
+    def as_dict(self) -> dict:
+        return {"dist": "uniform", "low": self.low, "high": self.high}
+
+
+@dataclass(frozen=True)
+class LogUniform:
+    low: float
+    high: float
+    kind = "loguniform"
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return stats.loguniform(self.low, self.high).ppf(u)
+
+    def support(self) -> tuple[float, float]:
+        return self.low, self.high
+
+    def as_dict(self) -> dict:
+        return {"dist": "loguniform", "low": self.low, "high": self.high}
+
+
+@dataclass(frozen=True)
+class Normal:
+    """A normal distribution, truncated to [low, high] when either is given (SciPy's truncnorm)."""
+
+    mean: float
+    std: float
+    low: float = -math.inf
+    high: float = math.inf
+    kind = "normal"
+
+    def _frozen(self):
+        a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
+        return stats.truncnorm(a, b, loc=self.mean, scale=self.std)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        u = np.clip(u, _U_EDGE, 1.0 - _U_EDGE)
+        if math.isinf(self.low) and math.isinf(self.high):
+            return stats.norm(loc=self.mean, scale=self.std).ppf(u)
+        return self._frozen().ppf(u)
+
+    def support(self) -> tuple[float, float]:
+        return self.low, self.high
+
+    def as_dict(self) -> dict:
+        out = {"dist": "normal", "mean": self.mean, "std": self.std}
+        if not math.isinf(self.low):
+            out["low"] = self.low
+        if not math.isinf(self.high):
+            out["high"] = self.high
+        return out
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``values``, each equally likely: the quantile function of a discrete uniform."""
+
+    values: tuple[float, ...]
+    kind = "choice"
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        n = len(self.values)
+        idx = np.minimum(np.floor(np.asarray(u) * n).astype(np.int64), n - 1)
+        return np.asarray(self.values, dtype=float)[idx]
+
+    def support(self) -> tuple[float, float]:
+        return min(self.values), max(self.values)
+
+    def as_dict(self) -> dict:
+        return {"dist": "choice", "values": list(self.values)}
+
+
+@dataclass(frozen=True)
+class Levels:
+    """The levels of one axis of a grid design (``{values = [...]}``)."""
+
+    values: tuple[float, ...]
+    kind = "grid"
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:  # only used for the bound checks: as a choice
+        return Choice(self.values).ppf(u)
+
+    def support(self) -> tuple[float, float]:
+        return min(self.values), max(self.values)
+
+    def as_dict(self) -> dict:
+        return {"values": list(self.values)}
+
+
+Distribution = Uniform | LogUniform | Normal | Choice | Levels
+
+
+def _values(where: str, table: dict) -> tuple[float, ...]:
+    vals = table["values"]
+    if not isinstance(vals, list) or not vals or not all(is_number(v) and math.isfinite(v) for v in vals):
+        raise CampaignError(f"{where} = {show(table)}: values must be a non-empty list of finite numbers")
+    return tuple(float(v) for v in vals)
+
+
+def parse_distribution(where: str, table: object, *, extra: tuple[str, ...] = ()) -> Distribution:
+    """A distribution from its inline table; ``where`` (e.g. ``[uncertain] m``) starts every error message.
+
+    ``extra`` names keys the caller handles itself (``shared``); they are ignored here.
+    """
+    accepted = ", ".join(f'"{k}"' for k in KEYS)
+    if not isinstance(table, dict):
+        raise CampaignError(f"{where} = {show(table)}: must be a distribution table such as "
+                            '{dist = "uniform", low = 1.0, high = 2.0}')
+    body = {k: v for k, v in table.items() if k not in extra}
+    if "dist" not in body:
+        if "values" in body and set(body) == {"values"}:
+            return Levels(_values(where, body))
+        raise CampaignError(f"{where} = {show(table)}: needs dist = {accepted.replace(', ', ' | ')}, "
+                            "or values = [...] alone for a grid")
+    kind = body["dist"]
+    if kind not in KEYS:
+        raise CampaignError(f"{where} = {show(table)}: dist = {show(kind)} is not known; accepted: {accepted}")
+    allowed = ("dist", *KEYS[kind], *extra)
+    for key in table:
+        if key not in allowed:
+            raise CampaignError(f"{where} = {show(table)}: unknown key {key!r} for dist = \"{kind}\"; accepted: "
+                                f"{', '.join(allowed)}")
+    missing = [k for k in REQUIRED[kind] if k not in body]
+    if missing:
+        raise CampaignError(f"{where} = {show(table)}: dist = \"{kind}\" needs {', '.join(missing)}")
+    if kind == "choice":
+        return Choice(_values(where, body))
+    nums = {k: _number(where, body, k) for k in KEYS[kind] if k in body}
+    if kind in ("uniform", "loguniform"):
+        if not nums["low"] < nums["high"]:
+            raise CampaignError(f"{where} = {show(table)}: needs low < high")
+        if kind == "loguniform" and nums["low"] <= 0.0:
+            raise CampaignError(f"{where} = {show(table)}: a log-uniform needs 0 < low < high")
+        return (Uniform if kind == "uniform" else LogUniform)(nums["low"], nums["high"])
+    if nums["std"] <= 0.0:
+        raise CampaignError(f"{where} = {show(table)}: std must be > 0")
+    dist = Normal(nums["mean"], nums["std"], nums.get("low", -math.inf), nums.get("high", math.inf))
+    if not dist.low < dist.high:
+        raise CampaignError(f"{where} = {show(table)}: needs low < high")
+    mass = stats.norm.cdf((dist.high - dist.mean) / dist.std) - stats.norm.cdf((dist.low - dist.mean) / dist.std)
+    if mass < 1e-9:
+        raise CampaignError(f"{where} = {show(table)}: [low, high] holds a probability of only {mass:.2g} of "
+                            "this normal; move the bounds towards the mean")
+    return dist

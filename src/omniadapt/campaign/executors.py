@@ -1,0 +1,109 @@
+"""Executors: where the chunks of a campaign run. The seam between the campaign and any scheduler.
+
+The contract (stable; a Dask executor codes against it)
+-------------------------------------------------------
+``run_chunk(job: ChunkJob) -> ChunkResult``
+    A pure, module-level function: everything it needs travels in ``job`` (which pickles), nothing is read from
+    or written to disk, and the result depends on ``job`` alone (not on the process, thread count or the order
+    chunks run in). It never raises for a run's own failure: a run that cannot be built or whose simulation
+    raises becomes a row with status ``"error"`` and the exception in ``message``. It may raise only for a bug in
+    the chunk machinery itself.
+
+``ChunkJob``
+    ``campaign`` (a frozen :class:`~omniadapt.campaign.spec.Campaign`: plain data), ``chunk_id`` (int, unique
+    within one ``run_campaign`` call), ``pairs`` (the ``(draw, controller)`` runs of the chunk), ``params``
+    (draw -> {parameter name: sampled value}, for every draw in ``pairs``) and ``series`` (which runs send their
+    time series back: ``"none"``, ``"diverged"`` or ``"all"``).
+
+``ChunkResult``
+    ``chunk_id``; ``rows``, one dict per pair in the order of ``job.pairs``, with keys ``draw``, ``controller``,
+    ``params``, ``status`` ("ok", "diverged", "lost_track" or "error"), ``diverged_at``, ``message``, ``kernel``
+    (the batch kernel that produced the row, e.g. "scalar"), ``noise_seed`` and every field of
+    :class:`~omniadapt.simulation.metrics.Metrics` by name; ``series``, {(draw, controller): {name: array}};
+    ``seconds`` (wall time of the chunk) and ``worker`` (host:pid that ran it).
+
+An executor is any object with ``map(jobs) -> Iterator[ChunkResult]`` (yielding results as they complete, in
+any order) and ``close()``. Only the parent process writes the store, one transaction per ChunkResult, so an
+executor never touches it. Register a new kind in :data:`EXECUTORS` (name -> factory taking the keyword options
+of ``run_campaign``) to make ``run_campaign(executor="name")`` and ``--executor name`` find it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import socket
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..simulation.metrics import Metrics
+from .spec import Campaign
+
+METRIC_FIELDS = tuple(f.name for f in dataclasses.fields(Metrics) if f.name not in ("status", "diverged_at"))
+SERIES_MODES = ("none", "diverged", "all")
+
+
+@dataclass(frozen=True, eq=False)
+class ChunkJob:
+    campaign: Campaign
+    chunk_id: int
+    pairs: tuple[tuple[int, str], ...]
+    params: Mapping[int, Mapping[str, float]]
+    series: str = "none"
+
+
+@dataclass(frozen=True, eq=False)
+class ChunkResult:
+    chunk_id: int
+    rows: tuple[dict, ...]
+    series: dict[tuple[int, str], dict[str, np.ndarray]] = field(default_factory=dict)
+    seconds: float = 0.0
+    worker: str = ""
+
+
+class Executor(Protocol):
+    def map(self, jobs: Iterable[ChunkJob]) -> Iterator[ChunkResult]: ...
+
+    def close(self) -> None: ...
+
+
+def run_chunk(job: ChunkJob) -> ChunkResult:
+    """Run every (draw, controller) pair of ``job``: see the module docstring for the contract."""
+    from .chunk import compute_chunk
+
+    if job.series not in SERIES_MODES:
+        raise ValueError(f"series = {job.series!r}: must be one of {', '.join(SERIES_MODES)}")
+    t0 = time.perf_counter()
+    rows, series = compute_chunk(job.campaign, job.pairs, job.params, job.series)
+    return ChunkResult(chunk_id=job.chunk_id, rows=tuple(rows), series=series, seconds=time.perf_counter() - t0,
+                       worker=f"{socket.gethostname()}:{os.getpid()}")
+
+
+class LocalExecutor:
+    """Runs chunks one after another in this process; each chunk's batches use every core (Numba prange)."""
+
+    def map(self, jobs: Iterable[ChunkJob]) -> Iterator[ChunkResult]:
+        for job in jobs:
+            yield run_chunk(job)
+
+    def close(self) -> None:
+        pass
+
+
+#: name -> factory(**options) for run_campaign(executor=name, **options).
+EXECUTORS: dict[str, Callable[..., Any]] = {"local": lambda **options: LocalExecutor()}
+
+
+def make_executor(executor: str | Executor, **options: Any) -> Executor:
+    if not isinstance(executor, str):
+        if not (hasattr(executor, "map") and hasattr(executor, "close")):
+            raise ValueError(f"executor = {executor!r}: must be {' | '.join(map(repr, EXECUTORS))} or an object "
+                             "with map(jobs) and close()")
+        return executor
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor = {executor!r}: accepted: {', '.join(EXECUTORS)}")
+    return EXECUTORS[executor](**options)

@@ -1,0 +1,74 @@
+"""Replaying one stored run: the same parameters and the same noise seed through the same compiled kernel give
+the same bits, so the replayed metrics equal the stored ones exactly (checked on every replay)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+from .build import RunBuilder
+from .chunk import METRIC_NAMES, simulate_run
+from .metrics import batch_metrics
+from .store import open_store
+
+
+class ReplayMismatchWarning(UserWarning):
+    """A replay whose metrics differ from the stored ones (a different library build or kernel)."""
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, (tuple, list)) or isinstance(b, (tuple, list)):
+        return a is not None and b is not None and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if a is None or b is None:
+        return a is None and b is None
+    return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+def stored_row(out_dir: str | Path, draw: int, controller: str) -> tuple[dict, object]:
+    """(the stored row, the store) of (draw, controller); ValueError naming what exists otherwise."""
+    store = open_store(out_dir)
+    c = store.campaign
+    if controller not in c.controllers:
+        raise ValueError(f"controller {controller!r}: the campaign ran {', '.join(c.controllers)}")
+    if isinstance(draw, bool) or not isinstance(draw, int) or not 0 <= draw < c.runs:
+        raise ValueError(f"draw {draw!r}: must be a whole number from 0 to {c.runs - 1}")
+    rows = store.runs(controller=controller, draw=draw)
+    if not rows:
+        raise ValueError(f"draw {draw}, controller {controller!r}: not in the store yet (resume the campaign)")
+    return rows[0], store
+
+
+def scenario_of(out_dir: str | Path, draw: int, controller: str) -> dict:
+    """The scenario file (as a dict) that runs (draw, controller) alone with ``omniadapt simulate``."""
+    row, store = stored_row(out_dir, draw, controller)
+    return RunBuilder(store.campaign).scenario(row["params"], controller, row["noise_seed"])
+
+
+def replay(out_dir: str | Path, draw: int, controller: str):
+    """Run (draw, controller) of the campaign in ``out_dir`` again and return its SimResult.
+
+    The run is rebuilt from the store alone (its sampled values and noise seed) and run by :func:`simulate` on the
+    compiled backend. ``result.options["campaign"]`` records the draw, the controller, the stored kernel and
+    whether the stored metrics were reproduced exactly (``metrics_match``); a mismatch also warns with
+    :class:`ReplayMismatchWarning`.
+    """
+    row, store = stored_row(out_dir, draw, controller)
+    spec = RunBuilder(store.campaign).build(row["params"], controller, row["noise_seed"])
+    result = simulate_run(spec)
+    replayed = batch_metrics(result)
+    if row["status"] == "error":
+        differ = ["status"] if result.status != "error" else []
+    else:
+        differ = [f for f in METRIC_NAMES if not _same(getattr(replayed, f), row[f])]
+        if result.status != row["status"]:
+            differ.insert(0, "status")
+    result.options["campaign"] = {"draw": draw, "controller": controller, "kernel": row["kernel"],
+                                  "stored_status": row["status"], "metrics_match": not differ, "differ": differ,
+                                  "campaign_hash": store.manifest["hash"]}
+    if differ and row["status"] != "error":
+        warnings.warn(f"replay of draw {draw}, {controller}: {', '.join(differ)} differ from the store "
+                      f"(stored by kernel {row['kernel']!r}, library versions {store.manifest['versions']})",
+                      ReplayMismatchWarning, stacklevel=2)
+    store.close()
+    return result

@@ -1,0 +1,203 @@
+"""Running a campaign: pending pairs in chunks, through an executor, each result committed by this process.
+
+Reproducibility: a run's sampled values are row ``draw`` of the campaign's design and its noise seed is
+``noise_seed(seed, draw)``; neither depends on the chunk size, the executor or what ran before, so a resumed or
+re-chunked campaign stores the same bits.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from .distributions import CampaignError
+from .executors import ChunkJob, make_executor
+from .spec import Campaign, load_campaign
+from .store import STORE_NAME, CampaignStore
+
+SERIES_DIR = "series"
+MAX_CHUNK = 100_000
+WORST_SERIES = 10  # save_series = "worst": this many worst runs per controller, plus every divergence
+SAMPLES_PER_CHUNK = 3_000_000  # ~1 s of batch work on two cores: Ctrl-C waits for at most one chunk
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """Ctrl-C: the chunk in flight was committed; ``done`` of ``total`` runs are stored."""
+
+    def __init__(self, out_dir: Path, done: int, total: int):
+        super().__init__(f"stopped after {done} of {total} runs")
+        self.out_dir, self.done, self.total = out_dir, done, total
+
+
+def default_chunk(campaign: Campaign) -> int:
+    """Runs per chunk: about SAMPLES_PER_CHUNK samples of work, a multiple of the number of controllers (so that
+    a chunk holds whole draws and each batch call gets the runs of one controller)."""
+    sim = campaign.normalized["simulation"]
+    t_final = float(sim.get("t_final", 60.0))
+    steps = sim.get("sample_time", 1e-3) if sim.get("mode") == "sampled" else 1e-3
+    for p in campaign.parameters:
+        if p.key == "sample_time":
+            steps = p.dist.support()[0]
+    runs = int(np.clip(SAMPLES_PER_CHUNK / max(t_final / steps, 1.0), 8, 512))
+    n = len(campaign.controllers)
+    return max(n, runs - runs % n)
+
+
+def _chunks(pairs: list, size: int):
+    for lo in range(0, len(pairs), size):
+        yield pairs[lo:lo + size]
+
+
+def series_path(out_dir: Path, draw: int, controller: str) -> Path:
+    return Path(out_dir) / SERIES_DIR / f"draw{draw:06d}_{controller}.npz"
+
+
+def write_series(out_dir: Path, key: tuple[int, str], arrays: dict) -> None:
+    """One run's series as compressed .npz, written to a temporary name and renamed (never half a file)."""
+    path = series_path(out_dir, *key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".npz.tmp")
+    with tmp.open("wb") as fh:
+        np.savez_compressed(fh, **arrays)
+    os.replace(tmp, path)
+
+
+class _Stop:
+    """First Ctrl-C: finish and commit the chunk in flight, then stop. Second: stop at once (the store still
+    holds whole chunks only)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old = None
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nomniadapt: stopping after the chunk in flight (Ctrl-C again to stop now)", file=sys.stderr)
+
+    def __enter__(self) -> _Stop:
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+
+
+def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume: bool = False,
+                 executor="local", chunk: int | None = None, progress: bool | None = None,
+                 **executor_options) -> CampaignStore:
+    """Run ``campaign`` into ``out_dir``/campaign.sqlite and return its store.
+
+    Parameters
+    ----------
+    campaign : Campaign or path of a campaign file
+    resume : bool
+        Continue the store in ``out_dir``: run only the (draw, controller) pairs it lacks (and retry its "error"
+        rows). Without it, an existing store is refused (and left untouched).
+    executor : "local" or an executor object (see :mod:`omniadapt.campaign.executors`)
+    chunk : int, optional
+        Runs per chunk (one chunk is one task and one transaction); default :func:`default_chunk`.
+    progress : bool, optional
+        Show the progress bar (default: when stderr is a terminal).
+    executor_options
+        Passed to the executor's factory (e.g. ``scheduler``, ``workers`` for a Dask executor).
+
+    Ctrl-C commits the chunk in flight and raises :class:`CampaignInterrupted`.
+    """
+    from tqdm import tqdm
+
+    if not isinstance(campaign, Campaign):
+        campaign = load_campaign(campaign)
+    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or not 1 <= chunk <= MAX_CHUNK):
+        raise CampaignError(f"--chunk {chunk!r}: must be a whole number from 1 to {MAX_CHUNK:,}")
+    out = Path(out_dir)
+    if (out / STORE_NAME).exists():
+        if not resume:
+            raise CampaignError(f"{out / STORE_NAME} exists: add --resume to continue that campaign, or choose "
+                                "another --out")
+        store = CampaignStore(out)
+        store.check_matches(campaign)
+    else:
+        store = CampaignStore.create(out, campaign)
+    size = chunk or default_chunk(campaign)
+    ex = make_executor(executor, **executor_options)
+    ex_name = executor if isinstance(executor, str) else type(executor).__name__
+    pending = store.pending()
+    design = campaign.design()
+    names = campaign.parameter_names
+    series = {"none": "none", "worst": "diverged", "all": "all"}[campaign.save_series]
+
+    def jobs():
+        for i, pairs in enumerate(_chunks(pending, size)):
+            draws = sorted({d for d, _ in pairs})
+            params = {d: {n: float(v) for n, v in zip(names, design[d], strict=True)} for d in draws}
+            yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), params=params, series=series)
+
+    counts = store.count()
+    total = campaign.n_runs
+    done = total - len(pending)
+    diverged, errors = counts.get("diverged", 0), 0
+    bar = tqdm(total=total, initial=done, unit="run", disable=(None if progress is None else not progress),
+               dynamic_ncols=True, smoothing=0.05, desc="campaign")
+    bar.set_postfix(diverged=diverged, errors=errors)
+    with _Stop() as stop:
+        try:
+            for result in ex.map(jobs()):
+                for key, arrays in result.series.items():
+                    write_series(out, key, arrays)
+                store.write_chunk(result, ex_name)
+                done += len(result.rows)
+                diverged += sum(r["status"] == "diverged" for r in result.rows)
+                errors += sum(r["status"] == "error" for r in result.rows)
+                bar.update(len(result.rows))
+                bar.set_postfix(diverged=diverged, errors=errors)
+                if stop.requested:
+                    break
+        finally:
+            ex.close()
+            bar.close()
+    if stop.requested and done < total:
+        raise CampaignInterrupted(out, done, total)
+    if campaign.save_series == "worst":
+        finalize_series(store)
+    return store
+
+
+def worst_runs(rows: list[dict], n: int = WORST_SERIES) -> list[dict]:
+    """The ``n`` runs with the largest final error among those that reached t_final (ties: lower draw first)."""
+    finished = [r for r in rows if r["status"] not in ("error", "diverged") and r["final_error"] is not None
+                and r["final_error"] == r["final_error"]]
+    return sorted(finished, key=lambda r: (-r["final_error"], r["draw"]))[:n]
+
+
+def finalize_series(store: CampaignStore) -> None:
+    """save_series = "worst": write the series of each controller's worst runs (replayed: same bits), and remove
+    series of finished runs that are no longer among them. Divergences were written as their chunks ran."""
+    from .build import RunBuilder
+    from .chunk import series_arrays, simulate_run
+
+    campaign = store.campaign
+    builder = RunBuilder(campaign)
+    keep = set()
+    rows = store.runs()
+    for ctrl in campaign.controllers:
+        for r in worst_runs([r for r in rows if r["controller"] == ctrl]):
+            key = (r["draw"], ctrl)
+            keep.add(key)
+            if not series_path(store.out_dir, *key).exists():
+                spec = builder.build(r["params"], ctrl, r["noise_seed"])
+                write_series(store.out_dir, key, series_arrays(simulate_run(spec)))
+    keep |= {(r["draw"], r["controller"]) for r in rows if r["status"] == "diverged"}
+    folder = store.out_dir / SERIES_DIR
+    for r in rows:
+        path = series_path(store.out_dir, r["draw"], r["controller"])
+        if (r["draw"], r["controller"]) not in keep and path.exists() and folder.exists():
+            path.unlink()

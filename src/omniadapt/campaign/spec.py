@@ -1,0 +1,475 @@
+"""Campaign files (TOML): what to run on which uncertain robots, parsed into a frozen, picklable :class:`Campaign`.
+
+A campaign file has the ``[robot]``, ``[reference]`` and ``[simulation]`` sections of a scenario file (same keys,
+same parser, same errors), and::
+
+    controllers = ["proposed", "pure_adaptive", "certainty_equivalence", "oracle"]
+    runs = 1000          # draws; every controller runs on the same draws (common random numbers)
+    seed = 7             # fixes the draws and every run's noise
+    save_series = "worst"  # "none" | "worst" | "all"
+
+    [controller.proposed]  # optional gain overrides per controller
+    eps = 0.05
+
+    [sampling]
+    method = "sobol"     # "random" | "sobol" | "lhs" | "grid"
+
+    [uncertain]
+    m = {dist = "uniform", low = 5.0, high = 11.0}
+    a = {dist = "loguniform", low = [0.04, 0.08, 0.12], high = [0.16, 0.32, 0.48]}  # per wheel
+    b = {dist = "uniform", low = 0.05, high = 0.3, shared = true}                     # one value, all wheels
+    x0 = [{dist = "normal", mean = 0.2, std = 0.05}, 0.3, 0.1, 0.0, 0.1, 0.2]           # per component
+    proposed.k_s = {dist = "loguniform", low = 0.5, high = 8.0}                        # a controller gain
+
+Vector parameters (``a``, ``b`` per wheel, ``x0`` per component, ``noise_std`` = [pose, rate]) take either one
+table -- each component independent, with ``low``/``high``/``mean``/``std`` a number or one entry per component --
+or a list with a number (fixed) or a table per component. Each component is one dimension of the design, named
+``a_1`` .. ``a_3``, ``x0_x`` .. ``x0_theta_dot``, ``noise_std_xi``, ``noise_std_xi_dot``; ``shared = true`` on
+``a`` or ``b`` draws one value for every wheel (dimension ``a``). A gain is named ``<controller>.<key>``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import inspect
+import json
+import math
+import tomllib
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import qmc
+
+from ..scenario import (
+    CONTROLLER_KEYS,
+    ScenarioError,
+    parse_controller,
+    parse_reference,
+    parse_robot,
+    parse_simulation,
+)
+from .distributions import CampaignError, Distribution, Levels, is_number, parse_distribution, show
+
+TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "controller", "reference",
+            "simulation", "sampling", "uncertain")
+METHODS = ("random", "sobol", "lhs", "grid")
+SAVE_SERIES = ("none", "worst", "all")
+MAX_RUNS = 10_000_000  # a bound checked before anything runs: the design alone is runs x dims floats
+
+X0_NAMES = ("x", "y", "theta", "x_dot", "y_dot", "theta_dot")
+X0_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
+NOISE_NAMES = ("xi", "xi_dot")
+# Domain of each uncertain quantity: (unit, rule), checked against a distribution's support before any run.
+SCALARS = {"m": ("kg", "positive"), "J": ("kg m^2", "positive"), "d": ("m", "nonneg"), "phi": ("rad", "any"),
+           "sample_time": ("s", "positive"), "u_max": ("V", "positive")}
+WHEELS = {"a": ("N m/V", "nonzero"), "b": ("N m s/rad", "nonneg")}
+GAIN_UNITS = {"Lam": "1/s", "k_s": "", "delta": "", "lam0": "", "eps": "", "Gamma_a": "", "Gamma_theta": "",
+              "a_min": "N m/V", "kp": "V s/rad", "ki": "V/rad", "kd": "V s^2/rad", "tau_d": "s", "u_limit": "V",
+              "k_aw": "", "K_pose": "1/s"}
+RULES = {"positive": (lambda lo, hi: lo > 0.0, "> 0"), "nonneg": (lambda lo, hi: lo >= 0.0, ">= 0"),
+         "nonzero": (lambda lo, hi: lo > 0.0 or hi < 0.0, "nonzero (one sign)"),
+         "any": (lambda lo, hi: True, "finite")}
+# Keys of [simulation] a campaign sets itself.
+SIM_REJECTED = {"seed": "the campaign's top-level seed sets every run's noise seed",
+                "backend": "campaigns run on the compiled batch kernels (numba)"}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One dimension of the design: a store column and what it sets."""
+
+    name: str  # e.g. "m", "a_2", "x0_theta", "noise_std_xi", "proposed.k_s"
+    key: str  # the [uncertain] key: "m", "a", "x0", "noise_std", "proposed.k_s"
+    component: int | None  # wheel / x0 / noise index; None for a scalar or a shared wheel parameter
+    dist: Distribution
+    unit: str
+
+
+@dataclass(frozen=True, eq=False)
+class Campaign:
+    """A validated campaign. Plain data only, so that it pickles to a worker; ``normalized`` is the content the
+    manifest stores and hashes (defaults filled in, so that equal campaigns hash equal)."""
+
+    normalized: dict
+    hash: str
+    controllers: tuple[str, ...]
+    runs: int
+    seed: int
+    method: str
+    save_series: str
+    parameters: tuple[Parameter, ...]
+    source: str = ""  # the file it came from, if any (not hashed)
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def n_runs(self) -> int:
+        """Rows of a complete store: draws x controllers."""
+        return self.runs * len(self.controllers)
+
+    def design(self) -> np.ndarray:
+        """(runs, n_parameters) sampled values, row k for draw k; a function of the campaign alone."""
+        return design(self)
+
+    def noise_seed(self, draw: int) -> int:
+        return noise_seed(self.seed, draw)
+
+
+def canonical_hash(normalized: dict) -> str:
+    text = json.dumps(normalized, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def noise_seed(seed: int, draw: int) -> int:
+    """The noise seed of every run of ``draw``: a function of (campaign seed, draw) only, so it does not depend on
+    chunking, executor or controller (common random numbers). A 63-bit int, so a scenario file can hold it and
+    ``numpy.random.default_rng(noise_seed)`` replays the run."""
+    lo, hi = np.random.SeedSequence(seed, spawn_key=(0, int(draw))).generate_state(2, np.uint32)
+    return int(((int(hi) << 32) | int(lo)) & (2 ** 63 - 1))
+
+
+def _design_rng(seed: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
+
+
+def _qmc_kw(cls) -> str:  # SciPy >= 1.15 calls the generator argument rng, before that seed
+    return "rng" if "rng" in inspect.signature(cls.__init__).parameters else "seed"
+
+
+def design(campaign: Campaign) -> np.ndarray:
+    params, n = campaign.parameters, campaign.runs
+    d = len(params)
+    if d == 0:
+        return np.zeros((n, 0))
+    if campaign.method == "grid":
+        levels = [np.asarray(p.dist.values) for p in params]
+        mesh = np.meshgrid(*levels, indexing="ij")  # first parameter varies slowest
+        return np.stack([m.ravel() for m in mesh], axis=1)
+    rng = _design_rng(campaign.seed)
+    if campaign.method == "random":
+        u = rng.random((n, d))
+    else:
+        cls = qmc.Sobol if campaign.method == "sobol" else qmc.LatinHypercube
+        engine = cls(d, scramble=True, **{_qmc_kw(cls): rng})
+        with warnings.catch_warnings():  # Sobol warns when n is not a power of 2; the design is still valid
+            warnings.simplefilter("ignore", UserWarning)
+            u = engine.random(n)
+    return np.column_stack([p.dist.ppf(u[:, j]) for j, p in enumerate(params)]).astype(float)
+
+
+# ---------------------------------------------------------------------------------------------------- parsing
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise CampaignError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignError(f"{path}: not valid TOML ({exc})") from None
+    return dataclasses.replace(parse_campaign(data), source=str(path))
+
+
+def parse_campaign(data: dict) -> Campaign:
+    """Validate a campaign given as a dict (the parsed TOML)."""
+    try:
+        return _parse(copy.deepcopy(data))
+    except CampaignError:
+        raise
+    except ScenarioError as exc:
+        raise CampaignError(str(exc)) from None
+
+
+def _int(key: str, value: object, lo: int, hi: int | None = None, why: str = "") -> int:
+    if not (isinstance(value, int) and not isinstance(value, bool)) or value < lo or (hi is not None and value > hi):
+        bound = f">= {lo}" + ("" if hi is None else f" and <= {hi:,}")
+        raise CampaignError(f"{key} = {show(value)}: must be a whole number {bound}{why}")
+    return value
+
+
+def _choice(key: str, value: object, accepted: tuple[str, ...]) -> str:
+    if value not in accepted:
+        raise CampaignError(f"{key} = {show(value)}: accepted: {', '.join(show(a) for a in accepted)}")
+    return value
+
+
+def _parse(data: dict) -> Campaign:
+    for key in data:
+        if key not in TOP_KEYS:
+            raise CampaignError(f"unknown section or key {key!r}; accepted: {', '.join(TOP_KEYS)}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise CampaignError(f"description = {show(description)}: must be a string")
+    if "controllers" not in data:
+        raise CampaignError(f"controllers: missing; give a list such as controllers = [\"proposed\", \"oracle\"] "
+                            f"(accepted: {', '.join(CONTROLLER_KEYS)})")
+    ctrls = data["controllers"]
+    if not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls):
+        raise CampaignError(f"controllers = {show(ctrls)}: must be a non-empty list of names from "
+                            f"{', '.join(CONTROLLER_KEYS)}")
+    for c in ctrls:
+        if c not in CONTROLLER_KEYS:
+            raise CampaignError(f"controllers = {show(ctrls)}: {c!r} is not a controller; accepted: "
+                                f"{', '.join(CONTROLLER_KEYS)}")
+    if len(set(ctrls)) != len(ctrls):
+        raise CampaignError(f"controllers = {show(ctrls)}: each controller may appear once")
+    if "seed" not in data:
+        raise CampaignError("seed: missing; give seed = <integer> (it fixes the draws and every run's noise)")
+    seed = _int("seed", data["seed"], 0)
+    save_series = _choice("save_series", data.get("save_series", "worst"), SAVE_SERIES)
+    sampling = data.get("sampling", {})
+    if not isinstance(sampling, dict):
+        raise CampaignError(f"sampling = {show(sampling)}: must be a table [sampling] with method = ...")
+    for key in sampling:
+        if key != "method":
+            raise CampaignError(f"[sampling] unknown key {key!r}; accepted: method")
+    method = _choice("[sampling] method", sampling.get("method", "random"), METHODS)
+
+    robot_spec = data.get("robot", "paper")
+    robot = parse_robot(robot_spec)
+    overrides = _controller_tables(data.get("controller", {}), ctrls, robot)
+    reference_spec = data.get("reference", {"kind": "circle"})
+    parse_reference(reference_spec)
+    sim_spec = data.get("simulation", {})
+    if not isinstance(sim_spec, dict):
+        raise CampaignError("[simulation] must be a table")
+    for key, why in SIM_REJECTED.items():
+        if key in sim_spec:
+            raise CampaignError(f"[simulation] {key} = {show(sim_spec[key])}: not accepted in a campaign ({why})")
+    if sim_spec.get("method", "RK45") != "RK45":
+        raise CampaignError(f"[simulation] method = {show(sim_spec['method'])}: campaigns run on the compiled batch "
+                            "kernels, whose continuous mode is RK45; accepted: \"RK45\" (or mode = \"sampled\")")
+    uncertain = data.get("uncertain", {})
+    if not isinstance(uncertain, dict):
+        raise CampaignError(f"uncertain = {show(uncertain)}: must be a table [uncertain]")
+    noisy = "noise_std" in sim_spec or "noise_std" in uncertain
+    _, t_final, sim_opts = parse_simulation({**sim_spec, **({"seed": 0} if noisy else {})})
+    params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final)
+
+    if method == "grid":
+        loose = [p.name for p in params if not isinstance(p.dist, Levels)]
+        if loose:
+            raise CampaignError(f"[sampling] method = \"grid\": every [uncertain] entry needs values = [...] alone; "
+                                f"{', '.join(loose)} has a distribution (use method = random, sobol or lhs)")
+        size = math.prod(len(p.dist.values) for p in params)
+        if size > MAX_RUNS:
+            raise CampaignError(f"[sampling] method = \"grid\": the grid has {size:,} points, more than {MAX_RUNS:,}")
+        if "runs" in data and data["runs"] != size:
+            raise CampaignError(f"runs = {show(data['runs'])}: the grid has {size} points (the product of the "
+                                f"numbers of values); omit runs or set runs = {size}")
+        runs = size
+    else:
+        levels = [p.name for p in params if isinstance(p.dist, Levels)]
+        if levels:
+            raise CampaignError(f"[uncertain] {levels[0]}: values = [...] alone is a grid axis; with method = "
+                                f"\"{method}\" use {{dist = \"choice\", values = [...]}}, or set [sampling] method = "
+                                "\"grid\"")
+        if "runs" not in data:
+            raise CampaignError("runs: missing; give runs = <number of draws>")
+        runs = _int("runs", data["runs"], 1, MAX_RUNS)
+
+    normalized = {
+        "description": description,
+        "controllers": list(ctrls),
+        "runs": runs,
+        "seed": seed,
+        "save_series": save_series,
+        "sampling": {"method": method},
+        "robot": robot_spec,
+        "controller": overrides,
+        "reference": reference_spec,
+        "simulation": sim_spec,
+        "uncertain": {p.name: p.dist.as_dict() for p in params},
+        "fixed": fixed,
+        "parameters": [{"name": p.name, "key": p.key, "component": p.component, "unit": p.unit} for p in params],
+    }
+    campaign = Campaign(normalized=normalized, hash=canonical_hash(normalized), controllers=tuple(ctrls), runs=runs,
+                        seed=seed, method=method, save_series=save_series, parameters=tuple(params))
+    _check_builds(campaign)
+    return campaign
+
+
+def from_normalized(normalized: dict, source: str = "") -> Campaign:
+    """The Campaign a store's manifest describes (its normalized content, parsed again)."""
+    params = []
+    for meta in normalized["parameters"]:
+        dist = parse_distribution(f"[uncertain] {meta['name']}", normalized["uncertain"][meta["name"]])
+        params.append(Parameter(meta["name"], meta["key"], meta["component"], dist, meta["unit"]))
+    return Campaign(normalized=normalized, hash=canonical_hash(normalized),
+                    controllers=tuple(normalized["controllers"]), runs=normalized["runs"], seed=normalized["seed"],
+                    method=normalized["sampling"]["method"], save_series=normalized["save_series"],
+                    parameters=tuple(params), source=source)
+
+
+def _controller_tables(tables: object, ctrls: list[str], robot) -> dict:
+    if not isinstance(tables, dict):
+        raise CampaignError("[controller] must hold one table per controller, e.g. [controller.proposed]")
+    out = {}
+    for kind, table in tables.items():
+        if kind not in ctrls:
+            raise CampaignError(f"[controller.{kind}]: {kind!r} is not in controllers = {show(ctrls)}")
+        if not isinstance(table, dict):
+            raise CampaignError(f"[controller.{kind}] = {show(table)}: must be a table of gain overrides")
+        if "kind" in table:
+            raise CampaignError(f"[controller.{kind}] kind = {show(table['kind'])}: the table's name gives the kind; "
+                                "remove the key")
+        _reprefix(f"[controller.{kind}]", lambda t=table, k=kind: parse_controller({"kind": k, **t}, robot))
+        out[kind] = table
+    for kind in ctrls:
+        out.setdefault(kind, {})
+    return out
+
+
+def _reprefix(prefix: str, fn):
+    try:
+        return fn()
+    except ScenarioError as exc:
+        msg = str(exc)
+        if msg.startswith("[controller]"):
+            msg = prefix + msg[len("[controller]"):]
+        raise CampaignError(msg) from None
+
+
+def _components(where: str, value: object, n: int, what: str, shared_ok: bool) -> list[object] | None:
+    """A vector parameter as n entries (a number or a scalar table each); None when ``shared = true``."""
+    if isinstance(value, list):
+        if len(value) != n:
+            raise CampaignError(f"{where} = {show(value)}: give {n} entries (one per {what}), each a number or a "
+                                "distribution table")
+        return list(value)
+    if not isinstance(value, dict):
+        raise CampaignError(f"{where} = {show(value)}: must be a distribution table or a list of {n} entries")
+    shared = value.get("shared", False)
+    if "shared" in value and not shared_ok:
+        raise CampaignError(f"{where} = {show(value)}: shared is accepted for a and b only")
+    if not isinstance(shared, bool):
+        raise CampaignError(f"{where} = {show(value)}: shared must be true or false")
+    body = {k: v for k, v in value.items() if k != "shared"}
+    if shared:
+        for k, v in body.items():
+            if isinstance(v, list) and k != "values":
+                raise CampaignError(f"{where} = {show(value)}: shared = true draws one value for every {what}; "
+                                    f"{k} must be a number")
+        return None
+    out = []
+    for i in range(n):
+        comp = {}
+        for k, v in body.items():
+            if isinstance(v, list) and k != "values":
+                if len(v) != n:
+                    raise CampaignError(f"{where} = {show(value)}: {k} has {len(v)} entries; give one number or "
+                                        f"{n} (one per {what})")
+                comp[k] = v[i]
+            else:
+                comp[k] = v
+        out.append(comp)
+    return out
+
+
+def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict,
+                t_final: float) -> tuple[list[Parameter], dict[str, dict[str, float]]]:
+    """The design's dimensions, and the numbers fixed by a vector's list form (key -> {index: value})."""
+    params: list[Parameter] = []
+    fixed: dict[str, dict[str, float]] = {}
+    sampled = sim_opts.get("mode", "continuous") == "sampled"
+    accepted = (*SCALARS, *WHEELS, "x0", "noise_std", *(f"{c}.<gain>" for c in ctrls))
+    for key, value in uncertain.items():
+        where = f"[uncertain] {key}"
+        if key in ("r", "l", "alpha"):
+            raise CampaignError(f"{where}: the geometry (r, l, alpha) is what the controller is built from and "
+                                "cannot be uncertain; accepted: " + ", ".join(accepted))
+        if key in ("sample_time", "noise_std") and not sampled:
+            raise CampaignError(f"{where}: needs [simulation] mode = \"sampled\"")
+        if key in SCALARS:
+            unit, rule = SCALARS[key]
+            params.append(Parameter(key, key, None, _dist(where, value, key, rule, t_final), unit))
+        elif key in WHEELS:
+            unit, rule = WHEELS[key]
+            comps = _components(where, value, 3, "wheel", shared_ok=True)
+            if comps is None:
+                params.append(Parameter(key, key, None, _dist(where, value, key, rule, t_final, ("shared",)), unit))
+            else:
+                params += _vector(where, key, value, comps, [f"{key}_{i + 1}" for i in range(3)], [unit] * 3, rule,
+                                  fixed)
+        elif key == "x0":
+            comps = _components(where, value, 6, "component of x0", shared_ok=False)
+            params += _vector(where, key, value, comps, [f"x0_{n}" for n in X0_NAMES], list(X0_UNITS), "any", fixed)
+        elif key == "noise_std":
+            comps = _components(where, value, 2, "of [std_xi, std_xi_dot]", shared_ok=False)
+            params += _vector(where, key, value, comps, [f"noise_std_{n}" for n in NOISE_NAMES],
+                              ["m or rad", "m/s or rad/s"], "nonneg", fixed)
+        elif key in ctrls:
+            if not isinstance(value, dict):
+                raise CampaignError(f"{where} = {show(value)}: must be a table of gains, e.g. "
+                                    f"{key}.k_s = {{dist = \"uniform\", low = 1.0, high = 4.0}}")
+            for gain, dist in value.items():
+                if gain not in CONTROLLER_KEYS[key]:
+                    raise CampaignError(f"[uncertain] {key}.{gain}: {gain!r} is not a gain of {key}; accepted: "
+                                        f"{', '.join(CONTROLLER_KEYS[key])}")
+                params.append(Parameter(f"{key}.{gain}", f"{key}.{gain}", None,
+                                        _dist(f"[uncertain] {key}.{gain}", dist, gain, "any", t_final),
+                                        GAIN_UNITS.get(gain, "")))
+        elif key in CONTROLLER_KEYS:
+            raise CampaignError(f"{where}: {key!r} is not in controllers = {show(ctrls)}")
+        else:
+            raise CampaignError(f"{where}: unknown parameter; accepted: {', '.join(accepted)}")
+    names = [p.name for p in params]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise CampaignError(f"[uncertain] {dup[0]}: given twice")
+    return params, fixed
+
+
+def _vector(where, key, value, comps, names, units, rule, fixed) -> list[Parameter]:
+    out = []
+    for i, (comp, name, unit) in enumerate(zip(comps, names, units, strict=True)):
+        at = f"{where}[{i}]" if isinstance(value, list) else where
+        if is_number(comp):
+            if not math.isfinite(comp):
+                raise CampaignError(f"{at} = {show(comp)}: must be a finite number")
+            fixed.setdefault(key, {})[str(i)] = float(comp)  # str keys: the manifest is JSON
+            continue
+        out.append(Parameter(name, key, i, _dist(at, comp, name, rule, math.inf), unit))
+    return out
+
+
+def _dist(where: str, value: object, name: str, rule: str, t_final: float, extra: tuple[str, ...] = ()):
+    dist = parse_distribution(where, value, extra=extra)
+    lo, hi = dist.support()
+    check, text = RULES[rule]
+    if not check(lo, hi):
+        raise CampaignError(f"{where} = {show(value)}: {name} must be {text}, but this distribution reaches "
+                            f"[{lo:g}, {hi:g}]; bound it (low/high)")
+    if name == "sample_time" and hi > t_final:
+        raise CampaignError(f"{where} = {show(value)}: sample_time reaches {hi:g} s, beyond t_final = {t_final:g} s")
+    return dist
+
+
+def _check_builds(campaign: Campaign) -> None:
+    """Build the run at each end of every parameter's range (the others nominal), so that a value the robot or
+    controller refuses is reported now, naming the parameter, not as failed runs later."""
+    from .build import RunBuilder
+
+    builder = RunBuilder(campaign)
+    nominal = {p.name: float(p.dist.ppf(np.array([0.5]))[0]) for p in campaign.parameters}
+    for p in campaign.parameters:
+        for u in (0.0, 1.0):
+            value = float(p.dist.ppf(np.array([u]))[0])
+            trial = {**nominal, p.name: value}
+            for c in campaign.controllers:
+                try:
+                    builder.build(trial, c, 0)
+                except (ScenarioError, ValueError, TypeError) as exc:
+                    msg = str(exc)
+                    raise CampaignError(f"[uncertain] {p.name} = {show(campaign.normalized['uncertain'][p.name])}: "
+                                        f"at {p.name} = {value:g} the {c} run cannot be built: {msg}") from None
