@@ -12,7 +12,7 @@ import numpy as np
 from .. import __version__
 
 EPILOG = """exit status: 0 done; 2 bad input (the message names what is wrong); 3 the simulated run diverged
-(its files are still written, with status and time in summary.json)."""
+(its files are still written, with status and time in summary.json); 130 a campaign stopped by Ctrl-C."""
 
 
 def _model(_: argparse.Namespace) -> int:
@@ -135,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
     _animation_args(p, "run.gif")
     p.set_defaults(func=_simulate)
+    from .campaign import add_parser as add_campaign
+
+    add_campaign(sub, EPILOG)
     return parser
 
 

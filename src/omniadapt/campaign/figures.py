@@ -1,0 +1,170 @@
+"""Figures of a campaign report. Each function takes the store's rows and returns a Matplotlib Figure."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..simulation.batch import FINAL_WINDOW
+from .distributions import LogUniform
+from .stats import bins, wilson
+from .summary import final_error
+
+STATUS_STYLE = {"ok": dict(color="tab:green", marker=".", s=14, label="ok"),
+                "lost_track": dict(color="tab:orange", marker="s", s=14, label="lost track"),
+                "diverged": dict(color="crimson", marker="x", s=22, label="diverged"),
+                "error": dict(color="0.5", marker="^", s=14, label="error")}
+
+
+def _label(p) -> str:
+    return f"{p.name} [{p.unit}]" if p.unit else p.name
+
+
+def _window(campaign) -> str:
+    t_final = float(campaign.normalized["simulation"].get("t_final", 60.0))
+    return f"the last {min(FINAL_WINDOW, t_final):g} s"
+
+
+def final_error_cdf(campaign, rows) -> Figure:
+    """Empirical CDF of the final error, every controller on one axis; divergences never reach the curve, so
+    each curve ends at its controller's non-diverged fraction."""
+    fig = Figure(figsize=(7, 4.2), layout="constrained")
+    ax = fig.subplots()
+    for ctrl in campaign.controllers:
+        fe = np.array([final_error(r) for r in rows if r["controller"] == ctrl and r["status"] != "error"])
+        if len(fe) == 0:
+            continue
+        finite = np.sort(fe[np.isfinite(fe)])
+        n_div = int(np.sum(np.isinf(fe)))
+        y = np.arange(1, len(finite) + 1) / len(fe)
+        ax.step(np.concatenate([finite[:1], finite]), np.concatenate([[0.0], y]), where="post",
+                label=f"{ctrl} ({n_div} of {len(fe)} diverged)")
+    ax.set_xscale("log")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel(f"final error: max |e_i| over {_window(campaign)} [m or rad]")
+    ax.set_ylabel("fraction of draws at or below")
+    ax.set_title(f"Final-error CDF over {campaign.runs} draws (same draws for every controller)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="lower right")
+    return fig
+
+
+def success_vs_parameters(campaign, rows) -> Figure | None:
+    """Success rate (status ok) against each parameter, in bins, with Wilson 95 % intervals."""
+    params = campaign.parameters
+    if not params:
+        return None
+    ncols = min(3, len(params))
+    nrows = math.ceil(len(params) / ncols)
+    fig = Figure(figsize=(4.2 * ncols, 3.2 * nrows + 0.6), layout="constrained")
+    axs = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    n_ctrl = len(campaign.controllers)
+    for ax, p in zip(axs, params, strict=False):
+        for ci, ctrl in enumerate(campaign.controllers):
+            sub = [r for r in rows if r["controller"] == ctrl and r["status"] != "error"]
+            if not sub:
+                continue
+            v = np.array([r["params"][p.name] for r in sub])
+            ok = np.array([r["status"] == "ok" for r in sub])
+            xs, ys, lo, hi = [], [], [], []
+            for idx in bins(v):
+                k, n = int(ok[idx].sum()), len(idx)
+                a, b = wilson(k, n)
+                xs.append(float(np.median(v[idx])))
+                ys.append(k / n)
+                lo.append(k / n - a)
+                hi.append(b - k / n)
+            xs = np.array(xs)
+            # Offset the controllers slightly along x so that their intervals do not hide each other.
+            span = (np.ptp(v) or 1.0) * 0.012 * (ci - (n_ctrl - 1) / 2)
+            xplot = xs * (1 + 0.02 * (ci - (n_ctrl - 1) / 2)) if isinstance(p.dist, LogUniform) else xs + span
+            ax.errorbar(xplot, ys, yerr=[lo, hi], marker="o", ms=3.5, lw=1.0, capsize=2, label=ctrl)
+        if isinstance(p.dist, LogUniform):
+            ax.set_xscale("log")
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_xlabel(_label(p))
+        ax.set_ylabel("success rate")
+        ax.grid(alpha=0.3)
+    for ax in axs[len(params):]:
+        ax.set_visible(False)
+    handles, labels = axs[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside upper right", ncols=min(n_ctrl, 5), fontsize=8)
+    fig.suptitle("Success rate against each uncertain parameter (binned; bars: Wilson 95 % interval)",
+                 fontsize=10, x=0.02, ha="left")
+    return fig
+
+
+def failure_map(campaign, rows, names: list[str]) -> Figure | None:
+    """Every run over the two most influential parameters (or one parameter against the final error), one
+    panel per controller, marked by status."""
+    if not names:
+        return None
+    params = {p.name: p for p in campaign.parameters}
+    n_ctrl = len(campaign.controllers)
+    ncols = min(2, n_ctrl)
+    nrows = math.ceil(n_ctrl / ncols)
+    fig = Figure(figsize=(5.0 * ncols, 3.9 * nrows + 0.5), layout="constrained")
+    axs = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    px = params[names[0]]
+    py = params[names[1]] if len(names) > 1 else None
+    for ax, ctrl in zip(axs, campaign.controllers, strict=False):
+        sub = [r for r in rows if r["controller"] == ctrl]
+        for status, style in STATUS_STYLE.items():
+            pts = [r for r in sub if r["status"] == status]
+            if not pts:
+                continue
+            x = [r["params"][px.name] for r in pts]
+            if py is not None:
+                y = [r["params"][py.name] for r in pts]
+            else:
+                y = [r["final_error"] if r["status"] in ("ok", "lost_track") else np.nan for r in pts]
+            ax.scatter(x, y, **style, alpha=0.8, linewidths=1.0)
+        n_fail = sum(r["status"] in ("diverged", "lost_track") for r in sub)
+        ax.set_title(f"{ctrl}: {n_fail} of {len(sub)} failed", fontsize=9)
+        ax.set_xlabel(_label(px))
+        ax.set_ylabel(_label(py) if py is not None else "final error [m or rad]")
+        if isinstance(px.dist, LogUniform):
+            ax.set_xscale("log")
+        if py is not None and isinstance(py.dist, LogUniform):
+            ax.set_yscale("log")
+        if py is None:
+            ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    for ax in axs[n_ctrl:]:
+        ax.set_visible(False)
+    handles, labels = [], []
+    for ax in axs[:n_ctrl]:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="outside upper right", ncols=4, fontsize=8)
+    what = f"{names[0]} and {names[1]}" if py is not None else names[0]
+    fig.suptitle(f"Failure map over {what} (the most influential by |Spearman|)", fontsize=10, x=0.02, ha="left")
+    return fig
+
+
+def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
+    """Spearman rank correlation of each parameter with the final error, per controller."""
+    names = list(campaign.parameter_names)
+    if not names:
+        return None
+    ctrls = list(campaign.controllers)
+    fig = Figure(figsize=(7, 0.45 * len(names) * max(1, len(ctrls) / 2) + 1.6), layout="constrained")
+    ax = fig.subplots()
+    h = 0.8 / len(ctrls)
+    ypos = np.arange(len(names))
+    for i, ctrl in enumerate(ctrls):
+        vals = [sensitivity[ctrl][n]["spearman"] for n in names]
+        ax.barh(ypos + (i - (len(ctrls) - 1) / 2) * h, np.nan_to_num(vals), height=h, label=ctrl)
+    ax.set_yticks(ypos, names)
+    ax.invert_yaxis()
+    ax.axvline(0, color="0.3", lw=0.8)
+    ax.set_xlim(-1, 1)
+    ax.set_xlabel("Spearman rank correlation with the final error (diverged = +inf)")
+    ax.set_title("Sensitivity ranking: which parameter matters", fontsize=10)
+    ax.grid(alpha=0.3, axis="x")
+    ax.legend(fontsize=8, loc="lower right")
+    return fig

@@ -1,0 +1,147 @@
+"""``omniadapt campaign run | report | replay``: robustness campaigns from the command line.
+
+Bad input exits 2 with one line (a CampaignError is a ScenarioError, which the entry point turns into that);
+Ctrl-C during ``run`` commits the chunk in flight, prints the exact ``--resume`` command and exits 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+DESCRIPTION = """Run a campaign file (TOML): the [robot], [reference] and [simulation] sections of a scenario file,
+plus controllers = [...], runs = N, seed = S, save_series = "none" | "worst" | "all", optional [controller.<kind>]
+gain overrides, [sampling] method = "random" | "sobol" | "lhs" | "grid", and [uncertain]: m, J, d, phi, a, b
+(per wheel, or shared = true), x0 (per component), noise_std, sample_time, u_max, <controller>.<gain>, each a
+distribution {dist = "uniform" | "loguniform", low, high}, {dist = "normal", mean, std, low?, high?},
+{dist = "choice", values = [...]} or {values = [...]} (grid). See examples/campaigns/."""
+
+
+def add_parser(sub, epilog: str) -> None:
+    """Register ``campaign`` and its three verbs on the entry point's subparsers."""
+    p = sub.add_parser("campaign", help="robustness campaigns: run, report, replay",
+                       description="Many uncertain robots, every controller on the same draws, a resumable "
+                                   "store (DIR/campaign.sqlite) and a report.", epilog=epilog)
+    verbs = p.add_subparsers(dest="verb", metavar="VERB", parser_class=type(p))
+    r = verbs.add_parser("run", help="run a campaign file into DIR", description=DESCRIPTION, epilog=epilog)
+    r.add_argument("campaign", help="path of the campaign file")
+    r.add_argument("--out", required=True, help="output folder (holds campaign.sqlite, report.html, ...)")
+    r.add_argument("--resume", action="store_true", help="continue the store in --out (same campaign file)")
+    r.add_argument("--executor", default="local", help="where chunks run (default: %(default)s)")
+    r.add_argument("--chunk", type=int, default=None, help="runs per chunk (default: about 1 s of work)")
+    r.set_defaults(func=_run)
+    r = verbs.add_parser("report", help="rebuild DIR/report.html from the store alone",
+                         description="Write DIR/report.html, DIR/summary.json and DIR/figures/ from "
+                                     "DIR/campaign.sqlite.", epilog=epilog)
+    r.add_argument("dir", help="the campaign's --out folder")
+    r.set_defaults(func=_report)
+    r = verbs.add_parser("replay", help="run one stored run again and write its outputs",
+                         description="Write the scenario file of (draw, controller) to OUT/scenario.toml, run it "
+                                     "(same parameters, same noise seed, same kernel: the stored metrics are "
+                                     "reproduced bit for bit) and write run.csv, the figures and summary.json.",
+                         epilog=epilog)
+    r.add_argument("dir", help="the campaign's --out folder")
+    r.add_argument("--draw", type=int, required=True, help="draw index")
+    r.add_argument("--controller", required=True, help="controller name, as in the campaign's controllers")
+    r.add_argument("--out", required=True, help="output folder of the replayed run")
+    r.set_defaults(func=_replay)
+    p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
+
+
+def _resume_command(args: argparse.Namespace) -> str:
+    cmd = f"omniadapt campaign run {shlex.quote(args.campaign)} --out {shlex.quote(args.out)} --resume"
+    if args.executor != "local":
+        cmd += f" --executor {shlex.quote(args.executor)}"
+    if args.chunk is not None:
+        cmd += f" --chunk {args.chunk}"
+    return cmd
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..campaign import CampaignError, CampaignInterrupted, load_campaign, run_campaign, write_report
+    from ..campaign.runner import MAX_CHUNK
+
+    campaign = load_campaign(args.campaign)
+    if args.chunk is not None and not 1 <= args.chunk <= MAX_CHUNK:
+        raise CampaignError(f"--chunk {args.chunk}: must be a whole number from 1 to {MAX_CHUNK:,}")
+    try:
+        store = run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk)
+    except CampaignInterrupted as exc:
+        print(f"omniadapt: stopped after the chunk in flight: {exc.done} of {exc.total} runs are in "
+              f"{Path(args.out) / 'campaign.sqlite'}", file=sys.stderr)
+        print(f"resume with: {_resume_command(args)}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:  # a second Ctrl-C: the store still holds whole chunks only
+        print(f"omniadapt: stopped; every committed chunk is kept. resume with: {_resume_command(args)}",
+              file=sys.stderr)
+        return 130
+    except ValueError as exc:  # e.g. an unknown executor
+        raise CampaignError(str(exc)) from None
+    store.close()
+    write_report(args.out)
+    summary = json.loads((Path(args.out) / "summary.json").read_text())
+    _print_summary(summary)
+    print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
+    return 0
+
+
+def _print_summary(summary: dict) -> None:
+    rows = [["controller", "runs", "ok", "lost", "diverged", "error", "success [95% CI]", "final p50", "p99"]]
+    for name, e in summary["controllers"].items():
+        lo, hi = e["success_ci95"]
+        f = lambda v: "-" if v is None else (v if isinstance(v, str) else f"{v:.3g}")
+        rows.append([name, str(e["runs"]), str(e["ok"]), str(e["lost_track"]), str(e["diverged"]), str(e["error"]),
+                     f"{f(e['success_rate'])} [{f(lo)}, {f(hi)}]", f(e["final_error"]["p50"]),
+                     f(e["final_error"]["p99"])])
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for i, r in enumerate(rows):
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+        if i == 0:
+            print("  ".join("-" * w for w in widths))
+
+
+def _report(args: argparse.Namespace) -> int:
+    from ..campaign import write_report
+
+    path = write_report(args.dir)
+    print(f"wrote {path}, {Path(args.dir) / 'summary.json'}, {Path(args.dir) / 'figures'}/")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    import warnings
+
+    import tomli_w
+
+    from ..campaign import CampaignError
+    from ..campaign.replay import ReplayMismatchWarning, replay, scenario_of
+    from .output import metrics_row, save_figure
+
+    try:
+        scenario = scenario_of(args.dir, args.draw, args.controller)
+    except ValueError as exc:
+        raise CampaignError(f"{args.dir}: {exc}") from None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scenario.toml").write_text(f"# draw {args.draw}, controller {args.controller} of the campaign in "
+                                       f"{args.dir}\n" + tomli_w.dumps(scenario))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ReplayMismatchWarning)
+        result = replay(args.dir, args.draw, args.controller)
+    result.to_csv(out / "run.csv")
+    for kind in ("errors", "voltages", "path"):
+        save_figure(result.plot(kind), out / kind)
+    info = result.options["campaign"]
+    options = {k: v for k, v in result.options.items() if k not in ("rng_state", "campaign")}
+    (out / "summary.json").write_text(json.dumps({"replay": info, "result": metrics_row(result),
+                                                  "options": options, "scenario_file": scenario},
+                                                 indent=2, default=str))
+    for w in caught:
+        print(f"omniadapt: warning: {w.message}", file=sys.stderr)
+    match = "reproduced exactly" if info["metrics_match"] else "NOT reproduced: " + ", ".join(info["differ"])
+    print(f"draw {args.draw}, {args.controller}: {result.status}; stored metrics {match}")
+    print(f"wrote {out}/: scenario.toml, run.csv, errors, voltages, path (.png, .pdf), summary.json")
+    return 0 if result.status == "ok" else 3
