@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from ..simulation.batch import FINAL_WINDOW
 from .distributions import LogUniform
@@ -74,8 +75,8 @@ def success_vs_parameters(campaign, rows) -> Figure | None:
                 a, b = wilson(k, n)
                 xs.append(float(np.median(v[idx])))
                 ys.append(k / n)
-                lo.append(k / n - a)
-                hi.append(b - k / n)
+                lo.append(max(0.0, k / n - a))  # round-off can put a bound a hair past the rate
+                hi.append(max(0.0, b - k / n))
             xs = np.array(xs)
             # Offset the controllers slightly along x so that their intervals do not hide each other.
             span = (np.ptp(v) or 1.0) * 0.012 * (ci - (n_ctrl - 1) / 2)
@@ -90,59 +91,74 @@ def success_vs_parameters(campaign, rows) -> Figure | None:
     for ax in axs[len(params):]:
         ax.set_visible(False)
     handles, labels = axs[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside upper right", ncols=min(n_ctrl, 5), fontsize=8)
-    fig.suptitle("Success rate against each uncertain parameter (binned; bars: Wilson 95 % interval)",
-                 fontsize=10, x=0.02, ha="left")
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(n_ctrl, 5), fontsize=8)
+    fig.suptitle("Success rate (status ok) against each uncertain parameter, binned; bars: Wilson 95 % interval",
+                 fontsize=10)
     return fig
 
 
 def failure_map(campaign, rows, names: list[str]) -> Figure | None:
     """Every run over the two most influential parameters (or one parameter against the final error), one
-    panel per controller, marked by status."""
+    panel per controller: runs that reached t_final coloured by their final error (one log colour scale for all
+    panels), divergences and errors marked apart."""
     if not names:
         return None
+    from matplotlib.colors import LogNorm
+
     params = {p.name: p for p in campaign.parameters}
     n_ctrl = len(campaign.controllers)
     ncols = min(2, n_ctrl)
     nrows = math.ceil(n_ctrl / ncols)
-    fig = Figure(figsize=(5.0 * ncols, 3.9 * nrows + 0.5), layout="constrained")
+    fig = Figure(figsize=(5.2 * ncols + 0.8, 3.9 * nrows + 0.6), layout="constrained")
     axs = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
     px = params[names[0]]
     py = params[names[1]] if len(names) > 1 else None
+    reached = [r["final_error"] for r in rows if r["status"] in ("ok", "lost_track") and r["final_error"] > 0]
+    norm = LogNorm(min(reached), max(reached)) if reached and min(reached) < max(reached) else None
+    mappable = None
     for ax, ctrl in zip(axs, campaign.controllers, strict=False):
         sub = [r for r in rows if r["controller"] == ctrl]
-        for status, style in STATUS_STYLE.items():
+        xy = lambda pts: ([r["params"][px.name] for r in pts],
+                          [r["params"][py.name] if py is not None else r["final_error"] for r in pts])
+        fin = [r for r in sub if r["status"] in ("ok", "lost_track")]
+        if fin:
+            x, y = xy(fin)
+            mappable = ax.scatter(x, y, c=[r["final_error"] for r in fin], norm=norm, cmap="viridis", s=16,
+                                  marker="o", linewidths=0)
+        lost = [r for r in fin if r["status"] == "lost_track"]
+        if lost:
+            ax.scatter(*xy(lost), facecolors="none", edgecolors="tab:orange", s=40, marker="s", label="lost track")
+        for status in ("diverged", "error"):
             pts = [r for r in sub if r["status"] == status]
-            if not pts:
-                continue
-            x = [r["params"][px.name] for r in pts]
-            if py is not None:
-                y = [r["params"][py.name] for r in pts]
-            else:
-                y = [r["final_error"] if r["status"] in ("ok", "lost_track") else np.nan for r in pts]
-            ax.scatter(x, y, **style, alpha=0.8, linewidths=1.0)
+            if pts:
+                x, _ = xy(pts)
+                y = [r["params"][py.name] for r in pts] if py is not None else [np.nan] * len(pts)
+                ax.scatter(x, y, **STATUS_STYLE[status], linewidths=1.2)
         n_fail = sum(r["status"] in ("diverged", "lost_track") for r in sub)
         ax.set_title(f"{ctrl}: {n_fail} of {len(sub)} failed", fontsize=9)
         ax.set_xlabel(_label(px))
         ax.set_ylabel(_label(py) if py is not None else "final error [m or rad]")
         if isinstance(px.dist, LogUniform):
             ax.set_xscale("log")
-        if py is not None and isinstance(py.dist, LogUniform):
+        if py is None or isinstance(py.dist, LogUniform):
             ax.set_yscale("log")
-        if py is None:
-            ax.set_yscale("log")
+        ax.xaxis.set_major_locator(MaxNLocator(5)) if not isinstance(px.dist, LogUniform) else None
         ax.grid(alpha=0.3)
     for ax in axs[n_ctrl:]:
         ax.set_visible(False)
+    if mappable is not None and py is not None:
+        fig.colorbar(mappable, ax=axs[:n_ctrl].tolist(), label="final error [m or rad], runs that reached t_final",
+                     shrink=0.8)
     handles, labels = [], []
     for ax in axs[:n_ctrl]:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
-    fig.legend(handles, labels, loc="outside upper right", ncols=4, fontsize=8)
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=8)
     what = f"{names[0]} and {names[1]}" if py is not None else names[0]
-    fig.suptitle(f"Failure map over {what} (the most influential by |Spearman|)", fontsize=10, x=0.02, ha="left")
+    fig.suptitle(f"Failure map over {what} (the most influential parameters by |Spearman|)", fontsize=10)
     return fig
 
 
