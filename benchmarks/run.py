@@ -130,12 +130,52 @@ def fresh_process_seconds(code: str, env=None) -> float:
     return time.perf_counter() - t0
 
 
+def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> tuple[float, float, int]:
+    """(campaign seconds, simulate_batch seconds, runs): the same runs through ``run_campaign`` (sampling, chunks,
+    SQLite commits, progress bookkeeping; no report, no series) and through one ``simulate_batch`` call per
+    controller with the robots and controllers built beforehand. Medians of ``reps``."""
+    from omniadapt.campaign import parse_campaign, run_campaign
+    from omniadapt.campaign.build import RunBuilder
+
+    spec = {"controllers": ["proposed", "oracle"], "runs": n_draws, "seed": 1, "save_series": "none",
+            "simulation": {"t_final": t_final, "mode": "sampled", "sample_time": 1e-3},
+            "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
+                          "d": {"dist": "uniform", "low": 0.0, "high": 0.3},
+                          "phi": {"dist": "uniform", "low": -3.14, "high": 3.14},
+                          "a": {"dist": "loguniform", "low": [0.04, 0.08, 0.12], "high": [0.16, 0.32, 0.48]}}}
+    campaign = parse_campaign(spec)
+    builder = RunBuilder(campaign)
+    design = campaign.design()
+    groups = []
+    for ctrl in campaign.controllers:
+        specs = [builder.build(dict(zip(campaign.parameter_names, row, strict=True)), ctrl, 0) for row in design]
+        groups.append(specs)
+
+    def batch():
+        for specs in groups:
+            simulate_batch([s.robot for s in specs], [s.controller for s in specs], specs[0].reference,
+                           np.array([s.x0 for s in specs]), t_final, chunk=len(specs), **specs[0].options)
+
+    def through_campaign():
+        with tempfile.TemporaryDirectory() as d:
+            run_campaign(campaign, Path(d) / "c", progress=False).close()
+
+    t_batch = median_time(batch, reps)
+    t_campaign = median_time(through_campaign, reps)
+    return t_campaign, t_batch, campaign.n_runs
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
+    ap.add_argument("--only", choices=("campaign",), help="run one benchmark and print it (RESULTS.md untouched)")
     args = ap.parse_args()
     reps = 3 if args.quick else 7
+    if args.only == "campaign":
+        t_c, t_b, n = campaign_overhead(reps)
+        print(f"campaign {t_c:.3f} s, simulate_batch {t_b:.3f} s on {n} runs: overhead {t_c / t_b - 1:+.1%}")
+        return
     slow_horizon = 6.0 if args.quick else HORIZON
     robot = paper_robot()
     ctrls = section4_controllers(robot)
@@ -233,6 +273,16 @@ def main() -> None:
     add(f"| {numba.config.NUMBA_NUM_THREADS} threads, output every 1 s | {n_runs / batch_t[1.0]:.1f} |")
     add(f"| 1 thread, output every 0.01 s | {n_runs / batch_1:.1f} |")
     add("")
+    print("campaign overhead ...", flush=True)
+    t_camp, t_camp_batch, n_camp = campaign_overhead(max(1, reps // 2))
+    camp_overhead = t_camp / t_camp_batch - 1.0
+    add("## Campaign overhead: the same runs through run_campaign and through simulate_batch")
+    add("")
+    add("| path (20-s runs at 1 kHz, 2 controllers, random robots) | seconds | runs/s |")
+    add("|---|---|---|")
+    add(f"| simulate_batch, one call per controller | {t_camp_batch:.2f} | {n_camp / t_camp_batch:.0f} |")
+    add(f"| run_campaign (sampling, chunks, SQLite, progress) | {t_camp:.2f} | {n_camp / t_camp:.0f} |")
+    add("")
 
     # 3. controller step
     print("controller step ...", flush=True)
@@ -316,6 +366,7 @@ def main() -> None:
         (">= 20x python-control (continuous)", f"{cont_ratio:.0f}x", cont_ratio >= 20),
         (">= 60 runs/s batch (100 s at 1 kHz)", f"{batch_rate:.1f} runs/s", batch_rate >= 60),
         ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
+        ("campaign overhead < 10 % of simulate_batch", f"{camp_overhead:+.1%}", camp_overhead < 0.10),
         ("first call, warm cache <= 1 s", f"{statistics.median(warm):.2f} s", statistics.median(warm) <= 1.0),
         ("reproduce end to end <= 10 s", f"{statistics.median(e2e):.1f} s", statistics.median(e2e) <= 10.0),
     ]

@@ -107,6 +107,7 @@ class RunBuilder:
             ctrl = self._controllers[ckey] = parse_controller(sc["controller"], robot)
         x0, t_final, opts = parse_simulation(sc["simulation"])
         options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
+        options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
         if "noise_std" in options:
             options["noise_std"] = tuple(options["noise_std"])
         group = (controller, _key({k: v for k, v in options.items()}))

@@ -34,7 +34,7 @@ KEYS = {
 REQUIRED = {"uniform": ("low", "high"), "loguniform": ("low", "high"), "normal": ("mean", "std"),
             "choice": ("values",)}
 # Keep ppf finite for an unbounded normal when a design point sits exactly on 0 (random and Sobol include 0).
-_U_EDGE = 2.0 ** -54
+_U_EDGE = 2.0 ** -53  # 1 - 2**-53 is the largest double below 1
 
 
 def show(value: object) -> str:

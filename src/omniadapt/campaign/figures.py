@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from ..simulation.batch import FINAL_WINDOW
 from .distributions import LogUniform
@@ -17,6 +17,19 @@ STATUS_STYLE = {"ok": dict(color="tab:green", marker=".", s=14, label="ok"),
                 "lost_track": dict(color="tab:orange", marker="s", s=14, label="lost track"),
                 "diverged": dict(color="crimson", marker="x", s=22, label="diverged"),
                 "error": dict(color="0.5", marker="^", s=14, label="error")}
+
+
+def _minor(v: float, _pos) -> str:
+    mant = round(v / 10 ** math.floor(math.log10(v)), 6) if v > 0 else 0
+    return f"{v:g}" if mant in (2, 3, 5) else ""
+
+
+def _log(ax, which: str) -> None:
+    """A log axis for a parameter, labelled 0.04, 0.1, 0.2 instead of 4 x 10^-2 (they span a decade or two)."""
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(FuncFormatter(_minor))
 
 
 def _label(p) -> str:
@@ -83,7 +96,7 @@ def success_vs_parameters(campaign, rows) -> Figure | None:
             xplot = xs * (1 + 0.02 * (ci - (n_ctrl - 1) / 2)) if isinstance(p.dist, LogUniform) else xs + span
             ax.errorbar(xplot, ys, yerr=[lo, hi], marker="o", ms=3.5, lw=1.0, capsize=2, label=ctrl)
         if isinstance(p.dist, LogUniform):
-            ax.set_xscale("log")
+            _log(ax, "x")
         ax.set_ylim(-0.03, 1.03)
         ax.set_xlabel(_label(p))
         ax.set_ylabel("success rate")
@@ -139,9 +152,11 @@ def failure_map(campaign, rows, names: list[str]) -> Figure | None:
         ax.set_xlabel(_label(px))
         ax.set_ylabel(_label(py) if py is not None else "final error [m or rad]")
         if isinstance(px.dist, LogUniform):
-            ax.set_xscale("log")
-        if py is None or isinstance(py.dist, LogUniform):
+            _log(ax, "x")
+        if py is None:
             ax.set_yscale("log")
+        elif isinstance(py.dist, LogUniform):
+            _log(ax, "y")
         ax.xaxis.set_major_locator(MaxNLocator(5)) if not isinstance(px.dist, LogUniform) else None
         ax.grid(alpha=0.3)
     for ax in axs[n_ctrl:]:
@@ -168,7 +183,7 @@ def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
     if not names:
         return None
     ctrls = list(campaign.controllers)
-    fig = Figure(figsize=(7, 0.45 * len(names) * max(1, len(ctrls) / 2) + 1.6), layout="constrained")
+    fig = Figure(figsize=(7.5, 0.28 * len(names) * max(1, len(ctrls) / 2) + 1.5), layout="constrained")
     ax = fig.subplots()
     h = 0.8 / len(ctrls)
     ypos = np.arange(len(names))
@@ -182,5 +197,5 @@ def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
     ax.set_xlabel("Spearman rank correlation with the final error (diverged = +inf)")
     ax.set_title("Sensitivity ranking: which parameter matters", fontsize=10)
     ax.grid(alpha=0.3, axis="x")
-    ax.legend(fontsize=8, loc="lower right")
+    fig.legend(fontsize=8, loc="outside right upper")
     return fig

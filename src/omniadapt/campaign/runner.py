@@ -112,24 +112,38 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
 
     Ctrl-C commits the chunk in flight and raises :class:`CampaignInterrupted`.
     """
-    from tqdm import tqdm
-
     if not isinstance(campaign, Campaign):
         campaign = load_campaign(campaign)
     if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or not 1 <= chunk <= MAX_CHUNK):
         raise CampaignError(f"--chunk {chunk!r}: must be a whole number from 1 to {MAX_CHUNK:,}")
     out = Path(out_dir)
+    store = None
     if (out / STORE_NAME).exists():
         if not resume:
             raise CampaignError(f"{out / STORE_NAME} exists: add --resume to continue that campaign, or choose "
                                 "another --out")
         store = CampaignStore(out)
         store.check_matches(campaign)
-    else:
-        store = CampaignStore.create(out, campaign)
-    size = chunk or default_chunk(campaign)
-    ex = make_executor(executor, **executor_options)
-    ex_name = executor if isinstance(executor, str) else type(executor).__name__
+    ex = make_executor(executor, **executor_options)  # before a new store is made: a bad executor leaves no file
+    try:
+        if store is None:
+            store = CampaignStore.create(out, campaign)
+        stopped = _run_pending(campaign, store, ex, executor if isinstance(executor, str) else type(executor).__name__,
+                               chunk or default_chunk(campaign), progress)
+    finally:
+        ex.close()
+    if stopped is not None:
+        raise CampaignInterrupted(out, *stopped)
+    if campaign.save_series == "worst":
+        finalize_series(store)
+    return store
+
+
+def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, size: int,
+                 progress: bool | None) -> tuple[int, int] | None:
+    """Run the store's pending pairs; (done, total) if Ctrl-C stopped it first, else None."""
+    from tqdm import tqdm
+
     pending = store.pending()
     design = campaign.design()
     names = campaign.parameter_names
@@ -141,10 +155,9 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
             params = {d: {n: float(v) for n, v in zip(names, design[d], strict=True)} for d in draws}
             yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), params=params, series=series)
 
-    counts = store.count()
     total = campaign.n_runs
     done = total - len(pending)
-    diverged, errors = counts.get("diverged", 0), 0
+    diverged, errors = store.count().get("diverged", 0), 0
     bar = tqdm(total=total, initial=done, unit="run", disable=(None if progress is None else not progress),
                dynamic_ncols=True, smoothing=0.05, desc="campaign")
     bar.set_postfix(diverged=diverged, errors=errors)
@@ -152,7 +165,7 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
         try:
             for result in ex.map(jobs()):
                 for key, arrays in result.series.items():
-                    write_series(out, key, arrays)
+                    write_series(store.out_dir, key, arrays)
                 store.write_chunk(result, ex_name)
                 done += len(result.rows)
                 diverged += sum(r["status"] == "diverged" for r in result.rows)
@@ -162,13 +175,8 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
                 if stop.requested:
                     break
         finally:
-            ex.close()
             bar.close()
-    if stop.requested and done < total:
-        raise CampaignInterrupted(out, done, total)
-    if campaign.save_series == "worst":
-        finalize_series(store)
-    return store
+    return (done, total) if stop.requested and done < total else None
 
 
 def worst_runs(rows: list[dict], n: int = WORST_SERIES) -> list[dict]:

@@ -455,6 +455,18 @@ def _dist(where: str, value: object, name: str, rule: str, t_final: float, extra
     return dist
 
 
+def _check_simulation(spec) -> None:
+    """simulate's own option checks (t_final, sample_time, tolerances, ...) on one run of the campaign."""
+    from ..simulation.simulate import check_options
+
+    o = spec.options
+    check_options(spec.robot, spec.x0, spec.t_final, mode=o["mode"], sample_time=o.get("sample_time", 1e-3),
+                  method="RK45", rtol=o.get("rtol", 1e-8), atol=o.get("atol", 1e-10),
+                  output_dt=o.get("output_dt", 0.01), u_max=o.get("u_max"), noise_std=o.get("noise_std"),
+                  rng=np.random.default_rng(0), plant_substeps=o.get("plant_substeps", 1), limits=None,
+                  backend="numba")
+
+
 def _check_builds(campaign: Campaign) -> None:
     """Build the run at each end of every parameter's range (the others nominal), so that a value the robot or
     controller refuses is reported now, naming the parameter, not as failed runs later."""
@@ -462,6 +474,10 @@ def _check_builds(campaign: Campaign) -> None:
 
     builder = RunBuilder(campaign)
     nominal = {p.name: float(p.dist.ppf(np.array([0.5]))[0]) for p in campaign.parameters}
+    try:
+        _check_simulation(builder.build(nominal, campaign.controllers[0], 0))
+    except ValueError as exc:
+        raise CampaignError(f"[simulation] {exc}") from None
     for p in campaign.parameters:
         for u in (0.0, 1.0):
             value = float(p.dist.ppf(np.array([u]))[0])
