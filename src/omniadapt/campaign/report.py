@@ -116,11 +116,13 @@ def _html(campaign, s: dict, pngs: dict) -> str:
                      f"{_fmt(e['success_rate'])} [{_fmt(lo)}, {_fmt(hi)}]",
                      _fmt(fe["p50"]), _fmt(fe["p95"]), _fmt(fe["p99"]), _fmt(fe["max"])])
     parts.append("<h2>Outcomes per controller</h2>" + _table(head, body))
-    head2 = ["controller"] + [f"{label} {q}" for label in effort.values() for q in ("p50", "p95", "p99", "max")]
-    body2 = [[html.escape(name), *[_fmt(e[k][q]) for k in effort for q in ("p50", "p95", "p99", "max")]]
-             for name, e in s["controllers"].items()]
-    parts.append("<p>Over the runs that reached t_final (units: error m or rad, voltage V, energy V² s, total "
-                 "variation V):</p>" + _table(head2, body2))
+    units = {"rms_error": "m or rad", "max_abs_voltage": "V", "control_energy": "V² s", "total_variation": "V",
+             "saturation_fraction": "fraction of time"}
+    body2 = [[html.escape(name) if i == 0 else "", html.escape(label), units.get(k, ""),
+              *[_fmt(e[k][q]) for q in ("p50", "p95", "p99", "max")]]
+             for name, e in s["controllers"].items() for i, (k, label) in enumerate(effort.items())]
+    parts.append("<p>Effort and error over the runs that reached t_final:</p>"
+                 + _table(["controller", "metric", "unit", "p50", "p95", "p99", "max"], body2, left=3))
     if "saturation_fraction" not in effort and ("u_max" in campaign.normalized["simulation"]
                                                or "u_max" in campaign.parameter_names):
         parts.append("<p>Time in saturation: not recorded by this omniadapt's metrics.</p>")
