@@ -1,4 +1,4 @@
-"""Real subprocesses killed mid-campaign: SIGKILL then --resume, and Ctrl-C (SIGINT) then the printed command.
+"""Real subprocesses stopped mid-campaign: Ctrl-C (SIGINT), then the printed resume command killed by SIGKILL.
 
 Either way the store must end with every (draw, controller) exactly once and the same rows, series and report as
 an uninterrupted run.
@@ -88,26 +88,10 @@ def _assert_same_as_reference(out: Path, ref: Path) -> None:
     assert not list(out.glob("*.tmp")) and not list((out / "series").glob("*.tmp"))
 
 
-def test_sigkill_at_a_random_commit_then_resume(setup):
-    root, ref = setup
-    out = root / "killed"
-    seed = int.from_bytes(os.urandom(4), "little")
-    target = int(np.random.default_rng(seed).integers(2, TOTAL - 10)) // 2 * 2
-    proc = _start(["campaign", "run", "c.toml", "--out", str(out), "--chunk", "2"], root)
-    seen = _wait_for(proc, out, target)
-    proc.kill()
-    proc.wait(timeout=30)
-    assert proc.returncode == -signal.SIGKILL, (seed, proc.stderr.read())
-    left = _stored(out)
-    assert 2 <= seen <= left < TOTAL and left % 2 == 0, (seed, seen, left)  # whole chunks only
-    done = subprocess.run([sys.executable, "-m", "omniadapt", "campaign", "run", "c.toml", "--out", str(out),
-                           "--chunk", "2", "--resume"], cwd=root, env=_env(), capture_output=True, text=True,
-                          timeout=300)
-    assert done.returncode == 0, done.stderr
-    _assert_same_as_reference(out, ref)
-
-
-def test_ctrl_c_commits_the_chunk_in_flight_and_prints_the_resume_command(setup):
+def test_ctrl_c_then_sigkill_at_a_random_commit_then_resume(setup):
+    """One campaign, three processes: Ctrl-C (exit 130, whole chunks, the exact resume command); that command,
+    killed with SIGKILL at a random commit; the command again, to completion. Nothing lost, nothing twice, the
+    same store and report as without interruptions."""
     root, ref = setup
     out = root / "interrupted"
     proc = _start(["campaign", "run", "c.toml", "--out", str(out), "--chunk", "2"], root)
@@ -115,13 +99,24 @@ def test_ctrl_c_commits_the_chunk_in_flight_and_prints_the_resume_command(setup)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    left = _stored(out)
-    assert left < TOTAL and left % 2 == 0, left
+    first = _stored(out)
+    assert 2 <= first < TOTAL and first % 2 == 0, first  # whole chunks only
+    assert "Traceback" not in err
     line = next(ln for ln in err.splitlines() if ln.startswith("resume with: "))
     cmd = line[len("resume with: "):]
     assert cmd == f"omniadapt campaign run c.toml --out {shlex.quote(str(out))} --resume --chunk 2"
-    assert "Traceback" not in err
     args = shlex.split(cmd)[1:]
+
+    seed = int.from_bytes(os.urandom(4), "little")  # printed on failure: the kill point is random
+    target = int(np.random.default_rng(seed).integers(first + 2, TOTAL - 8)) // 2 * 2
+    proc = _start(args, root)
+    seen = _wait_for(proc, out, target)
+    proc.kill()
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL, (seed, proc.stderr.read())
+    left = _stored(out)
+    assert target <= seen <= left < TOTAL and left % 2 == 0, (seed, seen, left)
+
     done = subprocess.run([sys.executable, "-m", "omniadapt", *args], cwd=root, env=_env(), capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr

@@ -27,7 +27,8 @@ from omniadapt.campaign import (
     run_chunk,
     write_report,
 )
-from omniadapt.campaign.metrics import batch_metrics
+from omniadapt.campaign.build import RunBuilder
+from omniadapt.campaign.chunk import run_batch, simulate_run
 from omniadapt.campaign.stats import percentiles, prcc, spearman, wilson
 from omniadapt.cli.main import main
 from omniadapt.scenario import load_scenario
@@ -102,6 +103,23 @@ def test_every_row_replays_bit_for_bit(stores):
             assert res.status == row["status"] and res.diverged_at == row["diverged_at"]
 
 
+def test_simulate_and_the_batch_share_one_loop_bit_for_bit(stores):
+    """What replay relies on: simulate on the compiled backend and simulate_batch step the same compiled loop,
+    so a run alone (with its own noise seed) and the same run inside a batch of others give the same bits."""
+    store = open_store(stores["noisy7"])
+    builder = RunBuilder(store.campaign)
+    rows = [r for r in store.runs() if r["controller"] == "proposed"]
+    specs = [builder.build(r["params"], "proposed", r["noise_seed"]) for r in rows]
+    group = [s for s in specs if s.group == specs[0].group]
+    assert len(group) >= 2
+    batch = run_batch(group, keep_results=True)
+    for s, run in zip(group, batch.runs, strict=True):
+        alone = simulate_run(s)
+        assert run.kernel == "scalar" and run.result.status == alone.status
+        for name in ("t", "x", "xc", "u_cmd"):
+            assert np.array_equal(getattr(run.result, name), getattr(alone, name)), name
+
+
 def test_stored_metrics_agree_with_the_numpy_metrics_to_round_off(stores):
     """The batch accumulates metrics in sample order, compute_metrics (the readable reference) pairwise: they
     agree to ~1e-15 relative on the same rows (1e-12 leaves room for sums over ~600 samples)."""
@@ -125,8 +143,9 @@ def test_replay_cli_writes_a_scenario_that_runs_the_same_bits(stores, tmp_path, 
         assert (out / name).stat().st_size > 0
     assert json.loads((out / "summary.json").read_text())["replay"]["metrics_match"] is True
     sc = load_scenario(out / "scenario.toml")
-    again = batch_metrics(simulate(**sc.simulate_args()))
-    assert again.final_error == row["final_error"] and again.control_energy == row["control_energy"]
+    alone, replayed = simulate(**sc.simulate_args()), replay(store, row["draw"], row["controller"])
+    for name in ("t", "x", "xc", "u_cmd"):  # the scenario file runs the very same bits
+        assert np.array_equal(getattr(alone, name), getattr(replayed, name)), name
     assert main(["campaign", "replay", str(store), "--draw", "99", "--controller", row["controller"],
                  "--out", str(out)]) == 2
     assert "draw 99" in capsys.readouterr().err

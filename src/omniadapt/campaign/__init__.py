@@ -9,9 +9,9 @@
 """
 
 from .distributions import CampaignError
+from .executors import ChunkJob, ChunkResult, LocalExecutor, run_chunk
 from .replay import replay
 from .report import write_report
-from .executors import ChunkJob, ChunkResult, LocalExecutor, run_chunk
 from .runner import CampaignInterrupted, run_campaign
 from .spec import Campaign, Parameter, load_campaign, parse_campaign
 from .store import CampaignStore, open_store

@@ -14,14 +14,9 @@ import numpy as np
 from ..simulation import simulate, simulate_batch
 from ..simulation.metrics import Metrics
 from .build import RunBuilder, RunSpec
-from .metrics import batch_metrics
 from .spec import Campaign
 
 METRIC_NAMES = tuple(f for f in Metrics.__dataclass_fields__ if f not in ("status", "diverged_at"))
-
-# simulate_batch takes one noise seed per run (CONTRACTS.md) once the lead's core refactor lands; until then a
-# noisy run goes through simulate on the same compiled kernel, with its metrics from the batch's metrics kernel.
-PER_RUN_SEEDS = False
 
 
 def _error(exc: BaseException) -> dict:
@@ -42,21 +37,19 @@ def simulate_run(spec: RunSpec):
                     **spec.options)
 
 
-def _batch(specs: list[RunSpec]) -> list[dict]:
+def run_batch(specs: list[RunSpec], **extra):
+    """One simulate_batch call for runs of one group: run j draws its noise from default_rng(seed_j), exactly as
+    alone, so neither the group nor the chunk changes its bits."""
     s0 = specs[0]
-    if s0.seed is not None and not PER_RUN_SEEDS:
-        out = []
-        for s in specs:
-            res = simulate_run(s)
-            out.append(_outcome(res.status, res.message, res.diverged_at, batch_metrics(res), "scalar"))
-        return out
-    kwargs = dict(s0.options)
+    kwargs = dict(s0.options, **extra)
     if s0.seed is not None:
         kwargs["seed"] = [s.seed for s in specs]
-    batch = simulate_batch([s.robot for s in specs], [s.controller for s in specs], s0.reference,
-                           np.array([s.x0 for s in specs]), s0.t_final, chunk=max(len(specs), 1), **kwargs)
-    return [_outcome(r.status, r.message, r.diverged_at, r.metrics, getattr(r, "kernel", "scalar"))
-            for r in batch.runs]
+    return simulate_batch([s.robot for s in specs], [s.controller for s in specs], s0.reference,
+                          np.array([s.x0 for s in specs]), s0.t_final, chunk=max(len(specs), 1), **kwargs)
+
+
+def _batch(specs: list[RunSpec]) -> list[dict]:
+    return [_outcome(r.status, r.message, r.diverged_at, r.metrics, r.kernel) for r in run_batch(specs).runs]
 
 
 def _run_group(specs: list[RunSpec]) -> list[dict]:

@@ -126,14 +126,14 @@ def failure_map(campaign, rows, names: list[str]) -> Figure | None:
     axs = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
     px = params[names[0]]
     py = params[names[1]] if len(names) > 1 else None
-    reached = [r["final_error"] for r in rows if r["status"] in ("ok", "lost_track") and r["final_error"] > 0]
+    reached = [r["final_error"] for r in rows if r["status"] in ("ok", "lost_track") and (r["final_error"] or 0) > 0]
     norm = LogNorm(min(reached), max(reached)) if reached and min(reached) < max(reached) else None
     mappable = None
     for ax, ctrl in zip(axs, campaign.controllers, strict=False):
         sub = [r for r in rows if r["controller"] == ctrl]
         xy = lambda pts: ([r["params"][px.name] for r in pts],
                           [r["params"][py.name] if py is not None else r["final_error"] for r in pts])
-        fin = [r for r in sub if r["status"] in ("ok", "lost_track")]
+        fin = [r for r in sub if r["status"] in ("ok", "lost_track") and r["final_error"] is not None]
         if fin:
             x, y = xy(fin)
             mappable = ax.scatter(x, y, c=[r["final_error"] for r in fin], norm=norm, cmap="viridis", s=16,

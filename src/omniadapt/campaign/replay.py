@@ -1,15 +1,22 @@
-"""Replaying one stored run: the same parameters and the same noise seed through the same compiled kernel give
-the same bits, so the replayed metrics equal the stored ones exactly (checked on every replay)."""
+"""Replaying one stored run: the same parameters and the same noise seed through the same compiled loop give
+the same bits, so the replayed metrics equal the stored ones exactly (checked on every replay).
+
+Two calls, one purpose each: the row again through :func:`simulate_batch` with one run (the code path that
+stored it: its metrics accumulate in the compiled loop, in sample order), compared with the store; and the run
+through :func:`simulate` on the compiled backend (the same loop, the same noise), whose SimResult -- every
+series -- is returned. A test checks that the two trajectories agree bit for bit.
+"""
 
 from __future__ import annotations
 
+import inspect
 import math
 import warnings
 from pathlib import Path
 
+from ..simulation import simulate_batch
 from .build import RunBuilder
-from .chunk import METRIC_NAMES, simulate_run
-from .metrics import batch_metrics
+from .chunk import METRIC_NAMES, run_batch, simulate_run
 from .store import open_store
 
 
@@ -45,30 +52,37 @@ def scenario_of(out_dir: str | Path, draw: int, controller: str) -> dict:
     return RunBuilder(store.campaign).scenario(row["params"], controller, row["noise_seed"])
 
 
+def _kernel_option(kernel: str) -> dict:
+    """Ask simulate_batch for the kernel that stored the row, when it lets callers choose (issue 12)."""
+    if kernel and "kernel" in inspect.signature(simulate_batch).parameters:
+        return {"kernel": kernel}
+    return {}
+
+
 def replay(out_dir: str | Path, draw: int, controller: str):
     """Run (draw, controller) of the campaign in ``out_dir`` again and return its SimResult.
 
-    The run is rebuilt from the store alone (its sampled values and noise seed) and run by :func:`simulate` on the
-    compiled backend. ``result.options["campaign"]`` records the draw, the controller, the stored kernel and
-    whether the stored metrics were reproduced exactly (``metrics_match``); a mismatch also warns with
-    :class:`ReplayMismatchWarning`.
+    The run is rebuilt from the store alone (its sampled values and noise seed). ``result.options["campaign"]``
+    records the draw, the controller, the stored kernel and whether the stored metrics were reproduced exactly
+    (``metrics_match``, and the fields that ``differ``); a mismatch also warns with :class:`ReplayMismatchWarning`.
     """
     row, store = stored_row(out_dir, draw, controller)
-    spec = RunBuilder(store.campaign).build(row["params"], controller, row["noise_seed"])
-    result = simulate_run(spec)
-    replayed = batch_metrics(result)
+    try:
+        spec = RunBuilder(store.campaign).build(row["params"], controller, row["noise_seed"])
+        again = run_batch([spec], **_kernel_option(row["kernel"])).runs[0]
+        result = simulate_run(spec)
+    finally:
+        store.close()
     if row["status"] == "error":
-        differ = ["status"] if result.status != "error" else []
+        differ = []
     else:
-        differ = [f for f in METRIC_NAMES if not _same(getattr(replayed, f), row[f])]
-        if result.status != row["status"]:
-            differ.insert(0, "status")
+        differ = [f for f in METRIC_NAMES if not _same(getattr(again.metrics, f), row[f])]
+        differ = (["status"] if again.status != row["status"] else []) + differ
     result.options["campaign"] = {"draw": draw, "controller": controller, "kernel": row["kernel"],
                                   "stored_status": row["status"], "metrics_match": not differ, "differ": differ,
                                   "campaign_hash": store.manifest["hash"]}
-    if differ and row["status"] != "error":
+    if differ:
         warnings.warn(f"replay of draw {draw}, {controller}: {', '.join(differ)} differ from the store "
                       f"(stored by kernel {row['kernel']!r}, library versions {store.manifest['versions']})",
                       ReplayMismatchWarning, stacklevel=2)
-    store.close()
     return result

@@ -38,10 +38,8 @@ import json
 import math
 import tomllib
 import warnings
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from scipy.stats import qmc
@@ -456,15 +454,10 @@ def _dist(where: str, value: object, name: str, rule: str, t_final: float, extra
 
 
 def _check_simulation(spec) -> None:
-    """simulate's own option checks (t_final, sample_time, tolerances, ...) on one run of the campaign."""
-    from ..simulation.simulate import check_options
+    """simulate's own option and budget checks (t_final, sample_time, tolerances, ...) on one run."""
+    from ..simulation.spec import check_run
 
-    o = spec.options
-    check_options(spec.robot, spec.x0, spec.t_final, mode=o["mode"], sample_time=o.get("sample_time", 1e-3),
-                  method="RK45", rtol=o.get("rtol", 1e-8), atol=o.get("atol", 1e-10),
-                  output_dt=o.get("output_dt", 0.01), u_max=o.get("u_max"), noise_std=o.get("noise_std"),
-                  rng=np.random.default_rng(0), plant_substeps=o.get("plant_substeps", 1), limits=None,
-                  backend="numba")
+    check_run(spec.x0, spec.t_final, rng=np.random.default_rng(0), **spec.options)
 
 
 def _check_builds(campaign: Campaign) -> None:

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 import re
 import sqlite3
 import time
+import types
 import typing
 from importlib import metadata
 from pathlib import Path
@@ -57,7 +57,9 @@ def metric_layout() -> list[tuple[str, int | None, str]]:
     for f in dataclasses.fields(Metrics):
         if f.name in ("status", "diverged_at"):
             continue
-        if typing.get_origin(hints[f.name]) is tuple:
+        hint = hints[f.name]  # tuple[float, float, float], possibly "| None"
+        options = typing.get_args(hint) if typing.get_origin(hint) in (typing.Union, types.UnionType) else (hint,)
+        if any(typing.get_origin(h) is tuple for h in options):
             out += [(f.name, i, f"{f.name}_{ax}") for i, ax in enumerate(AXES)]
         else:
             out.append((f.name, None, f.name))
@@ -194,7 +196,7 @@ class CampaignStore:
     def runs(self, *, controller: str | None = None, draw: int | None = None) -> list[dict]:
         """One dict per stored row, ordered by (draw, controller in campaign order): keys ``draw``, ``controller``,
         ``status``, ``diverged_at``, ``message``, ``kernel``, ``noise_seed``, every Metrics field by name (tuples
-        rebuilt; NaN where undefined, ``settling_time`` None if never settled) and ``params`` {name: value}."""
+        rebuilt; None where it means nothing, as in Metrics) and ``params`` {name: value}."""
         order = {c: i for i, c in enumerate(self.campaign.controllers)}
         conds = [(c, v) for c, v in (("controller", controller), ("draw", draw)) if v is not None]
         where = ("WHERE " + " AND ".join(f"{c} = ?" for c, _ in conds)) if conds else ""
@@ -205,18 +207,15 @@ class CampaignStore:
             raw = dict(zip(names, rec, strict=True))
             row = {k: raw[k] for k in ("draw", "controller", "status", "diverged_at", "message", "kernel",
                                        "noise_seed")}
-            ok = raw["status"] != "error"
-            for field, axis, col in self._metrics:
-                v = raw[col]
-                if ok and v is None and field != "settling_time":
-                    v = math.nan
+            for field, axis, col in self._metrics:  # NULL is None: a metric that means nothing for this run
                 if axis is None:
-                    row[field] = v
+                    row[field] = raw[col]
                 else:
-                    row.setdefault(field, [None, None, None])[axis] = v
+                    row.setdefault(field, [])
+                    row[field].append(raw[col])
             for field, axis, _ in self._metrics:
                 if axis is not None and isinstance(row[field], list):
-                    row[field] = None if not ok else tuple(row[field])
+                    row[field] = None if all(v is None for v in row[field]) else tuple(row[field])
             row["params"] = {name: raw[col] for name, col in self._params.items()}
             out.append(row)
         out.sort(key=lambda r: (r["draw"], order.get(r["controller"], len(order))))

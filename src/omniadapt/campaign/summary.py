@@ -28,7 +28,7 @@ STATUSES = ("ok", "lost_track", "diverged", "error")
 WORST = 10
 # Metrics summarised by percentiles over the runs that reached t_final: (label, getter).
 EFFORT = {
-    "rms_error": ("RMS error, max over axes", lambda r: max(r["rms_error"])),
+    "rms_error": ("RMS error, max over axes", lambda r: max(r["rms_error"]) if r["rms_error"] else None),
     "max_abs_voltage": ("peak |u|", lambda r: r["max_abs_voltage"]),
     "control_energy": ("control energy", lambda r: r["control_energy"]),
     "total_variation": ("total variation of u", lambda r: r["total_variation"]),
@@ -76,7 +76,7 @@ def summarize(store, out_dir: str | Path | None = None) -> dict:
         entry = {"runs": len(sub), **counts, "success_rate": counts["ok"] / n_result if n_result else math.nan,
                  "success_ci95": [lo, hi], "final_error": percentiles([final_error(r) for r in sub])}
         for key, (_, get) in effort.items():
-            entry[key] = percentiles([get(r) for r in reached])
+            entry[key] = percentiles([math.nan if get(r) is None else get(r) for r in reached])
         controllers[ctrl] = entry
         scored = [r for r in sub if r["status"] != "error"]
         y = np.array([final_error(r) for r in scored])
