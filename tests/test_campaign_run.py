@@ -20,6 +20,7 @@ from omniadapt.campaign import (
     CampaignError,
     ChunkJob,
     LocalExecutor,
+    error_result,
     open_store,
     parse_campaign,
     replay,
@@ -204,6 +205,9 @@ def test_run_chunk_contract(stores):
     assert err["status"] == "error" and "d" in err["message"] and err["final_error"] is None
     assert [r["status"] for r in (res.rows[0], res.rows[2])] == ["ok", "ok"]
     assert set(res.series) == {(1, "pid"), (1, "proposed")} and "t" in res.series[(1, "pid")]
+    failed = error_result(job, "KilledWorker: chunk 3 killed 3 workers")
+    assert [(r["draw"], r["controller"], r["status"]) for r in failed.rows] == [(d, c, "error") for d, c in pairs]
+    assert failed.rows[0]["noise_seed"] == res.rows[0]["noise_seed"] and failed.rows[0]["final_error"] is None
     again = next(LocalExecutor().map([job]))
     assert same([{k: v for k, v in r.items()} for r in again.rows], [dict(r) for r in res.rows])
     stored = {(r["draw"], r["controller"]): r for r in open_store(stores["quiet"]).runs()}

@@ -9,7 +9,7 @@
 """
 
 from .distributions import CampaignError
-from .executors import ChunkJob, ChunkResult, LocalExecutor, run_chunk
+from .executors import ChunkJob, ChunkResult, LocalExecutor, error_result, run_chunk
 from .replay import replay
 from .report import write_report
 from .runner import CampaignInterrupted, run_campaign
@@ -24,6 +24,7 @@ __all__ = [
     "ChunkJob",
     "ChunkResult",
     "LocalExecutor",
+    "error_result",
     "Parameter",
     "load_campaign",
     "open_store",

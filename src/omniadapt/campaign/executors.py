@@ -22,6 +22,9 @@ The contract (stable; a Dask executor codes against it)
     :class:`~omniadapt.simulation.metrics.Metrics` by name; ``series``, {(draw, controller): {name: array}};
     ``seconds`` (wall time of the chunk) and ``worker`` (host:pid that ran it).
 
+An executor whose chunk fails for good (e.g. it kills every worker that takes it) yields
+``error_result(job, message)`` for it instead of raising.
+
 An executor is any object with ``map(jobs) -> Iterator[ChunkResult]`` (yielding results as they complete, in
 any order) and ``close()``. Only the parent process writes the store, one transaction per ChunkResult, so an
 executor never touches it. Register a new kind in :data:`EXECUTORS` (name -> factory taking the keyword options
@@ -81,6 +84,18 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
     rows, series = compute_chunk(job.campaign, job.pairs, job.params, job.series)
     return ChunkResult(chunk_id=job.chunk_id, rows=tuple(rows), series=series, seconds=time.perf_counter() - t0,
                        worker=f"{socket.gethostname()}:{os.getpid()}")
+
+
+def error_result(job: ChunkJob, message: str) -> ChunkResult:
+    """A ChunkResult whose every run has status "error" and ``message``: what an executor stores for a chunk that
+    keeps failing (a worker that dies on it every time), so that no run is silently dropped; --resume retries
+    them."""
+    from .chunk import METRIC_NAMES
+
+    rows = tuple({"draw": int(d), "controller": c, "params": dict(job.params[d]),
+                  "noise_seed": job.campaign.noise_seed(d), "status": "error", "diverged_at": None,
+                  "message": message, "kernel": "", **{f: None for f in METRIC_NAMES}} for d, c in job.pairs)
+    return ChunkResult(chunk_id=job.chunk_id, rows=rows, worker="")
 
 
 class LocalExecutor:

@@ -44,8 +44,10 @@ def _save(fig, stem: Path) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     png = buf.getvalue()
-    stem.with_suffix(".png").write_bytes(png)
-    fig.savefig(stem.with_suffix(".pdf"), metadata={"CreationDate": None, "ModDate": None})
+    _atomic_write(stem.with_suffix(".png"), png)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="pdf", metadata={"CreationDate": None, "ModDate": None})
+    _atomic_write(stem.with_suffix(".pdf"), buf.getvalue())
     return png
 
 

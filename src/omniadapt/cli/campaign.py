@@ -68,20 +68,21 @@ def _run(args: argparse.Namespace) -> int:
     if args.chunk is not None and not 1 <= args.chunk <= MAX_CHUNK:
         raise CampaignError(f"--chunk {args.chunk}: must be a whole number from 1 to {MAX_CHUNK:,}")
     try:
-        store = run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk)
+        run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk).close()
+        write_report(args.out)
     except CampaignInterrupted as exc:
         print(f"omniadapt: stopped after the chunk in flight: {exc.done} of {exc.total} runs are in "
               f"{Path(args.out) / 'campaign.sqlite'}", file=sys.stderr)
         print(f"resume with: {_resume_command(args)}", file=sys.stderr)
         return 130
-    except KeyboardInterrupt:  # a second Ctrl-C: the store still holds whole chunks only
+    except KeyboardInterrupt:  # a second Ctrl-C, or one after the runs: the store holds whole chunks only
         print(f"omniadapt: stopped; every committed chunk is kept. resume with: {_resume_command(args)}",
               file=sys.stderr)
         return 130
     except ValueError as exc:  # e.g. an unknown executor
+        if isinstance(exc, CampaignError):
+            raise
         raise CampaignError(str(exc)) from None
-    store.close()
-    write_report(args.out)
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     _print_summary(summary)
     print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
