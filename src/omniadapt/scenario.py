@@ -173,16 +173,20 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     return x0, t_final, opts
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem."""
+def read_toml(path: str | Path, error: type[ScenarioError] = ScenarioError) -> dict:
+    """The parsed TOML file at ``path``; ``error`` (one line) if it is missing or not TOML."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such file") from None
+        raise error(f"{path}: no such file") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    return parse_scenario(data)
+        raise error(f"{path}: not valid TOML ({exc})") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem."""
+    return parse_scenario(read_toml(path))
 
 
 def parse_scenario(data: dict) -> Scenario:

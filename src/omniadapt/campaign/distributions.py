@@ -62,35 +62,32 @@ def _number(where: str, table: dict, key: str) -> float:
 
 
 @dataclass(frozen=True)
-class Uniform:
+class _Interval:
     low: float
     high: float
+    kind = ""
+
+    def support(self) -> tuple[float, float]:
+        return self.low, self.high
+
+    def as_dict(self) -> dict:
+        return {"dist": self.kind, "low": self.low, "high": self.high}
+
+
+@dataclass(frozen=True)
+class Uniform(_Interval):
     kind = "uniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         return stats.uniform(loc=self.low, scale=self.high - self.low).ppf(u)
 
-    def support(self) -> tuple[float, float]:
-        return self.low, self.high
-
-    def as_dict(self) -> dict:
-        return {"dist": "uniform", "low": self.low, "high": self.high}
-
 
 @dataclass(frozen=True)
-class LogUniform:
-    low: float
-    high: float
+class LogUniform(_Interval):
     kind = "loguniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         return stats.loguniform(self.low, self.high).ppf(u)
-
-    def support(self) -> tuple[float, float]:
-        return self.low, self.high
-
-    def as_dict(self) -> dict:
-        return {"dist": "loguniform", "low": self.low, "high": self.high}
 
 
 @dataclass(frozen=True)

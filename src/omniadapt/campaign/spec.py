@@ -36,7 +36,6 @@ import hashlib
 import inspect
 import json
 import math
-import tomllib
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +50,7 @@ from ..scenario import (
     parse_reference,
     parse_robot,
     parse_simulation,
+    read_toml,
 )
 from .distributions import CampaignError, Distribution, Levels, is_number, parse_distribution, show
 
@@ -168,14 +168,7 @@ def design(campaign: Campaign) -> np.ndarray:
 
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise CampaignError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(f"{path}: not valid TOML ({exc})") from None
-    return dataclasses.replace(parse_campaign(data), source=str(path))
+    return dataclasses.replace(parse_campaign(read_toml(path, CampaignError)), source=str(path))
 
 
 def parse_campaign(data: dict) -> Campaign:
