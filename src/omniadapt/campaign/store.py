@@ -38,7 +38,7 @@ LIBRARIES = ("omniadapt", "numpy", "numba", "scipy")
 METRIC_UNITS = {"rms_error": "m, m, rad", "max_error": "m, m, rad", "final_error": "m or rad (max over axes)",
                 "final_error_axes": "m, m, rad", "settling_time": "s", "control_energy": "V^2 s",
                 "max_abs_voltage": "V", "total_variation": "V", "tv_per_second": "V/s", "saturation_fraction": "1",
-                "diverged_at": "s"}
+                "lost_track_at": "s", "diverged_at": "s"}
 
 
 def versions() -> dict[str, str]:
