@@ -134,7 +134,7 @@ def fresh_process_seconds(code: str, env=None) -> float:
 def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> tuple[float, float, int]:
     """(campaign seconds, simulate_batch seconds, runs): the same runs through ``run_campaign`` (sampling, chunks,
     SQLite commits, progress bookkeeping; no report, no series) and through one ``simulate_batch`` call per
-    controller with the robots and controllers built beforehand. Medians of ``reps``."""
+    controller with the robots and controllers built beforehand. Medians of ``reps``, the two interleaved."""
     from omniadapt.campaign import parse_campaign, run_campaign
     from omniadapt.campaign.build import RunBuilder
 
@@ -161,9 +161,13 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> t
         with tempfile.TemporaryDirectory() as d:
             run_campaign(campaign, Path(d) / "c", progress=False).close()
 
-    t_batch = median_time(batch, reps)
-    t_campaign = median_time(through_campaign, reps)
-    return t_campaign, t_batch, campaign.n_runs
+    batch()  # warm-up: compilation, caches
+    through_campaign()
+    t_b, t_c = [], []
+    for _ in range(reps):  # interleaved, so that a change in the machine's load hits both alike
+        t_b.append(once(batch))
+        t_c.append(once(through_campaign))
+    return statistics.median(t_c), statistics.median(t_b), campaign.n_runs
 
 
 def main() -> None:

@@ -57,6 +57,7 @@ class RunBuilder:
         self.x0 = [float(v) for v in x0]
         self._robots: dict[str, Any] = {}
         self._controllers: dict[str, Any] = {}
+        self._sims: dict[str, tuple] = {}
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
@@ -105,11 +106,15 @@ class RunBuilder:
         ctrl = self._controllers.get(ckey)
         if ctrl is None:
             ctrl = self._controllers[ckey] = parse_controller(sc["controller"], robot)
-        x0, t_final, opts = parse_simulation(sc["simulation"])
-        options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
-        options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
-        if "noise_std" in options:
-            options["noise_std"] = tuple(options["noise_std"])
-        group = (controller, _key({k: v for k, v in options.items()}))
-        return RunSpec(robot=robot, controller=ctrl, reference=self.reference, x0=x0, t_final=t_final,
-                       options=options, seed=int(seed) if self.noisy else None, group=group)
+        skey = _key({k: v for k, v in sc["simulation"].items() if k != "seed"})
+        if skey not in self._sims:
+            x0, t_final, opts = parse_simulation(sc["simulation"])
+            options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
+            options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
+            if "noise_std" in options:
+                options["noise_std"] = tuple(options["noise_std"])
+            self._sims[skey] = (x0, t_final, options, _key(options))
+        x0, t_final, options, okey = self._sims[skey]
+        group = (controller, okey)
+        return RunSpec(robot=robot, controller=ctrl, reference=self.reference, x0=x0.copy(), t_final=t_final,
+                       options=dict(options), seed=int(seed) if self.noisy else None, group=group)

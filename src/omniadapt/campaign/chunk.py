@@ -86,10 +86,11 @@ def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, f
     rows: dict[tuple[int, str], dict] = {}
     specs: dict[tuple[int, str], RunSpec] = {}
     groups: dict[tuple, list[tuple[int, str]]] = {}
+    seeds = {int(d): campaign.noise_seed(int(d)) for d, _ in pairs}  # one per draw, shared by its controllers
     for draw, ctrl in pairs:
         key = (int(draw), ctrl)
         try:
-            spec = builder.build(params[draw], ctrl, campaign.noise_seed(draw))
+            spec = builder.build(params[draw], ctrl, seeds[key[0]])
         except Exception as exc:  # a sampled value the robot or controller refuses
             rows[key] = _error(exc)
             continue
@@ -109,5 +110,5 @@ def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, f
     for draw, ctrl in pairs:
         key = (int(draw), ctrl)
         ordered.append({"draw": key[0], "controller": ctrl, "params": dict(params[draw]),
-                        "noise_seed": campaign.noise_seed(draw), **rows[key]})
+                        "noise_seed": seeds[key[0]], **rows[key]})
     return ordered, out_series
