@@ -131,10 +131,14 @@ def fresh_process_seconds(code: str, env=None) -> float:
     return time.perf_counter() - t0
 
 
-def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> tuple[float, float, int]:
-    """(campaign seconds, simulate_batch seconds, runs): the same runs through ``run_campaign`` (sampling, chunks,
-    SQLite commits, progress bookkeeping; no report, no series) and through one ``simulate_batch`` call per
-    controller with the robots and controllers built beforehand. Medians of ``reps``, the two interleaved."""
+def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> dict:
+    """The same runs through ``run_campaign`` (sampling, chunks, SQLite commits, progress bookkeeping; no report,
+    no series) and through one ``simulate_batch`` call per controller with the robots and controllers built
+    beforehand, interleaved ``reps`` times. Returns the median times, ``overhead`` (the median of campaign/batch
+    - 1 over adjacent pairs, which a change in the shared machine's load disturbs least) and ``outside`` (the
+    campaign's time outside its simulate_batch calls over the time inside them, from the same runs: immune to
+    the load, but blind to what smaller batches cost the kernel)."""
+    from omniadapt.campaign import chunk as campaign_chunk
     from omniadapt.campaign import parse_campaign, run_campaign
     from omniadapt.campaign.build import RunBuilder
 
@@ -147,10 +151,16 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> t
     campaign = parse_campaign(spec)
     builder = RunBuilder(campaign)
     design = campaign.design()
-    groups = []
-    for ctrl in campaign.controllers:
-        specs = [builder.build(dict(zip(campaign.parameter_names, row, strict=True)), ctrl, 0) for row in design]
-        groups.append(specs)
+    groups = [[builder.build(dict(zip(campaign.parameter_names, row, strict=True)), ctrl, 0) for row in design]
+              for ctrl in campaign.controllers]
+    inside = [0.0]
+
+    def timed_batch(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return simulate_batch(*args, **kwargs)
+        finally:
+            inside[0] += time.perf_counter() - t0
 
     def batch():
         for specs in groups:
@@ -161,13 +171,21 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> t
         with tempfile.TemporaryDirectory() as d:
             run_campaign(campaign, Path(d) / "c", progress=False).close()
 
-    batch()  # warm-up: compilation, caches
-    through_campaign()
-    t_b, t_c = [], []
-    for _ in range(reps):  # interleaved, so that a change in the machine's load hits both alike
-        t_b.append(once(batch))
-        t_c.append(once(through_campaign))
-    return statistics.median(t_c), statistics.median(t_b), campaign.n_runs
+    campaign_chunk.simulate_batch = timed_batch
+    try:
+        batch()  # warm-up: compilation, caches
+        through_campaign()
+        t_b, t_c, outside = [], [], []
+        for _ in range(reps):  # interleaved, so that a change in the machine's load hits both alike
+            t_b.append(once(batch))
+            inside[0] = 0.0
+            t_c.append(once(through_campaign))
+            outside.append((t_c[-1] - inside[0]) / inside[0])
+    finally:
+        campaign_chunk.simulate_batch = simulate_batch
+    return {"campaign": statistics.median(t_c), "batch": statistics.median(t_b), "runs": campaign.n_runs,
+            "overhead": statistics.median(c / b - 1.0 for c, b in zip(t_c, t_b, strict=True)),
+            "outside": statistics.median(outside)}
 
 
 def main() -> None:
@@ -178,8 +196,9 @@ def main() -> None:
     args = ap.parse_args()
     reps = 3 if args.quick else 7
     if args.only == "campaign":
-        t_c, t_b, n = campaign_overhead(reps)
-        print(f"campaign {t_c:.3f} s, simulate_batch {t_b:.3f} s on {n} runs: overhead {t_c / t_b - 1:+.1%}")
+        r = campaign_overhead(reps)
+        print(f"campaign {r['campaign']:.3f} s, simulate_batch {r['batch']:.3f} s on {r['runs']} runs: overhead "
+              f"{r['overhead']:+.1%}; time outside simulate_batch {r['outside']:.1%} of the time inside")
         return
     slow_horizon = 6.0 if args.quick else HORIZON
     robot = paper_robot()
@@ -279,14 +298,17 @@ def main() -> None:
     add(f"| 1 thread, output every 0.01 s | {n_runs / batch_1:.1f} |")
     add("")
     print("campaign overhead ...", flush=True)
-    t_camp, t_camp_batch, n_camp = campaign_overhead(max(1, reps // 2))
-    camp_overhead = t_camp / t_camp_batch - 1.0
+    camp = campaign_overhead(reps)
+    t_camp, t_camp_batch, camp_overhead, n_camp = camp["campaign"], camp["batch"], camp["overhead"], camp["runs"]
     add("## Campaign overhead: the same runs through run_campaign and through simulate_batch")
     add("")
     add("| path (20-s runs at 1 kHz, 2 controllers, random robots) | seconds | runs/s |")
     add("|---|---|---|")
     add(f"| simulate_batch, one call per controller | {t_camp_batch:.2f} | {n_camp / t_camp_batch:.0f} |")
     add(f"| run_campaign (sampling, chunks, SQLite, progress) | {t_camp:.2f} | {n_camp / t_camp:.0f} |")
+    add("")
+    add(f"Overhead of the campaign: {camp_overhead:+.1%} (median over adjacent pairs of the two); its time outside "
+        f"simulate_batch is {camp['outside']:.1%} of the time inside (same runs).")
     add("")
 
     # 3. controller step

@@ -6,20 +6,21 @@ write, so that ``omniadapt campaign replay`` (which writes that dict as TOML) ru
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..model import Physics, Robot
 from ..references import PAPER_INITIAL_STATE
-from ..scenario import parse_controller, parse_reference, parse_robot, parse_simulation
+from ..scenario import ScenarioError, parse_controller, parse_reference, parse_robot, parse_simulation
 from .spec import Campaign
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
 BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps")
 PHYSICS = ("m", "J", "d", "phi")
+PHYSICS_KEYS = (*PHYSICS, "a", "b")
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,8 +37,13 @@ class RunSpec:
     group: tuple
 
 
-def _key(value: object) -> str:
-    return json.dumps(value, sort_keys=True)
+def _key(value: object):
+    """A hashable, order-independent form of a scenario table (cache keys, batch groups)."""
+    if isinstance(value, dict):
+        return tuple(sorted((k, _key(v)) for k, v in value.items()))
+    if isinstance(value, (list, tuple)):
+        return tuple(_key(v) for v in value)
+    return value
 
 
 class RunBuilder:
@@ -100,9 +106,17 @@ class RunBuilder:
         rkey = _key(sc["robot"])
         robot = self._robots.get(rkey)
         if robot is None:
-            robot = self._robots[rkey] = parse_robot(sc["robot"])
+            # The geometry is the campaign's own (never uncertain): only the physics of the [robot] table the
+            # scenario writes is new, so only it is validated again (parse_robot would redo the geometry's rank
+            # test per draw). Same floats, same Robot: replaying the scenario file gives the same bits.
+            phys = {k: tuple(v) if isinstance(v, list) else v for k, v in sc["robot"].items() if k in PHYSICS_KEYS}
+            try:
+                robot = Robot(geometry=self.base_robot.geometry, physics=Physics(**phys))
+            except (ValueError, TypeError) as exc:
+                raise ScenarioError(f"[robot] {exc}") from None
+            self._robots[rkey] = robot
         # The oracle is built from the true robot; every other controller from the geometry alone.
-        ckey = _key(sc["controller"]) + (rkey if controller == "oracle" else "")
+        ckey = (_key(sc["controller"]), rkey if controller == "oracle" else None)
         ctrl = self._controllers.get(ckey)
         if ctrl is None:
             ctrl = self._controllers[ckey] = parse_controller(sc["controller"], robot)

@@ -121,7 +121,7 @@ class CampaignStore:
                 "message TEXT", "kernel TEXT", "noise_seed INTEGER"]
         cols += [f"{_q(c)} REAL" for c in params.values()]
         cols += [f"{_q(c)} REAL" for _, _, c in metrics]
-        con = sqlite3.connect(tmp, isolation_level=None)
+        con = _connect(tmp)  # WAL from the start: the file is renamed into place only once complete and closed
         try:
             con.execute("BEGIN")
             con.execute("CREATE TABLE manifest (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
