@@ -7,6 +7,16 @@ import numpy as np
 from . import kernels as k
 from .encode import DIAGNOSTICS, controller_params
 
+# What the kernel reads for each controller kind: the length of the flat parameters C (layouts in kernels.py:
+# every layout ends with the 8 numbers of the geometry) and the number of controller states in io.
+_C_LEN = {k.SF: k.C_CA + 6, k.PURE: k.C_CA + 6, k.CE: k.C_CA + 6, k.ORACLE: k.O_CA + 6, k.PID: k.Q_CA + 6}
+_N_STATES = {k.SF: 10, k.PURE: 10, k.CE: 10, k.ORACLE: 0, k.PID: 6}
+_WORK = 64  # the kernels' scratch array (w[0:64], as in run_sampled)
+
+# The public buffers: each a view into private memory that only this object owns.
+_BUFFERS = ("io", "x", "xc", "ref", "u", "dxc", "diag")
+_FIXED = ("kind", "C", "n_states", "initial_state", "diagnostic_names", "work")
+
 
 class ControllerStep:
     """One controller evaluation per call, on a preallocated buffer.
@@ -21,32 +31,140 @@ class ControllerStep:
             step.xc += T * step.dxc                                     # the sampled mode's discrete rule
 
     Convenience use: ``u, dxc = step(t, x, xc, ref9)`` copies its inputs in first (slower, same numbers).
-    The arrays ``x, xc, ref, u, dxc, diag`` are views into ``io``; write into them, do not rebind them.
+
+    The arrays ``io, x, xc, ref, u, dxc, diag`` are views into one private buffer ``[t, x (6), xc (n_states),
+    ref (9) | u (3), dxc (n_states), diag (18)]``; write into them, they cannot be rebound (``AttributeError``).
+    The kernel only ever sees the private buffer, the parameters and the scratch array, checked at construction,
+    so nothing a caller does to the views (rebinding, reshaping, resizing) can make it read memory it does not
+    own. ``C``, ``work`` and ``initial_state`` are read-only copies.
     """
+
+    __slots__ = ("_kind", "_C", "_io", "_work", "_kernel", "_n_states", "_initial_state", "_diagnostic_names",
+                 "_inner", *(f"_v_{name}" for name in _BUFFERS))
 
     def __init__(self, controller) -> None:
         enc = controller_params(controller)
         if enc is None:
             raise ValueError(f"no compiled kernel for {type(controller).__name__}")
-        self.kind, self.C = enc
-        self.n_states = nc = controller.n_states
-        self.initial_state = controller.initial_state()
-        self.io = np.zeros(37 + 2 * nc)
+        kind, C = enc
+        nc = int(controller.n_states)
+        C = np.ascontiguousarray(C, dtype=np.float64)
+        if kind not in _C_LEN or C.shape != (_C_LEN[kind],) or nc != _N_STATES[kind]:
+            raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape} and n_states "
+                             f"{nc} do not match the kernel's layout")  # a bug in encode.py, never the user's
+        x0c = np.array(controller.initial_state(), dtype=np.float64)
+        if x0c.shape != (nc,):
+            raise ValueError(f"{type(controller).__name__}.initial_state() has shape {x0c.shape}, want ({nc},)")
+        io = np.zeros(37 + 2 * nc)
         a = 7 + nc
-        self.x, self.xc, self.ref = self.io[1:7], self.io[7:a], self.io[a:a + 9]
-        self.u, self.dxc, self.diag = self.io[a + 9:a + 12], self.io[a + 12:a + 12 + nc], self.io[a + 12 + nc:]
-        self.diagnostic_names = DIAGNOSTICS[self.kind]
-        self.work = np.zeros(64)
-        self._kernel = k.controller_step_io
+        views = dict(io=io[:], x=io[1:7], xc=io[7:a], ref=io[a:a + 9], u=io[a + 9:a + 12],
+                     dxc=io[a + 12:a + 12 + nc], diag=io[a + 12 + nc:])
+        put = object.__setattr__
+        put(self, "_kind", int(kind))
+        put(self, "_C", C)
+        put(self, "_io", io)
+        put(self, "_work", np.zeros(_WORK))
+        put(self, "_kernel", k.controller_step_io)
+        for name, view in views.items():
+            put(self, f"_v_{name}", view)
+        # __call__'s own views, never handed out: a caller reshaping a public view cannot break it
+        put(self, "_inner", (io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc]))
+        put(self, "_n_states", nc)
+        x0c.setflags(write=False)
+        put(self, "_initial_state", x0c)
+        put(self, "_diagnostic_names", DIAGNOSTICS[kind])
 
     def run(self) -> None:
         """Evaluate at the inputs in ``io``; results land in ``u``, ``dxc`` and ``diag``."""
-        self._kernel(self.kind, self.C, self.io, self.work)
+        self._kernel(self._kind, self._C, self._io, self._work)
 
     def __call__(self, t: float, x: np.ndarray, xc: np.ndarray, ref9: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        self.io[0] = t
-        self.x[:] = x
-        self.xc[:] = xc
-        self.ref[:] = ref9
+        x_in, xc_in, ref_in, u_out, dxc_out = self._inner
+        self._io[0] = t
+        x_in[:] = x
+        xc_in[:] = xc
+        ref_in[:] = ref9
         self.run()
-        return self.u.copy(), self.dxc.copy()
+        return u_out.copy(), dxc_out.copy()
+
+    # Read-only attributes. A setter that receives the very view it handed out is the second half of an augmented
+    # assignment (``step.xc += T * step.dxc`` writes in place, then assigns the same object back): allowed.
+    def __setattr__(self, name: str, value) -> None:
+        if name in _BUFFERS:
+            if value is getattr(self, f"_v_{name}"):
+                return
+            raise AttributeError(f"ControllerStep.{name} cannot be rebound: write into it instead "
+                                 f"(step.{name}[:] = ...), it is a view of the buffer the kernel reads")
+        if name in _FIXED:
+            raise AttributeError(f"ControllerStep.{name} is fixed at construction: build a new ControllerStep")
+        raise AttributeError(f"ControllerStep has no attribute {name!r} to set")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"ControllerStep.{name} cannot be deleted")
+
+    @property
+    def io(self) -> np.ndarray:
+        """The whole buffer ``[t, x, xc, ref | u, dxc, diag]`` (a view; ``io[0]`` is the time)."""
+        return self._v_io
+
+    @property
+    def x(self) -> np.ndarray:
+        """Measured state ``[xi, xi_dot]`` (6,), input."""
+        return self._v_x
+
+    @property
+    def xc(self) -> np.ndarray:
+        """Controller state (n_states,), input."""
+        return self._v_xc
+
+    @property
+    def ref(self) -> np.ndarray:
+        """Reference ``[xi_d, xi_d_dot, xi_d_ddot]`` (9,), input."""
+        return self._v_ref
+
+    @property
+    def u(self) -> np.ndarray:
+        """Wheel voltages (3,) [V], output."""
+        return self._v_u
+
+    @property
+    def dxc(self) -> np.ndarray:
+        """d/dt of the controller state (n_states,), output."""
+        return self._v_dxc
+
+    @property
+    def diag(self) -> np.ndarray:
+        """Diagnostics (18,): ``diagnostic_names`` in order, three entries each, zero-padded."""
+        return self._v_diag
+
+    @property
+    def kind(self) -> int:
+        """The kernel's controller kind (kernels.SF, PURE, CE, ORACLE, PID)."""
+        return self._kind
+
+    @property
+    def C(self) -> np.ndarray:
+        """The flat controller parameters the kernel reads (a read-only view)."""
+        view = self._C[:]
+        view.setflags(write=False)
+        return view
+
+    @property
+    def work(self) -> np.ndarray:
+        """The kernel's scratch array (a read-only view; its contents are intermediate values of the last run)."""
+        view = self._work[:]
+        view.setflags(write=False)
+        return view
+
+    @property
+    def n_states(self) -> int:
+        return self._n_states
+
+    @property
+    def initial_state(self) -> np.ndarray:
+        """The controller's initial state (read-only)."""
+        return self._initial_state
+
+    @property
+    def diagnostic_names(self) -> tuple[str, ...]:
+        return self._diagnostic_names
