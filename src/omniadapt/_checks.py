@@ -8,15 +8,55 @@ from collections.abc import Sequence
 import numpy as np
 
 
+FLOAT_MAX = float(np.finfo(float).max)  # ~1.8e308: a larger integer has no float
+_SHOWN = 60  # characters of a value quoted in a message (a 400-digit integer must not fill the terminal)
+
+
+def describe(value: object, _depth: int = 0) -> str:
+    """A short, always printable repr of ``value`` for an error message."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        digits = int(value.bit_length() * math.log10(2)) + 1  # str() of a huge int may itself be refused
+        return f"{'-' if value < 0 else ''}<an integer of about {digits} digits>"
+    if isinstance(value, (list, tuple)):  # element by element, so a huge entry is named, not spelled out
+        if _depth >= 3:
+            return "[...]"
+        inner = ", ".join(describe(v, _depth + 1) for v in value[:8]) + (", ..." if len(value) > 8 else "")
+        text = f"[{inner}]" if isinstance(value, list) else f"({inner})"
+    else:
+        try:
+            text = repr(value)
+        except ValueError:  # e.g. an object holding an integer beyond sys.get_int_max_str_digits()
+            return f"<a {type(value).__name__} too large to print>"
+    return text if len(text) <= _SHOWN else text[:_SHOWN - 3] + "..."
+
+
+def to_float(name: str, value: object, want: str = "a number") -> float:
+    """``float(value)``, or ``ValueError`` naming ``name``: not a number, or an integer too large for a float."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        raise ValueError(f"{name} = {describe(value)}: too large for a float (|value| <= {FLOAT_MAX:.3g})") from None
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {describe(value)}: must be {want}") from None
+
+
 def finite_scalar(name: str, value: object) -> float:
     """Return ``value`` as a float, or raise ``ValueError`` naming ``name`` if it is not a finite number."""
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r}: must be a finite number") from None
+    x = to_float(name, value, "a finite number")
     if not math.isfinite(x):
-        raise ValueError(f"{name} = {value!r}: must be a finite number")
+        raise ValueError(f"{name} = {describe(value)}: must be a finite number")
     return x
+
+
+def float_array(name: str, value: object) -> np.ndarray:
+    """``np.asarray(value, dtype=float)``, or ``ValueError`` naming ``name`` (huge integers, ragged lists, text)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except OverflowError:
+        raise ValueError(f"{name} = {describe(value)}: holds an integer too large for a float "
+                         f"(|value| <= {FLOAT_MAX:.3g})") from None
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {describe(value)}: must be numbers in a regular (not ragged) array") from None
 
 
 def positive_scalar(name: str, value: object) -> float:
@@ -30,13 +70,13 @@ def positive_scalar(name: str, value: object) -> float:
 def finite_tuple(name: str, values: Sequence[object]) -> tuple[float, ...]:
     """Return ``values`` as a tuple of floats; every entry must be a finite number."""
     if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
-        raise ValueError(f"{name} = {values!r}: must be a sequence of finite numbers")
+        raise ValueError(f"{name} = {describe(values)}: must be a sequence of finite numbers")
     return tuple(finite_scalar(f"{name}[{i}]", v) for i, v in enumerate(values))
 
 
 def vector(name: str, value: object, n: int) -> np.ndarray:
     """Return ``value`` as a float array of shape ``(n,)``; raise ``ValueError`` naming ``name`` otherwise."""
-    arr = np.asarray(value, dtype=float)
+    arr = float_array(name, value)
     if arr.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
     return arr
@@ -44,7 +84,7 @@ def vector(name: str, value: object, n: int) -> np.ndarray:
 
 def spd_matrix(name: str, value: object, n: int) -> np.ndarray:
     """A symmetric positive definite ``(n, n)`` matrix; a length-``n`` vector is taken as its diagonal."""
-    arr = np.asarray(value, dtype=float)
+    arr = float_array(name, value)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape == (n,):

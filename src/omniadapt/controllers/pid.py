@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import finite_scalar, finite_tuple
+from .._checks import finite_scalar, finite_tuple, float_array, to_float
 from ..model import Geometry
 from ..model.kinematics import wheel_matrix
 from .base import Reference, require_geometry
@@ -36,7 +36,10 @@ class InverseKinematicsPID:
 
     def __post_init__(self) -> None:
         require_geometry(type(self).__name__, self.geometry)
-        K = finite_tuple("K_pose", np.broadcast_to(np.asarray(self.K_pose, dtype=float), (3,)).tolist())
+        K_arr = float_array("K_pose", self.K_pose)
+        if K_arr.shape not in ((), (3,)):
+            raise ValueError(f"K_pose has shape {K_arr.shape}: must be a number or 3 numbers")
+        K = finite_tuple("K_pose", np.broadcast_to(K_arr, (3,)).tolist())
         if min(K) <= 0.0:
             raise ValueError(f"K_pose = {K}: every entry must be > 0")
         object.__setattr__(self, "K_pose", K)
@@ -46,7 +49,7 @@ class InverseKinematicsPID:
                 raise ValueError(f"{name} = {value!r}: must be >= 0")
             object.__setattr__(self, name, value)
         for name in ("tau_d", "u_limit"):
-            value = float(getattr(self, name))
+            value = to_float(name, getattr(self, name))  # inf is allowed: u_limit = inf never clips
             if not value > 0.0:
                 raise ValueError(f"{name} = {value!r}: must be > 0")
             object.__setattr__(self, name, value)
