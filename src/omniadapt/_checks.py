@@ -15,8 +15,9 @@ _SHOWN = 60  # characters of a value quoted in a message (a 400-digit integer mu
 def describe(value: object, _depth: int = 0) -> str:
     """A short, always printable repr of ``value`` for an error message."""
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
-        digits = int(value.bit_length() * math.log10(2)) + 1  # str() of a huge int may itself be refused
-        return f"{'-' if value < 0 else ''}<an integer of about {digits} digits>"
+        digits = int((value.bit_length() - 1) * math.log10(2)) + 1  # str() of a huge int may itself be refused
+        digits += abs(value) >= 10**digits
+        return f"{'-' if value < 0 else ''}<an integer of {digits} digits>"
     if isinstance(value, (list, tuple)):  # element by element, so a huge entry is named, not spelled out
         if _depth >= 3:
             return "[...]"

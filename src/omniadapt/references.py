@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ._checks import finite_scalar, finite_tuple, positive_scalar
+from ._checks import describe, finite_scalar, finite_tuple, positive_scalar
 
 #: Section IV's initial state [xi(0), xi_dot(0)] (ERRATA 12).
 PAPER_INITIAL_STATE = np.array([0.2, 0.3, 0.1, 0.0, 0.1, 0.2])
@@ -37,7 +37,7 @@ def _check_planar(ref, size: str) -> None:
     object.__setattr__(ref, "omega", finite_scalar("omega", ref.omega))
     c = finite_tuple("center", ref.center)
     if len(c) != 2:
-        raise ValueError(f"center = {ref.center!r}: must be [x, y]")
+        raise ValueError(f"center = {describe(ref.center)}: must be [x, y]")
     object.__setattr__(ref, "center", c)
     object.__setattr__(ref, "heading", finite_scalar("heading", ref.heading))
 
@@ -126,7 +126,7 @@ class QuinticMove(_Reference):
         for name in ("start", "goal"):
             v = finite_tuple(name, getattr(self, name))
             if len(v) != 3:
-                raise ValueError(f"{name} = {getattr(self, name)!r}: must be [x, y, theta]")
+                raise ValueError(f"{name} = {describe(getattr(self, name))}: must be [x, y, theta]")
             object.__setattr__(self, name, v)
         object.__setattr__(self, "duration", positive_scalar("duration", self.duration))
         object.__setattr__(self, "t0", finite_scalar("t0", self.t0))
@@ -156,6 +156,8 @@ class WaypointSpline(_Reference):
 
     def __post_init__(self) -> None:
         times = finite_tuple("times", self.times)
+        if isinstance(self.waypoints, (str, bytes)) or not hasattr(self.waypoints, "__len__"):
+            raise ValueError(f"waypoints = {describe(self.waypoints)}: must be a list of [x, y, theta]")
         pts = tuple(finite_tuple(f"waypoints[{i}]", w) for i, w in enumerate(self.waypoints))
         if len(times) < 2 or len(times) != len(pts):
             raise ValueError(f"times has {len(times)} entries and waypoints {len(pts)}: give >= 2 of each, paired")

@@ -1,11 +1,18 @@
 """Scenario files (TOML): robot, controller, reference and simulation options in one place.
 
 A :class:`ScenarioError` names the section, the key, the value and what is accepted. See ``examples/``.
+
+Input bounds, checked before anything is parsed: a file is read up to :data:`MAX_SCENARIO_BYTES` (1 MiB, a
+thousand times the largest example) and must be UTF-8 text; arrays and tables nest at most :data:`MAX_NESTING`
+deep (a scenario needs 3: a matrix inside a section). The parser never simulates: how long a run may take is
+bounded by ``simulate`` itself.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ._checks import describe, float_array, to_float
 from .controllers import (
     CertaintyEquivalenceAdaptive,
     ComputedTorqueOracle,
@@ -27,6 +35,11 @@ from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be run, with a message a user can act on."""
+
+
+MAX_SCENARIO_BYTES = 1 << 20  # 1 MiB: read no more than this (``/dev/zero`` must not fill the memory)
+MAX_NESTING = 16  # arrays/tables inside one another: checked before tomllib or any other code recurses
+MAX_NODES = 1_000_000  # lists and tables in a dict given to parse_scenario (1 MiB of TOML holds fewer)
 
 
 GAIN_KEYS = tuple(f.name for f in dataclasses.fields(paper_gains()))
@@ -82,33 +95,40 @@ def _check_type(section: str, key: str, value: object, kind: str) -> None:
     if not ok:
         want = {"number": "a number", "numbers": "a list of numbers", "matrix": "a number, a list or a matrix",
                 "string": "a string", "int": "a whole number"}[kind]
-        raise ScenarioError(f"[{section}] {key} = {value!r}: must be {want}")
+        raise ScenarioError(f"[{section}] {key} = {describe(value)}: must be {want}")
 
 
 def _unknown(section: str, table: dict, accepted: tuple[str, ...]) -> None:
     for key in table:
         if key not in accepted:
-            raise ScenarioError(f"[{section}] unknown key {key!r}; accepted: {', '.join(accepted)}")
+            raise ScenarioError(f"[{section}] unknown key {describe(key)}; accepted: {', '.join(accepted)}")
 
 
 def _build(section: str, factory, **kwargs):
     try:
         return factory(**kwargs)
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, ArithmeticError) as exc:
         raise ScenarioError(f"[{section}] {exc}") from None
 
 
+def _kind(section: str, spec: dict, default: str, accepted) -> str:
+    kind = spec.get("kind", default)
+    if not isinstance(kind, str) or kind not in accepted:
+        raise ScenarioError(f"[{section}] kind = {describe(kind)}: accepted: {', '.join(accepted)}")
+    return kind
+
+
 def parse_robot(spec: object) -> Robot:
-    if spec == "paper" or spec is None:
+    if spec is None or (isinstance(spec, str) and spec == "paper"):
         return paper_robot()
     if isinstance(spec, str):
-        raise ScenarioError(f"[robot] robot = {spec!r}: the only preset is 'paper' (or give a [robot] table)")
+        raise ScenarioError(f"[robot] robot = {describe(spec)}: the only preset is 'paper' (or give a [robot] table)")
     if not isinstance(spec, dict):
         raise ScenarioError(f"[robot] must be 'paper' or a table with keys {', '.join(ROBOT_KEYS)}")
     _unknown("robot", spec, ROBOT_KEYS)
     preset = spec.get("preset")
-    if preset not in (None, "paper"):
-        raise ScenarioError(f"[robot] preset = {preset!r}: the only preset is 'paper'")
+    if not (preset is None or (isinstance(preset, str) and preset == "paper")):
+        raise ScenarioError(f"[robot] preset = {describe(preset)}: the only preset is 'paper'")
     for key, value in spec.items():
         if key != "preset":
             _check_type("robot", key, value, "numbers" if key in ("alpha", "a", "b") else "number")
@@ -133,9 +153,7 @@ def parse_robot(spec: object) -> Robot:
 def parse_controller(spec: dict, robot: Robot):
     if not isinstance(spec, dict):
         raise ScenarioError("[controller] must be a table with a kind")
-    kind = spec.get("kind", "proposed")
-    if kind not in CONTROLLER_KEYS:
-        raise ScenarioError(f"[controller] kind = {kind!r}: accepted: {', '.join(CONTROLLER_KEYS)}")
+    kind = _kind("controller", spec, "proposed", CONTROLLER_KEYS)
     params = {k: v for k, v in spec.items() if k != "kind"}
     _unknown("controller", params, CONTROLLER_KEYS[kind])
     for key, value in params.items():
@@ -146,14 +164,15 @@ def parse_controller(spec: dict, robot: Robot):
         if "K_pose" in params:
             K = params["K_pose"]
             if not (_is_number(K) or (isinstance(K, list) and len(K) == 3 and all(_is_number(k) for k in K))):
-                raise ScenarioError(f"[controller] K_pose = {K!r}: must be a number or a list of 3 numbers")
-            params["K_pose"] = tuple(np.broadcast_to(np.asarray(K, float), (3,)).tolist())
+                raise ScenarioError(f"[controller] K_pose = {describe(K)}: must be a number or a list of 3 numbers")
+            K = _build("controller", float_array, name="K_pose", value=K)
+            params["K_pose"] = tuple(np.broadcast_to(K, (3,)).tolist())
         return _build("controller", InverseKinematicsPID, geometry=geometry, **params)
     if kind == "oracle":
         return _build("controller", ComputedTorqueOracle, true_robot=robot, Lam=params.get("Lam", 2.0),
                       k_s=params.get("k_s", 2.0))
     a_min = params.pop("a_min", None)
-    gains = _build("controller", lambda **kw: paper_gains(**{k: np.asarray(v, dtype=float) for k, v in kw.items()}),
+    gains = _build("controller", lambda **kw: paper_gains(**{k: float_array(k, v) for k, v in kw.items()}),
                    **params)
     cls = {"proposed": SingularityFreeAdaptive, "pure_adaptive": PureAdaptiveLinearizing,
            "certainty_equivalence": CertaintyEquivalenceAdaptive}[kind]
@@ -164,9 +183,7 @@ def parse_controller(spec: dict, robot: Robot):
 def parse_reference(spec: dict):
     if not isinstance(spec, dict):
         raise ScenarioError("[reference] must be a table with a kind")
-    kind = spec.get("kind", "circle")
-    if kind not in REFERENCE_KINDS:
-        raise ScenarioError(f"[reference] kind = {kind!r}: accepted: {', '.join(REFERENCE_KINDS)}")
+    kind = _kind("reference", spec, "circle", REFERENCE_KINDS)
     cls = REFERENCE_KINDS[kind]
     accepted = tuple(f.name for f in dataclasses.fields(cls) if f.init)
     params = {k: v for k, v in spec.items() if k != "kind"}
@@ -176,6 +193,23 @@ def parse_reference(spec: dict):
     conv = {k: (tuple(tuple(w) if isinstance(w, list) else w for w in v) if isinstance(v, list) else v)
             for k, v in params.items()}
     return _build("reference", cls, **conv)
+
+
+def _noise_std(ns: object) -> None:
+    """noise_std = [std_xi, std_xi_dot], each a number or a list of 3 numbers, finite and >= 0."""
+    if not (isinstance(ns, list) and len(ns) == 2):
+        raise ScenarioError(f"[simulation] noise_std = {describe(ns)}: must be [std_xi, std_xi_dot] (numbers or "
+                            "3-lists)")
+    for i, entry in enumerate(ns):
+        values = entry if isinstance(entry, list) else [entry]
+        if not (_is_number(entry) or (len(values) == 3 and all(_is_number(v) for v in values))):
+            raise ScenarioError(f"[simulation] noise_std[{i}] = {describe(entry)}: must be a number or a list of 3 "
+                                "numbers")
+        for v in values:
+            x = _build("simulation", to_float, name=f"noise_std[{i}]", value=v)
+            if not (math.isfinite(x) and x >= 0.0):
+                raise ScenarioError(f"[simulation] noise_std[{i}] = {describe(entry)}: every entry must be finite "
+                                    "and >= 0")
 
 
 def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
@@ -188,46 +222,123 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     for key, value in spec.items():
         _check_type("simulation", key, value, types[key])
     opts = dict(spec)
-    x0 = np.asarray(opts.pop("x0", PAPER_INITIAL_STATE), dtype=float)
+    for key in ("sample_time", "rtol", "atol", "output_dt", "u_max"):  # a float each; simulate checks the range
+        if key in opts:
+            opts[key] = _build("simulation", to_float, name=key, value=opts[key])
+    x0 = _build("simulation", float_array, name="x0", value=opts.pop("x0", PAPER_INITIAL_STATE))
     if x0.shape != (6,):
-        raise ScenarioError(f"[simulation] x0 = {spec['x0']!r}: must list 6 numbers [x, y, theta, x_dot, y_dot, "
-                            "theta_dot]")
-    t_final = float(opts.pop("t_final", 60.0))
+        raise ScenarioError(f"[simulation] x0 = {describe(spec['x0'])}: must list 6 numbers [x, y, theta, x_dot, "
+                            "y_dot, theta_dot]")
+    t_final = _build("simulation", to_float, name="t_final", value=opts.pop("t_final", 60.0))
+    if "seed" in opts and opts["seed"] < 0:
+        raise ScenarioError(f"[simulation] seed = {describe(opts['seed'])}: must be a whole number >= 0 (it seeds "
+                            "numpy.random.default_rng)")
     if "noise_std" in opts:
-        ns = opts["noise_std"]
-        if not (isinstance(ns, list) and len(ns) == 2):
-            raise ScenarioError(f"[simulation] noise_std = {ns!r}: must be [std_xi, std_xi_dot] (numbers or 3-lists)")
+        _noise_std(opts["noise_std"])
         if "seed" not in opts:
             raise ScenarioError("[simulation] noise_std needs seed = <integer> so the noise is reproducible")
     return x0, t_final, opts
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem."""
-    path = Path(path)
+# TOML strings and comments, whose brackets do not nest (multi-line forms first, so that they win).
+_NOT_CODE = re.compile(r'"""(?:[^"\\]|\\.|"(?!""))*"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*',
+                       re.DOTALL)
+
+
+def _text_nesting(text: str) -> int:
+    """How deep brackets and braces nest in TOML text, without parsing it (nothing here recurses)."""
+    depth = deepest = 0
+    for bracket in re.findall(r"[\[\]{}]", _NOT_CODE.sub("", text)):
+        depth = depth + 1 if bracket in "[{" else max(depth - 1, 0)
+        deepest = max(deepest, depth)
+    return deepest
+
+
+def _read_text(path: Path) -> str:
+    """At most MAX_SCENARIO_BYTES of ``path``, decoded as UTF-8 (a UTF-8 byte-order mark is allowed)."""
     try:
-        data = tomllib.loads(path.read_text())
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_SCENARIO_BYTES + 1)
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a folder, not a scenario file") from None
+    except (OSError, ValueError) as exc:  # permissions, a path with a NUL byte, ...
+        raise ScenarioError(f"{path}: cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{path}: larger than {MAX_SCENARIO_BYTES / 2**20:g} MiB (read no further); a scenario "
+                            "file is a few lines of TOML")
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ScenarioError(f"{path}: is UTF-16 text; save it as UTF-8 (TOML files are UTF-8)")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise ScenarioError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line}, offset {exc.start});"
+                            " TOML files are UTF-8") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem.
+
+    Reads at most :data:`MAX_SCENARIO_BYTES`; the text must be UTF-8 and nest at most :data:`MAX_NESTING` deep.
+    """
+    path = Path(path)
+    text = _read_text(path)
+    depth = _text_nesting(text)
+    if depth > MAX_NESTING:
+        raise ScenarioError(f"{path}: arrays or tables nested {depth} deep; at most {MAX_NESTING} are accepted")
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:  # a nesting the bracket count above missed
+        raise ScenarioError(f"{path}: arrays or tables nested too deep; at most {MAX_NESTING} are accepted") from None
+    except ValueError as exc:  # an integer of more than sys.get_int_max_str_digits() digits
+        reason = str(exc).split(":")[0]
+        raise ScenarioError(f"{path}: holds an integer too large for a float ({reason})") from None
     return parse_scenario(data)
 
 
+def _check_nesting(data: object) -> None:
+    """Refuse a dict nested deeper than MAX_NESTING, or holding more than MAX_NODES containers, before anything
+    recurses into it (an explicit stack: this walk itself cannot overflow, and a cycle ends at the depth limit)."""
+    stack, nodes = [(data, 0)], 0
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, dict):
+            children = value.values()
+        elif isinstance(value, (list, tuple)):
+            children = value
+        else:
+            continue
+        if depth >= MAX_NESTING:
+            raise ScenarioError(f"arrays or tables nested more than {MAX_NESTING} deep; at most {MAX_NESTING} are "
+                                "accepted")
+        nodes += 1
+        if nodes > MAX_NODES:
+            raise ScenarioError(f"more than {MAX_NODES} arrays and tables; a scenario needs a few dozen")
+        stack.extend((child, depth + 1) for child in children)
+
+
 def parse_scenario(data: dict) -> Scenario:
-    """Validate a scenario given as a dict (the parsed TOML)."""
+    """Validate a scenario given as a dict (the parsed TOML); raise :class:`ScenarioError` on any problem."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"a scenario is a table of sections ({', '.join(SECTIONS)}), got "
+                            f"{type(data).__name__}")
+    _check_nesting(data)
     try:
         return _parse(data)
     except ScenarioError:
         raise
-    except (ValueError, TypeError) as exc:  # e.g. a ragged matrix: still one message, never a traceback
+    except (ValueError, TypeError, ArithmeticError) as exc:  # still one message, never a traceback
         raise ScenarioError(str(exc)) from None
 
 
 def _parse(data: dict) -> Scenario:
     for key in data:
         if key not in SECTIONS:
-            raise ScenarioError(f"unknown section or key {key!r}; accepted: {', '.join(SECTIONS)}")
+            raise ScenarioError(f"unknown section or key {describe(key)}; accepted: {', '.join(SECTIONS)}")
     robot = parse_robot(data.get("robot", "paper"))
     controller = parse_controller(data.get("controller", {"kind": "proposed"}), robot)
     reference = parse_reference(data.get("reference", {"kind": "circle"}))
