@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
 
-EPILOG = """exit status: 0 done; 2 bad input (the message names what is wrong); 3 the simulated run diverged
-(its files are still written, with status and time in summary.json)."""
+EPILOG = """exit status: 0 done; 2 bad input or an unusable output folder (the message names what is wrong);
+3 a run did not end "ok" (diverged or lost track: its files are still written, with status and time in
+summary.json); 130 interrupted (Ctrl-C: no file of the run is left). Output files appear whole or not at all,
+summary.json last; a folder holding an earlier run is refused unless --overwrite."""
 
 
 def _model(_: argparse.Namespace) -> int:
@@ -38,48 +38,51 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     _check_frames(args)
-    reproduce(Path(args.out), mode=args.mode, animate=args.animate, frames=args.frames)
-    return 0
+    summary = reproduce(args.out, mode=args.mode, animate=args.animate, frames=args.frames,
+                        overwrite=args.overwrite)
+    return 0 if summary["controllers"]["proposed"]["status"] == "ok" else 3  # the baselines' fates are findings
 
 
 def _simulate(args: argparse.Namespace) -> int:
     from ..scenario import load_scenario
     from ..simulation import simulate
-    from .output import metrics_row, print_table, save_figure
-    from .progress import Progress
+    from .outdir import OutputFolder
+    from .output import dump_json, metrics_row, print_table, save_figure
+    from .progress import advance, stages
 
     _check_frames(args)
     scenario = load_scenario(args.scenario)
-    bar = Progress(3 + args.animate)
-    try:
-        result = simulate(**scenario.simulate_args())
-    except ValueError as exc:
-        raise _BadInput(f"{args.scenario}: [simulation] {exc}") from None
-    bar.advance("simulated")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    result.to_csv(out / "run.csv")
-    bar.advance("run.csv")
-    for kind in ("errors", "voltages", "path"):
-        save_figure(result.plot(kind), out / kind)
-    bar.advance("figures")
-    if args.animate:
-        from ..animate import animate
-
+    with OutputFolder(args.out, overwrite=args.overwrite) as out, stages(3 + args.animate) as bar:
         try:
-            animate(result, out / "run.gif", frames=args.frames)
+            result = simulate(**scenario.simulate_args())
         except ValueError as exc:
-            print(f"omniadapt: no run.gif: {exc}", file=sys.stderr)
-        bar.advance("run.gif")
-    bar.close()
-    row = metrics_row(result)
-    options = {k: v for k, v in result.options.items() if k != "rng_state"}
-    (out / "summary.json").write_text(json.dumps(
-        {"scenario": str(args.scenario), "result": row, "options": options, "scenario_file": scenario.source},
-        indent=2, default=str))
+            raise _BadInput(f"{args.scenario}: [simulation] {exc}") from None
+        except MemoryError:
+            raise _BadInput(f"{args.scenario}: [simulation] out of memory: the request is too large (shorten "
+                            "t_final or raise output_dt)") from None
+        advance(bar, "simulated")
+        out.write("run.csv", result.to_csv)
+        advance(bar, "run.csv")
+        for kind in ("errors", "voltages", "path"):
+            save_figure(out, result.plot(kind), kind)
+        advance(bar, "figures")
+        if args.animate:
+            from ..animate import animate
+
+            if len(result.t) == 0:
+                print(f"omniadapt: no run.gif: the run recorded no state ({result.message})", file=sys.stderr)
+            else:
+                out.write("run.gif", lambda path: animate(result, path, frames=args.frames))
+            advance(bar, "run.gif")
+        row = metrics_row(result)
+        options = {k: v for k, v in result.options.items() if k != "rng_state"}
+        out.write("summary.json", lambda path: dump_json(
+            path, {"scenario": str(args.scenario), "result": row, "options": options,
+                   "scenario_file": scenario.source}))
     print_table({type(scenario.controller).__name__: row})
-    print(f"wrote {out}/: run.csv, errors, voltages, path (.png, .pdf), summary.json")
-    return 0 if result.status == "ok" else 3
+    print(f"wrote {out.path}/: run.csv, errors, voltages, path (.png, .pdf), {'run.gif, ' * args.animate}"
+          "summary.json")
+    return 0 if result.status == "ok" else 3  # diverged, lost_track: any status but ok
 
 
 class _BadInput(Exception):
@@ -95,6 +98,8 @@ class _Parser(argparse.ArgumentParser):
 def _animation_args(p: argparse.ArgumentParser, gif: str) -> None:
     p.add_argument("--animate", action="store_true", help=f"also write {gif} of the robot moving")
     p.add_argument("--frames", type=int, default=120, help="frames of the GIF (default: %(default)s)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier run in --out (its omniadapt files are removed first; nothing else is)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -139,16 +144,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ..scenario import ScenarioError
-
-    parser = build_parser()
     try:
+        from ..scenario import ScenarioError
+        from .interrupt import catching
+        from .outdir import OutputError
+
+        parser = build_parser()
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
             parser.print_help()
             return 0
-        return int(args.func(args))
-    except (_BadInput, ScenarioError) as exc:
+        with catching():
+            return int(args.func(args))
+    except KeyboardInterrupt:  # the output folder has rolled back already (OutputFolder.__exit__)
+        print("omniadapt: interrupted; no file of this run was left", file=sys.stderr)
+        return 130
+    except (_BadInput, ScenarioError, OutputError) as exc:
         print(f"omniadapt: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -2,22 +2,45 @@
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 
+# Metrics that need recorded rows: none without rows (errors, peak voltage), or an interval, i.e. two rows (an
+# integral or a variation over time). Where they mean nothing, summary.json says null, never 0.
+_NEED_ROWS = {"final_error": 1, "rms_error": 1, "max_abs_voltage": 1, "settling_time": 1, "control_energy": 2,
+              "total_variation": 2}
 
-def save_figure(fig, stem: Path) -> None:
-    """Write ``stem``.png and ``stem``.pdf."""
-    fig.savefig(stem.with_suffix(".png"), dpi=120)
-    fig.savefig(stem.with_suffix(".pdf"))
+
+def save_figure(out, fig, stem: str) -> None:
+    """Write ``stem``.png and ``stem``.pdf into the OutputFolder ``out``, each atomically."""
+    out.write(f"{stem}.png", lambda path: fig.savefig(path, dpi=120, format="png"))
+    out.write(f"{stem}.pdf", lambda path: fig.savefig(path, format="pdf"))
 
 
 def _json_safe(v):
-    """NaN (an error undefined because a run ended before its first row) becomes null, never a NaN literal."""
-    if isinstance(v, float) and v != v:
+    """A metric that is NaN or infinite (undefined, or beyond a float) becomes null, never a NaN literal."""
+    if isinstance(v, float) and not math.isfinite(v):
         return None
-    if isinstance(v, list):
+    if isinstance(v, (list, tuple)):
         return [_json_safe(x) for x in v]
     return v
+
+
+def _echo(v):
+    """An input echoed into summary.json: a non-finite number as the string TOML spells it ("inf", "nan")."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    if isinstance(v, dict):
+        return {str(k): _echo(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_echo(x) for x in v]
+    return v
+
+
+def dump_json(path: Path, data: dict) -> None:
+    """Strict JSON (no NaN or Infinity literals, which JSON does not have)."""
+    Path(path).write_text(json.dumps(_echo(data), indent=2, default=str, allow_nan=False))
 
 
 def metrics_row(result) -> dict:
@@ -34,6 +57,10 @@ def metrics_row(result) -> dict:
         "control_energy": m.control_energy,
         "total_variation": m.total_variation,
     }
+    rows = len(result.t)
+    for key, need in _NEED_ROWS.items():
+        if rows < need:
+            row[key] = None if key != "rms_error" else [None, None, None]
     return {k: _json_safe(v) for k, v in row.items()}
 
 

@@ -1,28 +1,19 @@
-"""A minimal progress bar on stderr: drawn only on a terminal, and only once a job has run for a second."""
+"""Progress of a command's stages on stderr (tqdm): drawn only on a terminal, and only once a job has run a second."""
 
 from __future__ import annotations
 
 import sys
-import time
+
+from tqdm import tqdm
 
 
-class Progress:
-    def __init__(self, total: int, *, stream=None, delay: float = 1.0) -> None:
-        self.total, self.done = total, 0
-        self.stream = stream or sys.stderr
-        self.enabled = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.start, self.delay, self.drawn = time.monotonic(), delay, False
+def stages(total: int, *, file=None, delay: float = 1.0) -> tqdm:
+    """A bar of ``total`` stages; ``bar.set_postfix_str(label); bar.update()`` after each. ``disable=None`` is
+    tqdm's "only on a TTY": nothing is written to a pipe or a file."""
+    return tqdm(total=total, file=file if file is not None else sys.stderr, disable=None, delay=delay, leave=False,
+                unit="stage", dynamic_ncols=True, bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} {postfix}")
 
-    def advance(self, label: str = "") -> None:
-        self.done += 1
-        if self.enabled and time.monotonic() - self.start >= self.delay:
-            width = 30
-            filled = int(width * self.done / max(self.total, 1))
-            self.stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} {label:<24}")
-            self.stream.flush()
-            self.drawn = True
 
-    def close(self) -> None:
-        if self.drawn:
-            self.stream.write("\n")
-            self.stream.flush()
+def advance(bar: tqdm, label: str) -> None:
+    bar.set_postfix_str(label, refresh=False)
+    bar.update()

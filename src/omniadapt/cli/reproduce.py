@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
+import os
 
 import numpy as np
 
@@ -19,8 +18,9 @@ from ..model import lambda0, paper_robot
 from ..references import PAPER_INITIAL_STATE, paper_reference
 from ..simulation import simulate
 from ..simulation.simulate import DEFAULT_ATOL, DEFAULT_RTOL
-from .output import metrics_row, print_table, save_figure
-from .progress import Progress
+from .outdir import OutputFolder
+from .output import dump_json, metrics_row, print_table, save_figure
+from .progress import advance, stages
 
 HORIZON = 60.0
 
@@ -28,13 +28,14 @@ HORIZON = 60.0
 def section4_controllers(robot):
     """The controllers of the reproduction; the last three are extensions beyond the paper."""
     proposed = paper_controller(robot.geometry)
-    return {
+    ctrls = {
         "proposed": proposed,
         "pure_adaptive": PureAdaptiveLinearizing(robot.geometry, proposed.gains),
         "certainty_equivalence": CertaintyEquivalenceAdaptive(robot.geometry, proposed.gains),
         "oracle": ComputedTorqueOracle(robot, Lam=proposed.gains.Lam, k_s=proposed.gains.k_s),
         "pid": InverseKinematicsPID(robot.geometry),
     }
+    return ctrls  # keys == outdir.SECTION4_NAMES: the CSV names that --overwrite knows as omniadapt's own
 
 
 def along_run_36(robot, controller, result, stride: int = 1) -> dict:
@@ -61,36 +62,50 @@ def _closer_look(robot, controller, result, mode):
     return simulate(robot, controller, paper_reference(), PAPER_INITIAL_STATE, t_end + dt, mode=mode, output_dt=dt)
 
 
-def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, frames: int = 120) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
+def reproduce(out: str | os.PathLike, *, mode: str = "continuous", animate: bool = False, frames: int = 120,
+              overwrite: bool = False) -> dict:
+    """Run Section IV and write its files into ``out`` (see OutputFolder: checked first, atomic, summary last)."""
+    with OutputFolder(out, overwrite=overwrite) as folder:
+        summary = _reproduce(folder, mode, animate, frames)
+    print_table(summary["controllers"])
+    finding = summary["assumptions"]["lambda0_finding (ERRATA 8)"]
+    print(f"\nlambda_0: paper {finding['lambda0_used']:g}, bound of (25) {finding['lambda0_bound']:.4f} "
+          f"(factor {finding['violation_factor']:.2f}); (36) fails at {finding['adverse_states_violating_36']}"
+          f"/{finding['adverse_states_checked']} adverse states, {finding['samples_violating_36']}"
+          f"/{finding['samples_checked']} samples of the run.")
+    print(f"wrote {folder.path}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per controller, "
+          f"{'proposed.gif, ' * animate}summary.json")
+    return summary
+
+
+def _reproduce(out: OutputFolder, mode: str, animate: bool, frames: int) -> dict:
     robot = paper_robot()
     ctrls = section4_controllers(robot)
-    bar = Progress(len(ctrls) + 2)
-    results = {}
-    for name, ctrl in ctrls.items():
-        results[name] = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, HORIZON, mode=mode)
-        results[name].to_csv(out / f"{name}.csv")
-        bar.advance(name)
-    proposed, pure = results["proposed"], results["pure_adaptive"]
-    save_figure(proposed.plot("errors"), out / "fig3")
-    fig4 = proposed.plot("voltages")
-    fig4.axes[0].set_title("Driving voltages of the proposed design (Fig. 4)")
-    save_figure(fig4, out / "fig4")
-    from ..plots import comparison, path, voltages
+    with stages(len(ctrls) + 2) as bar:
+        results = {}
+        for name, ctrl in ctrls.items():
+            results[name] = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, HORIZON, mode=mode)
+            out.write(f"{name}.csv", results[name].to_csv)
+            advance(bar, name)
+        proposed, pure = results["proposed"], results["pure_adaptive"]
+        save_figure(out, proposed.plot("errors"), "fig3")
+        fig4 = proposed.plot("voltages")
+        fig4.axes[0].set_title("Driving voltages of the proposed design (Fig. 4)")
+        save_figure(out, fig4, "fig4")
+        from ..plots import comparison, path, voltages
 
-    save_figure(voltages(_closer_look(robot, ctrls["pure_adaptive"], pure, mode),
-                         "Driving voltages of pure adaptive control (Fig. 5)"), out / "fig5")
-    save_figure(path(proposed, "Section IV path, proposed design"), out / "path")
-    save_figure(comparison(results), out / "comparison")
-    bar.advance("figures")
-    if animate:
-        from ..animate import animate as make_gif
+        save_figure(out, voltages(_closer_look(robot, ctrls["pure_adaptive"], pure, mode),
+                                  "Driving voltages of pure adaptive control (Fig. 5)"), "fig5")
+        save_figure(out, path(proposed, "Section IV path, proposed design"), "path")
+        save_figure(out, comparison(results), "comparison")
+        advance(bar, "figures")
+        if animate:
+            from ..animate import animate as make_gif
 
-        make_gif(proposed, out / "proposed.gif", frames=frames)
-    finding = lambda0_finding(robot, paper_controller(robot.geometry, eps=0.0))
-    finding.update(along_run_36(robot, ctrls["proposed"], proposed))
-    bar.advance("lambda_0 check")
-    bar.close()
+            out.write("proposed.gif", lambda p: make_gif(proposed, p, frames=frames))
+        finding = lambda0_finding(robot, paper_controller(robot.geometry, eps=0.0))
+        finding.update(along_run_36(robot, ctrls["proposed"], proposed))
+        advance(bar, "lambda_0 check")
     g = ctrls["proposed"].gains
     summary = {
         "controllers": {name: dict(metrics_row(res), extension=name not in ("proposed", "pure_adaptive"))
@@ -115,11 +130,5 @@ def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, fra
                      "(samples_violating_36). Use lam0 <= lambda0_bound for the guarantee."),
         },
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print_table(summary["controllers"])
-    print(f"\nlambda_0: paper {finding['lambda0_used']:g}, bound of (25) {finding['lambda0_bound']:.4f} "
-          f"(factor {finding['violation_factor']:.2f}); (36) fails at {finding['adverse_states_violating_36']}"
-          f"/{finding['adverse_states_checked']} adverse states, {finding['samples_violating_36']}"
-          f"/{finding['samples_checked']} samples of the run.")
-    print(f"wrote {out}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per controller, summary.json")
+    out.write("summary.json", lambda p: dump_json(p, summary))
     return summary

@@ -1,0 +1,164 @@
+"""The output folder of a command: checked before any work, written atomically, rolled back on failure.
+
+Each file is written to a temporary name in the same folder (``.<stem>-XXXX.partial<suffix>``) and renamed into
+place with :func:`os.replace`, so a reader never sees a half-written file; ``summary.json`` comes last, so its
+presence marks a complete run. If the command fails or is interrupted part-way, the files it already wrote are
+removed again: the folder holds a whole run or none of it. A folder that holds an earlier run is refused unless
+``overwrite``, which first removes omniadapt's own files (and nothing else) so that no stale file survives.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import tempfile
+import threading
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from .interrupt import checkpoint
+
+FIGURE_EXTS = ("png", "pdf")
+PARTIAL = ".partial"  # marks a temporary file (left behind only if the process was killed outright)
+
+
+def figure_files(*stems: str) -> tuple[str, ...]:
+    return tuple(f"{stem}.{ext}" for stem in stems for ext in FIGURE_EXTS)
+
+
+#: What each command writes. reproduce's CSVs are named after the keys of reproduce.section4_controllers.
+SIMULATE_FILES = ("run.csv", *figure_files("errors", "voltages", "path"), "run.gif", "summary.json")
+SECTION4_NAMES = ("proposed", "pure_adaptive", "certainty_equivalence", "oracle", "pid")
+REPRODUCE_FILES = (*(f"{name}.csv" for name in SECTION4_NAMES), *figure_files("fig3", "fig4", "fig5", "path",
+                                                                              "comparison"),
+                   "proposed.gif", "summary.json")
+#: omniadapt's own files: the only ones --overwrite removes (a folder may hold a run of either command).
+OWN_FILES = tuple(dict.fromkeys((*SIMULATE_FILES, *REPRODUCE_FILES)))
+
+
+class OutputError(Exception):
+    """An output folder or file that cannot be used: the message names it (exit status 2)."""
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+def _file_mode() -> int:
+    """The mode open() would give a new file (mkstemp makes them 0600)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+class OutputFolder:
+    """Use as ``with OutputFolder(out, overwrite=...) as folder: ... folder.write(name, writer)``.
+
+    The constructor does every check that needs no result (``out`` empty, a file, not creatable, not writable, an
+    earlier run without ``overwrite``), so that a bad ``--out`` is reported before the simulation starts.
+    """
+
+    def __init__(self, out: str | os.PathLike, *, overwrite: bool = False, own: Iterable[str] = OWN_FILES) -> None:
+        if str(out) == "":
+            raise OutputError("--out '': give a folder name (--out . is the current folder)")
+        self.path = Path(out)
+        self.overwrite = overwrite
+        self.own = tuple(own)
+        self.written: list[Path] = []
+        self.created = False
+        self._cleared = False
+        self._mode = _file_mode()
+        if self.path.exists() and not self.path.is_dir():
+            raise OutputError(f"--out {self.path}: is a file, not a folder")
+        earlier = self.earlier_run()
+        if earlier and not overwrite:
+            shown = ", ".join(earlier[:3]) + (", ..." if len(earlier) > 3 else "")
+            raise OutputError(f"--out {self.path}: holds an earlier run ({shown}); pass --overwrite to replace it, "
+                              "or choose another folder")
+        if not self.path.exists():
+            try:
+                self.path.mkdir(parents=True)
+            except OSError as exc:
+                raise OutputError(f"--out {self.path}: cannot create the folder ({_reason(exc)})") from None
+            self.created = True
+        try:  # the only reliable test of writability (os.access says yes to root on a read-only mount)
+            fd, probe = tempfile.mkstemp(dir=self.path, prefix=".omniadapt-probe-", suffix=PARTIAL)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as exc:
+            self._remove_if_created()
+            raise OutputError(f"--out {self.path}: cannot write there ({_reason(exc)})") from None
+
+    def earlier_run(self) -> list[str]:
+        """Names of omniadapt's files (and left-over temporary files) already in the folder."""
+        if not self.path.is_dir():
+            return []
+        found = [name for name in self.own if (self.path / name).is_file()]
+        return found + sorted(p.name for p in self.path.glob(f".*{PARTIAL}*") if p.is_file())
+
+    def clear_earlier_run(self) -> None:
+        """With ``overwrite``, remove the earlier run's files (only omniadapt's own) before the first new one."""
+        if self._cleared:
+            return
+        self._cleared = True
+        for name in self.earlier_run():
+            try:
+                (self.path / name).unlink()
+            except FileNotFoundError:
+                pass
+            except OSError as exc:
+                raise OutputError(f"cannot remove {self.path / name} of the earlier run ({_reason(exc)})") from None
+
+    def write(self, name: str, writer: Callable[[Path], object]) -> Path:
+        """``writer(tmp)`` writes the file at a temporary path; it is then renamed to ``name``. On any failure the
+        temporary file is removed; an OSError (a full disk, ...) becomes an OutputError naming the file."""
+        checkpoint()  # a Ctrl-C swallowed by a callback during the work before this file stops the run here
+        self.clear_earlier_run()
+        final = self.path / name
+        stem, suffix = os.path.splitext(name)
+        tmp = None
+        try:
+            fd, tmp_name = tempfile.mkstemp(dir=self.path, prefix=f".{stem}-", suffix=f"{PARTIAL}{suffix}")
+            os.close(fd)
+            tmp = Path(tmp_name)
+            writer(tmp)
+            os.chmod(tmp, self._mode)
+            self.written.append(final)  # before the rename: an interrupt right after it still rolls it back
+            os.replace(tmp, final)
+            tmp = None
+        except OSError as exc:
+            raise OutputError(f"cannot write {final}: {_reason(exc)}") from None
+        finally:
+            if tmp is not None:
+                tmp.unlink(missing_ok=True)
+        return final
+
+    def rollback(self) -> None:
+        """Remove what this run wrote (and the folder, if this run created it and it is empty)."""
+        for path in reversed(self.written):
+            path.unlink(missing_ok=True)
+        self.written.clear()
+        self._remove_if_created()
+
+    def _remove_if_created(self) -> None:
+        if self.created:
+            try:
+                self.path.rmdir()  # only if empty: never removes anything else
+            except OSError:
+                pass
+
+    def __enter__(self) -> OutputFolder:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is None:
+            return False
+        # A second Ctrl-C must not cut the clean-up short: hold SIGINT off while it runs.
+        held = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if held else None
+        try:
+            self.rollback()
+        finally:
+            if held:
+                signal.signal(signal.SIGINT, previous)
+        return False
