@@ -131,7 +131,7 @@ def test_model_summary(tmp_path):
 def test_progress_bar_only_on_a_terminal():
     import io
 
-    from omniadapt.cli.progress import Progress
+    from omniadapt.cli.progress import advance, stages
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -139,11 +139,10 @@ def test_progress_bar_only_on_a_terminal():
 
     tty, pipe = Tty(), io.StringIO()
     for stream in (tty, pipe):
-        bar = Progress(2, stream=stream, delay=0.0)
-        bar.advance("a")
-        bar.advance("b")
-        bar.close()
-    assert "2/2" in tty.getvalue() and pipe.getvalue() == ""
+        with stages(2, file=stream, delay=0.0) as bar:
+            advance(bar, "a")
+            advance(bar, "b")
+    assert "/2" in tty.getvalue() and pipe.getvalue() == ""  # drawn (then cleared: leave=False) on a terminal only
 
 
 def test_run_singular_at_start_writes_valid_json(tmp_path):

@@ -1,0 +1,306 @@
+"""The command line under interrupts, bad output folders, full disks and hostile files (issue 9).
+
+The CLI cases run as real subprocesses of ``python -m omniadapt``; a few rollback cases call ``main()`` in-process
+with a fault injected where a subprocess could not reach.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import omniadapt
+from omniadapt.cli import outdir
+from omniadapt.cli.main import main
+from omniadapt.cli.outdir import OWN_FILES, OutputError, OutputFolder
+
+SRC = str(Path(omniadapt.__file__).resolve().parents[1])  # the subprocesses run this very code
+ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+SHORT = '[simulation]\nt_final = 1.0\noutput_dt = 0.05\n'
+
+
+def cli(*args: str, cwd: Path, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "omniadapt", *args], cwd=cwd, env=ENV, capture_output=True,
+                          text=True, timeout=300, **kw)
+
+
+def one_line_error(proc: subprocess.CompletedProcess, code: int = 2) -> str:
+    assert proc.returncode == code, (proc.returncode, proc.stderr)
+    assert "Traceback" not in proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, proc.stderr
+    return lines[0]
+
+
+def leftovers(folder: Path) -> list[str]:
+    """Files of a run, finished or not (temporary ones start with a dot)."""
+    return sorted(p.name for p in folder.iterdir()) if folder.exists() else []
+
+
+# --- Ctrl-C ------------------------------------------------------------------------------------------------------
+
+def _interrupt_after_start(tmp_path: Path, scenario: str, wait_for: str = "", delay: float = 2.0):
+    """Start `simulate` on a long run, SIGINT it `delay` s after its output folder appears (the folder is made
+    just before the simulation starts, so interpreter start-up and imports do not eat into the delay)."""
+    (tmp_path / "long.toml").write_text(scenario)
+    proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "simulate", "long.toml", "--out", "o"],
+                            cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        target = tmp_path / "o" / wait_for
+        while not target.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(delay)
+        assert proc.poll() is None, f"the run ended before the interrupt: {proc.stderr.read()}"
+        proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=2.0)  # the acceptance: stopped within 2 s of Ctrl-C
+        except subprocess.TimeoutExpired:
+            pytest.fail("still running 2 s after SIGINT")
+        return proc.returncode, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+LONG_NUMPY = '[simulation]\nt_final = 3000.0\nmode = "sampled"\nbackend = "numpy"\n'
+# The oracle does not drift or diverge, so the compiled loop would run for minutes: 1e8 samples.
+LONG_NUMBA = ('[controller]\nkind = "oracle"\n[simulation]\nt_final = 100000.0\noutput_dt = 100.0\n'
+              'mode = "sampled"\nbackend = "numba"\n')
+
+
+@pytest.mark.parametrize("scenario", [
+    pytest.param(LONG_NUMPY, id="numpy"),
+    pytest.param(LONG_NUMBA, id="numba", marks=pytest.mark.xfail(
+        reason="lead: simulate-side hardening, issue 9 (compiled loops in chunks, so SIGINT is seen)", strict=True)),
+])
+def test_sigint_during_a_long_run_exits_130_with_one_line_and_no_files(tmp_path, scenario):
+    code, err = _interrupt_after_start(tmp_path, scenario)
+    assert code == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert err.strip().splitlines() == ["omniadapt: interrupted; no file of this run was left"]
+    assert leftovers(tmp_path / "o") == []  # the folder it made is gone again
+
+
+def test_sigint_during_reproduce_rolls_back_the_files_already_written(tmp_path):
+    """reproduce writes each controller's CSV as soon as its run ends: Ctrl-C after the first must take it back."""
+    proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "reproduce", "--out", "r"], cwd=tmp_path, env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (tmp_path / "r" / "proposed.csv").exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert proc.poll() is None and (tmp_path / "r" / "proposed.csv").exists()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert leftovers(tmp_path / "r") == []
+
+
+def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch):
+    """KeyboardInterrupt between two output files (after run.csv, in the figures): everything is taken back."""
+    from omniadapt.cli import output
+
+    (tmp_path / "s.toml").write_text(SHORT)
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "notes.txt").write_text("mine")
+    calls = []
+
+    def interrupted(out, fig, stem):
+        calls.append(stem)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        out.write(f"{stem}.png", lambda p: fig.savefig(p, format="png"))
+
+    monkeypatch.setattr(output, "save_figure", interrupted)
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "s.toml", "--out", "o"]) == 130
+    assert leftovers(tmp_path / "o") == ["notes.txt"]  # run.csv and errors.png rolled back, the user's file kept
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored after main()
+
+
+# --- output folders ----------------------------------------------------------------------------------------------
+
+def test_an_earlier_run_is_refused_and_overwrite_clears_only_omniadapts_files(tmp_path):
+    (tmp_path / "s.toml").write_text(SHORT)
+    o = tmp_path / "o"
+    o.mkdir()
+    for name in ("run.gif", "run.csv", "summary.json", "fig3.png", "proposed.csv", ".run-x1y2.partial.csv"):
+        (o / name).write_text("stale")  # an earlier simulate, reproduce and killed run all in one folder
+    (o / "notes.txt").write_text("mine")
+    line = one_line_error(cli("simulate", "s.toml", "--out", "o", cwd=tmp_path))
+    assert "holds an earlier run" in line and "--overwrite" in line
+    assert (o / "run.gif").read_text() == "stale"  # refused: nothing touched
+    proc = cli("simulate", "s.toml", "--out", "o", "--overwrite", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    names = leftovers(o)
+    assert "run.gif" not in names and "fig3.png" not in names and "proposed.csv" not in names
+    assert not [n for n in names if n.startswith(".")]
+    assert (o / "notes.txt").read_text() == "mine"
+    assert (o / "run.csv").read_text().startswith("t,") and json.loads((o / "summary.json").read_text())["result"]
+    assert (o / "run.csv").stat().st_mode & 0o777 == 0o666 & ~_umask()  # as open() would make it, not 0600
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@pytest.mark.parametrize(("out", "message"), [
+    ("", "--out '': give a folder name"),
+    ("s.toml", "--out s.toml: is a file, not a folder"),
+], ids=["empty", "a-file"])
+def test_unusable_out_is_reported_before_the_simulation(tmp_path, out, message):
+    # The scenario's simulation would fail with its own message ("method"): the --out message proves the order.
+    (tmp_path / "s.toml").write_text('[simulation]\nt_final = 1.0\nmethod = "nope"\n')
+    line = one_line_error(cli("simulate", "s.toml", "--out", out, cwd=tmp_path))
+    assert message in line and "method" not in line
+    assert leftovers(tmp_path) == ["s.toml"]
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only folder anyway")
+def test_read_only_out_is_reported_before_the_simulation(tmp_path):
+    (tmp_path / "s.toml").write_text('[simulation]\nt_final = 1.0\nmethod = "nope"\n')
+    (tmp_path / "ro").mkdir(mode=0o500)
+    line = one_line_error(cli("simulate", "s.toml", "--out", "ro", cwd=tmp_path))
+    assert "--out ro: cannot write there" in line
+
+
+def test_output_folder_unit_rules(tmp_path):
+    with pytest.raises(OutputError, match="give a folder name"):
+        OutputFolder("")
+    (tmp_path / "f").write_text("")
+    with pytest.raises(OutputError, match="f/sub: cannot create the folder"):
+        OutputFolder(tmp_path / "f" / "sub")
+    folder = OutputFolder(tmp_path / "new" / "deep")
+    assert folder.created and (tmp_path / "new" / "deep").is_dir()
+
+    def broken(path):
+        path.write_text("half")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OutputError, match=r"cannot write .*deep/run.csv: No space left on device"):
+        folder.write("run.csv", broken)
+    assert leftovers(folder.path) == []  # the temporary file is gone, no run.csv appeared
+    folder.write("run.csv", lambda p: p.write_text("whole"))
+    folder.rollback()
+    assert not folder.path.exists()  # created by this run and empty again: removed
+    assert set(outdir.SIMULATE_FILES) | set(outdir.REPRODUCE_FILES) == set(OWN_FILES)
+
+
+def test_reproduce_file_names_are_known_to_overwrite():
+    from omniadapt.cli.reproduce import section4_controllers
+    from omniadapt.model import paper_robot
+
+    assert tuple(section4_controllers(paper_robot())) == outdir.SECTION4_NAMES
+
+
+# --- full disk ---------------------------------------------------------------------------------------------------
+
+def _limit_file_size():  # in the child: files beyond 20 kB fail with EFBIG, as a full disk fails with ENOSPC
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+
+def test_a_write_cut_short_by_the_kernel_exits_2_naming_the_file(tmp_path):
+    (tmp_path / "s.toml").write_text(SHORT.replace("output_dt = 0.05", "output_dt = 0.001"))  # run.csv ~ 60 kB
+    line = one_line_error(cli("simulate", "s.toml", "--out", "o", cwd=tmp_path, preexec_fn=_limit_file_size))
+    assert "cannot write o/run.csv: File too large" in line
+    assert leftovers(tmp_path / "o") == []
+
+
+ENOSPC_RUN = """
+import errno, os, sys
+import omniadapt.simulation.result as result
+
+def full_disk(self, path):
+    with open(path, "w") as fh:
+        fh.write("t,x\\n0.0,")  # part of the file reaches the disk, then the disk is full
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+result.SimResult.to_csv = full_disk
+from omniadapt.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_full_disk_exits_2_naming_the_file_and_leaves_no_partial_file(tmp_path):
+    (tmp_path / "s.toml").write_text(SHORT)
+    (tmp_path / "o").mkdir()
+    proc = subprocess.run([sys.executable, "-c", ENOSPC_RUN, "simulate", "s.toml", "--out", "o"], cwd=tmp_path,
+                          env=ENV, capture_output=True, text=True, timeout=300)
+    line = one_line_error(proc)
+    assert line == "omniadapt: error: cannot write o/run.csv: No space left on device"
+    assert leftovers(tmp_path / "o") == []
+
+
+# --- hostile scenario files through the real command ------------------------------------------------------------
+
+@pytest.mark.parametrize(("content", "message"), [
+    (None, "/dev/zero: larger than 1 MiB"),
+    ("[simulation]\nt_final = 1.0\n".encode("utf-16"), "is UTF-16 text"),
+    (b"[robot]\npreset = 'paper'\nm = " + b"9" * 400, "[robot] m = <an integer of 400 digits>: too large"),
+    (b"[simulation]\nx0 = " + b"[" * 1000 + b"]" * 1000, "nested 1000 deep"),
+], ids=["dev-zero", "utf-16", "400-digit-m", "nested-1000"])  # binary and more: test_hardening_input, in-process
+def test_hostile_scenario_files_exit_2_with_one_line(tmp_path, content, message):
+    path = "/dev/zero"
+    if content is not None:
+        (tmp_path / "s.toml").write_bytes(content)
+        path = "s.toml"
+    line = one_line_error(cli("simulate", path, "--out", "o", cwd=tmp_path))
+    assert message in line
+    assert not (tmp_path / "o").exists()
+
+
+# --- status and summary ------------------------------------------------------------------------------------------
+
+def test_any_status_but_ok_exits_3(tmp_path, monkeypatch):
+    import omniadapt.simulation as sim
+    from omniadapt.cli import output
+
+    real = sim.simulate
+    monkeypatch.setattr(output, "save_figure", lambda out, fig, stem: None)  # figures are not the point here
+    monkeypatch.setattr(sim, "simulate", lambda *a, **kw: dataclasses.replace(
+        real(*a, **kw), status="lost_track", message="error beyond the bound"))
+    (tmp_path / "s.toml").write_text(SHORT)
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "s.toml", "--out", "o"]) == 3
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["result"]["status"] == "lost_track"
+
+
+def test_meaningless_metrics_are_null_not_zero():
+    """A run that ends before its first row: no error, no peak voltage, no energy. One row: no interval, so no
+    energy and no variation (0 would read as "no effort")."""
+    import numpy as np
+
+    from omniadapt.cli.output import metrics_row
+
+    robot = omniadapt.paper_robot()
+    ctrl = omniadapt.PureAdaptiveLinearizing(robot.geometry, omniadapt.paper_gains(a_hat0=np.zeros(3)))
+    res = omniadapt.simulate(robot, ctrl, omniadapt.paper_reference(), omniadapt.PAPER_INITIAL_STATE, 1.0)
+    assert res.status == "diverged" and len(res.t) == 0
+    row = metrics_row(res)
+    for key in ("final_error", "max_abs_voltage", "control_energy", "total_variation", "settling_time"):
+        assert row[key] is None, key
+    assert row["rms_error"] == [None, None, None]
+    one = omniadapt.simulate(robot, omniadapt.paper_controller(), omniadapt.paper_reference(),
+                             omniadapt.PAPER_INITIAL_STATE, 0.005, output_dt=0.01)
+    assert len(one.t) == 1
+    row = metrics_row(one)
+    assert row["control_energy"] is None and row["total_variation"] is None
+    assert row["max_abs_voltage"] > 0 and row["final_error"] > 0
