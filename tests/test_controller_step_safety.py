@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import omniadapt as oa
-from omniadapt.fast import ControllerStep, step as step_module
+from omniadapt.fast import ControllerStep
+from omniadapt.fast import step as step_module
 
 SRC = str(Path(oa.__file__).resolve().parents[1])
 

@@ -81,8 +81,7 @@ LONG_NUMBA = ('[controller]\nkind = "oracle"\n[simulation]\nt_final = 100000.0\n
 
 @pytest.mark.parametrize("scenario", [
     pytest.param(LONG_NUMPY, id="numpy"),
-    pytest.param(LONG_NUMBA, id="numba", marks=pytest.mark.xfail(
-        reason="lead: simulate-side hardening, issue 9 (compiled loops in chunks, so SIGINT is seen)", strict=True)),
+    pytest.param(LONG_NUMBA, id="numba"),  # the compiled loop runs in chunks, so SIGINT is seen between them
 ])
 def test_sigint_during_a_long_run_exits_130_with_one_line_and_no_files(tmp_path, scenario):
     code, err = _interrupt_after_start(tmp_path, scenario)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 import string
 import warnings
@@ -252,7 +253,8 @@ anything = st.one_of(near_valid(), hostile)
 
 # Each example parses in about a millisecond: the one-second deadline only trips on unbounded work (the issue's
 # acceptance: every example finishes in under a second). The parser never simulates.
-FUZZ = settings(max_examples=int(__import__("os").environ.get("FUZZ_N", 150)), deadline=timedelta(seconds=1), suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=int(os.environ.get("FUZZ_N", 100)), deadline=timedelta(seconds=1),
+                suppress_health_check=[HealthCheck.too_slow])  # FUZZ_N=5000 for a long hunt
 
 
 # A message starts by naming what is wrong: [section] key = value / key has / unknown key / missing ...

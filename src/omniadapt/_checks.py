@@ -7,7 +7,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-
 FLOAT_MAX = float(np.finfo(float).max)  # ~1.8e308: a larger integer has no float
 _SHOWN = 60  # characters of a value quoted in a message (a 400-digit integer must not fill the terminal)
 

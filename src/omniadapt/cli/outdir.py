@@ -1,6 +1,6 @@
 """The output folder of a command: checked before any work, written atomically, rolled back on failure.
 
-Each file is written to a temporary name in the same folder (``.<stem>-XXXX.partial<suffix>``) and renamed into
+Each file is written to a temporary name in the same folder (``.<stem>-<hex>.partial<suffix>``) and renamed into
 place with :func:`os.replace`, so a reader never sees a half-written file; ``summary.json`` comes last, so its
 presence marks a complete run. If the command fails or is interrupted part-way, the files it already wrote are
 removed again: the folder holds a whole run or none of it. A folder that holds an earlier run is refused unless
@@ -10,8 +10,8 @@ removed again: the folder holds a whole run or none of it. A folder that holds a
 from __future__ import annotations
 
 import os
+import secrets
 import signal
-import tempfile
 import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -44,13 +44,6 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
-def _file_mode() -> int:
-    """The mode open() would give a new file (mkstemp makes them 0600)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
 class OutputFolder:
     """Use as ``with OutputFolder(out, overwrite=...) as folder: ... folder.write(name, writer)``.
 
@@ -67,7 +60,7 @@ class OutputFolder:
         self.written: list[Path] = []
         self.created = False
         self._cleared = False
-        self._mode = _file_mode()
+        self._temps: set[Path] = set()  # named before they are created, so no interrupt can orphan one
         if self.path.exists() and not self.path.is_dir():
             raise OutputError(f"--out {self.path}: is a file, not a folder")
         earlier = self.earlier_run()
@@ -81,13 +74,16 @@ class OutputFolder:
             except OSError as exc:
                 raise OutputError(f"--out {self.path}: cannot create the folder ({_reason(exc)})") from None
             self.created = True
+        probe = self.path / f".omniadapt-probe-{secrets.token_hex(4)}{PARTIAL}"
         try:  # the only reliable test of writability (os.access says yes to root on a read-only mount)
-            fd, probe = tempfile.mkstemp(dir=self.path, prefix=".omniadapt-probe-", suffix=PARTIAL)
-            os.close(fd)
-            os.unlink(probe)
-        except OSError as exc:
+            os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+            probe.unlink()
+        except BaseException as exc:  # also Ctrl-C, before the caller's `with` could roll anything back
+            probe.unlink(missing_ok=True)
             self._remove_if_created()
-            raise OutputError(f"--out {self.path}: cannot write there ({_reason(exc)})") from None
+            if isinstance(exc, OSError):
+                raise OutputError(f"--out {self.path}: cannot write there ({_reason(exc)})") from None
+            raise
 
     def earlier_run(self) -> list[str]:
         """Names of omniadapt's files (and left-over temporary files) already in the folder."""
@@ -116,28 +112,26 @@ class OutputFolder:
         self.clear_earlier_run()
         final = self.path / name
         stem, suffix = os.path.splitext(name)
-        tmp = None
+        tmp = self.path / f".{stem}-{secrets.token_hex(4)}{PARTIAL}{suffix}"
+        self._temps.add(tmp)
         try:
-            fd, tmp_name = tempfile.mkstemp(dir=self.path, prefix=f".{stem}-", suffix=f"{PARTIAL}{suffix}")
-            os.close(fd)
-            tmp = Path(tmp_name)
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # the umask applies, as for open()
             writer(tmp)
-            os.chmod(tmp, self._mode)
             self.written.append(final)  # before the rename: an interrupt right after it still rolls it back
             os.replace(tmp, final)
-            tmp = None
         except OSError as exc:
             raise OutputError(f"cannot write {final}: {_reason(exc)}") from None
         finally:
-            if tmp is not None:
-                tmp.unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)  # gone already if renamed
+            self._temps.discard(tmp)
         return final
 
     def rollback(self) -> None:
         """Remove what this run wrote (and the folder, if this run created it and it is empty)."""
-        for path in reversed(self.written):
+        for path in [*reversed(self.written), *self._temps]:
             path.unlink(missing_ok=True)
         self.written.clear()
+        self._temps.clear()
         self._remove_if_created()
 
     def _remove_if_created(self) -> None:

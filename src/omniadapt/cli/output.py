@@ -6,6 +6,8 @@ import json
 import math
 from pathlib import Path
 
+from .._format import fmt
+
 # Metrics that need recorded rows: none without rows (errors, peak voltage), or an interval, i.e. two rows (an
 # integral or a variation over time). Where they mean nothing, summary.json says null, never 0.
 _NEED_ROWS = {"final_error": 1, "rms_error": 1, "max_abs_voltage": 1, "settling_time": 1, "control_energy": 2,
@@ -51,7 +53,7 @@ def metrics_row(result) -> dict:
         "diverged_at": result.diverged_at,
         "message": result.message,
         "final_error": m.final_error,
-        "rms_error": list(m.rms_error),
+        "rms_error": None if m.rms_error is None else list(m.rms_error),
         "max_abs_voltage": m.max_abs_voltage,
         "settling_time": m.settling_time,
         "control_energy": m.control_energy,
@@ -64,20 +66,10 @@ def metrics_row(result) -> dict:
     return {k: _json_safe(v) for k, v in row.items()}
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    if isinstance(v, list):
-        return "/".join("-" if x is None else f"{x:.2g}" for x in v)
-    return str(v)
-
-
 def print_table(rows: dict) -> None:
     cols = ("status", "diverged_at", "final_error", "rms_error", "max_abs_voltage", "settling_time",
             "control_energy")
-    table = [["controller", *cols]] + [[name, *(_fmt(r[c]) for c in cols)] for name, r in rows.items()]
+    table = [["controller", *cols]] + [[name, *(fmt(r[c]) for c in cols)] for name, r in rows.items()]
     widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
     for i, row in enumerate(table):
         print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))

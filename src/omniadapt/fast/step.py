@@ -4,14 +4,24 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..controllers import (
+    CertaintyEquivalenceAdaptive,
+    ComputedTorqueOracle,
+    InverseKinematicsPID,
+    PureAdaptiveLinearizing,
+    SingularityFreeAdaptive,
+)
 from . import kernels as k
 from .encode import DIAGNOSTICS, controller_params
 
-# What the kernel reads for each controller kind: the length of the flat parameters C (layouts in kernels.py:
-# every layout ends with the 8 numbers of the geometry) and the number of controller states in io.
-_C_LEN = {k.SF: k.C_CA + 6, k.PURE: k.C_CA + 6, k.CE: k.C_CA + 6, k.ORACLE: k.O_CA + 6, k.PID: k.Q_CA + 6}
-_N_STATES = {k.SF: 10, k.PURE: 10, k.CE: 10, k.ORACLE: 0, k.PID: 6}
-_WORK = 64  # the kernels' scratch array (w[0:64], as in run_sampled)
+# What the kernel reads for each controller kind: the length of the flat parameters C (the named layouts of
+# kernels.py) and the number of controller states in io (the class's STATE_NAMES, which the kernel mirrors).
+_C_LEN = {k.SF: k.ADAPTIVE.size, k.PURE: k.ADAPTIVE.size, k.CE: k.ADAPTIVE.size, k.ORACLE: k.ORACLE_LAYOUT.size,
+          k.PID: k.PID_LAYOUT.size}
+_N_STATES = {k.SF: len(SingularityFreeAdaptive.STATE_NAMES), k.PURE: len(PureAdaptiveLinearizing.STATE_NAMES),
+             k.CE: len(CertaintyEquivalenceAdaptive.STATE_NAMES), k.ORACLE: len(ComputedTorqueOracle.STATE_NAMES),
+             k.PID: len(InverseKinematicsPID.STATE_NAMES)}
+_WORK = k.WS_SIZE  # the kernels' scratch array w (fast/layout.Workspace)
 
 # The public buffers: each a view into private memory that only this object owns.
 _BUFFERS = ("io", "x", "xc", "ref", "u", "dxc", "diag")
