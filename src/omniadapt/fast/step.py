@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from operator import attrgetter
+
 import numpy as np
 
 from ..controllers import (
@@ -112,45 +114,18 @@ class ControllerStep:
     def __delattr__(self, name: str) -> None:
         raise AttributeError(f"ControllerStep.{name} cannot be deleted")
 
-    @property
-    def io(self) -> np.ndarray:
-        """The whole buffer ``[t, x, xc, ref | u, dxc, diag]`` (a view; ``io[0]`` is the time)."""
-        return self._v_io
-
-    @property
-    def x(self) -> np.ndarray:
-        """Measured state ``[xi, xi_dot]`` (6,), input."""
-        return self._v_x
-
-    @property
-    def xc(self) -> np.ndarray:
-        """Controller state (n_states,), input."""
-        return self._v_xc
-
-    @property
-    def ref(self) -> np.ndarray:
-        """Reference ``[xi_d, xi_d_dot, xi_d_ddot]`` (9,), input."""
-        return self._v_ref
-
-    @property
-    def u(self) -> np.ndarray:
-        """Wheel voltages (3,) [V], output."""
-        return self._v_u
-
-    @property
-    def dxc(self) -> np.ndarray:
-        """d/dt of the controller state (n_states,), output."""
-        return self._v_dxc
-
-    @property
-    def diag(self) -> np.ndarray:
-        """Diagnostics (18,): ``diagnostic_names`` in order, three entries each, zero-padded."""
-        return self._v_diag
-
-    @property
-    def kind(self) -> int:
-        """The kernel's controller kind (kernels.SF, PURE, CE, ORACLE, PID)."""
-        return self._kind
+    # Getters only (attrgetter: no Python frame per access); every write goes through __setattr__ above.
+    io = property(attrgetter("_v_io"), doc="The whole buffer [t, x, xc, ref | u, dxc, diag]; io[0] is the time.")
+    x = property(attrgetter("_v_x"), doc="Measured state [xi, xi_dot] (6,), input.")
+    xc = property(attrgetter("_v_xc"), doc="Controller state (n_states,), input.")
+    ref = property(attrgetter("_v_ref"), doc="Reference [xi_d, xi_d_dot, xi_d_ddot] (9,), input.")
+    u = property(attrgetter("_v_u"), doc="Wheel voltages (3,) [V], output.")
+    dxc = property(attrgetter("_v_dxc"), doc="d/dt of the controller state (n_states,), output.")
+    diag = property(attrgetter("_v_diag"), doc="Diagnostics (18,): diagnostic_names in order, 3 entries each.")
+    kind = property(attrgetter("_kind"), doc="The kernel's controller kind (kernels.SF, PURE, CE, ORACLE, PID).")
+    n_states = property(attrgetter("_n_states"))
+    initial_state = property(attrgetter("_initial_state"), doc="The controller's initial state (read-only).")
+    diagnostic_names = property(attrgetter("_diagnostic_names"))
 
     @property
     def C(self) -> np.ndarray:
@@ -165,16 +140,3 @@ class ControllerStep:
         view = self._work[:]
         view.setflags(write=False)
         return view
-
-    @property
-    def n_states(self) -> int:
-        return self._n_states
-
-    @property
-    def initial_state(self) -> np.ndarray:
-        """The controller's initial state (read-only)."""
-        return self._initial_state
-
-    @property
-    def diagnostic_names(self) -> tuple[str, ...]:
-        return self._diagnostic_names
