@@ -83,8 +83,21 @@ API_FIELDS = {
 }
 
 
+# Found while merging: these go through simulation/ (the lead's files) and still raise OverflowError.
+SIM_SIDE = {
+    "noise_std": lambda v: oa.simulate(ROBOT, oa.paper_controller(), oa.paper_reference(), oa.PAPER_INITIAL_STATE,
+                                       1.0, mode="sampled", noise_std=(v, 0.0), rng=np.random.default_rng(0)),
+    "plant_substeps": lambda v: oa.simulate(ROBOT, oa.paper_controller(), oa.paper_reference(),
+                                            oa.PAPER_INITIAL_STATE, 1.0, mode="sampled", plant_substeps=abs(v)),
+    "n_runs": lambda v: oa.simulate_batch(ROBOT, oa.paper_controller(), oa.paper_reference(), oa.PAPER_INITIAL_STATE,
+                                          1.0, n_runs=abs(v)),
+}
+API_FIELDS.update(SIM_SIDE)
+LEAD = pytest.mark.xfail(reason="lead: simulate-side hardening, issue 9 (OverflowError in simulation/)", strict=True)
+
+
 @pytest.mark.parametrize("value", [HUGE, -HUGE], ids=["+1e400", "-1e400"])
-@pytest.mark.parametrize("field", list(API_FIELDS))
+@pytest.mark.parametrize("field", [pytest.param(f, marks=LEAD) if f in SIM_SIDE else f for f in API_FIELDS])
 def test_api_float_fields_refuse_integers_too_large_for_a_float(field, value):
     with pytest.raises(ValueError) as info:
         API_FIELDS[field](value)
@@ -131,6 +144,7 @@ def _load_error(tmp_path, content: bytes | str) -> str:
     ("[simulation]\nt_final = " + "9" * 400, r"\[simulation\] t_final = <an integer.*too large for a float"),
     ("[simulation]\nt_final = " + "9" * 5000, "integer too large for a float"),
     ("[controller]\nk_s = " + "9" * 400, r"\[controller\] k_s = <an integer"),
+    ("[simulation]\nmode = 'sampled'\nplant_substeps = " + "9" * 400, r"\[simulation\] plant_substeps = <an integer"),
     ("[controller]\nLam = [[1, 2], [3]]", r"\[controller\] Lam = \[\[1, 2\], \[3\]\]: must be numbers in a regular"),
     ("[simulation]\nseed = -1\nmode = 'sampled'\nnoise_std = [0.01, 0.01]", r"\[simulation\] seed = -1: must be"),
     ("[simulation]\nseed = 1\nmode = 'sampled'\nnoise_std = [[1, 2], [3, 4]]",

@@ -191,6 +191,8 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     for key in ("sample_time", "rtol", "atol", "output_dt", "u_max"):  # a float each; simulate checks the range
         if key in opts:
             opts[key] = _build("simulation", to_float, name=key, value=opts[key])
+    if "plant_substeps" in opts:  # a whole number, but budgets multiply it as a float: it must fit one
+        _build("simulation", to_float, name="plant_substeps", value=opts["plant_substeps"])
     x0 = _build("simulation", float_array, name="x0", value=opts.pop("x0", PAPER_INITIAL_STATE))
     if x0.shape != (6,):
         raise ScenarioError(f"[simulation] x0 = {describe(spec['x0'])}: must list 6 numbers [x, y, theta, x_dot, "
