@@ -199,7 +199,8 @@ def test_output_folder_unit_rules(tmp_path):
     folder.write("run.csv", lambda p: p.write_text("whole"))
     folder.rollback()
     assert not folder.path.exists()  # created by this run and empty again: removed
-    assert set(outdir.SIMULATE_FILES) | set(outdir.REPRODUCE_FILES) == set(OWN_FILES)
+    assert set(outdir.SIMULATE_FILES) | set(outdir.REPRODUCE_FILES) | set(outdir.REPRODUCE_MUJOCO_FILES) == set(
+        OWN_FILES)
 
 
 def test_reproduce_file_names_are_known_to_overwrite():

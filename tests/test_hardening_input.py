@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 import omniadapt as oa
 from omniadapt.controllers import CertaintyEquivalenceAdaptive, ComputedTorqueOracle, InverseKinematicsPID, paper_gains
 from omniadapt.model import paper_robot
+from omniadapt.plants.spec import PLANT_KEYS
 from omniadapt.references import REFERENCE_KINDS, Circle, QuinticMove, WaypointSpline
 from omniadapt.scenario import (
     CONTROLLER_KEYS,
@@ -131,7 +132,7 @@ def _load_error(tmp_path, content: bytes | str) -> str:
     return _one_line(info.value)
 
 
-@pytest.mark.parametrize(("content", "message"), [
+HOSTILE_FILES = [
     (b'[simulation]\nt_final = 1.0\nname = "caf\xe9"\n', r"not UTF-8 text \(byte 0xe9 on line 3, offset 38\)"),
     (bytes(range(256)) * 4, "not UTF-8 text"),
     ("[simulation]\nt_final = 1.0\n".encode("utf-16"), "is UTF-16 text; save it as UTF-8"),
@@ -153,7 +154,13 @@ def _load_error(tmp_path, content: bytes | str) -> str:
      r"\[simulation\] noise_std\[1\] = .*finite and >= 0"),
     ("[reference]\nkind = ['circle']", r"\[reference\] kind = \['circle'\]: accepted: circle"),
     ("[controller]\nkind = {a = 1}", r"\[controller\] kind = \{'a': 1\}: accepted: proposed"),
-])
+    ("[plant]\nkind = ['mujoco']", r"\[plant\] kind = \['mujoco'\]: accepted: analytic"),
+    ("[plant]\nkind = 'mujoco'\nrollers = " + "9" * 400, r"\[plant\] rollers = <an integer of 400 digits>: too large"),
+]
+
+
+@pytest.mark.parametrize(("content", "message"), HOSTILE_FILES,
+                         ids=[re.sub(r"\W+", "-", m)[:40].strip("-") for _, m in HOSTILE_FILES])
 def test_undecodable_or_hostile_files_give_one_line(tmp_path, content, message):
     text = _load_error(tmp_path, content)
     assert re.search(message, text), text
@@ -258,6 +265,10 @@ def near_valid(draw) -> dict:
     data["reference"] = {"kind": kind, **{k: draw(leaf) for k in keys}}
     keys = draw(st.lists(st.sampled_from(SIMULATION_KEYS), unique=True, max_size=4))
     data["simulation"] = {k: draw(leaf) for k in keys}
+    if draw(st.booleans()):  # the MuJoCo plant's options (built, never simulated, here)
+        kind = draw(st.sampled_from(list(PLANT_KEYS)))
+        keys = draw(st.lists(st.sampled_from(list(PLANT_KEYS["mujoco"])), unique=True, max_size=3))
+        data["plant"] = {"kind": draw(st.one_of(st.just(kind), leaf)), **{k: draw(leaf) for k in keys}}
     return data
 
 
@@ -272,7 +283,8 @@ FUZZ = settings(max_examples=int(os.environ.get("FUZZ_N", 100)), deadline=timede
 
 
 # A message starts by naming what is wrong: [section] key = value / key has / unknown key / missing ...
-NAMES_IT = re.compile(r"^(\[\w+\] )?([\w\[\]]+ (=|has|must|needs)|unknown|missing|must be|a scenario|arrays|more than)")
+NAMES_IT = re.compile(r"^(\[\w+\] )?([\w\[\].]+ (=|has|must|needs)|unknown|missing|must be|a scenario|arrays"
+                      r"|more than)")
 
 
 def _parse_or_scenario_error(data) -> None:
@@ -312,3 +324,17 @@ def test_fuzz_load_scenario_on_random_bytes(tmp_path_factory, blob):
             _one_line(exc)
             return
     assert isinstance(result, Scenario)
+
+
+@pytest.mark.xfail(reason="MujocoPlant (plants/mujoco.py): no upper bound on model size; for the lead/mujoco owner",
+                   strict=True)
+@pytest.mark.parametrize(("key", "value"), [("rollers", 10**7), ("noslip_iterations", 10**400)],
+                         ids=["rollers=1e7", "noslip_iterations=400-digits"])
+def test_mujoco_plant_sizes_are_bounded_before_the_model_is_built(key, value):
+    """rollers = 1e7 builds (in 0.1 s) a plant whose first run would compile a 30-million-body model; a
+    400-digit noslip_iterations reaches MuJoCo's C int. Both should be refused up front, naming the option."""
+    pytest.importorskip("mujoco")
+    from omniadapt.plants.mujoco import MujocoPlant
+
+    with pytest.raises(ValueError, match=key):
+        MujocoPlant(ROBOT, **{key: value})

@@ -35,12 +35,34 @@ def _check_frames(args: argparse.Namespace) -> None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
+    from .reproduce import proposed_status, reproduce
 
     _check_frames(args)
-    summary = reproduce(args.out, mode=args.mode, animate=args.animate, frames=args.frames,
+    mode = args.mode or ("sampled" if args.plant == "mujoco" else "continuous")
+    if args.plant == "mujoco":
+        if mode != "sampled":
+            raise _BadInput("--plant mujoco runs only with --mode sampled (contact has no right-hand side)")
+        try:
+            import mujoco  # noqa: F401
+        except ImportError:
+            raise _BadInput("--plant mujoco needs the mujoco package: pip install 'omniadapt[mujoco]'") from None
+    summary = reproduce(args.out, mode=mode, animate=args.animate, frames=args.frames, plant=args.plant,
                         overwrite=args.overwrite)
-    return 0 if summary["controllers"]["proposed"]["status"] == "ok" else 3  # the baselines' fates are findings
+    return 0 if proposed_status(summary) == "ok" else 3  # the baselines' fates are findings, not failures
+
+
+def _gif(plant, result, path, frames: int) -> str | None:
+    """Write run.gif at ``path``; return why not (a run with no state, no OpenGL for MuJoCo), or None."""
+    if len(result.t) == 0:
+        return f"the run recorded no state ({result.message})"
+    if type(plant).__name__ == "MujocoPlant":  # rendered by MuJoCo itself
+        from ..plants.render import render_gif
+
+        return render_gif(plant, result, path, frames=frames)
+    from ..animate import animate
+
+    animate(result, path, frames=frames)
+    return None
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -67,18 +89,22 @@ def _simulate(args: argparse.Namespace) -> int:
             save_figure(out, result.plot(kind), kind)
         advance(bar, "figures")
         if args.animate:
-            from ..animate import animate
+            skipped: list[str] = []
 
-            if len(result.t) == 0:
-                print(f"omniadapt: no run.gif: the run recorded no state ({result.message})", file=sys.stderr)
-            else:
-                out.write("run.gif", lambda path: animate(result, path, frames=args.frames))
+            def gif(path) -> bool:
+                note = _gif(scenario.plant, result, path, args.frames)
+                skipped.extend([note] if note else [])
+                return note is None  # False: nothing to keep
+
+            out.write("run.gif", gif)
+            for note in skipped:
+                print(f"omniadapt: no run.gif: {note}", file=sys.stderr)
             advance(bar, "run.gif")
         row = metrics_row(result)
         options = {k: v for k, v in result.options.items() if k != "rng_state"}
         out.write("summary.json", lambda path: dump_json(
             path, {"scenario": str(args.scenario), "result": row, "options": options,
-                   "scenario_file": scenario.source}))
+                   "plant": result.stats.get("plant", {}), "scenario_file": scenario.source}))
     print_table({type(scenario.controller).__name__: row})
     print(f"wrote {out.path}/: run.csv, errors, voltages, path (.png, .pdf), {'run.gif, ' * args.animate}"
           "summary.json")
@@ -122,8 +148,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "every assumption the paper omits, the lambda_0 finding) and prints a table.",
         epilog=EPILOG)
     p.add_argument("--out", default="reproduce-out", help="output folder (default: %(default)s)")
-    p.add_argument("--mode", choices=("continuous", "sampled"), default="continuous",
-                   help="continuous as in the paper (default) or sampled at 1 kHz")
+    p.add_argument("--mode", choices=("continuous", "sampled"), default=None,
+                   help="continuous as in the paper (default) or sampled at 1 kHz (the only mode of --plant mujoco)")
+    p.add_argument("--plant", choices=("analytic", "mujoco"), default="analytic",
+                   help="the model of Section II (default), or the robot in MuJoCo with rollers, contact and "
+                        "friction: Figs. 3-5 on it, plus plants.png with both plants' errors")
     _animation_args(p, "proposed.gif")
     p.set_defaults(func=_reproduce)
     p = sub.add_parser(
@@ -140,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
     _animation_args(p, "run.gif")
     p.set_defaults(func=_simulate)
+    from .export_c import add_parser as add_export_c
+
+    add_export_c(sub)
     return parser
 
 

@@ -32,8 +32,13 @@ SECTION4_NAMES = ("proposed", "pure_adaptive", "certainty_equivalence", "oracle"
 REPRODUCE_FILES = (*(f"{name}.csv" for name in SECTION4_NAMES), *figure_files("fig3", "fig4", "fig5", "path",
                                                                               "comparison"),
                    "proposed.gif", "summary.json")
+#: reproduce --plant mujoco: the runs of reproduce.reproduce_mujoco, one CSV each, and plants.png/pdf.
+MUJOCO_RUNS = ("mujoco_proposed", "mujoco_pure_adaptive", "analytic_proposed")
+REPRODUCE_MUJOCO_FILES = (*(f"{name}.csv" for name in MUJOCO_RUNS), *figure_files("fig3", "fig4", "fig5", "path",
+                                                                                 "plants"),
+                          "proposed.gif", "summary.json")
 #: omniadapt's own files: the only ones --overwrite removes (a folder may hold a run of either command).
-OWN_FILES = tuple(dict.fromkeys((*SIMULATE_FILES, *REPRODUCE_FILES)))
+OWN_FILES = tuple(dict.fromkeys((*SIMULATE_FILES, *REPRODUCE_FILES, *REPRODUCE_MUJOCO_FILES)))
 
 
 class OutputError(Exception):
@@ -105,9 +110,10 @@ class OutputFolder:
             except OSError as exc:
                 raise OutputError(f"cannot remove {self.path / name} of the earlier run ({_reason(exc)})") from None
 
-    def write(self, name: str, writer: Callable[[Path], object]) -> Path:
-        """``writer(tmp)`` writes the file at a temporary path; it is then renamed to ``name``. On any failure the
-        temporary file is removed; an OSError (a full disk, ...) becomes an OutputError naming the file."""
+    def write(self, name: str, writer: Callable[[Path], object]) -> Path | None:
+        """``writer(tmp)`` writes the file at a temporary path; it is then renamed to ``name`` (unless the writer
+        returns False: nothing to keep, and None is returned). On any failure the temporary file is removed; an
+        OSError (a full disk, ...) becomes an OutputError naming the file."""
         checkpoint()  # a Ctrl-C swallowed by a callback during the work before this file stops the run here
         self.clear_earlier_run()
         final = self.path / name
@@ -116,7 +122,8 @@ class OutputFolder:
         self._temps.add(tmp)
         try:
             os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # the umask applies, as for open()
-            writer(tmp)
+            if writer(tmp) is False:
+                return None
             self.written.append(final)  # before the rename: an interrupt right after it still rolls it back
             os.replace(tmp, final)
         except OSError as exc:

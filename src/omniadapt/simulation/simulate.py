@@ -13,6 +13,7 @@ import numpy as np
 from ..plants import as_plant
 from .backends import numba as numba_backend
 from .backends import numpy as numpy_backend
+from .backends import plant_loop
 from .lyapunov import lyapunov_series
 from .metrics import lost_track_at
 from .raw import RawRun
@@ -94,18 +95,27 @@ def simulate(
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None)
+    rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
-    if fp is not None:
+    step = None
+    if fp is None and mode == "sampled" and backend == "numpy" and reason:
+        # A plant without a compiled loop (MuJoCo's): step it from Python, the controller on its kernel.
+        step, why = plant_loop.plan(plant, controller, reference)
+        if step is not None:  # still the NumPy path's loop: the reason says what ran compiled
+            reason = f"{reason}: stepped from Python, the controller on its compiled kernel"
+    if step is not None:
+        raw = plant_loop.run_sampled(step, plant, controller, reference, spec, rng)
+    elif fp is not None:
         raw = (numba_backend.run_continuous(fp, plant, controller, spec) if mode == "continuous"
                else numba_backend.run_sampled(fp, plant, controller, spec, rng))
     else:
         raw = (numpy_backend.run_continuous(plant, controller, reference, spec) if mode == "continuous"
                else numpy_backend.run_sampled(plant, controller, reference, spec, rng))
     options = spec.record()
-    if rng is not None:
-        options["rng_state"] = rng.bit_generator.state
+    if rng_state is not None:
+        options["rng_state"] = rng_state
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
