@@ -84,7 +84,7 @@ API_FIELDS = {
 }
 
 
-# Found while merging: these go through simulation/ (the lead's files) and still raise OverflowError.
+# These go through simulation/ (spec.whole_number, float_array).
 SIM_SIDE = {
     "noise_std": lambda v: oa.simulate(ROBOT, oa.paper_controller(), oa.paper_reference(), oa.PAPER_INITIAL_STATE,
                                        1.0, mode="sampled", noise_std=(v, 0.0), rng=np.random.default_rng(0)),
@@ -94,11 +94,10 @@ SIM_SIDE = {
                                           1.0, n_runs=abs(v)),
 }
 API_FIELDS.update(SIM_SIDE)
-LEAD = pytest.mark.xfail(reason="lead: simulate-side hardening, issue 9 (OverflowError in simulation/)", strict=True)
 
 
 @pytest.mark.parametrize("value", [HUGE, -HUGE], ids=["+1e400", "-1e400"])
-@pytest.mark.parametrize("field", [pytest.param(f, marks=LEAD) if f in SIM_SIDE else f for f in API_FIELDS])
+@pytest.mark.parametrize("field", list(API_FIELDS))
 def test_api_float_fields_refuse_integers_too_large_for_a_float(field, value):
     with pytest.raises(ValueError) as info:
         API_FIELDS[field](value)
@@ -326,8 +325,6 @@ def test_fuzz_load_scenario_on_random_bytes(tmp_path_factory, blob):
     assert isinstance(result, Scenario)
 
 
-@pytest.mark.xfail(reason="MujocoPlant (plants/mujoco.py): no upper bound on model size; for the lead/mujoco owner",
-                   strict=True)
 @pytest.mark.parametrize(("key", "value"), [("rollers", 10**7), ("noslip_iterations", 10**400)],
                          ids=["rollers=1e7", "noslip_iterations=400-digits"])
 def test_mujoco_plant_sizes_are_bounded_before_the_model_is_built(key, value):

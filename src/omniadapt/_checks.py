@@ -105,3 +105,13 @@ def frozen(arr: np.ndarray) -> np.ndarray:
     out = np.array(arr, dtype=float, copy=True)
     out.setflags(write=False)
     return out
+
+
+def whole_number(name: str, value: object, least: int, most: float = 1e15) -> int:
+    """An int in [least, most], or ValueError naming ``name`` (bools, fractions and huge integers refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer, float)) or \
+            (isinstance(value, float) and not math.isfinite(value)) or value != int(value):
+        raise ValueError(f"{name} = {describe(value)}: must be a whole number >= {least}")
+    if not least <= value <= most:
+        raise ValueError(f"{name} = {describe(value)}: must be a whole number in [{least}, {most:.0e}]")
+    return int(value)

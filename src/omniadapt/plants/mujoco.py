@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import finite_scalar, positive_scalar, vector
+from .._checks import finite_scalar, positive_scalar, vector, whole_number
 from ..model import Robot, wheel_matrix
 
 GRAVITY = 9.81
@@ -149,9 +149,8 @@ class MujocoPlant:
         _require_mujoco()
         if not isinstance(self.robot, Robot):
             raise ValueError(f"robot = {self.robot!r}: must be an omniadapt Robot (the model is built from it)")
-        if isinstance(self.rollers, bool) or int(self.rollers) != self.rollers or self.rollers < 6:
-            raise ValueError(f"rollers = {self.rollers!r}: must be a whole number >= 6 (rollers per wheel)")
-        object.__setattr__(self, "rollers", int(self.rollers))
+        # Bounded before the model is built: 3 x rollers bodies (the Menagerie's kit has 20 per wheel).
+        object.__setattr__(self, "rollers", whole_number("rollers", self.rollers, 6, 200))
         object.__setattr__(self, "friction", positive_scalar("friction", self.friction))
         ts = positive_scalar("timestep", self.timestep)
         if ts > 0.01:
@@ -169,10 +168,8 @@ class MujocoPlant:
             raise ValueError(f"contact_timeconst = {tc!r}: must be >= 2 timestep = {2 * ts:g} s (MuJoCo's "
                              "soft contact is unstable when stiffer than its step allows)")
         object.__setattr__(self, "contact_timeconst", tc)
-        ns = self.noslip_iterations
-        if isinstance(ns, bool) or int(ns) != ns or ns < 0:
-            raise ValueError(f"noslip_iterations = {ns!r}: must be a whole number >= 0")
-        object.__setattr__(self, "noslip_iterations", int(ns))
+        ns = whole_number("noslip_iterations", self.noslip_iterations, 0, 1000)
+        object.__setattr__(self, "noslip_iterations", ns)
         st = finite_scalar("settle_time", self.settle_time)
         if st < 0.0:
             raise ValueError(f"settle_time = {st!r}: must be >= 0")

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import describe, whole_number
 from ..fast import loops
 from ..model import Robot
 from .backends import numba as numba_backend
@@ -147,11 +148,12 @@ def simulate_batch(
     if n is None:
         raise ValueError("give n_runs, or one of plants, controllers, x0s per run")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"the batch has {n!r} runs: give at least one (n_runs >= 1, or non-empty per-run lists)")
+        raise ValueError(f"n_runs = {describe(n)}: the batch needs at least one run (n_runs >= 1, or non-empty "
+                         "per-run lists)")
+    n = whole_number("n_runs", n, 1, 1e9)
     if any(s != n for s in sizes):
         raise ValueError(f"per-run arguments disagree on the number of runs: {sizes} (n_runs = {n})")
-    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
-        raise ValueError(f"chunk = {chunk!r}: must be a whole number >= 1 (runs per parallel call)")
+    chunk = whole_number("chunk", chunk, 1)
     plants = _broadcast("plants", plants, n)
     controllers = _broadcast("controllers", controllers, n)
     if X0.shape not in ((6,), (1, 6), (n, 6)):

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import positive_scalar, vector
+from .._checks import describe, float_array, positive_scalar, vector, whole_number
 
 SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
 
@@ -157,10 +157,7 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     sample_time = 1e-3 if sample_time is None else positive_scalar("sample_time", sample_time)
     if sample_time > t_final:
         raise ValueError(f"sample_time = {sample_time!r}: must be <= t_final = {t_final!r}")
-    if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, (int, np.integer, float)) or \
-            plant_substeps != int(plant_substeps) or plant_substeps < 1:
-        raise ValueError(f"plant_substeps = {plant_substeps!r}: must be a whole number >= 1")
-    plant_substeps = int(plant_substeps)
+    plant_substeps = whole_number("plant_substeps", plant_substeps, 1)
     steps = (t_final / sample_time + 1) * plant_substeps
     name = "plant_steps_numpy" if numpy_path else "plant_steps"
     budget.refuse(f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
@@ -187,10 +184,11 @@ def _noise(noise_std, rng, mode):
         raise ValueError(f"noise_std = {noise_std!r}: must be a pair (std_xi, std_xi_dot)") from None
     out = []
     for name, s in (("noise_std[0] (std of xi)", s_xi), ("noise_std[1] (std of xi_dot)", s_xid)):
+        arr = float_array(name, s)
         try:
-            arr = np.broadcast_to(np.asarray(s, dtype=float), (3,)).copy()
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} = {s!r}: must be a number or 3 numbers") from None
+            arr = np.broadcast_to(arr, (3,)).copy()
+        except ValueError:
+            raise ValueError(f"{name} = {describe(s)}: must be a number or 3 numbers") from None
         if not np.all(np.isfinite(arr)) or np.any(arr < 0):
             raise ValueError(f"{name} = {arr.tolist()}: must be finite and >= 0")
         out.append(arr)
