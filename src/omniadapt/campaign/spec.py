@@ -168,7 +168,11 @@ def design(campaign: Campaign) -> np.ndarray:
 
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem."""
-    return dataclasses.replace(parse_campaign(read_toml(path, CampaignError)), source=str(path))
+    try:
+        data = read_toml(path)
+    except ScenarioError as exc:
+        raise CampaignError(str(exc)) from None
+    return dataclasses.replace(parse_campaign(data), source=str(path))
 
 
 def parse_campaign(data: dict) -> Campaign:

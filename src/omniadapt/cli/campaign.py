@@ -47,6 +47,7 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("--draw", type=int, required=True, help="draw index")
     r.add_argument("--controller", required=True, help="controller name, as in the campaign's controllers")
     r.add_argument("--out", required=True, help="output folder of the replayed run")
+    r.add_argument("--overwrite", action="store_true", help="replace an earlier replay in --out")
     r.set_defaults(func=_replay)
     p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
 
@@ -119,30 +120,29 @@ def _replay(args: argparse.Namespace) -> int:
 
     from ..campaign import CampaignError
     from ..campaign.replay import ReplayMismatchWarning, replay, scenario_of
-    from .output import metrics_row, save_figure
+    from .outdir import SIMULATE_FILES, OutputFolder
+    from .output import dump_json, metrics_row, save_figure
 
     try:
         scenario = scenario_of(args.dir, args.draw, args.controller)
     except ValueError as exc:
         raise CampaignError(f"{args.dir}: {exc}") from None
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "scenario.toml").write_text(f"# draw {args.draw}, controller {args.controller} of the campaign in "
-                                       f"{args.dir}\n" + tomli_w.dumps(scenario))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ReplayMismatchWarning)
-        result = replay(args.dir, args.draw, args.controller)
-    result.to_csv(out / "run.csv")
-    for kind in ("errors", "voltages", "path"):
-        save_figure(result.plot(kind), out / kind)
-    info = result.options["campaign"]
-    options = {k: v for k, v in result.options.items() if k not in ("rng_state", "campaign")}
-    (out / "summary.json").write_text(json.dumps({"replay": info, "result": metrics_row(result),
-                                                  "options": options, "scenario_file": scenario},
-                                                 indent=2, default=str))
+    header = f"# draw {args.draw}, controller {args.controller} of the campaign in {args.dir}\n"
+    with OutputFolder(args.out, overwrite=args.overwrite, own=(*SIMULATE_FILES, "scenario.toml")) as out:
+        out.write("scenario.toml", lambda path: Path(path).write_text(header + tomli_w.dumps(scenario)))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ReplayMismatchWarning)
+            result = replay(args.dir, args.draw, args.controller)
+        out.write("run.csv", result.to_csv)
+        for kind in ("errors", "voltages", "path"):
+            save_figure(out, result.plot(kind), kind)
+        info = result.options["campaign"]
+        options = {k: v for k, v in result.options.items() if k not in ("rng_state", "campaign")}
+        out.write("summary.json", lambda path: dump_json(path, {"replay": info, "result": metrics_row(result),
+                                                              "options": options, "scenario_file": scenario}))
     for w in caught:
         print(f"omniadapt: warning: {w.message}", file=sys.stderr)
     match = "reproduced exactly" if info["metrics_match"] else "NOT reproduced: " + ", ".join(info["differ"])
     print(f"draw {args.draw}, {args.controller}: {result.status}; stored metrics {match}")
-    print(f"wrote {out}/: scenario.toml, run.csv, errors, voltages, path (.png, .pdf), summary.json")
+    print(f"wrote {out.path}/: scenario.toml, run.csv, errors, voltages, path (.png, .pdf), summary.json")
     return 0 if result.status == "ok" else 3

@@ -8,6 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .._checks import float_array
 from ..model import Geometry
 from .base import ControllerViews, Reference, Signals, require_geometry, tracking
 from .gains import AdaptiveGains
@@ -63,6 +64,6 @@ def build_adaptive(cls, params: dict, robot):
     keys that are not gains (``a_min``) go to the class itself."""
     from .paper import paper_gains  # paper.py imports the laws
 
-    gain_params = {k: np.asarray(v, dtype=float) for k, v in params.items() if k in GAIN_KEYS}
+    gain_params = {k: float_array(k, v) for k, v in params.items() if k in GAIN_KEYS}  # named, even if ragged
     own = {k: v for k, v in params.items() if k not in GAIN_KEYS}
     return cls(robot.geometry, paper_gains(**gain_params), **own)

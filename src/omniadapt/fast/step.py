@@ -2,10 +2,32 @@
 
 from __future__ import annotations
 
+from operator import attrgetter
+
 import numpy as np
 
+from ..controllers import (
+    CertaintyEquivalenceAdaptive,
+    ComputedTorqueOracle,
+    InverseKinematicsPID,
+    PureAdaptiveLinearizing,
+    SingularityFreeAdaptive,
+)
 from . import kernels as k
 from .encode import DIAGNOSTICS, controller_params
+
+# What the kernel reads for each controller kind: the length of the flat parameters C (the named layouts of
+# kernels.py) and the number of controller states in io (the class's STATE_NAMES, which the kernel mirrors).
+_C_LEN = {k.SF: k.ADAPTIVE.size, k.PURE: k.ADAPTIVE.size, k.CE: k.ADAPTIVE.size, k.ORACLE: k.ORACLE_LAYOUT.size,
+          k.PID: k.PID_LAYOUT.size}
+_N_STATES = {k.SF: len(SingularityFreeAdaptive.STATE_NAMES), k.PURE: len(PureAdaptiveLinearizing.STATE_NAMES),
+             k.CE: len(CertaintyEquivalenceAdaptive.STATE_NAMES), k.ORACLE: len(ComputedTorqueOracle.STATE_NAMES),
+             k.PID: len(InverseKinematicsPID.STATE_NAMES)}
+_WORK = k.WS_SIZE  # the kernels' scratch array w (fast/layout.Workspace)
+
+# The public buffers: each a view into private memory that only this object owns.
+_BUFFERS = ("io", "x", "xc", "ref", "u", "dxc", "diag")
+_FIXED = ("kind", "C", "n_states", "initial_state", "diagnostic_names", "work")
 
 
 class ControllerStep:
@@ -21,32 +43,100 @@ class ControllerStep:
             step.xc += T * step.dxc                                     # the sampled mode's discrete rule
 
     Convenience use: ``u, dxc = step(t, x, xc, ref9)`` copies its inputs in first (slower, same numbers).
-    The arrays ``x, xc, ref, u, dxc, diag`` are views into ``io``; write into them, do not rebind them.
+
+    The arrays ``io, x, xc, ref, u, dxc, diag`` are views into one private buffer ``[t, x (6), xc (n_states),
+    ref (9) | u (3), dxc (n_states), diag (18)]``; write into them, they cannot be rebound (``AttributeError``).
+    The kernel only ever sees the private buffer, the parameters and the scratch array, checked at construction,
+    so nothing a caller does to the views (rebinding, reshaping, resizing) can make it read memory it does not
+    own. ``C``, ``work`` and ``initial_state`` are read-only copies.
     """
+
+    __slots__ = ("_kind", "_C", "_io", "_work", "_kernel", "_n_states", "_initial_state", "_diagnostic_names",
+                 "_inner", *(f"_v_{name}" for name in _BUFFERS))
 
     def __init__(self, controller) -> None:
         enc = controller_params(controller)
         if enc is None:
             raise ValueError(f"no compiled kernel for {type(controller).__name__}")
-        self.kind, self.C = enc
-        self.n_states = nc = controller.n_states
-        self.initial_state = controller.initial_state()
-        self.io = np.zeros(37 + 2 * nc)
+        kind, C = enc
+        nc = int(controller.n_states)
+        C = np.ascontiguousarray(C, dtype=np.float64)
+        if kind not in _C_LEN or C.shape != (_C_LEN[kind],) or nc != _N_STATES[kind]:
+            raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape} and n_states "
+                             f"{nc} do not match the kernel's layout")  # a bug in encode.py, never the user's
+        x0c = np.array(controller.initial_state(), dtype=np.float64)
+        if x0c.shape != (nc,):
+            raise ValueError(f"{type(controller).__name__}.initial_state() has shape {x0c.shape}, want ({nc},)")
+        io = np.zeros(37 + 2 * nc)
         a = 7 + nc
-        self.x, self.xc, self.ref = self.io[1:7], self.io[7:a], self.io[a:a + 9]
-        self.u, self.dxc, self.diag = self.io[a + 9:a + 12], self.io[a + 12:a + 12 + nc], self.io[a + 12 + nc:]
-        self.diagnostic_names = DIAGNOSTICS[self.kind]
-        self.work = np.zeros(64)
-        self._kernel = k.controller_step_io
+        views = dict(io=io[:], x=io[1:7], xc=io[7:a], ref=io[a:a + 9], u=io[a + 9:a + 12],
+                     dxc=io[a + 12:a + 12 + nc], diag=io[a + 12 + nc:])
+        put = object.__setattr__
+        put(self, "_kind", int(kind))
+        put(self, "_C", C)
+        put(self, "_io", io)
+        put(self, "_work", np.zeros(_WORK))
+        put(self, "_kernel", k.controller_step_io)
+        for name, view in views.items():
+            put(self, f"_v_{name}", view)
+        # __call__'s own views, never handed out: a caller reshaping a public view cannot break it
+        put(self, "_inner", (io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc]))
+        put(self, "_n_states", nc)
+        x0c.setflags(write=False)
+        put(self, "_initial_state", x0c)
+        put(self, "_diagnostic_names", DIAGNOSTICS[kind])
 
     def run(self) -> None:
         """Evaluate at the inputs in ``io``; results land in ``u``, ``dxc`` and ``diag``."""
-        self._kernel(self.kind, self.C, self.io, self.work)
+        self._kernel(self._kind, self._C, self._io, self._work)
 
     def __call__(self, t: float, x: np.ndarray, xc: np.ndarray, ref9: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        self.io[0] = t
-        self.x[:] = x
-        self.xc[:] = xc
-        self.ref[:] = ref9
+        x_in, xc_in, ref_in, u_out, dxc_out = self._inner
+        self._io[0] = t
+        x_in[:] = x
+        xc_in[:] = xc
+        ref_in[:] = ref9
         self.run()
-        return self.u.copy(), self.dxc.copy()
+        return u_out.copy(), dxc_out.copy()
+
+    # Read-only attributes. A setter that receives the very view it handed out is the second half of an augmented
+    # assignment (``step.xc += T * step.dxc`` writes in place, then assigns the same object back): allowed.
+    def __setattr__(self, name: str, value) -> None:
+        if name in _BUFFERS:
+            if value is getattr(self, f"_v_{name}"):
+                return
+            raise AttributeError(f"ControllerStep.{name} cannot be rebound: write into it instead "
+                                 f"(step.{name}[:] = ...), it is a view of the buffer the kernel reads")
+        if name in _FIXED:
+            raise AttributeError(f"ControllerStep.{name} is fixed at construction: build a new ControllerStep")
+        raise AttributeError(f"ControllerStep has no attribute {name!r} to set")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"ControllerStep.{name} cannot be deleted")
+
+    # Getters only (attrgetter: no Python frame per access); every write goes through __setattr__ above.
+    io = property(attrgetter("_v_io"), doc="The whole buffer [t, x, xc, ref | u, dxc, diag]; io[0] is the time.")
+    x = property(attrgetter("_v_x"), doc="Measured state [xi, xi_dot] (6,), input.")
+    xc = property(attrgetter("_v_xc"), doc="Controller state (n_states,), input.")
+    ref = property(attrgetter("_v_ref"), doc="Reference [xi_d, xi_d_dot, xi_d_ddot] (9,), input.")
+    u = property(attrgetter("_v_u"), doc="Wheel voltages (3,) [V], output.")
+    dxc = property(attrgetter("_v_dxc"), doc="d/dt of the controller state (n_states,), output.")
+    diag = property(attrgetter("_v_diag"), doc="Diagnostics (18,): diagnostic_names in order, 3 entries each.")
+    kind = property(attrgetter("_kind"), doc="The kernel's controller kind (kernels.SF, PURE, CE, ORACLE, PID).")
+    n_states = property(attrgetter("_n_states"))
+    initial_state = property(attrgetter("_initial_state"), doc="The controller's initial state (read-only).")
+    diagnostic_names = property(attrgetter("_diagnostic_names"))
+
+    @property
+    def C(self) -> np.ndarray:
+        """The flat controller parameters the kernel reads (a read-only view)."""
+        view = self._C[:]
+        view.setflags(write=False)
+        return view
+
+    @property
+    def work(self) -> np.ndarray:
+        """The kernel's scratch array (a read-only view; its contents are intermediate values of the last run)."""
+        view = self._work[:]
+        view.setflags(write=False)
+        return view

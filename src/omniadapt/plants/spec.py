@@ -26,26 +26,31 @@ PLANT_KEYS: dict[str, dict[str, str]] = {
 def parse_plant(spec: object, robot: Robot) -> Any:
     """The plant a [plant] table describes, built from ``robot``: ``robot`` itself for the analytic model (the
     default), a :class:`~omniadapt.plants.mujoco.MujocoPlant` for kind = "mujoco". Raises ScenarioError."""
+    from .._checks import describe, to_float
     from ..scenario import ScenarioError
 
     if spec is None:
         return robot
     if not isinstance(spec, dict):
-        raise ScenarioError(f"[plant] must be a table with a kind ({', '.join(PLANT_KEYS)}), got {spec!r}")
+        raise ScenarioError(f"[plant] must be a table with a kind ({', '.join(PLANT_KEYS)}), got {describe(spec)}")
     kind = spec.get("kind", "analytic")
-    if kind not in PLANT_KEYS:
-        raise ScenarioError(f"[plant] kind = {kind!r}: accepted: {', '.join(PLANT_KEYS)}")
+    if not isinstance(kind, str) or kind not in PLANT_KEYS:
+        raise ScenarioError(f"[plant] kind = {describe(kind)}: accepted: {', '.join(PLANT_KEYS)}")
     accepted = PLANT_KEYS[kind]
     params = {k: v for k, v in spec.items() if k != "kind"}
     for key, value in params.items():
         if key not in accepted:
             listed = ", ".join(accepted) if accepted else "none (the analytic plant has no options)"
-            raise ScenarioError(f"[plant] unknown key {key!r} for kind = {kind!r}; accepted: {listed}")
+            raise ScenarioError(f"[plant] unknown key {describe(key)} for kind = {kind!r}; accepted: {listed}")
         is_int = isinstance(value, int) and not isinstance(value, bool)
         if accepted[key] == "int" and not is_int:
-            raise ScenarioError(f"[plant] {key} = {value!r}: must be a whole number")
+            raise ScenarioError(f"[plant] {key} = {describe(value)}: must be a whole number")
         if accepted[key] == "number" and not (is_int or isinstance(value, float)):
-            raise ScenarioError(f"[plant] {key} = {value!r}: must be a number")
+            raise ScenarioError(f"[plant] {key} = {describe(value)}: must be a number")
+        try:
+            to_float(key, value)  # a whole number too must fit a float: the plant computes with it
+        except ValueError as exc:
+            raise ScenarioError(f"[plant] {exc}") from None
     if kind == "analytic":
         return robot
     from .mujoco import MujocoPlant
