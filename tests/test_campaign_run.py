@@ -147,6 +147,9 @@ def test_replay_cli_writes_a_scenario_that_runs_the_same_bits(stores, tmp_path, 
     alone, replayed = simulate(**sc.simulate_args()), replay(store, row["draw"], row["controller"])
     for name in ("t", "x", "xc", "u_cmd"):  # the scenario file runs the very same bits
         assert np.array_equal(getattr(alone, name), getattr(replayed, name)), name
+    assert main(["campaign", "replay", str(store), "--draw", str(row["draw"]), "--controller", row["controller"],
+                 "--out", str(out)]) == 2  # an earlier replay is kept unless --overwrite
+    assert "--overwrite" in capsys.readouterr().err
     assert main(["campaign", "replay", str(store), "--draw", "99", "--controller", row["controller"],
                  "--out", str(out)]) == 2
     assert "draw 99" in capsys.readouterr().err
