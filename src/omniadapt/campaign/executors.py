@@ -26,6 +26,14 @@ An executor is any object with ``map(jobs) -> Iterator[ChunkResult]`` (yielding 
 any order) and ``close()``. Only the parent process writes the store, one transaction per ChunkResult, so an
 executor never touches it. Register a new kind in :data:`EXECUTORS` (name -> factory taking the keyword options
 of ``run_campaign``) to make ``run_campaign(executor="name")`` and ``--executor name`` find it.
+
+Two optional methods (an executor without them works as before):
+
+- ``chunk_size(campaign, pending) -> int``: runs per chunk when ``--chunk`` is not given (``pending``: the
+  ``(draw, controller)`` pairs still to run); the Dask executor measures the per-run cost on its workers here.
+- ``request_stop()``: called by the runner's Ctrl-C handler. The executor then stops submitting, cancels what is
+  in flight, yields the results that have already arrived (the runner commits each) and ends ``map``. Without
+  it, the runner stops after the next result.
 """
 
 from __future__ import annotations
@@ -94,8 +102,23 @@ class LocalExecutor:
         pass
 
 
+def _local(**options: Any) -> LocalExecutor:
+    if options:
+        raise ValueError(f"executor 'local' takes no options (got {', '.join(sorted(options))}): scheduler and "
+                         "workers are options of executor 'dask'")
+    return LocalExecutor()
+
+
+def _dask(**options: Any):
+    try:  # Dask is an optional extra: only this executor imports it
+        from .dask_executor import DaskExecutor
+    except ImportError as exc:
+        raise ValueError(f"executor 'dask' needs dask[distributed] ({exc}): pip install 'omniadapt[dask]'") from None
+    return DaskExecutor(**options)
+
+
 #: name -> factory(**options) for run_campaign(executor=name, **options).
-EXECUTORS: dict[str, Callable[..., Any]] = {"local": lambda **options: LocalExecutor()}
+EXECUTORS: dict[str, Callable[..., Any]] = {"local": _local, "dask": _dask}
 
 
 def make_executor(executor: str | Executor, **options: Any) -> Executor:

@@ -71,14 +71,20 @@ class _Stop:
     """First Ctrl-C: finish and commit the chunk in flight, then stop. Second: stop at once (the store still
     holds whole chunks only)."""
 
-    def __init__(self) -> None:
+    def __init__(self, on_request=None) -> None:
         self.requested = False
+        self.on_request = on_request  # the executor's request_stop, if it has one
         self._old = None
 
     def _handler(self, signum, frame) -> None:
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
+        if self.on_request is not None:
+            self.on_request()
+            print("\nomniadapt: stopping: committing the chunks that have arrived (Ctrl-C again to stop now)",
+                  file=sys.stderr)
+            return
         print("\nomniadapt: stopping after the chunk in flight (Ctrl-C again to stop now)", file=sys.stderr)
 
     def __enter__(self) -> _Stop:
@@ -102,13 +108,15 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
     resume : bool
         Continue the store in ``out_dir``: run only the (draw, controller) pairs it lacks (and retry its "error"
         rows). Without it, an existing store is refused (and left untouched).
-    executor : "local" or an executor object (see :mod:`omniadapt.campaign.executors`)
+    executor : "local", "dask" or an executor object (see :mod:`omniadapt.campaign.executors`)
     chunk : int, optional
-        Runs per chunk (one chunk is one task and one transaction); default :func:`default_chunk`.
+        Runs per chunk (one chunk is one task and one transaction); default: the executor's ``chunk_size``
+        if it has one (the Dask executor measures the per-run cost), else :func:`default_chunk`.
     progress : bool, optional
         Show the progress bar (default: when stderr is a terminal).
     executor_options
-        Passed to the executor's factory (e.g. ``scheduler``, ``workers`` for a Dask executor).
+        Passed to the executor's factory: ``scheduler=None, workers=None`` (and ``connect_timeout``) for
+        ``executor="dask"``; see :class:`~omniadapt.campaign.dask_executor.DaskExecutor`.
 
     Ctrl-C commits the chunk in flight and raises :class:`CampaignInterrupted`.
     """
@@ -129,7 +137,7 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
         if store is None:
             store = CampaignStore.create(out, campaign)
         stopped = _run_pending(campaign, store, ex, executor if isinstance(executor, str) else type(executor).__name__,
-                               chunk or default_chunk(campaign), progress)
+                               chunk, progress)
     finally:
         ex.close()
     if stopped is not None:
@@ -139,12 +147,14 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
     return store
 
 
-def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, size: int,
+def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, size: int | None,
                  progress: bool | None) -> tuple[int, int] | None:
     """Run the store's pending pairs; (done, total) if Ctrl-C stopped it first, else None."""
     from tqdm import tqdm
 
     pending = store.pending()
+    if size is None:
+        size = ex.chunk_size(campaign, pending) if hasattr(ex, "chunk_size") else default_chunk(campaign)
     design = campaign.design()
     names = campaign.parameter_names
     series = {"none": "none", "worst": "diverged", "all": "all"}[campaign.save_series]
@@ -161,7 +171,7 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
     bar = tqdm(total=total, initial=done, unit="run", disable=(None if progress is None else not progress),
                dynamic_ncols=True, smoothing=0.05, desc="campaign")
     bar.set_postfix(diverged=diverged, errors=errors)
-    with _Stop() as stop:
+    with _Stop(getattr(ex, "request_stop", None)) as stop:
         try:
             for result in ex.map(jobs()):
                 for key, arrays in result.series.items():
@@ -172,7 +182,7 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
                 errors += sum(r["status"] == "error" for r in result.rows)
                 bar.update(len(result.rows))
                 bar.set_postfix(diverged=diverged, errors=errors)
-                if stop.requested:
+                if stop.requested and stop.on_request is None:
                     break
         finally:
             bar.close()

@@ -1,0 +1,373 @@
+"""The Dask executor: a campaign's chunks on a Dask cluster, from a laptop's LocalCluster to many machines.
+
+It codes against the executor seam of :mod:`omniadapt.campaign.executors`: each task is one ChunkJob run by
+:func:`~omniadapt.campaign.executors.run_chunk` on a worker; results come back as they complete
+(``as_completed``) and only this process writes the store (the runner commits one transaction per result).
+
+What Dask's own documentation and its users' trackers say we must get right, and what this module does:
+
+- Task overhead is ~0.2-1 ms and the scheduler slows with 100k tiny tasks: a task carries a chunk of runs sized
+  from the per-run cost measured on the workers, for about :data:`TASK_SECONDS` per task (``--chunk`` overrides),
+  and at most :data:`IN_FLIGHT_PER_THREAD` tasks per worker thread are submitted ahead of the results.
+- Numba compiles once per process, and compiling processes race on the cache: before any work, the cache is
+  warmed with ``Client.run`` on one worker per host, then on the others (which then load what the first wrote).
+  A LocalCluster's workers get ``NUMBA_NUM_THREADS=1`` (one thread each, so the processes do not oversubscribe
+  the cores) and this process's ``NUMBA_CACHE_DIR``; a worker of any cluster splits its cores among its task
+  threads.
+- The scheduler keeps nothing: resume comes from the store (``--resume``).
+- A worker that dies mid-task has its task re-run elsewhere by the scheduler (one result per task, so nothing
+  is stored twice). A task that fails anyway (``KilledWorker`` after ``distributed.scheduler.allowed-failures``
+  deaths, or an exception) is run again one run per task, so that a run that kills its worker takes only itself
+  down; a run that fails alone is stored with status ``"error"`` and the reason, and ``--resume`` retries it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import os
+import signal
+import threading
+import time
+import uuid
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from .chunk import METRIC_NAMES
+from .executors import ChunkJob, ChunkResult, run_chunk
+from .spec import Campaign
+
+TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
+TASKS_PER_THREAD = 4  # at least this many tasks per worker thread when the campaign is big enough (balanced tail)
+IN_FLIGHT_PER_THREAD = 2  # tasks submitted ahead per worker thread: bounded client and scheduler memory
+CONNECT_TIMEOUT = 10.0  # seconds to reach a --scheduler before giving up (exit 2)
+WORKER_TIMEOUT = 60.0  # seconds to wait for a first worker to join a --scheduler that has none
+POLL = 0.02  # seconds between looks at the completed futures (and at a Ctrl-C)
+
+
+def _versions() -> dict[str, str]:
+    from .store import versions
+
+    return versions()
+
+
+def worker_numba_threads() -> int:
+    """Numba threads for one task on this worker: its cores shared among its task threads."""
+    import numba
+
+    try:
+        from distributed import get_worker
+
+        nthreads = get_worker().state.nthreads
+    except (ImportError, ValueError, AttributeError):  # not on a worker (or an older distributed)
+        nthreads = 1
+    return max(1, numba.config.NUMBA_NUM_THREADS // max(1, nthreads))
+
+
+def run_on_worker(job: ChunkJob) -> ChunkResult:
+    """The task: :func:`run_chunk` with the worker's share of the Numba threads (thread-local in Numba, so set in
+    the thread that runs the chunk)."""
+    import numba
+
+    numba.set_num_threads(worker_numba_threads())
+    return run_chunk(job)
+
+
+def worker_info() -> dict[str, Any]:
+    """What a worker reports before it gets work: pid, library versions, Numba's thread count and cache dir."""
+    import numba
+
+    return {"pid": os.getpid(), "versions": _versions(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
+            "numba_cache_dir": numba.config.CACHE_DIR}
+
+
+def warm_worker(job: ChunkJob) -> dict[str, float]:
+    """Run ``job`` twice on this worker: the first compiles or loads the Numba cache, the second measures the
+    per-run cost (``Client.run`` calls this in the worker's event loop thread)."""
+    import numba
+
+    numba.set_num_threads(worker_numba_threads())
+    t0 = time.perf_counter()
+    run_chunk(job)
+    first = time.perf_counter() - t0
+    res = run_chunk(job)
+    return {"first": first, "per_run": res.seconds / max(len(job.pairs), 1)}
+
+
+class IgnoreSigint(WorkerPlugin):
+    """Worker plugin for a LocalCluster started here: its worker processes share this terminal's process group, so
+    a Ctrl-C reaches them too; they ignore it and this process stops them cleanly."""
+
+    name = "omniadapt-ignore-sigint"
+
+    def setup(self, worker) -> None:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def failed_result(job: ChunkJob, message: str) -> ChunkResult:
+    """A result whose every run has status "error" with ``message``: what the store keeps of a task that failed
+    (``--resume`` runs such rows again)."""
+    rows = tuple({"draw": int(d), "controller": c, "params": dict(job.params[d]), "status": "error",
+                  "diverged_at": None, "message": message, "kernel": "", "noise_seed": job.campaign.noise_seed(d),
+                  **{f: None for f in METRIC_NAMES}} for d, c in job.pairs)
+    return ChunkResult(chunk_id=job.chunk_id, rows=rows, worker="")
+
+
+def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
+    """The runs of the first draw among ``pairs``: what the warm-up runs on every worker."""
+    draw = pairs[0][0]
+    row = campaign.design()[draw]
+    params = {draw: {n: float(v) for n, v in zip(campaign.parameter_names, row, strict=True)}}
+    return ChunkJob(campaign=campaign, chunk_id=-1, pairs=tuple(p for p in pairs if p[0] == draw), params=params)
+
+
+def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
+              task_seconds: float = TASK_SECONDS, max_chunk: int = 100_000) -> int:
+    """Runs per task: about ``task_seconds`` of work at ``per_run`` seconds a run, but small enough that every
+    worker thread gets TASKS_PER_THREAD tasks; a multiple of ``n_controllers`` (whole draws), at least one draw."""
+    by_time = task_seconds / max(per_run, 1e-6)
+    balance = math.ceil(n_pending / (TASKS_PER_THREAD * max(threads, 1)))
+    runs = int(min(by_time, balance, max_chunk))
+    return max(n_controllers, runs - runs % n_controllers)
+
+
+def _connect_reason(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return text[:200]
+
+
+class DaskExecutor:
+    """Runs a campaign's chunks on a Dask cluster.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running scheduler (``tcp://host:8786``); its workers run the chunks. Without it, a
+        ``LocalCluster`` of ``workers`` processes with one thread each starts here and stops in :meth:`close`.
+    workers : int, optional
+        Worker processes of the LocalCluster (default: the core count). Not with ``scheduler``.
+    connect_timeout : float
+        Seconds to reach ``scheduler`` before giving up with a ValueError naming the address.
+    worker_timeout : float
+        Seconds to wait for a first worker when the scheduler has none.
+    task_seconds : float
+        Target wall time of one task when the runner asks :meth:`chunk_size`.
+    task : callable, optional
+        The task function (default :func:`run_on_worker`); a test hook, it must pickle and honour the seam.
+    """
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None, *,
+                 connect_timeout: float = CONNECT_TIMEOUT, worker_timeout: float = WORKER_TIMEOUT,
+                 task_seconds: float = TASK_SECONDS, task=None):
+        from distributed import Client, LocalCluster
+
+        for name, value in (("connect_timeout", connect_timeout), ("worker_timeout", worker_timeout),
+                            ("task_seconds", task_seconds)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf:
+                raise ValueError(f"{name} = {value!r}: must be a positive number of seconds")
+        max_workers = 4 * (os.cpu_count() or 1)
+        if workers is not None:
+            if scheduler is not None:
+                raise ValueError(f"--workers {workers} starts a LocalCluster: with --scheduler {scheduler} the "
+                                 "cluster's own workers run the chunks (drop --workers)")
+            if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= max_workers:
+                raise ValueError(f"--workers {workers!r}: must be a whole number from 1 to {max_workers} (four per "
+                                 "core here)")
+        if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+            raise ValueError(f"--scheduler {scheduler!r}: must be an address such as tcp://host:8786")
+        self.scheduler = scheduler
+        self.task = task or run_on_worker
+        self.task_seconds = float(task_seconds)
+        self.cluster = None
+        self.client = None
+        self._token = uuid.uuid4().hex[:8]
+        self._warmed = False
+        self._stop = False
+        self._threads_at = (0.0, 1)
+        self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
+        try:
+            if scheduler is None:
+                n = workers or (os.cpu_count() or 1)
+                env = {"NUMBA_NUM_THREADS": "1"}
+                if os.environ.get("NUMBA_CACHE_DIR"):
+                    env["NUMBA_CACHE_DIR"] = os.environ["NUMBA_CACHE_DIR"]
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, env=env, silence_logs=logging.ERROR)
+                self.client = Client(self.cluster, set_as_default=False)
+                self.client.register_plugin(IgnoreSigint())
+            else:
+                try:
+                    self.client = Client(scheduler, timeout=connect_timeout, set_as_default=False)
+                except (OSError, TimeoutError, ValueError, TypeError) as exc:
+                    raise ValueError(f"--scheduler {scheduler}: no Dask scheduler reachable there within "
+                                     f"{connect_timeout:g} s ({_connect_reason(exc)}); start one with `dask "
+                                     "scheduler`, or check the address") from None
+                try:
+                    self.client.wait_for_workers(1, timeout=worker_timeout)
+                except TimeoutError:
+                    raise ValueError(f"--scheduler {scheduler}: no worker joined within {worker_timeout:g} s; "
+                                     f"start some with `dask worker {scheduler}`") from None
+            self._check_workers()
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------------------------------- workers
+
+    def _check_workers(self) -> None:
+        """Refuse workers that cannot import omniadapt or run other library versions than this process (the
+        store's manifest records this process's versions: mixed versions would mix bits)."""
+        try:
+            info = self.client.run(worker_info)
+        except Exception as exc:
+            raise ValueError(f"Dask workers of {self._where()} cannot run omniadapt ({type(exc).__name__}: "
+                             f"{_connect_reason(exc)}); install the same omniadapt on every worker") from None
+        here = _versions()
+        for addr, wi in sorted(info.items()):
+            diff = [f"{k} {wi['versions'].get(k)} (here {v})" for k, v in here.items() if wi["versions"].get(k) != v]
+            if diff:
+                raise ValueError(f"Dask worker {addr} runs {', '.join(diff)}: the store would mix results of "
+                                 "different libraries; install the same versions on every worker")
+        self.workers_info = info
+
+    def _where(self) -> str:
+        return f"scheduler {self.scheduler}" if self.scheduler else "the LocalCluster"
+
+    def threads(self) -> int:
+        """Worker threads in the cluster now (looked up at most once a second)."""
+        at, n = self._threads_at
+        if time.monotonic() - at > 1.0:
+            n = max(1, sum(self.client.nthreads().values()))
+            self._threads_at = (time.monotonic(), n)
+        return n
+
+    def warm(self, job: ChunkJob) -> dict[str, dict]:
+        """Warm every worker's Numba cache by running ``job`` there (one worker per host first: they compile and
+        write the cache; then the others, which load it); {worker: {"first", "per_run"} seconds}."""
+        hosts: dict[str, list[str]] = {}
+        for addr, w in self.client.scheduler_info(n_workers=-1)["workers"].items():
+            hosts.setdefault(w.get("host", addr), []).append(addr)
+        first = [addrs[0] for addrs in hosts.values()]
+        rest = [a for addrs in hosts.values() for a in addrs[1:]]
+        out = {}
+        for group in (first, rest):
+            if group:
+                out.update(self.client.run(warm_worker, job, workers=group))
+        self.warm_up = out
+        self._warmed = True
+        return out
+
+    # ---------------------------------------------------------------------------------------------- seam
+
+    def chunk_size(self, campaign: Campaign, pending: list[tuple[int, str]]) -> int:
+        """Runs per task from the per-run cost measured on the workers (warming them up on the way)."""
+        if not pending:
+            return len(campaign.controllers)
+        timing = self.warm(probe_job(campaign, pending))
+        costs = sorted(t["per_run"] for t in timing.values())
+        per_run = costs[len(costs) // 2] if costs else 0.01
+        return chunk_for(per_run, len(campaign.controllers), len(pending), self.threads(), self.task_seconds)
+
+    def request_stop(self) -> None:
+        """Ctrl-C (called by the runner's signal handler): cancel the tasks in flight, yield those that have
+        arrived, end :meth:`map`."""
+        self._stop = True
+
+    def map(self, jobs: Iterable[ChunkJob]) -> Iterator[ChunkResult]:
+        from distributed import as_completed
+
+        jobs = iter(jobs)
+        first = next(jobs, None)
+        if first is None:
+            return
+        if not self._warmed:
+            self.warm(probe_job(first.campaign, list(first.pairs)))
+        jobs = itertools.chain([first], jobs)
+        live: dict = {}  # future -> (job, single)
+        ac = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
+        n_sub = 0
+
+        def submit(job: ChunkJob, single: bool) -> None:
+            nonlocal n_sub
+            n_sub += 1
+            fut = self.client.submit(self.task, job, key=f"omniadapt-{self._token}-{job.chunk_id}-{n_sub}",
+                                     pure=False, retries=0)
+            live[fut] = (job, single)
+            ac.add(fut)
+
+        def top_up() -> None:
+            while not self._stop and len(live) < IN_FLIGHT_PER_THREAD * self.threads():
+                job = next(jobs, None)
+                if job is None:
+                    return
+                submit(job, False)
+
+        try:
+            top_up()
+            while live:
+                ready = ac.next_batch(block=False)
+                if not ready:
+                    if self._stop:
+                        break
+                    time.sleep(POLL)
+                    continue
+                for fut, result in ready:
+                    job, single = live.pop(fut)
+                    out = self._outcome(fut, result, job, single, submit)
+                    fut.release()
+                    if out is not None:
+                        yield out
+                top_up()
+            if self._stop:  # what arrived while stopping is committed; the rest is cancelled
+                done = [f for f in live if f.status == "finished"]
+                for fut in done:
+                    job, _ = live.pop(fut)
+                    try:
+                        yield fut.result(timeout=5)
+                    except Exception:  # lost while stopping: --resume runs it
+                        pass
+        finally:
+            if live:
+                self.client.cancel(list(live), force=True)
+
+    def _outcome(self, fut, result, job: ChunkJob, single: bool, submit) -> ChunkResult | None:
+        """The result to commit for a completed future, or None after resubmitting a failed chunk run by run."""
+        if fut.status == "finished":
+            return result
+        if self._stop:  # stopping: only what arrived is committed; --resume runs the rest
+            return None
+        if fut.status == "cancelled":
+            reason = "cancelled by the Dask scheduler"
+        else:
+            exc = fut.exception()
+            reason = f"{type(exc).__name__}: {_connect_reason(exc)}"
+        if len(job.pairs) > 1 and not single:
+            for d, c in job.pairs:  # alone, a run that kills its worker or raises takes only itself down
+                submit(ChunkJob(campaign=job.campaign, chunk_id=job.chunk_id, pairs=((d, c),),
+                                params={d: job.params[d]}, series=job.series), True)
+            return None
+        return failed_result(job, f"Dask task failed ({reason}); --resume runs it again")
+
+    def close(self) -> None:
+        client, cluster = self.client, self.cluster
+        self.client = self.cluster = None
+        if client is not None:
+            try:
+                client.close(timeout=5)
+            except Exception:  # closing must not hide the result or the error that got us here
+                pass
+        if cluster is not None:
+            try:
+                cluster.close(timeout=5)
+            except Exception:
+                pass
+
+    def __enter__(self) -> DaskExecutor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
