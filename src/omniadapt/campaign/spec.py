@@ -36,12 +36,9 @@ import hashlib
 import inspect
 import json
 import math
-import tomllib
 import warnings
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from scipy.stats import qmc
@@ -53,6 +50,7 @@ from ..scenario import (
     parse_reference,
     parse_robot,
     parse_simulation,
+    read_toml,
 )
 from .distributions import CampaignError, Distribution, Levels, is_number, parse_distribution, show
 
@@ -170,14 +168,7 @@ def design(campaign: Campaign) -> np.ndarray:
 
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise CampaignError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(f"{path}: not valid TOML ({exc})") from None
-    return dataclasses.replace(parse_campaign(data), source=str(path))
+    return dataclasses.replace(parse_campaign(read_toml(path, CampaignError)), source=str(path))
 
 
 def parse_campaign(data: dict) -> Campaign:
@@ -456,15 +447,10 @@ def _dist(where: str, value: object, name: str, rule: str, t_final: float, extra
 
 
 def _check_simulation(spec) -> None:
-    """simulate's own option checks (t_final, sample_time, tolerances, ...) on one run of the campaign."""
-    from ..simulation.simulate import check_options
+    """simulate's own option and budget checks (t_final, sample_time, tolerances, ...) on one run."""
+    from ..simulation.spec import check_run
 
-    o = spec.options
-    check_options(spec.robot, spec.x0, spec.t_final, mode=o["mode"], sample_time=o.get("sample_time", 1e-3),
-                  method="RK45", rtol=o.get("rtol", 1e-8), atol=o.get("atol", 1e-10),
-                  output_dt=o.get("output_dt", 0.01), u_max=o.get("u_max"), noise_std=o.get("noise_std"),
-                  rng=np.random.default_rng(0), plant_substeps=o.get("plant_substeps", 1), limits=None,
-                  backend="numba")
+    check_run(spec.x0, spec.t_final, rng=np.random.default_rng(0), **spec.options)
 
 
 def _check_builds(campaign: Campaign) -> None:
