@@ -36,8 +36,7 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from .chunk import METRIC_NAMES
-from .executors import ChunkJob, ChunkResult, run_chunk
+from .executors import ChunkJob, ChunkResult, error_result, run_chunk
 from .spec import Campaign
 
 TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
@@ -46,6 +45,10 @@ IN_FLIGHT_PER_THREAD = 2  # tasks submitted ahead per worker thread: bounded cli
 CONNECT_TIMEOUT = 10.0  # seconds to reach a --scheduler before giving up (exit 2)
 WORKER_TIMEOUT = 60.0  # seconds to wait for a first worker to join a --scheduler that has none
 POLL = 0.02  # seconds between looks at the completed futures (and at a Ctrl-C)
+# A LocalCluster's scheduler hands a worker one task at a time (the default 1.1 sends a second one ahead): when a
+# run kills its worker, no innocent task queued there is blamed for the death (KilledWorker). The cost, one
+# scheduler round trip between ~2-s tasks, is nothing.
+LOCAL_CONFIG = {"distributed.scheduler.worker-saturation": 1.0}
 
 
 def _versions() -> dict[str, str]:
@@ -108,15 +111,6 @@ class IgnoreSigint(WorkerPlugin):
             signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def failed_result(job: ChunkJob, message: str) -> ChunkResult:
-    """A result whose every run has status "error" with ``message``: what the store keeps of a task that failed
-    (``--resume`` runs such rows again)."""
-    rows = tuple({"draw": int(d), "controller": c, "params": dict(job.params[d]), "status": "error",
-                  "diverged_at": None, "message": message, "kernel": "", "noise_seed": job.campaign.noise_seed(d),
-                  **{f: None for f in METRIC_NAMES}} for d, c in job.pairs)
-    return ChunkResult(chunk_id=job.chunk_id, rows=rows, worker="")
-
-
 def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
     """The runs of the first draw among ``pairs``: what the warm-up runs on every worker."""
     draw = pairs[0][0]
@@ -163,6 +157,7 @@ class DaskExecutor:
     def __init__(self, scheduler: str | None = None, workers: int | None = None, *,
                  connect_timeout: float = CONNECT_TIMEOUT, worker_timeout: float = WORKER_TIMEOUT,
                  task_seconds: float = TASK_SECONDS, task=None):
+        import dask
         from distributed import Client, LocalCluster
 
         for name, value in (("connect_timeout", connect_timeout), ("worker_timeout", worker_timeout),
@@ -195,8 +190,9 @@ class DaskExecutor:
                 env = {"NUMBA_NUM_THREADS": "1"}
                 if os.environ.get("NUMBA_CACHE_DIR"):
                     env["NUMBA_CACHE_DIR"] = os.environ["NUMBA_CACHE_DIR"]
-                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, env=env, silence_logs=logging.ERROR)
+                with dask.config.set(LOCAL_CONFIG):
+                    self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                dashboard_address=None, env=env, silence_logs=logging.ERROR)
                 self.client = Client(self.cluster, set_as_default=False)
                 self.client.register_plugin(IgnoreSigint())
             else:
@@ -248,9 +244,11 @@ class DaskExecutor:
     def warm(self, job: ChunkJob) -> dict[str, dict]:
         """Warm every worker's Numba cache by running ``job`` there (one worker per host first: they compile and
         write the cache; then the others, which load it); {worker: {"first", "per_run"} seconds}."""
+        from distributed.comm import get_address_host
+
         hosts: dict[str, list[str]] = {}
-        for addr, w in self.client.scheduler_info(n_workers=-1)["workers"].items():
-            hosts.setdefault(w.get("host", addr), []).append(addr)
+        for addr in sorted(self.client.nthreads()):
+            hosts.setdefault(get_address_host(addr), []).append(addr)
         first = [addrs[0] for addrs in hosts.values()]
         rest = [a for addrs in hosts.values() for a in addrs[1:]]
         out = {}
@@ -350,7 +348,7 @@ class DaskExecutor:
                 submit(ChunkJob(campaign=job.campaign, chunk_id=job.chunk_id, pairs=((d, c),),
                                 params={d: job.params[d]}, series=job.series), True)
             return None
-        return failed_result(job, f"Dask task failed ({reason}); --resume runs it again")
+        return error_result(job, f"Dask task failed ({reason}); --resume runs it again")
 
     def close(self) -> None:
         client, cluster = self.client, self.cluster

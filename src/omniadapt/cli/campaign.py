@@ -30,8 +30,15 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("campaign", help="path of the campaign file")
     r.add_argument("--out", required=True, help="output folder (holds campaign.sqlite, report.html, ...)")
     r.add_argument("--resume", action="store_true", help="continue the store in --out (same campaign file)")
-    r.add_argument("--executor", default="local", help="where chunks run (default: %(default)s)")
-    r.add_argument("--chunk", type=int, default=None, help="runs per chunk (default: about 1 s of work)")
+    r.add_argument("--executor", default="local", help="where chunks run: local or dask (default: %(default)s)")
+    r.add_argument("--chunk", type=int, default=None, help="runs per chunk (default: about 1 s of work; with "
+                   "dask, about 2 s per task from the cost measured on the workers)")
+    r.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="with --executor dask: a running Dask scheduler (tcp://host:8786); its workers run the chunks")
+    r.add_argument("--workers", type=int, default=None,
+                   help="with --executor dask and no --scheduler: LocalCluster processes (default: the core count)")
+    r.add_argument("--connect-timeout", type=float, default=None, metavar="SECONDS",
+                   help="with --scheduler: seconds to reach it before giving up (default: 10)")
     r.set_defaults(func=_run)
     r = verbs.add_parser("report", help="rebuild DIR/report.html from the store alone",
                          description="Write DIR/report.html, DIR/summary.json and DIR/figures/ from "
@@ -55,9 +62,17 @@ def _resume_command(args: argparse.Namespace) -> str:
     cmd = f"omniadapt campaign run {shlex.quote(args.campaign)} --out {shlex.quote(args.out)} --resume"
     if args.executor != "local":
         cmd += f" --executor {shlex.quote(args.executor)}"
+    for flag, value in _executor_options(args).items():
+        cmd += f" --{flag.replace('_', '-')} {shlex.quote(str(value))}"
     if args.chunk is not None:
         cmd += f" --chunk {args.chunk}"
     return cmd
+
+
+def _executor_options(args: argparse.Namespace) -> dict:
+    """The --scheduler / --workers / --connect-timeout given, as run_campaign's executor options."""
+    opts = {"scheduler": args.scheduler, "workers": args.workers, "connect_timeout": args.connect_timeout}
+    return {k: v for k, v in opts.items() if v is not None}
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -68,7 +83,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.chunk is not None and not 1 <= args.chunk <= MAX_CHUNK:
         raise CampaignError(f"--chunk {args.chunk}: must be a whole number from 1 to {MAX_CHUNK:,}")
     try:
-        run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk).close()
+        options = _executor_options(args)
+        if options and args.executor != "dask":
+            raise CampaignError(f"--{next(iter(options)).replace('_', '-')} needs --executor dask")
+        run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk,
+                     **options).close()
         write_report(args.out)
     except CampaignInterrupted as exc:
         print(f"omniadapt: stopped after the chunk in flight: {exc.done} of {exc.total} runs are in "

@@ -1,0 +1,233 @@
+"""The Dask executor on a real LocalCluster of 2 worker processes: the same store as the local executor, a worker
+killed mid-task, a chunk that keeps failing, an unreachable scheduler and Ctrl-C (real subprocesses).
+
+Kept small: 2 controllers x 40 draws of 6-s runs, one module-wide cluster.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shlex
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import dask
+import pytest
+import tomli_w
+from distributed import Client, LocalCluster
+
+from omniadapt.campaign import open_store, parse_campaign, run_campaign
+from omniadapt.campaign.dask_executor import (
+    LOCAL_CONFIG,
+    TASKS_PER_THREAD,
+    DaskExecutor,
+    chunk_for,
+    run_on_worker,
+)
+from omniadapt.campaign.summary import summarize
+
+CAMPAIGN = {
+    "controllers": ["proposed", "oracle"], "runs": 40, "seed": 21, "save_series": "none",
+    "simulation": {"t_final": 6.0, "mode": "sampled"},
+    "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
+                  "d": {"dist": "uniform", "low": 0.0, "high": 0.3}},
+}
+TOTAL = 80
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+POISON = (5, "oracle")  # kills its worker whenever it runs
+BROKEN = (9, "proposed")  # raises in the chunk machinery whenever it runs
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = SRC + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def _stored(out: Path) -> int:
+    try:
+        con = sqlite3.connect(f"file:{out / 'campaign.sqlite'}?mode=ro", uri=True, timeout=1.0)
+        try:
+            return con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.OperationalError:  # not made yet
+        return 0
+
+
+def _rows(out: Path) -> list[dict]:
+    with open_store(out) as store:
+        return store.runs()
+
+
+def _same(a: list[dict], b: list[dict]) -> bool:
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    """The local executor's store of CAMPAIGN (the reference) and a LocalCluster of 2 single-thread processes."""
+    root = tmp_path_factory.mktemp("dask")
+    (root / "c.toml").write_text(tomli_w.dumps(CAMPAIGN))
+    run_campaign(parse_campaign(CAMPAIGN), root / "ref", chunk=8, progress=False).close()
+    with dask.config.set(LOCAL_CONFIG):  # as the executor's own LocalCluster: one task per worker at a time
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                               env={"NUMBA_NUM_THREADS": "1"}, silence_logs=logging.CRITICAL)
+    client = Client(cluster, set_as_default=False)
+    yield root, _rows(root / "ref"), cluster, client
+    client.close()
+    cluster.close()
+
+
+def poisoned(job):
+    """A task that dies with its worker on POISON and raises on BROKEN, else runs the chunk."""
+    if POISON in job.pairs:
+        os._exit(13)
+    if BROKEN in job.pairs:
+        raise RuntimeError("chunk machinery broke")
+    return run_on_worker(job)
+
+
+def test_worker_killed_mid_task_every_pair_once_and_the_local_executor_bits(setup):
+    """Acceptance: SIGKILL a worker process (pid from Client.run(os.getpid)) while the scheduler says it holds a
+    task. The task runs again elsewhere; the store has every pair exactly once, identical to the local executor's."""
+    root, ref, cluster, client = setup
+    out = root / "killed"
+    killed: dict = {}
+
+    def killer():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not killed:
+            pids = client.run(os.getpid)
+            for addr, keys in client.processing().items():
+                if not keys or addr not in pids or _stored(out) == 0:
+                    continue
+                os.kill(pids[addr], signal.SIGSTOP)  # frozen: its task cannot finish before the kill
+                time.sleep(0.3)  # messages it sent before the freeze reach the scheduler
+                keys = client.processing().get(addr, ())
+                if keys:
+                    os.kill(pids[addr], signal.SIGKILL)
+                    killed.update(addr=addr, pid=pids[addr], keys=list(keys))
+                    return
+                os.kill(pids[addr], signal.SIGCONT)
+            time.sleep(0.005)
+
+    thread = threading.Thread(target=killer, daemon=True)
+    thread.start()
+    executor = DaskExecutor(scheduler=cluster.scheduler_address)
+    run_campaign(parse_campaign(CAMPAIGN), out, executor=executor, chunk=4, progress=False).close()
+    thread.join(timeout=60)
+    assert killed, "no worker was killed while holding a task (the campaign ran too fast?)"
+    rows = _rows(out)
+    assert len({(r["draw"], r["controller"]) for r in rows}) == len(rows) == TOTAL
+    assert _same(rows, ref)
+    # The killed worker's task ran again: the scheduler moved it to processing twice.
+    story = cluster.scheduler.story(killed["keys"][0])
+    assert sum(1 for t in story if len(t) > 2 and t[2] == "processing") >= 2, story
+    con = sqlite3.connect(out / "campaign.sqlite")
+    workers = {w for (w,) in con.execute("SELECT worker FROM chunks")}
+    con.close()
+    assert len(workers) >= 2 and all(w.rsplit(":", 1)[1].isdigit() for w in workers)
+
+
+def test_a_chunk_that_keeps_failing_is_stored_as_errors_then_resumed(setup):
+    """A chunk whose task kills every worker it lands on (KilledWorker) or raises is run again one run per task:
+    only the guilty run is stored as "error" with the reason; the report counts it apart; --resume retries it."""
+    root, ref, cluster, client = setup
+    out = root / "poisoned"
+    old = cluster.scheduler.allowed_failures
+    cluster.scheduler.allowed_failures = 0  # the first death of a task's worker blames the task
+    try:
+        ex = DaskExecutor(scheduler=cluster.scheduler_address, task=poisoned)
+        run_campaign(parse_campaign(CAMPAIGN), out, executor=ex, chunk=8, progress=False).close()
+    finally:
+        cluster.scheduler.allowed_failures = old
+    rows = _rows(out)
+    assert len({(r["draw"], r["controller"]) for r in rows}) == len(rows) == TOTAL
+    errors = {(r["draw"], r["controller"]): r["message"] for r in rows if r["status"] == "error"}
+    assert set(errors) == {POISON, BROKEN}, errors
+    assert "KilledWorker" in errors[POISON] and "RuntimeError: chunk machinery broke" in errors[BROKEN]
+    assert _same([r for r in rows if r["status"] != "error"],
+                 [r for r in ref if (r["draw"], r["controller"]) not in errors])
+    with open_store(out) as store:
+        counts = summarize(store)["controllers"]
+    assert counts["oracle"]["error"] == counts["proposed"]["error"] == 1
+    assert counts["oracle"]["runs"] == 40 and counts["oracle"]["diverged"] == 0
+    run_campaign(parse_campaign(CAMPAIGN), out, resume=True, executor="dask", scheduler=cluster.scheduler_address,
+                 progress=False).close()
+    assert _same(_rows(out), ref)
+
+
+def test_chunk_size_from_the_measured_cost():
+    """About TASK_SECONDS of work per task, whole draws, but enough tasks for every worker thread."""
+    assert chunk_for(0.01, 2, 1_000_000, 4) == 200  # 2 s / 10 ms
+    assert chunk_for(0.01, 3, 1_000_000, 4) == 198  # whole draws of 3 controllers
+    assert chunk_for(0.01, 2, 800, 4) == 800 // (TASKS_PER_THREAD * 4)  # the balance bound
+    assert chunk_for(10.0, 4, 10_000, 4) == 4  # a run longer than a task: one draw
+    assert chunk_for(1e-9, 1, 10**9, 1, max_chunk=5000) == 5000
+
+
+def test_bad_executor_options_leave_no_store(tmp_path):
+    campaign = parse_campaign(CAMPAIGN)
+    for options, match in (({"workers": 0}, "--workers 0"), ({"workers": 2, "scheduler": "tcp://x:1"}, "drop"),
+                           ({"scheduler": ""}, "--scheduler"), ({"connect_timeout": -1, "scheduler": "tcp://x:1"},
+                                                                "connect_timeout")):
+        with pytest.raises(ValueError, match=match):
+            run_campaign(campaign, tmp_path / "x", executor="dask", **options)
+    with pytest.raises(ValueError, match="executor 'local' takes no options"):
+        run_campaign(campaign, tmp_path / "x", workers=2)
+    assert not (tmp_path / "x").exists()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_unreachable_scheduler_exits_2_with_one_line(setup):
+    root = setup[0]
+    address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
+    done = subprocess.run([sys.executable, "-m", "omniadapt", "campaign", "run", "c.toml", "--out", "u",
+                           "--executor", "dask", "--scheduler", address, "--connect-timeout", "1"],
+                          cwd=root, env=_env(), capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and address in done.stderr and "Traceback" not in done.stderr, done.stderr
+    assert not (root / "u").exists()
+
+
+def test_ctrl_c_cancels_commits_what_arrived_and_prints_the_resume_command(setup):
+    """Ctrl-C to the whole process group, as a terminal sends it (the LocalCluster's workers get it too): exit 130,
+    whole chunks only, no traceback, the exact resume command, which completes the store to the local bits."""
+    root, ref = setup[:2]
+    out = root / "ctrl-c"
+    proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "campaign", "run", "c.toml", "--out", str(out),
+                             "--executor", "dask", "--workers", "2", "--chunk", "2"], cwd=root, env=_env(),
+                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 180
+    while _stored(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.002)
+    assert proc.poll() is None, proc.communicate()[1]
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    first = _stored(out)
+    assert 2 <= first < TOTAL and first % 2 == 0, first  # whole chunks only
+    assert "Traceback" not in err, err
+    line = next(ln for ln in err.splitlines() if ln.startswith("resume with: "))
+    cmd = line[len("resume with: "):]
+    assert cmd == (f"omniadapt campaign run c.toml --out {shlex.quote(str(out))} --resume --executor dask "
+                   "--workers 2 --chunk 2")
+    done = subprocess.run([sys.executable, "-m", "omniadapt", *shlex.split(cmd)[1:]], cwd=root, env=_env(),
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert _same(_rows(out), ref)
+
