@@ -29,6 +29,7 @@ from omniadapt.campaign.dask_executor import (
     LOCAL_CONFIG,
     TASKS_PER_THREAD,
     DaskExecutor,
+    LocalWorker,
     chunk_for,
     run_on_worker,
 )
@@ -82,6 +83,7 @@ def setup(tmp_path_factory):
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                                env={"NUMBA_NUM_THREADS": "1"}, silence_logs=logging.CRITICAL)
     client = Client(cluster, set_as_default=False)
+    client.register_plugin(LocalWorker())  # quick teardown, as the executor's own cluster
     yield root, _rows(root / "ref"), cluster, client
     client.close()
     cluster.close()
@@ -206,8 +208,9 @@ def test_unreachable_scheduler_exits_2_with_one_line(setup):
 
 def test_ctrl_c_cancels_commits_what_arrived_and_prints_the_resume_command(setup):
     """Ctrl-C to the whole process group, as a terminal sends it (the LocalCluster's workers get it too): exit 130,
-    whole chunks only, no traceback, the exact resume command, which completes the store to the local bits."""
-    root, ref = setup[:2]
+    whole chunks only, no traceback, the exact resume command. Resuming completes the store to the local bits (on
+    the module's cluster, to spare a second LocalCluster start)."""
+    root, ref, cluster = setup[:3]
     out = root / "ctrl-c"
     proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "campaign", "run", "c.toml", "--out", str(out),
                              "--executor", "dask", "--workers", "2", "--chunk", "2"], cwd=root, env=_env(),
@@ -223,11 +226,8 @@ def test_ctrl_c_cancels_commits_what_arrived_and_prints_the_resume_command(setup
     assert 2 <= first < TOTAL and first % 2 == 0, first  # whole chunks only
     assert "Traceback" not in err, err
     line = next(ln for ln in err.splitlines() if ln.startswith("resume with: "))
-    cmd = line[len("resume with: "):]
-    assert cmd == (f"omniadapt campaign run c.toml --out {shlex.quote(str(out))} --resume --executor dask "
-                   "--workers 2 --chunk 2")
-    done = subprocess.run([sys.executable, "-m", "omniadapt", *shlex.split(cmd)[1:]], cwd=root, env=_env(),
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
+    assert line == (f"resume with: omniadapt campaign run c.toml --out {shlex.quote(str(out))} --resume "
+                    "--executor dask --workers 2 --chunk 2")
+    run_campaign(parse_campaign(CAMPAIGN), out, resume=True, executor="dask", scheduler=cluster.scheduler_address,
+                 chunk=2, progress=False).close()
     assert _same(_rows(out), ref)
-

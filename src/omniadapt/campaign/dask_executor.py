@@ -100,15 +100,20 @@ def warm_worker(job: ChunkJob) -> dict[str, float]:
     return {"first": first, "per_run": res.seconds / max(len(job.pairs), 1)}
 
 
-class IgnoreSigint(WorkerPlugin):
-    """Worker plugin for a LocalCluster started here: its worker processes share this terminal's process group, so
-    a Ctrl-C reaches them too; they ignore it and this process stops them cleanly."""
+class LocalWorker(WorkerPlugin):
+    """Worker plugin for a LocalCluster started here. Its processes share this terminal's process group, so a
+    Ctrl-C reaches them too: they ignore it (this process stops them). Closed, they exit at once: they hold
+    nothing (every result was fetched and committed here) and a graceful interpreter shutdown takes seconds
+    (Numba, LLVM), which would keep a Ctrl-C waiting."""
 
-    name = "omniadapt-ignore-sigint"
+    name = "omniadapt-local-worker"
 
     def setup(self, worker) -> None:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def teardown(self, worker) -> None:
+        os._exit(0)
 
 
 def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
@@ -194,7 +199,7 @@ class DaskExecutor:
                     self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                                 dashboard_address=None, env=env, silence_logs=logging.ERROR)
                 self.client = Client(self.cluster, set_as_default=False)
-                self.client.register_plugin(IgnoreSigint())
+                self.client.register_plugin(LocalWorker())
             else:
                 try:
                     self.client = Client(scheduler, timeout=connect_timeout, set_as_default=False)

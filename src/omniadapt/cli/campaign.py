@@ -1,7 +1,8 @@
 """``omniadapt campaign run | report | replay``: robustness campaigns from the command line.
 
 Bad input exits 2 with one line (a CampaignError is a ScenarioError, which the entry point turns into that);
-Ctrl-C during ``run`` commits the chunk in flight, prints the exact ``--resume`` command and exits 130.
+Ctrl-C during ``run`` commits the chunk in flight (with ``--executor dask``: cancels the tasks in flight and commits
+those that have arrived), prints the exact ``--resume`` command and exits 130.
 """
 
 from __future__ import annotations
@@ -90,7 +91,7 @@ def _run(args: argparse.Namespace) -> int:
                      **options).close()
         write_report(args.out)
     except CampaignInterrupted as exc:
-        print(f"omniadapt: stopped after the chunk in flight: {exc.done} of {exc.total} runs are in "
+        print(f"omniadapt: stopped: {exc.done} of {exc.total} runs are committed in "
               f"{Path(args.out) / 'campaign.sqlite'}", file=sys.stderr)
         print(f"resume with: {_resume_command(args)}", file=sys.stderr)
         return 130
