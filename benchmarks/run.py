@@ -166,16 +166,211 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> t
     return t_campaign, t_batch, campaign.n_runs
 
 
+SCALING_SPEC = {"controllers": ["proposed", "oracle"], "seed": 1, "save_series": "none",
+                "simulation": {"mode": "sampled", "sample_time": 1e-3},
+                "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
+                              "d": {"dist": "uniform", "low": 0.0, "high": 0.3},
+                              "phi": {"dist": "uniform", "low": -3.14, "high": 3.14},
+                              "a": {"dist": "loguniform", "low": [0.04, 0.08, 0.12], "high": [0.16, 0.32, 0.48]}}}
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster as DaskExecutor(workers=N) makes it (one thread per process, NUMBA_NUM_THREADS=1)."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    from omniadapt.campaign.dask_executor import LOCAL_CONFIG, LocalWorker
+
+    with dask.config.set(LOCAL_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               env={"NUMBA_NUM_THREADS": "1"}, dashboard_address="127.0.0.1:0",
+                               silence_logs=logging.ERROR)
+    client = Client(cluster, set_as_default=False)
+    client.register_plugin(LocalWorker())
+    return cluster, client
+
+
+def _echo_task(job):
+    """An empty task with a real chunk's payload and result size: what is left of a task is its overhead."""
+    from omniadapt.campaign.executors import error_result
+
+    return error_result(job, "")
+
+
+def dask_scaling(reps: int, n_draws: int = 384, t_final: float = 20.0) -> dict:
+    """Runs/s of one campaign through the local executor and through LocalClusters of 1 and 2 workers, in this
+    process; the per-run cost, the per-task overhead and the start-up; medians of ``reps`` (interleaved, so that
+    the shared machine's load drifts over all three alike)."""
+    import sqlite3
+
+    from omniadapt.campaign import ChunkJob, parse_campaign, run_campaign
+    from omniadapt.campaign.dask_executor import DaskExecutor
+
+    campaign = parse_campaign({**SCALING_SPEC, "runs": n_draws,
+                               "simulation": {**SCALING_SPEC["simulation"], "t_final": t_final}})
+    load = [os.getloadavg()[0]]
+    t0 = time.perf_counter()
+    DaskExecutor(workers=2).close()
+    startup = time.perf_counter() - t0
+    clusters = {w: _local_cluster(w) for w in (1, 2)}
+    times: dict[str, list[float]] = {"local": [], "dask-1": [], "dask-2": []}
+    task_seconds: dict[str, float] = {}
+    tasks: dict[str, int] = {}
+    try:
+        for rep in range(reps + 1):  # the first round warms every cache and is not counted
+            for name in times:
+                with tempfile.TemporaryDirectory() as d:
+                    kw = {} if name == "local" else {"executor": "dask",
+                                                      "scheduler": clusters[int(name[-1])][0].scheduler_address}
+                    t = time.perf_counter()
+                    run_campaign(campaign, Path(d) / "c", progress=False, **kw).close()
+                    dt = time.perf_counter() - t
+                    con = sqlite3.connect(Path(d) / "c" / "campaign.sqlite")
+                    busy, n = con.execute("SELECT SUM(seconds), COUNT(*) FROM chunks").fetchone()
+                    con.close()
+                if rep:
+                    times[name].append(dt)
+                    task_seconds[name], tasks[name] = busy, n
+                load.append(os.getloadavg()[0])
+        # per-task overhead: empty tasks carrying a real chunk's payload, through the executor's own loop
+        design = campaign.design()
+        pairs = [(d, c) for d in range(n_draws) for c in campaign.controllers]
+        size = 64
+        jobs = [ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs[lo:lo + size]),
+                         params={d: dict(zip(campaign.parameter_names, design[d], strict=True))
+                                 for d in {p[0] for p in pairs[lo:lo + size]}})
+                for i, lo in enumerate(range(0, len(pairs), size))]
+        jobs = (jobs * (1 + 200 // len(jobs)))[:200]
+        echo = {}
+        for w in (1, 2):
+            ex = DaskExecutor(scheduler=clusters[w][0].scheduler_address, task=_echo_task)
+            ex._warmed = True  # nothing to warm: the echo task runs no simulation
+            list(ex.map(jobs[:20]))
+            t, cpu = time.perf_counter(), time.process_time()
+            n_echo = sum(1 for _ in ex.map(jobs))
+            echo[w] = ((time.perf_counter() - t) / n_echo, (time.process_time() - cpu) / n_echo)
+            ex.close()
+    finally:
+        for cluster, client in clusters.values():
+            client.close()
+            cluster.close()
+    med = {k: statistics.median(v) for k, v in times.items()}
+    runs = campaign.n_runs
+    return {"runs": runs, "t_final": t_final, "seconds": med, "times": times,
+            "rate": {k: runs / v for k, v in med.items()},
+            "per_run_1thread": task_seconds["dask-1"] / runs, "tasks": tasks, "task_seconds": task_seconds,
+            "echo": echo, "echo_tasks": len(jobs), "startup": startup, "load": load}
+
+
+def writer_rows_per_second(n_rows: int = 40_000) -> dict[int, float]:
+    """Rows/s the single writer sustains: unpickle a ChunkResult (as the client receives it) and commit it with
+    CampaignStore.write_chunk, for chunks of 10, 100 and 1,000 runs; real rows (one chunk's metrics, relabelled)."""
+    import pickle
+
+    from omniadapt.campaign import CampaignStore, ChunkJob, ChunkResult, parse_campaign, run_chunk
+
+    campaign = parse_campaign({**SCALING_SPEC, "runs": n_rows, "simulation": {**SCALING_SPEC["simulation"],
+                                                                              "t_final": 0.5}})
+    design = campaign.design()
+    names = campaign.parameter_names
+    sample = run_chunk(ChunkJob(campaign=campaign, chunk_id=0, pairs=tuple((d, "proposed") for d in range(10)),
+                                params={d: dict(zip(names, design[d], strict=True)) for d in range(10)})).rows
+    out = {}
+    for size in (10, 100, 1000):
+        blobs = []
+        for lo in range(0, n_rows, size):
+            rows = tuple({**sample[i % len(sample)], "draw": lo + i} for i in range(min(size, n_rows - lo)))
+            blobs.append(pickle.dumps(ChunkResult(chunk_id=0, rows=rows, seconds=1.0, worker="bench:0")))
+        with tempfile.TemporaryDirectory() as d:
+            store = CampaignStore.create(Path(d) / "w", campaign)
+            t = time.perf_counter()
+            for blob in blobs:
+                store.write_chunk(pickle.loads(blob), "bench")
+            out[size] = n_rows / (time.perf_counter() - t)
+            store.close()
+    return out
+
+
+def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
+    """The Dask section of RESULTS.md: measured rates and the throughput model at 10, 100 and 1,000 workers."""
+    from omniadapt.campaign.dask_executor import TASK_SECONDS
+
+    r, s = sc["rate"], sc["seconds"]
+    c = sc["per_run_1thread"]
+    o = 2 * sc["echo"][2][0]  # a worker's share of the wall time per empty task (upper bound: the machine is loaded)
+    o_client = sc["echo"][2][1]  # CPU of this process per task: client loop + the LocalCluster's scheduler
+    w = writer[100]
+    k = max(2, int(TASK_SECONDS / c) // 2 * 2)  # runs per task at the target task length
+    lines = ["## Dask executor: LocalCluster against the local executor", "",
+             f"One campaign, {sc['runs']} runs ({sc['t_final']:g}-s runs at 1 kHz, 2 controllers, 4 uncertain "
+             f"parameters), through each executor; medians of {len(next(iter(sc['times'].values())))} interleaved "
+             "repeats after a warm-up round. The clusters were started beforehand (start-up is its own row); each "
+             "campaign run connects, checks and warms the workers and measures the chunk size itself. Load average "
+             f"(1 min) during the benchmark: {min(sc['load']):.1f} to {max(sc['load']):.1f} on {os.cpu_count()} "
+             "cores (a shared machine: other sessions were running).", "",
+             "| executor | seconds | runs/s | vs local | tasks |", "|---|---|---|---|---|"]
+    for name in ("local", "dask-1", "dask-2"):
+        lines.append(f"| {name} | {s[name]:.2f} | {r[name]:.0f} | {r[name] / r['local']:.0%} | "
+                     f"{sc['tasks'][name]} |")
+    lines += ["",
+              "| quantity | measured |", "|---|---|",
+              f"| per-run cost c on one worker thread (sum of the dask-1 task times / runs) | {c * 1e3:.2f} ms |",
+              f"| per-task overhead o of a worker: 2 x wall time per empty task on 2 workers ({sc['echo_tasks']} "
+              f"tasks, a real 64-run payload and result; 1 worker: {sc['echo'][1][0] * 1e3:.1f} ms) | "
+              f"{o * 1e3:.1f} ms |",
+              f"| client + scheduler CPU per task (this process: as_completed loop, (de)serialisation, the "
+              f"LocalCluster's scheduler) | {o_client * 1e3:.1f} ms |",
+              f"| `DaskExecutor(workers=2)` start-up and close (LocalCluster of 2 processes) | {sc['startup']:.1f} s |",
+              *(f"| single SQLite writer, {n}-run chunks (unpickle + one transaction each) | {v:,.0f} rows/s |"
+                for n, v in writer.items()),
+              ""]
+    per_worker = k / (k * c + o)
+    client_cap = 1.0 / (o_client / k + 1.0 / w)  # runs/s when the one client does nothing but receive and write
+    lines += [f"Throughput model, for this campaign's per-run cost: a task carries k = {k} runs (about "
+              f"{TASK_SECONDS:g} s of work); a worker thread completes one every k c + o = {k * c + o:.2f} s, "
+              f"{per_worker:.0f} runs/s. N workers give N x {per_worker:.0f} runs/s until the client saturates: "
+              f"per run it spends o_client / k + 1 / writer = {(o_client / k + 1 / w) * 1e6:.0f} us, so at most "
+              f"{client_cap:,.0f} runs/s, of which the SQLite writer ({w:,.0f} rows/s) is "
+              f"{(1 / w) / (o_client / k + 1 / w):.0%}.", "",
+              "| workers | expected runs/s | what bounds it |", "|---|---|---|"]
+    for n in (10, 100, 1000):
+        x = min(n * per_worker, client_cap)
+        lines.append(f"| {n:,} | {x:,.0f} | {'the workers' if x < client_cap else 'the single client (writer)'} |")
+    lines += ["", "Where the single client (receiving, then writing SQLite) becomes the bottleneck, for runs of other "
+              "lengths at 1 kHz (per-run cost scaled with the number of samples from the measured c; a task of about "
+              f"{TASK_SECONDS:g} s each):", "",
+              "| simulated s per run | per-run cost | runs/s per worker | workers at which the client saturates |",
+              "|---|---|---|---|"]
+    for t in (1.0, sc["t_final"], 100.0):
+        ct = c * t / sc["t_final"]
+        kt = max(2, int(TASK_SECONDS / ct) // 2 * 2)
+        pw = kt / (kt * ct + o)
+        cap_t = 1.0 / (o_client / kt + 1.0 / w)
+        lines.append(f"| {t:g} | {ct * 1e3:.2f} ms | {pw:.0f} | {cap_t / pw:,.0f} |")
+    lines += ["", "What the design does beyond that point: docs/scale-out.md (batched commits of the results that "
+              "arrived together; one store per shard of draws, merged at the end).", ""]
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
     ap.add_argument("--out", default=str(HERE / "RESULTS.md"))
-    ap.add_argument("--only", choices=("campaign",), help="run one benchmark and print it (RESULTS.md untouched)")
+    ap.add_argument("--only", choices=("campaign", "dask"),
+                    help="run one benchmark and print it (RESULTS.md untouched)")
     args = ap.parse_args()
     reps = 3 if args.quick else 7
     if args.only == "campaign":
         t_c, t_b, n = campaign_overhead(reps)
         print(f"campaign {t_c:.3f} s, simulate_batch {t_b:.3f} s on {n} runs: overhead {t_c / t_b - 1:+.1%}")
+        return
+    if args.only == "dask":
+        import logging
+
+        logging.getLogger("distributed").setLevel(logging.ERROR)
+        print("\n".join(dask_lines(dask_scaling(reps), writer_rows_per_second())))
         return
     slow_horizon = 6.0 if args.quick else HORIZON
     robot = paper_robot()

@@ -26,6 +26,7 @@ from distributed import Client, LocalCluster
 
 from omniadapt.campaign import open_store, parse_campaign, run_campaign
 from omniadapt.campaign.dask_executor import (
+    CLIENT_TASK_SECONDS,
     LOCAL_CONFIG,
     TASKS_PER_THREAD,
     DaskExecutor,
@@ -80,8 +81,8 @@ def setup(tmp_path_factory):
     (root / "c.toml").write_text(tomli_w.dumps(CAMPAIGN))
     run_campaign(parse_campaign(CAMPAIGN), root / "ref", chunk=8, progress=False).close()
     with dask.config.set(LOCAL_CONFIG):  # as the executor's own LocalCluster: one task per worker at a time
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                               env={"NUMBA_NUM_THREADS": "1"}, silence_logs=logging.CRITICAL)
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, env={"NUMBA_NUM_THREADS": "1"},
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
     client = Client(cluster, set_as_default=False)
     client.register_plugin(LocalWorker())  # quick teardown, as the executor's own cluster
     yield root, _rows(root / "ref"), cluster, client
@@ -172,9 +173,11 @@ def test_chunk_size_from_the_measured_cost():
     """About TASK_SECONDS of work per task, whole draws, but enough tasks for every worker thread."""
     assert chunk_for(0.01, 2, 1_000_000, 4) == 200  # 2 s / 10 ms
     assert chunk_for(0.01, 3, 1_000_000, 4) == 198  # whole draws of 3 controllers
-    assert chunk_for(0.01, 2, 800, 4) == 800 // (TASKS_PER_THREAD * 4)  # the balance bound
+    assert chunk_for(0.01, 2, 1600, 4) == 1600 // (TASKS_PER_THREAD * 4)  # the balance bound
     assert chunk_for(10.0, 4, 10_000, 4) == 4  # a run longer than a task: one draw
     assert chunk_for(1e-9, 1, 10**9, 1, max_chunk=5000) == 5000
+    # 1,000 threads: tasks of 2 x 1,000 x CLIENT_TASK_SECONDS, so that the one client keeps up
+    assert chunk_for(0.01, 2, 10**9, 1000) == int(2 * 1000 * CLIENT_TASK_SECONDS / 0.01) // 2 * 2 > 200
 
 
 def test_bad_executor_options_leave_no_store(tmp_path):

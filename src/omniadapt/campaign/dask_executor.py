@@ -40,11 +40,15 @@ from .executors import ChunkJob, ChunkResult, error_result, run_chunk
 from .spec import Campaign
 
 TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
-TASKS_PER_THREAD = 4  # at least this many tasks per worker thread when the campaign is big enough (balanced tail)
+# Client + scheduler CPU per task, measured (benchmarks/run.py --only dask): with T worker threads, tasks last at
+# least 2 T x this, so that 1,000 workers get ~12-s tasks instead of swamping the client with 500 results/s.
+CLIENT_TASK_SECONDS = 0.006
+TASKS_PER_THREAD = 8  # at least this many tasks per worker thread when the campaign allows: the idle tail of the
+# last tasks is then ~1/16 of the campaign (about half a task per thread)
 IN_FLIGHT_PER_THREAD = 2  # tasks submitted ahead per worker thread: bounded client and scheduler memory
 CONNECT_TIMEOUT = 10.0  # seconds to reach a --scheduler before giving up (exit 2)
 WORKER_TIMEOUT = 60.0  # seconds to wait for a first worker to join a --scheduler that has none
-POLL = 0.02  # seconds between looks at the completed futures (and at a Ctrl-C)
+POLL = 0.005  # seconds between looks at the completed futures (and at a Ctrl-C): ~1 % of a core at most
 # A LocalCluster's scheduler hands a worker one task at a time (the default 1.1 sends a second one ahead): when a
 # run kills its worker, no innocent task queued there is blamed for the death (KilledWorker). The cost, one
 # scheduler round trip between ~2-s tasks, is nothing.
@@ -126,8 +130,10 @@ def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
 
 def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
               task_seconds: float = TASK_SECONDS, max_chunk: int = 100_000) -> int:
-    """Runs per task: about ``task_seconds`` of work at ``per_run`` seconds a run, but small enough that every
-    worker thread gets TASKS_PER_THREAD tasks; a multiple of ``n_controllers`` (whole draws), at least one draw."""
+    """Runs per task: about ``task_seconds`` of work at ``per_run`` seconds a run (longer on a big cluster, so
+    that the one client spends at most half its time on per-task work), but small enough that every worker thread
+    gets TASKS_PER_THREAD tasks; a multiple of ``n_controllers`` (whole draws), at least one draw."""
+    task_seconds = max(task_seconds, 2.0 * threads * CLIENT_TASK_SECONDS)
     by_time = task_seconds / max(per_run, 1e-6)
     balance = math.ceil(n_pending / (TASKS_PER_THREAD * max(threads, 1)))
     runs = int(min(by_time, balance, max_chunk))
@@ -196,8 +202,8 @@ class DaskExecutor:
                 if os.environ.get("NUMBA_CACHE_DIR"):
                     env["NUMBA_CACHE_DIR"] = os.environ["NUMBA_CACHE_DIR"]
                 with dask.config.set(LOCAL_CONFIG):
-                    self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                                dashboard_address=None, env=env, silence_logs=logging.ERROR)
+                    self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=env,
+                                                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
                 self.client = Client(self.cluster, set_as_default=False)
                 self.client.register_plugin(LocalWorker())
             else:
