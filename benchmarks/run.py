@@ -295,7 +295,7 @@ def writer_rows_per_second(n_rows: int = 40_000) -> dict[int, float]:
 
 def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
     """The Dask section of RESULTS.md: measured rates and the throughput model at 10, 100 and 1,000 workers."""
-    from omniadapt.campaign.dask_executor import TASK_SECONDS
+    from omniadapt.campaign.dask_executor import CLIENT_TASK_SECONDS, TASK_SECONDS, chunk_for
 
     r, s = sc["rate"], sc["seconds"]
     c = sc["per_run_1thread"]
@@ -326,29 +326,43 @@ def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
               *(f"| single SQLite writer, {n}-run chunks (unpickle + one transaction each) | {v:,.0f} rows/s |"
                 for n, v in writer.items()),
               ""]
+    def rate(n: int, cost: float) -> tuple[float, float, int]:
+        """(runs/s of n workers, the client's ceiling, runs per task) with the executor's own chunk rule."""
+        kn = chunk_for(cost, 2, 10**12, n)
+        return n * kn / (kn * cost + o), 1.0 / (o_client / kn + 1.0 / w), kn
+
+    def saturation(cost: float) -> int:
+        """The fewest workers at which the client's ceiling binds."""
+        lo, hi = 1, 1
+        while rate(hi, cost)[0] < rate(hi, cost)[1] and hi < 10**7:
+            lo, hi = hi, hi * 2
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lo, hi = (mid, hi) if rate(mid, cost)[0] < rate(mid, cost)[1] else (lo, mid)
+        return hi
+
     per_worker = k / (k * c + o)
-    client_cap = 1.0 / (o_client / k + 1.0 / w)  # runs/s when the one client does nothing but receive and write
-    lines += [f"Throughput model, for this campaign's per-run cost: a task carries k = {k} runs (about "
-              f"{TASK_SECONDS:g} s of work); a worker thread completes one every k c + o = {k * c + o:.2f} s, "
-              f"{per_worker:.0f} runs/s. N workers give N x {per_worker:.0f} runs/s until the client saturates: "
-              f"per run it spends o_client / k + 1 / writer = {(o_client / k + 1 / w) * 1e6:.0f} us, so at most "
-              f"{client_cap:,.0f} runs/s, of which the SQLite writer ({w:,.0f} rows/s) is "
-              f"{(1 / w) / (o_client / k + 1 / w):.0%}.", "",
-              "| workers | expected runs/s | what bounds it |", "|---|---|---|"]
+    lines += [f"Throughput model, for this campaign's per-run cost c: a task carries k runs, about {TASK_SECONDS:g} s "
+              f"of work (k = {k} here), and longer on a big cluster (the executor's rule: at least 2 x threads x "
+              f"{CLIENT_TASK_SECONDS * 1e3:g} ms); a worker thread completes one every k c + o, {per_worker:.0f} "
+              "runs/s. N workers give N k / (k c + o) runs/s until the one client saturates at "
+              f"1 / (o_client / k + 1 / writer) runs/s; the SQLite writer alone ({w:,.0f} rows/s) would allow "
+              f"{w:,.0f}.", "",
+              "| workers | runs per task | expected runs/s | client ceiling | what bounds it |",
+              "|---|---|---|---|---|"]
     for n in (10, 100, 1000):
-        x = min(n * per_worker, client_cap)
-        lines.append(f"| {n:,} | {x:,.0f} | {'the workers' if x < client_cap else 'the single client (writer)'} |")
-    lines += ["", "Where the single client (receiving, then writing SQLite) becomes the bottleneck, for runs of other "
-              "lengths at 1 kHz (per-run cost scaled with the number of samples from the measured c; a task of about "
-              f"{TASK_SECONDS:g} s each):", "",
-              "| simulated s per run | per-run cost | runs/s per worker | workers at which the client saturates |",
-              "|---|---|---|---|"]
+        x, cap, kn = rate(n, c)
+        lines.append(f"| {n:,} | {kn} | {min(x, cap):,.0f} | {cap:,.0f} | "
+                     f"{'the workers' if x < cap else 'the single client (receiving + SQLite writer)'} |")
+    lines += ["", "Where the single client becomes the bottleneck, for runs of other lengths at 1 kHz (per-run cost "
+              "scaled with the number of samples from the measured c):", "",
+              "| simulated s per run | per-run cost | runs/s per worker | workers at which the client saturates | "
+              "runs/s there |", "|---|---|---|---|---|"]
     for t in (1.0, sc["t_final"], 100.0):
         ct = c * t / sc["t_final"]
-        kt = max(2, int(TASK_SECONDS / ct) // 2 * 2)
-        pw = kt / (kt * ct + o)
-        cap_t = 1.0 / (o_client / kt + 1.0 / w)
-        lines.append(f"| {t:g} | {ct * 1e3:.2f} ms | {pw:.0f} | {cap_t / pw:,.0f} |")
+        n_star = saturation(ct)
+        lines.append(f"| {t:g} | {ct * 1e3:.2f} ms | {rate(1, ct)[0]:.0f} | {n_star:,} | "
+                     f"{rate(n_star, ct)[1]:,.0f} |")
     lines += ["", "What the design does beyond that point: docs/scale-out.md (batched commits of the results that "
               "arrived together; one store per shard of draws, merged at the end).", ""]
     return lines
@@ -367,10 +381,13 @@ def main() -> None:
         print(f"campaign {t_c:.3f} s, simulate_batch {t_b:.3f} s on {n} runs: overhead {t_c / t_b - 1:+.1%}")
         return
     if args.only == "dask":
+        import json
         import logging
 
         logging.getLogger("distributed").setLevel(logging.ERROR)
-        print("\n".join(dask_lines(dask_scaling(reps), writer_rows_per_second())))
+        sc, wr = dask_scaling(reps), writer_rows_per_second()
+        print("\n".join(dask_lines(sc, wr)))
+        print("raw:", json.dumps({"scaling": sc, "writer": wr}))
         return
     slow_horizon = 6.0 if args.quick else HORIZON
     robot = paper_robot()
