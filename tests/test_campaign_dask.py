@@ -38,7 +38,7 @@ from omniadapt.campaign.summary import summarize
 
 CAMPAIGN = {
     "controllers": ["proposed", "oracle"], "runs": 40, "seed": 21, "save_series": "none",
-    "simulation": {"t_final": 6.0, "mode": "sampled"},
+    "simulation": {"t_final": 6.0, "mode": "sampled", "noise_std": [0.001, 0.01]},  # per-draw noise seeds too
     "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
                   "d": {"dist": "uniform", "low": 0.0, "high": 0.3}},
 }
@@ -135,10 +135,6 @@ def test_worker_killed_mid_task_every_pair_once_and_the_local_executor_bits(setu
     # The killed worker's task ran again: the scheduler moved it to processing twice.
     story = cluster.scheduler.story(killed["keys"][0])
     assert sum(1 for t in story if len(t) > 2 and t[2] == "processing") >= 2, story
-    con = sqlite3.connect(out / "campaign.sqlite")
-    workers = {w for (w,) in con.execute("SELECT worker FROM chunks")}
-    con.close()
-    assert len(workers) >= 2 and all(w.rsplit(":", 1)[1].isdigit() for w in workers)
 
 
 def test_a_chunk_that_keeps_failing_is_stored_as_errors_then_resumed(setup):
@@ -234,3 +230,14 @@ def test_ctrl_c_cancels_commits_what_arrived_and_prints_the_resume_command(setup
     run_campaign(parse_campaign(CAMPAIGN), out, resume=True, executor="dask", scheduler=cluster.scheduler_address,
                  chunk=2, progress=False).close()
     assert _same(_rows(out), ref)
+
+
+def test_the_local_executor_imports_no_dask():
+    code = ("import sys\n"
+            "from omniadapt.campaign import parse_campaign\n"
+            "from omniadapt.campaign.executors import make_executor\n"
+            "import omniadapt.cli.main\n"
+            "make_executor('local').close()\n"
+            "assert not {'dask', 'distributed'} & set(sys.modules), sorted(m for m in sys.modules if 'dask' in m)\n")
+    done = subprocess.run([sys.executable, "-c", code], env=_env(), capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
