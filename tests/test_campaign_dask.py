@@ -12,7 +12,6 @@ import os
 import shlex
 import signal
 import socket
-import sqlite3
 import subprocess
 import sys
 import threading
@@ -35,6 +34,7 @@ from omniadapt.campaign.dask_executor import (
     run_on_worker,
 )
 from omniadapt.campaign.summary import summarize
+from test_campaign_interrupt import _env, _stored  # the same subprocess environment and store probe
 
 CAMPAIGN = {
     "controllers": ["proposed", "oracle"], "runs": 40, "seed": 21, "save_series": "none",
@@ -43,26 +43,8 @@ CAMPAIGN = {
                   "d": {"dist": "uniform", "low": 0.0, "high": 0.3}},
 }
 TOTAL = 80
-SRC = str(Path(__file__).resolve().parents[1] / "src")
 POISON = (5, "oracle")  # kills its worker whenever it runs
 BROKEN = (9, "proposed")  # raises in the chunk machinery whenever it runs
-
-
-def _env() -> dict:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = SRC + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    return env
-
-
-def _stored(out: Path) -> int:
-    try:
-        con = sqlite3.connect(f"file:{out / 'campaign.sqlite'}?mode=ro", uri=True, timeout=1.0)
-        try:
-            return con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.OperationalError:  # not made yet
-        return 0
 
 
 def _rows(out: Path) -> list[dict]:
