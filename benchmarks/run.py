@@ -374,6 +374,7 @@ def dask_scaling(reps: int, n_draws: int = 384, t_final: float = 20.0) -> dict:
     """Runs/s of one campaign through the local executor and through LocalClusters of 1 and 2 workers, in this
     process; the per-run cost, the per-task overhead and the start-up; medians of ``reps`` (interleaved, so that
     the shared machine's load drifts over all three alike)."""
+    import logging
     import sqlite3
 
     from omniadapt.campaign import ChunkJob, parse_campaign, run_campaign
@@ -381,6 +382,7 @@ def dask_scaling(reps: int, n_draws: int = 384, t_final: float = 20.0) -> dict:
 
     campaign = parse_campaign({**SCALING_SPEC, "runs": n_draws,
                                "simulation": {**SCALING_SPEC["simulation"], "t_final": t_final}})
+    logging.getLogger("distributed").setLevel(logging.ERROR)  # the in-process schedulers' INFO lines
     load = [os.getloadavg()[0]]
     t0 = time.perf_counter()
     DaskExecutor(workers=2).close()
@@ -560,9 +562,7 @@ def main() -> None:
         return
     if args.only == "dask":
         import json
-        import logging
 
-        logging.getLogger("distributed").setLevel(logging.ERROR)
         sc, wr = dask_scaling(reps), writer_rows_per_second()
         print("\n".join(dask_lines(sc, wr)))
         print("raw:", json.dumps({"scaling": sc, "writer": wr}))
