@@ -170,6 +170,14 @@ def test_bad_executor_options_leave_no_store(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_a_scheduler_without_workers_is_refused_in_bounded_time(tmp_path):
+    with LocalCluster(n_workers=0, processes=False, dashboard_address="127.0.0.1:0") as empty:
+        with pytest.raises(ValueError, match="no worker joined within 0.5 s"):
+            run_campaign(parse_campaign(CAMPAIGN), tmp_path / "x", executor="dask", scheduler=empty.scheduler_address,
+                         worker_timeout=0.5)
+    assert not (tmp_path / "x").exists()
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -40,8 +40,9 @@ from .executors import ChunkJob, ChunkResult, error_result, run_chunk
 from .spec import Campaign
 
 TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
-# Client + scheduler CPU per task, measured (benchmarks/run.py --only dask): with T worker threads, tasks last at
-# least 2 T x this, so that 1,000 workers get ~12-s tasks instead of swamping the client with 500 results/s.
+# Client + scheduler CPU per task, measured at 6-8 ms on the loaded 2-core machine (benchmarks/run.py --only
+# dask). With T worker threads, tasks last at least 2 T x this, so that 1,000 workers get ~12-s tasks instead of
+# swamping the one client with 500 results a second.
 CLIENT_TASK_SECONDS = 0.006
 TASKS_PER_THREAD = 8  # at least this many tasks per worker thread when the campaign allows: the idle tail of the
 # last tasks is then ~1/16 of the campaign (about half a task per thread)
@@ -195,6 +196,7 @@ class DaskExecutor:
         self._stop = False
         self._threads_at = (0.0, 1)
         self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
+        self.workers_info: dict[str, dict] = {}  # worker address -> worker_info(), checked at connection
         try:
             if scheduler is None:
                 n = workers or (os.cpu_count() or 1)
@@ -265,7 +267,11 @@ class DaskExecutor:
         out = {}
         for group in (first, rest):
             if group:
-                out.update(self.client.run(warm_worker, job, workers=group))
+                try:
+                    out.update(self.client.run(warm_worker, job, workers=group))
+                except Exception as exc:  # e.g. a worker without a compiler cache it may write
+                    raise ValueError(f"warming the Dask workers of {self._where()} failed ({type(exc).__name__}: "
+                                     f"{_connect_reason(exc)})") from None
         self.warm_up = out
         self._warmed = True
         return out
