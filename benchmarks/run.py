@@ -472,7 +472,7 @@ def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
 
     r, s = sc["rate"], sc["seconds"]
     c = sc["per_run_1thread"]
-    o = 2 * sc["echo"][2][0]  # a worker's share of the wall time per empty task (upper bound: the machine is loaded)
+    o = sc["echo"][1][0]  # round trip of an empty task with one worker: an upper bound of a worker's idle per task
     o_client = sc["echo"][2][1]  # CPU of this process per task: client loop + the LocalCluster's scheduler
     w = writer[100]
     k = max(2, int(TASK_SECONDS / c) // 2 * 2)  # runs per task at the target task length
@@ -490,9 +490,9 @@ def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
     lines += ["",
               "| quantity | measured |", "|---|---|",
               f"| per-run cost c on one worker thread (sum of the dask-1 task times / runs) | {c * 1e3:.2f} ms |",
-              f"| per-task overhead o of a worker: 2 x wall time per empty task on 2 workers ({sc['echo_tasks']} "
-              f"tasks, a real 64-run payload and result; 1 worker: {sc['echo'][1][0] * 1e3:.1f} ms) | "
-              f"{o * 1e3:.1f} ms |",
+              f"| per-task overhead o: wall time per empty task on 1 worker ({sc['echo_tasks']} tasks with a real "
+              f"64-run payload and result; on 2 workers {sc['echo'][2][0] * 1e3:.1f} ms: the client is the serial "
+              f"part) | {o * 1e3:.1f} ms |",
               f"| client + scheduler CPU per task (this process: as_completed loop, (de)serialisation, the "
               f"LocalCluster's scheduler) | {o_client * 1e3:.1f} ms |",
               f"| `DaskExecutor(workers=2)` start-up and close (LocalCluster of 2 processes) | {sc['startup']:.1f} s |",
