@@ -40,8 +40,8 @@ from .executors import ChunkJob, ChunkResult, error_result, run_chunk
 from .spec import Campaign
 
 TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
-# Client + scheduler CPU per task, measured at 6-8 ms on the loaded 2-core machine (benchmarks/run.py --only
-# dask). With T worker threads, tasks last at least 2 T x this, so that 1,000 workers get ~12-s tasks instead of
+# Client + scheduler CPU per task, measured at 6-8 ms on the loaded 2-core machine (benchmarks/run.py
+# --only-dask). With T worker threads, tasks last at least 2 T x this, so that 1,000 workers get ~12-s tasks instead of
 # swamping the one client with 500 results a second.
 CLIENT_TASK_SECONDS = 0.006
 TASKS_PER_THREAD = 8  # at least this many tasks per worker thread when the campaign allows: the idle tail of the

@@ -155,10 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     _animation_args(p, "run.gif")
     p.set_defaults(func=_simulate)
     from .campaign import add_parser as add_campaign
-
-    add_campaign(sub, EPILOG)
     from .export_c import add_parser as add_export_c
 
+    add_campaign(sub, EPILOG)
     add_export_c(sub)
     return parser
 
