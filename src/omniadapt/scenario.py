@@ -225,50 +225,53 @@ def _text_nesting(text: str) -> int:
     return deepest
 
 
-def _read_text(path: Path) -> str:
+def _read_text(path: Path, error: type[ScenarioError]) -> str:
     """At most MAX_SCENARIO_BYTES of ``path``, decoded as UTF-8 (a UTF-8 byte-order mark is allowed)."""
     try:
         with open(path, "rb") as fh:
             raw = fh.read(MAX_SCENARIO_BYTES + 1)
     except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such file") from None
+        raise error(f"{path}: no such file") from None
     except IsADirectoryError:
-        raise ScenarioError(f"{path}: is a folder, not a scenario file") from None
+        raise error(f"{path}: is a folder, not a scenario file") from None
     except (OSError, ValueError) as exc:  # permissions, a path with a NUL byte, ...
-        raise ScenarioError(f"{path}: cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
+        raise error(f"{path}: cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
     if len(raw) > MAX_SCENARIO_BYTES:
-        raise ScenarioError(f"{path}: larger than {MAX_SCENARIO_BYTES / 2**20:g} MiB (read no further); a scenario "
+        raise error(f"{path}: larger than {MAX_SCENARIO_BYTES / 2**20:g} MiB (read no further); a scenario "
                             "file is a few lines of TOML")
     if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise ScenarioError(f"{path}: is UTF-16 text; save it as UTF-8 (TOML files are UTF-8)")
+        raise error(f"{path}: is UTF-16 text; save it as UTF-8 (TOML files are UTF-8)")
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = raw.count(b"\n", 0, exc.start) + 1
-        raise ScenarioError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line}, offset {exc.start});"
+        raise error(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line}, offset {exc.start});"
                             " TOML files are UTF-8") from None
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem.
-
-    Reads at most :data:`MAX_SCENARIO_BYTES`; the text must be UTF-8 and nest at most :data:`MAX_NESTING` deep.
-    """
+def read_toml(path: str | Path, error: type[ScenarioError] = ScenarioError) -> dict:
+    """The parsed TOML file at ``path``, or ``error`` (one line): missing, unreadable, larger than
+    :data:`MAX_SCENARIO_BYTES`, not UTF-8, nested deeper than :data:`MAX_NESTING`, or not TOML. Shared by
+    scenario and campaign files."""
     path = Path(path)
-    text = _read_text(path)
+    text = _read_text(path, error)
     depth = _text_nesting(text)
     if depth > MAX_NESTING:
-        raise ScenarioError(f"{path}: arrays or tables nested {depth} deep; at most {MAX_NESTING} are accepted")
+        raise error(f"{path}: arrays or tables nested {depth} deep; at most {MAX_NESTING} are accepted")
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+        raise error(f"{path}: not valid TOML ({exc})") from None
     except RecursionError:  # a nesting the bracket count above missed
-        raise ScenarioError(f"{path}: arrays or tables nested too deep; at most {MAX_NESTING} are accepted") from None
+        raise error(f"{path}: arrays or tables nested too deep; at most {MAX_NESTING} are accepted") from None
     except ValueError as exc:  # an integer of more than sys.get_int_max_str_digits() digits
         reason = str(exc).split(":")[0]
-        raise ScenarioError(f"{path}: holds an integer too large for a float ({reason})") from None
-    return parse_scenario(data)
+        raise error(f"{path}: holds an integer too large for a float ({reason})") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; raise :class:`ScenarioError` on any problem (see :func:`read_toml`)."""
+    return parse_scenario(read_toml(path))
 
 
 def _check_nesting(data: object) -> None:

@@ -11,8 +11,8 @@ from .. import __version__
 
 EPILOG = """exit status: 0 done; 2 bad input or an unusable output folder (the message names what is wrong);
 3 a run did not end "ok" (diverged or lost track: its files are still written, with status and time in
-summary.json); 130 interrupted (Ctrl-C: no file of the run is left). Output files appear whole or not at all,
-summary.json last; a folder holding an earlier run is refused unless --overwrite."""
+summary.json); 130 interrupted (Ctrl-C: no file of the run is left; a campaign keeps its committed chunks).
+Output files appear whole or not at all, summary.json last; a folder holding an earlier run is refused unless --overwrite."""
 
 
 def _model(_: argparse.Namespace) -> int:
@@ -169,8 +169,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
     _animation_args(p, "run.gif")
     p.set_defaults(func=_simulate)
+    from .campaign import add_parser as add_campaign
     from .export_c import add_parser as add_export_c
 
+    add_campaign(sub, EPILOG)
     add_export_c(sub)
     return parser
 
