@@ -12,7 +12,8 @@ from .. import __version__
 EPILOG = """exit status: 0 done; 2 bad input or an unusable output folder (the message names what is wrong);
 3 a run did not end "ok" (diverged or lost track: its files are still written, with status and time in
 summary.json); 130 interrupted (Ctrl-C: no file of the run is left; a campaign keeps its committed chunks).
-Output files appear whole or not at all, summary.json last; a folder holding an earlier run is refused unless --overwrite."""
+Output files appear whole or not at all, summary.json last; a folder holding an earlier run is refused unless
+--overwrite."""
 
 
 def _model(_: argparse.Namespace) -> int:
