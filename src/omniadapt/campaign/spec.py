@@ -168,11 +168,7 @@ def design(campaign: Campaign) -> np.ndarray:
 
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem."""
-    try:
-        data = read_toml(path)
-    except ScenarioError as exc:
-        raise CampaignError(str(exc)) from None
-    return dataclasses.replace(parse_campaign(data), source=str(path))
+    return dataclasses.replace(parse_campaign(read_toml(path, CampaignError)), source=str(path))
 
 
 def parse_campaign(data: dict) -> Campaign:
