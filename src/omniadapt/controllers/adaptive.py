@@ -1,5 +1,6 @@
 """What the three adaptive laws share: construction from the known geometry and AdaptiveGains, the state
-xc = [theta_hat (7), a_hat (3)] and the interface built on one ``_signals`` evaluation."""
+xc = [theta_hat (7), a_hat (3)], the robust adaptation options (controllers/robust.py) and the interface built on
+one ``_signals`` evaluation."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..model import Geometry
+from . import robust
 from .base import ControllerViews, Reference, Signals, require_geometry, tracking
 from .gains import AdaptiveGains
 
@@ -17,12 +19,29 @@ from .gains import AdaptiveGains
 class AdaptiveLaw(ControllerViews):
     """Base of SingularityFreeAdaptive, PureAdaptiveLinearizing and CertaintyEquivalenceAdaptive.
 
-    A subclass implements ``_signals(t, x, xc, ref)`` returning at least ``u``, ``theta_hat_dot``,
-    ``a_hat_dot`` and the names in ``DIAGNOSTICS``; :meth:`evaluate` packs them into one :class:`Signals`.
+    A subclass implements ``_signals(t, x, xc, ref)`` returning at least ``u``, ``S``, ``theta_hat_dot``,
+    ``a_hat_dot`` (its update laws (30)) and the names in ``DIAGNOSTICS``; :meth:`evaluate` applies the robust
+    adaptation options and packs them into one :class:`Signals`.
+
+    Robust adaptation options (ERRATA 15; all off by default, any combination; their meaning and derivations
+    from V of (31) are in :mod:`omniadapt.controllers.robust`):
+
+    deadzone : bool
+        Adapt with S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``): the estimates freeze inside the layer.
+    theta_bounds : (lower, upper), each a number or 7 numbers
+        Keep theta_hat in this box (needs a diagonal Gamma_theta; theta_hat0 must lie inside).
+    a_bounds : (a_min, a_max), each a number or 3 numbers, 0 < a_min
+        Keep a_hat in this box (needs a diagonal Gamma_a; a_hat0 must lie inside).
+    sigma : float
+        Leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates (0: none).
     """
 
     geometry: Geometry
     gains: AdaptiveGains
+    deadzone: bool = False
+    theta_bounds: tuple | None = None
+    a_bounds: tuple | None = None
+    sigma: float = 0.0
     DIAGNOSTICS: ClassVar[tuple[str, ...]] = ()
     STATE_NAMES: ClassVar[tuple[str, ...]] = (*(f"theta_hat_{i}" for i in range(1, 8)),
                                               *(f"a_hat_{i}" for i in range(1, 4)))
@@ -31,6 +50,34 @@ class AdaptiveLaw(ControllerViews):
         require_geometry(type(self).__name__, self.geometry)
         if not isinstance(self.gains, AdaptiveGains):
             raise TypeError(f"gains must be an AdaptiveGains, got {type(self.gains).__name__}")
+        self._check_own()
+        opts = robust.check_options(type(self).__name__, self.gains, self.deadzone, self.theta_bounds, self.a_bounds,
+                                    self.sigma, self._a_floor())
+        for name, value in zip(robust.OPTION_NAMES, opts, strict=True):
+            object.__setattr__(self, name, value)
+        floor = self._a_floor()
+        theta_box = None if self.theta_bounds is None else tuple(np.array(b) for b in self.theta_bounds)
+        a_box = None
+        if self.a_bounds is not None:
+            lo = np.array(self.a_bounds[0]) if floor is None else np.maximum(self.a_bounds[0], floor)
+            a_box = (lo, np.array(self.a_bounds[1]))
+        # Derived once (not fields): the boxes the rates and the sampled projection use.
+        object.__setattr__(self, "_theta_box", theta_box)
+        object.__setattr__(self, "_a_box", a_box)
+        object.__setattr__(self, "_modified", self.deadzone or self.sigma > 0.0 or theta_box is not None
+                           or a_box is not None)
+
+    def _check_own(self) -> None:
+        """A subclass's own field checks, run before the options are checked."""
+
+    def _a_floor(self) -> float | None:
+        """A law's own lower bound on a_hat (the CE law's a_min), or None."""
+        return None
+
+    @property
+    def modified(self) -> bool:
+        """True if any robust adaptation option is on (False: the paper's update laws (30))."""
+        return self._modified
 
     def initial_state(self) -> np.ndarray:
         return np.concatenate([self.gains.theta_hat0, self.gains.a_hat0])
@@ -46,21 +93,60 @@ class AdaptiveLaw(ControllerViews):
         Y_theta = tr.Y @ xc[:7]
         return tr, xc[7:], Y_theta, self.gains.k_s * tr.S + Y_theta, self.gains.Gamma_theta @ (tr.Y.T @ tr.S)
 
+    def _robust_rates(self, xc: np.ndarray, S: np.ndarray, theta_dot: np.ndarray, a_dot: np.ndarray):
+        """The update laws (30) with the options applied, in the order of omniadapt.controllers.robust:
+        Proj(c(S) (tau - sigma Gamma (x_hat - x_hat0)))."""
+        g = self.gains
+        xc = np.asarray(xc, dtype=float)
+        if self.sigma > 0.0:  # leakage towards the initial estimates (robust, item 3)
+            theta_dot = theta_dot - self.sigma * (g.Gamma_theta @ (xc[:7] - g.theta_hat0))
+            a_dot = a_dot - self.sigma * (g.Gamma_a @ (xc[7:] - g.a_hat0))
+        if self.deadzone:  # adapt with S_Delta = c S (item 1)
+            c = robust.deadzone_factor(S, g.eps)
+            theta_dot, a_dot = c * theta_dot, c * a_dot
+        if self._theta_box is not None:  # smooth projection (item 2)
+            theta_dot = robust.smooth_projection(xc[:7], theta_dot, *self._theta_box)
+        if self._a_box is not None:
+            a_dot = robust.smooth_projection(xc[7:], a_dot, *self._a_box)
+        return theta_dot, a_dot
+
     def evaluate(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> Signals:
         """u (3,) [V], dxc = [theta_hat_dot, a_hat_dot] (10,) and the diagnostics, from one evaluation."""
         s = self._signals(t, x, xc, ref)
-        return Signals(u=s["u"], dxc=np.concatenate([s["theta_hat_dot"], s["a_hat_dot"]]),
-                       diag={k: s[k] for k in self.DIAGNOSTICS})
+        theta_dot, a_dot = s["theta_hat_dot"], s["a_hat_dot"]
+        if self._modified:
+            with np.errstate(invalid="ignore", over="ignore"):  # the pure law's inf/nan pass through unclipped
+                theta_dot, a_dot = self._robust_rates(xc, s["S"], theta_dot, a_dot)
+        return Signals(u=s["u"], dxc=np.concatenate([theta_dot, a_dot]), diag={k: s[k] for k in self.DIAGNOSTICS})
+
+    def project_state(self, xc: np.ndarray) -> np.ndarray:
+        """The sampled mode's projection after each forward-Euler step: theta_hat and a_hat clipped into their
+        boxes (robust, item 2), and a_hat to the law's own floor (the CE law's a_min). A no-op without them."""
+        floor = self._a_floor()
+        if self._theta_box is None and self._a_box is None and floor is None:
+            return xc
+        xc = np.array(xc, dtype=float)
+        if self._theta_box is not None:
+            xc[:7] = robust.clip_box(xc[:7], *self._theta_box)
+        if self._a_box is not None:
+            xc[7:] = robust.clip_box(xc[7:], *self._a_box)
+        elif floor is not None:
+            xc[7:] = robust.clip_box(xc[7:], floor, np.inf)
+        return xc
 
 
 #: Scenario keys of the adaptive laws: every AdaptiveGains field (matrices may be given as numbers or lists).
 GAIN_KEYS: dict[str, str] = {f.name: "matrix" if f.name in ("Lam", "Gamma_a", "Gamma_theta", "theta_hat0", "a_hat0")
                              else "number" for f in fields(AdaptiveGains)}
+#: ... and the robust adaptation options, which go to the class (bounds as [lower, upper], each a number or a list).
+ROBUST_KEYS: dict[str, str] = {"deadzone": "bool", "theta_bounds": "matrix", "a_bounds": "matrix",
+                               "sigma": "number"}
+ADAPTIVE_KEYS: dict[str, str] = {**GAIN_KEYS, **ROBUST_KEYS}
 
 
 def build_adaptive(cls, params: dict, robot):
     """The scenario builder of the adaptive laws: Section IV's gains with the file's overrides (see paper_gains);
-    keys that are not gains (``a_min``) go to the class itself."""
+    keys that are not gains (the robust options, ``a_min``) go to the class itself."""
     from .paper import paper_gains  # paper.py imports the laws
 
     gain_params = {k: np.asarray(v, dtype=float) for k, v in params.items() if k in GAIN_KEYS}

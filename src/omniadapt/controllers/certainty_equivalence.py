@@ -9,12 +9,12 @@ import numpy as np
 from .._checks import finite_scalar
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
-from .adaptive import GAIN_KEYS, AdaptiveLaw, build_adaptive
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive
 from .base import Reference
 
 
-@register_controller("certainty_equivalence", keys={**GAIN_KEYS, "a_min": "number"}, build=build_adaptive,
-                     kernel="certainty_equivalence", order=2)
+@register_controller("certainty_equivalence", keys={**ADAPTIVE_KEYS, "a_min": "number"},
+                     build=build_adaptive, kernel="certainty_equivalence", order=2)
 @dataclass(frozen=True)
 class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 H^-T w.
@@ -28,7 +28,10 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     Choosing a_hat_dot = (1/r) Gamma_a (H S * u) cancels the cross term: V_dot = -k_s ||S||^2. The projection
     stops a_hat_i from decreasing once a_hat_i <= a_min; when it acts, a_tilde_i <= 0 (if a_min <= a_i) and the
     removed update was negative, so it only adds a_tilde_i (-update_i)/gamma_i <= 0 to V_dot. This argument needs a
-    diagonal Gamma_a. The law is singular only as a_hat_i -> 0, which the projection prevents.
+    diagonal Gamma_a. The law is singular only as a_hat_i -> 0, which the projection prevents. In sampled
+    mode a forward-Euler step may jump below a_min, so the updated a_hat is clipped back to a_min
+    (``project_state``, shared with the box projection of the robust options, whose a_hat box then has the floor
+    max(a_min, lower)).
 
     Uses Lam, k_s, Gamma_a (diagonal), Gamma_theta and the initial estimates of ``gains``.
     """
@@ -36,8 +39,7 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     a_min: float = 0.01
     DIAGNOSTICS = ("S", "HS", "w")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _check_own(self) -> None:
         a_min = finite_scalar("a_min", self.a_min)
         if a_min <= 0.0:
             raise ValueError(f"a_min = {a_min!r}: must be > 0 (it keeps I_a_hat invertible)")
@@ -47,6 +49,9 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
             raise ValueError("Gamma_a must be diagonal for the projection of CertaintyEquivalenceAdaptive")
         if np.any(self.gains.a_hat0 < a_min):
             raise ValueError(f"a_hat0 = {self.gains.a_hat0.tolist()}: every entry must be >= a_min = {a_min}")
+
+    def _a_floor(self) -> float:
+        return self.a_min
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r
@@ -58,10 +63,3 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
         a_hat_dot = np.where((a_hat <= self.a_min) & (update < 0.0), 0.0, update)  # projection
         return {"S": tr.S, "HS": tr.HS, "w": w, "u": u, "a_hat_dot": a_hat_dot,
                 "theta_hat_dot": theta_hat_dot}
-
-    def project_state(self, xc: np.ndarray) -> np.ndarray:
-        """The projection for discrete updates (sampled mode): a forward-Euler step may jump below a_min, so
-        the updated a_hat is clipped back to a_min, the discrete counterpart of stopping its decrease."""
-        xc = np.array(xc, dtype=float)
-        xc[7:] = np.maximum(xc[7:], self.a_min)
-        return xc

@@ -7,11 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..registry import register_controller
-from .adaptive import GAIN_KEYS, AdaptiveLaw, build_adaptive
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive
 from .base import Reference
 
 
-@register_controller("pure_adaptive", keys=GAIN_KEYS, build=build_adaptive, kernel="pure_adaptive", order=1)
+@register_controller("pure_adaptive", keys=ADAPTIVE_KEYS, build=build_adaptive, kernel="pure_adaptive",
+                     order=1)
 @dataclass(frozen=True)
 class PureAdaptiveLinearizing(AdaptiveLaw):
     """u_i = -r S_i w_i / ((H S)_i a_hat_i), a_hat_dot = -Gamma_a S * w * a_hat^-1, theta_hat_dot = Gamma_theta Y^T S.

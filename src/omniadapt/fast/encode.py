@@ -21,11 +21,22 @@ def _geometry(g: Geometry) -> dict:
     return dict(r=g.r, l=g.l, cos_alpha=np.cos(al), sin_alpha=np.sin(al))
 
 
+def _law_field(value, size: int) -> np.ndarray:
+    """A field of an adaptive law as its slot: a bool as 0/1, bounds (lower, upper) flattened, absent bounds
+    (None) as -inf then +inf."""
+    if value is None:
+        return np.concatenate([np.full(size // 2, -np.inf), np.full(size // 2, np.inf)])
+    return np.asarray(value, dtype=float).ravel()
+
+
 def adaptive_params(controller) -> np.ndarray:
-    """The three adaptive laws: their gains, a_min (0 for the laws without a projection), the geometry."""
+    """The three adaptive laws: their gains, their own fields (robust options; a_min, -inf for the laws without
+    one), the geometry."""
     g = controller.gains
     gains = {name: getattr(g, name) for name in k.ADAPTIVE.offsets if hasattr(g, name)}
-    return k.ADAPTIVE.pack(**gains, a_min=getattr(controller, "a_min", 0.0), **_geometry(controller.geometry))
+    own = {name: _law_field(getattr(controller, name, -np.inf), k.ADAPTIVE.sizes[name])
+           for name in k.ADAPTIVE.offsets if name not in gains and name not in k.GEOMETRY_NAMES}
+    return k.ADAPTIVE.pack(**gains, **own, **_geometry(controller.geometry))
 
 
 def oracle_params(controller) -> np.ndarray:

@@ -11,7 +11,8 @@ import math
 
 from numba import njit
 
-from ..controllers import paper_gains
+from ..controllers import CertaintyEquivalenceAdaptive, paper_gains
+from ..controllers.robust import PROJECTION_BAND
 from ..model import paper_robot
 from .layout import Layout, Workspace, dataclass_slots
 
@@ -30,8 +31,13 @@ _robot = paper_robot()
 ROBOT = Layout(*dataclass_slots(_robot.physics), *dataclass_slots(_robot.geometry), ("cos_alpha", 3),
                ("sin_alpha", 3), ("cos_phi", 1), ("sin_phi", 1), ("inv_r", 1), ("inv_m", 1), ("inv_J", 1))
 GEOMETRY = (("r", 1), ("l", 1), ("cos_alpha", 3), ("sin_alpha", 3))  # what a controller knows
-# The adaptive laws: their AdaptiveGains fields (initial estimates excluded: they are the state), a_min, geometry.
-ADAPTIVE = Layout(*dataclass_slots(paper_gains(), skip=("theta_hat0", "a_hat0")), ("a_min", 1), *GEOMETRY)
+GEOMETRY_NAMES = tuple(name for name, _ in GEOMETRY)
+# The adaptive laws: their AdaptiveGains fields (the initial estimates are the leakage's targets), then the fields
+# of the law itself (the robust options and the CE law's a_min; a law with every option on gives their sizes:
+# bounds are lower then upper, -inf/+inf when absent; a_min is -inf for the laws without one), then the geometry.
+_law = CertaintyEquivalenceAdaptive(_robot.geometry, paper_gains(), deadzone=True, theta_bounds=(-1.0, 1.0),
+                                    a_bounds=(0.01, 1.0), sigma=1.0)
+ADAPTIVE = Layout(*dataclass_slots(paper_gains()), *dataclass_slots(_law, skip=("geometry", "gains")), *GEOMETRY)
 ORACLE_LAYOUT = Layout(("Lam", 9), ("k_s", 1), ("theta", 7), ("a", 3), *GEOMETRY)
 PID_LAYOUT = Layout(("K_pose", 3), ("kp", 1), ("ki", 1), ("kd", 1), ("tau_d", 1), ("u_limit", 1), ("k_aw", 1),
                     *GEOMETRY)
@@ -43,6 +49,8 @@ P_CA, P_SA, P_CPHI, P_SPHI, P_IR, P_IM, P_IJ = (ROBOT[k] for k in ("cos_alpha", 
 C_LAM, C_KS, C_DELTA, C_LAM0, C_EPS, C_GA, C_GT, C_AMIN, C_R, C_L, C_CA = (
     ADAPTIVE[k] for k in ("Lam", "k_s", "delta", "lam0", "eps", "Gamma_a", "Gamma_theta", "a_min", "r", "l",
                           "cos_alpha"))
+C_TH0, C_A0, C_DZ, C_THB, C_AB, C_SIG = (ADAPTIVE[k] for k in ("theta_hat0", "a_hat0", "deadzone", "theta_bounds",
+                                                              "a_bounds", "sigma"))
 O_LAM, O_KS, O_TH, O_A, O_R, O_L, O_CA = (ORACLE_LAYOUT[k] for k in ("Lam", "k_s", "theta", "a", "r", "l",
                                                                       "cos_alpha"))
 Q_K, Q_KP, Q_KI, Q_KD, Q_TAU, Q_ULIM, Q_KAW, Q_R, Q_L, Q_CA = (
@@ -389,15 +397,60 @@ def _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w):
         dxc[7 + i] = 0.0 if (a_hat <= C[C_AMIN] and upd < 0.0) else upd
 
 
+@njit(**JIT)
+def _smooth_projection(x, q, lo, hi):
+    """One coordinate of robust.smooth_projection: an outward rate fades to 0 over the band inside the bound."""
+    band = PROJECTION_BAND * (hi - lo)
+    up = min(max((hi - x) / band, 0.0), 1.0)
+    down = min(max((x - lo) / band, 0.0), 1.0)
+    return max(q, 0.0) * up + min(q, 0.0) * down
+
+
+@njit(**JIT)
+def _robust_rates(C, xc, dxc, w):
+    """AdaptiveLaw._robust_rates, the options of controllers/robust.py: Proj(c(S) (tau - sigma Gamma (x_hat -
+    x_hat0))) applied to the law's update (30) in dxc. A no-op when every option is off."""
+    sig, dz = C[C_SIG], C[C_DZ] != 0.0
+    th_box, a_box = C[C_THB] > -math.inf, C[C_AB] > -math.inf
+    if not (dz or sig > 0.0 or th_box or a_box):
+        return
+    if sig > 0.0:  # leakage towards the initial estimates (item 3)
+        for j in range(7):
+            acc = 0.0
+            for k in range(7):
+                acc += C[C_GT + 7 * j + k] * (xc[k] - C[C_TH0 + k])
+            dxc[j] = dxc[j] - sig * acc
+        for i in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += C[C_GA + 3 * i + k] * (xc[7 + k] - C[C_A0 + k])
+            dxc[7 + i] = dxc[7 + i] - sig * acc
+    if dz:  # S_Delta = c S (item 1)
+        nS = math.sqrt(w[WS_S] * w[WS_S] + w[WS_S + 1] * w[WS_S + 1] + w[WS_S + 2] * w[WS_S + 2])
+        eps = C[C_EPS]
+        c = 0.0 if nS <= eps else 1.0 - eps / nS
+        for j in range(10):
+            dxc[j] = c * dxc[j]
+    if th_box:  # smooth projection (item 2)
+        for j in range(7):
+            dxc[j] = _smooth_projection(xc[j], dxc[j], C[C_THB + j], C[C_THB + 7 + j])
+    if a_box:
+        for i in range(3):
+            dxc[7 + i] = _smooth_projection(xc[7 + i], dxc[7 + i], max(C[C_AB + i], C[C_AMIN]), C[C_AB + 3 + i])
+
+
 @njit(**KERNEL)
 def controller_eval(kind, C, t, x, xc, ref, u, dxc, diag, w):
     """u (3), dxc (n_states) and diag of one controller, as the ``evaluate`` of omniadapt.controllers."""
     if kind == SF:
         _singularity_free(C, x, xc, ref, u, dxc, diag, w)
+        _robust_rates(C, xc, dxc, w)
     elif kind == PURE:
         _pure_adaptive(C, x, xc, ref, u, dxc, diag, w)
+        _robust_rates(C, xc, dxc, w)
     elif kind == CE:
         _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w)
+        _robust_rates(C, xc, dxc, w)
     elif kind == ORACLE:
         _oracle(C, x, ref, u, diag, w)
     elif kind == PID:
@@ -408,10 +461,22 @@ def controller_eval(kind, C, t, x, xc, ref, u, dxc, diag, w):
 
 @njit(**JIT)
 def controller_project(kind, C, xc):
-    """The controller's ``project_state`` after a discrete update (CertaintyEquivalenceAdaptive's a_min)."""
-    if kind == CE:
+    """AdaptiveLaw.project_state after a discrete update: theta_hat and a_hat clipped into their boxes, a_hat to
+    the CE law's a_min (comparisons, so that a NaN stays NaN and the loop reports it)."""
+    if kind == SF or kind == PURE or kind == CE:
+        if C[C_THB] > -math.inf:
+            for j in range(7):
+                lo, hi = C[C_THB + j], C[C_THB + 7 + j]
+                if xc[j] < lo:
+                    xc[j] = lo
+                elif xc[j] > hi:
+                    xc[j] = hi
         for i in range(3):
-            xc[7 + i] = max(xc[7 + i], C[C_AMIN])
+            lo, hi = max(C[C_AB + i], C[C_AMIN]), C[C_AB + 3 + i]
+            if xc[7 + i] < lo:
+                xc[7 + i] = lo
+            elif xc[7 + i] > hi:
+                xc[7 + i] = hi
 
 
 @njit(**JIT)
