@@ -27,7 +27,7 @@ class ScenarioError(ValueError):
 CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
 ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
-                   "noise_std", "seed", "plant_substeps", "backend")
+                   "noise_std", "seed", "plant_substeps", "velocity_filter", "backend")
 SECTIONS = ("robot", "controller", "reference", "simulation")
 
 
@@ -66,10 +66,13 @@ def _check_type(section: str, key: str, value: object, kind: str) -> None:
             _is_number(v) or (isinstance(v, list) and all(_is_number(w) for w in v)) for v in value)),
         "string": isinstance(value, str),
         "int": isinstance(value, int) and not isinstance(value, bool),
+        "bool": isinstance(value, bool),
+        "table": isinstance(value, dict),
     }[kind]
     if not ok:
         want = {"number": "a number", "numbers": "a list of numbers", "matrix": "a number, a list or a matrix",
-                "string": "a string", "int": "a whole number"}[kind]
+                "string": "a string", "int": "a whole number", "bool": "true or false",
+                "table": "a table"}[kind]
         raise ScenarioError(f"[{section}] {key} = {value!r}: must be {want}")
 
 
@@ -155,7 +158,7 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     _unknown("simulation", spec, SIMULATION_KEYS)
     types = {"t_final": "number", "x0": "numbers", "mode": "string", "sample_time": "number", "method": "string",
              "rtol": "number", "atol": "number", "output_dt": "number", "u_max": "number", "noise_std": "matrix",
-             "seed": "int", "plant_substeps": "int", "backend": "string"}
+             "seed": "int", "plant_substeps": "int", "velocity_filter": "table", "backend": "string"}
     for key, value in spec.items():
         _check_type("simulation", key, value, types[key])
     opts = dict(spec)
@@ -170,6 +173,14 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
             raise ScenarioError(f"[simulation] noise_std = {ns!r}: must be [std_xi, std_xi_dot] (numbers or 3-lists)")
         if "seed" not in opts:
             raise ScenarioError("[simulation] noise_std needs seed = <integer> so the noise is reproducible")
+    if "velocity_filter" in opts:
+        vf = opts["velocity_filter"]
+        _unknown("simulation.velocity_filter", vf, ("kind", "cutoff"))
+        if "kind" not in vf or "cutoff" not in vf:
+            raise ScenarioError(f"[simulation] velocity_filter = {vf!r}: must be {{ kind = \"lowpass\" | "
+                                "\"alpha_beta\", cutoff = <Hz> }}")
+        _check_type("simulation.velocity_filter", "kind", vf["kind"], "string")
+        _check_type("simulation.velocity_filter", "cutoff", vf["cutoff"], "number")
     return x0, t_final, opts
 
 

@@ -20,6 +20,14 @@ def lyapunov_rate(robot: Robot, controller, t: float, x: np.ndarray, xc: np.ndar
     """(V_dot, -k_s ||S||^2, scale) at one state: V_dot of (31) from the true dynamics (20) under the controller's
     u and update laws (30). Theorem 1 claims V_dot <= -k_s ||S||^2 (36); ``scale`` is the sum of the magnitudes of
     the four terms of V_dot, the size of its round-off."""
+    terms, bound = lyapunov_terms(robot, controller, t, x, xc, ref)
+    return float(terms.sum()), bound, float(np.abs(terms).sum())
+
+
+def lyapunov_terms(robot: Robot, controller, t: float, x: np.ndarray, xc: np.ndarray, ref) -> tuple[np.ndarray, float]:
+    """The four terms of V_dot of (31), [S^T M S_dot, S^T M_dot S / 2, a_tilde^T Gamma_a^-1 a_hat_dot,
+    theta_tilde^T Gamma_theta^-1 theta_hat_dot] (the first two are V_S_dot, the last two V_p_dot), and
+    -k_s ||S||^2."""
     g = controller.gains
     xi_d, xi_d_dot, xi_d_ddot = (np.asarray(v, dtype=float) for v in ref)
     u = controller.output(t, x, xc, ref)
@@ -36,7 +44,32 @@ def lyapunov_rate(robot: Robot, controller, t: float, x: np.ndarray, xc: np.ndar
         a_tilde @ np.linalg.solve(g.Gamma_a, dxc[7:]),
         th_tilde @ np.linalg.solve(g.Gamma_theta, dxc[:7]),
     ])
-    return float(terms.sum()), float(-g.k_s * (S @ S)), float(np.abs(terms).sum())
+    return terms, float(-g.k_s * (S @ S))
+
+
+def robust_inequality(robot: Robot, controller, t: float, x: np.ndarray, xc: np.ndarray,
+                      ref) -> tuple[float, float, float]:
+    """(lhs, rhs, scale) of the inequality that the robust adaptation options keep (controllers/robust.py),
+
+        c (V_S_dot + k_s ||S||^2) + V_p_dot <= c sigma / 2 (||x - x_hat0||^2 - ||x_tilde||^2),
+
+    with V = V_S + V_p of (31), c the dead-zone factor max(0, 1 - eps/||S||) (1 without the dead zone), sigma the
+    leakage, x = [theta, a] the true parameters, x_hat0 the initial estimates and x_tilde = x_hat - x. Without
+    options it is (36). It holds wherever (36) holds for the law's update (30) (for the singularity-free law:
+    outside the layer, lam0 obeying (25)), provided the true parameters lie a band inside any projection box."""
+    terms, bound = lyapunov_terms(robot, controller, t, x, xc, ref)
+    g = controller.gains
+    if controller.deadzone:
+        S = x[3:] - np.asarray(ref[1]) + g.Lam @ (x[:3] - np.asarray(ref[0]))
+        n = float(np.linalg.norm(S))
+        c = 0.0 if n <= g.eps else 1.0 - g.eps / n
+    else:
+        c = 1.0
+    true = np.concatenate([parameter_vector(robot), robot.physics.a])
+    x0 = np.concatenate([g.theta_hat0, g.a_hat0])
+    rhs = c * controller.sigma / 2 * (np.sum((true - x0) ** 2) - np.sum((np.asarray(xc) - true) ** 2))
+    lhs = c * (terms[0] + terms[1] - bound) + terms[2] + terms[3]
+    return float(lhs), float(rhs), float(np.abs(terms).sum() + abs(bound) + abs(rhs))
 
 
 def adverse_states(robot: Robot, rng: np.random.Generator, n: int, Lam: np.ndarray):

@@ -126,10 +126,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the scenario in SCENARIO.toml. Sections: [robot] ('paper', or preset = 'paper' plus any "
                     "of r, l, alpha, m, J, d, phi, a, b); [controller] kind = proposed | pure_adaptive | "
                     "certainty_equivalence | oracle | pid, plus its gains (Lam, k_s, delta, lam0, eps, Gamma_a, "
-                    "Gamma_theta, theta_hat0, a_hat0; a_min; K_pose, kp, ki, kd, tau_d, u_limit, k_aw); "
+                    "Gamma_theta, theta_hat0, a_hat0; robust options deadzone, theta_bounds, a_bounds, sigma; a_min; "
+                    "K_pose, kp, ki, kd, tau_d, u_limit, k_aw); "
                     "[reference] kind = circle | rotating_circle | figure_eight | quintic | spline, plus its "
                     "parameters; [simulation] t_final, x0, mode, sample_time, method, rtol, atol, output_dt, "
-                    "u_max, noise_std = [std_xi, std_xi_dot], seed, plant_substeps, backend. See examples/.",
+                    "u_max, noise_std = [std_xi, std_xi_dot], seed, plant_substeps, velocity_filter = { kind = "
+                    "'lowpass' | 'alpha_beta', cutoff = <Hz> }, backend. See examples/.",
         epilog=EPILOG)
     p.add_argument("scenario", help="path of the scenario file")
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")

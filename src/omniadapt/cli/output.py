@@ -35,13 +35,15 @@ def metrics_row(result) -> dict:
         "settling_time": m.settling_time,
         "control_energy": m.control_energy,
         "total_variation": m.total_variation,
+        "tv_per_second": m.tv_per_second,
+        "saturation_fraction": m.saturation_fraction,
     }
     return {k: _json_safe(v) for k, v in row.items()}
 
 
 def print_table(rows: dict) -> None:
     cols = ("status", "diverged_at", "final_error", "rms_error", "max_abs_voltage", "settling_time",
-            "control_energy")
+            "control_energy", "tv_per_second", "saturation_fraction")
     table = [["controller", *cols]] + [[name, *(fmt(r[c]) for c in cols)] for name, r in rows.items()]
     widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
     for i, row in enumerate(table):

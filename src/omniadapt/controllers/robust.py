@@ -39,8 +39,8 @@ estimates of the paper's law drift (ERRATA 15).
    by V(0); the controller does not know M, so with ||S|| each excursion beyond the layer may add up to
    (lambda_max(M) - lambda_min(M)) ||S||^2 / 2. The dead zone alone therefore gives no hard bound; combine it
    with projection for one (as robust_controller() does).
-2. Projection onto a box [lo, hi] (needs a diagonal Gamma, so that the box is also a ball-compatible set in the
-   Gamma^-1 metric). Band b_i = PROJECTION_BAND (hi_i - lo_i). Continuous (Lipschitz) form: an outward rate is
+2. Projection onto a box [lo, hi] (needs a diagonal Gamma: then a change of rate i enters V_p_dot only through
+   coordinate i, and the clip is the projection in the Gamma^-1 metric). Band b_i = PROJECTION_BAND (hi_i - lo_i). Continuous (Lipschitz) form: an outward rate is
    multiplied by a factor that falls linearly from 1 at distance b_i from the bound to 0 at the bound,
        r_i = max(q_i, 0) clip((hi_i - x_i) / b_i, 0, 1) + min(q_i, 0) clip((x_i - lo_i) / b_i, 0, 1),
    inward rates untouched; at x_i = hi_i the rate is <= 0, so the box is forward invariant and the estimate
@@ -133,7 +133,7 @@ def check_options(owner: str, gains, deadzone, theta_bounds, a_bounds, sigma, a_
                 raise ValueError(f"{owner}: a_bounds upper = {list(bounds[1])} must exceed a_min = {a_floor}")
         if np.any(x0 < lo) or np.any(x0 > np.array(bounds[1])):
             init = "theta_hat0" if name[0] == "t" else "a_hat0"
-            raise ValueError(f"{init} = {np.asarray(x0).tolist()} lies outside {name} = ({list(lo)}, "
+            raise ValueError(f"{init} = {np.asarray(x0).tolist()} lies outside {name} = ({lo.tolist()}, "
                              f"{list(bounds[1])}): the initial estimates must start inside the box")
     return deadzone, theta_bounds, a_bounds, sigma
 

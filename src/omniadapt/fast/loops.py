@@ -38,7 +38,13 @@ A_SETTLE, A_PENDING = 9, 10               # settling time so far; 1 while the la
 A_ENERGY, A_MAXU, A_TV, A_ROWS = 11, 12, 13, 14
 A_PREV_T, A_PREV_SQ, A_PREV_U = 15, 16, 17  # the previous row: time, ||u||^2, u (3)
 A_LOST = 20                               # first time max|e_i| passed the tracking bound, -1 if never
+A_SAT, A_FIRST_T = 21, 22                 # rows with some |u_i| at u_max; the first row's time
 N_ACC = 24
+
+# Slots of a velocity filter's state (simulation/filters.py): v_hat (3), its rate (3), 1 once started.
+F_VHAT, F_RATE, F_STARTED = 0, 3, 6
+N_FILTER = 7
+FILTER_NONE, FILTER_LOWPASS, FILTER_ALPHA_BETA = 0, 1, 2  # VelocityFilter.code()
 
 # Slots of the continuous loop's carried state.
 K_T, K_H, K_STEPS, K_RHS, K_GRID, K_ROWS, K_STARTED, K_PEAK = 0, 1, 2, 3, 4, 5, 6, 7  # K_PEAK: |u| that tripped
@@ -51,6 +57,14 @@ def new_accumulator() -> np.ndarray:
     return acc
 
 
+def filter_args(vfilter, sample_time: float) -> tuple[int, np.ndarray]:
+    """(fkind, fcoef) of the sampled loops for a VelocityFilter or None; the state is np.zeros(N_FILTER)."""
+    if vfilter is None:
+        return FILTER_NONE, np.zeros(3)
+    gain, beta = vfilter.coefficients(sample_time)
+    return vfilter.code(), np.array([gain, beta, sample_time])
+
+
 @njit(**JIT)
 def _workspace(nc):
     """Scratch for one loop: measurement, reference, u, saturated u, dxc, diagnostics, controller workspace."""
@@ -59,8 +73,35 @@ def _workspace(nc):
 
 
 @njit(**JIT)
-def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound):
-    """Add one recorded row (time t, true state x, reference, applied voltages u) to the accumulator."""
+def _filter_velocity(fkind, fcoef, fstate, meas):
+    """VelocityFilterRun.update on meas[3:6] in place (simulation/filters.py, operation for operation)."""
+    if fkind == FILTER_NONE:
+        return
+    if fstate[F_STARTED] == 0.0:
+        fstate[F_STARTED] = 1.0
+        for i in range(3):
+            fstate[F_VHAT + i] = meas[3 + i]
+            fstate[F_RATE + i] = 0.0
+    elif fkind == FILTER_LOWPASS:
+        for i in range(3):
+            fstate[F_VHAT + i] = fstate[F_VHAT + i] + fcoef[0] * (meas[3 + i] - fstate[F_VHAT + i])
+    elif fkind == FILTER_ALPHA_BETA:
+        T = fcoef[2]
+        for i in range(3):
+            pred = fstate[F_VHAT + i] + T * fstate[F_RATE + i]
+            q = meas[3 + i] - pred
+            fstate[F_VHAT + i] = pred + fcoef[0] * q
+            fstate[F_RATE + i] = fstate[F_RATE + i] + (fcoef[1] / T) * q
+    else:
+        raise ValueError("unknown velocity filter kind")
+    for i in range(3):
+        meas[3 + i] = fstate[F_VHAT + i]
+
+
+@njit(**JIT)
+def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound, u_max):
+    """Add one recorded row (time t, true state x, reference, applied voltages u) to the accumulator; u_max > 0
+    counts the rows in saturation."""
     first = acc[A_ROWS] == 0.0
     worst = 0.0
     for i in range(3):
@@ -72,6 +113,9 @@ def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound):
         worst = max(worst, e)
     if first:
         acc[A_SETTLE] = t
+        acc[A_FIRST_T] = t
+    if u_max > 0.0 and max(abs(u[0]), max(abs(u[1]), abs(u[2]))) >= u_max:
+        acc[A_SAT] += 1.0
     if worst >= settle_tol:
         acc[A_PENDING] = 1.0
     elif acc[A_PENDING] == 1.0:
@@ -112,13 +156,17 @@ def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
 
 
 @njit(**KERNEL)
-def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, sub, u_max, noise, lim_state, lim_volt,
-                  out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from, settle_tol, track_bound):
+def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind, fcoef,
+                  fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from,
+                  settle_tol, track_bound):
     """Samples k0 <= k < k1 (k1 <= n + 1) of the sampled-data loop, advancing x and xc in place.
 
-    ``noise`` is (k1 - k0, 6) of scaled measurement noise, or (0, 6). Rows are written to out_* from index
-    ``rows`` when out_t has room (a zero-length out_t records none); ``acc`` (N_ACC, or length 0) accumulates
-    the metrics of the recorded rows. u_max <= 0 means no saturation. Returns (rows, code, t_stop)."""
+    ``noise`` is (k1 - k0, 6) of scaled measurement noise, or (0, 6). ``fkind`` (FILTER_*), ``fcoef`` (gain, beta,
+    T) and ``fstate`` (N_FILTER, carried between calls) are the velocity filter. Rows (every ``stride``-th sample,
+    the last, and the one that diverges) are written to out_* from index ``rows`` when out_t has room (a
+    zero-length out_t records none); ``acc`` (N_ACC, or length 0) accumulates the metrics of the rows of the
+    same rule with ``mstride`` (= stride: the metrics of the recorded rows). u_max <= 0 means no saturation.
+    Returns (rows, code, t_stop)."""
     nc = xc.shape[0]
     meas, ref, u, us, dxc, diag, w = _workspace(nc)
     k1_, k2_, k3_, k4_, tmp = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
@@ -129,10 +177,18 @@ def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, sub, u_ma
         t = k * Ts
         for i in range(6):
             meas[i] = x[i] + noise[k - k0, i] if has_noise else x[i]
+        _filter_velocity(fkind, fcoef, fstate, meas)
         reference_eval(rkind, R, t, ref)
         controller_eval(ckind, C, t, meas, xc, ref, u, dxc, diag, w)
         code = _check(u, x, lim_state, lim_volt)
-        if (k % stride == 0 or k == n or code != OK) and code != NONFINITE_U:
+        edge = (k == n or code != OK) and code != NONFINITE_U
+        if metrics and (edge or (k % mstride == 0 and code != NONFINITE_U)):
+            _saturate(u, u_max, us)
+            metrics_add(acc, t, x, ref, us, final_from, settle_tol, track_bound, u_max)
+            if code == BIG_U:  # the peak voltage records the value that tripped the limit
+                for i in range(3):
+                    acc[A_MAXU] = max(acc[A_MAXU], abs(u[i]))
+        if edge or (k % stride == 0 and code != NONFINITE_U):
             if record:
                 out_t[rows] = t
                 for i in range(6):
@@ -143,12 +199,6 @@ def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, sub, u_ma
                     out_u[rows, i] = u[i]
                 for i in range(out_diag.shape[1]):
                     out_diag[rows, i] = diag[i]
-            if metrics:
-                _saturate(u, u_max, us)
-                metrics_add(acc, t, x, ref, us, final_from, settle_tol, track_bound)
-                if code == BIG_U:  # the peak voltage records the value that tripped the limit
-                    for i in range(3):
-                        acc[A_MAXU] = max(acc[A_MAXU], abs(u[i]))
             rows += 1
         if code != OK:
             return rows, code, t
@@ -169,16 +219,17 @@ def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, sub, u_ma
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def sampled_batch_chunk(P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, sub, u_max, noise_all,
-                        lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, codes, tstop, acc_all,
-                        final_from, settle_tol, bounds):
+def sampled_batch_chunk(P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, mstride, sub, u_max,
+                        noise_all, fkind, fcoef, fstate_all, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
+                        out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
     """sampled_chunk over runs in parallel (prange); runs whose code is no longer OK are skipped."""
     for j in prange(P_all.shape[0]):
         if codes[j] != OK:
             continue
-        r, c, ts = sampled_chunk(P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts, stride, sub,
-                                 u_max, noise_all[j], lim_state, lim_volt, out_t[j], out_x[j], out_xc[j],
-                                 out_u[j], out_diag[j], rows[j], acc_all[j], final_from, settle_tol, bounds[j])
+        r, c, ts = sampled_chunk(P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts, stride, mstride,
+                                 sub, u_max, noise_all[j], fkind, fcoef, fstate_all[j], lim_state, lim_volt,
+                                 out_t[j], out_x[j], out_xc[j], out_u[j], out_diag[j], rows[j], acc_all[j],
+                                 final_from, settle_tol, bounds[j])
         rows[j] = r
         codes[j] = c
         tstop[j] = ts

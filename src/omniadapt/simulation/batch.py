@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import positive_scalar
 from ..fast import loops
 from ..model import Robot
 from .backends import numba as numba_backend
@@ -80,11 +81,13 @@ def _seeds(seed, n: int, noise_std) -> list:
     return list(np.random.SeedSequence(int(seed)).spawn(n))
 
 
-def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None) -> Metrics:
+def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None,
+                              u_max: float | None = None) -> Metrics:
     """Metrics from the streaming accumulator of fast/loops (the compiled twin of metrics_from_arrays)."""
     rows = acc[loops.A_ROWS]
     if rows == 0:
         return Metrics(status, t_div, None, None, None, None, None, None, None, None)
+    span = acc[loops.A_PREV_T] - acc[loops.A_FIRST_T]
     final = None if status == "diverged" else tuple(float(v) for v in acc[loops.A_FINAL:loops.A_FINAL + 3])
     settle = None if status == "diverged" or acc[loops.A_PENDING] == 1.0 else float(acc[loops.A_SETTLE])
     return Metrics(status=status, diverged_at=t_div,
@@ -92,7 +95,9 @@ def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None)
                    max_error=tuple(float(v) for v in acc[loops.A_MAXE:loops.A_MAXE + 3]),
                    final_error=None if final is None else max(final), final_error_axes=final,
                    settling_time=settle, control_energy=float(acc[loops.A_ENERGY]),
-                   max_abs_voltage=float(acc[loops.A_MAXU]), total_variation=float(acc[loops.A_TV]))
+                   max_abs_voltage=float(acc[loops.A_MAXU]), total_variation=float(acc[loops.A_TV]),
+                   tv_per_second=float(acc[loops.A_TV]) / span if span > 0.0 else None,
+                   saturation_fraction=None if u_max is None else float(acc[loops.A_SAT] / rows))
 
 
 def simulate_batch(
@@ -112,9 +117,11 @@ def simulate_batch(
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     plant_substeps: int = 1,
+    velocity_filter: dict | None = None,
     limits: DivergenceLimits | None = None,
     budget: Budget | None = None,
     keep_results: bool = False,
+    metrics_dt: float | None = None,
     chunk: int = 64,
 ) -> BatchResult:
     """Run many closed loops (different true robots, initial states, gains, noise seeds) in parallel.
@@ -133,6 +140,11 @@ def simulate_batch(
         ``simulate(..., rng=np.random.default_rng(seed[j]))``).
     keep_results : bool
         Also return each run's full :class:`SimResult` (counted against ``budget.output_rows`` over the batch).
+    metrics_dt : float, optional
+        Sampled mode on the compiled loop: the spacing [s] of the samples the streaming metrics see (rounded to
+        whole samples; default ``output_dt``). A long run can keep coarse rows (``output_dt = 1`` with
+        ``keep_results``) while its metrics, chattering included, see every sample (``metrics_dt = sample_time``).
+        The status (lost track) is then decided on that grid too.
     chunk : int
         Runs computed per parallel call: bounds the memory held at once.
 
@@ -162,19 +174,27 @@ def simulate_batch(
     probe_rng = np.random.default_rng(0) if noise_std is not None else None  # lets the noise options pass
     opts = dict(mode=mode, sample_time=sample_time if mode == "sampled" or sample_time is not None else None,
                 method="RK45", rtol=rtol, atol=atol, output_dt=output_dt, u_max=u_max, noise_std=noise_std,
-                plant_substeps=plant_substeps, limits=limits, budget=budget)
+                plant_substeps=plant_substeps, velocity_filter=velocity_filter, limits=limits, budget=budget)
     if mode == "sampled" and sample_time is None:
         opts["sample_time"] = 1e-3
     prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto")
                 for j in range(n)]
     specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
                        **{k: v for k, v in opts.items()}) for j in range(n)]
+    if metrics_dt is not None:
+        metrics_dt = positive_scalar("metrics_dt", metrics_dt)
+        if mode != "sampled":
+            raise ValueError("metrics_dt needs mode='sampled' (continuous runs compute metrics on their output grid)")
     if keep_results:
         rows = n * (specs[0].t_final / specs[0].output_dt + 3)
         budget.refuse(f"keep_results for {n} runs", rows, "output_rows", "keep fewer runs or use a larger output_dt")
-    options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run"}
+    options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run",
+               "metrics_dt": metrics_dt}
     kinds = {fp.ckind if fp is not None else None for _, fp, _, _ in prepared}
     if None in kinds or len(kinds) != 1:
+        if metrics_dt is not None and abs(metrics_dt - output_dt) > 1e-12:
+            raise ValueError("metrics_dt other than output_dt needs the compiled batch loop (analytic plants and "
+                             "one registered controller kind); these runs go one simulate() call after another")
         runs = [_one_by_one(j, plants[j], controllers[j], reference, X0[j], t_final, opts, seeds[j], keep_results)
                 for j in range(n)]
         return BatchResult(runs=tuple(runs), options=options)
@@ -182,7 +202,8 @@ def simulate_batch(
     runs = []
     for lo in range(0, n, chunk):
         idx = range(lo, min(n, lo + chunk))
-        runs.extend(runner(idx, prepared, controllers, reference, specs, seeds, keep_results))
+        extra = (metrics_dt,) if mode == "sampled" else ()
+        runs.extend(runner(idx, prepared, controllers, reference, specs, seeds, keep_results, *extra))
     return BatchResult(runs=tuple(runs), options=options)
 
 
@@ -191,6 +212,7 @@ def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
     if kw["mode"] == "continuous":
         kw.pop("sample_time")
         kw.pop("plant_substeps")
+        kw.pop("velocity_filter")
     if kw["noise_std"] is not None:
         kw["rng"] = np.random.default_rng(seed)
     res = simulate(plant, controller, reference, x0, t_final, **kw)
@@ -212,10 +234,11 @@ def _bound(spec, reference) -> float:
     return spec.limits.track_bound(spec.x0[:3] - xi_d0)
 
 
-def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
+def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metrics_dt=None):
     """Runs ``idx`` on the compiled sampled loop, in parallel, CHUNK samples per call."""
     m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
     n, stride, Ts = spec.n_samples, spec.stride, spec.sample_time
+    mstride = stride if metrics_dt is None else max(1, int(round(metrics_dt / Ts)))
     P = np.array([prepared[j][1].P for j in idx])
     C = np.array([prepared[j][1].C for j in idx])
     X = np.array([specs[j].x0 for j in idx])
@@ -229,13 +252,16 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
     bounds = np.array([_bound(specs[j], reference) for j in idx])
     rngs = [np.random.default_rng(seeds[j]) if spec.noise is not None else None for j in idx]
     u_lim = -1.0 if spec.u_max is None else spec.u_max
+    fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
+    fstate = np.zeros((m, loops.N_FILTER))
     for k0 in range(0, n + 1, numba_backend.CHUNK):
         k1 = min(n + 1, k0 + numba_backend.CHUNK)
         noise = (np.stack([draw_noise(spec.noise, r, k1 - k0) for r in rngs]) if spec.noise is not None
                  else np.zeros((m, 0, 6)))
-        loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride,
-                                  spec.plant_substeps, u_lim, noise, spec.limits.state, spec.limits.voltage, T, XR,
-                                  XCR, U, D, rows, codes, tstop, acc, n * Ts - FINAL_WINDOW, SETTLE_TOL, bounds)
+        loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride, mstride,
+                                  spec.plant_substeps, u_lim, noise, fkind, fcoef, fstate, spec.limits.state,
+                                  spec.limits.voltage, T, XR, XCR, U, D, rows, codes, tstop, acc,
+                                  n * Ts - FINAL_WINDOW, SETTLE_TOL, bounds)
         if np.all(codes != Stop.OK):
             break
     out = []
@@ -253,7 +279,8 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
                          stats={"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[i, r - 1])))}
                                                 if codes[i] == Stop.BIG_U else {})})
             res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
-        metrics = res.metrics() if keep else _metrics_from_accumulator(acc[i], status, t_div)
+        metrics = (res.metrics() if keep and mstride == stride
+                   else _metrics_from_accumulator(acc[i], status, t_div, spec.u_max))
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div, metrics=metrics,
                             result=res))
     return out

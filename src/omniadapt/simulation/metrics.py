@@ -22,7 +22,11 @@ class Metrics:
     final_error is max_i |e_i| over the last ``final_window`` seconds (the whole run if shorter);
     settling_time the first time after which max_i |e_i| stays below ``settle_tol`` (None if never);
     control_energy = int ||u||^2 dt [V^2 s]; total_variation = sum_k ||u_k+1 - u_k||_1 [V] (chattering);
-    max_abs_voltage the peak |u_i| applied, or, for a run stopped by the voltage limit, the |u| that tripped it.
+    tv_per_second = total_variation / (t_last - t_first) [V/s], the chattering per second of run (None with a
+    single row); max_abs_voltage the peak |u_i| applied, or, for a run stopped by the voltage limit, the |u| that
+    tripped it; saturation_fraction the fraction of rows at which some |u_i| is at the limit u_max (None when the
+    run had no u_max). Total variation is taken over the recorded rows, so it depends on the output grid: a grid
+    coarser than the sample time sees only part of a sample-to-sample chatter.
     Errors and effort of a diverged run cover only the time before it diverged.
     """
 
@@ -36,6 +40,8 @@ class Metrics:
     control_energy: float | None
     max_abs_voltage: float | None
     total_variation: float | None
+    tv_per_second: float | None = None
+    saturation_fraction: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -45,12 +51,14 @@ def compute_metrics(result, *, final_window: float = FINAL_WINDOW, settle_tol: f
     """Metrics of a :class:`SimResult` (on its output grid)."""
     return metrics_from_arrays(result.t, result.e, result.u, result.status, result.diverged_at,
                                peak_voltage=getattr(result, "stats", {}).get("peak_voltage"), final_window=final_window,
-                               settle_tol=settle_tol)
+                               settle_tol=settle_tol, u_max=getattr(result, "options", {}).get("u_max"))
 
 
 def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak_voltage: float | None = None,
-                        final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL) -> Metrics:
-    """Metrics of recorded rows: times t (n,), errors e (n, 3), applied voltages u (n, 3)."""
+                        final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL,
+                        u_max: float | None = None) -> Metrics:
+    """Metrics of recorded rows: times t (n,), errors e (n, 3), applied voltages u (n, 3) (saturated at u_max,
+    if the run had one)."""
     if len(t) == 0:
         return Metrics(status, diverged_at, None, None, None, None, None, None, peak_voltage, None)
     abs_e = np.abs(e)
@@ -69,6 +77,8 @@ def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak
     peak = float(np.max(np.abs(u)))
     if peak_voltage is not None:
         peak = max(peak, float(peak_voltage))
+    tv = float(np.sum(np.abs(np.diff(u, axis=0))))
+    span = float(t[-1] - t[0])
     return Metrics(
         status=status,
         diverged_at=diverged_at,
@@ -79,7 +89,9 @@ def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak
         settling_time=settling,
         control_energy=energy,
         max_abs_voltage=peak,
-        total_variation=float(np.sum(np.abs(np.diff(u, axis=0)))),
+        total_variation=tv,
+        tv_per_second=tv / span if span > 0.0 else None,
+        saturation_fraction=None if u_max is None else float(np.mean(np.max(np.abs(u), axis=1) >= u_max)),
     )
 
 

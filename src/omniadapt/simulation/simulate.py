@@ -40,6 +40,7 @@ def simulate(
     noise_std: tuple[Any, Any] | None = None,
     rng: np.random.Generator | None = None,
     plant_substeps: int = 1,
+    velocity_filter: dict | None = None,
     limits: DivergenceLimits | None = None,
     budget: Budget | None = None,
     backend: str = "auto",
@@ -75,6 +76,9 @@ def simulate(
         (sampled mode only: white noise has no meaning inside an adaptive ODE solver).
     rng : numpy.random.Generator
         Required with ``noise_std``.
+    velocity_filter : {"kind": "lowpass" | "alpha_beta", "cutoff": Hz}, optional
+        Sampled mode only: filter the measured velocity before the controller sees it (see
+        :mod:`omniadapt.simulation.filters`). The recorded state is the plant's true state, never filtered.
     limits : DivergenceLimits
         When a run stops as diverged, or counts as having lost track.
     budget : Budget
@@ -93,7 +97,7 @@ def simulate(
     plant, fp, backend, reason = prepare(plant, controller, reference, mode, method, plant_substeps, backend)
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
-                     limits=limits, budget=budget, numpy_path=fp is None)
+                     limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")

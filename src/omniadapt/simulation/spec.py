@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._checks import positive_scalar, vector
+from .filters import VelocityFilter, check_velocity_filter
 
 SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
 
@@ -86,6 +87,7 @@ class RunSpec:
     method: str | None = None
     rtol: float | None = None
     atol: float | None = None
+    velocity_filter: VelocityFilter | None = None
     extra: dict = field(default_factory=dict)
 
     @property
@@ -109,7 +111,8 @@ class RunSpec:
         if self.mode == "continuous":
             out.update(method=self.method, rtol=self.rtol, atol=self.atol)
         else:
-            out.update(sample_time=self.sample_time, plant_substeps=self.plant_substeps)
+            out.update(sample_time=self.sample_time, plant_substeps=self.plant_substeps,
+                       velocity_filter=None if self.velocity_filter is None else self.velocity_filter.record())
         return {**out, **self.extra}
 
 
@@ -121,7 +124,7 @@ def output_grid(t_final: float, dt: float) -> np.ndarray:
 
 def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45", rtol=DEFAULT_RTOL,
               atol=DEFAULT_ATOL, output_dt=0.01, u_max=None, noise_std=None, rng=None, plant_substeps=1,
-              limits=None, budget=None, numpy_path=False) -> RunSpec:
+              limits=None, budget=None, numpy_path=False, velocity_filter=None) -> RunSpec:
     """Validate the options of a run (each failure a ValueError naming the argument) and check its budget."""
     if mode not in ("continuous", "sampled"):
         raise ValueError(f"mode = {mode!r}: must be 'continuous' or 'sampled'")
@@ -145,6 +148,8 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
                              "mode='sampled'")
         if plant_substeps != 1:
             raise ValueError(f"plant_substeps = {plant_substeps!r} has no meaning in mode='continuous'")
+        if velocity_filter is not None:
+            raise ValueError("velocity_filter needs mode='sampled': it filters the measurement once per sample")
         if method not in SOLVER_NAMES:
             raise ValueError(f"method = {method!r}: must be one of {', '.join(SOLVER_NAMES)}")
         rtol, atol = positive_scalar("rtol", rtol), positive_scalar("atol", atol)
@@ -170,7 +175,8 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     budget.refuse(f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                   "use a larger output_dt or a shorter t_final")
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
-                   budget=budget, sample_time=sample_time, plant_substeps=plant_substeps)
+                   budget=budget, sample_time=sample_time, plant_substeps=plant_substeps,
+                   velocity_filter=check_velocity_filter(velocity_filter, sample_time))
 
 
 def _noise(noise_std, rng, mode):

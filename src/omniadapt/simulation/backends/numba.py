@@ -64,13 +64,16 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
     T, X = np.zeros(n_rows), np.zeros((n_rows, 6))
     XC, U, D = np.zeros((n_rows, len(xc))), np.zeros((n_rows, 3)), np.zeros((n_rows, fp.n_diag))
     u_lim = -1.0 if spec.u_max is None else spec.u_max
+    fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
+    fstate = np.zeros(loops.N_FILTER)
     rows, code, t_stop = 0, Stop.OK, None
     for k0 in range(0, n + 1, CHUNK):
         k1 = min(n + 1, k0 + CHUNK)
         noise = draw_noise(spec.noise, rng, k1 - k0)
         rows, code, t_stop = loops.sampled_chunk(
-            fp.P, fp.ckind, fp.C, fp.rkind, fp.R, x, xc, k0, k1, n, Ts, stride, spec.plant_substeps, u_lim, noise,
-            spec.limits.state, spec.limits.voltage, T, X, XC, U, D, rows, np.zeros(0), 0.0, 0.0, 0.0)
+            fp.P, fp.ckind, fp.C, fp.rkind, fp.R, x, xc, k0, k1, n, Ts, stride, stride, spec.plant_substeps, u_lim,
+            noise, fkind, fcoef, fstate, spec.limits.state, spec.limits.voltage, T, X, XC, U, D, rows, np.zeros(0),
+            0.0, 0.0, 0.0)
         if code != Stop.OK:
             break
     stop = Stop(code)

@@ -97,15 +97,17 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
 
 
 def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
-    """Sample k at t_k = k T: measure, evaluate the controller, record (every stride-th sample, the last, and
-    the one that diverges), hold u over [t_k, t_k+1] while the plant steps, advance xc by forward Euler (then
-    the controller's projection, if it has one)."""
+    """Sample k at t_k = k T: measure (true state + noise, then the velocity filter, if any), evaluate the
+    controller, record (every stride-th sample, the last, and the one that diverges; the true state), hold u over
+    [t_k, t_k+1] while the plant steps, advance xc by forward Euler (then the controller's projection, if it has
+    one)."""
     limits, Ts, n, stride = spec.limits, spec.sample_time, spec.n_samples, spec.stride
     run = plant.start(spec.x0)
     xc = controller.initial_state()
     rows_t, rows_x, rows_xc, rows_u, rows_d = [], [], [], [], []
     stop, t_stop, peak = Stop.OK, None, None
     noise = np.zeros((0, 6))
+    vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
     try:
         for k in range(n + 1):
             if spec.noise is not None and k % NOISE_CHUNK == 0:
@@ -113,6 +115,8 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
             t = k * Ts
             x = run.output()
             meas = x + noise[k % NOISE_CHUNK] if len(noise) else x
+            if vfilter is not None:  # only the measured velocity; x stays the true state
+                meas = np.concatenate([meas[:3], vfilter.update(meas[3:])])
             ref = _reference(reference, t)
             with np.errstate(all="ignore"):
                 sig = controller.evaluate(t, meas, xc, ref)
