@@ -9,14 +9,15 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from omniadapt.analysis.theorem1 import adverse_states, lambda0_finding, lyapunov_rate
+from omniadapt.analysis.theorem1 import adverse_states, lambda0_finding, lyapunov_rate, robust_inequality
 from omniadapt.controllers import (
     AdaptiveGains,
     CertaintyEquivalenceAdaptive,
+    PureAdaptiveLinearizing,
     SingularityFreeAdaptive,
     paper_gains,
 )
-from omniadapt.model import forward_dynamics, lambda0, mass_matrix, paper_robot, parameter_vector
+from omniadapt.model import forward_dynamics, lambda0, mass_matrix, paper_robot, parameter_vector, wheel_matrix
 from strategies import pose, robots, vec3
 
 estimates = st.tuples(*[st.floats(-20, 20)] * 7).map(np.array)
@@ -124,3 +125,83 @@ def test_gains_validation_names_the_field():
     assert isinstance(base, AdaptiveGains) and base == paper_gains()
     with pytest.raises(ValueError):
         base.Lam[0, 0] = 5.0  # read-only: frozen really means frozen
+
+
+# Theorem 1 extended to the robust adaptation options (controllers/robust.py): c (V_S_dot + k_s ||S||^2) + V_p_dot
+# <= c sigma/2 (||x - x_hat0||^2 - ||x_tilde||^2) wherever (36) holds for (30), if the true parameters lie a band
+# inside the boxes. The boxes are built around the true parameters; the estimates are drawn anywhere in them,
+# often in the band where the projection acts.
+fractions = st.tuples(*[st.one_of(st.floats(0, 0.06), st.floats(0, 1), st.floats(0.94, 1))] * 10).map(np.array)
+options = st.fixed_dictionaries({"deadzone": st.booleans(), "theta_box": st.booleans(), "a_box": st.booleans(),
+                                 "sigma": st.sampled_from([0.0, 0.05, 3.0])})
+
+
+def _robust_law(cls, robot, gains, opts, widths):
+    """A law whose boxes hold the true parameters with margins widths * (1 + |x|) on each side (>= the band)."""
+    from omniadapt.controllers.robust import PROJECTION_BAND
+
+    theta, a = parameter_vector(robot), np.asarray(robot.physics.a)
+    lo_w, hi_w = widths[:10] * (1 + np.abs(np.r_[theta, a])), widths[10:] * (1 + np.abs(np.r_[theta, a]))
+    # the true value must sit a band inside: lower margin >= band * width, i.e. lo_w >= PROJECTION_BAND (lo_w + hi_w)
+    lo_w = np.maximum(lo_w, 1.01 * PROJECTION_BAND / (1 - PROJECTION_BAND) * hi_w)
+    hi_w = np.maximum(hi_w, 1.01 * PROJECTION_BAND / (1 - PROJECTION_BAND) * lo_w)
+    a_lo = np.maximum(a - lo_w[7:], 0.5 * a)  # a_min > 0: keep the margin by shrinking towards a / 2
+    lo_w[7:] = a - a_lo
+    hi_w[7:] = np.maximum(hi_w[7:], 1.01 * PROJECTION_BAND / (1 - PROJECTION_BAND) * lo_w[7:])
+    th_box = (tuple(theta - lo_w[:7]), tuple(theta + hi_w[:7]))
+    a_box = (tuple(a - lo_w[7:]), tuple(a + hi_w[7:]))
+    gains = replace(gains, theta_hat0=np.array(th_box[0]) + 0.3 * (np.array(th_box[1]) - np.array(th_box[0])),
+                    a_hat0=np.array(a_box[0]) + 0.5 * (np.array(a_box[1]) - np.array(a_box[0])))
+    return cls(robot.geometry, gains, deadzone=opts["deadzone"], sigma=opts["sigma"],
+               theta_bounds=th_box if opts["theta_box"] else None, a_bounds=a_box if opts["a_box"] else None)
+
+
+@given(robot=robots(), x=st.tuples(pose, vec3).map(np.concatenate), frac=fractions, ref=ref_triples,
+       opts=options, widths=st.tuples(*[st.floats(0.05, 3.0)] * 20).map(np.array),
+       law=st.sampled_from(["proposed", "pure", "ce"]), eps=st.sampled_from([0.01, 0.2]))
+def test_robust_options_keep_the_inequality_of_36(robot, x, frac, ref, opts, widths, law, eps):
+    cls = {"proposed": SingularityFreeAdaptive, "pure": PureAdaptiveLinearizing,
+           "ce": CertaintyEquivalenceAdaptive}[law]
+    gains = replace(paper_gains(), lam0=0.999 * lambda0(robot), eps=eps, Gamma_a=np.array([0.5, 1.0, 2.0]),
+                    Gamma_theta=np.array([0.1, 0.3, 1.0, 2.0, 0.5, 0.2, 1.0]))
+    ctrl = _robust_law(cls, robot, gains, opts, widths)
+    if law == "ce":  # its own floor a_min must not lie above a true a_i (its docstring's condition)
+        ctrl = replace(ctrl, a_min=0.5 * float(np.min(robot.physics.a)))
+    lo = np.r_[ctrl.theta_bounds[0] if ctrl.theta_bounds else ctrl.gains.theta_hat0 - 5,
+               ctrl.a_bounds[0] if ctrl.a_bounds else 0.5 * np.asarray(robot.physics.a)]
+    hi = np.r_[ctrl.theta_bounds[1] if ctrl.theta_bounds else ctrl.gains.theta_hat0 + 5,
+               ctrl.a_bounds[1] if ctrl.a_bounds else 2.0 * np.asarray(robot.physics.a)]
+    xc = lo + frac * (hi - lo)
+    if law == "ce":
+        xc[7:] = np.maximum(xc[7:], ctrl.a_min)
+    S = x[3:] - ref[1] + gains.Lam @ (x[:3] - ref[0])
+    if law == "proposed" and not opts["deadzone"]:
+        assume(np.linalg.norm(S) >= eps)  # (36) holds for (30) outside the layer; the dead zone covers the inside
+    if law == "pure":
+        z = (wheel_matrix(x[2], robot) @ S) * xc[7:]
+        assume(np.min(np.abs(z)) > 1e-3)  # away from the pure law's singular set
+    lhs, rhs, scale = robust_inequality(robot, ctrl, 0.0, x, xc, ref)
+    # Cancelling terms leave the bound: ~1e-15 relative round-off of each (the pure law's 1/z terms get 1e-9).
+    assert lhs <= rhs + 1e-9 * (1.0 + scale)
+
+
+def test_the_robust_inequality_is_not_vacuous():
+    """The check fails where the theory says it may: a box that excludes the true parameters lets the projection
+    raise V_dot, and with the dead zone the fixed-gain (36) is not what holds."""
+    robot, rng = paper_robot(), np.random.default_rng(3)
+    theta = parameter_vector(robot)
+    wrong = SingularityFreeAdaptive(robot.geometry, paper_gains(lam0=0.04),  # box below the true m and J
+                                    theta_bounds=(np.r_[-1.0, -1.0, theta[2:] - 10], np.r_[1.0, 1.0, theta[2:] + 10]))
+    dz = SingularityFreeAdaptive(robot.geometry, paper_gains(lam0=0.04, eps=0.5), deadzone=True)
+    broken = plain = 0
+    for _ in range(300):
+        x, ref = rng.normal(size=6), (rng.normal(size=3), rng.normal(size=3), rng.normal(size=3))
+        xc = np.r_[theta + rng.normal(size=7), rng.uniform(0.05, 0.5, 3)]
+        xc[:2] = rng.uniform(0.95, 1.0, 2)  # m_hat, J_hat in the band below the (wrong) upper bound 1
+        lhs, rhs, scale = robust_inequality(robot, wrong, 0.0, x, xc, ref)
+        broken += lhs > rhs + 1e-6 * (1 + scale)
+        V_dot, bound, scale = lyapunov_rate(robot, dz, 0.0, x, xc, ref)
+        plain += V_dot > bound + 1e-6 * (1 + scale)
+        lhs, rhs, scale = robust_inequality(robot, dz, 0.0, x, xc, ref)
+        assert lhs <= rhs + 1e-9 * (1 + scale)
+    assert broken > 10 and plain > 10

@@ -14,6 +14,7 @@ from .controllers import (
     check_lambda0,
     paper_controller,
     paper_gains,
+    robust_controller,
 )
 from .model import Geometry, Physics, Robot, paper_robot
 from .references import (
@@ -55,6 +56,7 @@ __all__ = [
     "paper_gains",
     "paper_reference",
     "paper_robot",
+    "robust_controller",
     "simulate",
     "simulate_batch",
 ]

@@ -11,7 +11,7 @@ from .base import Controller, Reference, Tracking, tracking
 from .certainty_equivalence import CertaintyEquivalenceAdaptive
 from .gains import AdaptiveGains
 from .oracle import ComputedTorqueOracle
-from .paper import LambdaBoundWarning, check_lambda0, paper_controller, paper_gains
+from .paper import LambdaBoundWarning, check_lambda0, paper_controller, paper_gains, robust_controller
 from .pid import InverseKinematicsPID
 from .pure_adaptive import PureAdaptiveLinearizing
 from .singularity_free import SingularityFreeAdaptive
@@ -31,6 +31,7 @@ __all__ = [
     "check_lambda0",
     "paper_controller",
     "paper_gains",
+    "robust_controller",
     "rho",
     "rho_over_x",
     "tracking",

@@ -152,3 +152,19 @@ def build_adaptive(cls, params: dict, robot):
     gain_params = {k: np.asarray(v, dtype=float) for k, v in params.items() if k in GAIN_KEYS}
     own = {k: v for k, v in params.items() if k not in GAIN_KEYS}
     return cls(robot.geometry, paper_gains(**gain_params), **own)
+
+
+def build_proposed(cls, params: dict, robot):
+    """The scenario builder of the singularity-free law: ``preset = "paper"`` (the default, paper_controller())
+    or ``"robust"`` (robust_controller(), whose options and gains the file's other keys override)."""
+    params = dict(params)
+    preset = params.pop("preset", "paper")
+    if preset == "paper":
+        return build_adaptive(cls, params, robot)
+    if preset != "robust":
+        raise ValueError(f"preset = {preset!r}: accepted: paper, robust")
+    from .paper import robust_controller
+
+    gain_params = {k: np.asarray(v, dtype=float) for k, v in params.items() if k in GAIN_KEYS}
+    own = {k: v for k, v in params.items() if k not in GAIN_KEYS}
+    return robust_controller(robot.geometry, **gain_params, **own)

@@ -7,7 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..model import Geometry, Robot, lambda0, paper_geometry
+from ..model import Geometry, Robot, lambda0, paper_geometry, paper_robot
+from . import robust
 from .gains import AdaptiveGains
 from .singularity_free import SingularityFreeAdaptive
 
@@ -23,6 +24,14 @@ CHOSEN_GAMMA_THETA = 0.1
 CHOSEN_EPS = 0.05
 CHOSEN_A_HAT0 = (0.15, 0.15, 0.15)
 CHOSEN_THETA_HAT0 = (0.0,) * 7
+
+
+#: Not in the paper (ERRATA 15): the robust preset, chosen by studies/long_run.py (rules in
+#: omniadapt.analysis.long_run), table in studies/LONG_RUN.md.
+ROBUST_THETA_UNCERTAINTY = 2.0  # theta_bounds: nominal theta +- 2 |nominal| (parameter_box)
+ROBUST_A_FACTOR = 3.0  # a_bounds: [a_hat0 / 3, 3 a_hat0] (motor_box)
+ROBUST_DEADZONE = False
+ROBUST_SIGMA = 0.01
 
 
 class LambdaBoundWarning(UserWarning):
@@ -53,6 +62,26 @@ def paper_controller(geometry: Geometry | None = None, **overrides: object) -> S
     fields of the gains, e.g. ``paper_controller(lam0=0.04, eps=0.0)``.
     """
     return SingularityFreeAdaptive(geometry or paper_geometry(), paper_gains(**overrides))
+
+
+def robust_controller(geometry: Geometry | None = None, *, nominal: Robot | None = None,
+                      **overrides: object) -> SingularityFreeAdaptive:
+    """paper_controller() with the robust adaptation options that the long-horizon study selects (ERRATA 15).
+
+    theta_hat is projected onto ``parameter_box(nominal, ROBUST_THETA_UNCERTAINTY)`` (each entry of theta within
+    200 % of the nominal robot's), a_hat onto ``motor_box(a_hat0, ROBUST_A_FACTOR)`` (each motor constant within a
+    factor 3 of the nominal a_hat0 = 0.15), with leakage sigma = ROBUST_SIGMA towards the initial estimates and
+    no dead zone (it fails the study's Section IV accuracy rule). ``nominal`` is the designer's nominal robot
+    (default: the printed Section IV robot; the true plant must lie a band inside the boxes, see
+    omniadapt.controllers.robust). Keyword overrides replace gains (as in paper_controller) or options
+    (``deadzone``, ``theta_bounds``, ``a_bounds``, ``sigma``), e.g. ``robust_controller(sigma=0.1)``.
+    """
+    options = {k: overrides.pop(k) for k in list(overrides) if k in robust.OPTION_NAMES}
+    gains = paper_gains(**overrides)
+    defaults = {"deadzone": ROBUST_DEADZONE, "sigma": ROBUST_SIGMA,
+                "theta_bounds": robust.parameter_box(nominal or paper_robot(), ROBUST_THETA_UNCERTAINTY),
+                "a_bounds": robust.motor_box(gains.a_hat0, ROBUST_A_FACTOR)}
+    return SingularityFreeAdaptive(geometry or paper_geometry(), gains, **{**defaults, **options})
 
 
 def check_lambda0(lam0: float, nominal_robot: Robot, *, warn: bool = True) -> float:

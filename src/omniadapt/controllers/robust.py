@@ -38,10 +38,11 @@ estimates of the paper's law drift (ERRATA 15).
    measured in the M-norm (c a function of V_S), W = int_0^V_S c + V_p would be non-increasing and V_p bounded
    by V(0); the controller does not know M, so with ||S|| each excursion beyond the layer may add up to
    (lambda_max(M) - lambda_min(M)) ||S||^2 / 2. The dead zone alone therefore gives no hard bound; combine it
-   with projection for one (as robust_controller() does).
+   with projection for one.
 2. Projection onto a box [lo, hi] (needs a diagonal Gamma: then a change of rate i enters V_p_dot only through
-   coordinate i, and the clip is the projection in the Gamma^-1 metric). Band b_i = PROJECTION_BAND (hi_i - lo_i). Continuous (Lipschitz) form: an outward rate is
-   multiplied by a factor that falls linearly from 1 at distance b_i from the bound to 0 at the bound,
+   coordinate i, and the clip is the projection in the Gamma^-1 metric). Band b_i = PROJECTION_BAND (hi_i - lo_i).
+   Continuous (Lipschitz) form: an outward rate is multiplied by a factor that falls linearly from 1 at distance
+   b_i from the bound to 0 at the bound,
        r_i = max(q_i, 0) clip((hi_i - x_i) / b_i, 0, 1) + min(q_i, 0) clip((x_i - lo_i) / b_i, 0, 1),
    inward rates untouched; at x_i = hi_i the rate is <= 0, so the box is forward invariant and the estimate
    never leaves it. By (*) the change adds sum_i x_tilde_i (r_i - q_i) / gamma_i to V_dot; r_i - q_i is nonzero
@@ -70,7 +71,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import finite_scalar
+from .._checks import finite_scalar, positive_scalar
+from ..model import Robot, parameter_vector
 
 #: Width of the projection's band, as a fraction of the box width: the true parameters should lie at least this
 #: far inside the box for the Lyapunov argument (item 2 above).
@@ -155,3 +157,26 @@ def smooth_projection(x: np.ndarray, rate: np.ndarray, lo: np.ndarray, hi: np.nd
 def clip_box(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The sampled mode's projection: the nearest point of the box (a NaN stays NaN, so a blow-up is seen)."""
     return np.where(x < lo, lo, np.where(x > hi, hi, x))
+
+
+def parameter_box(nominal: Robot, uncertainty: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """theta_bounds from a nominal robot: theta_nom +- uncertainty * scale, where theta_nom is (23) of the nominal
+    robot and the scale is |theta_nom_i|, or m d for the two m d entries (their largest possible size). With
+    uncertainty >= 1 the box holds theta_hat0 = 0; the true theta should lie a band inside it (item 2)."""
+    uncertainty = positive_scalar("uncertainty", uncertainty)
+    theta = parameter_vector(nominal)
+    scale = np.abs(theta)
+    scale[2:4] = nominal.physics.m * nominal.physics.d
+    if np.any(scale <= 0.0):
+        raise ValueError(f"the nominal robot has theta = {theta.tolist()}: a zero entry gives a zero-width box; "
+                         "pass theta_bounds explicitly")
+    return tuple((theta - uncertainty * scale).tolist()), tuple((theta + uncertainty * scale).tolist())
+
+
+def motor_box(a_nominal, factor: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """a_bounds from nominal motor constants: [a_nom / factor, a_nom * factor] (factor > 1)."""
+    factor = positive_scalar("factor", factor)
+    if factor <= 1.0:
+        raise ValueError(f"factor = {factor!r}: must be > 1")
+    a = np.broadcast_to(np.asarray(a_nominal, dtype=float), (3,))
+    return tuple((a / factor).tolist()), tuple((a * factor).tolist())

@@ -7,13 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_proposed
 from .base import Reference
 from .switching import rho, rho_over_x
 
 
-@register_controller("proposed", keys=ADAPTIVE_KEYS, build=build_adaptive, kernel="singularity_free",
-                     order=0)
+@register_controller("proposed", keys={**ADAPTIVE_KEYS, "preset": "string"}, build=build_proposed,
+                     kernel="singularity_free", order=0)
 @dataclass(frozen=True)
 class SingularityFreeAdaptive(AdaptiveLaw):
     """u = u_a + u_r of (27)-(29) with the update laws (30).
