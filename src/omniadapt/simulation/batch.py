@@ -81,12 +81,12 @@ def _seeds(seed, n: int, noise_std) -> list:
     return list(np.random.SeedSequence(int(seed)).spawn(n))
 
 
-def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None,
+def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None, t_lost: float | None,
                               u_max: float | None = None) -> Metrics:
     """Metrics from the streaming accumulator of fast/loops (the compiled twin of metrics_from_arrays)."""
     rows = acc[loops.A_ROWS]
     if rows == 0:
-        return Metrics(status, t_div, None, None, None, None, None, None, None, None)
+        return Metrics(status, t_div, None, None, None, None, None, None, None, None, t_lost)
     span = acc[loops.A_PREV_T] - acc[loops.A_FIRST_T]
     final = None if status == "diverged" else tuple(float(v) for v in acc[loops.A_FINAL:loops.A_FINAL + 3])
     settle = None if status == "diverged" or acc[loops.A_PENDING] == 1.0 else float(acc[loops.A_SETTLE])
@@ -96,7 +96,7 @@ def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None,
                    final_error=None if final is None else max(final), final_error_axes=final,
                    settling_time=settle, control_energy=float(acc[loops.A_ENERGY]),
                    max_abs_voltage=float(acc[loops.A_MAXU]), total_variation=float(acc[loops.A_TV]),
-                   tv_per_second=float(acc[loops.A_TV]) / span if span > 0.0 else None,
+                   lost_track_at=t_lost, tv_per_second=float(acc[loops.A_TV]) / span if span > 0.0 else None,
                    saturation_fraction=None if u_max is None else float(acc[loops.A_SAT] / rows))
 
 
@@ -225,7 +225,7 @@ def _status(code: int, t_stop: float, lost_at: float | None, bound: float, limit
     if stop is not Stop.OK:
         return stop.status, stop.message(limits, peak), float(t_stop)
     if lost_at is not None:
-        return "lost_track", lost_track_message(lost_at, bound), lost_at
+        return "lost_track", lost_track_message(lost_at, bound), None
     return "ok", stop.message(limits), None
 
 
@@ -279,8 +279,9 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
                          stats={"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[i, r - 1])))}
                                                 if codes[i] == Stop.BIG_U else {})})
             res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+        t_lost = float(lost) if status == "lost_track" else None
         metrics = (res.metrics() if keep and mstride == stride
-                   else _metrics_from_accumulator(acc[i], status, t_div, spec.u_max))
+                   else _metrics_from_accumulator(acc[i], status, t_div, t_lost, spec.u_max))
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div, metrics=metrics,
                             result=res))
     return out

@@ -27,7 +27,8 @@ class Metrics:
     tripped it; saturation_fraction the fraction of rows at which some |u_i| is at the limit u_max (None when the
     run had no u_max). Total variation is taken over the recorded rows, so it depends on the output grid: a grid
     coarser than the sample time sees only part of a sample-to-sample chatter.
-    Errors and effort of a diverged run cover only the time before it diverged.
+    Errors and effort of a diverged run cover only the time before it diverged. lost_track_at is the first
+    time the error passed the lost-track bound (status "lost_track"), else None.
     """
 
     status: str
@@ -40,6 +41,7 @@ class Metrics:
     control_energy: float | None
     max_abs_voltage: float | None
     total_variation: float | None
+    lost_track_at: float | None = None
     tv_per_second: float | None = None
     saturation_fraction: float | None = None
 
@@ -51,16 +53,17 @@ def compute_metrics(result, *, final_window: float = FINAL_WINDOW, settle_tol: f
     """Metrics of a :class:`SimResult` (on its output grid)."""
     return metrics_from_arrays(result.t, result.e, result.u, result.status, result.diverged_at,
                                peak_voltage=getattr(result, "stats", {}).get("peak_voltage"), final_window=final_window,
-                               settle_tol=settle_tol, u_max=getattr(result, "options", {}).get("u_max"))
+                               settle_tol=settle_tol, lost_track_at=getattr(result, "lost_track_at", None),
+                               u_max=getattr(result, "options", {}).get("u_max"))
 
 
 def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak_voltage: float | None = None,
                         final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL,
-                        u_max: float | None = None) -> Metrics:
+                        lost_track_at: float | None = None, u_max: float | None = None) -> Metrics:
     """Metrics of recorded rows: times t (n,), errors e (n, 3), applied voltages u (n, 3) (saturated at u_max,
     if the run had one)."""
     if len(t) == 0:
-        return Metrics(status, diverged_at, None, None, None, None, None, None, peak_voltage, None)
+        return Metrics(status, diverged_at, None, None, None, None, None, None, peak_voltage, None, lost_track_at)
     abs_e = np.abs(e)
     final_axes = settling = None
     if status != "diverged":
@@ -90,6 +93,7 @@ def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak
         control_energy=energy,
         max_abs_voltage=peak,
         total_variation=tv,
+        lost_track_at=lost_track_at,
         tv_per_second=tv / span if span > 0.0 else None,
         saturation_fraction=None if u_max is None else float(np.mean(np.max(np.abs(u), axis=1) >= u_max)),
     )

@@ -13,6 +13,7 @@ import numpy as np
 from ..plants import as_plant
 from .backends import numba as numba_backend
 from .backends import numpy as numpy_backend
+from .backends import plant_loop
 from .lyapunov import lyapunov_series
 from .metrics import lost_track_at
 from .raw import RawRun
@@ -98,18 +99,27 @@ def simulate(
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
+    rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
-    if fp is not None:
+    step = None
+    if fp is None and mode == "sampled" and backend == "numpy" and reason:
+        # A plant without a compiled loop (MuJoCo's): step it from Python, the controller on its kernel.
+        step, why = plant_loop.plan(plant, controller, reference)
+        if step is not None:  # still the NumPy path's loop: the reason says what ran compiled
+            reason = f"{reason}: stepped from Python, the controller on its compiled kernel"
+    if step is not None:
+        raw = plant_loop.run_sampled(step, plant, controller, reference, spec, rng)
+    elif fp is not None:
         raw = (numba_backend.run_continuous(fp, plant, controller, spec) if mode == "continuous"
                else numba_backend.run_sampled(fp, plant, controller, spec, rng))
     else:
         raw = (numpy_backend.run_continuous(plant, controller, reference, spec) if mode == "continuous"
                else numpy_backend.run_sampled(plant, controller, reference, spec, rng))
     options = spec.record()
-    if rng is not None:
-        options["rng_state"] = rng.bit_generator.state
+    if rng_state is not None:
+        options["rng_state"] = rng_state
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
@@ -173,15 +183,16 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
         diags = {k: v[keep] for k, v in diags.items()}
     u = u_cmd if spec.u_max is None else np.clip(u_cmd, -spec.u_max, spec.u_max)
     status, message, t_div = raw.stop.status, raw.stop.message(spec.limits, raw.stats.get("peak_voltage")), raw.t_stop
+    t_lost = None
     if raw.stop is Stop.OK:
         xi_d0 = _reference_rows(reference, np.array([0.0]))[0][0]
         bound = spec.limits.track_bound(spec.x0[:3] - xi_d0)
         t_lost = lost_track_at(t, X[:, :3] - xi_d, bound)
         if t_lost is not None:
-            status, message, t_div = "lost_track", lost_track_message(t_lost, bound), t_lost
+            status, message = "lost_track", lost_track_message(t_lost, bound)
     robot = plant.robot
     V = lyapunov_series(robot, controller, X, XC, xi_d, xi_d_dot)
     return SimResult(t=t, x=X, xc=XC, u=u, u_cmd=u_cmd, xi_d=xi_d, xi_d_dot=xi_d_dot, xi_d_ddot=xi_d_ddot,
                      diagnostics=diags, V=V, status=status, message=message, diverged_at=t_div, robot=robot,
                      controller=controller, reference=reference, options=options, plant=plant,
-                     stats=dict(raw.stats), backend=backend, backend_reason=reason)
+                     stats=dict(raw.stats), backend=backend, backend_reason=reason, lost_track_at=t_lost)
