@@ -25,10 +25,13 @@ LAM = [[3.0, 0.5, 0.0], [0.5, 2.0, 0.0], [0.0, 0.0, 1.5]]
 GAINS = {"Lam": LAM, "k_s": 3.5, "delta": 0.2, "lam0": 0.03, "eps": 0.02, "Gamma_a": [0.5, 0.6, 0.7],
          "Gamma_theta": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7], "theta_hat0": [1.0, 2.0, 0.1, -0.1, 0.2, 0.3, 0.4],
          "a_hat0": [0.2, 0.25, 0.3]}
+# The robust adaptation options (issue 10): theta_hat0, a_hat0 of GAINS lie inside these boxes.
+ROBUST = {"deadzone": True, "theta_bounds": [-5.0, [10.0, 20.0, 3.0, 3.0, 1.0, 1.0, 1.0]],
+          "a_bounds": [0.1, [0.5, 0.6, 0.7]], "sigma": 0.02}
 CONTROLLERS = {
-    "proposed": GAINS,
-    "pure_adaptive": GAINS,
-    "certainty_equivalence": {**GAINS, "a_min": 0.05},
+    "proposed": {**GAINS, **ROBUST, "preset": "paper"},
+    "pure_adaptive": {**GAINS, **ROBUST},
+    "certainty_equivalence": {**GAINS, "a_min": 0.05, **ROBUST},
     "oracle": {"Lam": LAM, "k_s": 3.5},
     "pid": {"K_pose": [1.5, 2.5, 3.0], "kp": 5.0, "ki": 15.0, "kd": 0.2, "tau_d": 0.02, "u_limit": 12.0,
             "k_aw": 0.5},
@@ -46,7 +49,7 @@ SIM_CONTINUOUS = {"t_final": 0.3, "x0": X0, "mode": "continuous", "method": "RK2
                   "output_dt": 0.05, "u_max": 10.0, "backend": "numpy"}
 SIM_SAMPLED = {"t_final": 0.3, "x0": X0, "mode": "sampled", "sample_time": 2e-3, "output_dt": 0.01, "u_max": 5.0,
                "noise_std": [[1e-3, 2e-3, 3e-3], [1e-2, 2e-2, 3e-2]], "seed": 5, "plant_substeps": 3,
-               "backend": "numba"}
+               "velocity_filter": {"kind": "alpha_beta", "cutoff": 7.0}, "backend": "numba"}
 SIMULATION_KEYS = set(SIM_CONTINUOUS) | set(SIM_SAMPLED)
 
 
@@ -103,12 +106,27 @@ def test_adaptive_gain_keys_reach_the_gains(kind):
     np.testing.assert_array_equal(g.theta_hat0, GAINS["theta_hat0"])
     np.testing.assert_array_equal(g.a_hat0, GAINS["a_hat0"])
     np.testing.assert_array_equal(ctrl.initial_state(), GAINS["theta_hat0"] + GAINS["a_hat0"])
+    assert ctrl.deadzone is True and ctrl.sigma == 0.02
+    assert ctrl.theta_bounds == ((-5.0,) * 7, (10.0, 20.0, 3.0, 3.0, 1.0, 1.0, 1.0))
+    assert ctrl.a_bounds == ((0.1,) * 3, (0.5, 0.6, 0.7))
+    from omniadapt.fast import kernels
+    from omniadapt.fast.encode import controller_params
+
+    C = controller_params(ctrl)[1]  # the options reach the compiled kernel too
+    assert (C[kernels.C_DZ], C[kernels.C_SIG], C[kernels.C_THB + 8], C[kernels.C_AB + 5]) == (1.0, 0.02, 20.0, 0.7)
     if kind == "certainty_equivalence":
         assert ctrl.a_min == 0.05  # not dropped (the default is 0.01)
-        # and it reaches the compiled kernel too
-        from omniadapt.fast.encode import controller_params
+        assert C[kernels.C_AMIN] == 0.05
 
-        assert 0.05 in controller_params(ctrl)[1]
+
+def test_the_robust_preset_key():
+    from omniadapt import robust_controller
+
+    sc = _scenario(controller={"kind": "proposed", "preset": "robust", "eps": 0.1, "sigma": 0.05})
+    assert sc.controller == robust_controller(eps=0.1, sigma=0.05)
+    assert _scenario(controller={"kind": "proposed", "preset": "paper"}).controller == _scenario().controller
+    with pytest.raises(ScenarioError, match=r"\[controller\] preset = 'fast': accepted: paper, robust"):
+        _scenario(controller={"kind": "proposed", "preset": "fast"})
 
 
 def test_oracle_and_pid_keys_reach_the_controller():
@@ -155,6 +173,7 @@ def test_simulation_keys_reach_the_run_sampled():
     assert (o["mode"], o["sample_time"], o["output_dt"], o["u_max"], o["plant_substeps"]) == (
         "sampled", 2e-3, 0.01, 5.0, 3)
     assert o["noise_std"] == SIM_SAMPLED["noise_std"]
+    assert o["velocity_filter"] == SIM_SAMPLED["velocity_filter"]
     assert getattr(res, "backend", o.get("backend")) == "numba"
     # The seed: the same run with rng = default_rng(5) given directly is the same, bit for bit.
     args = {**sc.simulate_args(), "rng": np.random.default_rng(5)}
@@ -182,6 +201,7 @@ def test_a_scenario_file_round_trips(tmp_path):
 UNKNOWN = [("robot", {**ROBOT, "mass": 1.0}, "mass")]
 UNKNOWN += [(f"controller-{kind}", {"kind": kind, **spec, "gamma": 1.0}, "gamma") for kind, spec in CONTROLLERS.items()]
 UNKNOWN += [("controller-proposed-a_min", {"kind": "proposed", "a_min": 0.05}, "a_min")]  # CE only
+UNKNOWN += [("controller-pure_adaptive-preset", {"kind": "pure_adaptive", "preset": "robust"}, "preset")]
 UNKNOWN += [(f"reference-{kind}", {"kind": kind, **spec, "speed": 1.0}, "speed") for kind, spec in REFERENCES.items()]
 UNKNOWN += [("simulation", {"t_finale": 1.0}, "t_finale"), ("simulation", {"sampletime": 1e-3}, "sampletime"),
             ("simulation", {**SIM_SAMPLED, "seeed": 1}, "seeed")]
