@@ -42,6 +42,14 @@ def vector(name: str, value: object, n: int) -> np.ndarray:
     return arr
 
 
+def broadcast_vector(name: str, value: object, n: int) -> np.ndarray:
+    """A number or ``n`` numbers as a float array of shape ``(n,)``; ``ValueError`` naming ``name`` otherwise."""
+    try:
+        return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r}: must be a number or {n} numbers") from None
+
+
 def spd_matrix(name: str, value: object, n: int) -> np.ndarray:
     """A symmetric positive definite ``(n, n)`` matrix; a length-``n`` vector is taken as its diagonal."""
     arr = np.asarray(value, dtype=float)

@@ -71,7 +71,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import finite_scalar, positive_scalar
+from .._checks import broadcast_vector, finite_scalar, positive_scalar
 from ..model import Robot, parameter_vector
 
 #: Width of the projection's band, as a fraction of the box width: the true parameters should lie at least this
@@ -92,10 +92,7 @@ def box(name: str, bounds, n: int, *, positive: bool = False) -> tuple[tuple[flo
         raise ValueError(f"{name} = {bounds!r}: must be a pair (lower, upper), each a number or {n} numbers") from None
     out = []
     for side, v in (("lower", lower), ("upper", upper)):
-        try:
-            arr = np.broadcast_to(np.asarray(v, dtype=float), (n,))
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} {side} = {v!r}: must be a number or {n} numbers") from None
+        arr = broadcast_vector(f"{name} {side}", v, n)
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} {side} = {np.asarray(v).tolist()}: must be finite")
         out.append(tuple(float(x) for x in arr))

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import positive_scalar, vector
+from .._checks import broadcast_vector, positive_scalar, vector
 from .filters import VelocityFilter, check_velocity_filter
 
 SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
@@ -193,10 +193,7 @@ def _noise(noise_std, rng, mode):
         raise ValueError(f"noise_std = {noise_std!r}: must be a pair (std_xi, std_xi_dot)") from None
     out = []
     for name, s in (("noise_std[0] (std of xi)", s_xi), ("noise_std[1] (std of xi_dot)", s_xid)):
-        try:
-            arr = np.broadcast_to(np.asarray(s, dtype=float), (3,)).copy()
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} = {s!r}: must be a number or 3 numbers") from None
+        arr = broadcast_vector(name, s, 3)
         if not np.all(np.isfinite(arr)) or np.any(arr < 0):
             raise ValueError(f"{name} = {arr.tolist()}: must be finite and >= 0")
         out.append(arr)
