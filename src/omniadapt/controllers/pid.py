@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._checks import finite_scalar, finite_tuple
+from .._checks import describe, finite_scalar, finite_tuple, float_array, to_float
 from ..model import Geometry
 from ..model.kinematics import wheel_matrix
 from ..registry import register_controller
@@ -23,8 +23,8 @@ def _build(cls, params: dict, robot):
     if "K_pose" in params:
         K = params["K_pose"]
         if not (isinstance(K, (int, float)) or (isinstance(K, list) and len(K) == 3)):
-            raise ValueError(f"K_pose = {K!r}: must be a number or a list of 3 numbers")
-        params["K_pose"] = tuple(np.broadcast_to(np.asarray(K, float), (3,)).tolist())
+            raise ValueError(f"K_pose = {describe(K)}: must be a number or a list of 3 numbers")
+        params["K_pose"] = tuple(np.broadcast_to(float_array("K_pose", K), (3,)).tolist())
     return cls(geometry=robot.geometry, **params)
 
 @register_controller("pid", keys=_KEYS, build=_build, kernel="pid", order=4)
@@ -55,7 +55,10 @@ class InverseKinematicsPID(ControllerViews):
 
     def __post_init__(self) -> None:
         require_geometry(type(self).__name__, self.geometry)
-        K = finite_tuple("K_pose", np.broadcast_to(np.asarray(self.K_pose, dtype=float), (3,)).tolist())
+        K_arr = float_array("K_pose", self.K_pose)
+        if K_arr.shape not in ((), (3,)):
+            raise ValueError(f"K_pose has shape {K_arr.shape}: must be a number or 3 numbers")
+        K = finite_tuple("K_pose", np.broadcast_to(K_arr, (3,)).tolist())
         if min(K) <= 0.0:
             raise ValueError(f"K_pose = {K}: every entry must be > 0")
         object.__setattr__(self, "K_pose", K)
@@ -65,7 +68,7 @@ class InverseKinematicsPID(ControllerViews):
                 raise ValueError(f"{name} = {value!r}: must be >= 0")
             object.__setattr__(self, name, value)
         for name in ("tau_d", "u_limit"):
-            value = float(getattr(self, name))
+            value = to_float(name, getattr(self, name))  # inf is allowed: u_limit = inf never clips
             if not value > 0.0:
                 raise ValueError(f"{name} = {value!r}: must be > 0")
             object.__setattr__(self, name, value)

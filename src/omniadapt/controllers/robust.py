@@ -71,7 +71,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import broadcast_vector, finite_scalar, positive_scalar
+from .._checks import broadcast_vector, describe, finite_scalar, positive_scalar
 from ..model import Robot, parameter_vector
 
 #: Width of the projection's band, as a fraction of the box width: the true parameters should lie at least this
@@ -89,7 +89,8 @@ def box(name: str, bounds, n: int, *, positive: bool = False) -> tuple[tuple[flo
     try:
         lower, upper = bounds
     except (TypeError, ValueError):
-        raise ValueError(f"{name} = {bounds!r}: must be a pair (lower, upper), each a number or {n} numbers") from None
+        raise ValueError(f"{name} = {describe(bounds)}: must be a pair (lower, upper), each a number or {n} "
+                         "numbers") from None
     out = []
     for side, v in (("lower", lower), ("upper", upper)):
         arr = broadcast_vector(f"{name} {side}", v, n)
@@ -108,7 +109,7 @@ def check_options(owner: str, gains, deadzone, theta_bounds, a_bounds, sigma, a_
     """The options validated and normalised: (deadzone, theta_bounds, a_bounds, sigma). ``a_floor`` is a law's
     own lower bound on a_hat (the CE law's a_min), which the a_hat box must respect."""
     if not isinstance(deadzone, (bool, np.bool_)):
-        raise ValueError(f"deadzone = {deadzone!r}: must be True or False")
+        raise ValueError(f"deadzone = {describe(deadzone)}: must be True or False")
     deadzone = bool(deadzone)
     if deadzone and gains.eps <= 0.0:
         raise ValueError("deadzone=True needs a boundary layer eps > 0 (with eps = 0, S_Delta = S: no dead zone)")

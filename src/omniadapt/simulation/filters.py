@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import positive_scalar
+from .._checks import describe, positive_scalar
 
 KINDS = ("lowpass", "alpha_beta")
 
@@ -35,7 +35,7 @@ class VelocityFilter:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise ValueError(f"velocity_filter kind = {self.kind!r}: must be one of {', '.join(KINDS)}")
+            raise ValueError(f"velocity_filter kind = {describe(self.kind)}: must be one of {', '.join(KINDS)}")
         object.__setattr__(self, "cutoff", positive_scalar("velocity_filter cutoff", self.cutoff))
 
     def coefficients(self, sample_time: float) -> tuple[float, float]:
@@ -85,11 +85,12 @@ def check_velocity_filter(spec, sample_time: float) -> VelocityFilter | None:
     if isinstance(spec, dict):
         unknown = set(spec) - {"kind", "cutoff"}
         if unknown or "kind" not in spec or "cutoff" not in spec:
-            raise ValueError(f"velocity_filter = {spec!r}: must be {{'kind': 'lowpass' | 'alpha_beta', "
+            raise ValueError(f"velocity_filter = {describe(spec)}: must be {{'kind': 'lowpass' | 'alpha_beta', "
                              f"'cutoff': <Hz>}}")
         spec = VelocityFilter(spec["kind"], spec["cutoff"])
     if not isinstance(spec, VelocityFilter):
-        raise ValueError(f"velocity_filter = {spec!r}: must be a dict {{'kind', 'cutoff'}} or a VelocityFilter")
+        raise ValueError(f"velocity_filter = {describe(spec)}: must be a dict {{'kind', 'cutoff'}} or a "
+                         "VelocityFilter")
     nyquist = 0.5 / sample_time
     if spec.cutoff >= nyquist:
         raise ValueError(f"velocity_filter cutoff = {spec.cutoff:g} Hz: must be below the Nyquist frequency "

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import broadcast_vector, positive_scalar, vector
+from .._checks import broadcast_vector, positive_scalar, vector, whole_number
 from .filters import VelocityFilter, check_velocity_filter
 
 SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
@@ -162,10 +162,7 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     sample_time = 1e-3 if sample_time is None else positive_scalar("sample_time", sample_time)
     if sample_time > t_final:
         raise ValueError(f"sample_time = {sample_time!r}: must be <= t_final = {t_final!r}")
-    if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, (int, np.integer, float)) or \
-            plant_substeps != int(plant_substeps) or plant_substeps < 1:
-        raise ValueError(f"plant_substeps = {plant_substeps!r}: must be a whole number >= 1")
-    plant_substeps = int(plant_substeps)
+    plant_substeps = whole_number("plant_substeps", plant_substeps, 1)
     steps = (t_final / sample_time + 1) * plant_substeps
     name = "plant_steps_numpy" if numpy_path else "plant_steps"
     budget.refuse(f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
