@@ -82,6 +82,15 @@ def vector(name: str, value: object, n: int) -> np.ndarray:
     return arr
 
 
+def broadcast_vector(name: str, value: object, n: int) -> np.ndarray:
+    """A number or ``n`` numbers as a float array of shape ``(n,)``; ``ValueError`` naming ``name`` otherwise."""
+    arr = float_array(name, value)
+    try:
+        return np.broadcast_to(arr, (n,)).copy()
+    except ValueError:
+        raise ValueError(f"{name} = {describe(value)}: must be a number or {n} numbers") from None
+
+
 def spd_matrix(name: str, value: object, n: int) -> np.ndarray:
     """A symmetric positive definite ``(n, n)`` matrix; a length-``n`` vector is taken as its diagonal."""
     arr = float_array(name, value)
