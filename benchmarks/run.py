@@ -726,7 +726,7 @@ def main() -> None:
         cold = float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
                                     env=env).stdout.strip())
     with tempfile.TemporaryDirectory() as out:
-        exe = [sys.executable, "-m", "omniadapt", "reproduce", "--out", out]
+        exe = [sys.executable, "-m", "omniadapt", "reproduce", "--out", out, "--overwrite"]
         subprocess.run(exe, check=True, capture_output=True)
         e2e = []
         for _ in range(3):
