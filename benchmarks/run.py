@@ -468,6 +468,267 @@ def fresh_process_seconds(code: str, env=None) -> float:
     return time.perf_counter() - t0
 
 
+def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> dict:
+    """The same runs through ``run_campaign`` (sampling, chunks, SQLite commits, progress bookkeeping; no report,
+    no series) and through one ``simulate_batch`` call per controller with the robots and controllers built
+    beforehand, interleaved ``reps`` times. Returns the median times, ``overhead`` (the median of campaign/batch
+    - 1 over adjacent pairs, which a change in the shared machine's load disturbs least) and ``outside`` (the
+    campaign's time outside its simulate_batch calls over the time inside them, from the same runs: immune to
+    the load, but blind to what smaller batches cost the kernel)."""
+    from omniadapt.campaign import chunk as campaign_chunk
+    from omniadapt.campaign import parse_campaign, run_campaign
+    from omniadapt.campaign.build import RunBuilder
+
+    spec = {"controllers": ["proposed", "oracle"], "runs": n_draws, "seed": 1, "save_series": "none",
+            "simulation": {"t_final": t_final, "mode": "sampled", "sample_time": 1e-3},
+            "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
+                          "d": {"dist": "uniform", "low": 0.0, "high": 0.3},
+                          "phi": {"dist": "uniform", "low": -3.14, "high": 3.14},
+                          "a": {"dist": "loguniform", "low": [0.04, 0.08, 0.12], "high": [0.16, 0.32, 0.48]}}}
+    campaign = parse_campaign(spec)
+    builder = RunBuilder(campaign)
+    design = campaign.design()
+    groups = [[builder.build(dict(zip(campaign.parameter_names, row, strict=True)), ctrl, 0) for row in design]
+              for ctrl in campaign.controllers]
+    inside = [0.0]
+
+    def timed_batch(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return simulate_batch(*args, **kwargs)
+        finally:
+            inside[0] += time.perf_counter() - t0
+
+    def batch():
+        for specs in groups:
+            simulate_batch([s.robot for s in specs], [s.controller for s in specs], specs[0].reference,
+                           np.array([s.x0 for s in specs]), t_final, chunk=len(specs), **specs[0].options)
+
+    def through_campaign():
+        with tempfile.TemporaryDirectory() as d:
+            run_campaign(campaign, Path(d) / "c", progress=False).close()
+
+    campaign_chunk.simulate_batch = timed_batch
+    try:
+        batch()  # warm-up: compilation, caches
+        through_campaign()
+        t_b, t_c, outside = [], [], []
+        for _ in range(reps):  # interleaved, so that a change in the machine's load hits both alike
+            t_b.append(once(batch))
+            inside[0] = 0.0
+            t_c.append(once(through_campaign))
+            outside.append((t_c[-1] - inside[0]) / inside[0])
+    finally:
+        campaign_chunk.simulate_batch = simulate_batch
+    return {"campaign": statistics.median(t_c), "batch": statistics.median(t_b), "runs": campaign.n_runs,
+            "overhead": statistics.median(c / b - 1.0 for c, b in zip(t_c, t_b, strict=True)),
+            "outside": statistics.median(outside)}
+
+
+SCALING_SPEC = {"controllers": ["proposed", "oracle"], "seed": 1, "save_series": "none",
+                "simulation": {"mode": "sampled", "sample_time": 1e-3},
+                "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
+                              "d": {"dist": "uniform", "low": 0.0, "high": 0.3},
+                              "phi": {"dist": "uniform", "low": -3.14, "high": 3.14},
+                              "a": {"dist": "loguniform", "low": [0.04, 0.08, 0.12], "high": [0.16, 0.32, 0.48]}}}
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster as DaskExecutor(workers=N) makes it (one thread per process, NUMBA_NUM_THREADS=1)."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    from omniadapt.campaign.dask_executor import LOCAL_CONFIG, LocalWorker
+
+    with dask.config.set(LOCAL_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               env={"NUMBA_NUM_THREADS": "1"}, dashboard_address="127.0.0.1:0",
+                               silence_logs=logging.ERROR)
+    client = Client(cluster, set_as_default=False)
+    client.register_plugin(LocalWorker())
+    return cluster, client
+
+
+def _echo_task(job):
+    """An empty task with a real chunk's payload and result size: what is left of a task is its overhead."""
+    from omniadapt.campaign.executors import error_result
+
+    return error_result(job, "")
+
+
+def dask_scaling(reps: int, n_draws: int = 384, t_final: float = 20.0) -> dict:
+    """Runs/s of one campaign through the local executor and through LocalClusters of 1 and 2 workers, in this
+    process; the per-run cost, the per-task overhead and the start-up; medians of ``reps`` (interleaved, so that
+    the shared machine's load drifts over all three alike)."""
+    import logging
+    import sqlite3
+
+    from omniadapt.campaign import ChunkJob, parse_campaign, run_campaign
+    from omniadapt.campaign.dask_executor import DaskExecutor
+
+    campaign = parse_campaign({**SCALING_SPEC, "runs": n_draws,
+                               "simulation": {**SCALING_SPEC["simulation"], "t_final": t_final}})
+    logging.getLogger("distributed").setLevel(logging.ERROR)  # the in-process schedulers' INFO lines
+    load = [os.getloadavg()[0]]
+    t0 = time.perf_counter()
+    DaskExecutor(workers=2).close()
+    startup = time.perf_counter() - t0
+    clusters = {w: _local_cluster(w) for w in (1, 2)}
+    times: dict[str, list[float]] = {"local": [], "dask-1": [], "dask-2": []}
+    task_seconds: dict[str, float] = {}
+    tasks: dict[str, int] = {}
+    try:
+        for rep in range(reps + 1):  # the first round warms every cache and is not counted
+            for name in times:
+                with tempfile.TemporaryDirectory() as d:
+                    kw = {} if name == "local" else {"executor": "dask",
+                                                      "scheduler": clusters[int(name[-1])][0].scheduler_address}
+                    t = time.perf_counter()
+                    run_campaign(campaign, Path(d) / "c", progress=False, **kw).close()
+                    dt = time.perf_counter() - t
+                    con = sqlite3.connect(Path(d) / "c" / "campaign.sqlite")
+                    busy, n = con.execute("SELECT SUM(seconds), COUNT(*) FROM chunks").fetchone()
+                    con.close()
+                if rep:
+                    times[name].append(dt)
+                    task_seconds[name], tasks[name] = busy, n
+                load.append(os.getloadavg()[0])
+        # per-task overhead: empty tasks carrying a real chunk's payload, through the executor's own loop
+        design = campaign.design()
+        pairs = [(d, c) for d in range(n_draws) for c in campaign.controllers]
+        size = 64
+        jobs = [ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs[lo:lo + size]),
+                         params={d: dict(zip(campaign.parameter_names, design[d], strict=True))
+                                 for d in {p[0] for p in pairs[lo:lo + size]}})
+                for i, lo in enumerate(range(0, len(pairs), size))]
+        jobs = (jobs * (1 + 200 // len(jobs)))[:200]
+        echo = {}
+        for w in (1, 2):
+            ex = DaskExecutor(scheduler=clusters[w][0].scheduler_address, task=_echo_task)
+            ex._warmed = True  # nothing to warm: the echo task runs no simulation
+            list(ex.map(jobs[:20]))
+            t, cpu = time.perf_counter(), time.process_time()
+            n_echo = sum(1 for _ in ex.map(jobs))
+            echo[w] = ((time.perf_counter() - t) / n_echo, (time.process_time() - cpu) / n_echo)
+            ex.close()
+    finally:
+        for cluster, client in clusters.values():
+            client.close()
+            cluster.close()
+    med = {k: statistics.median(v) for k, v in times.items()}
+    runs = campaign.n_runs
+    return {"runs": runs, "t_final": t_final, "seconds": med, "times": times,
+            "rate": {k: runs / v for k, v in med.items()},
+            "per_run_1thread": task_seconds["dask-1"] / runs, "tasks": tasks, "task_seconds": task_seconds,
+            "echo": echo, "echo_tasks": len(jobs), "startup": startup, "load": load}
+
+
+def writer_rows_per_second(n_rows: int = 40_000) -> dict[int, float]:
+    """Rows/s the single writer sustains: unpickle a ChunkResult (as the client receives it) and commit it with
+    CampaignStore.write_chunk, for chunks of 10, 100 and 1,000 runs; real rows (one chunk's metrics, relabelled)."""
+    import pickle
+
+    from omniadapt.campaign import CampaignStore, ChunkJob, ChunkResult, parse_campaign, run_chunk
+
+    campaign = parse_campaign({**SCALING_SPEC, "runs": n_rows, "simulation": {**SCALING_SPEC["simulation"],
+                                                                              "t_final": 0.5}})
+    design = campaign.design()
+    names = campaign.parameter_names
+    sample = run_chunk(ChunkJob(campaign=campaign, chunk_id=0, pairs=tuple((d, "proposed") for d in range(10)),
+                                params={d: dict(zip(names, design[d], strict=True)) for d in range(10)})).rows
+    out = {}
+    for size in (10, 100, 1000):
+        blobs = []
+        for lo in range(0, n_rows, size):
+            rows = tuple({**sample[i % len(sample)], "draw": lo + i} for i in range(min(size, n_rows - lo)))
+            blobs.append(pickle.dumps(ChunkResult(chunk_id=0, rows=rows, seconds=1.0, worker="bench:0")))
+        with tempfile.TemporaryDirectory() as d:
+            store = CampaignStore.create(Path(d) / "w", campaign)
+            t = time.perf_counter()
+            for blob in blobs:
+                store.write_chunk(pickle.loads(blob), "bench")
+            out[size] = n_rows / (time.perf_counter() - t)
+            store.close()
+    return out
+
+
+def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
+    """The Dask section of RESULTS.md: measured rates and the throughput model at 10, 100 and 1,000 workers."""
+    from omniadapt.campaign.dask_executor import CLIENT_TASK_SECONDS, TASK_SECONDS, chunk_for
+
+    r, s = sc["rate"], sc["seconds"]
+    c = sc["per_run_1thread"]
+    o = sc["echo"][1][0]  # round trip of an empty task with one worker: an upper bound of a worker's idle per task
+    o_client = sc["echo"][2][1]  # CPU of this process per task: client loop + the LocalCluster's scheduler
+    w = writer[100]
+    k = max(2, int(TASK_SECONDS / c) // 2 * 2)  # runs per task at the target task length
+    lines = ["## Dask executor: LocalCluster against the local executor", "",
+             f"One campaign, {sc['runs']} runs ({sc['t_final']:g}-s runs at 1 kHz, 2 controllers, 4 uncertain "
+             f"parameters), through each executor; medians of {len(next(iter(sc['times'].values())))} interleaved "
+             "repeats after a warm-up round. The clusters were started beforehand (start-up is its own row); each "
+             "campaign run connects, checks and warms the workers and measures the chunk size itself. Load average "
+             f"(1 min) during the benchmark: {min(sc['load']):.1f} to {max(sc['load']):.1f} on {os.cpu_count()} "
+             "cores (a shared machine: other sessions were running).", "",
+             "| executor | seconds | runs/s | vs local | tasks |", "|---|---|---|---|---|"]
+    for name in ("local", "dask-1", "dask-2"):
+        lines.append(f"| {name} | {s[name]:.2f} | {r[name]:.0f} | {r[name] / r['local']:.0%} | "
+                     f"{sc['tasks'][name]} |")
+    lines += ["",
+              "| quantity | measured |", "|---|---|",
+              f"| per-run cost c on one worker thread (sum of the dask-1 task times / runs) | {c * 1e3:.2f} ms |",
+              f"| per-task overhead o: wall time per empty task on 1 worker ({sc['echo_tasks']} tasks with a real "
+              f"64-run payload and result; on 2 workers {sc['echo'][2][0] * 1e3:.1f} ms: the client is the serial "
+              f"part) | {o * 1e3:.1f} ms |",
+              f"| client + scheduler CPU per task (this process: as_completed loop, (de)serialisation, the "
+              f"LocalCluster's scheduler) | {o_client * 1e3:.1f} ms |",
+              f"| `DaskExecutor(workers=2)` start-up and close (LocalCluster of 2 processes) | {sc['startup']:.1f} s |",
+              *(f"| single SQLite writer, {n}-run chunks (unpickle + one transaction each) | {v:,.0f} rows/s |"
+                for n, v in writer.items()),
+              ""]
+    def rate(n: int, cost: float) -> tuple[float, float, int]:
+        """(runs/s of n workers, the client's ceiling, runs per task) with the executor's own chunk rule."""
+        kn = chunk_for(cost, 2, 10**12, n)
+        return n * kn / (kn * cost + o), 1.0 / (o_client / kn + 1.0 / w), kn
+
+    def saturation(cost: float) -> int:
+        """The fewest workers at which the client's ceiling binds."""
+        lo, hi = 1, 1
+        while rate(hi, cost)[0] < rate(hi, cost)[1] and hi < 10**7:
+            lo, hi = hi, hi * 2
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lo, hi = (mid, hi) if rate(mid, cost)[0] < rate(mid, cost)[1] else (lo, mid)
+        return hi
+
+    per_worker = k / (k * c + o)
+    lines += [f"Throughput model, for this campaign's per-run cost c: a task carries k runs, about {TASK_SECONDS:g} s "
+              f"of work (k = {k} here), and longer on a big cluster (the executor's rule: at least 2 x threads x "
+              f"{CLIENT_TASK_SECONDS * 1e3:g} ms); a worker thread completes one every k c + o, {per_worker:.0f} "
+              "runs/s. N workers give N k / (k c + o) runs/s until the one client saturates at "
+              f"1 / (o_client / k + 1 / writer) runs/s; the SQLite writer alone ({w:,.0f} rows/s) would allow "
+              f"{w:,.0f}.", "",
+              "| workers | runs per task | expected runs/s | client ceiling | what bounds it |",
+              "|---|---|---|---|---|"]
+    for n in (10, 100, 1000):
+        x, cap, kn = rate(n, c)
+        lines.append(f"| {n:,} | {kn} | {min(x, cap):,.0f} | {cap:,.0f} | "
+                     f"{'the workers' if x < cap else 'the single client (receiving + SQLite writer)'} |")
+    lines += ["", "Where the single client becomes the bottleneck, for runs of other lengths at 1 kHz (per-run cost "
+              "scaled with the number of samples from the measured c):", "",
+              "| simulated s per run | per-run cost | runs/s per worker | workers at which the client saturates | "
+              "runs/s there |", "|---|---|---|---|---|"]
+    for t in (1.0, sc["t_final"], 100.0):
+        ct = c * t / sc["t_final"]
+        n_star = saturation(ct)
+        lines.append(f"| {t:g} | {ct * 1e3:.2f} ms | {rate(1, ct)[0]:.0f} | {n_star:,} | "
+                     f"{rate(n_star, ct)[1]:,.0f} |")
+    lines += ["", "What the design does beyond that point: docs/scale-out.md (batched commits of the results that "
+              "arrived together; one store per shard of draws, merged at the end).", ""]
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
@@ -478,6 +739,10 @@ def main() -> None:
                     help="only the batch kernels side by side and the SoA stage profile; print, write nothing")
     ap.add_argument("--only-c-step", action="store_true",
                     help="only measure the exported C controller beside ControllerStep; print, write nothing")
+    ap.add_argument("--only-campaign", action="store_true",
+                    help="only measure the campaign overhead against simulate_batch; print, write nothing")
+    ap.add_argument("--only-dask", action="store_true",
+                    help="only measure the Dask executor against the local one, and the writer; print, write nothing")
     args = ap.parse_args()
     if args.mujoco_only:
         print("\n".join(mujoco_rows(mujoco_section4(3 if args.quick else 5))))
@@ -486,6 +751,18 @@ def main() -> None:
         print("\n".join(soa_section(args.quick)[0]))
         return
     reps = 3 if args.quick else 7
+    if args.only_dask:
+        import json
+
+        sc, wr = dask_scaling(reps), writer_rows_per_second()
+        print("\n".join(dask_lines(sc, wr)))
+        print("raw:", json.dumps({"scaling": sc, "writer": wr}))
+        return
+    if args.only_campaign:
+        r = campaign_overhead(reps)
+        print(f"campaign {r['campaign']:.3f} s, simulate_batch {r['batch']:.3f} s on {r['runs']} runs: overhead "
+              f"{r['overhead']:+.1%}; time outside simulate_batch {r['outside']:.1%} of the time inside")
+        return
     if args.only_c_step:
         step_lines, _ = controller_step_section(section4_controllers(paper_robot())["proposed"], paper_reference(),
                                                 reps)
@@ -588,6 +865,23 @@ def main() -> None:
     add(f"| {numba.config.NUMBA_NUM_THREADS} threads, output every 1 s | {n_runs / batch_t[1.0]:.1f} |")
     add(f"| 1 thread, output every 0.01 s | {n_runs / batch_1:.1f} |")
     add("")
+    print("campaign overhead ...", flush=True)
+    camp = campaign_overhead(reps)
+    t_camp, t_camp_batch, camp_overhead, n_camp = camp["campaign"], camp["batch"], camp["overhead"], camp["runs"]
+    add("## Campaign overhead: the same runs through run_campaign and through simulate_batch")
+    add("")
+    add("| path (20-s runs at 1 kHz, 2 controllers, random robots) | seconds | runs/s |")
+    add("|---|---|---|")
+    add(f"| simulate_batch, one call per controller | {t_camp_batch:.2f} | {n_camp / t_camp_batch:.0f} |")
+    add(f"| run_campaign (sampling, chunks, SQLite, progress) | {t_camp:.2f} | {n_camp / t_camp:.0f} |")
+    add("")
+    add(f"Overhead of the campaign: {camp_overhead:+.1%} (median over adjacent pairs of the two); its time outside "
+        f"simulate_batch is {camp['outside']:.1%} of the time inside (same runs).")
+    add("")
+    print("Dask executor ...", flush=True)
+    dask_sc = dask_scaling(max(3, reps // 2))
+    lines += dask_lines(dask_sc, writer_rows_per_second())
+    dask_ratio = dask_sc["rate"]["dask-2"] / dask_sc["rate"]["local"]
 
     # 3. controller step
     print("controller step ...", flush=True)
@@ -607,7 +901,7 @@ def main() -> None:
         cold = float(subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
                                     env=env).stdout.strip())
     with tempfile.TemporaryDirectory() as out:
-        exe = [sys.executable, "-m", "omniadapt", "reproduce", "--out", out]
+        exe = [sys.executable, "-m", "omniadapt", "reproduce", "--out", out, "--overwrite"]
         subprocess.run(exe, check=True, capture_output=True)
         e2e = []
         for _ in range(3):
@@ -642,6 +936,9 @@ def main() -> None:
         (">= 20x python-control (continuous)", f"{cont_ratio:.0f}x", cont_ratio >= 20),
         (">= 60 runs/s batch (100 s at 1 kHz)", f"{batch_rate:.1f} runs/s", batch_rate >= 60),
         ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
+        ("campaign overhead < 10 % of simulate_batch", f"{camp_overhead:+.1%}", camp_overhead < 0.10),
+        ("Dask LocalCluster of 2 workers >= 85 % of the local executor's runs/s", f"{dask_ratio:.0%}",
+         dask_ratio >= 0.85),
         ("first call, warm cache <= 1 s", f"{statistics.median(warm):.2f} s", statistics.median(warm) <= 1.0),
         ("reproduce end to end <= 10 s", f"{statistics.median(e2e):.1f} s", statistics.median(e2e) <= 10.0),
     ]

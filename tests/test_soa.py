@@ -47,22 +47,27 @@ def spd(rng, n):
     return A @ A.T / n + np.eye(n)
 
 
-def random_controller(kind, robot, rng):
-    """Full (non-diagonal) gain matrices, so that every entry of every product is exercised."""
+def random_controller(kind, robot, rng, robust=False):
+    """Full (non-diagonal) gain matrices, so that every entry of every product is exercised; with ``robust``,
+    every robust adaptation option on (diagonal gains, as the projection needs)."""
     if kind == "oracle":
         return oa.ComputedTorqueOracle(robot, Lam=spd(rng, 3), k_s=rng.uniform(1, 3))
+    diag = lambda n, lo, hi: np.diag(rng.uniform(lo, hi, n))
     gains = oa.paper_gains(Lam=spd(rng, 3), k_s=rng.uniform(1, 3), delta=rng.uniform(0.05, 0.2),
-                           eps=rng.uniform(0.0, 0.1), Gamma_theta=0.1 * spd(rng, 7),
-                           Gamma_a=np.diag(rng.uniform(0.5, 2.0, 3)))
+                           eps=rng.uniform(0.01, 0.1), Gamma_theta=diag(7, 0.05, 0.2) if robust else 0.1 * spd(rng, 7),
+                           Gamma_a=diag(3, 0.5, 2.0), theta_hat0=rng.uniform(-0.5, 0.5, 7),
+                           a_hat0=rng.uniform(0.1, 0.3, 3))
     cls = {"proposed": oa.SingularityFreeAdaptive, "pure": oa.PureAdaptiveLinearizing,
            "ce": oa.CertaintyEquivalenceAdaptive}[kind]
-    return cls(robot.geometry, gains)
+    opts = dict(deadzone=True, theta_bounds=(-1.0, 1.0), a_bounds=(0.05, 0.5), sigma=rng.uniform(0.1, 1.0))
+    return cls(robot.geometry, gains, **(opts if robust else {}))
 
 
-def random_block(kind, rng):
-    """L lanes of random robots, controllers, measured states and controller states, and one reference."""
+def random_block(kind, rng, robust=False):
+    """L lanes of random robots, controllers, measured states and controller states, and one reference; with
+    ``robust``, every other lane has the robust options on (a block mixes them: each lane keeps its own)."""
     robots = [random_robot(rng) for _ in range(L)]
-    ctrls = [random_controller(kind, r, rng) for r in robots]
+    ctrls = [random_controller(kind, r, rng, robust and j % 2 == 0) for j, r in enumerate(robots)]
     kern = controller_kernel(ctrls[0])[0]
     P = np.array([robot_params(r) for r in robots])
     C = np.array([kern.encode(c) for c in ctrls])
@@ -73,6 +78,10 @@ def random_block(kind, rng):
         xc[:, 7:] = np.abs(xc[:, 7:]) + 0.01
         if kind == "ce":
             xc[::3, 7] = 0.01  # at a_min: the projection decides
+        if robust:  # inside the boxes, some in the projection's band near a bound
+            xc[:, :7] = rng.uniform(-1.0, 1.0, (L, 7))
+            xc[:, 7:] = rng.uniform(0.05, 0.5, (L, 3))
+            xc[::4, 0], xc[1::4, 8] = 0.995, 0.052
     Bs = np.zeros((1, BLOCK))
     soa.pack(Bs, P, soa.plant_derived(P), C, soa.derived(kern.kind, C), x, xc, np.ones(L),
              np.arange(L).reshape(1, L))
@@ -99,18 +108,24 @@ def lane_alone(B, j):
 STAGES = {"proposed": "sf", "pure": "pure", "ce": "ce", "oracle": "oracle"}
 
 
-def controller_step(mod, kind, B, ref, lanes):
-    """Measurement (no noise), the controller with its diagnostics, the Gamma_theta product, the test."""
-    getattr(mod, f"{STAGES[kind]}_{lanes}")(B, np.zeros((1, 0, 6)), np.zeros(L, np.int64), 0, False, True, 1e6, 1e6,
-                                             *ref)
+def controller_step(mod, kind, B, ref, lanes, robust=False):
+    """Measurement (no noise, no filter), the controller with its diagnostics, the update laws with the robust
+    options, the divergence test."""
+    getattr(mod, f"{STAGES[kind]}_{lanes}")(B, np.zeros((1, 0, 6)), np.zeros(L, np.int64), 0, False, 0, 0.0, 0.0,
+                                             1.0, True, True, robust, 1e6, 1e6, *ref)
 
 
-@pytest.mark.parametrize("kind", ["proposed", "pure", "ce", "oracle"])
-def test_controller_step_matches_the_numpy_reference(kind, rng):
+@pytest.mark.parametrize("kind, robust", [("proposed", False), ("pure", False), ("ce", False), ("oracle", False),
+                                          ("proposed", True), ("ce", True)])
+def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
+    """At random states: u, d/dt xc (robust options included, on every other lane) and the diagnostics equal
+    controller.evaluate; the IEEE build equals the twin bit for bit, the fastmath build agrees to 1e-12."""
     exact, fast = soa.step_module(False), soa.step_module(True)
-    B, robots, ctrls, x, xc, ref = random_block(kind, rng)
+    B, robots, ctrls, x, xc, ref = random_block(kind, rng, robust)
+    if robust:
+        assert sum(c.modified for c in ctrls) == L // 2
     Bf = B.copy()
-    controller_step(fast, kind, Bf, ref, "L")
+    controller_step(fast, kind, Bf, ref, "L", robust)
     nc, nd = ctrls[0].n_states, 3 * len(ctrls[0].DIAGNOSTICS)
     for j, ctrl in enumerate(ctrls):
         sig = ctrl.evaluate(0.0, x[j], xc[j], (ref[:3], ref[3:6], ref[6:]))
@@ -119,10 +134,10 @@ def test_controller_step_matches_the_numpy_reference(kind, rng):
         close(rows(Bf, RDIAG, nd, j), np.concatenate([sig.diag[k] for k in ctrl.DIAGNOSTICS]), 1e-10)
     if kind in ("proposed", "ce"):  # the twin: the IEEE build exactly, the fastmath build to 1e-12
         Be = B.copy()
-        controller_step(exact, kind, Be, ref, "L")
+        controller_step(exact, kind, Be, ref, "L", robust)
         for j in range(L):
             B1 = lane_alone(B, j)
-            controller_step(exact, kind, B1, ref, "1")
+            controller_step(exact, kind, B1, ref, "1", robust)
             for first, n in ((RU, 3), (RDXC, nc), (RDIAG, nd), (RYS, 7)):
                 np.testing.assert_array_equal(rows(Be, first, n, j), rows(B1, first, n, 0))
                 close(rows(Bf, first, n, j), rows(B1, first, n, 0), 1e-12)
@@ -316,6 +331,26 @@ def test_every_controller_kind_agrees_with_the_scalar_kernel():
             np.testing.assert_allclose(ra.metrics.total_variation, rb.metrics.total_variation, rtol=1e-8)
     kept = oa.simulate_batch(robots[:1], [ce], REF, x0s[:1], 4.0, kernel="soa", keep_results=True)
     assert np.min(kept[0].result.a_hat) == 0.015  # the projection held a_hat at a_min
+
+
+@pytest.mark.parametrize("vfilter", [{"kind": "lowpass", "cutoff": 50.0}, {"kind": "alpha_beta", "cutoff": 30.0}])
+def test_robust_options_filter_and_metrics_grid_agree_with_the_scalar_kernel(vfilter):
+    """The robust preset, a dead-zone law and the paper's law in one batch (mixed options in one block), with
+    measurement noise, a velocity filter, saturation and metrics on every sample (metrics_dt): equal to the
+    scalar kernel by metrics (1e-9; noise is drawn identically, so the runs stay together) and by status."""
+    robots, x0s = batch_inputs(3, seed=8)
+    ctrls = [oa.robust_controller(), oa.paper_controller(), oa.SingularityFreeAdaptive(
+        robots[2].geometry, oa.paper_gains(), deadzone=True, sigma=0.3)]
+    kw = dict(noise_std=(1e-3, 1e-2), seed=[11, 12, 13], u_max=4.0, velocity_filter=vfilter, metrics_dt=1e-3)
+    a = oa.simulate_batch(robots, ctrls, REF, x0s, 3.0, **kw)
+    b = oa.simulate_batch(robots, ctrls, REF, x0s, 3.0, kernel="scalar", **kw)
+    for ra, rb in zip(a.runs, b.runs, strict=True):
+        assert ra.kernel == "soa" and ra.status == rb.status
+        da, db = ra.metrics.as_dict(), rb.metrics.as_dict()
+        for key in ("rms_error", "max_error", "control_energy", "total_variation", "tv_per_second",
+                    "saturation_fraction", "final_error"):
+            np.testing.assert_allclose(da[key], db[key], rtol=1e-9, err_msg=key)
+    assert 0.0 < a[0].metrics.saturation_fraction < 1.0  # saturation was active, and counted
 
 
 def test_soa_agrees_with_the_numpy_reference():

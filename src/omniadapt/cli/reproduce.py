@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-import json
-from pathlib import Path
+import os
 
 import numpy as np
 
@@ -20,8 +19,9 @@ from ..model import lambda0, paper_robot
 from ..references import PAPER_INITIAL_STATE, paper_reference
 from ..simulation import simulate
 from ..simulation.simulate import DEFAULT_ATOL, DEFAULT_RTOL
-from .output import metrics_row, print_table, save_figure
-from .progress import Progress
+from .outdir import OutputFolder
+from .output import dump_json, metrics_row, print_table, save_figure
+from .progress import advance, stages
 
 HORIZON = 60.0
 
@@ -29,13 +29,14 @@ HORIZON = 60.0
 def section4_controllers(robot):
     """The controllers of the reproduction; the last three are extensions beyond the paper."""
     proposed = paper_controller(robot.geometry)
-    return {
+    ctrls = {
         "proposed": proposed,
         "pure_adaptive": PureAdaptiveLinearizing(robot.geometry, proposed.gains),
         "certainty_equivalence": CertaintyEquivalenceAdaptive(robot.geometry, proposed.gains),
         "oracle": ComputedTorqueOracle(robot, Lam=proposed.gains.Lam, k_s=proposed.gains.k_s),
         "pid": InverseKinematicsPID(robot.geometry),
     }
+    return ctrls  # keys == outdir.SECTION4_NAMES: the CSV names that --overwrite knows as omniadapt's own
 
 
 def along_run_36(robot, controller, result, stride: int = 1) -> dict:
@@ -62,41 +63,60 @@ def _closer_look(plant, controller, result, mode):
     return simulate(plant, controller, paper_reference(), PAPER_INITIAL_STATE, t_end + dt, mode=mode, output_dt=dt)
 
 
-def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, frames: int = 120,
-              plant: str = "analytic") -> dict:
-    if plant == "mujoco":
-        return reproduce_mujoco(out, animate=animate, frames=frames)
-    if plant != "analytic":
+def reproduce(out: str | os.PathLike, *, mode: str = "continuous", animate: bool = False, frames: int = 120,
+              plant: str = "analytic", overwrite: bool = False) -> dict:
+    """Run Section IV and write its files into ``out`` (see OutputFolder: checked first, atomic, summary last)."""
+    if plant not in ("analytic", "mujoco"):
         raise ValueError(f"plant = {plant!r}: must be 'analytic' or 'mujoco'")
-    out.mkdir(parents=True, exist_ok=True)
+    with OutputFolder(out, overwrite=overwrite) as folder:
+        if plant == "mujoco":
+            return reproduce_mujoco(folder, animate=animate, frames=frames)
+        summary = _reproduce(folder, mode, animate, frames)
+    print_table(summary["controllers"])
+    finding = summary["assumptions"]["lambda0_finding (ERRATA 8)"]
+    print(f"\nlambda_0: paper {finding['lambda0_used']:g}, bound of (25) {finding['lambda0_bound']:.4f} "
+          f"(factor {finding['violation_factor']:.2f}); (36) fails at {finding['adverse_states_violating_36']}"
+          f"/{finding['adverse_states_checked']} adverse states, {finding['samples_violating_36']}"
+          f"/{finding['samples_checked']} samples of the run.")
+    print(f"wrote {folder.path}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per controller, "
+          f"{'proposed.gif, ' * animate}summary.json")
+    return summary
+
+
+def proposed_status(summary: dict) -> str:
+    """The status of the proposed law's run in a reproduce summary (analytic or MuJoCo plant)."""
+    rows = summary.get("controllers") or summary["runs"]
+    return rows["proposed" if "proposed" in rows else "mujoco_proposed"]["status"]
+
+
+def _reproduce(out: OutputFolder, mode: str, animate: bool, frames: int) -> dict:
     robot = paper_robot()
     ctrls = section4_controllers(robot)
-    bar = Progress(len(ctrls) + 2)
-    results = {}
-    for name, ctrl in ctrls.items():
-        results[name] = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, HORIZON, mode=mode)
-        results[name].to_csv(out / f"{name}.csv")
-        bar.advance(name)
-    proposed, pure = results["proposed"], results["pure_adaptive"]
-    save_figure(proposed.plot("errors"), out / "fig3")
-    fig4 = proposed.plot("voltages")
-    fig4.axes[0].set_title("Driving voltages of the proposed design (Fig. 4)")
-    save_figure(fig4, out / "fig4")
-    from ..plots import comparison, path, voltages
+    with stages(len(ctrls) + 2) as bar:
+        results = {}
+        for name, ctrl in ctrls.items():
+            results[name] = simulate(robot, ctrl, paper_reference(), PAPER_INITIAL_STATE, HORIZON, mode=mode)
+            out.write(f"{name}.csv", results[name].to_csv)
+            advance(bar, name)
+        proposed, pure = results["proposed"], results["pure_adaptive"]
+        save_figure(out, proposed.plot("errors"), "fig3")
+        fig4 = proposed.plot("voltages")
+        fig4.axes[0].set_title("Driving voltages of the proposed design (Fig. 4)")
+        save_figure(out, fig4, "fig4")
+        from ..plots import comparison, path, voltages
 
-    save_figure(voltages(_closer_look(robot, ctrls["pure_adaptive"], pure, mode),
-                         "Driving voltages of pure adaptive control (Fig. 5)"), out / "fig5")
-    save_figure(path(proposed, "Section IV path, proposed design"), out / "path")
-    save_figure(comparison(results), out / "comparison")
-    bar.advance("figures")
-    if animate:
-        from ..animate import animate as make_gif
+        save_figure(out, voltages(_closer_look(robot, ctrls["pure_adaptive"], pure, mode),
+                                  "Driving voltages of pure adaptive control (Fig. 5)"), "fig5")
+        save_figure(out, path(proposed, "Section IV path, proposed design"), "path")
+        save_figure(out, comparison(results), "comparison")
+        advance(bar, "figures")
+        if animate:
+            from ..animate import animate as make_gif
 
-        make_gif(proposed, out / "proposed.gif", frames=frames)
-    finding = lambda0_finding(robot, paper_controller(robot.geometry, eps=0.0))
-    finding.update(along_run_36(robot, ctrls["proposed"], proposed))
-    bar.advance("lambda_0 check")
-    bar.close()
+            out.write("proposed.gif", lambda p: make_gif(proposed, p, frames=frames))
+        finding = lambda0_finding(robot, paper_controller(robot.geometry, eps=0.0))
+        finding.update(along_run_36(robot, ctrls["proposed"], proposed))
+        advance(bar, "lambda_0 check")
     g = ctrls["proposed"].gains
     summary = {
         "controllers": {name: dict(metrics_row(res), extension=name not in ("proposed", "pure_adaptive"))
@@ -121,60 +141,65 @@ def reproduce(out: Path, *, mode: str = "continuous", animate: bool = False, fra
                      "(samples_violating_36). Use lam0 <= lambda0_bound for the guarantee."),
         },
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print_table(summary["controllers"])
-    print(f"\nlambda_0: paper {finding['lambda0_used']:g}, bound of (25) {finding['lambda0_bound']:.4f} "
-          f"(factor {finding['violation_factor']:.2f}); (36) fails at {finding['adverse_states_violating_36']}"
-          f"/{finding['adverse_states_checked']} adverse states, {finding['samples_violating_36']}"
-          f"/{finding['samples_checked']} samples of the run.")
-    print(f"wrote {out}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per controller, summary.json")
+    out.write("summary.json", lambda p: dump_json(p, summary))
     return summary
 
 
-def reproduce_mujoco(out: Path, *, animate: bool = False, frames: int = 120, horizon: float = HORIZON,
-                     **plant_options) -> dict:
+def reproduce_mujoco(out: OutputFolder | str | os.PathLike, *, animate: bool = False, frames: int = 120,
+                     horizon: float = HORIZON, overwrite: bool = False, **plant_options) -> dict:
     """Section IV on the MuJoCo plant (sampled at 1 kHz: contact has no right-hand side): Figs. 3-5 for it, the
     proposed law's errors on both plants together (plants.png), CSVs, summary.json with the plant's diagnostics,
-    and with ``animate`` a GIF rendered by MuJoCo (skipped, with one line saying why, without OpenGL)."""
+    and with ``animate`` a GIF rendered by MuJoCo (skipped, with one line saying why, without OpenGL). ``out``
+    is a folder (checked and written as OutputFolder does) or an OutputFolder already open."""
+    if not isinstance(out, OutputFolder):
+        with OutputFolder(out, overwrite=overwrite) as folder:
+            return reproduce_mujoco(folder, animate=animate, frames=frames, horizon=horizon, **plant_options)
     from ..plants.mujoco import MujocoPlant
     from ..plots import path, plant_comparison, voltages
 
-    out.mkdir(parents=True, exist_ok=True)
     robot = paper_robot()
     mj = MujocoPlant(robot, **plant_options)
     proposed = paper_controller(robot.geometry)
     pure = PureAdaptiveLinearizing(robot.geometry, proposed.gains)
-    bar = Progress(4 + animate)
+    bar = stages(4 + animate)
     ref = paper_reference()
     runs = {
         "mujoco_proposed": simulate(mj, proposed, ref, PAPER_INITIAL_STATE, horizon, mode="sampled"),
         "mujoco_pure_adaptive": None,
         "analytic_proposed": simulate(robot, proposed, ref, PAPER_INITIAL_STATE, horizon, mode="sampled"),
     }
-    bar.advance("proposed law on both plants")
+    advance(bar, "proposed law on both plants")
     runs["mujoco_pure_adaptive"] = simulate(mj, pure, ref, PAPER_INITIAL_STATE, horizon, mode="sampled")
-    bar.advance("pure adaptive on MuJoCo")
+    advance(bar, "pure adaptive on MuJoCo")
     for name, res in runs.items():
-        res.to_csv(out / f"{name}.csv")
+        out.write(f"{name}.csv", res.to_csv)
     res = runs["mujoco_proposed"]
     fig3 = res.plot("errors")
     fig3.suptitle("Tracking errors on the MuJoCo plant (Fig. 3)")
-    save_figure(fig3, out / "fig3")
+    save_figure(out, fig3, "fig3")
     fig4 = res.plot("voltages")
     fig4.axes[0].set_title("Driving voltages of the proposed design, MuJoCo plant (Fig. 4)")
-    save_figure(fig4, out / "fig4")
-    save_figure(voltages(_closer_look(mj, pure, runs["mujoco_pure_adaptive"], "sampled"),
-                         "Driving voltages of pure adaptive control, MuJoCo plant (Fig. 5)"), out / "fig5")
-    save_figure(path(res, "Section IV path on the MuJoCo plant, proposed design"), out / "path")
-    save_figure(plant_comparison({"MuJoCo plant": res, "analytic plant": runs["analytic_proposed"]}),
-                out / "plants")
-    bar.advance("figures")
+    save_figure(out, fig4, "fig4")
+    save_figure(out, voltages(_closer_look(mj, pure, runs["mujoco_pure_adaptive"], "sampled"),
+                              "Driving voltages of pure adaptive control, MuJoCo plant (Fig. 5)"), "fig5")
+    save_figure(out, path(res, "Section IV path on the MuJoCo plant, proposed design"), "path")
+    save_figure(out, plant_comparison({"MuJoCo plant": res, "analytic plant": runs["analytic_proposed"]}),
+                "plants")
+    advance(bar, "figures")
     gif_note = None
     if animate:
         from ..plants.render import render_gif
 
-        gif_note = render_gif(mj, res, out / "proposed.gif", frames=frames)
-        bar.advance("proposed.gif" if gif_note is None else "no GIF")
+        notes: list[str] = []
+
+        def gif(p) -> bool:
+            note = render_gif(mj, res, p, frames=frames)
+            notes.extend([note] if note else [])
+            return note is None  # False: nothing to keep
+
+        out.write("proposed.gif", gif)
+        gif_note = notes[0] if notes else None
+        advance(bar, "proposed.gif" if gif_note is None else "no GIF")
     bar.close()
     summary = {
         "horizon_s": horizon,
@@ -184,13 +209,13 @@ def reproduce_mujoco(out: Path, *, animate: bool = False, frames: int = 120, hor
         "note": "Sampled at 1 kHz (ZOH, forward-Euler adaptation); the analytic run is the same loop on the model "
                 "of (20) with an RK4 step. slip_* = |r omega_i - (H xi_dot)_i| per wheel [m/s].",
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    out.write("summary.json", lambda p: dump_json(p, summary))
     print_table({name: metrics_row(r) for name, r in runs.items()})
     s = res.stats["plant"]
     print(f"\nMuJoCo plant: slip max per wheel {', '.join(f'{v:.3g}' for v in s['slip_max'])} m/s; wheel off the "
           f"floor {', '.join(f'{100 * v:.1f}' for v in s['contact_loss_fraction'])} % of the samples")
     if gif_note is not None:
         print(f"omniadapt: no proposed.gif: {gif_note}")
-    print(f"wrote {out}/: fig3, fig4, fig5, path, plants (.png, .pdf), one CSV per run, summary.json"
+    print(f"wrote {out.path}/: fig3, fig4, fig5, path, plants (.png, .pdf), one CSV per run, summary.json"
           + (", proposed.gif" if animate and gif_note is None else ""))
     return summary

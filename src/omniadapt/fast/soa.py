@@ -47,6 +47,7 @@ from .soa_layout import (
     RDER,
     RENERGY,
     RFINAL,
+    RFIRST,
     RLOST,
     RMAXE,
     RMAXU,
@@ -57,7 +58,9 @@ from .soa_layout import (
     RPREVSQ,
     RPREVT,
     RPREVU,
+    RSAT,
     RSETTLE,
+    RSROWS,
     RSTATUS,
     RSUMSQ,
     RTDIV,
@@ -184,7 +187,8 @@ def reference_table(rkind, R, Ts, k0, k1, out):
 
 @njit(cache=True, error_model="numpy")
 def unpack(Bs, n_runs, acc, codes, tstop, rows):
-    """Per run: the metrics accumulator in fast/loops' layout (A_*), the status code, when it stopped, rows."""
+    """Per run: the metrics accumulator in fast/loops' layout (A_*), the status code, when it stopped, and the rows
+    of its series."""
     for run in range(n_runs):
         B, j = Bs[run // L], run % L
         a = acc[run]
@@ -202,9 +206,11 @@ def unpack(Bs, n_runs, acc, codes, tstop, rows):
         a[loops.A_PREV_T] = B[RPREVT * L + j]
         a[loops.A_PREV_SQ] = B[RPREVSQ * L + j]
         a[loops.A_LOST] = B[RLOST * L + j]
+        a[loops.A_SAT] = B[RSAT * L + j]
+        a[loops.A_FIRST_T] = B[RFIRST * L + j]
         codes[run] = int(B[RSTATUS * L + j])
         tstop[run] = B[RTDIV * L + j]
-        rows[run] = int(B[RNROWS * L + j])
+        rows[run] = int(B[RSROWS * L + j])
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -226,13 +232,24 @@ def _series_arrays(m, n, stride, nc, nd, series):
     return np.zeros((0, 0)), np.zeros((0, 0, 6)), np.zeros((0, 0, 0)), np.zeros((0, 0, 3)), np.zeros((0, 0, 0))
 
 
+def robust_options(ckind: int, C_all: np.ndarray) -> bool:
+    """Whether any run uses a robust adaptation option (the SoA loop skips their lane loop otherwise: with every
+    option off it would leave each rate unchanged, bit for bit)."""
+    if ckind == k.ORACLE:
+        return False
+    return bool(np.any((C_all[:, k.C_SIG] > 0.0) | (C_all[:, k.C_DZ] != 0.0) | (C_all[:, k.C_THB] > -np.inf)
+                       | (C_all[:, k.C_AB] > -np.inf)))
+
+
 def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
-        settle_tol, final_from, *, noise=None, rngs=None, series=False, nd=0, fast=True, ref_full=None):
+        settle_tol, final_from, *, mstride=None, velocity_filter=None, noise=None, rngs=None, series=False, nd=0,
+        fast=True, ref_full=None):
     """Run m sampled-mode closed loops in blocks of L lanes, the blocks split over numba.get_num_threads()
     threads.
 
     Arguments are those of fast/loops.sampled_batch_chunk, per run (P_all, C_all, X0, XC0, bounds with m rows),
-    with the whole horizon at once: ``noise`` (the run's scale (std_xi, std_xi_dot), as RunSpec.noise) and
+    with the whole horizon at once (``mstride``: the metrics' stride, default ``stride``; ``velocity_filter``: a
+    simulation.filters.VelocityFilter or None): ``noise`` (the run's scale (std_xi, std_xi_dot), as RunSpec.noise) and
     ``rngs`` (one numpy Generator per run) give measurement noise, drawn window by window with
     simulation.spec.draw_noise's formula, so each run sees the stream simulate() would draw. Returns
     (acc (m, loops.N_ACC), status codes, stop times, rows, series) with series None or (T, X, XC, U, D) as
@@ -256,6 +273,9 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     scale = None if noise is None else np.concatenate(noise)
     window = WINDOW if scale is None else int(min(WINDOW, max(64, NOISE_FLOATS // (6 * m))))
     u_lim = -1.0 if u_max is None else float(u_max)
+    fkind, fcoef = loops.filter_args(velocity_filter, Ts)
+    robust = robust_options(ckind, C_all)
+    mstride = stride if mstride is None else int(mstride)
     n_threads = min(numba.get_num_threads(), nb)
     cuts = np.linspace(0, nb, n_threads + 1).round().astype(int)
     spans = [(int(lo), int(hi)) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
@@ -270,8 +290,8 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
                 reference_table(rkind, R, Ts, k0, k1, ref)
             nz = (np.stack([g.standard_normal((k1 - k0, 6)) * scale for g in rngs]) if scale is not None
                   else np.zeros((1, 0, 6)))
-            args = (ref, nz, ridx, k0, k1, n, stride, sub, Ts, u_lim, lim_state, lim_volt, settle_tol, final_from,
-                    series, nd, T, X, XC, U, D, done)
+            args = (ref, nz, ridx, k0, k1, n, stride, mstride, sub, Ts, u_lim, fkind, fcoef, robust, lim_state,
+                    lim_volt, settle_tol, final_from, series, nd, T, X, XC, U, D, done)
             if pool is None:
                 drive(Bs, 0, nb, *args)
             else:
@@ -289,7 +309,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
 
 
 def run_twin(P, ckind, C, rkind, R, x0, xc0, bound, Ts, n, stride, sub, u_max, lim_state, lim_volt, settle_tol,
-             final_from, *, noise=None, series=False, nd=0):
+             final_from, *, mstride=None, velocity_filter=None, noise=None, series=False, nd=0):
     """One run through the scalar twin (IEEE build, lane 0, stopping where run_sampled stops): what
     run(..., fast=False) equals bit for bit. ``noise`` is the run's (n + 1, 6) scaled noise, or None.
     Returns what :func:`run` returns, for one run."""
@@ -305,7 +325,9 @@ def run_twin(P, ckind, C, rkind, R, x0, xc0, bound, Ts, n, stride, sub, u_max, l
     T, X, XC, U, D = _series_arrays(1, n, stride, xc0.shape[1], nd, series)
     nz = np.zeros((1, 0, 6)) if noise is None else np.ascontiguousarray(noise, dtype=float)[None]
     twin = driver(ckind, False, lockstep=False)
-    twin(Bs, 0, 1, ref, nz, ridx, 0, n + 1, n, stride, sub, Ts, -1.0 if u_max is None else float(u_max), lim_state,
+    fkind, fcoef = loops.filter_args(velocity_filter, Ts)
+    twin(Bs, 0, 1, ref, nz, ridx, 0, n + 1, n, stride, stride if mstride is None else int(mstride), sub, Ts,
+         -1.0 if u_max is None else float(u_max), fkind, fcoef, robust_options(ckind, C), lim_state,
          lim_volt, settle_tol, final_from, series, nd, T, X, XC, U, D, np.zeros(1, dtype=np.bool_))
     acc = np.zeros((1, loops.N_ACC))
     codes, tstop, rows = np.zeros(1, np.int64), np.zeros(1), np.zeros(1, np.int64)

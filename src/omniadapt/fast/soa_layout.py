@@ -10,8 +10,8 @@ from . import kernels as k
 
 L = 16  # lanes per block: measured best of 8 / 16 / 32 on this AVX-512 machine (notes/soa.md)
 
-N_P = 26  # kernels.P_* layout (encode.robot_params)
-N_C = 82  # kernels.C_* layout (the adaptive laws; the oracle's O_* layout is shorter)
+N_P = k.ROBOT.size  # kernels.P_* layout (encode.robot_params)
+N_C = max(k.ADAPTIVE.size, k.ORACLE_LAYOUT.size)  # kernels.C_* or O_* layout
 RP = 0
 RC = RP + N_P
 RX = RC + N_C  # true state x (6)
@@ -28,9 +28,12 @@ RALIVE = RACC + 6  # 1.0 while the run goes on
 RCODE = RALIVE + 1  # status code of this sample
 RSTATUS = RCODE + 1  # final status code
 RTDIV = RSTATUS + 1  # when it stopped
-RREC = RTDIV + 1  # 1.0 if this sample is a recorded row
+RREC = RTDIV + 1  # 1.0 if this sample is a recorded row of the series
 ROK = RREC + 1  # scratch: the new state passed its checks
-RBOUND = ROK + 1  # the run's lost-track bound (DivergenceLimits.track_bound)
+RNS = ROK + 1  # ||S|| of this sample (the dead zone's c)
+RFV = RNS + 1  # the velocity filter's state: v_hat (3), its rate (3) (simulation/filters.py)
+RFR = RFV + 3
+RBOUND = RFR + 3  # the run's lost-track bound (DivergenceLimits.track_bound)
 # Reciprocals of controller parameters, computed once per run (fast/soa.derived): the lane loops multiply
 # instead of dividing (a vector division costs ~10 multiplications).
 RDER = RBOUND + 1
@@ -52,12 +55,15 @@ RPEND = RSETTLE + 1  # 1.0 while the last row was above settle_tol
 RENERGY = RPEND + 1  # trapezoid of ||u||^2
 RMAXU = RENERGY + 1  # max |u_i|
 RTV = RMAXU + 1  # total variation of u
-RNROWS = RTV + 1  # rows recorded
+RNROWS = RTV + 1  # rows the metrics saw
 RPREVT = RNROWS + 1  # the previous row: time, ||u||^2, u (3)
 RPREVSQ = RPREVT + 1
 RPREVU = RPREVSQ + 1
 RLOST = RPREVU + 3  # first time max |e_i| passed the bound, -1 if never
-N_ROWS = RLOST + 1
+RSAT = RLOST + 1  # rows with some |u_i| at u_max
+RFIRST = RSAT + 1  # the first row's time
+RSROWS = RFIRST + 1  # rows of the series written
+N_ROWS = RSROWS + 1
 BLOCK = N_ROWS * L  # floats per block
 
 # Absolute rows of the robot and controller parameters (kernels.P_*, C_*, O_*).
@@ -66,4 +72,6 @@ PCA, PSA, PCPHI, PSPHI = RP + k.P_CA, RP + k.P_SA, RP + k.P_CPHI, RP + k.P_SPHI
 PIR, PIM, PIJ = RP + k.P_IR, RP + k.P_IM, RP + k.P_IJ
 CLAM, CKS, CDELTA, CLAM0, CEPS = RC + k.C_LAM, RC + k.C_KS, RC + k.C_DELTA, RC + k.C_LAM0, RC + k.C_EPS
 CGA, CGT, CAMIN, CR, CL, CCA = RC + k.C_GA, RC + k.C_GT, RC + k.C_AMIN, RC + k.C_R, RC + k.C_L, RC + k.C_CA
+CTH0, CA0, CDZ, CTHB, CAB, CSIG = (RC + k.C_TH0, RC + k.C_A0, RC + k.C_DZ, RC + k.C_THB, RC + k.C_AB,
+                                   RC + k.C_SIG)  # the robust options (controllers/robust.py)
 OKS, OTH, OA, OR, OL, OCA = RC + k.O_KS, RC + k.O_TH, RC + k.O_A, RC + k.O_R, RC + k.O_L, RC + k.O_CA

@@ -15,11 +15,16 @@ import math
 
 from numba import njit
 
+from ..controllers.robust import PROJECTION_BAND
 from . import kernels as k
 from .kernels import CE, ORACLE, PURE, SF
+from .loops import FILTER_LOWPASS, FILTER_NONE
 from .soa_layout import (
+    CA0,
+    CAB,
     CAMIN,
     CCA,
+    CDZ,
     CEPS,
     CGA,
     CGT,
@@ -27,6 +32,9 @@ from .soa_layout import (
     CL,
     CLAM,
     CR,
+    CSIG,
+    CTH0,
+    CTHB,
     OCA,
     OKS,
     OL,
@@ -45,6 +53,9 @@ from .soa_layout import (
     RDXC,
     RENERGY,
     RFINAL,
+    RFIRST,
+    RFR,
+    RFV,
     RGU,
     RIA,
     RIDELTA,
@@ -55,6 +66,7 @@ from .soa_layout import (
     RMAXU,
     RMEAS,
     RNROWS,
+    RNS,
     RPEND,
     RPG,
     RPK,
@@ -64,7 +76,9 @@ from .soa_layout import (
     RPREVU,
     RREC,
     RRLAM0,
+    RSAT,
     RSETTLE,
+    RSROWS,
     RSTATUS,
     RSTG,
     RSUMSQ,
@@ -268,6 +282,7 @@ def _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     ua0, ua1, ua2 = -r * ro0 * S0 * w0, -r * ro1 * S1 * w1, -r * ro2 * S2 * w2  # u_a (28)
     gap2 = (1.0 - rb0) * (1.0 - rb0) + (1.0 - rb1) * (1.0 - rb1) + (1.0 - rb2) * (1.0 - rb2)
     nS = math.sqrt(S0 * S0 + S1 * S1 + S2 * S2)
+    B[RNS * L + j] = nS
     eps = B[CEPS * L + j]
     layer = eps if eps > nS else nS  # max(||S||, eps): Remark 2, ERRATA 9
     gain = math.sqrt(yt0 * yt0 + yt1 * yt1 + yt2 * yt2) / layer
@@ -314,6 +329,7 @@ def _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
         B[(RDIAG + 6) * L + j], B[(RDIAG + 7) * L + j], B[(RDIAG + 8) * L + j] = w0, w1, w2
         B[(RDIAG + 9) * L + j], B[(RDIAG + 10) * L + j], B[(RDIAG + 11) * L + j] = z0, z1, z2
     _gamma_a(B, j, -(S0 * w0 / a0), -(S1 * w1 / a1), -(S2 * w2 / a2))
+    B[RNS * L + j] = math.sqrt(S0 * S0 + S1 * S1 + S2 * S2)  # for the dead zone
 
 
 @lane
@@ -336,6 +352,7 @@ def _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     B[(RDXC + 7) * L + j] = 0.0 if (a0 <= a_min) & (d0 < 0.0) else d0
     B[(RDXC + 8) * L + j] = 0.0 if (a1 <= a_min) & (d1 < 0.0) else d1
     B[(RDXC + 9) * L + j] = 0.0 if (a2 <= a_min) & (d2 < 0.0) else d2
+    B[RNS * L + j] = math.sqrt(S0 * S0 + S1 * S1 + S2 * S2)  # for the dead zone
     if diag:  # the diagnostics, only when series are recorded
         B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
         B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
@@ -375,6 +392,59 @@ def _gamma_theta(B, nl):
 
 
 @lane
+def _clip01(v):
+    """min(max(v, 0), 1) with Numba's max/min (NaN passes)."""
+    v = 0.0 if 0.0 > v else v
+    return 1.0 if 1.0 < v else v
+
+
+@lane
+def _smooth_projection(x, q, lo, hi):
+    """kernels._smooth_projection (robust.smooth_projection): an outward rate fades to 0 over the band inside
+    the bound."""
+    band = PROJECTION_BAND * (hi - lo)
+    up = _clip01((hi - x) / band)
+    down = _clip01((x - lo) / band)
+    return (0.0 if 0.0 > q else q) * up + (0.0 if 0.0 < q else q) * down
+
+
+@lane
+def _robust(B, nl):
+    """kernels._robust_rates, the options of controllers/robust.py, on the rates (30) in rows RDXC:
+    Proj(c(S) (tau - sigma Gamma (x_hat - x_hat0))). Each option is a select on the lane's own parameter, so a
+    lane with every option off keeps its rates bit for bit, whatever its block mates use (lane independence)."""
+    for j in range(nl):
+        sig = B[CSIG * L + j]
+        leak = sig > 0.0
+        dz = B[CDZ * L + j] != 0.0
+        nS, eps = B[RNS * L + j], B[CEPS * L + j]
+        c = 0.0 if nS <= eps else 1.0 - eps / nS  # S_Delta = c S (item 1)
+        th_box = B[CTHB * L + j] > -INF
+        for a in range(7):  # theta_hat
+            acc = 0.0
+            for q in range(7):
+                acc += B[(CGT + 7 * a + q) * L + j] * (B[(RXC + q) * L + j] - B[(CTH0 + q) * L + j])
+            v = B[(RDXC + a) * L + j]
+            v = v - sig * acc if leak else v  # leakage towards the initial estimates (item 3)
+            v = c * v if dz else v
+            p = _smooth_projection(B[(RXC + a) * L + j], v, B[(CTHB + a) * L + j], B[(CTHB + 7 + a) * L + j])
+            B[(RDXC + a) * L + j] = p if th_box else v  # smooth projection (item 2)
+        a_box = B[CAB * L + j] > -INF
+        a_min = B[CAMIN * L + j]
+        for i in range(3):  # a_hat
+            acc = 0.0
+            for q in range(3):
+                acc += B[(CGA + 3 * i + q) * L + j] * (B[(RXC + 7 + q) * L + j] - B[(CA0 + q) * L + j])
+            v = B[(RDXC + 7 + i) * L + j]
+            v = v - sig * acc if leak else v
+            v = c * v if dz else v
+            lo = B[(CAB + i) * L + j]
+            lo = a_min if a_min > lo else lo  # max(a_lo, a_min)
+            p = _smooth_projection(B[(RXC + 7 + i) * L + j], v, lo, B[(CAB + 3 + i) * L + j])
+            B[(RDXC + 7 + i) * L + j] = p if a_box else v
+
+
+@lane
 def _codes(B, nl, lim_state, lim_volt):
     """kernels._check per alive lane (0 for a frozen one): non-finite u, else |u| > lim_volt, else a state
     beyond lim_state. NaN-safe: NaN fails every test. Returns how many lanes have a nonzero code."""
@@ -394,14 +464,20 @@ def _codes(B, nl, lim_state, lim_volt):
 
 
 @lane
-def _rows(B, nl, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
-    """Sample t is a row of a lane if run_sampled would record it (alive; on the grid or stopping; u finite).
-    Fold it into the lane's metrics exactly as fast/loops.metrics_add does (same operations, same order), with
-    the applied (saturated) voltage; a row stopped by the voltage limit also records the |u| that tripped."""
+def _rows(B, nl, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
+    """The rows of fast/loops.sampled_chunk: sample t (``last``: the final sample) is a metrics row of an alive
+    lane on the metrics grid (``on_m``: k % mstride == 0), a series row on the output grid (``on_s``), and both
+    where the lane stops or at the last sample; never where its u is not finite. Fold the metrics row into the
+    lane's accumulator exactly as loops.metrics_add does (same operations, same order), with the applied
+    (saturated) voltage; a row stopped by the voltage limit also records the |u| that tripped."""
     for j in range(nl):
         code = B[RCODE * L + j]
-        rec = (B[RALIVE * L + j] != 0.0) & (on_grid | (code != k.OK)) & (code != k.NONFINITE_U)
-        B[RREC * L + j] = 1.0 if rec else 0.0
+        alive, finite = B[RALIVE * L + j] != 0.0, code != k.NONFINITE_U
+        edge = (last | (code != k.OK)) & finite
+        rec = alive & (edge | (on_m & finite))
+        srec = alive & (edge | (on_s & finite))
+        B[RREC * L + j] = 1.0 if srec else 0.0
+        B[RSROWS * L + j] = B[RSROWS * L + j] + (1.0 if srec else 0.0)
         first = B[RNROWS * L + j] == 0.0
         e0 = abs(B[RX * L + j] - x_r0)
         e1 = abs(B[(RX + 1) * L + j] - x_r1)
@@ -432,6 +508,8 @@ def _rows(B, nl, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
         pend = B[RPEND * L + j] != 0.0
         settle = B[RSETTLE * L + j]
         settle = t if first else settle
+        v = B[RFIRST * L + j]
+        B[RFIRST * L + j] = t if (rec & first) else v
         settle = t if (pend & (not above)) else settle
         B[RSETTLE * L + j] = settle if rec else B[RSETTLE * L + j]
         B[RPEND * L + j] = (1.0 if above else 0.0) if rec else B[RPEND * L + j]
@@ -446,6 +524,10 @@ def _rows(B, nl, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
         us1 = (u_max if u_max < v1 else v1) if sat else c1
         us2 = (u_max if u_max < v2 else v2) if sat else c2
         sq = us0 * us0 + us1 * us1 + us2 * us2
+        top = abs(us2) if abs(us2) > abs(us1) else abs(us1)
+        top = top if top > abs(us0) else abs(us0)
+        v = B[RSAT * L + j]
+        B[RSAT * L + j] = v + 1.0 if (rec & sat & (top >= u_max)) else v  # a row in saturation
         p0, p1, p2 = B[RPREVU * L + j], B[(RPREVU + 1) * L + j], B[(RPREVU + 2) * L + j]
         both = rec & (not first)
         mu = B[RMAXU * L + j]
@@ -484,10 +566,12 @@ def _stop(B, nl, t):
 
 
 @lane
-def _commit(B, nl, nc, project, Ts, t_next, lim_state):
-    """xc + Ts dxc (then the CE projection max(xc, a_min)), the state checks of run_sampled, and the commit: an
-    alive lane takes its new state or stops with BAD_STATE at t_next; a frozen lane keeps its last state.
-    nc and project are constants of each caller, so the loops over states unroll. Returns how many stopped."""
+def _commit(B, nl, nc, Ts, t_next, lim_state):
+    """xc + Ts dxc, then the adaptive laws' project_state (kernels.controller_project: theta_hat into its box,
+    a_hat into [max(a_lo, a_min), a_hi], by comparisons so that NaN stays NaN; a no-op with the boxes absent,
+    -inf/+inf), the state checks of run_sampled, and the commit: an alive lane takes its new state or stops with
+    BAD_STATE at t_next; a frozen lane keeps its last state. nc is a constant of each caller, so the loops over
+    states unroll. Returns how many lanes stopped."""
     died_n = 0
     for j in range(nl):
         ok = ((abs(B[RXN * L + j]) <= lim_state) & (abs(B[(RXN + 1) * L + j]) <= lim_state)
@@ -496,8 +580,12 @@ def _commit(B, nl, nc, project, Ts, t_next, lim_state):
         a_min = B[CAMIN * L + j]
         for i in range(nc):
             v = B[(RXC + i) * L + j] + Ts * B[(RDXC + i) * L + j]
-            if project and i >= 7:
-                v = a_min if a_min > v else v  # Numba's max(v, a_min): NaN stays NaN
+            if i < 7:
+                lo, hi = B[(CTHB + i) * L + j], B[(CTHB + 7 + i) * L + j]
+            else:
+                lo, hi = B[(CAB + i - 7) * L + j], B[(CAB + i - 4) * L + j]
+                lo = a_min if a_min > lo else lo
+            v = lo if v < lo else (hi if v > hi else v)
             ok = ok & (abs(v) < INF)
             B[(RDXC + i) * L + j] = v  # the candidate xc
         alive = B[RALIVE * L + j] != 0.0
@@ -518,8 +606,9 @@ def _commit(B, nl, nc, project, Ts, t_next, lim_state):
 
 
 @lane
-def _measure(B, nl, noise, ridx, kk, has_noise):
-    """The measured state: x plus this sample's noise (rows RMEAS)."""
+def _measure(B, nl, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started):
+    """The measured state: x plus this sample's noise (rows RMEAS), then the velocity filter on its xi_dot
+    (fast/loops._filter_velocity, operation for operation; ``started`` is False at a run's first sample)."""
     for i in range(6):
         if has_noise:
             for j in range(nl):
@@ -527,6 +616,24 @@ def _measure(B, nl, noise, ridx, kk, has_noise):
         else:
             for j in range(nl):
                 B[(RMEAS + i) * L + j] = B[(RX + i) * L + j]
+    if fkind == FILTER_NONE:
+        return
+    rb = fbeta / fT
+    for i in range(3):
+        for j in range(nl):
+            m = B[(RMEAS + 3 + i) * L + j]
+            v, r = B[(RFV + i) * L + j], B[(RFR + i) * L + j]
+            if not started:
+                v, r = m, 0.0
+            elif fkind == FILTER_LOWPASS:
+                v = v + fgain * (m - v)
+            else:  # FILTER_ALPHA_BETA
+                pred = v + fT * r
+                q = m - pred
+                v = pred + fgain * q
+                r = r + rb * q
+            B[(RFV + i) * L + j], B[(RFR + i) * L + j] = v, r
+            B[(RMEAS + 3 + i) * L + j] = v
 
 
 @lane
@@ -534,7 +641,7 @@ def _write_series(B, nl, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
     """Append the row to each recording lane's series (after _rows counted it)."""
     for j in range(nl):
         if B[RREC * L + j] != 0.0:
-            run, row = ridx[j], int(B[RNROWS * L + j]) - 1
+            run, row = ridx[j], int(B[RSROWS * L + j]) - 1
             out_t[run, row] = t
             for i in range(6):
                 out_x[run, row, i] = B[(RX + i) * L + j]
@@ -574,70 +681,91 @@ def _alive(B, nl):
 # ---------------------------------------------------------------------------------------------------------
 # Stages, each compiled on its own: *_L over the L lanes of a block (a compile-time trip count, so LLVM
 # vectorises the lane loop without a remainder), *_1 over lane 0 alone (the twin). Three calls per sample
-# (controller, plant, commit) and one per recorded row: each call costs ~10 ns, a sample of a block ~1 us.
+# (controller, plant, commit) and one per recorded row.
 @jit
-def sf_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    """Measure, the controller (u, d/dt xc, diagnostics), the divergence test: how many lanes stop."""
-    _measure(B, L, noise, ridx, kk, has_noise)
+def sf_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+         r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    """Measure (noise, velocity filter), the controller (u, d/dt xc with the robust options, the
+    diagnostics if asked), the divergence test: returns how many lanes stop here."""
+    _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, L)
+    if robust:
+        _robust(B, L)
     return _codes(B, L, lim_state, lim_volt)
 
 
 @jit
-def sf_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _measure(B, 1, noise, ridx, kk, has_noise)
+def sf_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+         r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     _sf(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, 1)
+    if robust:
+        _robust(B, 1)
     return _codes(B, 1, lim_state, lim_volt)
 
 
 @jit
-def pure_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _measure(B, L, noise, ridx, kk, has_noise)
+def pure_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+           r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, L)
+    if robust:
+        _robust(B, L)
     return _codes(B, L, lim_state, lim_volt)
 
 
 @jit
-def pure_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _measure(B, 1, noise, ridx, kk, has_noise)
+def pure_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+           r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     _pure(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, 1)
+    if robust:
+        _robust(B, 1)
     return _codes(B, 1, lim_state, lim_volt)
 
 
 @jit
-def ce_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _measure(B, L, noise, ridx, kk, has_noise)
+def ce_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+         r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, L)
+    if robust:
+        _robust(B, L)
     return _codes(B, L, lim_state, lim_volt)
 
 
 @jit
-def ce_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _measure(B, 1, noise, ridx, kk, has_noise)
+def ce_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+         r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     _ce(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, 1)
+    if robust:
+        _robust(B, 1)
     return _codes(B, 1, lim_state, lim_volt)
 
 
 @jit
-def oracle_L(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _measure(B, L, noise, ridx, kk, has_noise)
+def oracle_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+             r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     return _codes(B, L, lim_state, lim_volt)
 
 
 @jit
-def oracle_1(B, noise, ridx, kk, has_noise, diag, lim_state, lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    _measure(B, 1, noise, ridx, kk, has_noise)
+def oracle_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
+             r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    _measure(B, 1, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     _oracle(B, 0, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     return _codes(B, 1, lim_state, lim_volt)
 
@@ -659,46 +787,35 @@ def rk4_1(B, first, u_max, h):
 
 @jit
 def commit_adaptive_L(B, Ts, t_next, lim_state):
-    """The Euler step of xc, the state checks and the commit: how many lanes are still alive."""
-    _commit(B, L, 10, False, Ts, t_next, lim_state)
+    """The Euler step of xc and its projection, the state checks, the commit: how many lanes are alive."""
+    _commit(B, L, 10, Ts, t_next, lim_state)
     return _alive(B, L)
 
 
 @jit
 def commit_adaptive_1(B, Ts, t_next, lim_state):
-    return _commit(B, 1, 10, False, Ts, t_next, lim_state)  # how many stopped
-
-
-@jit
-def commit_ce_L(B, Ts, t_next, lim_state):
-    _commit(B, L, 10, True, Ts, t_next, lim_state)
-    return _alive(B, L)
-
-
-@jit
-def commit_ce_1(B, Ts, t_next, lim_state):
-    return _commit(B, 1, 10, True, Ts, t_next, lim_state)  # how many stopped
+    return _commit(B, 1, 10, Ts, t_next, lim_state)  # how many stopped
 
 
 @jit
 def commit_oracle_L(B, Ts, t_next, lim_state):
-    _commit(B, L, 0, False, Ts, t_next, lim_state)
+    _commit(B, L, 0, Ts, t_next, lim_state)
     return _alive(B, L)
 
 
 @jit
 def commit_oracle_1(B, Ts, t_next, lim_state):
-    return _commit(B, 1, 0, False, Ts, t_next, lim_state)  # how many stopped
+    return _commit(B, 1, 0, Ts, t_next, lim_state)  # how many stopped
 
 
 @jit
-def rows_L(B, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
-    _rows(B, L, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2)
+def rows_L(B, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
+    _rows(B, L, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_r2)
 
 
 @jit
-def rows_1(B, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
-    _rows(B, 1, t, on_grid, u_max, settle_tol, final_from, x_r0, x_r1, x_r2)
+def rows_1(B, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
+    _rows(B, 1, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_r2)
 
 
 @jit
@@ -732,10 +849,11 @@ def make_driver(kind: int, lockstep: bool):
     fast = FAST  # returned by the driver, hence a closure cell: the two builds' drivers are two cache entries
 
     @njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
-    def drive(Bs, b_lo, b_hi, ref, noise, ridx, k0, k1, n, stride, sub, Ts, u_max, lim_state, lim_volt,
-              settle_tol, final_from, series, nd, out_t, out_x, out_xc, out_u, out_diag, done):
+    def drive(Bs, b_lo, b_hi, ref, noise, ridx, k0, k1, n, stride, mstride, sub, Ts, u_max, fkind, fcoef, robust,
+              lim_state, lim_volt, settle_tol, final_from, series, nd, out_t, out_x, out_xc, out_u, out_diag, done):
         has_noise = noise.shape[1] > 0
         h = Ts / sub
+        fgain, fbeta, fT = fcoef[0], fcoef[1], fcoef[2]
         for b in range(b_lo, b_hi):
             if done[b]:
                 continue
@@ -745,49 +863,44 @@ def make_driver(kind: int, lockstep: bool):
                 kk = k_ - k0
                 r0, r1, r2, r3, r4, r5, r6, r7, r8 = (ref[kk, 0], ref[kk, 1], ref[kk, 2], ref[kk, 3], ref[kk, 4],
                                                       ref[kk, 5], ref[kk, 6], ref[kk, 7], ref[kk, 8])
+                args = (B, noise, rid, kk, has_noise, fkind, fgain, fbeta, fT, k_ > 0, series, robust, lim_state,
+                        lim_volt, r0, r1, r2, r3, r4, r5, r6, r7, r8)
                 if lockstep:
                     if kind == SF:
-                        events = sf_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                      r4, r5, r6, r7, r8)
+                        events = sf_L(*args)
                     elif kind == PURE:
-                        events = pure_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                        r4, r5, r6, r7, r8)
+                        events = pure_L(*args)
                     elif kind == CE:
-                        events = ce_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                      r4, r5, r6, r7, r8)
+                        events = ce_L(*args)
                     elif kind == ORACLE:
-                        events = oracle_L(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                          r4, r5, r6, r7, r8)
+                        events = oracle_L(*args)
                 else:
                     if kind == SF:
-                        events = sf_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                      r4, r5, r6, r7, r8)
+                        events = sf_1(*args)
                     elif kind == PURE:
-                        events = pure_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                        r4, r5, r6, r7, r8)
+                        events = pure_1(*args)
                     elif kind == CE:
-                        events = ce_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                      r4, r5, r6, r7, r8)
+                        events = ce_1(*args)
                     elif kind == ORACLE:
-                        events = oracle_1(B, noise, rid, kk, has_noise, series, lim_state, lim_volt, r0, r1, r2, r3,
-                                          r4, r5, r6, r7, r8)
-                on_grid = (k_ % stride == 0) or (k_ == n)
-                if on_grid or events > 0:
+                        events = oracle_1(*args)
+                last = k_ == n
+                on_m, on_s = k_ % mstride == 0, series and k_ % stride == 0
+                if on_m or on_s or last or events > 0:
                     if lockstep:
-                        rows_L(B, t, on_grid, u_max, settle_tol, final_from, r0, r1, r2)
+                        rows_L(B, t, last, on_m, on_s, u_max, settle_tol, final_from, r0, r1, r2)
                         if series:
                             series_L(B, rid, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
                         if events > 0:
                             stop_L(B, t)
                     else:
-                        rows_1(B, t, on_grid, u_max, settle_tol, final_from, r0, r1, r2)
+                        rows_1(B, t, last, on_m, on_s, u_max, settle_tol, final_from, r0, r1, r2)
                         if series:
                             series_1(B, rid, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
                         if events > 0:
                             stop_1(B, t)
                             done[b] = True
                             break
-                if k_ == n:
+                if last:
                     done[b] = True
                     break
                 for i_sub in range(sub):
@@ -796,9 +909,7 @@ def make_driver(kind: int, lockstep: bool):
                     else:
                         rk4_1(B, i_sub == 0, u_max, h)
                 if lockstep:
-                    if kind == CE:
-                        alive = commit_ce_L(B, Ts, t + Ts, lim_state)
-                    elif kind == ORACLE:
+                    if kind == ORACLE:
                         alive = commit_oracle_L(B, Ts, t + Ts, lim_state)
                     else:
                         alive = commit_adaptive_L(B, Ts, t + Ts, lim_state)
@@ -806,9 +917,7 @@ def make_driver(kind: int, lockstep: bool):
                         done[b] = True
                         break
                 else:
-                    if kind == CE:
-                        died = commit_ce_1(B, Ts, t + Ts, lim_state)
-                    elif kind == ORACLE:
+                    if kind == ORACLE:
                         died = commit_oracle_1(B, Ts, t + Ts, lim_state)
                     else:
                         died = commit_adaptive_1(B, Ts, t + Ts, lim_state)

@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import positive_scalar, vector
+from .._checks import broadcast_vector, positive_scalar, vector, whole_number
+from .filters import VelocityFilter, check_velocity_filter
 
 SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
 
@@ -87,6 +88,7 @@ class RunSpec:
     method: str | None = None
     rtol: float | None = None
     atol: float | None = None
+    velocity_filter: VelocityFilter | None = None
     extra: dict = field(default_factory=dict)
 
     @property
@@ -110,7 +112,8 @@ class RunSpec:
         if self.mode == "continuous":
             out.update(method=self.method, rtol=self.rtol, atol=self.atol)
         else:
-            out.update(sample_time=self.sample_time, plant_substeps=self.plant_substeps)
+            out.update(sample_time=self.sample_time, plant_substeps=self.plant_substeps,
+                       velocity_filter=None if self.velocity_filter is None else self.velocity_filter.record())
         return {**out, **self.extra}
 
 
@@ -122,7 +125,7 @@ def output_grid(t_final: float, dt: float) -> np.ndarray:
 
 def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45", rtol=DEFAULT_RTOL,
               atol=DEFAULT_ATOL, output_dt=0.01, u_max=None, noise_std=None, rng=None, plant_substeps=1,
-              limits=None, budget=None, numpy_path=False) -> RunSpec:
+              limits=None, budget=None, numpy_path=False, velocity_filter=None) -> RunSpec:
     """Validate the options of a run (each failure a ValueError naming the argument) and check its budget."""
     if mode not in ("continuous", "sampled"):
         raise ValueError(f"mode = {mode!r}: must be 'continuous' or 'sampled'")
@@ -146,6 +149,8 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
                              "mode='sampled'")
         if plant_substeps != 1:
             raise ValueError(f"plant_substeps = {plant_substeps!r} has no meaning in mode='continuous'")
+        if velocity_filter is not None:
+            raise ValueError("velocity_filter needs mode='sampled': it filters the measurement once per sample")
         if method not in SOLVER_NAMES:
             raise ValueError(f"method = {method!r}: must be one of {', '.join(SOLVER_NAMES)}")
         rtol, atol = positive_scalar("rtol", rtol), positive_scalar("atol", atol)
@@ -157,10 +162,7 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     sample_time = 1e-3 if sample_time is None else positive_scalar("sample_time", sample_time)
     if sample_time > t_final:
         raise ValueError(f"sample_time = {sample_time!r}: must be <= t_final = {t_final!r}")
-    if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, (int, np.integer, float)) or \
-            plant_substeps != int(plant_substeps) or plant_substeps < 1:
-        raise ValueError(f"plant_substeps = {plant_substeps!r}: must be a whole number >= 1")
-    plant_substeps = int(plant_substeps)
+    plant_substeps = whole_number("plant_substeps", plant_substeps, 1)
     steps = (t_final / sample_time + 1) * plant_substeps
     name = "plant_steps_numpy" if numpy_path else "plant_steps"
     budget.refuse(f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
@@ -171,7 +173,8 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     budget.refuse(f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                   "use a larger output_dt or a shorter t_final")
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
-                   budget=budget, sample_time=sample_time, plant_substeps=plant_substeps)
+                   budget=budget, sample_time=sample_time, plant_substeps=plant_substeps,
+                   velocity_filter=check_velocity_filter(velocity_filter, sample_time))
 
 
 def _noise(noise_std, rng, mode):
@@ -187,10 +190,7 @@ def _noise(noise_std, rng, mode):
         raise ValueError(f"noise_std = {noise_std!r}: must be a pair (std_xi, std_xi_dot)") from None
     out = []
     for name, s in (("noise_std[0] (std of xi)", s_xi), ("noise_std[1] (std of xi_dot)", s_xid)):
-        try:
-            arr = np.broadcast_to(np.asarray(s, dtype=float), (3,)).copy()
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} = {s!r}: must be a number or 3 numbers") from None
+        arr = broadcast_vector(name, s, 3)
         if not np.all(np.isfinite(arr)) or np.any(arr < 0):
             raise ValueError(f"{name} = {arr.tolist()}: must be finite and >= 0")
         out.append(arr)

@@ -54,6 +54,7 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
     stop, t_stop, peak = Stop.OK, None, None
     noise = np.zeros((0, 6))
     refs = np.zeros((0, 9))
+    vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
     for k in range(n + 1):
         c = k % NOISE_CHUNK
         if c == 0:
@@ -69,7 +70,10 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
             break
         io_ref[:] = refs[c]
         io_t[0] = t
-        io_x[:] = x + noise[c] if len(noise) else x
+        meas = x + noise[c] if len(noise) else x
+        if vfilter is not None:  # only the measured velocity, as in numpy.run_sampled
+            meas = np.concatenate([meas[:3], vfilter.update(meas[3:])])
+        io_x[:] = meas
         io_xc[:] = xc
         step.run()
         u = io_u.copy()
