@@ -52,7 +52,10 @@ def test_a_run_that_loses_track_says_so_with_the_time():
     first = res.t[np.argmax(np.max(np.abs(res.e), axis=1) > 1.0)]
     assert res.lost_track_at == pytest.approx(first) and f"t = {first:.6g} s" in res.message
     assert res.metrics().lost_track_at == res.lost_track_at
-    batch = oa.simulate_batch(R, ctrl, F, X0, 20.0, n_runs=1)
+    # Bit for bit with simulate is the scalar kernel's claim (the same compiled loop). The batch's default SoA
+    # kernel agrees with it to round-off, which this violently unstable law amplifies ~1e4 per 10 ms: over 20 s
+    # its run may end diverged instead (tests/test_soa.py compares the two over the first 30 ms).
+    batch = oa.simulate_batch(R, ctrl, F, X0, 20.0, n_runs=1, kernel="scalar")
     assert batch[0].status == "lost_track" and batch[0].metrics.lost_track_at == res.lost_track_at
 
 

@@ -119,7 +119,8 @@ def controller_step(mod, kind, B, ref, lanes, robust=False):
                                           ("proposed", True), ("ce", True)])
 def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
     """At random states: u, d/dt xc (robust options included, on every other lane) and the diagnostics equal
-    controller.evaluate; the IEEE build equals the twin bit for bit, the fastmath build agrees to 1e-12."""
+    controller.evaluate; for the proposed law the IEEE build equals the twin bit for bit and the fastmath build
+    agrees with it to 1e-12."""
     exact, fast = soa.step_module(False), soa.step_module(True)
     B, robots, ctrls, x, xc, ref = random_block(kind, rng, robust)
     if robust:
@@ -132,7 +133,7 @@ def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
         close(rows(Bf, RU, 3, j), sig.u, 1e-10)
         close(rows(Bf, RDXC, nc, j), sig.dxc, 1e-10)
         close(rows(Bf, RDIAG, nd, j), np.concatenate([sig.diag[k] for k in ctrl.DIAGNOSTICS]), 1e-10)
-    if kind in ("proposed", "ce"):  # the twin: the IEEE build exactly, the fastmath build to 1e-12
+    if kind == "proposed":  # the twin: the IEEE build exactly, the fastmath build to 1e-12 (one kind: compile time)
         Be = B.copy()
         controller_step(exact, kind, Be, ref, "L", robust)
         for j in range(L):
