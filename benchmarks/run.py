@@ -447,14 +447,14 @@ def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
 def _wide_vector_rates(n_runs: int, reps: int) -> dict[str, float] | None:
     """batch_kernels in a fresh process with LLVM's 256-bit preference off (zmm registers): NUMBA_CPU_FEATURES is
     read once per process, and the cache keys on it, so this needs its own process (and compiles there)."""
-    import llvmlite.binding as ll
+    from omniadapt.fast.soa import wide_vector_features
 
-    feats = ll.get_host_cpu_features().flatten()
-    if "+avx512f" not in feats:
+    feats = wide_vector_features()
+    if feats is None:
         return None
     code = (f"import sys, json; sys.path.insert(0, {str(HERE)!r}); import run; "
             f"print(json.dumps(run.batch_kernels({n_runs}, {reps}, ('scalar', 'soa'))))")
-    env = dict(os.environ, NUMBA_CPU_FEATURES=feats + ",-prefer-256-bit")
+    env = dict(os.environ, NUMBA_CPU_FEATURES=feats)
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env)
     import json
 
@@ -858,6 +858,8 @@ def main() -> None:
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     add("## Batch: 100-s runs at 1 kHz (sampled), proposed law, random true robots")
     add("")
+    add("simulate_batch's default kernel (kernel='auto': the SoA kernel for these runs).")
+    add("")
     add("| configuration | runs/s |")
     add("|---|---|")
     add(f"| {numba.config.NUMBA_NUM_THREADS} threads, output every 0.01 s (metrics from 10,001 rows) | "
@@ -865,6 +867,9 @@ def main() -> None:
     add(f"| {numba.config.NUMBA_NUM_THREADS} threads, output every 1 s | {n_runs / batch_t[1.0]:.1f} |")
     add(f"| 1 thread, output every 0.01 s | {n_runs / batch_1:.1f} |")
     add("")
+    print("batch kernels side by side ...", flush=True)
+    soa_lines, soa_rates = soa_section(args.quick)
+    lines += soa_lines
     print("campaign overhead ...", flush=True)
     camp = campaign_overhead(reps)
     t_camp, t_camp_batch, camp_overhead, n_camp = camp["campaign"], camp["batch"], camp["overhead"], camp["runs"]
@@ -935,6 +940,11 @@ def main() -> None:
         (">= 50x python-control (sampled)", f"{samp_ratio:.0f}x", samp_ratio >= 50),
         (">= 20x python-control (continuous)", f"{cont_ratio:.0f}x", cont_ratio >= 20),
         (">= 60 runs/s batch (100 s at 1 kHz)", f"{batch_rate:.1f} runs/s", batch_rate >= 60),
+        (">= 450 runs/s SoA kernel, 2 threads (moonshot 650)", f"{soa_rates['soa']:.0f} runs/s "
+         f"(512-bit vectors: {soa_rates.get('soa_512', float('nan')):.0f})", soa_rates["soa"] >= 450),
+        (">= 5x the scalar kernel, same process", f"{soa_rates['soa'] / soa_rates['scalar']:.2f}x",
+         soa_rates["soa"] >= 5 * soa_rates["scalar"]),
+        (">= 250 runs/s bit-exact SoA build", f"{soa_rates['soa_exact']:.0f} runs/s", soa_rates["soa_exact"] >= 250),
         ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
         ("campaign overhead < 10 % of simulate_batch", f"{camp_overhead:+.1%}", camp_overhead < 0.10),
         ("Dask LocalCluster of 2 workers >= 85 % of the local executor's runs/s", f"{dask_ratio:.0%}",
@@ -949,10 +959,9 @@ def main() -> None:
     for label, value, ok in targets:
         add(f"| {label} | {value} | {'yes' if ok else '**no**'} |")
     add("")
-    add(f"The SIMD ceiling quoted for this machine is 158 runs/s (hand-vectorised AVX-512, 8 runs per vector); "
-        f"the batch here reaches {batch_rate / 158:.0%} of it with one run per thread in scalar code. What would "
-        "close the rest: lay the batch out structure-of-arrays and step 8 runs per vector in lock-step "
-        "(the loop has no data-dependent branches except the divergence checks), and record outputs sparsely.")
+    add("The SoA kernel steps 16 runs in lock-step (omniadapt.fast.soa). Its default build is compiled for LLVM's "
+        "preferred 256-bit vectors on this CPU; the 512-bit row above is the same kernel in a process started with "
+        "NUMBA_CPU_FEATURES = the host features + ',-prefer-256-bit' (omniadapt.fast.soa.wide_vector_features()).")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     if not args.quick:

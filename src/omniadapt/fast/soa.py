@@ -73,9 +73,21 @@ from .vecmath import SINCOS_RANGE  # |theta| beyond it is NaN: limits.state must
 
 KINDS = (k.SF, k.PURE, k.CE, k.ORACLE)  # the controller kinds served (the PID runs on the scalar kernel)
 
-WINDOW = 16384  # samples per kernel call: Ctrl-C is honoured between calls, noise is drawn per window
+WINDOW = 16384  # samples per kernel call at most: Ctrl-C is honoured between calls, noise is drawn per window
+CALL_BLOCK_SAMPLES = 1 << 18  # block-samples per thread and call: ~0.25 s at ~1 us each
 NOISE_FLOATS = 1 << 22  # at most 32 MB of noise per window
 REF_CACHE_BYTES = 64 << 20  # the whole horizon's reference is tabulated at once below this size
+
+
+def wide_vector_features() -> str | None:
+    """A NUMBA_CPU_FEATURES value that lets LLVM use 512-bit vectors on an AVX-512 CPU whose tuning prefers
+    256-bit ones (None without AVX-512). Numba reads it once, at start-up, for every function it compiles, and
+    keys its cache on it: set it in the environment before Python starts. The SoA kernel then runs ~1.6x
+    faster here (notes/soa.md); the default stays the CPU's own tuning."""
+    import llvmlite.binding as ll
+
+    feats = ll.get_host_cpu_features().flatten()
+    return feats + ",-prefer-256-bit" if "+avx512f" in feats else None
 
 
 def step_module(fast: bool):
@@ -271,12 +283,16 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     drive = driver(ckind, fast)
     done = np.zeros(nb, dtype=np.bool_)
     scale = None if noise is None else np.concatenate(noise)
-    window = WINDOW if scale is None else int(min(WINDOW, max(64, NOISE_FLOATS // (6 * m))))
     u_lim = -1.0 if u_max is None else float(u_max)
     fkind, fcoef = loops.filter_args(velocity_filter, Ts)
     robust = robust_options(ckind, C_all)
     mstride = stride if mstride is None else int(mstride)
     n_threads = min(numba.get_num_threads(), nb)
+    # Samples per call: each thread's share of blocks times the window stays near CALL_BLOCK_SAMPLES (~0.25 s,
+    # so that Ctrl-C is honoured within a second), and the noise drawn per window under NOISE_FLOATS.
+    window = max(64, min(WINDOW, CALL_BLOCK_SAMPLES // -(-nb // n_threads)))
+    if scale is not None:
+        window = max(64, min(window, NOISE_FLOATS // (6 * m)))
     cuts = np.linspace(0, nb, n_threads + 1).round().astype(int)
     spans = [(int(lo), int(hi)) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
     pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
