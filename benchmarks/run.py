@@ -364,8 +364,8 @@ def soa_stage_profile(reps: int = 7, n_calls: int = 20_000) -> list[tuple[str, f
     def p_controller_stage(B, n, noise, ridx, r):
         k = 0
         for _ in range(n):
-            k += sf_L(B, noise, ridx, 0, False, False, 1e6, 1e6, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7],
-                      r[8])
+            k += sf_L(B, noise, ridx, 0, False, 0, 0.0, 0.0, 1.0, True, False, False, 1e6, 1e6, r[0], r[1], r[2],
+                      r[3], r[4], r[5], r[6], r[7], r[8])
         return k
 
     @njit(**flags)
@@ -378,7 +378,7 @@ def soa_stage_profile(reps: int = 7, n_calls: int = 20_000) -> list[tuple[str, f
         k = 0
         for i in range(n):
             if i % 10 == 0:  # a recorded row every 10th sample, as at output_dt = 0.01 s
-                rows_L(B, 0.5, True, -1.0, 0.01, 90.0, 0.1, 0.2, 0.3)
+                rows_L(B, 0.5, False, True, False, -1.0, 0.01, 90.0, 0.1, 0.2, 0.3)
             k += commit_L(B, 0.0, 1e-3, 1e6)
         return k
 

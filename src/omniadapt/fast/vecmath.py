@@ -15,8 +15,9 @@ sin, cos : argument reduction x = n pi/2 + (y0 + y1) by three-part Cody-Waite su
 exp, expm1 : the table method of ARM optimized-routines (musl's and glibc's exp since 2018):
     x = k ln2/128 + r, |r| <= ln2/256, exp(x) = 2^(k/128) (1 + tail_i + p(r)) with a 128-entry table of
     2^(i/128) and a degree-5 polynomial. The table is generated here, not copied: each 2^(i/128) is rounded
-    to double and its rounding error kept as ``tail`` (see :func:`_exp_table`). expm1 = (scale - 1) + scale*tmp
-    keeps full relative accuracy near 0, where k = 0 and scale = 1 exactly.
+    to double and its rounding error kept as ``tail`` (see :func:`_exp_table`). expm1 regroups the same pieces
+    as (scale - 1 + r_hi) + (r_lo + tail + p + (scale - 1) tmp), whose leading sum is exact where it cancels
+    (Sterbenz), so it keeps full relative accuracy near 0; below scale = 1/2 it rounds e^x - 1 once.
 
 Accuracy (measured against NumPy/glibc by tests/test_vecmath.py and stated there)
 -------------------------------------------------------------------------------
@@ -25,13 +26,16 @@ sin, cos : <= 1 ulp for |x| <= SINCOS_RANGE = 2^20 pi/2 (about 1.65e6: beyond ev
     which the batch kernel's NaN-safe divergence test turns into a diverged run.
 exp : <= 1 ulp for -708.3 <= x <= 709.78 (normal results); subnormal results (down to -745.1) within one
     subnormal ulp; 0 below, inf above, NaN for NaN.
-expm1 : <= 2 ulp for x <= 709.78; exactly -1 below -40 (where expm1 rounds to -1 anyway).
+expm1 : <= 1 ulp for x <= 0 (the range the singularity-free law uses: -(z/delta)^2), <= 2 ulp for
+    0 < x <= 709.78; exactly -1 below -40 (where expm1 rounds to -1 anyway), inf above 709.78.
+Differences from libm are 1 ulp at most per call, which is why the SoA kernel agrees with the scalar kernel
+(libm) to round-off, not bit for bit.
 """
 
 from __future__ import annotations
 
 import struct
-from decimal import Decimal, getcontext
+from decimal import Decimal, localcontext
 
 import numpy as np
 from llvmlite import ir
@@ -159,15 +163,16 @@ TWO_M1022 = 2.0**-1022
 def _exp_table(n: int = EXP_N) -> np.ndarray:
     """[tail_0, sbits_0, tail_1, sbits_1, ...] as int64: scale_i = RN(2^(i/n)), tail_i = RN(2^(i/n)/scale_i - 1),
     sbits_i = bits(scale_i) - (i << 45) so that adding k << 45 (k = q n + i) puts q in the exponent."""
-    getcontext().prec = 50
     out = np.empty(2 * n, dtype=np.int64)
-    ln2 = Decimal(2).ln()
-    for i in range(n):
-        exact = (ln2 * i / n).exp()
-        scale = float(exact)  # Decimal -> float rounds correctly
-        tail = float(exact / Decimal(scale) - 1)
-        out[2 * i] = struct.unpack("<q", struct.pack("<d", tail))[0]
-        out[2 * i + 1] = struct.unpack("<q", struct.pack("<d", scale))[0] - (i << 45)
+    with localcontext() as ctx:  # 50 digits, without touching the caller's decimal context
+        ctx.prec = 50
+        ln2 = Decimal(2).ln()
+        for i in range(n):
+            exact = (ln2 * i / n).exp()
+            scale = float(exact)  # Decimal -> float rounds correctly
+            tail = float(exact / Decimal(scale) - 1)
+            out[2 * i] = struct.unpack("<q", struct.pack("<d", tail))[0]
+            out[2 * i + 1] = struct.unpack("<q", struct.pack("<d", scale))[0] - (i << 45)
     return out
 
 
