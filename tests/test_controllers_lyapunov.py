@@ -147,7 +147,9 @@ def _robust_law(cls, robot, gains, opts, widths):
     hi_w = np.maximum(hi_w, 1.01 * PROJECTION_BAND / (1 - PROJECTION_BAND) * lo_w)
     a_lo = np.maximum(a - lo_w[7:], 0.5 * a)  # a_min > 0: keep the margin by shrinking towards a / 2
     lo_w[7:] = a - a_lo
-    hi_w[7:] = np.maximum(hi_w[7:], 1.01 * PROJECTION_BAND / (1 - PROJECTION_BAND) * lo_w[7:])
+    # both margins must stay above the band (a fraction of the width): band/(1-band) lo <= hi <= (1-band)/band lo
+    k = 1.01 * PROJECTION_BAND / (1 - PROJECTION_BAND)
+    hi_w[7:] = np.clip(hi_w[7:], k * lo_w[7:], lo_w[7:] / k)
     th_box = (tuple(theta - lo_w[:7]), tuple(theta + hi_w[:7]))
     a_box = (tuple(a - lo_w[7:]), tuple(a + hi_w[7:]))
     gains = replace(gains, theta_hat0=np.array(th_box[0]) + 0.3 * (np.array(th_box[1]) - np.array(th_box[0])),
