@@ -299,7 +299,7 @@ def _batch_robots(n_runs: int, seed: int = 0) -> list:
                                            d=rng.uniform(0.0, 0.3))) for _ in range(n_runs)]
 
 
-def batch_kernels(n_runs: int, reps: int, kernels=("scalar", "soa", "soa_exact")) -> dict[str, float]:
+def batch_kernels(n_runs: int, reps: int, kernels=("scalar", "soa", "soa_fast")) -> dict[str, float]:
     """runs/s of 100-s runs at 1 kHz (proposed law, random true robots) per batch kernel: each repeat runs every
     kernel once, in turn, so that the machine's load falls on all of them alike; medians over the repeats."""
     robots, ctrl = _batch_robots(n_runs), section4_controllers(paper_robot())["proposed"]
@@ -428,20 +428,22 @@ def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
              f"medians of {reps} repeats, the kernels taking turns within each repeat. Load average "
              f"{load0[0]:.1f} before, {load1[0]:.1f} after (the machine is shared: ratios are the robust numbers).",
              "", "| kernel | runs/s | / scalar |", "|---|---|---|"]
-    names = {"scalar": "scalar (one run per thread, libm)", "soa": "SoA, 16 lanes, fastmath (the default)",
-             "soa_exact": "SoA, 16 lanes, IEEE (bit-identical to its scalar twin)"}
+    names = {"scalar": "scalar (one run per thread, libm)",
+             "soa": "SoA, 16 lanes, IEEE (the default; bit-identical to its scalar twin)",
+             "soa_fast": "SoA, 16 lanes, fastmath"}
     for kern, rate in rates.items():
         lines.append(f"| {names[kern]} | {rate:.0f} | {rate / rates['scalar']:.2f}x |")
     if wide is not None:
-        lines.append(f"| SoA fastmath, 512-bit vectors (NUMBA_CPU_FEATURES=host,-prefer-256-bit; fresh process, "
-                     f"{max(32, n_runs // 4)} runs) | {wide['soa']:.0f} | {wide['soa'] / wide['scalar']:.2f}x |")
+        for kern in ("soa", "soa_fast"):
+            lines.append(f"| {names[kern]}, 512-bit vectors (NUMBA_CPU_FEATURES=host,-prefer-256-bit; fresh process, "
+                         f"{max(32, n_runs // 4)} runs) | {wide[kern]:.0f} | {wide[kern] / wide['scalar']:.2f}x |")
     lines += ["", "SoA stage profile (fastmath build, CPU time per run and sample, minimum of 7):", "",
               "| stage | ns |", "|---|---|"]
     lines += [f"| {label} | {t * 1e9:.1f} |" for label, t in prof]
     total = sum(t for label, t in prof if label.startswith(("controller stage", "plant", "metrics", "reference")))
     lines += [f"| per run and sample (controller stage + plant + metrics/commit + reference) | {total * 1e9:.1f} |",
               ""]
-    return lines, {**rates, **({"soa_512": wide["soa"]} if wide else {})}
+    return lines, {**rates, **({"soa_512": wide["soa"], "soa_fast_512": wide["soa_fast"]} if wide else {})}
 
 
 def _wide_vector_rates(n_runs: int, reps: int) -> dict[str, float] | None:
@@ -453,7 +455,7 @@ def _wide_vector_rates(n_runs: int, reps: int) -> dict[str, float] | None:
     if feats is None:
         return None
     code = (f"import sys, json; sys.path.insert(0, {str(HERE)!r}); import run; "
-            f"print(json.dumps(run.batch_kernels({n_runs}, {reps}, ('scalar', 'soa'))))")
+            f"print(json.dumps(run.batch_kernels({n_runs}, {reps}, ('scalar', 'soa', 'soa_fast'))))")
     env = dict(os.environ, NUMBA_CPU_FEATURES=feats)
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env)
     import json
@@ -940,11 +942,12 @@ def main() -> None:
         (">= 50x python-control (sampled)", f"{samp_ratio:.0f}x", samp_ratio >= 50),
         (">= 20x python-control (continuous)", f"{cont_ratio:.0f}x", cont_ratio >= 20),
         (">= 60 runs/s batch (100 s at 1 kHz)", f"{batch_rate:.1f} runs/s", batch_rate >= 60),
-        (">= 450 runs/s SoA kernel, 2 threads (moonshot 650)", f"{soa_rates['soa']:.0f} runs/s "
-         f"(512-bit vectors: {soa_rates.get('soa_512', float('nan')):.0f})", soa_rates["soa"] >= 450),
-        (">= 5x the scalar kernel, same process", f"{soa_rates['soa'] / soa_rates['scalar']:.2f}x",
-         soa_rates["soa"] >= 5 * soa_rates["scalar"]),
-        (">= 250 runs/s bit-exact SoA build", f"{soa_rates['soa_exact']:.0f} runs/s", soa_rates["soa_exact"] >= 250),
+        (">= 450 runs/s SoA kernel, 2 threads (moonshot 650)", f"{soa_rates['soa']:.0f} runs/s (fastmath "
+         f"{soa_rates['soa_fast']:.0f}; 512-bit vectors {soa_rates.get('soa_512', float('nan')):.0f} / "
+         f"{soa_rates.get('soa_fast_512', float('nan')):.0f})", soa_rates["soa"] >= 450),
+        (">= 5x the scalar kernel, same process", f"{soa_rates['soa'] / soa_rates['scalar']:.2f}x (fastmath "
+         f"{soa_rates['soa_fast'] / soa_rates['scalar']:.2f}x)", soa_rates["soa"] >= 5 * soa_rates["scalar"]),
+        (">= 250 runs/s bit-exact SoA build (the default)", f"{soa_rates['soa']:.0f} runs/s", soa_rates["soa"] >= 250),
         ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
         ("campaign overhead < 10 % of simulate_batch", f"{camp_overhead:+.1%}", camp_overhead < 0.10),
         ("Dask LocalCluster of 2 workers >= 85 % of the local executor's runs/s", f"{dask_ratio:.0%}",

@@ -2,7 +2,8 @@
 close to it (fastmath build), close to the scalar kernel and the NumPy reference, with independent lanes, the
 metrics of compute_metrics, and runs that replay alone.
 
-Tolerances. The twin runs the same lane functions one lane at a time, so the IEEE build must match it exactly.
+Tolerances. The twin runs the same lane functions one lane at a time, so the IEEE build (the default, "soa")
+must match it exactly.
 The fastmath build fuses multiply-adds and multiplies by reciprocals: every fused or reciprocal operation moves
 one rounding (<= 1 ulp), a controller step has a few hundred operations and mild cancellation at random states,
 so 1e-12 relative (4500 ulp) of the largest entry of each quantity is a generous bound that still fails on any
@@ -118,24 +119,24 @@ def controller_step(mod, kind, B, ref, lanes, robust=False):
 @pytest.mark.parametrize("kind, robust", [("proposed", False), ("pure", False), ("ce", False), ("oracle", False),
                                           ("proposed", True), ("ce", True)])
 def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
-    """At random states: u, d/dt xc (robust options included, on every other lane) and the diagnostics equal
-    controller.evaluate; for the proposed law the IEEE build equals the twin bit for bit and the fastmath build
-    agrees with it to 1e-12."""
+    """At random states: u, d/dt xc (robust options included, on every other lane) and the diagnostics of the
+    default (IEEE) build equal controller.evaluate; for the proposed law it also equals the twin bit for bit,
+    and the fastmath build agrees with the twin to 1e-12."""
     exact, fast = soa.step_module(False), soa.step_module(True)
     B, robots, ctrls, x, xc, ref = random_block(kind, rng, robust)
     if robust:
         assert sum(c.modified for c in ctrls) == L // 2
-    Bf = B.copy()
-    controller_step(fast, kind, Bf, ref, "L", robust)
+    Be = B.copy()
+    controller_step(exact, kind, Be, ref, "L", robust)
     nc, nd = ctrls[0].n_states, 3 * len(ctrls[0].DIAGNOSTICS)
     for j, ctrl in enumerate(ctrls):
         sig = ctrl.evaluate(0.0, x[j], xc[j], (ref[:3], ref[3:6], ref[6:]))
-        close(rows(Bf, RU, 3, j), sig.u, 1e-10)
-        close(rows(Bf, RDXC, nc, j), sig.dxc, 1e-10)
-        close(rows(Bf, RDIAG, nd, j), np.concatenate([sig.diag[k] for k in ctrl.DIAGNOSTICS]), 1e-10)
-    if kind == "proposed":  # the twin: the IEEE build exactly, the fastmath build to 1e-12 (one kind: compile time)
-        Be = B.copy()
-        controller_step(exact, kind, Be, ref, "L", robust)
+        close(rows(Be, RU, 3, j), sig.u, 1e-10)
+        close(rows(Be, RDXC, nc, j), sig.dxc, 1e-10)
+        close(rows(Be, RDIAG, nd, j), np.concatenate([sig.diag[k] for k in ctrl.DIAGNOSTICS]), 1e-10)
+    if kind == "proposed":  # the twin (one kind: compile time)
+        Bf = B.copy()
+        controller_step(fast, kind, Bf, ref, "L", robust)
         for j in range(L):
             B1 = lane_alone(B, j)
             controller_step(exact, kind, B1, ref, "1", robust)
@@ -211,16 +212,17 @@ def test_ieee_build_equals_the_twin_run_by_run():
             np.testing.assert_array_equal(s[j, :nrows[j]], t[0, :r1[0]])
 
 
-def test_lanes_are_independent():
-    """A run gives the same bits in any lane, in any batch, alone (fastmath build): same metrics, same series."""
+@pytest.mark.parametrize("kernel", ["soa", "soa_fast"])
+def test_lanes_are_independent(kernel):
+    """A run gives the same bits in any lane, in any batch, alone, in both builds: same metrics, same series."""
     robots, x0s = batch_inputs(20, seed=3)
     ctrl = oa.paper_controller()
-    kw = dict(kernel="soa", keep_results=True)
+    kw = dict(kernel=kernel, keep_results=True)
     full = oa.simulate_batch(robots, ctrl, REF, x0s, 2.0, **kw)
     perm = [13, 2, 7, 19, 0, 5, 11]
     part = oa.simulate_batch([robots[i] for i in perm], ctrl, REF, x0s[perm], 2.0, **kw)
     alone = oa.simulate_batch([robots[13]], ctrl, REF, x0s[13], 2.0, **kw)
-    assert all(r.kernel == "soa" for r in full.runs)
+    assert all(r.kernel == kernel for r in full.runs)
     for i, j in enumerate(perm):
         assert part[i].metrics == full[j].metrics
         np.testing.assert_array_equal(part[i].result.x, full[j].result.x)
@@ -277,12 +279,12 @@ def test_fastmath_build_agrees_with_the_ieee_build_over_long_runs():
     """60 s of Section IV on random robots: the boundary layer keeps the loop smooth, so the two builds stay
     together (measured: metrics agree to ~1e-9) and agree by metrics far inside 1e-6; settling within a step."""
     robots, x0s = batch_inputs(4, seed=2)
-    a = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 60.0, kernel="soa")
-    b = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 60.0, kernel="soa_exact")
+    a = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 60.0, kernel="soa_fast")
+    b = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 60.0, kernel="soa")
     c = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 60.0, kernel="scalar")
     for ra, rb, rc in zip(a.runs, b.runs, c.runs, strict=True):
         assert ra.status == rb.status == rc.status == "ok"
-        assert (ra.kernel, rb.kernel, rc.kernel) == ("soa", "soa_exact", "scalar")
+        assert (ra.kernel, rb.kernel, rc.kernel) == ("soa_fast", "soa", "scalar")
         for other in (rb, rc):
             da, do = ra.metrics.as_dict(), other.metrics.as_dict()
             for key in ("rms_error", "max_error", "final_error", "control_energy", "max_abs_voltage",
@@ -379,4 +381,4 @@ def test_auto_choice_and_bad_kernels():
     with pytest.raises(ValueError, match="sampled mode only"):
         oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, mode="continuous", kernel="soa")
     with pytest.raises(ValueError, match="range of the SoA kernel's sin/cos"):
-        oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, limits=big, kernel="soa_exact")
+        oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, limits=big, kernel="soa_fast")

@@ -16,9 +16,13 @@ The loop is fast/loops.sampled_chunk (and simulation/backends/numpy's sampled lo
 - The metrics are accumulated in the loop on the output grid, as fast/loops.metrics_add does; series (t, x,
   xc, u, diagnostics) are written only when asked for.
 
-Two builds of one source: ``fast=False`` (IEEE, no fastmath) equals :func:`run_twin` bit for bit, a scalar
-loop over the same lane functions that stops where run_sampled stops instead of masking; ``fast=True`` adds
-fastmath = {contract, arcp, nsz, afn} (never nnan/ninf: the divergence test must see NaN).
+Two builds of one source: ``fast=False`` (IEEE, no fastmath; simulate_batch's kernel "soa") equals
+:func:`run_twin` bit for bit, a scalar loop over the same lane functions that stops where run_sampled stops
+instead of masking; ``fast=True`` ("soa_fast") adds fastmath = {contract, arcp, nsz, afn} (never nnan/ninf:
+the divergence test must see NaN). IEEE results do not depend on how LLVM inlines and schedules the code; the
+fastmath build's do (a multiply-add is fused or not depending on the surrounding code): a process that compiles
+it fresh and one that loads it from the cache differ in the last bits (measured: 1 ulp of one metric), so only
+the IEEE build makes a run replay exactly in another process.
 
 Lanes never interact, and every lane runs the same instructions (L is a multiple of the vector width, so no
 lane falls into a remainder loop), so a run gives the same bits at any lane position and in any batch size: a
@@ -255,7 +259,7 @@ def robust_options(ckind: int, C_all: np.ndarray) -> bool:
 
 def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
         settle_tol, final_from, *, mstride=None, velocity_filter=None, noise=None, rngs=None, series=False, nd=0,
-        fast=True, ref_full=None):
+        fast=False, ref_full=None):
     """Run m sampled-mode closed loops in blocks of L lanes, the blocks split over numba.get_num_threads()
     threads.
 

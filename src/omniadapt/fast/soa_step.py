@@ -846,9 +846,8 @@ def make_driver(kind: int, lockstep: bool):
     ``kind`` and ``lockstep`` are closure constants: Numba prunes the other branches before typing, so only the
     stages this kind uses are compiled, and each (kind, lockstep, build) is its own cache entry."""
     nc = 0 if kind == ORACLE else 10
-    fast = FAST  # returned by the driver, hence a closure cell: the two builds' drivers are two cache entries
+    fast = FAST  # returned by the driver, hence a closure cell (part of the cache key)
 
-    @njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
     def drive(Bs, b_lo, b_hi, ref, noise, ridx, k0, k1, n, stride, mstride, sub, Ts, u_max, fkind, fcoef, robust,
               lim_state, lim_volt, settle_tol, final_from, series, nd, out_t, out_x, out_xc, out_u, out_diag, done):
         has_noise = noise.shape[1] > 0
@@ -926,4 +925,9 @@ def make_driver(kind: int, lockstep: bool):
                         break
         return fast
 
-    return drive
+    # One cache file per (kind, loop, build). Numba names a cache file after the function's qualified name and
+    # keeps one index per file; processes that compile two entries of one index at once (campaign workers on a
+    # cold cache) can pick the same data file for both, and a later load would run the other entry's code.
+    names = {SF: "singularity_free", PURE: "pure_adaptive", CE: "certainty_equivalence", ORACLE: "oracle"}
+    drive.__qualname__ = f"drive_{names[kind]}_{'soa' if lockstep else 'twin'}_{'fast' if FAST else 'ieee'}"
+    return njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)(drive)

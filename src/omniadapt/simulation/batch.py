@@ -23,8 +23,8 @@ from .status import Stop, lost_track_message
 @dataclass(frozen=True)
 class BatchRun:
     """One run of a batch: its status, the time it diverged (or lost track), its metrics, which loop ran it
-    ("scalar": the compiled loop, one run per thread; "soa": the lock-step SIMD kernel, fastmath build;
-    "soa_exact": its IEEE build; "simulate": one simulate() call after another), and its SimResult if kept.
+    ("scalar": the compiled loop, one run per thread; "soa": the lock-step SIMD kernel; "soa_fast": its fastmath
+    build; "simulate": one simulate() call after another), and its SimResult if kept.
     Replaying a run through the same kernel (e.g. ``simulate_batch([plant], ctrl, ..., kernel=run.kernel)``)
     gives the same bits."""
 
@@ -151,13 +151,14 @@ def simulate_batch(
         The status (lost track) is then decided on that grid too.
     chunk : int
         Runs computed per parallel call: bounds the memory held at once.
-    kernel : "auto", "scalar", "soa" or "soa_exact"
-        The compiled sampled loop: "scalar" runs one run per thread and equals :func:`simulate` bit for bit;
-        "soa" steps 16 runs in lock-step per SIMD vector (omniadapt.fast.soa; polynomial sin/cos/exp, fastmath),
-        ~5x faster, equal to "scalar" to round-off; "soa_exact" is its IEEE build (no fastmath). A run gives the
-        same bits through the same kernel whatever the batch around it, so it replays alone. "auto" takes "soa"
-        for sampled batches without ``keep_results`` that it serves (the adaptive laws and the oracle), else
-        "scalar".
+    kernel : "auto", "scalar", "soa" or "soa_fast"
+        The compiled sampled loop. "scalar" runs one run per thread and equals :func:`simulate` bit for bit.
+        "soa" steps 16 runs in lock-step per SIMD vector (omniadapt.fast.soa: polynomial sin/cos/expm1, IEEE
+        arithmetic), ~4-5x faster, equal to "scalar" to round-off; a run gives the same bits in any batch, in any
+        process, so it replays alone. "soa_fast" is its fastmath build (fused multiply-adds, reciprocals), ~10 %
+        faster again, but its last bits depend on how it was compiled (a fresh compile and a cached one differ by
+        an ulp here and there), so it replays exactly only within one process. "auto" takes "soa" for sampled
+        batches without ``keep_results`` that it serves (the adaptive laws and the oracle), else "scalar".
 
     Other arguments are those of :func:`simulate`. Each run gets the metrics of :meth:`SimResult.metrics`.
     """
@@ -206,7 +207,7 @@ def simulate_batch(
                "metrics_dt": metrics_dt}
     kinds = {fp.ckind if fp is not None else None for _, fp, _, _ in prepared}
     if None in kinds or len(kinds) != 1:
-        if kernel in ("soa", "soa_exact"):
+        if kernel in ("soa", "soa_fast"):
             raise ValueError(f"kernel = {kernel!r} needs runs of one controller kind with a compiled kernel on "
                              "analytic plants (Robots); use kernel='auto'")
         if metrics_dt is not None and abs(metrics_dt - output_dt) > 1e-12:
@@ -218,7 +219,7 @@ def simulate_batch(
     chosen = _choose_kernel(kernel, mode, kinds.pop(), specs[0], keep_results)
     options["kernel"] = chosen
     if chosen != "scalar":
-        runner = partial(_soa_chunk, fast=chosen == "soa", ref=soa.reference_full(
+        runner = partial(_soa_chunk, fast=chosen == "soa_fast", ref=soa.reference_full(
             prepared[0][1].rkind, prepared[0][1].R, specs[0].sample_time, specs[0].n_samples))
     else:
         runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
@@ -230,7 +231,7 @@ def simulate_batch(
     return BatchResult(runs=tuple(runs), options=options)
 
 
-KERNELS = ("auto", "scalar", "soa", "soa_exact")
+KERNELS = ("auto", "scalar", "soa", "soa_fast")
 
 
 def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:
@@ -362,7 +363,7 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
         t_lost = float(lost) if status == "lost_track" else None
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div,
                             metrics=_metrics_from_accumulator(acc[i], status, t_div, t_lost, spec.u_max),
-                            result=res, kernel="soa" if fast else "soa_exact"))
+                            result=res, kernel="soa_fast" if fast else "soa"))
     return out
 
 
