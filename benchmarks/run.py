@@ -314,9 +314,9 @@ def batch_kernels(n_runs: int, reps: int, kernels=("scalar", "soa", "soa_fast"))
     return {kern: n_runs / statistics.median(t) for kern, t in times.items()}
 
 
-def soa_stage_profile(reps: int = 7, n_calls: int = 20_000) -> list[tuple[str, float]]:
-    """CPU time per run and sample of each stage of the SoA kernel (fastmath build, proposed law), from one block
-    of L lanes called n_calls times in a compiled loop; the minimum over reps (the machine is shared)."""
+def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[tuple[str, float]]:
+    """CPU time per run and sample of each stage of the SoA kernel (one build, proposed law), from one block of
+    L lanes called n_calls times in a compiled loop; the minimum over reps (the machine is shared)."""
     from numba import njit
 
     from omniadapt.fast import soa
@@ -324,7 +324,7 @@ def soa_stage_profile(reps: int = 7, n_calls: int = 20_000) -> list[tuple[str, f
     from omniadapt.fast.registry import controller_kernel
     from omniadapt.fast.soa_layout import BLOCK, CCA, CL, RMEAS, ROK, RX, RXC, L
 
-    mod = soa.step_module(True)
+    mod = soa.step_module(fast)
     flags = dict(error_model="numpy", fastmath=mod.FASTMATH)
     ctrl = section4_controllers(paper_robot())["proposed"]
     kern = controller_kernel(ctrl)[0]
@@ -420,7 +420,7 @@ def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
     rates = batch_kernels(n_runs, reps)
     load1 = os.getloadavg()
     wide = _wide_vector_rates(max(32, n_runs // 4), reps)
-    prof = soa_stage_profile()
+    prof = {fast: soa_stage_profile(fast) for fast in (False, True)}
     import numba
 
     lines = ["## Batch kernels side by side: 100-s runs at 1 kHz, proposed law, random true robots", "",
@@ -437,12 +437,14 @@ def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
         for kern in ("soa", "soa_fast"):
             lines.append(f"| {names[kern]}, 512-bit vectors (NUMBA_CPU_FEATURES=host,-prefer-256-bit; fresh process, "
                          f"{max(32, n_runs // 4)} runs) | {wide[kern]:.0f} | {wide[kern] / wide['scalar']:.2f}x |")
-    lines += ["", "SoA stage profile (fastmath build, CPU time per run and sample, minimum of 7):", "",
-              "| stage | ns |", "|---|---|"]
-    lines += [f"| {label} | {t * 1e9:.1f} |" for label, t in prof]
-    total = sum(t for label, t in prof if label.startswith(("controller stage", "plant", "metrics", "reference")))
-    lines += [f"| per run and sample (controller stage + plant + metrics/commit + reference) | {total * 1e9:.1f} |",
-              ""]
+    lines += ["", "SoA stage profile (proposed law; CPU time per run and sample, minimum of 7 repeats):", "",
+              "| stage | IEEE [ns] | fastmath [ns] |", "|---|---|---|"]
+    lines += [f"| {label} | {t * 1e9:.1f} | {tf * 1e9:.1f} |"
+              for (label, t), (_, tf) in zip(prof[False], prof[True], strict=True)]
+    keep = ("controller stage", "plant", "metrics", "reference")
+    tot = {f: sum(t for label, t in prof[f] if label.startswith(keep)) for f in (False, True)}
+    lines += [f"| per run and sample (controller stage + plant + metrics/commit + reference) | "
+              f"{tot[False] * 1e9:.1f} | {tot[True] * 1e9:.1f} |", ""]
     return lines, {**rates, **({"soa_512": wide["soa"], "soa_fast_512": wide["soa_fast"]} if wide else {})}
 
 
