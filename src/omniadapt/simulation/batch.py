@@ -272,6 +272,22 @@ def _bound(spec, reference) -> float:
     return spec.limits.track_bound(spec.x0[:3] - xi_d0)
 
 
+def _row_result(acc_i, code: int, t_stop: float, bound: float, limits):
+    """(status, message, diverged_at, lost_track_at) of a run from the compiled loops' accumulator and stop."""
+    lost = acc_i[loops.A_LOST]
+    peak = float(acc_i[loops.A_MAXU]) if code == Stop.BIG_U else None
+    status, message, t_div = _status(int(code), t_stop, lost if lost >= 0 else None, bound, limits, peak)
+    return status, message, t_div, float(lost) if status == "lost_track" else None
+
+
+def _kept_result(j, prepared, controllers, reference, specs, code: int, t_stop: float, T, X, XC, U, D):
+    """The SimResult of run j from the rows a compiled sampled loop recorded."""
+    stats = {"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[-1])))} if code == Stop.BIG_U else {})}
+    raw = RawRun(t=T, x=X, xc=XC, stop=Stop(int(code)), t_stop=None if code == Stop.OK else float(t_stop),
+                 u_cmd=U, diag=prepared[j][1].diag_dict(D), stats=stats)
+    return assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+
+
 def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metrics_dt=None):
     """Runs ``idx`` on the compiled sampled loop, in parallel, CHUNK samples per call."""
     m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
@@ -304,20 +320,12 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
             break
     out = []
     for i, j in enumerate(idx):
-        lost = acc[i, loops.A_LOST]
-        peak = float(acc[i, loops.A_MAXU]) if codes[i] == Stop.BIG_U else None
-        status, message, t_div = _status(int(codes[i]), tstop[i], lost if lost >= 0 else None, bounds[i],
-                                         spec.limits, peak)
+        status, message, t_div, t_lost = _row_result(acc[i], codes[i], tstop[i], bounds[i], spec.limits)
         res = None
         if keep:
             r = int(rows[i])
-            raw = RawRun(t=T[i, :r], x=XR[i, :r], xc=XCR[i, :r], stop=Stop(int(codes[i])),
-                         t_stop=None if codes[i] == Stop.OK else float(tstop[i]), u_cmd=U[i, :r],
-                         diag=prepared[j][1].diag_dict(D[i, :r]),
-                         stats={"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[i, r - 1])))}
-                                                if codes[i] == Stop.BIG_U else {})})
-            res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
-        t_lost = float(lost) if status == "lost_track" else None
+            res = _kept_result(j, prepared, controllers, reference, specs, codes[i], tstop[i], T[i, :r], XR[i, :r],
+                               XCR[i, :r], U[i, :r], D[i, :r])
         metrics = (res.metrics() if keep and mstride == stride
                    else _metrics_from_accumulator(acc[i], status, t_div, t_lost, spec.u_max))
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div, metrics=metrics,
@@ -347,20 +355,11 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
         ref_full=ref)
     out = []
     for i, j in enumerate(idx):
-        lost = acc[i, loops.A_LOST]
-        peak = float(acc[i, loops.A_MAXU]) if codes[i] == Stop.BIG_U else None
-        status, message, t_div = _status(int(codes[i]), tstop[i], lost if lost >= 0 else None, bounds[i],
-                                         spec.limits, peak)
+        status, message, t_div, t_lost = _row_result(acc[i], codes[i], tstop[i], bounds[i], spec.limits)
         res = None
         if keep:
-            T, XR, XCR, U, D = (a[i, :rows[i]] for a in series)
-            raw = RawRun(t=T, x=XR, xc=XCR, stop=Stop(int(codes[i])),
-                         t_stop=None if codes[i] == Stop.OK else float(tstop[i]), u_cmd=U,
-                         diag=prepared[j][1].diag_dict(D),
-                         stats={"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[-1])))}
-                                                if codes[i] == Stop.BIG_U else {})})
-            res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
-        t_lost = float(lost) if status == "lost_track" else None
+            res = _kept_result(j, prepared, controllers, reference, specs, codes[i], tstop[i],
+                               *(a[i, :rows[i]] for a in series))
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div,
                             metrics=_metrics_from_accumulator(acc[i], status, t_div, t_lost, spec.u_max),
                             result=res, kernel="soa_fast" if fast else "soa"))
