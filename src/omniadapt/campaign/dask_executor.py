@@ -197,8 +197,13 @@ class DaskExecutor:
         self._threads_at = (0.0, 1)
         self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
         self.workers_info: dict[str, dict] = {}  # worker address -> worker_info(), checked at connection
+        self._log_level: int | None = None
         try:
             if scheduler is None:
+                # Our workers exit at once when closed (LocalWorker), and this process's scheduler then logs each
+                # closed comm at INFO with a traceback. Errors still show; the level is restored in close().
+                self._log_level = logging.getLogger("distributed").level
+                logging.getLogger("distributed").setLevel(logging.ERROR)
                 n = workers or (os.cpu_count() or 1)
                 env = {"NUMBA_NUM_THREADS": "1"}
                 if os.environ.get("NUMBA_CACHE_DIR"):
@@ -380,6 +385,9 @@ class DaskExecutor:
                 cluster.close(timeout=5)
             except Exception:
                 pass
+        if self._log_level is not None:
+            logging.getLogger("distributed").setLevel(self._log_level)
+            self._log_level = None
 
     def __enter__(self) -> DaskExecutor:
         return self
