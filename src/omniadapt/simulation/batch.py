@@ -187,15 +187,14 @@ def simulate_batch(
     budget = budget or Budget()
     seeds = _seeds(seed, n, noise_std)
     probe_rng = np.random.default_rng(0) if noise_std is not None else None  # lets the noise options pass
-    opts = dict(mode=mode, sample_time=sample_time if mode == "sampled" or sample_time is not None else None,
-                method="RK45", rtol=rtol, atol=atol, output_dt=output_dt, u_max=u_max, noise_std=noise_std,
-                plant_substeps=plant_substeps, velocity_filter=velocity_filter, limits=limits, budget=budget)
-    if mode == "sampled" and sample_time is None:
-        opts["sample_time"] = 1e-3
+    # simulate's own options: check_run validates them per run, and _one_by_one passes them on unchanged.
+    opts = dict(mode=mode, sample_time=sample_time, method="RK45", rtol=rtol, atol=atol, output_dt=output_dt,
+                u_max=u_max, noise_std=noise_std, plant_substeps=plant_substeps, velocity_filter=velocity_filter,
+                limits=limits, budget=budget)
     prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto")
                 for j in range(n)]
     specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
-                       **{k: v for k, v in opts.items()}) for j in range(n)]
+                       **opts) for j in range(n)]
     if metrics_dt is not None:
         metrics_dt = positive_scalar("metrics_dt", metrics_dt)
         if mode != "sampled":
@@ -246,11 +245,7 @@ def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:
 
 
 def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
-    kw = {k: v for k, v in opts.items() if k not in ("method",) or opts["mode"] == "continuous"}
-    if kw["mode"] == "continuous":
-        kw.pop("sample_time")
-        kw.pop("plant_substeps")
-        kw.pop("velocity_filter")
+    kw = dict(opts)  # already validated by check_run for this mode
     if kw["noise_std"] is not None:
         kw["rng"] = np.random.default_rng(seed)
     res = simulate(plant, controller, reference, x0, t_final, **kw)
