@@ -412,14 +412,14 @@ def _cpu(fn) -> float:
 
 
 def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
-    """The batch kernels side by side in this process, one of them in a fresh process with 512-bit vectors, and
-    the SoA stage profile."""
+    """The batch kernels side by side in this process, the same in a fresh process with AVX-512 off (what the
+    SoA stages' 512-bit vectors are worth), and the SoA stage profile."""
     reps = 3 if quick else 5
     n_runs = 64 if quick else 256
     load0 = os.getloadavg()
     rates = batch_kernels(n_runs, reps)
     load1 = os.getloadavg()
-    wide = _wide_vector_rates(max(32, n_runs // 4), reps)
+    narrow = _narrow_vector_rates(max(32, n_runs // 4), reps)
     prof = {fast: soa_stage_profile(fast) for fast in (False, True)}
     import numba
 
@@ -431,12 +431,16 @@ def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
     names = {"scalar": "scalar (one run per thread, libm)",
              "soa": "SoA, 16 lanes, IEEE (the default; bit-identical to its scalar twin)",
              "soa_fast": "SoA, 16 lanes, fastmath"}
+    if narrow is not None:
+        names["soa"] += ", 512-bit vectors"
+        names["soa_fast"] += ", 512-bit vectors"
     for kern, rate in rates.items():
         lines.append(f"| {names[kern]} | {rate:.0f} | {rate / rates['scalar']:.2f}x |")
-    if wide is not None:
+    if narrow is not None:
         for kern in ("soa", "soa_fast"):
-            lines.append(f"| {names[kern]}, 512-bit vectors (NUMBA_CPU_FEATURES=host,-prefer-256-bit; fresh process, "
-                         f"{max(32, n_runs // 4)} runs) | {wide[kern]:.0f} | {wide[kern] / wide['scalar']:.2f}x |")
+            lines.append(f"| {names[kern].replace('512', '256')} (AVX-512 off: NUMBA_CPU_FEATURES=host,-avx512f; fresh "
+                         f"process, {max(32, n_runs // 4)} runs) | {narrow[kern]:.0f} | "
+                         f"{narrow[kern] / narrow['scalar']:.2f}x |")
     lines += ["", "SoA stage profile (proposed law; CPU time per run and sample, minimum of 7 repeats):", "",
               "| stage | IEEE [ns] | fastmath [ns] |", "|---|---|---|"]
     lines += [f"| {label} | {t * 1e9:.1f} | {tf * 1e9:.1f} |"
@@ -445,15 +449,15 @@ def soa_section(quick: bool) -> tuple[list[str], dict[str, float]]:
     tot = {f: sum(t for label, t in prof[f] if label.startswith(keep)) for f in (False, True)}
     lines += [f"| per run and sample (controller stage + plant + metrics/commit + reference) | "
               f"{tot[False] * 1e9:.1f} | {tot[True] * 1e9:.1f} |", ""]
-    return lines, {**rates, **({"soa_512": wide["soa"], "soa_fast_512": wide["soa_fast"]} if wide else {})}
+    return lines, {**rates, **({"soa_256": narrow["soa"], "soa_fast_256": narrow["soa_fast"]} if narrow else {})}
 
 
-def _wide_vector_rates(n_runs: int, reps: int) -> dict[str, float] | None:
-    """batch_kernels in a fresh process with LLVM's 256-bit preference off (zmm registers): NUMBA_CPU_FEATURES is
-    read once per process, and the cache keys on it, so this needs its own process (and compiles there)."""
-    from omniadapt.fast.soa import wide_vector_features
+def _narrow_vector_rates(n_runs: int, reps: int) -> dict[str, float] | None:
+    """batch_kernels in a fresh process without AVX-512 (ymm registers at most): NUMBA_CPU_FEATURES is read once
+    per process, and the cache keys on it, so this needs its own process (and compiles there)."""
+    from omniadapt.fast.soa import narrow_vector_features
 
-    feats = wide_vector_features()
+    feats = narrow_vector_features()
     if feats is None:
         return None
     code = (f"import sys, json; sys.path.insert(0, {str(HERE)!r}); import run; "
@@ -945,8 +949,7 @@ def main() -> None:
         (">= 20x python-control (continuous)", f"{cont_ratio:.0f}x", cont_ratio >= 20),
         (">= 60 runs/s batch (100 s at 1 kHz)", f"{batch_rate:.1f} runs/s", batch_rate >= 60),
         (">= 450 runs/s SoA kernel, 2 threads (moonshot 650)", f"{soa_rates['soa']:.0f} runs/s (fastmath "
-         f"{soa_rates['soa_fast']:.0f}; 512-bit vectors {soa_rates.get('soa_512', float('nan')):.0f} / "
-         f"{soa_rates.get('soa_fast_512', float('nan')):.0f})", soa_rates["soa"] >= 450),
+         f"{soa_rates['soa_fast']:.0f})", soa_rates["soa"] >= 450),
         (">= 5x the scalar kernel, same process", f"{soa_rates['soa'] / soa_rates['scalar']:.2f}x (fastmath "
          f"{soa_rates['soa_fast'] / soa_rates['scalar']:.2f}x)", soa_rates["soa"] >= 5 * soa_rates["scalar"]),
         (">= 250 runs/s bit-exact SoA build (the default)", f"{soa_rates['soa']:.0f} runs/s", soa_rates["soa"] >= 250),
@@ -964,9 +967,11 @@ def main() -> None:
     for label, value, ok in targets:
         add(f"| {label} | {value} | {'yes' if ok else '**no**'} |")
     add("")
-    add("The SoA kernel steps 16 runs in lock-step (omniadapt.fast.soa). Its default build is compiled for LLVM's "
-        "preferred 256-bit vectors on this CPU; the 512-bit row above is the same kernel in a process started with "
-        "NUMBA_CPU_FEATURES = the host features + ',-prefer-256-bit' (omniadapt.fast.soa.wide_vector_features()).")
+    add("The SoA kernel steps 16 runs in lock-step (omniadapt.fast.soa); its lane loops ask LLVM for 512-bit "
+        "vectors per function (omniadapt.fast.wide). The SoA rows are 256 runs of 100 s at 1 kHz on 2 threads "
+        "(section 'Batch kernels side by side'; the '>= 60 runs/s batch' row above is the scalar kernel's own "
+        "configuration table). The machine is shared: the ratios, measured in one process with the kernels taking "
+        "turns, are the robust numbers.")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     if not args.quick:
@@ -974,14 +979,18 @@ def main() -> None:
 
 
 def _quote_in_readme(lines: list[str]) -> None:
-    """Copy the Targets table into the README between its BENCHMARK markers, so the two never disagree."""
+    """Copy the Targets table, then the batch kernels' side-by-side table, into the README between its BENCHMARK
+    markers, so the two never disagree."""
     readme = HERE.parent / "README.md"
     text = readme.read_text()
     start, end = "<!-- BENCHMARK -->", "<!-- /BENCHMARK -->"
     if start not in text or end not in text:
         return
     i = lines.index("## Targets")
-    table = "\n".join(lines[i + 2:])
+    j = next(n for n, line in enumerate(lines) if line.startswith("## Batch kernels side by side"))
+    k = lines.index("", j + 4)  # heading, blank, its paragraph, blank, the table up to the next blank line
+    kernels = [lines[j].removeprefix("## ") + ".", "", *lines[j + 2:k]]
+    table = "\n".join(lines[i + 2:] + ["", *kernels])
     head, rest = text.split(start, 1)
     readme.write_text(head + start + "\n" + table.strip() + "\n" + end + rest.split(end, 1)[1])
 

@@ -176,6 +176,23 @@ def test_plant_step_matches_the_numpy_reference_and_the_twin(rng):
         close(twin - x[j], h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 1e-10)
 
 
+def test_lane_stages_ask_for_512_bit_vectors():
+    """Every lane-loop stage carries LLVM's per-function vector-width attribute (omniadapt.fast.wide); on a CPU
+    with AVX-512 the plant stage then runs in zmm registers. The fastmath build is checked: it is never cached,
+    so its code can be inspected (the IEEE build is the same source). Whether the width changes any bit is
+    what the twin and lane-independence tests decide."""
+    import llvmlite.binding as ll
+
+    from omniadapt.fast import wide
+
+    fast = soa.step_module(True)
+    fast.rk4_L(np.zeros(BLOCK), True, -1.0, 1e-3)
+    llvm = "".join(fast.rk4_L.inspect_llvm().values())
+    assert wide.ATTRIBUTE in llvm
+    if "+avx512f" in ll.get_host_cpu_features().flatten():
+        assert "zmm" in "".join(fast.rk4_L.inspect_asm().values())
+
+
 def batch_inputs(n, seed=0):
     rng, base = np.random.default_rng(seed), oa.paper_robot()
     robots = [replace(base, physics=replace(base.physics, m=base.physics.m * rng.uniform(0.7, 1.3),

@@ -11,6 +11,8 @@ The loop is fast/loops.sampled_chunk (and simulation/backends/numpy's sampled lo
   changing), its status and time are kept, and the others go on. The divergence test is NaN-safe.
 - sin, cos and expm1 are the branch-free polynomials of :mod:`omniadapt.fast.vecmath`: libm calls do not
   vectorise in this build.
+- Every lane-loop stage asks LLVM for 512-bit vectors (:mod:`omniadapt.fast.wide`): on this AVX-512 CPU LLVM's
+  tuning stops at 256 bits otherwise, and the stages are bound by µop throughput.
 - The reference is the same for every run of a batch: it is tabulated once per batch (or per window of
   samples, for long runs) by the scalar kernel (libm), outside the lane loops.
 - The metrics are accumulated in the loop on the output grid, as fast/loops.metrics_add does; series (t, x,
@@ -83,15 +85,14 @@ NOISE_FLOATS = 1 << 22  # at most 32 MB of noise per window
 REF_CACHE_BYTES = 64 << 20  # the whole horizon's reference is tabulated at once below this size
 
 
-def wide_vector_features() -> str | None:
-    """A NUMBA_CPU_FEATURES value that lets LLVM use 512-bit vectors on an AVX-512 CPU whose tuning prefers
-    256-bit ones (None without AVX-512). Numba reads it once, at start-up, for every function it compiles, and
-    keys its cache on it: set it in the environment before Python starts. The SoA kernel then runs ~1.6x
-    faster here (notes/soa.md); the default stays the CPU's own tuning."""
+def narrow_vector_features() -> str | None:
+    """A NUMBA_CPU_FEATURES value without AVX-512 (None on a CPU without it): the SoA stages ask LLVM for 512-bit
+    vectors (:mod:`omniadapt.fast.wide`); a process started with this value in its environment runs them at
+    256 bits, for comparison (benchmarks/run.py). Numba reads it once, at start-up, and keys its cache on it."""
     import llvmlite.binding as ll
 
     feats = ll.get_host_cpu_features().flatten()
-    return feats + ",-prefer-256-bit" if "+avx512f" in feats else None
+    return feats + ",-avx512f" if "+avx512f" in feats else None
 
 
 def step_module(fast: bool):

@@ -93,6 +93,7 @@ from .soa_layout import (
     L,
 )
 from .vecmath import expm1, sincos
+from .wide import prefer_wide_vectors
 
 FAST = __name__.endswith("_fast")
 SIXTH = 1.0 / 6.0
@@ -687,6 +688,7 @@ def sf_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, 
          r0, r1, r2, r3, r4, r5, r6, r7, r8):
     """Measure (noise, velocity filter), the controller (u, d/dt xc with the robust options, the
     diagnostics if asked), the divergence test: returns how many lanes stop here."""
+    prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
@@ -710,6 +712,7 @@ def sf_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, 
 @jit
 def pure_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
            r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
@@ -733,6 +736,7 @@ def pure_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag
 @jit
 def ce_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
          r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
@@ -756,6 +760,7 @@ def ce_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, 
 @jit
 def oracle_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
              r0, r1, r2, r3, r4, r5, r6, r7, r8):
+    prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
     for j in range(L):
         _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
@@ -773,6 +778,7 @@ def oracle_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, di
 @jit
 def rk4_L(B, first, u_max, h):
     """One RK4 substep of the plant; the first also saturates u and forms G us (held over the sample)."""
+    prefer_wide_vectors()
     if first:
         _start_rk4(B, L, u_max)
     _rk4(B, L, h)
@@ -788,6 +794,7 @@ def rk4_1(B, first, u_max, h):
 @jit
 def commit_adaptive_L(B, Ts, t_next, lim_state):
     """The Euler step of xc and its projection, the state checks, the commit: how many lanes are alive."""
+    prefer_wide_vectors()
     _commit(B, L, 10, Ts, t_next, lim_state)
     return _alive(B, L)
 
@@ -799,6 +806,7 @@ def commit_adaptive_1(B, Ts, t_next, lim_state):
 
 @jit
 def commit_oracle_L(B, Ts, t_next, lim_state):
+    prefer_wide_vectors()
     _commit(B, L, 0, Ts, t_next, lim_state)
     return _alive(B, L)
 
@@ -810,6 +818,7 @@ def commit_oracle_1(B, Ts, t_next, lim_state):
 
 @jit
 def rows_L(B, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_r2):
+    prefer_wide_vectors()
     _rows(B, L, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_r2)
 
 
@@ -820,6 +829,7 @@ def rows_1(B, t, last, on_m, on_s, u_max, settle_tol, final_from, x_r0, x_r1, x_
 
 @jit
 def stop_L(B, t):
+    prefer_wide_vectors()
     _stop(B, L, t)
 
 
@@ -830,6 +840,7 @@ def stop_1(B, t):
 
 @jit
 def series_L(B, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag):
+    prefer_wide_vectors()
     _write_series(B, L, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
 
 
