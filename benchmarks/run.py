@@ -371,7 +371,7 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
     @njit(**flags)
     def p_plant(B, n):
         for _ in range(n):
-            rk4_L(B, True, -1.0, 1e-3)
+            rk4_L(B, True, -1.0, 1e-3, True)
 
     @njit(**flags)
     def p_rows_commit(B, n):

@@ -23,7 +23,8 @@ import omniadapt as oa
 from omniadapt.fast import soa
 from omniadapt.fast.encode import robot_params
 from omniadapt.fast.registry import controller_kernel, reference_kernel
-from omniadapt.fast.soa_layout import BLOCK, RDIAG, RDXC, RMEAS, RU, RX, RXN, RYS, L
+from omniadapt.fast.soa_layout import BLOCK, RDIAG, RDXC, RMEAS, RTH, RTST, RU, RX, RXN, RYS, L
+from omniadapt.fast.vecmath import sincos_array
 from omniadapt.model import Geometry, Physics, Robot, forward_dynamics
 from omniadapt.simulation.spec import DivergenceLimits
 from omniadapt.simulation.status import Stop
@@ -147,9 +148,13 @@ def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
 
 def test_plant_step_matches_the_numpy_reference_and_the_twin(rng):
     """One sample of the plant: saturation, then one classical RK4 step (four right-hand sides) at random states,
-    in both builds, against the twin and against model.forward_dynamics."""
+    in both builds, against the twin and against model.forward_dynamics. Lane 3 spins at 2000 rad/s: its later
+    stages' heading increments pass vecmath.ADD_RANGE, so it takes the full sincos (the others the angle
+    addition). Given the sin/cos of the heading (as the controller leaves them without noise), the step is the
+    same, bit for bit."""
     exact, fast = soa.step_module(False), soa.step_module(True)
     B, robots, _, x, _, _ = random_block("proposed", rng)
+    x[3, 5] = 2000.0
     u = 5.0 * rng.normal(size=(L, 3))
     for i in range(3):
         B[(RU + i) * L:(RU + i + 1) * L] = u[:, i]
@@ -159,11 +164,18 @@ def test_plant_step_matches_the_numpy_reference_and_the_twin(rng):
     out = {}
     for name, mod in (("exact", exact), ("fast", fast)):
         Bm = B.copy()
-        mod.rk4_L(Bm, True, u_max, h)
+        mod.rk4_L(Bm, True, u_max, h, False)
         out[name] = rows(Bm, RXN, 6)
+    Bs = B.copy()
+    s, c = np.empty(L), np.empty(L)
+    sincos_array(x[:, 2].copy(), s, c)
+    for row in (RTH, RTST):
+        Bs[row * L:(row + 1) * L], Bs[(row + 1) * L:(row + 2) * L] = s, c
+    exact.rk4_L(Bs, True, u_max, h, True)
+    np.testing.assert_array_equal(rows(Bs, RXN, 6), out["exact"])
     for j, robot in enumerate(robots):
         B1 = lane_alone(B, j)
-        exact.rk4_1(B1, True, u_max, h)
+        exact.rk4_1(B1, True, u_max, h, False)
         twin = rows(B1, RXN, 6, 0)
         np.testing.assert_array_equal(out["exact"][:, j], twin)
         close(out["fast"][:, j] - x[j], twin - x[j], 1e-12)  # the increments: x itself would hide them
@@ -186,7 +198,7 @@ def test_lane_stages_ask_for_512_bit_vectors():
     from omniadapt.fast import wide
 
     fast = soa.step_module(True)
-    fast.rk4_L(np.zeros(BLOCK), True, -1.0, 1e-3)
+    fast.rk4_L(np.zeros(BLOCK), True, -1.0, 1e-3, False)
     llvm = "".join(fast.rk4_L.inspect_llvm().values())
     assert wide.ATTRIBUTE in llvm
     if "+avx512f" in ll.get_host_cpu_features().flatten():

@@ -54,6 +54,32 @@ def test_sin_cos_near_multiples_of_half_pi(rng):
     assert np.min(np.minimum(np.abs(np.sin(x)), np.abs(np.cos(x))) / np.abs(x)) < 1e-15
 
 
+@pytest.mark.parametrize("d_max", [1e-3, vm.ADD_RANGE])
+def test_sincos_add_bound(rng, d_max):
+    """sincos_add(sin a, cos a, d) against sin/cos of the exact sum a + d (mpmath, 120 bits), at headings up to
+    1e3 rad, near multiples of pi/2, and where a + d cancels to near 0. The bound vecmath states: within
+    1.25 * 2^-52 absolute, and within 2.5 ulp of max(|result|, |a| + |d|). Measured 1.01 and 2.06: where the
+    result is near 0 its own ulp is meaningless, and there the error is that of the inputs' ulps (rounding a + d
+    itself costs half an ulp of |a + d|)."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.prec = 120
+    n = 900
+    a = np.concatenate([rng.uniform(-1, 1, n) * 10.0 ** rng.uniform(-8, 0, n), rng.uniform(-1e3, 1e3, n),
+                        math.pi / 2 * rng.integers(-100, 100, n) + rng.normal(0, 1e-3, n)])
+    d = rng.uniform(-d_max, d_max, a.size)
+    d[::5] = np.clip(-a[::5] * (1 + 1e-3 * rng.normal(size=a[::5].size)), -d_max, d_max)  # a + d near 0
+    s, c = np.empty_like(a), np.empty_like(a)
+    vm.sincos_add_array(a, d, s, c)
+    err_abs = err_ulp = 0.0
+    for i in range(a.size):
+        x = mpmath.mpf(a[i]) + mpmath.mpf(d[i])
+        for got, exact in ((s[i], mpmath.sin(x)), (c[i], mpmath.cos(x))):
+            e = abs(float(mpmath.mpf(got) - exact))
+            err_abs = max(err_abs, e / 2.0**-52)
+            err_ulp = max(err_ulp, e / np.spacing(max(abs(float(exact)), abs(a[i]) + abs(d[i]))))
+    assert err_abs <= 1.25 and err_ulp <= 2.5
+
+
 def test_sin_cos_special_values():
     x = np.array([0.0, -0.0, 5e-324, -1e-300, np.nan, np.inf, -np.inf, 2e6, -1e300])
     s, c = sincos(x)

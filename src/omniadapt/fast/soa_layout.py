@@ -46,8 +46,14 @@ RPG = RPK + 6
 RPMD = RPG + 9
 RUS = RPMD + 1  # this sample's applied (saturated) voltage (3)
 RGU = RUS + 3  # and G us, the body-frame generalized input force, held over the sample (3)
+# The plant's heading trigonometry (soa_step._rk4): sin, cos of theta at the substep's start (the controller
+# writes those of the measured heading: the same numbers when there is no noise); of the RK4 stage angle; and
+# the stage angle's increment d = c h omega over theta, from which the stage's sin/cos are formed.
+RTH = RGU + 3  # sin, cos of theta_n (2)
+RTST = RTH + 2  # sin, cos of the stage angle (2)
+RDTH = RTST + 2  # the stage angle minus theta_n
 # The streaming metrics of fast/loops.metrics_add, one lane each (same quantities, same order of operations).
-RSUMSQ = RGU + 3  # sum e_i^2 (3)
+RSUMSQ = RDTH + 1  # sum e_i^2 (3)
 RMAXE = RSUMSQ + 3  # max |e_i| (3)
 RFINAL = RMAXE + 3  # max |e_i| over the final window (3)
 RSETTLE = RFINAL + 3  # settling time so far

@@ -50,6 +50,7 @@ from .soa_layout import (
     RBOUND,
     RCODE,
     RDIAG,
+    RDTH,
     RDXC,
     RENERGY,
     RFINAL,
@@ -83,6 +84,8 @@ from .soa_layout import (
     RSTG,
     RSUMSQ,
     RTDIV,
+    RTH,
+    RTST,
     RTV,
     RU,
     RUS,
@@ -92,7 +95,7 @@ from .soa_layout import (
     RYS,
     L,
 )
-from .vecmath import expm1, sincos
+from .vecmath import ADD_RANGE, expm1, sincos, sincos_add
 from .wide import prefer_wide_vectors
 
 FAST = __name__.endswith("_fast")
@@ -111,13 +114,12 @@ lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 # Lane functions (lane j of a block) and stages (loops over lanes 0..nl-1: nl = L in the SoA kernel, 1 in the
 # twin). All are inline="always": Numba inlines their IR into each build, whose fastmath flags then apply.
 @lane
-def _plant_rhs(B, j, th, xd, yd, thd):
+def _plant_rhs(B, j, st, ct, xd, yd, thd):
     """d/dt [xi, xi_dot] of (20) at the stage state, the voltage held (G us in rows RGU). The same model as
     kernels.plant_rhs, written in the body frame: with H(theta) = H0 Q(theta) (ERRATA 2), the generalized force
     H^T tau / r of (8), (18) is Q^T (G us - K Q xi_dot) with G = H0^T diag(a) / r and K = H0^T diag(b) H0 / r^2
     fixed per run, so a right-hand side costs one rotation each way instead of the three wheels. Then, as
-    there, -V xi_dot (17) and M solved in closed form."""
-    st, ct = sincos(th)
+    there, -V xi_dot (17) and M solved in closed form. st, ct: sin and cos of the stage's heading."""
     v0 = ct * xd + st * yd  # Q xi_dot: body-frame velocity
     v1 = ct * yd - st * xd
     w0 = B[RGU * L + j] - (B[RPK * L + j] * v0 + B[(RPK + 1) * L + j] * v1 + B[(RPK + 2) * L + j] * thd)
@@ -145,13 +147,14 @@ def _saturate(u, u_max):
 def _rk4_stage(B, j, first, last, c, wgt, h6):
     """One stage of classical RK4 (kernels' _rk4, in its order of operations) for lane j: k = f(stage state)
     with the applied voltage held; acc = k1, then acc + 2 k2, + 2 k3, + k4; the next stage state x + c k, or
-    after the last stage x + (h/6) acc. The stage state is x itself for the first stage."""
+    after the last stage x + (h/6) acc. The stage state is x itself for the first stage. The heading's sin/cos
+    are in rows RTST (one row for every stage: a select between two rows would become a select of addresses,
+    which LLVM does not vectorise); the next stage's heading increment c k_theta goes to row RDTH."""
     x2, x3, x4, x5 = B[(RXN + 2) * L + j], B[(RXN + 3) * L + j], B[(RXN + 4) * L + j], B[(RXN + 5) * L + j]
-    s2 = x2 if first else B[(RSTG + 2) * L + j]
     s3 = x3 if first else B[(RSTG + 3) * L + j]
     s4 = x4 if first else B[(RSTG + 4) * L + j]
     s5 = x5 if first else B[(RSTG + 5) * L + j]
-    k0, k1, k2, k3, k4, k5 = _plant_rhs(B, j, s2, s3, s4, s5)
+    k0, k1, k2, k3, k4, k5 = _plant_rhs(B, j, B[RTST * L + j], B[(RTST + 1) * L + j], s3, s4, s5)
     a0 = k0 if first else B[RACC * L + j] + wgt * k0
     a1 = k1 if first else B[(RACC + 1) * L + j] + wgt * k1
     a2 = k2 if first else B[(RACC + 2) * L + j] + wgt * k2
@@ -160,7 +163,9 @@ def _rk4_stage(B, j, first, last, c, wgt, h6):
     a5 = k5 if first else B[(RACC + 5) * L + j] + wgt * k5
     B[RACC * L + j], B[(RACC + 1) * L + j], B[(RACC + 2) * L + j] = a0, a1, a2
     B[(RACC + 3) * L + j], B[(RACC + 4) * L + j], B[(RACC + 5) * L + j] = a3, a4, a5
-    B[(RSTG + 2) * L + j] = x2 + c * k2
+    dth = c * k2
+    B[RDTH * L + j] = dth
+    B[(RSTG + 2) * L + j] = x2 + dth
     B[(RSTG + 3) * L + j] = x3 + c * k3
     B[(RSTG + 4) * L + j] = x4 + c * k4
     B[(RSTG + 5) * L + j] = x5 + c * k5
@@ -175,15 +180,49 @@ def _rk4_stage(B, j, first, last, c, wgt, h6):
 
 
 @lane
-def _rk4(B, nl, h):
+def _theta_trig(B, nl):
+    """sin, cos of the substep's start heading: rows RTH (for the angle additions) and RTST (its first stage)."""
+    for j in range(nl):
+        st, ct = sincos(B[(RXN + 2) * L + j])
+        B[RTH * L + j], B[(RTH + 1) * L + j] = st, ct
+        B[RTST * L + j], B[(RTST + 1) * L + j] = st, ct
+
+
+@lane
+def _stage_trig(B, nl):
+    """sin, cos of a later stage's heading theta_n + d (rows RTST), d = c h omega (row RDTH): by angle addition
+    from those of theta_n (vecmath.sincos_add), a quarter of a sincos. A lane whose |d| passes ADD_RANGE
+    (a heading rate above ~780 rad/s at 1 kHz), or is NaN, takes the full sincos of its stage angle instead: a
+    scalar pass that only runs when some lane needs it, and gives each such lane what the twin gives it."""
+    far = 0
+    for j in range(nl):
+        d = B[RDTH * L + j]
+        st, ct = sincos_add(B[RTH * L + j], B[(RTH + 1) * L + j], d)
+        B[RTST * L + j], B[(RTST + 1) * L + j] = st, ct
+        far += 0 if abs(d) <= ADD_RANGE else 1
+    if far > 0:
+        for j in range(nl):
+            if not abs(B[RDTH * L + j]) <= ADD_RANGE:
+                st, ct = sincos(B[(RSTG + 2) * L + j])
+                B[RTST * L + j], B[(RTST + 1) * L + j] = st, ct
+
+
+@lane
+def _rk4(B, nl, h, shared):
     """One classical RK4 step of length h on the rows RXN: four lane loops, one per stage (one inlined
-    right-hand side instead of four, and fewer live registers per loop)."""
+    right-hand side instead of four, and fewer live registers per loop). ``shared``: rows RTH already hold
+    sin/cos of the start heading, and rows RTST too (the controller's, of the same number: first substep, no
+    noise)."""
     hh = 0.5 * h
     h6 = h / 6.0
+    if not shared:
+        _theta_trig(B, nl)
     for s in range(4):
         first, last = s == 0, s == 3
         c = h if s == 2 else hh  # the next stage is at x + c k
         wgt = 1.0 if last else 2.0
+        if not first:
+            _stage_trig(B, nl)
         for j in range(nl):
             _rk4_stage(B, j, first, last, c, wgt, h6)
 
@@ -208,6 +247,8 @@ def _tracking(B, j, TH, L_, CA_, adaptive, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     p1 = -r7 + l10 * d0 + l11 * d1 + l12 * d2
     p2 = -r8 + l20 * d0 + l21 * d1 + l22 * d2
     s, c = sincos(m2)
+    B[RTH * L + j], B[(RTH + 1) * L + j] = s, c  # the plant's first stage reuses them when m2 is x's heading
+    B[RTST * L + j], B[(RTST + 1) * L + j] = s, c
     l = B[L_ * L + j]
     ir2 = B[RIR2 * L + j]  # 1 / r^2
     # The inertia columns of Y (24), ERRATA 5, as model.regressor
@@ -776,19 +817,20 @@ def oracle_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, di
 
 
 @jit
-def rk4_L(B, first, u_max, h):
-    """One RK4 substep of the plant; the first also saturates u and forms G us (held over the sample)."""
+def rk4_L(B, first, u_max, h, shared):
+    """One RK4 substep of the plant; the first also saturates u and forms G us (held over the sample).
+    ``shared``: the controller's sin/cos of the heading are those of x's (first substep, no noise)."""
     prefer_wide_vectors()
     if first:
         _start_rk4(B, L, u_max)
-    _rk4(B, L, h)
+    _rk4(B, L, h, shared)
 
 
 @jit
-def rk4_1(B, first, u_max, h):
+def rk4_1(B, first, u_max, h, shared):
     if first:
         _start_rk4(B, 1, u_max)
-    _rk4(B, 1, h)
+    _rk4(B, 1, h, shared)
 
 
 @jit
@@ -915,9 +957,9 @@ def make_driver(kind: int, lockstep: bool):
                     break
                 for i_sub in range(sub):
                     if lockstep:
-                        rk4_L(B, i_sub == 0, u_max, h)
+                        rk4_L(B, i_sub == 0, u_max, h, (i_sub == 0) & (not has_noise))
                     else:
-                        rk4_1(B, i_sub == 0, u_max, h)
+                        rk4_1(B, i_sub == 0, u_max, h, (i_sub == 0) & (not has_noise))
                 if lockstep:
                     if kind == ORACLE:
                         alive = commit_oracle_L(B, Ts, t + Ts, lim_state)

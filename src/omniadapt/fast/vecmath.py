@@ -26,6 +26,10 @@ sin, cos : <= 1 ulp for |x| <= SINCOS_RANGE = 2^20 pi/2 (about 1.65e6: beyond ev
     which the batch kernel's NaN-safe divergence test turns into a diverged run.
 exp : <= 1 ulp for -708.3 <= x <= 709.78 (normal results); subnormal results (down to -745.1) within one
     subnormal ulp; 0 below, inf above, NaN for NaN.
+sincos_add(sin a, cos a, d), |d| <= ADD_RANGE : against sin/cos of the exact a + d, within 1.25 * 2^-52 absolute
+    and within 2.5 ulp of max(|result|, |a| + |d|) (measured 1.01 and 2.06). Not 1 ulp of the result where it is
+    near 0 (a + d near k pi), but there rounding a + d to a double already moves sin by half an ulp of |a + d|:
+    the plant rotates order-1 velocities and forces with these, so the error is one rounding of those.
 expm1 : <= 1 ulp for x <= 0 (the range the singularity-free law uses: -(z/delta)^2), <= 2 ulp for
     0 < x <= 709.78; exactly -1 below -40 (where expm1 rounds to -1 anyway), inf above 709.78.
 Differences from libm are 1 ulp at most per call, which is why the SoA kernel agrees with the scalar kernel
@@ -135,6 +139,26 @@ def sincos(x):
     c = -c if ((n + 1) & 2) != 0 else c
     inside = abs(x) <= SINCOS_RANGE  # False for NaN too
     return (s if inside else NAN), (c if inside else NAN)
+
+
+ADD_RANGE = 0.78  # |d| for sincos_add: inside fdlibm's kernel interval [-pi/4, pi/4], no reduction needed
+
+
+@njit(inline="always")
+def sincos_add(s, c, d):
+    """(sin(a + d), cos(a + d)) from s = sin a, c = cos a and a small increment d, |d| <= ADD_RANGE (the caller
+    selects :func:`sincos` beyond it): fdlibm's kernels give sin d and 1 - cos d on d itself (no reduction:
+    |d| < pi/4), and the angle-addition formulas add a correction to s and c,
+    sin(a + d) = s + (c sin d - s (1 - cos d)), cos(a + d) = c - (s sin d + c (1 - cos d)).
+    The correction is small for small d, so the result keeps s's and c's accuracy plus one rounding
+    (tests/test_vecmath.py states and checks the bound). This is the exact sum a + d, not its rounding."""
+    z = d * d
+    zz = z * z
+    rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6)
+    sd = d + (z * d) * (S1 + z * rs)  # __kernel_sin(d, 0, 0)
+    rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6))
+    q = 0.5 * z - z * rc  # 1 - __kernel_cos(d, 0)
+    return s + (c * sd - s * q), c - (s * sd + c * q)
 
 
 @njit(inline="always")
@@ -249,6 +273,14 @@ def expm1(x):
 def sincos_array(x, s, c):
     for i in range(x.shape[0]):
         s[i], c[i] = sincos(x[i])
+
+
+@njit(cache=True, error_model="numpy")
+def sincos_add_array(a, d, s, c):
+    """sincos_add from sincos(a): what the SoA plant computes at an RK4 stage angle a + d."""
+    for i in range(a.shape[0]):
+        sa, ca = sincos(a[i])
+        s[i], c[i] = sincos_add(sa, ca, d[i])
 
 
 @njit(cache=True, error_model="numpy")
