@@ -10,8 +10,10 @@ from .._format import fmt
 
 # Metrics that need recorded rows: none without rows (errors, peak voltage), or an interval, i.e. two rows (an
 # integral or a variation over time). Where they mean nothing, summary.json says null, never 0.
-_NEED_ROWS = {"final_error": 1, "rms_error": 1, "max_abs_voltage": 1, "settling_time": 1, "control_energy": 2,
-              "total_variation": 2}
+_NEED_ROWS = {"final_error": 1, "final_error_axes": 1, "max_error": 1, "rms_error": 1, "max_abs_voltage": 1,
+              "settling_time": 1, "control_energy": 2, "total_variation": 2}
+
+_AXES = ("final_error_axes", "max_error", "rms_error")  # per-axis fields: a list of three even when empty
 
 
 def save_figure(out, fig, stem: str) -> None:
@@ -52,7 +54,10 @@ def metrics_row(result) -> dict:
         "status": result.status,
         "diverged_at": result.diverged_at,
         "message": result.message,
+        "lost_track_at": m.lost_track_at,
         "final_error": m.final_error,
+        "final_error_axes": None if m.final_error_axes is None else list(m.final_error_axes),
+        "max_error": None if m.max_error is None else list(m.max_error),
         "rms_error": None if m.rms_error is None else list(m.rms_error),
         "max_abs_voltage": m.max_abs_voltage,
         "settling_time": m.settling_time,
@@ -64,7 +69,7 @@ def metrics_row(result) -> dict:
     rows = len(result.t)
     for key, need in _NEED_ROWS.items():
         if rows < need:
-            row[key] = None if key != "rms_error" else [None, None, None]
+            row[key] = [None, None, None] if key in _AXES else None
     return {k: _json_safe(v) for k, v in row.items()}
 
 
