@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..model import Physics, Robot
+from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
 from ..scenario import ScenarioError, parse_controller, parse_reference, parse_robot, parse_simulation
 from .spec import Campaign
@@ -27,7 +28,9 @@ PHYSICS_KEYS = (*PHYSICS, "a", "b")
 class RunSpec:
     """One run, ready for simulate_batch: ``group`` is equal for runs one batch call can serve together."""
 
-    robot: Any
+    robot: Any  # the true robot (what the oracle is built from)
+    plant: Any  # what the run drives: the robot itself, or a plant built from it ([plant])
+    backend: str
     controller: Any
     reference: Any
     x0: np.ndarray
@@ -55,6 +58,7 @@ class RunBuilder:
         self.base_robot = parse_robot(n["robot"])
         self.reference_spec = n["reference"]
         self.reference = parse_reference(n["reference"])
+        self.plant_spec = n.get("plant")  # None: the analytic model
         self.sim = n["simulation"]
         self.overrides = n["controller"]
         self.fixed = n.get("fixed", {})
@@ -62,6 +66,7 @@ class RunBuilder:
         x0 = self.sim.get("x0", PAPER_INITIAL_STATE.tolist())
         self.x0 = [float(v) for v in x0]
         self._robots: dict[str, Any] = {}
+        self._plants: dict[tuple, Any] = {}
         self._controllers: dict[str, Any] = {}
         self._sims: dict[str, tuple] = {}
 
@@ -74,6 +79,7 @@ class RunBuilder:
         noise = list(base_noise)
         sim = {k: v for k, v in self.sim.items() if k not in ("x0", "noise_std")}
         ctrl = {"kind": controller, **self.overrides.get(controller, {})}
+        plant = None if self.plant_spec is None else dict(self.plant_spec)
         vectors = {"a": phys["a"], "b": phys["b"], "x0": x0, "noise_std": noise}
         for key, comps in self.fixed.items():
             for i, v in comps.items():
@@ -88,6 +94,9 @@ class RunBuilder:
                 vectors[prm.key][prm.component] = v
             elif prm.key in ("sample_time", "u_max"):
                 sim[prm.key] = v
+            elif prm.key.startswith("plant."):
+                option = prm.key.split(".", 1)[1]
+                plant[option] = int(v) if PLANT_KEYS[plant["kind"]][option] == "int" else v
             else:
                 kind, gain = prm.key.split(".", 1)
                 if kind == controller:
@@ -96,9 +105,11 @@ class RunBuilder:
         if self.noisy:
             sim["noise_std"] = noise
             sim["seed"] = int(seed)
-        sim["backend"] = "numba"
+        # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
+        sim["backend"] = "numba" if plant is None else "auto"
         robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
-        return {"robot": robot, "controller": ctrl, "reference": self.reference_spec, "simulation": sim}
+        return {"robot": robot, **({"plant": plant} if plant is not None else {}), "controller": ctrl,
+                "reference": self.reference_spec, "simulation": sim}
 
     def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
         """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""
@@ -115,6 +126,10 @@ class RunBuilder:
             except (ValueError, TypeError) as exc:
                 raise ScenarioError(f"[robot] {exc}") from None
             self._robots[rkey] = robot
+        pkey = (rkey, _key(sc.get("plant")))
+        plant = self._plants.get(pkey)
+        if plant is None:
+            plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
         # The oracle is built from the true robot; every other controller from the geometry alone.
         ckey = (_key(sc["controller"]), rkey if controller == "oracle" else None)
         ctrl = self._controllers.get(ckey)
@@ -130,5 +145,6 @@ class RunBuilder:
             self._sims[skey] = (x0, t_final, options, _key(options))
         x0, t_final, options, okey = self._sims[skey]
         group = (controller, okey)
-        return RunSpec(robot=robot, controller=ctrl, reference=self.reference, x0=x0.copy(), t_final=t_final,
-                       options=dict(options), seed=int(seed) if self.noisy else None, group=group)
+        return RunSpec(robot=robot, plant=plant, backend=sc["simulation"]["backend"], controller=ctrl,
+                       reference=self.reference, x0=x0.copy(), t_final=t_final, options=dict(options),
+                       seed=int(seed) if self.noisy else None, group=group)

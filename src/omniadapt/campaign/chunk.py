@@ -33,8 +33,8 @@ def simulate_run(spec: RunSpec):
     """The run as one :func:`simulate` call on the compiled backend: the same kernel and the same noise as in its
     batch, so the same bits (this is what ``replay`` runs)."""
     rng = np.random.default_rng(spec.seed) if spec.seed is not None else None
-    return simulate(spec.robot, spec.controller, spec.reference, spec.x0, spec.t_final, backend="numba", rng=rng,
-                    **spec.options)
+    return simulate(spec.plant, spec.controller, spec.reference, spec.x0, spec.t_final, backend=spec.backend,
+                    rng=rng, **spec.options)
 
 
 def run_batch(specs: list[RunSpec], **extra):
@@ -44,7 +44,7 @@ def run_batch(specs: list[RunSpec], **extra):
     kwargs = dict(s0.options, **extra)
     if s0.seed is not None:
         kwargs["seed"] = [s.seed for s in specs]
-    return simulate_batch([s.robot for s in specs], [s.controller for s in specs], s0.reference,
+    return simulate_batch([s.plant for s in specs], [s.controller for s in specs], s0.reference,
                           np.array([s.x0 for s in specs]), s0.t_final, chunk=max(len(specs), 1), **kwargs)
 
 

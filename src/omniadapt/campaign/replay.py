@@ -9,12 +9,11 @@ series -- is returned. A test checks that the two trajectories agree bit for bit
 
 from __future__ import annotations
 
-import inspect
 import math
 import warnings
 from pathlib import Path
 
-from ..simulation import simulate_batch
+from ..simulation.batch import KERNELS
 from .build import RunBuilder
 from .chunk import METRIC_NAMES, run_batch, simulate_run
 from .store import open_store
@@ -53,8 +52,9 @@ def scenario_of(out_dir: str | Path, draw: int, controller: str) -> dict:
 
 
 def _kernel_option(kernel: str) -> dict:
-    """Ask simulate_batch for the kernel that stored the row, when it lets callers choose (issue 12)."""
-    if kernel and "kernel" in inspect.signature(simulate_batch).parameters:
+    """Ask simulate_batch for the compiled kernel that stored the row (issue 12). A row run one by one through
+    simulate ("simulate": a plant or controller without a batch kernel) gets that path again by itself."""
+    if kernel in KERNELS and kernel != "auto":
         return {"kernel": kernel}
     return {}
 

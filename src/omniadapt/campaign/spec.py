@@ -20,12 +20,18 @@ same parser, same errors), and::
     b = {dist = "uniform", low = 0.05, high = 0.3, shared = true}                     # one value, all wheels
     x0 = [{dist = "normal", mean = 0.2, std = 0.05}, 0.3, 0.1, 0.0, 0.1, 0.2]           # per component
     proposed.k_s = {dist = "loguniform", low = 0.5, high = 8.0}                        # a controller gain
+    plant.friction = {dist = "uniform", low = 0.3, high = 1.2}                         # a [plant] option
 
 Vector parameters (``a``, ``b`` per wheel, ``x0`` per component, ``noise_std`` = [pose, rate]) take either one
 table -- each component independent, with ``low``/``high``/``mean``/``std`` a number or one entry per component --
 or a list with a number (fixed) or a table per component. Each component is one dimension of the design, named
 ``a_1`` .. ``a_3``, ``x0_x`` .. ``x0_theta_dot``, ``noise_std_xi``, ``noise_std_xi_dot``; ``shared = true`` on
 ``a`` or ``b`` draws one value for every wheel (dimension ``a``). A gain is named ``<controller>.<key>``.
+
+A ``[plant]`` table (as in scenario files, e.g. ``kind = "mujoco"``) sets the plant every run drives, and
+``plant.<option>`` draws one of its options (friction, rollers, timestep, ...). Whole-number options (rollers,
+noslip_iterations) and the timestep (which must divide the sample time) take ``{dist = "choice", values = [...]}``
+or grid levels.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import qmc
 
+from ..plants.spec import PLANT_KEYS, parse_plant
 from ..scenario import (
     CONTROLLER_KEYS,
     ScenarioError,
@@ -54,8 +61,8 @@ from ..scenario import (
 )
 from .distributions import CampaignError, Distribution, Levels, is_number, parse_distribution, show
 
-TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "controller", "reference",
-            "simulation", "sampling", "uncertain")
+TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "plant", "controller",
+            "reference", "simulation", "sampling", "uncertain")
 METHODS = ("random", "sobol", "lhs", "grid")
 SAVE_SERIES = ("none", "worst", "all")
 MAX_RUNS = 10_000_000  # a bound checked before anything runs: the design alone is runs x dims floats
@@ -67,6 +74,10 @@ NOISE_NAMES = ("xi", "xi_dot")
 SCALARS = {"m": ("kg", "positive"), "J": ("kg m^2", "positive"), "d": ("m", "nonneg"), "phi": ("rad", "any"),
            "sample_time": ("s", "positive"), "u_max": ("V", "positive")}
 WHEELS = {"a": ("N m/V", "nonzero"), "b": ("N m s/rad", "nonneg")}
+PLANT_OPTIONS = {"rollers": ("", "positive"), "friction": ("", "positive"), "timestep": ("s", "positive"),
+                 "wheel_mass": ("kg", "positive"), "com_height": ("m", "nonneg"),
+                 "contact_timeconst": ("s", "positive"), "noslip_iterations": ("", "nonneg"),
+                 "settle_time": ("s", "nonneg")}
 GAIN_UNITS = {"Lam": "1/s", "k_s": "", "delta": "", "lam0": "", "eps": "", "Gamma_a": "", "Gamma_theta": "",
               "a_min": "N m/V", "kp": "V s/rad", "ki": "V/rad", "kd": "V s^2/rad", "tau_d": "s", "u_limit": "V",
               "k_aw": "", "K_pose": "1/s"}
@@ -228,6 +239,7 @@ def _parse(data: dict) -> Campaign:
 
     robot_spec = data.get("robot", "paper")
     robot = parse_robot(robot_spec)
+    plant_spec = _plant_table(data.get("plant"), robot)
     overrides = _controller_tables(data.get("controller", {}), ctrls, robot)
     reference_spec = data.get("reference", {"kind": "circle"})
     parse_reference(reference_spec)
@@ -245,7 +257,10 @@ def _parse(data: dict) -> Campaign:
         raise CampaignError(f"uncertain = {show(uncertain)}: must be a table [uncertain]")
     noisy = "noise_std" in sim_spec or "noise_std" in uncertain
     _, t_final, sim_opts = parse_simulation({**sim_spec, **({"seed": 0} if noisy else {})})
-    params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final)
+    if plant_spec is not None and sim_opts.get("mode", "continuous") != "sampled":
+        raise CampaignError(f"[plant] kind = {show(plant_spec['kind'])} runs only in sampled mode: set [simulation] "
+                            "mode = \"sampled\"")
+    params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final, plant_spec)
 
     if method == "grid":
         loose = [p.name for p in params if not isinstance(p.dist, Levels)]
@@ -277,6 +292,7 @@ def _parse(data: dict) -> Campaign:
         "save_series": save_series,
         "sampling": {"method": method},
         "robot": robot_spec,
+        **({"plant": plant_spec} if plant_spec is not None else {}),
         "controller": overrides,
         "reference": reference_spec,
         "simulation": sim_spec,
@@ -300,6 +316,50 @@ def from_normalized(normalized: dict, source: str = "") -> Campaign:
                     controllers=tuple(normalized["controllers"]), runs=normalized["runs"], seed=normalized["seed"],
                     method=normalized["sampling"]["method"], save_series=normalized["save_series"],
                     parameters=tuple(params), source=source)
+
+
+def _plant_table(spec: object, robot) -> dict | None:
+    """The [plant] table, checked by the scenario parser (and built once); None for the analytic model."""
+    if spec is None:
+        return None
+    parse_plant(spec, robot)
+    if spec.get("kind", "analytic") == "analytic":
+        return None  # the default: one form for the manifest, so equal campaigns hash equal
+    return dict(spec)
+
+
+def _plant_parameters(value: object, plant_spec: dict | None, sim_opts: dict, t_final: float) -> list[Parameter]:
+    """The [uncertain] plant.<option> dimensions."""
+    kind = "analytic" if plant_spec is None else plant_spec["kind"]
+    if not PLANT_KEYS[kind]:
+        raise CampaignError("[uncertain] plant: the analytic plant has no options; set [plant] kind = \"mujoco\" "
+                            "to draw its friction, rollers, timestep, ...")
+    if not isinstance(value, dict):
+        raise CampaignError(f"[uncertain] plant = {show(value)}: must be a table of plant options, e.g. "
+                            "plant.friction = {dist = \"uniform\", low = 0.3, high = 1.2}")
+    out = []
+    for option, table in value.items():
+        where = f"[uncertain] plant.{option}"
+        if option not in PLANT_KEYS[kind]:
+            raise CampaignError(f"{where}: {option!r} is not an option of the {kind} plant; accepted: "
+                                f"{', '.join(PLANT_KEYS[kind])}")
+        if plant_spec is not None and option in plant_spec:
+            raise CampaignError(f"{where}: also set in [plant]; give it in one place")
+        unit, rule = PLANT_OPTIONS[option]
+        dist = _dist(where, table, option, rule, t_final)
+        discrete = hasattr(dist, "values")
+        if PLANT_KEYS[kind][option] == "int" and not (discrete and all(v == int(v) for v in dist.values)):
+            raise CampaignError(f"{where} = {show(table)}: {option} is a whole number; use {{dist = \"choice\", "
+                                "values = [...]} (or grid levels) of whole numbers")
+        if option == "timestep":
+            dt = sim_opts.get("sample_time", 1e-3)
+            bad = None if not discrete else next((v for v in dist.values if abs(dt / v - round(dt / v)) > 1e-9), None)
+            if not discrete or bad is not None:
+                raise CampaignError(f"{where} = {show(table)}: the timestep must divide the sample time {dt:g} s"
+                                    + ("" if bad is None else f" ({bad:g} does not)") + "; use {dist = \"choice\", "
+                                    "values = [...]} of divisors, e.g. [0.001, 0.0005, 0.00025]")
+        out.append(Parameter(f"plant.{option}", f"plant.{option}", None, dist, unit))
+    return out
 
 
 def _controller_tables(tables: object, ctrls: list[str], robot) -> dict:
@@ -367,13 +427,13 @@ def _components(where: str, value: object, n: int, what: str, shared_ok: bool) -
     return out
 
 
-def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict,
-                t_final: float) -> tuple[list[Parameter], dict[str, dict[str, float]]]:
+def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: float,
+                plant_spec: dict | None = None) -> tuple[list[Parameter], dict[str, dict[str, float]]]:
     """The design's dimensions, and the numbers fixed by a vector's list form (key -> {index: value})."""
     params: list[Parameter] = []
     fixed: dict[str, dict[str, float]] = {}
     sampled = sim_opts.get("mode", "continuous") == "sampled"
-    accepted = (*SCALARS, *WHEELS, "x0", "noise_std", *(f"{c}.<gain>" for c in ctrls))
+    accepted = (*SCALARS, *WHEELS, "x0", "noise_std", *(f"{c}.<gain>" for c in ctrls), "plant.<option>")
     for key, value in uncertain.items():
         where = f"[uncertain] {key}"
         if key in ("r", "l", "alpha"):
@@ -399,6 +459,8 @@ def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict,
             comps = _components(where, value, 2, "of [std_xi, std_xi_dot]", shared_ok=False)
             params += _vector(where, key, value, comps, [f"noise_std_{n}" for n in NOISE_NAMES],
                               ["m or rad", "m/s or rad/s"], "nonneg", fixed)
+        elif key == "plant":
+            params += _plant_parameters(value, plant_spec, sim_opts, t_final)
         elif key in ctrls:
             if not isinstance(value, dict):
                 raise CampaignError(f"{where} = {show(value)}: must be a table of gains, e.g. "
