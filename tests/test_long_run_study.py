@@ -4,6 +4,7 @@ acceptance checks on horizons that fit a test (the 12,000-s runs are in the stud
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -64,6 +65,18 @@ def test_acceptance_section4():
     b = simulate(paper_robot(), robust_controller(), paper_reference(), PAPER_INITIAL_STATE, 60.0).metrics()
     assert b.final_error <= 2.0 * a.final_error
     assert b.max_abs_voltage <= (1.0 + long_run.PEAK_TOLERANCE) * a.max_abs_voltage
+
+
+def test_any_floor_of_a_hat_raises_the_section4_peak():
+    """Why rule 1 needs its 1 % tolerance (LONG_RUN.md, the floor table): with a_hat bounds, the Section IV peak
+    is above the paper law's for every floor, and approaches it only as the floor goes to 0."""
+    paper_peak = long_run.section4()["max_abs_voltage"]
+    peaks = [r["max_abs_voltage"] for r in long_run.floor_table(paper.ROBUST_THETA_UNCERTAINTY, paper.ROBUST_A_FACTOR)]
+    assert all(p > paper_peak for p in peaks)
+    assert all(a > b for a, b in itertools.pairwise(peaks))  # the grid's floors decrease
+    assert peaks[-1] < 1.001 * paper_peak  # at a floor of 0.001 the rise is below 0.1 %
+    for now, then in zip(peaks, STUDY["floor_table"], strict=True):
+        assert now == pytest.approx(then["max_abs_voltage"], rel=1e-9)
 
 
 def test_acceptance_long_run_on_a_test_horizon():

@@ -53,6 +53,9 @@ SEED = 7
 THETA_UNCERTAINTY_GRID = (1.0, 2.0, 4.0)
 A_FACTOR_GRID = (3.0, 10.0)
 SIGMA_GRID = (0.01, 0.1)
+#: Floors of a_hat below rule 1's box, with its ceiling: the Section IV peak against the floor (why rule 1 has a
+#: tolerance: the peak approaches the paper law's only as the floor goes to 0).
+A_FLOOR_GRID = (0.02, 0.01, 0.005, 0.001)
 FINAL_ERROR_FACTOR = 2.0
 PEAK_TOLERANCE = 0.01
 TREND_TOLERANCE = 0.01
@@ -89,6 +92,13 @@ def passes_section4(case: dict, paper: dict) -> bool:
 def box_table() -> list[dict]:
     return [{"U": U, "A": A, **section4(boxes=(U, A))} for U, A in itertools.product(THETA_UNCERTAINTY_GRID,
                                                                                    A_FACTOR_GRID)]
+
+
+def floor_table(U: float, A: float) -> list[dict]:
+    """Section IV with rule 1's theta box and a_hat in [floor, A a_hat0], for each floor of A_FLOOR_GRID."""
+    theta, a0 = parameter_box(paper_robot(), U), paper_gains().a_hat0
+    return [{"floor": f, **section4(theta_bounds=theta, a_bounds=(np.full(3, f), A * np.asarray(a0, dtype=float)))}
+            for f in A_FLOOR_GRID]
 
 
 def choose_boxes(table: list[dict], paper: dict) -> tuple[float, float]:
@@ -238,6 +248,7 @@ def run_study(eight_scenario: Path) -> dict:
     paper = section4()
     boxes_tab = box_table()
     U, A = choose_boxes(boxes_tab, paper)
+    floors = floor_table(U, A)
     single = {"paper": {}, "deadzone": {"deadzone": True},
               "theta_bounds": {"theta_bounds": parameter_box(paper_robot(), U)},
               "a_bounds": {"a_bounds": motor_box(paper_gains().a_hat0, A)}, f"sigma={SIGMA_GRID[0]:g}":
@@ -263,6 +274,7 @@ def run_study(eight_scenario: Path) -> dict:
     tuning = choose_tuning(eight)
     return {"U": U, "A": A, "remedy": remedy, "deadzone": bool(chosen.get("deadzone", False)),
             "sigma": float(chosen.get("sigma", 0.0)), "paper_section4": paper, "box_table": boxes_tab,
+            "floor_table": floors,
             "section4": sec4, "runs": runs, "rows": rows, "configs": {**single, **candidates}, "eight": eight,
             "filter": vf, "tuning": tuning}
 
@@ -356,6 +368,11 @@ def report(study: dict) -> str:
     box_lines = ["| U | A | status | final_error | max_abs_voltage |", "|---|---|---|---|---|"]
     box_lines += [f"| {fmt(r['U'])} | {fmt(r['A'])} | {r['status']} | {fmt(r['final_error'])} | "
                   f"{volts(r['max_abs_voltage'])} |" for r in study["box_table"]]
+    floor_lines = ["| floor of a_hat | status | final_error | max_abs_voltage | / paper law's |",
+                   "|---|---|---|---|---|"]
+    floor_lines += [f"| {r['floor']:g} | {r['status']} | {fmt(r['final_error'])} | {volts(r['max_abs_voltage'])} | "
+                    f"{r['max_abs_voltage'] / study['paper_section4']['max_abs_voltage']:.4f} |"
+                    for r in study["floor_table"]]
     eight_lines = ["| controller | velocity filter | status | final_error | total_variation | tv_per_second | "
                    "saturation_fraction |", "|---|---|---|---|---|---|---|"]
     eight_lines += [f"| {r['controller']} | {r['filter'] or '-'} | {r['status']} | {fmt(r['final_error'])} | "
@@ -384,6 +401,11 @@ def report(study: dict) -> str:
         "\n".join(sec_lines),
         "Boxes (rule 1):",
         "\n".join(box_lines),
+        f"Lower floors of a_hat (theta box U = {study['U']:g}, ceiling {study['A']:g} a_hat0): the peak falls "
+        "towards the paper law's only as the floor goes to 0. The paper law lets a_hat_1 collapse within 0.2 s, "
+        "and a floor changes that transient: on this grid every floor raises the Section IV peak above the paper "
+        "law's, so a preset with a_hat bounds meets \"no higher\" only within a tolerance.",
+        "\n".join(floor_lines),
         "## 4. Noisy saturated figure-eight (60 s): chattering against accuracy (rule 3)",
         f"Today (paper law, no filter): total variation {fmt(today['total_variation'])} V at final error "
         f"{fmt(today['final_error'])}. With the preset and {vf['filter']}: {fmt(vf['total_variation'])} V "
