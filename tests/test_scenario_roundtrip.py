@@ -49,7 +49,7 @@ SIM_CONTINUOUS = {"t_final": 0.3, "x0": X0, "mode": "continuous", "method": "RK2
                   "output_dt": 0.05, "u_max": 10.0, "backend": "numpy"}
 SIM_SAMPLED = {"t_final": 0.3, "x0": X0, "mode": "sampled", "sample_time": 2e-3, "output_dt": 0.01, "u_max": 5.0,
                "noise_std": [[1e-3, 2e-3, 3e-3], [1e-2, 2e-2, 3e-2]], "seed": 5, "plant_substeps": 3,
-               "velocity_filter": {"kind": "alpha_beta", "cutoff": 7.0}, "backend": "numba"}
+               "velocity_filter": {"kind": "alpha_beta", "cutoff": 7.0}, "backend": "numba", "lost_track": 0.25}
 SIMULATION_KEYS = set(SIM_CONTINUOUS) | set(SIM_SAMPLED)
 
 
@@ -174,6 +174,7 @@ def test_simulation_keys_reach_the_run_sampled():
         "sampled", 2e-3, 0.01, 5.0, 3)
     assert o["noise_std"] == SIM_SAMPLED["noise_std"]
     assert o["velocity_filter"] == SIM_SAMPLED["velocity_filter"]
+    assert sc.simulate_args()["limits"].track == 0.25  # lost_track: the bound simulate reports lost track by
     assert getattr(res, "backend", o.get("backend")) == "numba"
     # The seed: the same run with rng = default_rng(5) given directly is the same, bit for bit.
     args = {**sc.simulate_args(), "rng": np.random.default_rng(5)}
@@ -230,3 +231,17 @@ def test_wrong_types_in_simulation_are_scenario_errors(key):
         "mode", "method", "backend") else "fast")
     with pytest.raises(ScenarioError, match=rf"\[simulation\] {key}"):
         _scenario(simulation={key: bad})
+
+
+def test_lost_track_is_the_bound_a_run_is_judged_by():
+    """[simulation] lost_track sets DivergenceLimits.track: a run that starts on the path at rest (e(0) = 0, so
+    the bound is lost_track itself) is ok by default and lost track under a tight bound, with the time."""
+    import omniadapt
+
+    start = _scenario().reference(0.0)[0]
+    base = {"t_final": 1.0, "x0": [*map(float, start), 0.0, 0.0, 0.0], "mode": "sampled"}
+    ok = omniadapt.simulate(**_scenario(simulation=base).simulate_args())
+    tight = omniadapt.simulate(**_scenario(simulation={**base, "lost_track": 1e-4}).simulate_args())
+    assert ok.status == "ok" and ok.lost_track_at is None
+    assert tight.status == "lost_track" and 0.0 < tight.lost_track_at < 1.0
+    np.testing.assert_array_equal(tight.x, ok.x)  # the bound judges the run; it does not change it

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import controllers as _controllers  # noqa: F401  (registers the controller kinds)
-from ._checks import describe, float_array, to_float
+from ._checks import describe, float_array, positive_scalar, to_float
 from .model import Geometry, Physics, Robot, paper_robot
 from .plants.spec import parse_plant
 from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
@@ -40,7 +40,7 @@ MAX_NODES = 1_000_000  # lists and tables in a dict given to parse_scenario (1 M
 CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
 ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
-                   "noise_std", "seed", "plant_substeps", "velocity_filter", "backend")
+                   "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track")
 SECTIONS = ("robot", "plant", "controller", "reference", "simulation")
 
 
@@ -190,13 +190,19 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     _unknown("simulation", spec, SIMULATION_KEYS)
     types = {"t_final": "number", "x0": "numbers", "mode": "string", "sample_time": "number", "method": "string",
              "rtol": "number", "atol": "number", "output_dt": "number", "u_max": "number", "noise_std": "matrix",
-             "seed": "int", "plant_substeps": "int", "velocity_filter": "table", "backend": "string"}
+             "seed": "int", "plant_substeps": "int", "velocity_filter": "table", "backend": "string",
+             "lost_track": "number"}
     for key, value in spec.items():
         _check_type("simulation", key, value, types[key])
     opts = dict(spec)
     for key in ("sample_time", "rtol", "atol", "output_dt", "u_max"):  # a float each; simulate checks the range
         if key in opts:
             opts[key] = _build("simulation", to_float, name=key, value=opts[key])
+    if "lost_track" in opts:  # [m or rad]: DivergenceLimits.track, what a campaign counts as tracking
+        from .simulation.spec import DivergenceLimits
+
+        opts["limits"] = DivergenceLimits(track=_build("simulation", positive_scalar, name="lost_track",
+                                                       value=opts.pop("lost_track")))
     if "plant_substeps" in opts:  # a whole number, but budgets multiply it as a float: it must fit one
         _build("simulation", to_float, name="plant_substeps", value=opts["plant_substeps"])
     x0 = _build("simulation", float_array, name="x0", value=opts.pop("x0", PAPER_INITIAL_STATE))

@@ -19,7 +19,8 @@ from ..scenario import ScenarioError, parse_controller, parse_reference, parse_r
 from .spec import Campaign
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
-BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps")
+BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps",
+                 "limits")
 PHYSICS = ("m", "J", "d", "phi")
 PHYSICS_KEYS = (*PHYSICS, "a", "b")
 

@@ -166,7 +166,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "[reference] kind = circle | rotating_circle | figure_eight | quintic | spline, plus its "
                     "parameters; [simulation] t_final, x0, mode, sample_time, method, rtol, atol, output_dt, "
                     "u_max, noise_std = [std_xi, std_xi_dot], seed, plant_substeps, velocity_filter = { kind = "
-                    "'lowpass' | 'alpha_beta', cutoff = <Hz> }, backend. See examples/.",
+                    "'lowpass' | 'alpha_beta', cutoff = <Hz> }, backend, lost_track (m or rad: the error bound "
+                    "past which a finite run is reported as lost track, default 1); [plant] kind = analytic | "
+                    "mujoco, plus its options (rollers, friction, timestep, wheel_mass, com_height, "
+                    "contact_timeconst, noslip_iterations, settle_time). See examples/.",
         epilog=EPILOG)
     p.add_argument("scenario", help="path of the scenario file")
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
