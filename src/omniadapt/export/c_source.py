@@ -28,7 +28,7 @@ HEADER = """\
  */
 #ifndef OA_CONTROLLER_H
 #define OA_CONTROLLER_H
-
+@HEADER_INCLUDES@
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -156,12 +156,12 @@ static void tracking(const oa_params *p, const double xc[OA_NXC], const double x
         theta_hat_dot[j] = acc;
     }
 }
-@HELPERS@
+@HELPERS@@ROBUST_HELPERS@
 /* The wheel voltages u (3) and the state derivative dxc (OA_NXC) of @LAW@. */
 static void law(const oa_params *p, const double xc[OA_NXC], const double x[6], const double ref[9],
                 double u[3], double dxc[OA_NXC])
 {
-@LAW_BODY@
+@LAW_BODY@@ROBUST_CALL@
 }
 
 void oa_default_params(oa_params *p)
@@ -298,6 +298,104 @@ CERTAINTY_EQUIVALENCE = """\
 CERTAINTY_EQUIVALENCE_PROJECTION = """\
     for (k = 0; k < 3; ++k) { /* CertaintyEquivalenceAdaptive.project_state: a_hat = max(a_hat, a_min) */
         if (s->xc[OA_A_HAT + k] < p->a_min) s->xc[OA_A_HAT + k] = p->a_min; /* nan stays nan, as np.maximum */
+    }
+"""
+
+# -- the robust adaptation options (issue 10, ERRATA 15), only when the controller uses one -----------------------
+
+ROBUST_HEADER_INCLUDES = """
+#include <math.h> /* INFINITY: the bound of a box the controller does not use */
+"""
+
+# The semantics are those of omniadapt.controllers.robust, in the operation order (and the NaN behaviour) of the
+# compiled kernel fast/kernels._robust_rates / _smooth_projection / controller_project that ControllerStep runs:
+# Numba's max(v, 0.0) keeps a NaN v (it returns v unless 0.0 > v), min(v, 1.0) likewise; written out below.
+ROBUST_HELPERS = """
+/* The robust adaptation options (ERRATA 15), as omniadapt.controllers.robust (their derivations from V of (31))
+ * and the compiled kernel fast/kernels._robust_rates. The law's update (30) tau in dxc becomes
+ *     r = Proj(c(S) (tau - sigma Gamma (x_hat - x_hat0))),
+ * with c(S) the dead zone, sigma the leakage towards the initial estimates, Proj the smooth projection onto the
+ * boxes. A box coordinate whose bounds are not both finite (+-INFINITY: no box) is left alone. */
+#define OA_PROJECTION_BAND @BAND@ /* robust.PROJECTION_BAND: the band, a fraction of the box width */
+
+/* min(max(v, 0), 1), a NaN v kept (as the kernel). */
+static double clip01(double v)
+{
+    v = 0.0 > v ? 0.0 : v;
+    return 1.0 < v ? 1.0 : v;
+}
+
+/* robust.smooth_projection (item 2, Lipschitz): an outward rate q of an estimate at x fades linearly to 0 over
+ * the band inside its bound; inward rates are untouched, so the box [lo, hi] is forward invariant. */
+static double smooth_projection(double x, double q, double lo, double hi)
+{
+    double band = OA_PROJECTION_BAND * (hi - lo);
+    double up = clip01((hi - x) / band), down = clip01((x - lo) / band);
+    return (0.0 > q ? 0.0 : q) * up + (0.0 < q ? 0.0 : q) * down;
+}
+
+/* The lower bound of a_hat_i: @A_FLOOR_DOC@ */
+static double a_floor(const oa_params *p, int i)
+{
+@A_FLOOR@
+}
+
+/* dxc = Proj(c(S) (dxc - sigma Gamma (xc - xc0))) in place, at the estimates xc and the sliding variable S. */
+static void robust_rates(const oa_params *p, const double xc[OA_NXC], const double S[3], double dxc[OA_NXC])
+{
+    int i, j, k;
+    if (p->sigma > 0.0) { /* item 3: leakage towards the initial estimates theta_hat0, a_hat0 */
+        for (j = 0; j < 7; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < 7; ++k) acc += p->Gamma_theta[7 * j + k] * (xc[OA_THETA_HAT + k] - p->theta_hat0[k]);
+            dxc[OA_THETA_HAT + j] = dxc[OA_THETA_HAT + j] - p->sigma * acc;
+        }
+        for (i = 0; i < 3; ++i) {
+@A_LEAK@
+            dxc[OA_A_HAT + i] = dxc[OA_A_HAT + i] - p->sigma * acc;
+        }
+    }
+    if (p->deadzone != 0.0) { /* item 1: adapt with S_Delta = S - eps sat(S/eps) = c S; frozen inside the layer */
+        double nS = sqrt(S[0] * S[0] + S[1] * S[1] + S[2] * S[2]);
+        double c = nS <= p->eps ? 0.0 : 1.0 - p->eps / nS;
+        for (k = 0; k < OA_NXC; ++k) dxc[k] = c * dxc[k];
+    }
+    for (j = 0; j < 7; ++j) { /* item 2: the smooth projection onto the boxes */
+        double lo = p->theta_lower[j], hi = p->theta_upper[j];
+        k = OA_THETA_HAT + j;
+        if (hi - lo < INFINITY) dxc[k] = smooth_projection(xc[k], dxc[k], lo, hi);
+    }
+    for (i = 0; i < 3; ++i) {
+        double lo = a_floor(p, i), hi = p->a_upper[i];
+        k = OA_A_HAT + i;
+        if (hi - lo < INFINITY) dxc[k] = smooth_projection(xc[k], dxc[k], lo, hi);
+    }
+}
+"""
+
+ROBUST_CALL = """
+    robust_rates(p, xc, g.S, dxc); /* the robust adaptation options (ERRATA 15) */"""
+
+ROBUST_A_LEAK_FULL = """\
+            double acc = 0.0;
+            for (k = 0; k < 3; ++k) acc += p->Gamma_a[3 * i + k] * (xc[OA_A_HAT + k] - p->a_hat0[k]);"""
+
+ROBUST_A_LEAK_DIAG = """\
+            double acc = p->Gamma_a_diag[i] * (xc[OA_A_HAT + i] - p->a_hat0[i]); /* Gamma_a is diagonal */"""
+
+ROBUST_A_FLOOR = "    return p->a_lower[i];"
+ROBUST_A_FLOOR_CE = "    return p->a_min > p->a_lower[i] ? p->a_min : p->a_lower[i];"
+
+ROBUST_PROJECTION = """\
+    for (k = 0; k < 7; ++k) { /* AdaptiveLaw.project_state: theta_hat clipped into its box (robust, item 2) */
+        double *v = s->xc + OA_THETA_HAT + k;
+        if (*v < p->theta_lower[k]) *v = p->theta_lower[k]; /* comparisons: nan stays nan, +-INFINITY no box */
+        else if (*v > p->theta_upper[k]) *v = p->theta_upper[k];
+    }
+    for (k = 0; k < 3; ++k) { /* ... and a_hat into [a_floor, a_upper] */
+        double *v = s->xc + OA_A_HAT + k, lo = a_floor(p, k);
+        if (*v < lo) *v = lo;
+        else if (*v > p->a_upper[k]) *v = p->a_upper[k];
     }
 """
 

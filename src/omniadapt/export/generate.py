@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import registry
 from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive
+from ..controllers import robust
 from ..controllers.gains import AdaptiveGains
 from . import c_source as src
 
@@ -27,6 +28,7 @@ class Field:
     values: tuple[float, ...]
     doc: str
     row: int = 0  # values per line in the initialiser (0: all on one line)
+    unbounded: bool = False  # a bound: +-inf is written as +-INFINITY (math.h), "no bound"
 
     @property
     def size(self) -> int:
@@ -44,6 +46,10 @@ class Law:
     projection: str = ""
     projection_doc: str = "none for this law"
     extra: tuple[str, ...] = ()  # controller attributes exported as members, after the gains
+    # The robust options' law-specific parts: the leakage of a_hat (the law's Gamma_a member) and a_hat's floor.
+    a_leak: str = src.ROBUST_A_LEAK_FULL
+    a_floor: str = src.ROBUST_A_FLOOR
+    a_floor_doc: str = "a_lower[i] (-INFINITY: no box)."
 
     @property
     def name(self) -> str:
@@ -69,7 +75,8 @@ _LAWS: dict[type, Law] = {law.cls: law for law in (
         src.CERTAINTY_EQUIVALENCE, helpers=src.CERTAINTY_EQUIVALENCE_HELPERS,
         projection=src.CERTAINTY_EQUIVALENCE_PROJECTION,
         projection_doc="a_hat_i = max(a_hat_i, a_min) (CertaintyEquivalenceAdaptive.project_state)",
-        extra=("a_min",)),
+        extra=("a_min",), a_leak=src.ROBUST_A_LEAK_DIAG, a_floor=src.ROBUST_A_FLOOR_CE,
+        a_floor_doc="max(a_lower[i], a_min): the law's own a_min is the floor of the a_hat box."),
 )}
 
 #: Scenario kinds that can be exported.
@@ -91,12 +98,20 @@ _DOCS = {
     "l": "distance from the centre P to each wheel [m]",
     "cos_alpha": "cos(alpha_i): direction of wheel i from the body x-axis (ERRATA 2)",
     "sin_alpha": "sin(alpha_i)",
+    # the robust adaptation options (ERRATA 15; omniadapt.controllers.robust), present when the controller uses one
+    "eps_deadzone": "boundary layer of the dead zone [same units as S]",
+    "deadzone": "1: adapt with S_Delta = S - eps sat(S/eps) (estimates frozen while ||S|| <= eps); 0: off",
+    "sigma": "leakage: rates - sigma Gamma (x_hat - x_hat0), towards the initial estimates; 0: off",
+    "theta_lower": "lower bounds of the theta_hat box (projection); -INFINITY: no box",
+    "theta_upper": "upper bounds of the theta_hat box; INFINITY: no box",
+    "a_lower": "lower bounds of the a_hat box [N m / V]; -INFINITY: no box",
+    "a_upper": "upper bounds of the a_hat box [N m / V]; INFINITY: no box",
 }
 
 # Options of the adaptive laws the generator knows, with the members that carry them. An option it does not know
 # (e.g. one added to the laws later) is refused when set away from its default, never silently dropped.
 _KNOWN_GAINS = ("Lam", "k_s", "delta", "lam0", "eps", "Gamma_a", "Gamma_theta", "theta_hat0", "a_hat0")
-_KNOWN_ATTRIBUTES = ("geometry", "gains", "a_min")
+_KNOWN_ATTRIBUTES = ("geometry", "gains", "a_min", *robust.OPTION_NAMES)
 
 _PREFIX = re.compile(r"[a-z][a-z0-9]*(_[a-z0-9]+)*")
 
@@ -167,9 +182,30 @@ def fields(controller) -> list[Field]:
     al = np.asarray(geo.alpha, dtype=float)
     out = [Field(name, tuple(float(v) for v in values[name][0]), _DOCS[name], values[name][1]) for name in law.gains]
     out += [Field(name, (float(getattr(controller, name)),), _DOCS[name]) for name in law.extra]
+    if uses_robust_options(controller):
+        out += _robust_fields(controller, law)
     out += [Field("r", (geo.r,), _DOCS["r"]), Field("l", (geo.l,), _DOCS["l"]),
             Field("cos_alpha", tuple(np.cos(al).tolist()), _DOCS["cos_alpha"]),
             Field("sin_alpha", tuple(np.sin(al).tolist()), _DOCS["sin_alpha"])]
+    return out
+
+
+def uses_robust_options(controller) -> bool:
+    """True if any robust adaptation option is on: only then does the export carry the options' members and code,
+    so a paper controller's export is exactly what it was before the options existed."""
+    return bool(controller.modified)
+
+
+def _robust_fields(controller, law: Law) -> list[Field]:
+    """deadzone, sigma and the two boxes (+-inf where there is none), and eps for a law that has no own member."""
+    inf = math.inf
+    out = [] if "eps" in law.gains else [Field("eps", (float(controller.gains.eps),), _DOCS["eps_deadzone"])]
+    out += [Field("deadzone", (1.0 if controller.deadzone else 0.0,), _DOCS["deadzone"]),
+            Field("sigma", (float(controller.sigma),), _DOCS["sigma"])]
+    for name, bounds, n in (("theta", controller.theta_bounds, 7), ("a", controller.a_bounds, 3)):
+        lower, upper = bounds if bounds is not None else ((-inf,) * n, (inf,) * n)
+        out += [Field(f"{name}_{side}", tuple(map(float, values)), _DOCS[f"{name}_{side}"], row=4, unbounded=True)
+                for side, values in (("lower", lower), ("upper", upper))]
     return out
 
 
@@ -178,6 +214,12 @@ def c_double(v: float) -> str:
     if not math.isfinite(v):
         raise ValueError(f"cannot write the non-finite value {v!r} as a C constant")
     return repr(float(v))  # always has a '.' or an exponent, e.g. 2.0, 0.1, 1e-05
+
+
+def _literal(v: float, unbounded: bool) -> str:
+    if unbounded and math.isinf(v):
+        return "INFINITY" if v > 0 else "-INFINITY"
+    return c_double(v)
 
 
 def _members(fs: Sequence[Field]) -> str:
@@ -189,7 +231,7 @@ def _members(fs: Sequence[Field]) -> str:
 def _initialiser(fs: Sequence[Field]) -> str:
     lines = []
     for f in fs:
-        vals = [c_double(v) for v in f.values]
+        vals = [_literal(v, f.unbounded) for v in f.values]
         if f.size == 1:
             lines.append(f"    .{f.name} = {vals[0]},")
         elif f.row and f.size > f.row:
@@ -228,7 +270,14 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
         raise ValueError(f"{law.name} has the states {names}; the C templates expect {expected}")
     source = source or f"Built from {law.name} with the gains and geometry exported in OA_DEFAULTS."
     command = command or f"omniadapt export-c --controller {law.kind} --prefix {prefix} --out DIR"
+    rb = uses_robust_options(controller)
+    projection_doc = law.projection_doc
+    if rb:
+        projection_doc = ("\n * theta_hat_j clipped into [theta_lower_j, theta_upper_j], a_hat_i into [a_floor_i, "
+                          "a_upper_i]\n * (AdaptiveLaw.project_state; comparisons, so a nan stays nan; "
+                          "+-INFINITY: no box)")
     subst = {
+        "@HEADER_INCLUDES@": src.ROBUST_HEADER_INCLUDES if rb else "",
         "@LAW@": law.name,
         "@VERSION@": __version__,
         "@SOURCE@": source,
@@ -237,16 +286,23 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
         "@STATE_NAMES@": "\n".join(f" *   xc[{i}] {n}" for i, n in enumerate(names)),
         "@FIELDS@": _members(fs),
         "@DEFAULTS@": _initialiser(fs),
-        "@PROJECTION_DOC@": law.projection_doc,
+        "@PROJECTION_DOC@": projection_doc,
         "@HELPERS@": law.helpers,
+        "@ROBUST_HELPERS@": src.ROBUST_HELPERS if rb else "",
         "@LAW_BODY@": law.body,
-        "@PROJECTION@": law.projection,
+        "@ROBUST_CALL@": src.ROBUST_CALL if rb else "",
+        "@PROJECTION@": src.ROBUST_PROJECTION if rb else law.projection,
+        # inside the robust helpers (after them in this dict, so their own placeholders are filled too)
+        "@BAND@": c_double(robust.PROJECTION_BAND),
+        "@A_FLOOR_DOC@": law.a_floor_doc,
+        "@A_FLOOR@": law.a_floor,
+        "@A_LEAK@": law.a_leak,
     }
 
     def render(text: str) -> str:
         for key, value in subst.items():
             text = text.replace(key, value)
-        return src.rename(text, prefix)
+        return re.sub(r"[ \t]+\n", "\n", src.rename(text, prefix))  # no trailing blanks where a doc breaks a line
 
     return {
         f"{prefix}_controller.h": render(src.HEADER),
