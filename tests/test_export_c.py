@@ -322,13 +322,13 @@ def test_refuses_an_unknown_option_set_away_from_its_default():
     from omniadapt.export import generate
 
     @dataclass(frozen=True)
-    class WithOption(SingularityFreeAdaptive):
-        deadzone: bool = False
+    class WithOption(SingularityFreeAdaptive):  # e-modification: named by issue 10, not implemented
+        e_modification: float = 0.0
 
     g = paper_robot().geometry
     generate._refuse_unknown_options(WithOption(g, paper_gains()))  # at its default: fine
-    with pytest.raises(ValueError, match="option deadzone = True is not supported"):
-        generate._refuse_unknown_options(WithOption(g, paper_gains(), deadzone=True))
+    with pytest.raises(ValueError, match="option e_modification = 0.5 is not supported"):
+        generate._refuse_unknown_options(WithOption(g, paper_gains(), e_modification=0.5))
 
 
 def test_literals_round_trip_and_reject_non_finite():

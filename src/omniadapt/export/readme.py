@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..controllers.robust import PROJECTION_BAND
 from .c_source import rename
 
 
@@ -29,6 +30,7 @@ def readme(law, fields, state_names, prefix: str, source: str, command: str, ver
         singular = ("\n**This is the singular baseline of the paper's Fig. 5.** `oa_output` divides by "
                     "(H S)_i a_hat_i, which crosses zero during ordinary tracking: it then returns huge, inf or nan "
                     "voltages, never a clipped value. Check `isfinite(u[i])` before driving motors.\n")
+    options = _robust_section(fields, law) if any(f.name == "sigma" for f in fields) else ""
     text = f"""# oa_controller: {law.name} in dependency-free C99
 
 Exported by omniadapt {version}. {source}
@@ -75,5 +77,44 @@ estimates. Integrating the estimates faster than they change matters: simulate y
 {params}
 
 Matrices are row-major. Changing a value in `oa_params` at run time is allowed (e.g. gain scheduling).
-"""
+{options}"""
     return rename(text, prefix)
+
+
+def _robust_section(fields, law) -> str:
+    """The robust adaptation options (ERRATA 15): what is on, the order, the projection, the +-INFINITY rule."""
+    v = {f.name: f.values for f in fields}
+    on = [name for name, active in (
+        ("dead zone", v["deadzone"][0] != 0.0), ("leakage sigma", v["sigma"][0] > 0.0),
+        ("theta_hat box", np.all(np.isfinite(v["theta_lower"]))), ("a_hat box", np.all(np.isfinite(v["a_lower"]))))
+        if active]
+    floor = ("max(`a_lower[i]`, `a_min`) (the law's own a_min is the floor of the box; with no a_hat box, "
+             "a_hat is still kept above a_min)" if "a_min" in v else "`a_lower[i]`")
+    return f"""
+## Robust adaptation (ERRATA 15)
+
+This controller uses the robust adaptation options of `omniadapt.controllers.robust` (where they are defined
+and derived from V of (31)); on in this export: {", ".join(on)}. The C mirrors the compiled kernel
+(`fast/kernels._robust_rates`, `controller_project`) that omniadapt's sampled mode runs. The update laws (30),
+tau, become
+
+    r = Proj(c(S) (tau - sigma Gamma (x_hat - x_hat0)))
+
+- `sigma` > 0: leakage towards the initial estimates `theta_hat0`, `a_hat0` (the targets live in `oa_params`).
+- `deadzone` = 1: c(S) = max(0, 1 - eps/||S||), i.e. adaptation with S_Delta = S - eps sat(S/eps), with the
+  law's boundary layer `eps`; the estimates are frozen while ||S|| <= eps.
+- Proj, the smooth (Lipschitz) projection: a rate pointing out of the box fades linearly to 0 over a band of
+  {PROJECTION_BAND:g} x the box width inside each bound.
+
+**Mode.** The C implements omniadapt's **sampled** mode: `oa_update` takes the forward-Euler step
+`xc += dt * r`, with the rates r above (smooth projection included), and then clips every estimate into its box:
+theta_hat_j into [`theta_lower[j]`, `theta_upper[j]`], a_hat_i into [a_floor_i, `a_upper[i]`] with a_floor_i =
+{floor}. The clip is a comparison, so a nan stays nan (the caller sees a blow-up). `oa_output` never changes
+the state.
+
+**Absent bounds are +-INFINITY** (`math.h`, which the header then includes): `theta_lower` = -INFINITY and
+`theta_upper` = INFINITY mean no theta_hat box. A coordinate is projected only where both its bounds are
+finite; the clip with an infinite bound does nothing. Every option is a member, so it can be switched at run
+time: `sigma = 0`, `deadzone = 0` or bounds of +-INFINITY give exactly the law without that option. Keep a
+box's bounds finite or infinite as a whole, and the initial estimates inside the box.
+"""
