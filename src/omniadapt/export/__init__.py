@@ -18,6 +18,15 @@ every symbol and file consistently (``foo`` gives ``FOO_NXC``, ``foo_params``, `
 Supported: SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive (exactly these
 classes); anything else, or an option the generator does not know set away from its default, is refused.
 
+The robust adaptation options of the three laws (``deadzone``, ``theta_bounds``, ``a_bounds``, ``sigma``; defined
+in :mod:`omniadapt.controllers.robust`) are exported in any combination. When one is on, ``oa_params`` gains the
+members ``deadzone`` (1/0), ``sigma``, ``theta_lower/theta_upper[7]``, ``a_lower/a_upper[3]`` (an absent box is
+-INFINITY/INFINITY, so the header includes math.h) and, for the pure and CE laws, the dead zone's ``eps``; the
+law's rates pass through one ``robust_rates`` (r = Proj(c(S)(tau - sigma Gamma (x_hat - x_hat0))), mirrored from
+``fast/kernels._robust_rates``), and ``oa_update`` clips the estimates into their boxes after the Euler step
+(``controller_project``; the CE law's a_min is the floor of the a_hat box). With every option off nothing of this
+is generated: a paper controller's files are byte for byte those of the export before the options existed.
+
 Why a hand-written template and not SymPy's C code printer
 ----------------------------------------------------------
 The laws are short (a few dozen lines each), but their numerics are in the branches: the series of rho(z)/z below

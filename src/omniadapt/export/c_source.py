@@ -6,7 +6,9 @@ reads, and compiles, as the C it becomes; :func:`rename` then swaps the prefix o
 The law bodies mirror the NumPy reference line by line (``controllers/singularity_free.py``,
 ``pure_adaptive.py``, ``certainty_equivalence.py``, ``switching.py``), and the shared tracking step mirrors
 ``controllers/base.tracking`` and ``model/regressor.regressor`` in the operation order of the compiled kernel
-(``fast/kernels._adaptive_common``), so that the C agrees with both to a few units in the last place.
+(``fast/kernels._adaptive_common``), so that the C agrees with both to a few units in the last place. The robust
+adaptation options (``ROBUST_*``) are added only when the controller uses one, and mirror
+``controllers/robust.py`` in the operation order of ``fast/kernels._robust_rates`` and ``controller_project``.
 """
 
 from __future__ import annotations

@@ -13,6 +13,8 @@ from .c_source import rename
 def _value(values: Sequence[float]) -> str:
     """Compact text for a table cell: a number, diag(...) for a diagonal square matrix, else a list."""
     v = np.asarray(values, dtype=float)
+    if np.all(np.isinf(v)) and np.all(v == v[0]):  # an absent box
+        return f"{'-' if v[0] < 0 else ''}INFINITY (no box)"
     if v.size == 1:
         return f"{v[0]:.6g}"
     n = int(round(np.sqrt(v.size)))
@@ -88,7 +90,7 @@ def _robust_section(fields, law) -> str:
         ("dead zone", v["deadzone"][0] != 0.0), ("leakage sigma", v["sigma"][0] > 0.0),
         ("theta_hat box", np.all(np.isfinite(v["theta_lower"]))), ("a_hat box", np.all(np.isfinite(v["a_lower"]))))
         if active]
-    floor = ("max(`a_lower[i]`, `a_min`) (the law's own a_min is the floor of the box; with no a_hat box, "
+    floor = ("max(`a_lower[i]`, `a_min`): the law's own a_min is the floor of the box (with no a_hat box,\n"
              "a_hat is still kept above a_min)" if "a_min" in v else "`a_lower[i]`")
     return f"""
 ## Robust adaptation (ERRATA 15)
@@ -106,11 +108,12 @@ tau, become
 - Proj, the smooth (Lipschitz) projection: a rate pointing out of the box fades linearly to 0 over a band of
   {PROJECTION_BAND:g} x the box width inside each bound.
 
-**Mode.** The C implements omniadapt's **sampled** mode: `oa_update` takes the forward-Euler step
-`xc += dt * r`, with the rates r above (smooth projection included), and then clips every estimate into its box:
+**Mode.** The C implements omniadapt's **sampled** mode (`simulate(..., mode="sampled")`; the continuous
+mode's ODE solver has no C counterpart): `oa_update` takes the forward-Euler step `xc += dt * r`, with the rates
+r above (smooth projection included), and then clips every estimate into its box (`AdaptiveLaw.project_state`):
 theta_hat_j into [`theta_lower[j]`, `theta_upper[j]`], a_hat_i into [a_floor_i, `a_upper[i]`] with a_floor_i =
-{floor}. The clip is a comparison, so a nan stays nan (the caller sees a blow-up). `oa_output` never changes
-the state.
+{floor}.
+The clip is a comparison, so a nan stays nan (the caller sees a blow-up). `oa_output` never changes the state.
 
 **Absent bounds are +-INFINITY** (`math.h`, which the header then includes): `theta_lower` = -INFINITY and
 `theta_upper` = INFINITY mean no theta_hat box. A coordinate is projected only where both its bounds are
