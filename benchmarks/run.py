@@ -275,6 +275,7 @@ def controller_step_section(ctrl, ref, reps: int) -> tuple[list[str], float]:
 
     t_numpy = median_time(numpy_calls, reps) / 2000
     c_step = c_controller_step(ctrl, reps)
+    c_robust = c_controller_step(omniadapt.robust_controller(), reps) if c_step is not None else None
     lines = ["## Controller step (proposed law: u and the update laws)", "",
              "| call | time [us] |", "|---|---|",
              f"| `ControllerStep.run()` on its buffer, from Python (u and dxc in one call) | {t_step * 1e6:.2f} |",
@@ -286,6 +287,8 @@ def controller_step_section(ctrl, ref, reps: int) -> tuple[list[str], float]:
         ns, how = c_step
         lines.append(f"| exported C `oa_output` + `oa_update`, compiled loop ({how}; process CPU time) | "
                      f"{ns / 1e3:.3f} |")
+        lines.append(f"| the same for `robust_controller()` (boxes, leakage: the robust options' rates and clip) | "
+                     f"{c_robust[0] / 1e3:.3f} |")
     lines += ["", "The C row replays the first second of the sampled Section IV run (1,000 recorded measurements, "
               "from `oa_init`) 1,000 times per repeat, with no Python in the loop; `oa_output` and `oa_update` "
               "each evaluate the law, so the pair does the work of two `ControllerStep.run()` calls.", ""]
