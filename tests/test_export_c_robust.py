@@ -8,17 +8,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_export_c import (  # the same compiler probe, state sampler, error metric and C driver
-    CC,
-    REL_NUMPY,
-    REL_STEP,
-    U_BLOCKS,
-    XC_BLOCKS,
-    _relerr,
-    _run_c,
-    needs_cc,
-    random_states,
-)
 
 from omniadapt import (
     PAPER_INITIAL_STATE,
@@ -37,6 +26,17 @@ from omniadapt.export import export_c, generate_c
 from omniadapt.export.build import CController, compile_c, compile_shared
 from omniadapt.fast import ControllerStep
 from omniadapt.plants import AnalyticPlant
+from test_export_c import (  # the same compiler probe, state sampler, error metric and C driver
+    CC,
+    REL_NUMPY,
+    REL_STEP,
+    U_BLOCKS,
+    XC_BLOCKS,
+    _relerr,
+    _run_c,
+    needs_cc,
+    random_states,
+)
 
 N_STATES = 4000
 _THETA_BOX = parameter_box(paper_robot(), 2.0)  # a different width per coordinate

@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import registry
-from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive
-from ..controllers import robust
+from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive, robust
 from ..controllers.gains import AdaptiveGains
 from . import c_source as src
 
