@@ -72,10 +72,15 @@ def controllers():
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     """Every controller exported, compiled with the strict flags into a shared library, loaded."""
+    return build_all(controllers(), tmp_path_factory)
+
+
+def build_all(ctrls, tmp_path_factory):
+    """{name: (controller, CController, export folder)} for each controller, exported, compiled, loaded."""
     if CC is None:
         pytest.skip("no C compiler")
     out = {}
-    for name, ctrl in controllers().items():
+    for name, ctrl in ctrls.items():
         d = tmp_path_factory.mktemp(name)
         export_c(ctrl, d)
         out[name] = (ctrl, CController(compile_shared(d), ctrl), d)
@@ -175,8 +180,12 @@ def test_output_and_update_match_controller_step(built, name, rng):
 @pytest.mark.parametrize("name", list(controllers()))
 def test_output_and_update_match_numpy_reference(built, name, rng):
     ctrl, cc, _ = built[name]
-    n = 600
-    x, xc, ref = random_states(rng, n, ctrl)
+    check_against_numpy(ctrl, cc, *random_states(rng, 600, ctrl))
+
+
+def check_against_numpy(ctrl, cc, x, xc, ref):
+    """oa_output and oa_update (dt = 1) against the NumPy reference: output, state_derivative, project_state."""
+    n = len(x)
     u_ref, xc_ref = np.empty((n, 3)), np.empty_like(xc)
     with np.errstate(all="ignore"):
         for k in range(n):
@@ -206,14 +215,24 @@ def test_defaults_and_init_are_the_controllers_values(built):
 def test_c_controller_drives_the_plant_like_sampled_simulate(built):
     """Section IV for 10 s at 1 kHz: the C controller in the loop, driving the analytic plant (its RK4 step)."""
     ctrl, cc, _ = built["proposed"]
-    robot, reference, T, n = paper_robot(), paper_reference(), 1e-3, 10_000
+    res, _ = c_loop_matches_sampled_simulate(ctrl, cc, 10.0)
+    R = np.hstack(paper_reference().evaluate(np.array([10.0])))
+    assert np.linalg.norm(res.x[-1, :3] - R[-1, :3]) < 0.05  # and it tracks: the loop is not trivially zero
+
+
+def c_loop_matches_sampled_simulate(ctrl, cc, seconds, T=1e-3):
+    """Section IV sampled every T: the C controller ``cc`` in the loop, driving the analytic plant (its RK4 step),
+    against simulate(ctrl, mode="sampled"). Returns simulate's result and the C state at every sample."""
+    robot, reference = paper_robot(), paper_reference()
+    n = int(round(seconds / T))
     R = np.hstack(reference.evaluate(np.arange(n + 1) * T))
     cc.init()
     plant = AnalyticPlant(robot).start(PAPER_INITIAL_STATE)
-    xs, us, xcs = [], [], []
+    xs, us, xcs, all_xc = [], [], [], np.empty((n + 1, len(cc.xc)))
     for k in range(n + 1):
         t, x = k * T, plant.output()
         u = cc.output(t, x, R[k])
+        all_xc[k] = cc.xc
         if k % 10 == 0:
             xs.append(x)
             us.append(u)
@@ -222,13 +241,14 @@ def test_c_controller_drives_the_plant_like_sampled_simulate(built):
             break
         cc.update(t, x, R[k], T)
         plant.step(u, T)
-    res = simulate(robot, ctrl, reference, PAPER_INITIAL_STATE, 10.0, mode="sampled", sample_time=T, output_dt=0.01)
+    res = simulate(robot, ctrl, reference, PAPER_INITIAL_STATE, seconds, mode="sampled", sample_time=T,
+                   output_dt=10 * T)
     assert res.status == "ok"
     # Same arithmetic to a few ulps per sample; 1e-9 (the issue's bar) leaves room for 10,000 samples of growth.
     np.testing.assert_allclose(np.array(xs), res.x, rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.array(xcs), res.xc, rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.array(us), res.u_cmd, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(res.u_cmd))))
-    assert np.linalg.norm(res.x[-1, :3] - R[-1, :3]) < 0.05  # and it tracks: the loop is not trivially zero
+    return res, all_xc
 
 
 @needs_cc

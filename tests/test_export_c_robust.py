@@ -10,30 +10,28 @@ import numpy as np
 import pytest
 
 from omniadapt import (
-    PAPER_INITIAL_STATE,
     CertaintyEquivalenceAdaptive,
     PureAdaptiveLinearizing,
     SingularityFreeAdaptive,
     paper_controller,
     paper_gains,
-    paper_reference,
     paper_robot,
     robust_controller,
-    simulate,
 )
 from omniadapt.controllers.robust import PROJECTION_BAND, parameter_box
-from omniadapt.export import export_c, generate_c
-from omniadapt.export.build import CController, compile_c, compile_shared
+from omniadapt.export import generate_c
+from omniadapt.export.build import compile_c
 from omniadapt.fast import ControllerStep
-from omniadapt.plants import AnalyticPlant
 from test_export_c import (  # the same compiler probe, state sampler, error metric and C driver
     CC,
-    REL_NUMPY,
     REL_STEP,
     U_BLOCKS,
     XC_BLOCKS,
     _relerr,
     _run_c,
+    build_all,
+    c_loop_matches_sampled_simulate,
+    check_against_numpy,
     needs_cc,
     random_states,
 )
@@ -81,12 +79,7 @@ def _boxes(ctrl):
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    out = {}
-    for name, ctrl in controllers().items():
-        d = tmp_path_factory.mktemp(name)
-        export_c(ctrl, d)
-        out[name] = (ctrl, CController(compile_shared(d), ctrl), d)
-    return out
+    return build_all(controllers(), tmp_path_factory)
 
 
 def robust_states(rng, n, ctrl):
@@ -159,17 +152,7 @@ def test_output_and_update_match_controller_step(built, name, rng):
 def test_output_and_update_match_numpy_reference(built, name, rng):
     """The C against the readable reference: evaluate (rates with the options), then project_state."""
     ctrl, cc, _ = built[name]
-    n = 600
-    x, xc, ref = robust_states(rng, n, ctrl)
-    u_ref, xc_ref = np.empty((n, 3)), np.empty_like(xc)
-    with np.errstate(all="ignore"):
-        for k in range(n):
-            sig = ctrl.evaluate(0.0, x[k], xc[k], (ref[k, :3], ref[k, 3:6], ref[k, 6:]))
-            u_ref[k] = sig.u
-            xc_ref[k] = ctrl.project_state(xc[k] + sig.dxc)
-    u, xc_new = _run_c(cc, 0.0, x, xc, ref, np.ones(n))
-    assert _relerr(u, u_ref, U_BLOCKS).max() <= REL_NUMPY
-    assert _relerr(xc_new, xc_ref, XC_BLOCKS).max() <= REL_NUMPY
+    check_against_numpy(ctrl, cc, *robust_states(rng, 600, ctrl))
 
 
 @needs_cc
@@ -224,36 +207,13 @@ def test_c_loop_matches_sampled_simulate_and_stays_in_its_boxes(built, name, sec
     simulate(mode="sampled") gives the same run, and every C estimate stays in its box while some sit in the band
     next to a bound (so the projection acts in this loop: without it a_hat_1 falls to about 1e-8, ERRATA 15)."""
     ctrl, cc, _ = built[name]
-    robot, reference, T = paper_robot(), paper_reference(), 1e-3
-    n = int(round(seconds / T))
-    R = np.hstack(reference.evaluate(np.arange(n + 1) * T))
-    cc.init()
-    plant = AnalyticPlant(robot).start(PAPER_INITIAL_STATE)
-    xs, us, xcs, all_xc = [], [], [], np.empty((n + 1, 10))
-    for k in range(n + 1):
-        t, x = k * T, plant.output()
-        u = cc.output(t, x, R[k])
-        all_xc[k] = cc.xc
-        if k % 10 == 0:
-            xs.append(x)
-            us.append(u)
-            xcs.append(cc.xc.copy())
-        if k == n:
-            break
-        cc.update(t, x, R[k], T)
-        plant.step(u, T)
-    res = simulate(robot, ctrl, reference, PAPER_INITIAL_STATE, seconds, mode="sampled", sample_time=T,
-                   output_dt=0.01)
-    assert res.status == "ok"
-    np.testing.assert_allclose(np.array(xs), res.x, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(np.array(xcs), res.xc, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(np.array(us), res.u_cmd, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(res.u_cmd))))
-    in_band = np.zeros(n + 1, dtype=bool)
+    _, all_xc = c_loop_matches_sampled_simulate(ctrl, cc, seconds)
+    in_band = np.zeros(len(all_xc), dtype=bool)
     for sl, lo, hi in _boxes(ctrl):
         assert np.all((all_xc[:, sl] >= lo) & (all_xc[:, sl] <= hi))
         band = PROJECTION_BAND * (hi - lo)
         in_band |= np.any((all_xc[:, sl] < lo + band) | (all_xc[:, sl] > hi - band), axis=1)
-    assert in_band.sum() > (n + 1) // 2, in_band.sum()  # most of the run with an estimate in a band: projected
+    assert in_band.sum() > len(all_xc) // 2, in_band.sum()  # most of the run with an estimate in a band: projected
 
 
 def test_cli_exports_the_options_of_a_scenario(tmp_path, capsys):

@@ -9,7 +9,8 @@ DESCRIPTION = (
     "Write <prefix>_controller.h, <prefix>_controller.c, example_main.c and README.md: the controller as C99 with "
     "no heap, no mutable globals and math.h only (oa_default_params, oa_init, oa_output, oa_update). The "
     "controller is the [controller] of a scenario file, or a kind with the Section IV gains (default: proposed). "
-    "Exportable kinds: the adaptive laws proposed, pure_adaptive, certainty_equivalence.")
+    "Exportable kinds: the adaptive laws proposed, pure_adaptive, certainty_equivalence, with any of their robust "
+    "adaptation options (deadzone, theta_bounds, a_bounds, sigma; preset = \"robust\" on proposed).")
 
 
 def add_parser(sub) -> None:
