@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -269,3 +270,25 @@ def test_file_level_errors(tmp_path, capsys):
     assert "executor = 'slurm'" in capsys.readouterr().err
     assert main(["campaign", "report", str(tmp_path / "nothing")]) == 2
     assert "no campaign store" in capsys.readouterr().err
+
+
+CAMPAIGN_EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples" / "campaigns").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", CAMPAIGN_EXAMPLES, ids=lambda p: p.name)
+def test_every_campaign_example_is_valid_and_builds(path):
+    """Each file of examples/campaigns/ parses, and its first draw builds for every controller (the parser
+    already builds each parameter's range ends): the README's commands start from valid files."""
+    from omniadapt.campaign import load_campaign
+
+    campaign = load_campaign(path)
+    assert campaign.runs >= 1 and campaign.normalized["description"]
+    builder = RunBuilder(campaign)
+    first = dict(zip(campaign.parameter_names, campaign.design()[0], strict=True))
+    for ctrl in campaign.controllers:
+        spec = builder.build(first, ctrl, campaign.noise_seed(0))
+        assert spec.t_final > 0.0
+
+
+def test_campaign_examples_exist():
+    assert len(CAMPAIGN_EXAMPLES) >= 3  # the motor/CoM study, the sample-time grid, MuJoCo friction
