@@ -213,9 +213,11 @@ def batch_inputs(n, seed=0):
     return robots, x0s
 
 
-def test_ieee_build_equals_the_twin_run_by_run():
-    """Whole batches, run by run, with noise, saturation and a run stopped by the voltage limit mid-way: the
-    masks, frozen lanes and early exits give the twin's bits, series included."""
+@pytest.mark.parametrize("noisy", [True, False])
+def test_ieee_build_equals_the_twin_run_by_run(noisy):
+    """Whole batches, run by run, with noise (or without: the plant then reuses the controller's sin/cos of the
+    heading), saturation and a run stopped by the voltage limit mid-way: the masks, frozen lanes and early exits
+    give the twin's bits, series included."""
     robots, x0s = batch_inputs(18)  # two blocks, the second one padded
     x0s[5] = [0.2, 0.3, 0.1, 3.0, -3.0, 2.0]  # flung off: its voltage trips the limit a few samples in
     ctrl = oa.paper_controller()
@@ -229,12 +231,12 @@ def test_ieee_build_equals_the_twin_run_by_run():
     noise = [np.random.default_rng(j).standard_normal((n + 1, 6)) * scale for j in range(18)]
     args = (Ts, n, stride, 1, 6.0, 1e6, 500.0, 0.01, n * Ts - 10.0)  # the others stay below 100 V
     acc, codes, tstop, nrows, series = soa.run(
-        P, ckind, C, rkind, R, x0s, XC, np.ones(18), *args, noise=(scale[:3], scale[3:]),
-        rngs=[np.random.default_rng(j) for j in range(18)], series=True, nd=nd, fast=False)
+        P, ckind, C, rkind, R, x0s, XC, np.ones(18), *args, noise=(scale[:3], scale[3:]) if noisy else None,
+        rngs=[np.random.default_rng(j) for j in range(18)] if noisy else None, series=True, nd=nd, fast=False)
     assert codes[5] == Stop.BIG_U and 0.0 < tstop[5] < 1.0 and np.sum(codes == Stop.OK) == 17  # an off-grid stop
     for j in range(18):
         a1, c1, t1, r1, s1 = soa.run_twin(P[j], ckind, C[j], rkind, R, x0s[j], XC[j], 1.0, *args,
-                                          noise=noise[j], series=True, nd=nd)
+                                          noise=noise[j] if noisy else None, series=True, nd=nd)
         np.testing.assert_array_equal(acc[j], a1[0])
         assert (codes[j], tstop[j], nrows[j]) == (c1[0], t1[0], r1[0])
         for s, t in zip(series, s1, strict=True):
