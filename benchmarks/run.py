@@ -973,8 +973,8 @@ def main() -> None:
     add("The SoA kernel steps 16 runs in lock-step (omniadapt.fast.soa); its lane loops ask LLVM for 512-bit "
         "vectors per function (omniadapt.fast.wide). The SoA rows are 256 runs of 100 s at 1 kHz on 2 threads "
         "(section 'Batch kernels side by side'; the '>= 60 runs/s batch' row above is simulate_batch's default, "
-        "the SoA kernel here, in the 'Batch' section's configuration). The machine is shared: the ratios, measured in one process with the kernels taking "
-        "turns, are the robust numbers.")
+        "the SoA kernel here, in the 'Batch' section's configuration). The machine is shared: the ratios, "
+        "measured in one process with the kernels taking turns, are the robust numbers.")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     if not args.quick:
