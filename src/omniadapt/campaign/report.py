@@ -12,9 +12,9 @@ import html
 import io
 import json
 import math
-import os
 from pathlib import Path
 
+from .._files import replace_durably
 from . import figures
 from .store import open_store
 from .summary import STATUSES, json_safe, summarize
@@ -62,7 +62,7 @@ def _table(header: list[str], rows: list[list], left: int = 1) -> str:
 def _atomic_write(path: Path, data: bytes | str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_bytes(data.encode() if isinstance(data, str) else data)
-    os.replace(tmp, path)
+    replace_durably(tmp, path)
 
 
 def write_report(out_dir: str | Path) -> Path:

@@ -7,7 +7,6 @@ re-chunked campaign stores the same bits.
 
 from __future__ import annotations
 
-import os
 import signal
 import sys
 import threading
@@ -15,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import replace_durably
 from .distributions import CampaignError
 from .executors import ChunkJob, make_executor
 from .spec import Campaign, load_campaign
@@ -64,7 +64,7 @@ def write_series(out_dir: Path, key: tuple[int, str], arrays: dict) -> None:
     tmp = path.with_suffix(".npz.tmp")
     with tmp.open("wb") as fh:
         np.savez_compressed(fh, **arrays)
-    os.replace(tmp, path)
+    replace_durably(tmp, path)
 
 
 class _Stop:

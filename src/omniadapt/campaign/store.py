@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import re
 import sqlite3
 import time
@@ -26,6 +25,7 @@ import typing
 from importlib import metadata
 from pathlib import Path
 
+from .._files import replace_durably
 from ..simulation.metrics import Metrics
 from .distributions import CampaignError
 from .spec import Campaign, from_normalized
@@ -136,7 +136,7 @@ class CampaignStore:
             con.execute("COMMIT")
         finally:
             con.close()
-        os.replace(tmp, path)
+        replace_durably(tmp, path)
         return cls(out_dir)
 
     def check_matches(self, campaign: Campaign) -> None:

@@ -16,6 +16,7 @@ import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from .._files import replace_durably
 from .interrupt import checkpoint
 
 FIGURE_EXTS = ("png", "pdf")
@@ -125,7 +126,7 @@ class OutputFolder:
             if writer(tmp) is False:
                 return None
             self.written.append(final)  # before the rename: an interrupt right after it still rolls it back
-            os.replace(tmp, final)
+            replace_durably(tmp, final)
         except OSError as exc:
             raise OutputError(f"cannot write {final}: {_reason(exc)}") from None
         finally:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import registry
+from .._files import replace_durably
 from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive, robust
 from ..controllers.gains import AdaptiveGains
 from . import c_source as src
@@ -328,7 +329,7 @@ def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_P
         try:
             with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
-            os.replace(tmp, path)
+            replace_durably(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -50,7 +51,7 @@ def render_gif(plant, result, path: str | Path, *, frames: int = 120, fps: int =
                                   env=env, capture_output=True, text=True, timeout=600)
             if proc.returncode == 0 and gif.exists():
                 path.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(gif, path)
+                shutil.move(gif, path)  # the temporary folder may be on another file system (tmpfs)
                 return None
             last = (proc.stderr.strip().splitlines() or ["failed"])[-1]
             errors.append(f"{backend}: {last[:160]}")
