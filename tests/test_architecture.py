@@ -10,7 +10,7 @@ import pytest
 
 import omniadapt as oa
 from omniadapt import registry
-from omniadapt.controllers.base import ControllerViews, Signals
+from omniadapt.controllers.base import Signals
 from omniadapt.fast import kernels
 from omniadapt.fast.layout import Layout
 from omniadapt.fast.registry import CONTROLLER_KERNELS, REFERENCE_KERNELS
@@ -54,7 +54,7 @@ def test_a_subclassed_controller_runs_on_the_reference_path():
 
 
 @dataclass(frozen=True)
-class WheelSpeedP(ControllerViews):
+class WheelSpeedP:
     """A controller written outside the package: inverse kinematics plus a proportional wheel-speed loop, with
     one integrator state per wheel. It implements only the contract (evaluate, initial_state, names)."""
 

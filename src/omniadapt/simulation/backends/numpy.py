@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
-from ...controllers.base import project_state
+from ...controllers.base import n_states, project_state
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
@@ -46,7 +46,7 @@ def _saturate(u: np.ndarray, u_max: float | None) -> np.ndarray:
 def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
     """Plant and controller states integrated together by SciPy's ``spec.method``; outputs by dense output."""
     limits = spec.limits
-    n_c = controller.n_states
+    n_c = n_states(controller)
     z0 = np.concatenate([spec.x0, controller.initial_state()])
     evals = [0]
 
@@ -150,5 +150,5 @@ def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_
     if peak is not None:
         stats["peak_voltage"] = peak
     return RawRun(t=np.array(rows_t), x=np.array(rows_x).reshape(m, 6),
-                  xc=np.array(rows_xc).reshape(m, controller.n_states), stop=stop, t_stop=t_stop,
+                  xc=np.array(rows_xc).reshape(m, n_states(controller)), stop=stop, t_stop=t_stop,
                   u_cmd=np.array(rows_u).reshape(m, 3), diag=diag, stats=stats)
