@@ -57,7 +57,11 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
         stop = divergence(x, sig.u, limits)
         if stop is not Stop.OK:
             raise _Stopped(t, stop, float(np.max(np.abs(sig.u))) if stop is Stop.BIG_U else None)
-        return np.concatenate([plant.rhs(t, x, _saturate(sig.u, spec.u_max)), sig.dxc])
+        try:
+            dx = plant.rhs(t, x, _saturate(sig.u, spec.u_max))
+        except np.linalg.LinAlgError:  # a mass matrix that overflowed to singular: the plant, not the input
+            raise _Stopped(t, Stop.BAD_STATE) from None
+        return np.concatenate([dx, sig.dxc])
 
     grid = spec.grid()
     rows_t, rows_z = [0.0], [z0]
@@ -131,7 +135,10 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
                 raise _Stopped(t, reason, float(np.max(np.abs(sig.u))) if reason is Stop.BIG_U else None)
             if k == n:
                 break
-            run.step(_saturate(sig.u, spec.u_max), Ts)
+            try:
+                run.step(_saturate(sig.u, spec.u_max), Ts)
+            except np.linalg.LinAlgError:  # as in run_continuous: the plant blew up
+                raise _Stopped(t + Ts, Stop.BAD_STATE) from None
             xc = project_state(controller, xc + Ts * sig.dxc)
             x_next = run.output()
             if not (np.all(np.abs(x_next) <= limits.state) and np.all(np.isfinite(xc))):
