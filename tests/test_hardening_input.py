@@ -335,3 +335,37 @@ def test_mujoco_plant_sizes_are_bounded_before_the_model_is_built(key, value):
 
     with pytest.raises(ValueError, match=key):
         MujocoPlant(ROBOT, **{key: value})
+
+
+RUN_FUZZ = settings(max_examples=int(os.environ.get("FUZZ_RUN_N", 40)), deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+
+
+@RUN_FUZZ
+@given(near_valid())
+def test_fuzz_every_scenario_that_parses_runs_or_is_refused_with_a_value_error(data):
+    """Parsing is half the contract: a scenario that parses must also run (to a SimResult, whatever its status)
+    or be refused by simulate's own checks with a ValueError, which the CLI reports as exit 2. Any other
+    exception, or numpy's LinAlgError (a ValueError the CLI would wrongly call bad input), is a bug. Runs are cut
+    to 20 ms on the analytic plant to stay cheap."""
+    import numpy as np
+
+    from omniadapt import simulate
+
+    data.pop("plant", None)
+    sim = data.setdefault("simulation", {})
+    sim["t_final"] = 0.02
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            scenario = parse_scenario(data)
+        except ScenarioError:
+            return
+        try:
+            result = simulate(**scenario.simulate_args())
+        except np.linalg.LinAlgError as exc:
+            raise AssertionError(f"LinAlgError out of simulate: {exc}") from None
+        except ValueError as exc:
+            _one_line(exc)
+            return
+    assert result.status in ("ok", "diverged", "lost_track")

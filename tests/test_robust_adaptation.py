@@ -188,7 +188,8 @@ def test_scenario_keys_of_the_options():
     assert sc.controller.deadzone and sc.controller.sigma == 0.01 and sc.controller.a_bounds[0] == (0.05,) * 3
     assert sc.controller.theta_bounds[1][1] == 42.5
     for bad, msg in (({"deadzone": 1}, "deadzone = 1: must be true or false"),
-                     ({"a_bounds": [0.0, 1.0]}, r"\[controller\] a_bounds lower"),
+                     ({"a_bounds": [0.0, 1.0]},
+                      r"\[controller\] a_bounds\[0\] = \[0.0, 0.0, 0.0\]: the lower bounds must be > 0"),
                      ({"sigma": "x"}, "sigma = 'x': must be a number")):
         with pytest.raises(ScenarioError, match=msg):
             parse_scenario({"controller": {"kind": "certainty_equivalence", **bad}})

@@ -146,7 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run Section IV (60 s) for the proposed law, Fig. 5's pure adaptive baseline and three "
                     "extensions (certainty equivalence, computed-torque oracle, inverse-kinematics PID). Writes "
                     "fig3/fig4/fig5/path/comparison as PNG and PDF, <controller>.csv, summary.json (metrics, "
-                    "every assumption the paper omits, the lambda_0 finding) and prints a table.",
+                    "every assumption the paper omits, the lambda_0 finding) and prints a table. Exit status 3 "
+                    "means the proposed law did not end ok; the baselines may fail (Fig. 5's does, by design).",
         epilog=EPILOG)
     p.add_argument("--out", default="reproduce-out", help="output folder (default: %(default)s)")
     p.add_argument("--mode", choices=("continuous", "sampled"), default=None,

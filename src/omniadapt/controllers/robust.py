@@ -92,16 +92,17 @@ def box(name: str, bounds, n: int, *, positive: bool = False) -> tuple[tuple[flo
         raise ValueError(f"{name} = {describe(bounds)}: must be a pair (lower, upper), each a number or {n} "
                          "numbers") from None
     out = []
-    for side, v in (("lower", lower), ("upper", upper)):
-        arr = broadcast_vector(f"{name} {side}", v, n)
+    for side, v in ((0, lower), (1, upper)):  # named name[0] / name[1]: the entries of (lower, upper)
+        arr = broadcast_vector(f"{name}[{side}]", v, n)
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} {side} = {np.asarray(v).tolist()}: must be finite")
+            raise ValueError(f"{name}[{side}] = {np.asarray(v).tolist()}: must be finite")
         out.append(tuple(float(x) for x in arr))
     lo, hi = np.array(out[0]), np.array(out[1])
     if np.any(lo >= hi):
         raise ValueError(f"{name} = ({list(out[0])}, {list(out[1])}): every lower bound must be < its upper bound")
     if positive and np.any(lo <= 0.0):
-        raise ValueError(f"{name} lower = {list(out[0])}: must be > 0 (a_hat = 0 is the laws' singularity)")
+        raise ValueError(f"{name}[0] = {list(out[0])}: the lower bounds must be > 0 (a_hat = 0 is the laws' "
+                         "singularity)")
     return out[0], out[1]
 
 
