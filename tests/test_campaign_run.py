@@ -102,6 +102,9 @@ def test_every_row_replays_bit_for_bit(stores):
             info = res.options["campaign"]
             assert info["metrics_match"], (key, row["draw"], row["controller"], info["differ"])
             assert res.status == row["status"] and res.diverged_at == row["diverged_at"]
+            m = res.metrics()  # what a user reads off the replayed result: the stored bits, field by field
+            for name in ("final_error", "control_energy", "total_variation", "max_abs_voltage", "settling_time"):
+                assert getattr(m, name) == row[name] or (row[name] is None and getattr(m, name) is None), name
 
 
 def test_simulate_and_the_batch_share_one_loop_bit_for_bit(stores):

@@ -9,6 +9,7 @@ series -- is returned. A test checks that the two trajectories agree bit for bit
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from pathlib import Path
@@ -70,7 +71,9 @@ def replay(out_dir: str | Path, draw: int, controller: str):
     try:
         spec = RunBuilder(store.campaign).build(row["params"], controller, row["noise_seed"])
         again = run_batch([spec], **_kernel_option(row["kernel"])).runs[0]
-        result = simulate_run(spec)
+        # The series come from simulate (the same compiled loop, the same bits); the metrics are the ones the
+        # row's kernel accumulated, which a recomputation from the series matches only to round-off.
+        result = dataclasses.replace(simulate_run(spec), loop_metrics=again.metrics)
     finally:
         store.close()
     if row["status"] == "error":

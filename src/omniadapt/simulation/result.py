@@ -34,6 +34,9 @@ class SimResult:
     plant : the plant that was driven (an AnalyticPlant for a Robot)
     stats : solver counters (rhs_evaluations, steps), the plant's own summary ("plant"), "peak_voltage"
     backend : "numba" or "numpy"; backend_reason says why the NumPy path ran ("" if asked for or compiled)
+    loop_metrics : the Metrics a compiled loop accumulated sample by sample, when they are the run's record (a
+        campaign row replayed: ``metrics()`` then returns the stored bits, not a recomputation from the arrays,
+        which differs in the last bits); None otherwise
     """
 
     t: np.ndarray
@@ -58,6 +61,7 @@ class SimResult:
     backend: str = "numpy"
     backend_reason: str = ""
     lost_track_at: float | None = None
+    loop_metrics: Any = None
 
     def __post_init__(self) -> None:
         for name in ("t", "x", "xc", "u", "u_cmd", "xi_d", "xi_d_dot", "xi_d_ddot", "V"):
@@ -110,7 +114,10 @@ class SimResult:
         return self._states("a_hat_")
 
     def metrics(self, **kwargs: Any):
-        """Performance metrics of this run: see :func:`omniadapt.simulation.metrics.compute_metrics`."""
+        """Performance metrics of this run: see :func:`omniadapt.simulation.metrics.compute_metrics` (with no
+        arguments, ``loop_metrics`` when the run carries them)."""
+        if not kwargs and self.loop_metrics is not None:
+            return self.loop_metrics
         from .metrics import compute_metrics
 
         return compute_metrics(self, **kwargs)
