@@ -292,3 +292,12 @@ def test_every_campaign_example_is_valid_and_builds(path):
 
 def test_campaign_examples_exist():
     assert len(CAMPAIGN_EXAMPLES) >= 3  # the motor/CoM study, the sample-time grid, MuJoCo friction
+
+
+def test_a_range_that_breaks_the_run_budget_is_refused_before_any_run():
+    """sample_time down to 1e-12 s would need 1e12 samples for a 1-s run: refused at parse time, naming the
+    parameter and the budget, not stored later as "error" rows under a success headline."""
+    data = {"controllers": ["proposed"], "runs": 4, "seed": 1, "simulation": {"t_final": 1.0, "mode": "sampled"},
+            "uncertain": {"sample_time": {"dist": "choice", "values": [1e-12, 1e-3]}}}
+    with pytest.raises(CampaignError, match=r"sample_time = 1e-12 .*beyond the budget plant_steps"):
+        parse_campaign(data)

@@ -532,7 +532,7 @@ def _check_builds(campaign: Campaign) -> None:
             trial = {**nominal, p.name: value}
             for c in campaign.controllers:
                 try:
-                    builder.build(trial, c, 0)
+                    _check_simulation(builder.build(trial, c, 0))  # domains, and simulate's budgets
                 except (ScenarioError, ValueError, TypeError) as exc:
                     msg = str(exc)
                     raise CampaignError(f"[uncertain] {p.name} = {show(campaign.normalized['uncertain'][p.name])}: "

@@ -107,6 +107,10 @@ def _run(args: argparse.Namespace) -> int:
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     _print_summary(summary)
     print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
+    errors = sum(e.get("error", 0) for e in summary["controllers"].values())
+    if errors:  # runs that could not run are not results: say so, and how to retry them
+        print(f"omniadapt: {errors} runs could not run (status error; their messages are in the store and the "
+              f"report); --resume runs them again: {_resume_command(args)}", file=sys.stderr)
     return 0
 
 
