@@ -261,3 +261,13 @@ def test_run_singular_at_start_writes_valid_json(tmp_path):
     assert "NaN" not in text
     summary = json.loads(text)
     assert summary["result"]["status"] == "diverged" and summary["result"]["final_error"] is None
+
+
+def test_the_plant_line_names_a_wheel_off_the_floor():
+    from omniadapt.cli.output import plant_line
+
+    assert plant_line({}) is None  # the analytic plant has nothing to add
+    calm = plant_line({"slip_max": [0.01, 0.02, 0.03], "contact_loss_fraction": [0.0, 0.0, 0.05]})
+    assert calm.startswith("MuJoCo plant: slip max per wheel 0.01, 0.02, 0.03 m/s") and "model" not in calm
+    lifted = plant_line({"slip_max": [0.3, 1.5, 13.4], "contact_loss_fraction": [0.018, 0.029, 0.947]})
+    assert "wheel 3 is off the floor for 95 % of the run" in lifted and "does not describe this run" in lifted

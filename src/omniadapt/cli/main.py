@@ -70,7 +70,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from ..scenario import load_scenario
     from ..simulation import simulate
     from .outdir import OutputFolder
-    from .output import dump_json, metrics_row, print_table, save_figure
+    from .output import dump_json, metrics_row, plant_line, print_table, save_figure
     from .progress import advance, stages
 
     _check_frames(args)
@@ -107,6 +107,9 @@ def _simulate(args: argparse.Namespace) -> int:
             path, {"scenario": str(args.scenario), "result": row, "options": options,
                    "plant": result.stats.get("plant", {}), "scenario_file": scenario.source}))
     print_table({type(scenario.controller).__name__: row})
+    line = plant_line(result.stats.get("plant", {}))
+    if line:
+        print(f"\n{line}")
     print(f"wrote {out.path}/: run.csv, errors, voltages, path (.png, .pdf), {'run.gif, ' * args.animate}"
           "summary.json")
     return 0 if result.status == "ok" else 3  # diverged, lost_track: any status but ok

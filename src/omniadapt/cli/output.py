@@ -82,3 +82,18 @@ def print_table(rows: dict) -> None:
         print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))
         if i == 0:
             print("  ".join("-" * w for w in widths))
+
+
+def plant_line(plant_stats: dict) -> str | None:
+    """One line on what a contact plant did that the model cannot (slip, wheels off the floor), or None."""
+    if "slip_max" not in plant_stats:
+        return None
+    slip = ", ".join(f"{v:.3g}" for v in plant_stats["slip_max"])
+    lost = plant_stats["contact_loss_fraction"]
+    line = (f"MuJoCo plant: slip max per wheel {slip} m/s; wheel off the floor "
+            f"{', '.join(f'{100 * v:.1f}' for v in lost)} % of the samples")
+    worst = max(range(len(lost)), key=lambda i: lost[i])
+    if lost[worst] > 0.1:  # the model's no-slip, on-the-floor assumption (4) plainly fails
+        line += (f" (wheel {worst + 1} is off the floor for {100 * lost[worst]:.0f} % of the run: the no-slip "
+                 "model of Section II does not describe this run)")
+    return line

@@ -20,7 +20,7 @@ from ..references import PAPER_INITIAL_STATE, paper_reference
 from ..simulation import simulate
 from ..simulation.simulate import DEFAULT_ATOL, DEFAULT_RTOL
 from .outdir import OutputFolder
-from .output import dump_json, metrics_row, print_table, save_figure
+from .output import dump_json, metrics_row, plant_line, print_table, save_figure
 from .progress import advance, stages
 
 HORIZON = 60.0
@@ -211,9 +211,7 @@ def reproduce_mujoco(out: OutputFolder | str | os.PathLike, *, animate: bool = F
     }
     out.write("summary.json", lambda p: dump_json(p, summary))
     print_table({name: metrics_row(r) for name, r in runs.items()})
-    s = res.stats["plant"]
-    print(f"\nMuJoCo plant: slip max per wheel {', '.join(f'{v:.3g}' for v in s['slip_max'])} m/s; wheel off the "
-          f"floor {', '.join(f'{100 * v:.1f}' for v in s['contact_loss_fraction'])} % of the samples")
+    print(f"\n{plant_line(res.stats['plant'])}")
     if gif_note is not None:
         print(f"omniadapt: no proposed.gif: {gif_note}")
     print(f"wrote {out.path}/: fig3, fig4, fig5, path, plants (.png, .pdf), one CSV per run, summary.json"
