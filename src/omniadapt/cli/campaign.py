@@ -13,12 +13,15 @@ import shlex
 import sys
 from pathlib import Path
 
-DESCRIPTION = """Run a campaign file (TOML): the [robot], [reference] and [simulation] sections of a scenario file,
-plus controllers = [...], runs = N, seed = S, save_series = "none" | "worst" | "all", optional [controller.<kind>]
-gain overrides, [sampling] method = "random" | "sobol" | "lhs" | "grid", and [uncertain]: m, J, d, phi, a, b
-(per wheel, or shared = true), x0 (per component), noise_std, sample_time, u_max, <controller>.<gain>, each a
+DESCRIPTION = """Run a campaign file (TOML): the [robot], [plant], [reference] and [simulation] sections of a
+scenario file, plus controllers = [...], runs = N, seed = S, save_series = "none" | "worst" | "all", optional
+[controller.<kind>] gain overrides, [sampling] method = "random" | "sobol" | "lhs" | "grid", and [uncertain]: m,
+J, d, phi, a, b (per wheel, or shared = true), x0 (per component), noise_std, sample_time, u_max,
+<controller>.<gain>, plant.<option> (friction, rollers, timestep, ... of [plant] kind = "mujoco"), each a
 distribution {dist = "uniform" | "loguniform", low, high}, {dist = "normal", mean, std, low?, high?},
-{dist = "choice", values = [...]} or {values = [...]} (grid). See examples/campaigns/."""
+{dist = "choice", values = [...]} or {values = [...]} (grid). A finished campaign exits 0 whatever its runs did
+(diverged and lost-track runs are results; error runs are listed, and --resume retries them). See
+examples/campaigns/."""
 
 
 def add_parser(sub, epilog: str) -> None:
