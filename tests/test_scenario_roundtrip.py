@@ -197,6 +197,22 @@ def test_a_scenario_file_round_trips(tmp_path):
     assert sc.source["controller"]["a_min"] == 0.05
 
 
+def test_plant_keys_reach_the_plant():
+    """Every [plant] option of kind = "mujoco" reaches MujocoPlant (none left at its default), on the robot of
+    [robot]; no [plant], or kind = "analytic", drives the robot itself."""
+    pytest.importorskip("mujoco")
+    from omniadapt.plants.spec import PLANT_KEYS
+
+    values = {"rollers": 12, "friction": 0.7, "timestep": 5e-4, "wheel_mass": 0.08, "com_height": 0.02,
+              "contact_timeconst": 2e-3, "noslip_iterations": 6, "settle_time": 0.1}
+    assert set(values) == set(PLANT_KEYS["mujoco"])  # a new option needs a line here
+    sc = _scenario(robot={"preset": "paper", "m": 9.0, "d": 0.05}, plant={"kind": "mujoco", **values})
+    for key, value in values.items():
+        assert getattr(sc.plant, key) == value, key
+    assert sc.plant.robot == sc.robot and sc.robot.physics.m == 9.0 and sc.simulate_args()["plant"] is sc.plant
+    assert _scenario(robot=ROBOT).simulate_args()["plant"] == _scenario(robot=ROBOT, plant={"kind": "analytic"}).robot
+
+
 # ------------------------------------------------------------------------------------------- unknown keys
 
 UNKNOWN = [("robot", {**ROBOT, "mass": 1.0}, "mass")]
