@@ -65,6 +65,9 @@ def _atomic_write(path: Path, data: bytes | str) -> None:
     replace_durably(tmp, path)
 
 
+FIGURE_NAMES = ("final_error_cdf", "success_vs_parameters", "failure_map", "sensitivity")
+
+
 def write_report(out_dir: str | Path) -> Path:
     """Write ``report.html``, ``summary.json`` and ``figures/`` for the store in ``out_dir``; return the HTML path."""
     out = Path(out_dir)
@@ -74,6 +77,11 @@ def write_report(out_dir: str | Path) -> Path:
         summary = summarize(store, out)
     fig_dir = out / FIGURES_DIR
     fig_dir.mkdir(exist_ok=True)
+    # An earlier report goes first, report.html and summary.json come last: a report phase cut short (Ctrl-C)
+    # leaves no report.html beside figures of another store state, only what `campaign report` rebuilds.
+    for old in (out / "report.html", out / "summary.json", *(fig_dir / f"{n}.{e}" for n in FIGURE_NAMES
+                                                               for e in ("png", "pdf"))):
+        old.unlink(missing_ok=True)
     made = {
         "final_error_cdf": figures.final_error_cdf(campaign, rows),
         "success_vs_parameters": figures.success_vs_parameters(campaign, rows),

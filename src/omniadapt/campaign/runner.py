@@ -167,10 +167,11 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
 
     total = campaign.n_runs
     done = total - len(pending)
-    diverged, errors = store.count().get("diverged", 0), 0
+    stored = store.count()  # errors start at 0: stored error rows are pending again (resume retries them)
+    diverged, lost, errors = stored.get("diverged", 0), stored.get("lost_track", 0), 0
     bar = tqdm(total=total, initial=done, unit="run", disable=(None if progress is None else not progress),
                dynamic_ncols=True, smoothing=0.05, desc="campaign")
-    bar.set_postfix(diverged=diverged, errors=errors)
+    bar.set_postfix(diverged=diverged, lost=lost, errors=errors)
     with _Stop(getattr(ex, "request_stop", None)) as stop:
         try:
             for result in ex.map(jobs()):
@@ -179,9 +180,10 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
                 store.write_chunk(result, ex_name)
                 done += len(result.rows)
                 diverged += sum(r["status"] == "diverged" for r in result.rows)
+                lost += sum(r["status"] == "lost_track" for r in result.rows)
                 errors += sum(r["status"] == "error" for r in result.rows)
                 bar.update(len(result.rows))
-                bar.set_postfix(diverged=diverged, errors=errors)
+                bar.set_postfix(diverged=diverged, lost=lost, errors=errors)
                 if stop.requested and stop.on_request is None:
                     break
         finally:
