@@ -22,15 +22,11 @@ import numpy as np
 
 from . import controllers as _controllers  # noqa: F401  (registers the controller kinds)
 from ._checks import describe, float_array, positive_scalar, to_float
+from .errors import ScenarioError
 from .model import Geometry, Physics, Robot, paper_robot
 from .plants.spec import parse_plant
 from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
 from .registry import CONTROLLERS
-
-
-class ScenarioError(ValueError):
-    """A scenario file that cannot be run, with a message a user can act on."""
-
 
 MAX_SCENARIO_BYTES = 1 << 20  # 1 MiB: read no more than this (``/dev/zero`` must not fill the memory)
 MAX_NESTING = 16  # arrays/tables inside one another: checked before tomllib or any other code recurses

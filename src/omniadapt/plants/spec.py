@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..errors import ScenarioError
 from ..model import Robot
 
 #: Options of each plant kind and the type a scenario value must have ("number" or "int").
@@ -27,7 +28,6 @@ def parse_plant(spec: object, robot: Robot) -> Any:
     """The plant a [plant] table describes, built from ``robot``: ``robot`` itself for the analytic model (the
     default), a :class:`~omniadapt.plants.mujoco.MujocoPlant` for kind = "mujoco". Raises ScenarioError."""
     from .._checks import describe, to_float
-    from ..scenario import ScenarioError
 
     if spec is None:
         return robot
