@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
-from ...controllers.base import project_state
+from ...controllers.base import n_states, project_state
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
@@ -46,7 +46,7 @@ def _saturate(u: np.ndarray, u_max: float | None) -> np.ndarray:
 def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
     """Plant and controller states integrated together by SciPy's ``spec.method``; outputs by dense output."""
     limits = spec.limits
-    n_c = controller.n_states
+    n_c = n_states(controller)
     z0 = np.concatenate([spec.x0, controller.initial_state()])
     evals = [0]
 
@@ -57,7 +57,11 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
         stop = divergence(x, sig.u, limits)
         if stop is not Stop.OK:
             raise _Stopped(t, stop, float(np.max(np.abs(sig.u))) if stop is Stop.BIG_U else None)
-        return np.concatenate([plant.rhs(t, x, _saturate(sig.u, spec.u_max)), sig.dxc])
+        try:
+            dx = plant.rhs(t, x, _saturate(sig.u, spec.u_max))
+        except np.linalg.LinAlgError:  # a mass matrix that overflowed to singular: the plant, not the input
+            raise _Stopped(t, Stop.BAD_STATE) from None
+        return np.concatenate([dx, sig.dxc])
 
     grid = spec.grid()
     rows_t, rows_z = [0.0], [z0]
@@ -131,7 +135,10 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
                 raise _Stopped(t, reason, float(np.max(np.abs(sig.u))) if reason is Stop.BIG_U else None)
             if k == n:
                 break
-            run.step(_saturate(sig.u, spec.u_max), Ts)
+            try:
+                run.step(_saturate(sig.u, spec.u_max), Ts)
+            except np.linalg.LinAlgError:  # as in run_continuous: the plant blew up
+                raise _Stopped(t + Ts, Stop.BAD_STATE) from None
             xc = project_state(controller, xc + Ts * sig.dxc)
             x_next = run.output()
             if not (np.all(np.abs(x_next) <= limits.state) and np.all(np.isfinite(xc))):
@@ -150,5 +157,5 @@ def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_
     if peak is not None:
         stats["peak_voltage"] = peak
     return RawRun(t=np.array(rows_t), x=np.array(rows_x).reshape(m, 6),
-                  xc=np.array(rows_xc).reshape(m, controller.n_states), stop=stop, t_stop=t_stop,
+                  xc=np.array(rows_xc).reshape(m, n_states(controller)), stop=stop, t_stop=t_stop,
                   u_cmd=np.array(rows_u).reshape(m, 3), diag=diag, stats=stats)
