@@ -2,9 +2,9 @@
 
 On AVX-512 CPUs whose LLVM tuning prefers 256-bit vectors (Skylake-X to Rocket Lake, the machine these numbers
 come from), the loop and SLP vectorisers stop at ymm registers. The lane loops of the SoA stages are bound by
-µop throughput, so zmm registers (half the µops) are worth +20-65 % there (notes/soa2.md). NUMBA_CPU_FEATURES
+µop throughput, so zmm registers (half the µops) cut their CPU time by about 1.15x here. NUMBA_CPU_FEATURES
 could lift the preference, but for every function of the process (the user's own included) and only when set
-before Python starts. LLVM also reads the preference per function: the string attribute
+before the first compilation. LLVM also reads the preference per function: the string attribute
 ``"prefer-vector-width"="512"`` (X86TargetMachine::getSubtargetImpl) overrides the CPU's tuning for that function
 alone. :func:`prefer_wide_vectors` adds it to the function that calls it; on a CPU without AVX-512 it changes
 nothing (the vectorisers never exceed the hardware's width).
