@@ -67,6 +67,11 @@ WS_SIZE = Workspace.SIZE
 # Small helpers are inlined at the Numba IR level: calls between jitted functions that pass many arrays are
 # not free (measured: the split controllers ran 1.8x slower without it). controller_eval itself is not: each
 # call site that inlines it pays its ~4 s compile again.
+# An inlined helper with branches costs an atomic incref/decref pair per array argument that the caller still
+# uses after it (Numba's refcount pruning cannot pair them across the helper's branches), whether or not the
+# helper's work runs. So the array-heavy helpers come last: each adaptive law ends with _robust_rates (not
+# controller_eval after the law: that made every Section IV sample 85 ns slower), and the sampled loop calls
+# its velocity filter only when there is one.
 JIT = dict(cache=True, error_model="numpy", inline="always")
 KERNEL = dict(cache=True, error_model="numpy")
 
@@ -329,75 +334,6 @@ def _adaptive_common(C, x, xc, ref, dxc, diag, w):
 
 
 @njit(**JIT)
-def _gamma_a(C, w, dxc, sign):
-    """dxc[7:10] = sign * Gamma_a w[A_UPDATE]."""
-    for i in range(3):
-        acc = 0.0
-        for k in range(3):
-            acc += C[C_GA + 3 * i + k] * w[WS_AU + k]
-        dxc[7 + i] = sign * acc
-
-
-@njit(**JIT)
-def _singularity_free(C, x, xc, ref, u, dxc, diag, w):
-    """SingularityFreeAdaptive, (27)-(30)."""
-    _adaptive_common(C, x, xc, ref, dxc, diag, w)
-    r, ks, delta = C[C_R], C[C_KS], C[C_DELTA]
-    gap2, nS2, nY2 = 0.0, 0.0, 0.0
-    for i in range(3):
-        z = w[WS_HS + i] * xc[7 + i]
-        q = z / delta
-        if abs(q) < SERIES_BELOW:  # one expm1 serves rho (29) and rho/z, as switching.rho_over_x
-            ro = (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0))
-            rb = ro * z
-        else:
-            rb = -math.expm1(-q * q)
-            ro = rb / z
-        w[WS_RZ + i] = ro
-        u[i] = -r * ro * w[i] * w[WS_W + i]  # u_a (28)
-        diag[9 + i] = rb
-        diag[12 + i] = u[i]
-        gap2 += (1.0 - rb) ** 2
-        nS2 += w[i] * w[i]
-        nY2 += w[WS_YTH + i] * w[WS_YTH + i]
-    layer = max(math.sqrt(nS2), C[C_EPS])  # Remark 2, ERRATA 9
-    gain = math.sqrt(nY2) / layer if layer > 0.0 else 0.0
-    coef = -(r / C[C_LAM0]) * math.sqrt(gap2)
-    for i in range(3):
-        ur = coef * (ks + gain) * w[WS_HS + i]  # u_r (28)
-        diag[15 + i] = ur
-        u[i] += ur
-        w[WS_AU + i] = w[WS_RZ + i] * w[WS_HS + i] * w[i] * w[WS_W + i]
-    _gamma_a(C, w, dxc, -1.0)  # (30): a_hat_dot = -Gamma_a (rho(z)/z * HS * S * w)
-
-
-@njit(**JIT)
-def _pure_adaptive(C, x, xc, ref, u, dxc, diag, w):
-    """PureAdaptiveLinearizing: the formula, singular at z = 0 (inf or nan, never clipped)."""
-    _adaptive_common(C, x, xc, ref, dxc, diag, w)
-    r = C[C_R]
-    for i in range(3):
-        z = w[WS_HS + i] * xc[7 + i]
-        u[i] = -r * w[i] * w[WS_W + i] / z
-        w[WS_AU + i] = w[i] * w[WS_W + i] / xc[7 + i]
-        diag[9 + i] = z
-    _gamma_a(C, w, dxc, -1.0)
-
-
-@njit(**JIT)
-def _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w):
-    """CertaintyEquivalenceAdaptive: u = -r I_a_hat^-1 H^-T w, a_hat_dot = Gamma_a (H S * u) / r, projected."""
-    _adaptive_common(C, x, xc, ref, dxc, diag, w)
-    r, l = C[C_R], C[C_L]
-    _solve_HT(w, l, w[WS_W], w[WS_W + 1], w[WS_W + 2], w[WS_V:WS_V + 3])
-    for i in range(3):
-        a_hat = xc[7 + i]
-        u[i] = -r * w[WS_V + i] / a_hat
-        upd = C[C_GA + 4 * i] * w[WS_HS + i] * u[i] / r
-        dxc[7 + i] = 0.0 if (a_hat <= C[C_AMIN] and upd < 0.0) else upd
-
-
-@njit(**JIT)
 def _smooth_projection(x, q, lo, hi):
     """One coordinate of robust.smooth_projection: an outward rate fades to 0 over the band inside the bound."""
     band = PROJECTION_BAND * (hi - lo)
@@ -439,18 +375,87 @@ def _robust_rates(C, xc, dxc, w):
             dxc[7 + i] = _smooth_projection(xc[7 + i], dxc[7 + i], max(C[C_AB + i], C[C_AMIN]), C[C_AB + 3 + i])
 
 
+@njit(**JIT)
+def _gamma_a(C, w, dxc, sign):
+    """dxc[7:10] = sign * Gamma_a w[A_UPDATE]."""
+    for i in range(3):
+        acc = 0.0
+        for k in range(3):
+            acc += C[C_GA + 3 * i + k] * w[WS_AU + k]
+        dxc[7 + i] = sign * acc
+
+
+@njit(**JIT)
+def _singularity_free(C, x, xc, ref, u, dxc, diag, w):
+    """SingularityFreeAdaptive, (27)-(30)."""
+    _adaptive_common(C, x, xc, ref, dxc, diag, w)
+    r, ks, delta = C[C_R], C[C_KS], C[C_DELTA]
+    gap2, nS2, nY2 = 0.0, 0.0, 0.0
+    for i in range(3):
+        z = w[WS_HS + i] * xc[7 + i]
+        q = z / delta
+        if abs(q) < SERIES_BELOW:  # one expm1 serves rho (29) and rho/z, as switching.rho_over_x
+            ro = (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0))
+            rb = ro * z
+        else:
+            rb = -math.expm1(-q * q)
+            ro = rb / z
+        w[WS_RZ + i] = ro
+        u[i] = -r * ro * w[i] * w[WS_W + i]  # u_a (28)
+        diag[9 + i] = rb
+        diag[12 + i] = u[i]
+        gap2 += (1.0 - rb) ** 2
+        nS2 += w[i] * w[i]
+        nY2 += w[WS_YTH + i] * w[WS_YTH + i]
+    layer = max(math.sqrt(nS2), C[C_EPS])  # Remark 2, ERRATA 9
+    gain = math.sqrt(nY2) / layer if layer > 0.0 else 0.0
+    coef = -(r / C[C_LAM0]) * math.sqrt(gap2)
+    for i in range(3):
+        ur = coef * (ks + gain) * w[WS_HS + i]  # u_r (28)
+        diag[15 + i] = ur
+        u[i] += ur
+        w[WS_AU + i] = w[WS_RZ + i] * w[WS_HS + i] * w[i] * w[WS_W + i]
+    _gamma_a(C, w, dxc, -1.0)  # (30): a_hat_dot = -Gamma_a (rho(z)/z * HS * S * w)
+    _robust_rates(C, xc, dxc, w)  # last: see JIT
+
+
+@njit(**JIT)
+def _pure_adaptive(C, x, xc, ref, u, dxc, diag, w):
+    """PureAdaptiveLinearizing: the formula, singular at z = 0 (inf or nan, never clipped)."""
+    _adaptive_common(C, x, xc, ref, dxc, diag, w)
+    r = C[C_R]
+    for i in range(3):
+        z = w[WS_HS + i] * xc[7 + i]
+        u[i] = -r * w[i] * w[WS_W + i] / z
+        w[WS_AU + i] = w[i] * w[WS_W + i] / xc[7 + i]
+        diag[9 + i] = z
+    _gamma_a(C, w, dxc, -1.0)
+    _robust_rates(C, xc, dxc, w)  # last: see JIT
+
+
+@njit(**JIT)
+def _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w):
+    """CertaintyEquivalenceAdaptive: u = -r I_a_hat^-1 H^-T w, a_hat_dot = Gamma_a (H S * u) / r, projected."""
+    _adaptive_common(C, x, xc, ref, dxc, diag, w)
+    r, l = C[C_R], C[C_L]
+    _solve_HT(w, l, w[WS_W], w[WS_W + 1], w[WS_W + 2], w[WS_V:WS_V + 3])
+    for i in range(3):
+        a_hat = xc[7 + i]
+        u[i] = -r * w[WS_V + i] / a_hat
+        upd = C[C_GA + 4 * i] * w[WS_HS + i] * u[i] / r
+        dxc[7 + i] = 0.0 if (a_hat <= C[C_AMIN] and upd < 0.0) else upd
+    _robust_rates(C, xc, dxc, w)  # last: see JIT
+
+
 @njit(**KERNEL)
 def controller_eval(kind, C, t, x, xc, ref, u, dxc, diag, w):
     """u (3), dxc (n_states) and diag of one controller, as the ``evaluate`` of omniadapt.controllers."""
     if kind == SF:
         _singularity_free(C, x, xc, ref, u, dxc, diag, w)
-        _robust_rates(C, xc, dxc, w)
     elif kind == PURE:
         _pure_adaptive(C, x, xc, ref, u, dxc, diag, w)
-        _robust_rates(C, xc, dxc, w)
     elif kind == CE:
         _certainty_equivalence(C, x, xc, ref, u, dxc, diag, w)
-        _robust_rates(C, xc, dxc, w)
     elif kind == ORACLE:
         _oracle(C, x, ref, u, diag, w)
     elif kind == PID:

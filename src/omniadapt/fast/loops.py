@@ -177,7 +177,8 @@ def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, 
         t = k * Ts
         for i in range(6):
             meas[i] = x[i] + noise[k - k0, i] if has_noise else x[i]
-        _filter_velocity(fkind, fcoef, fstate, meas)
+        if fkind != FILTER_NONE:  # here, not in the filter: the unfiltered loop pays no refcounting (kernels.JIT)
+            _filter_velocity(fkind, fcoef, fstate, meas)
         reference_eval(rkind, R, t, ref)
         controller_eval(ckind, C, t, meas, xc, ref, u, dxc, diag, w)
         code = _check(u, x, lim_state, lim_volt)
