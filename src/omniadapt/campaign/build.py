@@ -6,6 +6,7 @@ write, so that ``omniadapt campaign replay`` (which writes that dict as TOML) ru
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -41,13 +42,10 @@ class RunSpec:
     group: tuple
 
 
-def _key(value: object):
-    """A hashable, order-independent form of a scenario table (cache keys, batch groups)."""
-    if isinstance(value, dict):
-        return tuple(sorted((k, _key(v)) for k, v in value.items()))
-    if isinstance(value, (list, tuple)):
-        return tuple(_key(v) for v in value)
-    return value
+def _key(value: object) -> str:
+    """A hashable, order-independent form of a scenario table (cache keys, batch groups): its JSON text with sorted
+    keys (built in C: a campaign keys every run's tables; other objects, such as DivergenceLimits, by repr)."""
+    return json.dumps(value, sort_keys=True, default=repr)
 
 
 class RunBuilder:

@@ -23,7 +23,9 @@ from .store import STORE_NAME, CampaignStore
 SERIES_DIR = "series"
 MAX_CHUNK = 100_000
 WORST_SERIES = 10  # save_series = "worst": this many worst runs per controller, plus every divergence
-SAMPLES_PER_CHUNK = 3_000_000  # ~1 s of batch work on two cores: Ctrl-C waits for at most one chunk
+SAMPLES_PER_CHUNK = 3_000_000  # the first chunk: ~0.5 s of batch work on the scalar kernel, less on SoA
+CHUNK_SECONDS = 1.0  # later chunks are sized from the measured cost to about this: Ctrl-C waits for one chunk
+MAX_AUTO_CHUNK = 8192  # runs: a chunk's rows and series stay small in memory
 
 
 class CampaignInterrupted(KeyboardInterrupt):
@@ -35,22 +37,33 @@ class CampaignInterrupted(KeyboardInterrupt):
 
 
 def default_chunk(campaign: Campaign) -> int:
-    """Runs per chunk: about SAMPLES_PER_CHUNK samples of work, a multiple of the number of controllers (so that
-    a chunk holds whole draws and each batch call gets the runs of one controller)."""
+    """Runs per chunk: about SAMPLES_PER_CHUNK samples of work, in whole draws (so that each batch call gets the
+    runs of one controller), see _whole."""
     sim = campaign.normalized["simulation"]
     t_final = float(sim.get("t_final", 60.0))
     steps = sim.get("sample_time", 1e-3) if sim.get("mode") == "sampled" else 1e-3
     for p in campaign.parameters:
         if p.key == "sample_time":
             steps = p.dist.support()[0]
-    runs = int(np.clip(SAMPLES_PER_CHUNK / max(t_final / steps, 1.0), 8, 512))
     n = len(campaign.controllers)
-    return max(n, runs - runs % n)
+    # At least 32 runs per controller: a batch call then fills both threads' SoA blocks (a smaller first chunk
+    # leaves a thread idle); on the scalar kernel that is still about a second for 100-s runs.
+    runs = int(np.clip(SAMPLES_PER_CHUNK / max(t_final / steps, 1.0), 32 * n, 512 * n))
+    return _whole(runs, n)
 
 
-def _chunks(pairs: list, size: int):
-    for lo in range(0, len(pairs), size):
-        yield pairs[lo:lo + size]
+def next_chunk(runs: int, seconds: float, n_controllers: int) -> int:
+    """The size of the next chunk from the last one's cost: about CHUNK_SECONDS of work, whole draws, and per
+    controller a multiple of 32 runs once it is that large (two threads' worth of the SoA kernel's 16-run blocks,
+    so no thread idles on a half block). Chunking never changes a result, only how long Ctrl-C waits."""
+    want = runs * CHUNK_SECONDS / max(seconds, 1e-3)
+    return _whole(int(np.clip(want, n_controllers, MAX_AUTO_CHUNK)), n_controllers)
+
+
+def _whole(size: int, n: int) -> int:
+    """``size`` rounded down to whole draws of ``n`` controllers, and to 32 runs per controller when that large."""
+    block = 32 * n
+    return size - size % block if size >= block else max(n, size - size % n)
 
 
 def series_path(out_dir: Path, draw: int, controller: str) -> Path:
@@ -153,17 +166,25 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
     from tqdm import tqdm
 
     pending = store.pending()
+    adaptive = size is None and not hasattr(ex, "chunk_size")  # the local executor: sized as it goes
     if size is None:
         size = ex.chunk_size(campaign, pending) if hasattr(ex, "chunk_size") else default_chunk(campaign)
+    sizes = [size]
     design = campaign.design()
     names = campaign.parameter_names
     series = {"none": "none", "worst": "diverged", "all": "all"}[campaign.save_series]
 
-    def jobs():
-        for i, pairs in enumerate(_chunks(pending, size)):
+    def jobs():  # lazy: the local executor asks for a chunk after the previous one, at the size then current
+        i, lo = 0, 0
+        while lo < len(pending):
+            take = sizes[-1]
+            if adaptive and len(pending) - lo - take < take // 2:  # a short tail joins this chunk (no half-empty call)
+                take = len(pending) - lo
+            pairs = pending[lo:lo + take]
             draws = sorted({d for d, _ in pairs})
             params = {d: {n: float(v) for n, v in zip(names, design[d], strict=True)} for d in draws}
             yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), params=params, series=series)
+            i, lo = i + 1, lo + len(pairs)
 
     total = campaign.n_runs
     done = total - len(pending)
@@ -184,6 +205,8 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
                 errors += sum(r["status"] == "error" for r in result.rows)
                 bar.update(len(result.rows))
                 bar.set_postfix(diverged=diverged, lost=lost, errors=errors)
+                if adaptive:
+                    sizes.append(next_chunk(len(result.rows), result.seconds, len(campaign.controllers)))
                 if stop.requested and stop.on_request is None:
                     break
         finally:

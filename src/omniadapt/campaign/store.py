@@ -16,6 +16,7 @@ Each chunk is committed in one transaction, so a crash at any point leaves whole
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import re
 import sqlite3
@@ -41,13 +42,15 @@ METRIC_UNITS = {"rms_error": "m, m, rad", "max_error": "m, m, rad", "final_error
                 "lost_track_at": "s", "diverged_at": "s"}
 
 
-def versions() -> dict[str, str]:
+@functools.cache  # reading package metadata takes milliseconds, and the versions do not change in a process
+def _versions() -> tuple[tuple[str, str], ...]:
     from .. import __version__
 
-    out = {"omniadapt": __version__}
-    for lib in LIBRARIES[1:]:
-        out[lib] = metadata.version(lib)
-    return out
+    return (("omniadapt", __version__), *((lib, metadata.version(lib)) for lib in LIBRARIES[1:]))
+
+
+def versions() -> dict[str, str]:
+    return dict(_versions())
 
 
 def metric_layout() -> list[tuple[str, int | None, str]]:
