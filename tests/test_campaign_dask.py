@@ -148,14 +148,17 @@ def test_a_chunk_that_keeps_failing_is_stored_as_errors_then_resumed(setup):
 
 
 def test_chunk_size_from_the_measured_cost():
-    """About TASK_SECONDS of work per task, whole draws, but enough tasks for every worker thread."""
-    assert chunk_for(0.01, 2, 1_000_000, 4) == 200  # 2 s / 10 ms
-    assert chunk_for(0.01, 3, 1_000_000, 4) == 198  # whole draws of 3 controllers
-    assert chunk_for(0.01, 2, 1600, 4) == 1600 // (TASKS_PER_THREAD * 4)  # the balance bound
+    """About TASK_SECONDS of work per task, whole draws, and whole 16-lane SoA blocks per controller once a task
+    holds one (a padding lane costs as much as a run), but enough tasks for every worker thread."""
+    assert chunk_for(0.01, 2, 1_000_000, 4) == 192  # 2 s / 10 ms = 200, down to 6 blocks of 2 x 16
+    assert chunk_for(0.01, 3, 1_000_000, 4) == 192  # 200 down to whole blocks of 3 controllers (4 x 48)
+    assert chunk_for(0.01, 2, 2048, 4) == 2048 // (TASKS_PER_THREAD * 4) == 64  # the balance bound
     assert chunk_for(10.0, 4, 10_000, 4) == 4  # a run longer than a task: one draw
-    assert chunk_for(1e-9, 1, 10**9, 1, max_chunk=5000) == 5000
+    assert chunk_for(0.1, 2, 10**6, 4) == 20  # under one block of 2 x 16: whole draws only
+    assert chunk_for(1e-9, 1, 10**9, 1, max_chunk=5000) == 4992  # 5000 down to whole blocks of 16
     # 1,000 threads: tasks of 2 x 1,000 x CLIENT_TASK_SECONDS, so that the one client keeps up
-    assert chunk_for(0.01, 2, 10**9, 1000) == int(2 * 1000 * CLIENT_TASK_SECONDS / 0.01) // 2 * 2 > 200
+    want = int(2 * 1000 * CLIENT_TASK_SECONDS / 0.01)
+    assert chunk_for(0.01, 2, 10**9, 1000) == want - want % 32 > 200
 
 
 def test_bad_executor_options_leave_no_store(tmp_path):

@@ -36,6 +36,7 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from ..fast.soa_layout import L as LANES
 from .executors import ChunkJob, ChunkResult, error_result, run_chunk
 from .spec import Campaign
 
@@ -122,11 +123,12 @@ class LocalWorker(WorkerPlugin):
 
 
 def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
-    """The runs of the first draw among ``pairs``: what the warm-up runs on every worker."""
-    draw = pairs[0][0]
-    row = campaign.design()[draw]
-    params = {draw: {n: float(v) for n, v in zip(campaign.parameter_names, row, strict=True)}}
-    return ChunkJob(campaign=campaign, chunk_id=-1, pairs=tuple(p for p in pairs if p[0] == draw), params=params)
+    """The runs of the first LANES draws among ``pairs``: what the warm-up runs on every worker. A full block of
+    the SoA kernel: one draw alone would time 16 lanes' work as one run's and size the tasks 16 times too small."""
+    draws = sorted({d for d, _ in pairs})[:LANES]
+    design = campaign.design()
+    params = {d: {n: float(v) for n, v in zip(campaign.parameter_names, design[d], strict=True)} for d in draws}
+    return ChunkJob(campaign=campaign, chunk_id=-1, pairs=tuple(p for p in pairs if p[0] in params), params=params)
 
 
 def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
@@ -138,7 +140,8 @@ def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
     by_time = task_seconds / max(per_run, 1e-6)
     balance = math.ceil(n_pending / (TASKS_PER_THREAD * max(threads, 1)))
     runs = int(min(by_time, balance, max_chunk))
-    return max(n_controllers, runs - runs % n_controllers)
+    block = LANES * n_controllers  # whole SoA blocks per controller: padding lanes would cost as much as runs
+    return runs - runs % block if runs >= block else max(n_controllers, runs - runs % n_controllers)
 
 
 def _connect_reason(exc: BaseException) -> str:
