@@ -6,6 +6,7 @@ row (fast/loops.metrics_add) and is tested against it.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -103,5 +104,8 @@ def lost_track_at(t: np.ndarray, e: np.ndarray, bound: float) -> float | None:
     """The first recorded time at which max_i |e_i| passes ``bound`` (None if never)."""
     if len(t) == 0:
         return None
-    over = np.nonzero(~(np.max(np.abs(e), axis=1) <= bound))[0]
+    # max over the columns one at a time: np.max(axis=1) on a (n, 3) array costs ~35 ns a row (about 5 % of a
+    # 60-s continuous simulate), np.maximum ~1 ns; both give the same values and both propagate NaN.
+    worst = functools.reduce(np.maximum, np.abs(e).T)
+    over = np.nonzero(~(worst <= bound))[0]
     return float(t[over[0]]) if len(over) else None
