@@ -117,6 +117,9 @@ class LocalWorker(WorkerPlugin):
     def setup(self, worker) -> None:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # A worker shares this terminal: its INFO lines (a closed comm, with a traceback, when this process stops
+        # the cluster) would land among our messages. Errors still show.
+        logging.getLogger("distributed").setLevel(logging.ERROR)
 
     def teardown(self, worker) -> None:
         os._exit(0)
