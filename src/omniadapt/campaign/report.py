@@ -65,9 +65,6 @@ def _atomic_write(path: Path, data: bytes | str) -> None:
     replace_durably(tmp, path)
 
 
-FIGURE_NAMES = ("final_error_cdf", "success_vs_parameters", "failure_map", "sensitivity")
-
-
 def write_report(out_dir: str | Path) -> Path:
     """Write ``report.html``, ``summary.json`` and ``figures/`` for the store in ``out_dir``; return the HTML path."""
     out = Path(out_dir)
@@ -77,17 +74,18 @@ def write_report(out_dir: str | Path) -> Path:
         summary = summarize(store, out)
     fig_dir = out / FIGURES_DIR
     fig_dir.mkdir(exist_ok=True)
+    makers = {
+        "final_error_cdf": lambda: figures.final_error_cdf(campaign, rows),
+        "success_vs_parameters": lambda: figures.success_vs_parameters(campaign, rows),
+        "failure_map": lambda: figures.failure_map(campaign, rows, summary["most_influential"]),
+        "sensitivity": lambda: figures.sensitivity_bars(campaign, summary["sensitivity"]),
+    }
     # An earlier report goes first, report.html and summary.json come last: a report phase cut short (Ctrl-C)
     # leaves no report.html beside figures of another store state, only what `campaign report` rebuilds.
-    for old in (out / "report.html", out / "summary.json", *(fig_dir / f"{n}.{e}" for n in FIGURE_NAMES
+    for old in (out / "report.html", out / "summary.json", *(fig_dir / f"{n}.{e}" for n in makers
                                                                for e in ("png", "pdf"))):
         old.unlink(missing_ok=True)
-    made = {
-        "final_error_cdf": figures.final_error_cdf(campaign, rows),
-        "success_vs_parameters": figures.success_vs_parameters(campaign, rows),
-        "failure_map": figures.failure_map(campaign, rows, summary["most_influential"]),
-        "sensitivity": figures.sensitivity_bars(campaign, summary["sensitivity"]),
-    }
+    made = {name: make() for name, make in makers.items()}
     pngs = {name: _save(fig, fig_dir / name) for name, fig in made.items() if fig is not None}
     summary["figures"] = [f"{FIGURES_DIR}/{name}.png" for name in pngs]
     _atomic_write(out / "summary.json", json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
