@@ -37,7 +37,7 @@ from typing import Any
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..fast.soa_layout import L as LANES
-from .executors import ChunkJob, ChunkResult, error_result, run_chunk
+from .executors import ChunkJob, ChunkResult, error_result, run_chunk, whole_blocks
 from .spec import Campaign
 
 TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
@@ -142,9 +142,7 @@ def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
     task_seconds = max(task_seconds, 2.0 * threads * CLIENT_TASK_SECONDS)
     by_time = task_seconds / max(per_run, 1e-6)
     balance = math.ceil(n_pending / (TASKS_PER_THREAD * max(threads, 1)))
-    runs = int(min(by_time, balance, max_chunk))
-    block = LANES * n_controllers  # whole SoA blocks per controller: padding lanes would cost as much as runs
-    return runs - runs % block if runs >= block else max(n_controllers, runs - runs % n_controllers)
+    return whole_blocks(int(min(by_time, balance, max_chunk)), n_controllers, LANES)  # one thread per worker
 
 
 def _connect_reason(exc: BaseException) -> str:

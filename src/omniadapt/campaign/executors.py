@@ -94,6 +94,13 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
                        worker=f"{socket.gethostname()}:{os.getpid()}")
 
 
+def whole_blocks(runs: int, n_controllers: int, block: int) -> int:
+    """``runs`` rounded down to ``block`` runs per controller once a chunk holds that many (the SoA kernel's
+    lanes across the threads that run it: a padding lane costs as much as a run), else to whole draws."""
+    unit = block * n_controllers
+    return runs - runs % unit if runs >= unit else max(n_controllers, runs - runs % n_controllers)
+
+
 def error_result(job: ChunkJob, message: str) -> ChunkResult:
     """A ChunkResult whose every run has status "error" and ``message``: what an executor stores for a chunk that
     keeps failing (a worker that dies on it every time), so that no run is silently dropped; --resume retries

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._files import replace_durably
 from .distributions import CampaignError
-from .executors import ChunkJob, make_executor
+from .executors import ChunkJob, make_executor, whole_blocks
 from .spec import Campaign, load_campaign
 from .store import STORE_NAME, CampaignStore
 
@@ -38,32 +38,34 @@ class CampaignInterrupted(KeyboardInterrupt):
 
 def default_chunk(campaign: Campaign) -> int:
     """Runs per chunk: about SAMPLES_PER_CHUNK samples of work, in whole draws (so that each batch call gets the
-    runs of one controller), see _whole."""
+    runs of one controller), see whole_blocks."""
     sim = campaign.normalized["simulation"]
     t_final = float(sim.get("t_final", 60.0))
     steps = sim.get("sample_time", 1e-3) if sim.get("mode") == "sampled" else 1e-3
     for p in campaign.parameters:
         if p.key == "sample_time":
             steps = p.dist.support()[0]
-    n = len(campaign.controllers)
-    # At least 32 runs per controller: a batch call then fills both threads' SoA blocks (a smaller first chunk
-    # leaves a thread idle); on the scalar kernel that is still about a second for 100-s runs.
-    runs = int(np.clip(SAMPLES_PER_CHUNK / max(t_final / steps, 1.0), 32 * n, 512 * n))
-    return _whole(runs, n)
+    n, block = len(campaign.controllers), _block()
+    # At least one block per controller: a batch call then fills every thread's SoA lanes (a smaller first chunk
+    # leaves threads idle); on the scalar kernel that is still about a second for 100-s runs on two threads.
+    runs = int(np.clip(SAMPLES_PER_CHUNK / max(t_final / steps, 1.0), block * n, max(512, block) * n))
+    return whole_blocks(runs, n, block)
 
 
 def next_chunk(runs: int, seconds: float, n_controllers: int) -> int:
-    """The size of the next chunk from the last one's cost: about CHUNK_SECONDS of work, whole draws, and per
-    controller a multiple of 32 runs once it is that large (two threads' worth of the SoA kernel's 16-run blocks,
-    so no thread idles on a half block). Chunking never changes a result, only how long Ctrl-C waits."""
+    """The size of the next chunk from the last one's cost: about CHUNK_SECONDS of work, in whole blocks (see
+    whole_blocks). Chunking never changes a result, only how long Ctrl-C waits."""
     want = runs * CHUNK_SECONDS / max(seconds, 1e-3)
-    return _whole(int(np.clip(want, n_controllers, MAX_AUTO_CHUNK)), n_controllers)
+    return whole_blocks(int(np.clip(want, n_controllers, MAX_AUTO_CHUNK)), n_controllers, _block())
 
 
-def _whole(size: int, n: int) -> int:
-    """``size`` rounded down to whole draws of ``n`` controllers, and to 32 runs per controller when that large."""
-    block = 32 * n
-    return size - size % block if size >= block else max(n, size - size % n)
+def _block() -> int:
+    """Runs per controller that fill the SoA kernel once in this process: its lanes on every batch thread."""
+    import numba
+
+    from ..fast.soa_layout import L
+
+    return L * numba.get_num_threads()
 
 
 def series_path(out_dir: Path, draw: int, controller: str) -> Path:
