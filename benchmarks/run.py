@@ -515,9 +515,11 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> d
             simulate_batch([s.robot for s in specs], [s.controller for s in specs], specs[0].reference,
                            np.array([s.x0 for s in specs]), t_final, chunk=len(specs), **specs[0].options)
 
-    def through_campaign():
-        with tempfile.TemporaryDirectory() as d:
-            run_campaign(campaign, Path(d) / "c", progress=False).close()
+    scratch = tempfile.TemporaryDirectory()
+    outs = iter(range(10**6))
+
+    def through_campaign():  # into a fresh folder; deleting it is not the campaign's work, so it is not timed
+        run_campaign(campaign, Path(scratch.name) / f"c{next(outs)}", progress=False).close()
 
     campaign_chunk.simulate_batch = timed_batch
     try:
@@ -531,9 +533,31 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> d
             outside.append((t_c[-1] - inside[0]) / inside[0])
     finally:
         campaign_chunk.simulate_batch = simulate_batch
+        scratch.cleanup()
     return {"campaign": statistics.median(t_c), "batch": statistics.median(t_b), "runs": campaign.n_runs,
             "overhead": statistics.median(c / b - 1.0 for c, b in zip(t_c, t_b, strict=True)),
             "outside": statistics.median(outside)}
+
+
+CAMPAIGN_DRAWS = (128, 1024)  # a small campaign (its fixed costs show) and one of the examples' size
+
+
+def campaign_lines(camps: list[dict]) -> list[str]:
+    """The campaign-overhead section: both sizes, and the fixed and per-run parts of the overhead fitted to them
+    (campaign - batch = fixed + runs x per-run)."""
+    lines = ["## Campaign overhead: the same runs through run_campaign and through simulate_batch", "",
+             "| runs (20-s runs at 1 kHz, 2 controllers, random robots) | simulate_batch s | run_campaign s | "
+             "overhead (median of adjacent pairs) | time outside simulate_batch / inside |", "|---|---|---|---|---|"]
+    for c in camps:
+        lines.append(f"| {c['runs']:,} | {c['batch']:.2f} | {c['campaign']:.2f} | {c['overhead']:+.1%} | "
+                     f"{c['outside']:.1%} |")
+    (a, b) = camps[0], camps[-1]
+    per_run = ((b["campaign"] - b["batch"]) - (a["campaign"] - a["batch"])) / (b["runs"] - a["runs"])
+    fixed = (a["campaign"] - a["batch"]) - a["runs"] * per_run
+    lines += ["", f"Fitted to the two sizes: a fixed {fixed * 1e3:.0f} ms per campaign (store creation and close, "
+              f"the design, the first chunk's sizing) and {per_run * 1e6:.0f} us per run (building the run, its row, "
+              f"the commit), against {b['batch'] / b['runs'] * 1e6:.0f} us per run of simulate_batch.", ""]
+    return lines
 
 
 SCALING_SPEC = {"controllers": ["proposed", "oracle"], "seed": 1, "save_series": "none",
@@ -770,9 +794,7 @@ def main() -> None:
         print("raw:", json.dumps({"scaling": sc, "writer": wr}))
         return
     if args.only_campaign:
-        r = campaign_overhead(reps)
-        print(f"campaign {r['campaign']:.3f} s, simulate_batch {r['batch']:.3f} s on {r['runs']} runs: overhead "
-              f"{r['overhead']:+.1%}; time outside simulate_batch {r['outside']:.1%} of the time inside")
+        print("\n".join(campaign_lines([campaign_overhead(reps, n) for n in CAMPAIGN_DRAWS])))
         return
     if args.only_c_step:
         step_lines, _ = controller_step_section(section4_controllers(paper_robot())["proposed"], paper_reference(),
@@ -882,18 +904,8 @@ def main() -> None:
     soa_lines, soa_rates = soa_section(args.quick)
     lines += soa_lines
     print("campaign overhead ...", flush=True)
-    camp = campaign_overhead(reps)
-    t_camp, t_camp_batch, camp_overhead, n_camp = camp["campaign"], camp["batch"], camp["overhead"], camp["runs"]
-    add("## Campaign overhead: the same runs through run_campaign and through simulate_batch")
-    add("")
-    add("| path (20-s runs at 1 kHz, 2 controllers, random robots) | seconds | runs/s |")
-    add("|---|---|---|")
-    add(f"| simulate_batch, one call per controller | {t_camp_batch:.2f} | {n_camp / t_camp_batch:.0f} |")
-    add(f"| run_campaign (sampling, chunks, SQLite, progress) | {t_camp:.2f} | {n_camp / t_camp:.0f} |")
-    add("")
-    add(f"Overhead of the campaign: {camp_overhead:+.1%} (median over adjacent pairs of the two); its time outside "
-        f"simulate_batch is {camp['outside']:.1%} of the time inside (same runs).")
-    add("")
+    camps = [campaign_overhead(reps, n) for n in CAMPAIGN_DRAWS]
+    lines += campaign_lines(camps)
     print("Dask executor ...", flush=True)
     dask_sc = dask_scaling(max(3, reps // 2))
     lines += dask_lines(dask_sc, writer_rows_per_second())
@@ -957,7 +969,8 @@ def main() -> None:
          f"{soa_rates['soa_fast'] / soa_rates['scalar']:.2f}x)", soa_rates["soa"] >= 5 * soa_rates["scalar"]),
         (">= 250 runs/s bit-exact SoA build (the default)", f"{soa_rates['soa']:.0f} runs/s", soa_rates["soa"] >= 250),
         ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
-        ("campaign overhead < 10 % of simulate_batch", f"{camp_overhead:+.1%}", camp_overhead < 0.10),
+        *((f"campaign overhead < 10 % of simulate_batch, {c['runs']:,} runs", f"{c['overhead']:+.1%}",
+           c["overhead"] < 0.10) for c in camps),
         ("Dask LocalCluster of 2 workers >= 85 % of the local executor's runs/s", f"{dask_ratio:.0%}",
          dask_ratio >= 0.85),
         ("first call, warm cache <= 1 s", f"{statistics.median(warm):.2f} s", statistics.median(warm) <= 1.0),

@@ -137,6 +137,33 @@ def test_every_parameter_lands_where_it_should():
     assert other.group != spec.group
 
 
+def test_the_builders_caches_never_serve_one_draw_the_objects_of_another():
+    """build() caches robots, controllers and simulation options by the sampled values each depends on: a cached
+    builder, asked for draws and controllers in any order, gives what a fresh builder (no cache) gives."""
+    c = campaign(
+        controllers=["proposed", "oracle", "certainty_equivalence"],
+        simulation={"t_final": 1.0, "mode": "sampled", "noise_std": [0.001, 0.01]},
+        uncertain={"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
+                   "b": {"dist": "uniform", "low": 0.05, "high": 0.3, "shared": True},
+                   "x0": [{"dist": "uniform", "low": 0.0, "high": 0.5}, 0.25, 0.1, 0.0, 0.1, 0.2],
+                   "sample_time": {"dist": "choice", "values": [0.001, 0.002]},
+                   "proposed": {"k_s": {"dist": "uniform", "low": 1.0, "high": 4.0}},
+                   "oracle": {"k_s": {"dist": "uniform", "low": 1.0, "high": 4.0}}})
+    rows = [dict(zip(c.parameter_names, r, strict=True)) for r in c.design()[:4]]
+    cached = RunBuilder(c)
+    order = [(d, ctrl) for ctrl in c.controllers for d in (2, 0, 3, 1)] + [(0, "oracle"), (3, "proposed")]
+    for d, ctrl in order:
+        got, want = cached.build(rows[d], ctrl, d), RunBuilder(c).build(rows[d], ctrl, d)
+        assert got.robot.physics == want.robot.physics
+        assert got.x0.tolist() == want.x0.tolist() and got.options == want.options and got.group == want.group
+        assert type(got.controller) is type(want.controller)
+        if ctrl == "oracle":
+            assert got.controller.true_robot.physics == want.robot.physics and got.controller.k_s == rows[d]["oracle.k_s"]
+        else:
+            assert got.controller.gains == want.controller.gains
+    assert cached.build(rows[0], "proposed", 0).controller.gains.k_s == rows[0]["proposed.k_s"]
+
+
 def test_controller_overrides_and_oracle_reads_the_true_robot():
     c = campaign(controller={"proposed": {"eps": 0.2}}, uncertain={"m": {"dist": "uniform", "low": 5, "high": 6}})
     row = dict(zip(c.parameter_names, c.design()[0], strict=True))

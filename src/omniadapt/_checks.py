@@ -96,16 +96,19 @@ def spd_matrix(name: str, value: object, n: int) -> np.ndarray:
     arr = float_array(name, value)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
-    if arr.shape == (n,):
-        arr = np.diag(arr)
-    if arr.shape != (n, n):
+    if arr.shape not in ((n,), (n, n)):
         raise ValueError(f"{name} must be a scalar, a ({n},) diagonal or an ({n}, {n}) matrix, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
-    if not np.allclose(arr, arr.T, rtol=1e-12, atol=0.0):
-        raise ValueError(f"{name} must be symmetric")
-    if np.linalg.eigvalsh(arr)[0] <= 0.0:
-        raise ValueError(f"{name} must be positive definite (smallest eigenvalue {np.linalg.eigvalsh(arr)[0]:g})")
+    if arr.ndim == 1:  # a diagonal matrix is positive definite iff its diagonal is positive (no eigvalsh per run)
+        least = arr.min()
+        arr = np.diag(arr)
+    else:
+        if not (np.abs(arr - arr.T) <= 1e-12 * np.abs(arr.T)).all():  # allclose(rtol=1e-12, atol=0), 5x cheaper
+            raise ValueError(f"{name} must be symmetric")
+        least = np.linalg.eigvalsh(arr)[0]
+    if least <= 0.0:
+        raise ValueError(f"{name} must be positive definite (smallest eigenvalue {least:g})")
     return frozen(arr)
 
 

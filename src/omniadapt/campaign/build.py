@@ -64,10 +64,25 @@ class RunBuilder:
         self.noisy = "noise_std" in self.sim or any(p.key == "noise_std" for p in campaign.parameters)
         x0 = self.sim.get("x0", PAPER_INITIAL_STATE.tolist())
         self.x0 = [float(v) for v in x0]
-        self._robots: dict[str, Any] = {}
+        self._robots: dict[tuple, Any] = {}
         self._plants: dict[tuple, Any] = {}
-        self._controllers: dict[str, Any] = {}
-        self._sims: dict[str, tuple] = {}
+        self._controllers: dict[tuple, Any] = {}
+        self._sims: dict[tuple, tuple] = {}
+        # Which sampled values each object of a run depends on (the cache keys of build).
+        names = {"robot": [], "plant": [], "sim": []}
+        self._gain_names: dict[str, list[str]] = {}
+        for prm in campaign.parameters:
+            if prm.key in PHYSICS_KEYS:
+                names["robot"].append(prm.name)
+            elif prm.key.startswith("plant."):
+                names["plant"].append(prm.name)
+            elif prm.key in ("x0", "noise_std", "sample_time", "u_max"):
+                names["sim"].append(prm.name)
+            else:  # "<controller kind>.<gain>"
+                self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
+        self._robot_names, self._plant_names, self._sim_names = names["robot"], names["plant"], names["sim"]
+        # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
+        self.backend = "numba" if self.plant_spec is None else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
@@ -104,46 +119,52 @@ class RunBuilder:
         if self.noisy:
             sim["noise_std"] = noise
             sim["seed"] = int(seed)
-        # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
-        sim["backend"] = "numba" if plant is None else "auto"
+        sim["backend"] = self.backend
         robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
         return {"robot": robot, **({"plant": plant} if plant is not None else {}), "controller": ctrl,
                 "reference": self.reference_spec, "simulation": sim}
 
     def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
         """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""
-        sc = self.scenario(params, controller, seed)
-        rkey = _key(sc["robot"])
-        robot = self._robots.get(rkey)
-        if robot is None:
-            # The geometry is the campaign's own (never uncertain): only the physics of the [robot] table the
-            # scenario writes is new, so only it is validated again (parse_robot would redo the geometry's rank
-            # test per draw). Same floats, same Robot: replaying the scenario file gives the same bits.
-            phys = {k: tuple(v) if isinstance(v, list) else v for k, v in sc["robot"].items() if k in PHYSICS_KEYS}
-            try:
-                robot = Robot(geometry=self.base_robot.geometry, physics=Physics(**phys))
-            except (ValueError, TypeError) as exc:
-                raise ScenarioError(f"[robot] {exc}") from None
-            self._robots[rkey] = robot
-        pkey = (rkey, _key(sc.get("plant")))
-        plant = self._plants.get(pkey)
-        if plant is None:
-            plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
-        # The oracle is built from the true robot; every other controller from the geometry alone.
-        ckey = (_key(sc["controller"]), rkey if controller == "oracle" else None)
-        ctrl = self._controllers.get(ckey)
-        if ctrl is None:
-            ctrl = self._controllers[ckey] = parse_controller(sc["controller"], robot)
-        skey = _key({k: v for k, v in sc["simulation"].items() if k != "seed"})
-        if skey not in self._sims:
-            x0, t_final, opts = parse_simulation(sc["simulation"])
-            options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
-            options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
-            if "noise_std" in options:
-                options["noise_std"] = tuple(options["noise_std"])
-            self._sims[skey] = (x0, t_final, options, _key(options))
-        x0, t_final, options, okey = self._sims[skey]
-        group = (controller, okey)
-        return RunSpec(robot=robot, plant=plant, backend=sc["simulation"]["backend"], controller=ctrl,
-                       reference=self.reference, x0=x0.copy(), t_final=t_final, options=dict(options),
-                       seed=int(seed) if self.noisy else None, group=group)
+        # Cache keys are the sampled values each object depends on (a tuple of floats is cheap to hash; the
+        # scenario dict, built only on a miss, is the same function of the same values).
+        rkey = tuple(params[n] for n in self._robot_names)
+        pkey = (rkey, tuple(params[n] for n in self._plant_names))
+        gains = tuple(params[n] for n in self._gain_names.get(controller, ()))
+        ckey = (controller, gains, rkey if controller == "oracle" else None)  # only the oracle reads the robot
+        skey = tuple(params[n] for n in self._sim_names)
+        robot, plant = self._robots.get(rkey), self._plants.get(pkey)
+        ctrl, sim = self._controllers.get(ckey), self._sims.get(skey)
+        if robot is None or plant is None or ctrl is None or sim is None:
+            sc = self.scenario(params, controller, seed)
+            if robot is None:
+                robot = self._robots[rkey] = self._robot(sc["robot"])
+            if plant is None:
+                plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
+            if ctrl is None:
+                ctrl = self._controllers[ckey] = parse_controller(sc["controller"], robot)
+            if sim is None:
+                sim = self._sims[skey] = self._simulation(sc["simulation"])
+        x0, t_final, options, okey = sim
+        return RunSpec(robot=robot, plant=plant, backend=self.backend, controller=ctrl, reference=self.reference,
+                       x0=x0.copy(), t_final=t_final, options=dict(options),
+                       seed=int(seed) if self.noisy else None, group=(controller, okey))
+
+    def _robot(self, table: dict) -> Robot:
+        # The geometry is the campaign's own (never uncertain): only the physics of the [robot] table the scenario
+        # writes is new, so only it is validated again (parse_robot would redo the geometry's rank test per
+        # draw). Same floats, same Robot: replaying the scenario file gives the same bits.
+        phys = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items() if k in PHYSICS_KEYS}
+        try:
+            return Robot(geometry=self.base_robot.geometry, physics=Physics(**phys))
+        except (ValueError, TypeError) as exc:
+            raise ScenarioError(f"[robot] {exc}") from None
+
+    @staticmethod
+    def _simulation(table: dict) -> tuple:
+        x0, t_final, opts = parse_simulation(table)
+        options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
+        options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
+        if "noise_std" in options:
+            options["noise_std"] = tuple(options["noise_std"])
+        return x0, t_final, options, _key(options)

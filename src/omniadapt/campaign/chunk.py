@@ -86,7 +86,7 @@ def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, f
     rows: dict[tuple[int, str], dict] = {}
     specs: dict[tuple[int, str], RunSpec] = {}
     groups: dict[tuple, list[tuple[int, str]]] = {}
-    seeds = {int(d): campaign.noise_seed(int(d)) for d, _ in pairs}  # one per draw, shared by its controllers
+    seeds = {d: campaign.noise_seed(d) for d in {int(d) for d, _ in pairs}}  # one per draw, for its controllers
     for draw, ctrl in pairs:
         key = (int(draw), ctrl)
         try:
