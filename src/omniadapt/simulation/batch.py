@@ -191,7 +191,8 @@ def simulate_batch(
     opts = dict(mode=mode, sample_time=sample_time, method="RK45", rtol=rtol, atol=atol, output_dt=output_dt,
                 u_max=u_max, noise_std=noise_std, plant_substeps=plant_substeps, velocity_filter=velocity_filter,
                 limits=limits, budget=budget)
-    prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto")
+    memo: dict = {}  # one encoding per distinct robot, controller and reference object of the batch
+    prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto", memo)
                 for j in range(n)]
     specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
                        **opts) for j in range(n)]
@@ -262,9 +263,10 @@ def _status(code: int, t_stop: float, lost_at: float | None, bound: float, limit
     return "ok", stop.message(limits), None
 
 
-def _bound(spec, reference) -> float:
+def _bounds(idx, specs, reference) -> np.ndarray:
+    """The lost-track bound of each run of ``idx`` (the reference is the batch's own: evaluated once)."""
     xi_d0 = np.asarray(reference(0.0)[0], dtype=float)
-    return spec.limits.track_bound(spec.x0[:3] - xi_d0)
+    return np.array([specs[j].limits.track_bound(specs[j].x0[:3] - xi_d0) for j in idx])
 
 
 def _row_result(acc_i, code: int, t_stop: float, bound: float, limits):
@@ -298,7 +300,7 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
     XCR, U, D = np.zeros((m, cap, nc)), np.zeros((m, cap, 3)), np.zeros((m, cap, fp0.n_diag))
     rows, codes, tstop = np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m)
     acc = np.array([loops.new_accumulator() for _ in idx])
-    bounds = np.array([_bound(specs[j], reference) for j in idx])
+    bounds = _bounds(idx, specs, reference)
     rngs = [np.random.default_rng(seeds[j]) if spec.noise is not None else None for j in idx]
     u_lim = -1.0 if spec.u_max is None else spec.u_max
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
@@ -339,7 +341,7 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
     C = np.array([prepared[j][1].C for j in idx])
     X = np.array([specs[j].x0 for j in idx])
     XC = np.array([controllers[j].initial_state() for j in idx], dtype=float).reshape(m, -1)
-    bounds = np.array([_bound(specs[j], reference) for j in idx])
+    bounds = _bounds(idx, specs, reference)
     rngs = [np.random.default_rng(seeds[j]) for j in idx] if spec.noise is not None else None
     n, Ts = spec.n_samples, spec.sample_time
     mstride = spec.stride if metrics_dt is None else max(1, int(round(metrics_dt / Ts)))

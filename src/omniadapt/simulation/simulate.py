@@ -123,8 +123,9 @@ def simulate(
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
-def prepare(plant, controller, reference, mode, method, plant_substeps, backend):
-    """Check the objects of a run and pick the backend: (plant, FastPlan or None, backend name, reason)."""
+def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None):
+    """Check the objects of a run and pick the backend: (plant, FastPlan or None, backend name, reason); ``memo``
+    as in :func:`omniadapt.simulation.backends.numba.plan`."""
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'auto', 'numba' or 'numpy'")
     check_controller(controller)
@@ -137,7 +138,7 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend)
         raise ValueError(str(exc)) from None
     if backend == "numpy":
         return plant, None, "numpy", ""
-    fp, reason = numba_backend.plan(plant, controller, reference, mode, method)
+    fp, reason = numba_backend.plan(plant, controller, reference, mode, method, memo)
     if fp is None and backend == "numba":
         raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
     return plant, fp, ("numba" if fp is not None else "numpy"), reason

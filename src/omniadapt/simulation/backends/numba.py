@@ -41,8 +41,12 @@ class FastPlan:
         return {name: D[:, 3 * i:3 * i + 3] for i, name in enumerate(self.diagnostics)}
 
 
-def plan(plant, controller, reference, mode: str, method: str | None = "RK45") -> tuple[FastPlan | None, str]:
-    """(FastPlan, "") when the compiled loops can run this combination, else (None, why not)."""
+def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
+         memo: dict | None = None) -> tuple[FastPlan | None, str]:
+    """(FastPlan, "") when the compiled loops can run this combination, else (None, why not).
+
+    ``memo`` (a dict the caller keeps while the objects live, e.g. for one batch) reuses the encoding of an
+    object met before: a batch's runs often share one controller and always share the reference."""
     if type(plant) is not AnalyticPlant:
         return None, f"plant {type(plant).__name__} has no compiled loop (only the analytic plant has)"
     if mode == "continuous" and method != "RK45":
@@ -53,8 +57,18 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45") -
     rkern, why = reference_kernel(reference)
     if rkern is None:
         return None, why
-    return FastPlan(P=robot_params(plant.robot), ckind=ckern.kind, C=ckern.encode(controller), rkind=rkern.kind,
-                    R=rkern.encode(reference), diagnostics=ckern.diagnostics), ""
+    return FastPlan(P=_encoded(robot_params, plant.robot, memo), ckind=ckern.kind,
+                    C=_encoded(ckern.encode, controller, memo), rkind=rkern.kind,
+                    R=_encoded(rkern.encode, reference, memo), diagnostics=ckern.diagnostics), ""
+
+
+def _encoded(encode, obj, memo: dict | None) -> np.ndarray:
+    if memo is None:
+        return encode(obj)
+    key = id(obj)  # the objects outlive the memo (the caller holds them), so an id is not reused meanwhile
+    if key not in memo:
+        memo[key] = encode(obj)
+    return memo[key]
 
 
 def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
