@@ -23,7 +23,7 @@ import pytest
 import tomli_w
 from distributed import Client, LocalCluster
 
-from omniadapt.campaign import open_store, parse_campaign, run_campaign
+from omniadapt.campaign import ChunkJob, open_store, parse_campaign, run_campaign
 from omniadapt.campaign.dask_executor import (
     CLIENT_TASK_SECONDS,
     LOCAL_CONFIG,
@@ -31,7 +31,10 @@ from omniadapt.campaign.dask_executor import (
     DaskExecutor,
     LocalWorker,
     chunk_for,
+    compile_job,
+    probe_job,
     run_on_worker,
+    without,
 )
 from omniadapt.campaign.summary import summarize
 from test_campaign_interrupt import _env, _stored  # the same subprocess environment and store probe
@@ -119,6 +122,20 @@ def test_worker_killed_mid_task_every_pair_once_and_the_local_executor_bits(setu
     assert sum(1 for t in story if len(t) > 2 and t[2] == "processing") >= 2, story
 
 
+def test_chunks_sized_by_the_warm_up_give_the_local_executor_bits(setup):
+    """Without --chunk the warm-up times (and stores) the first SoA block, then sizes the tasks: every pair once,
+    the same bits as the local executor, the warm-up's block among the committed chunks."""
+    root, ref, cluster, _ = setup
+    out = root / "sized"
+    run_campaign(parse_campaign(CAMPAIGN), out, executor="dask", scheduler=cluster.scheduler_address,
+                 progress=False).close()
+    rows = _rows(out)
+    assert len({(r["draw"], r["controller"]) for r in rows}) == len(rows) == TOTAL and _same(rows, ref)
+    with open_store(out) as store:
+        chunks = [n for (n,) in store._con.execute("SELECT runs FROM chunks ORDER BY chunk")]
+    assert chunks[0] == 32 and sum(chunks) == TOTAL, chunks
+
+
 def test_a_chunk_that_keeps_failing_is_stored_as_errors_then_resumed(setup):
     """A chunk whose task kills every worker it lands on (KilledWorker) or raises is run again one run per task:
     only the guilty run is stored as "error" with the reason; the report counts it apart; --resume retries it."""
@@ -159,6 +176,27 @@ def test_chunk_size_from_the_measured_cost():
     # 1,000 threads: tasks of 2 x 1,000 x CLIENT_TASK_SECONDS, so that the one client keeps up
     want = int(2 * 1000 * CLIENT_TASK_SECONDS / 0.01)
     assert chunk_for(0.01, 2, 10**9, 1000) == want - want % 32 > 200
+
+
+def test_the_warm_up_compiles_on_a_short_run_and_its_timed_block_is_stored_not_run_again():
+    """The warm-up compiles on one draw over 1 % of the horizon (the same kernels), then times one SoA block of
+    real runs, which the executor yields as results: the runner's chunks lose those pairs (none runs twice)."""
+    campaign = parse_campaign(CAMPAIGN)
+    pending = [(d, c) for d in range(40) for c in campaign.controllers]
+    probe = probe_job(campaign, pending)
+    assert probe.pairs == tuple(pending[:32]) and probe.series == "none"
+    short = compile_job(probe)
+    assert short.pairs == ((0, "proposed"), (0, "oracle")) and list(short.params) == [0]
+    sim, short_sim = campaign.normalized["simulation"], short.campaign.normalized["simulation"]
+    assert short_sim["t_final"] == max(6.0 / 100, 10 * 1e-3) and {**short_sim, "t_final": 6.0} == sim
+    assert campaign.normalized["simulation"]["t_final"] == 6.0  # the campaign itself is untouched
+    done = set(probe.pairs)
+    assert without(probe, done) is None
+    job = ChunkJob(campaign=campaign, chunk_id=3, pairs=tuple(pending[28:36]),
+                   params={d: probe.params.get(d, {}) for d in range(14, 18)})
+    rest = without(job, done)
+    assert rest.pairs == tuple(pending[32:36]) and set(rest.params) == {16, 17} and rest.chunk_id == 3
+    assert without(rest, done) is rest
 
 
 def test_bad_executor_options_leave_no_store(tmp_path):

@@ -10,7 +10,7 @@ What Dask's own documentation and its users' trackers say we must get right, and
   from the per-run cost measured on the workers, for about :data:`TASK_SECONDS` per task (``--chunk`` overrides),
   and at most :data:`IN_FLIGHT_PER_THREAD` tasks per worker thread are submitted ahead of the results.
 - Numba compiles once per process, and compiling processes race on the cache: before any work, the cache is
-  warmed with ``Client.run`` on one worker per host, then on the others (which then load what the first wrote).
+  warmed with ``Client.run`` on one worker per host (the others load what it wrote, in their first task).
   A LocalCluster's workers get ``NUMBA_NUM_THREADS=1`` (one thread each, so the processes do not oversubscribe
   the cores) and this process's ``NUMBA_CACHE_DIR``; a worker of any cluster splits its cores among its task
   threads.
@@ -23,6 +23,7 @@ What Dask's own documentation and its users' trackers say we must get right, and
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -37,7 +38,7 @@ from typing import Any
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..fast.soa_layout import L as LANES
-from .executors import ChunkJob, ChunkResult, error_result, run_chunk, whole_blocks
+from .executors import ChunkJob, ChunkResult, error_result, run_chunk, series_mode, whole_blocks
 from .spec import Campaign
 
 TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
@@ -93,17 +94,33 @@ def worker_info() -> dict[str, Any]:
             "numba_cache_dir": numba.config.CACHE_DIR}
 
 
-def warm_worker(job: ChunkJob) -> dict[str, float]:
-    """Run ``job`` twice on this worker: the first compiles or loads the Numba cache, the second measures the
-    per-run cost (``Client.run`` calls this in the worker's event loop thread)."""
+def compile_job(job: ChunkJob) -> ChunkJob:
+    """The runs of ``job``'s first draw over 1 % of the horizon (at least ten of the longest sample time): the
+    same compiled kernels as the whole runs, for a fraction of their cost. Nothing of it is stored."""
+    campaign = job.campaign
+    sim = campaign.normalized["simulation"]
+    t_final = float(sim.get("t_final", 60.0))
+    ts = max([float(sim.get("sample_time", 1e-3))] +
+             [p.dist.support()[1] for p in campaign.parameters if p.key == "sample_time"])
+    short = {**campaign.normalized, "simulation": {**sim, "t_final": min(t_final, max(t_final / 100, 10 * ts))}}
+    d0 = job.pairs[0][0]
+    return dataclasses.replace(job, campaign=dataclasses.replace(campaign, normalized=short),
+                               pairs=tuple(p for p in job.pairs if p[0] == d0), params={d0: job.params[d0]},
+                               series="none")
+
+
+def warm_worker(job: ChunkJob) -> dict[str, Any]:
+    """Warm this worker and time ``job`` on it (``Client.run`` calls this in the worker's event loop thread):
+    :func:`compile_job` compiles or loads the Numba cache ("first", seconds), then ``job`` itself measures the
+    per-run cost ("per_run") and its results come back ("result": real runs, which the client stores)."""
     import numba
 
     numba.set_num_threads(worker_numba_threads())
     t0 = time.perf_counter()
-    run_chunk(job)
+    run_chunk(compile_job(job))
     first = time.perf_counter() - t0
     res = run_chunk(job)
-    return {"first": first, "per_run": res.seconds / max(len(job.pairs), 1)}
+    return {"first": first, "per_run": res.seconds / max(len(job.pairs), 1), "result": res}
 
 
 class LocalWorker(WorkerPlugin):
@@ -126,12 +143,23 @@ class LocalWorker(WorkerPlugin):
 
 
 def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
-    """The runs of the first LANES draws among ``pairs``: what the warm-up runs on every worker. A full block of
+    """The runs of the first LANES draws among ``pairs``: what the warm-up times (and stores). A full block of
     the SoA kernel: one draw alone would time 16 lanes' work as one run's and size the tasks 16 times too small."""
     draws = sorted({d for d, _ in pairs})[:LANES]
     design = campaign.design()
     params = {d: {n: float(v) for n, v in zip(campaign.parameter_names, design[d], strict=True)} for d in draws}
-    return ChunkJob(campaign=campaign, chunk_id=-1, pairs=tuple(p for p in pairs if p[0] in params), params=params)
+    return ChunkJob(campaign=campaign, chunk_id=-1, pairs=tuple(p for p in pairs if p[0] in params), params=params,
+                    series=series_mode(campaign))
+
+
+def without(job: ChunkJob, done: set[tuple[int, str]]) -> ChunkJob | None:
+    """``job`` less the pairs in ``done`` (None if nothing is left)."""
+    pairs = tuple(p for p in job.pairs if p not in done)
+    if len(pairs) == len(job.pairs):
+        return job
+    if not pairs:
+        return None
+    return dataclasses.replace(job, pairs=pairs, params={d: job.params[d] for d in {d for d, _ in pairs}})
 
 
 def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
@@ -197,6 +225,7 @@ class DaskExecutor:
         self.client = None
         self._token = uuid.uuid4().hex[:8]
         self._warmed = False
+        self._probe: ChunkResult | None = None  # the warm-up's timed runs, not yet yielded
         self._stop = False
         self._threads_at = (0.0, 1)
         self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
@@ -264,26 +293,27 @@ class DaskExecutor:
         return n
 
     def warm(self, job: ChunkJob) -> dict[str, dict]:
-        """Warm every worker's Numba cache by running ``job`` there (one worker per host first: they compile and
-        write the cache; then the others, which load it); {worker: {"first", "per_run"} seconds}."""
+        """Warm the Numba cache of one worker per host, all hosts at once, and time ``job`` there (see
+        :func:`warm_worker`); {worker: {"first", "per_run"} seconds}.
+
+        Those workers compile and write their host's cache before any task runs, so no two processes of a host
+        compile at once (the cache race). The host's other workers load that cache in their first task: a
+        warm-up of their own would cost as much and would idle every worker of the cluster meanwhile."""
         from distributed.comm import get_address_host
 
-        hosts: dict[str, list[str]] = {}
+        hosts: dict[str, str] = {}
         for addr in sorted(self.client.nthreads()):
-            hosts.setdefault(get_address_host(addr), []).append(addr)
-        first = [addrs[0] for addrs in hosts.values()]
-        rest = [a for addrs in hosts.values() for a in addrs[1:]]
-        out = {}
-        for group in (first, rest):
-            if group:
-                try:
-                    out.update(self.client.run(warm_worker, job, workers=group))
-                except Exception as exc:  # e.g. a worker without a compiler cache it may write
-                    raise ValueError(f"warming the Dask workers of {self._where()} failed ({type(exc).__name__}: "
-                                     f"{_connect_reason(exc)})") from None
-        self.warm_up = out
+            hosts.setdefault(get_address_host(addr), addr)
+        try:
+            out = self.client.run(warm_worker, job, workers=list(hosts.values()))
+        except Exception as exc:  # e.g. a worker without a compiler cache it may write
+            raise ValueError(f"warming the Dask workers of {self._where()} failed ({type(exc).__name__}: "
+                             f"{_connect_reason(exc)})") from None
+        # The timed runs are real runs of the campaign (same bits in any chunk): map yields one worker's first.
+        self._probe = next((t["result"] for _, t in sorted(out.items())), None)
+        self.warm_up = {addr: {"first": t["first"], "per_run": t["per_run"]} for addr, t in out.items()}
         self._warmed = True
-        return out
+        return self.warm_up
 
     # ---------------------------------------------------------------------------------------------- seam
 
@@ -310,7 +340,13 @@ class DaskExecutor:
             return
         if not self._warmed:
             self.warm(probe_job(first.campaign, list(first.pairs)))
-        jobs = itertools.chain([first], jobs)
+        if self._probe is not None:
+            probe, self._probe = self._probe, None
+            yield probe
+            done = {(r["draw"], r["controller"]) for r in probe.rows}
+            jobs = (j for j in (without(job, done) for job in itertools.chain([first], jobs)) if j is not None)
+        else:
+            jobs = itertools.chain([first], jobs)
         live: dict = {}  # future -> (job, single)
         ac = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
         n_sub = 0

@@ -94,6 +94,12 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
                        worker=f"{socket.gethostname()}:{os.getpid()}")
 
 
+def series_mode(campaign: Campaign) -> str:
+    """Which runs of a chunk send their series back, for the campaign's ``save_series``: "worst" needs the
+    divergences now (the worst finished runs are replayed at the end)."""
+    return {"none": "none", "worst": "diverged", "all": "all"}[campaign.save_series]
+
+
 def whole_blocks(runs: int, n_controllers: int, block: int) -> int:
     """``runs`` rounded down to ``block`` runs per controller once a chunk holds that many (the SoA kernel's
     lanes across the threads that run it: a padding lane costs as much as a run), else to whole draws."""

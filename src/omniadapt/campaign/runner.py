@@ -16,7 +16,7 @@ import numpy as np
 
 from .._files import replace_durably
 from .distributions import CampaignError
-from .executors import ChunkJob, make_executor, whole_blocks
+from .executors import ChunkJob, make_executor, series_mode, whole_blocks
 from .spec import Campaign, load_campaign
 from .store import STORE_NAME, CampaignStore
 
@@ -174,7 +174,7 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
     sizes = [size]
     design = campaign.design()
     names = campaign.parameter_names
-    series = {"none": "none", "worst": "diverged", "all": "all"}[campaign.save_series]
+    series = series_mode(campaign)
 
     def jobs():  # lazy: the local executor asks for a chunk after the previous one, at the size then current
         i, lo = 0, 0
