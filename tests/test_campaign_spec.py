@@ -158,7 +158,8 @@ def test_the_builders_caches_never_serve_one_draw_the_objects_of_another():
         assert got.x0.tolist() == want.x0.tolist() and got.options == want.options and got.group == want.group
         assert type(got.controller) is type(want.controller)
         if ctrl == "oracle":
-            assert got.controller.true_robot.physics == want.robot.physics and got.controller.k_s == rows[d]["oracle.k_s"]
+            assert got.controller.true_robot.physics == want.robot.physics
+            assert got.controller.k_s == rows[d]["oracle.k_s"]
         else:
             assert got.controller.gains == want.controller.gains
     assert cached.build(rows[0], "proposed", 0).controller.gains.k_s == rows[0]["proposed.k_s"]
