@@ -593,46 +593,56 @@ def _echo_task(job):
     return error_result(job, "")
 
 
-def dask_scaling(reps: int, n_draws: int = 384, t_final: float = 20.0) -> dict:
-    """Runs/s of one campaign through the local executor and through LocalClusters of 1 and 2 workers, in this
-    process; the per-run cost, the per-task overhead and the start-up; medians of ``reps`` (interleaved, so that
-    the shared machine's load drifts over all three alike)."""
+DASK_DRAWS = (384, 1536)  # a campaign of under a second of work (fixed costs show) and one four times longer
+
+
+def dask_scaling(reps: int, sizes=DASK_DRAWS, t_final: float = 20.0) -> dict:
+    """Runs/s of one campaign per size in ``sizes`` (draws) through the local executor and through LocalClusters
+    of 1 and 2 workers, in this process; the per-run cost, the per-task overhead and the start-up; medians of
+    ``reps`` (interleaved, so that the shared machine's load drifts over all three alike). The top-level keys
+    are the largest size's; ``sizes`` holds every size's."""
     import logging
     import sqlite3
 
     from omniadapt.campaign import ChunkJob, parse_campaign, run_campaign
     from omniadapt.campaign.dask_executor import DaskExecutor
 
-    campaign = parse_campaign({**SCALING_SPEC, "runs": n_draws,
-                               "simulation": {**SCALING_SPEC["simulation"], "t_final": t_final}})
+    campaigns = {n: parse_campaign({**SCALING_SPEC, "runs": n, "simulation": {**SCALING_SPEC["simulation"],
+                                                                              "t_final": t_final}})
+                 for n in sizes}
     logging.getLogger("distributed").setLevel(logging.ERROR)  # the in-process schedulers' INFO lines
     load = [os.getloadavg()[0]]
     t0 = time.perf_counter()
     DaskExecutor(workers=2).close()
     startup = time.perf_counter() - t0
     clusters = {w: _local_cluster(w) for w in (1, 2)}
-    times: dict[str, list[float]] = {"local": [], "dask-1": [], "dask-2": []}
-    task_seconds: dict[str, float] = {}
-    tasks: dict[str, int] = {}
+    names = ("local", "dask-1", "dask-2")
+    times = {n: {name: [] for name in names} for n in sizes}
+    task_seconds: dict = {n: {} for n in sizes}
+    tasks: dict = {n: {} for n in sizes}
+    scratch = tempfile.TemporaryDirectory()
+    outs = iter(range(10**6))
     try:
         for rep in range(reps + 1):  # the first round warms every cache and is not counted
-            for name in times:
-                with tempfile.TemporaryDirectory() as d:
+            for n in sizes:
+                for name in names:
+                    out = Path(scratch.name) / f"c{next(outs)}"
                     kw = {} if name == "local" else {"executor": "dask",
                                                       "scheduler": clusters[int(name[-1])][0].scheduler_address}
                     t = time.perf_counter()
-                    run_campaign(campaign, Path(d) / "c", progress=False, **kw).close()
+                    run_campaign(campaigns[n], out, progress=False, **kw).close()
                     dt = time.perf_counter() - t
-                    con = sqlite3.connect(Path(d) / "c" / "campaign.sqlite")
-                    busy, n = con.execute("SELECT SUM(seconds), COUNT(*) FROM chunks").fetchone()
+                    con = sqlite3.connect(out / "campaign.sqlite")
+                    busy, n_tasks = con.execute("SELECT SUM(seconds), COUNT(*) FROM chunks").fetchone()
                     con.close()
-                if rep:
-                    times[name].append(dt)
-                    task_seconds[name], tasks[name] = busy, n
-                load.append(os.getloadavg()[0])
+                    if rep:
+                        times[n][name].append(dt)
+                        task_seconds[n][name], tasks[n][name] = busy, n_tasks
+                    load.append(os.getloadavg()[0])
         # per-task overhead: empty tasks carrying a real chunk's payload, through the executor's own loop
+        campaign = campaigns[sizes[0]]
         design = campaign.design()
-        pairs = [(d, c) for d in range(n_draws) for c in campaign.controllers]
+        pairs = [(d, c) for d in range(campaign.runs) for c in campaign.controllers]
         size = 64
         jobs = [ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs[lo:lo + size]),
                          params={d: dict(zip(campaign.parameter_names, design[d], strict=True))
@@ -652,12 +662,16 @@ def dask_scaling(reps: int, n_draws: int = 384, t_final: float = 20.0) -> dict:
         for cluster, client in clusters.values():
             client.close()
             cluster.close()
-    med = {k: statistics.median(v) for k, v in times.items()}
-    runs = campaign.n_runs
-    return {"runs": runs, "t_final": t_final, "seconds": med, "times": times,
-            "rate": {k: runs / v for k, v in med.items()},
-            "per_run_1thread": task_seconds["dask-1"] / runs, "tasks": tasks, "task_seconds": task_seconds,
-            "echo": echo, "echo_tasks": len(jobs), "startup": startup, "load": load}
+        scratch.cleanup()
+    by_size = []
+    for n in sizes:
+        med = {k: statistics.median(v) for k, v in times[n].items()}
+        runs = campaigns[n].n_runs
+        by_size.append({"runs": runs, "seconds": med, "times": times[n], "rate": {k: runs / v for k, v in med.items()},
+                        "tasks": tasks[n], "per_run_1thread": task_seconds[n]["dask-1"] / runs})
+    big = by_size[-1]
+    return {**big, "t_final": t_final, "sizes": by_size, "echo": echo, "echo_tasks": len(jobs),
+            "startup": startup, "load": load}
 
 
 def writer_rows_per_second(n_rows: int = 40_000) -> dict[int, float]:
@@ -693,23 +707,24 @@ def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
     """The Dask section of RESULTS.md: measured rates and the throughput model at 10, 100 and 1,000 workers."""
     from omniadapt.campaign.dask_executor import CLIENT_TASK_SECONDS, TASK_SECONDS, chunk_for
 
-    r, s = sc["rate"], sc["seconds"]
     c = sc["per_run_1thread"]
     o = sc["echo"][1][0]  # round trip of an empty task with one worker: an upper bound of a worker's idle per task
     o_client = sc["echo"][2][1]  # CPU of this process per task: client loop + the LocalCluster's scheduler
     w = writer[100]
     k = max(2, int(TASK_SECONDS / c) // 2 * 2)  # runs per task at the target task length
     lines = ["## Dask executor: LocalCluster against the local executor", "",
-             f"One campaign, {sc['runs']} runs ({sc['t_final']:g}-s runs at 1 kHz, 2 controllers, 4 uncertain "
-             f"parameters), through each executor; medians of {len(next(iter(sc['times'].values())))} interleaved "
-             "repeats after a warm-up round. The clusters were started beforehand (start-up is its own row); each "
-             "campaign run connects, checks and warms the workers and measures the chunk size itself. Load average "
-             f"(1 min) during the benchmark: {min(sc['load']):.1f} to {max(sc['load']):.1f} on {os.cpu_count()} "
-             "cores (a shared machine: other sessions were running).", "",
-             "| executor | seconds | runs/s | vs local | tasks |", "|---|---|---|---|---|"]
-    for name in ("local", "dask-1", "dask-2"):
-        lines.append(f"| {name} | {s[name]:.2f} | {r[name]:.0f} | {r[name] / r['local']:.0%} | "
-                     f"{sc['tasks'][name]} |")
+             f"Two campaigns, {' and '.join(str(z['runs']) for z in sc['sizes'])} runs ({sc['t_final']:g}-s runs at "
+             "1 kHz, 2 controllers, 4 uncertain parameters), through each executor; medians of "
+             f"{len(next(iter(sc['times'].values())))} interleaved repeats after a warm-up round. The clusters were "
+             "started beforehand (start-up is its own row); each campaign run connects, checks the workers, warms "
+             "one (its timed block is stored) and sizes the tasks itself. Load average (1 min) during the "
+             f"benchmark: {min(sc['load']):.1f} to {max(sc['load']):.1f} on {os.cpu_count()} cores (a shared "
+             "machine: other sessions were running).", "",
+             "| runs | executor | seconds | runs/s | vs local | tasks |", "|---|---|---|---|---|---|"]
+    for z in sc["sizes"]:
+        for name in ("local", "dask-1", "dask-2"):
+            lines.append(f"| {z['runs']:,} | {name} | {z['seconds'][name]:.2f} | {z['rate'][name]:.0f} | "
+                         f"{z['rate'][name] / z['rate']['local']:.0%} | {z['tasks'][name]} |")
     lines += ["",
               "| quantity | measured |", "|---|---|",
               f"| per-run cost c on one worker thread (sum of the dask-1 task times / runs) | {c * 1e3:.2f} ms |",
@@ -909,7 +924,6 @@ def main() -> None:
     print("Dask executor ...", flush=True)
     dask_sc = dask_scaling(max(3, reps // 2))
     lines += dask_lines(dask_sc, writer_rows_per_second())
-    dask_ratio = dask_sc["rate"]["dask-2"] / dask_sc["rate"]["local"]
 
     # 3. controller step
     print("controller step ...", flush=True)
@@ -971,8 +985,9 @@ def main() -> None:
         ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
         *((f"campaign overhead < 10 % of simulate_batch, {c['runs']:,} runs", f"{c['overhead']:+.1%}",
            c["overhead"] < 0.10) for c in camps),
-        ("Dask LocalCluster of 2 workers >= 85 % of the local executor's runs/s", f"{dask_ratio:.0%}",
-         dask_ratio >= 0.85),
+        *((f"Dask LocalCluster of 2 workers >= 85 % of the local executor's runs/s, {z['runs']:,} runs",
+           f"{z['rate']['dask-2'] / z['rate']['local']:.0%}", z["rate"]["dask-2"] >= 0.85 * z["rate"]["local"])
+          for z in dask_sc["sizes"]),
         ("first call, warm cache <= 1 s", f"{statistics.median(warm):.2f} s", statistics.median(warm) <= 1.0),
         ("reproduce end to end <= 10 s", f"{statistics.median(e2e):.1f} s", statistics.median(e2e) <= 10.0),
     ]
