@@ -32,7 +32,7 @@ from omniadapt.campaign.dask_executor import (
     LocalWorker,
     chunk_for,
     compile_job,
-    probe_job,
+    probe_jobs,
     run_on_worker,
     without,
 )
@@ -123,8 +123,8 @@ def test_worker_killed_mid_task_every_pair_once_and_the_local_executor_bits(setu
 
 
 def test_chunks_sized_by_the_warm_up_give_the_local_executor_bits(setup):
-    """Without --chunk the warm-up times (and stores) the first SoA block, then sizes the tasks: every pair once,
-    the same bits as the local executor, the warm-up's block among the committed chunks."""
+    """Without --chunk the warm-up times (and stores) one SoA block per worker, then sizes the tasks: every pair
+    once, the same bits as the local executor, the warm-up's blocks committed first."""
     root, ref, cluster, _ = setup
     out = root / "sized"
     run_campaign(parse_campaign(CAMPAIGN), out, executor="dask", scheduler=cluster.scheduler_address,
@@ -133,7 +133,7 @@ def test_chunks_sized_by_the_warm_up_give_the_local_executor_bits(setup):
     assert len({(r["draw"], r["controller"]) for r in rows}) == len(rows) == TOTAL and _same(rows, ref)
     with open_store(out) as store:
         chunks = [n for (n,) in store._con.execute("SELECT runs FROM chunks ORDER BY chunk")]
-    assert chunks[0] == 32 and sum(chunks) == TOTAL, chunks
+    assert chunks[:2] == [32, 32] and sum(chunks) == TOTAL, chunks  # 2 workers: a block of 16 draws each
 
 
 def test_a_chunk_that_keeps_failing_is_stored_as_errors_then_resumed(setup):
@@ -183,8 +183,11 @@ def test_the_warm_up_compiles_on_a_short_run_and_its_timed_block_is_stored_not_r
     real runs, which the executor yields as results: the runner's chunks lose those pairs (none runs twice)."""
     campaign = parse_campaign(CAMPAIGN)
     pending = [(d, c) for d in range(40) for c in campaign.controllers]
-    probe = probe_job(campaign, pending)
-    assert probe.pairs == tuple(pending[:32]) and probe.series == "none"
+    blocks = probe_jobs(campaign, pending, 3)  # one per worker: 16 draws each, the last 8 of the 40
+    assert [b.pairs for b in blocks] == [tuple(pending[:32]), tuple(pending[32:64]), tuple(pending[64:])]
+    assert len({b.chunk_id for b in blocks}) == 3 and blocks[0].series == "none"
+    assert [b.pairs for b in probe_jobs(campaign, pending[6:], 1)] == [tuple(pending[6:38])]
+    probe = blocks[0]
     short = compile_job(probe)
     assert short.pairs == ((0, "proposed"), (0, "oracle")) and list(short.params) == [0]
     sim, short_sim = campaign.normalized["simulation"], short.campaign.normalized["simulation"]

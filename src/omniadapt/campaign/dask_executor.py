@@ -9,8 +9,9 @@ What Dask's own documentation and its users' trackers say we must get right, and
 - Task overhead is ~0.2-1 ms and the scheduler slows with 100k tiny tasks: a task carries a chunk of runs sized
   from the per-run cost measured on the workers, for about :data:`TASK_SECONDS` per task (``--chunk`` overrides),
   and at most :data:`IN_FLIGHT_PER_THREAD` tasks per worker thread are submitted ahead of the results.
-- Numba compiles once per process, and compiling processes race on the cache: before any work, the cache is
-  warmed with ``Client.run`` on one worker per host (the others load what it wrote, in their first task).
+- Numba compiles once per process, and compiling processes race on the cache: before any work, one worker per
+  host compiles on a short run (``Client.run``); then every worker runs a block of real runs, which times the
+  per-run cost and is stored.
   A LocalCluster's workers get ``NUMBA_NUM_THREADS=1`` (one thread each, so the processes do not oversubscribe
   the cores) and this process's ``NUMBA_CACHE_DIR``; a worker of any cluster splits its cores among its task
   threads.
@@ -109,18 +110,26 @@ def compile_job(job: ChunkJob) -> ChunkJob:
                                series="none")
 
 
-def warm_worker(job: ChunkJob) -> dict[str, Any]:
-    """Warm this worker and time ``job`` on it (``Client.run`` calls this in the worker's event loop thread):
-    :func:`compile_job` compiles or loads the Numba cache ("first", seconds), then ``job`` itself measures the
-    per-run cost ("per_run") and its results come back ("result": real runs, which the client stores)."""
+def compile_on_worker(job: ChunkJob) -> float:
+    """Run :func:`compile_job` of ``job`` here: the Numba kernels compiled or loaded from the cache (seconds)."""
     import numba
 
     numba.set_num_threads(worker_numba_threads())
     t0 = time.perf_counter()
     run_chunk(compile_job(job))
-    first = time.perf_counter() - t0
-    res = run_chunk(job)
-    return {"first": first, "per_run": res.seconds / max(len(job.pairs), 1), "result": res}
+    return time.perf_counter() - t0
+
+
+def time_on_worker(jobs: dict[str, ChunkJob], dask_worker=None) -> ChunkResult | None:
+    """Run this worker's block of ``jobs`` (worker address -> job; ``Client.run`` passes the worker): real runs,
+    which the client stores, and whose ``seconds`` time the per-run cost."""
+    import numba
+
+    job = jobs.get(dask_worker.address) if dask_worker is not None else None
+    if job is None:
+        return None
+    numba.set_num_threads(worker_numba_threads())
+    return run_chunk(job)
 
 
 class LocalWorker(WorkerPlugin):
@@ -142,14 +151,19 @@ class LocalWorker(WorkerPlugin):
         os._exit(0)
 
 
-def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
-    """The runs of the first LANES draws among ``pairs``: what the warm-up times (and stores). A full block of
-    the SoA kernel: one draw alone would time 16 lanes' work as one run's and size the tasks 16 times too small."""
-    draws = sorted({d for d, _ in pairs})[:LANES]
+def probe_jobs(campaign: Campaign, pairs: list[tuple[int, str]], n: int) -> list[ChunkJob]:
+    """Up to ``n`` jobs of LANES draws each, the first draws among ``pairs``: the warm-up's blocks, one per
+    worker, timed and stored. A full block of the SoA kernel: one draw alone would time 16 lanes' work as one
+    run's and size the tasks 16 times too small."""
+    draws = sorted({d for d, _ in pairs})[:LANES * max(n, 1)]
     design = campaign.design()
-    params = {d: {n: float(v) for n, v in zip(campaign.parameter_names, design[d], strict=True)} for d in draws}
-    return ChunkJob(campaign=campaign, chunk_id=-1, pairs=tuple(p for p in pairs if p[0] in params), params=params,
-                    series=series_mode(campaign))
+    jobs = []
+    for lo in range(0, len(draws), LANES):
+        block = set(draws[lo:lo + LANES])
+        params = {d: {k: float(v) for k, v in zip(campaign.parameter_names, design[d], strict=True)} for d in block}
+        jobs.append(ChunkJob(campaign=campaign, chunk_id=-1 - len(jobs), pairs=tuple(p for p in pairs if p[0] in block),
+                             params=params, series=series_mode(campaign)))
+    return jobs
 
 
 def without(job: ChunkJob, done: set[tuple[int, str]]) -> ChunkJob | None:
@@ -225,7 +239,7 @@ class DaskExecutor:
         self.client = None
         self._token = uuid.uuid4().hex[:8]
         self._warmed = False
-        self._probe: ChunkResult | None = None  # the warm-up's timed runs, not yet yielded
+        self._probe: list[ChunkResult] = []  # the warm-up's blocks, not yet yielded
         self._stop = False
         self._threads_at = (0.0, 1)
         self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
@@ -292,26 +306,32 @@ class DaskExecutor:
             self._threads_at = (time.monotonic(), n)
         return n
 
-    def warm(self, job: ChunkJob) -> dict[str, dict]:
-        """Warm the Numba cache of one worker per host, all hosts at once, and time ``job`` there (see
-        :func:`warm_worker`); {worker: {"first", "per_run"} seconds}.
+    def warm(self, campaign: Campaign, pending: list[tuple[int, str]]) -> dict[str, dict]:
+        """Warm the workers and time the campaign's runs on them; {worker: {"first", "per_run"} seconds}.
 
-        Those workers compile and write their host's cache before any task runs, so no two processes of a host
-        compile at once (the cache race). The host's other workers load that cache in their first task: a
-        warm-up of their own would cost as much and would idle every worker of the cluster meanwhile."""
+        One worker per host, all hosts at once, compiles the Numba kernels (or loads them) on a short run
+        (:func:`compile_job`) and writes its host's cache before anything else runs, so no two processes of a host
+        compile at once (the cache race). Then every worker runs a block of its own of the first pending draws
+        (:func:`probe_jobs`): real runs, which :meth:`map` yields first, so the warm-up idles no worker and repeats
+        no run. The per-run cost is timed on the compiling workers, whose blocks loaded nothing."""
         from distributed.comm import get_address_host
 
+        addrs = sorted(self.client.nthreads())
         hosts: dict[str, str] = {}
-        for addr in sorted(self.client.nthreads()):
+        for addr in addrs:
             hosts.setdefault(get_address_host(addr), addr)
+        blocks = probe_jobs(campaign, pending, len(addrs))
+        order = list(hosts.values()) + [a for a in addrs if a not in hosts.values()]  # the compilers' blocks first
+        assigned = dict(zip(order, blocks))
         try:
-            out = self.client.run(warm_worker, job, workers=list(hosts.values()))
+            first = self.client.run(compile_on_worker, blocks[0], workers=list(hosts.values())) if blocks else {}
+            results = self.client.run(time_on_worker, assigned, workers=list(assigned)) if assigned else {}
         except Exception as exc:  # e.g. a worker without a compiler cache it may write
             raise ValueError(f"warming the Dask workers of {self._where()} failed ({type(exc).__name__}: "
                              f"{_connect_reason(exc)})") from None
-        # The timed runs are real runs of the campaign (same bits in any chunk): map yields one worker's first.
-        self._probe = next((t["result"] for _, t in sorted(out.items())), None)
-        self.warm_up = {addr: {"first": t["first"], "per_run": t["per_run"]} for addr, t in out.items()}
+        self._probe = [r for _, r in sorted(results.items()) if r is not None]
+        self.warm_up = {a: {"first": first[a], "per_run": r.seconds / max(len(r.rows), 1)}
+                        for a, r in results.items() if a in first and r is not None}
         self._warmed = True
         return self.warm_up
 
@@ -321,7 +341,7 @@ class DaskExecutor:
         """Runs per task from the per-run cost measured on the workers (warming them up on the way)."""
         if not pending:
             return len(campaign.controllers)
-        timing = self.warm(probe_job(campaign, pending))
+        timing = self.warm(campaign, pending)
         costs = sorted(t["per_run"] for t in timing.values())
         per_run = costs[len(costs) // 2] if costs else 0.01
         return chunk_for(per_run, len(campaign.controllers), len(pending), self.threads(), self.task_seconds)
@@ -339,14 +359,13 @@ class DaskExecutor:
         if first is None:
             return
         if not self._warmed:
-            self.warm(probe_job(first.campaign, list(first.pairs)))
-        if self._probe is not None:
-            probe, self._probe = self._probe, None
+            self.warm(first.campaign, list(first.pairs))
+        done = set()
+        for probe in self._probe:  # the warm-up's blocks: real runs, stored first and not run again
             yield probe
-            done = {(r["draw"], r["controller"]) for r in probe.rows}
-            jobs = (j for j in (without(job, done) for job in itertools.chain([first], jobs)) if j is not None)
-        else:
-            jobs = itertools.chain([first], jobs)
+            done |= {(r["draw"], r["controller"]) for r in probe.rows}
+        self._probe = []
+        jobs = (j for j in (without(job, done) for job in itertools.chain([first], jobs)) if j is not None)
         live: dict = {}  # future -> (job, single)
         ac = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
         n_sub = 0
