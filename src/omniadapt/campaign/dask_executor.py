@@ -322,7 +322,7 @@ class DaskExecutor:
             hosts.setdefault(get_address_host(addr), addr)
         blocks = probe_jobs(campaign, pending, len(addrs))
         order = list(hosts.values()) + [a for a in addrs if a not in hosts.values()]  # the compilers' blocks first
-        assigned = dict(zip(order, blocks))
+        assigned = dict(zip(order, blocks, strict=False))  # fewer blocks than workers: some idle
         try:
             first = self.client.run(compile_on_worker, blocks[0], workers=list(hosts.values())) if blocks else {}
             results = self.client.run(time_on_worker, assigned, workers=list(assigned)) if assigned else {}
