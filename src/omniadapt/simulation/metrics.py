@@ -70,7 +70,7 @@ def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak
     if status != "diverged":
         last = t >= t[-1] - final_window
         final_axes = tuple(float(v) for v in abs_e[last].max(axis=0))
-        worst = abs_e.max(axis=1)
+        worst = row_max(abs_e)
         above = np.nonzero(worst >= settle_tol)[0]
         if len(above) == 0:
             settling = float(t[0])
@@ -96,16 +96,20 @@ def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak
         total_variation=tv,
         lost_track_at=lost_track_at,
         tv_per_second=tv / span if span > 0.0 else None,
-        saturation_fraction=None if u_max is None else float(np.mean(np.max(np.abs(u), axis=1) >= u_max)),
+        saturation_fraction=None if u_max is None else float(np.mean(row_max(np.abs(u)) >= u_max)),
     )
+
+
+def row_max(a: np.ndarray) -> np.ndarray:
+    """max over the columns of an (n, 3) array, one column at a time: np.max(axis=1) costs ~35 ns a row (about
+    5 % of a 60-s continuous simulate), np.maximum ~1 ns; the same values, and both propagate NaN."""
+    return functools.reduce(np.maximum, a.T)
 
 
 def lost_track_at(t: np.ndarray, e: np.ndarray, bound: float) -> float | None:
     """The first recorded time at which max_i |e_i| passes ``bound`` (None if never)."""
     if len(t) == 0:
         return None
-    # max over the columns one at a time: np.max(axis=1) on a (n, 3) array costs ~35 ns a row (about 5 % of a
-    # 60-s continuous simulate), np.maximum ~1 ns; both give the same values and both propagate NaN.
-    worst = functools.reduce(np.maximum, np.abs(e).T)
+    worst = row_max(np.abs(e))
     over = np.nonzero(~(worst <= bound))[0]
     return float(t[over[0]]) if len(over) else None
