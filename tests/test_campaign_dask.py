@@ -23,7 +23,7 @@ import pytest
 import tomli_w
 from distributed import Client, LocalCluster
 
-from omniadapt.campaign import ChunkJob, open_store, parse_campaign, run_campaign
+from omniadapt.campaign import CampaignError, ChunkJob, open_store, parse_campaign, run_campaign
 from omniadapt.campaign.dask_executor import (
     CLIENT_TASK_SECONDS,
     LOCAL_CONFIG,
@@ -226,6 +226,52 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def _own_cluster(workers: int = 1):
+    with dask.config.set(LOCAL_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               env={"NUMBA_NUM_THREADS": "1"}, dashboard_address="127.0.0.1:0",
+                               silence_logs=logging.CRITICAL)
+    return cluster
+
+
+@pytest.mark.parametrize("loss", ["scheduler", "workers"])
+def test_a_cluster_that_goes_away_ends_the_campaign_in_bounded_time_and_resume_completes_it(setup, loss):
+    """The scheduler dies (the client gives up reconnecting after connect_timeout), or every worker leaves for
+    worker_timeout: a CampaignError naming the cause within seconds, what arrived stays stored, and --resume on
+    another cluster completes the store with the local executor's bits."""
+    root, ref, module_cluster, _ = setup
+    out = root / f"vanished-{loss}"
+    cluster = _own_cluster()
+    # Each case's own timeout is the short one: closing the whole cluster also removes its workers.
+    ex = DaskExecutor(scheduler=cluster.scheduler_address, connect_timeout=2 if loss == "scheduler" else 10,
+                      worker_timeout=2 if loss == "workers" else 30)
+
+    def remove():
+        deadline = time.monotonic() + 60
+        while _stored(out) == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if loss == "scheduler":
+            cluster.close()
+        else:
+            cluster.scale(0)
+
+    thread = threading.Thread(target=remove, daemon=True)
+    thread.start()
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(CampaignError, match="lost the Dask scheduler" if loss == "scheduler" else
+                           "has had no worker for 2 s") as err:
+            run_campaign(parse_campaign(CAMPAIGN), out, executor=ex, chunk=2, progress=False)
+        assert "--resume" in str(err.value) and time.monotonic() - t0 < 60
+    finally:
+        thread.join(timeout=60)
+        cluster.close()
+    assert 0 < _stored(out) < TOTAL
+    run_campaign(parse_campaign(CAMPAIGN), out, resume=True, executor="dask",
+                 scheduler=module_cluster.scheduler_address, progress=False).close()
+    assert _same(_rows(out), ref)
 
 
 def test_unreachable_scheduler_exits_2_with_one_line(setup):

@@ -39,6 +39,7 @@ from typing import Any
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..fast.soa_layout import L as LANES
+from .distributions import CampaignError
 from .executors import ChunkJob, ChunkResult, error_result, run_chunk, series_mode, whole_blocks
 from .spec import Campaign
 
@@ -242,6 +243,8 @@ class DaskExecutor:
         self._probe: list[ChunkResult] = []  # the warm-up's blocks, not yet yielded
         self._stop = False
         self._threads_at = (0.0, 1)
+        self._no_worker_since: float | None = None
+        self.worker_timeout = float(worker_timeout)
         self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
         self.workers_info: dict[str, dict] = {}  # worker address -> worker_info(), checked at connection
         self._log_level: int | None = None
@@ -299,12 +302,26 @@ class DaskExecutor:
         return f"scheduler {self.scheduler}" if self.scheduler else "the LocalCluster"
 
     def threads(self) -> int:
-        """Worker threads in the cluster now (looked up at most once a second)."""
+        """Worker threads in the cluster now, at least 1 (looked up at most once a second). Raises CampaignError
+        once the scheduler is gone for good, or the cluster has had no worker for ``worker_timeout`` seconds:
+        the chunks that arrived are committed, and --resume runs the rest."""
         at, n = self._threads_at
-        if time.monotonic() - at > 1.0:
-            n = max(1, sum(self.client.nthreads().values()))
-            self._threads_at = (time.monotonic(), n)
+        now = time.monotonic()
+        if now - at > 1.0:
+            self._check_client()
+            n = sum(self.client.nthreads().values()) if self.client.status == "running" else 0
+            self._no_worker_since = None if n else (self._no_worker_since or now)
+            if self._no_worker_since is not None and now - self._no_worker_since > self.worker_timeout:
+                raise CampaignError(f"{self._where()} has had no worker for {self.worker_timeout:g} s: the chunks "
+                                    "that arrived are stored; start workers and run again with --resume")
+            n = max(1, n)
+            self._threads_at = (now, n)
         return n
+
+    def _check_client(self) -> None:
+        if self.client.status not in ("running", "connecting"):  # the client gave up reconnecting
+            raise CampaignError(f"lost the Dask scheduler of {self._where()} (the client could not reconnect): the "
+                                "chunks that arrived are stored; run again with --resume")
 
     def warm(self, campaign: Campaign, pending: list[tuple[int, str]]) -> dict[str, dict]:
         """Warm the workers and time the campaign's runs on them; {worker: {"first", "per_run"} seconds}.
@@ -388,10 +405,12 @@ class DaskExecutor:
         try:
             top_up()
             while live:
+                self._check_client()  # before a lost client's cancelled futures would be resubmitted
                 ready = ac.next_batch(block=False)
                 if not ready:
                     if self._stop:
                         break
+                    self.threads()  # a scheduler gone for good, or no worker left, ends the wait
                     time.sleep(POLL)
                     continue
                 for fut, result in ready:
