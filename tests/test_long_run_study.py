@@ -1,6 +1,6 @@
 """robust_controller()'s choices are what the long-horizon study's rules pick (studies/long_run.json, written by
 studies/long_run.py, ~3-8 min), the cheap part of the study still computes what was committed, and the issue's
-acceptance checks on horizons that fit a test (the 12,000-s runs are in the study: LONG_RUN.md)."""
+acceptance, strictly: (B) on Section IV and (A) on the 12,000-s reproducer with and without noise."""
 
 from __future__ import annotations
 
@@ -28,55 +28,102 @@ ROOT = Path(__file__).resolve().parents[1]
 STUDY = json.loads((ROOT / "studies" / "long_run.json").read_text())
 
 
+def _preset_spec() -> dict:
+    return {"U": paper.ROBUST_THETA_UNCERTAINTY, "A": paper.ROBUST_A_FACTOR, "floor": paper.ROBUST_A_FLOOR,
+            "deadzone": paper.ROBUST_DEADZONE, "sigma": paper.ROBUST_SIGMA}
+
+
 def test_robust_preset_follows_the_committed_study():
-    assert long_run.choose_boxes(STUDY["box_table"], STUDY["paper_section4"]) == (
-        paper.ROBUST_THETA_UNCERTAINTY, paper.ROBUST_A_FACTOR)
-    candidates = {k: v for k, v in STUDY["configs"].items() if k.startswith("boxes")}
-    remedy = long_run.choose_remedy(candidates, STUDY["rows"], STUDY["section4"], STUDY["paper_section4"])
-    assert remedy == STUDY["remedy"]
-    chosen = candidates[remedy]
-    assert chosen.get("deadzone", False) == paper.ROBUST_DEADZONE and chosen.get("sigma", 0.0) == paper.ROBUST_SIGMA
-    # The rules are not vacuous: the boxes alone drift inside their box, the dead zone fails Section IV.
+    assert STUDY["strict"]
+    paper4 = STUDY["paper_section4"]
+    U = long_run.choose_theta_box(STUDY["theta_table"], paper4)
+    assert U == paper.ROBUST_THETA_UNCERTAINTY
+    # Rule 2 from the committed tables: the floors each family would try, and the choice.
+    for entry in STUDY["evaluated"]:
+        fam = {k: entry["spec"][k] for k in ("U", "A", "deadzone", "sigma")}
+        assert entry["tried"] == long_run.family_floors(STUDY["family_table"], fam)[:len(entry["tried"])]
+        rows = [r for r in STUDY["rows"] if r["name"] == entry["name"]]
+        assert entry["meets_A"] == long_run.meets_long_run(rows)
+    best = long_run.choose_preset(STUDY["evaluated"], STUDY["rows"])
+    assert best["spec"] == STUDY["preset"] == _preset_spec()
+    assert long_run.controller(**best["spec"]) == robust_controller()
+    # The floor is the largest on the grid with which the family passes (B) (here (A) held at the first try).
+    assert best["tried"] == [paper.ROBUST_A_FLOOR]
+    assert paper.ROBUST_A_FLOOR == max(long_run.family_floors(STUDY["family_table"], best["spec"]))
+    # The rules are not vacuous: the paper law diverges, the previous preset (floor a_hat0 / 3, sigma 0.01)
+    # meets (A) but not (B), no dead-zone family passes (B), and without the theta box theta_hat has no box.
     rows = {(r["name"], r["noise"]): r for r in STUDY["rows"]}
-    assert rows[("boxes", True)]["theta_rise"] > long_run.TREND_TOLERANCE
-    assert not long_run.passes_section4(STUDY["section4"]["boxes+deadzone"], STUDY["paper_section4"])
     assert rows[("paper", True)]["status"] == rows[("paper", False)]["status"] == "diverged"
+    prev = long_run.name(long_run.PREVIOUS_PRESET)
+    assert long_run.meets_long_run([rows[(prev, True)], rows[(prev, False)]])
+    assert not long_run.passes_section4(STUDY["section4"][prev], paper4)
+    assert STUDY["section4"][prev]["max_abs_voltage"] > paper4["max_abs_voltage"]
+    assert not any(r["passes"] for r in STUDY["family_table"] if r["deadzone"])
+    assert any(e["meets_A"] and e["spec"]["U"] is None for e in STUDY["evaluated"])
     md = (ROOT / "studies" / "LONG_RUN.md").read_text()
-    assert f"drift remedy `{remedy}` (deadzone = {paper.ROBUST_DEADZONE}, sigma = {paper.ROBUST_SIGMA:g})" in md
+    assert f"**Chosen, meeting every line of (A) and (B) strictly:** `{long_run.name(_preset_spec())}`" in md
 
 
-def test_the_box_rule_still_computes_the_committed_table():
-    """Rule 1 rerun (six 60-s continuous runs on the compiled path): the committed study is current."""
-    paper_sec4 = long_run.section4()
-    assert paper_sec4["final_error"] == pytest.approx(STUDY["paper_section4"]["final_error"], rel=1e-9)
-    table = long_run.box_table()
-    for now, then in zip(table, STUDY["box_table"], strict=True):
-        assert (now["U"], now["A"]) == (then["U"], then["A"])
+def test_the_section4_tables_still_compute_the_committed_ones():
+    """Rule 1 and the preset's family of rule 2 rerun (continuous, 60 s, compiled): the committed study is current.
+    Why the floor and the leakage are what they are: with sigma = 0.1 the peak falls with the floor and passes (B)
+    from 1e-3 down; with the previous sigma = 0.01 no floor passes; and below 1e-6 the floor no longer changes the
+    run (the smooth projection's band, a fraction of the box width, acts before a_hat reaches it)."""
+    paper4 = long_run.section4()
+    assert paper4["final_error"] == pytest.approx(STUDY["paper_section4"]["final_error"], rel=1e-9)
+    assert paper4["max_abs_voltage"] == pytest.approx(STUDY["paper_section4"]["max_abs_voltage"], rel=1e-9)
+    table = long_run.theta_table()
+    for now, then in zip(table, STUDY["theta_table"], strict=True):
         assert now["max_abs_voltage"] == pytest.approx(then["max_abs_voltage"], rel=1e-9)
-        assert now["final_error"] == pytest.approx(then["final_error"], rel=1e-9)
-    assert long_run.choose_boxes(table, paper_sec4) == (paper.ROBUST_THETA_UNCERTAINTY, paper.ROBUST_A_FACTOR)
+    assert long_run.choose_theta_box(table, paper4) == paper.ROBUST_THETA_UNCERTAINTY
+    spec = _preset_spec()
+    committed = {(r["sigma"], r["floor"]): r for r in STUDY["family_table"]
+                 if (r["U"], r["A"], r["deadzone"]) == (spec["U"], spec["A"], spec["deadzone"])}
+    for sigma in (paper.ROBUST_SIGMA, 0.01):
+        rows = [{**long_run.section4(**{**spec, "sigma": sigma, "floor": f}), "floor": f}
+                for f in long_run.A_FLOOR_GRID]
+        for r in rows:
+            assert r["max_abs_voltage"] == pytest.approx(committed[(sigma, r["floor"])]["max_abs_voltage"], rel=1e-9)
+        peaks = [r["max_abs_voltage"] for r in rows]
+        assert all(a >= b for a, b in itertools.pairwise(peaks))  # the grid's floors decrease
+        passing = [r["floor"] for r in rows if long_run.passes_section4(r, paper4)]
+        if sigma == paper.ROBUST_SIGMA:
+            assert max(passing) == paper.ROBUST_A_FLOOR
+        else:
+            assert passing == []
+        tiny = [r for r in rows if r["floor"] <= 1e-6]
+        assert max(r["max_abs_voltage"] for r in tiny) - min(r["max_abs_voltage"] for r in tiny) < 1e-5
+        assert min(r["a_hat_low"] for r in tiny) > 1e-3  # never near the floor: the band holds a_hat_1 up
 
 
 def test_acceptance_section4():
-    """Section IV, continuous, 60 s: the preset's final error within 2x of the paper law's. Its peak voltage is
-    20.20 V against 20.06 V: 0.7 % higher (the a_hat floor changes the first 0.2 s), inside the study's 1 %
-    tolerance but not "no higher" to the letter (reported in LONG_RUN.md)."""
+    """(B), strictly: Section IV, continuous, 60 s: the preset's final error within 2x of the paper law's, and its
+    peak voltage no higher (max |u| compared as floats, no tolerance)."""
     a = simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 60.0).metrics()
     b = simulate(paper_robot(), robust_controller(), paper_reference(), PAPER_INITIAL_STATE, 60.0).metrics()
+    assert a.status == b.status == "ok"
     assert b.final_error <= 2.0 * a.final_error
-    assert b.max_abs_voltage <= (1.0 + long_run.PEAK_TOLERANCE) * a.max_abs_voltage
+    assert b.max_abs_voltage <= a.max_abs_voltage
 
 
-def test_any_floor_of_a_hat_raises_the_section4_peak():
-    """Why rule 1 needs its 1 % tolerance (LONG_RUN.md, the floor table): with a_hat bounds, the Section IV peak
-    is above the paper law's for every floor, and approaches it only as the floor goes to 0."""
-    paper_peak = long_run.section4()["max_abs_voltage"]
-    peaks = [r["max_abs_voltage"] for r in long_run.floor_table(paper.ROBUST_THETA_UNCERTAINTY, paper.ROBUST_A_FACTOR)]
-    assert all(p > paper_peak for p in peaks)
-    assert all(a > b for a, b in itertools.pairwise(peaks))  # the grid's floors decrease
-    assert peaks[-1] < 1.001 * paper_peak  # at a floor of 0.001 the rise is below 0.1 %
-    for now, then in zip(peaks, STUDY["floor_table"], strict=True):
-        assert now == pytest.approx(then["max_abs_voltage"], rel=1e-9)
+def test_acceptance_long_run_12000_s():
+    """(A), strictly: the issue's reproducer (1 kHz, 12,000 s, seed 7) with robust_controller(), with and without
+    noise (1e-3, 1e-2): status ok, every recorded theta_hat and a_hat inside its box, and the straight-line fit of
+    ||theta_hat|| over the last 6,000 s does not rise. The same numbers as the committed study."""
+    ctrl = robust_controller()
+    assert ctrl.theta_bounds is not None and ctrl.a_bounds is not None
+    committed = {r["noise"]: r for r in STUDY["rows"] if r["name"] == STUDY["preset_name"]}
+    for noise in (True, False):
+        kw = dict(noise_std=(1e-3, 1e-2), seed=[7]) if noise else {}
+        run = simulate_batch(paper_robot(), [ctrl], paper_reference(), PAPER_INITIAL_STATE, 12_000.0,
+                             mode="sampled", sample_time=1e-3, output_dt=1.0, keep_results=True, **kw)[0]
+        res = run.result
+        assert run.status == "ok" and res.t[-1] == 12_000.0
+        assert long_run._in_bounds(ctrl, res.theta_hat, res.a_hat) is True
+        assert np.min(res.a_hat) > 0.0
+        rise = long_run.trend(res.t, np.linalg.norm(res.theta_hat, axis=1), 12_000.0, 6_000.0)
+        assert rise <= 0.0
+        assert rise == pytest.approx(committed[noise]["theta_rise"], rel=1e-6)
 
 
 def test_acceptance_long_run_on_a_test_horizon():
@@ -94,7 +141,7 @@ def test_acceptance_long_run_on_a_test_horizon():
         rises.append(long_run.trend(res.t, np.linalg.norm(res.theta_hat, axis=1), horizon, horizon / 2))
     assert batch[1].status == "ok"
     assert long_run._in_bounds(ctrls[1], batch[1].result.theta_hat, batch[1].result.a_hat)
-    assert rises[1] <= long_run.TREND_TOLERANCE
+    assert rises[1] <= 0.01  # still settling at 1,500 s; the strict slope <= 0 is the 12,000-s test above
     assert rises[0] > 0.25
 
 

@@ -29,9 +29,10 @@ CHOSEN_THETA_HAT0 = (0.0,) * 7
 #: Not in the paper (ERRATA 15): the robust preset, chosen by studies/long_run.py (rules in
 #: omniadapt.analysis.long_run), table in studies/LONG_RUN.md.
 ROBUST_THETA_UNCERTAINTY = 2.0  # theta_bounds: nominal theta +- 2 |nominal| (parameter_box)
-ROBUST_A_FACTOR = 3.0  # a_bounds: [a_hat0 / 3, 3 a_hat0] (motor_box)
+ROBUST_A_FACTOR = 3.0  # a_bounds: ceiling 3 a_hat0 (motor_box)
+ROBUST_A_FLOOR = 1e-3  # a_bounds: floor (motor_box): keeps the sign of a_hat, not a margin
 ROBUST_DEADZONE = False
-ROBUST_SIGMA = 0.01
+ROBUST_SIGMA = 0.1
 
 
 class LambdaBoundWarning(UserWarning):
@@ -69,18 +70,22 @@ def robust_controller(geometry: Geometry | None = None, *, nominal: Robot | None
     """paper_controller() with the robust adaptation options that the long-horizon study selects (ERRATA 15).
 
     theta_hat is projected onto ``parameter_box(nominal, ROBUST_THETA_UNCERTAINTY)`` (each entry of theta within
-    200 % of the nominal robot's), a_hat onto ``motor_box(a_hat0, ROBUST_A_FACTOR)`` (each motor constant within a
-    factor 3 of the nominal a_hat0 = 0.15), with leakage sigma = ROBUST_SIGMA towards the initial estimates and
-    no dead zone (it fails the study's Section IV accuracy rule). ``nominal`` is the designer's nominal robot
-    (default: the printed Section IV robot; the true plant must lie a band inside the boxes, see
-    omniadapt.controllers.robust). Keyword overrides replace gains (as in paper_controller) or options
-    (``deadzone``, ``theta_bounds``, ``a_bounds``, ``sigma``), e.g. ``robust_controller(sigma=0.1)``.
+    200 % of the nominal robot's), a_hat onto ``motor_box(a_hat0, ROBUST_A_FACTOR, ROBUST_A_FLOOR)`` = [0.001,
+    0.45], with leakage sigma = ROBUST_SIGMA = 0.1 towards the initial estimates and no dead zone (it fails the
+    study's Section IV accuracy rule). The floor of a_hat is far below the true motor constants: it guarantees
+    the sign (a_hat never crosses 0, the laws' singularity, as the paper law's long runs do), not a margin; the
+    margin comes from the leakage, which pulls a_hat back towards a_hat0 (the 12,000-s runs end with a_hat within
+    1 % of 0.15). A higher floor, or a leakage of 0.01, raises Section IV's peak voltage above the paper law's.
+    ``nominal`` is the designer's nominal robot (default: the printed Section IV robot; the true plant must lie a
+    band inside the boxes, see omniadapt.controllers.robust). Keyword overrides replace gains (as in
+    paper_controller) or options (``deadzone``, ``theta_bounds``, ``a_bounds``, ``sigma``), e.g.
+    ``robust_controller(sigma=0.01)``.
     """
     options = {k: overrides.pop(k) for k in list(overrides) if k in robust.OPTION_NAMES}
     gains = paper_gains(**overrides)
     defaults = {"deadzone": ROBUST_DEADZONE, "sigma": ROBUST_SIGMA,
                 "theta_bounds": robust.parameter_box(nominal or paper_robot(), ROBUST_THETA_UNCERTAINTY),
-                "a_bounds": robust.motor_box(gains.a_hat0, ROBUST_A_FACTOR)}
+                "a_bounds": robust.motor_box(gains.a_hat0, ROBUST_A_FACTOR, ROBUST_A_FLOOR)}
     return SingularityFreeAdaptive(geometry or paper_geometry(), gains, **{**defaults, **options})
 
 

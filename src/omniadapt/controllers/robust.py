@@ -172,10 +172,18 @@ def parameter_box(nominal: Robot, uncertainty: float) -> tuple[tuple[float, ...]
     return tuple((theta - uncertainty * scale).tolist()), tuple((theta + uncertainty * scale).tolist())
 
 
-def motor_box(a_nominal, factor: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """a_bounds from nominal motor constants: [a_nom / factor, a_nom * factor] (factor > 1)."""
+def motor_box(a_nominal, factor: float, floor: float | None = None) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """a_bounds from nominal motor constants: [a_nom / factor, a_nom * factor] (factor > 1), or [floor, a_nom *
+    factor] with a floor 0 < floor < a_nom. A floor far below the true a keeps only the sign of a_hat (a_hat never
+    reaches the laws' singularity at 0), not a margin; note that the band of the continuous projection is a
+    fraction of the box width, so even a tiny floor slows a_hat from floor + PROJECTION_BAND * width down."""
     factor = positive_scalar("factor", factor)
     if factor <= 1.0:
         raise ValueError(f"factor = {factor!r}: must be > 1")
     a = np.broadcast_to(np.asarray(a_nominal, dtype=float), (3,))
-    return tuple((a / factor).tolist()), tuple((a * factor).tolist())
+    if floor is None:
+        return tuple((a / factor).tolist()), tuple((a * factor).tolist())
+    floor = positive_scalar("floor", floor)
+    if np.any(floor >= a):
+        raise ValueError(f"floor = {floor!r}: must be below the nominal a = {a.tolist()}")
+    return (floor,) * 3, tuple((a * factor).tolist())
