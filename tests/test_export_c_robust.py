@@ -18,7 +18,7 @@ from omniadapt import (
     paper_robot,
     robust_controller,
 )
-from omniadapt.controllers.robust import PROJECTION_BAND, parameter_box
+from omniadapt.controllers.robust import PROJECTION_BAND, motor_box, parameter_box
 from omniadapt.export import generate_c
 from omniadapt.export.build import compile_c
 from omniadapt.fast import ControllerStep
@@ -55,6 +55,9 @@ def controllers():
         "a_bounds": SingularityFreeAdaptive(g, paper_gains(), a_bounds=((0.05, 0.06, 0.07), (0.4, 0.5, 0.6))),
         "sigma": SingularityFreeAdaptive(g, full, sigma=0.3),  # full Gamma matrices in the leak
         "robust": robust_controller(g),
+        # the preset before the strict study (a_hat in [a_hat0 / 3, 3 a_hat0], sigma = 0.01): a_hat_1 sits in the
+        # band of its floor for most of a Section IV run
+        "robust_sigma001": robust_controller(g, sigma=0.01, a_bounds=motor_box(0.15, 3.0)),
         "pure_all": PureAdaptiveLinearizing(g, paper_gains(), deadzone=True, theta_bounds=_THETA_BOX,
                                             a_bounds=(0.02, 0.5), sigma=0.05),
         "ce_all": CertaintyEquivalenceAdaptive(g, paper_gains(Gamma_a=np.array([0.5, 1.0, 2.0])), a_min=0.06,
@@ -201,11 +204,14 @@ def test_paper_controllers_carry_no_option_code():
 
 
 @needs_cc
-@pytest.mark.parametrize("name, seconds", [("robust", 10.0), ("ce_all", 3.0)])
-def test_c_loop_matches_sampled_simulate_and_stays_in_its_boxes(built, name, seconds):
+@pytest.mark.parametrize("name, seconds, in_band_share", [("robust_sigma001", 10.0, 1 / 2), ("ce_all", 3.0, 1 / 2),
+                                                         ("robust", 10.0, 1 / 10)])
+def test_c_loop_matches_sampled_simulate_and_stays_in_its_boxes(built, name, seconds, in_band_share):
     """Section IV sampled at 1 kHz, the C controller driving the analytic plant; the Python controller in
     simulate(mode="sampled") gives the same run, and every C estimate stays in its box while some sit in the band
-    next to a bound (so the projection acts in this loop: without it a_hat_1 falls to about 1e-8, ERRATA 15)."""
+    next to a bound (so the projection acts in this loop: without it a_hat_1 falls to about 1e-8, ERRATA 15).
+    The preset's leakage (sigma = 0.1) pulls a_hat_1 out of its floor's band after the first 2 s (20 % of the
+    run); the previous preset's 0.01 leaves it there for most of the run."""
     ctrl, cc, _ = built[name]
     _, all_xc = c_loop_matches_sampled_simulate(ctrl, cc, seconds)
     in_band = np.zeros(len(all_xc), dtype=bool)
@@ -213,7 +219,7 @@ def test_c_loop_matches_sampled_simulate_and_stays_in_its_boxes(built, name, sec
         assert np.all((all_xc[:, sl] >= lo) & (all_xc[:, sl] <= hi))
         band = PROJECTION_BAND * (hi - lo)
         in_band |= np.any((all_xc[:, sl] < lo + band) | (all_xc[:, sl] > hi - band), axis=1)
-    assert in_band.sum() > len(all_xc) // 2, in_band.sum()  # most of the run with an estimate in a band: projected
+    assert in_band.sum() > in_band_share * len(all_xc), in_band.sum()  # an estimate in a band: projected
 
 
 def test_cli_exports_the_options_of_a_scenario(tmp_path, capsys):

@@ -50,12 +50,14 @@ def test_robust_preset_follows_the_committed_study():
     # The floor is the largest on the grid with which the family passes (B) (here (A) held at the first try).
     assert best["tried"] == [paper.ROBUST_A_FLOOR]
     assert paper.ROBUST_A_FLOOR == max(long_run.family_floors(STUDY["family_table"], best["spec"]))
-    # The rules are not vacuous: the paper law diverges, the previous preset (floor a_hat0 / 3, sigma 0.01)
-    # meets (A) but not (B), no dead-zone family passes (B), and without the theta box theta_hat has no box.
+    # The rules are not vacuous: the paper law diverges; the previous preset (floor a_hat0 / 3, sigma 0.01) is ok
+    # and in its boxes, but fails (B) and, by +3e-7 of its mean, the strict slope without noise; no dead-zone
+    # family passes (B); and without the theta box theta_hat has no box.
     rows = {(r["name"], r["noise"]): r for r in STUDY["rows"]}
     assert rows[("paper", True)]["status"] == rows[("paper", False)]["status"] == "diverged"
     prev = long_run.name(long_run.PREVIOUS_PRESET)
-    assert long_run.meets_long_run([rows[(prev, True)], rows[(prev, False)]])
+    assert all(rows[(prev, n)]["status"] == "ok" and rows[(prev, n)]["in_bounds"] for n in (True, False))
+    assert 0.0 < rows[(prev, False)]["theta_rise"] < 1e-6
     assert not long_run.passes_section4(STUDY["section4"][prev], paper4)
     assert STUDY["section4"][prev]["max_abs_voltage"] > paper4["max_abs_voltage"]
     assert not any(r["passes"] for r in STUDY["family_table"] if r["deadzone"])

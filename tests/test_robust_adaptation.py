@@ -167,7 +167,8 @@ def test_robust_controller_is_the_documented_preset():
     ctrl = robust_controller()
     assert isinstance(ctrl, SingularityFreeAdaptive) and ctrl.gains == paper_controller().gains
     assert ctrl.theta_bounds == robust.parameter_box(paper_robot(), paper.ROBUST_THETA_UNCERTAINTY)
-    assert ctrl.a_bounds == robust.motor_box(0.15, paper.ROBUST_A_FACTOR)
+    assert ctrl.a_bounds == robust.motor_box(0.15, paper.ROBUST_A_FACTOR, paper.ROBUST_A_FLOOR)
+    assert ctrl.a_bounds == ((paper.ROBUST_A_FLOOR,) * 3, (0.15 * paper.ROBUST_A_FACTOR,) * 3)
     assert (ctrl.deadzone, ctrl.sigma) == (paper.ROBUST_DEADZONE, paper.ROBUST_SIGMA)
     assert robust_controller(sigma=0.2, eps=0.1).sigma == 0.2
     assert robust_controller(eps=0.1).gains.eps == 0.1
@@ -179,6 +180,14 @@ def test_robust_controller_is_the_documented_preset():
         lo, hi = np.array(lo), np.array(hi)
         band = robust.PROJECTION_BAND * (hi - lo)
         assert np.all(true >= lo + band) and np.all(true <= hi - band)
+
+
+def test_motor_box_with_a_floor():
+    assert robust.motor_box(0.15, 3.0) == ((0.15 / 3.0,) * 3, (0.15 * 3.0,) * 3)
+    assert robust.motor_box((0.1, 0.2, 0.3), 2.0, 1e-12) == ((1e-12,) * 3, (0.2, 0.4, 0.6))
+    for floor, msg in ((0.0, r"floor = 0.0: must be > 0"), (0.2, r"floor = 0.2: must be below the nominal a")):
+        with pytest.raises(ValueError, match=msg):
+            robust.motor_box((0.1, 0.2, 0.3), 2.0, floor)
 
 
 def test_scenario_keys_of_the_options():
