@@ -148,7 +148,7 @@ def test_acceptance_long_run_on_a_test_horizon():
 
 
 def test_acceptance_figure_eight():
-    """The noisy saturated figure-eight: with the preset and the velocity filter alone, 4.7x less total variation
+    """The noisy saturated figure-eight: with the preset and the velocity filter alone, 5.0x less total variation
     (the 10x target is not reached); with this scenario's own eps and Gamma_theta (rule 4,
     examples/figure_eight_robust.toml) >= 10x less at a final error within 2x of today's."""
     today = simulate(**load_scenario(ROOT / "examples" / "figure_eight_saturated_noisy.toml").simulate_args())
