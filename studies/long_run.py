@@ -13,5 +13,6 @@ if __name__ == "__main__":
     figures(study, here / "figures")
     (here / "LONG_RUN.md").write_text(report(study))
     (here / "long_run.json").write_text(json.dumps(json_safe(study), indent=1, default=float) + "\n")
-    print(f"U = {study['U']:g}, A = {study['A']:g}, remedy = {study['remedy']}, filter = {study['filter']['filter']}")
+    print(f"preset = {study['preset_name']} ({'strict' if study['strict'] else 'NONE strict: previous kept'}), "
+          f"filter = {study['filter']['filter']}")
     print(f"wrote {here / 'LONG_RUN.md'} in {time.perf_counter() - start:.0f} s")
