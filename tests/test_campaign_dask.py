@@ -125,8 +125,9 @@ def test_worker_killed_mid_task_every_pair_once_and_the_local_executor_bits(setu
 def test_chunks_sized_by_the_warm_up_give_the_local_executor_bits(setup):
     """Without --chunk the warm-up times (and stores) one SoA block per worker, then sizes the tasks: every pair
     once, the same bits as the local executor, the warm-up's blocks committed first."""
-    root, ref, cluster, _ = setup
+    root, ref, cluster, client = setup
     out = root / "sized"
+    client.wait_for_workers(2, timeout=60)  # an earlier test's killed worker may still be restarting
     run_campaign(parse_campaign(CAMPAIGN), out, executor="dask", scheduler=cluster.scheduler_address,
                  progress=False).close()
     rows = _rows(out)
