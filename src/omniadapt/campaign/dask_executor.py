@@ -429,7 +429,7 @@ class DaskExecutor:
                     except Exception:  # lost while stopping: --resume runs it
                         pass
         finally:
-            if live:
+            if live and self.client.status == "running":  # a closed client has nothing left to cancel
                 self.client.cancel(list(live), force=True)
 
     def _outcome(self, fut, result, job: ChunkJob, single: bool, submit) -> ChunkResult | None:
