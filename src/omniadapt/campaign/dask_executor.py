@@ -429,8 +429,11 @@ class DaskExecutor:
                     except Exception:  # lost while stopping: --resume runs it
                         pass
         finally:
-            if live and self.client.status == "running":  # a closed client has nothing left to cancel
-                self.client.cancel(list(live), force=True)
+            if live:
+                try:
+                    self.client.cancel(list(live), force=True)
+                except Exception:  # a client that has closed has nothing left to cancel (and must not mask why)
+                    pass
 
     def _outcome(self, fut, result, job: ChunkJob, single: bool, submit) -> ChunkResult | None:
         """The result to commit for a completed future, or None after resubmitting a failed chunk run by run."""
