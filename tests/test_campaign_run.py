@@ -309,3 +309,21 @@ def test_report_opens_in_headless_chromium_without_console_errors(report, tmp_pa
     console = [line for line in proc.stderr.splitlines() if "CONSOLE" in line or "Uncaught" in line
                or "Failed to load" in line or "ERR_" in line]
     assert not console, console
+
+
+def test_the_first_chunk_is_sized_for_the_kernel_that_runs_it():
+    """About SAMPLES_PER_CHUNK scalar-kernel samples of work: SOA_SPEEDUP times more runs when every controller
+    runs on the SoA kernel, whole blocks per controller either way; later chunks follow the measured cost."""
+    from omniadapt.campaign.runner import SAMPLES_PER_CHUNK, SOA_SPEEDUP, _block, default_chunk, next_chunk
+
+    def chunk(controllers, **sim):
+        return default_chunk(parse_campaign({"controllers": controllers, "runs": 8, "seed": 1,
+                                             "simulation": {"t_final": 20.0, "mode": "sampled", **sim}}))
+
+    unit = 2 * _block()
+    scalar = SAMPLES_PER_CHUNK / 20_000  # runs of 20 000 samples (20 s at 1 kHz)
+    assert chunk(["proposed", "pid"]) == max(unit, scalar - scalar % unit)  # PID runs on the scalar kernel
+    soa = SOA_SPEEDUP * scalar
+    assert chunk(["proposed", "oracle"]) == soa - soa % unit > chunk(["proposed", "pid"])
+    assert chunk(["proposed", "oracle"], sample_time=2e-3) >= chunk(["proposed", "oracle"])  # half the samples
+    assert next_chunk(576, 0.5, 2) == 1152 - 1152 % unit  # twice the runs for a 1-s chunk

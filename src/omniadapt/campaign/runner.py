@@ -23,7 +23,9 @@ from .store import STORE_NAME, CampaignStore
 SERIES_DIR = "series"
 MAX_CHUNK = 100_000
 WORST_SERIES = 10  # save_series = "worst": this many worst runs per controller, plus every divergence
-SAMPLES_PER_CHUNK = 3_000_000  # the first chunk: ~0.5 s of batch work on the scalar kernel, less on SoA
+SAMPLES_PER_CHUNK = 3_000_000  # the first chunk: ~0.5 s of batch work on the scalar kernel, on two threads
+SOA_SPEEDUP = 4  # the SoA kernel does 5-7x the scalar kernel's runs/s (benchmarks/RESULTS.md): its first chunk is
+# this many times larger, for about the same time
 CHUNK_SECONDS = 1.0  # later chunks are sized from the measured cost to about this: Ctrl-C waits for one chunk
 MAX_AUTO_CHUNK = 8192  # runs: a chunk's rows and series stay small in memory
 
@@ -41,15 +43,30 @@ def default_chunk(campaign: Campaign) -> int:
     runs of one controller), see whole_blocks."""
     sim = campaign.normalized["simulation"]
     t_final = float(sim.get("t_final", 60.0))
-    steps = sim.get("sample_time", 1e-3) if sim.get("mode") == "sampled" else 1e-3
+    step = sim.get("sample_time", 1e-3) if sim.get("mode") == "sampled" else 1e-3
     for p in campaign.parameters:
         if p.key == "sample_time":
-            steps = p.dist.support()[0]
+            step = p.dist.support()[0]
+    # scalar-kernel samples of work per run: on the SoA kernel a run costs 1/SOA_SPEEDUP of its samples
+    work = max(t_final / step, 1.0) / (SOA_SPEEDUP if _soa_served(campaign) else 1)
     n, block = len(campaign.controllers), _block()
     # At least one block per controller: a batch call then fills every thread's SoA lanes (a smaller first chunk
     # leaves threads idle); on the scalar kernel that is still about a second for 100-s runs on two threads.
-    runs = int(np.clip(SAMPLES_PER_CHUNK / max(t_final / steps, 1.0), block * n, max(512, block) * n))
+    runs = int(np.clip(SAMPLES_PER_CHUNK / work, block * n, max(512, block) * n))
     return whole_blocks(runs, n, block)
+
+
+def _soa_served(campaign: Campaign) -> bool:
+    """Whether every run of the campaign goes to the SoA kernel (sampled, analytic plant, SoA controller kinds)."""
+    from .. import registry
+    from ..fast import soa
+    from ..fast.registry import CONTROLLER_KERNELS
+
+    n = campaign.normalized
+    if n["simulation"].get("mode") != "sampled" or n.get("plant") is not None:
+        return False
+    kernels = [registry.CONTROLLERS[c].kernel for c in campaign.controllers]
+    return all(k in CONTROLLER_KERNELS and CONTROLLER_KERNELS[k].kind in soa.KINDS for k in kernels)
 
 
 def next_chunk(runs: int, seconds: float, n_controllers: int) -> int:
