@@ -525,18 +525,19 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> d
     try:
         batch()  # warm-up: compilation, caches
         through_campaign()
-        t_b, t_c, outside = [], [], []
+        t_b, t_c, outside, outside_s = [], [], [], []
         for _ in range(reps):  # interleaved, so that a change in the machine's load hits both alike
             t_b.append(once(batch))
             inside[0] = 0.0
             t_c.append(once(through_campaign))
             outside.append((t_c[-1] - inside[0]) / inside[0])
+            outside_s.append(t_c[-1] - inside[0])
     finally:
         campaign_chunk.simulate_batch = simulate_batch
         scratch.cleanup()
     return {"campaign": statistics.median(t_c), "batch": statistics.median(t_b), "runs": campaign.n_runs,
             "overhead": statistics.median(c / b - 1.0 for c, b in zip(t_c, t_b, strict=True)),
-            "outside": statistics.median(outside)}
+            "outside": statistics.median(outside), "outside_seconds": statistics.median(outside_s)}
 
 
 CAMPAIGN_DRAWS = (128, 1024)  # a small campaign (its fixed costs show) and one of the examples' size
@@ -552,11 +553,12 @@ def campaign_lines(camps: list[dict]) -> list[str]:
         lines.append(f"| {c['runs']:,} | {c['batch']:.2f} | {c['campaign']:.2f} | {c['overhead']:+.1%} | "
                      f"{c['outside']:.1%} |")
     (a, b) = camps[0], camps[-1]
-    per_run = ((b["campaign"] - b["batch"]) - (a["campaign"] - a["batch"])) / (b["runs"] - a["runs"])
-    fixed = (a["campaign"] - a["batch"]) - a["runs"] * per_run
-    lines += ["", f"Fitted to the two sizes: a fixed {fixed * 1e3:.0f} ms per campaign (store creation and close, "
-              f"the design, the first chunk's sizing) and {per_run * 1e6:.0f} us per run (building the run, its row, "
-              f"the commit), against {b['batch'] / b['runs'] * 1e6:.0f} us per run of simulate_batch.", ""]
+    per_run = (b["outside_seconds"] - a["outside_seconds"]) / (b["runs"] - a["runs"])
+    fixed = a["outside_seconds"] - a["runs"] * per_run
+    lines += ["", f"The campaign's time outside simulate_batch, fitted to the two sizes: a fixed {fixed * 1e3:.0f} ms "
+              f"per campaign (store creation and close, the design) and {per_run * 1e6:.0f} us per run (building the "
+              f"run, its row, the commit), against {b['batch'] / b['runs'] * 1e6:.0f} us per run of simulate_batch. "
+              "The overhead column also holds what the campaign's smaller batch calls cost inside simulate_batch.", ""]
     return lines
 
 
