@@ -126,3 +126,18 @@ def test_exp_table_from_an_independent_derivation():
         exact = mpmath.power(2, mpmath.mpf(i) / vm.EXP_N)
         assert abs(mpmath.mpf(scale) * (1 + mpmath.mpf(float(tail[2 * i]))) / exact - 1) < mpmath.mpf(2) ** -100
         assert abs(tail[2 * i]) < 2.0**-53  # below half an ulp of 1: scale is 2^(i/128) correctly rounded
+
+
+def test_fma_rounds_once(rng):
+    """vm.fma(a, b, c) is a * b + c rounded once: the exact value (fractions) correctly rounded, which differs
+    from the twice-rounded a * b + c on many random inputs (so the test can tell them apart)."""
+    from fractions import Fraction
+
+    a, b = rng.uniform(-2.0, 2.0, 2000), rng.uniform(-2.0, 2.0, 2000)
+    c = -(a * b) * rng.uniform(0.5, 1.5, 2000)  # cancellation, where the single rounding shows
+    out = np.empty_like(a)
+    vm.fma_array(a, b, c, out)
+    exact = [float(Fraction(x) * Fraction(y) + Fraction(z)) for x, y, z in zip(a, b, c, strict=True)]
+    assert np.array_equal(out, exact)
+    assert np.count_nonzero(out != a * b + c) > 100
+

@@ -95,7 +95,7 @@ from .soa_layout import (
     RYS,
     L,
 )
-from .vecmath import ADD_RANGE, expm1, sincos, sincos_add
+from .vecmath import ADD_RANGE, expm1, fma, sincos, sincos_add
 from .wide import prefer_wide_vectors
 
 FAST = __name__.endswith("_fast")
@@ -108,6 +108,9 @@ INF = math.inf
 # warm start loads one entry per (kind, build) and compiles nothing.
 jit = njit(cache=not FAST, error_model="numpy", fastmath=FASTMATH)
 lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
+# Sums of products are written as explicit fused multiply-adds (vecmath.fma), in both builds: one instruction
+# instead of two, and the same bits wherever the expression is compiled (lanes, twin, any process), which
+# fastmath's 'contract' does not promise. Measured -11 % CPU per run on the IEEE build (notes/soa3.md).
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -120,19 +123,24 @@ def _plant_rhs(B, j, st, ct, xd, yd, thd):
     H^T tau / r of (8), (18) is Q^T (G us - K Q xi_dot) with G = H0^T diag(a) / r and K = H0^T diag(b) H0 / r^2
     fixed per run, so a right-hand side costs one rotation each way instead of the three wheels. Then, as
     there, -V xi_dot (17) and M solved in closed form. st, ct: sin and cos of the stage's heading."""
-    v0 = ct * xd + st * yd  # Q xi_dot: body-frame velocity
-    v1 = ct * yd - st * xd
-    w0 = B[RGU * L + j] - (B[RPK * L + j] * v0 + B[(RPK + 1) * L + j] * v1 + B[(RPK + 2) * L + j] * thd)
-    w1 = B[(RGU + 1) * L + j] - (B[(RPK + 1) * L + j] * v0 + B[(RPK + 3) * L + j] * v1 + B[(RPK + 4) * L + j] * thd)
-    w2 = B[(RGU + 2) * L + j] - (B[(RPK + 2) * L + j] * v0 + B[(RPK + 4) * L + j] * v1 + B[(RPK + 5) * L + j] * thd)
+    v0 = fma(ct, xd, st * yd)  # Q xi_dot: body-frame velocity
+    v1 = fma(ct, yd, -(st * xd))
+    k0, k1, k2 = B[RPK * L + j], B[(RPK + 1) * L + j], B[(RPK + 2) * L + j]
+    k3, k4, k5 = B[(RPK + 3) * L + j], B[(RPK + 4) * L + j], B[(RPK + 5) * L + j]
+    w0 = B[RGU * L + j] - fma(k0, v0, fma(k1, v1, k2 * thd))
+    w1 = B[(RGU + 1) * L + j] - fma(k1, v0, fma(k3, v1, k4 * thd))
+    w2 = B[(RGU + 2) * L + j] - fma(k2, v0, fma(k4, v1, k5 * thd))
     d, md = B[PD * L + j], B[RPMD * L + j]
-    S = st * B[PCPHI * L + j] + ct * B[PSPHI * L + j]  # sin(theta + phi)
-    C = ct * B[PCPHI * L + j] - st * B[PSPHI * L + j]
-    f1 = (ct * w0 - st * w1) + md * C * thd * thd  # Q^T w, then -V xi_dot (17)
-    f2 = (st * w0 + ct * w1) + md * S * thd * thd
-    thdd = (w2 + d * S * f1 - d * C * f2) * B[PIJ * L + j]
+    cphi, sphi = B[PCPHI * L + j], B[PSPHI * L + j]
+    S = fma(st, cphi, ct * sphi)  # sin(theta + phi)
+    C = fma(ct, cphi, -(st * sphi))
+    mdt2 = md * (thd * thd)
+    f1 = fma(mdt2, C, fma(ct, w0, -(st * w1)))  # Q^T w, then -V xi_dot (17)
+    f2 = fma(mdt2, S, fma(st, w0, ct * w1))
+    dS, dC = d * S, d * C
+    thdd = fma(dS, f1, fma(-dC, f2, w2)) * B[PIJ * L + j]
     im = B[PIM * L + j]
-    return xd, yd, thd, f1 * im + d * S * thdd, f2 * im - d * C * thdd, thdd
+    return xd, yd, thd, fma(f1, im, dS * thdd), fma(f2, im, -(dC * thdd)), thdd
 
 
 @lane
@@ -145,7 +153,7 @@ def _saturate(u, u_max):
 
 @lane
 def _rk4_stage(B, j, first, last, c, wgt, h6):
-    """One stage of classical RK4 (kernels' _rk4, in its order of operations) for lane j: k = f(stage state)
+    """One stage of classical RK4 (kernels' _rk4, its sums as fused multiply-adds) for lane j: k = f(stage state)
     with the applied voltage held; acc = k1, then acc + 2 k2, + 2 k3, + k4; the next stage state x + c k, or
     after the last stage x + (h/6) acc. The stage state is x itself for the first stage. The heading's sin/cos
     are in rows RTST (one row for every stage: a select between two rows would become a select of addresses,
@@ -155,28 +163,28 @@ def _rk4_stage(B, j, first, last, c, wgt, h6):
     s4 = x4 if first else B[(RSTG + 4) * L + j]
     s5 = x5 if first else B[(RSTG + 5) * L + j]
     k0, k1, k2, k3, k4, k5 = _plant_rhs(B, j, B[RTST * L + j], B[(RTST + 1) * L + j], s3, s4, s5)
-    a0 = k0 if first else B[RACC * L + j] + wgt * k0
-    a1 = k1 if first else B[(RACC + 1) * L + j] + wgt * k1
-    a2 = k2 if first else B[(RACC + 2) * L + j] + wgt * k2
-    a3 = k3 if first else B[(RACC + 3) * L + j] + wgt * k3
-    a4 = k4 if first else B[(RACC + 4) * L + j] + wgt * k4
-    a5 = k5 if first else B[(RACC + 5) * L + j] + wgt * k5
+    a0 = k0 if first else fma(wgt, k0, B[RACC * L + j])
+    a1 = k1 if first else fma(wgt, k1, B[(RACC + 1) * L + j])
+    a2 = k2 if first else fma(wgt, k2, B[(RACC + 2) * L + j])
+    a3 = k3 if first else fma(wgt, k3, B[(RACC + 3) * L + j])
+    a4 = k4 if first else fma(wgt, k4, B[(RACC + 4) * L + j])
+    a5 = k5 if first else fma(wgt, k5, B[(RACC + 5) * L + j])
     B[RACC * L + j], B[(RACC + 1) * L + j], B[(RACC + 2) * L + j] = a0, a1, a2
     B[(RACC + 3) * L + j], B[(RACC + 4) * L + j], B[(RACC + 5) * L + j] = a3, a4, a5
     dth = c * k2
     B[RDTH * L + j] = dth
     B[(RSTG + 2) * L + j] = x2 + dth
-    B[(RSTG + 3) * L + j] = x3 + c * k3
-    B[(RSTG + 4) * L + j] = x4 + c * k4
-    B[(RSTG + 5) * L + j] = x5 + c * k5
+    B[(RSTG + 3) * L + j] = fma(c, k3, x3)
+    B[(RSTG + 4) * L + j] = fma(c, k4, x4)
+    B[(RSTG + 5) * L + j] = fma(c, k5, x5)
     if last:
         x0, x1 = B[RXN * L + j], B[(RXN + 1) * L + j]
-        B[RXN * L + j] = x0 + h6 * a0
-        B[(RXN + 1) * L + j] = x1 + h6 * a1
-        B[(RXN + 2) * L + j] = x2 + h6 * a2
-        B[(RXN + 3) * L + j] = x3 + h6 * a3
-        B[(RXN + 4) * L + j] = x4 + h6 * a4
-        B[(RXN + 5) * L + j] = x5 + h6 * a5
+        B[RXN * L + j] = fma(h6, a0, x0)
+        B[(RXN + 1) * L + j] = fma(h6, a1, x1)
+        B[(RXN + 2) * L + j] = fma(h6, a2, x2)
+        B[(RXN + 3) * L + j] = fma(h6, a3, x3)
+        B[(RXN + 4) * L + j] = fma(h6, a4, x4)
+        B[(RXN + 5) * L + j] = fma(h6, a5, x5)
 
 
 @lane
@@ -238,48 +246,49 @@ def _tracking(B, j, TH, L_, CA_, adaptive, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     l00, l01, l02 = B[CLAM * L + j], B[(CLAM + 1) * L + j], B[(CLAM + 2) * L + j]  # Lam: first in both layouts
     l10, l11, l12 = B[(CLAM + 3) * L + j], B[(CLAM + 4) * L + j], B[(CLAM + 5) * L + j]
     l20, l21, l22 = B[(CLAM + 6) * L + j], B[(CLAM + 7) * L + j], B[(CLAM + 8) * L + j]
-    le0 = l00 * e0 + l01 * e1 + l02 * e2
-    le1 = l10 * e0 + l11 * e1 + l12 * e2
-    le2 = l20 * e0 + l21 * e1 + l22 * e2
+    le0 = fma(l00, e0, fma(l01, e1, l02 * e2))
+    le1 = fma(l10, e0, fma(l11, e1, l12 * e2))
+    le2 = fma(l20, e0, fma(l21, e1, l22 * e2))
     S0, S1, S2 = d0 + le0, d1 + le1, d2 + le2  # (22)
     q2 = -r5 + le2  # psi_3 (23): only its rotation entry enters V psi
-    p0 = -r6 + l00 * d0 + l01 * d1 + l02 * d2  # psi_dot
-    p1 = -r7 + l10 * d0 + l11 * d1 + l12 * d2
-    p2 = -r8 + l20 * d0 + l21 * d1 + l22 * d2
+    p0 = fma(l00, d0, fma(l01, d1, fma(l02, d2, -r6)))  # psi_dot
+    p1 = fma(l10, d0, fma(l11, d1, fma(l12, d2, -r7)))
+    p2 = fma(l20, d0, fma(l21, d1, fma(l22, d2, -r8)))
     s, c = sincos(m2)
     B[RTH * L + j], B[(RTH + 1) * L + j] = s, c  # the plant's first stage reuses them when m2 is x's heading
     B[RTST * L + j], B[(RTST + 1) * L + j] = s, c
     l = B[L_ * L + j]
     ir2 = B[RIR2 * L + j]  # 1 / r^2
     # The inertia columns of Y (24), ERRATA 5, as model.regressor
-    y02, y03 = -s * p2 - c * m5 * q2, -c * p2 + s * m5 * q2
-    y12, y13 = c * p2 - s * m5 * q2, -s * p2 - c * m5 * q2
-    y22, y23 = -s * p0 + c * p1, -c * p0 - s * p1
+    cq, sq = c * m5 * q2, s * m5 * q2
+    y02, y03 = fma(-s, p2, -cq), fma(-c, p2, sq)
+    y12, y13 = fma(c, p2, -sq), y02
+    y22, y23 = fma(-s, p0, c * p1), fma(-c, p0, -(s * p1))
     t0, t2, t3 = B[TH * L + j], B[(TH + 2) * L + j], B[(TH + 3) * L + j]
-    yt0 = p0 * t0 + y02 * t2 + y03 * t3
-    yt1 = p1 * t0 + y12 * t2 + y13 * t3
-    yt2 = p2 * B[(TH + 1) * L + j] + y22 * t2 + y23 * t3
-    sn0 = s * B[CA_ * L + j] + c * B[(CA_ + 3) * L + j]  # sin(theta + alpha_i)
-    cs0 = c * B[CA_ * L + j] - s * B[(CA_ + 3) * L + j]
-    sn1 = s * B[(CA_ + 1) * L + j] + c * B[(CA_ + 4) * L + j]
-    cs1 = c * B[(CA_ + 1) * L + j] - s * B[(CA_ + 4) * L + j]
-    sn2 = s * B[(CA_ + 2) * L + j] + c * B[(CA_ + 5) * L + j]
-    cs2 = c * B[(CA_ + 2) * L + j] - s * B[(CA_ + 5) * L + j]
-    hs0 = sn0 * S0 - cs0 * S1 - l * S2  # H S
-    hs1 = sn1 * S0 - cs1 * S1 - l * S2
-    hs2 = sn2 * S0 - cs2 * S1 - l * S2
-    g0 = (sn0 * m3 - cs0 * m4 - l * m5) * ir2  # H_i xi_dot / r^2: the friction columns are -g_i H_i^T
-    g1 = (sn1 * m3 - cs1 * m4 - l * m5) * ir2
-    g2 = (sn2 * m3 - cs2 * m4 - l * m5) * ir2
+    yt0 = fma(p0, t0, fma(y02, t2, y03 * t3))
+    yt1 = fma(p1, t0, fma(y12, t2, y13 * t3))
+    yt2 = fma(p2, B[(TH + 1) * L + j], fma(y22, t2, y23 * t3))
+    ca0, ca1, ca2 = B[CA_ * L + j], B[(CA_ + 1) * L + j], B[(CA_ + 2) * L + j]
+    sa0, sa1, sa2 = B[(CA_ + 3) * L + j], B[(CA_ + 4) * L + j], B[(CA_ + 5) * L + j]
+    sn0, cs0 = fma(s, ca0, c * sa0), fma(c, ca0, -(s * sa0))  # sin, cos(theta + alpha_i)
+    sn1, cs1 = fma(s, ca1, c * sa1), fma(c, ca1, -(s * sa1))
+    sn2, cs2 = fma(s, ca2, c * sa2), fma(c, ca2, -(s * sa2))
+    lS2, lm5 = l * S2, l * m5
+    hs0 = fma(sn0, S0, -fma(cs0, S1, lS2))  # H S
+    hs1 = fma(sn1, S0, -fma(cs1, S1, lS2))
+    hs2 = fma(sn2, S0, -fma(cs2, S1, lS2))
+    g0 = fma(sn0, m3, -fma(cs0, m4, lm5)) * ir2  # H_i xi_dot / r^2: the friction columns are -g_i H_i^T
+    g1 = fma(sn1, m3, -fma(cs1, m4, lm5)) * ir2
+    g2 = fma(sn2, m3, -fma(cs2, m4, lm5)) * ir2
     f0, f1, f2 = g0 * B[(TH + 4) * L + j], g1 * B[(TH + 5) * L + j], g2 * B[(TH + 6) * L + j]
-    yt0 = yt0 - f0 * sn0 - f1 * sn1 - f2 * sn2
-    yt1 = yt1 + f0 * cs0 + f1 * cs1 + f2 * cs2
-    yt2 = yt2 + f0 * l + f1 * l + f2 * l
+    yt0 = yt0 - fma(f0, sn0, fma(f1, sn1, f2 * sn2))
+    yt1 = yt1 + fma(f0, cs0, fma(f1, cs1, f2 * cs2))
+    yt2 = fma((f0 + f1) + f2, l, yt2)
     if adaptive:  # Y^T S
-        B[RYS * L + j] = p0 * S0 + p1 * S1
+        B[RYS * L + j] = fma(p0, S0, p1 * S1)
         B[(RYS + 1) * L + j] = p2 * S2
-        B[(RYS + 2) * L + j] = y02 * S0 + y12 * S1 + y22 * S2
-        B[(RYS + 3) * L + j] = y03 * S0 + y13 * S1 + y23 * S2
+        B[(RYS + 2) * L + j] = fma(y02, S0, fma(y12, S1, y22 * S2))
+        B[(RYS + 3) * L + j] = fma(y03, S0, fma(y13, S1, y23 * S2))
         B[(RYS + 4) * L + j] = -g0 * hs0
         B[(RYS + 5) * L + j] = -g1 * hs1
         B[(RYS + 6) * L + j] = -g2 * hs2
@@ -305,8 +314,9 @@ def _rho(z, inv_delta):
     """(rho(z), rho(z)/z) of (26), as kernels._singularity_free: the series below |z/delta| = 1e-3, one expm1
     above (ERRATA 7); both are computed and one is selected."""
     q = z * inv_delta
-    ro_s = (q * inv_delta) * (1.0 - q * q * (0.5 - q * q * SIXTH))
-    rb_d = -expm1(-q * q)
+    qq = q * q
+    ro_s = (q * inv_delta) * fma(-qq, fma(-qq, SIXTH, 0.5), 1.0)
+    rb_d = -expm1(-qq)
     small = abs(q) < k.SERIES_BELOW
     return (ro_s * z if small else rb_d), (ro_s if small else rb_d / z)
 
@@ -317,23 +327,24 @@ def _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     S0, S1, S2, sn0, sn1, sn2, cs0, cs1, cs2, hs0, hs1, hs2, yt0, yt1, yt2 = _tracking(
         B, j, RXC, CL, CCA, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     r, ks, idelta = B[CR * L + j], B[CKS * L + j], B[RIDELTA * L + j]
-    w0, w1, w2 = ks * S0 + yt0, ks * S1 + yt1, ks * S2 + yt2
+    w0, w1, w2 = fma(ks, S0, yt0), fma(ks, S1, yt1), fma(ks, S2, yt2)
     rb0, ro0 = _rho(hs0 * B[(RXC + 7) * L + j], idelta)  # z = (H S) * a_hat
     rb1, ro1 = _rho(hs1 * B[(RXC + 8) * L + j], idelta)
     rb2, ro2 = _rho(hs2 * B[(RXC + 9) * L + j], idelta)
     ua0, ua1, ua2 = -r * ro0 * S0 * w0, -r * ro1 * S1 * w1, -r * ro2 * S2 * w2  # u_a (28)
-    gap2 = (1.0 - rb0) * (1.0 - rb0) + (1.0 - rb1) * (1.0 - rb1) + (1.0 - rb2) * (1.0 - rb2)
-    nS = math.sqrt(S0 * S0 + S1 * S1 + S2 * S2)
+    gp0, gp1, gp2 = 1.0 - rb0, 1.0 - rb1, 1.0 - rb2
+    gap2 = fma(gp0, gp0, fma(gp1, gp1, gp2 * gp2))
+    nS = math.sqrt(fma(S0, S0, fma(S1, S1, S2 * S2)))
     B[RNS * L + j] = nS
     eps = B[CEPS * L + j]
     layer = eps if eps > nS else nS  # max(||S||, eps): Remark 2, ERRATA 9
-    gain = math.sqrt(yt0 * yt0 + yt1 * yt1 + yt2 * yt2) / layer
+    gain = math.sqrt(fma(yt0, yt0, fma(yt1, yt1, yt2 * yt2))) / layer
     gain = gain if layer > 0.0 else 0.0
     cg = -B[RRLAM0 * L + j] * math.sqrt(gap2) * (ks + gain)
     ur0, ur1, ur2 = cg * hs0, cg * hs1, cg * hs2  # u_r (28)
-    B[RU * L + j] = ua0 + ur0  # (27)
-    B[(RU + 1) * L + j] = ua1 + ur1
-    B[(RU + 2) * L + j] = ua2 + ur2
+    B[RU * L + j] = fma(cg, hs0, ua0)  # (27): u_a + u_r
+    B[(RU + 1) * L + j] = fma(cg, hs1, ua1)
+    B[(RU + 2) * L + j] = fma(cg, hs2, ua2)
     if diag:  # the diagnostics, only when series are recorded
         B[RDIAG * L + j], B[(RDIAG + 1) * L + j], B[(RDIAG + 2) * L + j] = S0, S1, S2
         B[(RDIAG + 3) * L + j], B[(RDIAG + 4) * L + j], B[(RDIAG + 5) * L + j] = hs0, hs1, hs2
@@ -349,8 +360,8 @@ def _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
 def _gamma_a(B, j, v0, v1, v2):
     """d/dt a_hat = Gamma_a v, rows RDXC + 7..9."""
     for i in range(3):
-        B[(RDXC + 7 + i) * L + j] = (B[(CGA + 3 * i) * L + j] * v0 + B[(CGA + 3 * i + 1) * L + j] * v1
-                                     + B[(CGA + 3 * i + 2) * L + j] * v2)
+        B[(RDXC + 7 + i) * L + j] = fma(B[(CGA + 3 * i) * L + j], v0, fma(B[(CGA + 3 * i + 1) * L + j], v1,
+                                                                          B[(CGA + 3 * i + 2) * L + j] * v2))
 
 
 @lane
@@ -420,17 +431,21 @@ def _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
 
 @lane
 def _gamma_theta(B, nl):
-    """d/dt theta_hat = Gamma_theta Y^T S (30), rows RDXC + 0..6, summed in kernels' order
-    (0 + G[a, 0] y_0 + G[a, 1] y_1 + ...). The loops over a and c have constant trip counts: LLVM unrolls them,
+    """d/dt theta_hat = Gamma_theta Y^T S (30), rows RDXC + 0..6, summed as a chain of
+    fused multiply-adds from the last term. The loops over a and c have constant trip counts: LLVM unrolls them,
     so every offset in the lane loop is a constant."""
     for j in range(nl):
         y0, y1, y2, y3 = B[RYS * L + j], B[(RYS + 1) * L + j], B[(RYS + 2) * L + j], B[(RYS + 3) * L + j]
         y4, y5, y6 = B[(RYS + 4) * L + j], B[(RYS + 5) * L + j], B[(RYS + 6) * L + j]
         for a in range(7):
             g = CGT + 7 * a
-            B[(RDXC + a) * L + j] = (B[g * L + j] * y0 + B[(g + 1) * L + j] * y1 + B[(g + 2) * L + j] * y2
-                                     + B[(g + 3) * L + j] * y3 + B[(g + 4) * L + j] * y4
-                                     + B[(g + 5) * L + j] * y5 + B[(g + 6) * L + j] * y6)
+            acc = B[(g + 6) * L + j] * y6
+            acc = fma(B[(g + 5) * L + j], y5, acc)
+            acc = fma(B[(g + 4) * L + j], y4, acc)
+            acc = fma(B[(g + 3) * L + j], y3, acc)
+            acc = fma(B[(g + 2) * L + j], y2, acc)
+            acc = fma(B[(g + 1) * L + j], y1, acc)
+            B[(RDXC + a) * L + j] = fma(B[g * L + j], y0, acc)
 
 
 @lane
@@ -621,7 +636,7 @@ def _commit(B, nl, nc, Ts, t_next, lim_state):
               & (abs(B[(RXN + 4) * L + j]) <= lim_state) & (abs(B[(RXN + 5) * L + j]) <= lim_state))
         a_min = B[CAMIN * L + j]
         for i in range(nc):
-            v = B[(RXC + i) * L + j] + Ts * B[(RDXC + i) * L + j]
+            v = fma(Ts, B[(RDXC + i) * L + j], B[(RXC + i) * L + j])
             if i < 7:
                 lo, hi = B[(CTHB + i) * L + j], B[(CTHB + 7 + i) * L + j]
             else:
@@ -708,8 +723,8 @@ def _start_rk4(B, nl, u_max):
         us2 = _saturate(B[(RU + 2) * L + j], u_max)
         B[RUS * L + j], B[(RUS + 1) * L + j], B[(RUS + 2) * L + j] = us0, us1, us2
         for i in range(3):
-            B[(RGU + i) * L + j] = (B[(RPG + 3 * i) * L + j] * us0 + B[(RPG + 3 * i + 1) * L + j] * us1
-                                    + B[(RPG + 3 * i + 2) * L + j] * us2)
+            B[(RGU + i) * L + j] = fma(B[(RPG + 3 * i) * L + j], us0, fma(B[(RPG + 3 * i + 1) * L + j], us1,
+                                                                          B[(RPG + 3 * i + 2) * L + j] * us2))
 
 
 @lane

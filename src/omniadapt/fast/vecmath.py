@@ -3,7 +3,8 @@
 Numba lowers ``math.sin``/``math.exp`` to libm calls, and no vector libm is reachable from this Numba/LLVM
 build (SVML is not operational, libmvec is not linked), so one call per lane stops a loop from vectorising.
 These functions are plain arithmetic, integer bit operations and one table gather, with selects where libm
-has branches. Use them inside ``inline="always"`` callers: the caller's fastmath flags then apply.
+has branches. :func:`fma` (a * b + c rounded once) is LLVM's llvm.fma: the kernel writes its sums
+of products with it. Use them inside ``inline="always"`` callers: the caller's fastmath flags then apply.
 
 Algorithms
 ----------
@@ -74,6 +75,21 @@ def bits_f64(typingctx, i):
         return builder.bitcast(args[0], ir.DoubleType())
 
     return types.float64(types.int64), codegen
+
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    """a * b + c rounded once (IEEE 754 fusedMultiplyAdd, LLVM's llvm.fma): one instruction where the CPU has FMA,
+    and vectorisable. Unlike fastmath's 'contract', which lets LLVM decide where to fuse (so that results can
+    depend on the code around an expression), an explicit fma gives the same bits wherever it is compiled: the
+    SoA lanes and the scalar twin stay bit-identical, and any CPU gives the same result."""
+    if not all(isinstance(t, types.Float) for t in (a, b, c)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
 
 
 # ---- sin / cos: fdlibm's constants (bit patterns as published in fdlibm's e_rem_pio2.c, k_sin.c, k_cos.c).
@@ -281,6 +297,12 @@ def sincos_add_array(a, d, s, c):
     for i in range(a.shape[0]):
         sa, ca = sincos(a[i])
         s[i], c[i] = sincos_add(sa, ca, d[i])
+
+
+@njit(cache=True, error_model="numpy")
+def fma_array(a, b, c, out):
+    for i in range(a.shape[0]):
+        out[i] = fma(a[i], b[i], c[i])
 
 
 @njit(cache=True, error_model="numpy")
