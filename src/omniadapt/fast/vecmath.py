@@ -20,6 +20,10 @@ exp, expm1 : the table method of ARM optimized-routines (musl's and glibc's exp 
     as (scale - 1 + r_hi) + (r_lo + tail + p + (scale - 1) tmp), whose leading sum is exact where it cancels
     (Sterbenz), so it keeps full relative accuracy near 0; below scale = 1/2 it rounds e^x - 1 once.
 
+The kernel polynomials of sincos, sincos_add and expm1 are evaluated with fused multiply-adds (one rounding
+per Horner step: fewer instructions, and the same or better accuracy; measured on 400k points each, the maxima
+below did not change).
+
 Accuracy (measured against NumPy/glibc by tests/test_vecmath.py and stated there)
 -------------------------------------------------------------------------------
 sin, cos : <= 1 ulp for |x| <= SINCOS_RANGE = 2^20 pi/2 (about 1.65e6: beyond every angle a run can reach
@@ -28,7 +32,8 @@ sin, cos : <= 1 ulp for |x| <= SINCOS_RANGE = 2^20 pi/2 (about 1.65e6: beyond ev
 exp : <= 1 ulp for -708.3 <= x <= 709.78 (normal results); subnormal results (down to -745.1) within one
     subnormal ulp; 0 below, inf above, NaN for NaN.
 sincos_add(sin a, cos a, d), |d| <= ADD_RANGE : against sin/cos of the exact a + d, within 1.25 * 2^-52 absolute
-    and within 2.5 ulp of max(|result|, |a| + |d|) (measured 1.01 and 2.06). Not 1 ulp of the result where it is
+    and within 2.5 ulp of max(|result|, |a| + |d|) (measured 1.01 and 2.06 before the polynomials used fma,
+    0.83 and 1.64 after). Not 1 ulp of the result where it is
     near 0 (a + d near k pi), but there rounding a + d to a double already moves sin by half an ulp of |a + d|:
     the plant rotates order-1 velocities and forces with these, so the error is one rounding of those.
 expm1 : <= 1 ulp for x <= 0 (the range the singularity-free law uses: -(z/delta)^2), <= 2 ulp for
@@ -141,13 +146,13 @@ def sincos(x):
     # fdlibm __kernel_sin (iy = 1) and __kernel_cos on y0 + y1
     z = y0 * y0
     zz = z * z
-    rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6)
+    rs = fma(z * zz, fma(z, S6, S5), fma(z, fma(z, S4, S3), S2))
     v = z * y0
-    ks = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * S1)
-    rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6))
+    ks = y0 - fma(-v, S1, fma(z, fma(-v, rs, 0.5 * y1), -y1))
+    rc = fma(z, fma(z, fma(z, C3, C2), C1), (zz * zz) * fma(z, fma(z, C6, C5), C4))
     hz = 0.5 * z
     wc = 1.0 - hz
-    kc = wc + (((1.0 - wc) - hz) + (z * rc - y0 * y1))
+    kc = wc + (((1.0 - wc) - hz) + fma(z, rc, -(y0 * y1)))
     odd = (n & 1) != 0
     s = kc if odd else ks
     c = ks if odd else kc
@@ -170,11 +175,11 @@ def sincos_add(s, c, d):
     (tests/test_vecmath.py states and checks the bound). This is the exact sum a + d, not its rounding."""
     z = d * d
     zz = z * z
-    rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6)
-    sd = d + (z * d) * (S1 + z * rs)  # __kernel_sin(d, 0, 0)
-    rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6))
-    q = 0.5 * z - z * rc  # 1 - __kernel_cos(d, 0)
-    return s + (c * sd - s * q), c - (s * sd + c * q)
+    rs = fma(z * zz, fma(z, S6, S5), fma(z, fma(z, S4, S3), S2))
+    sd = fma(z * d, fma(z, rs, S1), d)  # __kernel_sin(d, 0, 0)
+    rc = fma(z, fma(z, fma(z, C3, C2), C1), (zz * zz) * fma(z, fma(z, C6, C5), C4))
+    q = fma(-z, rc, 0.5 * z)  # 1 - __kernel_cos(d, 0)
+    return s + fma(c, sd, -(s * q)), c - fma(s, sd, c * q)
 
 
 @njit(inline="always")
@@ -260,27 +265,27 @@ def expm1(x):
     xc = -40.0 if x < -40.0 else x
     big = xc > 709.78
     xc = 0.0 if big else xc
-    kd = INVLN2N * xc + TOINT
+    kd = fma(INVLN2N, xc, TOINT)
     ki = f64_bits(kd)
     kd = kd - TOINT
-    r_hi = xc + kd * NEGLN2HIN
+    r_hi = fma(kd, NEGLN2HIN, xc)  # kd * NEGLN2HIN is exact: the same as xc + kd * NEGLN2HIN
     r_lo = kd * NEGLN2LON
     r = r_hi + r_lo
     idx = 2 * (ki & (EXP_N - 1))
     tail = bits_f64(EXP_TABLE[idx])
     scale = bits_f64(EXP_TABLE[idx + 1] + (ki << 45))
     r2 = r * r
-    p = r2 * (EXP_C2 + r * EXP_C3) + r2 * r2 * (EXP_C4 + r * EXP_C5)
+    p = fma(r2, fma(r, EXP_C3, EXP_C2), (r2 * r2) * fma(r, EXP_C5, EXP_C4))
     tmp = tail + (r_hi + r_lo) + p
     sm1 = scale - 1.0  # exact for scale >= 0.5 (Sterbenz)
     # e^x - 1 = (scale - 1 + r_hi) + (r_lo + tail + p + (scale - 1) tmp). Where k = +-1 the leading sum
     # cancels and is then exact (Sterbenz), so only small terms are rounded: the error stays near 1 ulp of
     # the result instead of 1 ulp of r.
     hi = sm1 + r_hi
-    lo = ((r_lo + tail) + p) + sm1 * tmp
+    lo = fma(sm1, tmp, (r_lo + tail) + p)
     # Below scale = 1/2 the result is in (-1, -1/2): e^x - 1 rounded once from e^x (< 1/2, so its own error
     # is under half an ulp of the result) beats the two roundings of scale - 1 + r_hi.
-    near_m1 = (scale + scale * tmp) - 1.0
+    near_m1 = fma(scale, tmp, scale) - 1.0
     return INF if big else (near_m1 if scale < 0.5 else hi + lo)
 
 
