@@ -341,12 +341,13 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
     B0[RMEAS * L:(RMEAS + 6) * L] = B0[RX * L:(RX + 6) * L]
     r = np.concatenate(paper_reference()(0.3))
     sf_L, rk4_L, rows_L, commit_L = mod.sf_L, mod.rk4_L, mod.rows_L, mod.commit_adaptive_L
-    tracking, gamma_theta, lane_sf = mod._tracking, mod._gamma_theta, mod._sf
+    tracking, gamma_theta, lane_sf, heading_trig = mod._tracking, mod._gamma_theta, mod._sf, mod._heading_trig
 
     @njit(**flags)
     def p_tracking(B, n, r):
         acc = 0.0
         for _ in range(n):
+            heading_trig(B, L, RMEAS + 2)  # sin, cos of the measured heading, which _tracking reads
             for j in range(L):
                 out = tracking(B, j, RXC, CL, CCA, True, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
                 B[ROK * L + j] = out[9] + out[12]  # keep the results live
@@ -355,6 +356,7 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
     @njit(**flags)
     def p_law(B, n, r):
         for _ in range(n):
+            heading_trig(B, L, RMEAS + 2)
             for j in range(L):
                 lane_sf(B, j, False, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
 

@@ -74,6 +74,9 @@ def random_block(kind, rng, robust=False):
     P = np.array([robot_params(r) for r in robots])
     C = np.array([kern.encode(c) for c in ctrls])
     x = rng.normal(size=(L, 6))
+    # Headings where sin/cos need fdlibm's second and third reduction rounds (within ~2^-16 of k pi/2, k != 0):
+    # the kernel's scalar pass for such lanes (soa_step._heading_trig).
+    x[[2, 9], 2] = 3 * np.pi / 2 + 1e-9, -7 * np.pi / 2 + 3 * np.spacing(7 * np.pi / 2)
     nc = ctrls[0].n_states
     xc = np.array([c.initial_state() for c in ctrls]).reshape(L, nc) + 0.3 * rng.normal(size=(L, nc))
     if nc:
@@ -129,6 +132,9 @@ def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
         assert sum(c.modified for c in ctrls) == L // 2
     Be = B.copy()
     controller_step(exact, kind, Be, ref, "L", robust)
+    s, c = np.empty(L), np.empty(L)
+    sincos_array(x[:, 2].copy(), s, c)  # the heading's sin/cos are vecmath.sincos's, in every lane
+    np.testing.assert_array_equal(rows(Be, RTH, 2), [s, c])
     nc, nd = ctrls[0].n_states, 3 * len(ctrls[0].DIAGNOSTICS)
     for j, ctrl in enumerate(ctrls):
         sig = ctrl.evaluate(0.0, x[j], xc[j], (ref[:3], ref[3:6], ref[6:]))

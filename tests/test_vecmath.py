@@ -80,6 +80,25 @@ def test_sincos_add_bound(rng, d_max):
     assert err_abs <= 1.25 and err_ulp <= 2.5
 
 
+def test_sincos_round1_is_sincos_where_it_says_so(rng):
+    """sincos_round1 (one reduction round) gives sincos's bits wherever it reports ``exact``; it reports False
+    where the second round is needed (within |x| 2^-16 of k pi/2, k != 0: always for |x| > 2^16 pi/4), beyond
+    SINCOS_RANGE and for NaN, and there its own
+    values are not to be trusted (round 1 alone loses bits), which is why the kernel must take sincos there."""
+    n = rng.integers(-(2**20) + 2, 2**20 - 2, 50_000)
+    near = n * (math.pi / 2) + rng.integers(-4, 5, n.size) * np.spacing(n * (math.pi / 2))
+    x = np.concatenate([rng.uniform(-50.0, 50.0, 200_000), rng.normal(0, 1e-3, 10_000), near,
+                        [0.0, -0.0, 5e-324, np.nan, np.inf, 2e6, vm.SINCOS_RANGE]])
+    s, c = sincos(x)
+    s1, c1, ex = np.empty_like(x), np.empty_like(x), np.zeros(x.size, np.bool_)
+    vm.sincos_round1_array(x, s1, c1, ex)
+    np.testing.assert_array_equal(s1[ex], s[ex])
+    np.testing.assert_array_equal(c1[ex], c[ex])
+    assert ex[:210_000].mean() > 0.999  # ordinary headings take the cheap path
+    assert not ex[210_000:260_000][n != 0].any() and ex[-7:-4].all() and not ex[-4:].any()
+    assert np.mean((s1 != s) | (c1 != c)) > 0.05  # round 1 alone is wrong somewhere: the flag is needed
+
+
 def test_sin_cos_special_values():
     x = np.array([0.0, -0.0, 5e-324, -1e-300, np.nan, np.inf, -np.inf, 2e6, -1e300])
     s, c = sincos(x)

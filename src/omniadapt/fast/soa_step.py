@@ -95,7 +95,7 @@ from .soa_layout import (
     RYS,
     L,
 )
-from .vecmath import ADD_RANGE, expm1, fma, sincos, sincos_add
+from .vecmath import ADD_RANGE, expm1, fma, sincos, sincos_add, sincos_round1
 from .wide import prefer_wide_vectors
 
 FAST = __name__.endswith("_fast")
@@ -188,12 +188,25 @@ def _rk4_stage(B, j, first, last, c, wgt, h6):
 
 
 @lane
-def _theta_trig(B, nl):
-    """sin, cos of the substep's start heading: rows RTH (for the angle additions) and RTST (its first stage)."""
+def _heading_trig(B, nl, row):
+    """sin, cos of the heading in row ``row`` (the measured one for the controller, the substep's start for the
+    plant) into rows RTH (the controller's, and the plant's angle additions) and RTST (the first RK4 stage).
+    vecmath.sincos_round1 (one reduction round) serves the block when every lane's reduction needs only that
+    round; when some lane needs more (a heading within |x| 2^-16 of a multiple of pi/2 other than 0, beyond
+    SINCOS_RANGE or NaN), the block takes the full sincos in a second pass. Either way each lane gets the bits
+    of sincos(its heading), whatever its block mates do (lane independence; the twin runs the same code). A
+    heading held near k pi/2 (k != 0) so pays both passes, about +3 % of a sample (notes/soa3.md)."""
+    far = 0
     for j in range(nl):
-        st, ct = sincos(B[(RXN + 2) * L + j])
+        st, ct, exact = sincos_round1(B[row * L + j])
         B[RTH * L + j], B[(RTH + 1) * L + j] = st, ct
         B[RTST * L + j], B[(RTST + 1) * L + j] = st, ct
+        far += 0 if exact else 1
+    if far > 0:  # vectorised too: sincos gives the same bits as round 1 where round 1 was exact
+        for j in range(nl):
+            st, ct = sincos(B[row * L + j])
+            B[RTH * L + j], B[(RTH + 1) * L + j] = st, ct
+            B[RTST * L + j], B[(RTST + 1) * L + j] = st, ct
 
 
 @lane
@@ -224,7 +237,7 @@ def _rk4(B, nl, h, shared):
     hh = 0.5 * h
     h6 = h / 6.0
     if not shared:
-        _theta_trig(B, nl)
+        _heading_trig(B, nl, RXN + 2)
     for s in range(4):
         first, last = s == 0, s == 3
         c = h if s == 2 else hh  # the next stage is at x + c k
@@ -254,9 +267,8 @@ def _tracking(B, j, TH, L_, CA_, adaptive, r0, r1, r2, r3, r4, r5, r6, r7, r8):
     p0 = fma(l00, d0, fma(l01, d1, fma(l02, d2, -r6)))  # psi_dot
     p1 = fma(l10, d0, fma(l11, d1, fma(l12, d2, -r7)))
     p2 = fma(l20, d0, fma(l21, d1, fma(l22, d2, -r8)))
-    s, c = sincos(m2)
-    B[RTH * L + j], B[(RTH + 1) * L + j] = s, c  # the plant's first stage reuses them when m2 is x's heading
-    B[RTST * L + j], B[(RTST + 1) * L + j] = s, c
+    s, c = B[RTH * L + j], B[(RTH + 1) * L + j]  # sin, cos of m2 (_measure; the plant's first stage reuses them
+    # when m2 is x's heading)
     l = B[L_ * L + j]
     ir2 = B[RIR2 * L + j]  # 1 / r^2
     # The inertia columns of Y (24), ERRATA 5, as model.regressor
@@ -664,8 +676,9 @@ def _commit(B, nl, nc, Ts, t_next, lim_state):
 
 @lane
 def _measure(B, nl, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started):
-    """The measured state: x plus this sample's noise (rows RMEAS), then the velocity filter on its xi_dot
-    (fast/loops._filter_velocity, operation for operation; ``started`` is False at a run's first sample)."""
+    """The measured state: x plus this sample's noise (rows RMEAS), the sin and cos of its heading (rows RTH,
+    RTST), then the velocity filter on its xi_dot (fast/loops._filter_velocity, operation for operation;
+    ``started`` is False at a run's first sample)."""
     for i in range(6):
         if has_noise:
             for j in range(nl):
@@ -673,6 +686,7 @@ def _measure(B, nl, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started
         else:
             for j in range(nl):
                 B[(RMEAS + i) * L + j] = B[(RX + i) * L + j]
+    _heading_trig(B, nl, RMEAS + 2)  # the filter below acts on velocities only
     if fkind == FILTER_NONE:
         return
     rb = fbeta / fT

@@ -116,34 +116,23 @@ INF = float("inf")
 
 
 @njit(inline="always")
-def sincos(x):
-    """(sin x, cos x), each within 1 ulp for |x| <= SINCOS_RANGE; NaN outside it. One flat body (no nested
-    inline calls: Numba's inlining pass is what costs compile time)."""
+def _round1(x):
+    """fdlibm's first round of the reduction x = fn pi/2 + (y - ...): (fn's bits n, r, w, y = r - w, and whether
+    the second round is needed: x - fn pi/2 cancels by more than 16 bits)."""
     big = x * INVPIO2 + TOINT
     fn = big - TOINT  # rint(x / (pi/2))
     n = f64_bits(big)  # its low bits are fn mod 4 (two's complement for fn < 0)
-    # Round 1 of the reduction: good to 85 bits.
-    r = x - fn * PIO2_1
+    r = x - fn * PIO2_1  # exact: PIO2_1 has 33 bits and |fn| < 2^20
     w = fn * PIO2_1T
-    y = r - w
-    ex = (f64_bits(x) >> 52) & 0x7FF
-    second = ex - ((f64_bits(y) >> 52) & 0x7FF) > 16  # cancellation: round 2 (118 bits)
-    t = r
-    w2 = fn * PIO2_2
-    r2 = t - w2
-    w2 = fn * PIO2_2T - ((t - r2) - w2)
-    y2 = r2 - w2
-    third = second & (ex - ((f64_bits(y2) >> 52) & 0x7FF) > 49)  # more: round 3 (151 bits, every case)
-    t = r2
-    w3 = fn * PIO2_3
-    r3 = t - w3
-    w3 = fn * PIO2_3T - ((t - r3) - w3)
-    y3 = r3 - w3
-    r = r3 if third else (r2 if second else r)
-    w = w3 if third else (w2 if second else w)
-    y0 = y3 if third else (y2 if second else y)
-    y1 = (r - y0) - w
-    # fdlibm __kernel_sin (iy = 1) and __kernel_cos on y0 + y1
+    y = r - w  # good to 85 bits
+    second = ((f64_bits(x) >> 52) & 0x7FF) - ((f64_bits(y) >> 52) & 0x7FF) > 16
+    return fn, n, r, w, y, second
+
+
+@njit(inline="always")
+def _sincos_kernels(x, y0, y1, n):
+    """fdlibm __kernel_sin (iy = 1) and __kernel_cos on y0 + y1, picked and signed by the quadrant n mod 4; NaN
+    for |x| beyond SINCOS_RANGE (and NaN)."""
     z = y0 * y0
     zz = z * z
     rs = fma(z * zz, fma(z, S6, S5), fma(z, fma(z, S4, S3), S2))
@@ -160,6 +149,40 @@ def sincos(x):
     c = -c if ((n + 1) & 2) != 0 else c
     inside = abs(x) <= SINCOS_RANGE  # False for NaN too
     return (s if inside else NAN), (c if inside else NAN)
+
+
+@njit(inline="always")
+def sincos(x):
+    """(sin x, cos x), each within 1 ulp for |x| <= SINCOS_RANGE; NaN outside it. fdlibm's second and third
+    rounds of the reduction are always computed and taken by selects."""
+    fn, n, r, w, y, second = _round1(x)
+    ex = (f64_bits(x) >> 52) & 0x7FF
+    t = r
+    w2 = fn * PIO2_2
+    r2 = t - w2
+    w2 = fn * PIO2_2T - ((t - r2) - w2)
+    y2 = r2 - w2
+    third = second & (ex - ((f64_bits(y2) >> 52) & 0x7FF) > 49)  # more: round 3 (151 bits, every case)
+    t = r2
+    w3 = fn * PIO2_3
+    r3 = t - w3
+    w3 = fn * PIO2_3T - ((t - r3) - w3)
+    y3 = r3 - w3
+    r = r3 if third else (r2 if second else r)
+    w = w3 if third else (w2 if second else w)
+    y0 = y3 if third else (y2 if second else y)
+    return _sincos_kernels(x, y0, (r - y0) - w, n)
+
+
+@njit(inline="always")
+def sincos_round1(x):
+    """(sin x, cos x, exact): the first round of :func:`sincos`'s reduction only, about a third cheaper. Where
+    ``exact`` is True (no cancellation needs rounds 2 and 3, and |x| <= SINCOS_RANGE) the two values are those
+    of sincos(x), bit for bit; elsewhere the caller must take sincos(x): where x is within |x| 2^-16 of a
+    multiple of pi/2 other than 0 (so always for |x| >~ 2^16), beyond SINCOS_RANGE, and for inf/NaN."""
+    fn, n, r, w, y, second = _round1(x)
+    s, c = _sincos_kernels(x, y, (r - y) - w, n)
+    return s, c, (not second) & (abs(x) <= SINCOS_RANGE)
 
 
 ADD_RANGE = 0.78  # |d| for sincos_add: inside fdlibm's kernel interval [-pi/4, pi/4], no reduction needed
@@ -294,6 +317,12 @@ def expm1(x):
 def sincos_array(x, s, c):
     for i in range(x.shape[0]):
         s[i], c[i] = sincos(x[i])
+
+
+@njit(cache=True, error_model="numpy")
+def sincos_round1_array(x, s, c, exact):
+    for i in range(x.shape[0]):
+        s[i], c[i], exact[i] = sincos_round1(x[i])
 
 
 @njit(cache=True, error_model="numpy")
