@@ -23,7 +23,7 @@ import pytest
 import tomli_w
 from distributed import Client, LocalCluster
 
-from omniadapt.campaign import open_store, parse_campaign, run_campaign
+from omniadapt.campaign import CampaignError, ChunkJob, open_store, parse_campaign, run_campaign
 from omniadapt.campaign.dask_executor import (
     CLIENT_TASK_SECONDS,
     LOCAL_CONFIG,
@@ -31,7 +31,10 @@ from omniadapt.campaign.dask_executor import (
     DaskExecutor,
     LocalWorker,
     chunk_for,
+    compile_job,
+    probe_jobs,
     run_on_worker,
+    without,
 )
 from omniadapt.campaign.summary import summarize
 from test_campaign_interrupt import _env, _stored  # the same subprocess environment and store probe
@@ -119,6 +122,21 @@ def test_worker_killed_mid_task_every_pair_once_and_the_local_executor_bits(setu
     assert sum(1 for t in story if len(t) > 2 and t[2] == "processing") >= 2, story
 
 
+def test_chunks_sized_by_the_warm_up_give_the_local_executor_bits(setup):
+    """Without --chunk the warm-up times (and stores) one SoA block per worker, then sizes the tasks: every pair
+    once, the same bits as the local executor, the warm-up's blocks committed first."""
+    root, ref, cluster, client = setup
+    out = root / "sized"
+    client.wait_for_workers(2, timeout=60)  # an earlier test's killed worker may still be restarting
+    run_campaign(parse_campaign(CAMPAIGN), out, executor="dask", scheduler=cluster.scheduler_address,
+                 progress=False).close()
+    rows = _rows(out)
+    assert len({(r["draw"], r["controller"]) for r in rows}) == len(rows) == TOTAL and _same(rows, ref)
+    with open_store(out) as store:
+        chunks = [n for (n,) in store._con.execute("SELECT runs FROM chunks ORDER BY chunk")]
+    assert chunks[:2] == [32, 32] and sum(chunks) == TOTAL, chunks  # 2 workers: a block of 16 draws each
+
+
 def test_a_chunk_that_keeps_failing_is_stored_as_errors_then_resumed(setup):
     """A chunk whose task kills every worker it lands on (KilledWorker) or raises is run again one run per task:
     only the guilty run is stored as "error" with the reason; the report counts it apart; --resume retries it."""
@@ -161,6 +179,30 @@ def test_chunk_size_from_the_measured_cost():
     assert chunk_for(0.01, 2, 10**9, 1000) == want - want % 32 > 200
 
 
+def test_the_warm_up_compiles_on_a_short_run_and_its_timed_block_is_stored_not_run_again():
+    """The warm-up compiles on one draw over 1 % of the horizon (the same kernels), then times one SoA block of
+    real runs, which the executor yields as results: the runner's chunks lose those pairs (none runs twice)."""
+    campaign = parse_campaign(CAMPAIGN)
+    pending = [(d, c) for d in range(40) for c in campaign.controllers]
+    blocks = probe_jobs(campaign, pending, 3)  # one per worker: 16 draws each, the last 8 of the 40
+    assert [b.pairs for b in blocks] == [tuple(pending[:32]), tuple(pending[32:64]), tuple(pending[64:])]
+    assert len({b.chunk_id for b in blocks}) == 3 and blocks[0].series == "none"
+    assert [b.pairs for b in probe_jobs(campaign, pending[6:], 1)] == [tuple(pending[6:38])]
+    probe = blocks[0]
+    short = compile_job(probe)
+    assert short.pairs == ((0, "proposed"), (0, "oracle")) and list(short.params) == [0]
+    sim, short_sim = campaign.normalized["simulation"], short.campaign.normalized["simulation"]
+    assert short_sim["t_final"] == max(6.0 / 100, 10 * 1e-3) and {**short_sim, "t_final": 6.0} == sim
+    assert campaign.normalized["simulation"]["t_final"] == 6.0  # the campaign itself is untouched
+    done = set(probe.pairs)
+    assert without(probe, done) is None
+    job = ChunkJob(campaign=campaign, chunk_id=3, pairs=tuple(pending[28:36]),
+                   params={d: probe.params.get(d, {}) for d in range(14, 18)})
+    rest = without(job, done)
+    assert rest.pairs == tuple(pending[32:36]) and set(rest.params) == {16, 17} and rest.chunk_id == 3
+    assert without(rest, done) is rest
+
+
 def test_bad_executor_options_leave_no_store(tmp_path):
     campaign = parse_campaign(CAMPAIGN)
     for options, match in (({"workers": 0}, "--workers 0"), ({"workers": 2, "scheduler": "tcp://x:1"}, "drop"),
@@ -185,6 +227,52 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def _own_cluster(workers: int = 1):
+    with dask.config.set(LOCAL_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               env={"NUMBA_NUM_THREADS": "1"}, dashboard_address="127.0.0.1:0",
+                               silence_logs=logging.CRITICAL)
+    return cluster
+
+
+@pytest.mark.parametrize("loss", ["scheduler", "workers"])
+def test_a_cluster_that_goes_away_ends_the_campaign_in_bounded_time_and_resume_completes_it(setup, loss):
+    """The scheduler dies (the client gives up reconnecting after connect_timeout), or every worker leaves for
+    worker_timeout: a CampaignError naming the cause within seconds, what arrived stays stored, and --resume on
+    another cluster completes the store with the local executor's bits."""
+    root, ref, module_cluster, _ = setup
+    out = root / f"vanished-{loss}"
+    cluster = _own_cluster()
+    # Each case's own timeout is the short one: closing the whole cluster also removes its workers.
+    ex = DaskExecutor(scheduler=cluster.scheduler_address, connect_timeout=2 if loss == "scheduler" else 10,
+                      worker_timeout=2 if loss == "workers" else 30)
+
+    def remove():
+        deadline = time.monotonic() + 60
+        while _stored(out) == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if loss == "scheduler":
+            cluster.close()
+        else:
+            cluster.scale(0)
+
+    thread = threading.Thread(target=remove, daemon=True)
+    thread.start()
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(CampaignError, match="lost the Dask scheduler" if loss == "scheduler" else
+                           "has had no worker for 2 s") as err:
+            run_campaign(parse_campaign(CAMPAIGN), out, executor=ex, chunk=2, progress=False)
+        assert "--resume" in str(err.value) and time.monotonic() - t0 < 60
+    finally:
+        thread.join(timeout=60)
+        cluster.close()
+    assert 0 < _stored(out) < TOTAL
+    run_campaign(parse_campaign(CAMPAIGN), out, resume=True, executor="dask",
+                 scheduler=module_cluster.scheduler_address, progress=False).close()
+    assert _same(_rows(out), ref)
 
 
 def test_unreachable_scheduler_exits_2_with_one_line(setup):

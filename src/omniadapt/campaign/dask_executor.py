@@ -9,8 +9,9 @@ What Dask's own documentation and its users' trackers say we must get right, and
 - Task overhead is ~0.2-1 ms and the scheduler slows with 100k tiny tasks: a task carries a chunk of runs sized
   from the per-run cost measured on the workers, for about :data:`TASK_SECONDS` per task (``--chunk`` overrides),
   and at most :data:`IN_FLIGHT_PER_THREAD` tasks per worker thread are submitted ahead of the results.
-- Numba compiles once per process, and compiling processes race on the cache: before any work, the cache is
-  warmed with ``Client.run`` on one worker per host, then on the others (which then load what the first wrote).
+- Numba compiles once per process, and compiling processes race on the cache: before any work, one worker per
+  host compiles on a short run (``Client.run``); then every worker runs a block of real runs, which times the
+  per-run cost and is stored.
   A LocalCluster's workers get ``NUMBA_NUM_THREADS=1`` (one thread each, so the processes do not oversubscribe
   the cores) and this process's ``NUMBA_CACHE_DIR``; a worker of any cluster splits its cores among its task
   threads.
@@ -23,6 +24,7 @@ What Dask's own documentation and its users' trackers say we must get right, and
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -37,7 +39,8 @@ from typing import Any
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..fast.soa_layout import L as LANES
-from .executors import ChunkJob, ChunkResult, error_result, run_chunk, whole_blocks
+from .distributions import CampaignError
+from .executors import ChunkJob, ChunkResult, error_result, run_chunk, series_mode, whole_blocks
 from .spec import Campaign
 
 TASK_SECONDS = 2.0  # target wall time of one task: well above the ~1 ms task overhead, small enough to balance
@@ -93,17 +96,41 @@ def worker_info() -> dict[str, Any]:
             "numba_cache_dir": numba.config.CACHE_DIR}
 
 
-def warm_worker(job: ChunkJob) -> dict[str, float]:
-    """Run ``job`` twice on this worker: the first compiles or loads the Numba cache, the second measures the
-    per-run cost (``Client.run`` calls this in the worker's event loop thread)."""
+def compile_job(job: ChunkJob) -> ChunkJob:
+    """The runs of ``job``'s first draw over 1 % of the horizon (at least ten of the longest sample time): the
+    same compiled kernels as the whole runs, for a fraction of their cost. Nothing of it is stored."""
+    campaign = job.campaign
+    sim = campaign.normalized["simulation"]
+    t_final = float(sim.get("t_final", 60.0))
+    ts = max([float(sim.get("sample_time", 1e-3))] +
+             [p.dist.support()[1] for p in campaign.parameters if p.key == "sample_time"])
+    short = {**campaign.normalized, "simulation": {**sim, "t_final": min(t_final, max(t_final / 100, 10 * ts))}}
+    d0 = job.pairs[0][0]
+    return dataclasses.replace(job, campaign=dataclasses.replace(campaign, normalized=short),
+                               pairs=tuple(p for p in job.pairs if p[0] == d0), params={d0: job.params[d0]},
+                               series="none")
+
+
+def compile_on_worker(job: ChunkJob) -> float:
+    """Run :func:`compile_job` of ``job`` here: the Numba kernels compiled or loaded from the cache (seconds)."""
     import numba
 
     numba.set_num_threads(worker_numba_threads())
     t0 = time.perf_counter()
-    run_chunk(job)
-    first = time.perf_counter() - t0
-    res = run_chunk(job)
-    return {"first": first, "per_run": res.seconds / max(len(job.pairs), 1)}
+    run_chunk(compile_job(job))
+    return time.perf_counter() - t0
+
+
+def time_on_worker(jobs: dict[str, ChunkJob], dask_worker=None) -> ChunkResult | None:
+    """Run this worker's block of ``jobs`` (worker address -> job; ``Client.run`` passes the worker): real runs,
+    which the client stores, and whose ``seconds`` time the per-run cost."""
+    import numba
+
+    job = jobs.get(dask_worker.address) if dask_worker is not None else None
+    if job is None:
+        return None
+    numba.set_num_threads(worker_numba_threads())
+    return run_chunk(job)
 
 
 class LocalWorker(WorkerPlugin):
@@ -125,13 +152,29 @@ class LocalWorker(WorkerPlugin):
         os._exit(0)
 
 
-def probe_job(campaign: Campaign, pairs: list[tuple[int, str]]) -> ChunkJob:
-    """The runs of the first LANES draws among ``pairs``: what the warm-up runs on every worker. A full block of
-    the SoA kernel: one draw alone would time 16 lanes' work as one run's and size the tasks 16 times too small."""
-    draws = sorted({d for d, _ in pairs})[:LANES]
+def probe_jobs(campaign: Campaign, pairs: list[tuple[int, str]], n: int) -> list[ChunkJob]:
+    """Up to ``n`` jobs of LANES draws each, the first draws among ``pairs``: the warm-up's blocks, one per
+    worker, timed and stored. A full block of the SoA kernel: one draw alone would time 16 lanes' work as one
+    run's and size the tasks 16 times too small."""
+    draws = sorted({d for d, _ in pairs})[:LANES * max(n, 1)]
     design = campaign.design()
-    params = {d: {n: float(v) for n, v in zip(campaign.parameter_names, design[d], strict=True)} for d in draws}
-    return ChunkJob(campaign=campaign, chunk_id=-1, pairs=tuple(p for p in pairs if p[0] in params), params=params)
+    jobs = []
+    for lo in range(0, len(draws), LANES):
+        block = set(draws[lo:lo + LANES])
+        params = {d: {k: float(v) for k, v in zip(campaign.parameter_names, design[d], strict=True)} for d in block}
+        jobs.append(ChunkJob(campaign=campaign, chunk_id=-1 - len(jobs), pairs=tuple(p for p in pairs if p[0] in block),
+                             params=params, series=series_mode(campaign)))
+    return jobs
+
+
+def without(job: ChunkJob, done: set[tuple[int, str]]) -> ChunkJob | None:
+    """``job`` less the pairs in ``done`` (None if nothing is left)."""
+    pairs = tuple(p for p in job.pairs if p not in done)
+    if len(pairs) == len(job.pairs):
+        return job
+    if not pairs:
+        return None
+    return dataclasses.replace(job, pairs=pairs, params={d: job.params[d] for d in {d for d, _ in pairs}})
 
 
 def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
@@ -197,8 +240,11 @@ class DaskExecutor:
         self.client = None
         self._token = uuid.uuid4().hex[:8]
         self._warmed = False
+        self._probe: list[ChunkResult] = []  # the warm-up's blocks, not yet yielded
         self._stop = False
         self._threads_at = (0.0, 1)
+        self._no_worker_since: float | None = None
+        self.worker_timeout = float(worker_timeout)
         self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
         self.workers_info: dict[str, dict] = {}  # worker address -> worker_info(), checked at connection
         self._log_level: int | None = None
@@ -256,34 +302,55 @@ class DaskExecutor:
         return f"scheduler {self.scheduler}" if self.scheduler else "the LocalCluster"
 
     def threads(self) -> int:
-        """Worker threads in the cluster now (looked up at most once a second)."""
+        """Worker threads in the cluster now, at least 1 (looked up at most once a second). Raises CampaignError
+        once the scheduler is gone for good, or the cluster has had no worker for ``worker_timeout`` seconds:
+        the chunks that arrived are committed, and --resume runs the rest."""
         at, n = self._threads_at
-        if time.monotonic() - at > 1.0:
-            n = max(1, sum(self.client.nthreads().values()))
-            self._threads_at = (time.monotonic(), n)
+        now = time.monotonic()
+        if now - at > 1.0:
+            self._check_client()
+            n = sum(self.client.nthreads().values()) if self.client.status == "running" else 0
+            self._no_worker_since = None if n else (self._no_worker_since or now)
+            if self._no_worker_since is not None and now - self._no_worker_since > self.worker_timeout:
+                raise CampaignError(f"{self._where()} has had no worker for {self.worker_timeout:g} s: the chunks "
+                                    "that arrived are stored; start workers and run again with --resume")
+            n = max(1, n)
+            self._threads_at = (now, n)
         return n
 
-    def warm(self, job: ChunkJob) -> dict[str, dict]:
-        """Warm every worker's Numba cache by running ``job`` there (one worker per host first: they compile and
-        write the cache; then the others, which load it); {worker: {"first", "per_run"} seconds}."""
+    def _check_client(self) -> None:
+        if self.client.status not in ("running", "connecting"):  # the client gave up reconnecting
+            raise CampaignError(f"lost the Dask scheduler of {self._where()} (the client could not reconnect): the "
+                                "chunks that arrived are stored; run again with --resume")
+
+    def warm(self, campaign: Campaign, pending: list[tuple[int, str]]) -> dict[str, dict]:
+        """Warm the workers and time the campaign's runs on them; {worker: {"first", "per_run"} seconds}.
+
+        One worker per host, all hosts at once, compiles the Numba kernels (or loads them) on a short run
+        (:func:`compile_job`) and writes its host's cache before anything else runs, so no two processes of a host
+        compile at once (the cache race). Then every worker runs a block of its own of the first pending draws
+        (:func:`probe_jobs`): real runs, which :meth:`map` yields first, so the warm-up idles no worker and repeats
+        no run. The per-run cost is timed on the compiling workers, whose blocks loaded nothing."""
         from distributed.comm import get_address_host
 
-        hosts: dict[str, list[str]] = {}
-        for addr in sorted(self.client.nthreads()):
-            hosts.setdefault(get_address_host(addr), []).append(addr)
-        first = [addrs[0] for addrs in hosts.values()]
-        rest = [a for addrs in hosts.values() for a in addrs[1:]]
-        out = {}
-        for group in (first, rest):
-            if group:
-                try:
-                    out.update(self.client.run(warm_worker, job, workers=group))
-                except Exception as exc:  # e.g. a worker without a compiler cache it may write
-                    raise ValueError(f"warming the Dask workers of {self._where()} failed ({type(exc).__name__}: "
-                                     f"{_connect_reason(exc)})") from None
-        self.warm_up = out
+        addrs = sorted(self.client.nthreads())
+        hosts: dict[str, str] = {}
+        for addr in addrs:
+            hosts.setdefault(get_address_host(addr), addr)
+        blocks = probe_jobs(campaign, pending, len(addrs))
+        order = list(hosts.values()) + [a for a in addrs if a not in hosts.values()]  # the compilers' blocks first
+        assigned = dict(zip(order, blocks, strict=False))  # fewer blocks than workers: some idle
+        try:
+            first = self.client.run(compile_on_worker, blocks[0], workers=list(hosts.values())) if blocks else {}
+            results = self.client.run(time_on_worker, assigned, workers=list(assigned)) if assigned else {}
+        except Exception as exc:  # e.g. a worker without a compiler cache it may write
+            raise ValueError(f"warming the Dask workers of {self._where()} failed ({type(exc).__name__}: "
+                             f"{_connect_reason(exc)})") from None
+        self._probe = [r for _, r in sorted(results.items()) if r is not None]
+        self.warm_up = {a: {"first": first[a], "per_run": r.seconds / max(len(r.rows), 1)}
+                        for a, r in results.items() if a in first and r is not None}
         self._warmed = True
-        return out
+        return self.warm_up
 
     # ---------------------------------------------------------------------------------------------- seam
 
@@ -291,7 +358,7 @@ class DaskExecutor:
         """Runs per task from the per-run cost measured on the workers (warming them up on the way)."""
         if not pending:
             return len(campaign.controllers)
-        timing = self.warm(probe_job(campaign, pending))
+        timing = self.warm(campaign, pending)
         costs = sorted(t["per_run"] for t in timing.values())
         per_run = costs[len(costs) // 2] if costs else 0.01
         return chunk_for(per_run, len(campaign.controllers), len(pending), self.threads(), self.task_seconds)
@@ -309,8 +376,13 @@ class DaskExecutor:
         if first is None:
             return
         if not self._warmed:
-            self.warm(probe_job(first.campaign, list(first.pairs)))
-        jobs = itertools.chain([first], jobs)
+            self.warm(first.campaign, list(first.pairs))
+        done = set()
+        for probe in self._probe:  # the warm-up's blocks: real runs, stored first and not run again
+            yield probe
+            done |= {(r["draw"], r["controller"]) for r in probe.rows}
+        self._probe = []
+        jobs = (j for j in (without(job, done) for job in itertools.chain([first], jobs)) if j is not None)
         live: dict = {}  # future -> (job, single)
         ac = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
         n_sub = 0
@@ -333,10 +405,12 @@ class DaskExecutor:
         try:
             top_up()
             while live:
+                self._check_client()  # before a lost client's cancelled futures would be resubmitted
                 ready = ac.next_batch(block=False)
                 if not ready:
                     if self._stop:
                         break
+                    self.threads()  # a scheduler gone for good, or no worker left, ends the wait
                     time.sleep(POLL)
                     continue
                 for fut, result in ready:
