@@ -3,7 +3,8 @@
 Numba lowers ``math.sin``/``math.exp`` to libm calls, and no vector libm is reachable from this Numba/LLVM
 build (SVML is not operational, libmvec is not linked), so one call per lane stops a loop from vectorising.
 These functions are plain arithmetic, integer bit operations and one table gather, with selects where libm
-has branches. Use them inside ``inline="always"`` callers: the caller's fastmath flags then apply.
+has branches. :func:`fma` (a * b + c rounded once) is LLVM's llvm.fma: the kernel writes its sums
+of products with it. Use them inside ``inline="always"`` callers: the caller's fastmath flags then apply.
 
 Algorithms
 ----------
@@ -19,6 +20,10 @@ exp, expm1 : the table method of ARM optimized-routines (musl's and glibc's exp 
     as (scale - 1 + r_hi) + (r_lo + tail + p + (scale - 1) tmp), whose leading sum is exact where it cancels
     (Sterbenz), so it keeps full relative accuracy near 0; below scale = 1/2 it rounds e^x - 1 once.
 
+The kernel polynomials of sincos, sincos_add and expm1 are evaluated with fused multiply-adds (one rounding
+per Horner step: fewer instructions, and the same or better accuracy; measured on 400k points each, the maxima
+below did not change).
+
 Accuracy (measured against NumPy/glibc by tests/test_vecmath.py and stated there)
 -------------------------------------------------------------------------------
 sin, cos : <= 1 ulp for |x| <= SINCOS_RANGE = 2^20 pi/2 (about 1.65e6: beyond every angle a run can reach
@@ -27,7 +32,8 @@ sin, cos : <= 1 ulp for |x| <= SINCOS_RANGE = 2^20 pi/2 (about 1.65e6: beyond ev
 exp : <= 1 ulp for -708.3 <= x <= 709.78 (normal results); subnormal results (down to -745.1) within one
     subnormal ulp; 0 below, inf above, NaN for NaN.
 sincos_add(sin a, cos a, d), |d| <= ADD_RANGE : against sin/cos of the exact a + d, within 1.25 * 2^-52 absolute
-    and within 2.5 ulp of max(|result|, |a| + |d|) (measured 1.01 and 2.06). Not 1 ulp of the result where it is
+    and within 2.5 ulp of max(|result|, |a| + |d|) (measured 1.01 and 2.06 before the polynomials used fma,
+    0.83 and 1.64 after). Not 1 ulp of the result where it is
     near 0 (a + d near k pi), but there rounding a + d to a double already moves sin by half an ulp of |a + d|:
     the plant rotates order-1 velocities and forces with these, so the error is one rounding of those.
 expm1 : <= 1 ulp for x <= 0 (the range the singularity-free law uses: -(z/delta)^2), <= 2 ulp for
@@ -76,6 +82,21 @@ def bits_f64(typingctx, i):
     return types.float64(types.int64), codegen
 
 
+@intrinsic
+def fma(typingctx, a, b, c):
+    """a * b + c rounded once (IEEE 754 fusedMultiplyAdd, LLVM's llvm.fma): one instruction where the CPU has FMA,
+    and vectorisable. Unlike fastmath's 'contract', which lets LLVM decide where to fuse (so that results can
+    depend on the code around an expression), an explicit fma gives the same bits wherever it is compiled: the
+    SoA lanes and the scalar twin stay bit-identical, and any CPU gives the same result."""
+    if not all(isinstance(t, types.Float) for t in (a, b, c)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
 # ---- sin / cos: fdlibm's constants (bit patterns as published in fdlibm's e_rem_pio2.c, k_sin.c, k_cos.c).
 INVPIO2 = _bits(0x3FE45F306DC9C883)  # 53 bits of 2/pi
 PIO2_1 = _bits(0x3FF921FB54400000)  # first 33 bits of pi/2
@@ -95,18 +116,47 @@ INF = float("inf")
 
 
 @njit(inline="always")
-def sincos(x):
-    """(sin x, cos x), each within 1 ulp for |x| <= SINCOS_RANGE; NaN outside it. One flat body (no nested
-    inline calls: Numba's inlining pass is what costs compile time)."""
+def _round1(x):
+    """fdlibm's first round of the reduction x = fn pi/2 + (y - ...): (fn's bits n, r, w, y = r - w, and whether
+    the second round is needed: x - fn pi/2 cancels by more than 16 bits)."""
     big = x * INVPIO2 + TOINT
     fn = big - TOINT  # rint(x / (pi/2))
     n = f64_bits(big)  # its low bits are fn mod 4 (two's complement for fn < 0)
-    # Round 1 of the reduction: good to 85 bits.
-    r = x - fn * PIO2_1
+    r = x - fn * PIO2_1  # exact: PIO2_1 has 33 bits and |fn| < 2^20
     w = fn * PIO2_1T
-    y = r - w
+    y = r - w  # good to 85 bits
+    second = ((f64_bits(x) >> 52) & 0x7FF) - ((f64_bits(y) >> 52) & 0x7FF) > 16
+    return fn, n, r, w, y, second
+
+
+@njit(inline="always")
+def _sincos_kernels(x, y0, y1, n):
+    """fdlibm __kernel_sin (iy = 1) and __kernel_cos on y0 + y1, picked and signed by the quadrant n mod 4; NaN
+    for |x| beyond SINCOS_RANGE (and NaN)."""
+    z = y0 * y0
+    zz = z * z
+    rs = fma(z * zz, fma(z, S6, S5), fma(z, fma(z, S4, S3), S2))
+    v = z * y0
+    ks = y0 - fma(-v, S1, fma(z, fma(-v, rs, 0.5 * y1), -y1))
+    rc = fma(z, fma(z, fma(z, C3, C2), C1), (zz * zz) * fma(z, fma(z, C6, C5), C4))
+    hz = 0.5 * z
+    wc = 1.0 - hz
+    kc = wc + (((1.0 - wc) - hz) + fma(z, rc, -(y0 * y1)))
+    odd = (n & 1) != 0
+    s = kc if odd else ks
+    c = ks if odd else kc
+    s = -s if (n & 2) != 0 else s
+    c = -c if ((n + 1) & 2) != 0 else c
+    inside = abs(x) <= SINCOS_RANGE  # False for NaN too
+    return (s if inside else NAN), (c if inside else NAN)
+
+
+@njit(inline="always")
+def sincos(x):
+    """(sin x, cos x), each within 1 ulp for |x| <= SINCOS_RANGE; NaN outside it. fdlibm's second and third
+    rounds of the reduction are always computed and taken by selects."""
+    fn, n, r, w, y, second = _round1(x)
     ex = (f64_bits(x) >> 52) & 0x7FF
-    second = ex - ((f64_bits(y) >> 52) & 0x7FF) > 16  # cancellation: round 2 (118 bits)
     t = r
     w2 = fn * PIO2_2
     r2 = t - w2
@@ -121,24 +171,18 @@ def sincos(x):
     r = r3 if third else (r2 if second else r)
     w = w3 if third else (w2 if second else w)
     y0 = y3 if third else (y2 if second else y)
-    y1 = (r - y0) - w
-    # fdlibm __kernel_sin (iy = 1) and __kernel_cos on y0 + y1
-    z = y0 * y0
-    zz = z * z
-    rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6)
-    v = z * y0
-    ks = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * S1)
-    rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6))
-    hz = 0.5 * z
-    wc = 1.0 - hz
-    kc = wc + (((1.0 - wc) - hz) + (z * rc - y0 * y1))
-    odd = (n & 1) != 0
-    s = kc if odd else ks
-    c = ks if odd else kc
-    s = -s if (n & 2) != 0 else s
-    c = -c if ((n + 1) & 2) != 0 else c
-    inside = abs(x) <= SINCOS_RANGE  # False for NaN too
-    return (s if inside else NAN), (c if inside else NAN)
+    return _sincos_kernels(x, y0, (r - y0) - w, n)
+
+
+@njit(inline="always")
+def sincos_round1(x):
+    """(sin x, cos x, exact): the first round of :func:`sincos`'s reduction only, about a third cheaper. Where
+    ``exact`` is True (no cancellation needs rounds 2 and 3, and |x| <= SINCOS_RANGE) the two values are those
+    of sincos(x), bit for bit; elsewhere the caller must take sincos(x): where x is within |x| 2^-16 of a
+    multiple of pi/2 other than 0 (so always for |x| >~ 2^16), beyond SINCOS_RANGE, and for inf/NaN."""
+    fn, n, r, w, y, second = _round1(x)
+    s, c = _sincos_kernels(x, y, (r - y) - w, n)
+    return s, c, (not second) & (abs(x) <= SINCOS_RANGE)
 
 
 ADD_RANGE = 0.78  # |d| for sincos_add: inside fdlibm's kernel interval [-pi/4, pi/4], no reduction needed
@@ -154,11 +198,11 @@ def sincos_add(s, c, d):
     (tests/test_vecmath.py states and checks the bound). This is the exact sum a + d, not its rounding."""
     z = d * d
     zz = z * z
-    rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6)
-    sd = d + (z * d) * (S1 + z * rs)  # __kernel_sin(d, 0, 0)
-    rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6))
-    q = 0.5 * z - z * rc  # 1 - __kernel_cos(d, 0)
-    return s + (c * sd - s * q), c - (s * sd + c * q)
+    rs = fma(z * zz, fma(z, S6, S5), fma(z, fma(z, S4, S3), S2))
+    sd = fma(z * d, fma(z, rs, S1), d)  # __kernel_sin(d, 0, 0)
+    rc = fma(z, fma(z, fma(z, C3, C2), C1), (zz * zz) * fma(z, fma(z, C6, C5), C4))
+    q = fma(-z, rc, 0.5 * z)  # 1 - __kernel_cos(d, 0)
+    return s + fma(c, sd, -(s * q)), c - fma(s, sd, c * q)
 
 
 @njit(inline="always")
@@ -244,27 +288,27 @@ def expm1(x):
     xc = -40.0 if x < -40.0 else x
     big = xc > 709.78
     xc = 0.0 if big else xc
-    kd = INVLN2N * xc + TOINT
+    kd = fma(INVLN2N, xc, TOINT)
     ki = f64_bits(kd)
     kd = kd - TOINT
-    r_hi = xc + kd * NEGLN2HIN
+    r_hi = fma(kd, NEGLN2HIN, xc)  # kd * NEGLN2HIN is exact: the same as xc + kd * NEGLN2HIN
     r_lo = kd * NEGLN2LON
     r = r_hi + r_lo
     idx = 2 * (ki & (EXP_N - 1))
     tail = bits_f64(EXP_TABLE[idx])
     scale = bits_f64(EXP_TABLE[idx + 1] + (ki << 45))
     r2 = r * r
-    p = r2 * (EXP_C2 + r * EXP_C3) + r2 * r2 * (EXP_C4 + r * EXP_C5)
+    p = fma(r2, fma(r, EXP_C3, EXP_C2), (r2 * r2) * fma(r, EXP_C5, EXP_C4))
     tmp = tail + (r_hi + r_lo) + p
     sm1 = scale - 1.0  # exact for scale >= 0.5 (Sterbenz)
     # e^x - 1 = (scale - 1 + r_hi) + (r_lo + tail + p + (scale - 1) tmp). Where k = +-1 the leading sum
     # cancels and is then exact (Sterbenz), so only small terms are rounded: the error stays near 1 ulp of
     # the result instead of 1 ulp of r.
     hi = sm1 + r_hi
-    lo = ((r_lo + tail) + p) + sm1 * tmp
+    lo = fma(sm1, tmp, (r_lo + tail) + p)
     # Below scale = 1/2 the result is in (-1, -1/2): e^x - 1 rounded once from e^x (< 1/2, so its own error
     # is under half an ulp of the result) beats the two roundings of scale - 1 + r_hi.
-    near_m1 = (scale + scale * tmp) - 1.0
+    near_m1 = fma(scale, tmp, scale) - 1.0
     return INF if big else (near_m1 if scale < 0.5 else hi + lo)
 
 
@@ -276,11 +320,23 @@ def sincos_array(x, s, c):
 
 
 @njit(cache=True, error_model="numpy")
+def sincos_round1_array(x, s, c, exact):
+    for i in range(x.shape[0]):
+        s[i], c[i], exact[i] = sincos_round1(x[i])
+
+
+@njit(cache=True, error_model="numpy")
 def sincos_add_array(a, d, s, c):
     """sincos_add from sincos(a): what the SoA plant computes at an RK4 stage angle a + d."""
     for i in range(a.shape[0]):
         sa, ca = sincos(a[i])
         s[i], c[i] = sincos_add(sa, ca, d[i])
+
+
+@njit(cache=True, error_model="numpy")
+def fma_array(a, b, c, out):
+    for i in range(a.shape[0]):
+        out[i] = fma(a[i], b[i], c[i])
 
 
 @njit(cache=True, error_model="numpy")
