@@ -28,7 +28,7 @@ from .references import (
 )
 from .simulation import BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "PAPER_INITIAL_STATE",
