@@ -720,11 +720,12 @@ def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
              f"Two campaigns, {' and '.join(str(z['runs']) for z in sc['sizes'])} runs ({sc['t_final']:g}-s runs at "
              "1 kHz, 2 controllers, 4 uncertain parameters), through each executor; medians of "
              f"{len(next(iter(sc['times'].values())))} interleaved repeats after a warm-up round. The clusters were "
-             "started beforehand (start-up is its own row); each campaign run connects, checks the workers, warms "
-             "one (its timed block is stored) and sizes the tasks itself. Load average (1 min) during the "
+             "started beforehand (start-up is its own row); each campaign run connects, checks the workers, compiles "
+             "on one worker per host and sizes the tasks from the first block to finish (the first tasks are one "
+             "block of 16 draws per worker). Load average (1 min) during the "
              f"benchmark: {min(sc['load']):.1f} to {max(sc['load']):.1f} on {os.cpu_count()} cores (a shared "
              "machine: other sessions were running).", "",
-             "| runs | executor | seconds | runs/s | vs local | tasks |", "|---|---|---|---|---|---|"]
+             "| runs | executor | seconds | runs/s | vs local | chunks committed |", "|---|---|---|---|---|---|"]
     for z in sc["sizes"]:
         for name in ("local", "dask-1", "dask-2"):
             lines.append(f"| {z['runs']:,} | {name} | {z['seconds'][name]:.2f} | {z['rate'][name]:.0f} | "

@@ -179,9 +179,10 @@ def test_chunk_size_from_the_measured_cost():
     assert chunk_for(0.01, 2, 10**9, 1000) == want - want % 32 > 200
 
 
-def test_the_warm_up_compiles_on_a_short_run_and_its_timed_block_is_stored_not_run_again():
-    """The warm-up compiles on one draw over 1 % of the horizon (the same kernels), then times one SoA block of
-    real runs, which the executor yields as results: the runner's chunks lose those pairs (none runs twice)."""
+def test_the_warm_up_compiles_on_a_short_run_and_its_timed_blocks_are_not_run_again():
+    """The warm-up compiles on one draw over 1 % of the horizon (the same kernels, and simulate()'s loop too when
+    the campaign sends series back), then the first tasks are one SoA block of real runs per worker, which time
+    the per-run cost: the runner's chunks lose those pairs (none runs twice)."""
     campaign = parse_campaign(CAMPAIGN)
     pending = [(d, c) for d in range(40) for c in campaign.controllers]
     blocks = probe_jobs(campaign, pending, 3)  # one per worker: 16 draws each, the last 8 of the 40
@@ -194,6 +195,8 @@ def test_the_warm_up_compiles_on_a_short_run_and_its_timed_block_is_stored_not_r
     sim, short_sim = campaign.normalized["simulation"], short.campaign.normalized["simulation"]
     assert short_sim["t_final"] == max(6.0 / 100, 10 * 1e-3) and {**short_sim, "t_final": 6.0} == sim
     assert campaign.normalized["simulation"]["t_final"] == 6.0  # the campaign itself is untouched
+    worst = parse_campaign({**CAMPAIGN, "save_series": "worst"})
+    assert compile_job(probe_jobs(worst, pending, 1)[0]).series == "all"
     done = set(probe.pairs)
     assert without(probe, done) is None
     job = ChunkJob(campaign=campaign, chunk_id=3, pairs=tuple(pending[28:36]),

@@ -10,8 +10,8 @@ What Dask's own documentation and its users' trackers say we must get right, and
   from the per-run cost measured on the workers, for about :data:`TASK_SECONDS` per task (``--chunk`` overrides),
   and at most :data:`IN_FLIGHT_PER_THREAD` tasks per worker thread are submitted ahead of the results.
 - Numba compiles once per process, and compiling processes race on the cache: before any work, one worker per
-  host compiles on a short run (``Client.run``); then every worker runs a block of real runs, which times the
-  per-run cost and is stored.
+  host compiles on a short run (``Client.run``); the first tasks, a block of real runs per worker, time the
+  per-run cost.
   A LocalCluster's workers get ``NUMBA_NUM_THREADS=1`` (one thread each, so the processes do not oversubscribe
   the cores) and this process's ``NUMBA_CACHE_DIR``; a worker of any cluster splits its cores among its task
   threads.
@@ -106,31 +106,22 @@ def compile_job(job: ChunkJob) -> ChunkJob:
              [p.dist.support()[1] for p in campaign.parameters if p.key == "sample_time"])
     short = {**campaign.normalized, "simulation": {**sim, "t_final": min(t_final, max(t_final / 100, 10 * ts))}}
     d0 = job.pairs[0][0]
+    # series "all" when the campaign sends any back: a series is one simulate() run, another compiled loop
     return dataclasses.replace(job, campaign=dataclasses.replace(campaign, normalized=short),
                                pairs=tuple(p for p in job.pairs if p[0] == d0), params={d0: job.params[d0]},
-                               series="none")
+                               series="none" if job.series == "none" else "all")
 
 
-def compile_on_worker(job: ChunkJob) -> float:
-    """Run :func:`compile_job` of ``job`` here: the Numba kernels compiled or loaded from the cache (seconds)."""
+def compile_on_worker(job: ChunkJob, dask_worker=None) -> float:
+    """Run :func:`compile_job` of ``job`` here (``Client.run`` passes the worker): the Numba kernels compiled or
+    loaded from the cache (seconds)."""
     import numba
 
-    numba.set_num_threads(worker_numba_threads())
+    nthreads = dask_worker.state.nthreads if dask_worker is not None else 1
+    numba.set_num_threads(max(1, numba.config.NUMBA_NUM_THREADS // max(1, nthreads)))
     t0 = time.perf_counter()
     run_chunk(compile_job(job))
     return time.perf_counter() - t0
-
-
-def time_on_worker(jobs: dict[str, ChunkJob], dask_worker=None) -> ChunkResult | None:
-    """Run this worker's block of ``jobs`` (worker address -> job; ``Client.run`` passes the worker): real runs,
-    which the client stores, and whose ``seconds`` time the per-run cost."""
-    import numba
-
-    job = jobs.get(dask_worker.address) if dask_worker is not None else None
-    if job is None:
-        return None
-    numba.set_num_threads(worker_numba_threads())
-    return run_chunk(job)
 
 
 class LocalWorker(WorkerPlugin):
@@ -153,8 +144,8 @@ class LocalWorker(WorkerPlugin):
 
 
 def probe_jobs(campaign: Campaign, pairs: list[tuple[int, str]], n: int) -> list[ChunkJob]:
-    """Up to ``n`` jobs of LANES draws each, the first draws among ``pairs``: the warm-up's blocks, one per
-    worker, timed and stored. A full block of the SoA kernel: one draw alone would time 16 lanes' work as one
+    """Up to ``n`` jobs of LANES draws each, the first draws among ``pairs``: the first tasks, one per worker,
+    which time the per-run cost. A full block of the SoA kernel: one draw alone would time 16 lanes' work as one
     run's and size the tasks 16 times too small."""
     draws = sorted({d for d, _ in pairs})[:LANES * max(n, 1)]
     design = campaign.design()
@@ -240,12 +231,13 @@ class DaskExecutor:
         self.client = None
         self._token = uuid.uuid4().hex[:8]
         self._warmed = False
-        self._probe: list[ChunkResult] = []  # the warm-up's blocks, not yet yielded
+        self._probe: list = []  # (future, job) of the warm-up's blocks, not yet taken over by map
+        self._n_sub = 0
         self._stop = False
         self._threads_at = (0.0, 1)
         self._no_worker_since: float | None = None
         self.worker_timeout = float(worker_timeout)
-        self.warm_up: dict[str, dict] = {}  # worker address -> {"first": s, "per_run": s}: the last warm-up
+        self.warm_up: dict[str, dict] = {}  # compiling worker address -> {"first": seconds}: the last warm-up
         self.workers_info: dict[str, dict] = {}  # worker address -> worker_info(), checked at connection
         self._log_level: int | None = None
         try:
@@ -323,14 +315,14 @@ class DaskExecutor:
             raise CampaignError(f"lost the Dask scheduler of {self._where()} (the client could not reconnect): the "
                                 "chunks that arrived are stored; run again with --resume")
 
-    def warm(self, campaign: Campaign, pending: list[tuple[int, str]]) -> dict[str, dict]:
-        """Warm the workers and time the campaign's runs on them; {worker: {"first", "per_run"} seconds}.
+    def warm(self, campaign: Campaign, pending: list[tuple[int, str]]) -> None:
+        """Compile, then start the first tasks: one block of the first pending draws per worker.
 
         One worker per host, all hosts at once, compiles the Numba kernels (or loads them) on a short run
-        (:func:`compile_job`) and writes its host's cache before anything else runs, so no two processes of a host
-        compile at once (the cache race). Then every worker runs a block of its own of the first pending draws
-        (:func:`probe_jobs`): real runs, which :meth:`map` yields first, so the warm-up idles no worker and repeats
-        no run. The per-run cost is timed on the compiling workers, whose blocks loaded nothing."""
+        (:func:`compile_job`, through ``Client.run``) and writes its host's cache before anything else runs, so
+        no two processes of a host compile at once (the cache race). The blocks (:func:`probe_jobs`) are ordinary
+        tasks: :meth:`map` takes them over like any other (faults, Ctrl-C), and the first to finish times the
+        per-run cost for :meth:`chunk_size`."""
         from distributed.comm import get_address_host
 
         addrs = sorted(self.client.nthreads())
@@ -338,29 +330,41 @@ class DaskExecutor:
         for addr in addrs:
             hosts.setdefault(get_address_host(addr), addr)
         blocks = probe_jobs(campaign, pending, len(addrs))
-        order = list(hosts.values()) + [a for a in addrs if a not in hosts.values()]  # the compilers' blocks first
-        assigned = dict(zip(order, blocks, strict=False))  # fewer blocks than workers: some idle
+        self._warmed = True
+        if not blocks:
+            return
         try:
-            first = self.client.run(compile_on_worker, blocks[0], workers=list(hosts.values())) if blocks else {}
-            results = self.client.run(time_on_worker, assigned, workers=list(assigned)) if assigned else {}
+            self.warm_up = {a: {"first": t} for a, t in
+                            self.client.run(compile_on_worker, blocks[0], workers=list(hosts.values())).items()}
         except Exception as exc:  # e.g. a worker without a compiler cache it may write
             raise ValueError(f"warming the Dask workers of {self._where()} failed ({type(exc).__name__}: "
                              f"{_connect_reason(exc)})") from None
-        self._probe = [r for _, r in sorted(results.items()) if r is not None]
-        self.warm_up = {a: {"first": first[a], "per_run": r.seconds / max(len(r.rows), 1)}
-                        for a, r in results.items() if a in first and r is not None}
-        self._warmed = True
-        return self.warm_up
+        self._probe = [(self._submit(b), b) for b in blocks]
+
+    def _submit(self, job: ChunkJob):
+        self._n_sub += 1
+        return self.client.submit(self.task, job, key=f"omniadapt-{self._token}-{job.chunk_id}-{self._n_sub}",
+                                  pure=False, retries=0)
 
     # ---------------------------------------------------------------------------------------------- seam
 
     def chunk_size(self, campaign: Campaign, pending: list[tuple[int, str]]) -> int:
-        """Runs per task from the per-run cost measured on the workers (warming them up on the way)."""
+        """Runs per task from the per-run cost measured on the workers: the first of the warm-up's blocks to
+        finish (Ctrl-C, a lost cluster or blocks that all fail end the wait; the size is then a guess)."""
         if not pending:
             return len(campaign.controllers)
-        timing = self.warm(campaign, pending)
-        costs = sorted(t["per_run"] for t in timing.values())
-        per_run = costs[len(costs) // 2] if costs else 0.01
+        self.warm(campaign, pending)
+        per_run = 0.01
+        while self._probe and not self._stop:
+            done = [f for f, _ in self._probe if f.status == "finished"]
+            if done:
+                res = done[0].result()
+                per_run = res.seconds / max(len(res.rows), 1)
+                break
+            if all(f.status in ("error", "cancelled") for f, _ in self._probe):
+                break
+            self.threads()  # a scheduler gone for good, or no worker left, ends the wait
+            time.sleep(POLL)
         return chunk_for(per_run, len(campaign.controllers), len(pending), self.threads(), self.task_seconds)
 
     def request_stop(self) -> None:
@@ -377,21 +381,18 @@ class DaskExecutor:
             return
         if not self._warmed:
             self.warm(first.campaign, list(first.pairs))
-        done = set()
-        for probe in self._probe:  # the warm-up's blocks: real runs, stored first and not run again
-            yield probe
-            done |= {(r["draw"], r["controller"]) for r in probe.rows}
-        self._probe = []
-        jobs = (j for j in (without(job, done) for job in itertools.chain([first], jobs)) if j is not None)
         live: dict = {}  # future -> (job, single)
         ac = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
-        n_sub = 0
+        started = set()  # the pairs of the warm-up's blocks, already submitted: the runner's chunks lose them
+        for fut, job in self._probe:
+            live[fut] = (job, False)
+            ac.add(fut)
+            started |= set(job.pairs)
+        self._probe = []
+        jobs = (j for j in (without(job, started) for job in itertools.chain([first], jobs)) if j is not None)
 
         def submit(job: ChunkJob, single: bool) -> None:
-            nonlocal n_sub
-            n_sub += 1
-            fut = self.client.submit(self.task, job, key=f"omniadapt-{self._token}-{job.chunk_id}-{n_sub}",
-                                     pure=False, retries=0)
+            fut = self._submit(job)
             live[fut] = (job, single)
             ac.add(fut)
 
@@ -421,8 +422,8 @@ class DaskExecutor:
                         yield out
                 top_up()
             if self._stop:  # what arrived while stopping is committed; the rest is cancelled
-                done = [f for f in live if f.status == "finished"]
-                for fut in done:
+                arrived = [f for f in live if f.status == "finished"]
+                for fut in arrived:
                     job, _ = live.pop(fut)
                     try:
                         yield fut.result(timeout=5)

@@ -186,33 +186,34 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
 
     pending = store.pending()
     adaptive = size is None and not hasattr(ex, "chunk_size")  # the local executor: sized as it goes
-    if size is None:
-        size = ex.chunk_size(campaign, pending) if hasattr(ex, "chunk_size") else default_chunk(campaign)
-    sizes = [size]
-    design = campaign.design()
-    names = campaign.parameter_names
-    series = series_mode(campaign)
-
-    def jobs():  # lazy: the local executor asks for a chunk after the previous one, at the size then current
-        i, lo = 0, 0
-        while lo < len(pending):
-            take = sizes[-1]
-            if adaptive and len(pending) - lo - take < take // 2:  # a short tail joins this chunk (no half-empty call)
-                take = len(pending) - lo
-            pairs = pending[lo:lo + take]
-            draws = sorted({d for d, _ in pairs})
-            params = {d: {n: float(v) for n, v in zip(names, design[d], strict=True)} for d in draws}
-            yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), params=params, series=series)
-            i, lo = i + 1, lo + len(pairs)
-
-    total = campaign.n_runs
-    done = total - len(pending)
-    stored = store.count()  # errors start at 0: stored error rows are pending again (resume retries them)
-    diverged, lost, errors = stored.get("diverged", 0), stored.get("lost_track", 0), 0
-    bar = tqdm(total=total, initial=done, unit="run", disable=(None if progress is None else not progress),
-               dynamic_ncols=True, smoothing=0.05, desc="campaign")
-    bar.set_postfix(diverged=diverged, lost=lost, errors=errors)
+    # Ctrl-C is caught from here: the Dask executor's chunk_size already runs the first tasks
     with _Stop(getattr(ex, "request_stop", None)) as stop:
+        if size is None:
+            size = ex.chunk_size(campaign, pending) if hasattr(ex, "chunk_size") else default_chunk(campaign)
+        sizes = [size]
+        design = campaign.design()
+        names = campaign.parameter_names
+        series = series_mode(campaign)
+
+        def jobs():  # lazy: the local executor asks for a chunk after the previous one, at the size then current
+            i, lo = 0, 0
+            while lo < len(pending):
+                take = sizes[-1]
+                if adaptive and len(pending) - lo - take < take // 2:  # a short tail joins this chunk
+                    take = len(pending) - lo  # (no half-empty batch call)
+                pairs = pending[lo:lo + take]
+                draws = sorted({d for d, _ in pairs})
+                params = {d: {n: float(v) for n, v in zip(names, design[d], strict=True)} for d in draws}
+                yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), params=params, series=series)
+                i, lo = i + 1, lo + len(pairs)
+
+        total = campaign.n_runs
+        done = total - len(pending)
+        stored = store.count()  # errors start at 0: stored error rows are pending again (resume retries them)
+        diverged, lost, errors = stored.get("diverged", 0), stored.get("lost_track", 0), 0
+        bar = tqdm(total=total, initial=done, unit="run", disable=(None if progress is None else not progress),
+                   dynamic_ncols=True, smoothing=0.05, desc="campaign")
+        bar.set_postfix(diverged=diverged, lost=lost, errors=errors)
         try:
             for result in ex.map(jobs()):
                 for key, arrays in result.series.items():
