@@ -123,8 +123,8 @@ def test_worker_killed_mid_task_every_pair_once_and_the_local_executor_bits(setu
 
 
 def test_chunks_sized_by_the_warm_up_give_the_local_executor_bits(setup):
-    """Without --chunk the warm-up times (and stores) one SoA block per worker, then sizes the tasks: every pair
-    once, the same bits as the local executor, the warm-up's blocks committed first."""
+    """Without --chunk the first tasks are one SoA block per worker, and the first to finish sizes the rest:
+    every pair once, the same bits as the local executor."""
     root, ref, cluster, client = setup
     out = root / "sized"
     client.wait_for_workers(2, timeout=60)  # an earlier test's killed worker may still be restarting
@@ -134,7 +134,8 @@ def test_chunks_sized_by_the_warm_up_give_the_local_executor_bits(setup):
     assert len({(r["draw"], r["controller"]) for r in rows}) == len(rows) == TOTAL and _same(rows, ref)
     with open_store(out) as store:
         chunks = [n for (n,) in store._con.execute("SELECT runs FROM chunks ORDER BY chunk")]
-    assert chunks[:2] == [32, 32] and sum(chunks) == TOTAL, chunks  # 2 workers: a block of 16 draws each
+    # 2 workers: the first tasks are a block of 16 draws each (the first to finish is committed first)
+    assert chunks[0] == 32 and chunks.count(32) == 2 and sum(chunks) == TOTAL, chunks
 
 
 def test_a_chunk_that_keeps_failing_is_stored_as_errors_then_resumed(setup):
