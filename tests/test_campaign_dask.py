@@ -59,15 +59,22 @@ def _same(a: list[dict], b: list[dict]) -> bool:
     return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
 
+def _own_cluster(workers: int = 1):
+    """A LocalCluster as the executor makes its own: one thread per process, one task per worker at a time."""
+    with dask.config.set(LOCAL_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               env={"NUMBA_NUM_THREADS": "1"}, dashboard_address="127.0.0.1:0",
+                               silence_logs=logging.CRITICAL)
+    return cluster
+
+
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
     """The local executor's store of CAMPAIGN (the reference) and a LocalCluster of 2 single-thread processes."""
     root = tmp_path_factory.mktemp("dask")
     (root / "c.toml").write_text(tomli_w.dumps(CAMPAIGN))
     run_campaign(parse_campaign(CAMPAIGN), root / "ref", chunk=8, progress=False).close()
-    with dask.config.set(LOCAL_CONFIG):  # as the executor's own LocalCluster: one task per worker at a time
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, env={"NUMBA_NUM_THREADS": "1"},
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
+    cluster = _own_cluster(2)
     client = Client(cluster, set_as_default=False)
     client.register_plugin(LocalWorker())  # quick teardown, as the executor's own cluster
     yield root, _rows(root / "ref"), cluster, client
@@ -231,14 +238,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def _own_cluster(workers: int = 1):
-    with dask.config.set(LOCAL_CONFIG):
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               env={"NUMBA_NUM_THREADS": "1"}, dashboard_address="127.0.0.1:0",
-                               silence_logs=logging.CRITICAL)
-    return cluster
 
 
 @pytest.mark.parametrize("loss", ["scheduler", "workers"])

@@ -66,14 +66,17 @@ def _versions() -> dict[str, str]:
     return versions()
 
 
-def worker_numba_threads() -> int:
-    """Numba threads for one task on this worker: its cores shared among its task threads."""
+def worker_numba_threads(worker=None) -> int:
+    """Numba threads for one task on this worker: its cores shared among its task threads. ``worker``: the
+    Worker, where get_worker() does not find it (a ``Client.run`` function receives it as ``dask_worker``)."""
     import numba
 
     try:
-        from distributed import get_worker
+        if worker is None:
+            from distributed import get_worker
 
-        nthreads = get_worker().state.nthreads
+            worker = get_worker()
+        nthreads = worker.state.nthreads
     except (ImportError, ValueError, AttributeError):  # not on a worker (or an older distributed)
         nthreads = 1
     return max(1, numba.config.NUMBA_NUM_THREADS // max(1, nthreads))
@@ -117,8 +120,7 @@ def compile_on_worker(job: ChunkJob, dask_worker=None) -> float:
     loaded from the cache (seconds)."""
     import numba
 
-    nthreads = dask_worker.state.nthreads if dask_worker is not None else 1
-    numba.set_num_threads(max(1, numba.config.NUMBA_NUM_THREADS // max(1, nthreads)))
+    numba.set_num_threads(worker_numba_threads(dask_worker))
     t0 = time.perf_counter()
     run_chunk(compile_job(job))
     return time.perf_counter() - t0
@@ -152,9 +154,8 @@ def probe_jobs(campaign: Campaign, pairs: list[tuple[int, str]], n: int) -> list
     jobs = []
     for lo in range(0, len(draws), LANES):
         block = set(draws[lo:lo + LANES])
-        params = {d: {k: float(v) for k, v in zip(campaign.parameter_names, design[d], strict=True)} for d in block}
         jobs.append(ChunkJob(campaign=campaign, chunk_id=-1 - len(jobs), pairs=tuple(p for p in pairs if p[0] in block),
-                             params=params, series=series_mode(campaign)))
+                             params=campaign.draw_params(block, design), series=series_mode(campaign)))
     return jobs
 
 

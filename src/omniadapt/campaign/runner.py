@@ -192,7 +192,6 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
             size = ex.chunk_size(campaign, pending) if hasattr(ex, "chunk_size") else default_chunk(campaign)
         sizes = [size]
         design = campaign.design()
-        names = campaign.parameter_names
         series = series_mode(campaign)
 
         def jobs():  # lazy: the local executor asks for a chunk after the previous one, at the size then current
@@ -202,9 +201,8 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
                 if adaptive and len(pending) - lo - take < take // 2:  # a short tail joins this chunk
                     take = len(pending) - lo  # (no half-empty batch call)
                 pairs = pending[lo:lo + take]
-                draws = sorted({d for d, _ in pairs})
-                params = {d: {n: float(v) for n, v in zip(names, design[d], strict=True)} for d in draws}
-                yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), params=params, series=series)
+                yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), series=series,
+                               params=campaign.draw_params(sorted({d for d, _ in pairs}), design))
                 i, lo = i + 1, lo + len(pairs)
 
         total = campaign.n_runs

@@ -128,6 +128,10 @@ class Campaign:
         """(runs, n_parameters) sampled values, row k for draw k; a function of the campaign alone."""
         return design(self)
 
+    def draw_params(self, draws, design: np.ndarray) -> dict[int, dict[str, float]]:
+        """{draw: {parameter name: value}} for ``draws``, from rows of ``design`` (this campaign's design())."""
+        return {d: {n: float(v) for n, v in zip(self.parameter_names, design[d], strict=True)} for d in draws}
+
     def noise_seed(self, draw: int) -> int:
         return noise_seed(self.seed, draw)
 
