@@ -149,9 +149,13 @@ def derived(ckind: int, C_all: np.ndarray) -> np.ndarray:
 
 
 def plant_derived(P_all: np.ndarray) -> np.ndarray:
-    """The plant's body-frame constants per run (rows RPK, RPG, RPMD): with the rows of H0 = H(0),
-    [sin alpha_i, -cos alpha_i, -l] (ERRATA 2), K = H0^T diag(b) H0 / r^2 (upper triangle, 6),
-    G = H0^T diag(a) / r (9, row-major) and m d."""
+    """The plant's body-frame constants per run (rows RPK, RPG, RPMD). With the rows of H0 = H(0),
+    [sin alpha_i, -cos alpha_i, -l] (ERRATA 2), H(theta) = H0 Q(theta) and M(theta) = Q^T M0 Q for the rotation
+    Q = diag(R(-theta), 1), where M0 = M(0) of (17) holds phi. So (20), multiplied by Q, reads
+    M0 a = G us - K nu + m d theta_dot^2 (cos phi, sin phi, 0) for nu = Q xi_dot and a = Q xi_ddot, with the
+    constants K = H0^T diag(b) H0 / r^2 and G = H0^T diag(a) / r: one constant inverse per run. Returns
+    N = M0^-1 K and P = M0^-1 G (9 each, row-major) and d (cos phi, sin phi) = M0^-1 m d (cos phi, sin phi, 0)
+    (its third entry is 0: the centripetal force acts through the centre of mass)."""
     m = P_all.shape[0]
     H0 = np.empty((m, 3, 3))
     H0[:, :, 0] = P_all[:, k.P_SA:k.P_SA + 3]
@@ -160,8 +164,17 @@ def plant_derived(P_all: np.ndarray) -> np.ndarray:
     a, b, r = P_all[:, k.P_A:k.P_A + 3], P_all[:, k.P_B:k.P_B + 3], P_all[:, k.P_R]
     K = np.einsum("nip,ni,niq->npq", H0, b, H0) / (r * r)[:, None, None]
     G = np.einsum("nip,ni->npi", H0, a) / r[:, None, None]
-    iu = np.triu_indices(3)
-    return np.concatenate([K[:, iu[0], iu[1]], G.reshape(m, 9), (P_all[:, k.P_M] * P_all[:, k.P_D])[:, None]], axis=1)
+    # M0^-1 in closed form (kernels.plant_rhs's elimination at theta = 0): 1/m, 1/J and ds, dc = d sin, d cos phi
+    im, iJ = P_all[:, k.P_IM], P_all[:, k.P_IJ]
+    dc, ds = P_all[:, k.P_D] * P_all[:, k.P_CPHI], P_all[:, k.P_D] * P_all[:, k.P_SPHI]
+    Mi = np.empty((m, 3, 3))
+    Mi[:, 0, 0], Mi[:, 1, 1], Mi[:, 2, 2] = im + ds * ds * iJ, im + dc * dc * iJ, iJ
+    Mi[:, 0, 1] = Mi[:, 1, 0] = -ds * dc * iJ
+    Mi[:, 0, 2] = Mi[:, 2, 0] = ds * iJ
+    Mi[:, 1, 2] = Mi[:, 2, 1] = -dc * iJ
+    N = np.einsum("npq,nqs->nps", Mi, K)
+    P = np.einsum("npq,nqs->nps", Mi, G)
+    return np.concatenate([N.reshape(m, 9), P.reshape(m, 9), dc[:, None], ds[:, None]], axis=1)
 
 
 @njit(cache=True, error_model="numpy")

@@ -39,13 +39,14 @@ RBOUND = RFR + 3  # the run's lost-track bound (DivergenceLimits.track_bound)
 RDER = RBOUND + 1
 RIDELTA, RIR2, RRLAM0, RIR, RIA = RDER, RDER + 1, RDER + 2, RDER + 3, RDER + 4  # 1/delta, 1/r^2, r/lam0, 1/r, 1/a
 N_DER = 7
-# The plant in the body frame (H(theta) = H0 Q(theta), ERRATA 2), per run (fast/soa.plant_derived):
-# K = H0^T diag(b) H0 / r^2 (6: K00 K01 K02 K11 K12 K22), G = H0^T diag(a) / r (9, row-major), m d.
+# The plant (20) in the body frame (H(theta) = H0 Q(theta), ERRATA 2; M(theta) = Q^T M0 Q with M0 = M(0) of (17)),
+# per run (fast/soa.plant_derived), row-major 3x3: N = M0^-1 K with K = H0^T diag(b) H0 / r^2, P = M0^-1 G with
+# G = H0^T diag(a) / r, and the centripetal term's d cos(phi), d sin(phi) (M0^-1 m d (cos phi, sin phi, 0)).
 RPK = RDER + N_DER
-RPG = RPK + 6
+RPG = RPK + 9
 RPMD = RPG + 9
-RUS = RPMD + 1  # this sample's applied (saturated) voltage (3)
-RGU = RUS + 3  # and G us, the body-frame generalized input force, held over the sample (3)
+RUS = RPMD + 2  # this sample's applied (saturated) voltage (3)
+RGU = RUS + 3  # and M0^-1 G us, the body-frame acceleration the voltage gives, held over the sample (3)
 # The plant's heading trigonometry (soa_step._rk4): sin, cos of theta at the substep's start (the controller
 # writes those of the measured heading: the same numbers when there is no noise); of the RK4 stage angle; and
 # the stage angle's increment d = c h omega over theta, from which the stage's sin/cos are formed.

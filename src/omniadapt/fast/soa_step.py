@@ -40,11 +40,6 @@ from .soa_layout import (
     OL,
     OR,
     OTH,
-    PCPHI,
-    PD,
-    PIJ,
-    PIM,
-    PSPHI,
     RACC,
     RALIVE,
     RBOUND,
@@ -118,29 +113,22 @@ lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 # twin). All are inline="always": Numba inlines their IR into each build, whose fastmath flags then apply.
 @lane
 def _plant_rhs(B, j, st, ct, xd, yd, thd):
-    """d/dt [xi, xi_dot] of (20) at the stage state, the voltage held (G us in rows RGU). The same model as
-    kernels.plant_rhs, written in the body frame: with H(theta) = H0 Q(theta) (ERRATA 2), the generalized force
-    H^T tau / r of (8), (18) is Q^T (G us - K Q xi_dot) with G = H0^T diag(a) / r and K = H0^T diag(b) H0 / r^2
-    fixed per run, so a right-hand side costs one rotation each way instead of the three wheels. Then, as
-    there, -V xi_dot (17) and M solved in closed form. st, ct: sin and cos of the stage's heading."""
+    """d/dt [xi, xi_dot] of (20) at the stage state, the voltage held. The same model as kernels.plant_rhs,
+    written in the body frame (fast/soa.plant_derived): with H(theta) = H0 Q(theta) (ERRATA 2) and
+    M(theta) = Q^T M0 Q (17), (20) times Q is M0 Q xi_ddot = G us - K Q xi_dot + m d theta_dot^2 (cos phi,
+    sin phi, 0), so Q xi_ddot = M0^-1 G us (rows RGU, per sample) - N Q xi_dot + d theta_dot^2 (cos phi, sin phi,
+    0) with N = M0^-1 K per run: one rotation each way and a 3x3 product, where the world frame solves M(theta)
+    at every stage. st, ct: sin and cos of the stage's heading."""
     v0 = fma(ct, xd, st * yd)  # Q xi_dot: body-frame velocity
     v1 = fma(ct, yd, -(st * xd))
-    k0, k1, k2 = B[RPK * L + j], B[(RPK + 1) * L + j], B[(RPK + 2) * L + j]
-    k3, k4, k5 = B[(RPK + 3) * L + j], B[(RPK + 4) * L + j], B[(RPK + 5) * L + j]
-    w0 = B[RGU * L + j] - fma(k0, v0, fma(k1, v1, k2 * thd))
-    w1 = B[(RGU + 1) * L + j] - fma(k1, v0, fma(k3, v1, k4 * thd))
-    w2 = B[(RGU + 2) * L + j] - fma(k2, v0, fma(k4, v1, k5 * thd))
-    d, md = B[PD * L + j], B[RPMD * L + j]
-    cphi, sphi = B[PCPHI * L + j], B[PSPHI * L + j]
-    S = fma(st, cphi, ct * sphi)  # sin(theta + phi)
-    C = fma(ct, cphi, -(st * sphi))
-    mdt2 = md * (thd * thd)
-    f1 = fma(mdt2, C, fma(ct, w0, -(st * w1)))  # Q^T w, then -V xi_dot (17)
-    f2 = fma(mdt2, S, fma(st, w0, ct * w1))
-    dS, dC = d * S, d * C
-    thdd = fma(dS, f1, fma(-dC, f2, w2)) * B[PIJ * L + j]
-    im = B[PIM * L + j]
-    return xd, yd, thd, fma(f1, im, dS * thdd), fma(f2, im, -(dC * thdd)), thdd
+    thd2 = thd * thd
+    a0 = fma(B[RPMD * L + j], thd2, B[RGU * L + j] - fma(B[RPK * L + j], v0, fma(
+        B[(RPK + 1) * L + j], v1, B[(RPK + 2) * L + j] * thd)))
+    a1 = fma(B[(RPMD + 1) * L + j], thd2, B[(RGU + 1) * L + j] - fma(B[(RPK + 3) * L + j], v0, fma(
+        B[(RPK + 4) * L + j], v1, B[(RPK + 5) * L + j] * thd)))
+    thdd = B[(RGU + 2) * L + j] - fma(B[(RPK + 6) * L + j], v0, fma(B[(RPK + 7) * L + j], v1,
+                                                                    B[(RPK + 8) * L + j] * thd))
+    return xd, yd, thd, fma(ct, a0, -(st * a1)), fma(st, a0, ct * a1), thdd  # Q^T (a0, a1)
 
 
 @lane
@@ -728,7 +716,7 @@ def _write_series(B, nl, ridx, t, nc, nd, out_t, out_x, out_xc, out_u, out_diag)
 @lane
 def _start_rk4(B, nl, u_max):
     """Before the plant step: the substeps start from x (rows RXN); the applied voltage us = sat(u) and the
-    body-frame input force G us, both held over the sample."""
+    body-frame acceleration it gives, M0^-1 G us (_plant_rhs), both held over the sample."""
     for j in range(nl):
         for i in range(6):
             B[(RXN + i) * L + j] = B[(RX + i) * L + j]
