@@ -219,21 +219,26 @@ def _stage_trig(B, nl):
 @lane
 def _rk4(B, nl, h, shared):
     """One classical RK4 step of length h on the rows RXN: four lane loops, one per stage (one inlined
-    right-hand side instead of four, and fewer live registers per loop). ``shared``: rows RTH already hold
+    right-hand side each, and fewer live registers per loop). The stages are written out, not a loop over
+    them: LLVM kept such a loop, with first/last as run-time masks on loads and stores; written out, each lane
+    loop is compiled for its own stage (-6 % CPU per run, notes/soa4.md). ``shared``: rows RTH already hold
     sin/cos of the start heading, and rows RTST too (the controller's, of the same number: first substep, no
     noise)."""
     hh = 0.5 * h
     h6 = h / 6.0
     if not shared:
         _heading_trig(B, nl, RXN + 2)
-    for s in range(4):
-        first, last = s == 0, s == 3
-        c = h if s == 2 else hh  # the next stage is at x + c k
-        wgt = 1.0 if last else 2.0
-        if not first:
-            _stage_trig(B, nl)
-        for j in range(nl):
-            _rk4_stage(B, j, first, last, c, wgt, h6)
+    for j in range(nl):  # k1; the next stage is at x + (h/2) k1
+        _rk4_stage(B, j, True, False, hh, 2.0, h6)
+    _stage_trig(B, nl)
+    for j in range(nl):
+        _rk4_stage(B, j, False, False, hh, 2.0, h6)
+    _stage_trig(B, nl)
+    for j in range(nl):  # k3; the last stage is at x + h k3
+        _rk4_stage(B, j, False, False, h, 2.0, h6)
+    _stage_trig(B, nl)
+    for j in range(nl):
+        _rk4_stage(B, j, False, True, hh, 1.0, h6)
 
 
 @lane
