@@ -91,7 +91,7 @@ from .soa_layout import (
     L,
 )
 from .vecmath import ADD_RANGE, expm1, fma, sincos, sincos_add, sincos_round1
-from .wide import prefer_wide_vectors
+from .wide import inline_into_callers, prefer_wide_vectors
 
 FAST = __name__.endswith("_fast")
 SIXTH = 1.0 / 6.0
@@ -218,27 +218,22 @@ def _stage_trig(B, nl):
 
 @lane
 def _rk4(B, nl, h, shared):
-    """One classical RK4 step of length h on the rows RXN: four lane loops, one per stage (one inlined
-    right-hand side each, and fewer live registers per loop). The stages are written out, not a loop over
-    them: LLVM kept such a loop, with first/last as run-time masks on loads and stores; written out, each lane
-    loop is compiled for its own stage (-6 % CPU per run, notes/soa4.md). ``shared``: rows RTH already hold
-    sin/cos of the start heading, and rows RTST too (the controller's, of the same number: first substep, no
-    noise)."""
+    """One classical RK4 step of length h on the rows RXN, for the twin: a loop over the four stages, each a
+    lane loop (one inlined right-hand side instead of four, and fewer live registers per loop). rk4_L writes
+    the stages out instead (_rk4_stages_L), with the same operations. ``shared``: rows RTH already hold sin/cos
+    of the start heading, and rows RTST too (the controller's, of the same number: first substep, no noise)."""
     hh = 0.5 * h
     h6 = h / 6.0
     if not shared:
         _heading_trig(B, nl, RXN + 2)
-    for j in range(nl):  # k1; the next stage is at x + (h/2) k1
-        _rk4_stage(B, j, True, False, hh, 2.0, h6)
-    _stage_trig(B, nl)
-    for j in range(nl):
-        _rk4_stage(B, j, False, False, hh, 2.0, h6)
-    _stage_trig(B, nl)
-    for j in range(nl):  # k3; the last stage is at x + h k3
-        _rk4_stage(B, j, False, False, h, 2.0, h6)
-    _stage_trig(B, nl)
-    for j in range(nl):
-        _rk4_stage(B, j, False, True, hh, 1.0, h6)
+    for s in range(4):
+        first, last = s == 0, s == 3
+        c = h if s == 2 else hh  # the next stage is at x + c k
+        wgt = 1.0 if last else 2.0
+        if not first:
+            _stage_trig(B, nl)
+        for j in range(nl):
+            _rk4_stage(B, j, first, last, c, wgt, h6)
 
 
 @lane
@@ -839,13 +834,35 @@ def oracle_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, di
 
 
 @jit
+def _stage_trig_L(B):
+    inline_into_callers()
+    prefer_wide_vectors()
+    _stage_trig(B, L)
+
+
+@jit
 def rk4_L(B, first, u_max, h, shared):
-    """One RK4 substep of the plant; the first also saturates u and forms G us (held over the sample).
-    ``shared``: the controller's sin/cos of the heading are those of x's (first substep, no noise)."""
+    """One RK4 substep of the plant; the first also saturates u and forms M0^-1 G us (held over the sample).
+    ``shared``: the controller's sin/cos of the heading are those of x's (first substep, no noise). The same
+    operations as _rk4, its stages written out."""
     prefer_wide_vectors()
     if first:
         _start_rk4(B, L, u_max)
-    _rk4(B, L, h, shared)
+    hh = 0.5 * h
+    h6 = h / 6.0
+    if not shared:
+        _heading_trig(B, L, RXN + 2)
+    for j in range(L):  # k1; the next stage is at x + (h/2) k1
+        _rk4_stage(B, j, True, False, hh, 2.0, h6)
+    _stage_trig_L(B)
+    for j in range(L):
+        _rk4_stage(B, j, False, False, hh, 2.0, h6)
+    _stage_trig_L(B)
+    for j in range(L):  # k3; the last stage is at x + h k3
+        _rk4_stage(B, j, False, False, h, 2.0, h6)
+    _stage_trig_L(B)
+    for j in range(L):
+        _rk4_stage(B, j, False, True, hh, 1.0, h6)
 
 
 @jit

@@ -1,4 +1,4 @@
-"""512-bit vectors for the SoA kernel's lane loops, per compiled function.
+"""LLVM function attributes for the SoA kernel's stages: 512-bit vectors, and inlining at LLVM's level.
 
 On AVX-512 CPUs whose LLVM tuning prefers 256-bit vectors (Skylake-X to Rocket Lake, the machine these numbers
 come from), the loop and SLP vectorisers stop at ymm registers. The lane loops of the SoA stages are bound by
@@ -35,6 +35,21 @@ def prefer_wide_vectors(typingctx):
         # llvmlite's AttributeSet.add() accepts only keyword attributes; a string attribute is written the same
         # way in the function's attribute group, so the underlying set's add is used.
         set.add(builder.function.attributes, ATTRIBUTE)
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
+@intrinsic
+def inline_into_callers(typingctx):
+    """Mark the calling function ``alwaysinline`` (a no-op value): LLVM inlines it into each compiled caller, where
+    constant arguments specialise it (a flag that selects loads or stores folds away). This is the cheap way to
+    write one lane loop out several times: Numba's own inline="always" copies the IR once per call site, and
+    its cost grew superlinearly (a lane loop written out four times took 8 s more to compile, notes/soa4.md).
+    The bits do not change: inlining moves no IEEE operation."""
+
+    def codegen(context, builder, signature, args):
+        builder.function.attributes.add("alwaysinline")
         return context.get_dummy_value()
 
     return types.none(), codegen
