@@ -14,6 +14,7 @@ tests/test_fast_equivalence applies at random states, and metrics over long runs
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -207,6 +208,9 @@ def test_lane_stages_ask_for_512_bit_vectors():
     fast.rk4_L(np.zeros(BLOCK), True, -1.0, 1e-3, False)
     llvm = "".join(fast.rk4_L.inspect_llvm().values())
     assert wide.ATTRIBUTE in llvm
+    # wide.inline_into_callers: the stage-angle trig is compiled once and inlined at its three call sites
+    assert "alwaysinline" in "".join(fast._stage_trig_L.inspect_llvm().values())
+    assert not re.search(r"call [^\n]*_stage_trig_L", llvm)
     if "+avx512f" in ll.get_host_cpu_features().flatten():
         assert "zmm" in "".join(fast.rk4_L.inspect_asm().values())
 
