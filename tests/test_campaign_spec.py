@@ -8,11 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import stats
 
 from omniadapt.campaign import CampaignError, parse_campaign
 from omniadapt.campaign.build import RunBuilder
-from omniadapt.campaign.spec import noise_seed
+from omniadapt.campaign.distributions import LogUniform, Normal, Uniform
+from omniadapt.campaign.spec import noise_seed, noise_seeds
 from omniadapt.cli.main import main
 
 BASE = {"controllers": ["proposed", "oracle"], "runs": 8, "seed": 5,
@@ -101,6 +104,26 @@ def test_design_depends_on_the_seed_alone():
         assert np.array_equal(a, b) and not np.array_equal(a, c)
     assert noise_seed(5, 3) == noise_seed(5, 3) != noise_seed(5, 4)
     assert 0 <= noise_seed(5, 3) < 2 ** 63
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.one_of(st.integers(0, 2 ** 32 + 5), st.integers(0, 2 ** 200)),
+       draws=st.lists(st.integers(0, 10 ** 7), max_size=40))
+def test_vectorised_noise_seeds_are_seed_sequences(seed, draws):
+    # noise_seeds reproduces SeedSequence's hashing in NumPy; noise_seed calls SeedSequence itself
+    got = noise_seeds(seed, draws)
+    assert got.dtype == np.int64 and got.tolist() == [noise_seed(seed, d) for d in draws]
+
+
+def test_quantiles_are_scipys_frozen_distributions_bit_for_bit():
+    # the design calls SciPy's ppf unfrozen (freezing is slow): the same arithmetic as the frozen objects
+    u = np.random.default_rng(3).random(500)
+    cases = [(Uniform(5.0, 11.0), stats.uniform(loc=5.0, scale=6.0)),
+             (LogUniform(0.04, 0.16), stats.loguniform(0.04, 0.16)),
+             (Normal(8.0, 2.0), stats.norm(loc=8.0, scale=2.0)),
+             (Normal(8.0, 2.0, 6.0, 13.0), stats.truncnorm(-1.0, 2.5, loc=8.0, scale=2.0))]
+    for dist, frozen in cases:
+        assert np.array_equal(dist.ppf(u), frozen.ppf(u)), dist
 
 
 # ----------------------------------------------------------------------------------------------- what it sets

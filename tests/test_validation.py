@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from omniadapt._checks import spd_matrix
 from omniadapt.model import Geometry, Physics, Robot, paper_robot
 
 GOOD_PHYS = dict(m=8.0, J=14.0, d=0.15, phi=0.7, a=(0.1, 0.2, 0.3), b=(0.2, 0.1, 0.15))
@@ -67,3 +71,20 @@ def test_paper_robot_values_and_immutability():
     assert robot.physics.phi == pytest.approx(math.pi / 4)
     with pytest.raises(AttributeError):
         robot.physics.m = 1.0  # type: ignore[misc]
+
+
+@settings(max_examples=80, deadline=None)
+@given(x=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10**400)))
+def test_a_gain_given_as_a_number_is_the_same_matrix_as_its_diagonal(x):
+    # spd_matrix's shortcut for a number (x I, cached and shared) accepts and refuses what the general path does
+    def result(value):
+        try:
+            return spd_matrix("Lam", value, 3)
+        except ValueError as exc:
+            return str(exc)
+
+    fast, general = result(x), result(np.array([x, x, x], dtype=object))
+    if isinstance(general, str):
+        assert isinstance(fast, str)
+    else:
+        assert np.array_equal(fast, general) and not fast.flags.writeable

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -42,6 +43,8 @@ def to_float(name: str, value: object, want: str = "a number") -> float:
 
 def finite_scalar(name: str, value: object) -> float:
     """Return ``value`` as a float, or raise ``ValueError`` naming ``name`` if it is not a finite number."""
+    if type(value) is float and math.isfinite(value):  # the common case, without the conversion's try
+        return value
     x = to_float(name, value, "a finite number")
     if not math.isfinite(x):
         raise ValueError(f"{name} = {describe(value)}: must be a finite number")
@@ -71,6 +74,8 @@ def finite_tuple(name: str, values: Sequence[object]) -> tuple[float, ...]:
     """Return ``values`` as a tuple of floats; every entry must be a finite number."""
     if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
         raise ValueError(f"{name} = {describe(values)}: must be a sequence of finite numbers")
+    if all(type(v) is float and math.isfinite(v) for v in values):  # the common case: no names to build
+        return tuple(values)
     return tuple(finite_scalar(f"{name}[{i}]", v) for i, v in enumerate(values))
 
 
@@ -93,6 +98,8 @@ def broadcast_vector(name: str, value: object, n: int) -> np.ndarray:
 
 def spd_matrix(name: str, value: object, n: int) -> np.ndarray:
     """A symmetric positive definite ``(n, n)`` matrix; a length-``n`` vector is taken as its diagonal."""
+    if type(value) in (float, int) and 0.0 < value <= FLOAT_MAX:  # a positive number: x I, read-only, shared
+        return _scaled_identity(float(value), n)
     arr = float_array(name, value)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
@@ -110,6 +117,11 @@ def spd_matrix(name: str, value: object, n: int) -> np.ndarray:
     if least <= 0.0:
         raise ValueError(f"{name} must be positive definite (smallest eigenvalue {least:g})")
     return frozen(arr)
+
+
+@functools.lru_cache(maxsize=256)  # a gain given as a number builds the same frozen matrix for every run
+def _scaled_identity(x: float, n: int) -> np.ndarray:
+    return frozen(np.diag(np.full(n, x)))
 
 
 def frozen(arr: np.ndarray) -> np.ndarray:

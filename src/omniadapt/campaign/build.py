@@ -1,15 +1,16 @@
 """From one draw's sampled values to a runnable closed loop: the scenario file of the run, and its objects.
 
-Both come from one function, :meth:`RunBuilder.scenario`: a run is built by parsing the scenario dict it would
-write, so that ``omniadapt campaign replay`` (which writes that dict as TOML) runs exactly what the campaign ran.
+Both come from the same tables: a run is built by parsing the tables of the scenario dict it would write
+(:meth:`RunBuilder.scenario`), so that ``omniadapt campaign replay`` (which writes that dict as TOML) runs exactly
+what the campaign ran. The tables a draw's controllers share are made once per draw.
 """
 
 from __future__ import annotations
 
 import json
+import operator
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -26,8 +27,7 @@ PHYSICS = ("m", "J", "d", "phi")
 PHYSICS_KEYS = (*PHYSICS, "a", "b")
 
 
-@dataclass(frozen=True, eq=False)
-class RunSpec:
+class RunSpec(NamedTuple):  # a campaign builds one per run: a tuple is built several times faster than a dataclass
     """One run, ready for simulate_batch: ``group`` is equal for runs one batch call can serve together."""
 
     robot: Any  # the true robot (what the oracle is built from)
@@ -46,6 +46,14 @@ def _key(value: object) -> str:
     """A hashable, order-independent form of a scenario table (cache keys, batch groups): its JSON text with sorted
     keys (built in C: a campaign keys every run's tables; other objects, such as DivergenceLimits, by repr)."""
     return json.dumps(value, sort_keys=True, default=repr)
+
+
+def _picker(names: list[str]):
+    """A function: params -> the tuple of their values at ``names`` (a cache key; itemgetter runs in C)."""
+    if not names:
+        return lambda params: ()
+    get = operator.itemgetter(*names)
+    return get if len(names) > 1 else lambda params: (get(params),)
 
 
 class RunBuilder:
@@ -68,6 +76,7 @@ class RunBuilder:
         self._plants: dict[tuple, Any] = {}
         self._controllers: dict[tuple, Any] = {}
         self._sims: dict[tuple, tuple] = {}
+        self._last_draw: tuple = (None, None, None)  # (params, seed, _draw_tables(params, seed)) of the last miss
         # Which sampled values each object of a run depends on (the cache keys of build).
         names = {"robot": [], "plant": [], "sim": []}
         self._gain_names: dict[str, list[str]] = {}
@@ -80,19 +89,34 @@ class RunBuilder:
                 names["sim"].append(prm.name)
             else:  # "<controller kind>.<gain>"
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
-        self._robot_names, self._plant_names, self._sim_names = names["robot"], names["plant"], names["sim"]
+        self._robot_values, self._plant_values, self._sim_values = (_picker(names[k]) for k in ("robot", "plant", "sim"))
+        self._gain_values = {kind: _picker(n) for kind, n in self._gain_names.items()}
         # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
         self.backend = "numba" if self.plant_spec is None else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
+        tables = self._draw_tables(params, seed)
+        order = ("robot", "plant", "controller", "reference", "simulation")  # as a scenario file reads
+        tables["controller"] = self._controller_table(params, controller)
+        return {k: tables[k] for k in order if k in tables}
+
+    def _controller_table(self, params: Mapping[str, float], controller: str) -> dict:
+        ctrl = {"kind": controller, **self.overrides.get(controller, {})}
+        for prm in self.campaign.parameters:
+            kind, _, gain = prm.key.partition(".")
+            if kind == controller and gain:
+                ctrl[gain] = float(params[prm.name])
+        return ctrl
+
+    def _draw_tables(self, params: Mapping[str, float], seed: int) -> dict:
+        """Every table of the scenario but [controller]: what all controllers of a draw share."""
         g, p = self.base_robot.geometry, self.base_robot.physics
         phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
         x0 = list(self.x0)
         base_noise = self.sim.get("noise_std", [0.0, 0.0])
         noise = list(base_noise)
         sim = {k: v for k, v in self.sim.items() if k not in ("x0", "noise_std")}
-        ctrl = {"kind": controller, **self.overrides.get(controller, {})}
         plant = None if self.plant_spec is None else dict(self.plant_spec)
         vectors = {"a": phys["a"], "b": phys["b"], "x0": x0, "noise_std": noise}
         for key, comps in self.fixed.items():
@@ -111,40 +135,38 @@ class RunBuilder:
             elif prm.key.startswith("plant."):
                 option = prm.key.split(".", 1)[1]
                 plant[option] = int(v) if PLANT_KEYS[plant["kind"]][option] == "int" else v
-            else:
-                kind, gain = prm.key.split(".", 1)
-                if kind == controller:
-                    ctrl[gain] = v
         sim["x0"] = x0
         if self.noisy:
             sim["noise_std"] = noise
             sim["seed"] = int(seed)
         sim["backend"] = self.backend
         robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
-        return {"robot": robot, **({"plant": plant} if plant is not None else {}), "controller": ctrl,
-                "reference": self.reference_spec, "simulation": sim}
+        return {"robot": robot, **({"plant": plant} if plant is not None else {}), "reference": self.reference_spec,
+                "simulation": sim}
 
     def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
         """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""
         # Cache keys are the sampled values each object depends on (a tuple of floats is cheap to hash; the
         # scenario dict, built only on a miss, is the same function of the same values).
-        rkey = tuple(params[n] for n in self._robot_names)
-        pkey = (rkey, tuple(params[n] for n in self._plant_names))
-        gains = tuple(params[n] for n in self._gain_names.get(controller, ()))
+        rkey = self._robot_values(params)
+        pkey = (rkey, self._plant_values(params))
+        gains = self._gain_values[controller](params) if controller in self._gain_values else ()
         ckey = (controller, gains, rkey if controller == "oracle" else None)  # only the oracle reads the robot
-        skey = tuple(params[n] for n in self._sim_names)
+        skey = self._sim_values(params)
         robot, plant = self._robots.get(rkey), self._plants.get(pkey)
         ctrl, sim = self._controllers.get(ckey), self._sims.get(skey)
-        if robot is None or plant is None or ctrl is None or sim is None:
-            sc = self.scenario(params, controller, seed)
+        if robot is None or plant is None or sim is None:
+            if self._last_draw[0] is not params or self._last_draw[1] != seed:  # a draw's controllers share them
+                self._last_draw = (params, seed, self._draw_tables(params, seed))
+            sc = self._last_draw[2]
             if robot is None:
                 robot = self._robots[rkey] = self._robot(sc["robot"])
             if plant is None:
                 plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
-            if ctrl is None:
-                ctrl = self._controllers[ckey] = parse_controller(sc["controller"], robot)
             if sim is None:
                 sim = self._sims[skey] = self._simulation(sc["simulation"])
+        if ctrl is None:
+            ctrl = self._controllers[ckey] = parse_controller(self._controller_table(params, controller), robot)
         x0, t_final, options, okey = sim
         return RunSpec(robot=robot, plant=plant, backend=self.backend, controller=ctrl, reference=self.reference,
                        x0=x0.copy(), t_final=t_final, options=dict(options),

@@ -7,6 +7,7 @@ one bad run becomes one ``"error"`` row and never takes its neighbours with it.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Mapping
 
 import numpy as np
@@ -24,9 +25,13 @@ def _error(exc: BaseException) -> dict:
             **{f: None for f in METRIC_NAMES}}
 
 
+_METRIC_VALUES = operator.attrgetter(*METRIC_NAMES)
+
+
 def _outcome(status: str, message: str, diverged_at, metrics: Metrics, kernel: str) -> dict:
-    return {"status": status, "diverged_at": diverged_at, "message": message, "kernel": kernel,
-            **{f: getattr(metrics, f) for f in METRIC_NAMES}}
+    row = {"status": status, "diverged_at": diverged_at, "message": message, "kernel": kernel}
+    row.update(zip(METRIC_NAMES, _METRIC_VALUES(metrics)))
+    return row
 
 
 def simulate_run(spec: RunSpec):
@@ -86,7 +91,7 @@ def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, f
     rows: dict[tuple[int, str], dict] = {}
     specs: dict[tuple[int, str], RunSpec] = {}
     groups: dict[tuple, list[tuple[int, str]]] = {}
-    seeds = {d: campaign.noise_seed(d) for d in {int(d) for d, _ in pairs}}  # one per draw, for its controllers
+    seeds = campaign.noise_seeds(sorted({int(d) for d, _ in pairs}))  # one per draw, for its controllers
     for draw, ctrl in pairs:
         key = (int(draw), ctrl)
         try:
@@ -100,15 +105,15 @@ def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, f
         for key, outcome in zip(members, _run_group([specs[k] for k in members]), strict=True):
             rows[key] = outcome
     out_series: dict[tuple[int, str], dict[str, np.ndarray]] = {}
-    for key, row in rows.items():
-        if key in specs and (series == "all" or (series == "diverged" and row["status"] == "diverged")):
+    for key, row in rows.items() if series != "none" else ():
+        if key in specs and (series == "all" or row["status"] == "diverged"):
             try:
                 out_series[key] = series_arrays(simulate_run(specs[key]))
             except Exception:  # the row already says what happened; a missing series file is not an error
                 pass
     ordered = []
     for draw, ctrl in pairs:
-        key = (int(draw), ctrl)
-        ordered.append({"draw": key[0], "controller": ctrl, "params": dict(params[draw]),
-                        "noise_seed": seeds[key[0]], **rows[key]})
+        row = rows[(int(draw), ctrl)]  # the outcome's own dict, completed (made for this row alone)
+        row.update(draw=int(draw), controller=ctrl, params=dict(params[draw]), noise_seed=seeds[int(draw)])
+        ordered.append(row)
     return ordered, out_series

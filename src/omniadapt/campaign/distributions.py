@@ -2,7 +2,9 @@
 
 Every sampling method (random, Sobol, Latin hypercube) produces points ``u`` in the unit cube; a parameter's
 value is its distribution's quantile function at ``u`` (SciPy's ``ppf``). One code path therefore serves every
-method, and the grid method reads its ``values`` directly.
+method, and the grid method reads its ``values`` directly. The quantile functions are called on SciPy's
+distribution objects with their parameters (``stats.uniform.ppf(u, loc, scale)``), never frozen first: the same
+arithmetic and bits, but freezing one formats its docstring, about 0.4 ms per parameter and design.
 
 A distribution is an inline TOML table:
 ``{dist = "uniform", low, high}``, ``{dist = "loguniform", low, high}``,
@@ -79,7 +81,7 @@ class Uniform(_Interval):
     kind = "uniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
-        return stats.uniform(loc=self.low, scale=self.high - self.low).ppf(u)
+        return stats.uniform.ppf(u, loc=self.low, scale=self.high - self.low)
 
 
 @dataclass(frozen=True)
@@ -87,7 +89,7 @@ class LogUniform(_Interval):
     kind = "loguniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
-        return stats.loguniform(self.low, self.high).ppf(u)
+        return stats.loguniform.ppf(u, self.low, self.high)
 
 
 @dataclass(frozen=True)
@@ -100,15 +102,12 @@ class Normal:
     high: float = math.inf
     kind = "normal"
 
-    def _frozen(self):
-        a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
-        return stats.truncnorm(a, b, loc=self.mean, scale=self.std)
-
     def ppf(self, u: np.ndarray) -> np.ndarray:
         u = np.clip(u, _U_EDGE, 1.0 - _U_EDGE)
         if math.isinf(self.low) and math.isinf(self.high):
-            return stats.norm(loc=self.mean, scale=self.std).ppf(u)
-        return self._frozen().ppf(u)
+            return stats.norm.ppf(u, loc=self.mean, scale=self.std)
+        a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
+        return stats.truncnorm.ppf(u, a, b, loc=self.mean, scale=self.std)
 
     def support(self) -> tuple[float, float]:
         return self.low, self.high

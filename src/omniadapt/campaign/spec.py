@@ -135,6 +135,11 @@ class Campaign:
     def noise_seed(self, draw: int) -> int:
         return noise_seed(self.seed, draw)
 
+    def noise_seeds(self, draws) -> dict[int, int]:
+        """{draw: noise_seed(draw)} for ``draws``, computed together."""
+        draws = [int(d) for d in draws]
+        return dict(zip(draws, noise_seeds(self.seed, draws).tolist(), strict=True))
+
 
 def canonical_hash(normalized: dict) -> str:
     text = json.dumps(normalized, sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -147,6 +152,58 @@ def noise_seed(seed: int, draw: int) -> int:
     ``numpy.random.default_rng(noise_seed)`` replays the run."""
     lo, hi = np.random.SeedSequence(seed, spawn_key=(0, int(draw))).generate_state(2, np.uint32)
     return int(((int(hi) << 32) | int(lo)) & (2 ** 63 - 1))
+
+
+# numpy.random.SeedSequence's hash constants (numpy/random/bit_generator.pyx): noise_seeds reproduces its
+# mixing for many draws at once, in uint32 arithmetic that wraps as the C code does.
+_INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43B0D7E5, 0x931E8875, 0x8B51F9DD, 0x58F38DED
+_MIX_L, _MIX_R, _XSHIFT, _POOL = 0xCA01F9DD, 0x4973F715, 16, 4
+
+
+def noise_seeds(seed: int, draws) -> np.ndarray:
+    """``[noise_seed(seed, d) for d in draws]`` as an int64 array, in one vectorised pass (a SeedSequence object
+    per draw costs about 8 us, as much as building the draw's robot). The same numbers: tested against
+    SeedSequence itself."""
+    d = np.asarray(draws, dtype=np.int64)
+    if d.size and not 0 <= d.min() <= d.max() < 2 ** 32:  # a spawn-key word each: the layout assumed below
+        return np.array([noise_seed(seed, int(k)) for k in d.ravel()], dtype=np.int64).reshape(d.shape)
+    u32 = np.uint32
+    run = []  # the seed as little-endian 32-bit words, zero-padded to the pool size (SeedSequence does so when
+    while True:  # a spawn key follows); then the spawn key (0, draw)
+        run.append(seed & 0xFFFFFFFF)
+        seed >>= 32
+        if seed == 0:
+            break
+    run += [0] * (_POOL - len(run))
+    entropy = [np.full(d.shape, w, u32) for w in run] + [np.zeros(d.shape, u32), d.astype(u32)]
+    const = [u32(_INIT_A)]
+
+    def hashmix(v):
+        v = v ^ const[0]
+        const[0] = const[0] * u32(_MULT_A)
+        v = v * const[0]
+        return v ^ (v >> u32(_XSHIFT))
+
+    def mix(x, y):
+        r = u32(_MIX_L) * x - u32(_MIX_R) * y
+        return r ^ (r >> u32(_XSHIFT))
+
+    with np.errstate(over="ignore"):
+        pool = [hashmix(entropy[i]) for i in range(_POOL)]
+        for src in range(_POOL):
+            for dst in range(_POOL):
+                if src != dst:
+                    pool[dst] = mix(pool[dst], hashmix(pool[src]))
+        for src in range(_POOL, len(entropy)):
+            for dst in range(_POOL):
+                pool[dst] = mix(pool[dst], hashmix(entropy[src]))
+        state, const_b = [], u32(_INIT_B)  # generate_state(2, uint32)
+        for word in pool[:2]:
+            v = word ^ const_b
+            const_b = const_b * u32(_MULT_B)
+            v = v * const_b
+            state.append((v ^ (v >> u32(_XSHIFT))).astype(np.uint64))
+    return ((state[1] << np.uint64(32) | state[0]) & np.uint64(2 ** 63 - 1)).astype(np.int64)
 
 
 def _design_rng(seed: int) -> np.random.Generator:
