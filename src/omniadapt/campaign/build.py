@@ -89,7 +89,7 @@ class RunBuilder:
                 names["sim"].append(prm.name)
             else:  # "<controller kind>.<gain>"
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
-        self._robot_values, self._plant_values, self._sim_values = (_picker(names[k]) for k in ("robot", "plant", "sim"))
+        self._robot_values, self._plant_values, self._sim_values = map(_picker, names.values())
         self._gain_values = {kind: _picker(n) for kind, n in self._gain_names.items()}
         # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
         self.backend = "numba" if self.plant_spec is None else "auto"

@@ -30,7 +30,7 @@ _METRIC_VALUES = operator.attrgetter(*METRIC_NAMES)
 
 def _outcome(status: str, message: str, diverged_at, metrics: Metrics, kernel: str) -> dict:
     row = {"status": status, "diverged_at": diverged_at, "message": message, "kernel": kernel}
-    row.update(zip(METRIC_NAMES, _METRIC_VALUES(metrics)))
+    row.update(zip(METRIC_NAMES, _METRIC_VALUES(metrics), strict=True))
     return row
 
 
