@@ -419,3 +419,37 @@ def test_auto_choice_and_bad_kernels():
         oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, mode="continuous", kernel="soa")
     with pytest.raises(ValueError, match="range of the SoA kernel's sin/cos"):
         oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, limits=big, kernel="soa_fast")
+
+
+def _batch_in_child(conn, robots, x0s):
+    res = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 0.5)
+    conn.send([r.metrics for r in res.runs])
+    conn.close()
+
+
+def test_the_kept_threads_serve_later_calls_and_a_forked_child():
+    """run() keeps its block threads between calls (starting them was a tenth of a small batch). The same pool
+    serves the next call with the same bits; a forked child, which has none of the parent's threads, makes its
+    own instead of waiting forever on the parent's."""
+    import multiprocessing
+
+    import numba
+
+    if numba.get_num_threads() < 2:
+        pytest.skip("one thread: the blocks run in the calling thread")
+    robots, x0s = batch_inputs(40, seed=9)  # three blocks: both threads get work
+    first = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 0.5)
+    pool = soa._POOL["pool"]
+    again = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 0.5)
+    assert soa._POOL["pool"] is pool and [r.metrics for r in again.runs] == [r.metrics for r in first.runs]
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=_batch_in_child, args=(child, robots, x0s))
+    proc.start()
+    try:
+        assert parent.poll(120), "the forked child's batch never finished (it waited on the parent's threads)"
+        assert parent.recv() == [r.metrics for r in first.runs]
+    finally:
+        proc.join(5)
+        if proc.is_alive():
+            proc.kill()

@@ -130,7 +130,10 @@ class Campaign:
 
     def draw_params(self, draws, design: np.ndarray) -> dict[int, dict[str, float]]:
         """{draw: {parameter name: value}} for ``draws``, from rows of ``design`` (this campaign's design())."""
-        return {d: {n: float(v) for n, v in zip(self.parameter_names, design[d], strict=True)} for d in draws}
+        draws = [int(d) for d in draws]
+        names = self.parameter_names
+        rows = design[draws].tolist() if draws else []  # Python floats, converted in one call
+        return {d: dict(zip(names, row, strict=True)) for d, row in zip(draws, rows, strict=True)}
 
     def noise_seed(self, draw: int) -> int:
         return noise_seed(self.seed, draw)

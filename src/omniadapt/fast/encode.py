@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..model import Geometry, Robot, parameter_vector
@@ -10,15 +12,19 @@ from . import kernels as k
 
 def robot_params(robot: Robot) -> np.ndarray:
     p, g = robot.physics, robot.geometry
-    al = np.asarray(g.alpha)
-    return k.ROBOT.pack(m=p.m, J=p.J, d=p.d, phi=p.phi, a=p.a, b=p.b, r=g.r, l=g.l, alpha=al, cos_alpha=np.cos(al),
-                        sin_alpha=np.sin(al), cos_phi=np.cos(p.phi), sin_phi=np.sin(p.phi), inv_r=1.0 / g.r,
+    return k.ROBOT.pack(m=p.m, J=p.J, d=p.d, phi=p.phi, a=p.a, b=p.b, alpha=g.alpha, **_geometry(g),
+                        cos_phi=float(np.cos(p.phi)), sin_phi=float(np.sin(p.phi)), inv_r=1.0 / g.r,
                         inv_m=1.0 / p.m, inv_J=1.0 / p.J)
 
 
 def _geometry(g: Geometry) -> dict:
+    return dict(_geometry_slots(g))
+
+
+@functools.lru_cache(maxsize=64)  # a campaign's robots and controllers share one geometry
+def _geometry_slots(g: Geometry) -> tuple:
     al = np.asarray(g.alpha)
-    return dict(r=g.r, l=g.l, cos_alpha=np.cos(al), sin_alpha=np.sin(al))
+    return ("r", g.r), ("l", g.l), ("cos_alpha", tuple(np.cos(al).tolist())), ("sin_alpha", tuple(np.sin(al).tolist()))
 
 
 def _law_field(value, size: int) -> np.ndarray:

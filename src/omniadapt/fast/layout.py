@@ -31,17 +31,24 @@ class Layout:
 
     def pack(self, **values) -> np.ndarray:
         """The flat array, every slot given exactly once with its size."""
-        missing = set(self.offsets) - set(values)
-        extra = set(values) - set(self.offsets)
-        if missing or extra:
+        if values.keys() != self.offsets.keys():
+            missing = set(self.offsets) - set(values)
+            extra = set(values) - set(self.offsets)
             raise ValueError(f"layout slots missing {sorted(missing)}, unknown {sorted(extra)}")
-        out = np.empty(self.size)
-        for name, value in values.items():
+        flat: list[float] = []  # gathered as Python floats, one array at the end: a run packs several layouts
+        for name, size in self.sizes.items():  # slot order is offset order
+            value = values[name]
+            if size == 1 and type(value) is float:
+                flat.append(value)
+                continue
+            if type(value) is tuple and len(value) == size:  # e.g. Physics.a: floats already
+                flat += value
+                continue
             arr = np.asarray(value, dtype=float).ravel()
-            if arr.size != self.sizes[name]:
-                raise ValueError(f"slot {name!r} takes {self.sizes[name]} values, got {arr.size}")
-            out[self.offsets[name]:self.offsets[name] + arr.size] = arr
-        return out
+            if arr.size != size:
+                raise ValueError(f"slot {name!r} takes {size} values, got {arr.size}")
+            flat += arr.tolist()
+        return np.array(flat, dtype=float)
 
 
 def dataclass_slots(instance, skip: tuple[str, ...] = ()) -> list[tuple[str, int]]:

@@ -34,8 +34,10 @@ run replays alone, through the same build, with one live lane.
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
-from concurrent.futures import ThreadPoolExecutor
+import threading
+from concurrent.futures import ThreadPoolExecutor, wait
 from pathlib import Path
 
 import numba
@@ -258,6 +260,24 @@ def robust_options(ckind: int, C_all: np.ndarray) -> bool:
                        | (C_all[:, k.C_AB] > -np.inf)))
 
 
+_POOL: dict = {}  # "key": (process id, threads), "pool": the ThreadPoolExecutor of run(): see _thread_pool
+_POOL_LOCK = threading.Lock()
+
+
+def _thread_pool(n_threads: int) -> ThreadPoolExecutor:
+    """The threads that run the blocks, kept between calls: starting them cost about 2 ms per call, a tenth of a
+    256-run batch of 20-s runs. Remade after a fork (the child has none of the parent's threads) or when
+    numba's thread count changed. Calls from several threads share it: their blocks queue."""
+    key = (os.getpid(), n_threads)
+    with _POOL_LOCK:
+        if _POOL.get("key") != key:
+            old = _POOL.get("pool")
+            if old is not None and _POOL["key"][0] == key[0]:
+                old.shutdown(wait=False)  # tasks already queued there still run
+            _POOL.update(key=key, pool=ThreadPoolExecutor(n_threads, thread_name_prefix="omniadapt-soa"))
+        return _POOL["pool"]
+
+
 def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
         settle_tol, final_from, *, mstride=None, velocity_filter=None, noise=None, rngs=None, series=False, nd=0,
         fast=False, ref_full=None):
@@ -300,7 +320,8 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
         window = max(64, min(window, NOISE_FLOATS // (6 * m)))
     cuts = np.linspace(0, nb, n_threads + 1).round().astype(int)
     spans = [(int(lo), int(hi)) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
-    pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
+    pool = _thread_pool(n_threads) if n_threads > 1 else None
+    futures = []
     try:
         for k0 in range(0, n + 1, window):
             k1 = min(n + 1, k0 + window)
@@ -316,13 +337,15 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
             if pool is None:
                 drive(Bs, 0, nb, *args)
             else:
-                for f in [pool.submit(drive, Bs, lo, hi, *args) for lo, hi in spans]:
+                futures.clear()  # the last window's have finished
+                for lo, hi in spans:  # appended one by one: Ctrl-C in between still waits for those submitted
+                    futures.append(pool.submit(drive, Bs, lo, hi, *args))
+                for f in futures:
                     f.result()
             if done.all():
                 break
     finally:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+        wait(futures)  # Ctrl-C or an error: the blocks in flight (one window, under a second) still write Bs
     acc = np.zeros((m, loops.N_ACC))
     codes, tstop, rows = np.zeros(m, np.int64), np.zeros(m), np.zeros(m, np.int64)
     unpack(Bs, m, acc, codes, tstop, rows)

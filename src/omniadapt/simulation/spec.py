@@ -64,9 +64,12 @@ class Budget:
     plant_steps_numpy: float = 2e7
     output_rows: float = 2e6
 
-    def refuse(self, what: str, estimate: float, limit_name: str, hint: str) -> None:
+    def refuse(self, what, estimate: float, limit_name: str, hint: str) -> None:
+        """ValueError if ``estimate`` exceeds the limit; ``what`` is the request, as text or a function that makes
+        it (a batch checks every run: only a refusal pays for the formatting)."""
         limit = getattr(self, limit_name)
         if estimate > limit:
+            what = what() if callable(what) else what
             raise ValueError(f"{what}: needs {estimate:.3g}, beyond the budget {limit_name} = {limit:.3g}; {hint}, "
                              f"or raise it with budget=Budget({limit_name}=...)")
 
@@ -117,6 +120,9 @@ class RunSpec:
         return {**out, **self.extra}
 
 
+_DEFAULTS = (DivergenceLimits(), Budget())  # frozen: one instance serves every run that gives none
+
+
 def output_grid(t_final: float, dt: float) -> np.ndarray:
     """Multiples of ``dt`` up to and including ``t_final`` (to round-off)."""
     n = int(math.floor(t_final / dt + 1e-9))
@@ -136,10 +142,10 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     output_dt = positive_scalar("output_dt", output_dt)
     if u_max is not None:
         u_max = positive_scalar("u_max", u_max)
-    limits = DivergenceLimits() if limits is None else limits
+    limits = _DEFAULTS[0] if limits is None else limits
     if not isinstance(limits, DivergenceLimits):
         raise ValueError(f"limits = {limits!r}: must be a DivergenceLimits")
-    budget = Budget() if budget is None else budget
+    budget = _DEFAULTS[1] if budget is None else budget
     if not isinstance(budget, Budget):
         raise ValueError(f"budget = {budget!r}: must be a Budget")
     noise = _noise(noise_std, rng, mode)
@@ -155,7 +161,7 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
             raise ValueError(f"method = {method!r}: must be one of {', '.join(SOLVER_NAMES)}")
         rtol, atol = positive_scalar("rtol", rtol), positive_scalar("atol", atol)
         rows = t_final / output_dt + 2
-        budget.refuse(f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
+        budget.refuse(lambda: f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                       "use a larger output_dt or a shorter t_final")
         return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=None,
                        limits=limits, budget=budget, method=method, rtol=rtol, atol=atol)
@@ -165,12 +171,12 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     plant_substeps = whole_number("plant_substeps", plant_substeps, 1)
     steps = (t_final / sample_time + 1) * plant_substeps
     name = "plant_steps_numpy" if numpy_path else "plant_steps"
-    budget.refuse(f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
+    budget.refuse(lambda: f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
                   f"{plant_substeps}", steps, name, "use a larger sample_time, fewer plant_substeps or a shorter "
                   "t_final")
     stride = max(1, int(round(output_dt / sample_time)))
     rows = t_final / sample_time / stride + 3
-    budget.refuse(f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
+    budget.refuse(lambda: f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                   "use a larger output_dt or a shorter t_final")
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
                    budget=budget, sample_time=sample_time, plant_substeps=plant_substeps,
