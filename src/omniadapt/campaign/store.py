@@ -106,6 +106,7 @@ class CampaignStore:
         self._metrics = [tuple(m) for m in self.manifest["metric_columns"]]
         cols = self.manifest["param_columns"]
         self._params = {name: cols[name] for name in self.campaign.parameter_names}  # design order
+        self._errors_stored: bool | None = None  # see write_chunk
 
     # ---------------------------------------------------------------------------------------------- create
 
@@ -187,10 +188,14 @@ class CampaignStore:
                     vals.append(None if v is None else float(v))
             values.append(vals)
         con = self._con
+        if self._errors_stored is None:  # once per store opened: is there an "error" row a retry replaces?
+            self._errors_stored = bool(con.execute("SELECT EXISTS (SELECT 1 FROM runs WHERE status = 'error')")
+                                       .fetchone()[0])
         con.execute("BEGIN IMMEDIATE")
         try:
-            con.executemany("DELETE FROM runs WHERE draw = ? AND controller = ? AND status = 'error'",
-                            [(r["draw"], r["controller"]) for r in result.rows])
+            if self._errors_stored:
+                con.executemany("DELETE FROM runs WHERE draw = ? AND controller = ? AND status = 'error'",
+                                [(r["draw"], r["controller"]) for r in result.rows])
             con.executemany(sql, values)
             next_id = con.execute("SELECT COALESCE(MAX(chunk), -1) + 1 FROM chunks").fetchone()[0]
             con.execute("INSERT INTO chunks VALUES (?, ?, ?, ?, ?, ?)",
@@ -199,6 +204,7 @@ class CampaignStore:
         except BaseException:
             con.execute("ROLLBACK")
             raise
+        self._errors_stored = self._errors_stored or any(r["status"] == "error" for r in result.rows)
 
     # ------------------------------------------------------------------------------------------------ read
 
