@@ -90,6 +90,8 @@ class RunBuilder:
             else:  # "<controller kind>.<gain>"
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
         self._robot_values, self._plant_values, self._sim_values = map(_picker, names.values())
+        self._physics_parameters = [prm for prm in campaign.parameters if prm.key in PHYSICS_KEYS]
+        self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
         self._gain_values = {kind: _picker(n) for kind, n in self._gain_names.items()}
         # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
         self.backend = "numba" if self.plant_spec is None else "auto"
@@ -109,25 +111,41 @@ class RunBuilder:
                 ctrl[gain] = float(params[prm.name])
         return ctrl
 
+    def _physics(self, params: Mapping[str, float]) -> dict[str, Any]:
+        """The physics of the draw's [robot] table: the campaign's robot with the draw's sampled values (a and b
+        as lists, as a scenario file writes them)."""
+        p = self.base_robot.physics
+        phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
+        for key in self._fixed_physics:
+            for i, v in self.fixed[key].items():
+                phys[key][int(i)] = v
+        for prm in self._physics_parameters:
+            v = float(params[prm.name])
+            if prm.key in PHYSICS:
+                phys[prm.key] = v
+            elif prm.component is None:  # a or b shared: one value for every wheel
+                phys[prm.key] = [v] * len(phys[prm.key])
+            else:
+                phys[prm.key][prm.component] = v
+        return phys
+
     def _draw_tables(self, params: Mapping[str, float], seed: int) -> dict:
         """Every table of the scenario but [controller]: what all controllers of a draw share."""
-        g, p = self.base_robot.geometry, self.base_robot.physics
-        phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
+        g = self.base_robot.geometry
+        phys = self._physics(params)
         x0 = list(self.x0)
         base_noise = self.sim.get("noise_std", [0.0, 0.0])
         noise = list(base_noise)
         sim = {k: v for k, v in self.sim.items() if k not in ("x0", "noise_std")}
         plant = None if self.plant_spec is None else dict(self.plant_spec)
-        vectors = {"a": phys["a"], "b": phys["b"], "x0": x0, "noise_std": noise}
-        for key, comps in self.fixed.items():
-            for i, v in comps.items():
+        vectors = {"x0": x0, "noise_std": noise}
+        for key in vectors.keys() & self.fixed.keys():
+            for i, v in self.fixed[key].items():
                 vectors[key][int(i)] = v
         for prm in self.campaign.parameters:
             v = float(params[prm.name])
-            if prm.key in PHYSICS:
-                phys[prm.key] = v
-            elif prm.key in ("a", "b") and prm.component is None:  # shared: one value for every wheel
-                phys[prm.key] = [v] * len(phys[prm.key])
+            if prm.key in PHYSICS_KEYS:
+                continue  # in phys
             elif prm.key in vectors:
                 vectors[prm.key][prm.component] = v
             elif prm.key in ("sample_time", "u_max"):
@@ -153,14 +171,15 @@ class RunBuilder:
         gains = self._gain_values[controller](params) if controller in self._gain_values else ()
         ckey = (controller, gains, rkey if controller == "oracle" else None)  # only the oracle reads the robot
         skey = self._sim_values(params)
-        robot, plant = self._robots.get(rkey), self._plants.get(pkey)
+        robot = self._robots.get(rkey)
+        if robot is None:  # a new draw, most often: only its physics table is needed
+            robot = self._robots[rkey] = self._robot(self._physics(params))
+        plant = robot if self.plant_spec is None else self._plants.get(pkey)  # the analytic plant is the robot
         ctrl, sim = self._controllers.get(ckey), self._sims.get(skey)
-        if robot is None or plant is None or sim is None:
+        if plant is None or sim is None:
             if self._last_draw[0] is not params or self._last_draw[1] != seed:  # a draw's controllers share them
                 self._last_draw = (params, seed, self._draw_tables(params, seed))
             sc = self._last_draw[2]
-            if robot is None:
-                robot = self._robots[rkey] = self._robot(sc["robot"])
             if plant is None:
                 plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
             if sim is None:

@@ -113,7 +113,7 @@ def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, f
                 pass
     ordered = []
     for draw, ctrl in pairs:
-        row = rows[(int(draw), ctrl)]  # the outcome's own dict, completed (made for this row alone)
-        row.update(draw=int(draw), controller=ctrl, params=dict(params[draw]), noise_seed=seeds[int(draw)])
+        row = rows[(int(draw), ctrl)]  # the outcome's own dict, completed (params: shared by the draw's rows)
+        row.update(draw=int(draw), controller=ctrl, params=params[draw], noise_seed=seeds[int(draw)])
         ordered.append(row)
     return ordered, out_series

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import operator
 import re
 import sqlite3
 import time
@@ -171,21 +172,22 @@ class CampaignStore:
         names = ["draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed",
                  *self._params.values(), *(c for _, _, c in self._metrics)]
         sql = f"INSERT INTO runs ({', '.join(map(_q, names))}) VALUES ({', '.join('?' * len(names))})"
-        params = tuple(self._params)
-        fields = [(f, a is not None) for f, a, _ in self._metrics if a in (None, 0)]  # a per-axis field once
+        # Getters run in C; a per-axis metric is one field of the row, spread over its three columns (NumPy
+        # floats bind as floats).
+        fixed = operator.itemgetter("draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed")
+        params = operator.itemgetter(*self._params) if self._params else lambda p: ()
+        fields = [(f, a is not None) for f, a, _ in self._metrics if a in (None, 0)]
+        metrics, per_axis = operator.itemgetter(*(f for f, _ in fields)), [ax for _, ax in fields]
         none3 = (None, None, None)
         values = []
         for row in result.rows:
-            vals = [row["draw"], row["controller"], row["status"], row["diverged_at"], row["message"],
-                    row["kernel"], row["noise_seed"]]
-            p = row["params"]
-            vals += [p[name] for name in params]
-            for field, per_axis in fields:
-                v = row.get(field)
-                if per_axis:
-                    vals += none3 if v is None else map(float, v)
+            p = params(row["params"])
+            vals = [*fixed(row), *(p if isinstance(p, tuple) else (p,))]
+            for v, ax in zip(metrics(row), per_axis, strict=True):
+                if ax:
+                    vals += none3 if v is None else v
                 else:
-                    vals.append(None if v is None else float(v))
+                    vals.append(v)
             values.append(vals)
         con = self._con
         if self._errors_stored is None:  # once per store opened: is there an "error" row a retry replaces?
