@@ -108,7 +108,7 @@ def test_design_depends_on_the_seed_alone():
 
 @settings(max_examples=60, deadline=None)
 @given(seed=st.one_of(st.integers(0, 2 ** 32 + 5), st.integers(0, 2 ** 200)),
-       draws=st.lists(st.integers(0, 10 ** 7), max_size=40))
+       draws=st.lists(st.integers(0, 10 ** 7), min_size=32, max_size=80))  # 32+: the vectorised path
 def test_vectorised_noise_seeds_are_seed_sequences(seed, draws):
     # noise_seeds reproduces SeedSequence's hashing in NumPy; noise_seed calls SeedSequence itself
     got = noise_seeds(seed, draws)
@@ -116,14 +116,15 @@ def test_vectorised_noise_seeds_are_seed_sequences(seed, draws):
 
 
 def test_quantiles_are_scipys_frozen_distributions_bit_for_bit():
-    # the design calls SciPy's ppf unfrozen (freezing is slow): the same arithmetic as the frozen objects
-    u = np.random.default_rng(3).random(500)
+    # the design calls SciPy's ppf unfrozen, or writes out its formula: the same bits as the frozen objects
+    u = np.concatenate([[0.0, 1.0, 2.0 ** -53, 1.0 - 2.0 ** -53], np.random.default_rng(3).random(500)])
     cases = [(Uniform(5.0, 11.0), stats.uniform(loc=5.0, scale=6.0)),
              (LogUniform(0.04, 0.16), stats.loguniform(0.04, 0.16)),
              (Normal(8.0, 2.0), stats.norm(loc=8.0, scale=2.0)),
              (Normal(8.0, 2.0, 6.0, 13.0), stats.truncnorm(-1.0, 2.5, loc=8.0, scale=2.0))]
     for dist, frozen in cases:
-        assert np.array_equal(dist.ppf(u), frozen.ppf(u)), dist
+        q = np.clip(u, 2.0 ** -53, 1.0 - 2.0 ** -53) if isinstance(dist, Normal) else u  # finite at 0 and 1
+        assert np.array_equal(dist.ppf(u), frozen.ppf(q)), dist
 
 
 # ----------------------------------------------------------------------------------------------- what it sets

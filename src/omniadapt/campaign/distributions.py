@@ -2,9 +2,10 @@
 
 Every sampling method (random, Sobol, Latin hypercube) produces points ``u`` in the unit cube; a parameter's
 value is its distribution's quantile function at ``u`` (SciPy's ``ppf``). One code path therefore serves every
-method, and the grid method reads its ``values`` directly. The quantile functions are called on SciPy's
-distribution objects with their parameters (``stats.uniform.ppf(u, loc, scale)``), never frozen first: the same
-arithmetic and bits, but freezing one formats its docstring, about 0.4 ms per parameter and design.
+method, and the grid method reads its ``values`` directly. The normal quantiles are called on SciPy's
+distribution objects with their parameters, never frozen first (freezing one formats its docstring, about 0.4 ms
+per parameter); the uniform and log-uniform ones are SciPy's formulas written out, which skips its argument
+checks (0.1 ms a call). Both give SciPy's frozen objects' bits, as a test checks.
 
 A distribution is an inline TOML table:
 ``{dist = "uniform", low, high}``, ``{dist = "loguniform", low, high}``,
@@ -81,7 +82,7 @@ class Uniform(_Interval):
     kind = "uniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
-        return stats.uniform.ppf(u, loc=self.low, scale=self.high - self.low)
+        return np.asarray(u, dtype=float) * (self.high - self.low) + self.low  # SciPy's uniform: q * scale + loc
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,10 @@ class LogUniform(_Interval):
     kind = "loguniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
-        return stats.loguniform.ppf(u, self.low, self.high)
+        # SciPy's loguniform (reciprocal) ppf, with its exact support ends at u = 0 and u = 1
+        u = np.asarray(u, dtype=float)
+        v = np.exp(np.log(self.low) + u * (np.log(self.high) - np.log(self.low)))
+        return np.where(u == 0.0, self.low, np.where(u == 1.0, self.high, v))
 
 
 @dataclass(frozen=True)

@@ -168,7 +168,9 @@ def noise_seeds(seed: int, draws) -> np.ndarray:
     per draw costs about 8 us, as much as building the draw's robot). The same numbers: tested against
     SeedSequence itself."""
     d = np.asarray(draws, dtype=np.int64)
-    if d.size and not 0 <= d.min() <= d.max() < 2 ** 32:  # a spawn-key word each: the layout assumed below
+    # A few draws: SeedSequence itself is cheaper than the ~40 array operations. Draws beyond 2**32 take two
+    # spawn-key words, a layout the code below does not assume.
+    if d.size < 32 or not 0 <= d.min() <= d.max() < 2 ** 32:
         return np.array([noise_seed(seed, int(k)) for k in d.ravel()], dtype=np.int64).reshape(d.shape)
     u32 = np.uint32
     run = []  # the seed as little-endian 32-bit words, zero-padded to the pool size (SeedSequence does so when
