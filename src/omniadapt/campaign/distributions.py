@@ -2,7 +2,10 @@
 
 Every sampling method (random, Sobol, Latin hypercube) produces points ``u`` in the unit cube; a parameter's
 value is its distribution's quantile function at ``u`` (SciPy's ``ppf``). One code path therefore serves every
-method, and the grid method reads its ``values`` directly.
+method, and the grid method reads its ``values`` directly. The normal quantiles are called on SciPy's
+distribution objects with their parameters, never frozen first (freezing one formats its docstring, about 0.4 ms
+per parameter); the uniform and log-uniform ones are SciPy's formulas written out, which skips its argument
+checks (0.1 ms a call). Both give SciPy's frozen objects' bits, as a test checks.
 
 A distribution is an inline TOML table:
 ``{dist = "uniform", low, high}``, ``{dist = "loguniform", low, high}``,
@@ -79,7 +82,7 @@ class Uniform(_Interval):
     kind = "uniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
-        return stats.uniform(loc=self.low, scale=self.high - self.low).ppf(u)
+        return np.asarray(u, dtype=float) * (self.high - self.low) + self.low  # SciPy's uniform: q * scale + loc
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,10 @@ class LogUniform(_Interval):
     kind = "loguniform"
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
-        return stats.loguniform(self.low, self.high).ppf(u)
+        # SciPy's loguniform (reciprocal) ppf, with its exact support ends at u = 0 and u = 1
+        u = np.asarray(u, dtype=float)
+        v = np.exp(np.log(self.low) + u * (np.log(self.high) - np.log(self.low)))
+        return np.where(u == 0.0, self.low, np.where(u == 1.0, self.high, v))
 
 
 @dataclass(frozen=True)
@@ -100,15 +106,12 @@ class Normal:
     high: float = math.inf
     kind = "normal"
 
-    def _frozen(self):
-        a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
-        return stats.truncnorm(a, b, loc=self.mean, scale=self.std)
-
     def ppf(self, u: np.ndarray) -> np.ndarray:
         u = np.clip(u, _U_EDGE, 1.0 - _U_EDGE)
         if math.isinf(self.low) and math.isinf(self.high):
-            return stats.norm(loc=self.mean, scale=self.std).ppf(u)
-        return self._frozen().ppf(u)
+            return stats.norm.ppf(u, loc=self.mean, scale=self.std)
+        a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
+        return stats.truncnorm.ppf(u, a, b, loc=self.mean, scale=self.std)
 
     def support(self) -> tuple[float, float]:
         return self.low, self.high

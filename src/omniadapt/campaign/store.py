@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import operator
 import re
 import sqlite3
 import time
@@ -53,7 +54,8 @@ def versions() -> dict[str, str]:
     return dict(_versions())
 
 
-def metric_layout() -> list[tuple[str, int | None, str]]:
+@functools.cache  # typing.get_type_hints takes about 0.5 ms, and the layout is fixed
+def metric_layout() -> tuple[tuple[str, int | None, str], ...]:
     """(Metrics field, axis index or None, column) for every stored metric."""
     hints = typing.get_type_hints(Metrics)
     out = []
@@ -66,7 +68,7 @@ def metric_layout() -> list[tuple[str, int | None, str]]:
             out += [(f.name, i, f"{f.name}_{ax}") for i, ax in enumerate(AXES)]
         else:
             out.append((f.name, None, f.name))
-    return out
+    return tuple(out)
 
 
 def param_column(name: str) -> str:
@@ -105,6 +107,7 @@ class CampaignStore:
         self._metrics = [tuple(m) for m in self.manifest["metric_columns"]]
         cols = self.manifest["param_columns"]
         self._params = {name: cols[name] for name in self.campaign.parameter_names}  # design order
+        self._errors_stored: bool | None = None  # see write_chunk
 
     # ---------------------------------------------------------------------------------------------- create
 
@@ -124,8 +127,12 @@ class CampaignStore:
                 "message TEXT", "kernel TEXT", "noise_seed INTEGER"]
         cols += [f"{_q(c)} REAL" for c in params.values()]
         cols += [f"{_q(c)} REAL" for _, _, c in metrics]
-        con = _connect(tmp)  # WAL from the start: the file is renamed into place only once complete and closed
+        # A private file until the rename: no journal and no syncs while it is built (replace_durably syncs it
+        # whole), then WAL, which the file keeps. About 15x cheaper than building it in WAL mode.
+        con = sqlite3.connect(tmp, isolation_level=None)
         try:
+            con.execute("PRAGMA journal_mode=OFF")
+            con.execute("PRAGMA synchronous=OFF")
             con.execute("BEGIN")
             con.execute("CREATE TABLE manifest (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
             con.execute(f"CREATE TABLE runs ({', '.join(cols)}, PRIMARY KEY (draw, controller)) WITHOUT ROWID")
@@ -137,6 +144,7 @@ class CampaignStore:
             con.executemany("INSERT INTO manifest VALUES (?, ?)",
                             [(k, json.dumps(v, sort_keys=True)) for k, v in manifest.items()])
             con.execute("COMMIT")
+            con.execute("PRAGMA journal_mode=WAL")
         finally:
             con.close()
         replace_durably(tmp, path)
@@ -164,20 +172,32 @@ class CampaignStore:
         names = ["draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed",
                  *self._params.values(), *(c for _, _, c in self._metrics)]
         sql = f"INSERT INTO runs ({', '.join(map(_q, names))}) VALUES ({', '.join('?' * len(names))})"
+        # Getters run in C; a per-axis metric is one field of the row, spread over its three columns (NumPy
+        # floats bind as floats).
+        fixed = operator.itemgetter("draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed")
+        params = operator.itemgetter(*self._params) if self._params else lambda p: ()
+        fields = [(f, a is not None) for f, a, _ in self._metrics if a in (None, 0)]
+        metrics, per_axis = operator.itemgetter(*(f for f, _ in fields)), [ax for _, ax in fields]
+        none3 = (None, None, None)
         values = []
         for row in result.rows:
-            vals = [row["draw"], row["controller"], row["status"], row["diverged_at"], row["message"],
-                    row["kernel"], row["noise_seed"]]
-            vals += [row["params"][name] for name in self._params]
-            for field, axis, _ in self._metrics:
-                v = row.get(field)
-                vals.append(None if v is None else float(v if axis is None else v[axis]))
+            p = params(row["params"])
+            vals = [*fixed(row), *(p if isinstance(p, tuple) else (p,))]
+            for v, ax in zip(metrics(row), per_axis, strict=True):
+                if ax:
+                    vals += none3 if v is None else v
+                else:
+                    vals.append(v)
             values.append(vals)
         con = self._con
+        if self._errors_stored is None:  # once per store opened: is there an "error" row a retry replaces?
+            self._errors_stored = bool(con.execute("SELECT EXISTS (SELECT 1 FROM runs WHERE status = 'error')")
+                                       .fetchone()[0])
         con.execute("BEGIN IMMEDIATE")
         try:
-            con.executemany("DELETE FROM runs WHERE draw = ? AND controller = ? AND status = 'error'",
-                            [(r["draw"], r["controller"]) for r in result.rows])
+            if self._errors_stored:
+                con.executemany("DELETE FROM runs WHERE draw = ? AND controller = ? AND status = 'error'",
+                                [(r["draw"], r["controller"]) for r in result.rows])
             con.executemany(sql, values)
             next_id = con.execute("SELECT COALESCE(MAX(chunk), -1) + 1 FROM chunks").fetchone()[0]
             con.execute("INSERT INTO chunks VALUES (?, ?, ?, ?, ?, ?)",
@@ -186,6 +206,7 @@ class CampaignStore:
         except BaseException:
             con.execute("ROLLBACK")
             raise
+        self._errors_stored = self._errors_stored or any(r["status"] == "error" for r in result.rows)
 
     # ------------------------------------------------------------------------------------------------ read
 
