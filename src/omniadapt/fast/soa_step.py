@@ -220,7 +220,7 @@ def _stage_trig(B, nl):
 def _rk4(B, nl, h, shared):
     """One classical RK4 step of length h on the rows RXN, for the twin: a loop over the four stages, each a
     lane loop (one inlined right-hand side instead of four, and fewer live registers per loop). rk4_L writes
-    the stages out instead (_rk4_stages_L), with the same operations. ``shared``: rows RTH already hold sin/cos
+    the stages out instead, with the same operations. ``shared``: rows RTH already hold sin/cos
     of the start heading, and rows RTST too (the controller's, of the same number: first substep, no noise)."""
     hh = 0.5 * h
     h6 = h / 6.0
