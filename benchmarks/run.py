@@ -325,7 +325,7 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
     from omniadapt.fast import soa
     from omniadapt.fast.encode import robot_params
     from omniadapt.fast.registry import controller_kernel
-    from omniadapt.fast.soa_layout import BLOCK, CCA, CL, RMEAS, ROK, RX, RXC, L
+    from omniadapt.fast.soa_layout import CCA, CL, RMEAS, ROK, RX, RXC, L
 
     mod = soa.step_module(fast)
     flags = dict(error_model="numpy", fastmath=mod.FASTMATH)
@@ -334,7 +334,7 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
     P = np.array([robot_params(r) for r in _batch_robots(L)])
     C = np.tile(kern.encode(ctrl), (L, 1))
     X = np.tile(PAPER_INITIAL_STATE, (L, 1)) + 0.05 * np.random.default_rng(1).normal(size=(L, 6))
-    Bs = np.zeros((1, BLOCK))
+    Bs = soa.blocks(1)  # 64-byte aligned, as the kernel's
     soa.pack(Bs, P, soa.plant_derived(P), C, soa.derived(kern.kind, C), X, np.tile(ctrl.initial_state(), (L, 1)),
              np.ones(L), np.arange(L).reshape(1, L))
     B0 = Bs[0]

@@ -195,6 +195,18 @@ def test_plant_step_matches_the_numpy_reference_and_the_twin(rng):
         close(twin - x[j], h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), 1e-10)
 
 
+def test_block_buffers_start_on_a_cache_line():
+    """soa.blocks: zeroed, C-contiguous (nb, BLOCK) buffers whose data start on a 64-byte boundary, whatever NumPy's
+    allocator returns (a large array sits 16 bytes into its pages, a small one anywhere on 16 bytes)."""
+    held = []
+    for nb in (1, 2, 3, 16, 40):
+        for _ in range(3):
+            Bs = soa.blocks(nb)
+            held.append(Bs)  # keep them alive, so that each allocation lands somewhere else
+            assert Bs.shape == (nb, BLOCK) and Bs.flags["C_CONTIGUOUS"] and not Bs.any()
+            assert Bs.ctypes.data % 64 == 0
+
+
 def test_lane_stages_ask_for_512_bit_vectors():
     """Every lane-loop stage carries LLVM's per-function vector-width attribute (omniadapt.fast.wide); on a CPU
     with AVX-512 the plant stage then runs in zmm registers. The fastmath build is checked: it is never cached,

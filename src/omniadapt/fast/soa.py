@@ -179,6 +179,18 @@ def plant_derived(P_all: np.ndarray) -> np.ndarray:
     return np.concatenate([N.reshape(m, 9), P.reshape(m, 9), dc[:, None], ds[:, None]], axis=1)
 
 
+def blocks(nb: int) -> np.ndarray:
+    """nb zeroed block buffers, (nb, BLOCK), starting on a 64-byte boundary. Every row of a block is L = 16
+    floats (128 bytes), so each vector load and store of a lane loop then falls within one cache line. NumPy
+    aligns only to 16 bytes (a large array sits 16 bytes into its pages), and a zmm access that straddles two
+    lines costs about two: main's kernel took 18 % less CPU per run in the same process when its buffer was
+    aligned (notes/soa4.md), and the process-to-process swings of earlier measurements came from this. The bits
+    do not depend on it."""
+    buf = np.zeros(nb * BLOCK + 8)
+    off = (-buf.ctypes.data % 64) // 8
+    return buf[off:off + nb * BLOCK].reshape(nb, BLOCK)
+
+
 @njit(cache=True, error_model="numpy")
 def pack(Bs, P_all, Q_all, C_all, D_all, X0, XC0, bounds, ridx):
     """Fill each block from its runs: ridx[b, j] is the run in lane j. A padding lane (past the last run)
@@ -311,7 +323,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     m = P_all.shape[0]
     nb = -(-m // L)
     ridx = np.minimum(np.arange(nb * L), m - 1).reshape(nb, L).astype(np.int64)
-    Bs = np.zeros((nb, BLOCK))
+    Bs = blocks(nb)
     XC0 = np.ascontiguousarray(XC0, dtype=float).reshape(m, -1)
     C_all = np.ascontiguousarray(C_all, float)
     P_all = np.ascontiguousarray(P_all, float)
@@ -371,7 +383,7 @@ def run_twin(P, ckind, C, rkind, R, x0, xc0, bound, Ts, n, stride, sub, u_max, l
     run(..., fast=False) equals bit for bit. ``noise`` is the run's (n + 1, 6) scaled noise, or None.
     Returns what :func:`run` returns, for one run."""
     ridx = np.zeros((1, L), dtype=np.int64)
-    Bs = np.zeros((1, BLOCK))
+    Bs = blocks(1)
     xc0 = np.asarray(xc0, dtype=float).reshape(1, -1)
     C = np.asarray(C, float)[None]
     P = np.asarray(P, float)[None]
