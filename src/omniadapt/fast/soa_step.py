@@ -741,41 +741,6 @@ def _alive(B, nl):
 # Stages, each compiled on its own: *_L over the L lanes of a block (a compile-time trip count, so LLVM
 # vectorises the lane loop without a remainder), *_1 over lane 0 alone (the twin). Three calls per sample
 # (controller, plant, commit) and one per recorded row.
-# The lane loop of each law, called with diag a constant (Numba compiles one copy per value; LLVM inlines it into
-# the stage): with diag a run-time flag, its 18 stores of diagnostics were masked stores in every sample, recorded
-# or not (notes/soa4.md).
-@jit
-def _sf_lanes(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    inline_into_callers()
-    prefer_wide_vectors()
-    for j in range(L):
-        _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def _pure_lanes(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    inline_into_callers()
-    prefer_wide_vectors()
-    for j in range(L):
-        _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def _ce_lanes(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    inline_into_callers()
-    prefer_wide_vectors()
-    for j in range(L):
-        _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
-@jit
-def _oracle_lanes(B, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8):
-    inline_into_callers()
-    prefer_wide_vectors()
-    for j in range(L):
-        _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-
-
 @jit
 def sf_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, robust, lim_state, lim_volt,
          r0, r1, r2, r3, r4, r5, r6, r7, r8):
@@ -783,10 +748,8 @@ def sf_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, 
     diagnostics if asked), the divergence test: returns how many lanes stop here."""
     prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
-    if diag:  # a constant in each call: the diagnostics' stores are compiled only where they are made
-        _sf_lanes(B, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-    else:
-        _sf_lanes(B, False, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    for j in range(L):
+        _sf(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, L)
     if robust:
         _robust(B, L)
@@ -809,10 +772,8 @@ def pure_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag
            r0, r1, r2, r3, r4, r5, r6, r7, r8):
     prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
-    if diag:  # a constant in each call: the diagnostics' stores are compiled only where they are made
-        _pure_lanes(B, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-    else:
-        _pure_lanes(B, False, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    for j in range(L):
+        _pure(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, L)
     if robust:
         _robust(B, L)
@@ -835,10 +796,8 @@ def ce_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, diag, 
          r0, r1, r2, r3, r4, r5, r6, r7, r8):
     prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
-    if diag:  # a constant in each call: the diagnostics' stores are compiled only where they are made
-        _ce_lanes(B, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-    else:
-        _ce_lanes(B, False, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    for j in range(L):
+        _ce(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     _gamma_theta(B, L)
     if robust:
         _robust(B, L)
@@ -861,10 +820,8 @@ def oracle_L(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, di
              r0, r1, r2, r3, r4, r5, r6, r7, r8):
     prefer_wide_vectors()
     _measure(B, L, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started)
-    if diag:  # a constant in each call: the diagnostics' stores are compiled only where they are made
-        _oracle_lanes(B, True, r0, r1, r2, r3, r4, r5, r6, r7, r8)
-    else:
-        _oracle_lanes(B, False, r0, r1, r2, r3, r4, r5, r6, r7, r8)
+    for j in range(L):
+        _oracle(B, j, diag, r0, r1, r2, r3, r4, r5, r6, r7, r8)
     return _codes(B, L, lim_state, lim_volt)
 
 
