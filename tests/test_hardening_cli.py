@@ -48,16 +48,17 @@ def leftovers(folder: Path) -> list[str]:
 
 # --- Ctrl-C ------------------------------------------------------------------------------------------------------
 
-def _interrupt_after_start(tmp_path: Path, scenario: str, wait_for: str = "", delay: float = 2.0):
+def _interrupt_after_start(tmp_path: Path, scenario: str, wait_for: str | None = "", delay: float = 2.0):
     """Start `simulate` on a long run, SIGINT it `delay` s after its output folder appears (the folder is made
-    just before the simulation starts, so interpreter start-up and imports do not eat into the delay)."""
+    just before the simulation starts, so interpreter start-up and imports do not eat into the delay), or
+    `delay` s after the start if `wait_for` is None."""
     (tmp_path / "long.toml").write_text(scenario)
     proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "simulate", "long.toml", "--out", "o"],
                             cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        target = tmp_path / "o" / wait_for
-        while not target.exists() and proc.poll() is None and time.monotonic() < deadline:
+        target = tmp_path / "o" / (wait_for or "")
+        while wait_for is not None and not target.exists() and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.02)
         time.sleep(delay)
         assert proc.poll() is None, f"the run ended before the interrupt: {proc.stderr.read()}"
@@ -89,6 +90,18 @@ def test_sigint_during_a_long_run_exits_130_with_one_line_and_no_files(tmp_path,
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     assert err.strip().splitlines() == ["omniadapt: interrupted; no file of this run was left"]
     assert leftovers(tmp_path / "o") == []  # the folder it made is gone again
+
+
+@pytest.mark.parametrize("delay", [0.15, 0.4, 0.8])
+def test_sigint_while_the_command_still_imports_exits_130_with_one_line(tmp_path, delay):
+    """Ctrl-C in the first second, while NumPy, SciPy and Numba load: still one line and status 130 (import
+    omniadapt is lazy, so the imports happen under the command's handler)."""
+    code, err = _interrupt_after_start(tmp_path, LONG_NUMBA, wait_for=None, delay=delay)
+    # 130, or death by SIGINT (a shell reads both as $? = 130): CPython's `-m` ends a process by SIGINT when a
+    # KeyboardInterrupt once left C-level code run during an import, even though main() caught it.
+    assert code in (130, -signal.SIGINT), err
+    assert err.strip().splitlines() == ["omniadapt: interrupted; no file of this run was left"], err
+    assert leftovers(tmp_path / "o") == []
 
 
 def test_sigint_during_reproduce_rolls_back_the_files_already_written(tmp_path):

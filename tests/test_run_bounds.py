@@ -111,14 +111,16 @@ def test_V_that_overflows_is_not_written():
     assert res.V is None and "V" not in res.columns()
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("mode", ["continuous", "sampled"])
-def test_a_plant_whose_mass_matrix_overflows_stops_as_the_plant_on_the_numpy_path(mode):
-    """m = 1e300 passes every input check, then M overflows to a singular matrix: the NumPy path stops the run
-    as the plant blowing up, with the time, instead of raising numpy's LinAlgError out of simulate (which the
-    CLI would report as bad input, losing the run)."""
+def test_a_plant_whose_mass_matrix_overflows_stops_as_the_plant(mode, backend):
+    """m = 1e300 passes every input check, then M overflows to a singular matrix: both paths stop the run as the
+    plant blowing up, with the time. The NumPy path no longer raises numpy's LinAlgError out of simulate (which
+    the CLI would report as bad input, losing the run); the compiled continuous loop no longer blames the
+    controller for the non-finite voltage that follows the plant's non-finite derivative."""
     from dataclasses import replace
 
     huge = replace(R, physics=replace(R.physics, m=1e300))
-    res = oa.simulate(huge, oa.paper_controller(), F, X0, 0.05, mode=mode, backend="numpy")
+    res = oa.simulate(huge, oa.paper_controller(), F, X0, 0.05, mode=mode, backend=backend)
     assert res.status == "diverged" and "the plant blew up" in res.message and res.diverged_at is not None
     assert 0.0 <= res.diverged_at <= 0.002

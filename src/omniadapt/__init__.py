@@ -4,59 +4,64 @@ Implements Huang & Hung, "Singularity-Free Adaptive Control for Uncertain Omnidi
 with the corrections of ``shared/paper/ERRATA.md``.
 """
 
-from .controllers import (
-    AdaptiveGains,
-    CertaintyEquivalenceAdaptive,
-    ComputedTorqueOracle,
-    InverseKinematicsPID,
-    PureAdaptiveLinearizing,
-    SingularityFreeAdaptive,
-    check_lambda0,
-    paper_controller,
-    paper_gains,
-    robust_controller,
-)
-from .model import Geometry, Physics, Robot, paper_robot
-from .references import (
-    PAPER_INITIAL_STATE,
-    Circle,
-    FigureEight,
-    QuinticMove,
-    RotatingCircle,
-    WaypointSpline,
-    paper_reference,
-)
-from .simulation import BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch
+# ruff: noqa: F401  (the TYPE_CHECKING imports at the end only tell static tools what __getattr__ serves)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.2.0"
 
-__all__ = [
-    "PAPER_INITIAL_STATE",
-    "AdaptiveGains",
-    "BatchResult",
-    "CertaintyEquivalenceAdaptive",
-    "Circle",
-    "ComputedTorqueOracle",
-    "DivergenceLimits",
-    "FigureEight",
-    "Geometry",
-    "InverseKinematicsPID",
-    "Metrics",
-    "Physics",
-    "PureAdaptiveLinearizing",
-    "QuinticMove",
-    "Robot",
-    "RotatingCircle",
-    "SimResult",
-    "SingularityFreeAdaptive",
-    "WaypointSpline",
-    "__version__",
-    "check_lambda0",
-    "paper_controller",
-    "paper_gains",
-    "paper_reference",
-    "paper_robot",
-    "robust_controller",
-    "simulate",
-    "simulate_batch",
-]
+# The public names, by the module that defines them. They are imported on first use (PEP 562), so that
+# ``import omniadapt`` is cheap and the command line imports NumPy, SciPy and Numba inside its Ctrl-C handler.
+_EXPORTS = {
+    "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "InverseKinematicsPID",
+                    "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_lambda0", "paper_controller",
+                    "paper_gains", "robust_controller"),
+    "model": ("Geometry", "Physics", "Robot", "paper_robot"),
+    "references": ("PAPER_INITIAL_STATE", "Circle", "FigureEight", "QuinticMove", "RotatingCircle", "WaypointSpline",
+                   "paper_reference"),
+    "simulation": ("BatchResult", "DivergenceLimits", "Metrics", "SimResult", "simulate", "simulate_batch"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = sorted([*_MODULE_OF, "__version__"])
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module 'omniadapt' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_MODULE_OF})
+
+
+if TYPE_CHECKING:  # what static tools and IDEs see
+    from .controllers import (
+        AdaptiveGains,
+        CertaintyEquivalenceAdaptive,
+        ComputedTorqueOracle,
+        InverseKinematicsPID,
+        PureAdaptiveLinearizing,
+        SingularityFreeAdaptive,
+        check_lambda0,
+        paper_controller,
+        paper_gains,
+        robust_controller,
+    )
+    from .model import Geometry, Physics, Robot, paper_robot
+    from .references import (
+        PAPER_INITIAL_STATE,
+        Circle,
+        FigureEight,
+        QuinticMove,
+        RotatingCircle,
+        WaypointSpline,
+        paper_reference,
+    )
+    from .simulation import BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch

@@ -5,9 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
-from .. import __version__
+from .. import __version__  # cheap: NumPy and the rest are imported in main, under its Ctrl-C handler
 
 EPILOG = """exit status: 0 done; 2 bad input or an unusable output folder (the message names what is wrong);
 3 a run did not end "ok" (diverged or lost track: its files are still written, with status and time in
@@ -17,6 +15,8 @@ Output files appear whole or not at all, summary.json last; a folder holding an 
 
 
 def _model(_: argparse.Namespace) -> int:
+    import numpy as np
+
     from ..model import lambda0, paper_robot, parameter_vector
 
     robot = paper_robot()

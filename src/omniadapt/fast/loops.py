@@ -239,6 +239,9 @@ def sampled_batch_chunk(P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, str
 @njit(**KERNEL)
 def _closed_rhs(P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
     """d/dt [x, xc] of the continuous closed loop; returns a status code (nonzero: diverged)."""
+    for i in range(6):  # a stage state gone bad is the integration of the plant blowing up; the controller,
+        if not (abs(z[i]) <= lim_state):  # evaluated there, would only be blamed for the voltage that follows
+            return BAD_STATE
     reference_eval(rkind, R, t, ref)
     xc = z[6:]
     controller_eval(ckind, C, t, z, xc, ref, u, dxc, diag, w)

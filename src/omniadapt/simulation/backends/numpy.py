@@ -53,6 +53,8 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
     def rhs(t, z):
         evals[0] += 1
         x, xc = z[:6], z[6:]
+        if not np.all(np.abs(x) <= limits.state):  # a stage state gone bad: the plant blew up (as compiled)
+            raise _Stopped(t, Stop.BAD_STATE)
         sig = controller.evaluate(t, x, xc, _reference(reference, t))
         stop = divergence(x, sig.u, limits)
         if stop is not Stop.OK:
