@@ -835,6 +835,8 @@ def oracle_1(B, noise, ridx, kk, has_noise, fkind, fgain, fbeta, fT, started, di
 
 @jit
 def _stage_trig_L(B):
+    """_stage_trig over the L lanes, compiled once and inlined by LLVM at rk4_L's three call sites: inlined by
+    Numba instead (with its sincos fix-up), it made rk4_L's cold compile 12.7 s instead of 4.3 s."""
     inline_into_callers()
     prefer_wide_vectors()
     _stage_trig(B, L)
