@@ -325,3 +325,29 @@ def test_the_local_executor_imports_no_dask():
             "assert not {'dask', 'distributed'} & set(sys.modules), sorted(m for m in sys.modules if 'dask' in m)\n")
     done = subprocess.run([sys.executable, "-c", code], env=_env(), capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+class _LostFuture:
+    """A future whose worker left after its result arrived: Dask then reads it "lost", and asking it for its
+    exception would wait for a recomputation (forever, on a cluster without workers)."""
+
+    status = "lost"
+
+    def exception(self, *args, **kwargs):
+        raise AssertionError("_outcome asked a lost future for its exception: that call can wait forever")
+
+
+def test_an_outcome_is_decided_by_what_arrived_not_by_the_futures_status_now():
+    from omniadapt.campaign.executors import ChunkResult
+
+    campaign = parse_campaign(CAMPAIGN)
+    ex = object.__new__(DaskExecutor)  # no cluster: _outcome reads only _stop
+    ex._stop = False
+    job = ChunkJob(campaign=campaign, chunk_id=0, pairs=((0, "proposed"),),
+                   params=campaign.draw_params([0], campaign.design()), series="none")
+    arrived = ChunkResult(chunk_id=0, rows=(), worker="w")
+    assert ex._outcome(_LostFuture(), arrived, job, True, None) is arrived
+    failed = ex._outcome(_LostFuture(), (OSError, OSError("connection reset"), None), job, True, None)
+    assert failed.rows[0]["status"] == "error" and "OSError: connection reset" in failed.rows[0]["message"]
+    lost = ex._outcome(_LostFuture(), None, job, True, None)
+    assert lost.rows[0]["status"] == "error" and "lost" in lost.rows[0]["message"]

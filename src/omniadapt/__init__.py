@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-__version__ = "0.2.0"
+__version__ = "0.2.1"
 
 # The public names, by the module that defines them. They are imported on first use (PEP 562), so that
 # ``import omniadapt`` is cheap and the command line imports NumPy, SciPy and Numba inside its Ctrl-C handler.

@@ -359,7 +359,10 @@ class DaskExecutor:
         while self._probe and not self._stop:
             done = [f for f, _ in self._probe if f.status == "finished"]
             if done:
-                res = done[0].result()
+                try:  # bounded: a worker that leaves now turns the future "lost" again
+                    res = done[0].result(timeout=max(self.worker_timeout, 1.0))
+                except Exception:  # lost, or failed on its rerun: keep waiting (threads() ends a dead cluster)
+                    continue
                 per_run = res.seconds / max(len(res.rows), 1)
                 break
             if all(f.status in ("error", "cancelled") for f, _ in self._probe):
@@ -439,15 +442,20 @@ class DaskExecutor:
 
     def _outcome(self, fut, result, job: ChunkJob, single: bool, submit) -> ChunkResult | None:
         """The result to commit for a completed future, or None after resubmitting a failed chunk run by run."""
-        if fut.status == "finished":
+        # Decided by what arrived, never by the future's status now: a result in hand stays valid after its
+        # worker left (the future then reads "lost"), and asking a lost future for its exception would wait for a
+        # recomputation that a cluster without workers never does.
+        if isinstance(result, ChunkResult):
             return result
         if self._stop:  # stopping: only what arrived is committed; --resume runs the rest
             return None
-        if fut.status == "cancelled":
+        exc = result[1] if isinstance(result, tuple) and len(result) == 3 else result  # (type, exc, traceback)
+        if fut.status == "cancelled" or type(exc).__name__ == "CancelledError":
             reason = "cancelled by the Dask scheduler"
-        else:
-            exc = fut.exception()
+        elif isinstance(exc, BaseException):
             reason = f"{type(exc).__name__}: {_connect_reason(exc)}"
+        else:
+            reason = f"its result was lost (the future is {fut.status})"
         if len(job.pairs) > 1 and not single:
             for d, c in job.pairs:  # alone, a run that kills its worker or raises takes only itself down
                 submit(ChunkJob(campaign=job.campaign, chunk_id=job.chunk_id, pairs=((d, c),),
