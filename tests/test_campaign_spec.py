@@ -187,6 +187,11 @@ def test_the_builders_caches_never_serve_one_draw_the_objects_of_another():
         else:
             assert got.controller.gains == want.controller.gains
     assert cached.build(rows[0], "proposed", 0).controller.gains.k_s == rows[0]["proposed.k_s"]
+    reused, one = dict(rows[1]), RunBuilder(c)  # one dict, changed in place between calls with the same seed
+    for d in (1, 2):
+        reused.update(rows[d])
+        got, want = one.build(reused, "proposed", 7), RunBuilder(c).build(rows[d], "proposed", 7)
+        assert got.options == want.options and got.x0.tolist() == want.x0.tolist()
 
 
 def test_controller_overrides_and_oracle_reads_the_true_robot():

@@ -92,6 +92,17 @@ def test_sigint_during_a_long_run_exits_130_with_one_line_and_no_files(tmp_path,
     assert leftovers(tmp_path / "o") == []  # the folder it made is gone again
 
 
+def test_the_lazy_package_still_serves_its_subpackages_and_names():
+    """`import omniadapt` imports nothing heavy now, but `omniadapt.model`, `omniadapt.campaign.run_campaign` and
+    the top-level names work as they did, in a fresh interpreter."""
+    code = ("import sys, omniadapt as o; assert 'numba' not in sys.modules; "
+            "print(o.model.paper_robot().physics.m, o.campaign.run_campaign.__name__, o.simulate.__name__); "
+            "o.nothing_of_the_kind")
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=120)
+    assert done.stdout.split() == ["8.0", "run_campaign", "simulate"], done.stderr
+    assert "AttributeError: module 'omniadapt' has no attribute 'nothing_of_the_kind'" in done.stderr
+
+
 @pytest.mark.parametrize("delay", [0.15, 0.4, 0.8])
 def test_sigint_while_the_command_still_imports_exits_130_with_one_line(tmp_path, delay):
     """Ctrl-C in the first second, while NumPy, SciPy and Numba load: still one line and status 130 (import

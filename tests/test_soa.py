@@ -14,6 +14,7 @@ tests/test_fast_equivalence applies at random states, and metrics over long runs
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import replace
 
@@ -455,9 +456,11 @@ def test_the_kept_threads_serve_later_calls_and_a_forked_child():
         pytest.skip("one thread: the blocks run in the calling thread")
     robots, x0s = batch_inputs(40, seed=9)  # three blocks: both threads get work
     first = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 0.5)
-    pool = soa._POOL["pool"]
+    pool = soa._thread_pool()
+    small = oa.simulate_batch(robots[:16], oa.paper_controller(), REF, x0s[:16], 0.5)  # one block: one thread
     again = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 0.5)
-    assert soa._POOL["pool"] is pool and [r.metrics for r in again.runs] == [r.metrics for r in first.runs]
+    assert soa._thread_pool() is pool and [r.metrics for r in again.runs] == [r.metrics for r in first.runs]
+    assert [r.metrics for r in small.runs] == [r.metrics for r in first.runs[:16]]
     ctx = multiprocessing.get_context("fork")
     parent, child = ctx.Pipe()
     proc = ctx.Process(target=_batch_in_child, args=(child, robots, x0s))
@@ -469,3 +472,34 @@ def test_the_kept_threads_serve_later_calls_and_a_forked_child():
         proc.join(5)
         if proc.is_alive():
             proc.kill()
+
+
+def test_callers_in_several_threads_with_other_thread_counts_share_the_kept_threads():
+    """Two Python threads run batches at once, with 3 Numba threads: a big batch uses three block threads, a small
+    one two. Neither shuts the pool down under the other (each call submits only as many blocks as it uses)."""
+    import subprocess
+    import sys
+
+    code = """
+import threading, numpy as np, omniadapt as oa
+ref, ctrl, robot = oa.paper_reference(), oa.paper_controller(), oa.paper_robot()
+x0 = np.asarray(oa.PAPER_INITIAL_STATE, float)
+def go(n, t_final, out):
+    try:
+        oa.simulate_batch(robot, ctrl, ref, np.tile(x0, (n, 1)), t_final, n_runs=n, kernel="soa")
+        out.append("ok")
+    except Exception as exc:
+        out.append(repr(exc))
+out = []
+go(32, 0.1, out)
+big = threading.Thread(target=go, args=(256, 20.0, out))
+big.start()
+for _ in range(5):
+    go(32, 0.2, out)
+big.join()
+print(out)
+"""
+    env = {**os.environ, "NUMBA_NUM_THREADS": "3"}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == str(["ok"] * 7), done.stdout

@@ -30,9 +30,17 @@ __all__ = sorted([*_MODULE_OF, "__version__"])
 
 def __getattr__(name: str):
     module = _MODULE_OF.get(name)
-    if module is None:
+    if module is not None:
+        value = getattr(importlib.import_module(f".{module}", __name__), name)
+    elif not name.startswith("__"):  # a subpackage, as `import omniadapt; omniadapt.model` has always allowed
+        try:
+            value = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module 'omniadapt' has no attribute {name!r}") from None
+    else:
         raise AttributeError(f"module 'omniadapt' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
     globals()[name] = value  # later look-ups skip this function
     return value
 

@@ -76,7 +76,7 @@ class RunBuilder:
         self._plants: dict[tuple, Any] = {}
         self._controllers: dict[tuple, Any] = {}
         self._sims: dict[tuple, tuple] = {}
-        self._last_draw: tuple = (None, None, None)  # (params, seed, _draw_tables(params, seed)) of the last miss
+        self._last_draw: tuple = (None, None)  # ((values, seed), _draw_tables(params, seed)) of the last miss
         # Which sampled values each object of a run depends on (the cache keys of build).
         names = {"robot": [], "plant": [], "sim": []}
         self._gain_names: dict[str, list[str]] = {}
@@ -91,6 +91,7 @@ class RunBuilder:
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
         self._robot_values, self._plant_values, self._sim_values = map(_picker, names.values())
         self._physics_parameters = [prm for prm in campaign.parameters if prm.key in PHYSICS_KEYS]
+        self._all_values = _picker([prm.name for prm in campaign.parameters])
         self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
         self._gain_values = {kind: _picker(n) for kind, n in self._gain_names.items()}
         # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
@@ -177,9 +178,10 @@ class RunBuilder:
         plant = robot if self.plant_spec is None else self._plants.get(pkey)  # the analytic plant is the robot
         ctrl, sim = self._controllers.get(ckey), self._sims.get(skey)
         if plant is None or sim is None:
-            if self._last_draw[0] is not params or self._last_draw[1] != seed:  # a draw's controllers share them
-                self._last_draw = (params, seed, self._draw_tables(params, seed))
-            sc = self._last_draw[2]
+            key = (self._all_values(params), seed)  # the draw's values, not its dict: a caller may reuse one
+            if self._last_draw[0] != key:  # a draw's controllers share these tables
+                self._last_draw = (key, self._draw_tables(params, seed))
+            sc = self._last_draw[1]
             if plant is None:
                 plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
             if sim is None:

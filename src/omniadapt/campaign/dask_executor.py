@@ -362,6 +362,8 @@ class DaskExecutor:
                 try:  # bounded: a worker that leaves now turns the future "lost" again
                     res = done[0].result(timeout=max(self.worker_timeout, 1.0))
                 except Exception:  # lost, or failed on its rerun: keep waiting (threads() ends a dead cluster)
+                    self.threads()
+                    time.sleep(POLL)
                     continue
                 per_run = res.seconds / max(len(res.rows), 1)
                 break
@@ -450,7 +452,7 @@ class DaskExecutor:
         if self._stop:  # stopping: only what arrived is committed; --resume runs the rest
             return None
         exc = result[1] if isinstance(result, tuple) and len(result) == 3 else result  # (type, exc, traceback)
-        if fut.status == "cancelled" or type(exc).__name__ == "CancelledError":
+        if fut.status == "cancelled" or "CancelledError" in type(exc).__name__:  # also FutureCancelledError
             reason = "cancelled by the Dask scheduler"
         elif isinstance(exc, BaseException):
             reason = f"{type(exc).__name__}: {_connect_reason(exc)}"

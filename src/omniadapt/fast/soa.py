@@ -285,22 +285,34 @@ def robust_options(ckind: int, C_all: np.ndarray) -> bool:
                        | (C_all[:, k.C_AB] > -np.inf)))
 
 
-_POOL: dict = {}  # "key": (process id, threads), "pool": the ThreadPoolExecutor of run(): see _thread_pool
+_POOL: dict = {}  # process id -> the ThreadPoolExecutor of run(): see _thread_pool
 _POOL_LOCK = threading.Lock()
 
 
-def _thread_pool(n_threads: int) -> ThreadPoolExecutor:
-    """The threads that run the blocks, kept between calls: starting them cost about 2 ms per call, a tenth of a
-    256-run batch of 20-s runs. Remade after a fork (the child has none of the parent's threads) or when
-    numba's thread count changed. Calls from several threads share it: their blocks queue."""
-    key = (os.getpid(), n_threads)
-    with _POOL_LOCK:
-        if _POOL.get("key") != key:
-            old = _POOL.get("pool")
-            if old is not None and _POOL["key"][0] == key[0]:
-                old.shutdown(wait=False)  # tasks already queued there still run
-            _POOL.update(key=key, pool=ThreadPoolExecutor(n_threads, thread_name_prefix="omniadapt-soa"))
-        return _POOL["pool"]
+def _thread_pool() -> ThreadPoolExecutor:
+    """The threads that run the blocks, kept between calls (starting them cost about 2 ms per call, a tenth of a
+    256-run batch of 20-s runs). One pool per process, as large as Numba's thread count can be: a call submits
+    as many blocks as it uses threads, so calls from several threads, each with its own thread count, share it
+    (their blocks queue) and none ever shuts it down under another. A forked child makes its own."""
+    pid = os.getpid()
+    pool = _POOL.get(pid)
+    if pool is None:
+        with _POOL_LOCK:
+            pool = _POOL.get(pid)
+            if pool is None:
+                _POOL.clear()  # a parent's pool: its threads do not exist in this process
+                pool = _POOL[pid] = ThreadPoolExecutor(numba.config.NUMBA_NUM_THREADS,
+                                                       thread_name_prefix="omniadapt-soa")
+    return pool
+
+
+def _after_fork_in_child() -> None:
+    global _POOL_LOCK
+    _POOL_LOCK = threading.Lock()  # another thread may have held it at the fork
+    _POOL.clear()
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
@@ -345,7 +357,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
         window = max(64, min(window, NOISE_FLOATS // (6 * m)))
     cuts = np.linspace(0, nb, n_threads + 1).round().astype(int)
     spans = [(int(lo), int(hi)) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
-    pool = _thread_pool(n_threads) if n_threads > 1 else None
+    pool = _thread_pool() if n_threads > 1 else None
     futures = []
     try:
         for k0 in range(0, n + 1, window):
