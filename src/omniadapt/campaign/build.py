@@ -8,7 +8,6 @@ what the campaign ran. The tables a draw's controllers share are made once per d
 from __future__ import annotations
 
 import json
-import operator
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
@@ -18,7 +17,7 @@ from ..model import Physics, Robot
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
 from ..scenario import ScenarioError, parse_controller, parse_reference, parse_robot, parse_simulation
-from .spec import Campaign
+from .spec import Campaign, value_picker
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
 BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps",
@@ -46,14 +45,6 @@ def _key(value: object) -> str:
     """A hashable, order-independent form of a scenario table (cache keys, batch groups): its JSON text with sorted
     keys (built in C: a campaign keys every run's tables; other objects, such as DivergenceLimits, by repr)."""
     return json.dumps(value, sort_keys=True, default=repr)
-
-
-def _picker(names: list[str]):
-    """A function: params -> the tuple of their values at ``names`` (a cache key; itemgetter runs in C)."""
-    if not names:
-        return lambda params: ()
-    get = operator.itemgetter(*names)
-    return get if len(names) > 1 else lambda params: (get(params),)
 
 
 class RunBuilder:
@@ -89,11 +80,11 @@ class RunBuilder:
                 names["sim"].append(prm.name)
             else:  # "<controller kind>.<gain>"
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
-        self._robot_values, self._plant_values, self._sim_values = map(_picker, names.values())
+        self._robot_values, self._plant_values, self._sim_values = map(value_picker, names.values())
         self._physics_parameters = [prm for prm in campaign.parameters if prm.key in PHYSICS_KEYS]
-        self._all_values = _picker([prm.name for prm in campaign.parameters])
+        self._all_values = value_picker([prm.name for prm in campaign.parameters])
         self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
-        self._gain_values = {kind: _picker(n) for kind, n in self._gain_names.items()}
+        self._gain_values = {kind: value_picker(n) for kind, n in self._gain_names.items()}
         # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
         self.backend = "numba" if self.plant_spec is None else "auto"
 

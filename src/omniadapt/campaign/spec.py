@@ -42,6 +42,7 @@ import hashlib
 import inspect
 import json
 import math
+import operator
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -142,6 +143,16 @@ class Campaign:
         """{draw: noise_seed(draw)} for ``draws``, computed together."""
         draws = [int(d) for d in draws]
         return dict(zip(draws, noise_seeds(self.seed, draws).tolist(), strict=True))
+
+
+def value_picker(names):
+    """A function: a draw's {name: value} -> the tuple of the values at ``names`` (a cache key, or a store row's
+    columns; itemgetter runs in C, and gives a tuple for any number of names here)."""
+    names = tuple(names)
+    if not names:
+        return lambda params: ()
+    get = operator.itemgetter(*names)
+    return get if len(names) > 1 else lambda params: (get(params),)
 
 
 def canonical_hash(normalized: dict) -> str:

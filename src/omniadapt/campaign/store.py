@@ -30,7 +30,7 @@ from pathlib import Path
 from .._files import replace_durably
 from ..simulation.metrics import Metrics
 from .distributions import CampaignError
-from .spec import Campaign, from_normalized
+from .spec import Campaign, from_normalized, value_picker
 
 STORE_NAME = "campaign.sqlite"
 FORMAT = "1"
@@ -175,14 +175,13 @@ class CampaignStore:
         # Getters run in C; a per-axis metric is one field of the row, spread over its three columns (NumPy
         # floats bind as floats).
         fixed = operator.itemgetter("draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed")
-        params = operator.itemgetter(*self._params) if self._params else lambda p: ()
+        params = value_picker(self._params)
         fields = [(f, a is not None) for f, a, _ in self._metrics if a in (None, 0)]
         metrics, per_axis = operator.itemgetter(*(f for f, _ in fields)), [ax for _, ax in fields]
         none3 = (None, None, None)
         values = []
         for row in result.rows:
-            p = params(row["params"])
-            vals = [*fixed(row), *(p if isinstance(p, tuple) else (p,))]
+            vals = [*fixed(row), *params(row["params"])]
             for v, ax in zip(metrics(row), per_axis, strict=True):
                 if ax:
                     vals += none3 if v is None else v
