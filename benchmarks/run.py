@@ -537,12 +537,25 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> d
     finally:
         campaign_chunk.simulate_batch = simulate_batch
         scratch.cleanup()
+    pairs = [c / b - 1.0 for c, b in zip(t_c, t_b, strict=True)]
     return {"campaign": statistics.median(t_c), "batch": statistics.median(t_b), "runs": campaign.n_runs,
-            "overhead": statistics.median(c / b - 1.0 for c, b in zip(t_c, t_b, strict=True)),
-            "outside": statistics.median(outside), "outside_seconds": statistics.median(outside_s)}
+            "overhead": statistics.median(pairs), "overhead_quartiles": _quartiles(pairs), "reps": reps,
+            "outside": statistics.median(outside), "outside_quartiles": _quartiles(outside),
+            "outside_seconds": statistics.median(outside_s)}
+
+
+def _quartiles(values: list[float]) -> tuple[float, float]:
+    q = statistics.quantiles(values, n=4, method="inclusive")
+    return q[0], q[2]
 
 
 CAMPAIGN_DRAWS = (128, 1024)  # a small campaign (its fixed costs show) and one of the examples' size
+
+
+def campaign_reps(reps: int, n_draws: int) -> int:
+    """Pairs per size: a pair of the small campaign takes 0.2 s and one of the large 1.3 s, and the median of a
+    ratio of two wall times needs many pairs on a shared machine (7 pairs left it +-4 % from run to run)."""
+    return 3 * reps if n_draws <= 128 else 3 * reps // 2
 
 
 def campaign_lines(camps: list[dict]) -> list[str]:
@@ -550,10 +563,12 @@ def campaign_lines(camps: list[dict]) -> list[str]:
     (campaign - batch = fixed + runs x per-run)."""
     lines = ["## Campaign overhead: the same runs through run_campaign and through simulate_batch", "",
              "| runs (20-s runs at 1 kHz, 2 controllers, random robots) | simulate_batch s | run_campaign s | "
-             "overhead (median of adjacent pairs) | time outside simulate_batch / inside |", "|---|---|---|---|---|"]
+             "overhead: median of adjacent pairs (quartiles) | time outside simulate_batch / inside (quartiles) |",
+             "|---|---|---|---|---|"]
     for c in camps:
-        lines.append(f"| {c['runs']:,} | {c['batch']:.2f} | {c['campaign']:.2f} | {c['overhead']:+.1%} | "
-                     f"{c['outside']:.1%} |")
+        (o1, o3), (i1, i3) = c["overhead_quartiles"], c["outside_quartiles"]
+        lines.append(f"| {c['runs']:,} | {c['batch']:.2f} | {c['campaign']:.2f} | {c['overhead']:+.1%} "
+                     f"({o1:+.1%} to {o3:+.1%}, {c['reps']} pairs) | {c['outside']:.1%} ({i1:.1%} to {i3:.1%}) |")
     (a, b) = camps[0], camps[-1]
     per_run = (b["outside_seconds"] - a["outside_seconds"]) / (b["runs"] - a["runs"])
     fixed = a["outside_seconds"] - a["runs"] * per_run
@@ -814,7 +829,7 @@ def main() -> None:
         print("raw:", json.dumps({"scaling": sc, "writer": wr}))
         return
     if args.only_campaign:
-        print("\n".join(campaign_lines([campaign_overhead(reps, n) for n in CAMPAIGN_DRAWS])))
+        print("\n".join(campaign_lines([campaign_overhead(campaign_reps(reps, n), n) for n in CAMPAIGN_DRAWS])))
         return
     if args.only_c_step:
         step_lines, _ = controller_step_section(section4_controllers(paper_robot())["proposed"], paper_reference(),
@@ -924,7 +939,7 @@ def main() -> None:
     soa_lines, soa_rates = soa_section(args.quick)
     lines += soa_lines
     print("campaign overhead ...", flush=True)
-    camps = [campaign_overhead(reps, n) for n in CAMPAIGN_DRAWS]
+    camps = [campaign_overhead(campaign_reps(reps, n), n) for n in CAMPAIGN_DRAWS]
     lines += campaign_lines(camps)
     print("Dask executor ...", flush=True)
     dask_sc = dask_scaling(max(3, reps // 2))

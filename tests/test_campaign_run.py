@@ -222,6 +222,34 @@ def test_run_chunk_contract(stores):
                     {k: v for k, v in stored[(r["draw"], r["controller"])].items() if k != "params"})
 
 
+def test_missing_and_nan_metrics_are_stored_as_null_and_read_as_none(tmp_path):
+    """The store binds a missing value as NaN (which SQLite stores as NULL): every None and NaN of a row, scalar
+    or per axis, reads back as None, and every other value as the same float."""
+    from omniadapt.campaign import ChunkResult
+    from omniadapt.campaign.store import CampaignStore
+
+    campaign = parse_campaign(QUIET)
+    design = campaign.design()
+    params = {0: dict(zip(campaign.parameter_names, design[0], strict=True))}
+    res = run_chunk(ChunkJob(campaign=campaign, chunk_id=0, pairs=((0, "pid"), (0, "oracle")), params=params,
+                             series="none"))
+    holes = {"diverged_at": None, "rms_error": None, "final_error": math.nan, "settling_time": None,
+             "max_error": (math.nan, 0.5, math.nan), "control_energy": math.nan}
+    rows = (dict(res.rows[0], **holes), res.rows[1])
+    store = CampaignStore.create(tmp_path / "c", campaign)
+    store.write_chunk(ChunkResult(chunk_id=0, rows=rows))
+    back = {r["controller"]: r for r in store.runs()}
+    got = back["pid"]
+    assert got["diverged_at"] is None and got["rms_error"] is None and got["final_error"] is None
+    assert got["settling_time"] is None and got["control_energy"] is None and got["max_error"] == (None, 0.5, None)
+    for name, value in rows[0].items():
+        if name not in holes and name != "params":
+            assert same(got[name], value), name
+    assert same({k: v for k, v in back["oracle"].items() if k != "params"},
+                {k: v for k, v in rows[1].items() if k != "params"})
+    store.close()
+
+
 def test_dataframe_and_xarray(stores):
     store = open_store(stores["quiet"])
     df = store.to_dataframe()

@@ -88,3 +88,47 @@ def test_a_gain_given_as_a_number_is_the_same_matrix_as_its_diagonal(x):
         assert isinstance(fast, str)
     else:
         assert np.array_equal(fast, general) and not fast.flags.writeable
+
+
+_EDGES = (0.0, -0.0, -0.5, 0.5, 1e-300, -1e-300, 1e308, math.nan, math.inf, -math.inf, 1, 0, True, "1.5", None)
+_PHYS_VALUES = st.one_of(st.sampled_from(_EDGES), st.floats(allow_nan=True, allow_infinity=True))
+_WHEEL = st.one_of(st.sampled_from((0.0, -0.0, math.nan, math.inf)), st.floats(-1.0, 1.0))
+_PHYS_TUPLES = st.one_of(st.tuples(_WHEEL, _WHEEL, _WHEEL),
+                         st.lists(st.one_of(st.sampled_from(_EDGES), st.floats(-2, 2)), max_size=4).map(tuple),
+                         st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3), st.just(0.3), st.just("abc"))
+
+
+def _outcome(build):
+    try:
+        p = build()
+    except ValueError as exc:
+        return "error", str(exc)
+    return "ok", [(type(v), v) for v in (p.m, p.J, p.d, p.phi, p.a, p.b)], [type(v) for v in (*p.a, *p.b)]
+
+
+def _assert_shortcut_is_the_named_checks(kwargs):
+    from omniadapt.model import robot as robot_module
+
+    fast = _outcome(lambda: Physics(**kwargs))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(robot_module, "_normal_physics", lambda *args: False)
+        slow = _outcome(lambda: Physics(**kwargs))
+    assert repr(fast) == repr(slow)  # repr: exact for floats, and nan equals nan
+
+
+@pytest.mark.parametrize("field", sorted(GOOD_PHYS))
+@pytest.mark.parametrize("value", [*_EDGES, (0.1, 0.0, 0.3), (0.1, -0.0, 0.3), (0.1, math.nan, 0.3),
+                                   (0.1, -0.1, 0.3), (0.1, 0.2), (1, 2, 3), [0.1, 0.2, 0.3], ()])
+def test_physics_shortcut_is_the_named_checks_at_each_edge(field, value):
+    """Physics skips its named checks for input already in its stored form: the same fields, types and errors as
+    with every check run, for each field at each edge value."""
+    _assert_shortcut_is_the_named_checks({**GOOD_PHYS, field: value})
+
+
+@settings(max_examples=300, deadline=None)
+@given(m=_PHYS_VALUES, J=_PHYS_VALUES, d=_PHYS_VALUES, phi=_PHYS_VALUES, a=_PHYS_TUPLES, b=_PHYS_TUPLES,
+       changed=st.sets(st.sampled_from(sorted(GOOD_PHYS)), min_size=1, max_size=3))
+def test_physics_shortcut_is_the_named_checks(m, J, d, phi, a, b, changed):
+    """The same, for GOOD_PHYS with one to three fields changed to drawn values."""
+    drawn = dict(m=m, J=J, d=d, phi=phi, a=a, b=b)
+    _assert_shortcut_is_the_named_checks({k: drawn[k] if k in changed else v for k, v in GOOD_PHYS.items()})

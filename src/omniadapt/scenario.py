@@ -143,12 +143,22 @@ def _kind_table(section: str, spec: object, default: str, kinds) -> tuple[str, d
 
 
 def parse_controller(spec: dict, robot: Robot):
+    return controller_builder(spec)(robot)
+
+
+def controller_builder(spec: dict):
+    """The [controller] table ``spec`` checked once, as a function robot -> controller (a campaign builds one
+    controller per sampled robot from the same table)."""
     kind, params = _kind_table("controller", spec, "proposed", CONTROLLERS)
     entry = CONTROLLERS[kind]
     _unknown("controller", params, tuple(entry.keys))
     for key, value in params.items():
         _check_type("controller", key, value, entry.keys[key])
-    return _build("controller", entry.build, cls=entry.cls, params=params, robot=robot)
+
+    def build(robot: Robot):
+        return _build("controller", entry.build, cls=entry.cls, params=params, robot=robot)
+
+    return build
 
 
 def parse_reference(spec: dict):

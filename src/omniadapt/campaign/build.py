@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -16,7 +17,7 @@ import numpy as np
 from ..model import Physics, Robot
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
-from ..scenario import ScenarioError, parse_controller, parse_reference, parse_robot, parse_simulation
+from ..scenario import ScenarioError, controller_builder, parse_reference, parse_robot, parse_simulation
 from .spec import Campaign, value_picker
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
@@ -34,9 +35,9 @@ class RunSpec(NamedTuple):  # a campaign builds one per run: a tuple is built se
     backend: str
     controller: Any
     reference: Any
-    x0: np.ndarray
+    x0: np.ndarray  # read-only, and options a read-only mapping: both are shared by runs with the same values
     t_final: float
-    options: dict
+    options: Mapping[str, Any]
     seed: int | None  # the noise seed, None for a noise-free run
     group: tuple
 
@@ -66,6 +67,7 @@ class RunBuilder:
         self._robots: dict[tuple, Any] = {}
         self._plants: dict[tuple, Any] = {}
         self._controllers: dict[tuple, Any] = {}
+        self._makers: dict[tuple, Any] = {}  # (controller, gains) -> robot -> controller
         self._sims: dict[tuple, tuple] = {}
         self._last_draw: tuple = (None, None)  # ((values, seed), _draw_tables(params, seed)) of the last miss
         # Which sampled values each object of a run depends on (the cache keys of build).
@@ -178,19 +180,23 @@ class RunBuilder:
             if sim is None:
                 sim = self._sims[skey] = self._simulation(sc["simulation"])
         if ctrl is None:
-            ctrl = self._controllers[ckey] = parse_controller(self._controller_table(params, controller), robot)
+            make = self._makers.get(ckey[:2])  # the table checked once per controller and gains, not per robot
+            if make is None:
+                make = self._makers[ckey[:2]] = controller_builder(self._controller_table(params, controller))
+            ctrl = self._controllers[ckey] = make(robot)
         x0, t_final, options, okey = sim
         return RunSpec(robot=robot, plant=plant, backend=self.backend, controller=ctrl, reference=self.reference,
-                       x0=x0.copy(), t_final=t_final, options=dict(options),
-                       seed=int(seed) if self.noisy else None, group=(controller, okey))
+                       x0=x0, t_final=t_final, options=options, seed=int(seed) if self.noisy else None,
+                       group=(controller, okey))
 
     def _robot(self, table: dict) -> Robot:
         # The geometry is the campaign's own (never uncertain): only the physics of the [robot] table the scenario
         # writes is new, so only it is validated again (parse_robot would redo the geometry's rank test per
         # draw). Same floats, same Robot: replaying the scenario file gives the same bits.
-        phys = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items() if k in PHYSICS_KEYS}
         try:
-            return Robot(geometry=self.base_robot.geometry, physics=Physics(**phys))
+            physics = Physics(m=table["m"], J=table["J"], d=table["d"], phi=table["phi"], a=tuple(table["a"]),
+                              b=tuple(table["b"]))
+            return Robot(geometry=self.base_robot.geometry, physics=physics)
         except (ValueError, TypeError) as exc:
             raise ScenarioError(f"[robot] {exc}") from None
 
@@ -201,4 +207,5 @@ class RunBuilder:
         options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
         if "noise_std" in options:
             options["noise_std"] = tuple(options["noise_std"])
-        return x0, t_final, options, _key(options)
+        x0.setflags(write=False)  # shared by the runs of every draw with these values: read-only, like options
+        return x0, t_final, MappingProxyType(options), _key(options)

@@ -20,18 +20,15 @@ from .spec import Campaign
 METRIC_NAMES = tuple(f for f in Metrics.__dataclass_fields__ if f not in ("status", "diverged_at"))
 
 
-def _error(exc: BaseException) -> dict:
-    return {"status": "error", "diverged_at": None, "message": f"{type(exc).__name__}: {exc}", "kernel": "",
-            **{f: None for f in METRIC_NAMES}}
-
-
+# A row's keys: the run's, then what its outcome fills in (an outcome is a tuple of values until its row).
+OUTCOME_KEYS = ("status", "diverged_at", "message", "kernel", *METRIC_NAMES)
+ROW_KEYS = ("draw", "controller", "params", "noise_seed", *OUTCOME_KEYS)
 _METRIC_VALUES = operator.attrgetter(*METRIC_NAMES)
+_NO_METRICS = (None,) * len(METRIC_NAMES)
 
 
-def _outcome(status: str, message: str, diverged_at, metrics: Metrics, kernel: str) -> dict:
-    row = {"status": status, "diverged_at": diverged_at, "message": message, "kernel": kernel}
-    row.update(zip(METRIC_NAMES, _METRIC_VALUES(metrics), strict=True))
-    return row
+def _error(exc: BaseException) -> tuple:
+    return ("error", None, f"{type(exc).__name__}: {exc}", "", *_NO_METRICS)
 
 
 def simulate_run(spec: RunSpec):
@@ -53,11 +50,12 @@ def run_batch(specs: list[RunSpec], **extra):
                           np.array([s.x0 for s in specs]), s0.t_final, chunk=max(len(specs), 1), **kwargs)
 
 
-def _batch(specs: list[RunSpec]) -> list[dict]:
-    return [_outcome(r.status, r.message, r.diverged_at, r.metrics, r.kernel) for r in run_batch(specs).runs]
+def _batch(specs: list[RunSpec]) -> list[tuple]:
+    """The outcome of each run: its values for OUTCOME_KEYS."""
+    return [(r.status, r.diverged_at, r.message, r.kernel, *_METRIC_VALUES(r.metrics)) for r in run_batch(specs).runs]
 
 
-def _run_group(specs: list[RunSpec]) -> list[dict]:
+def _run_group(specs: list[RunSpec]) -> list[tuple]:
     try:
         return _batch(specs)
     except Exception as exc:  # isolate the run that fails: every other run of the group still gets its metrics
@@ -88,32 +86,28 @@ def series_arrays(result) -> dict[str, np.ndarray]:
 def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, float]], series: str):
     """(rows in the order of ``pairs``, series) of one chunk."""
     builder = RunBuilder(campaign)
-    rows: dict[tuple[int, str], dict] = {}
-    specs: dict[tuple[int, str], RunSpec] = {}
-    groups: dict[tuple, list[tuple[int, str]]] = {}
-    seeds = campaign.noise_seeds(sorted({int(d) for d, _ in pairs}))  # one per draw, for its controllers
-    for draw, ctrl in pairs:
-        key = (int(draw), ctrl)
+    keys = [(int(draw), ctrl) for draw, ctrl in pairs]
+    seeds = campaign.noise_seeds(sorted({d for d, _ in keys}))  # one per draw, for its controllers
+    outcomes: list = [None] * len(keys)
+    specs: list = [None] * len(keys)
+    groups: dict[tuple, list[int]] = {}
+    for i, (draw, ctrl) in enumerate(keys):
         try:
-            spec = builder.build(params[draw], ctrl, seeds[key[0]])
+            spec = specs[i] = builder.build(params[draw], ctrl, seeds[draw])
         except Exception as exc:  # a sampled value the robot or controller refuses
-            rows[key] = _error(exc)
+            outcomes[i] = _error(exc)
             continue
-        specs[key] = spec
-        groups.setdefault(spec.group, []).append(key)
+        groups.setdefault(spec.group, []).append(i)
     for members in groups.values():
-        for key, outcome in zip(members, _run_group([specs[k] for k in members]), strict=True):
-            rows[key] = outcome
+        for i, outcome in zip(members, _run_group([specs[i] for i in members]), strict=True):
+            outcomes[i] = outcome
+    rows = [dict(zip(ROW_KEYS, (draw, ctrl, params[draw], seeds[draw], *outcome), strict=True))  # params: one
+            for (draw, ctrl), outcome in zip(keys, outcomes, strict=True)]  # dict, shared by the draw's rows
     out_series: dict[tuple[int, str], dict[str, np.ndarray]] = {}
-    for key, row in rows.items() if series != "none" else ():
-        if key in specs and (series == "all" or row["status"] == "diverged"):
+    for key, spec, row in zip(keys, specs, rows, strict=True) if series != "none" else ():
+        if spec is not None and (series == "all" or row["status"] == "diverged"):
             try:
-                out_series[key] = series_arrays(simulate_run(specs[key]))
+                out_series[key] = series_arrays(simulate_run(spec))
             except Exception:  # the row already says what happened; a missing series file is not an error
                 pass
-    ordered = []
-    for draw, ctrl in pairs:
-        row = rows[(int(draw), ctrl)]  # the outcome's own dict, completed (params: shared by the draw's rows)
-        row.update(draw=int(draw), controller=ctrl, params=params[draw], noise_seed=seeds[int(draw)])
-        ordered.append(row)
-    return ordered, out_series
+    return rows, out_series

@@ -33,6 +33,7 @@ from .distributions import CampaignError
 from .spec import Campaign, from_normalized, value_picker
 
 STORE_NAME = "campaign.sqlite"
+NAN = float("nan")
 FORMAT = "1"
 AXES = ("x", "y", "theta")
 LIBRARIES = ("omniadapt", "numpy", "numba", "scipy")
@@ -169,22 +170,27 @@ class CampaignStore:
 
     def write_chunk(self, result, executor: str = "") -> None:
         """Commit one ChunkResult in one transaction (replacing the "error" rows of its pairs, if retried)."""
-        names = ["draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed",
+        names = ["draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed",  # as in vals
                  *self._params.values(), *(c for _, _, c in self._metrics)]
         sql = f"INSERT INTO runs ({', '.join(map(_q, names))}) VALUES ({', '.join('?' * len(names))})"
-        # Getters run in C; a per-axis metric is one field of the row, spread over its three columns (NumPy
-        # floats bind as floats).
-        fixed = operator.itemgetter("draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed")
+        # Getters run in C; a per-axis metric is one field of the row, spread over its three columns. A missing
+        # value is bound as NaN, which SQLite stores as NULL (its rule for a NaN double, so a NaN metric is NULL
+        # too), because Python's sqlite3 passes None through its adapter lookup (a third of the insert's time).
+        head, tail = operator.itemgetter("draw", "controller", "status"), operator.itemgetter("message", "kernel",
+                                                                                            "noise_seed")
         params = value_picker(self._params)
         fields = [(f, a is not None) for f, a, _ in self._metrics if a in (None, 0)]
         metrics, per_axis = operator.itemgetter(*(f for f, _ in fields)), [ax for _, ax in fields]
-        none3 = (None, None, None)
+        nan1, nan3 = (NAN,), (NAN, NAN, NAN)
         values = []
         for row in result.rows:
-            vals = [*fixed(row), *params(row["params"])]
+            t_div = row["diverged_at"]
+            vals = [*head(row), NAN if t_div is None else t_div, *tail(row), *params(row["params"])]
             for v, ax in zip(metrics(row), per_axis, strict=True):
-                if ax:
-                    vals += none3 if v is None else v
+                if v is None:
+                    vals += nan3 if ax else nan1
+                elif ax:
+                    vals += v
                 else:
                     vals.append(v)
             values.append(vals)

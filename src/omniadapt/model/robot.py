@@ -58,6 +58,19 @@ class Geometry:
         return len(self.alpha)
 
 
+def _floats(values: object) -> bool:
+    """A tuple of finite floats (the form Physics stores), tested in C: a campaign builds a Physics per draw."""
+    return type(values) is tuple and set(map(type, values)) <= {float} and all(map(math.isfinite, values))
+
+
+def _normal_physics(m, J, d, phi, a, b) -> bool:
+    """Whether Physics(m, J, d, phi, a, b) is valid as given, with nothing to convert (the common case, which then
+    skips the named checks; any other input takes them, and gets their messages)."""
+    return (type(m) is float and type(J) is float and type(d) is float and type(phi) is float
+            and 0.0 < m < math.inf and 0.0 < J < math.inf and 0.0 <= d < math.inf and -math.inf < phi < math.inf
+            and _floats(a) and _floats(b) and len(a) == len(b) and 0.0 not in a and (not b or min(b) >= 0.0))
+
+
 @dataclass(frozen=True)
 class Physics:
     """Uncertain physical parameters: never visible to an adaptive controller.
@@ -86,6 +99,8 @@ class Physics:
     b: tuple[float, ...]
 
     def __post_init__(self) -> None:
+        if _normal_physics(self.m, self.J, self.d, self.phi, self.a, self.b):
+            return  # already floats and tuples of floats, each within its rule: nothing to convert or refuse
         object.__setattr__(self, "m", positive_scalar("m", self.m))
         object.__setattr__(self, "J", positive_scalar("J", self.J))
         d = finite_scalar("d", self.d)

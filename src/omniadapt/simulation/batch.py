@@ -90,7 +90,7 @@ def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None,
     rows = acc[loops.A_ROWS]
     if rows == 0:
         return Metrics(status, t_div, None, None, None, None, None, None, None, None, t_lost)
-    span = acc[loops.A_PREV_T] - acc[loops.A_FIRST_T]
+    span = float(acc[loops.A_PREV_T] - acc[loops.A_FIRST_T])  # Metrics hold Python floats
     final = None if status == "diverged" else tuple(float(v) for v in acc[loops.A_FINAL:loops.A_FINAL + 3])
     settle = None if status == "diverged" or acc[loops.A_PENDING] == 1.0 else float(acc[loops.A_SETTLE])
     return Metrics(status=status, diverged_at=t_div,
