@@ -481,7 +481,10 @@ def fresh_process_seconds(code: str, env=None) -> float:
     return time.perf_counter() - t0
 
 
-def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = 20.0) -> dict:
+CAMPAIGN_T_FINAL = 20.0  # s, at 1 kHz: the campaign-overhead rows' runs
+
+
+def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = CAMPAIGN_T_FINAL) -> dict:
     """The same runs through ``run_campaign`` (sampling, chunks, SQLite commits, progress bookkeeping; no report,
     no series) and through one ``simulate_batch`` call per controller with the robots and controllers built
     beforehand, interleaved ``reps`` times. Returns the median times, ``overhead`` (the median of campaign/batch
@@ -575,7 +578,12 @@ def campaign_lines(camps: list[dict]) -> list[str]:
     lines += ["", f"The campaign's time outside simulate_batch, fitted to the two sizes: a fixed {fixed * 1e3:.0f} ms "
               f"per campaign (store creation and close, the design) and {per_run * 1e6:.0f} us per run (building the "
               f"run, its row, the commit), against {b['batch'] / b['runs'] * 1e6:.0f} us per run of simulate_batch. "
-              "The overhead column also holds what the campaign's smaller batch calls cost inside simulate_batch.", ""]
+              "The overhead column also holds what the campaign's smaller batch calls cost inside simulate_batch."]
+    per_second = b["batch"] / b["runs"] / CAMPAIGN_T_FINAL  # simulate_batch's cost per run and simulated second
+    shortest = [(n, (per_run + fixed / n) / (0.1 * per_second)) for n in (256, 2048, 10_000)]
+    lines += ["", "From the fit, the time outside simulate_batch stays under 10 % of it for runs of at least "
+              + ", ".join(f"{t:.0f} s ({n:,} runs)" for n, t in shortest) + " at 1 kHz, on this kernel and machine.",
+              ""]
     return lines
 
 
