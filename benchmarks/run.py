@@ -552,18 +552,18 @@ def _quartiles(values: list[float]) -> tuple[float, float]:
     return q[0], q[2]
 
 
-CAMPAIGN_DRAWS = (128, 1024)  # a small campaign (its fixed costs show) and one of the examples' size
+CAMPAIGN_DRAWS = (128, 1024, 4096)  # a small campaign (its fixed costs show), one of the examples' size, a large one
 
 
 def campaign_reps(reps: int, n_draws: int) -> int:
-    """Pairs per size: a pair of the small campaign takes 0.2 s and one of the large 1.3 s, and the median of a
-    ratio of two wall times needs many pairs on a shared machine (7 pairs left it +-4 % from run to run)."""
-    return 3 * reps if n_draws <= 128 else 3 * reps // 2
+    """Pairs per size: a pair takes 0.2 s, 1.3 s and 5 s, and the median of a ratio of two wall times needs many
+    pairs on a shared machine (7 pairs left it +-4 % from run to run on 2,048 runs)."""
+    return 3 * reps if n_draws <= 128 else 3 * reps // 2 if n_draws <= 1024 else max(3, reps // 2 + 1)
 
 
 def campaign_lines(camps: list[dict]) -> list[str]:
-    """The campaign-overhead section: both sizes, and the fixed and per-run parts of the overhead fitted to them
-    (campaign - batch = fixed + runs x per-run)."""
+    """The campaign-overhead section: every size, and the fixed and per-run parts of the time outside
+    simulate_batch fitted to the smallest and the largest (outside = fixed + runs x per-run)."""
     lines = ["## Campaign overhead: the same runs through run_campaign and through simulate_batch", "",
              "| runs (20-s runs at 1 kHz, 2 controllers, random robots) | simulate_batch s | run_campaign s | "
              "overhead: median of adjacent pairs (quartiles) | time outside simulate_batch / inside (quartiles) |",
@@ -575,12 +575,13 @@ def campaign_lines(camps: list[dict]) -> list[str]:
     (a, b) = camps[0], camps[-1]
     per_run = (b["outside_seconds"] - a["outside_seconds"]) / (b["runs"] - a["runs"])
     fixed = a["outside_seconds"] - a["runs"] * per_run
-    lines += ["", f"The campaign's time outside simulate_batch, fitted to the two sizes: a fixed {fixed * 1e3:.0f} ms "
-              f"per campaign (store creation and close, the design) and {per_run * 1e6:.0f} us per run (building the "
-              f"run, its row, the commit), against {b['batch'] / b['runs'] * 1e6:.0f} us per run of simulate_batch. "
+    lines += ["", "The campaign's time outside simulate_batch, fitted to the smallest and largest sizes: a fixed "
+              f"{fixed * 1e3:.0f} ms per campaign (store creation and close, the design) and {per_run * 1e6:.0f} us "
+              f"per run (building the run, its row, the commit), against {b['batch'] / b['runs'] * 1e6:.0f} us per "
+              "run of simulate_batch. "
               "The overhead column also holds what the campaign's smaller batch calls cost inside simulate_batch."]
     per_second = b["batch"] / b["runs"] / CAMPAIGN_T_FINAL  # simulate_batch's cost per run and simulated second
-    shortest = [(n, (per_run + fixed / n) / (0.1 * per_second)) for n in (256, 2048, 10_000)]
+    shortest = [(c["runs"], (per_run + fixed / c["runs"]) / (0.1 * per_second)) for c in camps]
     lines += ["", "From the fit, the time outside simulate_batch stays under 10 % of it for runs of at least "
               + ", ".join(f"{t:.0f} s ({n:,} runs)" for n, t in shortest) + " at 1 kHz, on this kernel and machine.",
               ""]
