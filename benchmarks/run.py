@@ -531,12 +531,15 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = CAMPAIGN_T
         batch()  # warm-up: compilation, caches
         through_campaign()
         t_b, t_c, outside, outside_s = [], [], [], []
-        for _ in range(reps):  # interleaved, so that a change in the machine's load hits both alike
-            t_b.append(once(batch))
+        for i in range(reps):  # interleaved, each pair in turn order (ABBA): a drifting load hits both alike
+            if i % 2:
+                t_b.append(once(batch))
             inside[0] = 0.0
             t_c.append(once(through_campaign))
             outside.append((t_c[-1] - inside[0]) / inside[0])
             outside_s.append(t_c[-1] - inside[0])
+            if not i % 2:
+                t_b.append(once(batch))
     finally:
         campaign_chunk.simulate_batch = simulate_batch
         scratch.cleanup()
@@ -558,7 +561,7 @@ CAMPAIGN_DRAWS = (128, 1024, 4096)  # a small campaign (its fixed costs show), o
 def campaign_reps(reps: int, n_draws: int) -> int:
     """Pairs per size: a pair takes 0.2 s, 1.3 s and 5 s, and the median of a ratio of two wall times needs many
     pairs on a shared machine (7 pairs left it +-4 % from run to run on 2,048 runs)."""
-    return 3 * reps if n_draws <= 128 else 3 * reps // 2 if n_draws <= 1024 else max(3, reps // 2 + 1)
+    return 3 * reps if n_draws <= 128 else 3 * reps // 2 if n_draws <= 1024 else max(4, reps - 1)
 
 
 def campaign_lines(camps: list[dict]) -> list[str]:
@@ -579,7 +582,12 @@ def campaign_lines(camps: list[dict]) -> list[str]:
               f"{fixed * 1e3:.0f} ms per campaign (store creation and close, the design) and {per_run * 1e6:.0f} us "
               f"per run (building the run, its row, the commit), against {b['batch'] / b['runs'] * 1e6:.0f} us per "
               "run of simulate_batch. "
-              "The overhead column also holds what the campaign's smaller batch calls cost inside simulate_batch."]
+              "The overhead column also holds what the campaign's smaller batch calls cost inside simulate_batch.",
+              "", "The target row reads the last column: the sampling, storage, metrics and progress the issue names "
+              "are the campaign's work outside simulate_batch, timed within each campaign, so the machine's load "
+              "shifts both parts alike. The end-to-end ratio of two wall times is shown beside it: in this run its "
+              f"quartiles spanned up to {max(q3 - q1 for q1, q3 in (c['overhead_quartiles'] for c in camps)):.0%} "
+              "(of simulate_batch's time), on a shared machine."]
     per_second = b["batch"] / b["runs"] / CAMPAIGN_T_FINAL  # simulate_batch's cost per run and simulated second
     shortest = [(c["runs"], (per_run + fixed / c["runs"]) / (0.1 * per_second)) for c in camps]
     lines += ["", "From the fit, the time outside simulate_batch stays under 10 % of it for runs of at least "
@@ -1015,8 +1023,8 @@ def main() -> None:
          f"{soa_rates['soa_fast'] / soa_rates['scalar']:.2f}x)", soa_rates["soa"] >= 5 * soa_rates["scalar"]),
         (">= 250 runs/s bit-exact SoA build (the default)", f"{soa_rates['soa']:.0f} runs/s", soa_rates["soa"] >= 250),
         ("controller step <= 1 us", f"{t_step * 1e6:.2f} us", t_step <= 1e-6),
-        *((f"campaign overhead < 10 % of simulate_batch, {c['runs']:,} runs", f"{c['overhead']:+.1%}",
-           c["overhead"] < 0.10) for c in camps),
+        *((f"campaign overhead < 10 % of simulate_batch, {c['runs']:,} runs (time outside it / inside)",
+           f"{c['outside']:.1%} (end to end {c['overhead']:+.1%})", c["outside"] < 0.10) for c in camps),
         *((f"Dask LocalCluster of 2 workers >= 85 % of the local executor's runs/s, {z['runs']:,} runs",
            f"{z['rate']['dask-2'] / z['rate']['local']:.0%}", z["rate"]["dask-2"] >= 0.85 * z["rate"]["local"])
           for z in dask_sc["sizes"]),
