@@ -116,9 +116,19 @@ def _assert_shortcut_is_the_named_checks(kwargs):
     assert repr(fast) == repr(slow)  # repr: exact for floats, and nan equals nan
 
 
+class _UnhashableType(type):
+    def __eq__(cls, other):  # defining __eq__ without __hash__ makes the classes of this metaclass unhashable
+        return cls is other
+
+
+class _Odd(metaclass=_UnhashableType):
+    """Not a number, and of a type that cannot go into a set: the shortcut must not raise TypeError for it."""
+
+
 @pytest.mark.parametrize("field", sorted(GOOD_PHYS))
 @pytest.mark.parametrize("value", [*_EDGES, (0.1, 0.0, 0.3), (0.1, -0.0, 0.3), (0.1, math.nan, 0.3),
-                                   (0.1, -0.1, 0.3), (0.1, 0.2), (1, 2, 3), [0.1, 0.2, 0.3], ()])
+                                   (0.1, -0.1, 0.3), (0.1, 0.2), (1, 2, 3), [0.1, 0.2, 0.3], (),
+                                   (0.1, _Odd(), 0.3)])
 def test_physics_shortcut_is_the_named_checks_at_each_edge(field, value):
     """Physics skips its named checks for input already in its stored form: the same fields, types and errors as
     with every check run, for each field at each edge value."""

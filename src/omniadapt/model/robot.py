@@ -59,8 +59,9 @@ class Geometry:
 
 
 def _floats(values: object) -> bool:
-    """A tuple of finite floats (the form Physics stores), tested in C: a campaign builds a Physics per draw."""
-    return type(values) is tuple and set(map(type, values)) <= {float} and all(map(math.isfinite, values))
+    """A tuple of finite floats (the form Physics stores). Types compared one by one, not as a set: the type of a
+    bad entry may be unhashable, and must get the named check's ValueError, not a TypeError from here."""
+    return type(values) is tuple and all(type(v) is float for v in values) and all(map(math.isfinite, values))
 
 
 def _normal_physics(m, J, d, phi, a, b) -> bool:
