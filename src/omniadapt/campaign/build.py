@@ -28,7 +28,8 @@ PHYSICS_KEYS = (*PHYSICS, "a", "b")
 
 
 class RunSpec(NamedTuple):  # a campaign builds one per run: a tuple is built several times faster than a dataclass
-    """One run, ready for simulate_batch: ``group`` is equal for runs one batch call can serve together."""
+    """One run, ready for simulate_batch: ``group`` is equal for runs one batch call can serve together. Built
+    where it runs and never pickled (an executor ships ChunkJob and ChunkResult): ``options`` is a mappingproxy."""
 
     robot: Any  # the true robot (what the oracle is built from)
     plant: Any  # what the run drives: the robot itself, or a plant built from it ([plant])
