@@ -27,8 +27,18 @@ _METRIC_VALUES = operator.attrgetter(*METRIC_NAMES)
 _NO_METRICS = (None,) * len(METRIC_NAMES)
 
 
+def error_outcome(message: str) -> tuple:
+    """The outcome of a run without a result: status "error", ``message`` and no metrics."""
+    return ("error", None, message, "", *_NO_METRICS)
+
+
 def _error(exc: BaseException) -> tuple:
-    return ("error", None, f"{type(exc).__name__}: {exc}", "", *_NO_METRICS)
+    return error_outcome(f"{type(exc).__name__}: {exc}")
+
+
+def make_row(draw: int, controller: str, params: Mapping[str, float], noise_seed: int, outcome: tuple) -> dict:
+    """A run's row (the ChunkResult and store layout): its keys are ROW_KEYS."""
+    return dict(zip(ROW_KEYS, (draw, controller, params, noise_seed, *outcome), strict=True))
 
 
 def simulate_run(spec: RunSpec):
@@ -101,8 +111,8 @@ def compute_chunk(campaign: Campaign, pairs, params: Mapping[int, Mapping[str, f
     for members in groups.values():
         for i, outcome in zip(members, _run_group([specs[i] for i in members]), strict=True):
             outcomes[i] = outcome
-    rows = [dict(zip(ROW_KEYS, (draw, ctrl, params[draw], seeds[draw], *outcome), strict=True))  # params: one
-            for (draw, ctrl), outcome in zip(keys, outcomes, strict=True)]  # dict, shared by the draw's rows
+    rows = [make_row(draw, ctrl, params[draw], seeds[draw], outcome)  # params: one dict, shared by the draw's rows
+            for (draw, ctrl), outcome in zip(keys, outcomes, strict=True)]
     out_series: dict[tuple[int, str], dict[str, np.ndarray]] = {}
     for key, spec, row in zip(keys, specs, rows, strict=True) if series != "none" else ():
         if spec is not None and (series == "all" or row["status"] == "diverged"):

@@ -111,11 +111,10 @@ def error_result(job: ChunkJob, message: str) -> ChunkResult:
     """A ChunkResult whose every run has status "error" and ``message``: what an executor stores for a chunk that
     keeps failing (a worker that dies on it every time), so that no run is silently dropped; --resume retries
     them."""
-    from .chunk import METRIC_NAMES
+    from .chunk import error_outcome, make_row
 
-    rows = tuple({"draw": int(d), "controller": c, "params": dict(job.params[d]),
-                  "noise_seed": job.campaign.noise_seed(d), "status": "error", "diverged_at": None,
-                  "message": message, "kernel": "", **{f: None for f in METRIC_NAMES}} for d, c in job.pairs)
+    outcome = error_outcome(message)
+    rows = tuple(make_row(int(d), c, dict(job.params[d]), job.campaign.noise_seed(d), outcome) for d, c in job.pairs)
     return ChunkResult(chunk_id=job.chunk_id, rows=rows, worker="")
 
 
