@@ -504,7 +504,8 @@ def campaign_overhead(reps: int, n_draws: int = 128, t_final: float = CAMPAIGN_T
     campaign = parse_campaign(spec)
     builder = RunBuilder(campaign)
     design = campaign.design()
-    groups = [[builder.build(dict(zip(campaign.parameter_names, row, strict=True)), ctrl, 0) for row in design]
+    params = campaign.draw_params(range(campaign.runs), design)  # the values the campaign's runs get
+    groups = [[builder.build(params[d], ctrl, 0) for d in range(campaign.runs)]
               for ctrl in campaign.controllers]
     inside = [0.0]
 

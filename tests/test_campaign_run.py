@@ -230,7 +230,7 @@ def test_missing_and_nan_metrics_are_stored_as_null_and_read_as_none(tmp_path):
 
     campaign = parse_campaign(QUIET)
     design = campaign.design()
-    params = {0: dict(zip(campaign.parameter_names, design[0], strict=True))}
+    params = campaign.draw_params([0], design)
     res = run_chunk(ChunkJob(campaign=campaign, chunk_id=0, pairs=((0, "pid"), (0, "oracle")), params=params,
                              series="none"))
     holes = {"diverged_at": None, "rms_error": None, "final_error": math.nan, "settling_time": None,

@@ -74,9 +74,15 @@ def finite_tuple(name: str, values: Sequence[object]) -> tuple[float, ...]:
     """Return ``values`` as a tuple of floats; every entry must be a finite number."""
     if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
         raise ValueError(f"{name} = {describe(values)}: must be a sequence of finite numbers")
-    if all(type(v) is float and math.isfinite(v) for v in values):  # the common case: no names to build
+    if finite_floats(values):  # the common case: no names to build
         return tuple(values)
     return tuple(finite_scalar(f"{name}[{i}]", v) for i, v in enumerate(values))
+
+
+def finite_floats(values: Sequence[object]) -> bool:
+    """Whether every entry is a finite float (a float itself, no subclass): what the checks would return as is.
+    Types are tested one by one, not as a set: a bad entry's type may be unhashable."""
+    return all(type(v) is float for v in values) and all(map(math.isfinite, values))
 
 
 def vector(name: str, value: object, n: int) -> np.ndarray:

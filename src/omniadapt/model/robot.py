@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import finite_scalar, finite_tuple, positive_scalar
+from .._checks import finite_floats, finite_scalar, finite_tuple, positive_scalar
 
 #: Wheel axis angles of the paper's robot, wheels 1, 2, 3 (ERRATA 2).
 PAPER_WHEEL_ANGLES: tuple[float, float, float] = (0.0, 2.0 * math.pi / 3.0, -2.0 * math.pi / 3.0)
@@ -59,9 +59,8 @@ class Geometry:
 
 
 def _floats(values: object) -> bool:
-    """A tuple of finite floats (the form Physics stores). Types compared one by one, not as a set: the type of a
-    bad entry may be unhashable, and must get the named check's ValueError, not a TypeError from here."""
-    return type(values) is tuple and all(type(v) is float for v in values) and all(map(math.isfinite, values))
+    """A tuple of finite floats: the form Physics stores."""
+    return type(values) is tuple and finite_floats(values)
 
 
 def _normal_physics(m, J, d, phi, a, b) -> bool:
