@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+import weakref
 from pathlib import Path
 
 import pytest
@@ -54,7 +55,8 @@ def _interrupt_after_start(tmp_path: Path, scenario: str, wait_for: str | None =
     `delay` s after the start if `wait_for` is None."""
     (tmp_path / "long.toml").write_text(scenario)
     proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "simulate", "long.toml", "--out", "o"],
-                            cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=tmp_path, env={**ENV, "PYTHONFAULTHANDLER": "1"}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
         target = tmp_path / "o" / (wait_for or "")
@@ -66,7 +68,9 @@ def _interrupt_after_start(tmp_path: Path, scenario: str, wait_for: str | None =
         try:
             _, err = proc.communicate(timeout=2.0)  # the acceptance: stopped within 2 s of Ctrl-C
         except subprocess.TimeoutExpired:
-            pytest.fail("still running 2 s after SIGINT")
+            proc.send_signal(signal.SIGABRT)  # faulthandler prints where every thread was
+            _, err = proc.communicate(timeout=30)
+            pytest.fail(f"still running 2 s after SIGINT; where it was:\n{err[-6000:]}")
         return proc.returncode, err
     finally:
         if proc.poll() is None:
@@ -132,6 +136,57 @@ def test_sigint_during_reproduce_rolls_back_the_files_already_written(tmp_path):
             proc.communicate()
     assert proc.returncode == 130 and "Traceback" not in err, err
     assert leftovers(tmp_path / "r") == []
+
+
+def _lose_a_ctrl_c_in_a_callback() -> None:
+    """Raise KeyboardInterrupt where Python drops it: SIGINT handled inside a weakref callback."""
+    class Lost:
+        pass
+
+    lost = Lost()
+    keep = weakref.ref(lost, lambda _: signal.raise_signal(signal.SIGINT))  # raise_signal runs the handler now
+    del lost
+    assert keep() is None
+
+
+def _plant(kind: str):
+    from omniadapt.model import paper_robot
+
+    if kind != "mujoco":
+        return paper_robot()
+    pytest.importorskip("mujoco")
+    from omniadapt.plants.mujoco import MujocoPlant
+
+    return MujocoPlant(paper_robot())
+
+
+@pytest.mark.parametrize("mode, backend, plant", [
+    ("sampled", "numpy", "analytic"), ("continuous", "numpy", "analytic"), ("sampled", "numba", "analytic"),
+    ("continuous", "numba", "analytic"), ("sampled", "numpy", "mujoco"), ("sampled", "auto", "mujoco"),
+    ("batch", "numba", "analytic"),
+])
+def test_a_ctrl_c_python_lost_still_stops_each_simulation_loop(capsys, mode, backend, plant):
+    """Python loses a KeyboardInterrupt raised in a weakref callback (or in C code that clears errors: both were
+    seen while NumPy and Numba import, and the run then carried on for minutes). Under the command's handler the
+    interrupt is recorded, and every simulation loop raises it again at its next chunk; nothing is printed."""
+    from omniadapt._interrupt import catching
+    from omniadapt.controllers import paper_controller
+    from omniadapt.references import PAPER_INITIAL_STATE, paper_reference
+    from omniadapt.simulation import simulate, simulate_batch
+
+    robot = _plant(plant)
+    with catching():
+        _lose_a_ctrl_c_in_a_callback()
+        with pytest.raises(KeyboardInterrupt):
+            if mode == "batch":
+                simulate_batch(robot, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 5.0, n_runs=2)
+            else:
+                simulate(robot, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 5.0, mode=mode,
+                         backend=backend)
+    assert "KeyboardInterrupt" not in capsys.readouterr().err  # the unraisable hook dropped the printout
+    # Outside catching() nothing is recorded: the same run now ends.
+    assert simulate(_plant("analytic"), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.1,
+                    backend=backend if mode != "batch" else "numba").status == "ok"
 
 
 def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch):

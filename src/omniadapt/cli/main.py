@@ -188,17 +188,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        from ..scenario import ScenarioError
-        from .interrupt import catching
-        from .outdir import OutputError
+    from .._interrupt import catching
+    from ..errors import ScenarioError
+    from .outdir import OutputError
 
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        if not getattr(args, "func", None):
-            parser.print_help()
-            return 0
-        with catching():
+    try:
+        with catching():  # before the imports of NumPy and the rest: they can lose a Ctrl-C (see _interrupt)
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            if not getattr(args, "func", None):
+                parser.print_help()
+                return 0
             return int(args.func(args))
     except KeyboardInterrupt:  # the output folder has rolled back already (OutputFolder.__exit__)
         print("omniadapt: interrupted; no file of this run was left", file=sys.stderr)

@@ -17,7 +17,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from .._files import replace_durably
-from .interrupt import checkpoint
+from .._interrupt import checkpoint
 
 FIGURE_EXTS = ("png", "pdf")
 PARTIAL = ".partial"  # marks a temporary file (left behind only if the process was killed outright)

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import describe, positive_scalar, whole_number
+from .._interrupt import checkpoint
 from ..fast import loops, soa
 from ..model import Robot
 from .backends import numba as numba_backend
@@ -225,6 +226,7 @@ def simulate_batch(
         runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
     runs = []
     for lo in range(0, n, chunk):
+        checkpoint()
         idx = range(lo, min(n, lo + chunk))
         extra = (metrics_dt,) if mode == "sampled" else ()
         runs.extend(runner(idx, prepared, controllers, reference, specs, seeds, keep_results, *extra))

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..._interrupt import checkpoint
 from ...fast import loops
 from ...fast.encode import robot_params
 from ...fast.registry import controller_kernel, reference_kernel
@@ -82,6 +83,7 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
     fstate = np.zeros(loops.N_FILTER)
     rows, code, t_stop = 0, Stop.OK, None
     for k0 in range(0, n + 1, CHUNK):
+        checkpoint()
         k1 = min(n + 1, k0 + CHUNK)
         noise = draw_noise(spec.noise, rng, k1 - k0)
         rows, code, t_stop = loops.sampled_chunk(
@@ -108,6 +110,7 @@ def run_continuous(fp: FastPlan, plant, controller, spec: RunSpec) -> RawRun:
     u_lim = -1.0 if spec.u_max is None else spec.u_max
     lim = spec.limits
     while True:
+        checkpoint()
         code, t_stop = loops.continuous_chunk(
             fp.P, fp.ckind, fp.C, fp.rkind, fp.R, y, f, carry, spec.t_final, spec.rtol, spec.atol, grid, u_lim,
             lim.state, lim.voltage, lim.min_step, lim.steps_per_second, STEPS_PER_CALL, T, Z)

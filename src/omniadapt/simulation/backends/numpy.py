@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
+from ..._interrupt import checkpoint
 from ...controllers.base import n_states, project_state
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
@@ -73,6 +74,7 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
     try:
         solver = SOLVERS[spec.method](rhs, 0.0, z0, spec.t_final, rtol=spec.rtol, atol=spec.atol)
         while solver.status == "running":
+            checkpoint()
             t_prev = solver.t
             solver.step()
             steps += 1
@@ -116,6 +118,7 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
     vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
     try:
         for k in range(n + 1):
+            checkpoint()
             if spec.noise is not None and k % NOISE_CHUNK == 0:
                 noise = draw_noise(spec.noise, rng, min(NOISE_CHUNK, n + 1 - k))
             t = k * Ts

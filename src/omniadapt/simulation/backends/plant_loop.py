@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from ..._interrupt import checkpoint
 from ...controllers.base import project_state
 from ...fast import ControllerStep
 from ...fast.registry import controller_kernel, reference_kernel
@@ -56,6 +57,7 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
     refs = np.zeros((0, 9))
     vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
     for k in range(n + 1):
+        checkpoint()
         c = k % NOISE_CHUNK
         if c == 0:
             m = min(NOISE_CHUNK, n + 1 - k)

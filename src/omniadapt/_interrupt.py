@@ -1,9 +1,11 @@
 """Ctrl-C that always stops the command.
 
-Python raises KeyboardInterrupt wherever the main thread happens to be when SIGINT arrives. If that is a
-finalizer or a weakref callback (the garbage collector runs them at any time), the exception is "ignored": a
-traceback is printed and the run carries on as if nothing happened. So the handler also records the interrupt,
-:func:`checkpoint` (called before every output file) raises it again, and the unraisable hook drops the printout.
+Python raises KeyboardInterrupt wherever the main thread happens to be when SIGINT arrives, and some places
+lose it: a finalizer or a weakref callback (importlib's module locks have one; the garbage collector runs them
+at any time) prints "Exception ignored" and carries on, and C code that clears errors drops it silently. Both
+were seen while NumPy and Numba import. So the handler also records the interrupt, and :func:`checkpoint` raises
+it again: the simulation loops call it between chunks, the output folder before every file. The unraisable hook
+drops the printout. Outside :func:`catching` nothing is recorded, and :func:`checkpoint` costs one flag test.
 """
 
 from __future__ import annotations
@@ -53,3 +55,4 @@ def catching():
     finally:
         signal.signal(signal.SIGINT, previous_handler)
         sys.unraisablehook = previous_hook
+        _hit.clear()  # a stale record would stop the next run of this process
