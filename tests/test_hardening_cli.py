@@ -189,6 +189,100 @@ def test_a_ctrl_c_python_lost_still_stops_each_simulation_loop(capsys, mode, bac
                     backend=backend if mode != "batch" else "numba").status == "ok"
 
 
+def _catching_lines() -> list[int]:
+    """The lines of catching() from its set-up on (after `try:`), except the first lines of its `finally`, up to
+    the inner `try:` (no call precedes them, so no signal handler can run there)."""
+    import inspect
+
+    from omniadapt._interrupt import catching
+
+    code = catching.__wrapped__.__code__
+    src, first = inspect.getsourcelines(code)
+    lines = {ln for _, _, ln in code.co_lines() if ln is not None}
+    text = {first + i: ln.strip() for i, ln in enumerate(src)}
+    start = next(n for n, t in text.items() if t.startswith("try:"))
+    after = next(n for n, t in text.items() if t == "finally:")
+    inner = next(n for n, t in text.items() if n > after and t.startswith("try:"))
+    return sorted(n for n in lines if n > start and not after < n <= inner)
+
+
+def test_a_second_ctrl_c_anywhere_in_catching_leaves_no_stale_record():
+    """A Ctrl-C raised at any line of catching()'s set-up or clean-up (as a second Ctrl-C would be) still
+    leaves the SIGINT handler and the unraisable hook as they were, and nothing recorded: a later run of the same
+    process (a library user, a second main()) is not stopped."""
+    from omniadapt._interrupt import catching, checkpoint
+
+    code = catching.__wrapped__.__code__
+    interrupted = []
+    for line in _catching_lines():
+        fired = []
+
+        def tracer(frame, event, arg, line=line, fired=fired):
+            if frame.f_code is not code:
+                return None
+
+            def local(frame, event, arg):
+                if event == "line" and frame.f_lineno == line and not fired:
+                    fired.append(line)
+                    raise KeyboardInterrupt  # what the handler in place does when a Ctrl-C arrives here
+                return local
+            return local
+
+        handler, hook = signal.getsignal(signal.SIGINT), sys.unraisablehook
+        sys.settrace(tracer)
+        try:
+            with catching():
+                signal.raise_signal(signal.SIGINT)  # the first Ctrl-C: recorded, and the block unwinds
+        except KeyboardInterrupt:
+            pass
+        finally:
+            sys.settrace(None)
+        interrupted += fired  # (the last line runs only after such an interrupt)
+        assert signal.getsignal(signal.SIGINT) is handler and sys.unraisablehook is hook, line
+        _lose_a_ctrl_c_in_a_callback()  # outside catching(): must not be recorded either
+        checkpoint()  # raises if a record was left
+    assert len(interrupted) >= 8, interrupted
+
+
+def test_a_second_ctrl_c_inside_the_first_ones_handler_does_not_deadlock():
+    """The handler runs on top of whatever the main thread did, and a second Ctrl-C can land inside it. (It used
+    to call threading.Event.set, whose lock is not reentrant: a second handler run inside it waited for ever.) In
+    a subprocess with a time-out, the second SIGINT is raised at the k-th line run by anything the handler calls,
+    for each k until the handler runs no further line."""
+    code = """if True:
+        import signal, sys
+        from omniadapt import _interrupt
+        from omniadapt._interrupt import catching
+        def in_handler(frame):
+            while frame is not None and frame.f_code is not _interrupt._handler.__code__:
+                frame = frame.f_back
+            return frame is not None
+        for k in range(1, 50):
+            seen = []
+            def tracer(frame, event, arg):
+                if not in_handler(frame.f_back):
+                    return None
+                def local(frame, event, arg):
+                    if event == "line":
+                        seen.append(1)
+                        if len(seen) == k:
+                            signal.raise_signal(signal.SIGINT)  # the second Ctrl-C: its handler runs now
+                    return local
+                return local
+            try:
+                with catching():
+                    sys.settrace(tracer)
+                    signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt:
+                sys.settrace(None)
+            if len(seen) < k:
+                break
+        print("stopped every time")
+    """
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=60)
+    assert done.stdout.strip() == "stopped every time", done.stderr
+
+
 def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch):
     """KeyboardInterrupt between two output files (after run.csv, in the figures): everything is taken back."""
     from omniadapt.cli import output

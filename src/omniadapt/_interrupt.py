@@ -15,18 +15,24 @@ import sys
 import threading
 from contextlib import contextmanager
 
-_hit = threading.Event()
+# Plain module flags, not a threading.Event: the handler runs on top of whatever the main thread was doing, and
+# Event.set takes a non-reentrant lock, so a second Ctrl-C arriving inside the first's Event.set deadlocked.
+_active = False  # inside catching(): only then is a Ctrl-C recorded
+_hit = False  # Ctrl-C pressed since catching() began
 
 
 def _handler(signum, frame):
-    _hit.set()
+    global _hit
+    if _active:
+        _hit = True
     raise KeyboardInterrupt
 
 
 def _unraisable(previous):
     def hook(unraisable):
+        global _hit
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
-            _hit.set()  # swallowed inside a callback: checkpoint() raises it where it can be handled
+            _hit = _hit or _active  # swallowed inside a callback: checkpoint() raises it where it can be handled
             return
         previous(unraisable)
 
@@ -35,24 +41,32 @@ def _unraisable(previous):
 
 def checkpoint() -> None:
     """Raise KeyboardInterrupt if Ctrl-C was pressed since :func:`catching` began, even if it was swallowed."""
-    if _hit.is_set():
+    if _hit:
         raise KeyboardInterrupt
 
 
 @contextmanager
 def catching():
     """Within the block, SIGINT is recorded as well as raised (main thread only; elsewhere a no-op)."""
+    global _active, _hit
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):  # e.g. `nohup`: whoever ignored it means it
         yield
         return
-    _hit.clear()
-    previous_handler = signal.signal(signal.SIGINT, _handler)
-    previous_hook = sys.unraisablehook
-    sys.unraisablehook = _unraisable(previous_hook)
-    try:
+    previous_handler, previous_hook = signal.getsignal(signal.SIGINT), sys.unraisablehook
+    try:  # the set-up too: a Ctrl-C during it must still undo it
+        _hit, _active = False, True
+        signal.signal(signal.SIGINT, _handler)
+        sys.unraisablehook = _unraisable(previous_hook)
         yield
     finally:
-        signal.signal(signal.SIGINT, previous_handler)
-        sys.unraisablehook = previous_hook
-        _hit.clear()  # a stale record would stop the next run of this process
+        # First, with no call before it (Python runs signal handlers only at calls and loop jumps): a second
+        # Ctrl-C below is raised but not recorded, so no stale record can stop a later run of this process.
+        _active = _hit = False
+        try:
+            sys.unraisablehook = previous_hook
+            signal.signal(signal.SIGINT, previous_handler)
+        finally:  # a pending Ctrl-C runs (and raises) before signal.signal changes anything: change it then
+            sys.unraisablehook = previous_hook
+            if signal.getsignal(signal.SIGINT) is _handler:
+                signal.signal(signal.SIGINT, previous_handler)
