@@ -206,6 +206,7 @@ def _catching_lines() -> list[int]:
     return sorted(n for n in lines if n > start and not after < n <= inner)
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the lost Ctrl-C outside catching()
 def test_a_second_ctrl_c_anywhere_in_catching_leaves_no_stale_record():
     """A Ctrl-C raised at any line of catching()'s set-up or clean-up (as a second Ctrl-C would be) still
     leaves the SIGINT handler and the unraisable hook as they were, and nothing recorded: a later run of the same
