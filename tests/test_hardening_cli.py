@@ -284,6 +284,30 @@ def test_a_second_ctrl_c_inside_the_first_ones_handler_does_not_deadlock():
     assert done.stdout.strip() == "stopped every time", done.stderr
 
 
+def test_a_ctrl_c_that_c_code_turned_into_another_error_is_still_an_interrupt(monkeypatch, capsys):
+    """A pybind11 module whose import is interrupted raises ImportError("initialization failed") from the
+    KeyboardInterrupt (seen under load: SciPy's _highspy, a traceback and exit 1). After a Ctrl-C, whatever error
+    leaves the command is the interrupt: status 130, the one line. Without a Ctrl-C, errors are unchanged."""
+    from omniadapt.cli import main as cli_main
+
+    def interrupted_import(_):
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except KeyboardInterrupt as exc:  # what the extension's init does with it
+            raise ImportError("initialization failed") from exc
+
+    monkeypatch.setattr(cli_main, "_model", interrupted_import)
+    assert cli_main.main(["model"]) == 130
+    assert capsys.readouterr().err.splitlines() == ["omniadapt: interrupted; no file of this run was left"]
+
+    def broken(_):
+        raise ImportError("initialization failed")
+
+    monkeypatch.setattr(cli_main, "_model", broken)
+    with pytest.raises(ImportError):
+        cli_main.main(["model"])
+
+
 def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch):
     """KeyboardInterrupt between two output files (after run.csv, in the figures): everything is taken back."""
     from omniadapt.cli import output

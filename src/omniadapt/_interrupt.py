@@ -5,7 +5,9 @@ lose it: a finalizer or a weakref callback (importlib's module locks have one; t
 at any time) prints "Exception ignored" and carries on, and C code that clears errors drops it silently. Both
 were seen while NumPy and Numba import. So the handler also records the interrupt, and :func:`checkpoint` raises
 it again: the simulation loops call it between chunks, the output folder before every file. The unraisable hook
-drops the printout. Outside :func:`catching` nothing is recorded, and :func:`checkpoint` costs one flag test.
+drops the printout, and an error that leaves the block after a Ctrl-C (C code can turn the interrupt into its
+own) is raised as the interrupt. Outside :func:`catching` nothing is recorded; :func:`checkpoint` costs one flag
+test.
 """
 
 from __future__ import annotations
@@ -59,6 +61,10 @@ def catching():
         signal.signal(signal.SIGINT, _handler)
         sys.unraisablehook = _unraisable(previous_hook)
         yield
+    except Exception as exc:
+        if _hit:  # C code turned the Ctrl-C into its own error (a pybind11 module's import: ImportError)
+            raise KeyboardInterrupt from exc
+        raise
     finally:
         # First, with no call before it (Python runs signal handlers only at calls and loop jumps): a second
         # Ctrl-C below is raised but not recorded, so no stale record can stop a later run of this process.
