@@ -308,6 +308,24 @@ def test_a_ctrl_c_that_c_code_turned_into_another_error_is_still_an_interrupt(mo
         cli_main.main(["model"])
 
 
+def test_a_ctrl_c_while_main_imports_its_own_modules_exits_130_with_one_line():
+    """main() imports its error classes (the output folder's module takes ~6 ms, with hashlib) under the handler
+    too: a Ctrl-C there (seen once in 25 tries under load) is the one line and 130, not a traceback."""
+    code = """if True:
+        import sys
+        from omniadapt.cli.main import main
+        class Interrupt:  # a Ctrl-C landing while omniadapt.cli.outdir imports
+            def find_spec(self, name, path=None, target=None):
+                if name == "omniadapt.cli.outdir":
+                    raise KeyboardInterrupt
+        sys.meta_path.insert(0, Interrupt())
+        sys.exit(main(["model"]))
+    """
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 130, done.stderr
+    assert done.stderr.splitlines() == ["omniadapt: interrupted; no file of this run was left"]
+
+
 def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch):
     """KeyboardInterrupt between two output files (after run.csv, in the figures): everything is taken back."""
     from omniadapt.cli import output

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from .. import __version__  # cheap: NumPy and the rest are imported in main, under its Ctrl-C handler
+from .._interrupt import catching  # the standard library only
 
 EPILOG = """exit status: 0 done; 2 bad input or an unusable output folder (the message names what is wrong);
 3 a run did not end "ok" (diverged or lost track: its files are still written, with status and time in
@@ -188,12 +189,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .._interrupt import catching
-    from ..errors import ScenarioError
-    from .outdir import OutputError
-
     try:
         with catching():  # before the imports of NumPy and the rest: they can lose a Ctrl-C (see _interrupt)
+            from ..errors import ScenarioError  # (outdir's import takes ~6 ms: a Ctrl-C then is caught too)
+            from .outdir import OutputError
+
             parser = build_parser()
             args = parser.parse_args(argv)
             if not getattr(args, "func", None):
