@@ -326,6 +326,42 @@ def test_a_ctrl_c_while_main_imports_its_own_modules_exits_130_with_one_line():
     assert done.stderr.splitlines() == ["omniadapt: interrupted; no file of this run was left"]
 
 
+def test_export_c_leaves_all_its_new_files_or_none_when_interrupted(tmp_path, monkeypatch):
+    """export-c renames its four files with Ctrl-C held off: a Ctrl-C between two renames is ignored (all the
+    new files, and the command ends); one while the temporary files are written leaves none, and no temporary."""
+    from omniadapt._interrupt import catching
+    from omniadapt.controllers import paper_controller
+    from omniadapt.export import export_c, generate
+
+    names = sorted(generate.generate_c(paper_controller()))
+    real_rename, real_mkstemp = generate.replace_durably, generate.tempfile.mkstemp
+
+    def rename_then_ctrl_c(tmp, path):
+        real_rename(tmp, path)
+        signal.raise_signal(signal.SIGINT)
+
+    monkeypatch.setattr(generate, "replace_durably", rename_then_ctrl_c)
+    with catching():
+        try:
+            export_c(paper_controller(), tmp_path / "renamed")
+        except KeyboardInterrupt:  # not out of the test: pytest would stop the whole session
+            pytest.fail(f"a Ctrl-C between two renames cut them short: {leftovers(tmp_path / 'renamed')}")
+    assert leftovers(tmp_path / "renamed") == names
+
+    made = []
+
+    def ctrl_c_at_the_third(*args, **kw):
+        made.append(1)
+        if len(made) == 3:
+            signal.raise_signal(signal.SIGINT)
+        return real_mkstemp(*args, **kw)
+
+    monkeypatch.setattr(generate.tempfile, "mkstemp", ctrl_c_at_the_third)
+    with catching(), pytest.raises(KeyboardInterrupt):
+        export_c(paper_controller(), tmp_path / "written")
+    assert leftovers(tmp_path / "written") == []
+
+
 def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch):
     """KeyboardInterrupt between two output files (after run.csv, in the figures): everything is taken back."""
     from omniadapt.cli import output

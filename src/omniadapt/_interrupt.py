@@ -76,3 +76,17 @@ def catching():
             sys.unraisablehook = previous_hook
             if signal.getsignal(signal.SIGINT) is _handler:
                 signal.signal(signal.SIGINT, previous_handler)
+
+
+@contextmanager
+def held():
+    """Within the block, Ctrl-C is ignored (main thread only; elsewhere a no-op): for a clean-up, or a commit of
+    a few renames, that must not be cut short. A Ctrl-C pending when the block begins raises before it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

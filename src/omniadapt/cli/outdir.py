@@ -11,13 +11,11 @@ from __future__ import annotations
 
 import os
 import secrets
-import signal
-import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from .._files import replace_durably
-from .._interrupt import checkpoint
+from .._interrupt import checkpoint, held
 
 FIGURE_EXTS = ("png", "pdf")
 PARTIAL = ".partial"  # marks a temporary file (left behind only if the process was killed outright)
@@ -155,12 +153,6 @@ class OutputFolder:
     def __exit__(self, exc_type, exc, tb) -> bool:
         if exc_type is None:
             return False
-        # A second Ctrl-C must not cut the clean-up short: hold SIGINT off while it runs.
-        held = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if held else None
-        try:
+        with held():  # a second Ctrl-C must not cut the clean-up short
             self.rollback()
-        finally:
-            if held:
-                signal.signal(signal.SIGINT, previous)
         return False

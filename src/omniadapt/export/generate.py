@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import registry
 from .._files import replace_durably
+from .._interrupt import held
 from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive, robust
 from ..controllers.gains import AdaptiveGains
 from . import c_source as src
@@ -316,22 +317,25 @@ def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_P
              command: str | None = None) -> list[Path]:
     """Write the files of :func:`generate_c` into ``out_dir`` (created if needed); return their paths.
 
-    Everything is rendered before anything is written, and each file is written to a temporary name and then
-    renamed, so an error or Ctrl-C never leaves a partial file.
+    Everything is rendered, then written to temporary names, before anything is renamed, and the renames run
+    with Ctrl-C held off. So a Ctrl-C leaves either the earlier files (if any) or all the new ones, and no error
+    leaves a partial file.
     """
     files = generate_c(controller, prefix, source=source, command=command)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, text in files.items():
-        path = out / name
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out)
-        try:
+    temps: list[tuple[Path, str]] = []
+    try:
+        for name, text in files.items():
+            path = out / name
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out)
+            temps.append((path, tmp))
             with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
-            replace_durably(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        paths.append(path)
-    return paths
+        with held():
+            for path, tmp in temps:
+                replace_durably(tmp, path)
+    finally:
+        for _, tmp in temps:
+            Path(tmp).unlink(missing_ok=True)  # gone already if renamed
+    return [path for path, _ in temps]
