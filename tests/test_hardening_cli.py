@@ -107,6 +107,23 @@ def test_the_lazy_package_still_serves_its_subpackages_and_names():
     assert "AttributeError: module 'omniadapt' has no attribute 'nothing_of_the_kind'" in done.stderr
 
 
+def test_simulate_and_reproduce_do_not_import_scipys_pybind11_modules():
+    """A Ctrl-C while one of SciPy's pybind11 modules (scipy.optimize's HiGHS, pulled in by scipy.interpolate and
+    scipy.integrate) imports can crash Python at exit ("PyThreadState_Get ... finalizing", status -6: seen once
+    in 25 interrupted reproduce runs under load). The paper's run, sampled and continuous, needs none of them."""
+    code = ("import sys; from omniadapt.cli import main, reproduce; from omniadapt.scenario import load_scenario; "
+            "from omniadapt.simulation import simulate; from omniadapt.model import paper_robot; "
+            "from omniadapt.controllers import paper_controller; "
+            "from omniadapt.references import PAPER_INITIAL_STATE, paper_reference; "
+            "[simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.5, mode=m) "
+            "for m in ('sampled', 'continuous')]; "
+            "print(sorted(m for m in sys.modules if m.startswith(('scipy.optimize', 'scipy.interpolate', "
+            "'scipy.integrate'))))")
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
 @pytest.mark.parametrize("delay", [0.15, 0.4, 0.8])
 def test_sigint_while_the_command_still_imports_exits_130_with_one_line(tmp_path, delay):
     """Ctrl-C in the first second, while NumPy, SciPy and Numba load: still one line and status 130 (import

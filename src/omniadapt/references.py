@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ._checks import describe, finite_scalar, finite_tuple, positive_scalar
 from .registry import REFERENCES, register_reference
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 #: Section IV's initial state [xi(0), xi_dot(0)] (ERRATA 12).
 PAPER_INITIAL_STATE = np.array([0.2, 0.3, 0.1, 0.0, 0.1, 0.2])
@@ -173,6 +176,10 @@ class WaypointSpline(_Reference):
             raise ValueError(f"times = {list(times)}: must be strictly increasing")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "waypoints", pts)
+        # Imported here: scipy.interpolate is 80 % of the command line's start-up, and it loads SciPy's pybind11
+        # modules, whose import a Ctrl-C can turn into a crash at exit.
+        from scipy.interpolate import CubicSpline
+
         object.__setattr__(self, "_spline", CubicSpline(times, np.array(pts), bc_type="clamped"))
 
     def evaluate(self, t):

@@ -4,7 +4,6 @@ the contracts (omniadapt.plants.base, omniadapt.controllers.base)."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
 from ..._interrupt import checkpoint
 from ...controllers.base import n_states, project_state
@@ -12,7 +11,6 @@ from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
 
-SOLVERS = {"RK45": RK45, "DOP853": DOP853, "RK23": RK23, "LSODA": LSODA, "Radau": Radau, "BDF": BDF}
 NOISE_CHUNK = 10_000  # samples of noise drawn at a time: memory stays bounded however long the run
 
 
@@ -72,7 +70,11 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
     stop, t_stop, peak = Stop.OK, None, None
     solver = None
     try:
-        solver = SOLVERS[spec.method](rhs, 0.0, z0, spec.t_final, rtol=spec.rtol, atol=spec.atol)
+        # Imported here: scipy.integrate loads scipy.optimize and its pybind11 modules (slow, and a Ctrl-C during
+        # their import can crash the exit), which a sampled run does not need. spec.SOLVER_NAMES name its classes.
+        import scipy.integrate
+
+        solver = getattr(scipy.integrate, spec.method)(rhs, 0.0, z0, spec.t_final, rtol=spec.rtol, atol=spec.atol)
         while solver.status == "running":
             checkpoint()
             t_prev = solver.t
