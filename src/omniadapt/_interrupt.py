@@ -49,7 +49,8 @@ def checkpoint() -> None:
 
 @contextmanager
 def catching():
-    """Within the block, SIGINT is recorded as well as raised (main thread only; elsewhere a no-op)."""
+    """Within the block, SIGINT is recorded as well as raised (main thread only; elsewhere a no-op). Not
+    reentrant: a nested block clears the outer one's record when it ends."""
     global _active, _hit
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):  # e.g. `nohup`: whoever ignored it means it
