@@ -70,7 +70,7 @@ def catching():
         # First, with no call before it (Python runs signal handlers only at calls and loop jumps): a second
         # Ctrl-C below is raised but not recorded, so no stale record can stop a later run of this process.
         _active = _hit = False
-        try:
+        try:  # the hook here and again below: an interrupt at either line still leaves it restored
             sys.unraisablehook = previous_hook
             signal.signal(signal.SIGINT, previous_handler)
         finally:  # a pending Ctrl-C runs (and raises) before signal.signal changes anything: change it then
