@@ -409,6 +409,8 @@ def test_cli_other_bad_input_in_process(tmp_path, capsys):
     assert main(["export-c"]) == 2
     assert "--out" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
+    assert main(["export-c", "--out", str(tmp_path / "o.toml")]) == 2
+    assert capsys.readouterr().err == f"omniadapt: error: --out {tmp_path / 'o.toml'}: is a file, not a folder\n"
 
 
 def test_strict_flags_are_the_promised_ones():

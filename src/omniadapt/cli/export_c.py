@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 
 DESCRIPTION = (
@@ -35,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError:
         raise _BadInput(f"--prefix {args.prefix!r}: must be a lower-case C identifier of at most 31 characters "
                         "(letters, digits, single underscores, starting with a letter), e.g. oa") from None
+    if os.path.exists(args.out) and not os.path.isdir(args.out):  # as OutputFolder says it for the other commands
+        raise _BadInput(f"--out {args.out}: is a file, not a folder")
     controller, source, option = _controller(args, SUPPORTED_KINDS)
     try:
         law_of(controller)
