@@ -77,6 +77,40 @@ def _require_mujoco() -> None:
         raise ImportError("MujocoPlant needs the mujoco package: pip install 'omniadapt[mujoco]'") from None
 
 
+@dataclass(frozen=True)
+class Rig:
+    """Where a run finds the paper's quantities in a MuJoCo model, and how it drives them.
+
+    The planar frame F of the paper (origin P, x-axis the body x-axis, z vertical) is fixed in the free base:
+    ``P`` is its origin in the base frame and ``R_bF`` its axes as columns in the base frame. Wheel i of the paper
+    is the hinge dof ``wheel_dof[i]``, turning by ``wheel_sign[i]`` (+1 or -1) about the outward axle, and driven by
+    actuator ``ctrl[i]`` with ``ctrl = ctrl_sign[i] u_i``. ``rollers`` lists (body, joint) of the passive rollers
+    with their radius rho [m] (to start them rolling), ``sensor`` the contact-sensor address of each wheel.
+    """
+
+    base: int
+    free_qpos: int
+    free_dof: int
+    P: tuple[float, float, float]
+    R_bF: tuple[tuple[float, float, float], ...]
+    wheel_dof: tuple[int, ...]
+    wheel_sign: tuple[float, ...]
+    ctrl: tuple[int, ...]
+    ctrl_sign: tuple[float, ...]
+    sensor: tuple[int, ...]
+    rollers: tuple[tuple[int, int, float], ...]
+    qpos_rest: tuple[float, ...] | None = None  # the pose to settle from (None: the model's qpos0)
+
+
+def damped_for_settling(model, rig: Rig, m: float, J: float):
+    """A copy of ``model`` with heavy damping on the base's six degrees of freedom, used only to settle at rest:
+    a robot's large roll inertia (J/2 or more) would otherwise rock on the soft contacts for seconds."""
+    settle = copy.copy(model)
+    k = rig.free_dof
+    settle.dof_damping[k:k + 6] = [_SETTLE_DAMPING * m] * 3 + [_SETTLE_DAMPING * J] * 3
+    return settle
+
+
 def normal_loads(robot: Robot, com_acceleration=(0.0, 0.0), com_height: float = 0.0,
                  gravity: float = GRAVITY) -> np.ndarray:
     """Normal force the floor must exert on each wheel of a three-wheel robot [N], shape (3,).
@@ -94,10 +128,18 @@ def normal_loads(robot: Robot, com_acceleration=(0.0, 0.0), com_height: float = 
     a_c = vector("com_acceleration", com_acceleration, 2)
     h = finite_scalar("com_height", com_height)
     al = np.asarray(g.alpha)
-    A = np.vstack([np.ones(3), g.l * np.cos(al), g.l * np.sin(al)])
+    contacts = g.l * np.column_stack([np.cos(al), np.sin(al)])
     c = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
-    b = p.m * np.concatenate([[gravity], gravity * c - h * a_c])
-    return np.linalg.solve(A, b)
+    return static_loads(contacts, c, p.m, gravity * c - h * a_c, gravity)
+
+
+def static_loads(contacts: np.ndarray, com: np.ndarray, m: float, moment=None, gravity: float = GRAVITY):
+    """Normal forces [N] (3,) at three floor contacts ``contacts`` (3, 2) carrying mass m with its centre of mass
+    over ``com`` (2,): sum N_i = m g and sum N_i p_i = m g com (or m ``moment`` if given, the d'Alembert form).
+    Statically determinate for three contacts not on one line; a negative entry is a wheel that would lift."""
+    A = np.vstack([np.ones(3), np.asarray(contacts, dtype=float).T])
+    rhs = np.concatenate([[gravity], gravity * np.asarray(com) if moment is None else moment])
+    return np.linalg.solve(A, m * rhs)
 
 
 @dataclass(frozen=True)
@@ -240,11 +282,25 @@ class MujocoPlant:
         """The model with heavy damping on the base's six degrees of freedom, used only to settle at rest: the
         robot's large roll inertia (J/2 or more) would otherwise rock on the soft contacts for seconds."""
         if "settle" not in self._cache:
-            m = copy.copy(self.model)
             p = self.robot.physics
-            m.dof_damping[:6] = [_SETTLE_DAMPING * p.m] * 3 + [_SETTLE_DAMPING * p.J] * 3
-            self._cache["settle"] = m
+            self._cache["settle"] = damped_for_settling(self.model, self.rig, p.m, p.J)
         return self._cache["settle"]
+
+    @property
+    def rig(self) -> Rig:
+        """Where a run finds base, wheels, rollers and sensors in :attr:`model` (built by :meth:`spec`)."""
+        if "rig" not in self._cache:
+            m, n = self.model, self.robot.n_wheels
+            rollers = tuple((b, int(m.body_jntadr[b]), self._layout()["rho"]) for b in range(m.nbody)
+                            if m.body(b).name.startswith("roller"))
+            self._cache["rig"] = Rig(
+                base=m.body("base").id, free_qpos=0, free_dof=0, P=(0.0, 0.0, 0.0),
+                R_bF=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+                wheel_dof=tuple(int(m.jnt_dofadr[m.joint(f"wheel{i + 1}").id]) for i in range(n)),
+                wheel_sign=(1.0,) * n, ctrl=tuple(range(n)), ctrl_sign=(1.0,) * n,
+                sensor=tuple(int(m.sensor_adr[m.sensor(f"contact{i + 1}").id]) for i in range(n)),
+                rollers=rollers)
+        return self._cache["rig"]
 
     def spec(self):
         """A fresh ``mujoco.MjSpec`` of this plant (edit it to experiment; the plant itself stays as built)."""
@@ -342,11 +398,6 @@ class MujocoPlant:
                 f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g})")
 
 
-def _yaw(quat: np.ndarray) -> float:
-    w, x, y, z = quat
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -358,7 +409,7 @@ class MujocoRun:
     ``wheel_slip()``, ``wheel_loads()`` and ``wheel_contacts()``, and ``data`` for anything else.
     """
 
-    def __init__(self, plant: MujocoPlant, x0: np.ndarray) -> None:
+    def __init__(self, plant, x0: np.ndarray) -> None:
         import mujoco
 
         if not np.all(np.isfinite(x0)):
@@ -367,21 +418,32 @@ class MujocoRun:
         self.plant = plant
         self.model = m = plant.model
         self.data = d = mujoco.MjData(m)
+        self._rig = rig = plant.rig
         g = plant.robot.geometry
         self._r, self._l = g.r, g.l
         self._alpha = np.asarray(g.alpha)
         self._n = n = plant.robot.n_wheels
-        self._wheel_dof = np.array([m.jnt_dofadr[m.joint(f"wheel{i + 1}").id] for i in range(n)])
-        self._wheel_dof_list = self._wheel_dof.tolist()
+        self._wheel_dof = np.array(rig.wheel_dof)
+        self._wheel_dof_list = list(rig.wheel_dof)
+        self._wheel_sign = np.array(rig.wheel_sign)
+        self._wheel_sign_list = list(rig.wheel_sign)
+        self._ctrl = np.array(rig.ctrl)
+        self._ctrl_sign = np.array(rig.ctrl_sign)
         self._alpha_list = self._alpha.tolist()
-        self._base = m.body("base").id
-        self._sensor = np.array([m.sensor_adr[m.sensor(f"contact{i + 1}").id] for i in range(n)])
-        self._sensor_list = self._sensor.tolist()
+        self._base = rig.base
+        self._qa, self._va = rig.free_qpos, rig.free_dof
+        self._P = list(rig.P)
+        self._Fx = [row[0] for row in rig.R_bF]  # F's x- and z-axes in the base frame
+        self._Fz = [row[2] for row in rig.R_bF]
+        self._sensor = np.array(rig.sensor)
+        self._sensor_list = list(rig.sensor)
         self._failed: str | None = None
         self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live views: .number counts the events
         self._badctrl = d.warning[mujoco.mjtWarning.mjWARN_BADCTRL]
         # Settle at rest (u = 0): only the vertical sinks into the soft contacts; then place the robot at x0.
         mujoco.mj_resetData(m, d)
+        if rig.qpos_rest is not None:
+            d.qpos[:] = rig.qpos_rest
         n_settle = int(round(plant.settle_time / plant.timestep))
         if n_settle:
             mujoco.mj_step(plant._settle_model(), d, nstep=n_settle)
@@ -399,33 +461,38 @@ class MujocoRun:
         self._tilt_max = 0.0
         self._cos_tilt_min = 1.0
 
+    def _base_rotation(self) -> np.ndarray:
+        R = np.zeros(9)
+        self._mj.mju_quat2Mat(R, self.data.qpos[self._qa + 3:self._qa + 7])
+        return R.reshape(3, 3)
+
     def _place(self, x0: np.ndarray) -> None:
         """Rotate and translate the settled robot about the vertical to xi0 (a symmetry of a robot at rest on a
         flat floor), then give base, wheels and rollers the velocities of rolling without slip at xi_dot0."""
         mj, m, d = self._mj, self.model, self.data
+        qa, va = self._qa, self._va
         xi, xi_dot = x0[:3], x0[3:]
-        q = d.qpos[3:7].copy()
-        half = 0.5 * (xi[2] - _yaw(q))
+        q = d.qpos[qa + 3:qa + 7].copy()
+        fx = self._base_rotation() @ np.array(self._Fx)
+        half = 0.5 * (xi[2] - math.atan2(fx[1], fx[0]))
         qn = np.zeros(4)
         mj.mju_mulQuat(qn, np.array([math.cos(half), 0.0, 0.0, math.sin(half)]), q)
-        d.qpos[0:2] = xi[:2]
-        d.qpos[3:7] = qn
+        d.qpos[qa + 3:qa + 7] = qn
+        R = self._base_rotation()
+        p_P = R @ np.array(self._P)  # base origin -> P, world frame
+        d.qpos[qa:qa + 2] = xi[:2] - p_P[:2]
+        spin = np.array([0.0, 0.0, xi_dot[2]])
         d.qvel[:] = 0.0
-        d.qvel[0:2] = xi_dot[:2]
-        R = np.zeros(9)
-        mj.mju_quat2Mat(R, qn)
-        d.qvel[3:6] = R.reshape(3, 3).T @ np.array([0.0, 0.0, xi_dot[2]])  # free-joint spin is in the body frame
-        d.qvel[self._wheel_dof] = wheel_matrix(xi[2], self.plant.robot) @ xi_dot / self._r  # (8)
+        d.qvel[va:va + 3] = np.array([xi_dot[0], xi_dot[1], 0.0]) - np.cross(spin, p_P)
+        d.qvel[va + 3:va + 6] = R.T @ spin  # free-joint spin is in the body frame
+        d.qvel[self._wheel_dof] = self._wheel_sign * (wheel_matrix(xi[2], self.plant.robot) @ xi_dot) / self._r  # (8)
         mj.mj_forward(m, d)
         # Spin each roller so that its lowest point does not move across the rolling direction, as the floor
         # would impose on a roller in contact (a roller off the floor spins freely anyway).
-        rho = self.plant._layout()["rho"]
         jacp = np.zeros((3, m.nv))
-        for b in range(m.nbody):
-            if not m.body(b).name.startswith("roller"):
-                continue
-            dof = m.body_dofadr[b]
-            mj.mj_jac(m, d, jacp, None, d.xpos[b] - np.array([0.0, 0.0, rho]), b)
+        for body, joint, rho in self._rig.rollers:
+            dof = m.jnt_dofadr[joint]
+            mj.mj_jac(m, d, jacp, None, d.xanchor[joint] - np.array([0.0, 0.0, rho]), body)
             w = jacp[:2, dof]
             if w @ w > 1e-14:
                 d.qvel[dof] -= (jacp[:2] @ d.qvel) @ w / (w @ w)
@@ -433,13 +500,24 @@ class MujocoRun:
 
     def _measure(self) -> np.ndarray:
         """[xi, xi_dot] of P from MuJoCo's state, theta unwrapped to stay continuous with the previous sample."""
-        d = self.data
-        x, y, _, qw, qx, qy, qz = d.qpos[:7].tolist()
-        vx, vy, _, wx, wy, wz = d.qvel[:6].tolist()
-        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        d, qa, va = self.data, self._qa, self._va
+        x, y, _, qw, qx, qy, qz = d.qpos[qa:qa + 7].tolist()
+        vx, vy, _, wx, wy, wz = d.qvel[va:va + 6].tolist()
+        # The base's rotation from its quaternion (rows of R), then F's x-axis, P and the spin in the world frame.
+        r0 = (1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy))
+        r1 = (2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx))
+        r2 = (2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy))
+        fx, P = self._Fx, self._P
+        yaw = math.atan2(r1[0] * fx[0] + r1[1] * fx[1] + r1[2] * fx[2], r0[0] * fx[0] + r0[1] * fx[1] + r0[2] * fx[2])
         self._theta += _wrap(yaw - self._theta)
-        R6, R7, R8 = d.xmat[self._base, 6:9].tolist()
-        self._xl = [x, y, self._theta, vx, vy, R6 * wx + R7 * wy + R8 * wz]  # world z of the body-frame spin
+        px = r0[0] * P[0] + r0[1] * P[1] + r0[2] * P[2]
+        py = r1[0] * P[0] + r1[1] * P[1] + r1[2] * P[2]
+        pz = r2[0] * P[0] + r2[1] * P[1] + r2[2] * P[2]
+        ox = r0[0] * wx + r0[1] * wy + r0[2] * wz
+        oy = r1[0] * wx + r1[1] * wy + r1[2] * wz
+        oz = r2[0] * wx + r2[1] * wy + r2[2] * wz
+        # v_P = v_base + omega x (R P): the free joint's linear velocity is that of the base origin, world frame.
+        self._xl = [x + px, y + py, self._theta, vx + oy * pz - oz * py, vy + oz * px - ox * pz, oz]
         return np.array(self._xl)
 
     # ------------------------------------------------------------------ PlantRun contract
@@ -471,7 +549,7 @@ class MujocoRun:
             self._failed = f"non-finite voltage u = {u.tolist()} at t = {self.time:.6g} s"
             return
         d = self.data
-        d.ctrl[:] = u
+        d.ctrl[self._ctrl] = self._ctrl_sign * u
         t0, before, ctrl_before = d.time, self._badqacc.number, self._badctrl.number
         self._mj.mj_step(self.model, d, nstep=nstep)
         if self._badctrl.number != ctrl_before:  # MuJoCo zeroes a control beyond 1e10 instead of applying it
@@ -513,8 +591,9 @@ class MujocoRun:
         constraint (8) is from holding (including the tiny rolling-radius ripple and contact compliance)."""
         _, _, th, xd, yd, thd = self._xl
         qvel, r, l = self.data.qvel, self._r, self._l
-        return np.array([abs(r * qvel[dof] - (math.sin(th + al) * xd - math.cos(th + al) * yd - l * thd))  # (8)-(9)
-                         for dof, al in zip(self._wheel_dof_list, self._alpha_list, strict=True)])
+        return np.array([abs(r * sg * qvel[dof] - (math.sin(th + al) * xd - math.cos(th + al) * yd - l * thd))  # (8)
+                         for dof, sg, al in zip(self._wheel_dof_list, self._wheel_sign_list, self._alpha_list,
+                                                strict=True)])
 
     def wheel_loads(self) -> np.ndarray:
         """Normal force of the floor on each wheel now [N], shape (N,) (from MuJoCo contact sensors)."""
@@ -534,7 +613,8 @@ class MujocoRun:
         self._samples += 1
         for i in range(self._n):
             ang = th + self._alpha_list[i]
-            slip = abs(float(qvel[self._wheel_dof_list[i]]) * r - (math.sin(ang) * xd - math.cos(ang) * yd - l * thd))
+            omega = float(qvel[self._wheel_dof_list[i]]) * self._wheel_sign_list[i]
+            slip = abs(omega * r - (math.sin(ang) * xd - math.cos(ang) * yd - l * thd))
             self._slip_sq[i] += slip * slip
             if slip > self._slip_max[i]:
                 self._slip_max[i], self._slip_max_t[i] = slip, t
@@ -546,7 +626,8 @@ class MujocoRun:
             load = -float(sd[adr + 3])
             if load < self._load_min[i]:
                 self._load_min[i] = load
-        cz = d.xmat[self._base, 8]  # cos of the tilt: the base's z axis against the vertical
+        R, fz = d.xmat[self._base], self._Fz
+        cz = R[6] * fz[0] + R[7] * fz[1] + R[8] * fz[2]  # cos of the tilt: F's z axis against the vertical
         if cz < self._cos_tilt_min:
             self._cos_tilt_min = cz
             self._tilt_max = math.acos(max(-1.0, min(1.0, cz)))
