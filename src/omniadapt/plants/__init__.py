@@ -8,7 +8,7 @@ from __future__ import annotations
 from .analytic import AnalyticPlant
 from .base import ContinuousPlant, Plant, PlantRun
 
-__all__ = ["AnalyticPlant", "ContinuousPlant", "MujocoPlant", "Plant", "PlantRun", "as_plant"]
+__all__ = ["AnalyticPlant", "ContinuousPlant", "Finding", "MjcfPlant", "MujocoPlant", "Plant", "PlantRun", "as_plant"]
 
 
 def as_plant(plant, plant_substeps: int = 1):
@@ -28,4 +28,8 @@ def __getattr__(name: str):
         from .mujoco import MujocoPlant
 
         return MujocoPlant
+    if name in ("MjcfPlant", "Finding", "MjcfError"):
+        from . import mjcf
+
+        return getattr(mjcf, name)
     raise AttributeError(name)
