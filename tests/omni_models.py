@@ -32,11 +32,11 @@ class OmniModel:
     wheel_share: float = 0.005  # each wheel's mass as a share of m (small: the paper neglects wheel inertia)
     rollers: int = 12
     actuator: str = "velocity"  # velocity | motor | general
-    kv: float = 1.0  # velocity servo gain [N m s]
+    kv: float = 0.05  # velocity servo gain [N m s]: a step of 5 rad/s pushes 6 N, within mu N = 13 N
     gear: float = 1.0  # motor gear
     a: float = 0.5  # general: gain (tau = a u - b omega)
     b: float = 0.2
-    ctrlrange: float | None = 40.0
+    ctrlrange: float | None = 10.0  # velocity: kv 10 / r = 12.5 N, within mu N = 13 N
     timestep: float = 1e-3
     integrator: str = "implicitfast"
     friction: float = 1.0
@@ -200,10 +200,10 @@ def urdf(p: OmniModel) -> str:
 FILES = {
     "omni3_velocity.xml": OmniModel(),
     "omni3_motor_small.xml": OmniModel(m=0.5, J=0.0016, r=0.02, l=0.06, d=0.005, phi=1.0, actuator="motor",
-                                       gear=1.0, ctrlrange=0.2, alpha=(0.0, -2 * math.pi / 3, 2 * math.pi / 3),
+                                       gear=1.0, ctrlrange=0.02, alpha=(0.0, -2 * math.pi / 3, 2 * math.pi / 3),
                                        axis_sign=(1, -1, 1)),
     "omni3_general_large.xml": OmniModel(m=50.0, J=3.0, r=0.1, l=0.35, d=0.04, phi=-2.0, actuator="general",
-                                         a=2.0, b=1.5, ctrlrange=24.0, axis_sign=(-1, -1, 1),
+                                         a=0.5, b=0.4, ctrlrange=24.0, axis_sign=(-1, -1, 1),
                                          alpha=(math.pi / 6, 5 * math.pi / 6, -math.pi / 2)),
     "omni3_locked_rollers.xml": OmniModel(roller_frictionloss=1.0),
     "omni3_stiff_servo.xml": OmniModel(integrator="Euler", kv=0.0, timestep=1e-3),  # kv set below

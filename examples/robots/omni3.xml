@@ -211,8 +211,8 @@
     </body>
   </worldbody>
   <actuator>
-    <velocity name="a_drive" joint="a_axle" kv="1" ctrllimited="true" ctrlrange="-40 40"/>
-    <velocity name="b_drive" joint="b_axle" kv="1" ctrllimited="true" ctrlrange="-40 40"/>
-    <velocity name="c_drive" joint="c_axle" kv="1" ctrllimited="true" ctrlrange="-40 40"/>
+    <velocity name="a_drive" joint="a_axle" kv="0.05" ctrllimited="true" ctrlrange="-10 10"/>
+    <velocity name="b_drive" joint="b_axle" kv="0.05" ctrllimited="true" ctrlrange="-10 10"/>
+    <velocity name="c_drive" joint="c_axle" kv="0.05" ctrllimited="true" ctrlrange="-10 10"/>
   </actuator>
 </mujoco>

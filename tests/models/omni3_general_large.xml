@@ -211,8 +211,8 @@
     </body>
   </worldbody>
   <actuator>
-    <general name="front_drive" joint="front_axle" gainprm="2" biastype="affine" biasprm="0 0 -1.5" ctrllimited="true" ctrlrange="-24 24"/>
-    <general name="left_drive" joint="left_axle" gainprm="2" biastype="affine" biasprm="0 0 -1.5" ctrllimited="true" ctrlrange="-24 24"/>
-    <general name="right_drive" joint="right_axle" gainprm="2" biastype="affine" biasprm="0 0 -1.5" ctrllimited="true" ctrlrange="-24 24"/>
+    <general name="front_drive" joint="front_axle" gainprm="0.5" biastype="affine" biasprm="0 0 -0.4" ctrllimited="true" ctrlrange="-24 24"/>
+    <general name="left_drive" joint="left_axle" gainprm="0.5" biastype="affine" biasprm="0 0 -0.4" ctrllimited="true" ctrlrange="-24 24"/>
+    <general name="right_drive" joint="right_axle" gainprm="0.5" biastype="affine" biasprm="0 0 -0.4" ctrllimited="true" ctrlrange="-24 24"/>
   </actuator>
 </mujoco>

@@ -211,8 +211,8 @@
     </body>
   </worldbody>
   <actuator>
-    <motor name="front_drive" joint="front_axle" gear="1" ctrllimited="true" ctrlrange="-0.2 0.2"/>
-    <motor name="left_drive" joint="left_axle" gear="1" ctrllimited="true" ctrlrange="-0.2 0.2"/>
-    <motor name="right_drive" joint="right_axle" gear="1" ctrllimited="true" ctrlrange="-0.2 0.2"/>
+    <motor name="front_drive" joint="front_axle" gear="1" ctrllimited="true" ctrlrange="-0.02 0.02"/>
+    <motor name="left_drive" joint="left_axle" gear="1" ctrllimited="true" ctrlrange="-0.02 0.02"/>
+    <motor name="right_drive" joint="right_axle" gear="1" ctrllimited="true" ctrlrange="-0.02 0.02"/>
   </actuator>
 </mujoco>

@@ -211,8 +211,8 @@
     </body>
   </worldbody>
   <actuator>
-    <velocity name="front_drive" joint="front_axle" kv="1" ctrllimited="true" ctrlrange="-40 40"/>
-    <velocity name="left_drive" joint="left_axle" kv="1" ctrllimited="true" ctrlrange="-40 40"/>
-    <velocity name="right_drive" joint="right_axle" kv="1" ctrllimited="true" ctrlrange="-40 40"/>
+    <velocity name="front_drive" joint="front_axle" kv="0.05" ctrllimited="true" ctrlrange="-10 10"/>
+    <velocity name="left_drive" joint="left_axle" kv="0.05" ctrllimited="true" ctrlrange="-10 10"/>
+    <velocity name="right_drive" joint="right_axle" kv="0.05" ctrllimited="true" ctrlrange="-10 10"/>
   </actuator>
 </mujoco>

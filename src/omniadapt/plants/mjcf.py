@@ -571,6 +571,7 @@ class MjcfPlant:
             sensor=tuple(int(m.sensor_adr[m.sensor(f"omniadapt_contact{k + 1}").id]) for k in order),
             rollers=rollers, qpos_rest=tuple(map(float, qpos_rest)))
         self._check(m, d, M, robot, ws, names, to_F, com, mu_floor, findings)
+        self._self_contacts(m, base, qpos_rest, findings)
         rank = {"error": 0, "warning": 1, "info": 2}
         self._cache["findings"] = tuple(sorted(findings, key=lambda f: rank[f.level]))
 
@@ -752,6 +753,17 @@ class MjcfPlant:
                                         f"{off * 1e3:.1f} mm beside P; (9) holds exactly (only the axle's direction "
                                         "and the contact's distance along it enter), the normal loads use the true "
                                         "contact positions"))
+        u_max = self._cache["u_max"]
+        if u_max is not None:
+            for i, w in enumerate(ws):
+                push = w["a"] * u_max / g.r  # [N] the force a full-range step of u asks of the floor at rest
+                grip = mu_floor * max(float(loads[i]), 0.0)
+                if push > grip:
+                    findings.append(Finding("warning", "torque_exceeds_grip", f"wheel {i + 1} ({names[i]!r}): a step "
+                                            f"of u to u_max = {u_max:g} pushes a u / r = {push:.3g} N, more than the "
+                                            f"floor holds (mu N = {grip:.3g} N): steps of u beyond "
+                                            f"{grip * g.r / w['a']:.3g} slip the wheel; lower the controller's gains or "
+                                            "the actuator's gain, or narrow ctrlrange"))
         spread = float(np.ptp([w["inertia"] for w in ws]))
         I_w = float(np.mean([w["inertia"] for w in ws]))
         if spread > 0.01 * I_w:
@@ -767,6 +779,25 @@ class MjcfPlant:
             findings.append(Finding("info", "wheel_inertia", f"the wheels' spin inertia I_w = {I_w:.3g} kg m^2 adds "
                                     f"about {100 * share:.1f} % (1.5 I_w / (m r^2)) to the robot's inertia in "
                                     "translation; the paper neglects it (13)"))
+
+    @staticmethod
+    def _self_contacts(m, base, qpos, findings) -> None:
+        """Collision geoms of the robot that touch one another at rest (rollers overlapping their neighbours, a
+        roller in its hub): their contact forces fight the rollers' spin."""
+        import mujoco
+
+        d = mujoco.MjData(m)
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
+        inside = set(_subtree(m, base))
+        pairs = {(int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])) for c in d.contact[:d.ncon]
+                 if int(m.geom_bodyid[c.geom1]) in inside and int(m.geom_bodyid[c.geom2]) in inside}
+        if pairs:
+            shown = ", ".join(f"{m.body(a).name or a}-{m.body(b).name or b}" for a, b in sorted(pairs)[:4])
+            findings.append(Finding("warning", "self_contact", f"{len(pairs)} pairs of the robot's own bodies touch "
+                                    f"at rest ({shown}{', ...' if len(pairs) > 4 else ''}): their contacts brake the "
+                                    "rollers; give roller geoms contype/conaffinity that meet only the floor, or "
+                                    "<exclude> the pairs"))
 
     @staticmethod
     def _roller_findings(m, M, i, name, w, mu, N, findings) -> None:
@@ -785,7 +816,7 @@ class MjcfPlant:
         if fric >= available:
             findings.append(Finding("error", "rollers_locked", f"{head}, but its joint friction is {fric:.3g} N m "
                                     f"({fric / available:.1f} x): the rollers never turn and the wheel scrubs sideways; "
-                                    "set frictionloss <= 0.1 x that on the roller joints (check the default class)"))
+                                    f"set frictionloss <= {0.1 * available:.2g} N m on the roller joints (check the default class)"))
         elif fric > 0.3 * available:
             findings.append(Finding("warning", "rollers_stiff", f"{head}; its joint friction {fric:.3g} N m takes "
                                     f"{100 * fric / available:.0f} % of it: the wheel slips sideways early; lower the "

@@ -444,7 +444,8 @@ class MujocoRun:
         mujoco.mj_resetData(m, d)
         if rig.qpos_rest is not None:
             d.qpos[:] = rig.qpos_rest
-        n_settle = int(round(plant.settle_time / plant.timestep))
+        self._timestep = float(m.opt.timestep)
+        n_settle = int(round(plant.settle_time / self._timestep))
         if n_settle:
             mujoco.mj_step(plant._settle_model(), d, nstep=n_settle)
         self._theta = float(x0[2])
@@ -535,7 +536,7 @@ class MujocoRun:
 
     def step(self, u: np.ndarray, dt: float) -> None:
         """Hold the voltages u (N,) for dt seconds: dt / timestep MuJoCo steps (dt must be a whole multiple)."""
-        ts = self.plant.timestep
+        ts = self._timestep
         nstep = int(round(dt / ts)) if math.isfinite(dt) else 0
         if nstep < 1 or abs(nstep * ts - dt) > 1e-9 * max(1.0, dt):
             raise ValueError(f"dt = {dt!r}: must be a whole multiple of the plant's timestep {ts:g} s "
