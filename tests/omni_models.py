@@ -29,6 +29,7 @@ class OmniModel:
     l: float = 0.15
     alpha: tuple[float, ...] = (math.pi / 2, math.pi / 2 + 2 * math.pi / 3, math.pi / 2 - 2 * math.pi / 3)
     axis_sign: tuple[int, ...] = (1, 1, 1)
+    axle: tuple[float, ...] | None = None  # each axle's direction angle, if not radial (default: alpha)
     wheel_share: float = 0.005  # each wheel's mass as a share of m (small: the paper neglects wheel inertia)
     rollers: int = 12
     actuator: str = "velocity"  # velocity | motor | general
@@ -80,9 +81,13 @@ def _layout(p: OmniModel) -> dict:
                 m_b=m_b, com_b=com_b, Izz_b=Izz_b, I_spin=I_spin)
 
 
-def wheel_spin_inertia(p: OmniModel) -> float:
-    """Each wheel's inertia about its axle [kg m^2] (hub + rollers + armature of nothing: the wheel hinge has none)."""
-    return _layout(p)["I_spin"]
+def wheel_spin_inertia(p: OmniModel, urdf: bool = False) -> float:
+    """Each wheel's inertia about its axle [kg m^2]: the hub, and the rollers at their ring radius (the URDF's
+    spheres sit on a larger ring, r / 1.12) each about its across-axis (the wheel hinge has no armature)."""
+    L = _layout(p)
+    if not urdf:
+        return L["I_spin"]
+    return L["I_hub"][1] + p.rollers * (L["I_r"][1] + L["m_r"] * (p.r / 1.12) ** 2)
 
 
 def _f(*v: float) -> str:
@@ -119,8 +124,9 @@ def mjcf(p: OmniModel) -> str:
               'contype="0" conaffinity="0" mass="0" rgba="0.2 0.45 0.8 1"/>']
     for i, (alpha, sign) in enumerate(zip(p.alpha, p.axis_sign, strict=True)):
         name = p.names[i]
+        axle = alpha if p.axle is None else p.axle[i]
         lines += [f'      <body name="{name}_wheel" pos="{_f(p.l * math.cos(alpha), p.l * math.sin(alpha), 0.0)}" '
-                  f'xyaxes="{_wheel_frame(alpha)}">',
+                  f'xyaxes="{_wheel_frame(axle)}">',
                   f'        <joint name="{name}_axle" type="hinge" axis="0 0 {sign}"/>',
                   f'        <inertial pos="0 0 0" mass="{L["m_hub"]:.10g}" '
                   f'diaginertia="{_f(L["I_hub"][0], L["I_hub"][0], L["I_hub"][1])}"/>',
@@ -205,7 +211,9 @@ FILES = {
     "omni3_general_large.xml": OmniModel(m=50.0, J=3.0, r=0.1, l=0.35, d=0.04, phi=-2.0, actuator="general",
                                          a=0.5, b=0.4, ctrlrange=24.0, axis_sign=(-1, -1, 1),
                                          alpha=(math.pi / 6, 5 * math.pi / 6, -math.pi / 2)),
-    "omni3_locked_rollers.xml": OmniModel(roller_frictionloss=1.0),
+    # As the issue's model: a default class gives the rollers joint friction and armature (MuJoCo's soft friction
+    # constraint scales with the inverse inertia: without armature it barely holds a light roller).
+    "omni3_locked_rollers.xml": OmniModel(roller_frictionloss=0.5, roller_armature=1e-3),
     "omni3_stiff_servo.xml": OmniModel(integrator="Euler", kv=0.0, timestep=1e-3),  # kv set below
     "omni3.urdf": OmniModel(m=3.0, J=0.05, r=0.035, l=0.12, rollers=24),
 }

@@ -3,7 +3,7 @@
   <option timestep="0.001" integrator="implicitfast" cone="elliptic" noslip_iterations="4"/>
   <default>
     <default class="roller">
-      <joint type="hinge" axis="1 0 0" frictionloss="1" armature="0"/>
+      <joint type="hinge" axis="1 0 0" frictionloss="0.5" armature="0.001"/>
       <geom type="ellipsoid" contype="2" conaffinity="1" condim="3" friction="1 0 0" solref="0.002 1" solimp="0.1 0.99 0.0001 0.5 2" rgba="0.1 0.1 0.1 1"/>
     </default>
   </default>

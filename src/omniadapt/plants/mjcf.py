@@ -221,7 +221,9 @@ class MjcfPlant:
         state = dict(self.__dict__)
         state["_cache"] = {}
         if not isinstance(self.source, str):
-            state["source"] = self._cache["xml"]
+            pristine = self.source.copy()
+            pristine.compile()  # MuJoCo writes a spec's XML from its compiled form
+            state["source"] = pristine.to_xml()
             state["_from_xml"] = True
         return state
 
@@ -303,8 +305,6 @@ class MjcfPlant:
 
         findings: list[Finding] = []
         spec, is_urdf = _load_spec(self.source)
-        if not isinstance(self.source, str):
-            self._cache["xml"] = None
         where = self.source if isinstance(self.source, str) else "the MjSpec"
         if self.timestep is not None:
             spec.option.timestep = self.timestep
@@ -332,7 +332,7 @@ class MjcfPlant:
                             "others or fix them to the world")
         base = int(m0.jnt_bodyid[free[0]])
         bodies = set(_subtree(m0, base))
-        joints, acts = self._wheel_joints(spec, m0, bodies, where, findings)
+        joints, acts = self._wheel_joints(spec, m0, bodies, where, findings, is_urdf)
         # The floor: a plane in the world body; the robot's contacts are checked against it.
         planes = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
         if planes:
@@ -356,8 +356,6 @@ class MjcfPlant:
             s.intprm[:3] = [3, 3, 1]  # data = found | force, reduce = net force, one result
         m = self._compile(spec, where)
         self._cache["model"] = m
-        if not isinstance(self.source, str):
-            self._cache["xml"] = spec.to_xml()
         floor = m.geom(floor_spec.name).id
         self._derive(m, base, joints, acts, floor, findings, where)
 
@@ -368,7 +366,7 @@ class MjcfPlant:
             reason = " ".join(str(exc).split())
             raise MjcfError(f"{where}: MuJoCo cannot compile it ({reason[:200]})") from None
 
-    def _wheel_joints(self, spec, m, bodies, where, findings) -> tuple[list[str], list[str]]:
+    def _wheel_joints(self, spec, m, bodies, where, findings, is_urdf) -> tuple[list[str], list[str]]:
         """Names of the wheel hinges and their actuators, in the order ``wheels`` gives or model order."""
         import mujoco
 
@@ -396,7 +394,7 @@ class MjcfPlant:
             driven[jn] = m.actuator(k).name
         if not driven:
             wanted = self.wheels
-            if wanted is None and m.nu == 0:
+            if wanted is None and m.nu == 0 and is_urdf:
                 # No actuators at all (a URDF): the wheels are the hinges whose subtrees carry passive hinges.
                 wanted = tuple(m.joint(j).name for j in range(m.njnt) if m.jnt_type[j] == hinge
                                and m.jnt_bodyid[j] in bodies and self._carries_rollers(m, j))
@@ -678,7 +676,8 @@ class MjcfPlant:
             if normal @ (other - a) < 0:
                 normal = -normal
             margins.append(float(normal @ (com[:2] - a)))
-        inradius = 2 * abs(np.cross(contacts[1] - contacts[0], contacts[2] - contacts[0])) / sum(
+        u, v = contacts[1] - contacts[0], contacts[2] - contacts[0]
+        inradius = abs(u[0] * v[1] - u[1] * v[0]) / sum(
             np.linalg.norm(contacts[i] - contacts[(i + 1) % 3]) for i in range(3))
         worst = int(np.argmin(margins))
         if margins[worst] <= 0.0:
@@ -724,10 +723,12 @@ class MjcfPlant:
                 head = (f"wheel {i + 1} ({name!r}): velocity feedback {w['kv']:.4g} N m s on the wheel's inertia "
                         f"{w['inertia']:.3g} kg m^2 at timestep {dt:g} s gives kv dt / I = {q:.3g}")
                 if q >= limit:
-                    findings.append(Finding("error", "servo_unstable", f"{head}: {integ} diverges above {limit:g}; "
-                                            f"{fix}"))
+                    findings.append(Finding("error", "servo_unstable", f"{head}: whenever the wheel lifts or slips "
+                                            f"(its own inertia alone against the servo), {integ} diverges above "
+                                            f"{limit:g}; {fix}"))
                 elif integ == "Euler" and q > 1.0:
-                    findings.append(Finding("warning", "servo_rings", f"{head}: Euler overshoots above 1 (each step "
+                    findings.append(Finding("warning", "servo_rings", f"{head}: whenever the wheel lifts or slips (its "
+                                            "own inertia alone against the servo), Euler overshoots above 1 (each step "
                                             f"flips the speed error, period 2) and diverges above 2; {fix}"))
             if int(m.actuator_dyntype[w["act"]]) != int(mujoco.mjtDyn.mjDYN_NONE):
                 findings.append(Finding("warning", "actuator_unmapped", f"actuator {name!r} has activation dynamics "
@@ -747,7 +748,8 @@ class MjcfPlant:
                 findings.append(Finding("warning", "wheel_friction", f"wheel {i + 1} ({name!r}) has joint friction "
                                         f"{m.dof_frictionloss[w['dof']]:g} N m, which (18) lacks; remove it or model it "
                                         "as damping (part of b)"))
-            off = float(np.cross(np.array([math.cos(g.alpha[i]), math.sin(g.alpha[i])]), to_F(w["centre"])[:2]))
+            c = to_F(w["centre"])
+            off = math.cos(g.alpha[i]) * c[1] - math.sin(g.alpha[i]) * c[0]  # the centre's distance beside the axle
             if abs(off) > 1e-3 * g.l:
                 findings.append(Finding("info", "axle_offset", f"wheel {i + 1} ({name!r}): its axle passes "
                                         f"{off * 1e3:.1f} mm beside P; (9) holds exactly (only the axle's direction "
