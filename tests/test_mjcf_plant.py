@@ -118,9 +118,17 @@ def test_input_meaning_and_u_max():
 
 
 def test_pickles_for_campaign_workers():
-    for plant in (_plant("omni3_velocity.xml"), _from(OmniModel(m=2.0, J=0.05))):
-        back = pickle.loads(pickle.dumps(plant))
-        assert back.robot == plant.robot and back.findings == plant.findings
+    """A plant from a file pickles as its path (exactly); one from an MjSpec as MuJoCo's XML of it, which MuJoCo
+    writes to 6 significant digits."""
+    plant = _plant("omni3_velocity.xml")
+    back = pickle.loads(pickle.dumps(plant))
+    assert back.robot == plant.robot and back.findings == plant.findings
+    plant = _from(OmniModel(m=2.0, J=0.05))
+    back = pickle.loads(pickle.dumps(plant))
+    g, h = back.robot.geometry, plant.robot.geometry
+    np.testing.assert_allclose([g.r, g.l, *g.alpha], [h.r, h.l, *h.alpha], rtol=1e-5)
+    assert back.robot.physics.m == pytest.approx(plant.robot.physics.m, rel=1e-5)
+    assert _codes(back) == _codes(plant)
 
 
 # ------------------------------------------------------------------------------------ findings
