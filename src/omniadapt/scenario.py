@@ -24,7 +24,7 @@ from . import controllers as _controllers  # noqa: F401  (registers the controll
 from ._checks import describe, float_array, positive_scalar, to_float
 from .errors import ScenarioError
 from .model import Geometry, Physics, Robot, paper_robot
-from .plants.spec import parse_plant
+from .plants.spec import parse_plant, resolve_file
 from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
 from .registry import CONTROLLERS
 
@@ -294,7 +294,7 @@ def read_toml(path: str | Path, error: type[ScenarioError] = ScenarioError) -> d
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file; raise :class:`ScenarioError` on any problem (see :func:`read_toml`)."""
-    return parse_scenario(read_toml(path))
+    return parse_scenario(resolve_file(read_toml(path), Path(path).parent))
 
 
 def _check_nesting(data: object) -> None:
@@ -338,8 +338,15 @@ def _parse(data: dict) -> Scenario:
             raise ScenarioError(f"unknown section or key {describe(key)}; accepted: {', '.join(SECTIONS)}")
     robot = parse_robot(data.get("robot", "paper"))
     plant = parse_plant(data.get("plant"), robot)
+    spec = data.get("plant")
+    if isinstance(spec, dict) and spec.get("kind") == "mjcf":  # the robot is the file's: the controller's too
+        if "robot" in data:
+            raise ScenarioError("[robot]: with [plant] kind = 'mjcf' the robot is the model file's; remove [robot]")
+        robot = plant.robot
     controller = parse_controller(data.get("controller", {"kind": "proposed"}), robot)
     reference = parse_reference(data.get("reference", {"kind": "circle"}))
     x0, t_final, options = parse_simulation(data.get("simulation", {}))
+    if getattr(plant, "u_max", None) is not None and "u_max" not in options:
+        options["u_max"] = plant.u_max  # the model's ctrlrange
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
                     options=options, source=data, plant=plant)

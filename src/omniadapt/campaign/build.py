@@ -154,8 +154,9 @@ class RunBuilder:
             sim["seed"] = int(seed)
         sim["backend"] = self.backend
         robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
-        return {"robot": robot, **({"plant": plant} if plant is not None else {}), "reference": self.reference_spec,
-                "simulation": sim}
+        mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
+        return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),
+                "reference": self.reference_spec, "simulation": sim}
 
     def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
         """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import qmc
 
-from ..plants.spec import PLANT_KEYS, parse_plant
+from ..plants.spec import DRAWABLE, PLANT_KEYS, parse_plant, resolve_file
 from ..scenario import (
     CONTROLLER_KEYS,
     ScenarioError,
@@ -256,7 +256,8 @@ def design(campaign: Campaign) -> np.ndarray:
 
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem."""
-    return dataclasses.replace(parse_campaign(read_toml(path, CampaignError)), source=str(path))
+    data = resolve_file(read_toml(path, CampaignError), Path(path).parent)
+    return dataclasses.replace(parse_campaign(data), source=str(path))
 
 
 def parse_campaign(data: dict) -> Campaign:
@@ -317,6 +318,14 @@ def _parse(data: dict) -> Campaign:
     robot_spec = data.get("robot", "paper")
     robot = parse_robot(robot_spec)
     plant_spec = _plant_table(data.get("plant"), robot)
+    if plant_spec is not None and plant_spec["kind"] == "mjcf":
+        # The robot is the model file's: its derived parameters stand in the manifest as the [robot] table.
+        if "robot" in data:
+            raise CampaignError("[robot]: with [plant] kind = 'mjcf' the robot is the model file's; remove [robot]")
+        robot = parse_plant(plant_spec, robot).robot
+        g, p = robot.geometry, robot.physics
+        robot_spec = {"r": g.r, "l": g.l, "alpha": list(g.alpha), "m": p.m, "J": p.J, "d": p.d, "phi": p.phi,
+                      "a": list(p.a), "b": list(p.b)}
     overrides = _controller_tables(data.get("controller", {}), ctrls, robot)
     reference_spec = data.get("reference", {"kind": "circle"})
     parse_reference(reference_spec)
@@ -338,6 +347,11 @@ def _parse(data: dict) -> Campaign:
         raise CampaignError(f"[plant] kind = {show(plant_spec['kind'])} runs only in sampled mode: set [simulation] "
                             "mode = \"sampled\"")
     params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final, plant_spec)
+    if plant_spec is not None and plant_spec["kind"] == "mjcf":
+        physical = [p.name for p in params if p.key in ("m", "J", "d", "phi", "a", "b")]
+        if physical:
+            raise CampaignError(f"[uncertain] {physical[0]}: with [plant] kind = 'mjcf' the robot's physics is the "
+                                "model file's; draw plant options instead (plant.friction, plant.timestep, ...)")
 
     if method == "grid":
         loose = [p.name for p in params if not isinstance(p.dist, Levels)]
@@ -422,6 +436,8 @@ def _plant_parameters(value: object, plant_spec: dict | None, sim_opts: dict, t_
                                 f"{', '.join(PLANT_KEYS[kind])}")
         if plant_spec is not None and option in plant_spec:
             raise CampaignError(f"{where}: also set in [plant]; give it in one place")
+        if PLANT_KEYS[kind][option] not in DRAWABLE:
+            raise CampaignError(f"{where}: {option!r} is not a number; set it in [plant]")
         unit, rule = PLANT_OPTIONS[option]
         dist = _dist(where, table, option, rule, t_final)
         discrete = hasattr(dist, "values")

@@ -174,7 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "'lowpass' | 'alpha_beta', cutoff = <Hz> }, backend, lost_track (m or rad: the error bound "
                     "past which a finite run is reported as lost track, default 1); [plant] kind = analytic | "
                     "mujoco, plus its options (rollers, friction, timestep, wheel_mass, com_height, "
-                    "contact_timeconst, noslip_iterations, settle_time). See examples/.",
+                    "contact_timeconst, noslip_iterations, settle_time) | mjcf, file = \"robot.xml\" (your robot; "
+                    "no [robot] then), plus wheels, timestep, integrator, friction, noslip_iterations, "
+                    "settle_time. See examples/.",
         epilog=EPILOG)
     p.add_argument("scenario", help="path of the scenario file")
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
@@ -182,9 +184,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_simulate)
     from .campaign import add_parser as add_campaign
     from .export_c import add_parser as add_export_c
+    from .inspect_robot import add_parser as add_inspect
 
     add_campaign(sub, EPILOG)
     add_export_c(sub)
+    add_inspect(sub)
     return parser
 
 

@@ -1,0 +1,86 @@
+"""``omniadapt inspect``: what omniadapt finds in a robot's MJCF or URDF file (see :mod:`omniadapt.plants.mjcf`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+DESCRIPTION = (
+    "Load ROBOT (an MJCF or URDF file with a free base and actuated omni wheels) as MuJoCo does, and print what "
+    "the paper's model needs: r, l, alpha, m, J, (d, phi), a, b of (18), the wheels' spin inertia, which actuator "
+    "drives the paper's wheel i and with which sign, what u means for this robot, and the findings (errors, "
+    "warnings, notes) with the numbers behind them and how to fix them. Use the file in a scenario with [plant] "
+    "kind = \"mjcf\", file = \"ROBOT\".")
+
+
+def add_parser(sub) -> None:
+    """Register the subcommand on the subparsers ``sub`` of the main parser."""
+    p = sub.add_parser("inspect", help="derive the paper's parameters from a robot's MJCF/URDF and check it",
+                       description=DESCRIPTION,
+                       epilog="exit status: 0 done (whatever the findings); 2 a file that cannot be read or driven "
+                              "(not XML, no free body, no actuated wheel, two free bodies, no rank 3, ...).")
+    p.add_argument("robot", metavar="ROBOT", help="path of the .xml (MJCF) or .urdf file")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--timestep", type=float, default=None, help="replace the model's timestep [s]")
+    p.add_argument("--integrator", choices=("euler", "rk4", "implicit", "implicitfast"), default=None,
+                   help="replace the model's integrator")
+    p.set_defaults(func=run)
+
+
+def report(plant) -> dict:
+    """The JSON-safe content of ``omniadapt inspect --json`` for ``plant`` (an MjcfPlant)."""
+    g, p = plant.robot.geometry, plant.robot.physics
+    return {
+        "file": plant.source if isinstance(plant.source, str) else None,
+        "geometry": {"r": g.r, "l": g.l, "alpha": list(g.alpha)},
+        "physics": {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)},
+        "wheel_inertia": plant.wheel_inertia,
+        "P": plant.P.tolist(),
+        "timestep": float(plant.model.opt.timestep),
+        "input_meaning": plant.input_meaning,
+        "u_max": plant.u_max,
+        "wheels": [dict(w) for w in plant.wheel_map],
+        "findings": [{"level": f.level, "code": f.code, "message": f.message} for f in plant.findings],
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..plants.mjcf import MjcfPlant
+    from ..plants.mujoco import _require_mujoco
+    from .main import _BadInput
+
+    try:
+        _require_mujoco()
+        plant = MjcfPlant(args.robot, timestep=args.timestep, integrator=args.integrator)
+    except (ImportError, ValueError) as exc:
+        raise _BadInput(str(exc)) from None
+    data = report(plant)
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    g, p = data["geometry"], data["physics"]
+    deg = [round(math.degrees(a), 2) for a in g["alpha"]]
+    print(f"{args.robot}")
+    print(f"  geometry: r = {g['r']:.5g} m, l = {g['l']:.5g} m, alpha = {deg} deg (ERRATA 2)")
+    print(f"  physics:  m = {p['m']:.5g} kg, J = {p['J']:.5g} kg m^2 (about the centre of mass), d = {p['d']:.4g} m, "
+          f"phi = {math.degrees(p['phi']):.2f} deg")
+    print(f"            a = {_nums(p['a'])}, b = {_nums(p['b'])} (18); wheel spin inertia I_w = "
+          f"{data['wheel_inertia']:.4g} kg m^2")
+    print(f"  input:    {data['input_meaning']}; u_max = {data['u_max']} (ctrlrange); timestep {data['timestep']:g} s")
+    P = data["P"]
+    print(f"  P (the output's reference point) in the base frame: ({P[0]:.4g}, {P[1]:.4g}, {P[2]:.4g}) m")
+    print("  wheels (counter-clockwise from the base x-axis unless wheels=[...] named them):")
+    for w in data["wheels"]:
+        turn = "outward" if w["sign"] > 0 else "inward (omega = -hinge speed)"
+        print(f"    {w['wheel']}: actuator {w['actuator']!r} on joint {w['joint']!r}, axis {turn}, "
+              f"alpha = {math.degrees(w['alpha']):.2f} deg")
+    findings = data["findings"]
+    print(f"  findings: {len(findings) or 'none'}")
+    for f in findings:
+        print(f"    {f['level']}: {f['code']}: {f['message']}")
+    return 0
+
+
+def _nums(values) -> str:
+    return "(" + ", ".join(f"{v:.4g}" for v in values) + ")"
