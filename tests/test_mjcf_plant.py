@@ -362,3 +362,144 @@ def test_open_loop_agrees_with_the_analytic_plant(name):
     assert np.max(np.abs(Xm[:, 2] - Xa[:, 2])) < 0.03 * max(np.max(np.abs(Xa[:, 2] - x0[2])), 1e-3)
     v_peak = np.max(np.abs(Xa[:, 3:5]))
     assert np.max(np.abs(Xm[:, 3:5] - Xa[:, 3:5])) < 0.05 * v_peak
+
+
+# ------------------------------------------------------------------------------------ the command and files
+def test_inspect_prints_parameters_wheels_and_findings(capsys):
+    from omniadapt.cli.main import main
+
+    assert main(["inspect", str(MODELS / "omni3_locked_rollers.xml")]) == 0
+    out = capsys.readouterr().out
+    assert "r = 0.04 m" in out and "m = 4 kg" in out and "speed set-point" in out
+    assert "1: actuator 'front_drive' on joint 'front_axle', axis outward, alpha = 90.00 deg" in out
+    assert out.count("error: rollers_locked: wheel") == 3
+
+
+def test_inspect_json_is_the_report(capsys):
+    import json
+
+    from omniadapt.cli.inspect_robot import report
+    from omniadapt.cli.main import main
+
+    path = MODELS / "omni3_motor_small.xml"
+    assert main(["inspect", str(path), "--json", "--integrator", "implicitfast"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    plant = MjcfPlant(path, integrator="implicitfast")
+    assert data == json.loads(json.dumps(report(plant)))
+    assert data["physics"]["m"] == pytest.approx(0.5) and [w["sign"] for w in data["wheels"]] == [1, 1, -1]
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_inspect_refuses_bad_files_with_one_line(tmp_path, capsys, name):
+    from omniadapt.cli.main import main
+
+    text, why = BAD[name]
+    assert main(["inspect", str(_text(tmp_path, name, text))]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("omniadapt: error: ") and why in err and err.count("\n") == 1
+
+
+def test_inspect_through_the_installed_command(tmp_path):
+    """The real entry point: a bad file gets exit 2 and one line, no traceback."""
+    import subprocess
+    import sys
+
+    path = _text(tmp_path, "two_free.xml", BAD["two_free.xml"][0])
+    proc = subprocess.run([sys.executable, "-m", "omniadapt", "inspect", str(path)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+
+
+SCENARIO = """[plant]
+kind = "mjcf"
+file = "{file}"
+settle_time = 0.05
+
+[controller]
+kind = "pid"
+K_pose = 6.0
+kp = 1.0
+ki = 30.0
+
+[reference]
+kind = "circle"
+radius = 0.1
+omega = 1.0
+
+[simulation]
+mode = "sampled"
+t_final = {t_final}
+x0 = [0.12, 0.0, 0.05, 0.0, 0.0, 0.0]
+"""
+
+
+def _scenario(tmp_path, model_text: str, t_final: float = 0.3, extra: str = "") -> object:
+    sub = tmp_path / "robots"
+    sub.mkdir(exist_ok=True)
+    (sub / "robot.xml").write_text(model_text)
+    path = tmp_path / "run.toml"
+    path.write_text(extra + SCENARIO.format(file="robots/robot.xml", t_final=t_final))
+    return path
+
+
+def test_scenario_kind_mjcf_loads_the_file_relative_to_it(tmp_path):
+    from omniadapt.scenario import load_scenario
+
+    sc = load_scenario(_scenario(tmp_path, mjcf(OmniModel())))
+    assert isinstance(sc.plant, MjcfPlant) and sc.robot == sc.plant.robot
+    assert sc.controller.geometry == sc.plant.robot.geometry  # the controller is built from the file's robot
+    assert sc.options["u_max"] == OmniModel().ctrlrange  # from ctrlrange
+
+
+def test_scenario_run_through_the_cli(tmp_path, capsys):
+    from omniadapt.cli.main import main
+
+    path = _scenario(tmp_path, mjcf(OmniModel()))
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 0
+    assert (tmp_path / "out" / "summary.json").exists()
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("name", ["not_xml.xml", "two_free.xml", "rank.xml", "no_actuator.xml"])
+def test_scenario_with_a_bad_model_file_exits_2(tmp_path, capsys, name):
+    from omniadapt.cli.main import main
+
+    path = _scenario(tmp_path, BAD[name][0])
+    assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "[plant]" in err and BAD[name][1] in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_scenario_refuses_a_robot_section_with_mjcf(tmp_path):
+    from omniadapt.errors import ScenarioError
+    from omniadapt.scenario import load_scenario
+
+    with pytest.raises(ScenarioError, match=r"\[robot\].*model file"):
+        load_scenario(_scenario(tmp_path, mjcf(OmniModel()), extra='robot = "paper"\n'))
+
+
+def test_campaign_draws_the_plant_options_of_a_model_file(tmp_path):
+    """Two draws of the floor friction on the example robot: each row runs the file's robot with its friction."""
+    from omniadapt.campaign import CampaignError, open_store, parse_campaign, run_campaign
+
+    model = tmp_path / "robot.xml"
+    model.write_text(mjcf(OmniModel()))
+    campaign = {
+        "controllers": ["pid"], "runs": 2, "seed": 3, "save_series": "none",
+        "plant": {"kind": "mjcf", "file": str(model), "settle_time": 0.05},
+        "controller": {"pid": {"K_pose": 6.0, "kp": 1.0, "ki": 30.0}},
+        "reference": {"kind": "circle", "radius": 0.1, "omega": 1.0},
+        "simulation": {"t_final": 0.2, "mode": "sampled", "x0": [0.12, 0.0, 0.05, 0.0, 0.0, 0.0]},
+        "uncertain": {"plant": {"friction": {"dist": "uniform", "low": 0.6, "high": 1.2}}},
+    }
+    c = parse_campaign(campaign)
+    assert c.normalized["robot"]["m"] == pytest.approx(4.0)
+    run_campaign(c, tmp_path / "out", progress=False).close()
+    with open_store(tmp_path / "out") as store:
+        rows = store.runs()
+    assert len(rows) == 2 and all(r["status"] == "ok" for r in rows)
+    with pytest.raises(CampaignError, match="model file's"):
+        parse_campaign({**campaign, "uncertain": {"m": {"dist": "uniform", "low": 3.0, "high": 5.0}}})
+    with pytest.raises(CampaignError, match="not a number"):
+        parse_campaign({**campaign, "uncertain": {"plant": {"integrator": {"dist": "choice", "values": [1, 2]}}}})

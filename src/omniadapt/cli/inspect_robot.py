@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     g, p = data["geometry"], data["physics"]
     deg = [round(math.degrees(a), 2) for a in g["alpha"]]
     print(f"{args.robot}")
-    print(f"  geometry: r = {g['r']:.5g} m, l = {g['l']:.5g} m, alpha = {deg} deg (ERRATA 2)")
+    print(f"  geometry: r = {g['r']:.4g} m, l = {g['l']:.4g} m, alpha = {deg} deg (ERRATA 2)")
     print(f"  physics:  m = {p['m']:.5g} kg, J = {p['J']:.5g} kg m^2 (about the centre of mass), d = {p['d']:.4g} m, "
           f"phi = {math.degrees(p['phi']):.2f} deg")
     print(f"            a = {_nums(p['a'])}, b = {_nums(p['b'])} (18); wheel spin inertia I_w = "
