@@ -324,7 +324,7 @@ def analytic_twin(plant: MjcfPlant) -> AnalyticPlant:
     derived ``plant.robot``. The wheels' spin inertia (``plant.wheel_inertia``) is not in it yet (the paper's (13)
     neglects it); the models compared here keep it below 0.3 % of the robot's inertia in translation
     (1.5 I_w / (m r^2)). Once Physics has I_w, set it here from ``plant.wheel_inertia``."""
-    return AnalyticPlant(plant.robot, substeps=4)
+    return AnalyticPlant(plant.robot)  # RK4 at 1 ms: the fastest mode here has a 10 ms time constant
 
 
 def _open_loop(plant, u_of_t, T: float, x0) -> tuple[np.ndarray, np.ndarray]:
@@ -454,7 +454,7 @@ def test_scenario_kind_mjcf_loads_the_file_relative_to_it(tmp_path):
 def test_scenario_run_through_the_cli(tmp_path, capsys):
     from omniadapt.cli.main import main
 
-    path = _scenario(tmp_path, mjcf(OmniModel()))
+    path = _scenario(tmp_path, mjcf(OmniModel()), t_final=0.05)
     assert main(["simulate", str(path), "--out", str(tmp_path / "out")]) == 0
     assert (tmp_path / "out" / "summary.json").exists()
     capsys.readouterr()
@@ -490,7 +490,7 @@ def test_campaign_draws_the_plant_options_of_a_model_file(tmp_path):
         "plant": {"kind": "mjcf", "file": str(model), "settle_time": 0.05},
         "controller": {"pid": {"K_pose": 6.0, "kp": 1.0, "ki": 30.0}},
         "reference": {"kind": "circle", "radius": 0.1, "omega": 1.0},
-        "simulation": {"t_final": 0.2, "mode": "sampled", "x0": [0.12, 0.0, 0.05, 0.0, 0.0, 0.0]},
+        "simulation": {"t_final": 0.1, "mode": "sampled", "x0": [0.12, 0.0, 0.05, 0.0, 0.0, 0.0]},
         "uncertain": {"plant": {"friction": {"dist": "uniform", "low": 0.6, "high": 1.2}}},
     }
     c = parse_campaign(campaign)
