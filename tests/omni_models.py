@@ -30,6 +30,7 @@ class OmniModel:
     alpha: tuple[float, ...] = (math.pi / 2, math.pi / 2 + 2 * math.pi / 3, math.pi / 2 - 2 * math.pi / 3)
     axis_sign: tuple[int, ...] = (1, 1, 1)
     axle: tuple[float, ...] | None = None  # each axle's direction angle, if not radial (default: alpha)
+    frame: tuple[float, float, float] = (0.0, 0.0, 0.0)  # (x, y, yaw) of the wheel layout's centre in the chassis
     wheel_share: float = 0.005  # each wheel's mass as a share of m (small: the paper neglects wheel inertia)
     rollers: int = 12
     actuator: str = "velocity"  # velocity | motor | general
@@ -100,8 +101,15 @@ def _wheel_frame(alpha: float) -> str:
 
 
 def mjcf(p: OmniModel) -> str:
-    """The MJCF text of the robot ``p``."""
+    """The MJCF text of the robot ``p``. With ``frame``, the chassis' own frame is not the layout's: its origin is
+    (x, y) away from the wheels' centre P and its x-axis turned by -yaw from it (a user's base_link anywhere)."""
     L = _layout(p)
+    fx, fy, fyaw = p.frame
+    c, s_ = math.cos(fyaw), math.sin(fyaw)
+
+    def at(x: float, y: float) -> tuple[float, float]:  # layout coordinates -> chassis coordinates
+        return fx + c * x - s_ * y, fy + s_ * x + c * y
+
     z0 = p.r  # the axles start at wheel height above the floor
     lines = [f'<mujoco model="omni3_{p.actuator}">', '  <compiler angle="radian"/>',
              f'  <option timestep="{p.timestep:g}" integrator="{p.integrator}" cone="elliptic" noslip_iterations="4"/>',
@@ -118,15 +126,15 @@ def mjcf(p: OmniModel) -> str:
     for k in range(p.extra.get("free_bodies", 1) - 1):
         lines.append(f'    <body name="crate{k}" pos="2 {k} 0.1"><freejoint/><geom type="box" size=".1 .1 .1"/></body>')
     lines += [f'    <body name="chassis" pos="0 0 {z0:.10g}">', "      <freejoint/>",
-              f'      <inertial pos="{_f(*L["com_b"], 0.0)}" mass="{L["m_b"]:.10g}" '
+              f'      <inertial pos="{_f(*at(*L["com_b"]), 0.0)}" mass="{L["m_b"]:.10g}" '
               f'diaginertia="{_f(0.6 * L["Izz_b"], 0.6 * L["Izz_b"], L["Izz_b"])}"/>',
               f'      <geom type="cylinder" size="{0.8 * p.l:.10g} {0.1 * p.r:.10g}" pos="0 0 {0.5 * p.r:.10g}" '
               'contype="0" conaffinity="0" mass="0" rgba="0.2 0.45 0.8 1"/>']
     for i, (alpha, sign) in enumerate(zip(p.alpha, p.axis_sign, strict=True)):
         name = p.names[i]
         axle = alpha if p.axle is None else p.axle[i]
-        lines += [f'      <body name="{name}_wheel" pos="{_f(p.l * math.cos(alpha), p.l * math.sin(alpha), 0.0)}" '
-                  f'xyaxes="{_wheel_frame(axle)}">',
+        lines += [f'      <body name="{name}_wheel" pos="{_f(*at(p.l * math.cos(alpha), p.l * math.sin(alpha)), 0.0)}" '
+                  f'xyaxes="{_wheel_frame(axle + fyaw)}">',
                   f'        <joint name="{name}_axle" type="hinge" axis="0 0 {sign}"/>',
                   f'        <inertial pos="0 0 0" mass="{L["m_hub"]:.10g}" '
                   f'diaginertia="{_f(L["I_hub"][0], L["I_hub"][0], L["I_hub"][1])}"/>',

@@ -503,3 +503,31 @@ def test_campaign_draws_the_plant_options_of_a_model_file(tmp_path):
         parse_campaign({**campaign, "uncertain": {"m": {"dist": "uniform", "low": 3.0, "high": 5.0}}})
     with pytest.raises(CampaignError, match="not a number"):
         parse_campaign({**campaign, "uncertain": {"plant": {"integrator": {"dist": "choice", "values": [1, 2]}}}})
+
+
+def test_a_base_frame_away_from_P_and_turned():
+    """A chassis whose own origin is 30 mm and 20 mm from the wheels' centre and whose x-axis is turned 40 deg:
+    P is found at that point, alpha and phi are measured from the chassis' x-axis, and the output is P's pose, so
+    the open loop still follows the analytic plant (a wrong P or heading would put the paths centimetres apart)."""
+    yaw = math.radians(40.0)
+    p = OmniModel(d=0.02, phi=0.5, frame=(0.03, -0.02, yaw))
+    plant = _from(p)
+    np.testing.assert_allclose(plant.P, [0.03, -0.02, 0.0], atol=1e-9)
+    order = sorted(range(3), key=lambda i: (p.alpha[i] + yaw) % (2 * math.pi))
+    np.testing.assert_allclose(np.cos(np.subtract(plant.robot.geometry.alpha, [p.alpha[i] + yaw for i in order])),
+                               1.0, atol=1e-9)
+    ph = plant.robot.physics
+    assert ph.d == pytest.approx(0.02, rel=1e-6) and math.cos(ph.phi - (0.5 + yaw)) == pytest.approx(1.0, abs=1e-9)
+    assert ph.J == pytest.approx(p.J, rel=1e-6)  # (the file holds 10 digits)
+    # Placed moving: one step in, P's pose and velocity are the analytic plant's (a P or heading error would show
+    # as omega x offset = 0.2 rad/s x 36 mm = 7 mm/s). 1e-3: a step's worth of deceleration differences.
+    x0 = np.array([0.1, -0.2, 0.3, 0.05, 0.0, 0.2])
+    Xm, Xa = _open_loop(plant, lambda t: np.zeros(3), 1e-3, x0)
+    np.testing.assert_allclose(Xm[0], Xa[0], atol=1e-3)
+    # From rest under inputs: the paths agree as for the plain model. (A run from a moving start loses more
+    # speed in MuJoCo than in (17)-(20): each roller that enters contact is spun up by an impulse; MujocoPlant
+    # shows the same, so a test of the frame does not start moving for long.)
+    x0 = np.array([0.1, -0.2, 0.3, 0.0, 0.0, 0.0])
+    Xm, Xa = _open_loop(plant, AGREE["omni3_velocity.xml"], 0.5, x0)
+    travel = np.max(np.linalg.norm(Xa[:, :2] - x0[:2], axis=1))
+    assert np.max(np.linalg.norm(Xm[:, :2] - Xa[:, :2], axis=1)) < 0.03 * travel
