@@ -184,7 +184,7 @@ def urdf(p: OmniModel) -> str:
     L = _layout(p)
     R_s = p.r / 1.12
     rho_s = 0.12 * R_s
-    out = [f'<robot name="omni3_urdf">', '  <link name="base_link">', "    <inertial>",
+    out = ['<robot name="omni3_urdf">', '  <link name="base_link">', "    <inertial>",
            f'      {_origin((*L["com_b"], 0.0))}<mass value="{L["m_b"]:.10g}"/>'
            f'{_inertia(0.6 * L["Izz_b"], 0.6 * L["Izz_b"], L["Izz_b"])}', "    </inertial>", "  </link>"]
     for i, alpha in enumerate(p.alpha):

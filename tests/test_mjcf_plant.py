@@ -14,7 +14,6 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from omni_models import EXAMPLE, FILES, MODELS, OmniModel, mjcf, wheel_spin_inertia  # noqa: E402
-
 from omniadapt import simulate  # noqa: E402
 from omniadapt.controllers.pid import InverseKinematicsPID  # noqa: E402
 from omniadapt.model import mass_matrix  # noqa: E402

@@ -515,7 +515,8 @@ class MjcfPlant:
         # Actuators -> (18).
         for w in wheels_raw:
             k = w["act"]
-            gear, gain, b2 = float(m.actuator_gear[k, 0]), float(m.actuator_gainprm[k, 0]), float(m.actuator_biasprm[k, 2])
+            gear, gain = float(m.actuator_gear[k, 0]), float(m.actuator_gainprm[k, 0])
+            b2 = float(m.actuator_biasprm[k, 2])
             damping = float(m.dof_damping[w["dof"]])
             w["ctrl_sign"] = w["sign"] * (1.0 if gear * gain >= 0.0 else -1.0)
             w["a"] = abs(gear * gain)
@@ -682,13 +683,14 @@ class MjcfPlant:
         worst = int(np.argmin(margins))
         if margins[worst] <= 0.0:
             findings.append(Finding("error", "com_outside", f"the centre of mass (d = {p.d:.4g} m, phi = "
-                                    f"{math.degrees(p.phi):.1f} deg from P) lies {-margins[worst] * 1e3:.1f} mm outside "
-                                    "the triangle of wheel contacts: the robot tips over; move mass towards the middle"))
+                                    f"{math.degrees(p.phi):.1f} deg from P) lies {-margins[worst] * 1e3:.1f} mm "
+                                    "outside the triangle of wheel contacts: the robot tips over; move mass towards "
+                                    "the middle"))
         elif margins[worst] < 0.1 * inradius:
-            findings.append(Finding("warning", "com_near_edge", f"the centre of mass lies {margins[worst] * 1e3:.1f} mm "
-                                    f"inside the triangle of wheel contacts ({100 * margins[worst] / inradius:.0f} % of "
-                                    f"its inradius {inradius * 1e3:.0f} mm): accelerating outward tips it; move mass "
-                                    "towards the middle"))
+            findings.append(Finding("warning", "com_near_edge", f"the centre of mass lies {margins[worst] * 1e3:.1f} "
+                                    f"mm inside the triangle of wheel contacts ({100 * margins[worst] / inradius:.0f} "
+                                    f"% of its inradius {inradius * 1e3:.0f} mm): accelerating outward tips it; move "
+                                    "mass towards the middle"))
         for i, N in enumerate(loads):
             if 0.0 < N < _LOW_LOAD * weight:
                 findings.append(Finding("warning", "low_load", f"wheel {i + 1} ({names[i]!r}) carries {N:.3g} N of the "
@@ -717,7 +719,8 @@ class MjcfPlant:
                 q = w["kv"] * dt / w["inertia"]
                 integ = "Euler" if int(m.opt.integrator) == 0 else "RK4"
                 stable, calm = limit * w["inertia"] / w["kv"], w["inertia"] / w["kv"]
-                below = f"stable below {stable:.3g} s" + (f", no ringing below {calm:.3g} s" if integ == "Euler" else "")
+                below = f"stable below {stable:.3g} s"
+                below += f", no ringing below {calm:.3g} s" if integ == "Euler" else ""
                 fix = (f"use timestep <= {min(calm, 0.5 * stable):.3g} s ({below}) or integrator=\"implicitfast\" "
                        "(MjcfPlant(..., integrator=\"implicitfast\") or <option integrator=\"implicitfast\"/>)")
                 head = (f"wheel {i + 1} ({name!r}): velocity feedback {w['kv']:.4g} N m s on the wheel's inertia "
@@ -734,11 +737,11 @@ class MjcfPlant:
                 findings.append(Finding("warning", "actuator_unmapped", f"actuator {name!r} has activation dynamics "
                                         f"(dyntype {int(m.actuator_dyntype[w['act']])}): (18) holds only after its "
                                         "lag; use dyntype none (motor, velocity or general without dyn)"))
-            if int(m.actuator_gaintype[w["act"]]) != int(mujoco.mjtGain.mjGAIN_FIXED) or int(
-                    m.actuator_biastype[w["act"]]) not in (int(mujoco.mjtBias.mjBIAS_NONE),
-                                                           int(mujoco.mjtBias.mjBIAS_AFFINE)) or m.actuator_biasprm[w["act"], 0]:
-                findings.append(Finding("warning", "actuator_unmapped", f"actuator {name!r}: a gain or bias that is not "
-                                        "tau = a u - b omega (non-fixed gain, or a constant bias "
+            affine = (int(mujoco.mjtBias.mjBIAS_NONE), int(mujoco.mjtBias.mjBIAS_AFFINE))
+            if (int(m.actuator_gaintype[w["act"]]) != int(mujoco.mjtGain.mjGAIN_FIXED)
+                    or int(m.actuator_biastype[w["act"]]) not in affine or m.actuator_biasprm[w["act"], 0]):
+                findings.append(Finding("warning", "actuator_unmapped", f"actuator {name!r}: a gain or bias that is "
+                                        "not tau = a u - b omega (non-fixed gain, or a constant bias "
                                         f"{m.actuator_biasprm[w['act'], 0]:g}); a and b are its linear part only"))
             if m.actuator_forcelimited[w["act"]]:
                 lo, hi = m.actuator_forcerange[w["act"]]
@@ -746,8 +749,8 @@ class MjcfPlant:
                                         "(forcerange): (18) holds only below it"))
             if m.dof_frictionloss[w["dof"]] > 0.0:
                 findings.append(Finding("warning", "wheel_friction", f"wheel {i + 1} ({name!r}) has joint friction "
-                                        f"{m.dof_frictionloss[w['dof']]:g} N m, which (18) lacks; remove it or model it "
-                                        "as damping (part of b)"))
+                                        f"{m.dof_frictionloss[w['dof']]:g} N m, which (18) lacks; remove it or model "
+                                        "it as damping (part of b)"))
             c = to_F(w["centre"])
             off = math.cos(g.alpha[i]) * c[1] - math.sin(g.alpha[i]) * c[0]  # the centre's distance beside the axle
             if abs(off) > 1e-3 * g.l:
@@ -764,8 +767,8 @@ class MjcfPlant:
                     findings.append(Finding("warning", "torque_exceeds_grip", f"wheel {i + 1} ({names[i]!r}): a step "
                                             f"of u to u_max = {u_max:g} pushes a u / r = {push:.3g} N, more than the "
                                             f"floor holds (mu N = {grip:.3g} N): steps of u beyond "
-                                            f"{grip * g.r / w['a']:.3g} slip the wheel; lower the controller's gains or "
-                                            "the actuator's gain, or narrow ctrlrange"))
+                                            f"{grip * g.r / w['a']:.3g} slip the wheel; lower the controller's gains "
+                                            "or the actuator's gain, or narrow ctrlrange"))
         spread = float(np.ptp([w["inertia"] for w in ws]))
         I_w = float(np.mean([w["inertia"] for w in ws]))
         if spread > 0.01 * I_w:
@@ -817,8 +820,9 @@ class MjcfPlant:
                f"{rho * 1e3:.1f} mm = {available:.3g} N m"
         if fric >= available:
             findings.append(Finding("error", "rollers_locked", f"{head}, but its joint friction is {fric:.3g} N m "
-                                    f"({fric / available:.1f} x): the rollers never turn and the wheel scrubs sideways; "
-                                    f"set frictionloss <= {0.1 * available:.2g} N m on the roller joints (check the default class)"))
+                                    f"({fric / available:.1f} x): the rollers never turn and the wheel scrubs "
+                                    f"sideways; set frictionloss <= {0.1 * available:.2g} N m on the roller joints "
+                                    "(check the default class)"))
         elif fric > 0.3 * available:
             findings.append(Finding("warning", "rollers_stiff", f"{head}; its joint friction {fric:.3g} N m takes "
                                     f"{100 * fric / available:.0f} % of it: the wheel slips sideways early; lower the "
@@ -827,8 +831,8 @@ class MjcfPlant:
             v = (available - fric) * rho / damp  # sideways speed at which damping takes the rest
             if v < _SIDE_SPEED:
                 findings.append(Finding("warning", "rollers_damped", f"{head}; its damping {damp:.3g} N m s takes all "
-                                        f"of it at a sideways speed of {v:.3g} m/s: faster, the wheel scrubs; lower the "
-                                        "rollers' damping"))
+                                        f"of it at a sideways speed of {v:.3g} m/s: faster, the wheel scrubs; lower "
+                                        "the rollers' damping"))
         if available - fric > 0.0:
             accel = (available - fric) * rho / inertia  # sideways acceleration the floor can give the roller
             if accel < _SIDE_ACCEL:
