@@ -530,3 +530,13 @@ def test_a_base_frame_away_from_P_and_turned():
     Xm, Xa = _open_loop(plant, AGREE["omni3_velocity.xml"], 0.5, x0)
     travel = np.max(np.linalg.norm(Xa[:, :2] - x0[:2], axis=1))
     assert np.max(np.linalg.norm(Xm[:, :2] - Xa[:, :2], axis=1)) < 0.03 * travel
+
+
+def test_a_chassis_that_reaches_the_floor():
+    """A collision box under the chassis, as low as the wheels' contacts: found (the robot would drag)."""
+    spec = mujoco.MjSpec.from_string(mjcf(OmniModel()))
+    spec.body("chassis").add_geom(name="skid", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, 0.02, 0.01],
+                                  pos=[0.0, 0.0, -0.035], mass=0.0, contype=2, conaffinity=1)
+    f = next(f for f in MjcfPlant(spec, settle_time=SETTLE).findings if f.code == "chassis_on_floor")
+    assert f.level == "error" and "skid" in f.message
+    assert "chassis_on_floor" not in _codes(_plant("omni3_velocity.xml"))

@@ -570,7 +570,7 @@ class MjcfPlant:
             sensor=tuple(int(m.sensor_adr[m.sensor(f"omniadapt_contact{k + 1}").id]) for k in order),
             rollers=rollers, qpos_rest=tuple(map(float, qpos_rest)))
         self._check(m, d, M, robot, ws, names, to_F, com, mu_floor, findings)
-        self._self_contacts(m, base, qpos_rest, findings)
+        self._contacts_at_rest(m, base, qpos_rest, floor, {g for w in ws for g in w["geoms"]}, findings)
         rank = {"error": 0, "warning": 1, "info": 2}
         self._cache["findings"] = tuple(sorted(findings, key=lambda f: rank[f.level]))
 
@@ -786,15 +786,23 @@ class MjcfPlant:
                                     "translation; the paper neglects it (13)"))
 
     @staticmethod
-    def _self_contacts(m, base, qpos, findings) -> None:
+    def _contacts_at_rest(m, base, qpos, floor, wheel_geoms, findings) -> None:
         """Collision geoms of the robot that touch one another at rest (rollers overlapping their neighbours, a
-        roller in its hub): their contact forces fight the rollers' spin."""
+        roller in its hub), whose contact forces fight the rollers' spin; and geoms besides the wheels' that reach
+        the floor (a chassis that drags)."""
         import mujoco
 
         d = mujoco.MjData(m)
         d.qpos[:] = qpos
         mujoco.mj_forward(m, d)
         inside = set(_subtree(m, base))
+        dragging = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in inside and g not in wheel_geoms
+                    and _collides(m, g, floor) and mujoco.mj_geomDistance(m, d, g, floor, 1e-3, None) < 1e-3]
+        if dragging:
+            shown = ", ".join(m.geom(g).name or f"geom {g} of {m.body(m.geom_bodyid[g]).name!r}" for g in dragging[:3])
+            findings.append(Finding("error", "chassis_on_floor", f"with the wheels on the floor, {shown} "
+                                    f"{'reach' if len(dragging) > 1 else 'reaches'} it too (within 1 mm): the robot "
+                                    "drags; raise it, or give those geoms contype = conaffinity = 0"))
         pairs = {(int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])) for c in d.contact[:d.ncon]
                  if int(m.geom_bodyid[c.geom1]) in inside and int(m.geom_bodyid[c.geom2]) in inside}
         if pairs:
