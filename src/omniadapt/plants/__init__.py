@@ -1,4 +1,5 @@
-"""Plants the controllers drive: the analytic model of Section II, and (optional extra) MuJoCo.
+"""Plants the controllers drive: the analytic model of Section II, and (optional extra) MuJoCo: the robot rebuilt
+there (MujocoPlant), or your own robot's MJCF/URDF file (MjcfPlant).
 
 See :mod:`omniadapt.plants.base` for the contract a plant satisfies.
 """

@@ -275,6 +275,7 @@ class MjcfPlant:
 
     @property
     def rig(self) -> Rig:
+        """Where a run finds base, P, wheels (with their signs), rollers and contact sensors in :attr:`model`."""
         return self._cache["rig"]
 
     @property
@@ -815,7 +816,9 @@ class MjcfPlant:
     @staticmethod
     def _roller_findings(m, M, i, name, w, mu, N, findings) -> None:
         """Rollers that cannot turn: their joint friction, damping and inertia against what the floor supplies at
-        the contact, mu N at the roller's radius rho."""
+        the contact, mu N at the roller's radius rho. (MuJoCo's joint friction is a soft constraint whose grip
+        scales with the joint's inertia: on a light roller without armature it creeps where the file says it
+        holds. The finding reports what the file says.)"""
         rho = w["rho"]
         available = mu * N * rho  # [N m]: the largest torque the floor can put on the roller in contact
         k = w["rollers"][0]
