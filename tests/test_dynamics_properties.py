@@ -11,6 +11,7 @@ from hypothesis import given
 from scipy.integrate import solve_ivp
 
 from omniadapt.model import (
+    balanced_wheels,
     coriolis_matrix,
     forward_dynamics,
     friction_power,
@@ -21,6 +22,7 @@ from omniadapt.model import (
     paper_robot,
     parameter_vector,
     regressor,
+    wheel_inertia_column,
     wheel_matrix,
 )
 from strategies import angle, pose, rate, robots, vec3
@@ -183,3 +185,135 @@ def test_pure_rotation_decouples_when_com_is_centred():
     offset = replace(centred, physics=replace(centred.physics, d=0.15))
     sol = _integrate(offset, x0, np.full(3, 3.0), 5.0)
     assert np.max(np.abs(sol.y[:2])) > 1e-3
+
+
+# ---------------------------------------------------------------------------------------------- wheel inertia
+def _with_wheel_inertia(robot, I_w, alpha=None):
+    geometry = robot.geometry if alpha is None else replace(robot.geometry, alpha=alpha)
+    return replace(robot, geometry=geometry, physics=replace(robot.physics, I_w=I_w))
+
+
+@given(theta=angle, robot=robots(wheel_inertia=True, unbalanced=True))
+def test_P1_with_wheel_inertia(theta, robot):
+    """I_w adds (I_w / r^2) H^T H, positive semi-definite: M stays symmetric and above the wheel-less M."""
+    M = mass_matrix(theta, robot)
+    np.testing.assert_array_equal(M, M.T)
+    bare = mass_matrix(theta, _with_wheel_inertia(robot, 0.0))
+    assert np.linalg.eigvalsh(M - bare)[0] > -1e-12 * np.max(np.abs(M))
+    assert np.linalg.eigvalsh(M)[0] > 0.0
+
+
+@given(xi=pose, xi_dot=vec3, robot=robots(wheel_inertia=True, unbalanced=True))
+def test_P2_Mdot_minus_2V_skew_with_wheel_inertia(xi, xi_dot, robot):
+    """With the wheels' V_w (Christoffel symbols of H^T H) M_dot - 2V stays skew on any layout, where V depends
+    on the whole xi_dot."""
+    h = 1e-6
+    theta, theta_dot = xi[2], xi_dot[2]
+    Mdot = (mass_matrix(theta + h, robot) - mass_matrix(theta - h, robot)) / (2 * h) * theta_dot
+    K = Mdot - 2 * coriolis_matrix(theta, theta_dot, robot, xy_dot=xi_dot[:2])
+    p, g = robot.physics, robot.geometry
+    scale = (p.m * max(p.d, 1e-3) + p.I_w / g.r**2) * max(float(np.max(np.abs(xi_dot))), 1e-3)
+    np.testing.assert_allclose(K + K.T, 0.0, atol=1e-8 * scale)
+
+
+def test_coriolis_needs_the_translation_rate_on_unbalanced_wheels():
+    robot = _with_wheel_inertia(paper_robot(), 0.01, alpha=(0.0, 2.0, -2.3))
+    with pytest.raises(ValueError, match="give xy_dot"):
+        coriolis_matrix(0.3, 1.0, robot)
+    balanced = _with_wheel_inertia(paper_robot(), 0.01)
+    np.testing.assert_array_equal(coriolis_matrix(0.3, 1.0, balanced), coriolis_matrix(0.3, 1.0, paper_robot()))
+
+
+def _dynamics_side(xi, xi_dot, psi, psi_dot, robot):
+    """M psi_dot + V psi - H^T I_b H xi_dot / r^2, the right-hand side of Y theta (ERRATA 5)."""
+    H = wheel_matrix(xi[2], robot)
+    return (mass_matrix(xi[2], robot) @ psi_dot + coriolis_matrix(xi[2], xi_dot[2], robot, xy_dot=xi_dot[:2]) @ psi
+            - H.T @ (np.asarray(robot.physics.b) * (H @ xi_dot)) / robot.geometry.r**2)
+
+
+@given(xi=pose, xi_dot=vec3, psi=vec3, psi_dot=vec3, robot=robots(wheel_inertia=True))
+def test_regressor_identity_with_wheel_inertia_folded(xi, xi_dot, psi, psi_dot, robot):
+    """Balanced wheels: the paper's seven columns carry I_w, folded into theta_1 and theta_2; the I_w column is
+    the matching combination of columns 1 and 2."""
+    Y, theta = regressor(xi, xi_dot, psi, psi_dot, robot), parameter_vector(robot)
+    scale = 1.0 + np.max(np.abs(Y)) * np.max(np.abs(theta))
+    np.testing.assert_allclose(Y @ theta, _dynamics_side(xi, xi_dot, psi, psi_dot, robot), atol=1e-12 * scale)
+    g = robot.geometry
+    column = wheel_inertia_column(xi, xi_dot, psi, psi_dot, robot)
+    np.testing.assert_allclose(column, (1.5 * Y[:, 0] + 3 * g.l**2 * Y[:, 1]) / g.r**2,
+                               atol=1e-12 * (1.0 + np.max(np.abs(column))))
+
+
+@given(xi=pose, xi_dot=vec3, psi=vec3, psi_dot=vec3, robot=robots(wheel_inertia=True, unbalanced=True))
+def test_regressor_identity_with_wheel_inertia_column(xi, xi_dot, psi, psi_dot, robot):
+    """Any layout: Y with the I_w column times [theta, I_w] is the dynamics with I_w; the seven columns alone
+    cannot be (parameter_vector refuses)."""
+    Y = regressor(xi, xi_dot, psi, psi_dot, robot, wheel_inertia=True)
+    theta = parameter_vector(robot, wheel_inertia=True)
+    assert Y.shape == (3, 8) and theta.shape == (8,) and theta[-1] == robot.physics.I_w
+    np.testing.assert_array_equal(Y[:, :7], regressor(xi, xi_dot, psi, psi_dot, robot.geometry))
+    scale = 1.0 + np.max(np.abs(Y)) * np.max(np.abs(theta))
+    np.testing.assert_allclose(Y @ theta, _dynamics_side(xi, xi_dot, psi, psi_dot, robot), atol=1e-12 * scale)
+    if not balanced_wheels(robot):  # a drawn shift of 0 on every wheel leaves the layout balanced
+        with pytest.raises(ValueError, match="wheel_inertia=True"):
+            parameter_vector(robot)
+
+
+@given(xi=pose, xi_dot=vec3, u=vec3, xd=vec3, xdd=vec3, xddd=vec3,
+       robot=robots(wheel_inertia=True, unbalanced=True))
+def test_error_dynamics_23_with_wheel_inertia(xi, xi_dot, u, xd, xdd, xddd, robot):
+    """(23) with I_w on any layout: M S_dot = H^T I_a u / r - V S + Y theta, Y and theta with the I_w column."""
+    Lam = np.diag([2.0, 1.5, 3.0])
+    e, e_dot = xi - xd, xi_dot - xdd
+    S = e_dot + Lam @ e
+    psi, psi_dot = -xdd + Lam @ e, -xddd + Lam @ e_dot
+    S_dot = forward_dynamics(xi, xi_dot, u, robot) - xddd + Lam @ e_dot
+    M, V = mass_matrix(xi[2], robot), coriolis_matrix(xi[2], xi_dot[2], robot, xy_dot=xi_dot[:2])
+    H = wheel_matrix(xi[2], robot)
+    rhs = (H.T @ (np.asarray(robot.physics.a) * u) / robot.geometry.r - V @ S
+           + regressor(xi, xi_dot, psi, psi_dot, robot, wheel_inertia=True)
+           @ parameter_vector(robot, wheel_inertia=True))
+    scale = 1.0 + np.max(np.abs(rhs)) + np.max(np.abs(M @ S_dot))
+    np.testing.assert_allclose(M @ S_dot, rhs, atol=1e-12 * scale)
+
+
+def test_parameter_vector_folds_wheel_inertia_on_the_paper_layout():
+    robot = paper_robot()
+    k = 0.004 / 0.08**2
+    folded = parameter_vector(_with_wheel_inertia(robot, 0.004))
+    np.testing.assert_allclose(folded, parameter_vector(robot) + [1.5 * k, 3 * 0.3**2 * k, 0, 0, 0, 0, 0],
+                               rtol=1e-15)
+    np.testing.assert_array_equal(parameter_vector(_with_wheel_inertia(robot, 0.0)), parameter_vector(robot))
+
+
+def test_energy_conserved_with_wheel_inertia_on_unbalanced_wheels():
+    """No input, no friction: T with the wheels' spin is conserved, on a layout where H^T H depends on theta
+    (so V_w is not zero and matters)."""
+    robot = _with_wheel_inertia(paper_robot(), 0.01, alpha=(0.1, 2.3, -1.9))
+    robot = replace(robot, physics=replace(robot.physics, b=(0.0, 0.0, 0.0)))
+    x0 = np.array([0.2, 0.3, 0.1, 0.4, -0.2, 1.5])
+    sol = _integrate(robot, x0, np.zeros(3), 5.0)
+    T = [kinetic_energy(x[:3], x[3:], robot) for x in sol.y.T]
+    assert max(abs(t - T[0]) for t in T) < 1e-9 * T[0]  # as without I_w: DOP853 at rtol 1e-12
+    # Without V_w the same motion does not conserve T: the test can fail.
+    from omniadapt.model import dynamics
+
+    def no_wheel_coriolis(theta, theta_dot, rob, *, xy_dot=None):
+        return coriolis_matrix(theta, theta_dot, _with_wheel_inertia(rob, 0.0))
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(dynamics, "coriolis_matrix", no_wheel_coriolis)
+        bad = _integrate(robot, x0, np.zeros(3), 5.0)
+    T_bad = [kinetic_energy(x[:3], x[3:], robot) for x in bad.y.T]
+    assert max(abs(t - T_bad[0]) for t in T_bad) > 1e-4 * T_bad[0]
+
+
+@given(xi=pose, xi_dot=vec3, u=vec3, robot=robots(wheel_inertia=True, unbalanced=True))
+def test_dissipation_equals_motor_loss_with_wheel_inertia(xi, xi_dot, u, robot):
+    """dT/dt = sum tau_i omega_i with T including the wheels' spin, on any layout."""
+    h = 1e-6
+    xdd = forward_dynamics(xi, xi_dot, u, robot)
+    dT = (kinetic_energy(xi + h * xi_dot, xi_dot + h * xdd, robot)
+          - kinetic_energy(xi - h * xi_dot, xi_dot - h * xdd, robot)) / (2 * h)
+    scale = 1.0 + abs(motor_power(xi, xi_dot, u, robot)) + kinetic_energy(xi, xi_dot, robot)
+    assert dT == pytest.approx(motor_power(xi, xi_dot, u, robot), abs=1e-5 * scale)

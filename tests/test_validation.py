@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from omniadapt._checks import spd_matrix
 from omniadapt.model import Geometry, Physics, Robot, paper_robot
 
-GOOD_PHYS = dict(m=8.0, J=14.0, d=0.15, phi=0.7, a=(0.1, 0.2, 0.3), b=(0.2, 0.1, 0.15))
+GOOD_PHYS = dict(m=8.0, J=14.0, d=0.15, phi=0.7, a=(0.1, 0.2, 0.3), b=(0.2, 0.1, 0.15), I_w=0.0)
 
 
 @pytest.mark.parametrize(
@@ -47,6 +47,9 @@ def test_geometry_rules(field, value, message):
         ("b", (0.1, 0.2), r"a has 3 entries and b has 2"),
         ("m", None, r"m = None: must be a finite number"),
         ("a", 0.3, r"a = 0.3: must be a sequence"),
+        ("I_w", -1e-6, r"I_w = -1e-06: must be >= 0"),
+        ("I_w", float("nan"), r"I_w = nan: must be a finite number"),
+        ("I_w", "x", r"I_w = 'x': must be a finite number"),
     ],
 )
 def test_physics_rules(field, value, message):
@@ -103,7 +106,7 @@ def _outcome(build):
         p = build()
     except ValueError as exc:
         return "error", str(exc)
-    return "ok", [(type(v), v) for v in (p.m, p.J, p.d, p.phi, p.a, p.b)], [type(v) for v in (*p.a, *p.b)]
+    return "ok", [(type(v), v) for v in (p.m, p.J, p.d, p.phi, p.a, p.b, p.I_w)], [type(v) for v in (*p.a, *p.b)]
 
 
 def _assert_shortcut_is_the_named_checks(kwargs):
@@ -137,8 +140,8 @@ def test_physics_shortcut_is_the_named_checks_at_each_edge(field, value):
 
 @settings(max_examples=300, deadline=None)
 @given(m=_PHYS_VALUES, J=_PHYS_VALUES, d=_PHYS_VALUES, phi=_PHYS_VALUES, a=_PHYS_TUPLES, b=_PHYS_TUPLES,
-       changed=st.sets(st.sampled_from(sorted(GOOD_PHYS)), min_size=1, max_size=3))
-def test_physics_shortcut_is_the_named_checks(m, J, d, phi, a, b, changed):
+       I_w=_PHYS_VALUES, changed=st.sets(st.sampled_from(sorted(GOOD_PHYS)), min_size=1, max_size=3))
+def test_physics_shortcut_is_the_named_checks(m, J, d, phi, a, b, I_w, changed):
     """The same, for GOOD_PHYS with one to three fields changed to drawn values."""
-    drawn = dict(m=m, J=J, d=d, phi=phi, a=a, b=b)
+    drawn = dict(m=m, J=J, d=d, phi=phi, a=a, b=b, I_w=I_w)
     _assert_shortcut_is_the_named_checks({k: drawn[k] if k in changed else v for k, v in GOOD_PHYS.items()})

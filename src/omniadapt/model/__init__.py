@@ -9,9 +9,19 @@ from .dynamics import (
     mass_matrix,
     motor_power,
     motor_torques,
+    wheel_coriolis_matrix,
+    wheel_gram_rate,
 )
-from .kinematics import body_velocity, geometry_of, wheel_matrix, wheel_matrix_inverse, wheel_speeds
-from .regressor import lambda0, parameter_vector, regressor
+from .kinematics import (
+    balanced_wheels,
+    body_velocity,
+    geometry_of,
+    wheel_matrix,
+    wheel_matrix_inverse,
+    wheel_matrix_rate,
+    wheel_speeds,
+)
+from .regressor import lambda0, parameter_vector, regressor, wheel_inertia_column
 from .robot import PAPER_WHEEL_ANGLES, Geometry, Physics, Robot, paper_geometry, paper_robot
 
 __all__ = [
@@ -19,6 +29,7 @@ __all__ = [
     "Geometry",
     "Physics",
     "Robot",
+    "balanced_wheels",
     "body_velocity",
     "coriolis_matrix",
     "forward_dynamics",
@@ -33,7 +44,11 @@ __all__ = [
     "paper_robot",
     "parameter_vector",
     "regressor",
+    "wheel_coriolis_matrix",
+    "wheel_gram_rate",
+    "wheel_inertia_column",
     "wheel_matrix",
     "wheel_matrix_inverse",
+    "wheel_matrix_rate",
     "wheel_speeds",
 ]

@@ -1,12 +1,24 @@
-"""Lagrange dynamics with an offset centre of mass (12), (16)-(17), and the DC-motor law (18)-(20)."""
+"""Lagrange dynamics with an offset centre of mass (12), (16)-(17), and the DC-motor law (18)-(20).
+
+The wheels' spin inertia I_w (``Physics.I_w``, rotor included), which the paper neglects (assumption (13)), adds
+T_w = 1/2 I_w sum_i omega_i^2 = 1/2 (I_w / r^2) xi_dot^T W xi_dot to (12), with omega = H xi_dot / r of (8) and
+W(theta) = H^T H. The Lagrange equations then keep the form (16), M xi_ddot + V xi_dot = H^T tau / r, with
+
+    M = M_(17) + (I_w / r^2) W,   V = V_(17) + (I_w / r^2) V_w,
+    V_w = 1/2 [theta_dot W' + (W' xi_dot) e3^T - e3 (W' xi_dot)^T],   W' = dW/dtheta = H'^T H + H^T H',
+
+V_w from the Christoffel symbols of W (only theta appears in W), so that M_dot - 2V stays skew (P2). For balanced
+wheels (:func:`~omniadapt.model.kinematics.balanced_wheels`, the paper's among them) W = diag(N/2, N/2, N l^2) is
+constant and V_w = 0; otherwise V_w depends on the whole xi_dot, not only on theta_dot.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .._checks import finite_scalar, vector
-from .kinematics import wheel_matrix
-from .robot import Robot
+from .kinematics import balanced_wheels, wheel_matrix, wheel_matrix_rate
+from .robot import Geometry, Robot
 
 
 def _check_robot(robot: Robot) -> Robot:
@@ -16,22 +28,50 @@ def _check_robot(robot: Robot) -> Robot:
 
 
 def mass_matrix(theta: float, robot: Robot) -> np.ndarray:
-    """Inertia matrix M(theta) of (17), shape (3, 3), symmetric positive definite (P1)."""
+    """Inertia matrix M(theta) of (17) plus the wheels' (I_w / r^2) H^T H, shape (3, 3), symmetric positive
+    definite (P1). With I_w = 0 (the paper's (13)) exactly (17)."""
     p = _check_robot(robot).physics
     theta = finite_scalar("theta", theta)
     s, c = np.sin(theta + p.phi), np.cos(theta + p.phi)
     md = p.m * p.d
-    return np.array(
+    M = np.array(
         [
             [p.m, 0.0, -md * s],
             [0.0, p.m, md * c],
             [-md * s, md * c, p.J + p.m * p.d**2],
         ]
     )
+    if p.I_w:
+        H = wheel_matrix(theta, robot)
+        M += p.I_w / robot.geometry.r**2 * (H.T @ H)  # T_w = 1/2 I_w |H xi_dot / r|^2, omega of (8)
+    return M
 
 
-def coriolis_matrix(theta: float, theta_dot: float, robot: Robot) -> np.ndarray:
-    """Centripetal matrix V(theta, theta_dot) of (17), shape (3, 3); M_dot - 2V is skew (P2)."""
+def wheel_gram_rate(theta: float, robot: Robot | Geometry) -> np.ndarray:
+    """W' = d(H^T H)/dtheta = H'^T H + H^T H', shape (3, 3): the rate of the wheels' share of M per unit
+    I_w / r^2 (zero for balanced wheels)."""
+    H, dH = wheel_matrix(theta, robot), wheel_matrix_rate(theta, robot)
+    return dH.T @ H + H.T @ dH
+
+
+def wheel_coriolis_matrix(theta: float, xi_dot: np.ndarray, robot: Robot | Geometry) -> np.ndarray:
+    """V_w of the module docstring, the wheels' centripetal matrix per unit I_w / r^2, shape (3, 3):
+    1/2 [theta_dot W' + (W' xi_dot) e3^T - e3 (W' xi_dot)^T] (Christoffel symbols of W = H^T H)."""
+    xi_dot = vector("xi_dot", xi_dot, 3)
+    dW = wheel_gram_rate(theta, robot)
+    g = dW @ xi_dot
+    V = 0.5 * xi_dot[2] * dW
+    V[:, 2] += 0.5 * g
+    V[2, :] -= 0.5 * g
+    return V
+
+
+def coriolis_matrix(theta: float, theta_dot: float, robot: Robot, *, xy_dot=None) -> np.ndarray:
+    """Centripetal matrix V of (17) plus the wheels' (I_w / r^2) V_w, shape (3, 3); M_dot - 2V is skew (P2).
+
+    ``xy_dot`` = (x_dot, y_dot) is needed only when I_w > 0 on unbalanced wheels: there V_w depends on the
+    whole xi_dot (module docstring). With I_w = 0 exactly V(theta, theta_dot) of (17).
+    """
     p = _check_robot(robot).physics
     theta = finite_scalar("theta", theta)
     theta_dot = finite_scalar("theta_dot", theta_dot)
@@ -40,6 +80,12 @@ def coriolis_matrix(theta: float, theta_dot: float, robot: Robot) -> np.ndarray:
     V = np.zeros((3, 3))
     V[0, 2] = -md * c * theta_dot
     V[1, 2] = -md * s * theta_dot
+    if p.I_w and not balanced_wheels(robot):
+        if xy_dot is None:
+            raise ValueError("coriolis_matrix: give xy_dot = (x_dot, y_dot): with I_w > 0 and unbalanced wheels "
+                             "(alpha) the wheels' centripetal matrix depends on the whole xi_dot")
+        xi_dot = np.append(vector("xy_dot", xy_dot, 2), theta_dot)
+        V += p.I_w / robot.geometry.r**2 * wheel_coriolis_matrix(theta, xi_dot, robot)
     return V
 
 
@@ -73,19 +119,24 @@ def forward_dynamics(xi: np.ndarray, xi_dot: np.ndarray, u: np.ndarray, robot: R
     xi_dot = vector("xi_dot", xi_dot, 3)
     tau = motor_torques(xi, xi_dot, u, robot)  # (18)-(19)
     H = wheel_matrix(xi[2], robot)
-    rhs = H.T @ tau / robot.geometry.r - coriolis_matrix(xi[2], xi_dot[2], robot) @ xi_dot  # (16)
+    rhs = H.T @ tau / robot.geometry.r - coriolis_matrix(xi[2], xi_dot[2], robot, xy_dot=xi_dot[:2]) @ xi_dot  # (16)
     return np.linalg.solve(mass_matrix(xi[2], robot), rhs)
 
 
 def kinetic_energy(xi: np.ndarray, xi_dot: np.ndarray, robot: Robot) -> float:
-    """Kinetic energy T of (12) [J]: translation of the centre of mass plus rotation about it."""
+    """Kinetic energy T of (12) [J]: translation of the centre of mass plus rotation about it, plus the wheels'
+    spin 1/2 I_w sum_i omega_i^2."""
     p = _check_robot(robot).physics
     xi = vector("xi", xi, 3)
     xi_dot = vector("xi_dot", xi_dot, 3)
     th, thd = xi[2], xi_dot[2]
     vx = xi_dot[0] - p.d * np.sin(th + p.phi) * thd  # (3)
     vy = xi_dot[1] + p.d * np.cos(th + p.phi) * thd
-    return float(0.5 * (p.m * (vx * vx + vy * vy) + p.J * thd * thd))
+    T = 0.5 * (p.m * (vx * vx + vy * vy) + p.J * thd * thd)
+    if p.I_w:
+        omega = wheel_matrix(th, robot) @ xi_dot / robot.geometry.r  # (8)
+        T += 0.5 * p.I_w * float(omega @ omega)
+    return float(T)
 
 
 def motor_power(xi: np.ndarray, xi_dot: np.ndarray, u: np.ndarray, robot: Robot) -> float:

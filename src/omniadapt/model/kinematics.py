@@ -34,6 +34,25 @@ def wheel_matrix(theta: float, robot: Robot | Geometry) -> np.ndarray:
     return np.column_stack([np.sin(ang), -np.cos(ang), np.full(ang.shape, -g.l)])
 
 
+def wheel_matrix_rate(theta: float, robot: Robot | Geometry) -> np.ndarray:
+    """dH/dtheta of (9): row i is [cos(theta + alpha_i), sin(theta + alpha_i), 0], shape (N, 3)."""
+    g = geometry_of(robot)
+    ang = finite_scalar("theta", theta) + np.asarray(g.alpha)
+    return np.column_stack([np.cos(ang), np.sin(ang), np.zeros(ang.shape)])
+
+
+def balanced_wheels(robot: Robot | Geometry) -> bool:
+    """Whether H^T H does not depend on theta: sum_i e^(j alpha_i) = 0 and sum_i e^(2j alpha_i) = 0.
+
+    Then H^T H = diag(N/2, N/2, N l^2) (H(theta) is H(0) times a rotation), so the wheels' spin inertia adds a
+    constant mass (N/2) I_w / r^2 and yaw inertia N l^2 I_w / r^2 and no centripetal term. True for N >= 3 equally
+    spaced wheels, the paper's among them (to round-off: 1e-12 per wheel).
+    """
+    al = np.asarray(geometry_of(robot).alpha)
+    tol = 1e-12 * al.size
+    return bool(abs(np.exp(1j * al).sum()) <= tol and abs(np.exp(2j * al).sum()) <= tol)
+
+
 def wheel_matrix_inverse(theta: float, robot: Robot | Geometry) -> np.ndarray:
     """H^-1(theta) of (10), corrected per ERRATA 3; the Moore-Penrose pseudo-inverse when N != 3.
 

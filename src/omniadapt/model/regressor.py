@@ -1,27 +1,67 @@
-"""Linear parametrisation of Section III: the parameter vector (23), the regressor (24) and the bound (25)."""
+"""Linear parametrisation of Section III: the parameter vector (23), the regressor (24) and the bound (25).
+
+The wheels' spin inertia I_w (``Physics.I_w``, 0 in the paper, assumption (13)) enters (16) linearly, as
+(I_w / r^2)(W psi_dot + V_w psi) in Y theta (W = H^T H and V_w of :mod:`omniadapt.model.dynamics`): a regressor
+column of known geometry, :func:`wheel_inertia_column`. For balanced wheels (the paper's among them) that column
+is (N/2) Y[:, 0] + N l^2 Y[:, 1], divided by r^2, so (24) already carries I_w: it is folded into theta_1 and theta_2
+(:func:`parameter_vector`), and the paper's adaptive laws estimate it with no change. For other layouts it is a
+separate column (``regressor(..., wheel_inertia=True)``), which the seven-parameter laws do not have.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .._checks import vector
-from .dynamics import _check_robot
-from .kinematics import geometry_of, wheel_matrix
+from .dynamics import _check_robot, wheel_coriolis_matrix
+from .kinematics import balanced_wheels, geometry_of, wheel_matrix
 from .robot import Geometry, Robot
 
 
-def parameter_vector(robot: Robot) -> np.ndarray:
+def parameter_vector(robot: Robot, *, wheel_inertia: bool = False) -> np.ndarray:
     """theta = [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, ..., b_N] of (23), shape (4 + N,).
 
-    For the paper's three wheels that is the 7-vector of (23).
+    For the paper's three wheels that is the 7-vector of (23). With I_w > 0 on balanced wheels, I_w is folded in:
+    theta_1 = m + (N/2) I_w / r^2 and theta_2 = J + m d^2 + N l^2 I_w / r^2 (the module docstring says why), so
+    that ``regressor(...) @ parameter_vector(robot)`` is the model's M psi_dot + V psi - H^T I_b H xi_dot / r^2.
+    On unbalanced wheels no 4 + N vector can say that: a ValueError, unless ``wheel_inertia=True``.
+
+    ``wheel_inertia=True``: [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, ..., b_N, I_w], shape (5 + N,), I_w
+    apart, to go with ``regressor(..., wheel_inertia=True)`` on any layout.
     """
-    p = _check_robot(robot).physics
+    rob = _check_robot(robot)
+    p, g = rob.physics, rob.geometry
     md = p.m * p.d
-    return np.array([p.m, p.J + p.m * p.d**2, md * np.cos(p.phi), md * np.sin(p.phi), *p.b])
+    theta = [p.m, p.J + p.m * p.d**2, md * np.cos(p.phi), md * np.sin(p.phi), *p.b]
+    if wheel_inertia:
+        return np.array([*theta, p.I_w])
+    if p.I_w:
+        if not balanced_wheels(g):
+            raise ValueError(f"I_w = {p.I_w!r} on wheels at alpha = {g.alpha!r}: H^T H depends on theta there, so "
+                             "(24) needs a column for I_w; use parameter_vector(robot, wheel_inertia=True) with "
+                             "regressor(..., wheel_inertia=True)")
+        k = p.I_w / g.r**2
+        n = g.n_wheels
+        theta[0] += 0.5 * n * k  # W = H^T H = diag(N/2, N/2, N l^2)
+        theta[1] += n * g.l**2 * k
+    return np.array(theta)
+
+
+def wheel_inertia_column(
+    xi: np.ndarray, xi_dot: np.ndarray, psi: np.ndarray, psi_dot: np.ndarray, robot: Robot | Geometry
+) -> np.ndarray:
+    """The regressor column of I_w: (W psi_dot + V_w psi) / r^2 with W = H^T H and V_w at the measured xi_dot
+    (:func:`omniadapt.model.dynamics.wheel_coriolis_matrix`), shape (3,). Known geometry only."""
+    g = geometry_of(robot)
+    xi = vector("xi", xi, 3)
+    H = wheel_matrix(xi[2], g)
+    W_psi_dot = H.T @ (H @ vector("psi_dot", psi_dot, 3))
+    return (W_psi_dot + wheel_coriolis_matrix(xi[2], xi_dot, g) @ vector("psi", psi, 3)) / g.r**2
 
 
 def regressor(
-    xi: np.ndarray, xi_dot: np.ndarray, psi: np.ndarray, psi_dot: np.ndarray, robot: Robot | Geometry
+    xi: np.ndarray, xi_dot: np.ndarray, psi: np.ndarray, psi_dot: np.ndarray, robot: Robot | Geometry, *,
+    wheel_inertia: bool = False,
 ) -> np.ndarray:
     """Regressor Y of (24), corrected per ERRATA 5: Y theta = M psi_dot + V psi - H^T I_b H xi_dot / r^2.
 
@@ -35,9 +75,13 @@ def regressor(
     psi, psi_dot : array, shape (3,)
         psi = -xi_d_dot + Lam e and its derivative (23).
 
+    wheel_inertia : bool
+        Append :func:`wheel_inertia_column`, the column of I_w (for ``parameter_vector(robot,
+        wheel_inertia=True)``); without it, I_w is carried by columns 1 and 2 (balanced wheels only).
+
     Returns
     -------
-    ndarray, shape (3, 4 + N)
+    ndarray, shape (3, 4 + N), or (3, 5 + N) with ``wheel_inertia``
     """
     g = geometry_of(robot)
     xi = vector("xi", xi, 3)
@@ -65,6 +109,8 @@ def regressor(
     # -H^T I_b H xi_dot / r^2 = -sum_i b_i H_i^T (H_i xi_dot) / r^2.
     H = wheel_matrix(th, g)
     Y[:, 4:] = -(H.T * (H @ xi_dot)) / g.r**2
+    if wheel_inertia:
+        return np.column_stack([Y, wheel_inertia_column(xi, xi_dot, psi, psi_dot, g)])
     return Y
 
 

@@ -2,7 +2,7 @@
 
 Section II of Huang & Hung. The geometry -- wheel radius r, centre-to-wheel distance l and wheel axis angles
 alpha_i -- is what a designer measures and a controller is built from. The physics -- mass m, yaw inertia J,
-centre-of-mass offset (d, phi) and DC-motor constants a_i, b_i of (18) -- is uncertain: only the true plant
+centre-of-mass offset (d, phi), DC-motor constants a_i, b_i of (18) and the wheels' spin inertia I_w -- is uncertain: only the true plant
 and the explicitly named oracle baseline may read it.
 """
 
@@ -63,11 +63,13 @@ def _floats(values: object) -> bool:
     return type(values) is tuple and finite_floats(values)
 
 
-def _normal_physics(m, J, d, phi, a, b) -> bool:
-    """Whether Physics(m, J, d, phi, a, b) is valid as given, with nothing to convert (the common case, which then
-    skips the named checks; any other input takes them, and gets their messages)."""
+def _normal_physics(m, J, d, phi, a, b, I_w) -> bool:
+    """Whether Physics(m, J, d, phi, a, b, I_w) is valid as given, with nothing to convert (the common case, which
+    then skips the named checks; any other input takes them, and gets their messages)."""
     return (type(m) is float and type(J) is float and type(d) is float and type(phi) is float
+            and type(I_w) is float
             and 0.0 < m < math.inf and 0.0 < J < math.inf and 0.0 <= d < math.inf and -math.inf < phi < math.inf
+            and 0.0 <= I_w < math.inf
             and _floats(a) and _floats(b) and len(a) == len(b) and 0.0 not in a and (not b or min(b) >= 0.0))
 
 
@@ -89,6 +91,11 @@ class Physics:
         Motor torque-per-volt constants a_i of (18) [N m / V], nonzero.
     b : tuple of float
         Motor back-EMF/viscous constants b_i of (18) [N m s / rad], >= 0.
+    I_w : float
+        Spin inertia of each wheel about its axle, the motor's rotor inertia reflected through the gearbox
+        included (n^2 I_rotor for a gear ratio n) [kg m^2], >= 0, the same for every wheel. The paper neglects it
+        (assumption (13)): 0, the default, is the paper's model. It adds T_w = 1/2 I_w sum_i omega_i^2 to (12),
+        so M of (17) gains (I_w / r^2) H^T H (see :func:`omniadapt.model.mass_matrix`).
     """
 
     m: float
@@ -97,9 +104,10 @@ class Physics:
     phi: float
     a: tuple[float, ...]
     b: tuple[float, ...]
+    I_w: float = 0.0
 
     def __post_init__(self) -> None:
-        if _normal_physics(self.m, self.J, self.d, self.phi, self.a, self.b):
+        if _normal_physics(self.m, self.J, self.d, self.phi, self.a, self.b, self.I_w):
             return  # already floats and tuples of floats, each within its rule: nothing to convert or refuse
         object.__setattr__(self, "m", positive_scalar("m", self.m))
         object.__setattr__(self, "J", positive_scalar("J", self.J))
@@ -120,6 +128,11 @@ class Physics:
             raise ValueError(f"a has {len(a)} entries and b has {len(b)}: give one a_i and one b_i per wheel")
         object.__setattr__(self, "a", a)
         object.__setattr__(self, "b", b)
+        I_w = finite_scalar("I_w", self.I_w)
+        if I_w < 0.0:
+            raise ValueError(f"I_w = {self.I_w!r}: must be >= 0 (a wheel's spin inertia, rotor included; 0 "
+                             "neglects it as the paper does)")
+        object.__setattr__(self, "I_w", I_w)
 
 
 @dataclass(frozen=True)
