@@ -34,7 +34,7 @@ MAX_NODES = 1_000_000  # lists and tables in a dict given to parse_scenario (1 M
 
 #: Scenario keys per controller kind, read from the registry.
 CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
-ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b")
+ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b", "I_w")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
                    "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track")
 SECTIONS = ("robot", "plant", "controller", "reference", "simulation")
@@ -116,7 +116,7 @@ def parse_robot(spec: object) -> Robot:
             _check_type("robot", key, value, "numbers" if key in ("alpha", "a", "b") else "number")
     base = paper_robot() if preset == "paper" else None
     g_fields = {k: spec[k] for k in ("r", "l", "alpha") if k in spec}
-    p_fields = {k: spec[k] for k in ("m", "J", "d", "phi", "a", "b") if k in spec}
+    p_fields = {k: spec[k] for k in ("m", "J", "d", "phi", "a", "b", "I_w") if k in spec}  # I_w: 0 if absent
     if base is None:
         missing = [k for k in ("r", "l", "m", "J", "d", "phi", "a", "b") if k not in spec]
         if missing:

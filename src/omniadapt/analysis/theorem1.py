@@ -5,15 +5,19 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers.base import tracking
-from ..model import Robot, forward_dynamics, lambda0, mass_matrix, parameter_vector, wheel_matrix
+from ..model import Robot, forward_dynamics, lambda0, mass_matrix, parameter_vector, wheel_gram_rate, wheel_matrix
 
 
 def mass_matrix_rate(theta: float, theta_dot: float, robot: Robot) -> np.ndarray:
-    """dM/dt of (17): only the m d entries move, at rate theta_dot."""
+    """dM/dt of (17): only the m d entries move, at rate theta_dot; with I_w > 0 also the wheels'
+    (I_w / r^2) H^T H, at rate theta_dot (I_w / r^2) W' (zero for balanced wheels)."""
     p = robot.physics
     s, c = np.sin(theta + p.phi), np.cos(theta + p.phi)
     md = p.m * p.d
-    return theta_dot * np.array([[0, 0, -md * c], [0, 0, -md * s], [-md * c, -md * s, 0]])
+    rate = theta_dot * np.array([[0, 0, -md * c], [0, 0, -md * s], [-md * c, -md * s, 0]])
+    if p.I_w:
+        rate += theta_dot * p.I_w / robot.geometry.r**2 * wheel_gram_rate(theta, robot)
+    return rate
 
 
 def lyapunov_rate(robot: Robot, controller, t: float, x: np.ndarray, xc: np.ndarray, ref) -> tuple[float, float, float]:

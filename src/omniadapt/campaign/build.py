@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..model import Physics, Robot
+from ..model import Physics, Robot, balanced_wheels
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
 from ..scenario import ScenarioError, controller_builder, parse_reference, parse_robot, parse_simulation
@@ -23,7 +23,7 @@ from .spec import Campaign, value_picker
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
 BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps",
                  "limits")
-PHYSICS = ("m", "J", "d", "phi")
+PHYSICS = ("m", "J", "d", "phi", "I_w")
 PHYSICS_KEYS = (*PHYSICS, "a", "b")
 
 
@@ -88,8 +88,12 @@ class RunBuilder:
         self._all_values = value_picker([prm.name for prm in campaign.parameters])
         self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
         self._gain_values = {kind: value_picker(n) for kind, n in self._gain_names.items()}
-        # The analytic plant runs on the compiled loop; another plant is stepped from Python ("auto" picks it).
-        self.backend = "numba" if self.plant_spec is None else "auto"
+        self._wheel_inertia = bool(self.base_robot.physics.I_w) or any(prm.key == "I_w" for prm in campaign.parameters)
+        # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels keeps it on the
+        # NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from Python ("auto").
+        compiled = self.plant_spec is None and not (self._wheel_inertia
+                                                    and not balanced_wheels(self.base_robot.geometry))
+        self.backend = "numba" if compiled else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
@@ -111,6 +115,8 @@ class RunBuilder:
         as lists, as a scenario file writes them)."""
         p = self.base_robot.physics
         phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
+        if self._wheel_inertia:  # only then: the scenario a campaign without it writes stays as it was
+            phys["I_w"] = p.I_w
         for key in self._fixed_physics:
             for i, v in self.fixed[key].items():
                 phys[key][int(i)] = v
@@ -196,7 +202,7 @@ class RunBuilder:
         # draw). Same floats, same Robot: replaying the scenario file gives the same bits.
         try:
             physics = Physics(m=table["m"], J=table["J"], d=table["d"], phi=table["phi"], a=tuple(table["a"]),
-                              b=tuple(table["b"]))
+                              b=tuple(table["b"]), I_w=table.get("I_w", 0.0))
             return Robot(geometry=self.base_robot.geometry, physics=physics)
         except (ValueError, TypeError) as exc:
             raise ScenarioError(f"[robot] {exc}") from None

@@ -73,12 +73,12 @@ X0_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
 NOISE_NAMES = ("xi", "xi_dot")
 # Domain of each uncertain quantity: (unit, rule), checked against a distribution's support before any run.
 SCALARS = {"m": ("kg", "positive"), "J": ("kg m^2", "positive"), "d": ("m", "nonneg"), "phi": ("rad", "any"),
-           "sample_time": ("s", "positive"), "u_max": ("V", "positive")}
+           "I_w": ("kg m^2", "nonneg"), "sample_time": ("s", "positive"), "u_max": ("V", "positive")}
 WHEELS = {"a": ("N m/V", "nonzero"), "b": ("N m s/rad", "nonneg")}
 PLANT_OPTIONS = {"rollers": ("", "positive"), "friction": ("", "positive"), "timestep": ("s", "positive"),
                  "wheel_mass": ("kg", "positive"), "com_height": ("m", "nonneg"),
                  "contact_timeconst": ("s", "positive"), "noslip_iterations": ("", "nonneg"),
-                 "settle_time": ("s", "nonneg")}
+                 "settle_time": ("s", "nonneg"), "armature": ("kg m^2", "nonneg"), "torque_limit": ("N m", "positive")}
 GAIN_UNITS = {"Lam": "1/s", "k_s": "", "delta": "", "lam0": "", "eps": "", "Gamma_a": "", "Gamma_theta": "",
               "a_min": "N m/V", "kp": "V s/rad", "ki": "V/rad", "kd": "V s^2/rad", "tau_d": "s", "u_limit": "V",
               "k_aw": "", "K_pose": "1/s"}

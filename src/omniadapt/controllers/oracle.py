@@ -9,7 +9,7 @@ from typing import ClassVar
 import numpy as np
 
 from .._checks import positive_scalar, spd_matrix
-from ..model import Robot, parameter_vector
+from ..model import Robot, balanced_wheels, parameter_vector, wheel_inertia_column
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
 from .base import ControllerViews, Reference, Signals, require_geometry, tracking
@@ -25,6 +25,10 @@ def _build(cls, params: dict, robot: Robot):
 class ComputedTorqueOracle(ControllerViews):
     """u = -r I_a^-1 H^-T (k_s S + Y theta) with the true theta and a, so that in closed loop (23) becomes
     M S_dot + (V + k_s I) S = 0: the best that full knowledge buys. No controller states.
+
+    The true wheel inertia I_w is known too: folded into theta on balanced wheels (``parameter_vector``), and on
+    other layouts added as I_w times its regressor column (``wheel_inertia_column``), so that (23) still closes
+    exactly.
     """
 
     true_robot: Robot
@@ -46,7 +50,14 @@ class ComputedTorqueOracle(ControllerViews):
     def _signals(self, x: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         geom = self.true_robot.geometry
         tr = tracking(x, ref, self.Lam, geom)
-        w = self.k_s * tr.S + tr.Y @ parameter_vector(self.true_robot)
+        p = self.true_robot.physics
+        if p.I_w and not balanced_wheels(geom):  # (24) with the I_w column
+            theta = parameter_vector(self.true_robot, wheel_inertia=True)
+            x = np.asarray(x, dtype=float)
+            w = (self.k_s * tr.S + tr.Y @ theta[:-1]
+                 + p.I_w * wheel_inertia_column(x[:3], x[3:], tr.psi, tr.psi_dot, geom))
+        else:
+            w = self.k_s * tr.S + tr.Y @ parameter_vector(self.true_robot)
         u = (
             -geom.r
             * (wheel_matrix_inverse(float(np.asarray(x)[2]), geom).T @ w)

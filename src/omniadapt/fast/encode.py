@@ -6,12 +6,42 @@ import functools
 
 import numpy as np
 
-from ..model import Geometry, Robot, parameter_vector
+from ..model import Geometry, Physics, Robot, balanced_wheels, parameter_vector
 from . import kernels as k
 
 
-def robot_params(robot: Robot) -> np.ndarray:
+def compiled_plant_refusal(robot: Robot) -> str:
+    """Why the compiled plant cannot run ``robot`` ("" if it can): its right-hand side has the form of (17),
+    which holds the wheels' spin inertia only where H^T H is constant (balanced wheels)."""
     p, g = robot.physics, robot.geometry
+    if p.I_w and not balanced_wheels(g):
+        return (f"I_w = {p.I_w:g} kg m^2 on unbalanced wheels (alpha = {tuple(round(a, 6) for a in g.alpha)}): "
+                "H^T H depends on theta there, which the compiled plant of (17) does not model")
+    return ""
+
+
+def _folded_physics(robot: Robot) -> Physics:
+    """The physics without wheel inertia with the same M and V as ``robot`` (balanced wheels): H^T H =
+    diag(N/2, N/2, N l^2) adds k = I_w / r^2 as m' = m + (N/2) k with m' d' = m d (the same offset terms of (17))
+    and J' + m' d'^2 = J + m d^2 + N l^2 k."""
+    p, g = robot.physics, robot.geometry
+    if not p.I_w:
+        return p
+    k_w = p.I_w / g.r**2
+    n = g.n_wheels
+    m = p.m + 0.5 * n * k_w
+    d = p.m * p.d / m
+    J = p.J + p.m * p.d**2 + n * g.l**2 * k_w - m * d**2
+    return Physics(m=m, J=J, d=d, phi=p.phi, a=p.a, b=p.b)
+
+
+def robot_params(robot: Robot) -> np.ndarray:
+    """The ROBOT layout of ``robot``, I_w folded into m, d and J (balanced wheels; see compiled_plant_refusal)."""
+    g = robot.geometry
+    why = compiled_plant_refusal(robot)
+    if why:
+        raise ValueError(f"the compiled plant cannot run this robot: {why}")
+    p = _folded_physics(robot)
     return k.ROBOT.pack(m=p.m, J=p.J, d=p.d, phi=p.phi, a=p.a, b=p.b, alpha=g.alpha, **_geometry(g),
                         cos_phi=float(np.cos(p.phi)), sin_phi=float(np.sin(p.phi)), inv_r=1.0 / g.r,
                         inv_m=1.0 / p.m, inv_J=1.0 / p.J)
@@ -43,6 +73,13 @@ def adaptive_params(controller) -> np.ndarray:
     own = {name: _law_field(getattr(controller, name, -np.inf), k.ADAPTIVE.sizes[name])
            for name in k.ADAPTIVE.offsets if name not in gains and name not in k.GEOMETRY_NAMES}
     return k.ADAPTIVE.pack(**gains, **own, **_geometry(controller.geometry))
+
+
+def oracle_refusal(controller) -> str:
+    """Why the compiled oracle cannot run ``controller`` ("" if it can): its theta slot holds the seven
+    parameters of (23), which carry the true I_w only on balanced wheels."""
+    why = compiled_plant_refusal(controller.true_robot)
+    return f"the oracle's true robot has {why}" if why else ""
 
 
 def oracle_params(controller) -> np.ndarray:

@@ -27,8 +27,10 @@ OK, NONFINITE_U, BIG_U, BAD_STATE, SMALL_STEP, MAX_STEPS = 0, 1, 2, 3, 4, 5
 # Layouts, derived from the dataclass fields they mirror (fast/layout.py). The robot: its physics and geometry,
 # then cos/sin of alpha_i and of phi, so that one sin and one cos of theta per call give every angle by the
 # addition formulas, and the reciprocals 1/r, 1/m, 1/J (the right-hand side multiplies instead of dividing).
+# The wheels' spin inertia I_w has no slot: the encoder folds it into m, d and J (exact on balanced wheels, where
+# it adds a constant mass and yaw inertia; other layouts run on the NumPy reference, encode.compiled_plant_refusal).
 _robot = paper_robot()
-ROBOT = Layout(*dataclass_slots(_robot.physics), *dataclass_slots(_robot.geometry), ("cos_alpha", 3),
+ROBOT = Layout(*dataclass_slots(_robot.physics, skip=("I_w",)), *dataclass_slots(_robot.geometry), ("cos_alpha", 3),
                ("sin_alpha", 3), ("cos_phi", 1), ("sin_phi", 1), ("inv_r", 1), ("inv_m", 1), ("inv_J", 1))
 GEOMETRY = (("r", 1), ("l", 1), ("cos_alpha", 3), ("sin_alpha", 3))  # what a controller knows
 GEOMETRY_NAMES = tuple(name for name, _ in GEOMETRY)

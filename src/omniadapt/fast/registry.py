@@ -27,12 +27,14 @@ from . import kernels as k
 @dataclass(frozen=True)
 class Kernel:
     """One compiled kernel: the kind the dispatch switches on, the encoder of its parameter layout, the names of
-    the diagnostics it writes (3 each, in order) and whether the sampled loop applies its projection."""
+    the diagnostics it writes (3 each, in order), whether the sampled loop applies its projection, and
+    ``refusal(obj) -> str``, why it cannot run an instance of its class ("" when it can; None: it runs them all)."""
 
     kind: int
     encode: Callable
     diagnostics: tuple[str, ...] = ()
     projection: bool = False
+    refusal: Callable[[object], str] | None = None
 
 
 CONTROLLER_KERNELS: dict[str, Kernel] = {
@@ -40,7 +42,8 @@ CONTROLLER_KERNELS: dict[str, Kernel] = {
     "pure_adaptive": Kernel(k.PURE, encode.adaptive_params, PureAdaptiveLinearizing.DIAGNOSTICS),
     "certainty_equivalence": Kernel(k.CE, encode.adaptive_params, CertaintyEquivalenceAdaptive.DIAGNOSTICS,
                                     projection=True),
-    "oracle": Kernel(k.ORACLE, encode.oracle_params, ComputedTorqueOracle.DIAGNOSTICS),
+    "oracle": Kernel(k.ORACLE, encode.oracle_params, ComputedTorqueOracle.DIAGNOSTICS,
+                     refusal=encode.oracle_refusal),
     "pid": Kernel(k.PID, encode.pid_params, InverseKinematicsPID.DIAGNOSTICS),
 }
 
@@ -63,7 +66,11 @@ def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Ke
     if entry.kernel not in table:
         raise KeyError(f"{what} {type(obj).__name__} names kernel {entry.kernel!r}, which omniadapt.fast does not "
                        f"define (known: {', '.join(table)})")
-    return table[entry.kernel], ""
+    kern = table[entry.kernel]
+    why = kern.refusal(obj) if kern.refusal is not None else ""
+    if why:
+        return None, f"{what} {type(obj).__name__} has no compiled kernel for this instance: {why}"
+    return kern, ""
 
 
 def controller_kernel(controller: object) -> tuple[Kernel | None, str]:

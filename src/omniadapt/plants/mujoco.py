@@ -25,7 +25,14 @@ plant uses, so the two cannot drift apart. What it keeps from the paper and what
   constant ``contact_timeconst`` whose impedance ramps up over the first 0.1 mm of penetration (see _SOLIMP);
   the loaded rollers sink ~0.08 mm.
 - **Motors.** A ``general`` actuator per wheel with gain a_i and velocity bias -b_i on the wheel hinge realises
-  tau_i = a_i u_i - b_i omega_i of (18) exactly (omega_i the hinge speed: the motor's shaft speed).
+  tau_i = a_i u_i - b_i omega_i of (18) exactly (omega_i the hinge speed: the motor's shaft speed), clipped to
+  +-``torque_limit`` if one is given (the actuator's force range).
+- **Wheel and rotor inertia.** Each wheel hinge spins the hub and rollers (``wheel_mass``) plus a joint
+  ``armature``, the motor's rotor inertia reflected through the gearbox. Their sum, :attr:`MujocoPlant.wheel_inertia`,
+  is the I_w of the analytic model (``Physics.I_w``): a robot with I_w > 0 gets the armature that makes the sum
+  I_w, so that MuJoCo's mass matrix reduced through the rolling constraint is the analytic M with I_w
+  (``tests/test_mujoco_inertia.py``, to 1e-12). With I_w = 0 (the paper's (13)) there is no armature and the
+  hub and rollers' spin is physics that the model leaves out.
 - **What the paper neglects and MuJoCo does not:** wheel and roller inertia (assumption (13); set by
   ``wheel_mass``), finite friction (``friction``), soft contact, and the normal loads. With the centre of mass at
   ground level (``com_height = 0``, the default) the normal loads stay at their static values, because the
@@ -132,6 +139,14 @@ class MujocoPlant:
     settle_time : float
         Time the robot rests on the floor at ``start`` before t = 0 (to let the soft contacts reach their
         static depth); its planar pose is then reset exactly to x0.
+    armature : float, optional
+        Rotor inertia reflected through the gearbox (n^2 I_rotor) [kg m^2], >= 0, the wheel hinges' joint
+        armature. Default: what the robot's I_w asks for beyond the hub and rollers' own spin inertia (0 for
+        I_w = 0). Given with I_w > 0, it must agree with I_w (:attr:`wheel_inertia` = I_w); with I_w = 0 it is
+        inertia the analytic model leaves out.
+    torque_limit : float, optional
+        Largest motor torque |tau_i| [N m], > 0, on the actuators' force range; None (the default): unlimited,
+        as in the analytic model.
     """
 
     robot: Robot
@@ -143,6 +158,8 @@ class MujocoPlant:
     contact_timeconst: float | None = None
     noslip_iterations: int = 4
     settle_time: float = 0.3
+    armature: float | None = None
+    torque_limit: float | None = None
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -174,6 +191,14 @@ class MujocoPlant:
         if st < 0.0:
             raise ValueError(f"settle_time = {st!r}: must be >= 0")
         object.__setattr__(self, "settle_time", st)
+        if self.armature is not None:
+            arm = finite_scalar("armature", self.armature)
+            if arm < 0.0:
+                raise ValueError(f"armature = {self.armature!r}: must be >= 0 (the rotor inertia reflected through "
+                                 "the gearbox, kg m^2)")
+            object.__setattr__(self, "armature", arm)
+        if self.torque_limit is not None:
+            object.__setattr__(self, "torque_limit", positive_scalar("torque_limit", self.torque_limit))
         n = self.robot.n_wheels
         p = self.robot.physics
         if n * self.wheel_mass >= p.m:
@@ -183,6 +208,7 @@ class MujocoPlant:
             raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the triangle of wheel "
                              "contacts, so the robot would tip over; move it inside (smaller d)")
         self._layout()  # raises if the base inertia would be negative
+        _ = self.wheel_armature  # raises if the armature and the robot's I_w disagree
 
     def __getstate__(self):  # the compiled model is rebuilt on demand, never pickled
         state = dict(self.__dict__)
@@ -224,10 +250,36 @@ class MujocoPlant:
         if Izz_b <= 0.0:
             raise ValueError(f"J = {p.J!r}: too small for wheels of wheel_mass = {self.wheel_mass!r} kg at l = "
                              f"{g.l!r} m (their share alone is {J_wheels:.4g} kg m^2); lower wheel_mass")
+        # Spin inertia of one wheel about its axle (the hinge): the hub disc, and each roller at R_c, whose own
+        # inertia about the axle is its cross inertia (its spin axis is tangent to the ring).
+        I_spin = I_hub[2] + N * (m_r * R_c**2 + I_r[1])
         layout = dict(rho=rho, a_roll=a_roll, R_c=R_c, m_r=m_r, m_hub=m_hub, I_r=I_r, I_hub=I_hub, p_w=p_w, m_b=m_b,
-                      com_b=np.array([*com_b, z_b]), Izz_b=Izz_b, z0=z0, J_wheels=J_wheels)
+                      com_b=np.array([*com_b, z_b]), Izz_b=Izz_b, z0=z0, J_wheels=J_wheels, I_spin=I_spin)
         self._cache["layout"] = layout
         return layout
+
+    @property
+    def wheel_armature(self) -> float:
+        """The armature each wheel hinge gets [kg m^2]: ``armature``, or what the robot's I_w asks for beyond the
+        hub and rollers' own spin inertia."""
+        own, I_w = self._layout()["I_spin"], self.robot.physics.I_w
+        if self.armature is None:
+            if I_w and I_w < own:
+                raise ValueError(f"I_w = {I_w!r} kg m^2 is less than the spin inertia of the wheels themselves "
+                                 f"({own:.4g} kg m^2 with wheel_mass = {self.wheel_mass!r} kg); raise I_w or lower "
+                                 "wheel_mass")
+            return max(I_w - own, 0.0)
+        if I_w and abs(own + self.armature - I_w) > 1e-9 * I_w:
+            raise ValueError(f"armature = {self.armature!r} and the robot's I_w = {I_w!r} kg m^2 disagree: the wheels' "
+                             f"own spin inertia {own:.6g} plus the armature must be I_w (leave armature unset to "
+                             "take it from I_w)")
+        return self.armature
+
+    @property
+    def wheel_inertia(self) -> float:
+        """Spin inertia of each wheel hinge about its axle: hub, rollers and armature [kg m^2]. The I_w of the
+        analytic model that has this plant's mass matrix."""
+        return self._layout()["I_spin"] + self.wheel_armature
 
     @property
     def model(self):
@@ -289,7 +341,8 @@ class MujocoPlant:
             quat = np.zeros(4)
             mujoco.mju_mat2Quat(quat, np.column_stack([x_w, y_w, e]).ravel())
             wheel = base.add_body(name=f"wheel{i + 1}", pos=(g.l * e).tolist(), quat=quat.tolist())
-            wheel.add_joint(name=f"wheel{i + 1}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+            wheel.add_joint(name=f"wheel{i + 1}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
+                            armature=self.wheel_armature)
             wheel.mass = L["m_hub"]
             wheel.ipos = [0, 0, 0]
             wheel.inertia = list(L["I_hub"])
@@ -321,6 +374,9 @@ class MujocoPlant:
             act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
             act.gainprm[0] = p.a[i]  # tau = a u ...
             act.biasprm[:3] = [0.0, 0.0, -p.b[i]]  # ... - b omega  (18)
+            if self.torque_limit is not None:
+                act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                act.forcerange = [-self.torque_limit, self.torque_limit]
         for i in range(len(g.alpha)):
             # Per wheel: how many roller contacts it has with the floor, and their net force (world frame).
             sens = spec.add_sensor(name=f"contact{i + 1}", type=mujoco.mjtSensor.mjSENS_CONTACT,
@@ -338,8 +394,10 @@ class MujocoPlant:
         return MujocoRun(self, vector("x0", x0, 6))
 
     def __repr__(self) -> str:
+        extra = "".join(f", {name}={getattr(self, name):g}" for name in ("armature", "torque_limit")
+                        if getattr(self, name) is not None)
         return (f"MujocoPlant(rollers={self.rollers}, friction={self.friction:g}, timestep={self.timestep:g}, "
-                f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g})")
+                f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g}{extra})")
 
 
 def _yaw(quat: np.ndarray) -> float:

@@ -3,7 +3,7 @@
     [plant]                 # absent, or kind = "analytic": the model of Section II (the robot itself)
     kind = "mujoco"         # the MuJoCo robot of omniadapt.plants.mujoco (needs: pip install omniadapt[mujoco])
     friction = 0.8          # any MujocoPlant option: rollers, friction, timestep, wheel_mass, com_height,
-    rollers = 16            # contact_timeconst, noslip_iterations, settle_time
+    rollers = 16            # contact_timeconst, noslip_iterations, settle_time, armature, torque_limit
 
 A campaign draws uncertain values (friction, rollers, timestep, ...) and passes the table with them filled in.
 """
@@ -20,7 +20,7 @@ PLANT_KEYS: dict[str, dict[str, str]] = {
     "analytic": {},
     "mujoco": {"rollers": "int", "friction": "number", "timestep": "number", "wheel_mass": "number",
                "com_height": "number", "contact_timeconst": "number", "noslip_iterations": "int",
-               "settle_time": "number"},
+               "settle_time": "number", "armature": "number", "torque_limit": "number"},
 }
 
 

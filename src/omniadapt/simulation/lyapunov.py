@@ -6,7 +6,7 @@ import numpy as np
 
 from ..controllers.base import state_index
 from ..controllers.gains import AdaptiveGains
-from ..model import Robot, parameter_vector
+from ..model import Robot, balanced_wheels, parameter_vector
 
 
 def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_d: np.ndarray,
@@ -15,7 +15,9 @@ def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_
 
     The sliding surface needs the controller's Lam (its ``gains.Lam``, or ``Lam``); the estimate terms are
     added for the states named theta_hat_* and a_hat_* (STATE_NAMES). None for a controller without a sliding
-    surface, or where V overflows a float (absurd physical parameters).
+    surface, or where V overflows a float (absurd physical parameters). The wheels' spin inertia I_w adds
+    (I_w / r^2) |H S|^2 / 2 to S^T M S / 2; on unbalanced wheels with I_w > 0 a seven-parameter law has no true
+    theta (:func:`~omniadapt.model.parameter_vector`), so V is None there for a law with estimates.
     """
     gains = getattr(controller, "gains", None)
     Lam = gains.Lam if isinstance(gains, AdaptiveGains) else getattr(controller, "Lam", None)
@@ -29,8 +31,15 @@ def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_
         # S^T M S with M of (17), expanded so that a whole run is one vectorised expression.
         V = 0.5 * (p.m * (S[:, 0] ** 2 + S[:, 1] ** 2) + (p.J + p.m * p.d**2) * S[:, 2] ** 2
                    + 2.0 * md * S[:, 2] * (-np.sin(ang) * S[:, 0] + np.cos(ang) * S[:, 1]))
+        if p.I_w:
+            g = robot.geometry
+            wheel = x[:, 2, None] + np.asarray(g.alpha)  # H S of (9), every sample and wheel at once
+            HS = np.sin(wheel) * S[:, :1] - np.cos(wheel) * S[:, 1:2] - g.l * S[:, 2:]
+            V += 0.5 * p.I_w / g.r**2 * np.einsum("ni,ni->n", HS, HS)
         th, a = state_index(controller, "theta_hat_"), state_index(controller, "a_hat_")
         if isinstance(gains, AdaptiveGains) and len(th) == 7 and len(a) == 3:
+            if p.I_w and not balanced_wheels(robot):
+                return None
             th_err = xc[:, th] - parameter_vector(robot)
             a_err = xc[:, a] - np.asarray(robot.physics.a)
             V += 0.5 * np.einsum("ni,ni->n", th_err, np.linalg.solve(gains.Gamma_theta, th_err.T).T)

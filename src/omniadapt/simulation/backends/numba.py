@@ -12,7 +12,7 @@ import numpy as np
 
 from ..._interrupt import checkpoint
 from ...fast import loops
-from ...fast.encode import robot_params
+from ...fast.encode import compiled_plant_refusal, robot_params
 from ...fast.registry import controller_kernel, reference_kernel
 from ...plants.analytic import AnalyticPlant
 from ..raw import RawRun
@@ -50,6 +50,9 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
     object met before: a batch's runs often share one controller and always share the reference."""
     if type(plant) is not AnalyticPlant:
         return None, f"plant {type(plant).__name__} has no compiled loop (only the analytic plant has)"
+    why = compiled_plant_refusal(plant.robot)
+    if why:
+        return None, f"the compiled plant cannot run this robot: {why}"
     if mode == "continuous" and method != "RK45":
         return None, f"method {method!r}: the compiled continuous loop is Dormand-Prince 5(4) (RK45) only"
     ckern, why = controller_kernel(controller)
