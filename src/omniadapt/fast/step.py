@@ -15,6 +15,7 @@ from ..controllers import (
 )
 from . import kernels as k
 from .encode import DIAGNOSTICS, controller_params
+from .registry import controller_kernel
 
 # What the kernel reads for each controller kind: the length of the flat parameters C (the named layouts of
 # kernels.py) and the number of controller states in io (the class's STATE_NAMES, which the kernel mirrors).
@@ -57,7 +58,7 @@ class ControllerStep:
     def __init__(self, controller) -> None:
         enc = controller_params(controller)
         if enc is None:
-            raise ValueError(f"no compiled kernel for {type(controller).__name__}")
+            raise ValueError(f"no compiled kernel for {type(controller).__name__}: {controller_kernel(controller)[1]}")
         kind, C = enc
         nc = int(controller.n_states)
         C = np.ascontiguousarray(C, dtype=np.float64)
