@@ -12,7 +12,14 @@ import numpy as np
 import pytest
 
 import omniadapt as oa
-from omniadapt import PAPER_INITIAL_STATE, ComputedTorqueOracle, paper_controller, paper_reference, paper_robot, simulate
+from omniadapt import (
+    PAPER_INITIAL_STATE,
+    ComputedTorqueOracle,
+    paper_controller,
+    paper_reference,
+    paper_robot,
+    simulate,
+)
 from omniadapt.controllers.base import tracking
 from omniadapt.fast import ControllerStep, kernels
 from omniadapt.fast.encode import robot_params

@@ -2,8 +2,8 @@
 
 Section II of Huang & Hung. The geometry -- wheel radius r, centre-to-wheel distance l and wheel axis angles
 alpha_i -- is what a designer measures and a controller is built from. The physics -- mass m, yaw inertia J,
-centre-of-mass offset (d, phi), DC-motor constants a_i, b_i of (18) and the wheels' spin inertia I_w -- is uncertain: only the true plant
-and the explicitly named oracle baseline may read it.
+centre-of-mass offset (d, phi), DC-motor constants a_i, b_i of (18) and the wheels' spin inertia I_w -- is
+uncertain: only the true plant and the explicitly named oracle baseline may read it.
 """
 
 from __future__ import annotations
