@@ -19,7 +19,7 @@ from omniadapt.references import REFERENCE_KINDS
 from omniadapt.scenario import ScenarioError, load_scenario, parse_scenario
 
 ROBOT = {"preset": "paper", "r": 0.07, "l": 0.25, "alpha": [0.1, 2.2, -2.0], "m": 9.0, "J": 12.0, "d": 0.2,
-         "phi": 1.0, "a": [0.15, 0.25, 0.35], "b": [0.3, 0.2, 0.1]}
+         "phi": 1.0, "a": [0.15, 0.25, 0.35], "b": [0.3, 0.2, 0.1], "I_w": 0.002}
 
 LAM = [[3.0, 0.5, 0.0], [0.5, 2.0, 0.0], [0.0, 0.0, 1.5]]
 GAINS = {"Lam": LAM, "k_s": 3.5, "delta": 0.2, "lam0": 0.03, "eps": 0.02, "Gamma_a": [0.5, 0.6, 0.7],
@@ -82,7 +82,8 @@ def test_robot_keys_reach_the_robot():
     robot = _scenario(robot=ROBOT).robot
     g, p = robot.geometry, robot.physics
     assert (g.r, g.l, g.alpha) == (0.07, 0.25, (0.1, 2.2, -2.0))
-    assert (p.m, p.J, p.d, p.phi, p.a, p.b) == (9.0, 12.0, 0.2, 1.0, (0.15, 0.25, 0.35), (0.3, 0.2, 0.1))
+    assert (p.m, p.J, p.d, p.phi, p.a, p.b, p.I_w) == (9.0, 12.0, 0.2, 1.0, (0.15, 0.25, 0.35), (0.3, 0.2, 0.1),
+                                                       0.002)
     # Without the preset every value must be given, and each is used as given.
     full = _scenario(robot={k: v for k, v in ROBOT.items() if k != "preset"}).robot
     assert full == robot
@@ -167,7 +168,8 @@ def test_simulation_keys_reach_the_run_continuous():
 def test_simulation_keys_reach_the_run_sampled():
     import omniadapt
 
-    sc = _scenario(robot=ROBOT, simulation=SIM_SAMPLED)
+    # I_w on ROBOT's unbalanced wheels runs on the NumPy reference only: the keys go to the compiled loop without.
+    sc = _scenario(robot={**ROBOT, "I_w": 0.0}, simulation=SIM_SAMPLED)
     res = omniadapt.simulate(**sc.simulate_args())
     o = res.options
     assert (o["mode"], o["sample_time"], o["output_dt"], o["u_max"], o["plant_substeps"]) == (
@@ -204,7 +206,8 @@ def test_plant_keys_reach_the_plant():
     from omniadapt.plants.spec import PLANT_KEYS
 
     values = {"rollers": 12, "friction": 0.7, "timestep": 5e-4, "wheel_mass": 0.08, "com_height": 0.02,
-              "contact_timeconst": 2e-3, "noslip_iterations": 6, "settle_time": 0.1}
+              "contact_timeconst": 2e-3, "noslip_iterations": 6, "settle_time": 0.1, "armature": 3e-3,
+              "torque_limit": 5.0}
     assert set(values) == set(PLANT_KEYS["mujoco"])  # a new option needs a line here
     sc = _scenario(robot={"preset": "paper", "m": 9.0, "d": 0.05}, plant={"kind": "mujoco", **values})
     for key, value in values.items():
