@@ -29,6 +29,19 @@ ref_triples = st.tuples(pose, vec3, vec3)
        ref=ref_triples, t=st.floats(0, 100), eps=st.sampled_from([0.0, 0.01]),
        gamma=st.floats(0.01, 10.0), k_s=st.floats(0.1, 10.0))
 def test_theorem1_inequality_36_when_lambda0_is_valid(robot, x, th, a_hat, ref, t, eps, gamma, k_s):
+    _check_36(robot, x, th, a_hat, ref, t, eps, gamma, k_s)
+
+
+@given(robot=robots(wheel_inertia=True), x=st.tuples(pose, vec3).map(np.concatenate), th=estimates,
+       a_hat=a_estimates, ref=ref_triples, t=st.floats(0, 100), eps=st.sampled_from([0.0, 0.01]),
+       gamma=st.floats(0.01, 10.0), k_s=st.floats(0.1, 10.0))
+def test_theorem1_inequality_36_with_wheel_inertia(robot, x, th, a_hat, ref, t, eps, gamma, k_s):
+    """On the paper's balanced wheels I_w lies in theta_1 and theta_2 (folded), so Theorem 1 holds unchanged: V
+    of (31) with the wheels' share of M and the folded theta obeys (36)."""
+    _check_36(robot, x, th, a_hat, ref, t, eps, gamma, k_s)
+
+
+def _check_36(robot, x, th, a_hat, ref, t, eps, gamma, k_s):
     gains = replace(paper_gains(), lam0=0.999 * lambda0(robot), eps=eps, k_s=k_s,
                     Gamma_a=np.array([gamma, 2 * gamma, 0.5 * gamma]), Gamma_theta=np.full(7, gamma))
     ctrl = SingularityFreeAdaptive(robot.geometry, gains)
