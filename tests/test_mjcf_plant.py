@@ -320,9 +320,7 @@ def test_closed_loop_with_locked_rollers_does_not_track():
 # ------------------------------------------------------------------------------------ agreement with (17)-(20)
 def analytic_twin(plant: MjcfPlant) -> AnalyticPlant:
     """The analytic plant of (17)-(20) that a model file should behave like in the no-slip limit: built from the
-    derived ``plant.robot``. The wheels' spin inertia (``plant.wheel_inertia``) is not in it yet (the paper's (13)
-    neglects it); the models compared here keep it below 0.3 % of the robot's inertia in translation
-    (1.5 I_w / (m r^2)). Once Physics has I_w, set it here from ``plant.wheel_inertia``."""
+    derived ``plant.robot``, the wheels' spin inertia I_w (``plant.wheel_inertia``) included."""
     return AnalyticPlant(plant.robot)  # RK4 at 1 ms: the fastest mode here has a 10 ms time constant
 
 

@@ -238,7 +238,8 @@ class MjcfPlant:
     # ------------------------------------------------------------------ what the plant found
     @property
     def robot(self) -> Robot:
-        """The derived Robot: r, l, alpha of the wheels and the nominal m, J, (d, phi), a, b (see the module)."""
+        """The derived Robot: r, l, alpha of the wheels and the nominal m, J, (d, phi), a, b and the wheels' spin
+        inertia I_w (:attr:`wheel_inertia`; see the module)."""
         return self._cache["robot"]
 
     @property
@@ -541,16 +542,17 @@ class MjcfPlant:
             raise MjcfError(f"{where}: the wheels' radii differ ({', '.join(f'{x:.4g}' for x in r_all)} m, by "
                             f"{100 * np.ptp(r_all) / r:.1f} %); the paper's wheels share one r")
         alpha = tuple(_wrap_angle(w["alpha"]) for w in ws)
+        inertias = np.array([w["inertia"] for w in ws])
+        self._cache["wheel_inertia"] = float(inertias.mean())
         try:
             geometry = Geometry(r=r, l=l, alpha=alpha)
             physics = Physics(m=mass, J=J, d=float(math.hypot(com[0], com[1])), phi=math.atan2(com[1], com[0]),
-                              a=tuple(w["a"] for w in ws), b=tuple(w["b"] for w in ws))
+                              a=tuple(w["a"] for w in ws), b=tuple(w["b"] for w in ws),
+                              I_w=self._cache["wheel_inertia"])
             robot = Robot(geometry, physics)
         except ValueError as exc:
             raise MjcfError(f"{where}: {exc}") from None
         self._cache["robot"] = robot
-        inertias = np.array([w["inertia"] for w in ws])
-        self._cache["wheel_inertia"] = float(inertias.mean())
         self._cache["wheel_map"] = tuple(
             dict(wheel=i + 1, actuator=names[i], joint=ws[i]["name"], sign=int(ws[i]["sign"]), alpha=alpha[i],
                  l=l, r=float(ws[i]["r"]), a=ws[i]["a"], b=ws[i]["b"], inertia=float(ws[i]["inertia"]))
@@ -784,7 +786,7 @@ class MjcfPlant:
         if share > 0.01:
             findings.append(Finding("info", "wheel_inertia", f"the wheels' spin inertia I_w = {I_w:.3g} kg m^2 adds "
                                     f"about {100 * share:.1f} % (1.5 I_w / (m r^2)) to the robot's inertia in "
-                                    "translation; the paper neglects it (13)"))
+                                    "translation; the paper neglects it (13), plant.robot keeps it as I_w"))
 
     @staticmethod
     def _contacts_at_rest(m, base, qpos, floor, wheel_geoms, findings) -> None:

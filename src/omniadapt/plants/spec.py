@@ -3,7 +3,7 @@
     [plant]                 # absent, or kind = "analytic": the model of Section II (the robot itself)
     kind = "mujoco"         # the MuJoCo robot of omniadapt.plants.mujoco (needs: pip install omniadapt[mujoco])
     friction = 0.8          # any MujocoPlant option: rollers, friction, timestep, wheel_mass, com_height,
-    rollers = 16            # contact_timeconst, noslip_iterations, settle_time
+    rollers = 16            # contact_timeconst, noslip_iterations, settle_time, armature, torque_limit
 
     [plant]
     kind = "mjcf"           # your robot's MJCF or URDF file (omniadapt.plants.mjcf.MjcfPlant); the robot, and so
@@ -27,7 +27,7 @@ PLANT_KEYS: dict[str, dict[str, str]] = {
     "analytic": {},
     "mujoco": {"rollers": "int", "friction": "number", "timestep": "number", "wheel_mass": "number",
                "com_height": "number", "contact_timeconst": "number", "noslip_iterations": "int",
-               "settle_time": "number"},
+               "settle_time": "number", "armature": "number", "torque_limit": "number"},
     "mjcf": {"file": "string", "wheels": "strings", "timestep": "number", "integrator": "string",
              "friction": "number", "noslip_iterations": "int", "settle_time": "number"},
 }
