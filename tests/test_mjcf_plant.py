@@ -85,8 +85,9 @@ def test_derived_parameters_match_the_values_the_file_was_built_from(name):
 @pytest.mark.parametrize("name", ["omni3_motor_small.xml", "omni3_general_large.xml"])
 def test_planar_mass_matrix_of_the_model_is_M_of_17(name):
     """MuJoCo's own inertia of the free base in (x, y, yaw) with the wheels locked equals M(theta) of (17) from the
-    derived m, J, d, phi (without the wheels' spin inertia I_w, since they are locked): an independent check of J, which MjcfPlant sums body by body (here P is the base origin
-    and the base is level, so the free joint's dofs 0, 1, 5 are x, y, yaw about P)."""
+    derived m, J, d, phi (without the wheels' spin inertia I_w, since they are locked): an independent check of J,
+    which MjcfPlant sums body by body (here P is the base origin and the base is level, so the free joint's dofs
+    0, 1, 5 are x, y, yaw about P)."""
     plant = _plant(name)
     m, d = plant.model, mujoco.MjData(plant.model)
     mujoco.mj_forward(m, d)
