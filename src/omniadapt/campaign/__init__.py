@@ -1,8 +1,8 @@
 """Robustness campaigns: many uncertain robots, every controller on the same draws, a resumable store, a report.
 
-- :func:`load_campaign` reads a campaign file (TOML; see :mod:`omniadapt.campaign.spec`);
+- :func:`load_campaign` reads a campaign file (TOML; see ``omniadapt.campaign.spec``);
 - :func:`run_campaign` runs it into ``DIR/campaign.sqlite`` (resumable, chunked, through an executor:
-  :mod:`omniadapt.campaign.executors`);
+  ``omniadapt.campaign.executors``);
 - :func:`open_store` reads a store back (``.runs()``, ``.to_dataframe()``, ``.to_xarray()``);
 - :func:`write_report` writes ``report.html``, ``summary.json`` and the figures from the store alone;
 - :func:`replay` runs one stored run again, bit for bit.

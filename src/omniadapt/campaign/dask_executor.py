@@ -1,7 +1,7 @@
 """The Dask executor: a campaign's chunks on a Dask cluster, from a laptop's LocalCluster to many machines.
 
-It codes against the executor seam of :mod:`omniadapt.campaign.executors`: each task is one ChunkJob run by
-:func:`~omniadapt.campaign.executors.run_chunk` on a worker; results come back as they complete
+It codes against the executor seam of ``omniadapt.campaign.executors``: each task is one ChunkJob run by
+:func:`~omniadapt.campaign.run_chunk` on a worker; results come back as they complete
 (``as_completed``) and only this process writes the store (the runner commits one transaction per result).
 
 What Dask's own documentation and its users' trackers say we must get right, and what this module does:

@@ -65,7 +65,7 @@ def replay(out_dir: str | Path, draw: int, controller: str):
 
     The run is rebuilt from the store alone (its sampled values and noise seed). ``result.options["campaign"]``
     records the draw, the controller, the stored kernel and whether the stored metrics were reproduced exactly
-    (``metrics_match``, and the fields that ``differ``); a mismatch also warns with :class:`ReplayMismatchWarning`.
+    (``metrics_match``, and the fields that ``differ``); a mismatch also warns with ``ReplayMismatchWarning``.
     """
     row, store = stored_row(out_dir, draw, controller)
     try:

@@ -140,15 +140,15 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
     resume : bool
         Continue the store in ``out_dir``: run only the (draw, controller) pairs it lacks (and retry its "error"
         rows). Without it, an existing store is refused (and left untouched).
-    executor : "local", "dask" or an executor object (see :mod:`omniadapt.campaign.executors`)
+    executor : "local", "dask" or an executor object (see ``omniadapt.campaign.executors``)
     chunk : int, optional
         Runs per chunk (one chunk is one task and one transaction); default: the executor's ``chunk_size``
-        if it has one (the Dask executor measures the per-run cost), else :func:`default_chunk`.
+        if it has one (the Dask executor measures the per-run cost), else ``default_chunk``.
     progress : bool, optional
         Show the progress bar (default: when stderr is a terminal).
     executor_options
         Passed to the executor's factory: ``scheduler=None, workers=None`` (and ``connect_timeout``) for
-        ``executor="dask"``; see :class:`~omniadapt.campaign.dask_executor.DaskExecutor`.
+        ``executor="dask"``; see ``omniadapt.campaign.dask_executor.DaskExecutor``.
 
     Ctrl-C commits the chunk in flight and raises :class:`CampaignInterrupted`.
     """

@@ -25,7 +25,7 @@ class AdaptiveLaw(ControllerViews):
     adaptation options and packs them into one :class:`Signals`.
 
     Robust adaptation options (ERRATA 15; all off by default, any combination; their meaning and derivations
-    from V of (31) are in :mod:`omniadapt.controllers.robust`):
+    from V of (31) are in ``omniadapt.controllers.robust``):
 
     deadzone : bool
         Adapt with S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``): the estimates freeze inside the layer.

@@ -19,6 +19,7 @@ from ..model import Geometry
 from ..model.kinematics import wheel_matrix
 from ..model.regressor import regressor
 
+#: What a controller reads of the reference at time t: (xi_d, xi_d_dot, xi_d_ddot), each of shape (3,) (21).
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 

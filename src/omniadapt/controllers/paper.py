@@ -92,7 +92,7 @@ def robust_controller(geometry: Geometry | None = None, *, nominal: Robot | None
 def check_lambda0(lam0: float, nominal_robot: Robot, *, warn: bool = True) -> float:
     """Compare a lambda_0 with the bound of (25) for a nominal robot; return the bound.
 
-    Warns with :class:`LambdaBoundWarning` when ``lam0`` exceeds it, since Theorem 1's inequality (36) then
+    Warns with ``LambdaBoundWarning`` when ``lam0`` exceeds it, since Theorem 1's inequality (36) then
     no longer follows. The bound depends on the motor constants a, which a real controller only knows
     nominally: use a conservative nominal robot.
     """

@@ -17,7 +17,7 @@ def rho(x: np.ndarray | float, delta: float) -> np.ndarray:
 
 
 def rho_over_x(x: np.ndarray | float, delta: float) -> np.ndarray:
-    """rho(x)/x, finite everywhere: 0 at x = 0 (P4), at most 0.639/delta (P6), ~1/x for large |x|."""
+    """rho(x)/x, finite everywhere: 0 at x = 0 (P4), at most 0.639/delta (P6), ~1/x for large ``|x|``."""
     x = np.asarray(x, dtype=float)
     u = x / delta
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):

@@ -19,7 +19,7 @@ Supported: SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenc
 classes); anything else, or an option the generator does not know set away from its default, is refused.
 
 The robust adaptation options of the three laws (``deadzone``, ``theta_bounds``, ``a_bounds``, ``sigma``; defined
-in :mod:`omniadapt.controllers.robust`) are exported in any combination. When one is on, ``oa_params`` gains the
+in ``omniadapt.controllers.robust``) are exported in any combination. When one is on, ``oa_params`` gains the
 members ``deadzone`` (1/0), ``sigma``, ``theta_lower/theta_upper[7]``, ``a_lower/a_upper[3]`` (an absent box is
 -INFINITY/INFINITY, so the header includes math.h) and, for the pure and CE laws, the dead zone's ``eps``; the
 law's rates pass through one ``robust_rates`` (r = Proj(c(S)(tau - sigma Gamma (x_hat - x_hat0))), mirrored from
@@ -30,18 +30,18 @@ is generated: a paper controller's files are byte for byte those of the export b
 Why a hand-written template and not SymPy's C code printer
 ----------------------------------------------------------
 The laws are short (a few dozen lines each), but their numerics are in the branches: the series of rho(z)/z below
-|z/delta| = 1e-3 (ERRATA 7), max(||S||, eps) with its S = 0 case (ERRATA 9), the a_min projection, the division
+``|z/delta| = 1e-3`` (ERRATA 7), max(||S||, eps) with its S = 0 case (ERRATA 9), the a_min projection, the division
 the singular baseline must not hide. SymPy would print those as nested ternaries of a common-subexpression soup
 that nobody can review against the paper, and it would choose the operation order -- which decides whether the C
-agrees with the NumPy reference to round-off. The templates in :mod:`.c_source` are plain C with the paper's
+agrees with the NumPy reference to round-off. The templates in ``c_source`` are plain C with the paper's
 symbols and equation numbers, written in the operation order of the reference (``controllers/*.py``) and of the
 compiled kernel that ``ControllerStep`` runs, so the tests can hold them to 1e-12. The only generated parts are
 the parameter values (shortest round-trip decimal literals, so each double reads back exactly) and the law's
-own members, body and projection, chosen from a table (:data:`.generate._LAWS`): an option of a law (e.g. a
+own members, body and projection, chosen from a table (``generate._LAWS``): an option of a law (e.g. a
 dead zone) is one more member, one more fragment in that table.
 
 Compiling and loading the export from Python (tests, benchmarks, hardware-in-the-loop checks):
-:func:`omniadapt.export.build.compile_shared` and :class:`omniadapt.export.build.CController`.
+``omniadapt.export.build.compile_shared`` and ``omniadapt.export.build.CController``.
 """
 
 from .generate import SUPPORTED_KINDS, Field, check_prefix, export_c, fields, generate_c, law_of

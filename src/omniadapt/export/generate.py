@@ -118,7 +118,7 @@ _PREFIX = re.compile(r"[a-z][a-z0-9]*(_[a-z0-9]+)*")
 
 
 def law_of(controller) -> Law:
-    """The :class:`Law` that exports ``controller``; ValueError naming the supported laws otherwise."""
+    """The ``Law`` that exports ``controller``; ValueError naming the supported laws otherwise."""
     law = _LAWS.get(type(controller))
     if law is None:
         names = ", ".join(f"{law.name} ({law.kind!r})" for law in _LAWS.values())

@@ -1,5 +1,5 @@
 """Compiled fast path (Numba): kernels of the plant, the five controllers and the references
-(:mod:`.kernels`), the simulation loops (:mod:`.loops`), the registry of what has a kernel (:mod:`.registry`)
+(``kernels``), the simulation loops (``loops``), the registry of what has a kernel (``registry``)
 and a real-time controller step (:class:`ControllerStep`).
 
 This package depends on the model, the controllers and the references, never on the simulation layer, which

@@ -43,6 +43,8 @@ from ..model import Robot
 from ..plants import AnalyticPlant
 
 #: Names of the measured signals: the plant's states and outputs, the controller's inputs.
+__all__ = ["closed_loop", "controller_system", "plant_system"]
+
 XI = ("x", "y", "theta")
 XI_DOT = ("x_dot", "y_dot", "theta_dot")
 STATE = XI + XI_DOT
@@ -136,7 +138,7 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
     Parameters
     ----------
     controller
-        Any controller of the contract (:class:`omniadapt.controllers.Controller`: ``evaluate``, ``STATE_NAMES``,
+        Any controller of the contract (``omniadapt.controllers.Controller``: ``evaluate``, ``STATE_NAMES``,
         optionally ``project_state``).
     reference : callable
         ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``, evaluated inside at the system's time.

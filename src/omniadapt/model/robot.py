@@ -126,7 +126,7 @@ class Physics:
 class Robot:
     """A true plant: known geometry plus uncertain physics.
 
-    Build variants with :func:`dataclasses.replace`, e.g.
+    Build variants with ``dataclasses.replace``, e.g.
     ``replace(robot, physics=replace(robot.physics, d=0.3))``.
     """
 

@@ -1,6 +1,6 @@
 """Plants the controllers drive: the analytic model of Section II, and (optional extra) MuJoCo.
 
-See :mod:`omniadapt.plants.base` for the contract a plant satisfies.
+See ``omniadapt.plants.base`` for the contract a plant satisfies.
 """
 
 from __future__ import annotations

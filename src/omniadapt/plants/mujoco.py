@@ -1,6 +1,6 @@
 """A high-fidelity plant: the robot of Section II rebuilt in MuJoCo, with passive rollers, contact and friction.
 
-The model is built programmatically (``mujoco.MjSpec``) from the same :class:`~omniadapt.model.Robot` the analytic
+The model is built programmatically (``mujoco.MjSpec``) from the same :class:`~omniadapt.Robot` the analytic
 plant uses, so the two cannot drift apart. What it keeps from the paper and what it adds:
 
 - **Base** (a free body). Its frame origin is the geometric centre P (the paper's P0) at axle height; the output

@@ -20,12 +20,12 @@ class Metrics:
     """Metrics of one run. Errors per axis are [x, y, theta] in [m, m, rad]. A field that means nothing for the
     run is None: the final error and settling time of a diverged run, everything of a run with no rows.
 
-    final_error is max_i |e_i| over the last ``final_window`` seconds (the whole run if shorter);
-    settling_time the first time after which max_i |e_i| stays below ``settle_tol`` (None if never);
+    final_error is ``max_i |e_i|`` over the last ``final_window`` seconds (the whole run if shorter);
+    settling_time the first time after which ``max_i |e_i|`` stays below ``settle_tol`` (None if never);
     control_energy = int ||u||^2 dt [V^2 s]; total_variation = sum_k ||u_k+1 - u_k||_1 [V] (chattering);
     tv_per_second = total_variation / (t_last - t_first) [V/s], the chattering per second of run (None with a
-    single row); max_abs_voltage the peak |u_i| applied, or, for a run stopped by the voltage limit, the |u| that
-    tripped it; saturation_fraction the fraction of rows at which some |u_i| is at the limit u_max (None when the
+    single row); max_abs_voltage the peak ``|u_i|`` applied, or, for a run stopped by the voltage limit, the ``|u|`` that
+    tripped it; saturation_fraction the fraction of rows at which some ``|u_i|`` is at the limit u_max (None when the
     run had no u_max). Total variation is taken over the recorded rows, so it depends on the output grid: a grid
     coarser than the sample time sees only part of a sample-to-sample chatter.
     Errors and effort of a diverged run cover only the time before it diverged. lost_track_at is the first
@@ -107,7 +107,7 @@ def row_max(a: np.ndarray) -> np.ndarray:
 
 
 def lost_track_at(t: np.ndarray, e: np.ndarray, bound: float) -> float | None:
-    """The first recorded time at which max_i |e_i| passes ``bound`` (None if never)."""
+    """The first recorded time at which ``max_i |e_i|`` passes ``bound`` (None if never)."""
     if len(t) == 0:
         return None
     worst = row_max(np.abs(e))

@@ -51,14 +51,14 @@ def simulate(
     Parameters
     ----------
     plant : Robot or Plant
-        The true plant. A :class:`~omniadapt.model.Robot` is the analytic model of Section II; any object
+        The true plant. A :class:`~omniadapt.Robot` is the analytic model of Section II; any object
         satisfying :class:`omniadapt.plants.Plant` (e.g. ``MujocoPlant``) runs in sampled mode, and in continuous
         mode too if it has ``rhs``. The controller never sees it.
     controller : Controller
-        Any object satisfying :class:`omniadapt.controllers.Controller` (``evaluate``, ``initial_state``,
+        Any object satisfying ``omniadapt.controllers.Controller`` (``evaluate``, ``initial_state``,
         ``STATE_NAMES``, ``DIAGNOSTICS``).
     reference : callable
-        ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``; see :mod:`omniadapt.references`.
+        ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``; see ``omniadapt.references``.
     x0 : (6,)
         Initial state [xi, xi_dot].
     mode : "continuous" or "sampled"
@@ -71,7 +71,7 @@ def simulate(
     output_dt : float
         Spacing of the output grid [s] (in sampled mode rounded to a whole number of samples).
     u_max : float, optional
-        Voltage saturation |u_i| <= u_max applied to the plant (off by default, as in the paper).
+        Voltage saturation ``|u_i| <= u_max`` applied to the plant (off by default, as in the paper).
     noise_std : (std_xi, std_xi_dot), optional
         Standard deviations (scalars or (3,)) of Gaussian measurement noise, drawn each sample from ``rng``
         (sampled mode only: white noise has no meaning inside an adaptive ODE solver).
@@ -79,7 +79,7 @@ def simulate(
         Required with ``noise_std``.
     velocity_filter : {"kind": "lowpass" | "alpha_beta", "cutoff": Hz}, optional
         Sampled mode only: filter the measured velocity before the controller sees it (see
-        :mod:`omniadapt.simulation.filters`). The recorded state is the plant's true state, never filtered.
+        ``omniadapt.simulation.filters``). The recorded state is the plant's true state, never filtered.
     limits : DivergenceLimits
         When a run stops as diverged, or counts as having lost track.
     budget : Budget

@@ -26,13 +26,19 @@ DEFAULT_ATOL = 1e-10
 class DivergenceLimits:
     """When a run stops as diverged, or is reported as having lost track.
 
-    state, voltage : a state entry or a voltage beyond these (or non-finite) stops the run ("diverged").
-    min_step : [s] a continuous-mode step below this stops it (stiff blow-up or singularity).
-    steps_per_second : continuous mode: more than this many accepted steps per simulated second (counted as
+    Parameters
+    ----------
+    state, voltage : float
+        A state entry or a voltage beyond these (or non-finite) stops the run ("diverged").
+    min_step : float
+        [s] A continuous-mode step below this stops it (stiff blow-up or singularity).
+    steps_per_second : float
+        Continuous mode: more than this many accepted steps per simulated second (counted as
         steps > steps_per_second * (t + 1 s)) stops it. The Section IV run takes ~150 per second; a chattering
         exact law (eps = 0) takes ~1e6, and is stopped within seconds of wall time instead of running for hours.
-    track : [m or rad] a run that stays finite but whose max_i |e_i| passes max(track, 2 * max_i |e_i(0)|) is
-        reported as "lost_track", with the time it first passed (the factor 2 lets a run that starts far away
+    track : float
+        [m or rad] A run that stays finite but whose ``max_i |e_i|`` passes ``max(track, 2 * max_i |e_i(0)|)``
+        is reported as "lost_track", with the time it first passed (the factor 2 lets a run that starts far away
         close in without being flagged).
     """
 
