@@ -31,7 +31,10 @@ NOT_DOCUMENTED = {
 SIGNATURE_CHECKS = {"PR01", "PR02", "PR03", "PR10"}
 
 # Public names whose docstrings knowingly depart from a check, and why.
-EXCEPTIONS: dict[tuple[str, str], str] = {}
+EXCEPTIONS: dict[tuple[str, str], str] = {
+    ("omniadapt.simulation.Stop", "PR01"): "an IntEnum: its signature is the Enum functional API's (value, names, "
+                                           "module, qualname, type, start, boundary), not a constructor to document",
+}
 
 
 def _subpackages() -> list[str]:

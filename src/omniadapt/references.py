@@ -49,7 +49,21 @@ def _check_planar(ref, size: str) -> None:
 @register_reference("circle", kernel="circle")
 @dataclass(frozen=True)
 class Circle(_Reference):
-    """centre + radius [cos(omega t + phase), sin(omega t + phase)], heading held at ``heading`` [rad]."""
+    """centre + radius [cos(omega t + phase), sin(omega t + phase)], heading held at ``heading`` [rad].
+
+    Parameters
+    ----------
+    radius : float
+        Radius [m], > 0.
+    omega : float
+        Angular rate along the circle [rad/s].
+    center : (x, y)
+        Centre [m].
+    phase : float
+        Angle on the circle at t = 0 [rad].
+    heading : float
+        Heading theta_d [rad], held.
+    """
 
     radius: float = 0.5
     omega: float = 0.2
@@ -76,7 +90,23 @@ class Circle(_Reference):
 @register_reference("rotating_circle", kernel="circle")
 @dataclass(frozen=True)
 class RotatingCircle(Circle):
-    """A circle whose heading turns at ``heading_rate`` [rad/s] from ``heading``: exercises the rotation DOF."""
+    """A circle whose heading turns at ``heading_rate`` [rad/s] from ``heading``: exercises the rotation DOF.
+
+    Parameters
+    ----------
+    radius : float
+        Radius [m], > 0.
+    omega : float
+        Angular rate along the circle [rad/s].
+    center : (x, y)
+        Centre [m].
+    phase : float
+        Angle on the circle at t = 0 [rad].
+    heading : float
+        Heading theta_d [rad] at t = 0.
+    heading_rate : float
+        Rate at which the heading turns [rad/s].
+    """
 
     heading_rate: float = 0.2
     kind = "rotating_circle"
@@ -95,7 +125,19 @@ class RotatingCircle(Circle):
 @register_reference("figure_eight", kernel="figure_eight")
 @dataclass(frozen=True)
 class FigureEight(_Reference):
-    """Lemniscate of Gerono: x = A sin(omega t), y = (A/2) sin(2 omega t), heading held at ``heading``."""
+    """Lemniscate of Gerono: x = A sin(omega t), y = (A/2) sin(2 omega t), heading held at ``heading``.
+
+    Parameters
+    ----------
+    amplitude : float
+        Half-width A [m], > 0.
+    omega : float
+        Angular rate omega [rad/s].
+    center : (x, y)
+        Centre [m], added to x and y.
+    heading : float
+        Heading theta_d, held [rad].
+    """
 
     amplitude: float = 0.5
     omega: float = 0.2
@@ -122,7 +164,19 @@ class FigureEight(_Reference):
 class QuinticMove(_Reference):
     """Rest-to-rest move from ``start`` to ``goal`` (each [x, y, theta]) over ``duration`` from ``t0``:
     xi_d = start + (goal - start) s(tau), s = 10 tau^3 - 15 tau^4 + 6 tau^5, zero velocity and acceleration at both
-    ends; held before t0 and after t0 + duration."""
+    ends; held before t0 and after t0 + duration.
+
+    Parameters
+    ----------
+    start : (x, y, theta)
+        Pose before ``t0`` [m, m, rad].
+    goal : (x, y, theta)
+        Pose after ``t0 + duration`` [m, m, rad].
+    duration : float
+        Length of the move [s], > 0.
+    t0 : float
+        Start time of the move [s].
+    """
 
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     goal: tuple[float, float, float] = (1.0, 0.5, math.pi / 2)
@@ -155,7 +209,15 @@ class QuinticMove(_Reference):
 @dataclass(frozen=True)
 class WaypointSpline(_Reference):
     """C2 cubic spline through ``waypoints`` (K x [x, y, theta]) at strictly increasing ``times``, at rest at
-    both ends (clamped); held at the last waypoint afterwards and at the first before."""
+    both ends (clamped); held at the last waypoint afterwards and at the first before.
+
+    Parameters
+    ----------
+    times : tuple of float
+        Strictly increasing times of the waypoints [s], at least 2.
+    waypoints : tuple of (x, y, theta)
+        One pose per time [m, m, rad].
+    """
 
     times: tuple[float, ...] = (0.0, 10.0, 20.0, 30.0)
     waypoints: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.5), (1.0, 1.0, 1.0),

@@ -9,18 +9,8 @@ The contract (stable; a Dask executor codes against it)
     raises becomes a row with status ``"error"`` and the exception in ``message``. It may raise only for a bug in
     the chunk machinery itself.
 
-``ChunkJob``
-    ``campaign`` (a frozen :class:`~omniadapt.campaign.spec.Campaign`: plain data), ``chunk_id`` (int, unique
-    within one ``run_campaign`` call), ``pairs`` (the ``(draw, controller)`` runs of the chunk), ``params``
-    (draw -> {parameter name: sampled value}, for every draw in ``pairs``) and ``series`` (which runs send their
-    time series back: ``"none"``, ``"diverged"`` or ``"all"``).
-
-``ChunkResult``
-    ``chunk_id``; ``rows``, one dict per pair in the order of ``job.pairs``, with keys ``draw``, ``controller``,
-    ``params``, ``status`` ("ok", "diverged", "lost_track" or "error"), ``diverged_at``, ``message``, ``kernel``
-    (the batch kernel that produced the row, e.g. "scalar"), ``noise_seed`` and every field of
-    :class:`~omniadapt.simulation.metrics.Metrics` by name; ``series``, {(draw, controller): {name: array}};
-    ``seconds`` (wall time of the chunk) and ``worker`` (host:pid that ran it).
+``ChunkJob``, ``ChunkResult``
+    Plain data that pickles; their docstrings give each field.
 
 An executor whose chunk fails for good (e.g. it kills every worker that takes it) yields
 ``error_result(job, message)`` for it instead of raising.
@@ -60,6 +50,22 @@ SERIES_MODES = ("none", "diverged", "all")
 
 @dataclass(frozen=True, eq=False)
 class ChunkJob:
+    """One chunk of a campaign: what :func:`run_chunk` needs, all of it in the job (which pickles).
+
+    Parameters
+    ----------
+    campaign : Campaign
+        The frozen campaign: plain data.
+    chunk_id : int
+        Unique within one ``run_campaign`` call.
+    pairs : tuple of (int, str)
+        The ``(draw, controller)`` runs of the chunk.
+    params : mapping of int to mapping of str to float
+        draw -> {parameter name: sampled value}, for every draw in ``pairs``.
+    series : str
+        Which runs send their time series back: ``"none"``, ``"diverged"`` or ``"all"``.
+    """
+
     campaign: Campaign
     chunk_id: int
     pairs: tuple[tuple[int, str], ...]
@@ -69,6 +75,25 @@ class ChunkJob:
 
 @dataclass(frozen=True, eq=False)
 class ChunkResult:
+    """What :func:`run_chunk` returns for a :class:`ChunkJob`.
+
+    Parameters
+    ----------
+    chunk_id : int
+        The job's ``chunk_id``.
+    rows : tuple of dict
+        One dict per pair in the order of ``job.pairs``, with keys ``draw``, ``controller``, ``params``,
+        ``status`` ("ok", "diverged", "lost_track" or "error"), ``diverged_at``, ``message``, ``kernel`` (the
+        batch kernel that produced the row, e.g. "scalar"), ``noise_seed`` and every field of
+        :class:`~omniadapt.Metrics` by name.
+    series : dict
+        {(draw, controller): {name: array}}, for the runs the job's ``series`` asks for.
+    seconds : float
+        Wall time of the chunk [s].
+    worker : str
+        host:pid that ran it ("" for an :func:`error_result`).
+    """
+
     chunk_id: int
     rows: tuple[dict, ...]
     series: dict[tuple[int, str], dict[str, np.ndarray]] = field(default_factory=dict)
@@ -83,7 +108,23 @@ class Executor(Protocol):
 
 
 def run_chunk(job: ChunkJob) -> ChunkResult:
-    """Run every (draw, controller) pair of ``job``: see the module docstring for the contract."""
+    """Run every (draw, controller) pair of ``job``: see the module docstring for the contract.
+
+    Parameters
+    ----------
+    job : ChunkJob
+        The chunk.
+
+    Returns
+    -------
+    ChunkResult
+        One row per pair of ``job.pairs``, in that order; a run that fails has status "error".
+
+    Raises
+    ------
+    ValueError
+        If ``job.series`` is not one of "none", "diverged", "all".
+    """
     from .chunk import compute_chunk
 
     if job.series not in SERIES_MODES:
@@ -110,7 +151,19 @@ def whole_blocks(runs: int, n_controllers: int, block: int) -> int:
 def error_result(job: ChunkJob, message: str) -> ChunkResult:
     """A ChunkResult whose every run has status "error" and ``message``: what an executor stores for a chunk that
     keeps failing (a worker that dies on it every time), so that no run is silently dropped; --resume retries
-    them."""
+    them.
+
+    Parameters
+    ----------
+    job : ChunkJob
+        The chunk that failed.
+    message : str
+        Why it failed, stored in every row.
+
+    Returns
+    -------
+    ChunkResult
+    """
     from .chunk import error_outcome, make_row
 
     outcome = error_outcome(message)

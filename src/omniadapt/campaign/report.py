@@ -66,7 +66,18 @@ def _atomic_write(path: Path, data: bytes | str) -> None:
 
 
 def write_report(out_dir: str | Path) -> Path:
-    """Write ``report.html``, ``summary.json`` and ``figures/`` for the store in ``out_dir``; return the HTML path."""
+    """Write ``report.html``, ``summary.json`` and ``figures/`` for the store in ``out_dir``; return the HTML path.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The folder of a campaign's store.
+
+    Returns
+    -------
+    Path
+        ``out_dir``/report.html.
+    """
     out = Path(out_dir)
     with open_store(out) as store:
         campaign = store.campaign

@@ -31,7 +31,17 @@ MAX_AUTO_CHUNK = 8192  # runs: a chunk's rows and series stay small in memory
 
 
 class CampaignInterrupted(KeyboardInterrupt):
-    """Ctrl-C: the chunk in flight was committed; ``done`` of ``total`` runs are stored."""
+    """Ctrl-C: the chunk in flight was committed; ``done`` of ``total`` runs are stored.
+
+    Parameters
+    ----------
+    out_dir : Path
+        The folder of the store.
+    done : int
+        Runs stored.
+    total : int
+        Runs of the campaign.
+    """
 
     def __init__(self, out_dir: Path, done: int, total: int):
         super().__init__(f"stopped after {done} of {total} runs")
@@ -136,21 +146,35 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
 
     Parameters
     ----------
-    campaign : Campaign or path of a campaign file
+    campaign : Campaign, str or Path
+        The campaign, or the path of a campaign file.
+    out_dir : str or Path
+        The folder of the store (created if missing).
     resume : bool
         Continue the store in ``out_dir``: run only the (draw, controller) pairs it lacks (and retry its "error"
         rows). Without it, an existing store is refused (and left untouched).
-    executor : "local", "dask" or an executor object (see ``omniadapt.campaign.executors``)
+    executor : "local", "dask" or an executor object
+        Where the chunks run (see ``omniadapt.campaign.executors``).
     chunk : int, optional
         Runs per chunk (one chunk is one task and one transaction); default: the executor's ``chunk_size``
         if it has one (the Dask executor measures the per-run cost), else ``default_chunk``.
     progress : bool, optional
         Show the progress bar (default: when stderr is a terminal).
-    executor_options
+    **executor_options
         Passed to the executor's factory: ``scheduler=None, workers=None`` (and ``connect_timeout``) for
         ``executor="dask"``; see ``omniadapt.campaign.dask_executor.DaskExecutor``.
 
-    Ctrl-C commits the chunk in flight and raises :class:`CampaignInterrupted`.
+    Returns
+    -------
+    CampaignStore
+        The store in ``out_dir``.
+
+    Raises
+    ------
+    CampaignInterrupted
+        On Ctrl-C, after the chunk in flight is committed.
+    CampaignError
+        For a bad ``chunk``, or a store in ``out_dir`` without ``resume``.
     """
     if not isinstance(campaign, Campaign):
         campaign = load_campaign(campaign)

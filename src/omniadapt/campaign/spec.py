@@ -92,7 +92,21 @@ SIM_REJECTED = {"seed": "the campaign's top-level seed sets every run's noise se
 
 @dataclass(frozen=True)
 class Parameter:
-    """One dimension of the design: a store column and what it sets."""
+    """One dimension of the design: a store column and what it sets.
+
+    Parameters
+    ----------
+    name : str
+        The column name, e.g. "m", "a_2", "x0_theta", "noise_std_xi", "proposed.k_s".
+    key : str
+        The ``[uncertain]`` key it comes from: "m", "a", "x0", "noise_std", "proposed.k_s".
+    component : int or None
+        Wheel, x0 or noise index; None for a scalar or a shared wheel parameter.
+    dist : Distribution
+        The distribution (or grid levels) its values are drawn from.
+    unit : str
+        Its unit, e.g. "kg" ("" if dimensionless).
+    """
 
     name: str  # e.g. "m", "a_2", "x0_theta", "noise_std_xi", "proposed.k_s"
     key: str  # the [uncertain] key: "m", "a", "x0", "noise_std", "proposed.k_s"
@@ -104,7 +118,29 @@ class Parameter:
 @dataclass(frozen=True, eq=False)
 class Campaign:
     """A validated campaign. Plain data only, so that it pickles to a worker; ``normalized`` is the content the
-    manifest stores and hashes (defaults filled in, so that equal campaigns hash equal)."""
+    manifest stores and hashes (defaults filled in, so that equal campaigns hash equal).
+
+    Parameters
+    ----------
+    normalized : dict
+        The validated content, defaults filled in: what the manifest stores and hashes.
+    hash : str
+        SHA-256 of ``normalized`` (hex).
+    controllers : tuple of str
+        The controllers, each run on the same draws.
+    runs : int
+        Number of draws.
+    seed : int
+        Fixes the draws and every run's noise.
+    method : str
+        The sampling design: "random", "sobol", "lhs" or "grid".
+    save_series : str
+        Which runs keep their time series: "none", "worst" or "all".
+    parameters : tuple of Parameter
+        The dimensions of the design.
+    source : str
+        The file it came from, if any (not hashed).
+    """
 
     normalized: dict
     hash: str
@@ -255,12 +291,37 @@ def design(campaign: Campaign) -> np.ndarray:
 
 
 def load_campaign(path: str | Path) -> Campaign:
-    """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem."""
+    """Read and validate a campaign file; raise :class:`CampaignError` (a ValueError) on any problem.
+
+    Parameters
+    ----------
+    path : str or Path
+        The campaign file (TOML).
+
+    Returns
+    -------
+    Campaign
+    """
     return dataclasses.replace(parse_campaign(read_toml(path, CampaignError)), source=str(path))
 
 
 def parse_campaign(data: dict) -> Campaign:
-    """Validate a campaign given as a dict (the parsed TOML)."""
+    """Validate a campaign given as a dict (the parsed TOML).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML of a campaign file.
+
+    Returns
+    -------
+    Campaign
+
+    Raises
+    ------
+    CampaignError
+        On any problem, naming the key.
+    """
     try:
         return _parse(copy.deepcopy(data))
     except CampaignError:

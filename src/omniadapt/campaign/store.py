@@ -88,7 +88,18 @@ def _connect(path: Path) -> sqlite3.Connection:
 
 
 class CampaignStore:
-    """A campaign's results: open one with :func:`open_store`."""
+    """A campaign's results: open one with :func:`open_store`.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The folder that holds the store (campaign.sqlite).
+
+    Raises
+    ------
+    CampaignError
+        If there is no store there, or it is not one this omniadapt reads.
+    """
 
     def __init__(self, out_dir: str | Path):
         self.out_dir = Path(out_dir)
@@ -334,5 +345,15 @@ class CampaignStore:
 
 
 def open_store(out_dir: str | Path) -> CampaignStore:
-    """The store of the campaign run into ``out_dir``."""
+    """The store of the campaign run into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The ``out_dir`` the campaign ran into.
+
+    Returns
+    -------
+    CampaignStore
+    """
     return CampaignStore(out_dir)

@@ -24,17 +24,25 @@ class AdaptiveLaw(ControllerViews):
     ``a_hat_dot`` (its update laws (30)) and the names in ``DIAGNOSTICS``; :meth:`evaluate` applies the robust
     adaptation options and packs them into one :class:`Signals`.
 
-    Robust adaptation options (ERRATA 15; all off by default, any combination; their meaning and derivations
-    from V of (31) are in ``omniadapt.controllers.robust``):
+    The robust adaptation options (ERRATA 15) are all off by default and may be combined; their meaning and
+    derivations from V of (31) are in ``omniadapt.controllers.robust``.
 
+    Parameters
+    ----------
+    geometry : Geometry
+        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+    gains : AdaptiveGains
+        The design constants and initial estimates.
     deadzone : bool
         Adapt with S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``): the estimates freeze inside the layer.
-    theta_bounds : (lower, upper), each a number or 7 numbers
-        Keep theta_hat in this box (needs a diagonal Gamma_theta; theta_hat0 must lie inside).
-    a_bounds : (a_min, a_max), each a number or 3 numbers, 0 < a_min
-        Keep a_hat in this box (needs a diagonal Gamma_a; a_hat0 must lie inside).
+    theta_bounds : (lower, upper) or None
+        Keep theta_hat in this box, each bound a number or 7 numbers (needs a diagonal Gamma_theta; theta_hat0
+        must lie inside). None: no box.
+    a_bounds : (a_min, a_max) or None
+        Keep a_hat in this box, each bound a number or 3 numbers, 0 < a_min [N m / V] (needs a diagonal Gamma_a;
+        a_hat0 must lie inside). None: no box.
     sigma : float
-        Leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates (0: none).
+        Leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates, >= 0 (0: none).
     """
 
     geometry: Geometry

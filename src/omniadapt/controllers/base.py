@@ -40,6 +40,12 @@ class Controller(Protocol):
     ``STATE_NAMES`` and ``DIAGNOSTICS`` are class attributes; CSV headers, ``SimResult.theta_hat``/``a_hat``
     and the Lyapunov function read them, never a shape. ``project_state(xc)`` is optional (the discrete
     projection after the sampled mode's Euler step).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        None: a Protocol is not instantiated. Write a class with these attributes and methods (subclassing this
+        Protocol is optional); ``isinstance(obj, Controller)`` checks that an object has them.
     """
 
     STATE_NAMES: tuple[str, ...]
@@ -91,7 +97,27 @@ def project_state(controller: Controller, xc: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Tracking:
-    """Tracking signals at one instant: e (21), S (22), psi and psi_dot (23), H(theta), H S and Y (24)."""
+    """Tracking signals at one instant: e (21), S (22), psi and psi_dot (23), H(theta), H S and Y (24).
+
+    Parameters
+    ----------
+    e : (3,) ndarray
+        Tracking error xi - xi_d of (21) [m, m, rad].
+    e_dot : (3,) ndarray
+        Its rate xi_dot - xi_d_dot [m/s, m/s, rad/s].
+    S : (3,) ndarray
+        Sliding variable e_dot + Lam e of (22).
+    psi : (3,) ndarray
+        -xi_d_dot + Lam e of (23), so that S = xi_dot + psi.
+    psi_dot : (3,) ndarray
+        Its derivative -xi_d_ddot + Lam e_dot.
+    H : (N, 3) ndarray
+        The wheel matrix H(theta) of (9).
+    HS : (N,) ndarray
+        H S.
+    Y : (3, 4 + N) ndarray
+        The regressor of (24) (ERRATA 5).
+    """
 
     e: np.ndarray
     e_dot: np.ndarray
@@ -104,7 +130,28 @@ class Tracking:
 
 
 def tracking(x: np.ndarray, ref: Reference, Lam: np.ndarray, geometry: Geometry) -> Tracking:
-    """Compute the signals of (21)-(24) from the measured state and the reference."""
+    """Compute the signals of (21)-(24) from the measured state and the reference.
+
+    Parameters
+    ----------
+    x : (6,) ndarray
+        Measured state [xi, xi_dot].
+    ref : tuple of 3 (3,) ndarray
+        The reference (xi_d, xi_d_dot, xi_d_ddot) at this instant.
+    Lam : (3, 3) ndarray
+        Sliding-surface gain Lambda of (22) [1/s].
+    geometry : Geometry
+        The known geometry.
+
+    Returns
+    -------
+    Tracking
+
+    Raises
+    ------
+    ValueError
+        If ``x`` does not have shape (6,).
+    """
     x = np.asarray(x, dtype=float)
     if x.shape != (6,):
         raise ValueError(f"x must have shape (6,) = [xi, xi_dot], got {x.shape}")

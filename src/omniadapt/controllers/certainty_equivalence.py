@@ -34,6 +34,24 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     max(a_min, lower)).
 
     Uses Lam, k_s, Gamma_a (diagonal), Gamma_theta and the initial estimates of ``gains``.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+    gains : AdaptiveGains
+        The design constants and initial estimates.
+    deadzone : bool
+        Robust option (ERRATA 15): adapt with the dead zone S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``).
+    theta_bounds : (lower, upper) or None
+        Robust option: keep theta_hat in this box (numbers or 7-vectors; needs a diagonal Gamma_theta).
+    a_bounds : (a_min, a_max) or None
+        Robust option: keep a_hat in this box (numbers or 3-vectors, 0 < a_min [N m / V]; needs a diagonal Gamma_a).
+    sigma : float
+        Robust option: leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates, >= 0 (0: none).
+    a_min : float
+        Floor of the a_hat projection [N m / V], > 0 (it keeps I_a_hat invertible); every entry of
+        ``gains.a_hat0`` must be >= a_min.
     """
 
     a_min: float = 0.01

@@ -25,6 +25,15 @@ def _build(cls, params: dict, robot: Robot):
 class ComputedTorqueOracle(ControllerViews):
     """u = -r I_a^-1 H^-T (k_s S + Y theta) with the true theta and a, so that in closed loop (23) becomes
     M S_dot + (V + k_s I) S = 0: the best that full knowledge buys. No controller states.
+
+    Parameters
+    ----------
+    true_robot : Robot
+        The true robot, physics included: the one controller allowed to read it.
+    Lam : float, (3,) or (3, 3) ndarray
+        Sliding-surface gain Lambda of (22) [1/s], symmetric positive definite.
+    k_s : float
+        Feedback gain k_s of (28), > 0.
     """
 
     true_robot: Robot

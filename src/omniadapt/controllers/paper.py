@@ -40,7 +40,17 @@ class LambdaBoundWarning(UserWarning):
 
 
 def paper_gains(**overrides: object) -> AdaptiveGains:
-    """The Section IV gains with the documented choices for what the paper omits; override any field."""
+    """The Section IV gains with the documented choices for what the paper omits; override any field.
+
+    Parameters
+    ----------
+    **overrides
+        Fields of :class:`AdaptiveGains` to replace, e.g. ``lam0=0.04``.
+
+    Returns
+    -------
+    AdaptiveGains
+    """
     gains = AdaptiveGains(
         Lam=np.full(3, PAPER_LAM),
         k_s=PAPER_K_S,
@@ -61,6 +71,17 @@ def paper_controller(geometry: Geometry | None = None, **overrides: object) -> S
     Lam = 2I, k_s = 2, delta = 0.1, lam0 = 0.1 as printed (lam0 violates (25): ERRATA 8); Gamma_a, Gamma_theta,
     eps and the initial estimates as chosen in ``studies/SENSITIVITY.md`` (ERRATA 10). Keyword overrides replace
     fields of the gains, e.g. ``paper_controller(lam0=0.04, eps=0.0)``.
+
+    Parameters
+    ----------
+    geometry : Geometry, optional
+        The known geometry; default: the Section IV robot's.
+    **overrides
+        Fields of the gains to replace (see :func:`paper_gains`).
+
+    Returns
+    -------
+    SingularityFreeAdaptive
     """
     return SingularityFreeAdaptive(geometry or paper_geometry(), paper_gains(**overrides))
 
@@ -80,6 +101,19 @@ def robust_controller(geometry: Geometry | None = None, *, nominal: Robot | None
     band inside the boxes, see omniadapt.controllers.robust). Keyword overrides replace gains (as in
     paper_controller) or options (``deadzone``, ``theta_bounds``, ``a_bounds``, ``sigma``), e.g.
     ``robust_controller(sigma=0.01)``.
+
+    Parameters
+    ----------
+    geometry : Geometry, optional
+        The known geometry; default: the Section IV robot's.
+    nominal : Robot, optional
+        The designer's nominal robot, whose theta centres the theta_hat box; default: the printed Section IV robot.
+    **overrides
+        Fields of the gains or robust options to replace.
+
+    Returns
+    -------
+    SingularityFreeAdaptive
     """
     options = {k: overrides.pop(k) for k in list(overrides) if k in robust.OPTION_NAMES}
     gains = paper_gains(**overrides)
@@ -95,6 +129,20 @@ def check_lambda0(lam0: float, nominal_robot: Robot, *, warn: bool = True) -> fl
     Warns with ``LambdaBoundWarning`` when ``lam0`` exceeds it, since Theorem 1's inequality (36) then
     no longer follows. The bound depends on the motor constants a, which a real controller only knows
     nominally: use a conservative nominal robot.
+
+    Parameters
+    ----------
+    lam0 : float
+        The lambda_0 a controller assumes.
+    nominal_robot : Robot
+        The nominal robot whose motor constants give the bound.
+    warn : bool
+        Whether to warn when ``lam0`` exceeds the bound.
+
+    Returns
+    -------
+    float
+        The bound: the smallest eigenvalue of H^T I_a H (:func:`omniadapt.model.lambda0`).
     """
     bound = lambda0(nominal_robot)
     if warn and lam0 > bound:

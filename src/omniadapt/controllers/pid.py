@@ -39,6 +39,25 @@ class InverseKinematicsPID(ControllerViews):
     4. u = clip(u_pid, -u_limit, u_limit); anti-windup by back-calculation: I_dot = e_w + k_aw (u - u_pid).
 
     Controller state xc = [I (3), f (3)].
+
+    Parameters
+    ----------
+    geometry : Geometry
+        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+    K_pose : float or tuple of 3 float
+        Pose-error gain of step 1 [1/s], each > 0.
+    kp : float
+        Proportional gain on the wheel speed error [V s/rad], >= 0.
+    ki : float
+        Integral gain [V/rad], >= 0.
+    kd : float
+        Derivative gain [V s^2/rad], >= 0.
+    tau_d : float
+        Time constant of the derivative's filter [s], > 0.
+    u_limit : float
+        Voltage limit of step 4 [V], > 0; inf never clips.
+    k_aw : float
+        Back-calculation anti-windup gain [rad/(V s)], >= 0.
     """
 
     geometry: Geometry

@@ -20,6 +20,21 @@ class PureAdaptiveLinearizing(AdaptiveLaw):
     Singular wherever (H S)_i a_hat_i crosses zero. It returns what the formula gives there -- huge, inf or nan
     -- and never a clipped value: the simulator detects and reports the blow-up. Only Lam, k_s, Gamma_a,
     Gamma_theta and the initial estimates of ``gains`` are used.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+    gains : AdaptiveGains
+        The design constants and initial estimates.
+    deadzone : bool
+        Robust option (ERRATA 15): adapt with the dead zone S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``).
+    theta_bounds : (lower, upper) or None
+        Robust option: keep theta_hat in this box (numbers or 7-vectors; needs a diagonal Gamma_theta).
+    a_bounds : (a_min, a_max) or None
+        Robust option: keep a_hat in this box (numbers or 3-vectors, 0 < a_min [N m / V]; needs a diagonal Gamma_a).
+    sigma : float
+        Robust option: leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates, >= 0 (0: none).
     """
 
     DIAGNOSTICS = ("S", "HS", "w", "z")  # z = (H S) * a_hat: its zero crossings are the singularity

@@ -22,6 +22,21 @@ class SingularityFreeAdaptive(AdaptiveLaw):
     with z = (H S) * a_hat, w = k_s S + Y theta_hat, rho_bar = rho(z). Writing rho_bar * [(HS) * a_hat]^-1 as
     rho(z)/z keeps every term finite at z = 0 (ERRATA 7). Controller state xc = [theta_hat (7), a_hat (3)].
     Diagnostics: S, HS, w = k_s S + Y theta_hat, rho_bar, u_a, u_r.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+    gains : AdaptiveGains
+        The design constants and initial estimates.
+    deadzone : bool
+        Robust option (ERRATA 15): adapt with the dead zone S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``).
+    theta_bounds : (lower, upper) or None
+        Robust option: keep theta_hat in this box (numbers or 7-vectors; needs a diagonal Gamma_theta).
+    a_bounds : (a_min, a_max) or None
+        Robust option: keep a_hat in this box (numbers or 3-vectors, 0 < a_min [N m / V]; needs a diagonal Gamma_a).
+    sigma : float
+        Robust option: leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates, >= 0 (0: none).
     """
 
     DIAGNOSTICS = ("S", "HS", "w", "rho_bar", "u_a", "u_r")

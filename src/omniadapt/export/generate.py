@@ -23,7 +23,21 @@ from . import c_source as src
 
 @dataclass(frozen=True)
 class Field:
-    """One member of ``oa_params``: its name, the values exported for it, and its comment (meaning, units)."""
+    """One member of ``oa_params``: its name, the values exported for it, and its comment (meaning, units).
+
+    Parameters
+    ----------
+    name : str
+        The member's name.
+    values : tuple of float
+        The values exported for it.
+    doc : str
+        Its comment in the C header (meaning, units).
+    row : int
+        Values per line in the initialiser (0: all on one line).
+    unbounded : bool
+        A bound: +-inf is written as +-INFINITY (math.h), "no bound".
+    """
 
     name: str
     values: tuple[float, ...]
@@ -118,7 +132,23 @@ _PREFIX = re.compile(r"[a-z][a-z0-9]*(_[a-z0-9]+)*")
 
 
 def law_of(controller) -> Law:
-    """The ``Law`` that exports ``controller``; ValueError naming the supported laws otherwise."""
+    """The ``Law`` that exports ``controller``; ValueError naming the supported laws otherwise.
+
+    Parameters
+    ----------
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+        Exactly one of these classes (a subclass may change the law and is refused).
+
+    Returns
+    -------
+    Law
+        The gain fields it reads, its C body and its discrete projection.
+
+    Raises
+    ------
+    ValueError
+        For any other class, or an option the C export does not support set away from its default.
+    """
     law = _LAWS.get(type(controller))
     if law is None:
         names = ", ".join(f"{law.name} ({law.kind!r})" for law in _LAWS.values())
@@ -131,7 +161,23 @@ def law_of(controller) -> Law:
 
 
 def check_prefix(prefix: str) -> str:
-    """A prefix for the C names: lower-case letters, digits and single underscores, starting with a letter."""
+    """A prefix for the C names: lower-case letters, digits and single underscores, starting with a letter.
+
+    Parameters
+    ----------
+    prefix : str
+        The prefix to check, at most 31 characters.
+
+    Returns
+    -------
+    str
+        ``prefix``, unchanged.
+
+    Raises
+    ------
+    ValueError
+        If it is not such a C identifier.
+    """
     if not isinstance(prefix, str) or not _PREFIX.fullmatch(prefix) or len(prefix) > 31:
         raise ValueError(f"prefix = {prefix!r}: must be a lower-case C identifier of at most 31 characters "
                          "(letters, digits, single underscores, starting with a letter), e.g. 'oa'")
@@ -164,7 +210,17 @@ def state_names(controller) -> tuple[str, ...]:
 
 
 def fields(controller) -> list[Field]:
-    """The members of ``oa_params`` for ``controller``, with the values it was built with."""
+    """The members of ``oa_params`` for ``controller``, with the values it was built with.
+
+    Parameters
+    ----------
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+        Exactly one of these classes (a subclass may change the law and is refused).
+
+    Returns
+    -------
+    list of Field
+    """
     law = law_of(controller)
     g: AdaptiveGains = controller.gains
     values = {
@@ -320,6 +376,22 @@ def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_P
     Everything is rendered, then written to temporary names, before anything is renamed, and the renames run
     with Ctrl-C held off. So a Ctrl-C leaves either the earlier files (if any) or all the new ones, and no error
     leaves a partial file.
+
+    Parameters
+    ----------
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+        Exactly one of these classes (a subclass may change the law and is refused).
+    out_dir : str or os.PathLike
+        The folder to write into.
+    prefix : str
+        Names of the C symbols and files, as in :func:`generate_c`.
+    source, command : str, optional
+        What the controller was built from and the command that regenerates it, for the file headers.
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     files = generate_c(controller, prefix, source=source, command=command)
     out = Path(out_dir)

@@ -67,10 +67,30 @@ def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Ke
 
 
 def controller_kernel(controller: object) -> tuple[Kernel | None, str]:
-    """(kernel, "") for a controller whose exact type has one, else (None, why not)."""
+    """(kernel, "") for a controller whose exact type has one, else (None, why not).
+
+    Parameters
+    ----------
+    controller : Controller
+        Any controller; a subclass of a registered class does not inherit its kernel.
+
+    Returns
+    -------
+    tuple of (Kernel or None, str)
+    """
     return _lookup(registry.controller_entry(controller), CONTROLLER_KERNELS, controller, "controller")
 
 
 def reference_kernel(reference: object) -> tuple[Kernel | None, str]:
-    """(kernel, "") for a reference whose exact type has one, else (None, why not)."""
+    """(kernel, "") for a reference whose exact type has one, else (None, why not).
+
+    Parameters
+    ----------
+    reference : callable
+        Any reference; a subclass of a registered class does not inherit its kernel.
+
+    Returns
+    -------
+    tuple of (Kernel or None, str)
+    """
     return _lookup(registry.reference_entry(reference), REFERENCE_KERNELS, reference, "reference")

@@ -49,6 +49,16 @@ class ControllerStep:
     The kernel only ever sees the private buffer, the parameters and the scratch array, checked at construction,
     so nothing a caller does to the views (rebinding, reshaping, resizing) can make it read memory it does not
     own. ``C``, ``work`` and ``initial_state`` are read-only copies.
+
+    Parameters
+    ----------
+    controller : Controller
+        A controller whose exact type has a compiled kernel (:func:`controller_kernel`).
+
+    Raises
+    ------
+    ValueError
+        If it has none.
     """
 
     __slots__ = ("_kind", "_C", "_io", "_work", "_kernel", "_n_states", "_initial_state", "_diagnostic_names",

@@ -85,6 +85,15 @@ def plant_system(plant: Robot | AnalyticPlant, dt: float = 0, *, substeps: int =
     dt : float
         0: continuous time, d/dt [xi, xi_dot] = ``plant.rhs``. T > 0: discrete time, one sample of T with u held,
         by the plant's own step (``substeps`` classical RK4 steps, as simulate's sampled mode).
+    substeps : int
+        RK4 steps per sample of the AnalyticPlant a Robot becomes, a whole number >= 1.
+    name : str
+        The system's name in python-control.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs u[0..2] [V]; states and outputs [x, y, theta, x_dot, y_dot, theta_dot].
     """
     ct = _control()
     dt = _check_dt(dt)
@@ -137,7 +146,7 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
 
     Parameters
     ----------
-    controller
+    controller : Controller
         Any controller of the contract (``omniadapt.controllers.Controller``: ``evaluate``, ``STATE_NAMES``,
         optionally ``project_state``).
     reference : callable
@@ -145,6 +154,13 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
     dt : float
         0: continuous time, the states' derivative is ``controller.state_derivative``. T > 0: discrete time, the
         sampled mode's update xc + T dxc/dt followed by the controller's projection.
+    name : str
+        The system's name in python-control.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Its states are the controller's, named by ``STATE_NAMES``.
     """
     ct = _control()
     dt = _check_dt(dt)
@@ -172,6 +188,25 @@ def closed_loop(plant: Robot | AnalyticPlant, controller, reference, dt: float =
 
     States: the plant's (x ... theta_dot) then the controller's; outputs: x ... theta_dot and u[0..2]. Initial
     state for ``input_output_response``: ``[x0, controller.initial_state()]``.
+
+    Parameters
+    ----------
+    plant : Robot or AnalyticPlant
+        The true plant, as in :func:`plant_system`.
+    controller : Controller
+        Any controller of the contract, as in :func:`controller_system`.
+    reference : callable
+        ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``.
+    dt : float
+        0: continuous time; T > 0: discrete time with sample time T [s].
+    substeps : int
+        RK4 steps of the plant per sample.
+    name : str
+        The system's name in python-control.
+
+    Returns
+    -------
+    control.InterconnectedSystem
     """
     ct = _control()
     ctrl = controller_system(controller, reference, dt)

@@ -16,7 +16,19 @@ def _check_robot(robot: Robot) -> Robot:
 
 
 def mass_matrix(theta: float, robot: Robot) -> np.ndarray:
-    """Inertia matrix M(theta) of (17), shape (3, 3), symmetric positive definite (P1)."""
+    """Inertia matrix M(theta) of (17), shape (3, 3), symmetric positive definite (P1).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    robot : Robot
+        The true robot (geometry and physics).
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
     p = _check_robot(robot).physics
     theta = finite_scalar("theta", theta)
     s, c = np.sin(theta + p.phi), np.cos(theta + p.phi)
@@ -31,7 +43,21 @@ def mass_matrix(theta: float, robot: Robot) -> np.ndarray:
 
 
 def coriolis_matrix(theta: float, theta_dot: float, robot: Robot) -> np.ndarray:
-    """Centripetal matrix V(theta, theta_dot) of (17), shape (3, 3); M_dot - 2V is skew (P2)."""
+    """Centripetal matrix V(theta, theta_dot) of (17), shape (3, 3); M_dot - 2V is skew (P2).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    theta_dot : float
+        Yaw rate [rad/s].
+    robot : Robot
+        The true robot (geometry and physics).
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
     p = _check_robot(robot).physics
     theta = finite_scalar("theta", theta)
     theta_dot = finite_scalar("theta_dot", theta_dot)
@@ -44,7 +70,24 @@ def coriolis_matrix(theta: float, theta_dot: float, robot: Robot) -> np.ndarray:
 
 
 def motor_torques(xi: np.ndarray, xi_dot: np.ndarray, u: np.ndarray, robot: Robot) -> np.ndarray:
-    """Wheel torques tau_i = a_i u_i - b_i omega_i of (18), shape (N,) [N m]."""
+    """Wheel torques tau_i = a_i u_i - b_i omega_i of (18), shape (N,) [N m].
+
+    Parameters
+    ----------
+    xi : (3,) ndarray
+        Pose [x, y, theta] in the world frame [m, m, rad].
+    xi_dot : (3,) ndarray
+        Its rate [m/s, m/s, rad/s].
+    u : (N,) ndarray
+        Motor voltages [V].
+    robot : Robot
+        The true robot (geometry and physics).
+
+    Returns
+    -------
+    (N,) ndarray
+        The torques [N m], with omega = H xi_dot / r the wheel speeds (8).
+    """
     p = _check_robot(robot).physics
     n = robot.n_wheels
     xi = vector("xi", xi, 3)
@@ -59,15 +102,17 @@ def forward_dynamics(xi: np.ndarray, xi_dot: np.ndarray, u: np.ndarray, robot: R
 
     Parameters
     ----------
-    xi, xi_dot : array, shape (3,)
-        Pose [x, y, theta] and its rate in the world frame.
-    u : array, shape (N,)
+    xi, xi_dot : (3,) ndarray
+        Pose [x, y, theta] and its rate in the world frame [m, m, rad], [m/s, m/s, rad/s].
+    u : (N,) ndarray
         Motor voltages [V].
+    robot : Robot
+        The true robot (geometry and physics).
 
     Returns
     -------
-    ndarray, shape (3,)
-        Solved with a linear solve of M, never an explicit inverse.
+    (3,) ndarray
+        xi_ddot [m/s^2, m/s^2, rad/s^2], solved with a linear solve of M, never an explicit inverse.
     """
     xi = vector("xi", xi, 3)
     xi_dot = vector("xi_dot", xi_dot, 3)
@@ -78,7 +123,22 @@ def forward_dynamics(xi: np.ndarray, xi_dot: np.ndarray, u: np.ndarray, robot: R
 
 
 def kinetic_energy(xi: np.ndarray, xi_dot: np.ndarray, robot: Robot) -> float:
-    """Kinetic energy T of (12) [J]: translation of the centre of mass plus rotation about it."""
+    """Kinetic energy T of (12) [J]: translation of the centre of mass plus rotation about it.
+
+    Parameters
+    ----------
+    xi : (3,) ndarray
+        Pose [x, y, theta] in the world frame [m, m, rad].
+    xi_dot : (3,) ndarray
+        Its rate [m/s, m/s, rad/s].
+    robot : Robot
+        The true robot (geometry and physics).
+
+    Returns
+    -------
+    float
+        T [J].
+    """
     p = _check_robot(robot).physics
     xi = vector("xi", xi, 3)
     xi_dot = vector("xi_dot", xi_dot, 3)
@@ -89,14 +149,46 @@ def kinetic_energy(xi: np.ndarray, xi_dot: np.ndarray, robot: Robot) -> float:
 
 
 def motor_power(xi: np.ndarray, xi_dot: np.ndarray, u: np.ndarray, robot: Robot) -> float:
-    """Mechanical power the motors deliver to the platform, sum_i tau_i omega_i [W]; equals dT/dt."""
+    """Mechanical power the motors deliver to the platform, sum_i tau_i omega_i [W]; equals dT/dt.
+
+    Parameters
+    ----------
+    xi : (3,) ndarray
+        Pose [x, y, theta] in the world frame [m, m, rad].
+    xi_dot : (3,) ndarray
+        Its rate [m/s, m/s, rad/s].
+    u : (N,) ndarray
+        Motor voltages [V].
+    robot : Robot
+        The true robot (geometry and physics).
+
+    Returns
+    -------
+    float
+        The power [W].
+    """
     xi = vector("xi", xi, 3)
     omega = wheel_matrix(xi[2], robot) @ vector("xi_dot", xi_dot, 3) / robot.geometry.r
     return float(motor_torques(xi, xi_dot, u, robot) @ omega)
 
 
 def friction_power(xi: np.ndarray, xi_dot: np.ndarray, robot: Robot) -> float:
-    """Power dissipated by the motor constants b, omega^T I_b omega [W] (>= 0)."""
+    """Power dissipated by the motor constants b, omega^T I_b omega [W] (>= 0).
+
+    Parameters
+    ----------
+    xi : (3,) ndarray
+        Pose [x, y, theta] in the world frame [m, m, rad].
+    xi_dot : (3,) ndarray
+        Its rate [m/s, m/s, rad/s].
+    robot : Robot
+        The true robot (geometry and physics).
+
+    Returns
+    -------
+    float
+        The power [W], >= 0.
+    """
     xi = vector("xi", xi, 3)
     omega = wheel_matrix(xi[2], robot) @ vector("xi_dot", xi_dot, 3) / robot.geometry.r
     return float(omega @ (np.asarray(robot.physics.b) * omega))

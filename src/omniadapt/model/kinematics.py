@@ -12,6 +12,20 @@ def geometry_of(robot: Robot | Geometry) -> Geometry:
     """The known geometry of ``robot``: a :class:`Robot` is reduced to its geometry, a :class:`Geometry` kept.
 
     Functions that a controller calls take their geometry through this, so they cannot read the physics.
+
+    Parameters
+    ----------
+    robot : Robot or Geometry
+        A robot, or a geometry on its own.
+
+    Returns
+    -------
+    Geometry
+
+    Raises
+    ------
+    ValueError
+        If ``robot`` is neither.
     """
     if isinstance(robot, Robot):
         return robot.geometry
@@ -22,6 +36,13 @@ def geometry_of(robot: Robot | Geometry) -> Geometry:
 
 def wheel_matrix(theta: float, robot: Robot | Geometry) -> np.ndarray:
     """H(theta) of (9): row i is [sin(theta + alpha_i), -cos(theta + alpha_i), -l] (ERRATA 2).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
 
     Returns
     -------
@@ -40,6 +61,17 @@ def wheel_matrix_inverse(theta: float, robot: Robot | Geometry) -> np.ndarray:
     For the paper's equally spaced wheels the closed form
     [[2/3 S_th, 2/3 S_th+2pi/3, 2/3 S_th-2pi/3], [-2/3 C_th, -2/3 C_th+2pi/3, -2/3 C_th-2pi/3], [-1/(3l)]*3]
     is used; for other angles with N = 3 the exact inverse, for N > 3 the pseudo-inverse (3, N).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    (3, N) ndarray
     """
     g = geometry_of(robot)
     H = wheel_matrix(theta, g)
@@ -53,14 +85,44 @@ def wheel_matrix_inverse(theta: float, robot: Robot | Geometry) -> np.ndarray:
 
 
 def wheel_speeds(theta: float, xi_dot: np.ndarray, robot: Robot | Geometry) -> np.ndarray:
-    """Wheel angular velocities omega = H(theta) xi_dot / r of (8), shape (N,) [rad/s]."""
+    """Wheel angular velocities omega = H(theta) xi_dot / r of (8), shape (N,) [rad/s].
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    xi_dot : (3,) ndarray
+        World-frame velocity [m/s, m/s, rad/s].
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    (N,) ndarray
+        omega [rad/s].
+    """
     g = geometry_of(robot)
     xi_dot = vector("xi_dot", xi_dot, 3)
     return wheel_matrix(theta, g) @ xi_dot / g.r
 
 
 def body_velocity(theta: float, omega: np.ndarray, robot: Robot | Geometry) -> np.ndarray:
-    """World-frame velocity xi_dot = r H^-1(theta) omega, the inverse of (8) (least squares for N > 3)."""
+    """World-frame velocity xi_dot = r H^-1(theta) omega, the inverse of (8) (least squares for N > 3).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    omega : (N,) ndarray
+        Wheel angular velocities [rad/s].
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    (3,) ndarray
+        xi_dot [m/s, m/s, rad/s].
+    """
     g = geometry_of(robot)
     omega = vector("omega", omega, g.n_wheels)
     return g.r * (wheel_matrix_inverse(theta, g) @ omega)

@@ -14,6 +14,15 @@ def parameter_vector(robot: Robot) -> np.ndarray:
     """theta = [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, ..., b_N] of (23), shape (4 + N,).
 
     For the paper's three wheels that is the 7-vector of (23).
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot: theta is built from its physics.
+
+    Returns
+    -------
+    (4 + N,) ndarray
     """
     p = _check_robot(robot).physics
     md = p.m * p.d
@@ -30,14 +39,16 @@ def regressor(
 
     Parameters
     ----------
-    xi, xi_dot : array, shape (3,)
-        Measured pose and rate.
-    psi, psi_dot : array, shape (3,)
+    xi, xi_dot : (3,) ndarray
+        Measured pose and rate [m, m, rad], [m/s, m/s, rad/s].
+    psi, psi_dot : (3,) ndarray
         psi = -xi_d_dot + Lam e and its derivative (23).
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
 
     Returns
     -------
-    ndarray, shape (3, 4 + N)
+    (3, 4 + N) ndarray
     """
     g = geometry_of(robot)
     xi = vector("xi", xi, 3)
@@ -74,6 +85,15 @@ def lambda0(robot: Robot) -> float:
     It does not depend on theta: H(theta) = H(0) R(theta), so H^T I_a H is similar to its value at 0
     (ERRATA 8). 0.0422 for the paper's robot, whose printed lambda_0 = 0.1 therefore violates (25).
     Negative if some a_i < 0.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot: the bound needs its motor constants a.
+
+    Returns
+    -------
+    float
     """
     r = _check_robot(robot)
     H = wheel_matrix(0.0, r)

@@ -128,6 +128,13 @@ class Robot:
 
     Build variants with ``dataclasses.replace``, e.g.
     ``replace(robot, physics=replace(robot.physics, d=0.3))``.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        What a controller may know: r, l and the wheel angles alpha.
+    physics : Physics
+        What it may not: m, J, d, phi, a, b; one a_i and b_i per wheel of ``geometry``.
     """
 
     geometry: Geometry

@@ -12,7 +12,24 @@ __all__ = ["AnalyticPlant", "ContinuousPlant", "MujocoPlant", "Plant", "PlantRun
 
 
 def as_plant(plant, plant_substeps: int = 1):
-    """A Robot becomes the analytic plant; anything satisfying :class:`Plant` is taken as it is."""
+    """A Robot becomes the analytic plant; anything satisfying :class:`Plant` is taken as it is.
+
+    Parameters
+    ----------
+    plant : Robot or Plant
+        The true plant.
+    plant_substeps : int
+        RK4 steps per sample of the analytic plant a Robot becomes (ignored for any other plant).
+
+    Returns
+    -------
+    Plant
+
+    Raises
+    ------
+    ValueError
+        If ``plant`` is neither a Robot nor has ``robot`` and ``start(x0)``.
+    """
     from ..model import Robot
 
     if isinstance(plant, Robot):

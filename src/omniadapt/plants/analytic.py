@@ -15,6 +15,13 @@ class AnalyticPlant:
     """The rigid, no-slip robot of (8)-(20); ``substeps`` RK4 steps per sample in sampled mode.
 
     ``simulate(robot, ...)`` means ``simulate(AnalyticPlant(robot, plant_substeps), ...)``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot, with three wheels (ERRATA 14).
+    substeps : int
+        RK4 steps per sample, a whole number >= 1.
     """
 
     robot: Robot

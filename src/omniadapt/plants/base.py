@@ -14,7 +14,13 @@ import numpy as np
 
 @runtime_checkable
 class PlantRun(Protocol):
-    """One run of a plant: its mutable state."""
+    """One run of a plant: its mutable state.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        None: a Protocol is not instantiated. A plant's ``start(x0)`` returns an object with these methods.
+    """
 
     def output(self) -> np.ndarray:
         """(6,) true [xi, xi_dot] of the reference point P, world frame: what is recorded, and what the
@@ -32,7 +38,14 @@ class PlantRun(Protocol):
 
 @runtime_checkable
 class Plant(Protocol):
-    """A plant for the sampled mode. ``robot`` is the robot it realises (for V of (31) and reports)."""
+    """A plant for the sampled mode. ``robot`` is the robot it realises (for V of (31) and reports).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        None: a Protocol is not instantiated. Write a class with ``robot`` and ``start(x0)``, which returns a
+        :class:`PlantRun`; ``isinstance(obj, Plant)`` checks that an object has them.
+    """
 
     robot: Any
 
@@ -41,6 +54,12 @@ class Plant(Protocol):
 
 @runtime_checkable
 class ContinuousPlant(Plant, Protocol):
-    """A plant for the continuous mode as well: d/dt [xi, xi_dot] as a pure function."""
+    """A plant for the continuous mode as well: d/dt [xi, xi_dot] as a pure function.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        None: a Protocol is not instantiated. Add ``rhs(t, x, u)`` to a :class:`Plant`.
+    """
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray: ...

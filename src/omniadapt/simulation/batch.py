@@ -27,7 +27,25 @@ class BatchRun:
     ("scalar": the compiled loop, one run per thread; "soa": the lock-step SIMD kernel; "soa_fast": its fastmath
     build; "simulate": one simulate() call after another), and its SimResult if kept.
     Replaying a run through the same kernel (e.g. ``simulate_batch([plant], ctrl, ..., kernel=run.kernel)``)
-    gives the same bits."""
+    gives the same bits.
+
+    Parameters
+    ----------
+    index : int
+        Position of the run in the batch.
+    status : str
+        "ok", "diverged" or "lost_track".
+    message : str
+        What stopped the run, or why it lost track ("" when it is "ok").
+    diverged_at : float or None
+        Time [s] it diverged or lost track; None otherwise.
+    metrics : Metrics
+        Its metrics, as :meth:`SimResult.metrics` gives them.
+    result : SimResult or None
+        Its full result, kept with ``keep_results=True``.
+    kernel : str
+        The loop that ran it: "scalar", "soa", "soa_fast" or "simulate".
+    """
 
     index: int
     status: str
@@ -40,7 +58,15 @@ class BatchRun:
 
 @dataclass(frozen=True)
 class BatchResult:
-    """The runs of :func:`simulate_batch`, in input order."""
+    """The runs of :func:`simulate_batch`, in input order.
+
+    Parameters
+    ----------
+    runs : tuple of BatchRun
+        One per run, in input order.
+    options : dict
+        The options the batch ran with.
+    """
 
     runs: tuple[BatchRun, ...]
     options: dict
@@ -137,12 +163,38 @@ def simulate_batch(
         Robots (analytic plants) with controllers of one registered kind run on the compiled loop, in parallel;
         anything else (a MujocoPlant, an unregistered controller, mixed kinds) runs one :func:`simulate` call
         after another, and each BatchRun says which (``kernel``).
-    x0s : (6,) or (n_runs, 6)
+    reference : callable
+        The reference all runs track, as in :func:`simulate`.
+    x0s : (6,) or (n_runs, 6) ndarray
+        Initial states [xi, xi_dot]: one for all runs, or one per run.
+    t_final : float
+        Length of every run [s].
     n_runs : int, optional
         Needed only when every other argument is a single value.
-    noise_std, seed : as in :func:`simulate`; ``seed`` an int (run j draws its noise from
-        ``SeedSequence(seed).spawn(n)[j]``) or a sequence of one int/SeedSequence per run (run j draws exactly as
+    mode : "sampled" or "continuous"
+        As in :func:`simulate` (here the default is "sampled").
+    sample_time : float, optional
+        Sampled mode: the controller's sample period [s] (default 1e-3).
+    output_dt : float
+        Spacing of each run's output grid [s].
+    u_max : float, optional
+        Voltage saturation [V], as in :func:`simulate`.
+    noise_std : (std_xi, std_xi_dot), optional
+        Measurement noise, as in :func:`simulate`.
+    seed : int or sequence, optional
+        Needed with ``noise_std``: an int (run j draws its noise from ``SeedSequence(seed).spawn(n)[j]``) or a
+        sequence of one int/SeedSequence per run (run j draws exactly as
         ``simulate(..., rng=np.random.default_rng(seed[j]))``).
+    rtol, atol : float
+        Continuous mode: the solver's tolerances, as in :func:`simulate`.
+    plant_substeps : int
+        Sampled mode: RK4 steps of the plant per sample.
+    velocity_filter : dict, optional
+        Sampled mode: the measured velocity's filter, as in :func:`simulate`.
+    limits : DivergenceLimits, optional
+        When a run stops as diverged, or counts as having lost track.
+    budget : Budget, optional
+        Resource limits, checked for every run before the batch starts.
     keep_results : bool
         Also return each run's full :class:`SimResult` (counted against ``budget.output_rows`` over the batch).
     metrics_dt : float, optional
@@ -161,7 +213,10 @@ def simulate_batch(
         an ulp here and there), so it replays exactly only within one process. "auto" takes "soa" for sampled
         batches without ``keep_results`` that it serves (the adaptive laws and the oracle), else "scalar".
 
-    Other arguments are those of :func:`simulate`. Each run gets the metrics of :meth:`SimResult.metrics`.
+    Returns
+    -------
+    BatchResult
+        One :class:`BatchRun` per run, in input order, each with the metrics of :meth:`SimResult.metrics`.
     """
     X0 = np.asarray(x0s, dtype=float)
     sizes = [len(v) for v in (plants, controllers) if isinstance(v, (list, tuple))]

@@ -19,17 +19,37 @@ SETTLE_TOL = 0.01  # [m or rad] settling: max_i |e_i| stays below this
 class Metrics:
     """Metrics of one run. Errors per axis are [x, y, theta] in [m, m, rad]. A field that means nothing for the
     run is None: the final error and settling time of a diverged run, everything of a run with no rows.
+    Errors and effort of a diverged run cover only the time before it diverged.
 
-    final_error is ``max_i |e_i|`` over the last ``final_window`` seconds (the whole run if shorter);
-    settling_time the first time after which ``max_i |e_i|`` stays below ``settle_tol`` (None if never);
-    control_energy = int ||u||^2 dt [V^2 s]; total_variation = sum_k ||u_k+1 - u_k||_1 [V] (chattering);
-    tv_per_second = total_variation / (t_last - t_first) [V/s], the chattering per second of run (None with a
-    single row); max_abs_voltage the peak ``|u_i|`` applied, or, for a run stopped by the voltage limit, the ``|u|`` that
-    tripped it; saturation_fraction the fraction of rows at which some ``|u_i|`` is at the limit u_max (None when the
-    run had no u_max). Total variation is taken over the recorded rows, so it depends on the output grid: a grid
-    coarser than the sample time sees only part of a sample-to-sample chatter.
-    Errors and effort of a diverged run cover only the time before it diverged. lost_track_at is the first
-    time the error passed the lost-track bound (status "lost_track"), else None.
+    Parameters
+    ----------
+    status : str
+        "ok", "diverged" or "lost_track".
+    diverged_at : float or None
+        Time the run diverged [s], else None.
+    rms_error : (x, y, theta) or None
+        Root-mean-square error per axis [m, m, rad].
+    max_error : (x, y, theta) or None
+        Largest ``|e_i|`` per axis [m, m, rad].
+    final_error : float or None
+        ``max_i |e_i|`` over the last ``final_window`` seconds (the whole run if shorter) [m or rad].
+    final_error_axes : (x, y, theta) or None
+        The same per axis [m, m, rad].
+    settling_time : float or None
+        The first time after which ``max_i |e_i|`` stays below ``settle_tol`` [s] (None if never).
+    control_energy : float or None
+        int ||u||^2 dt [V^2 s].
+    max_abs_voltage : float or None
+        The peak ``|u_i|`` applied [V], or, for a run stopped by the voltage limit, the ``|u|`` that tripped it.
+    total_variation : float or None
+        sum_k ||u_k+1 - u_k||_1 [V] (chattering). It is taken over the recorded rows, so it depends on the output
+        grid: a grid coarser than the sample time sees only part of a sample-to-sample chatter.
+    lost_track_at : float or None
+        The first time the error passed the lost-track bound [s] (status "lost_track"), else None.
+    tv_per_second : float or None
+        total_variation / (t_last - t_first) [V/s], the chattering per second of run (None with a single row).
+    saturation_fraction : float or None
+        The fraction of rows at which some ``|u_i|`` is at the limit u_max (None when the run had no u_max).
     """
 
     status: str
@@ -51,7 +71,21 @@ class Metrics:
 
 
 def compute_metrics(result, *, final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL) -> Metrics:
-    """Metrics of a :class:`SimResult` (on its output grid)."""
+    """Metrics of a :class:`SimResult` (on its output grid).
+
+    Parameters
+    ----------
+    result : SimResult
+        The run.
+    final_window : float
+        Length of the final window of ``final_error`` [s].
+    settle_tol : float
+        Settling tolerance on ``max_i |e_i|`` [m or rad].
+
+    Returns
+    -------
+    Metrics
+    """
     return metrics_from_arrays(result.t, result.e, result.u, result.status, result.diverged_at,
                                peak_voltage=getattr(result, "stats", {}).get("peak_voltage"), final_window=final_window,
                                settle_tol=settle_tol, lost_track_at=getattr(result, "lost_track_at", None),

@@ -18,25 +18,52 @@ class SimResult:
 
     Arrays are read-only and sampled on the output grid ``t`` (n,). States are the true plant's.
 
-    Attributes
+    Parameters
     ----------
-    t : (n,) time [s]
-    x : (n, 6) true state [xi, xi_dot]
-    xc : (n, n_states) controller states (theta_hat, a_hat for the adaptive laws)
-    u : (n, 3) voltages applied to the motors (after saturation) [V]
-    u_cmd : (n, 3) voltages the controller asked for [V]
-    xi_d, xi_d_dot, xi_d_ddot : (n, 3) reference and its derivatives
-    diagnostics : dict of (n, 3) arrays, the controller's internal signals (rho_bar, u_a, u_r, ...)
-    V : (n,) Lyapunov function (31) with the true parameters, or None for a controller it does not apply to
-    status : "ok", "diverged" or "lost_track"; message says why; diverged_at is the time the run diverged (it
-        stops there), lost_track_at the first time its error passed the lost-track bound (it runs on)
-    robot, controller, reference, options : everything that was run (robot: the robot the plant realises)
-    plant : the plant that was driven (an AnalyticPlant for a Robot)
-    stats : solver counters (rhs_evaluations, steps), the plant's own summary ("plant"), "peak_voltage"
-    backend : "numba" or "numpy"; backend_reason says why the NumPy path ran ("" if asked for or compiled)
-    loop_metrics : the Metrics a compiled loop accumulated sample by sample, when they are the run's record (a
-        campaign row replayed: ``metrics()`` then returns the stored bits, not a recomputation from the arrays,
-        which differs in the last bits); None otherwise
+    t : (n,) ndarray
+        Time [s].
+    x : (n, 6) ndarray
+        True state [xi, xi_dot] [m, m, rad, m/s, m/s, rad/s].
+    xc : (n, n_states) ndarray
+        Controller states (theta_hat, a_hat for the adaptive laws).
+    u : (n, 3) ndarray
+        Voltages applied to the motors (after saturation) [V].
+    u_cmd : (n, 3) ndarray
+        Voltages the controller asked for [V].
+    xi_d, xi_d_dot, xi_d_ddot : (n, 3) ndarray
+        Reference and its derivatives.
+    diagnostics : dict of str to (n, 3) ndarray
+        The controller's internal signals (rho_bar, u_a, u_r, ...).
+    V : (n,) ndarray or None
+        Lyapunov function (31) with the true parameters, or None for a controller it does not apply to.
+    status : str
+        "ok", "diverged" or "lost_track".
+    message : str
+        Why the run has that status.
+    diverged_at : float or None
+        The time the run diverged [s] (it stops there), else None.
+    robot : Robot
+        The robot the plant realises.
+    controller : Controller
+        The controller that was run.
+    reference : callable
+        The reference that was tracked.
+    options : dict
+        The options of the run, as plain values.
+    plant : Plant
+        The plant that was driven (an AnalyticPlant for a Robot).
+    stats : dict
+        Solver counters (rhs_evaluations, steps), the plant's own summary ("plant"), "peak_voltage".
+    backend : str
+        "numba" or "numpy".
+    backend_reason : str
+        Why the NumPy path ran ("" if asked for or compiled).
+    lost_track_at : float or None
+        The first time its error passed the lost-track bound [s] (it runs on), else None.
+    loop_metrics : Metrics or None
+        The Metrics a compiled loop accumulated sample by sample, when they are the run's record (a campaign row
+        replayed: ``metrics()`` then returns the stored bits, not a recomputation from the arrays, which differs in
+        the last bits); None otherwise.
     """
 
     t: np.ndarray

@@ -59,8 +59,10 @@ def simulate(
         ``STATE_NAMES``, ``DIAGNOSTICS``).
     reference : callable
         ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``; see ``omniadapt.references``.
-    x0 : (6,)
-        Initial state [xi, xi_dot].
+    x0 : (6,) ndarray
+        Initial state [xi, xi_dot] [m, m, rad, m/s, m/s, rad/s].
+    t_final : float
+        Length of the run [s], > 0.
     mode : "continuous" or "sampled"
         continuous: plant and controller states integrated together by an adaptive solver (``method``, ``rtol``,
         ``atol``): SciPy's OdeSolver classes on the NumPy path; on the compiled path (RK45 only) a Dormand-Prince
@@ -68,6 +70,13 @@ def simulate(
         sampled: the controller runs every ``sample_time`` s (default 1e-3) with zero-order hold; its states
         advance by forward Euler, xc_k+1 = xc_k + T dxc/dt(t_k) (then the controller's ``project_state``, if
         any); the analytic plant is integrated by classical RK4 with ``plant_substeps`` steps per sample.
+    sample_time : float, optional
+        Sampled mode only: the controller's sample period [s], <= ``t_final``; default 1e-3.
+    method : str
+        Continuous mode: the solver, one of "RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF" (the compiled path
+        runs "RK45" only).
+    rtol, atol : float
+        Continuous mode: the solver's relative and absolute tolerances, > 0 (defaults 1e-8 and 1e-10).
     output_dt : float
         Spacing of the output grid [s] (in sampled mode rounded to a whole number of samples).
     u_max : float, optional
@@ -75,15 +84,17 @@ def simulate(
     noise_std : (std_xi, std_xi_dot), optional
         Standard deviations (scalars or (3,)) of Gaussian measurement noise, drawn each sample from ``rng``
         (sampled mode only: white noise has no meaning inside an adaptive ODE solver).
-    rng : numpy.random.Generator
+    rng : numpy.random.Generator, optional
         Required with ``noise_std``.
+    plant_substeps : int
+        Sampled mode only: RK4 steps of the plant per sample, >= 1.
     velocity_filter : {"kind": "lowpass" | "alpha_beta", "cutoff": Hz}, optional
         Sampled mode only: filter the measured velocity before the controller sees it (see
         ``omniadapt.simulation.filters``). The recorded state is the plant's true state, never filtered.
-    limits : DivergenceLimits
-        When a run stops as diverged, or counts as having lost track.
-    budget : Budget
-        Resource limits checked before the run starts.
+    limits : DivergenceLimits, optional
+        When a run stops as diverged, or counts as having lost track (default: ``DivergenceLimits()``).
+    budget : Budget, optional
+        Resource limits checked before the run starts (default: ``Budget()``).
     backend : "auto", "numba" or "numpy"
         "numpy" is the readable reference; "numba" the compiled path (an error if it cannot run this
         combination); "auto" takes the compiled path when it supports the exact plant, controller and

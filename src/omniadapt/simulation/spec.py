@@ -61,9 +61,14 @@ class DivergenceLimits:
 class Budget:
     """Resource limits checked before a run starts (raise them with ``budget=Budget(...)``).
 
-    plant_steps : samples x plant_substeps of a sampled run on the compiled path (1e9 is ~5 min there).
-    plant_steps_numpy : the same on the NumPy reference path (~0.3 ms a sample: 2e7 is ~1-2 h).
-    output_rows : rows recorded per run (~0.4 kB each: 2e6 is ~0.8 GB), and rows kept over a whole batch.
+    Parameters
+    ----------
+    plant_steps : float
+        Samples x plant_substeps of a sampled run on the compiled path (1e9 is ~5 min there).
+    plant_steps_numpy : float
+        The same on the NumPy reference path (~0.3 ms a sample: 2e7 is ~1-2 h).
+    output_rows : float
+        Rows recorded per run (~0.4 kB each: 2e6 is ~0.8 GB), and rows kept over a whole batch.
     """
 
     plant_steps: float = 1e9
@@ -130,7 +135,20 @@ _DEFAULTS = (DivergenceLimits(), Budget())  # frozen: one instance serves every 
 
 
 def output_grid(t_final: float, dt: float) -> np.ndarray:
-    """Multiples of ``dt`` up to and including ``t_final`` (to round-off)."""
+    """Multiples of ``dt`` up to and including ``t_final`` (to round-off).
+
+    Parameters
+    ----------
+    t_final : float
+        The last time [s].
+    dt : float
+        The spacing [s], > 0.
+
+    Returns
+    -------
+    ndarray
+        0, dt, 2 dt, ..., up to ``t_final``.
+    """
     n = int(math.floor(t_final / dt + 1e-9))
     return np.arange(n + 1) * dt
 
