@@ -174,7 +174,7 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
     CampaignInterrupted
         On Ctrl-C, after the chunk in flight is committed.
     CampaignError
-        For a bad ``chunk``, or a store in ``out_dir`` without ``resume``.
+        For a bad campaign or ``chunk``, a store in ``out_dir`` without ``resume``, or one of another campaign.
     """
     if not isinstance(campaign, Campaign):
         campaign = load_campaign(campaign)

@@ -40,7 +40,7 @@ class BatchRun:
     diverged_at : float or None
         Time [s] it diverged or lost track; None otherwise.
     metrics : Metrics
-        Its metrics, as :meth:`SimResult.metrics` gives them.
+        Its metrics, as ``SimResult.metrics()`` gives them.
     result : SimResult or None
         Its full result, kept with ``keep_results=True``.
     kernel : str
@@ -216,7 +216,8 @@ def simulate_batch(
     Returns
     -------
     BatchResult
-        One :class:`BatchRun` per run, in input order, each with the metrics of :meth:`SimResult.metrics`.
+        One :class:`~omniadapt.simulation.BatchRun` per run, in input order, each with the metrics of
+        ``SimResult.metrics()``.
     """
     X0 = np.asarray(x0s, dtype=float)
     sizes = [len(v) for v in (plants, controllers) if isinstance(v, (list, tuple))]
