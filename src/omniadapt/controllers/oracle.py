@@ -29,6 +29,15 @@ class ComputedTorqueOracle(ControllerViews):
     The true wheel inertia I_w is known too: folded into theta on balanced wheels (``parameter_vector``), and on
     other layouts added as I_w times its regressor column (``wheel_inertia_column``), so that (23) still closes
     exactly.
+
+    Parameters
+    ----------
+    true_robot : Robot
+        The true robot, physics included: the one controller allowed to read it.
+    Lam : float, (3,) or (3, 3) ndarray
+        Sliding-surface gain Lambda of (22) [1/s], symmetric positive definite.
+    k_s : float
+        Feedback gain k_s of (28), > 0.
     """
 
     true_robot: Robot

@@ -28,6 +28,17 @@ def parameter_vector(robot: Robot, *, wheel_inertia: bool = False) -> np.ndarray
 
     ``wheel_inertia=True``: [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, ..., b_N, I_w], shape (5 + N,), I_w
     apart, to go with ``regressor(..., wheel_inertia=True)`` on any layout.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot: theta is built from its physics.
+    wheel_inertia : bool
+        Append I_w as a separate last entry (any layout) instead of folding it into theta_1 and theta_2.
+
+    Returns
+    -------
+    (4 + N,) ndarray, or (5 + N,) with ``wheel_inertia``
     """
     rob = _check_robot(robot)
     p, g = rob.physics, rob.geometry
@@ -70,18 +81,19 @@ def regressor(
 
     Parameters
     ----------
-    xi, xi_dot : array, shape (3,)
-        Measured pose and rate.
-    psi, psi_dot : array, shape (3,)
+    xi, xi_dot : (3,) ndarray
+        Measured pose and rate [m, m, rad], [m/s, m/s, rad/s].
+    psi, psi_dot : (3,) ndarray
         psi = -xi_d_dot + Lam e and its derivative (23).
-
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
     wheel_inertia : bool
         Append :func:`wheel_inertia_column`, the column of I_w (for ``parameter_vector(robot,
         wheel_inertia=True)``); without it, I_w is carried by columns 1 and 2 (balanced wheels only).
 
     Returns
     -------
-    ndarray, shape (3, 4 + N), or (3, 5 + N) with ``wheel_inertia``
+    (3, 4 + N) ndarray, or (3, 5 + N) with ``wheel_inertia``
     """
     g = geometry_of(robot)
     xi = vector("xi", xi, 3)
@@ -120,6 +132,15 @@ def lambda0(robot: Robot) -> float:
     It does not depend on theta: H(theta) = H(0) R(theta), so H^T I_a H is similar to its value at 0
     (ERRATA 8). 0.0422 for the paper's robot, whose printed lambda_0 = 0.1 therefore violates (25).
     Negative if some a_i < 0.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot: the bound needs its motor constants a.
+
+    Returns
+    -------
+    float
     """
     r = _check_robot(robot)
     H = wheel_matrix(0.0, r)

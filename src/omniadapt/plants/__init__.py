@@ -1,7 +1,7 @@
 """Plants the controllers drive: the analytic model of Section II, and (optional extra) MuJoCo: the robot rebuilt
 there (MujocoPlant), or your own robot's MJCF/URDF file (MjcfPlant).
 
-See :mod:`omniadapt.plants.base` for the contract a plant satisfies.
+See ``omniadapt.plants.base`` for the contract a plant satisfies.
 """
 
 from __future__ import annotations
@@ -13,7 +13,24 @@ __all__ = ["AnalyticPlant", "ContinuousPlant", "Finding", "MjcfPlant", "MujocoPl
 
 
 def as_plant(plant, plant_substeps: int = 1):
-    """A Robot becomes the analytic plant; anything satisfying :class:`Plant` is taken as it is."""
+    """A Robot becomes the analytic plant; anything satisfying :class:`Plant` is taken as it is.
+
+    Parameters
+    ----------
+    plant : Robot or Plant
+        The true plant.
+    plant_substeps : int
+        RK4 steps per sample of the analytic plant a Robot becomes (ignored for any other plant).
+
+    Returns
+    -------
+    Plant
+
+    Raises
+    ------
+    ValueError
+        If ``plant`` is neither a Robot nor has ``robot`` and ``start(x0)``.
+    """
     from ..model import Robot
 
     if isinstance(plant, Robot):

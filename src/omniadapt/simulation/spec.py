@@ -26,13 +26,19 @@ DEFAULT_ATOL = 1e-10
 class DivergenceLimits:
     """When a run stops as diverged, or is reported as having lost track.
 
-    state, voltage : a state entry or a voltage beyond these (or non-finite) stops the run ("diverged").
-    min_step : [s] a continuous-mode step below this stops it (stiff blow-up or singularity).
-    steps_per_second : continuous mode: more than this many accepted steps per simulated second (counted as
+    Parameters
+    ----------
+    state, voltage : float
+        A state entry or a voltage beyond these (or non-finite) stops the run ("diverged").
+    min_step : float
+        [s] A continuous-mode step below this stops it (stiff blow-up or singularity).
+    steps_per_second : float
+        Continuous mode: more than this many accepted steps per simulated second (counted as
         steps > steps_per_second * (t + 1 s)) stops it. The Section IV run takes ~150 per second; a chattering
         exact law (eps = 0) takes ~1e6, and is stopped within seconds of wall time instead of running for hours.
-    track : [m or rad] a run that stays finite but whose max_i |e_i| passes max(track, 2 * max_i |e_i(0)|) is
-        reported as "lost_track", with the time it first passed (the factor 2 lets a run that starts far away
+    track : float
+        [m or rad] A run that stays finite but whose ``max_i |e_i|`` passes ``max(track, 2 * max_i |e_i(0)|)``
+        is reported as "lost_track", with the time it first passed (the factor 2 lets a run that starts far away
         close in without being flagged).
     """
 
@@ -55,9 +61,14 @@ class DivergenceLimits:
 class Budget:
     """Resource limits checked before a run starts (raise them with ``budget=Budget(...)``).
 
-    plant_steps : samples x plant_substeps of a sampled run on the compiled path (1e9 is ~5 min there).
-    plant_steps_numpy : the same on the NumPy reference path (~0.3 ms a sample: 2e7 is ~1-2 h).
-    output_rows : rows recorded per run (~0.4 kB each: 2e6 is ~0.8 GB), and rows kept over a whole batch.
+    Parameters
+    ----------
+    plant_steps : float
+        Samples x plant_substeps of a sampled run on the compiled path (1e9 is ~5 min there).
+    plant_steps_numpy : float
+        The same on the NumPy reference path (~0.3 ms a sample: 2e7 is ~1-2 h).
+    output_rows : float
+        Rows recorded per run (~0.4 kB each: 2e6 is ~0.8 GB), and rows kept over a whole batch.
     """
 
     plant_steps: float = 1e9
@@ -124,7 +135,20 @@ _DEFAULTS = (DivergenceLimits(), Budget())  # frozen: one instance serves every 
 
 
 def output_grid(t_final: float, dt: float) -> np.ndarray:
-    """Multiples of ``dt`` up to and including ``t_final`` (to round-off)."""
+    """Multiples of ``dt`` up to and including ``t_final`` (to round-off).
+
+    Parameters
+    ----------
+    t_final : float
+        The last time [s].
+    dt : float
+        The spacing [s], > 0.
+
+    Returns
+    -------
+    ndarray
+        0, dt, 2 dt, ..., up to ``t_final``.
+    """
     n = int(math.floor(t_final / dt + 1e-9))
     return np.arange(n + 1) * dt
 
