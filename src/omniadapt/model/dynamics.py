@@ -61,14 +61,40 @@ def mass_matrix(theta: float, robot: Robot) -> np.ndarray:
 
 def wheel_gram_rate(theta: float, robot: Robot | Geometry) -> np.ndarray:
     """W' = d(H^T H)/dtheta = H'^T H + H^T H', shape (3, 3): the rate of the wheels' share of M per unit
-    I_w / r^2 (zero for balanced wheels)."""
+    I_w / r^2 (zero for balanced wheels).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
     H, dH = wheel_matrix(theta, robot), wheel_matrix_rate(theta, robot)
     return dH.T @ H + H.T @ dH
 
 
 def wheel_coriolis_matrix(theta: float, xi_dot: np.ndarray, robot: Robot | Geometry) -> np.ndarray:
     """V_w of the module docstring, the wheels' centripetal matrix per unit I_w / r^2, shape (3, 3):
-    1/2 [theta_dot W' + (W' xi_dot) e3^T - e3 (W' xi_dot)^T] (Christoffel symbols of W = H^T H)."""
+    1/2 [theta_dot W' + (W' xi_dot) e3^T - e3 (W' xi_dot)^T] (Christoffel symbols of W = H^T H).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    xi_dot : (3,) ndarray
+        [x_dot, y_dot, theta_dot] [m/s, m/s, rad/s].
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
     xi_dot = vector("xi_dot", xi_dot, 3)
     dW = wheel_gram_rate(theta, robot)
     g = dW @ xi_dot

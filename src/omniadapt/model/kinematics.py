@@ -56,7 +56,19 @@ def wheel_matrix(theta: float, robot: Robot | Geometry) -> np.ndarray:
 
 
 def wheel_matrix_rate(theta: float, robot: Robot | Geometry) -> np.ndarray:
-    """dH/dtheta of (9): row i is [cos(theta + alpha_i), sin(theta + alpha_i), 0], shape (N, 3)."""
+    """dH/dtheta of (9): row i is [cos(theta + alpha_i), sin(theta + alpha_i), 0], shape (N, 3).
+
+    Parameters
+    ----------
+    theta : float
+        Heading [rad].
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    (N, 3) ndarray
+    """
     g = geometry_of(robot)
     ang = finite_scalar("theta", theta) + np.asarray(g.alpha)
     return np.column_stack([np.cos(ang), np.sin(ang), np.zeros(ang.shape)])
@@ -68,6 +80,15 @@ def balanced_wheels(robot: Robot | Geometry) -> bool:
     Then H^T H = diag(N/2, N/2, N l^2) (H(theta) is H(0) times a rotation), so the wheels' spin inertia adds a
     constant mass (N/2) I_w / r^2 and yaw inertia N l^2 I_w / r^2 and no centripetal term. True for N >= 3 equally
     spaced wheels, the paper's among them (to round-off: 1e-12 per wheel).
+
+    Parameters
+    ----------
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    bool
     """
     al = np.asarray(geometry_of(robot).alpha)
     tol = 1e-12 * al.size

@@ -62,7 +62,21 @@ def wheel_inertia_column(
     xi: np.ndarray, xi_dot: np.ndarray, psi: np.ndarray, psi_dot: np.ndarray, robot: Robot | Geometry
 ) -> np.ndarray:
     """The regressor column of I_w: (W psi_dot + V_w psi) / r^2 with W = H^T H and V_w at the measured xi_dot
-    (:func:`omniadapt.model.dynamics.wheel_coriolis_matrix`), shape (3,). Known geometry only."""
+    (:func:`omniadapt.model.wheel_coriolis_matrix`), shape (3,). Known geometry only.
+
+    Parameters
+    ----------
+    xi, xi_dot : (3,) ndarray
+        Measured pose and rate [m, m, rad], [m/s, m/s, rad/s].
+    psi, psi_dot : (3,) ndarray
+        psi = -xi_d_dot + Lam e and its derivative (23).
+    robot : Robot or Geometry
+        The robot; only its known geometry is read.
+
+    Returns
+    -------
+    (3,) ndarray
+    """
     g = geometry_of(robot)
     xi = vector("xi", xi, 3)
     H = wheel_matrix(xi[2], g)

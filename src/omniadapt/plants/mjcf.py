@@ -62,8 +62,17 @@ class MjcfError(ValueError):
 
 @dataclass(frozen=True)
 class Finding:
-    """One thing found in a model: ``level`` (error, warning, info), a short ``code`` and a ``message`` with the
-    numbers behind it and how to fix it."""
+    """One thing found in a model.
+
+    Parameters
+    ----------
+    level : str
+        "error" (the plant cannot be trusted as it is), "warning" or "info".
+    code : str
+        A short name of the kind of finding, e.g. "rollers_locked" or "servo_unstable".
+    message : str
+        The numbers behind it and how to fix it.
+    """
 
     level: str
     code: str
