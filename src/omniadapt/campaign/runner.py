@@ -94,9 +94,14 @@ def write_series(out_dir: Path, key: tuple[int, str], arrays: dict) -> None:
     path = series_path(out_dir, *key)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".npz.tmp")
-    with tmp.open("wb") as fh:
-        np.savez_compressed(fh, **arrays)
-    replace_durably(tmp, path)
+    try:
+        with tmp.open("wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        replace_durably(tmp, path)
+    except OSError as exc:  # a full disk: no half file; the chunk it belongs to is not committed
+        tmp.unlink(missing_ok=True)
+        raise CampaignError(f"{path}: cannot be written ({exc.strerror or exc}); the chunks committed before are "
+                            "kept: free some space, then run again with --resume") from None
 
 
 class _Stop:
@@ -162,20 +167,33 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
         if not resume:
             raise CampaignError(f"{out / STORE_NAME} exists: add --resume to continue that campaign, or choose "
                                 "another --out")
-        store = CampaignStore(out)
-        store.check_matches(campaign)
-    ex = make_executor(executor, **executor_options)  # before a new store is made: a bad executor leaves no file
+        store = CampaignStore(out, writable=True)  # locked: a second run on it is refused here
+        try:
+            store.check_matches(campaign)
+        except BaseException:
+            store.close()
+            raise
+    try:
+        ex = make_executor(executor, **executor_options)  # before a new store is made: a bad executor leaves no file
+    except BaseException:
+        if store is not None:
+            store.close()
+        raise
     try:
         if store is None:
             store = CampaignStore.create(out, campaign)
         stopped = _run_pending(campaign, store, ex, executor if isinstance(executor, str) else type(executor).__name__,
                                chunk, progress)
+        if stopped is not None:
+            raise CampaignInterrupted(out, *stopped)
+        if campaign.save_series == "worst":
+            finalize_series(store)
+    except BaseException:
+        if store is not None:
+            store.close()  # and its lock: this process writes no more
+        raise
     finally:
         ex.close()
-    if stopped is not None:
-        raise CampaignInterrupted(out, *stopped)
-    if campaign.save_series == "worst":
-        finalize_series(store)
     return store
 
 

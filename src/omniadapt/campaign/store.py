@@ -11,6 +11,12 @@ Tables:
 - ``chunks``: one row per committed chunk (runs, seconds, worker): bookkeeping, never part of a result.
 
 Each chunk is committed in one transaction, so a crash at any point leaves whole chunks only.
+
+A store is opened read-only unless it is to be written (``report``, ``replay`` and the readers never change a
+byte of it, and work on a read-only mount), and it is checked before use: an empty, truncated, foreign or
+damaged file, or a manifest that does not match its own hash, is a :class:`CampaignError` naming the file, what
+is wrong and what to do, and the file is left as it was. A store being written is locked (``flock`` on its
+folder, released when the process ends however it ends), so a second ``--resume`` on it is refused.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import dataclasses
 import functools
 import json
 import operator
+import os
 import re
 import sqlite3
 import time
@@ -30,7 +37,12 @@ from pathlib import Path
 from .._files import replace_durably
 from ..simulation.metrics import Metrics
 from .distributions import CampaignError
-from .spec import Campaign, from_normalized, value_picker
+from .spec import MAX_RUNS, Campaign, canonical_hash, from_normalized, value_picker
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock (two runs on one store then fail at their first commit, store intact)
+    fcntl = None
 
 STORE_NAME = "campaign.sqlite"
 NAN = float("nan")
@@ -80,35 +92,192 @@ def _q(col: str) -> str:
     return '"' + col.replace('"', '""') + '"'
 
 
-def _connect(path: Path) -> sqlite3.Connection:
-    con = sqlite3.connect(path, isolation_level=None)  # explicit BEGIN/COMMIT: one transaction per chunk
-    con.execute("PRAGMA journal_mode=WAL")
-    con.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: a committed chunk survives a process kill
+SQLITE_MAGIC = b"SQLite format 3\x00"
+MANIFEST_KEYS = ("format", "campaign", "hash", "versions", "metric_columns", "param_columns")
+FRESH_START = "run the campaign again into a new --out (or restore the file from a copy)"
+
+
+def _uri(path: Path, mode: str) -> str:
+    """The SQLite URI of ``path`` with query ``mode`` (the characters a URI path gives a meaning escaped)."""
+    return "file:" + str(path.resolve()).replace("%", "%25").replace("?", "%3f").replace("#", "%23") + "?" + mode
+
+
+def _connect(path: Path, *, writable: bool) -> sqlite3.Connection:
+    """A connection in explicit-transaction mode; read-only unless ``writable`` (then WAL, set by create)."""
+    con = sqlite3.connect(_uri(path, "mode=rw" if writable else "mode=ro"), uri=True, isolation_level=None)
+    if writable:
+        con.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: a committed chunk survives a process kill
     return con
+
+
+def _connect_readonly(path: Path) -> sqlite3.Connection:
+    """Read-only; on a read-only folder, where SQLite cannot make the WAL index (``-shm``) a WAL store needs,
+    as an immutable file: nothing can be writing it there."""
+    con = _connect(path, writable=False)
+    try:
+        con.execute("SELECT 1 FROM sqlite_master LIMIT 1").fetchall()
+        return con
+    except sqlite3.OperationalError:  # "unable to open database file", "attempt to write a readonly database"
+        con.close()
+    return sqlite3.connect(_uri(path, "mode=ro&immutable=1"), uri=True, isolation_level=None)
+
+
+def _check_file(path: Path) -> None:
+    """Refuse what is not a whole SQLite file, from its header alone (SQLite itself would call a truncated file
+    "malformed" only when a query reaches the missing pages)."""
+    if not path.is_file():
+        raise CampaignError(f"{path}: not a file; give the --out folder of a campaign run")
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(100)
+    except OSError as exc:
+        raise CampaignError(f"{path}: cannot be read ({exc.strerror}); check its permissions") from None
+    size = path.stat().st_size
+    if size == 0:
+        raise CampaignError(f"{path}: an empty file, not a campaign store; remove it, then {FRESH_START}")
+    if not head.startswith(SQLITE_MAGIC[:len(head)]) or len(head) < len(SQLITE_MAGIC):
+        what = "truncated" if SQLITE_MAGIC.startswith(head) else "not an SQLite database"
+        raise CampaignError(f"{path}: not a campaign store ({what}); give the --out folder of a campaign run, or "
+                            f"{FRESH_START}")
+    if len(head) < 100:
+        raise CampaignError(f"{path}: damaged campaign store (truncated to {size} bytes); {FRESH_START}")
+    page = int.from_bytes(head[16:18], "big")
+    page = 65536 if page == 1 else page
+    pages = int.from_bytes(head[28:32], "big")
+    if head[24:28] == head[92:96] and page >= 512 and size < page * pages:  # the page count is valid (SQLite's rule)
+        raise CampaignError(f"{path}: damaged campaign store (truncated: {size:,} bytes of {page * pages:,}); "
+                            f"{FRESH_START}")
+
+
+def _lock(out_dir: Path) -> int | None:
+    """An exclusive lock on the store's folder for the process that writes the store: the descriptor (closing it,
+    or the process ending in any way, releases the lock), or a CampaignError if another process holds it."""
+    if fcntl is None:
+        return None
+    fd = os.open(out_dir, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise CampaignError(f"{out_dir / STORE_NAME}: another process is running this campaign (the store is "
+                            "locked); wait for it to finish, or stop it, then --resume") from None
+    return fd
+
+
+def _unlock(fd: int | None) -> None:
+    if fd is not None:
+        os.close(fd)
+
+
+def _build(tmp: Path, campaign: Campaign, metrics, params: dict[str, str]) -> None:
+    """Write an empty store for ``campaign`` to ``tmp``."""
+    cols = ["draw INTEGER NOT NULL", "controller TEXT NOT NULL", "status TEXT NOT NULL", "diverged_at REAL",
+            "message TEXT", "kernel TEXT", "noise_seed INTEGER"]
+    cols += [f"{_q(c)} REAL" for c in params.values()]
+    cols += [f"{_q(c)} REAL" for _, _, c in metrics]
+    # A private file until the rename: no journal and no syncs while it is built (replace_durably syncs it
+    # whole), then WAL, which the file keeps. About 15x cheaper than building it in WAL mode.
+    con = sqlite3.connect(tmp, isolation_level=None)
+    try:
+        con.execute("PRAGMA journal_mode=OFF")
+        con.execute("PRAGMA synchronous=OFF")
+        con.execute("BEGIN")
+        con.execute("CREATE TABLE manifest (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+        con.execute(f"CREATE TABLE runs ({', '.join(cols)}, PRIMARY KEY (draw, controller)) WITHOUT ROWID")
+        con.execute("CREATE TABLE chunks (chunk INTEGER PRIMARY KEY, runs INTEGER, seconds REAL, worker TEXT, "
+                    "executor TEXT, committed REAL)")
+        manifest = {"format": FORMAT, "campaign": campaign.normalized, "hash": campaign.hash,
+                    "versions": versions(), "metric_columns": metrics, "param_columns": params,
+                    "units": {p.name: p.unit for p in campaign.parameters}}
+        con.executemany("INSERT INTO manifest VALUES (?, ?)",
+                        [(k, json.dumps(v, sort_keys=True)) for k, v in manifest.items()])
+        con.execute("COMMIT")
+        con.execute("PRAGMA journal_mode=WAL")
+    finally:
+        con.close()
 
 
 class CampaignStore:
     """A campaign's results: open one with :func:`open_store`."""
 
-    def __init__(self, out_dir: str | Path):
+    def __init__(self, out_dir: str | Path, *, writable: bool = False, _lock_fd: int | None = None):
         self.out_dir = Path(out_dir)
         self.path = self.out_dir / STORE_NAME
-        if not self.path.exists():
-            raise CampaignError(f"{self.path}: no campaign store here (run `omniadapt campaign run` first)")
-        self._con = _connect(self.path)
+        self._con = None
+        self._lock_fd = _lock_fd
         try:
-            rows = self._con.execute("SELECT key, value FROM manifest").fetchall()
-        except sqlite3.DatabaseError as exc:
-            raise CampaignError(f"{self.path}: not a campaign store ({exc})") from None
-        self.manifest = {k: json.loads(v) for k, v in rows}
-        if self.manifest.get("format") != FORMAT:
-            raise CampaignError(f"{self.path}: store format {self.manifest.get('format')!r}, this omniadapt reads "
-                                f"{FORMAT!r}")
-        self.campaign: Campaign = from_normalized(self.manifest["campaign"])
-        self._metrics = [tuple(m) for m in self.manifest["metric_columns"]]
-        cols = self.manifest["param_columns"]
-        self._params = {name: cols[name] for name in self.campaign.parameter_names}  # design order
+            if not self.path.exists():
+                raise CampaignError(f"{self.path}: no campaign store here (run `omniadapt campaign run` first)")
+            if writable and self._lock_fd is None:
+                self._lock_fd = _lock(self.out_dir)  # before anything reads it: a second writer is refused at once
+            _check_file(self.path)
+            self._con = _connect(self.path, writable=True) if writable else _connect_readonly(self.path)
+            self._load()
+        except BaseException:
+            self.close()
+            raise
         self._errors_stored: bool | None = None  # see write_chunk
+
+    def _damaged(self, why: str) -> CampaignError:
+        return CampaignError(f"{self.path}: damaged campaign store ({why}); {FRESH_START}")
+
+    def _query(self, sql: str, args: tuple = ()) -> list[tuple]:
+        """All rows of a query; a file SQLite cannot read is a CampaignError naming it."""
+        try:
+            return self._con.execute(sql, args).fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(f"SQLite: {exc}") from None
+
+    def _load(self) -> None:
+        """Read the manifest and check it: its own hash, its layout against the tables."""
+        try:
+            tables = {name for (name,) in self._con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(f"SQLite: {exc}") from None
+        if "manifest" not in tables:
+            raise CampaignError(f"{self.path}: not a campaign store (an SQLite database without a manifest table); "
+                                "give the --out folder of a campaign run, or use another --out")
+        rows = self._query("SELECT key, value FROM manifest")
+        try:
+            manifest = {k: json.loads(v) for k, v in rows}
+        except (TypeError, ValueError):
+            raise self._damaged("its manifest holds a value that is not JSON") from None
+        if manifest.get("format") != FORMAT:
+            raise CampaignError(f"{self.path}: store format {manifest.get('format')!r}, this omniadapt reads "
+                                f"{FORMAT!r}; read it with the omniadapt that wrote it, or {FRESH_START}")
+        missing = [k for k in MANIFEST_KEYS if k not in manifest]
+        if missing:
+            raise self._damaged(f"its manifest lacks {', '.join(missing)}")
+        try:
+            same = isinstance(manifest["campaign"], dict) and canonical_hash(manifest["campaign"]) == manifest["hash"]
+        except (TypeError, ValueError):  # e.g. a NaN, which the hash's JSON refuses
+            same = False
+        if not same:
+            raise self._damaged("its manifest does not match its own hash: it was edited or damaged")
+        try:
+            campaign = from_normalized(manifest["campaign"])
+            if not (isinstance(campaign.runs, int) and 1 <= campaign.runs <= MAX_RUNS and campaign.controllers
+                    and all(isinstance(c, str) for c in campaign.controllers)):
+                raise ValueError("runs or controllers out of range")
+            metrics = [tuple(m) for m in manifest["metric_columns"]]
+            cols = manifest["param_columns"]
+            params = {name: cols[name] for name in campaign.parameter_names}  # design order
+            columns = {"draw", "controller", "status", "diverged_at", "message", "kernel", "noise_seed",
+                       *params.values(), *(c for _, _, c in metrics)}
+            if not (isinstance(manifest["versions"], dict) and all(len(m) == 3 for m in metrics)):
+                raise ValueError("versions or metric columns malformed")
+        except (ValueError, TypeError, KeyError, AttributeError, IndexError) as exc:
+            raise self._damaged(f"its manifest does not describe a campaign: {type(exc).__name__}: {exc}") from None
+        have = {name for _, name, *_ in self._query("PRAGMA table_info(runs)")}
+        lacking = sorted(columns - have)
+        if lacking or "chunks" not in tables:
+            what = "no runs table" if not have else ("no chunks table" if not lacking else
+                                                     f"its runs table lacks {', '.join(lacking[:3])}")
+            raise self._damaged(f"{what}, which its manifest promises")
+        self.manifest = manifest
+        self.campaign: Campaign = campaign
+        self._metrics = metrics
+        self._params = params
 
     # ---------------------------------------------------------------------------------------------- create
 
@@ -119,37 +288,27 @@ class CampaignStore:
         out_dir.mkdir(parents=True, exist_ok=True)
         path = out_dir / STORE_NAME
         tmp = out_dir / (STORE_NAME + ".tmp")
-        tmp.unlink(missing_ok=True)
         metrics = metric_layout()
         params = {p.name: param_column(p.name) for p in campaign.parameters}
         if len(set(params.values())) != len(params):
             raise CampaignError(f"[uncertain]: parameter names {sorted(params)} collide as store columns")
-        cols = ["draw INTEGER NOT NULL", "controller TEXT NOT NULL", "status TEXT NOT NULL", "diverged_at REAL",
-                "message TEXT", "kernel TEXT", "noise_seed INTEGER"]
-        cols += [f"{_q(c)} REAL" for c in params.values()]
-        cols += [f"{_q(c)} REAL" for _, _, c in metrics]
-        # A private file until the rename: no journal and no syncs while it is built (replace_durably syncs it
-        # whole), then WAL, which the file keeps. About 15x cheaper than building it in WAL mode.
-        con = sqlite3.connect(tmp, isolation_level=None)
+        lock = _lock(out_dir)
         try:
-            con.execute("PRAGMA journal_mode=OFF")
-            con.execute("PRAGMA synchronous=OFF")
-            con.execute("BEGIN")
-            con.execute("CREATE TABLE manifest (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
-            con.execute(f"CREATE TABLE runs ({', '.join(cols)}, PRIMARY KEY (draw, controller)) WITHOUT ROWID")
-            con.execute("CREATE TABLE chunks (chunk INTEGER PRIMARY KEY, runs INTEGER, seconds REAL, worker TEXT, "
-                        "executor TEXT, committed REAL)")
-            manifest = {"format": FORMAT, "campaign": campaign.normalized, "hash": campaign.hash,
-                        "versions": versions(), "metric_columns": metrics, "param_columns": params,
-                        "units": {p.name: p.unit for p in campaign.parameters}}
-            con.executemany("INSERT INTO manifest VALUES (?, ?)",
-                            [(k, json.dumps(v, sort_keys=True)) for k, v in manifest.items()])
-            con.execute("COMMIT")
-            con.execute("PRAGMA journal_mode=WAL")
-        finally:
-            con.close()
-        replace_durably(tmp, path)
-        return cls(out_dir)
+            if path.exists():  # made by another process since the caller looked
+                raise CampaignError(f"{path} exists: add --resume to continue that campaign, or choose another --out")
+            tmp.unlink(missing_ok=True)
+            try:
+                _build(tmp, campaign, metrics, params)
+                replace_durably(tmp, path)
+            except (OSError, sqlite3.Error) as exc:
+                tmp.unlink(missing_ok=True)
+                why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+                raise CampaignError(f"{path}: cannot be created ({why}); free some space or choose another "
+                                    "--out") from None
+            return cls(out_dir, writable=True, _lock_fd=lock)
+        except BaseException:
+            _unlock(lock)
+            raise
 
     def check_matches(self, campaign: Campaign) -> None:
         """Refuse (CampaignError) to resume ``campaign`` into this store unless it is the same configuration."""
@@ -195,32 +354,38 @@ class CampaignStore:
                     vals.append(v)
             values.append(vals)
         con = self._con
-        if self._errors_stored is None:  # once per store opened: is there an "error" row a retry replaces?
-            self._errors_stored = bool(con.execute("SELECT EXISTS (SELECT 1 FROM runs WHERE status = 'error')")
-                                       .fetchone()[0])
-        con.execute("BEGIN IMMEDIATE")
         try:
-            if self._errors_stored:
-                con.executemany("DELETE FROM runs WHERE draw = ? AND controller = ? AND status = 'error'",
-                                [(r["draw"], r["controller"]) for r in result.rows])
-            con.executemany(sql, values)
-            next_id = con.execute("SELECT COALESCE(MAX(chunk), -1) + 1 FROM chunks").fetchone()[0]
-            con.execute("INSERT INTO chunks VALUES (?, ?, ?, ?, ?, ?)",
-                        (next_id, len(values), float(result.seconds), result.worker, executor, time.time()))
-            con.execute("COMMIT")
-        except BaseException:
-            con.execute("ROLLBACK")
-            raise
+            if self._errors_stored is None:  # once per store opened: is there an "error" row a retry replaces?
+                self._errors_stored = bool(con.execute("SELECT EXISTS (SELECT 1 FROM runs WHERE status = 'error')")
+                                           .fetchone()[0])
+            con.execute("BEGIN IMMEDIATE")
+            try:
+                if self._errors_stored:
+                    con.executemany("DELETE FROM runs WHERE draw = ? AND controller = ? AND status = 'error'",
+                                    [(r["draw"], r["controller"]) for r in result.rows])
+                con.executemany(sql, values)
+                next_id = con.execute("SELECT COALESCE(MAX(chunk), -1) + 1 FROM chunks").fetchone()[0]
+                con.execute("INSERT INTO chunks VALUES (?, ?, ?, ?, ?, ?)",
+                            (next_id, len(values), float(result.seconds), result.worker, executor, time.time()))
+                con.execute("COMMIT")
+            except BaseException:
+                if con.in_transaction:  # SQLite has rolled back itself after some errors (a full disk)
+                    con.execute("ROLLBACK")
+                raise
+        except sqlite3.Error as exc:  # a full disk, a file gone read-only or damaged: every earlier chunk is kept
+            raise CampaignError(f"{self.path}: cannot commit a chunk ({exc}); the chunks committed before are "
+                                "kept: free some space (or fix the file's folder), then run again with --resume") \
+                from None
         self._errors_stored = self._errors_stored or any(r["status"] == "error" for r in result.rows)
 
     # ------------------------------------------------------------------------------------------------ read
 
     def done(self) -> set[tuple[int, str]]:
         """The (draw, controller) pairs stored with a result (status other than "error")."""
-        return {(d, c) for d, c in self._con.execute("SELECT draw, controller FROM runs WHERE status != 'error'")}
+        return set(self._query("SELECT draw, controller FROM runs WHERE status != 'error'"))
 
     def count(self) -> dict[str, int]:
-        return dict(self._con.execute("SELECT status, COUNT(*) FROM runs GROUP BY status").fetchall())
+        return dict(self._query("SELECT status, COUNT(*) FROM runs GROUP BY status"))
 
     def runs(self, *, controller: str | None = None, draw: int | None = None) -> list[dict]:
         """One dict per stored row, ordered by (draw, controller in campaign order): keys ``draw``, ``controller``,
@@ -229,10 +394,14 @@ class CampaignStore:
         order = {c: i for i, c in enumerate(self.campaign.controllers)}
         conds = [(c, v) for c, v in (("controller", controller), ("draw", draw)) if v is not None]
         where = ("WHERE " + " AND ".join(f"{c} = ?" for c, _ in conds)) if conds else ""
-        cur = self._con.execute(f"SELECT * FROM runs {where}", tuple(v for _, v in conds))
-        names = [d[0] for d in cur.description]
+        try:
+            cur = self._con.execute(f"SELECT * FROM runs {where}", tuple(v for _, v in conds))
+            names = [d[0] for d in cur.description]
+            records = cur.fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise self._damaged(f"SQLite: {exc}") from None
         out = []
-        for rec in cur:
+        for rec in records:
             raw = dict(zip(names, rec, strict=True))
             row = {k: raw[k] for k in ("draw", "controller", "status", "diverged_at", "message", "kernel",
                                        "noise_seed")}
@@ -324,7 +493,14 @@ class CampaignStore:
         return [(d, c) for d in range(self.campaign.runs) for c in self.campaign.controllers if (d, c) not in done]
 
     def close(self) -> None:
-        self._con.close()
+        """Close the connection and release the write lock (both at most once)."""
+        con, self._con = self._con, None
+        lock, self._lock_fd = self._lock_fd, None
+        try:
+            if con is not None:
+                con.close()
+        finally:
+            _unlock(lock)
 
     def __enter__(self) -> CampaignStore:
         return self

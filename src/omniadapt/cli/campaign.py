@@ -152,6 +152,8 @@ def _replay(args: argparse.Namespace) -> int:
 
     try:
         scenario = scenario_of(args.dir, args.draw, args.controller)
+    except CampaignError:  # a store that cannot be used: the message names its file
+        raise
     except ValueError as exc:
         raise CampaignError(f"{args.dir}: {exc}") from None
     header = f"# draw {args.draw}, controller {args.controller} of the campaign in {args.dir}\n"
