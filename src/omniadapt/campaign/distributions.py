@@ -187,7 +187,7 @@ def parse_distribution(where: str, table: object, *, extra: tuple[str, ...] = ()
         raise CampaignError(f"{where} = {show(table)}: needs dist = {accepted.replace(', ', ' | ')}, "
                             "or values = [...] alone for a grid")
     kind = body["dist"]
-    if kind not in KEYS:
+    if not isinstance(kind, str) or kind not in KEYS:
         raise CampaignError(f"{where} = {show(table)}: dist = {show(kind)} is not known; accepted: {accepted}")
     allowed = ("dist", *KEYS[kind], *extra)
     for key in table:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from .._files import replace_durably
 from . import figures
+from .distributions import CampaignError
 from .store import open_store
 from .summary import STATUSES, json_safe, summarize
 
@@ -61,8 +62,13 @@ def _table(header: list[str], rows: list[list], left: int = 1) -> str:
 
 def _atomic_write(path: Path, data: bytes | str) -> None:
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data.encode() if isinstance(data, str) else data)
-    replace_durably(tmp, path)
+    try:
+        tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+        replace_durably(tmp, path)
+    except OSError as exc:  # a full disk: no half file; the store is untouched, so the report can be rebuilt
+        tmp.unlink(missing_ok=True)
+        raise CampaignError(f"{path}: cannot be written ({exc.strerror or exc}); free some space, then rebuild the "
+                            "report with `omniadapt campaign report DIR`") from None
 
 
 def write_report(out_dir: str | Path) -> Path:

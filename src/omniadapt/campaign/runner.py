@@ -7,6 +7,7 @@ re-chunked campaign stores the same bits.
 
 from __future__ import annotations
 
+import _thread
 import signal
 import sys
 import threading
@@ -16,7 +17,8 @@ import numpy as np
 
 from .._files import replace_durably
 from .distributions import CampaignError
-from .executors import ChunkJob, make_executor, series_mode, whole_blocks
+from ..simulation.batch import runs_to_fill
+from .executors import ChunkJob, make_executor, series_mode
 from .spec import Campaign, load_campaign
 from .store import STORE_NAME, CampaignStore
 
@@ -26,8 +28,12 @@ WORST_SERIES = 10  # save_series = "worst": this many worst runs per controller,
 SAMPLES_PER_CHUNK = 3_000_000  # the first chunk: ~0.5 s of batch work on the scalar kernel, on two threads
 SOA_SPEEDUP = 4  # the SoA kernel does 5-7x the scalar kernel's runs/s (benchmarks/RESULTS.md): its first chunk is
 # this many times larger, for about the same time
+PYTHON_STEP_COST = 600  # a sample of a plant stepped from Python (MuJoCo: ~0.1 CPU-s per simulated second at
+# 1 kHz) costs about this many scalar-kernel samples on two threads: its first chunk is one run
 CHUNK_SECONDS = 1.0  # later chunks are sized from the measured cost to about this: Ctrl-C waits for one chunk
 MAX_AUTO_CHUNK = 8192  # runs: a chunk's rows and series stay small in memory
+GRACE_SECONDS = 0.5  # after a first Ctrl-C, the chunk in flight gets this long to finish and be committed; then it
+# is abandoned (--resume runs it again), so that a chunk of slow runs (MuJoCo) cannot keep the process waiting
 
 
 class CampaignInterrupted(KeyboardInterrupt):
@@ -39,8 +45,8 @@ class CampaignInterrupted(KeyboardInterrupt):
 
 
 def default_chunk(campaign: Campaign) -> int:
-    """Runs per chunk: about SAMPLES_PER_CHUNK samples of work, in whole draws (so that each batch call gets the
-    runs of one controller), see whole_blocks."""
+    """Runs per chunk: about SAMPLES_PER_CHUNK samples of work, in whole units of :func:`chunk_unit` (so that
+    every batch call fills the kernel that runs it)."""
     sim = campaign.normalized["simulation"]
     t_final = float(sim.get("t_final", 60.0))
     step = sim.get("sample_time", 1e-3) if sim.get("mode") == "sampled" else 1e-3
@@ -48,12 +54,36 @@ def default_chunk(campaign: Campaign) -> int:
         if p.key == "sample_time":
             step = p.dist.support()[0]
     # scalar-kernel samples of work per run: on the SoA kernel a run costs 1/SOA_SPEEDUP of its samples
-    work = max(t_final / step, 1.0) / (SOA_SPEEDUP if _soa_served(campaign) else 1)
-    n, block = len(campaign.controllers), _block()
+    kernel = campaign_kernel(campaign)
+    cost = {"soa": 1 / SOA_SPEEDUP, "scalar": 1.0, "simulate": PYTHON_STEP_COST}[kernel]
+    work = max(t_final / step, 1.0) * cost
+    n, unit = len(campaign.controllers), chunk_unit(campaign)
     # At least one block per controller: a batch call then fills every thread's SoA lanes (a smaller first chunk
     # leaves threads idle); on the scalar kernel that is still about a second for 100-s runs on two threads.
-    runs = int(np.clip(SAMPLES_PER_CHUNK / work, block * n, max(512, block) * n))
-    return whole_blocks(runs, n, block)
+    runs = int(np.clip(SAMPLES_PER_CHUNK / work, unit, max(512 * n, unit)))
+    return whole_units(runs, unit)
+
+
+def campaign_kernel(campaign: Campaign) -> str:
+    """The batch kernel that sizes the campaign's chunks (see :func:`omniadapt.simulation.batch.runs_to_fill`):
+    "simulate" for a plant stepped from Python, "soa" when every run goes to the SoA kernel, else "scalar"."""
+    if campaign.normalized.get("plant") is not None:
+        return "simulate"
+    return "soa" if _soa_served(campaign) else "scalar"
+
+
+def chunk_unit(campaign: Campaign) -> int:
+    """The smallest chunk: runs filling the SoA kernel once for each controller on the compiled loops (the
+    runs of a controller share a batch call, and an SoA-served controller then leaves no lane idle); one run on
+    a plant stepped from Python, whose runs go one at a time anyway."""
+    if campaign_kernel(campaign) == "simulate":
+        return runs_to_fill("simulate")
+    return _block() * len(campaign.controllers)
+
+
+def whole_units(runs: int, unit: int) -> int:
+    """``runs`` rounded down to whole units, and at least one."""
+    return max(unit, runs - runs % unit)
 
 
 def _soa_served(campaign: Campaign) -> bool:
@@ -69,20 +99,19 @@ def _soa_served(campaign: Campaign) -> bool:
     return all(k in CONTROLLER_KERNELS and CONTROLLER_KERNELS[k].kind in soa.KINDS for k in kernels)
 
 
-def next_chunk(runs: int, seconds: float, n_controllers: int) -> int:
-    """The size of the next chunk from the last one's cost: about CHUNK_SECONDS of work, in whole blocks (see
-    whole_blocks). Chunking never changes a result, only how long Ctrl-C waits."""
+def next_chunk(runs: int, seconds: float, n_controllers: int, unit: int | None = None) -> int:
+    """The size of the next chunk from the last one's cost: about CHUNK_SECONDS of work, in whole units (default:
+    one SoA block per controller, see :func:`chunk_unit`), never fewer. A chunk is whole units, so its cost per
+    unit is what a full kernel costs, and the size recovers after a slow chunk (under load) instead of settling
+    on chunks that leave lanes idle. Chunking never changes a result, only how long Ctrl-C waits."""
+    unit = _block() * n_controllers if unit is None else unit
     want = runs * CHUNK_SECONDS / max(seconds, 1e-3)
-    return whole_blocks(int(np.clip(want, n_controllers, MAX_AUTO_CHUNK)), n_controllers, _block())
+    return whole_units(int(np.clip(want, unit, max(MAX_AUTO_CHUNK, unit))), unit)
 
 
 def _block() -> int:
     """Runs per controller that fill the SoA kernel once in this process: its lanes on every batch thread."""
-    import numba
-
-    from ..fast.soa_layout import L
-
-    return L * numba.get_num_threads()
+    return runs_to_fill("soa")
 
 
 def series_path(out_dir: Path, draw: int, controller: str) -> Path:
@@ -105,13 +134,14 @@ def write_series(out_dir: Path, key: tuple[int, str], arrays: dict) -> None:
 
 
 class _Stop:
-    """First Ctrl-C: finish and commit the chunk in flight, then stop. Second: stop at once (the store still
-    holds whole chunks only)."""
+    """First Ctrl-C: finish and commit the chunk in flight, then stop; a chunk still running GRACE_SECONDS later
+    is abandoned as by a second Ctrl-C. Second: stop at once (the store still holds whole chunks only)."""
 
     def __init__(self, on_request=None) -> None:
         self.requested = False
         self.on_request = on_request  # the executor's request_stop, if it has one
         self._old = None
+        self._grace: threading.Timer | None = None
 
     def _handler(self, signum, frame) -> None:
         if self.requested:
@@ -123,6 +153,11 @@ class _Stop:
                   file=sys.stderr)
             return
         print("\nomniadapt: stopping after the chunk in flight (Ctrl-C again to stop now)", file=sys.stderr)
+        # The second Ctrl-C, by itself, once the grace has passed: Python runs this handler again in the main
+        # thread, between two steps of whatever loop runs (MuJoCo's is stepped from Python).
+        self._grace = threading.Timer(GRACE_SECONDS, _thread.interrupt_main, kwargs={"signum": signal.SIGINT})
+        self._grace.daemon = True
+        self._grace.start()
 
     def __enter__(self) -> _Stop:
         if threading.current_thread() is threading.main_thread():
@@ -130,6 +165,8 @@ class _Stop:
         return self
 
     def __exit__(self, *exc) -> None:
+        if self._grace is not None:
+            self._grace.cancel()
         if self._old is not None:
             signal.signal(signal.SIGINT, self._old)
 
@@ -206,6 +243,7 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
     adaptive = size is None and not hasattr(ex, "chunk_size")  # the local executor: sized as it goes
     # Ctrl-C is caught from here: the Dask executor's chunk_size already runs the first tasks
     with _Stop(getattr(ex, "request_stop", None)) as stop:
+        unit = chunk_unit(campaign)
         if size is None:
             size = ex.chunk_size(campaign, pending) if hasattr(ex, "chunk_size") else default_chunk(campaign)
         sizes = [size]
@@ -242,7 +280,7 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
                 bar.update(len(result.rows))
                 bar.set_postfix(diverged=diverged, lost=lost, errors=errors)
                 if adaptive:
-                    sizes.append(next_chunk(len(result.rows), result.seconds, len(campaign.controllers)))
+                    sizes.append(next_chunk(len(result.rows), result.seconds, len(campaign.controllers), unit))
                 if stop.requested and stop.on_request is None:
                     break
         finally:

@@ -63,10 +63,13 @@ from ..scenario import (
 from .distributions import CampaignError, Distribution, Levels, is_number, parse_distribution, show
 
 TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "plant", "controller",
-            "reference", "simulation", "sampling", "uncertain")
+            "reference", "simulation", "sampling", "uncertain", "budget")
 METHODS = ("random", "sobol", "lhs", "grid")
 SAVE_SERIES = ("none", "worst", "all")
 MAX_RUNS = 10_000_000  # a bound checked before anything runs: the design alone is runs x dims floats
+ROW_BYTES = 2_500  # memory per (draw, controller) of a campaign: the report holds every stored row (~1.5-2 kB as
+# a dict), and the runner the pending and done pairs
+CONTINUOUS_STEP = 1e-3  # [s] the nominal step of the continuous mode, for a campaign's work estimate
 
 X0_NAMES = ("x", "y", "theta", "x_dot", "y_dot", "theta_dot")
 X0_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
@@ -88,6 +91,29 @@ RULES = {"positive": (lambda lo, hi: lo > 0.0, "> 0"), "nonneg": (lambda lo, hi:
 # Keys of [simulation] a campaign sets itself.
 SIM_REJECTED = {"seed": "the campaign's top-level seed sets every run's noise seed",
                 "backend": "campaigns run on the compiled batch kernels (numba)"}
+
+
+@dataclass(frozen=True)
+class CampaignBudget:
+    """Limits on a whole campaign, checked before anything runs; raise them in the campaign file's ``[budget]``
+    table (they do not change a result, so they are not part of the campaign's hash).
+
+    samples : plant steps over all runs (draws x controllers x steps per run). 1e11 is about 4 CPU-hours on the
+        SoA kernel (motor_and_com_uncertainty.toml, 2.4e8, takes ~35 CPU-s) and a day or more on the others.
+    memory : [bytes] what the campaign holds at once, about ROW_BYTES per run (the report reads every row) plus
+        the design; 2e9 allows some 800,000 runs.
+    """
+
+    samples: float = 1e11
+    memory: float = 2e9
+
+    def refuse(self, what: str, estimate: float, name: str) -> None:
+        """CampaignError if ``estimate`` exceeds the limit ``name``."""
+        limit = getattr(self, name)
+        if estimate > limit:
+            raise CampaignError(f"{what}: needs {estimate:.3g} {'plant steps' if name == 'samples' else 'bytes'}, "
+                                f"beyond the campaign budget {name} = {limit:.3g}; use fewer runs or shorter runs, "
+                                f"or raise it with [budget] {name} = ... in the campaign file")
 
 
 @dataclass(frozen=True)
@@ -115,6 +141,7 @@ class Campaign:
     save_series: str
     parameters: tuple[Parameter, ...]
     source: str = ""  # the file it came from, if any (not hashed)
+    budget: CampaignBudget = CampaignBudget()  # not hashed: it bounds the work, it changes no result
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -124,6 +151,21 @@ class Campaign:
     def n_runs(self) -> int:
         """Rows of a complete store: draws x controllers."""
         return self.runs * len(self.controllers)
+
+    @property
+    def steps_per_run(self) -> float:
+        """Plant steps of the longest run: t_final over the smallest step (a sample over its plant substeps, or
+        the MuJoCo timestep; CONTINUOUS_STEP in continuous mode)."""
+        n = self.normalized
+        sim = n["simulation"]
+        if sim.get("mode") != "sampled":
+            return float(sim.get("t_final", 60.0)) / CONTINUOUS_STEP
+        steps = {"sample_time": [float(sim.get("sample_time", 1e-3)) / int(sim.get("plant_substeps", 1))],
+                 "plant.timestep": [float((n.get("plant") or {}).get("timestep", math.inf))]}
+        for p in self.parameters:
+            if p.key in steps:
+                steps[p.key] = [p.dist.support()[0]]
+        return float(sim.get("t_final", 60.0)) / min(steps["sample_time"] + steps["plant.timestep"])
 
     def design(self) -> np.ndarray:
         """(runs, n_parameters) sampled values, row k for draw k; a function of the campaign alone."""
@@ -378,9 +420,33 @@ def _parse(data: dict) -> Campaign:
         "parameters": [{"name": p.name, "key": p.key, "component": p.component, "unit": p.unit} for p in params],
     }
     campaign = Campaign(normalized=normalized, hash=canonical_hash(normalized), controllers=tuple(ctrls), runs=runs,
-                        seed=seed, method=method, save_series=save_series, parameters=tuple(params))
-    _check_builds(campaign)
+                        seed=seed, method=method, save_series=save_series, parameters=tuple(params),
+                        budget=_budget(data.get("budget", {})))
+    _check_builds(campaign)  # each run's own options first: the work estimate divides by them
+    _check_work(campaign)
     return campaign
+
+
+def _budget(table: object) -> CampaignBudget:
+    if not isinstance(table, dict):
+        raise CampaignError(f"budget = {show(table)}: must be a table [budget] with samples = ..., memory = ...")
+    names = [f.name for f in dataclasses.fields(CampaignBudget)]
+    for key, value in table.items():
+        if key not in names:
+            raise CampaignError(f"[budget] unknown key {key!r}; accepted: {', '.join(names)}")
+        if not is_number(value) or not 0 < value < math.inf:
+            raise CampaignError(f"[budget] {key} = {show(value)}: must be a positive number")
+    return CampaignBudget(**{k: float(v) for k, v in table.items()})
+
+
+def _check_work(campaign: Campaign) -> None:
+    """The campaign's whole work and memory against its budget, before anything runs."""
+    runs = campaign.n_runs
+    what = f"{campaign.runs:,} draws x {len(campaign.controllers)} controllers"
+    campaign.budget.refuse(f"{what} x {campaign.steps_per_run:.3g} plant steps each",
+                           runs * campaign.steps_per_run, "samples")
+    memory = runs * ROW_BYTES + 3 * 8 * campaign.runs * len(campaign.parameters)  # rows; design and its copies
+    campaign.budget.refuse(what, memory, "memory")
 
 
 def from_normalized(normalized: dict, source: str = "") -> Campaign:

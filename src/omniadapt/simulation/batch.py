@@ -236,6 +236,21 @@ def simulate_batch(
 KERNELS = ("auto", "scalar", "soa", "soa_fast")
 
 
+def runs_to_fill(kernel: str) -> int:
+    """Runs of one kind that one batch call needs to keep every thread of ``kernel`` busy: the SoA kernels'
+    lanes on every thread (a padding lane costs as much as a run), one run per thread on the scalar kernel, and
+    one run where runs go one :func:`simulate` call after another (``"simulate"``: a plant stepped from Python)."""
+    import numba
+
+    from ..fast.soa_layout import L
+
+    if kernel == "simulate":
+        return 1
+    if kernel not in KERNELS or kernel == "auto":
+        raise ValueError(f"kernel = {describe(kernel)}: must be one of 'scalar', 'soa', 'soa_fast', 'simulate'")
+    return (L if kernel in ("soa", "soa_fast") else 1) * numba.get_num_threads()
+
+
 def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:
     """The compiled loop a batch runs on; a kernel asked for by name that cannot serve it is a ValueError."""
     why = "the SoA kernel runs the sampled mode only" if mode != "sampled" else \
