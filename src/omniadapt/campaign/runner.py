@@ -155,7 +155,7 @@ class _Stop:
         print("\nomniadapt: stopping after the chunk in flight (Ctrl-C again to stop now)", file=sys.stderr)
         # The second Ctrl-C, by itself, once the grace has passed: Python runs this handler again in the main
         # thread, between two steps of whatever loop runs (MuJoCo's is stepped from Python).
-        self._grace = threading.Timer(GRACE_SECONDS, _thread.interrupt_main, kwargs={"signum": signal.SIGINT})
+        self._grace = threading.Timer(GRACE_SECONDS, _thread.interrupt_main, args=(signal.SIGINT,))
         self._grace.daemon = True
         self._grace.start()
 
@@ -254,7 +254,7 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
             i, lo = 0, 0
             while lo < len(pending):
                 take = sizes[-1]
-                if adaptive and len(pending) - lo - take < take // 2:  # a short tail joins this chunk
+                if adaptive and len(pending) - lo - take < max(take // 2, unit):  # a short tail joins this chunk
                     take = len(pending) - lo  # (no half-empty batch call)
                 pairs = pending[lo:lo + take]
                 yield ChunkJob(campaign=campaign, chunk_id=i, pairs=tuple(pairs), series=series,
