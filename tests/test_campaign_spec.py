@@ -358,3 +358,56 @@ def test_a_range_that_breaks_the_run_budget_is_refused_before_any_run():
             "uncertain": {"sample_time": {"dist": "choice", "values": [1e-12, 1e-3]}}}
     with pytest.raises(CampaignError, match=r"sample_time = 1e-12 .*beyond the budget plant_steps"):
         parse_campaign(data)
+
+
+# A value of any TOML type, including ones no distribution key takes.
+_ANY = st.recursive(st.one_of(st.booleans(), st.integers(-10 ** 20, 10 ** 20), st.floats(allow_nan=True),
+                              st.text(max_size=8), st.sampled_from(["uniform", "loguniform", "normal", "choice"])),
+                    lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                            st.dictionaries(st.text(max_size=6), inner, max_size=3)),
+                    max_leaves=6)
+_TABLE = st.dictionaries(st.sampled_from(["dist", "low", "high", "mean", "std", "values", "shared", "bogus"]), _ANY,
+                         max_size=5)
+
+
+@given(key=st.sampled_from(["m", "d", "phi", "a", "b", "x0", "noise_std", "sample_time", "u_max", "proposed"]),
+       table=st.one_of(_TABLE, st.lists(st.one_of(_TABLE, _ANY), max_size=7), _ANY))
+def test_every_malformed_distribution_table_is_one_line(key, table):
+    """Any [uncertain] entry, well-formed or not: a campaign, or a CampaignError of one line naming the entry
+    (never another exception: a list as dist was a TypeError)."""
+    if key == "proposed":
+        table = {"k_s": table}
+    try:
+        parse_campaign({"controllers": ["proposed"], "runs": 2, "seed": 1,
+                        "simulation": {"t_final": 0.1, "mode": "sampled"}, "uncertain": {key: table}})
+    except CampaignError as exc:
+        assert "\n" not in str(exc) and "[uncertain]" in str(exc), str(exc)
+
+
+def test_a_list_as_dist_is_one_line():
+    with pytest.raises(CampaignError, match=r'^\[uncertain\] m = \{dist = \["uniform"\], low = 1, high = 2\}: dist = '
+                                            r'\["uniform"\] is not known; accepted: "uniform"'):
+        parse_campaign({"controllers": ["proposed"], "runs": 2, "seed": 1,
+                        "uncertain": {"m": {"dist": ["uniform"], "low": 1, "high": 2}}})
+
+
+def test_a_campaigns_whole_work_is_bounded_before_it_runs():
+    """10,000,000 draws x 5 controllers x 60 s at 1 kHz: refused, naming the bound and how to raise it; the
+    [budget] table raises it (and is not part of the hash: it changes no result)."""
+    five = ["proposed", "pure_adaptive", "certainty_equivalence", "oracle", "pid"]
+    big = {"controllers": five, "runs": 10_000_000, "seed": 1, "simulation": {"t_final": 60.0, "mode": "sampled"}}
+    with pytest.raises(CampaignError, match=r"10,000,000 draws x 5 controllers x 6e\+04 plant steps each: needs "
+                                            r"3e\+12 plant steps, beyond the campaign budget samples = 1e\+11; .*"
+                                            r"raise it with \[budget\] samples = \.\.\. in the campaign file"):
+        parse_campaign(big)
+    many = {**big, "runs": 1_000_000, "simulation": {"t_final": 0.01, "mode": "sampled"}}  # little work, many rows
+    with pytest.raises(CampaignError, match=r"1,000,000 draws x 5 controllers: needs .* bytes, beyond the campaign "
+                                            r"budget memory = 2e\+09"):
+        parse_campaign(many)
+    small = {**big, "runs": 100}
+    raised = parse_campaign({**small, "budget": {"samples": 1e12}})
+    assert raised.budget.samples == 1e12 and raised.hash == parse_campaign(small).hash
+    with pytest.raises(CampaignError, match=r"\[budget\] samples = -1: must be a positive number"):
+        parse_campaign({**small, "budget": {"samples": -1}})
+    with pytest.raises(CampaignError, match=r"\[budget\] unknown key 'time'; accepted: samples, memory"):
+        parse_campaign({**small, "budget": {"time": 1}})

@@ -40,14 +40,29 @@ REQUIRED = {"uniform": ("low", "high"), "loguniform": ("low", "high"), "normal":
 _U_EDGE = 2.0 ** -53  # 1 - 2**-53 is the largest double below 1
 
 
+def _quote(text: str) -> str:
+    """A TOML basic string, with every character that does not print escaped: a message stays one line, and no
+    terminal escape in a file reaches the terminal."""
+    def esc(c: str) -> str:
+        if c in '"\\':
+            return "\\" + c
+        if c.isprintable():
+            return c
+        return f"\\u{ord(c):04x}" if ord(c) < 0x10000 else f"\\U{ord(c):08x}"
+
+    return '"' + "".join(map(esc, text)) + '"'
+
+
 def show(value: object) -> str:
     """A value as it reads in TOML: ``{dist = "uniform", low = 1, high = 2}``."""
     if isinstance(value, dict):
-        return "{" + ", ".join(f"{k} = {show(v)}" for k, v in value.items()) + "}"
+        keys = [k if isinstance(k, str) and k and k.replace("_", "a").replace("-", "a").isascii()
+                and k.replace("_", "a").replace("-", "a").isalnum() else _quote(str(k)) for k in value]
+        return "{" + ", ".join(f"{k} = {show(v)}" for k, v in zip(keys, value.values(), strict=True)) + "}"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(show(v) for v in value) + "]"
     if isinstance(value, str):
-        return f'"{value}"'
+        return _quote(value)
     if isinstance(value, bool):
         return "true" if value else "false"
     return repr(value)
