@@ -351,3 +351,18 @@ def test_an_outcome_is_decided_by_what_arrived_not_by_the_futures_status_now():
     assert failed.rows[0]["status"] == "error" and "OSError: connection reset" in failed.rows[0]["message"]
     lost = ex._outcome(_LostFuture(), None, job, True, None)
     assert lost.rows[0]["status"] == "error" and "lost" in lost.rows[0]["message"]
+
+
+def test_a_worker_that_dies_while_the_cluster_starts_is_one_line(tmp_path):
+    """A worker process that dies during its start-up (a preload that exits: Dask's "Nanny failed to start"):
+    exit 2 with one line, none of Dask's tracebacks, and no store."""
+    (tmp_path / "die.py").write_text("import os\n\n\ndef dask_setup(worker):\n    os._exit(1)\n")
+    (tmp_path / "c.toml").write_text(tomli_w.dumps({**CAMPAIGN, "runs": 2}))
+    env = {**_env(), "DASK_DISTRIBUTED__WORKER__PRELOAD": json.dumps([str(tmp_path / "die.py")])}
+    done = subprocess.run([sys.executable, "-m", "omniadapt", "campaign", "run", "c.toml", "--out", "out",
+                           "--executor", "dask", "--workers", "1"], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
+    assert "the LocalCluster of 1 Dask workers did not start" in done.stderr and "--workers" in done.stderr
+    assert not (tmp_path / "out" / "campaign.sqlite").exists()

@@ -58,6 +58,12 @@ POLL = 0.005  # seconds between looks at the completed futures (and at a Ctrl-C)
 # run kills its worker, no innocent task queued there is blamed for the death (KilledWorker). The cost, one
 # scheduler round trip between ~2-s tasks, is nothing.
 LOCAL_CONFIG = {"distributed.scheduler.worker-saturation": 1.0}
+# Dask logs a worker's death at ERROR with a traceback (the nanny: "Worker process died unexpectedly", "Nanny
+# failed to start process"; comms closed under a task), and so do its workers about each other. For this executor
+# a lost worker is expected: its task runs again, a failed start is one error; what Dask then logs at ERROR is
+# noise on the terminal. Only CRITICAL passes while the executor is open. Our own errors are exceptions, never
+# log records, so none is hidden.
+DASK_LOG_LEVEL = logging.CRITICAL
 
 
 def _versions() -> dict[str, str]:
@@ -137,9 +143,9 @@ class LocalWorker(WorkerPlugin):
     def setup(self, worker) -> None:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-        # A worker shares this terminal: its INFO lines (a closed comm, with a traceback, when this process stops
-        # the cluster) would land among our messages. Errors still show.
-        logging.getLogger("distributed").setLevel(logging.ERROR)
+        # A worker shares this terminal: its lines (a closed comm, with a traceback, when this process stops the
+        # cluster or another worker dies) would land among our messages (see DASK_LOG_LEVEL).
+        logging.getLogger("distributed").setLevel(DASK_LOG_LEVEL)
 
     def teardown(self, worker) -> None:
         os._exit(0)
@@ -240,22 +246,24 @@ class DaskExecutor:
         self.worker_timeout = float(worker_timeout)
         self.warm_up: dict[str, dict] = {}  # compiling worker address -> {"first": seconds}: the last warm-up
         self.workers_info: dict[str, dict] = {}  # worker address -> worker_info(), checked at connection
-        self._log_level: int | None = None
+        self._log_level = logging.getLogger("distributed").level  # restored in close()
+        logging.getLogger("distributed").setLevel(DASK_LOG_LEVEL)
         try:
             if scheduler is None:
-                # Our workers exit at once when closed (LocalWorker), and this process's scheduler then logs each
-                # closed comm at INFO with a traceback. Errors still show; the level is restored in close().
-                self._log_level = logging.getLogger("distributed").level
-                logging.getLogger("distributed").setLevel(logging.ERROR)
                 n = workers or (os.cpu_count() or 1)
                 env = {"NUMBA_NUM_THREADS": "1"}
                 if os.environ.get("NUMBA_CACHE_DIR"):
                     env["NUMBA_CACHE_DIR"] = os.environ["NUMBA_CACHE_DIR"]
-                with dask.config.set(LOCAL_CONFIG):
-                    self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=env,
-                                                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
-                self.client = Client(self.cluster, set_as_default=False)
-                self.client.register_plugin(LocalWorker())
+                try:
+                    with dask.config.set(LOCAL_CONFIG):
+                        self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, env=env,
+                                                    dashboard_address="127.0.0.1:0", silence_logs=DASK_LOG_LEVEL)
+                    self.client = Client(self.cluster, set_as_default=False)
+                    self.client.register_plugin(LocalWorker())
+                except Exception as exc:  # e.g. a worker process killed while it started ("Nanny failed to start")
+                    raise ValueError(f"the LocalCluster of {n} Dask workers did not start ({type(exc).__name__}: "
+                                     f"{_connect_reason(exc)}); run the command again (with --resume if the store "
+                                     "exists), or use fewer --workers") from None
             else:
                 try:
                     self.client = Client(scheduler, timeout=connect_timeout, set_as_default=False)
