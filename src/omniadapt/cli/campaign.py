@@ -19,7 +19,8 @@ scenario file, plus controllers = [...], runs = N, seed = S, save_series = "none
 J, d, phi, a, b (per wheel, or shared = true), x0 (per component), noise_std, sample_time, u_max,
 <controller>.<gain>, plant.<option> (friction, rollers, timestep, ... of [plant] kind = "mujoco"), each a
 distribution {dist = "uniform" | "loguniform", low, high}, {dist = "normal", mean, std, low?, high?},
-{dist = "choice", values = [...]} or {values = [...]} (grid). A finished campaign exits 0 whatever its runs did
+{dist = "choice", values = [...]} or {values = [...]} (grid); [budget] samples, memory raise the bounds on the
+campaign's whole work (plant steps over all runs, bytes). A finished campaign exits 0 whatever its runs did
 (diverged and lost-track runs are results; error runs are listed, and --resume retries them). See
 examples/campaigns/."""
 
