@@ -144,6 +144,9 @@ def _check_file(path: Path) -> None:
     page = int.from_bytes(head[16:18], "big")
     page = 65536 if page == 1 else page
     pages = int.from_bytes(head[28:32], "big")
+    wal = path.with_name(path.name + "-wal")
+    if wal.exists() and wal.stat().st_size:  # a process killed mid-checkpoint: the WAL holds what the file lacks
+        return
     if head[24:28] == head[92:96] and page >= 512 and size < page * pages:  # the page count is valid (SQLite's rule)
         raise CampaignError(f"{path}: damaged campaign store (truncated: {size:,} bytes of {page * pages:,}); "
                             f"{FRESH_START}")
