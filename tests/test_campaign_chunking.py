@@ -13,8 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from omniadapt.campaign import error_result, open_store, parse_campaign, run_campaign
-from omniadapt.campaign import runner
+from omniadapt.campaign import error_result, open_store, parse_campaign, run_campaign, runner
 from omniadapt.simulation.batch import runs_to_fill
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "campaigns"

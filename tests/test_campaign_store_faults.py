@@ -252,7 +252,7 @@ def test_a_full_disk_while_writing_a_file_names_it_and_leaves_no_temporary_file(
     if writer == "report":
         monkeypatch.setattr(Path, "write_bytes", half_then_full)
         target = tmp_path / "report.html"
-        with pytest.raises(CampaignError, match=rf"report.html: cannot be written \(No space left on device\); "
+        with pytest.raises(CampaignError, match=r"report.html: cannot be written \(No space left on device\); "
                                                 "free some space"):
             report_module._atomic_write(target, "<html>" * 1000)
     else:

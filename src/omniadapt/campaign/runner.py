@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from .._files import replace_durably
-from .distributions import CampaignError
 from ..simulation.batch import runs_to_fill
+from .distributions import CampaignError
 from .executors import ChunkJob, make_executor, series_mode
 from .spec import Campaign, load_campaign
 from .store import STORE_NAME, CampaignStore

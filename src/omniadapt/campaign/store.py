@@ -214,7 +214,10 @@ class CampaignStore:
             if writable and self._lock_fd is None:
                 self._lock_fd = _lock(self.out_dir)  # before anything reads it: a second writer is refused at once
             _check_file(self.path)
-            self._con = _connect(self.path, writable=True) if writable else _connect_readonly(self.path)
+            try:
+                self._con = _connect(self.path, writable=True) if writable else _connect_readonly(self.path)
+            except sqlite3.Error as exc:
+                raise CampaignError(f"{self.path}: cannot be opened ({exc}); check the file and its folder") from None
             self._load()
         except BaseException:
             self.close()
