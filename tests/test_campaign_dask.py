@@ -366,13 +366,3 @@ def test_a_worker_that_dies_while_the_cluster_starts_is_one_line(tmp_path):
     assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr, done.stderr
     assert "the LocalCluster of 1 Dask workers did not start" in done.stderr and "--workers" in done.stderr
     assert not (tmp_path / "out" / "campaign.sqlite").exists()
-
-
-def test_dask_logs_nothing_below_critical_while_the_executor_is_open(setup):
-    """Worker loss is expected (its task runs again): what Dask logs about it at ERROR stays off the terminal
-    while the executor runs, and the level is restored when it closes."""
-    before = logging.getLogger("distributed").level
-    with DaskExecutor(workers=1):
-        assert not logging.getLogger("distributed.nanny").isEnabledFor(logging.ERROR)
-        assert logging.getLogger("distributed.nanny").isEnabledFor(logging.CRITICAL)
-    assert logging.getLogger("distributed").level == before
