@@ -199,3 +199,42 @@ def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
     ax.grid(alpha=0.3, axis="x")
     fig.legend(fontsize=8, loc="outside right upper")
     return fig
+
+
+def sobol_bars(campaign, by_metric: dict, metrics=("final_error", "success")) -> Figure | None:
+    """First-order (S1) and total (ST) Sobol indices with their bootstrap 95 % intervals: one row per controller,
+    one column per metric."""
+    names = list(campaign.parameter_names)
+    metrics = [m for m in metrics if m in by_metric]
+    if not names or not metrics:
+        return None
+    from .sobol import METRICS
+
+    ctrls = list(campaign.controllers)
+    fig = Figure(figsize=(max(5.0, 0.55 * len(names)) * len(metrics) + 0.5, 2.5 * len(ctrls) + 0.9),
+                 layout="constrained")
+    axs = fig.subplots(len(ctrls), len(metrics), squeeze=False, sharex=True)
+    x = np.arange(len(names))
+    for i, ctrl in enumerate(ctrls):
+        for j, metric in enumerate(metrics):
+            ax, idx = axs[i, j], by_metric[metric][ctrl]
+            for k, (key, colour) in enumerate((("S1", "tab:blue"), ("ST", "tab:orange"))):
+                vals = np.array([idx[n][key] for n in names])
+                conf = np.array([idx[n][f"{key}_conf"] for n in names])
+                ax.bar(x + (k - 0.5) * 0.38, np.nan_to_num(vals), width=0.38, yerr=np.nan_to_num(conf),
+                       capsize=2, color=colour, error_kw={"lw": 0.8}, label="first order S1" if k == 0 else
+                       "total ST")
+            if all(math.isnan(idx[n]["ST"]) for n in names):
+                ax.text(0.5, 0.5, "no variance (every run alike)", transform=ax.transAxes, ha="center", fontsize=8)
+            ax.axhline(0, color="0.3", lw=0.6)
+            ax.set_ylim(-0.15, 1.1)
+            ax.set_title(f"{ctrl}: {METRICS[metric]}", fontsize=9)
+            ax.set_ylabel("Sobol index")
+            ax.grid(alpha=0.3, axis="y")
+            ax.set_xticks(x, names, rotation=45 if len(names) > 4 else 0, ha="right" if len(names) > 4 else "center")
+    handles, labels = axs[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8)
+    n_base = campaign.runs // (len(names) + 2)
+    fig.suptitle(f"Sobol indices, {n_base} base points x {len(names) + 2} = {campaign.runs} draws; bars: bootstrap "
+                 "95 % interval", fontsize=10)
+    return fig

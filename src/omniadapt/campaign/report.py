@@ -16,6 +16,7 @@ from pathlib import Path
 
 from .._files import replace_durably
 from . import figures
+from .distributions import CampaignError
 from .store import open_store
 from .summary import STATUSES, json_safe, summarize
 
@@ -72,6 +73,7 @@ def write_report(out_dir: str | Path) -> Path:
         campaign = store.campaign
         rows = store.runs()
         summary = summarize(store, out)
+        summary.update(_analyses(store, out))
     fig_dir = out / FIGURES_DIR
     fig_dir.mkdir(exist_ok=True)
     makers = {
@@ -79,6 +81,7 @@ def write_report(out_dir: str | Path) -> Path:
         "success_vs_parameters": lambda: figures.success_vs_parameters(campaign, rows),
         "failure_map": lambda: figures.failure_map(campaign, rows, summary["most_influential"]),
         "sensitivity": lambda: figures.sensitivity_bars(campaign, summary["sensitivity"]),
+        "sobol": lambda: figures.sobol_bars(campaign, summary["sobol_by_metric"]) if "sobol" in summary else None,
     }
     # An earlier report goes first, report.html and summary.json come last: a report phase cut short (Ctrl-C)
     # leaves no report.html beside figures of another store state, only what `campaign report` rebuilds.
@@ -91,6 +94,66 @@ def write_report(out_dir: str | Path) -> Path:
     _atomic_write(out / "summary.json", json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
     _atomic_write(out / "report.html", _html(campaign, summary, pngs))
     return out / "report.html"
+
+
+def _analyses(store, out: Path) -> dict:
+    """The sections beyond summarize: Sobol indices (a saltelli campaign) and the --until stopping record."""
+    from . import sobol, until
+
+    extra = {}
+    if store.campaign.method == "saltelli":
+        try:
+            results = {metric: sobol.analyse_store(store, metric) for metric in sobol.METRICS}
+        except CampaignError as exc:  # an interrupted design: the rest of the report still stands
+            return {"sobol_missing": str(exc)}
+        by_metric = {metric: r[0] for metric, r in results.items()}
+        extra = {"sobol": by_metric["final_error"], "sobol_by_metric": by_metric,
+                 "sobol_treatment": {"rule": sobol.TREATMENT, "capped_diverged_runs": results["final_error"][1]},
+                 "sobol_verdict": {m: {c: sobol.verdict(v) for c, v in by_metric[m].items()} for m in by_metric}}
+    state = until.read_state(out)  # kept only while it describes the store (a later --resume may complete it)
+    if state is not None and sum(store.count().values()) == state["draws"] * len(store.campaign.controllers):
+        extra["until"] = state
+    return extra
+
+
+def _sobol_html(s: dict, pngs: dict) -> str:
+    if "sobol_missing" in s:
+        return f"<h2>Sobol indices</h2><p class='warn'>Not computed: {html.escape(s['sobol_missing'])}</p>"
+    if "sobol" not in s:
+        return ""
+    from .sobol import INDEX_KEYS, METRICS
+
+    out = ["<h2>Sobol indices</h2><p>Share of each controller's output variance explained by each parameter alone "
+           "(S1) and with its interactions (ST), Saltelli design, SALib's estimators; ± is the half-width of the "
+           f"bootstrap 95 % interval. Diverged runs: {html.escape(s['sobol_treatment']['rule'])} (capped per "
+           "controller: " + ", ".join(f"{html.escape(c)} {n}" for c, n in
+                                      s["sobol_treatment"]["capped_diverged_runs"].items()) + ").</p><ul>"]
+    for metric, per in s["sobol_verdict"].items():
+        for ctrl, text in per.items():
+            out.append(f"<li>{html.escape(METRICS[metric])}, {html.escape(ctrl)}: {html.escape(text)}.</li>")
+    out.append("</ul>" + _img(pngs, "sobol", "Sobol indices"))
+    for metric, per in s["sobol_by_metric"].items():
+        ctrls = list(per)
+        names = list(per[ctrls[0]]) if ctrls else []
+        head = ["parameter"] + [f"{c} {k}" for c in ctrls for k in ("S1", "ST")]
+        body = [[html.escape(n), *[f"{_fmt(per[c][n][k])} ± {_fmt(per[c][n][k + '_conf'])}" for c in ctrls
+                                   for k in INDEX_KEYS[::2]]] for n in names]
+        out.append(f"<p>{html.escape(METRICS[metric])}:</p>" + _table(head, body))
+    return "".join(out)
+
+
+def _until_html(s: dict) -> str:
+    if "until" not in s:
+        return ""
+    u = s["until"]
+    verdict = "met" if u["met"] else "<span class='warn'>not met: the budget is spent</span>"
+    head = ["draws", *[f"{c}: {cl}" for c in s["campaign"]["controllers"] for cl in u["clauses"]], "met"]
+    body = [[look["draws"], *[_fmt(look["widths"][c][cl]) if not isinstance(look["widths"][c][cl], str) else "∞"
+                              for c in s["campaign"]["controllers"] for cl in u["clauses"]],
+             "yes" if look["met"] else "no"] for look in u["looks"]]
+    return (f"<h2>Stopping rule</h2><p><code>--until {html.escape(u['rule'])}</code>: {verdict} after "
+            f"{u['draws']} of at most {u['max_runs']} draws. Each look's interval widths (Wilson 95 % for "
+            "success, order statistics for a percentile):</p>" + _table(head, body, left=0))
 
 
 def _img(pngs: dict, name: str, alt: str) -> str:
@@ -109,7 +172,7 @@ def _html(campaign, s: dict, pngs: dict) -> str:
     parts.append(f"<p>{c['runs']} draws ({html.escape(c['method'])} design, seed {c['seed']}) × "
                  f"{len(c['controllers'])} controllers on the same draws. Uncertain: {html.escape(params)}. "
                  f"Campaign hash <code>{c['hash'][:16]}</code>.</p>")
-    if not prog["complete"]:
+    if not prog["complete"] and "until" not in s:
         parts.append(f"<p class='warn'>Incomplete: {prog['stored']} of {prog['expected']} runs stored (or some "
                      "are errors); <code>--resume</code> runs the rest.</p>")
     # Per-controller table.
@@ -155,6 +218,7 @@ def _html(campaign, s: dict, pngs: dict) -> str:
                   *[_fmt(w["params"][n]) for n in names], f"<code>{html.escape(w['replay'])}</code>"]
                  for w in worst]
         parts.append(f"<h3>{html.escape(ctrl)}</h3>" + _table(head4, body4, left=0))
+    parts.append(_sobol_html(s, pngs) + _until_html(s))
     parts.append("<h2>Definitions</h2><ul><li>success: status ok (reached t_final, tracking within bounds); rates "
                  "over runs with a result, with Wilson 95 % intervals; error runs are counted apart.</li>"
                  "<li>final error: max over axes of |e| in the last 10 s (the whole run if shorter); "

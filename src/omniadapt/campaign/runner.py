@@ -131,7 +131,7 @@ class _Stop:
 
 def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume: bool = False,
                  executor="local", chunk: int | None = None, progress: bool | None = None,
-                 **executor_options) -> CampaignStore:
+                 draws: int | None = None, **executor_options) -> CampaignStore:
     """Run ``campaign`` into ``out_dir``/campaign.sqlite and return its store.
 
     Parameters
@@ -146,6 +146,8 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
         if it has one (the Dask executor measures the per-run cost), else :func:`default_chunk`.
     progress : bool, optional
         Show the progress bar (default: when stderr is a terminal).
+    draws : int, optional
+        Run only draws ``0 .. draws - 1`` (a prefix of the design: what ``--until`` adds to); default: all.
     executor_options
         Passed to the executor's factory: ``scheduler=None, workers=None`` (and ``connect_timeout``) for
         ``executor="dask"``; see :class:`~omniadapt.campaign.dask_executor.DaskExecutor`.
@@ -169,7 +171,7 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
         if store is None:
             store = CampaignStore.create(out, campaign)
         stopped = _run_pending(campaign, store, ex, executor if isinstance(executor, str) else type(executor).__name__,
-                               chunk, progress)
+                               chunk, progress, draws)
     finally:
         ex.close()
     if stopped is not None:
@@ -180,11 +182,13 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
 
 
 def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, size: int | None,
-                 progress: bool | None) -> tuple[int, int] | None:
-    """Run the store's pending pairs; (done, total) if Ctrl-C stopped it first, else None."""
+                 progress: bool | None, draws: int | None = None) -> tuple[int, int] | None:
+    """Run the store's pending pairs (of draws below ``draws``, if given); (done, total) if Ctrl-C stopped it first,
+    else None."""
     from tqdm import tqdm
 
-    pending = store.pending()
+    limit = campaign.runs if draws is None else min(int(draws), campaign.runs)
+    pending = [pair for pair in store.pending() if pair[0] < limit]
     adaptive = size is None and not hasattr(ex, "chunk_size")  # the local executor: sized as it goes
     # Ctrl-C is caught from here: the Dask executor's chunk_size already runs the first tasks
     with _Stop(getattr(ex, "request_stop", None)) as stop:
@@ -205,7 +209,7 @@ def _run_pending(campaign: Campaign, store: CampaignStore, ex, ex_name: str, siz
                                params=campaign.draw_params(sorted({d for d, _ in pairs}), design))
                 i, lo = i + 1, lo + len(pairs)
 
-        total = campaign.n_runs
+        total = limit * len(campaign.controllers)
         done = total - len(pending)
         stored = store.count()  # errors start at 0: stored error rows are pending again (resume retries them)
         diverged, lost, errors = stored.get("diverged", 0), stored.get("lost_track", 0), 0

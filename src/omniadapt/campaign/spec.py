@@ -12,7 +12,7 @@ same parser, same errors), and::
     eps = 0.05
 
     [sampling]
-    method = "sobol"     # "random" | "sobol" | "lhs" | "grid"
+    method = "sobol"     # "random" | "sobol" | "lhs" | "grid" | "saltelli" (Sobol indices: campaign/sobol.py)
 
     [uncertain]
     m = {dist = "uniform", low = 5.0, high = 11.0}
@@ -64,7 +64,7 @@ from .distributions import CampaignError, Distribution, Levels, is_number, parse
 
 TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "plant", "controller",
             "reference", "simulation", "sampling", "uncertain")
-METHODS = ("random", "sobol", "lhs", "grid")
+METHODS = ("random", "sobol", "lhs", "grid", "saltelli")
 SAVE_SERIES = ("none", "worst", "all")
 MAX_RUNS = 10_000_000  # a bound checked before anything runs: the design alone is runs x dims floats
 
@@ -239,6 +239,11 @@ def design(campaign: Campaign) -> np.ndarray:
         levels = [np.asarray(p.dist.values) for p in params]
         mesh = np.meshgrid(*levels, indexing="ij")  # first parameter varies slowest
         return np.stack([m.ravel() for m in mesh], axis=1)
+    if campaign.method == "saltelli":
+        from .sobol import saltelli_unit_design
+
+        u = saltelli_unit_design(d, n // (d + 2), campaign.seed)
+        return np.column_stack([p.dist.ppf(u[:, j]) for j, p in enumerate(params)]).astype(float)
     rng = _design_rng(campaign.seed)
     if campaign.method == "random":
         u = rng.random((n, d))
@@ -360,6 +365,10 @@ def _parse(data: dict) -> Campaign:
         if "runs" not in data:
             raise CampaignError("runs: missing; give runs = <number of draws>")
         runs = _int("runs", data["runs"], 1, MAX_RUNS)
+        if method == "saltelli":
+            from .sobol import check_saltelli_runs
+
+            check_saltelli_runs(runs, len(params))
 
     normalized = {
         "description": description,

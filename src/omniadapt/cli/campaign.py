@@ -43,6 +43,12 @@ def add_parser(sub, epilog: str) -> None:
                    help="with --executor dask and no --scheduler: LocalCluster processes (default: the core count)")
     r.add_argument("--connect-timeout", type=float, default=None, metavar="SECONDS",
                    help="with --scheduler: seconds to reach it before giving up (default: 10)")
+    r.add_argument("--until", metavar="RULE", default=None,
+                   help="add draws until RULE holds for every controller, e.g. \"success_ci < 0.01\" or "
+                        "\"p95_ci < 0.002 and success_ci < 0.02\" (see docs/campaigns.md); needs method random "
+                        "or sobol")
+    r.add_argument("--max-runs", type=int, default=None, metavar="N",
+                   help="with --until: the budget in draws (default: the file's runs)")
     r.set_defaults(func=_run)
     r = verbs.add_parser("report", help="rebuild DIR/report.html from the store alone",
                          description="Write DIR/report.html, DIR/summary.json and DIR/figures/ from "
@@ -71,6 +77,10 @@ def _resume_command(args: argparse.Namespace) -> str:
         cmd += f" --{flag.replace('_', '-')} {shlex.quote(str(value))}"
     if args.chunk is not None:
         cmd += f" --chunk {args.chunk}"
+    if args.until is not None:
+        cmd += f" --until {shlex.quote(args.until)}"
+    if args.max_runs is not None:
+        cmd += f" --max-runs {args.max_runs}"
     return cmd
 
 
@@ -91,8 +101,16 @@ def _run(args: argparse.Namespace) -> int:
         options = _executor_options(args)
         if options and args.executor != "dask":
             raise CampaignError(f"--{next(iter(options)).replace('_', '-')} needs --executor dask")
-        run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk,
-                     **options).close()
+        if args.until is not None:
+            from ..campaign.until import run_until
+
+            run_until(campaign, args.out, args.until, max_runs=args.max_runs, resume=args.resume,
+                      executor=args.executor, chunk=args.chunk, **options)
+        elif args.max_runs is not None:
+            raise CampaignError("--max-runs is the budget of --until; without --until set runs in the file")
+        else:
+            run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk,
+                         **options).close()
         write_report(args.out)
     except CampaignInterrupted as exc:
         print(f"omniadapt: stopped: {exc.done} of {exc.total} runs are committed in "
@@ -109,6 +127,8 @@ def _run(args: argparse.Namespace) -> int:
         raise CampaignError(str(exc)) from None
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     _print_summary(summary)
+    if args.until is not None:
+        _print_until(summary["until"])
     print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
     errors = sum(e.get("error", 0) for e in summary["controllers"].values())
     if errors:  # runs that could not run are not results: say so, and how to retry them
@@ -130,6 +150,14 @@ def _print_summary(summary: dict) -> None:
         print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
         if i == 0:
             print("  ".join("-" * w for w in widths))
+
+
+def _print_until(state: dict) -> None:
+    last = state["looks"][-1]
+    widest = {c: max(w.values()) for c, w in last["widths"].items()}
+    print(f"--until {state['rule']!r}: " + ("met" if state["met"] else "NOT met, the budget is spent")
+          + f" after {state['draws']} of at most {state['max_runs']} draws ({len(state['looks'])} looks); widest "
+          "interval: " + ", ".join(f"{c} {w if isinstance(w, str) else format(w, '.3g')}" for c, w in widest.items()))
 
 
 def _report(args: argparse.Namespace) -> int:
