@@ -5,16 +5,22 @@
   :mod:`omniadapt.campaign.executors`);
 - :func:`open_store` reads a store back (``.runs()``, ``.to_dataframe()``, ``.to_xarray()``);
 - :func:`write_report` writes ``report.html``, ``summary.json`` and the figures from the store alone;
-- :func:`replay` runs one stored run again, bit for bit.
+- :func:`replay` runs one stored run again, bit for bit;
+- :func:`sobol_indices` reads Sobol indices from a saltelli store (:mod:`omniadapt.campaign.sobol`);
+- :func:`run_until` adds draws until a confidence rule holds (:mod:`omniadapt.campaign.until`);
+- :func:`find_boundary` finds where a success rate crosses a target (:mod:`omniadapt.campaign.boundary`).
 """
 
+from .boundary import find_boundary, write_boundary_report
 from .distributions import CampaignError
 from .executors import ChunkJob, ChunkResult, LocalExecutor, error_result, run_chunk
 from .replay import replay
 from .report import write_report
 from .runner import CampaignInterrupted, run_campaign
+from .sobol import sobol_indices
 from .spec import Campaign, Parameter, load_campaign, parse_campaign
 from .store import CampaignStore, open_store
+from .until import run_until
 
 __all__ = [
     "Campaign",
@@ -25,6 +31,7 @@ __all__ = [
     "ChunkResult",
     "LocalExecutor",
     "error_result",
+    "find_boundary",
     "Parameter",
     "load_campaign",
     "open_store",
@@ -32,6 +39,9 @@ __all__ = [
     "replay",
     "run_campaign",
     "run_chunk",
+    "run_until",
+    "sobol_indices",
+    "write_boundary_report",
     "write_report",
 ]
 

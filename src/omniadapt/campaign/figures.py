@@ -238,3 +238,53 @@ def sobol_bars(campaign, by_metric: dict, metrics=("final_error", "success")) ->
     fig.suptitle(f"Sobol indices, {n_base} base points x {len(names) + 2} = {campaign.runs} draws; bars: bootstrap "
                  "95 % interval", fontsize=10)
     return fig
+
+
+def boundary_figure(result: dict) -> Figure:
+    """A boundary search: the success rate of every probe (Wilson 95 % bars), the target, each controller's
+    boundary and its interval (band); with a second parameter, the boundary curve with its band instead."""
+    s = result["settings"]
+    name = s["parameter"] + (f" [{s['unit']}]" if s.get("unit") else "")
+    fig = Figure(figsize=(7.5, 4.4), layout="constrained")
+    ax = fig.subplots()
+    colours = {c: f"C{i}" for i, c in enumerate(result["controllers"])}
+    for ctrl, searches in result["controllers"].items():
+        col = colours[ctrl]
+        if s["across"] is None:
+            srch = searches[0]
+            pts = srch["points"]
+            x = np.array([p["x"] for p in pts])
+            r = np.array([p["rate"] for p in pts], dtype=float)
+            lo = np.array([p["ci95"][0] for p in pts], dtype=float)
+            hi = np.array([p["ci95"][1] for p in pts], dtype=float)
+            where = "" if srch["boundary"] is None else f": {srch['boundary']:.3g} [{srch['interval'][0]:.3g}, " \
+                                                         f"{srch['interval'][1]:.3g}]"
+            ax.errorbar(x, r, yerr=[np.maximum(r - lo, 0), np.maximum(hi - r, 0)], fmt="o", ms=4, capsize=2,
+                        color=col, label=f"{ctrl} ({srch['status']}{where})")
+            if srch["boundary"] is not None:
+                ax.axvspan(*srch["interval"], color=col, alpha=0.15, lw=0)
+                ax.axvline(srch["boundary"], color=col, lw=1.0, ls="--")
+        else:
+            lv = [v["level"] for v in searches if v["boundary"] is not None]
+            bd = np.array([v["boundary"] for v in searches if v["boundary"] is not None], dtype=float)
+            band = np.array([v["interval"] for v in searches if v["boundary"] is not None], dtype=float)
+            if len(lv):
+                ax.plot(lv, bd, "o-", color=col, label=ctrl)
+                ax.fill_between(lv, band[:, 0], band[:, 1], color=col, alpha=0.15, lw=0)
+    if s["across"] is None:
+        ax.axhline(s["target"], color="0.3", lw=0.8, ls=":", label=f"target {s['target']:g}")
+        ax.set_xlabel(name)
+        ax.set_ylabel("success rate (status ok)")
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_title(f"Success rate against {s['parameter']}: probes (Wilson 95 % bars), boundary (dashed) and its "
+                     "interval (band)", fontsize=9)
+    else:
+        ax.set_xlabel(s["across"])
+        ax.set_ylabel(f"{name} where success = {s['target']:g}")
+        ax.set_title(f"Boundary curve: {s['parameter']} at success {s['target']:g} against {s['across']} "
+                     "(band: interval)", fontsize=9)
+    if s["range"][0] > 0 and s["range"][1] / s["range"][0] >= 10:
+        _log(ax, "x" if s["across"] is None else "y")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="best")
+    return fig

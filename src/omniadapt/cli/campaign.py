@@ -66,6 +66,25 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("--out", required=True, help="output folder of the replayed run")
     r.add_argument("--overwrite", action="store_true", help="replace an earlier replay in --out")
     r.set_defaults(func=_replay)
+    r = verbs.add_parser("boundary", help="find where each controller's success rate crosses a target",
+                         description="Bisection on the success rate over the campaign's other uncertainties: the "
+                                     "value of --parameter at which each controller's success rate crosses "
+                                     "--target, with a >= 95 %% interval (docs/campaigns.md). Every probe is a "
+                                     "campaign store under OUT, so --resume continues a search.", epilog=epilog)
+    r.add_argument("campaign", help="path of the campaign file (runs = draws per probe)")
+    r.add_argument("--parameter", required=True, help="an [uncertain] parameter of the file, e.g. sample_time")
+    r.add_argument("--target", type=float, default=0.95, help="success rate (default: %(default)s)")
+    r.add_argument("--range", type=float, nargs=2, metavar=("A", "B"), default=None,
+                   help="search range (default: the parameter's support in the file)")
+    r.add_argument("--across", default=None, help="a second [uncertain] parameter: trace the boundary curve")
+    r.add_argument("--across-range", type=float, nargs=2, metavar=("A", "B"), default=None,
+                   help="range of --across (default: its support)")
+    r.add_argument("--levels", type=int, default=5, help="with --across: values of it (default: %(default)s)")
+    r.add_argument("--steps", type=int, default=6, help="bisection steps (default: %(default)s)")
+    r.add_argument("--out", required=True, help="output folder (probe stores, boundary.json, report.html)")
+    r.add_argument("--resume", action="store_true", help="continue the search in --out")
+    r.add_argument("--chunk", type=int, default=None, help="runs per chunk of each probe (default: about 1 s)")
+    r.set_defaults(func=_boundary)
     p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
 
 
@@ -158,6 +177,32 @@ def _print_until(state: dict) -> None:
     print(f"--until {state['rule']!r}: " + ("met" if state["met"] else "NOT met, the budget is spent")
           + f" after {state['draws']} of at most {state['max_runs']} draws ({len(state['looks'])} looks); widest "
           "interval: " + ", ".join(f"{c} {w if isinstance(w, str) else format(w, '.3g')}" for c, w in widest.items()))
+
+
+def _boundary(args: argparse.Namespace) -> int:
+    from ..campaign import CampaignInterrupted, find_boundary, load_campaign, write_boundary_report
+
+    campaign = load_campaign(args.campaign)
+    cmd = " ".join(shlex.quote(a) for a in sys.argv[1:] if a != "--resume")
+    try:
+        result = find_boundary(campaign, args.out, args.parameter, args.target, range=args.range,
+                               across=args.across, across_range=args.across_range, levels=args.levels,
+                               steps=args.steps, resume=args.resume, chunk=args.chunk)
+    except KeyboardInterrupt as exc:  # CampaignInterrupted or a second Ctrl-C: every committed chunk is kept
+        done = f"{exc.done} of {exc.total} runs of a probe committed; " if isinstance(exc, CampaignInterrupted) else ""
+        print(f"omniadapt: stopped; {done}resume with: omniadapt {cmd} --resume", file=sys.stderr)
+        return 130
+    write_boundary_report(args.out)
+    for ctrl, searches in result["controllers"].items():
+        for v in searches:
+            at = "" if v["level"] is None else f" at {args.across} = {v['level']:.4g}"
+            if v["boundary"] is None:
+                print(f"{ctrl}{at}: success {v['status']} {args.target:g}")
+            else:
+                lo, hi = v["interval"]
+                print(f"{ctrl}{at}: {args.parameter} = {v['boundary']:.4g} [{lo:.4g}, {hi:.4g}]")
+    print(f"{result['runs']} runs; wrote {args.out}/: boundary.json, report.html, figures/boundary.png")
+    return 0
 
 
 def _report(args: argparse.Namespace) -> int:

@@ -1,0 +1,261 @@
+"""Boundary search: the value of one parameter at which a controller's success rate crosses a target.
+
+``omniadapt campaign boundary FILE --parameter sample_time --target 0.95 [--range a b] [--across d --levels 5]
+--out DIR``
+
+Over the campaign's other uncertainties: a probe at value ``x`` is the campaign with the parameter fixed to ``x``
+(the other parameters keep their draws: the same rows of the same design at every probe, and the same noise
+seeds, i.e. common random numbers), run into ``DIR/<controller>/<parameter>=<x>/`` as an ordinary campaign store.
+Its success rate is ``k / n`` over its ``runs`` draws, with a Wilson 95 % interval.
+
+Method: bisection on the estimated success rate, with a significance test at each probe. The two ends of the range
+are probed; if the target lies between their rates, each step probes the midpoint (geometric for a log-uniform
+parameter) and keeps the half whose ends straddle the target, ``steps`` times. Why not a logistic fit or
+probabilistic bisection: success against sample time (or friction, or an offset) is monotone but not logistic
+(a law works, then chatters, then diverges), and a misspecified curve gives a confident wrong answer; plain
+bisection assumes monotonicity only. The interval is distribution-free: if the success rate is monotone in the
+parameter, the boundary lies between the nearest probe whose rate is significantly above the target (Wilson
+lower bound above it) and the nearest one significantly below (upper bound below it), at >= 95 % confidence
+(each one-sided test is at 97.5 %). The estimate is the linear interpolation of the rate at the target between the
+last bracket. A side with no significant probe leaves the interval open to the end of the range.
+
+``--across Q --levels L`` traces the boundary curve over two parameters: one search at each of L values of Q
+(evenly spaced, geometric for a log-uniform Q), the rest as above. Every probe is a resumable store, and the
+search is a function of their rows, so ``--resume`` repeats the same probes and runs only what is missing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .._files import replace_durably
+from .distributions import CampaignError, LogUniform
+from .spec import Campaign, from_normalized, load_campaign
+from .stats import wilson
+from .store import STORE_NAME, open_store
+
+SETTINGS_NAME = "boundary_settings.json"
+RESULT_NAME = "boundary.json"
+STEPS = 6  # bisections: the bracket shrinks to 1/64 of the range
+LEVELS = 5
+
+
+@dataclasses.dataclass(frozen=True)
+class Probe:
+    """One tried value: ``ok`` of ``n`` runs with a result succeeded."""
+
+    x: float
+    ok: int
+    n: int
+
+    @property
+    def rate(self) -> float:
+        return self.ok / self.n if self.n else math.nan
+
+    @property
+    def ci(self) -> tuple[float, float]:
+        return wilson(self.ok, self.n)
+
+
+def _param(campaign: Campaign, name: str, flag: str):
+    for p in campaign.parameters:
+        if p.name == name:
+            return p
+    raise CampaignError(f"{flag} {name}: not an uncertain parameter of this campaign; uncertain: "
+                        f"{', '.join(campaign.parameter_names) or 'none'}")
+
+
+def _range(p, given, flag: str) -> tuple[float, float]:
+    lo, hi = p.dist.support()
+    if given is None:
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise CampaignError(f"{flag} {p.name}: its distribution is unbounded; give {flag.replace('parameter', 'range')} A B")
+        return float(lo), float(hi)
+    a, b = (float(v) for v in given)
+    if not a < b:
+        raise CampaignError(f"range {a:g} {b:g} of {p.name}: needs A < B")
+    if a < lo or b > hi:
+        raise CampaignError(f"range {a:g} {b:g} of {p.name}: outside its support [{lo:g}, {hi:g}] in the campaign "
+                            "file; widen the distribution there, or narrow the range")
+    return a, b
+
+
+def _mid(a: float, b: float, log: bool) -> float:
+    return math.sqrt(a * b) if log else 0.5 * (a + b)
+
+
+def _levels(a: float, b: float, n: int, log: bool) -> list[float]:
+    return (np.geomspace(a, b, n) if log else np.linspace(a, b, n)).tolist()
+
+
+class _Searcher:
+    """Runs probes into DIR/<controller>/<name=value...>/ and reads their rates."""
+
+    def __init__(self, campaign: Campaign, out: Path, progress, chunk: int | None):
+        self.campaign, self.out, self.progress, self.chunk = campaign, out, progress, chunk
+        self.runs = 0  # runs a probe store holds, summed over probes
+
+    def probe(self, ctrl: str, fixed: dict[str, float]) -> Probe:
+        from .runner import run_campaign
+
+        n = self.campaign.normalized
+        uncertain = {**n["uncertain"], **{k: {"dist": "choice", "values": [v]} for k, v in fixed.items()}}
+        sub = from_normalized({**n, "controllers": [ctrl], "uncertain": uncertain}, self.campaign.source)
+        folder = self.out / ctrl / "_".join(f"{k}={v!r}" for k, v in fixed.items())
+        run_campaign(sub, folder, resume=True, progress=self.progress, chunk=self.chunk).close()
+        with open_store(folder) as store:
+            count = store.count()
+        ok, n_res = count.get("ok", 0), sum(v for s, v in count.items() if s != "error")
+        self.runs += sum(count.values())
+        return Probe(float(next(iter(fixed.values()))), ok, n_res)
+
+
+def _search(probe, a: float, b: float, target: float, steps: int, log: bool) -> dict:
+    """The bisection of one controller on [a, b] (see the module text)."""
+    tried = {x: probe(x) for x in (a, b)}
+    pa, pb = tried[a].rate, tried[b].rate
+    if pa >= target and pb >= target:
+        status = "above over the range"
+    elif pa < target and pb < target:
+        status = "below over the range"
+    else:
+        status = "crossed"
+        good, bad = (a, b) if pa >= target else (b, a)
+        for _ in range(steps):
+            m = _mid(good, bad, log)
+            tried[m] = probe(m)
+            good, bad = (m, bad) if tried[m].rate >= target else (good, m)
+    pts = sorted(tried.values(), key=lambda p: p.x)
+    out = {"status": status, "points": [{"x": p.x, "ok": p.ok, "n": p.n, "rate": p.rate, "ci95": list(p.ci)}
+                                        for p in pts]}
+    if status != "crossed":
+        out.update(boundary=None, interval=None)
+        return out
+    g, f = tried[good], tried[bad]
+    t = (g.rate - target) / (g.rate - f.rate) if g.rate != f.rate else 0.5
+    out["boundary"] = (math.exp(math.log(g.x) + t * (math.log(f.x) - math.log(g.x))) if log
+                       else g.x + t * (f.x - g.x))
+    success_low = good < bad  # the law succeeds at the low end of the range
+    above = [p.x for p in pts if p.ci[0] > target]
+    below = [p.x for p in pts if p.ci[1] < target]
+    if success_low:
+        lo, hi = max(above, default=a), min(below, default=b)
+    else:
+        lo, hi = max(below, default=a), min(above, default=b)
+    out["interval"] = [lo, hi]
+    out["open"] = [not (above if success_low else below), not (below if success_low else above)]
+    out["success_side"] = "low" if success_low else "high"
+    return out
+
+
+def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, parameter: str, target: float = 0.95, *,
+                  range: tuple[float, float] | None = None, across: str | None = None,  # noqa: A002
+                  across_range: tuple[float, float] | None = None, levels: int = LEVELS, steps: int = STEPS,
+                  resume: bool = False, progress: bool | None = None, chunk: int | None = None) -> dict:
+    """The value of ``parameter`` at which each controller's success rate crosses ``target``, with a >= 95 %
+    interval, over the campaign's other uncertainties (module text: the method and why); ``chunk`` goes to each
+    probe's run_campaign. With ``across``, one
+    search per level of that second parameter (the boundary curve). Writes ``out_dir/boundary.json`` and returns
+    it: ``{"settings", "runs", "controllers": {controller: [search per level]}}``, a search being ``{"status",
+    "boundary", "interval", "points", "level"}``."""
+    if not isinstance(campaign, Campaign):
+        campaign = load_campaign(campaign)
+    if not (isinstance(target, (int, float)) and 0.0 < target < 1.0):
+        raise CampaignError(f"--target {target!r}: must be a success rate strictly between 0 and 1")
+    for name, value, lo in (("--steps", steps, 1), ("--levels", levels, 2)):
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= 50:
+            raise CampaignError(f"{name} {value!r}: must be a whole number from {lo} to 50")
+    if campaign.method == "grid":
+        raise CampaignError("boundary search: [sampling] method = \"grid\" fixes every value; draw the other "
+                            "uncertainties with method = random, sobol or lhs")
+    p = _param(campaign, parameter, "--parameter")
+    a, b = _range(p, range, "--parameter")
+    log = isinstance(p.dist, LogUniform)
+    grid = [None]
+    if across is not None:
+        if across == parameter:
+            raise CampaignError(f"--across {across}: the same parameter as --parameter; choose another")
+        q = _param(campaign, across, "--across")
+        qa, qb = _range(q, across_range, "--across")
+        grid = _levels(qa, qb, levels, isinstance(q.dist, LogUniform))
+    elif across_range is not None:
+        raise CampaignError("--across-range needs --across")
+    out = Path(out_dir)
+    settings = {"campaign": campaign.hash, "parameter": parameter, "target": float(target), "range": [a, b],
+                "across": across, "levels": grid, "steps": steps}
+    path = out / SETTINGS_NAME
+    if path.exists():
+        if not resume:
+            raise CampaignError(f"{path} exists: add --resume to continue that search, or choose another --out")
+        if json.loads(path.read_text()) != settings:
+            raise CampaignError(f"{path} holds another search (campaign, parameter, target, range or levels "
+                                "differ); use a new --out")
+    elif (out / STORE_NAME).exists() or (out.exists() and any(out.iterdir()) and not resume):
+        raise CampaignError(f"{out}: not empty and not a boundary search; choose another --out")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        _write(path, settings)
+    searcher = _Searcher(campaign, out, progress, chunk)
+    results = {}
+    for ctrl in campaign.controllers:
+        results[ctrl] = []
+        for level in grid:
+            def probe(x, c=ctrl, lev=level):
+                return searcher.probe(c, {parameter: x, **({} if lev is None else {across: lev})})
+
+            results[ctrl].append({"level": level, **_search(probe, a, b, float(target), steps, log)})
+    summary = {"settings": {**settings, "runs_per_probe": campaign.runs,
+                            "unit": p.unit, "controllers": list(campaign.controllers)},
+               "runs": searcher.runs, "controllers": results}
+    _write(out / RESULT_NAME, summary)
+    return summary
+
+
+def _write(path: Path, data: dict) -> None:
+    from .summary import json_safe
+
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
+    replace_durably(tmp, path)
+
+
+def write_boundary_report(out_dir: str | Path) -> Path:
+    """``report.html`` and ``figures/boundary.png`` (and .pdf) of the search in ``out_dir``, from boundary.json."""
+    import html
+
+    from . import figures
+    from .report import CSS, FIGURES_DIR, _atomic_write, _fmt, _img, _save, _table
+
+    out = Path(out_dir)
+    result = json.loads((out / RESULT_NAME).read_text())
+    s = result["settings"]
+    (out / FIGURES_DIR).mkdir(exist_ok=True)
+    pngs = {"boundary": _save(figures.boundary_figure(result), out / FIGURES_DIR / "boundary")}
+    head = ["controller", *(["level of " + s["across"]] if s["across"] else []), "status",
+            f"boundary {s['parameter']}", "interval (>= 95 %)", "probes"]
+    body = [[html.escape(c), *([_fmt(v["level"])] if s["across"] else []), html.escape(v["status"]),
+             _fmt(v["boundary"]), "–" if v["interval"] is None else
+             f"[{_fmt(v['interval'][0])}, {_fmt(v['interval'][1])}]" + (" (open)" if any(v.get("open", [])) else ""),
+             len(v["points"])] for c, searches in result["controllers"].items() for v in searches]
+    pts = [[html.escape(c), *([_fmt(v["level"])] if s["across"] else []), _fmt(p["x"]), p["ok"], p["n"],
+            f"{_fmt(p['rate'])} [{_fmt(p['ci95'][0])}, {_fmt(p['ci95'][1])}]"]
+           for c, searches in result["controllers"].items() for v in searches for p in v["points"]]
+    title = f"Boundary search: {s['parameter']} at success rate {s['target']:g}"
+    doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+           f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1><p>Range [{_fmt(s['range'][0])}, "
+           f"{_fmt(s['range'][1])}] {html.escape(s.get('unit', ''))}, {s['runs_per_probe']} draws of the "
+           f"campaign's other uncertainties per probe (the same draws at every probe), {s['steps']} bisection "
+           f"steps; {result['runs']} runs in all. The interval lies between the nearest probes whose Wilson 95 % "
+           "interval is wholly above and wholly below the target (valid if success is monotone in the "
+           "parameter); open: no such probe on a side, the range end stands in.</p>"
+           + _table(head, body) + _img(pngs, "boundary", "boundary") + "<h2>Probes</h2>"
+           + _table(["controller", *(["level"] if s["across"] else []), s["parameter"], "ok", "runs",
+                     "success [95 % CI]"], pts) + "</body></html>\n")
+    _atomic_write(out / "report.html", doc)
+    return out / "report.html"
+
