@@ -40,8 +40,9 @@ pytest.importorskip("SALib")
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 SIM = {"t_final": 12.0, "mode": "sampled", "sample_time": 0.005}
 
-# The final error of the proposed law depends on m only: pid.kp is a gain of the PID, which the proposed runs never
-# read (and nothing is noisy), so for the proposed law pid.kp is irrelevant by construction.
+# The final error of the proposed law depends on m only: pid.kp is a gain of the PID (an [uncertain] entry needs its
+# controller listed, so the PID runs too), which the proposed runs never read (and nothing is noisy), so for the
+# proposed law pid.kp is irrelevant by construction.
 SOBOL = {"controllers": ["proposed", "pid"], "runs": 128 * 4, "seed": 3, "save_series": "none", "simulation": SIM,
          "sampling": {"method": "saltelli"},
          "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 11.0},
@@ -60,9 +61,15 @@ def _env() -> dict:
     return env
 
 
-def _cli(args, cwd, **kw):
-    return subprocess.run([sys.executable, "-m", "omniadapt", *args], cwd=cwd, env=_env(), capture_output=True,
-                          text=True, timeout=600, **kw)
+def _cli(args, cwd, capsys, monkeypatch):
+    """The entry point in this process (a subprocess costs seconds of imports): (exit status, stdout, stderr)."""
+    from omniadapt.cli.main import main
+
+    monkeypatch.chdir(cwd)
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
 
 
 def _rows(path: Path, where: str = "") -> list[tuple]:
@@ -237,23 +244,23 @@ def test_until_budget_spent_is_reported(tmp_path):
     assert not state["met"] and state["draws"] == 40
 
 
-def test_until_cli_bad_input_one_line_exit_2(tmp_path):
+def test_until_cli_bad_input_one_line_exit_2(tmp_path, capsys, monkeypatch):
     (tmp_path / "c.toml").write_text(tomli_w.dumps(UNTIL))
     (tmp_path / "lhs.toml").write_text(tomli_w.dumps({**UNTIL, "sampling": {"method": "lhs"}}))
     for args in (["c.toml", "--until", "success_ci ~ 1"], ["lhs.toml", "--until", "success_ci < 0.1"],
                  ["c.toml", "--max-runs", "10"]):
-        done = _cli(["campaign", "run", *args, "--out", "o"], tmp_path)
-        assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+        code, _, err = _cli(["campaign", "run", *args, "--out", "o"], tmp_path, capsys, monkeypatch)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
         assert not (tmp_path / "o").exists()
 
 
-def test_until_sigkill_then_resume_loses_and_repeats_nothing(tmp_path):
+def test_until_sigkill_then_resume_loses_and_repeats_nothing(tmp_path, capsys, monkeypatch):
     (tmp_path / "c.toml").write_text(tomli_w.dumps(UNTIL))
     args = ["campaign", "run", "c.toml", "--out", "o", "--until", "success_ci < 0.03", "--chunk", "10"]
     _kill_after(args, tmp_path, tmp_path / "o", 110)  # past the first look, inside the second
-    done = _cli([*args, "--resume"], tmp_path)
-    assert done.returncode == 0, done.stderr
-    assert "met after" in done.stdout
+    code, out, err = _cli([*args, "--resume"], tmp_path, capsys, monkeypatch)
+    assert code == 0, err
+    assert "met after" in out
     ref = tmp_path / "ref"
     state = run_until(parse_campaign(UNTIL), ref, "success_ci < 0.03")
     assert _rows(tmp_path / "o") == _rows(ref)
@@ -294,25 +301,25 @@ def test_bisection_says_when_the_target_is_not_crossed():
     assert res["status"] == "crossed" and res["success_side"] == "high"
 
 
-def test_boundary_bad_input(tmp_path):
+def test_boundary_bad_input(tmp_path, capsys, monkeypatch):
     (tmp_path / "b.toml").write_text(tomli_w.dumps(BOUNDARY))
     for args, what in ((["--parameter", "J"], "not an uncertain parameter"),
                        (["--parameter", "sample_time", "--range", "0.001", "0.1"], "outside its support"),
                        (["--parameter", "sample_time", "--target", "1.5"], "--target")):
-        done = _cli(["campaign", "boundary", "b.toml", *args, "--out", "o"], tmp_path)
-        assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
-        assert what in done.stderr and not (tmp_path / "o").exists()
+        code, _, err = _cli(["campaign", "boundary", "b.toml", *args, "--out", "o"], tmp_path, capsys, monkeypatch)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert what in err and not (tmp_path / "o").exists()
 
 
-def test_boundary_sigkill_then_resume_loses_and_repeats_nothing(tmp_path):
+def test_boundary_sigkill_then_resume_loses_and_repeats_nothing(tmp_path, capsys, monkeypatch):
     (tmp_path / "b.toml").write_text(tomli_w.dumps(BOUNDARY))
     args = ["campaign", "boundary", "b.toml", "--parameter", "sample_time", "--target", "0.9", "--steps", "4",
             "--out", "o", "--chunk", "4"]
     _kill_after(args, tmp_path, tmp_path / "o", 30)  # inside the third probe
-    again = _cli(args, tmp_path)
-    assert again.returncode == 2 and "--resume" in again.stderr  # a search is never silently restarted
-    done = _cli([*args, "--resume"], tmp_path)
-    assert done.returncode == 0, done.stderr
+    code, _, err = _cli(args, tmp_path, capsys, monkeypatch)
+    assert code == 2 and "--resume" in err  # a search is never silently restarted
+    code, _, err = _cli([*args, "--resume"], tmp_path, capsys, monkeypatch)
+    assert code == 0, err
     ref = find_boundary(parse_campaign(BOUNDARY), tmp_path / "ref", "sample_time", 0.9, steps=4, chunk=4)
     got = json.loads((tmp_path / "o" / "boundary.json").read_text())
     assert got["controllers"] == json.loads(json.dumps(ref["controllers"]))

@@ -74,7 +74,8 @@ def _range(p, given, flag: str) -> tuple[float, float]:
     lo, hi = p.dist.support()
     if given is None:
         if not (math.isfinite(lo) and math.isfinite(hi)):
-            raise CampaignError(f"{flag} {p.name}: its distribution is unbounded; give {flag.replace('parameter', 'range')} A B")
+            option = "--across-range" if flag == "--across" else "--range"
+            raise CampaignError(f"{flag} {p.name}: its distribution is unbounded; give {option} A B")
         return float(lo), float(hi)
     a, b = (float(v) for v in given)
     if not a < b:
