@@ -323,7 +323,11 @@ def test_boundary_sigkill_then_resume_loses_and_repeats_nothing(tmp_path, capsys
     ref = find_boundary(parse_campaign(BOUNDARY), tmp_path / "ref", "sample_time", 0.9, steps=4, chunk=4)
     got = json.loads((tmp_path / "o" / "boundary.json").read_text())
     assert got["controllers"] == json.loads(json.dumps(ref["controllers"]))
-    assert got["runs"] == ref["runs"] == 6 * BOUNDARY["runs"]
+    assert got["runs"] == ref["runs"] == _stored(tmp_path / "o")
+    for v in got["controllers"]["proposed"][0]["points"]:  # a probe grows only while its interval holds the target
+        lo, hi = v["ci95"]
+        assert v["n"] == BOUNDARY["runs"] or (v["n"] <= 4 * BOUNDARY["runs"] and v["n"] % BOUNDARY["runs"] == 0)
+        assert v["n"] == 4 * BOUNDARY["runs"] or not lo <= 0.9 <= hi
     for probe in (tmp_path / "ref").glob("proposed/*"):
         assert _rows(tmp_path / "o" / "proposed" / probe.name) == _rows(probe)
     _no_repeats(tmp_path / "o")

@@ -6,7 +6,9 @@
 Over the campaign's other uncertainties: a probe at value ``x`` is the campaign with the parameter fixed to ``x``
 (the other parameters keep their draws: the same rows of the same design at every probe, and the same noise
 seeds, i.e. common random numbers), run into ``DIR/<controller>/<parameter>=<x>/`` as an ordinary campaign store.
-Its success rate is ``k / n`` over its ``runs`` draws, with a Wilson 95 % interval.
+Its success rate is ``k / n`` over its ``runs`` draws, with a Wilson 95 % interval; while that interval holds the
+target, the probe doubles its draws (the next rows of the same design), up to ``max_draws``: a sequential test
+that spends draws only where the rate is close to the target.
 
 Method: bisection on the estimated success rate, with a significance test at each probe. The two ends of the range
 are probed; if the target lies between their rates, each step probes the midpoint (geometric for a log-uniform
@@ -95,25 +97,35 @@ def _levels(a: float, b: float, n: int, log: bool) -> list[float]:
 
 
 class _Searcher:
-    """Runs probes into DIR/<controller>/<name=value...>/ and reads their rates."""
+    """Runs probes into DIR/<controller>/<name=value...>/ and reads their rates. A probe whose Wilson interval
+    holds the target gets twice the draws (the next ones of the same design), up to ``max_draws``."""
 
-    def __init__(self, campaign: Campaign, out: Path, progress, chunk: int | None):
+    def __init__(self, campaign: Campaign, out: Path, progress, chunk: int | None, target: float, max_draws: int):
         self.campaign, self.out, self.progress, self.chunk = campaign, out, progress, chunk
-        self.runs = 0  # runs a probe store holds, summed over probes
+        self.target, self.max_draws = target, max_draws
+        self.runs = 0  # runs the probe stores hold, summed over probes
 
     def probe(self, ctrl: str, fixed: dict[str, float]) -> Probe:
         from .runner import run_campaign
 
         n = self.campaign.normalized
         uncertain = {**n["uncertain"], **{k: {"dist": "choice", "values": [v]} for k, v in fixed.items()}}
-        sub = from_normalized({**n, "controllers": [ctrl], "uncertain": uncertain}, self.campaign.source)
+        sub = from_normalized({**n, "controllers": [ctrl], "uncertain": uncertain, "runs": self.max_draws},
+                              self.campaign.source)
         folder = self.out / ctrl / "_".join(f"{k}={v!r}" for k, v in fixed.items())
-        run_campaign(sub, folder, resume=True, progress=self.progress, chunk=self.chunk).close()
-        with open_store(folder) as store:
-            count = store.count()
-        ok, n_res = count.get("ok", 0), sum(v for s, v in count.items() if s != "error")
-        self.runs += sum(count.values())
-        return Probe(float(next(iter(fixed.values()))), ok, n_res)
+        draws = min(self.campaign.runs, self.max_draws)
+        while True:
+            run_campaign(sub, folder, resume=True, progress=self.progress, chunk=self.chunk, draws=draws).close()
+            with open_store(folder) as store:
+                rows = [r for r in store.runs() if r["draw"] < draws]
+            ok = sum(r["status"] == "ok" for r in rows)
+            probe = Probe(float(next(iter(fixed.values()))), ok, sum(r["status"] != "error" for r in rows))
+            lo, hi = probe.ci
+            if not lo <= self.target <= hi or draws >= self.max_draws:
+                break
+            draws = min(2 * draws, self.max_draws)
+        self.runs += len(rows)
+        return probe
 
 
 def _search(probe, a: float, b: float, target: float, steps: int, log: bool) -> dict:
@@ -157,10 +169,13 @@ def _search(probe, a: float, b: float, target: float, steps: int, log: bool) -> 
 def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, parameter: str, target: float = 0.95, *,
                   range: tuple[float, float] | None = None, across: str | None = None,  # noqa: A002
                   across_range: tuple[float, float] | None = None, levels: int = LEVELS, steps: int = STEPS,
-                  resume: bool = False, progress: bool | None = None, chunk: int | None = None) -> dict:
+                  max_draws: int | None = None, resume: bool = False, progress: bool | None = None,
+                  chunk: int | None = None) -> dict:
     """The value of ``parameter`` at which each controller's success rate crosses ``target``, with a >= 95 %
     interval, over the campaign's other uncertainties (module text: the method and why); ``chunk`` goes to each
-    probe's run_campaign. With ``across``, one
+    probe's run_campaign. A probe starts with the campaign's ``runs`` draws and doubles them while its interval
+    holds the target, up to ``max_draws`` (default 4 x runs for a random or sobol design, whose first rows do not
+    depend on their number; runs otherwise). With ``across``, one
     search per level of that second parameter (the boundary curve). Writes ``out_dir/boundary.json`` and returns
     it: ``{"settings", "runs", "controllers": {controller: [search per level]}}``, a search being ``{"status",
     "boundary", "interval", "points", "level"}``."""
@@ -186,9 +201,19 @@ def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, paramete
         grid = _levels(qa, qb, levels, isinstance(q.dist, LogUniform))
     elif across_range is not None:
         raise CampaignError("--across-range needs --across")
+    from .until import PREFIX_METHODS
+
+    prefix = campaign.method in PREFIX_METHODS
+    if max_draws is None:
+        max_draws = 4 * campaign.runs if prefix else campaign.runs
+    if isinstance(max_draws, bool) or not isinstance(max_draws, int) or max_draws < campaign.runs:
+        raise CampaignError(f"--max-draws {max_draws!r}: must be a whole number >= the file's runs = {campaign.runs}")
+    if max_draws > campaign.runs and not prefix:
+        raise CampaignError(f"--max-draws {max_draws}: adding draws to a probe needs [sampling] method = \"random\" "
+                            f"or \"sobol\" (a {campaign.method} design changes its first rows with their number)")
     out = Path(out_dir)
     settings = {"campaign": campaign.hash, "parameter": parameter, "target": float(target), "range": [a, b],
-                "across": across, "levels": grid, "steps": steps}
+                "across": across, "levels": grid, "steps": steps, "max_draws": max_draws}
     path = out / SETTINGS_NAME
     if path.exists():
         if not resume:
@@ -201,7 +226,7 @@ def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, paramete
     else:
         out.mkdir(parents=True, exist_ok=True)
         _write(path, settings)
-    searcher = _Searcher(campaign, out, progress, chunk)
+    searcher = _Searcher(campaign, out, progress, chunk, float(target), max_draws)
     results = {}
     for ctrl in campaign.controllers:
         results[ctrl] = []
@@ -250,7 +275,8 @@ def write_boundary_report(out_dir: str | Path) -> Path:
     doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
            f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1><p>Range [{_fmt(s['range'][0])}, "
            f"{_fmt(s['range'][1])}] {html.escape(s.get('unit', ''))}, {s['runs_per_probe']} draws of the "
-           f"campaign's other uncertainties per probe (the same draws at every probe), {s['steps']} bisection "
+           f"campaign's other uncertainties per probe, doubled while its interval holds the target, up to "
+           f"{s['max_draws']} (the same draws at every probe), {s['steps']} bisection "
            f"steps; {result['runs']} runs in all. The interval lies between the nearest probes whose Wilson 95 % "
            "interval is wholly above and wholly below the target (valid if success is monotone in the "
            "parameter); open: no such probe on a side, the range end stands in.</p>"

@@ -201,11 +201,13 @@ def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
     return fig
 
 
-def sobol_bars(campaign, by_metric: dict, metrics=("final_error", "success")) -> Figure | None:
+def sobol_bars(campaign, by_metric: dict) -> Figure | None:
     """First-order (S1) and total (ST) Sobol indices with their bootstrap 95 % intervals: one row per controller,
-    one column per metric."""
+    a column for the final error and one for success (the RMS error instead when no controller's success
+    varies)."""
     names = list(campaign.parameter_names)
-    metrics = [m for m in metrics if m in by_metric]
+    varies = any(not math.isnan(v["ST"]) for per in by_metric.get("success", {}).values() for v in per.values())
+    metrics = [m for m in ("final_error", "success" if varies else "rms_error") if m in by_metric]
     if not names or not metrics:
         return None
     from .sobol import METRICS

@@ -141,7 +141,8 @@ def sobol_indices(out_dir: str | Path, metric: str = "final_error") -> dict[str,
 
 def verdict(indices: dict[str, dict[str, float]]) -> str:
     """One sentence: which parameters explain most of the variance, and whether the intervals are narrow enough to
-    say so (the leader's total-index interval clear of the runner-up's, and every S1 interval narrower than 0.2)."""
+    say so: the smallest leading group (by total index) whose ST intervals all lie above every other parameter's,
+    and whether every half-width is below 0.1 (enough to size the indices, not only to rank them)."""
     live = {n: v for n, v in indices.items() if not math.isnan(v["ST"])}
     if not live:
         return "no variance: every run has the same value"
@@ -149,10 +150,15 @@ def verdict(indices: dict[str, dict[str, float]]) -> str:
     total = sum(max(v["S1"], 0.0) for v in live.values())
     lead = [n for n in ranked if live[n]["ST"] >= 0.1][:3] or ranked[:1]
     text = ", ".join(f"{n} (ST {live[n]['ST']:.2f} ± {live[n]['ST_conf']:.2f})" for n in lead)
-    clear = len(ranked) < 2 or (live[ranked[0]]["ST"] - live[ranked[0]]["ST_conf"]
-                                > live[ranked[1]]["ST"] + live[ranked[1]]["ST_conf"])
+    low = lambda n: live[n]["ST"] - live[n]["ST_conf"]
+    high = lambda n: live[n]["ST"] + live[n]["ST_conf"]
+    group = next((ranked[:k] for k in range(1, len(ranked)) if min(map(low, ranked[:k])) > max(map(high, ranked[k:]))),
+                 None if len(ranked) > 1 else ranked)
     narrow = all(v["S1_conf"] < 0.1 and v["ST_conf"] < 0.1 for v in live.values())
-    ok = "narrow enough to say so" if clear and narrow else (
-        "narrow enough to rank the first, not to size every index (more base points)" if clear else
-        "too wide to rank them: add base points")
+    if group is None:
+        ok = "too wide to single out any parameter: add base points"
+    else:
+        who = ", ".join(group)
+        ok = (f"narrow enough to say so ({who} clear of the rest)" if narrow else
+              f"narrow enough to single out {who}, too wide to size every index (more base points)")
     return f"most variance from {text}; first-order indices sum to {total:.2f}; intervals {ok}"

@@ -81,6 +81,9 @@ def add_parser(sub, epilog: str) -> None:
                    help="range of --across (default: its support)")
     r.add_argument("--levels", type=int, default=5, help="with --across: values of it (default: %(default)s)")
     r.add_argument("--steps", type=int, default=6, help="bisection steps (default: %(default)s)")
+    r.add_argument("--max-draws", type=int, default=None, metavar="N",
+                   help="draws a probe may grow to while its interval holds the target (default: 4 x the file's "
+                        "runs for method random or sobol, else runs)")
     r.add_argument("--out", required=True, help="output folder (probe stores, boundary.json, report.html)")
     r.add_argument("--resume", action="store_true", help="continue the search in --out")
     r.add_argument("--chunk", type=int, default=None, help="runs per chunk of each probe (default: about 1 s)")
@@ -187,7 +190,7 @@ def _boundary(args: argparse.Namespace) -> int:
     try:
         result = find_boundary(campaign, args.out, args.parameter, args.target, range=args.range,
                                across=args.across, across_range=args.across_range, levels=args.levels,
-                               steps=args.steps, resume=args.resume, chunk=args.chunk)
+                               steps=args.steps, max_draws=args.max_draws, resume=args.resume, chunk=args.chunk)
     except KeyboardInterrupt as exc:  # CampaignInterrupted or a second Ctrl-C: every committed chunk is kept
         done = f"{exc.done} of {exc.total} runs of a probe committed; " if isinstance(exc, CampaignInterrupted) else ""
         print(f"omniadapt: stopped; {done}resume with: omniadapt {cmd} --resume", file=sys.stderr)
