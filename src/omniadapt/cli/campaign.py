@@ -176,10 +176,11 @@ def _print_summary(summary: dict) -> None:
 
 def _print_until(state: dict) -> None:
     last = state["looks"][-1]
-    widest = {c: max(w.values()) for c, w in last["widths"].items()}
+    fmt = lambda w: w if isinstance(w, str) else format(w, ".3g")  # "inf" as JSON holds it
     print(f"--until {state['rule']!r}: " + ("met" if state["met"] else "NOT met, the budget is spent")
-          + f" after {state['draws']} of at most {state['max_runs']} draws ({len(state['looks'])} looks); widest "
-          "interval: " + ", ".join(f"{c} {w if isinstance(w, str) else format(w, '.3g')}" for c, w in widest.items()))
+          + f" after {state['draws']} of at most {state['max_runs']} draws ({len(state['looks'])} looks); widths: "
+          + "; ".join(f"{c} " + ", ".join(f"{cl.split()[0]} {fmt(w)}" for cl, w in widths.items())
+                      for c, widths in last["widths"].items()))
 
 
 def _boundary(args: argparse.Namespace) -> int:
