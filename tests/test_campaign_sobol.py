@@ -218,9 +218,10 @@ def test_quantile_interval_covers_with_95_percent(n, q):
         assert stats.binom.cdf(n - 1, n, q / 100) < 0.975 or n * q / 100 < 1
         return
     l, u = int(lo) + 1, int(hi) + 1
-    cover = lambda l_, u_: stats.binom.cdf(u_ - 1, n, q / 100) - stats.binom.cdf(l_ - 1, n, q / 100)
-    assert cover(l, u) >= 0.95
-    assert cover(l + 1, u) < 0.975 or cover(l, u - 1) < 0.975  # each tail is as tight as 2.5 % allows
+    F = lambda k: stats.binom.cdf(k, n, q / 100)  # P(B <= k)
+    assert F(u - 1) - F(l - 1) >= 0.95  # P(l <= B < u): the pair covers the percentile
+    assert F(l - 1) <= 0.025 < F(l)  # l is the largest with at most 2.5 % below it
+    assert 1 - F(u - 1) <= 0.025 < 1 - F(u - 2)  # u the smallest with at most 2.5 % above
 
 
 def test_until_stops_within_budget_and_equals_a_fixed_store(tmp_path):
