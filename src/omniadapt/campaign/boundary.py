@@ -167,7 +167,7 @@ def _search(probe, a: float, b: float, target: float, steps: int, log: bool) -> 
 
 
 def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, parameter: str, target: float = 0.95, *,
-                  range: tuple[float, float] | None = None, across: str | None = None,  # noqa: A002
+                  range: tuple[float, float] | None = None, across: str | None = None,
                   across_range: tuple[float, float] | None = None, levels: int = LEVELS, steps: int = STEPS,
                   max_draws: int | None = None, resume: bool = False, progress: bool | None = None,
                   chunk: int | None = None) -> dict:

@@ -1,4 +1,4 @@
-"""``omniadapt campaign run | report | replay``: robustness campaigns from the command line.
+"""``omniadapt campaign run | report | replay | boundary``: robustness campaigns from the command line.
 
 Bad input exits 2 with one line (a CampaignError is a ScenarioError, which the entry point turns into that);
 Ctrl-C during ``run`` commits the chunk in flight (with ``--executor dask``: cancels the tasks in flight and commits
@@ -25,8 +25,8 @@ examples/campaigns/."""
 
 
 def add_parser(sub, epilog: str) -> None:
-    """Register ``campaign`` and its three verbs on the entry point's subparsers."""
-    p = sub.add_parser("campaign", help="robustness campaigns: run, report, replay",
+    """Register ``campaign`` and its verbs on the entry point's subparsers."""
+    p = sub.add_parser("campaign", help="robustness campaigns: run, report, replay, boundary",
                        description="Many uncertain robots, every controller on the same draws, a resumable "
                                    "store (DIR/campaign.sqlite) and a report.", epilog=epilog)
     verbs = p.add_subparsers(dest="verb", metavar="VERB", parser_class=type(p))
@@ -69,7 +69,7 @@ def add_parser(sub, epilog: str) -> None:
     r = verbs.add_parser("boundary", help="find where each controller's success rate crosses a target",
                          description="Bisection on the success rate over the campaign's other uncertainties: the "
                                      "value of --parameter at which each controller's success rate crosses "
-                                     "--target, with a >= 95 %% interval (docs/campaigns.md). Every probe is a "
+                                     "--target, with a >= 95 % interval (docs/campaigns.md). Every probe is a "
                                      "campaign store under OUT, so --resume continues a search.", epilog=epilog)
     r.add_argument("campaign", help="path of the campaign file (runs = draws per probe)")
     r.add_argument("--parameter", required=True, help="an [uncertain] parameter of the file, e.g. sample_time")
