@@ -235,8 +235,9 @@ def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, paramete
                 return searcher.probe(c, {parameter: x, **({} if lev is None else {across: lev})})
 
             results[ctrl].append({"level": level, **_search(probe, a, b, float(target), steps, log)})
-    summary = {"settings": {**settings, "runs_per_probe": campaign.runs,
-                            "unit": p.unit, "controllers": list(campaign.controllers)},
+    summary = {"settings": {**settings, "runs_per_probe": campaign.runs, "unit": p.unit,
+                            "across_unit": None if across is None else q.unit,
+                            "controllers": list(campaign.controllers)},
                "runs": searcher.runs, "controllers": results}
     _write(out / RESULT_NAME, summary)
     return summary

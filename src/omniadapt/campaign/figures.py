@@ -267,12 +267,13 @@ def boundary_figure(result: dict) -> Figure:
                 ax.axvspan(*srch["interval"], color=col, alpha=0.15, lw=0)
                 ax.axvline(srch["boundary"], color=col, lw=1.0, ls="--")
         else:
-            lv = [v["level"] for v in searches if v["boundary"] is not None]
-            bd = np.array([v["boundary"] for v in searches if v["boundary"] is not None], dtype=float)
-            band = np.array([v["interval"] for v in searches if v["boundary"] is not None], dtype=float)
-            if len(lv):
-                ax.plot(lv, bd, "o-", color=col, label=ctrl)
-                ax.fill_between(lv, band[:, 0], band[:, 1], color=col, alpha=0.15, lw=0)
+            found = [v for v in searches if v["boundary"] is not None]
+            if found:  # an interval per level: bars, not a band (nothing is known between the levels)
+                lv = np.array([v["level"] for v in found], dtype=float)
+                bd = np.array([v["boundary"] for v in found], dtype=float)
+                band = np.array([v["interval"] for v in found], dtype=float)
+                ax.errorbar(lv, bd, yerr=[bd - band[:, 0], band[:, 1] - bd], fmt="o-", capsize=4, color=col,
+                            label=ctrl)
     if s["across"] is None:
         ax.axhline(s["target"], color="0.3", lw=0.8, ls=":", label=f"target {s['target']:g}")
         ax.set_xlabel(name)
@@ -281,10 +282,10 @@ def boundary_figure(result: dict) -> Figure:
         ax.set_title(f"Success rate against {s['parameter']}: probes (Wilson 95 % bars), boundary (dashed) and its "
                      "interval (band)", fontsize=9)
     else:
-        ax.set_xlabel(s["across"])
+        ax.set_xlabel(s["across"] + (f" [{s['across_unit']}]" if s.get("across_unit") else ""))
         ax.set_ylabel(f"{name} where success = {s['target']:g}")
         ax.set_title(f"Boundary curve: {s['parameter']} at success {s['target']:g} against {s['across']} "
-                     "(band: interval)", fontsize=9)
+                     "(bars: interval)", fontsize=9)
     if s["range"][0] > 0 and s["range"][1] / s["range"][0] >= 10:
         _log(ax, "x" if s["across"] is None else "y")
     ax.grid(alpha=0.3, which="both")
