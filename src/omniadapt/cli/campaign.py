@@ -151,6 +151,8 @@ def _run(args: argparse.Namespace) -> int:
     _print_summary(summary)
     if args.until is not None:
         _print_until(summary["until"])
+    for ctrl, text in summary.get("sobol_verdict", {}).get("final_error", {}).items():
+        print(f"Sobol indices of the final error, {ctrl}: {text}")
     print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
     errors = sum(e.get("error", 0) for e in summary["controllers"].values())
     if errors:  # runs that could not run are not results: say so, and how to retry them
