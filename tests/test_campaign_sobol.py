@@ -346,3 +346,12 @@ def test_boundary_curve_over_two_parameters(tmp_path):
     for probe in (tmp_path / "c" / "proposed").iterdir():
         m = float(probe.name.split("_m=")[1])
         assert {r["params"]["m"] for r in open_store(probe).runs()} == {m}
+
+
+def test_saltelli_campaign_through_the_cli(tmp_path, capsys, monkeypatch):
+    (tmp_path / "s.toml").write_text(tomli_w.dumps({**SOBOL, "runs": 8 * 4}))
+    code, out, err = _cli(["campaign", "run", "s.toml", "--out", "o"], tmp_path, capsys, monkeypatch)
+    assert code == 0, err
+    assert "Sobol indices of the final error, proposed: most variance from m" in out
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["sobol"]["proposed"]["pid.kp"]["ST"] == 0.0  # nothing the proposed runs read

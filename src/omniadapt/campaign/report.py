@@ -73,7 +73,7 @@ def write_report(out_dir: str | Path) -> Path:
         campaign = store.campaign
         rows = store.runs()
         summary = summarize(store, out)
-        summary.update(_analyses(store, out))
+        summary.update(_analyses(store, out, rows))
     fig_dir = out / FIGURES_DIR
     fig_dir.mkdir(exist_ok=True)
     makers = {
@@ -96,14 +96,14 @@ def write_report(out_dir: str | Path) -> Path:
     return out / "report.html"
 
 
-def _analyses(store, out: Path) -> dict:
+def _analyses(store, out: Path, rows: list[dict]) -> dict:
     """The sections beyond summarize: Sobol indices (a saltelli campaign) and the --until stopping record."""
     from . import sobol, until
 
     extra = {}
     if store.campaign.method == "saltelli":
         try:
-            results = {metric: sobol.analyse_store(store, metric) for metric in sobol.METRICS}
+            results = {metric: sobol.analyse_store(store, metric, rows) for metric in sobol.METRICS}
         except CampaignError as exc:  # an interrupted design: the rest of the report still stands
             return {"sobol_missing": str(exc)}
         by_metric = {metric: r[0] for metric, r in results.items()}

@@ -111,15 +111,16 @@ def _outputs(rows: list[dict], metric: str) -> tuple[np.ndarray, int]:
     return y, sum(r["status"] == "diverged" for r in rows)
 
 
-def analyse_store(store, metric: str = "final_error") -> tuple[dict, dict[str, int]]:
-    """(indices {controller: {parameter: {...}}}, capped runs {controller: n}) of a complete saltelli store."""
+def analyse_store(store, metric: str = "final_error", rows: list[dict] | None = None) -> tuple[dict, dict[str, int]]:
+    """(indices {controller: {parameter: {...}}}, capped runs {controller: n}) of a complete saltelli store
+    (``rows``: its ``runs()``, if already read)."""
     if metric not in METRICS:
         raise CampaignError(f"metric = {metric!r}: accepted: {', '.join(METRICS)}")
     campaign = store.campaign
     if campaign.method != "saltelli":
         raise CampaignError(f"{store.path}: Sobol indices need a [sampling] method = \"saltelli\" campaign; this one "
                             f"is {campaign.method!r}")
-    rows = store.runs()
+    rows = store.runs() if rows is None else rows
     bad = sum(r["status"] == "error" for r in rows)
     if len(rows) != campaign.n_runs or bad:
         raise CampaignError(f"{store.path}: {campaign.n_runs - len(rows) + bad} of {campaign.n_runs} runs have no "
