@@ -6,6 +6,8 @@ are compiled.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import os
@@ -154,11 +156,21 @@ def test_saltelli_design_is_salib_order_and_a_function_of_the_file():
 
 
 @pytest.fixture(scope="module")
-def sobol_store(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sobol") / "s"
-    run_campaign(parse_campaign(SOBOL), out).close()
-    write_report(out)
-    return out
+def sobol_run(tmp_path_factory):
+    """The SOBOL campaign through the CLI entry point, in this process: (its folder, what it printed)."""
+    from omniadapt.cli.main import main
+
+    root = tmp_path_factory.mktemp("sobol")
+    (root / "s.toml").write_text(tomli_w.dumps(SOBOL))
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["campaign", "run", str(root / "s.toml"), "--out", str(root / "s")]) == 0
+    return root / "s", printed.getvalue()
+
+
+@pytest.fixture(scope="module")
+def sobol_store(sobol_run):
+    return sobol_run[0]
 
 
 def test_irrelevant_parameter_has_zero_total_index(sobol_store):
@@ -171,6 +183,10 @@ def test_irrelevant_parameter_has_zero_total_index(sobol_store):
     assert abs(m["S1"] - 1.0) <= max(m["S1_conf"], 0.05) and m["S1_conf"] < 0.3
     assert abs(m["ST"] - 1.0) <= max(m["ST_conf"], 0.05)
     assert idx["pid"]["pid.kp"]["ST"] > idx["pid"]["m"]["ST"]  # the PID reads its gain
+
+
+def test_cli_prints_the_verdict(sobol_run):
+    assert "Sobol indices of the final error, proposed: most variance from m" in sobol_run[1]
 
 
 def test_summary_and_report_hold_the_indices(sobol_store):
@@ -224,9 +240,14 @@ def test_quantile_interval_covers_with_95_percent(n, q):
     assert 1 - F(u - 1) <= 0.025 < 1 - F(u - 2)  # u the smallest with at most 2.5 % above
 
 
-def test_until_stops_within_budget_and_equals_a_fixed_store(tmp_path):
-    out, ref = tmp_path / "until", tmp_path / "fixed"
-    state = run_until(parse_campaign(UNTIL), out, "success_ci < 0.03")
+@pytest.fixture(scope="module")
+def until_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("until") / "u"
+    return out, run_until(parse_campaign(UNTIL), out, "success_ci < 0.03")
+
+
+def test_until_stops_within_budget_and_equals_a_fixed_store(until_run, tmp_path):
+    (out, state), ref = until_run, tmp_path / "fixed"
     assert state["met"] and state["draws"] < UNTIL["runs"] and len(state["looks"]) >= 2
     rows = open_store(out).runs()
     assert len(rows) == state["draws"]
@@ -255,15 +276,14 @@ def test_until_cli_bad_input_one_line_exit_2(tmp_path, capsys, monkeypatch):
         assert not (tmp_path / "o").exists()
 
 
-def test_until_sigkill_then_resume_loses_and_repeats_nothing(tmp_path, capsys, monkeypatch):
+def test_until_sigkill_then_resume_loses_and_repeats_nothing(until_run, tmp_path, capsys, monkeypatch):
     (tmp_path / "c.toml").write_text(tomli_w.dumps(UNTIL))
     args = ["campaign", "run", "c.toml", "--out", "o", "--until", "success_ci < 0.03", "--chunk", "10"]
     _kill_after(args, tmp_path, tmp_path / "o", 110)  # past the first look, inside the second
     code, out, err = _cli([*args, "--resume"], tmp_path, capsys, monkeypatch)
     assert code == 0, err
     assert "met after" in out
-    ref = tmp_path / "ref"
-    state = run_until(parse_campaign(UNTIL), ref, "success_ci < 0.03")
+    ref, state = until_run  # the same rule, uninterrupted
     assert _rows(tmp_path / "o") == _rows(ref)
     assert json.loads((tmp_path / "o" / "until.json").read_text()) == json.loads((ref / "until.json").read_text())
     assert state["draws"] == len(_rows(ref))
@@ -346,12 +366,3 @@ def test_boundary_curve_over_two_parameters(tmp_path):
     for probe in (tmp_path / "c" / "proposed").iterdir():
         m = float(probe.name.split("_m=")[1])
         assert {r["params"]["m"] for r in open_store(probe).runs()} == {m}
-
-
-def test_saltelli_campaign_through_the_cli(tmp_path, capsys, monkeypatch):
-    (tmp_path / "s.toml").write_text(tomli_w.dumps({**SOBOL, "runs": 8 * 4}))
-    code, out, err = _cli(["campaign", "run", "s.toml", "--out", "o"], tmp_path, capsys, monkeypatch)
-    assert code == 0, err
-    assert "Sobol indices of the final error, proposed: most variance from m" in out
-    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert summary["sobol"]["proposed"]["pid.kp"]["ST"] == 0.0  # nothing the proposed runs read
