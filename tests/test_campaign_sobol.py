@@ -366,3 +366,19 @@ def test_boundary_curve_over_two_parameters(tmp_path):
     for probe in (tmp_path / "c" / "proposed").iterdir():
         m = float(probe.name.split("_m=")[1])
         assert {r["params"]["m"] for r in open_store(probe).runs()} == {m}
+
+
+def test_success_curve_uses_the_search_draws(tmp_path):
+    """Common random numbers: the dense-grid rate at a probed value is the search's probe, run by run."""
+    from omniadapt.campaign import success_curve
+
+    res = find_boundary(parse_campaign(BOUNDARY), tmp_path / "b", "sample_time", 0.9, steps=1, max_draws=12)
+    probed = {p["x"]: p for p in res["controllers"]["proposed"][0]["points"]}
+    curve = success_curve(parse_campaign(BOUNDARY), tmp_path / "g", "sample_time", sorted(probed))
+    assert [p["x"] for p in curve["proposed"]] == sorted(probed)
+    for p in curve["proposed"]:
+        assert (p["ok"], p["n"]) == (probed[p["x"]]["ok"], probed[p["x"]]["n"])
+        name = f"sample_time={p['x']!r}"
+        assert _rows(tmp_path / "g" / "proposed" / name) == _rows(tmp_path / "b" / "proposed" / name)
+    with pytest.raises(CampaignError, match="within its support"):
+        success_curve(parse_campaign(BOUNDARY), tmp_path / "g", "sample_time", [1.0])

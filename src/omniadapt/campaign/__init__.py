@@ -11,7 +11,7 @@
 - :func:`find_boundary` finds where a success rate crosses a target (:mod:`omniadapt.campaign.boundary`).
 """
 
-from .boundary import find_boundary, write_boundary_report
+from .boundary import find_boundary, success_curve, write_boundary_report
 from .distributions import CampaignError
 from .executors import ChunkJob, ChunkResult, LocalExecutor, error_result, run_chunk
 from .replay import replay
@@ -41,6 +41,7 @@ __all__ = [
     "run_chunk",
     "run_until",
     "sobol_indices",
+    "success_curve",
     "write_boundary_report",
     "write_report",
 ]

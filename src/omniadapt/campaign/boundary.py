@@ -243,6 +243,28 @@ def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, paramete
     return summary
 
 
+def success_curve(campaign: Campaign | str | Path, out_dir: str | Path, parameter: str, values, *,
+                  draws: int | None = None, progress: bool | None = None) -> dict[str, list[dict]]:
+    """The success rate of each controller at every one of ``values`` of ``parameter``, over ``draws`` draws
+    (default: the campaign's runs) of its other uncertainties, the same draws at every value: the dense grid a
+    boundary search is checked against. Probes go to ``out_dir`` as in :func:`find_boundary` (so a second call
+    resumes). Returns ``{controller: [{"x", "ok", "n", "rate", "ci95"}, ...]}``."""
+    if not isinstance(campaign, Campaign):
+        campaign = load_campaign(campaign)
+    p = _param(campaign, parameter, "parameter")
+    lo, hi = _range(p, None, "parameter")
+    values = [float(v) for v in values]
+    if not values or any(not lo <= v <= hi for v in values):
+        raise CampaignError(f"values of {parameter}: give values within its support [{lo:g}, {hi:g}]")
+    draws = campaign.runs if draws is None else int(draws)
+    if draws != campaign.runs:
+        campaign = from_normalized({**campaign.normalized, "runs": draws}, campaign.source)
+    searcher = _Searcher(campaign, Path(out_dir), progress, None, target=math.inf, max_draws=draws)
+    return {ctrl: [dataclasses.asdict(pr) | {"rate": pr.rate, "ci95": list(pr.ci)}
+                   for pr in (searcher.probe(ctrl, {parameter: v}) for v in values)]
+            for ctrl in campaign.controllers}
+
+
 def _write(path: Path, data: dict) -> None:
     from .summary import json_safe
 
