@@ -199,3 +199,95 @@ def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
     ax.grid(alpha=0.3, axis="x")
     fig.legend(fontsize=8, loc="outside right upper")
     return fig
+
+
+def sobol_bars(campaign, by_metric: dict) -> Figure | None:
+    """First-order (S1) and total (ST) Sobol indices with their bootstrap 95 % intervals: one row per controller,
+    a column for the final error and one for success (the RMS error instead when no controller's success
+    varies)."""
+    names = list(campaign.parameter_names)
+    varies = any(not math.isnan(v["ST"]) for per in by_metric.get("success", {}).values() for v in per.values())
+    metrics = [m for m in ("final_error", "success" if varies else "rms_error") if m in by_metric]
+    if not names or not metrics:
+        return None
+    from .sobol import METRICS
+
+    ctrls = list(campaign.controllers)
+    fig = Figure(figsize=(max(5.0, 0.55 * len(names)) * len(metrics) + 0.5, 2.5 * len(ctrls) + 0.9),
+                 layout="constrained")
+    axs = fig.subplots(len(ctrls), len(metrics), squeeze=False, sharex=True)
+    x = np.arange(len(names))
+    for i, ctrl in enumerate(ctrls):
+        for j, metric in enumerate(metrics):
+            ax, idx = axs[i, j], by_metric[metric][ctrl]
+            for k, (key, colour) in enumerate((("S1", "tab:blue"), ("ST", "tab:orange"))):
+                vals = np.array([idx[n][key] for n in names])
+                conf = np.array([idx[n][f"{key}_conf"] for n in names])
+                ax.bar(x + (k - 0.5) * 0.38, np.nan_to_num(vals), width=0.38, yerr=np.nan_to_num(conf),
+                       capsize=2, color=colour, error_kw={"lw": 0.8}, label="first order S1" if k == 0 else
+                       "total ST")
+            if all(math.isnan(idx[n]["ST"]) for n in names):
+                ax.text(0.5, 0.5, "no variance (every run alike)", transform=ax.transAxes, ha="center", fontsize=8)
+            ax.axhline(0, color="0.3", lw=0.6)
+            ax.set_ylim(-0.15, 1.1)
+            ax.set_title(f"{ctrl}: {METRICS[metric]}", fontsize=9)
+            ax.set_ylabel("Sobol index")
+            ax.grid(alpha=0.3, axis="y")
+            ax.set_xticks(x, names, rotation=45 if len(names) > 4 else 0, ha="right" if len(names) > 4 else "center")
+    handles, labels = axs[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=2, fontsize=8)
+    n_base = campaign.runs // (len(names) + 2)
+    fig.suptitle(f"Sobol indices, {n_base} base points x {len(names) + 2} = {campaign.runs} draws; bars: bootstrap "
+                 "95 % interval", fontsize=10)
+    return fig
+
+
+def boundary_figure(result: dict) -> Figure:
+    """A boundary search: the success rate of every probe (Wilson 95 % bars), the target, each controller's
+    boundary and its interval (band); with a second parameter, the boundary curve with its band instead."""
+    s = result["settings"]
+    name = s["parameter"] + (f" [{s['unit']}]" if s.get("unit") else "")
+    fig = Figure(figsize=(7.5, 4.4), layout="constrained")
+    ax = fig.subplots()
+    colours = {c: f"C{i}" for i, c in enumerate(result["controllers"])}
+    for ctrl, searches in result["controllers"].items():
+        col = colours[ctrl]
+        if s["across"] is None:
+            srch = searches[0]
+            pts = srch["points"]
+            x = np.array([p["x"] for p in pts])
+            r = np.array([p["rate"] for p in pts], dtype=float)
+            lo = np.array([p["ci95"][0] for p in pts], dtype=float)
+            hi = np.array([p["ci95"][1] for p in pts], dtype=float)
+            where = "" if srch["boundary"] is None else f": {srch['boundary']:.3g} [{srch['interval'][0]:.3g}, " \
+                                                         f"{srch['interval'][1]:.3g}]"
+            ax.errorbar(x, r, yerr=[np.maximum(r - lo, 0), np.maximum(hi - r, 0)], fmt="o", ms=4, capsize=2,
+                        color=col, label=f"{ctrl} ({srch['status']}{where})")
+            if srch["boundary"] is not None:
+                ax.axvspan(*srch["interval"], color=col, alpha=0.15, lw=0)
+                ax.axvline(srch["boundary"], color=col, lw=1.0, ls="--")
+        else:
+            found = [v for v in searches if v["boundary"] is not None]
+            if found:  # an interval per level: bars, not a band (nothing is known between the levels)
+                lv = np.array([v["level"] for v in found], dtype=float)
+                bd = np.array([v["boundary"] for v in found], dtype=float)
+                band = np.array([v["interval"] for v in found], dtype=float)
+                ax.errorbar(lv, bd, yerr=[bd - band[:, 0], band[:, 1] - bd], fmt="o-", capsize=4, color=col,
+                            label=ctrl)
+    if s["across"] is None:
+        ax.axhline(s["target"], color="0.3", lw=0.8, ls=":", label=f"target {s['target']:g}")
+        ax.set_xlabel(name)
+        ax.set_ylabel("success rate (status ok)")
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_title(f"Success rate against {s['parameter']}: probes (Wilson 95 % bars), boundary (dashed) and its "
+                     "interval (band)", fontsize=9)
+    else:
+        ax.set_xlabel(s["across"] + (f" [{s['across_unit']}]" if s.get("across_unit") else ""))
+        ax.set_ylabel(f"{name} where success = {s['target']:g}")
+        ax.set_title(f"Boundary curve: {s['parameter']} at success {s['target']:g} against {s['across']} "
+                     "(bars: interval)", fontsize=9)
+    if s["range"][0] > 0 and s["range"][1] / s["range"][0] >= 10:
+        _log(ax, "x" if s["across"] is None else "y")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="best")
+    return fig

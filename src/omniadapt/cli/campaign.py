@@ -1,4 +1,4 @@
-"""``omniadapt campaign run | report | replay``: robustness campaigns from the command line.
+"""``omniadapt campaign run | report | replay | boundary``: robustness campaigns from the command line.
 
 Bad input exits 2 with one line (a CampaignError is a ScenarioError, which the entry point turns into that);
 Ctrl-C during ``run`` commits the chunk in flight (with ``--executor dask``: cancels the tasks in flight and commits
@@ -26,8 +26,8 @@ examples/campaigns/."""
 
 
 def add_parser(sub, epilog: str) -> None:
-    """Register ``campaign`` and its three verbs on the entry point's subparsers."""
-    p = sub.add_parser("campaign", help="robustness campaigns: run, report, replay",
+    """Register ``campaign`` and its verbs on the entry point's subparsers."""
+    p = sub.add_parser("campaign", help="robustness campaigns: run, report, replay, boundary",
                        description="Many uncertain robots, every controller on the same draws, a resumable "
                                    "store (DIR/campaign.sqlite) and a report.", epilog=epilog)
     verbs = p.add_subparsers(dest="verb", metavar="VERB", parser_class=type(p))
@@ -44,6 +44,12 @@ def add_parser(sub, epilog: str) -> None:
                    help="with --executor dask and no --scheduler: LocalCluster processes (default: the core count)")
     r.add_argument("--connect-timeout", type=float, default=None, metavar="SECONDS",
                    help="with --scheduler: seconds to reach it before giving up (default: 10)")
+    r.add_argument("--until", metavar="RULE", default=None,
+                   help="add draws until RULE holds for every controller, e.g. \"success_ci < 0.01\" or "
+                        "\"p95_ci < 0.002 and success_ci < 0.02\" (see docs/campaigns.md); needs method random "
+                        "or sobol")
+    r.add_argument("--max-runs", type=int, default=None, metavar="N",
+                   help="with --until: the budget in draws (default: the file's runs)")
     r.set_defaults(func=_run)
     r = verbs.add_parser("report", help="rebuild DIR/report.html from the store alone",
                          description="Write DIR/report.html, DIR/summary.json and DIR/figures/ from "
@@ -61,6 +67,28 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("--out", required=True, help="output folder of the replayed run")
     r.add_argument("--overwrite", action="store_true", help="replace an earlier replay in --out")
     r.set_defaults(func=_replay)
+    r = verbs.add_parser("boundary", help="find where each controller's success rate crosses a target",
+                         description="Bisection on the success rate over the campaign's other uncertainties: the "
+                                     "value of --parameter at which each controller's success rate crosses "
+                                     "--target, with a >= 95 % interval (docs/campaigns.md). Every probe is a "
+                                     "campaign store under OUT, so --resume continues a search.", epilog=epilog)
+    r.add_argument("campaign", help="path of the campaign file (runs = draws per probe)")
+    r.add_argument("--parameter", required=True, help="an [uncertain] parameter of the file, e.g. sample_time")
+    r.add_argument("--target", type=float, default=0.95, help="success rate (default: %(default)s)")
+    r.add_argument("--range", type=float, nargs=2, metavar=("A", "B"), default=None,
+                   help="search range (default: the parameter's support in the file)")
+    r.add_argument("--across", default=None, help="a second [uncertain] parameter: trace the boundary curve")
+    r.add_argument("--across-range", type=float, nargs=2, metavar=("A", "B"), default=None,
+                   help="range of --across (default: its support)")
+    r.add_argument("--levels", type=int, default=5, help="with --across: values of it (default: %(default)s)")
+    r.add_argument("--steps", type=int, default=6, help="bisection steps (default: %(default)s)")
+    r.add_argument("--max-draws", type=int, default=None, metavar="N",
+                   help="draws a probe may grow to while its interval holds the target (default: 4 x the file's "
+                        "runs for method random or sobol, else runs)")
+    r.add_argument("--out", required=True, help="output folder (probe stores, boundary.json, report.html)")
+    r.add_argument("--resume", action="store_true", help="continue the search in --out")
+    r.add_argument("--chunk", type=int, default=None, help="runs per chunk of each probe (default: about 1 s)")
+    r.set_defaults(func=_boundary)
     p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
 
 
@@ -72,6 +100,10 @@ def _resume_command(args: argparse.Namespace) -> str:
         cmd += f" --{flag.replace('_', '-')} {shlex.quote(str(value))}"
     if args.chunk is not None:
         cmd += f" --chunk {args.chunk}"
+    if args.until is not None:
+        cmd += f" --until {shlex.quote(args.until)}"
+    if args.max_runs is not None:
+        cmd += f" --max-runs {args.max_runs}"
     return cmd
 
 
@@ -92,8 +124,16 @@ def _run(args: argparse.Namespace) -> int:
         options = _executor_options(args)
         if options and args.executor != "dask":
             raise CampaignError(f"--{next(iter(options)).replace('_', '-')} needs --executor dask")
-        run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk,
-                     **options).close()
+        if args.until is not None:
+            from ..campaign.until import run_until
+
+            run_until(campaign, args.out, args.until, max_runs=args.max_runs, resume=args.resume,
+                      executor=args.executor, chunk=args.chunk, **options)
+        elif args.max_runs is not None:
+            raise CampaignError("--max-runs is the budget of --until; without --until set runs in the file")
+        else:
+            run_campaign(campaign, args.out, resume=args.resume, executor=args.executor, chunk=args.chunk,
+                         **options).close()
         write_report(args.out)
     except CampaignInterrupted as exc:
         print(f"omniadapt: stopped: {exc.done} of {exc.total} runs are committed in "
@@ -110,6 +150,10 @@ def _run(args: argparse.Namespace) -> int:
         raise CampaignError(str(exc)) from None
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     _print_summary(summary)
+    if args.until is not None:
+        _print_until(summary["until"])
+    for ctrl, text in summary.get("sobol_verdict", {}).get("final_error", {}).items():
+        print(f"Sobol indices of the final error, {ctrl}: {text}")
     print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
     errors = sum(e.get("error", 0) for e in summary["controllers"].values())
     if errors:  # runs that could not run are not results: say so, and how to retry them
@@ -131,6 +175,41 @@ def _print_summary(summary: dict) -> None:
         print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
         if i == 0:
             print("  ".join("-" * w for w in widths))
+
+
+def _print_until(state: dict) -> None:
+    last = state["looks"][-1]
+    fmt = lambda w: w if isinstance(w, str) else format(w, ".3g")  # "inf" as JSON holds it
+    print(f"--until {state['rule']!r}: " + ("met" if state["met"] else "NOT met, the budget is spent")
+          + f" after {state['draws']} of at most {state['max_runs']} draws ({len(state['looks'])} looks); widths: "
+          + "; ".join(f"{c} " + ", ".join(f"{cl.split()[0]} {fmt(w)}" for cl, w in widths.items())
+                      for c, widths in last["widths"].items()))
+
+
+def _boundary(args: argparse.Namespace) -> int:
+    from ..campaign import CampaignInterrupted, find_boundary, load_campaign, write_boundary_report
+
+    campaign = load_campaign(args.campaign)
+    cmd = " ".join(shlex.quote(a) for a in sys.argv[1:] if a != "--resume")
+    try:
+        result = find_boundary(campaign, args.out, args.parameter, args.target, range=args.range,
+                               across=args.across, across_range=args.across_range, levels=args.levels,
+                               steps=args.steps, max_draws=args.max_draws, resume=args.resume, chunk=args.chunk)
+    except KeyboardInterrupt as exc:  # CampaignInterrupted or a second Ctrl-C: every committed chunk is kept
+        done = f"{exc.done} of {exc.total} runs of a probe committed; " if isinstance(exc, CampaignInterrupted) else ""
+        print(f"omniadapt: stopped; {done}resume with: omniadapt {cmd} --resume", file=sys.stderr)
+        return 130
+    write_boundary_report(args.out)
+    for ctrl, searches in result["controllers"].items():
+        for v in searches:
+            at = "" if v["level"] is None else f" at {args.across} = {v['level']:.4g}"
+            if v["boundary"] is None:
+                print(f"{ctrl}{at}: success {v['status']} {args.target:g}")
+            else:
+                lo, hi = v["interval"]
+                print(f"{ctrl}{at}: {args.parameter} = {v['boundary']:.4g} [{lo:.4g}, {hi:.4g}]")
+    print(f"{result['runs']} runs; wrote {args.out}/: boundary.json, report.html, figures/boundary.png")
+    return 0
 
 
 def _report(args: argparse.Namespace) -> int:
