@@ -178,7 +178,42 @@ def find_boundary(campaign: Campaign | str | Path, out_dir: str | Path, paramete
     depend on their number; runs otherwise). With ``across``, one
     search per level of that second parameter (the boundary curve). Writes ``out_dir/boundary.json`` and returns
     it: ``{"settings", "runs", "controllers": {controller: [search per level]}}``, a search being ``{"status",
-    "boundary", "interval", "points", "level"}``."""
+    "boundary", "interval", "points", "level"}``.
+
+    Parameters
+    ----------
+    campaign : Campaign, str or Path
+        The campaign, or the path of its file; ``parameter`` (and ``across``) must be among its uncertain ones.
+    out_dir : str or Path
+        The search's folder: one store per probe, ``boundary.json``.
+    parameter : str
+        The uncertain parameter searched, e.g. "sample_time".
+    target : float
+        The success rate whose crossing is sought, in (0, 1).
+    range : (float, float), optional
+        The interval searched; default: the parameter's support in the campaign file.
+    across : str, optional
+        A second uncertain parameter: one search per level of it (the boundary curve).
+    across_range : (float, float), optional
+        The interval of ``across``; default: its support.
+    levels : int
+        The number of levels of ``across``.
+    steps : int
+        Bisection steps per search.
+    max_draws : int, optional
+        The most draws a probe may grow to (see above).
+    resume : bool
+        Continue the search in ``out_dir``; without it an existing search is refused.
+    progress : bool, optional
+        Show progress bars (default: when stderr is a terminal).
+    chunk : int, optional
+        Runs per chunk of each probe's campaign.
+
+    Returns
+    -------
+    dict
+        What ``boundary.json`` holds (above).
+    """
     if not isinstance(campaign, Campaign):
         campaign = load_campaign(campaign)
     if not (isinstance(target, (int, float)) and 0.0 < target < 1.0):
@@ -248,7 +283,28 @@ def success_curve(campaign: Campaign | str | Path, out_dir: str | Path, paramete
     """The success rate of each controller at every one of ``values`` of ``parameter``, over ``draws`` draws
     (default: the campaign's runs) of its other uncertainties, the same draws at every value: the dense grid a
     boundary search is checked against. Probes go to ``out_dir`` as in :func:`find_boundary` (so a second call
-    resumes). Returns ``{controller: [{"x", "ok", "n", "rate", "ci95"}, ...]}``."""
+    resumes).
+
+    Parameters
+    ----------
+    campaign : Campaign, str or Path
+        The campaign, or the path of its file.
+    out_dir : str or Path
+        The folder of the probes' stores.
+    parameter : str
+        The uncertain parameter set to each value.
+    values : sequence of float
+        The values of ``parameter`` to run.
+    draws : int, optional
+        Draws of the other uncertainties at each value; default: the campaign's runs.
+    progress : bool, optional
+        Show progress bars (default: when stderr is a terminal).
+
+    Returns
+    -------
+    dict
+        ``{controller: [{"x", "ok", "n", "rate", "ci95"}, ...]}``.
+    """
     if not isinstance(campaign, Campaign):
         campaign = load_campaign(campaign)
     p = _param(campaign, parameter, "parameter")
@@ -274,7 +330,18 @@ def _write(path: Path, data: dict) -> None:
 
 
 def write_boundary_report(out_dir: str | Path) -> Path:
-    """``report.html`` and ``figures/boundary.png`` (and .pdf) of the search in ``out_dir``, from boundary.json."""
+    """``report.html`` and ``figures/boundary.png`` (and .pdf) of the search in ``out_dir``, from boundary.json.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The folder of a search by :func:`find_boundary`.
+
+    Returns
+    -------
+    Path
+        The report written.
+    """
     import html
 
     from . import figures

@@ -135,7 +135,20 @@ def analyse_store(store, metric: str = "final_error", rows: list[dict] | None = 
 def sobol_indices(out_dir: str | Path, metric: str = "final_error") -> dict[str, dict[str, dict[str, float]]]:
     """First-order and total Sobol indices, with bootstrap 95 % half-widths, of each uncertain parameter on
     ``metric`` (final_error, rms_error, max_abs_voltage or success), per controller:
-    ``{controller: {parameter: {"S1", "S1_conf", "ST", "ST_conf"}}}``. Reads the store in ``out_dir`` only."""
+    ``{controller: {parameter: {"S1", "S1_conf", "ST", "ST_conf"}}}``. Reads the store in ``out_dir`` only.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The folder of a campaign run with ``[sampling] method = "saltelli"``.
+    metric : str
+        "final_error", "rms_error", "max_abs_voltage" or "success".
+
+    Returns
+    -------
+    dict
+        ``{controller: {parameter: {"S1", "S1_conf", "ST", "ST_conf"}}}``.
+    """
     with open_store(out_dir) as store:
         return analyse_store(store, metric)[0]
 

@@ -159,13 +159,16 @@ class Campaign:
     seed : int
         Fixes the draws and every run's noise.
     method : str
-        The sampling design: "random", "sobol", "lhs" or "grid".
+        The sampling design: "random", "sobol", "lhs", "grid" or "saltelli".
     save_series : str
         Which runs keep their time series: "none", "worst" or "all".
     parameters : tuple of Parameter
         The dimensions of the design.
     source : str
         The file it came from, if any (not hashed).
+    budget : CampaignBudget
+        Bounds on the campaign's total work (plant steps and memory), from ``[budget]``; not hashed, since it
+        changes no result.
     """
 
     normalized: dict

@@ -207,6 +207,11 @@ class CampaignStore:
     ----------
     out_dir : str or Path
         The folder that holds the store (campaign.sqlite).
+    writable : bool
+        Open it to add runs: takes the folder's exclusive lock (a second writer is refused); readers open it
+        read-only and never wait.
+    _lock_fd : int, optional
+        Internal: the lock that :meth:`create` already holds.
 
     Raises
     ------

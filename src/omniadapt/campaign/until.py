@@ -162,7 +162,28 @@ def run_until(campaign: Campaign | str | Path, out_dir: str | Path, until: str, 
               resume: bool = False, **run_options) -> dict:
     """Run draws of ``campaign`` into ``out_dir`` until ``until`` holds for every controller or ``max_runs`` draws
     (default: the campaign's runs) are stored. Returns the state written to ``out_dir/until.json``:
-    the rule, the looks (draws, widths, met) and whether the rule was met. ``run_options`` go to run_campaign."""
+    the rule, the looks (draws, widths, met) and whether the rule was met.
+
+    Parameters
+    ----------
+    campaign : Campaign, str or Path
+        The campaign, or the path of its file (a random or sobol design: its first rows do not depend on N).
+    out_dir : str or Path
+        The folder of the store and ``until.json``.
+    until : str
+        The stopping rule, e.g. ``"success_ci < 0.01 and p95_ci < 0.002"`` (module text: the grammar).
+    max_runs : int, optional
+        The most draws run; default: the campaign's runs.
+    resume : bool
+        Continue the store in ``out_dir``.
+    **run_options
+        Passed to :func:`run_campaign` (``executor``, ``chunk``, ``progress``, ...).
+
+    Returns
+    -------
+    dict
+        What ``until.json`` holds.
+    """
     from .runner import run_campaign
 
     clauses = parse_rule(until)
