@@ -52,9 +52,12 @@ def final_error_cdf(campaign, rows) -> Figure:
             continue
         finite = np.sort(fe[np.isfinite(fe)])
         n_div = int(np.sum(np.isinf(fe)))
+        label = f"{ctrl} ({n_div} of {len(fe)} diverged)"
+        if len(finite) == 0:  # every run diverged: no curve to draw, but the legend says so
+            ax.plot([], [], label=label)
+            continue
         y = np.arange(1, len(finite) + 1) / len(fe)
-        ax.step(np.concatenate([finite[:1], finite]), np.concatenate([[0.0], y]), where="post",
-                label=f"{ctrl} ({n_div} of {len(fe)} diverged)")
+        ax.step(np.concatenate([finite[:1], finite]), np.concatenate([[0.0], y]), where="post", label=label)
     ax.set_xscale("log")
     ax.set_ylim(0, 1.02)
     ax.set_xlabel(f"final error: max |e_i| over {_window(campaign)} [m or rad]")
