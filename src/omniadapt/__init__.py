@@ -1,7 +1,7 @@
 """omniadapt: modelling, simulation and singularity-free adaptive control of uncertain omnidirectional robots.
 
 Implements Huang & Hung, "Singularity-Free Adaptive Control for Uncertain Omnidirectional Mobile Robots",
-with the corrections of ``shared/paper/ERRATA.md``.
+with the corrections of ``docs/errata.md`` (cited as ERRATA n).
 """
 
 # ruff: noqa: F401  (the TYPE_CHECKING imports at the end only tell static tools what __getattr__ serves)

@@ -23,7 +23,7 @@ HEADER = """\
  *
  * @SOURCE@
  * Huang & Hung, "Singularity-Free Adaptive Control for Uncertain Omnidirectional Mobile Robots"; equation
- * numbers in comments are the paper's, ERRATA items those of omniadapt's shared/paper/ERRATA.md.
+ * numbers in comments are the paper's, ERRATA items those of omniadapt's docs/errata.md.
  *
  * Dependency-free C99: no heap, no mutable globals, math.h only. All state lives in the caller's oa_state.
  * Regenerate rather than edit: @COMMAND@
