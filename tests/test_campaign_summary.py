@@ -227,3 +227,27 @@ def test_report_sensitivity_and_worst_runs_print_what_summary_json_holds(summary
             assert _same(row["m"], w["params"]["m"])
             assert row["replay"] == w["replay"]
     assert summary["worst"]["proposed"][0]["status"] == "diverged"  # the worst outcome comes first
+
+
+def test_campaign_runs_terminal_table_prints_what_summary_json_holds(summary, capsys):
+    """`omniadapt campaign run` ends with a table read from summary.json: its counts, rate, interval, p50, p99."""
+    import json
+
+    from omniadapt.campaign.summary import json_safe
+    from omniadapt.cli.campaign import _print_summary
+
+    stored = json.loads(json.dumps(json_safe(summary)))  # as the command reads it back from summary.json
+    _print_summary(stored)
+    lines = capsys.readouterr().out.splitlines()
+    header = lines[0].split()
+    assert header[:6] == ["controller", "runs", "ok", "lost", "diverged", "error"] and header[-2:] == ["p50", "p99"]
+    for line in lines[2:]:
+        name, runs, ok, lost, div, err, rate, lo, hi, p50, p99 = line.replace("[", " ").replace("]", " ") \
+            .replace(",", " ").split()
+        e = summary["controllers"][name]
+        assert [int(runs), int(ok), int(lost), int(div), int(err)] == [e["runs"], e["ok"], e["lost_track"],
+                                                                        e["diverged"], e["error"]]
+        assert _same(rate, e["success_rate"]) and _same(lo, e["success_ci95"][0]) and _same(hi, e["success_ci95"][1])
+        for cell, q in ((p50, "p50"), (p99, "p99")):
+            assert _same("∞" if cell == "inf" else cell, e["final_error"][q]), (name, q)
+    assert len(lines) == 2 + len(CAMPAIGN.controllers)
