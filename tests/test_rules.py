@@ -6,10 +6,14 @@ here from the run's own recorded series.
   max: a run that starts far off and overshoots its initial error (but not twice it) stays ok; a run whose
   error doubles is flagged when it passes twice its initial error, or the floor ``track`` if that is larger.
 - The metrics' defaults (README: final error over the last 10 s, settling below 0.01).
+- The README's bounds on a request: more than 1e9 plant steps (2e7 on the NumPy path) or 2e6 output rows is
+  refused before the run starts, and a request just inside each is accepted; 5,000 solver steps per simulated
+  second and a lost-track bound of 1 are the limits' defaults.
 """
 
 from __future__ import annotations
 
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -18,6 +22,7 @@ import pytest
 import omniadapt as oa
 from omniadapt import DivergenceLimits
 from omniadapt.simulation.metrics import compute_metrics
+from omniadapt.simulation.spec import check_run
 
 ROBOT, CTRL, REF = oa.paper_robot(), oa.paper_controller(), oa.paper_reference()
 XI0, XI_DOT0, _ = REF(0.0)
@@ -81,3 +86,31 @@ def test_metric_defaults_are_the_documented_ones():
     m = compute_metrics(SimpleNamespace(t=t, e=e, u=np.zeros((len(t), 3)), status="ok", diverged_at=None))
     assert m.final_error == pytest.approx(np.exp(-10), rel=1e-12)
     assert m.settling_time == pytest.approx(np.log(100), abs=0.01)
+
+
+X0 = np.zeros(6)
+# (the request's options, the budget it meets, its size at t_final = 1): size x t_final is what is counted.
+BOUNDS = {
+    "plant_steps": (dict(mode="sampled", sample_time=1e-3, output_dt=1e3), 1e9, lambda t: t / 1e-3 + 1),
+    "plant_steps_numpy": (dict(mode="sampled", sample_time=1e-3, output_dt=1e3, numpy_path=True), 2e7,
+                          lambda t: t / 1e-3 + 1),
+    "output_rows": (dict(mode="continuous", output_dt=0.01), 2e6, lambda t: t / 0.01 + 2),
+}
+
+
+@pytest.mark.parametrize("name", list(BOUNDS))
+def test_each_budget_refuses_just_above_its_documented_limit(name):
+    """check_run is what simulate calls before it starts: a request 0.1 % above the limit is refused with the
+    budget named, one 0.1 % below is accepted (and not run here)."""
+    options, limit, size = BOUNDS[name]
+    t_at_limit = {"output_rows": (limit - 2) * 0.01}.get(name, (limit - 1) * 1e-3)
+    assert size(t_at_limit) == pytest.approx(limit)
+    check_run(X0, 0.999 * t_at_limit, **options)
+    with pytest.raises(ValueError, match=re.escape(f"beyond the budget {name} = {limit:.3g}")):
+        check_run(X0, 1.001 * t_at_limit, **options)
+
+
+def test_divergence_limits_defaults_are_the_documented_ones():
+    limits = DivergenceLimits()
+    assert limits.steps_per_second == 5e3 and limits.track == 1.0
+    assert limits.track_bound(np.array([0.3, -0.1, 0.0])) == 1.0  # Section IV starts 0.3 off: the floor holds
