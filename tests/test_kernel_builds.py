@@ -18,7 +18,8 @@ from omniadapt.fast.registry import controller_kernel
 
 FASTMATH = {"contract", "arcp", "nsz", "afn"}  # never nnan/ninf: the divergence test must see NaN
 BUILDS = {"soa": (False, "omniadapt.fast.soa_step"), "soa_fast": (FASTMATH, "omniadapt.fast.soa_step_fast")}
-CONTROLLERS = {"proposed": oa.paper_controller(), "oracle": oa.ComputedTorqueOracle(oa.paper_robot(), Lam=2.0 * np.eye(3), k_s=2.0),
+CONTROLLERS = {"proposed": oa.paper_controller(),
+               "oracle": oa.ComputedTorqueOracle(oa.paper_robot(), Lam=2.0 * np.eye(3), k_s=2.0),
                "ce": oa.CertaintyEquivalenceAdaptive(oa.paper_robot().geometry, oa.paper_gains())}
 
 
