@@ -8,9 +8,9 @@ automatically, by its language:
   this interpreter and this checkout's package. Square-bracketed options (``[--overwrite]``) are the README's
   notation for optional arguments and are left out. A ``pip install`` is not re-run: it is the set-up of the very
   environment the suite runs in (installing again would change it mid-run, and needs the network); the rest of
-  its line runs. Campaign files are shrunk in the copy (fewer draws, 1-s runs) so that a campaign block runs
-  every command as written in seconds instead of minutes; the draws kept are enough for every ``--draw`` the
-  block names.
+  its line runs. Campaign files are shrunk in the copy (1-s runs; fewer draws, except on a grid) so that a
+  campaign block runs every command as written in seconds instead of minutes; the draws kept are enough for
+  every ``--draw`` the block names.
 - python (``python``, or an indented block that parses as Python): run by this interpreter in the same kind of
   folder.
 - C (``c``): compiled with the flags the README promises, against the header exported for the proposed law, with
@@ -117,6 +117,16 @@ def _skip_reason(block: Block) -> str | None:
     return next((why for key, why in SKIP.items() if key in block.text), None)
 
 
+def test_shrunk_campaign_files_are_still_valid(tmp_path):
+    """Every campaign file the README's blocks may name parses after shrinking (a grid keeps its points)."""
+    from omniadapt.campaign import load_campaign
+
+    work, _ = _workspace(tmp_path, Block(line=0, lang="shell", text="--draw 17"))
+    for path in sorted((work / "examples" / "campaigns").glob("*.toml")):
+        campaign = load_campaign(path)
+        assert campaign.normalized["simulation"]["t_final"] <= 1.0 and campaign.n_runs <= 400, path.name
+
+
 def test_the_readme_has_the_blocks_it_had_and_every_skip_is_used():
     """The parser sees the README's blocks (shell, python, C and the layout), and every SKIP entry still names a
     block (a stale entry would hide nothing, but would mislead)."""
@@ -134,7 +144,8 @@ def _workspace(tmp_path: Path, block: Block) -> tuple[Path, dict]:
     draws = [int(d) for d in re.findall(r"--draw\s+(\d+)", block.text)]
     for path in (work / "examples" / "campaigns").glob("*.toml"):
         spec = tomllib.loads(path.read_text())
-        spec["runs"] = min(spec.get("runs", 2), max([*draws, 1]) + 1)
+        if "runs" in spec:  # a grid campaign has as many runs as grid points: its grid is kept
+            spec["runs"] = min(spec["runs"], max([*draws, 1]) + 1)
         sim = spec.setdefault("simulation", {})
         sim["t_final"] = min(float(sim.get("t_final", 60.0)), 1.0)
         path.write_text(tomli_w.dumps(spec))
