@@ -6,9 +6,9 @@
 - :func:`open_store` reads a store back (``.runs()``, ``.to_dataframe()``, ``.to_xarray()``);
 - :func:`write_report` writes ``report.html``, ``summary.json`` and the figures from the store alone;
 - :func:`replay` runs one stored run again, bit for bit;
-- :func:`sobol_indices` reads Sobol indices from a saltelli store (:mod:`omniadapt.campaign.sobol`);
-- :func:`run_until` adds draws until a confidence rule holds (:mod:`omniadapt.campaign.until`);
-- :func:`find_boundary` finds where a success rate crosses a target (:mod:`omniadapt.campaign.boundary`).
+- :func:`sobol_indices` reads Sobol indices from a saltelli store (``omniadapt.campaign.sobol``);
+- :func:`run_until` adds draws until a confidence rule holds (``omniadapt.campaign.until``);
+- :func:`find_boundary` finds where a success rate crosses a target (``omniadapt.campaign.boundary``).
 """
 
 from .boundary import find_boundary, success_curve, write_boundary_report

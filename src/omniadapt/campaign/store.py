@@ -211,7 +211,7 @@ class CampaignStore:
         Open it to add runs: takes the folder's exclusive lock (a second writer is refused); readers open it
         read-only and never wait.
     _lock_fd : int, optional
-        Internal: the lock that :meth:`create` already holds.
+        Internal: the lock that ``CampaignStore.create`` already holds.
 
     Raises
     ------

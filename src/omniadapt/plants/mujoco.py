@@ -184,10 +184,10 @@ class MujocoPlant:
     armature : float, optional
         Rotor inertia reflected through the gearbox (n^2 I_rotor) [kg m^2], >= 0, the wheel hinges' joint
         armature. Default: what the robot's I_w asks for beyond the hub and rollers' own spin inertia (0 for
-        I_w = 0). Given with I_w > 0, it must agree with I_w (:attr:`wheel_inertia` = I_w); with I_w = 0 it is
+        I_w = 0). Given with I_w > 0, it must agree with I_w (``wheel_inertia`` = I_w); with I_w = 0 it is
         inertia the analytic model leaves out.
     torque_limit : float, optional
-        Largest motor torque |tau_i| [N m], > 0, on the actuators' force range; None (the default): unlimited,
+        Largest motor torque ``|tau_i|`` [N m], > 0, on the actuators' force range; None (the default): unlimited,
         as in the analytic model.
     """
 
