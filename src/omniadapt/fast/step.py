@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from operator import attrgetter
 
 import numpy as np
@@ -46,13 +47,16 @@ class ControllerStep:
 
     The arrays ``io, x, xc, ref, u, dxc, diag`` are views into one private buffer ``[t, x (6), xc (n_states),
     ref (9) | u (3), dxc (n_states), diag (18)]``; write into them, they cannot be rebound (``AttributeError``).
-    The kernel only ever sees the private buffer, the parameters and the scratch array, checked at construction,
-    so nothing a caller does to the views (rebinding, reshaping, resizing) can make it read memory it does not
-    own. ``C``, ``work`` and ``initial_state`` are read-only copies.
+    The kernel only ever sees the private buffer, the parameters and the scratch array, checked at construction
+    and bound to it once (a ``functools.partial``: no attribute holds them, so not even ``object.__setattr__``
+    can swap one), so nothing a caller does to the views (rebinding, reshaping, resizing) can make it read
+    memory it does not own. ``C``, ``work`` and ``initial_state`` are read-only views. ``__call__`` refuses
+    inputs that are not real numbers of the right shape (``ValueError`` naming the argument): NumPy would turn a
+    ``None`` time into NaN and drop the imaginary part of a complex state without a word.
     """
 
-    __slots__ = ("_kind", "_C", "_io", "_work", "_kernel", "_n_states", "_initial_state", "_diagnostic_names",
-                 "_inner", *(f"_v_{name}" for name in _BUFFERS))
+    __slots__ = ("_run", "_n_states", "_initial_state", "_diagnostic_names", "_inner",
+                 *(f"_v_{name}" for name in _BUFFERS))
 
     def __init__(self, controller) -> None:
         enc = controller_params(controller)
@@ -72,15 +76,11 @@ class ControllerStep:
         views = dict(io=io[:], x=io[1:7], xc=io[7:a], ref=io[a:a + 9], u=io[a + 9:a + 12],
                      dxc=io[a + 12:a + 12 + nc], diag=io[a + 12 + nc:])
         put = object.__setattr__
-        put(self, "_kind", int(kind))
-        put(self, "_C", C)
-        put(self, "_io", io)
-        put(self, "_work", np.zeros(_WORK))
-        put(self, "_kernel", k.controller_step_io)
+        put(self, "_run", partial(k.controller_step_io, int(kind), C, io, np.zeros(_WORK)))
         for name, view in views.items():
             put(self, f"_v_{name}", view)
         # __call__'s own views, never handed out: a caller reshaping a public view cannot break it
-        put(self, "_inner", (io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc]))
+        put(self, "_inner", (io[:1], io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc]))
         put(self, "_n_states", nc)
         x0c.setflags(write=False)
         put(self, "_initial_state", x0c)
@@ -88,15 +88,17 @@ class ControllerStep:
 
     def run(self) -> None:
         """Evaluate at the inputs in ``io``; results land in ``u``, ``dxc`` and ``diag``."""
-        self._kernel(self._kind, self._C, self._io, self._work)
+        self._run()
 
     def __call__(self, t: float, x: np.ndarray, xc: np.ndarray, ref9: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        x_in, xc_in, ref_in, u_out, dxc_out = self._inner
-        self._io[0] = t
-        x_in[:] = x
-        xc_in[:] = xc
-        ref_in[:] = ref9
-        self.run()
+        t_in, x_in, xc_in, ref_in, u_out, dxc_out = self._inner
+        if type(t) is not float:
+            t = _real_scalar("t", t)
+        x_in[:] = _real("x", x, x_in.shape)
+        xc_in[:] = _real("xc", xc, xc_in.shape)
+        ref_in[:] = _real("ref9", ref9, ref_in.shape)
+        t_in[0] = t
+        self._run()
         return u_out.copy(), dxc_out.copy()
 
     # Read-only attributes. A setter that receives the very view it handed out is the second half of an augmented
@@ -122,7 +124,8 @@ class ControllerStep:
     u = property(attrgetter("_v_u"), doc="Wheel voltages (3,) [V], output.")
     dxc = property(attrgetter("_v_dxc"), doc="d/dt of the controller state (n_states,), output.")
     diag = property(attrgetter("_v_diag"), doc="Diagnostics (18,): diagnostic_names in order, 3 entries each.")
-    kind = property(attrgetter("_kind"), doc="The kernel's controller kind (kernels.SF, PURE, CE, ORACLE, PID).")
+    kind = property(lambda self: self._run.args[0], doc="The kernel's controller kind (kernels.SF, PURE, CE, "
+                    "ORACLE, PID).")
     n_states = property(attrgetter("_n_states"))
     initial_state = property(attrgetter("_initial_state"), doc="The controller's initial state (read-only).")
     diagnostic_names = property(attrgetter("_diagnostic_names"))
@@ -130,13 +133,29 @@ class ControllerStep:
     @property
     def C(self) -> np.ndarray:
         """The flat controller parameters the kernel reads (a read-only view)."""
-        view = self._C[:]
+        view = self._run.args[1][:]
         view.setflags(write=False)
         return view
 
     @property
     def work(self) -> np.ndarray:
         """The kernel's scratch array (a read-only view; its contents are intermediate values of the last run)."""
-        view = self._work[:]
+        view = self._run.args[3][:]
         view.setflags(write=False)
         return view
+
+
+def _real_scalar(name: str, value) -> float:
+    """A real number as a float, or ValueError naming ``name`` (None, a complex number, text and bools refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"ControllerStep: {name} = {value!r} must be a real number")
+    return float(value)
+
+
+def _real(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as an array of real numbers of ``shape`` (no broadcasting), or ValueError naming ``name``."""
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf" or arr.shape != shape:
+        raise ValueError(f"ControllerStep: {name} must be real numbers of shape {shape}, got {arr.dtype} of shape "
+                         f"{arr.shape}")
+    return arr

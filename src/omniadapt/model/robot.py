@@ -45,7 +45,9 @@ class Geometry:
         if len(alpha) < 3:
             raise ValueError(f"alpha = {self.alpha!r}: needs at least 3 wheel angles (the platform has 3 DOF)")
         object.__setattr__(self, "alpha", alpha)
-        rank = np.linalg.matrix_rank(_wheel_rows(alpha, self.l), tol=1e-9)
+        # With unit l: l > 0 scales one column of H, which cannot change its rank (and a huge l must not
+        # overflow the check and be blamed on alpha).
+        rank = np.linalg.matrix_rank(_wheel_rows(alpha, 1.0), tol=1e-9)
         if rank < 3:
             raise ValueError(
                 f"alpha = {alpha!r}: wheel geometry has rank {rank}, must have rank 3 "
@@ -68,6 +70,7 @@ def _normal_physics(m, J, d, phi, a, b) -> bool:
     skips the named checks; any other input takes them, and gets their messages)."""
     return (type(m) is float and type(J) is float and type(d) is float and type(phi) is float
             and 0.0 < m < math.inf and 0.0 < J < math.inf and 0.0 <= d < math.inf and -math.inf < phi < math.inf
+            and J + m * d * d < math.inf
             and _floats(a) and _floats(b) and len(a) == len(b) and 0.0 not in a and (not b or min(b) >= 0.0))
 
 
@@ -82,7 +85,7 @@ class Physics:
     J : float
         Yaw moment of inertia about the centre of mass [kg m^2], > 0.
     d : float
-        Distance from the geometric centre P to the centre of mass P_c [m], >= 0 (2).
+        Distance from the geometric centre P to the centre of mass P_c [m], >= 0 (2), with J + m d^2 (17) finite.
     phi : float
         Angle of P_c from the body x-axis [rad] (2).
     a : tuple of float
@@ -106,6 +109,9 @@ class Physics:
         d = finite_scalar("d", self.d)
         if d < 0.0:
             raise ValueError(f"d = {self.d!r}: must be >= 0 (it is a distance; put the direction in phi)")
+        if not self.J + self.m * d * d < math.inf:
+            raise ValueError(f"d = {self.d!r}: J + m d^2 = inf, beyond a float (the yaw inertia about P of (17) must "
+                             "be finite; d is in metres, m in kilograms)")
         object.__setattr__(self, "d", d)
         object.__setattr__(self, "phi", finite_scalar("phi", self.phi))
         a = finite_tuple("a", self.a)

@@ -32,7 +32,12 @@ class PlantRun(Protocol):
 
 @runtime_checkable
 class Plant(Protocol):
-    """A plant for the sampled mode. ``robot`` is the robot it realises (for V of (31) and reports)."""
+    """A plant for the sampled mode. ``robot`` is the robot it realises (for V of (31) and reports).
+
+    Optional: ``engine_steps(t_final) -> float``, the steps of the plant's own physics engine a run of
+    ``t_final`` s takes (anything it does before t = 0 included), checked against ``Budget.engine_steps``
+    before the run starts (MujocoPlant has it).
+    """
 
     robot: Any
 

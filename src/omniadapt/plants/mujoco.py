@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._checks import finite_scalar, positive_scalar, vector, whole_number
+from .._interrupt import checkpoint
 from ..model import Robot, wheel_matrix
 
 GRAVITY = 9.81
@@ -68,6 +69,8 @@ _TIPPED = math.radians(45.0)
 
 # Damping of the base while it settles, per unit mass or inertia [1/s]: about critical for the contact modes.
 _SETTLE_DAMPING = 100.0
+_SETTLE_CHUNK = 1000  # MuJoCo steps per call while settling (~50 ms): the interrupt checkpoint runs between calls
+_MAX_STEPS = 1e15  # settle_time / timestep beyond this is no whole number of steps a run could take
 
 
 def _require_mujoco() -> None:
@@ -131,7 +134,8 @@ class MujocoPlant:
         (a contact that holds still should not drift), so that slip means real Coulomb slip.
     settle_time : float
         Time the robot rests on the floor at ``start`` before t = 0 (to let the soft contacts reach their
-        static depth); its planar pose is then reset exactly to x0.
+        static depth); its planar pose is then reset exactly to x0. Its steps count against the run's budget
+        (``Budget.engine_steps``, see :meth:`engine_steps`) like the run's own.
     """
 
     robot: Robot
@@ -173,6 +177,9 @@ class MujocoPlant:
         st = finite_scalar("settle_time", self.settle_time)
         if st < 0.0:
             raise ValueError(f"settle_time = {st!r}: must be >= 0")
+        if st / ts > _MAX_STEPS:  # a whole number of steps; the run budget (engine_steps) bounds what is sensible
+            raise ValueError(f"settle_time = {st!r}: more than {_MAX_STEPS:.0e} MuJoCo steps of timestep {ts:g} s "
+                             f"(the default {MujocoPlant.settle_time:g} s lets the contacts settle)")
         object.__setattr__(self, "settle_time", st)
         n = self.robot.n_wheels
         p = self.robot.physics
@@ -183,6 +190,7 @@ class MujocoPlant:
             raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the triangle of wheel "
                              "contacts, so the robot would tip over; move it inside (smaller d)")
         self._layout()  # raises if the base inertia would be negative
+        self.model  # noqa: B018  (compiled now, ~10 ms: a model MuJoCo refuses is bad input, named here)
 
     def __getstate__(self):  # the compiled model is rebuilt on demand, never pickled
         state = dict(self.__dict__)
@@ -233,8 +241,17 @@ class MujocoPlant:
     def model(self):
         """The compiled ``mujoco.MjModel`` (built once per plant)."""
         if "model" not in self._cache:
-            self._cache["model"] = self.spec().compile()
+            try:
+                self._cache["model"] = self.spec().compile()
+            except ValueError as exc:  # MuJoCo's "Error: <what>\nElement name '<body>', id <n>": one line
+                what = "; ".join(line.strip() for line in str(exc).removeprefix("Error: ").splitlines() if line.strip())
+                raise ValueError(f"MuJoCo cannot build this robot: {what} (check wheel_mass, rollers, and the "
+                                 "robot's m and J)") from None
         return self._cache["model"]
+
+    def engine_steps(self, t_final: float) -> float:
+        """MuJoCo steps of a run of ``t_final`` s, its settling included: what ``Budget.engine_steps`` bounds."""
+        return (self.settle_time + t_final) / self.timestep
 
     def _settle_model(self):
         """The model with heavy damping on the base's six degrees of freedom, used only to settle at rest: the
@@ -339,7 +356,7 @@ class MujocoPlant:
 
     def __repr__(self) -> str:
         return (f"MujocoPlant(rollers={self.rollers}, friction={self.friction:g}, timestep={self.timestep:g}, "
-                f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g})")
+                f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g}, settle_time={self.settle_time:g})")
 
 
 def _yaw(quat: np.ndarray) -> float:
@@ -383,8 +400,9 @@ class MujocoRun:
         # Settle at rest (u = 0): only the vertical sinks into the soft contacts; then place the robot at x0.
         mujoco.mj_resetData(m, d)
         n_settle = int(round(plant.settle_time / plant.timestep))
-        if n_settle:
-            mujoco.mj_step(plant._settle_model(), d, nstep=n_settle)
+        for done in range(0, n_settle, _SETTLE_CHUNK):  # in chunks: Ctrl-C is honoured while it settles
+            checkpoint()
+            mujoco.mj_step(plant._settle_model(), d, nstep=min(_SETTLE_CHUNK, n_settle - done))
         self._theta = float(x0[2])
         self._place(x0)
         d.time = 0.0

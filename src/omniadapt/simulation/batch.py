@@ -14,11 +14,11 @@ from .._interrupt import checkpoint
 from ..fast import loops, soa
 from ..model import Robot
 from .backends import numba as numba_backend
-from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics
+from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics, off_track_at
 from .raw import RawRun
 from .simulate import assemble, prepare, simulate
-from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_run, draw_noise
-from .status import Stop, lost_track_message
+from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_plant, check_run, draw_noise
+from .status import Stop, lost_track_message, off_track_message
 
 
 @dataclass(frozen=True)
@@ -197,6 +197,8 @@ def simulate_batch(
                 for j in range(n)]
     specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
                        **opts) for j in range(n)]
+    for (plant, *_), spec in zip(prepared, specs, strict=True):
+        check_plant(plant, spec)
     if metrics_dt is not None:
         metrics_dt = positive_scalar("metrics_dt", metrics_dt)
         if mode != "sampled":
@@ -276,6 +278,11 @@ def _row_result(acc_i, code: int, t_stop: float, bound: float, limits):
     lost = acc_i[loops.A_LOST]
     peak = float(acc_i[loops.A_MAXU]) if code == Stop.BIG_U else None
     status, message, t_div = _status(int(code), t_stop, lost if lost >= 0 else None, bound, limits, peak)
+    if status == "ok" and acc_i[loops.A_ROWS] > 0:
+        final = float(np.max(acc_i[loops.A_FINAL:loops.A_FINAL + 3]))
+        t_off = off_track_at(final, acc_i[loops.A_FIRST_T], acc_i[loops.A_PREV_T], limits.track)
+        if t_off is not None:
+            return "lost_track", off_track_message(final, limits.track), None, t_off
     return status, message, t_div, float(lost) if status == "lost_track" else None
 
 

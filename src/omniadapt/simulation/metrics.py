@@ -113,3 +113,11 @@ def lost_track_at(t: np.ndarray, e: np.ndarray, bound: float) -> float | None:
     worst = row_max(np.abs(e))
     over = np.nonzero(~(worst <= bound))[0]
     return float(t[over[0]]) if len(over) else None
+
+
+def off_track_at(final_error: float, t_first: float, t_last: float, track: float,
+                 final_window: float = FINAL_WINDOW) -> float | None:
+    """A finite run that ends off the path has lost track too, even within the bound that lets a run starting far
+    away close in (twice its initial error): when its final error (max_i |e_i| over the last ``final_window`` s)
+    is above ``track``, the start of that window (its lost_track_at), else None."""
+    return max(float(t_first), float(t_last) - final_window) if final_error > track else None

@@ -15,11 +15,12 @@ from .backends import numba as numba_backend
 from .backends import numpy as numpy_backend
 from .backends import plant_loop
 from .lyapunov import lyapunov_series
-from .metrics import lost_track_at
+from .metrics import FINAL_WINDOW, lost_track_at, off_track_at
 from .raw import RawRun
 from .result import SimResult
-from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_run, output_grid
-from .status import Stop, lost_track_message
+from .spec import (DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run,
+                   output_grid)
+from .status import Stop, lost_track_message, off_track_message
 
 __all__ = ["DEFAULT_ATOL", "DEFAULT_RTOL", "Budget", "DivergenceLimits", "output_grid", "simulate"]
 
@@ -99,6 +100,7 @@ def simulate(
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
+    check_plant(plant, spec)
     rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
@@ -188,9 +190,15 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
     if raw.stop is Stop.OK:
         xi_d0 = _reference_rows(reference, np.array([0.0]))[0][0]
         bound = spec.limits.track_bound(spec.x0[:3] - xi_d0)
-        t_lost = lost_track_at(t, X[:, :3] - xi_d, bound)
+        e = X[:, :3] - xi_d
+        t_lost = lost_track_at(t, e, bound)
         if t_lost is not None:
             status, message = "lost_track", lost_track_message(t_lost, bound)
+        elif len(t):
+            final = float(np.max(np.abs(e[t >= t[-1] - FINAL_WINDOW])))  # Metrics.final_error
+            t_lost = off_track_at(final, t[0], t[-1], spec.limits.track)
+            if t_lost is not None:
+                status, message = "lost_track", off_track_message(final, spec.limits.track)
     robot = plant.robot
     V = lyapunov_series(robot, controller, X, XC, xi_d, xi_d_dot)
     return SimResult(t=t, x=X, xc=XC, u=u, u_cmd=u_cmd, xi_d=xi_d, xi_d_dot=xi_d_dot, xi_d_ddot=xi_d_ddot,

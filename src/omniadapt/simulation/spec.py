@@ -33,7 +33,9 @@ class DivergenceLimits:
         exact law (eps = 0) takes ~1e6, and is stopped within seconds of wall time instead of running for hours.
     track : [m or rad] a run that stays finite but whose max_i |e_i| passes max(track, 2 * max_i |e_i(0)|) is
         reported as "lost_track", with the time it first passed (the factor 2 lets a run that starts far away
-        close in without being flagged).
+        close in without being flagged). So is a run that never passes that bound but ends off the path: its
+        final error (max_i |e_i| over the last 10 s, Metrics.final_error) above ``track``; its lost_track_at is
+        then the start of that final window. Starting 1e4 rad off and staying there is not tracking.
     """
 
     state: float = 1e6
@@ -57,11 +59,24 @@ class Budget:
 
     plant_steps : samples x plant_substeps of a sampled run on the compiled path (1e9 is ~5 min there).
     plant_steps_numpy : the same on the NumPy reference path (~0.3 ms a sample: 2e7 is ~1-2 h).
-    output_rows : rows recorded per run (~0.4 kB each: 2e6 is ~0.8 GB), and rows kept over a whole batch.
+    solver_steps : continuous mode, compiled path: the most accepted steps the run may take before
+        DivergenceLimits.steps_per_second stops it, steps_per_second x (t_final + 1 s). The solver's real work
+        is not known before it runs, so this worst case is what is bounded (~2 us a step: 2e8 is ~7 min; with
+        the default 5,000 steps per second it admits t_final up to 4e4 s).
+    solver_steps_numpy : the same on the NumPy path (SciPy's solvers, ~1 ms a step: 4e6 is ~1-2 h; t_final up
+        to ~800 s at the default rate).
+    engine_steps : steps of a plant's own physics engine (MuJoCo's mj_step, ~50 us each), its settling before
+        t = 0 included (``plant.engine_steps(t_final)``): 5e6 is ~5-10 min.
+    output_rows : rows recorded per run, and rows kept over a whole batch. A row kept costs ~0.4 kB (the
+        Section IV proposed law: 51 floats); a run holds ~2.5x that at its peak while it is assembled, and
+        writing run.csv adds a bounded block: 2e6 rows peak at ~2 GB.
     """
 
     plant_steps: float = 1e9
     plant_steps_numpy: float = 2e7
+    solver_steps: float = 2e8
+    solver_steps_numpy: float = 4e6
+    engine_steps: float = 5e6
     output_rows: float = 2e6
 
     def refuse(self, what, estimate: float, limit_name: str, hint: str) -> None:
@@ -102,7 +117,7 @@ class RunSpec:
     @property
     def stride(self) -> int:
         """Samples per output row of the sampled mode."""
-        return max(1, int(round(self.output_dt / self.sample_time)))
+        return _stride(self.output_dt, self.t_final, self.sample_time)
 
     def grid(self) -> np.ndarray:
         return output_grid(self.t_final, self.output_dt)
@@ -124,9 +139,19 @@ _DEFAULTS = (DivergenceLimits(), Budget())  # frozen: one instance serves every 
 
 
 def output_grid(t_final: float, dt: float) -> np.ndarray:
-    """Multiples of ``dt`` up to and including ``t_final`` (to round-off)."""
+    """Multiples of ``dt`` up to ``t_final`` (to round-off), and ``t_final`` itself where the last multiple falls
+    short of it: a run always records how it ended (an ``output_dt`` beyond ``t_final`` records t = 0 and
+    t_final)."""
     n = int(math.floor(t_final / dt + 1e-9))
-    return np.arange(n + 1) * dt
+    grid = np.arange(n + 1) * dt
+    if t_final - grid[-1] > 1e-9 * dt:
+        grid = np.append(grid, t_final)
+    return grid
+
+
+def _stride(output_dt: float, t_final: float, sample_time: float) -> int:
+    """Samples per recorded row; an output_dt beyond t_final records the first and the last sample."""
+    return max(1, int(round(min(output_dt, t_final) / sample_time)))
 
 
 def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45", rtol=DEFAULT_RTOL,
@@ -163,6 +188,11 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
         rows = t_final / output_dt + 2
         budget.refuse(lambda: f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                       "use a larger output_dt or a shorter t_final")
+        steps = limits.steps_per_second * (t_final + 1.0)  # the most the run may take before MAX_STEPS stops it
+        budget.refuse(lambda: f"t_final = {t_final:g} s in mode='continuous' (up to DivergenceLimits."
+                      f"steps_per_second = {limits.steps_per_second:g} solver steps per simulated second)", steps,
+                      "solver_steps_numpy" if numpy_path else "solver_steps", "use a shorter t_final, mode="
+                      "'sampled', or a lower limits=DivergenceLimits(steps_per_second=...)")
         return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=None,
                        limits=limits, budget=budget, method=method, rtol=rtol, atol=atol)
     sample_time = 1e-3 if sample_time is None else positive_scalar("sample_time", sample_time)
@@ -174,13 +204,21 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     budget.refuse(lambda: f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
                   f"{plant_substeps}", steps, name, "use a larger sample_time, fewer plant_substeps or a shorter "
                   "t_final")
-    stride = max(1, int(round(output_dt / sample_time)))
-    rows = t_final / sample_time / stride + 3
+    rows = t_final / sample_time / _stride(output_dt, t_final, sample_time) + 3
     budget.refuse(lambda: f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                   "use a larger output_dt or a shorter t_final")
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
                    budget=budget, sample_time=sample_time, plant_substeps=plant_substeps,
                    velocity_filter=check_velocity_filter(velocity_filter, sample_time))
+
+
+def check_plant(plant, spec: RunSpec) -> None:
+    """A plant with its own physics engine (``plant.engine_steps(t_final)``, e.g. MuJoCo's) against
+    ``Budget.engine_steps``, its settling before t = 0 included."""
+    steps = getattr(plant, "engine_steps", None)
+    if steps is not None:
+        spec.budget.refuse(lambda: f"t_final = {spec.t_final:g} s on {plant!r}", steps(spec.t_final),
+                           "engine_steps", "use a shorter t_final or settle_time, or a larger timestep")
 
 
 def _noise(noise_std, rng, mode):

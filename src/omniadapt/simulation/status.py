@@ -42,3 +42,8 @@ class Stop(IntEnum):
 def lost_track_message(t: float, bound: float) -> str:
     return (f"lost track at t = {t:.6g} s: max |e_i| passed {bound:.3g} (m or rad), the bound of "
             "DivergenceLimits.track (or twice the initial error, if larger)")
+
+
+def off_track_message(final_error: float, track: float) -> str:
+    return (f"ended off track: max |e_i| over the final window is {final_error:.3g} (m or rad), above "
+            f"DivergenceLimits.track = {track:.3g} (twice the initial error is allowed on the way in, not at the end)")
