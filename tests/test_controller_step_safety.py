@@ -118,3 +118,35 @@ def test_layout_mismatch_is_caught_at_construction(monkeypatch, bad):
         monkeypatch.setattr(step_module, "controller_params", lambda c: (kind, C))
         with pytest.raises(ValueError, match="n_states 3 do not match"):
             ControllerStep(Liar())
+
+
+def test_no_attribute_holds_what_the_kernel_reads():
+    """object.__setattr__ could rebind the private buffer to a shorter array, which the kernel then read past its
+    end without a word. The kernel's arguments are bound once at construction; nothing can rebind them."""
+    s = ControllerStep(oa.paper_controller())
+    s.xc[:] = s.initial_state
+    s.run()
+    u = s.u.copy()
+    for name in ("_io", "_C", "_work", "_kind", "_kernel"):
+        with pytest.raises(AttributeError):
+            object.__setattr__(s, name, np.zeros(3))
+    s.run()
+    np.testing.assert_array_equal(s.u, u)
+    assert s.C.shape == (s.C.size,) and s.work.size > 0 and s.kind == step_module.k.SF
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    ((None, np.zeros(6), "xc", np.zeros(9)), r"t = None must be a real number"),  # was NaN
+    ((1j, np.zeros(6), "xc", np.zeros(9)), r"t = 1j must be a real number"),
+    ((0.0, np.zeros(6) + 1e-3j, "xc", np.zeros(9)), r"x must be real numbers of shape \(6,\), got complex128"),
+    ((0.0, np.zeros(6), "xc", np.zeros(9, complex)), r"ref9 must be real numbers .* got complex128"),  # truncated
+    ((0.0, 0.0, "xc", np.zeros(9)), r"x must be real numbers of shape \(6,\), got float64 of shape \(\)"),
+    ((0.0, np.zeros(6), None, np.zeros(9)), r"xc must be real numbers of shape \(10,\), got object"),
+])
+def test_call_refuses_what_is_not_a_real_input(args, match):
+    s = ControllerStep(oa.paper_controller())
+    t, x, xc, ref = args
+    with pytest.raises(ValueError, match=match):
+        s(t, x, s.initial_state if isinstance(xc, str) else xc, ref)
+    u, _ = s(np.float64(0.0), np.zeros(6), s.initial_state, np.arange(9))  # NumPy and integer inputs are real
+    assert np.all(np.isfinite(u))

@@ -124,3 +124,94 @@ def test_a_plant_whose_mass_matrix_overflows_stops_as_the_plant(mode, backend):
     res = oa.simulate(huge, oa.paper_controller(), F, X0, 0.05, mode=mode, backend=backend)
     assert res.status == "diverged" and "the plant blew up" in res.message and res.diverged_at is not None
     assert 0.0 <= res.diverged_at <= 0.002
+
+
+# --- Requests bounded up front, and statuses on enough evidence ---------------------------------------------------
+
+def test_a_continuous_run_is_bounded_by_its_worst_case_step_count():
+    """The solver's work is unknown before it runs; what is known is the most it may take before
+    DivergenceLimits.steps_per_second stops it: steps_per_second x (t_final + 1 s), against Budget.solver_steps."""
+    from omniadapt.simulation.spec import check_run
+
+    with pytest.raises(ValueError, match=r"t_final = 1e\+08 s in mode='continuous' .*needs 5e\+11, beyond the "
+                                         r"budget solver_steps = 2e\+08; .*steps_per_second"):
+        oa.simulate(R, oa.paper_controller(), F, X0, 1e8, output_dt=1e6)
+    with pytest.raises(ValueError, match="beyond the budget solver_steps_numpy"):  # SciPy's steps cost ~500x more
+        oa.simulate(R, oa.paper_controller(), F, X0, 1e4, output_dt=10.0, backend="numpy")
+    # Each way out the message names is a way out: a lower rate, or a raised budget.
+    check_run(X0, 1e8, output_dt=1e6, limits=DivergenceLimits(steps_per_second=1.0))
+    check_run(X0, 1e8, output_dt=1e6, budget=Budget(solver_steps=1e12))
+
+
+def test_a_continuous_run_always_records_its_end():
+    """An output_dt beyond t_final recorded only t = 0 and reported 'ok' on no evidence: the last row is t_final."""
+    res = oa.simulate(R, oa.paper_controller(), F, X0, 0.5, output_dt=1.0)
+    np.testing.assert_array_equal(res.t, [0.0, 0.5])
+    assert res.ok and res.x[-1, 0] != X0[0]
+    # A grid that divides t_final is unchanged (the README's 60 s at 0.01 s: 6,001 rows).
+    assert len(oa.simulate(R, oa.paper_controller(), F, X0, 0.05).t) == 6
+
+
+def test_an_output_dt_beyond_any_run_records_the_first_and_last_sample():
+    """output_dt = 1e300 in sampled mode overflowed the stride into a compiled call (a traceback)."""
+    res = oa.simulate(R, oa.paper_controller(), F, X0, 0.3, mode="sampled", output_dt=1e300)
+    np.testing.assert_allclose(res.t, [0.0, 0.3], rtol=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_a_run_that_ends_off_the_path_has_lost_track(mode):
+    """Twice the initial error is an allowance for closing in, not a pass: a run 5 m off that ends 4.7 m off (it
+    never passes 2 x 5 m) is lost_track, from the start of its final window, on every path."""
+    x0 = X0.copy()
+    x0[0] += 5.0
+    ctrl = oa.ComputedTorqueOracle(R, Lam=2.0, k_s=2.0)
+    for backend in ("numba", "numpy"):
+        res = oa.simulate(R, ctrl, F, x0, 0.5, mode=mode, output_dt=1.0, backend=backend)
+        assert res.status == "lost_track" and res.lost_track_at == 0.0, (backend, res.message)
+        assert "ended off track" in res.message and res.metrics().final_error > DivergenceLimits().track
+    kernels = ["scalar", "soa"] if mode == "sampled" else ["auto"]
+    for kernel in kernels:
+        run = oa.simulate_batch(R, ctrl, F, x0, 0.5, mode=mode, n_runs=1, kernel=kernel)[0]
+        assert run.status == "lost_track" and run.metrics.lost_track_at == 0.0 and "ended off track" in run.message
+
+
+def test_the_issue_run_1e4_rad_off_is_not_ok():
+    x0 = X0.copy()
+    x0[2] += 1e4
+    res = oa.simulate(R, oa.paper_controller(), F, x0, 2.0, mode="sampled")
+    assert res.status == "lost_track" and res.lost_track_at == 0.0
+
+
+def test_physically_meaningless_magnitudes_are_refused_by_their_rule():
+    """d = 1e300 made J + m d^2 overflow (an OverflowError traceback after the run); a huge l was blamed on
+    alpha (the rank check overflowed)."""
+    from dataclasses import replace
+
+    from omniadapt.model import Geometry
+
+    with pytest.raises(ValueError, match=r"d = 1e\+300: J \+ m d\^2 = inf"):
+        replace(R.physics, d=1e300)
+    Geometry(0.08, 1e308)  # a huge l is l's business, not a rank problem of alpha
+    with pytest.raises(ValueError, match="alpha"):
+        Geometry(0.08, 0.3, (0.0, 0.0, 0.0))
+
+
+def test_run_csv_is_written_in_blocks(tmp_path, monkeypatch):
+    """The writer held the whole table as text (5.4 GB for 2e6 rows): its peak must not grow with the rows."""
+    import tracemalloc
+
+    from omniadapt.simulation import result as result_module
+
+    monkeypatch.setattr(result_module, "CSV_BLOCK", 100, raising=False)
+    peaks = []
+    for t_final in (0.5, 2.0):  # 501 and 2,001 rows
+        res = oa.simulate(R, oa.paper_controller(), F, X0, t_final, mode="sampled", output_dt=1e-3)
+        tracemalloc.start()
+        res.to_csv(tmp_path / "run.csv")
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    assert peaks[1] < 1.3 * peaks[0], peaks  # 4x the rows: the same blocks (the old writer: ~4x the memory)
+    lines = (tmp_path / "run.csv").read_text().splitlines()
+    assert len(lines) == 2002 and lines[0].split(",")[:2] == ["t", "x"]
+    np.testing.assert_allclose(np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1),
+                               np.column_stack(list(res.columns().values())), rtol=1e-9, atol=1e-300)

@@ -9,7 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from .._interrupt import checkpoint
 from ..model import Robot
+
+CSV_BLOCK = 10_000  # rows of run.csv formatted at a time (~5 MB of text for the proposed law's 51 columns)
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,11 +128,12 @@ class SimResult:
     def columns(self) -> dict[str, np.ndarray]:
         """The time series as named 1-D columns (the CSV layout)."""
         cols: dict[str, np.ndarray] = {"t": self.t}
+        e = self.e  # computed once: it is a new (n, 3) array
         for i, name in enumerate(("x", "y", "theta")):
             cols[name] = self.xi[:, i]
             cols[f"{name}_dot"] = self.xi_dot[:, i]
             cols[f"{name}_d"] = self.xi_d[:, i]
-            cols[f"e_{name}"] = self.e[:, i]
+            cols[f"e_{name}"] = e[:, i]
         for i in range(self.u.shape[1]):
             cols[f"u{i + 1}"] = self.u[:, i]
             cols[f"u_cmd{i + 1}"] = self.u_cmd[:, i]
@@ -153,15 +157,20 @@ class SimResult:
         }
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series to ``path`` (one row per output time, a header line of column names)."""
+        """Write the time series to ``path`` (one row per output time, a header line of column names).
+
+        Rows are formatted and written CSV_BLOCK at a time, so the writer holds one block of text, never the
+        whole table (2e6 rows are ~1 GB of text)."""
         path = Path(path)
-        cols = self.columns()
-        names = list(cols)
-        data = np.column_stack([cols[n] for n in names]) if len(self.t) else np.zeros((0, len(names)))
+        named = self.columns()
+        cols = list(named.values())
         with path.open("w", newline="") as fh:
             writer = csv.writer(fh)
-            writer.writerow(names)
-            writer.writerows([[f"{v:.10g}" for v in row] for row in data])
+            writer.writerow(named)
+            for lo in range(0, len(self.t), CSV_BLOCK):
+                checkpoint()
+                block = np.column_stack([c[lo:lo + CSV_BLOCK] for c in cols]).tolist()
+                writer.writerows([[f"{v:.10g}" for v in row] for row in block])
         return path
 
     def plot(self, kind: str = "errors"):
