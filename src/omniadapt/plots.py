@@ -8,16 +8,44 @@ from matplotlib.figure import Figure
 AXES = (("e_x", "m"), ("e_y", "m"), ("e_theta", "rad"))
 
 
+# A voltage plot of more rows than this draws, per bin of rows, the band between the lowest and highest value
+# and a thin line through the bins' means: a noisy signal sampled at 1 kHz is otherwise a solid block of colour.
+ENVELOPE_ROWS = 2000
+# A run longer than this gets a second panel of its first TRANSIENT seconds, where the peaks of Fig. 4 are.
+LONG_RUN, TRANSIENT = 20.0, 5.0
+
+
+TITLES = {"errors": "Tracking errors", "voltages": "Driving voltages", "path": "Path"}  # of plot_result's kinds
+
+
+def run_name(result) -> str:
+    """The controller's scenario kind (``proposed``, ``pure_adaptive``, ...) or class name, for titles."""
+    from .registry import kind_name
+
+    return kind_name(result.controller)
+
+
+def default_title(kind: str, result, scenario: str | None = None) -> str:
+    """What a figure of ``kind`` says of its run: the controller, and the scenario it came from if given. Only
+    the paper reproduction's figures cite the paper's (Fig. 3-5)."""
+    return f"{TITLES[kind]}, {run_name(result)}" + (f" ({scenario})" if scenario else "")
+
+
 def _mark_divergence(ax, result) -> None:
+    """A dashed line at the time the run diverged."""
     if result.diverged_at is not None:
         ax.axvline(result.diverged_at, color="crimson", ls="--", lw=1)
-        ax.annotate(f"diverged at t = {result.diverged_at:.3g} s\n{result.message}", xy=(result.diverged_at, 0.5),
-                    xycoords=("data", "axes fraction"), xytext=(-6, 0), textcoords="offset points",
-                    color="crimson", fontsize=7, va="center", ha="right", wrap=True)
 
 
-def tracking_errors(result, title: str = "Tracking errors (Fig. 3)") -> Figure:
-    """e_x, e_y, e_theta against time, one panel each."""
+def _divergence_caption(fig, result) -> None:
+    """The time and reason of a divergence under the axes, where it can run into no curve."""
+    if result.diverged_at is not None:
+        fig.supxlabel(f"dashed: diverged at t = {result.diverged_at:.3g} s, {result.message}", fontsize=8,
+                      color="crimson")
+
+
+def tracking_errors(result, title: str | None = None) -> Figure:
+    """e_x, e_y, e_theta against time, one panel each (title: default names the controller)."""
     fig = Figure(figsize=(7, 6), layout="constrained")
     axs = fig.subplots(3, 1, sharex=True)
     for i, (ax, (name, unit)) in enumerate(zip(axs, AXES, strict=True)):
@@ -26,32 +54,67 @@ def tracking_errors(result, title: str = "Tracking errors (Fig. 3)") -> Figure:
         ax.set_ylabel(f"{name} [{unit}]")
         ax.grid(alpha=0.3)
         _mark_divergence(ax, result)
+    _divergence_caption(fig, result)
     axs[-1].set_xlabel("t [s]")
-    fig.suptitle(title)
+    fig.suptitle(title or default_title("errors", result))
     return fig
 
 
-def voltages(result, title: str = "Driving voltages (Fig. 4)") -> Figure:
-    """u_1, u_2, u_3 against time, with the divergence marked for a run that ended early."""
-    fig = Figure(figsize=(7, 4), layout="constrained")
-    ax = fig.subplots()
-    for i in range(result.u.shape[1]):
-        ax.plot(result.t, result.u[:, i], lw=1.0, label=f"u{i + 1}")
-    ax.set_xlabel("t [s]")
+def _voltage_lines(ax, t, u) -> bool:
+    """u_i against t: every row, or, for a noisy signal of more than ENVELOPE_ROWS rows, the band between the
+    lowest and highest value of each bin of rows and a thin line through the bins' means. True if banded."""
+    n = len(t)
+    steps = np.abs(np.diff(u, axis=0))
+    noisy = n > ENVELOPE_ROWS and float(np.mean(steps)) > 0.01 * float(np.ptp(u) + 1e-300)
+    bins = np.array_split(np.arange(n), ENVELOPE_ROWS // 2) if noisy else []
+    for i in range(u.shape[1]):
+        color = f"C{i}"
+        if not noisy:
+            ax.plot(t, u[:, i], lw=1.0, color=color, label=f"u{i + 1}")
+            continue
+        tb = np.array([t[b].mean() for b in bins])
+        lo, hi = (np.array([f(u[b, i]) for b in bins]) for f in (np.min, np.max))
+        ax.fill_between(tb, lo, hi, color=color, alpha=0.25, lw=0)
+        ax.plot(tb, [u[b, i].mean() for b in bins], lw=0.7, color=color, label=f"u{i + 1}")
+    return noisy
+
+
+def voltages(result, title: str | None = None) -> Figure:
+    """u_1, u_2, u_3 against time, with the supply limit (u_max) and the divergence marked; a run longer than
+    LONG_RUN s gets a second panel of its first TRANSIENT s. The legend sits outside the axes."""
+    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    long_run = len(result.t) > 1 and result.t[-1] > LONG_RUN and result.diverged_at is None
+    axs = fig.subplots(2, 1) if long_run else [fig.subplots()]
+    u_max = result.options.get("u_max")
     peak = float(np.max(np.abs(result.u))) if len(result.t) else 0.0
-    if peak > 100.0:  # a blow-up: a symmetric log scale keeps both the ordinary and the singular part visible
-        ax.set_yscale("symlog", linthresh=1.0)
-        ax.set_ylabel("voltage [V] (symmetric log scale)")
-    else:
-        ax.set_ylabel("voltage [V]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left")
-    _mark_divergence(ax, result)
-    ax.set_title(title)
+    banded = False
+    for j, ax in enumerate(axs):
+        keep = slice(None) if j == 0 else result.t <= TRANSIENT
+        banded |= _voltage_lines(ax, result.t[keep], result.u[keep])
+        if u_max is not None:
+            for sign in (1, -1):
+                ax.axhline(sign * u_max, color="0.3", ls=":", lw=1, label=f"supply limit ±{u_max:g} V" if sign > 0
+                           else None)
+        if peak > 100.0:  # a blow-up: a symmetric log scale keeps both the ordinary and the singular part visible
+            ax.set_yscale("symlog", linthresh=1.0)
+            low, high = ax.get_ylim()
+            ax.set_ylim(min(low, -2.0), max(high, 2.0))  # past -1 and 1: both signs get a tick label
+            ax.set_ylabel("voltage [V] (symmetric log)")
+        else:
+            ax.set_ylabel("voltage [V]")
+        ax.grid(alpha=0.3)
+        ax.set_xlabel("t [s]")
+        _mark_divergence(ax, result)
+    if long_run:
+        axs[1].set_title(f"the first {TRANSIENT:g} s", fontsize=9)
+    axs[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0,
+                  title="line: mean, band:\nmin-max per bin" if banded else None, title_fontsize=7)
+    axs[0].set_title(title or default_title("voltages", result))
+    _divergence_caption(fig, result)
     return fig
 
 
-def path(result, title: str = "Path") -> Figure:
+def path(result, title: str | None = None) -> Figure:
     """Robot and reference in the plane."""
     fig = Figure(figsize=(5.5, 5), layout="constrained")
     ax = fig.subplots()
@@ -64,7 +127,7 @@ def path(result, title: str = "Path") -> Figure:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend()
-    ax.set_title(title)
+    ax.set_title(title or default_title("path", result))
     return fig
 
 
@@ -81,10 +144,15 @@ def comparison(results: dict, title: str = "All controllers on Section IV") -> F
     ax1.grid(alpha=0.3, which="both")
     ax1.legend(fontsize=8)
     names = list(results)
-    peaks = [float(np.max(np.abs(r.u))) if len(r.t) else 0.0 for r in results.values()]
-    ax2.bar(names, peaks, color=[f"C{i}" for i in range(len(names))])
+    # The metric of the table (summary.json): for a run stopped by the voltage limit, the |u| that tripped it,
+    # which falls between recorded rows (the largest recorded row of the pure law is 1e4 V, the trip 6e6 V).
+    peaks = [r.metrics().max_abs_voltage or 0.0 for r in results.values()]
+    bars = ax2.bar(names, peaks, color=[f"C{i}" for i in range(len(names))])
+    ax2.bar_label(bars, labels=[f"{p:.3g} V" + (" (tripped)" if r.diverged_at is not None else "")
+                                for p, r in zip(peaks, results.values(), strict=True)], fontsize=8)
     ax2.set_yscale("log")
-    ax2.set_ylabel("max |u| [V] (recorded)")
+    ax2.set_ylim(top=max(peaks) * 30 if max(peaks) > 0 else None)  # room for the labels
+    ax2.set_ylabel("max |u| [V]")
     ax2.grid(alpha=0.3, axis="y")
     fig.suptitle(title)
     return fig
@@ -114,9 +182,9 @@ def plant_comparison(results: dict, title: str = "Section IV on two plants, prop
     return fig
 
 
-def plot_result(result, kind: str = "errors") -> Figure:
-    """One figure of one result: kind = errors, voltages or path."""
-    makers = {"errors": tracking_errors, "voltages": voltages, "path": path}
+def plot_result(result, kind: str = "errors", title: str | None = None) -> Figure:
+    """One figure of one result: kind = errors, voltages or path (title: each kind's default names the run)."""
+    makers = {"errors": tracking_errors, "voltages": voltages, "path": path}  # the keys of TITLES
     if kind not in makers:
         raise ValueError(f"kind = {kind!r}: must be one of {sorted(makers)}")
-    return makers[kind](result)
+    return makers[kind](result, title)

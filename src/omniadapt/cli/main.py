@@ -87,8 +87,12 @@ def _simulate(args: argparse.Namespace) -> int:
         advance(bar, "simulated")
         out.write("run.csv", result.to_csv)
         advance(bar, "run.csv")
+        from pathlib import Path
+
+        from ..plots import default_title
+
         for kind in ("errors", "voltages", "path"):
-            save_figure(out, result.plot(kind), kind)
+            save_figure(out, result.plot(kind, default_title(kind, result, Path(args.scenario).name)), kind)
         advance(bar, "figures")
         if args.animate:
             skipped: list[str] = []

@@ -99,10 +99,8 @@ def _reproduce(out: OutputFolder, mode: str, animate: bool, frames: int) -> dict
             out.write(f"{name}.csv", results[name].to_csv)
             advance(bar, name)
         proposed, pure = results["proposed"], results["pure_adaptive"]
-        save_figure(out, proposed.plot("errors"), "fig3")
-        fig4 = proposed.plot("voltages")
-        fig4.axes[0].set_title("Driving voltages of the proposed design (Fig. 4)")
-        save_figure(out, fig4, "fig4")
+        save_figure(out, proposed.plot("errors", "Tracking errors of the proposed design (Fig. 3)"), "fig3")
+        save_figure(out, proposed.plot("voltages", "Driving voltages of the proposed design (Fig. 4)"), "fig4")
         from ..plots import comparison, path, voltages
 
         save_figure(out, voltages(_closer_look(robot, ctrls["pure_adaptive"], pure, mode),
@@ -174,12 +172,8 @@ def reproduce_mujoco(out: OutputFolder | str | os.PathLike, *, animate: bool = F
     for name, res in runs.items():
         out.write(f"{name}.csv", res.to_csv)
     res = runs["mujoco_proposed"]
-    fig3 = res.plot("errors")
-    fig3.suptitle("Tracking errors on the MuJoCo plant (Fig. 3)")
-    save_figure(out, fig3, "fig3")
-    fig4 = res.plot("voltages")
-    fig4.axes[0].set_title("Driving voltages of the proposed design, MuJoCo plant (Fig. 4)")
-    save_figure(out, fig4, "fig4")
+    save_figure(out, res.plot("errors", "Tracking errors on the MuJoCo plant (Fig. 3)"), "fig3")
+    save_figure(out, res.plot("voltages", "Driving voltages of the proposed design, MuJoCo plant (Fig. 4)"), "fig4")
     save_figure(out, voltages(_closer_look(mj, pure, runs["mujoco_pure_adaptive"], "sampled"),
                               "Driving voltages of pure adaptive control, MuJoCo plant (Fig. 5)"), "fig5")
     save_figure(out, path(res, "Section IV path on the MuJoCo plant, proposed design"), "path")

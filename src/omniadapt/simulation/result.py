@@ -173,8 +173,9 @@ class SimResult:
                 writer.writerows([[f"{v:.10g}" for v in row] for row in block])
         return path
 
-    def plot(self, kind: str = "errors"):
-        """A Matplotlib figure of this run (``kind``: errors, voltages, path): see :mod:`omniadapt.plots`."""
+    def plot(self, kind: str = "errors", title: str | None = None):
+        """A Matplotlib figure of this run (``kind``: errors, voltages, path; ``title`` defaults to one naming the
+        controller): see :mod:`omniadapt.plots`."""
         from .. import plots
 
-        return plots.plot_result(self, kind)
+        return plots.plot_result(self, kind, title)
