@@ -10,7 +10,7 @@ AXES = (("e_x", "m"), ("e_y", "m"), ("e_theta", "rad"))
 
 # A voltage plot of more rows than this draws, per bin of rows, the band between the lowest and highest value
 # and a thin line through the bins' means: a noisy signal sampled at 1 kHz is otherwise a solid block of colour.
-ENVELOPE_ROWS = 2000
+ENVELOPE_ROWS, ENVELOPE_BINS = 2000, 300
 # A run longer than this gets a second panel of its first TRANSIENT seconds, where the peaks of Fig. 4 are.
 LONG_RUN, TRANSIENT = 20.0, 5.0
 
@@ -66,7 +66,7 @@ def _voltage_lines(ax, t, u) -> bool:
     n = len(t)
     steps = np.abs(np.diff(u, axis=0))
     noisy = n > ENVELOPE_ROWS and float(np.mean(steps)) > 0.01 * float(np.ptp(u) + 1e-300)
-    bins = np.array_split(np.arange(n), ENVELOPE_ROWS // 2) if noisy else []
+    bins = np.array_split(np.arange(n), ENVELOPE_BINS) if noisy else []
     for i in range(u.shape[1]):
         color = f"C{i}"
         if not noisy:
