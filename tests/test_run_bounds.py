@@ -215,3 +215,19 @@ def test_run_csv_is_written_in_blocks(tmp_path, monkeypatch):
     assert len(lines) == 2002 and lines[0].split(",")[:2] == ["t", "x"]
     np.testing.assert_allclose(np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1),
                                np.column_stack(list(res.columns().values())), rtol=1e-9, atol=1e-300)
+
+
+def test_a_scenario_file_can_raise_the_budget_it_is_refused_by():
+    """A refusal says how to raise the bound; from a scenario file that is [simulation] budget = {...}."""
+    from omniadapt.errors import ScenarioError
+    from omniadapt.scenario import parse_scenario
+
+    sim = {"t_final": 1e8, "output_dt": 1e6}
+    with pytest.raises(ValueError, match=r"in a scenario file: \[simulation\] budget = \{ solver_steps = \.\.\. \}"):
+        oa.simulate(**parse_scenario({"simulation": sim}).simulate_args())
+    raised = parse_scenario({"simulation": {**sim, "budget": {"solver_steps": 1e12}}})
+    assert raised.options["budget"] == Budget(solver_steps=1e12)
+    with pytest.raises(ScenarioError, match=r"\[simulation.budget\] unknown key 'solver_step'; accepted: "):
+        parse_scenario({"simulation": {"budget": {"solver_step": 1.0}}})
+    with pytest.raises(ScenarioError, match=r"Budget.output_rows = -1.0: must be > 0"):
+        parse_scenario({"simulation": {"budget": {"output_rows": -1}}})

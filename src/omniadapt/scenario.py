@@ -36,7 +36,7 @@ MAX_NODES = 1_000_000  # lists and tables in a dict given to parse_scenario (1 M
 CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
 ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
-                   "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track")
+                   "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track", "budget")
 SECTIONS = ("robot", "plant", "controller", "reference", "simulation")
 
 
@@ -197,7 +197,7 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     types = {"t_final": "number", "x0": "numbers", "mode": "string", "sample_time": "number", "method": "string",
              "rtol": "number", "atol": "number", "output_dt": "number", "u_max": "number", "noise_std": "matrix",
              "seed": "int", "plant_substeps": "int", "velocity_filter": "table", "backend": "string",
-             "lost_track": "number"}
+             "lost_track": "number", "budget": "table"}
     for key, value in spec.items():
         _check_type("simulation", key, value, types[key])
     opts = dict(spec)
@@ -209,6 +209,14 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
 
         opts["limits"] = DivergenceLimits(track=_build("simulation", positive_scalar, name="lost_track",
                                                        value=opts.pop("lost_track")))
+    if "budget" in opts:  # simulation.Budget: the limits a run is checked against before it starts
+        from .simulation.spec import Budget
+
+        accepted = tuple(f.name for f in dataclasses.fields(Budget))
+        _unknown("simulation.budget", opts["budget"], accepted)
+        for key, value in opts["budget"].items():
+            _check_type("simulation.budget", key, value, "number")
+        opts["budget"] = _build("simulation", Budget, **opts["budget"])
     if "plant_substeps" in opts:  # a whole number, but budgets multiply it as a float: it must fit one
         _build("simulation", to_float, name="plant_substeps", value=opts["plant_substeps"])
     x0 = _build("simulation", float_array, name="x0", value=opts.pop("x0", PAPER_INITIAL_STATE))

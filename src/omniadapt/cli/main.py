@@ -176,7 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "parameters; [simulation] t_final, x0, mode, sample_time, method, rtol, atol, output_dt, "
                     "u_max, noise_std = [std_xi, std_xi_dot], seed, plant_substeps, velocity_filter = { kind = "
                     "'lowpass' | 'alpha_beta', cutoff = <Hz> }, backend, lost_track (m or rad: the error bound "
-                    "past which a finite run is reported as lost track, default 1); [plant] kind = analytic | "
+                    "past which a finite run is reported as lost track, default 1), budget = { plant_steps, "
+                    "solver_steps, engine_steps, output_rows, ... } (the limits checked before the run, see "
+                    "omniadapt.simulation.Budget); [plant] kind = analytic | "
                     "mujoco, plus its options (rollers, friction, timestep, wheel_mass, com_height, "
                     "contact_timeconst, noslip_iterations, settle_time). See examples/.",
         epilog=EPILOG)

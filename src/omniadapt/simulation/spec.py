@@ -7,7 +7,7 @@ with a ValueError that names the argument, the estimate, the limit and how to ra
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -79,6 +79,10 @@ class Budget:
     engine_steps: float = 5e6
     output_rows: float = 2e6
 
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, positive_scalar(f"Budget.{f.name}", getattr(self, f.name)))
+
     def refuse(self, what, estimate: float, limit_name: str, hint: str) -> None:
         """ValueError if ``estimate`` exceeds the limit; ``what`` is the request, as text or a function that makes
         it (a batch checks every run: only a refusal pays for the formatting)."""
@@ -86,7 +90,8 @@ class Budget:
         if estimate > limit:
             what = what() if callable(what) else what
             raise ValueError(f"{what}: needs {estimate:.3g}, beyond the budget {limit_name} = {limit:.3g}; {hint}, "
-                             f"or raise it with budget=Budget({limit_name}=...)")
+                             f"or raise it with budget=Budget({limit_name}=...) (in a scenario file: [simulation] "
+                             f"budget = {{ {limit_name} = ... }})")
 
 
 @dataclass(frozen=True)
