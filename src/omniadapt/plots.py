@@ -63,9 +63,8 @@ def tracking_errors(result, title: str | None = None) -> Figure:
 def _voltage_lines(ax, t, u) -> bool:
     """u_i against t: every row, or, for a noisy signal of more than ENVELOPE_ROWS rows, the band between the
     lowest and highest value of each bin of rows and a thin line through the bins' means. True if banded."""
-    n = len(t)
-    steps = np.abs(np.diff(u, axis=0))
-    noisy = n > ENVELOPE_ROWS and float(np.mean(steps)) > 0.01 * float(np.ptp(u) + 1e-300)
+    n = len(t)  # noisy: on average a row moves more than 1 % of the whole range
+    noisy = n > ENVELOPE_ROWS and float(np.mean(np.abs(np.diff(u, axis=0)))) > 0.01 * float(np.ptp(u))
     bins = np.array_split(np.arange(n), ENVELOPE_BINS) if noisy else []
     for i in range(u.shape[1]):
         color = f"C{i}"
