@@ -156,6 +156,8 @@ def test_an_output_dt_beyond_any_run_records_the_first_and_last_sample():
     """output_dt = 1e300 in sampled mode overflowed the stride into a compiled call (a traceback)."""
     res = oa.simulate(R, oa.paper_controller(), F, X0, 0.3, mode="sampled", output_dt=1e300)
     np.testing.assert_allclose(res.t, [0.0, 0.3], rtol=1e-12)
+    batch = oa.simulate_batch(R, oa.paper_controller(), F, X0, 0.3, n_runs=1, mode="sampled", metrics_dt=1e300)
+    assert batch[0].status == "ok"  # metrics_dt overflowed the same way
 
 
 @pytest.mark.parametrize("mode", ["sampled", "continuous"])

@@ -17,7 +17,8 @@ from .backends import numba as numba_backend
 from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics, off_track_at
 from .raw import RawRun
 from .simulate import assemble, prepare, simulate
-from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_plant, check_run, draw_noise
+from .spec import (DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_plant, check_run, draw_noise,
+                   row_stride)
 from .status import Stop, lost_track_message, off_track_message
 
 
@@ -298,7 +299,7 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
     """Runs ``idx`` on the compiled sampled loop, in parallel, CHUNK samples per call."""
     m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
     n, stride, Ts = spec.n_samples, spec.stride, spec.sample_time
-    mstride = stride if metrics_dt is None else max(1, int(round(metrics_dt / Ts)))
+    mstride = stride if metrics_dt is None else row_stride(metrics_dt, spec.t_final, Ts)
     P = np.array([prepared[j][1].P for j in idx])
     C = np.array([prepared[j][1].C for j in idx])
     X = np.array([specs[j].x0 for j in idx])
@@ -353,7 +354,7 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
     bounds = _bounds(idx, specs, reference)
     rngs = [np.random.default_rng(seeds[j]) for j in idx] if spec.noise is not None else None
     n, Ts = spec.n_samples, spec.sample_time
-    mstride = spec.stride if metrics_dt is None else max(1, int(round(metrics_dt / Ts)))
+    mstride = spec.stride if metrics_dt is None else row_stride(metrics_dt, spec.t_final, Ts)
     acc, codes, tstop, rows, series = soa.run(
         P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, bounds, Ts, n, spec.stride, spec.plant_substeps, spec.u_max,
         spec.limits.state, spec.limits.voltage, SETTLE_TOL, n * Ts - FINAL_WINDOW, mstride=mstride,

@@ -122,7 +122,7 @@ class RunSpec:
     @property
     def stride(self) -> int:
         """Samples per output row of the sampled mode."""
-        return _stride(self.output_dt, self.t_final, self.sample_time)
+        return row_stride(self.output_dt, self.t_final, self.sample_time)
 
     def grid(self) -> np.ndarray:
         return output_grid(self.t_final, self.output_dt)
@@ -154,7 +154,7 @@ def output_grid(t_final: float, dt: float) -> np.ndarray:
     return grid
 
 
-def _stride(output_dt: float, t_final: float, sample_time: float) -> int:
+def row_stride(output_dt: float, t_final: float, sample_time: float) -> int:
     """Samples per recorded row; an output_dt beyond t_final records the first and the last sample."""
     return max(1, int(round(min(output_dt, t_final) / sample_time)))
 
@@ -209,7 +209,7 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     budget.refuse(lambda: f"t_final = {t_final:g} s at sample_time = {sample_time:g} s x plant_substeps = "
                   f"{plant_substeps}", steps, name, "use a larger sample_time, fewer plant_substeps or a shorter "
                   "t_final")
-    rows = t_final / sample_time / _stride(output_dt, t_final, sample_time) + 3
+    rows = t_final / sample_time / row_stride(output_dt, t_final, sample_time) + 3
     budget.refuse(lambda: f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                   "use a larger output_dt or a shorter t_final")
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
