@@ -49,7 +49,8 @@ SIM_CONTINUOUS = {"t_final": 0.3, "x0": X0, "mode": "continuous", "method": "RK2
                   "output_dt": 0.05, "u_max": 10.0, "backend": "numpy"}
 SIM_SAMPLED = {"t_final": 0.3, "x0": X0, "mode": "sampled", "sample_time": 2e-3, "output_dt": 0.01, "u_max": 5.0,
                "noise_std": [[1e-3, 2e-3, 3e-3], [1e-2, 2e-2, 3e-2]], "seed": 5, "plant_substeps": 3,
-               "velocity_filter": {"kind": "alpha_beta", "cutoff": 7.0}, "backend": "numba", "lost_track": 0.25}
+               "velocity_filter": {"kind": "alpha_beta", "cutoff": 7.0}, "backend": "numba", "lost_track": 0.25,
+               "budget": {"output_rows": 1e5, "plant_steps": 1e8}}
 SIMULATION_KEYS = set(SIM_CONTINUOUS) | set(SIM_SAMPLED)
 
 
