@@ -67,9 +67,11 @@ class Budget:
         to ~800 s at the default rate).
     engine_steps : steps of a plant's own physics engine (MuJoCo's mj_step, ~50 us each), its settling before
         t = 0 included (``plant.engine_steps(t_final)``): 5e6 is ~5-10 min.
-    output_rows : rows recorded per run, and rows kept over a whole batch. A row kept costs ~0.4 kB (the
-        Section IV proposed law: 51 floats); a run holds ~2.5x that at its peak while it is assembled, and
-        writing run.csv adds a bounded block: 2e6 rows peak at ~2 GB.
+    output_rows : rows recorded per run, and rows kept over a whole batch. A row kept costs ~0.25 kB (the oracle)
+        to ~0.4 kB (the adaptive laws, with their states and diagnostics); a run holds ~2.4x that at its peak,
+        while its result is assembled, and ``to_csv`` adds one block of rows (``result.CSV_BLOCK``). Measured
+        peak RSS (``getrusage``, sampled runs): the oracle's 2e6 rows 1.4 GB, the proposed law's 0.9e6 rows
+        1.0 GB; so 2e6 rows of an adaptive law peak at ~2.1 GB.
     """
 
     plant_steps: float = 1e9
