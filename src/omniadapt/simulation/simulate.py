@@ -100,11 +100,11 @@ def simulate(
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
-    check_plant(plant, spec)
     rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
+    check_plant(plant, spec)
     step = None
     if fp is None and mode == "sampled" and backend == "numpy" and reason:
         # A plant without a compiled loop (MuJoCo's): step it from Python, the controller on its kernel.
