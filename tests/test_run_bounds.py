@@ -133,11 +133,14 @@ def test_a_continuous_run_is_bounded_by_its_worst_case_step_count():
     DivergenceLimits.steps_per_second stops it: steps_per_second x (t_final + 1 s), against Budget.solver_steps."""
     from omniadapt.simulation.spec import check_run
 
+    # check_run is what simulate calls first (the request was accepted, and ran for hours).
     with pytest.raises(ValueError, match=r"t_final = 1e\+08 s in mode='continuous' .*needs 5e\+11, beyond the "
                                          r"budget solver_steps = 2e\+08; .*steps_per_second"):
-        oa.simulate(R, oa.paper_controller(), F, X0, 1e8, output_dt=1e6)
+        check_run(X0, 1e8, output_dt=1e6)
     with pytest.raises(ValueError, match="beyond the budget solver_steps_numpy"):  # SciPy's steps cost ~500x more
-        oa.simulate(R, oa.paper_controller(), F, X0, 1e4, output_dt=10.0, backend="numpy")
+        check_run(X0, 1e4, output_dt=10.0, numpy_path=True)
+    with pytest.raises(ValueError, match="beyond the budget solver_steps"):
+        oa.simulate(R, oa.paper_controller(), F, X0, 1e8, output_dt=1e6)
     # Each way out the message names is a way out: a lower rate, or a raised budget.
     check_run(X0, 1e8, output_dt=1e6, limits=DivergenceLimits(steps_per_second=1.0))
     check_run(X0, 1e8, output_dt=1e6, budget=Budget(solver_steps=1e12))
