@@ -228,10 +228,10 @@ def test_a_scenario_file_can_raise_the_budget_it_is_refused_by():
     from omniadapt.scenario import parse_scenario
 
     sim = {"t_final": 1e8, "output_dt": 1e6}
-    with pytest.raises(ValueError, match=r"in a scenario file: \[simulation\] budget = \{ solver_steps = \.\.\. \}"):
-        oa.simulate(**parse_scenario({"simulation": sim}).simulate_args())
     raised = parse_scenario({"simulation": {**sim, "budget": {"solver_steps": 1e12}}})
     assert raised.options["budget"] == Budget(solver_steps=1e12)
+    with pytest.raises(ValueError, match=r"in a scenario file: \[simulation\] budget = \{ solver_steps = \.\.\. \}"):
+        oa.simulate(**parse_scenario({"simulation": sim}).simulate_args())
     with pytest.raises(ScenarioError, match=r"\[simulation.budget\] unknown key 'solver_step'; accepted: "):
         parse_scenario({"simulation": {"budget": {"solver_step": 1.0}}})
     with pytest.raises(ScenarioError, match=r"Budget.output_rows = -1.0: must be > 0"):
