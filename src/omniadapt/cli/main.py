@@ -87,8 +87,12 @@ def _simulate(args: argparse.Namespace) -> int:
         advance(bar, "simulated")
         out.write("run.csv", result.to_csv)
         advance(bar, "run.csv")
+        from pathlib import Path
+
+        from ..plots import default_title
+
         for kind in ("errors", "voltages", "path"):
-            save_figure(out, result.plot(kind), kind)
+            save_figure(out, result.plot(kind, default_title(kind, result, Path(args.scenario).name)), kind)
         advance(bar, "figures")
         if args.animate:
             skipped: list[str] = []
@@ -172,7 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "parameters; [simulation] t_final, x0, mode, sample_time, method, rtol, atol, output_dt, "
                     "u_max, noise_std = [std_xi, std_xi_dot], seed, plant_substeps, velocity_filter = { kind = "
                     "'lowpass' | 'alpha_beta', cutoff = <Hz> }, backend, lost_track (m or rad: the error bound "
-                    "past which a finite run is reported as lost track, default 1); [plant] kind = analytic | "
+                    "past which a finite run is reported as lost track, default 1), budget = { plant_steps, "
+                    "solver_steps, engine_steps, output_rows, ... } (the limits checked before the run, see "
+                    "omniadapt.simulation.Budget); [plant] kind = analytic | "
                     "mujoco, plus its options (rollers, friction, timestep, wheel_mass, com_height, "
                     "contact_timeconst, noslip_iterations, settle_time) | mjcf, file = \"robot.xml\" (your robot; "
                     "no [robot] then), plus wheels, timestep, integrator, friction, noslip_iterations, "

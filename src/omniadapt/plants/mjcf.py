@@ -256,6 +256,20 @@ class MjcfPlant:
         """Everything found in the model, errors first, each with its numbers and a remedy."""
         return self._cache["findings"]
 
+    def engine_steps(self, t_final: float) -> float:
+        """MuJoCo steps of a run of ``t_final`` s, its settling included: what ``Budget.engine_steps`` bounds.
+
+        Parameters
+        ----------
+        t_final : float
+            The run's length [s].
+
+        Returns
+        -------
+        float
+        """
+        return (self.settle_time + t_final) / float(self.model.opt.timestep)
+
     @property
     def wheel_inertia(self) -> float:
         """Each wheel's spin inertia about its axle [kg m^2]: the hub, the rollers' share and the joint armature

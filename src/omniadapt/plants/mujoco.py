@@ -53,6 +53,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._checks import finite_scalar, positive_scalar, vector, whole_number
+from .._interrupt import checkpoint
 from ..model import Robot, wheel_matrix
 
 GRAVITY = 9.81
@@ -75,6 +76,8 @@ _TIPPED = math.radians(45.0)
 
 # Damping of the base while it settles, per unit mass or inertia [1/s]: about critical for the contact modes.
 _SETTLE_DAMPING = 100.0
+_SETTLE_CHUNK = 1000  # MuJoCo steps per call while settling (~50 ms): the interrupt checkpoint runs between calls
+_MAX_STEPS = 1e15  # settle_time / timestep beyond this is no whole number of steps a run could take
 
 
 def _require_mujoco() -> None:
@@ -180,7 +183,8 @@ class MujocoPlant:
         (a contact that holds still should not drift), so that slip means real Coulomb slip.
     settle_time : float
         Time the robot rests on the floor at ``start`` before t = 0 (to let the soft contacts reach their
-        static depth); its planar pose is then reset exactly to x0.
+        static depth); its planar pose is then reset exactly to x0. Its steps count against the run's budget
+        (``Budget.engine_steps``, see :meth:`engine_steps`) like the run's own.
     armature : float, optional
         Rotor inertia reflected through the gearbox (n^2 I_rotor) [kg m^2], >= 0, the wheel hinges' joint
         armature. Default: what the robot's I_w asks for beyond the hub and rollers' own spin inertia (0 for
@@ -232,6 +236,9 @@ class MujocoPlant:
         st = finite_scalar("settle_time", self.settle_time)
         if st < 0.0:
             raise ValueError(f"settle_time = {st!r}: must be >= 0")
+        if st / ts > _MAX_STEPS:  # a whole number of steps; the run budget (engine_steps) bounds what is sensible
+            raise ValueError(f"settle_time = {st!r}: more than {_MAX_STEPS:.0e} MuJoCo steps of timestep {ts:g} s "
+                             f"(the default {MujocoPlant.settle_time:g} s lets the contacts settle)")
         object.__setattr__(self, "settle_time", st)
         if self.armature is not None:
             arm = finite_scalar("armature", self.armature)
@@ -251,6 +258,7 @@ class MujocoPlant:
                              "contacts, so the robot would tip over; move it inside (smaller d)")
         self._layout()  # raises if the base inertia would be negative
         _ = self.wheel_armature  # raises if the armature and the robot's I_w disagree
+        self.model  # noqa: B018  (compiled now, ~10 ms: a model MuJoCo refuses is bad input, named here)
 
     def __getstate__(self):  # the compiled model is rebuilt on demand, never pickled
         state = dict(self.__dict__)
@@ -327,8 +335,17 @@ class MujocoPlant:
     def model(self):
         """The compiled ``mujoco.MjModel`` (built once per plant)."""
         if "model" not in self._cache:
-            self._cache["model"] = self.spec().compile()
+            try:
+                self._cache["model"] = self.spec().compile()
+            except ValueError as exc:  # MuJoCo's "Error: <what>\nElement name '<body>', id <n>": one line
+                what = "; ".join(line.strip() for line in str(exc).removeprefix("Error: ").splitlines() if line.strip())
+                raise ValueError(f"MuJoCo cannot build this robot: {what} (check wheel_mass, rollers, and the "
+                                 "robot's m and J)") from None
         return self._cache["model"]
+
+    def engine_steps(self, t_final: float) -> float:
+        """MuJoCo steps of a run of ``t_final`` s, its settling included: what ``Budget.engine_steps`` bounds."""
+        return (self.settle_time + t_final) / self.timestep
 
     def _settle_model(self):
         """The model with heavy damping on the base's six degrees of freedom, used only to settle at rest: the
@@ -453,7 +470,13 @@ class MujocoPlant:
         extra = "".join(f", {name}={getattr(self, name):g}" for name in ("armature", "torque_limit")
                         if getattr(self, name) is not None)
         return (f"MujocoPlant(rollers={self.rollers}, friction={self.friction:g}, timestep={self.timestep:g}, "
-                f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g}{extra})")
+                f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g}, settle_time={self.settle_time:g}"
+                f"{extra})")
+
+
+def _yaw(quat: np.ndarray) -> float:
+    w, x, y, z = quat
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _wrap(a: float) -> float:
@@ -504,8 +527,9 @@ class MujocoRun:
             d.qpos[:] = rig.qpos_rest
         self._timestep = float(m.opt.timestep)
         n_settle = int(round(plant.settle_time / self._timestep))
-        if n_settle:
-            mujoco.mj_step(plant._settle_model(), d, nstep=n_settle)
+        for done in range(0, n_settle, _SETTLE_CHUNK):  # in chunks: Ctrl-C is honoured while it settles
+            checkpoint()
+            mujoco.mj_step(plant._settle_model(), d, nstep=min(_SETTLE_CHUNK, n_settle - done))
         self._theta = float(x0[2])
         self._place(x0)
         d.time = 0.0
