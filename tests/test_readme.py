@@ -141,6 +141,8 @@ def test_the_readme_has_the_blocks_it_had_and_every_skip_is_used():
 def _workspace(tmp_path: Path, block: Block) -> tuple[Path, dict]:
     """A folder with a copy of examples/ (campaigns shrunk) and an environment whose omniadapt and python are
     this interpreter with this checkout's package."""
+    from omniadapt.campaign import load_campaign
+
     work = tmp_path / "work"
     shutil.copytree(ROOT / "examples", work / "examples")
     draws = [int(d) for d in re.findall(r"--draw\s+(\d+)", block.text)]
@@ -148,6 +150,9 @@ def _workspace(tmp_path: Path, block: Block) -> tuple[Path, dict]:
         spec = tomllib.loads(path.read_text())
         if "runs" in spec:  # a grid campaign has as many runs as grid points: its grid is kept
             spec["runs"] = min(spec["runs"], max([*draws, 1]) + 1)
+            if spec.get("sampling", {}).get("method") == "saltelli":  # N x (D + 2) runs: N = 2 base points
+                dims = len(load_campaign(path).parameters) + 2
+                spec["runs"] = dims * max(2, -(-spec["runs"] // dims))
         sim = spec.setdefault("simulation", {})
         sim["t_final"] = min(float(sim.get("t_final", 60.0)), 1.0)
         path.write_text(tomli_w.dumps(spec))

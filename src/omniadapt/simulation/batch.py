@@ -17,8 +17,7 @@ from .backends import numba as numba_backend
 from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics, off_track_at
 from .raw import RawRun
 from .simulate import assemble, prepare, simulate
-from .spec import (DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_plant, check_run, draw_noise,
-                   row_stride)
+from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_plant, check_run, draw_noise, row_stride
 from .status import Stop, lost_track_message, off_track_message
 
 
