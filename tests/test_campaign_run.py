@@ -284,7 +284,7 @@ def test_statistics_against_independent_references():
 
 @pytest.fixture(scope="module")
 def report(stores):
-    write_report(stores["noisy7"])
+    write_report(stores["noisy7"], pdf=True)
     return stores["noisy7"]
 
 
@@ -314,10 +314,11 @@ def test_report_html_is_self_contained(report):
     text = (report / "report.html").read_text()
     assert "<script" not in text and not re.search(r"(src|href)=['\"]https?:", text)
     images = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", text)
-    assert len(images) == 4
+    assert len(images) == 5
     for data in images:
         assert imread(io.BytesIO(base64.b64decode(data)), format="png").shape[0] > 100
-    for name in ("final_error_cdf", "success_vs_parameters", "failure_map", "sensitivity"):
+    for name in ("final_error_cdf", "final_error_vs_parameters", "success_vs_parameters", "failure_map",
+                 "sensitivity"):
         assert (report / "figures" / f"{name}.pdf").stat().st_size > 1000
     assert "Manifest" in text and "omniadapt campaign replay" in text
 
@@ -333,7 +334,7 @@ def test_report_opens_in_headless_chromium_without_console_errors(report, tmp_pa
          "--enable-logging=stderr", "--v=0", "--dump-dom", (report / "report.html").as_uri()],
         capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "Manifest" in proc.stdout and proc.stdout.count("data:image/png;base64,") == 4
+    assert "Manifest" in proc.stdout and proc.stdout.count("data:image/png;base64,") == 5
     console = [line for line in proc.stderr.splitlines() if "CONSOLE" in line or "Uncaught" in line
                or "Failed to load" in line or "ERR_" in line]
     assert not console, console

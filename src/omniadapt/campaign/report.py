@@ -1,5 +1,5 @@
 """The campaign report, rebuilt from the store alone: ``report.html`` (self-contained: embedded PNGs, no script,
-no network), ``summary.json`` and the figures as PNG and PDF under ``figures/``.
+no network), ``summary.json`` and the figures as PNG (and PDF on request) under ``figures/``.
 
 The output depends on the store's rows only (no timestamps, no timings), so an interrupted and resumed campaign
 reports exactly what an uninterrupted one does.
@@ -16,15 +16,28 @@ from pathlib import Path
 
 from .._files import replace_durably
 from . import figures
+from .stats import CORRELATION_NOISE
 from .store import open_store
-from .summary import STATUSES, json_safe, summarize
+from .summary import GRID_CELLS_MAX, STATUSES, json_safe, summarize
 
 FIGURES_DIR = "figures"
+EFFORT_UNITS = {"rms_error": "m or rad", "max_abs_voltage": "V", "control_energy": "V² s", "total_variation": "V",
+                "saturation_fraction": "fraction of time"}
+PNG_DPI = 110
 CSS = """body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:.6em 0 1.4em;font-size:13px}th,td{border:1px solid #ccc;padding:3px 7px;
 text-align:right}th{background:#f2f2f2}td.l,th.l{text-align:left}code{font-size:12px;background:#f6f6f6;
-padding:1px 3px}pre{background:#f6f6f6;padding:.8em;overflow-x:auto;font-size:12px}img{max-width:100%}
-.warn{color:#a00}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}"""
+padding:1px 3px}summary{cursor:pointer;color:#555}pre{background:#f6f6f6;padding:.8em;overflow-x:auto;
+font-size:12px}img{max-width:100%}.warn{color:#a00}
+h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}"""
+
+
+def _corr(v) -> str:
+    """A rank correlation to two decimals: over n runs its sampling error is about 1/sqrt(n), 0.01 only at
+    10,000 runs, so more digits would be noise (and -0.004 reads 0.00, not -0.00)."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return f"{round(v, 2) + 0.0:.2f}"
 
 
 def _fmt(v) -> str:
@@ -39,24 +52,34 @@ def _fmt(v) -> str:
     return html.escape(str(v))
 
 
-def _save(fig, stem: Path) -> bytes:
-    """Write stem.png and stem.pdf; return the PNG bytes (to embed). No dates in the files: reports compare."""
+def _save(fig, stem: Path, pdf: bool) -> bytes:
+    """Write stem.png (and stem.pdf if ``pdf``); return the PNG bytes (to embed). No dates in the files: reports
+    compare.
+
+    A constrained layout is solved once and kept for both files: savefig would solve it twice per file (once
+    in a draw without rendering, once in the draw), and solving it is most of a figure's cost. Its result is in
+    figure fractions, the same at any dpi."""
+    if fig.get_layout_engine() is not None:
+        fig.set_dpi(PNG_DPI)
+        fig.draw_without_rendering()
+        fig.set_layout_engine(None)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    fig.savefig(buf, format="png", dpi=PNG_DPI)
     png = buf.getvalue()
     _atomic_write(stem.with_suffix(".png"), png)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="pdf", metadata={"CreationDate": None, "ModDate": None})
-    _atomic_write(stem.with_suffix(".pdf"), buf.getvalue())
+    if pdf:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="pdf", metadata={"CreationDate": None, "ModDate": None})
+        _atomic_write(stem.with_suffix(".pdf"), buf.getvalue())
     return png
 
 
-def _table(header: list[str], rows: list[list], left: int = 1) -> str:
+def _table(header: list[str], rows: list[list], left: int = 1, id: str = "") -> str:
     th = "".join(f"<th class='l'>{html.escape(h)}</th>" if i < left else f"<th>{html.escape(h)}</th>"
                  for i, h in enumerate(header))
     body = "".join("<tr>" + "".join(f"<td class='l'>{c}</td>" if i < left else f"<td>{c}</td>"
                                     for i, c in enumerate(r)) + "</tr>" for r in rows)
-    return f"<table><tr>{th}</tr>{body}</table>"
+    return f"<table id='{html.escape(id)}'><tr>{th}</tr>{body}</table>"
 
 
 def _atomic_write(path: Path, data: bytes | str) -> None:
@@ -65,8 +88,9 @@ def _atomic_write(path: Path, data: bytes | str) -> None:
     replace_durably(tmp, path)
 
 
-def write_report(out_dir: str | Path) -> Path:
-    """Write ``report.html``, ``summary.json`` and ``figures/`` for the store in ``out_dir``; return the HTML path."""
+def write_report(out_dir: str | Path, *, pdf: bool = False) -> Path:
+    """Write ``report.html``, ``summary.json`` and ``figures/*.png`` (and ``figures/*.pdf`` with ``pdf=True``:
+    they take as long as the rest of the report) for the store in ``out_dir``; return the HTML path."""
     out = Path(out_dir)
     with open_store(out) as store:
         campaign = store.campaign
@@ -76,6 +100,7 @@ def write_report(out_dir: str | Path) -> Path:
     fig_dir.mkdir(exist_ok=True)
     makers = {
         "final_error_cdf": lambda: figures.final_error_cdf(campaign, rows),
+        "final_error_vs_parameters": lambda: figures.final_error_vs_parameters(campaign, rows),
         "success_vs_parameters": lambda: figures.success_vs_parameters(campaign, rows),
         "failure_map": lambda: figures.failure_map(campaign, rows, summary["most_influential"]),
         "sensitivity": lambda: figures.sensitivity_bars(campaign, summary["sensitivity"]),
@@ -85,8 +110,11 @@ def write_report(out_dir: str | Path) -> Path:
     for old in (out / "report.html", out / "summary.json", *(fig_dir / f"{n}.{e}" for n in makers
                                                                for e in ("png", "pdf"))):
         old.unlink(missing_ok=True)
-    made = {name: make() for name, make in makers.items()}
-    pngs = {name: _save(fig, fig_dir / name) for name, fig in made.items() if fig is not None}
+    pngs = {}
+    for name, make in makers.items():  # one figure at a time: each is dropped once saved
+        fig = make()
+        if fig is not None:
+            pngs[name] = _save(fig, fig_dir / name, pdf)
     summary["figures"] = [f"{FIGURES_DIR}/{name}.png" for name in pngs]
     _atomic_write(out / "summary.json", json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
     _atomic_write(out / "report.html", _html(campaign, summary, pngs))
@@ -112,8 +140,38 @@ def _html(campaign, s: dict, pngs: dict) -> str:
     if not prog["complete"]:
         parts.append(f"<p class='warn'>Incomplete: {prog['stored']} of {prog['expected']} runs stored (or some "
                      "are errors); <code>--resume</code> runs the rest.</p>")
-    # Per-controller table.
-    effort = s["effort_metrics"]
+    parts.append("<h2>Outcomes per controller</h2>" + _outcomes_table(s) + _effort_table(campaign, s))
+    if s["grid"] is not None:
+        parts.append("<h2>Grid cells</h2>" + _grid_table(campaign, s["grid"], list(s["controllers"])))
+    parts.append("<h2>Final-error distribution</h2>" + _img(pngs, "final_error_cdf", "final error CDF"))
+    if campaign.parameters:
+        parts.append("<h2>Final error against each parameter</h2>"
+                     + (_img(pngs, "final_error_vs_parameters", "final error against each parameter")
+                        or "<p>No run reached t_final with a positive final error.</p>"))
+        parts.append("<h2>Success against each parameter</h2>"
+                     + (_img(pngs, "success_vs_parameters", "success rate")
+                        or "<p>Every run with a result succeeded (status ok): the success rate is 1 against every "
+                           "parameter, so these panels are left out.</p>"))
+    parts.append("<h2>Failure map</h2>" + _img(pngs, "failure_map", "failure map"))
+    if campaign.parameter_names:
+        parts.append(_sensitivity(campaign, s) + _img(pngs, "sensitivity", "sensitivity"))
+    parts.append("<h2>Worst runs</h2>" + _worst_tables(campaign, s))
+    parts.append("<h2>Definitions</h2><ul><li>success: status ok (reached t_final, tracking within bounds); rates "
+                 "over runs with a result, with Wilson 95 % intervals; error runs are counted apart.</li>"
+                 "<li>final error: max over axes of |e| in the last 10 s (the whole run if shorter); "
+                 "percentiles are empirical (the smallest value with q % of runs at or below), a divergence "
+                 "counts as +∞.</li><li>other metrics: over runs that reached t_final.</li>"
+                 "<li>rank correlations (Spearman, PRCC): over the runs with a final error, printed to two "
+                 f"decimals; a magnitude below {CORRELATION_NOISE:g} is round-off of an exact zero and reads 0."
+                 "</li><li>–: undefined (no run to take it over, or a constant parameter or final error).</li></ul>")
+    manifest = json.dumps(json_safe(s["manifest"]), indent=2, sort_keys=True)
+    parts.append(f"<h2>Manifest</h2><details><summary>The campaign as stored (normalized, with its hash and the "
+                 f"library versions): {len(manifest.splitlines())} lines of JSON</summary>"
+                 f"<pre>{html.escape(manifest)}</pre></details></body></html>\n")
+    return "".join(parts)
+
+
+def _outcomes_table(s: dict) -> str:
     head = ["controller", "runs", *[st.replace("_", " ") for st in STATUSES], "success (95 % CI)",
             "final error p50", "p95", "p99", "max"]
     body = []
@@ -123,43 +181,63 @@ def _html(campaign, s: dict, pngs: dict) -> str:
         body.append([html.escape(name), e["runs"], *[e[st] for st in STATUSES],
                      f"{_fmt(e['success_rate'])} [{_fmt(lo)}, {_fmt(hi)}]",
                      _fmt(fe["p50"]), _fmt(fe["p95"]), _fmt(fe["p99"]), _fmt(fe["max"])])
-    parts.append("<h2>Outcomes per controller</h2>" + _table(head, body))
-    units = {"rms_error": "m or rad", "max_abs_voltage": "V", "control_energy": "V² s", "total_variation": "V",
-             "saturation_fraction": "fraction of time"}
-    body2 = [[html.escape(name) if i == 0 else "", html.escape(label), units.get(k, ""),
-              *[_fmt(e[k][q]) for q in ("p50", "p95", "p99", "max")]]
-             for name, e in s["controllers"].items() for i, (k, label) in enumerate(effort.items())]
-    parts.append("<p>Effort and error over the runs that reached t_final:</p>"
-                 + _table(["controller", "metric", "unit", "p50", "p95", "p99", "max"], body2, left=3))
+    return _table(head, body, id="outcomes") + "<p>Final error in m or rad (max over axes).</p>"
+
+
+def _effort_table(campaign, s: dict) -> str:
+    effort = s["effort_metrics"]
+    body = [[html.escape(name) if i == 0 else "", html.escape(label), EFFORT_UNITS.get(k, ""),
+             *[_fmt(e[k][q]) for q in ("p50", "p95", "p99", "max")]]
+            for name, e in s["controllers"].items() for i, (k, label) in enumerate(effort.items())]
+    out = ("<p>Effort and error over the runs that reached t_final:</p>"
+           + _table(["controller", "metric", "unit", "p50", "p95", "p99", "max"], body, left=3, id="effort"))
     if "saturation_fraction" not in effort and ("u_max" in campaign.normalized["simulation"]
                                                or "u_max" in campaign.parameter_names):
-        parts.append("<p>Time in saturation: not recorded by this omniadapt's metrics.</p>")
-    parts.append("<h2>Final-error distribution</h2>" + _img(pngs, "final_error_cdf", "final error CDF"))
-    parts.append("<h2>Success against each parameter</h2>" + _img(pngs, "success_vs_parameters", "success rate"))
-    parts.append("<h2>Failure map</h2>" + _img(pngs, "failure_map", "failure map"))
-    # Sensitivity.
+        out += "<p>Time in saturation: not recorded by this omniadapt's metrics.</p>"
+    return out
+
+
+def _grid_table(campaign, grid: dict, ctrls: list[str]) -> str:
+    if grid["cells"] is None:
+        return (f"<p>The grid has {grid['n_cells']:,} cells, more than {GRID_CELLS_MAX:,}: too many to list; "
+                "query the store (<code>open_store(DIR).to_dataframe()</code>).</p>")
+    units = {p.name: p.unit for p in campaign.parameters}
+    head = [f"{n} [{units[n]}]" if units[n] else n for n in grid["parameters"]]
+    head += [f"{ctrl} {what}" for ctrl in ctrls for what in ("success", "final error p95")]
+    body = []
+    for cell in grid["cells"]:
+        row = [_fmt(cell["values"][n]) for n in grid["parameters"]]
+        for ctrl in ctrls:
+            e = cell["controllers"][ctrl]
+            n_result = e["runs"] - e["error"]
+            row += [f"{e['ok']}/{n_result}" if n_result else "–", _fmt(e["final_error_p95"])]
+        body.append(row)
+    return ("<p>One row per cell of the grid, in design order; per controller the runs that succeeded of those "
+            "with a result, and the p95 of the final error (m or rad; ∞: a divergence).</p>"
+            + _table(head, body, left=0, id="grid"))
+
+
+def _sensitivity(campaign, s: dict) -> str:
     names = campaign.parameter_names
-    if names:
-        head3 = ["parameter"] + [f"{ctrl} {k}" for ctrl in s["sensitivity"] for k in ("Spearman", "PRCC")]
-        body3 = [[html.escape(n), *[_fmt(s["sensitivity"][ctrl][n][k]) for ctrl in s["sensitivity"]
-                                    for k in ("spearman", "prcc")]] for n in names]
-        parts.append("<h2>Sensitivity ranking</h2><p>Rank correlation of each parameter with the final error "
-                     "(a divergence counts as +∞). Most influential: "
-                     f"{html.escape(', '.join(s['most_influential']))}.</p>" + _table(head3, body3)
-                     + _img(pngs, "sensitivity", "sensitivity"))
-    # Worst runs.
-    parts.append("<h2>Worst runs</h2>")
+    sens = s["sensitivity"]
+    head = ["parameter"] + [f"{ctrl} {k}" for ctrl in sens for k in ("Spearman", "PRCC")]
+    body = [[html.escape(n), *[_corr(sens[ctrl][n][k]) for ctrl in sens for k in ("spearman", "prcc")]]
+            for n in names]
+    n = min((e["runs"] - e["error"] for e in s["controllers"].values()), default=0)
+    noise = (f" Over {n} runs a correlation of magnitude below {1.96 / math.sqrt(n - 3):.2f} (1.96/√(n−3)) is "
+             "not distinguishable from 0 at 95 %." if n > 3 else "")
+    return ("<h2>Sensitivity ranking</h2><p>Rank correlation of each parameter with the final error (a divergence "
+            f"counts as +∞). Most influential: {html.escape(', '.join(s['most_influential']))}.{noise}</p>"
+            + _table(head, body, id="sensitivity"))
+
+
+def _worst_tables(campaign, s: dict) -> str:
+    names = campaign.parameter_names
+    parts = []
     for ctrl, worst in s["worst"].items():
-        head4 = ["draw", "status", "final error", "diverged at [s]", *names, "replay"]
-        body4 = [[w["draw"], html.escape(w["status"]), _fmt(w["final_error"]), _fmt(w["diverged_at"]),
-                  *[_fmt(w["params"][n]) for n in names], f"<code>{html.escape(w['replay'])}</code>"]
-                 for w in worst]
-        parts.append(f"<h3>{html.escape(ctrl)}</h3>" + _table(head4, body4, left=0))
-    parts.append("<h2>Definitions</h2><ul><li>success: status ok (reached t_final, tracking within bounds); rates "
-                 "over runs with a result, with Wilson 95 % intervals; error runs are counted apart.</li>"
-                 "<li>final error: max over axes of |e| in the last 10 s (the whole run if shorter); "
-                 "percentiles are empirical (the smallest value with q % of runs at or below), a divergence "
-                 "counts as +∞.</li><li>other metrics: over runs that reached t_final.</li></ul>")
-    manifest = json.dumps(json_safe(s["manifest"]), indent=2, sort_keys=True)
-    parts.append(f"<h2>Manifest</h2><pre>{html.escape(manifest)}</pre></body></html>\n")
+        head = ["draw", "status", "final error", "diverged at [s]", *names, "replay"]
+        body = [[w["draw"], html.escape(w["status"]), _fmt(w["final_error"]), _fmt(w["diverged_at"]),
+                 *[_fmt(w["params"][n]) for n in names], f"<code>{html.escape(w['replay'])}</code>"]
+                for w in worst]
+        parts.append(f"<h3>{html.escape(ctrl)}</h3>" + _table(head, body, left=0, id=f"worst-{ctrl}"))
     return "".join(parts)

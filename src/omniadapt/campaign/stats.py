@@ -9,6 +9,11 @@ from scipy import stats
 
 Z95 = float(stats.norm.ppf(0.975))
 PERCENTILES = (50, 95, 99)
+# A rank correlation of magnitude below this is an exact zero seen through round-off (in a full grid, a parameter
+# that does not act is orthogonal to the others: its PRCC is 0 up to a few ulps, e.g. -3.8e-17), and is reported as
+# 0. Round-off of n ranks is about n * 2**-52 (2e-9 at 10^7 runs, MAX_RUNS); a real correlation measured over n
+# runs is uncertain by about 1/sqrt(n) (3e-4 at 10^7), far above it.
+CORRELATION_NOISE = 1e-8
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -36,22 +41,29 @@ def percentiles(values, qs=PERCENTILES) -> dict[str, float]:
     return out
 
 
+def _denoise(r: float) -> float:
+    return 0.0 if abs(r) < CORRELATION_NOISE else r
+
+
 def spearman(x, y) -> float:
-    """Spearman's rank correlation (ties averaged); NaN if either side is constant or fewer than 3 points."""
+    """Spearman's rank correlation (ties averaged; 0 below CORRELATION_NOISE); NaN if either side is constant or
+    there are fewer than 3 points."""
     x, y = np.asarray(x, float), np.asarray(y, float)
-    if len(x) < 3 or np.ptp(x) == 0 or len(np.unique(y)) < 2:
+    if len(x) < 3 or not x.min() < x.max() or len(np.unique(y)) < 2:
         return math.nan
-    return float(stats.spearmanr(x, y).statistic)
+    return _denoise(float(stats.spearmanr(x, y).statistic))
 
 
 def prcc(X, y) -> np.ndarray:
     """Partial rank correlation coefficient of each column of X (n, d) with y (Marino et al. 2008): the
     correlation of the residuals of rank(x_j) and rank(y) after a linear regression on the ranks of the other
-    columns. NaN for a constant column, or when n <= d + 1 (too few runs to regress)."""
+    columns (0 below CORRELATION_NOISE). NaN for a constant column, or when n <= d + 1 (too few runs to regress)."""
     X, y = np.asarray(X, float), np.asarray(y, float)
     n, d = X.shape
     out = np.full(d, math.nan)
-    live = [j for j in range(d) if np.ptp(X[:, j]) > 0]
+    if n == 0:
+        return out
+    live = [j for j in range(d) if X[:, j].min() < X[:, j].max()]  # (np.ptp overflows at +-1e308)
     if n <= len(live) + 1 or len(np.unique(y)) < 2:
         return out
     R = np.column_stack([stats.rankdata(X[:, j]) for j in live]) if live else np.zeros((n, 0))
@@ -62,7 +74,7 @@ def prcc(X, y) -> np.ndarray:
         res_y = ry - others @ np.linalg.lstsq(others, ry, rcond=None)[0]
         sx, sy = np.linalg.norm(res_x), np.linalg.norm(res_y)
         if sx > 0 and sy > 0:
-            out[j] = float(res_x @ res_y / (sx * sy))
+            out[j] = _denoise(float(res_x @ res_y / (sx * sy)))
     return out
 
 

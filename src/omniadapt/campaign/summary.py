@@ -10,7 +10,11 @@ Definitions (also printed in the report):
 - the other metrics (RMS error, peak voltage, energy, total variation, ...) are summarised over the runs that
   reached t_final (ok or lost_track): a diverged run's totals stop at its divergence and mean nothing.
 - sensitivity: Spearman's rank correlation and the PRCC of each parameter with the final error (diverged = +inf),
-  per controller; the two parameters with the largest |Spearman| over all controllers draw the failure map.
+  per controller, over the runs with a final error; a magnitude below ``stats.CORRELATION_NOISE`` is round-off of
+  an exact zero and reads 0. The two parameters with the largest |Spearman| over all controllers draw the failure
+  map.
+- grid (a grid design only): per cell (one combination of the parameters' values) and controller, the counts, the
+  success rate and the p95 of the final error.
 """
 
 from __future__ import annotations
@@ -26,14 +30,21 @@ from .stats import percentiles, prcc, spearman, wilson
 
 STATUSES = ("ok", "lost_track", "diverged", "error")
 WORST = 10
+GRID_CELLS_MAX = 10_000  # a larger grid's cells are left to the store (a table nobody reads, megabytes of HTML)
 # Metrics summarised by percentiles over the runs that reached t_final: (label, getter).
 EFFORT = {
-    "rms_error": ("RMS error, max over axes", lambda r: max(r["rms_error"]) if r["rms_error"] else None),
+    "rms_error": ("RMS error, max over axes", lambda r: _max_over_axes(r["rms_error"])),
     "max_abs_voltage": ("peak |u|", lambda r: r["max_abs_voltage"]),
     "control_energy": ("control energy", lambda r: r["control_energy"]),
     "total_variation": ("total variation of u", lambda r: r["total_variation"]),
     "saturation_fraction": ("time in saturation", lambda r: r["saturation_fraction"]),
 }
+
+
+def _max_over_axes(values) -> float | None:
+    """The largest of the axes' values that are known (a store holds NULL for an axis that means nothing)."""
+    known = [v for v in values or () if v is not None]
+    return max(known) if known else None
 
 
 def final_error(row: dict) -> float:
@@ -52,10 +63,15 @@ def replay_command(out_dir: str | Path, draw: int, controller: str) -> str:
 
 
 def worst_rows(rows: list[dict], n: int = WORST) -> list[dict]:
-    """Worst first: divergences (earliest first), then the largest final errors; ties by draw."""
-    scored = [r for r in rows if r["status"] != "error"]
-    return sorted(scored, key=lambda r: (r["status"] != "diverged", r["diverged_at"] or 0.0,
-                                         -final_error(r) if r["status"] != "diverged" else 0.0, r["draw"]))[:n]
+    """Worst first: divergences (earliest first), then the largest final errors (an unknown one last); ties by
+    draw."""
+    def badness(r):
+        if r["status"] == "diverged":
+            return (0, r["diverged_at"] or 0.0, r["draw"])
+        fe = final_error(r)
+        return (1, -fe if not math.isnan(fe) else math.inf, r["draw"])
+
+    return sorted((r for r in rows if r["status"] != "error"), key=badness)[:n]
 
 
 def summarize(store, out_dir: str | Path | None = None) -> dict:
@@ -78,7 +94,7 @@ def summarize(store, out_dir: str | Path | None = None) -> dict:
         for key, (_, get) in effort.items():
             entry[key] = percentiles([math.nan if get(r) is None else get(r) for r in reached])
         controllers[ctrl] = entry
-        scored = [r for r in sub if r["status"] != "error"]
+        scored = [r for r in sub if not math.isnan(final_error(r))]
         y = np.array([final_error(r) for r in scored])
         X = np.array([[r["params"][n] for n in names] for r in scored]).reshape(len(scored), len(names))
         pr = prcc(X, y) if len(scored) else np.full(len(names), math.nan)
@@ -102,8 +118,35 @@ def summarize(store, out_dir: str | Path | None = None) -> dict:
         "sensitivity": sensitivity,
         "most_influential": ranked[:2],
         "worst": worst,
+        "grid": grid_cells(campaign, rows) if campaign.method == "grid" else None,
         "manifest": {"hash": m["hash"], "versions": m["versions"], "campaign": m["campaign"]},
     }
+
+
+def grid_cells(campaign, rows: list[dict]) -> dict:
+    """The cells of a grid design in design order (the first parameter varies slowest): each cell's parameter
+    values and, per controller, its status counts, success rate (ok over the runs with a result) and the p95 of
+    the final error (a divergence +inf). ``cells`` is None beyond GRID_CELLS_MAX cells (``n_cells`` says how
+    many)."""
+    names = campaign.parameter_names
+    n_cells = campaign.runs  # a grid's draws are its cells
+    if n_cells > GRID_CELLS_MAX:
+        return {"parameters": list(names), "n_cells": n_cells, "cells": None}
+    by_cell: dict[tuple, dict[str, list[dict]]] = {}
+    for r in rows:  # in draw order, so the cells come in design order
+        key = tuple(r["params"][n] for n in names)
+        by_cell.setdefault(key, {c: [] for c in campaign.controllers})[r["controller"]].append(r)
+    cells = []
+    for key, per_ctrl in by_cell.items():
+        entry = {}
+        for ctrl, sub in per_ctrl.items():
+            counts = {s: sum(r["status"] == s for r in sub) for s in STATUSES}
+            n_result = len(sub) - counts["error"]
+            entry[ctrl] = {"runs": len(sub), **counts,
+                           "success_rate": counts["ok"] / n_result if n_result else math.nan,
+                           "final_error_p95": percentiles([final_error(r) for r in sub], qs=(95,))["p95"]}
+        cells.append({"values": dict(zip(names, key, strict=True)), "controllers": entry})
+    return {"parameters": list(names), "n_cells": n_cells, "cells": cells}
 
 
 def json_safe(obj):

@@ -45,9 +45,11 @@ def add_parser(sub, epilog: str) -> None:
                    help="with --scheduler: seconds to reach it before giving up (default: 10)")
     r.set_defaults(func=_run)
     r = verbs.add_parser("report", help="rebuild DIR/report.html from the store alone",
-                         description="Write DIR/report.html, DIR/summary.json and DIR/figures/ from "
-                                     "DIR/campaign.sqlite.", epilog=epilog)
+                         description="Write DIR/report.html, DIR/summary.json and DIR/figures/*.png (with "
+                                     "--pdf also *.pdf) from DIR/campaign.sqlite.", epilog=epilog)
     r.add_argument("dir", help="the campaign's --out folder")
+    r.add_argument("--pdf", action="store_true", help="also write every figure as PDF (figures/*.pdf; about "
+                   "doubles the report's time)")
     r.set_defaults(func=_report)
     r = verbs.add_parser("replay", help="run one stored run again and write its outputs",
                          description="Write the scenario file of (draw, controller) to OUT/scenario.toml, run it "
@@ -109,7 +111,8 @@ def _run(args: argparse.Namespace) -> int:
         raise CampaignError(str(exc)) from None
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     _print_summary(summary)
-    print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
+    print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG; PDF too with "
+          f"`omniadapt campaign report {shlex.quote(args.out)} --pdf`)")
     errors = sum(e.get("error", 0) for e in summary["controllers"].values())
     if errors:  # runs that could not run are not results: say so, and how to retry them
         print(f"omniadapt: {errors} runs could not run (status error; their messages are in the store and the "
@@ -135,8 +138,9 @@ def _print_summary(summary: dict) -> None:
 def _report(args: argparse.Namespace) -> int:
     from ..campaign import write_report
 
-    path = write_report(args.dir)
-    print(f"wrote {path}, {Path(args.dir) / 'summary.json'}, {Path(args.dir) / 'figures'}/")
+    path = write_report(args.dir, pdf=args.pdf)
+    print(f"wrote {path}, {Path(args.dir) / 'summary.json'}, {Path(args.dir) / 'figures'}/ "
+          f"({'PNG, PDF' if args.pdf else 'PNG'})")
     return 0
 
 
