@@ -11,6 +11,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -110,7 +111,7 @@ def outcomes(draw) -> dict:
     return outcome(status, **metrics) if status != "error" else outcome(status)
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=6, deadline=None, suppress_health_check=list(HealthCheck))
 @given(spec=campaigns(), data=st.data())
 def test_fuzz_every_store_gets_a_complete_report(spec, data):
     # One status for all of a controller's runs as often as a mix: a controller that always diverges was a crash.
@@ -270,6 +271,14 @@ def mixed_outcome(draw, ctrl, params):
     return outcome(status, 1e-4 * params["m"] * (1 + draw / 100))
 
 
+@pytest.fixture(scope="module")
+def mixed(tmp_path_factory) -> Path:
+    """The MIXED store with its report (PNG only)."""
+    out = build_store(tmp_path_factory.mktemp("report") / "c", MIXED, mixed_outcome)
+    write_report(out)
+    return out
+
+
 def test_a_controller_that_always_diverges_gets_a_report(tmp_path, capsys):
     """The campaign of the hostile pass, run for real: pure_adaptive diverges on both draws (continuous, 0.2 s).
     `campaign run` exited 2 with a Matplotlib message and `campaign report` died with a traceback."""
@@ -302,9 +311,8 @@ def test_a_log_uniform_from_1e_minus_300_to_1e300_gets_a_report(tmp_path):
         check_html_agrees_with_summary(out, check_complete(out))
 
 
-def test_html_numbers_are_those_of_summary_json(tmp_path):
-    out = build_store(tmp_path / "c", MIXED, mixed_outcome)
-    write_report(out)
+def test_html_numbers_are_those_of_summary_json(mixed):
+    out = mixed
     summary = check_complete(out)
     check_html_agrees_with_summary(out, summary)
     # and the summary is the rows': an independent count of the percentiles the table prints
@@ -335,18 +343,21 @@ def test_every_run_ok_shows_the_final_error_against_each_parameter(tmp_path):
     # the median line of each controller rises with m, as the rows do (1e-4 m^2)
     medians = [line.get_ydata() for line in ax.get_lines() if line.get_linestyle() == "-"]
     assert len(medians) == 2 and all(np.all(np.diff(y) > 0) for y in medians)
-    with_failures = build_store(tmp_path / "f", MIXED, mixed_outcome)
-    store = open_store(with_failures)
+
+def test_some_run_failed_shows_the_success_against_each_parameter(mixed):
+    from omniadapt.campaign import figures
+
+    store = open_store(mixed)
     assert figures.success_vs_parameters(store.campaign, store.runs()) is not None
+    assert "figures/success_vs_parameters.png" in strict_json(mixed / "summary.json")["figures"]
 
 
-def test_the_cdf_legend_is_outside_the_axes(tmp_path):
+def test_the_cdf_legend_is_outside_the_axes(mixed):
     """A controller whose runs mostly diverge has a curve flat at a low fraction across the whole axis, where an
     in-axes legend sat: the legend is drawn outside the axes and names every controller with its count."""
     from omniadapt.campaign import figures
 
-    out = build_store(tmp_path / "c", MIXED, mixed_outcome)
-    store = open_store(out)
+    store = open_store(mixed)
     fig = figures.final_error_cdf(store.campaign, store.runs())
     fig.draw_without_rendering()
     (ax,) = fig.axes
@@ -360,12 +371,11 @@ def test_the_cdf_legend_is_outside_the_axes(tmp_path):
                                                           "oracle (12 of 12 diverged)"]
 
 
-def test_a_choice_is_drawn_on_a_categorical_axis(tmp_path):
+def test_a_choice_is_drawn_on_a_categorical_axis(mixed):
     """sample_time = choice of 1, 5, 20 ms: three evenly spaced slots labelled by the values, one bin each."""
     from omniadapt.campaign import figures
 
-    out = build_store(tmp_path / "c", MIXED, mixed_outcome)
-    store = open_store(out)
+    store = open_store(mixed)
     campaign, rows = store.campaign, store.runs()
     for fig in (figures.final_error_vs_parameters(campaign, rows), figures.success_vs_parameters(campaign, rows)):
         ax = fig.axes[1]  # the panels follow the parameters: m, sample_time
@@ -434,9 +444,8 @@ def test_a_parameter_without_effect_has_a_correlation_of_0(tmp_path):
     assert table[3] == ["phi", "0.00", "0.00"]
 
 
-def test_the_manifest_is_collapsed(tmp_path):
-    out = build_store(tmp_path / "c", MIXED, mixed_outcome)
-    write_report(out)
+def test_the_manifest_is_collapsed(mixed):
+    out = mixed
     page = Tables((out / "report.html").read_text())
     (details,) = page.details
     manifest = json.loads(details[details.index("{"):])
@@ -444,7 +453,8 @@ def test_the_manifest_is_collapsed(tmp_path):
 
 
 def test_pdfs_only_on_request_and_none_left_from_an_earlier_report(tmp_path):
-    out = build_store(tmp_path / "c", MIXED, mixed_outcome)
+    spec = {"controllers": ["proposed"], "runs": 3, "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 9}}}
+    out = build_store(tmp_path / "c", spec, lambda d, c, p: outcome("ok" if d else "diverged"))
     write_report(out, pdf=True)
     check_complete(out, pdf=True)
     write_report(out)

@@ -151,27 +151,28 @@ def final_error_cdf(campaign, rows) -> Figure | None:
     """Empirical CDF of the final error, every controller on one axis; divergences never reach the curve, so
     each curve ends at its controller's non-diverged fraction. The legend sits below the axes (it covers no
     curve) and counts each controller's divergences."""
-    fig = Figure(figsize=(7, 4.6), layout="constrained")
-    ax = fig.subplots()
-    drawn = False
+    curves = {}
     for ctrl in campaign.controllers:
         fe = np.array([final_error(r) for r in _results(rows, ctrl)], dtype=float)
         fe = fe[~np.isnan(fe)]
-        if len(fe) == 0:
-            continue
-        n_div = int(np.sum(fe == math.inf))
+        if len(fe):
+            curves[f"{ctrl} ({int(np.sum(fe == math.inf))} of {len(fe)} diverged)"] = fe
+    if not curves:
+        return None
+    legend_cols = _legend_columns(list(curves), 6.6)
+    fig, ax = _single_axes((6.0, 3.2), left=0.8, right=0.25, top=0.4,
+                           bottom=0.62 + 0.26 * math.ceil(len(curves) / legend_cols))
+    drawn = False
+    for label, fe in curves.items():
         finite = np.sort(fe[np.isfinite(fe)])
         shown = finite[finite > 0]  # a log axis cannot show an exact 0: such runs count from the start
         start = (len(finite) - len(shown)) / len(fe)
-        label = f"{ctrl} ({n_div} of {len(fe)} diverged)"
         if len(shown):
             y = start + np.arange(1, len(shown) + 1) / len(fe)
             ax.step(np.concatenate([shown[:1], shown]), np.concatenate([[start], y]), where="post", label=label)
             drawn = True
         else:  # still named in the legend, with its count
             ax.plot([], [], label=label)
-    if not ax.get_legend_handles_labels()[0]:
-        return None
     if drawn:
         _log(ax, "x", [v for line in ax.get_lines() for v in line.get_xdata()])
     else:
@@ -181,7 +182,7 @@ def final_error_cdf(campaign, rows) -> Figure | None:
     ax.set_ylabel("fraction of draws at or below")
     ax.set_title(f"Final-error CDF over {campaign.runs} draws (same draws for every controller)", fontsize=10)
     ax.grid(alpha=0.3, which="both")
-    fig.legend(loc="outside lower center", ncols=min(len(campaign.controllers), 3), fontsize=8)
+    _legend_below(fig, *ax.get_legend_handles_labels(), legend_cols)
     return fig
 
 
@@ -200,27 +201,45 @@ class Margins:
 
 
 def _panel_grid(n: int, ncols: int, panel: tuple[float, float], title: str, legend_rows: int, *,
-                margins: Margins = Margins(), extra_right: float = 0.0, sharex: bool = False):
+                margins: Margins = Margins(), extra_right: float = 0.0, panel_titles: bool = False):
     """A figure of ``n`` panels (``ncols`` a row, the y axis shared) with fixed margins and no layout engine:
     solving a constrained layout over nine panels costs more than drawing them. The title is wrapped to the
-    figure's width; the bottom margin holds ``legend_rows`` rows of legend."""
+    figure's width; the bottom margin holds ``legend_rows`` rows of legend, and each row room for a panel title
+    if ``panel_titles``."""
     import textwrap
 
     nrows = math.ceil(n / ncols)
     m = margins
     width = m.left + ncols * panel[0] + (ncols - 1) * m.wgap + m.right + extra_right
     lines = textwrap.wrap(title, max(20, int(width * 72 / 5.6)))  # ~5.6 pt a character at 10 pt
-    top = 0.12 + m.title_line * len(lines)
+    titled = m.title_line if panel_titles else 0.0
+    top = 0.12 + m.title_line * len(lines) + titled
     bottom = m.bottom + m.legend_row * legend_rows
-    height = top + nrows * panel[1] + (nrows - 1) * m.hgap + bottom
+    hgap = m.hgap + titled
+    height = top + nrows * panel[1] + (nrows - 1) * hgap + bottom
     fig = Figure(figsize=(width, height))
-    axs = fig.subplots(nrows, ncols, squeeze=False, sharey=True, sharex=sharex, gridspec_kw=dict(
+    axs = fig.subplots(nrows, ncols, squeeze=False, sharey=True, gridspec_kw=dict(
         left=m.left / width, right=1 - (m.right + extra_right) / width, bottom=bottom / height,
-        top=1 - top / height, wspace=m.wgap / panel[0], hspace=m.hgap / panel[1])).ravel()
+        top=1 - top / height, wspace=m.wgap / panel[0], hspace=hgap / panel[1])).ravel()
     for ax in axs[n:]:
         ax.set_visible(False)
     fig.suptitle("\n".join(lines), fontsize=10, y=1 - 0.08 / height, va="top")
     return fig, axs[:n]
+
+
+def _single_axes(size: tuple[float, float], *, left: float, right: float, top: float, bottom: float):
+    """A figure of one axes of ``size`` (inches) with these margins (inches) and no layout engine."""
+    width, height = left + size[0] + right, bottom + size[1] + top
+    fig = Figure(figsize=(width, height))
+    ax = fig.add_axes((left / width, bottom / height, size[0] / width, size[1] / height))
+    return fig, ax
+
+
+def _legend_columns(labels: list[str], width: float) -> int:
+    """How many legend entries of 8-pt text fit side by side in ``width`` inches (about 4.7 pt a character,
+    plus the handle and the padding)."""
+    entry = (max(len(lab) for lab in labels) * 4.7 + 40) / 72
+    return max(1, min(len(labels), int(width / entry)))
 
 
 def _legend_below(fig, handles, labels, ncols: int) -> None:
@@ -359,7 +378,7 @@ def failure_map(campaign, rows, names: list[str]) -> Figure | None:
     colour_bar = norm is not None and py is not None
     what = f"{names[0]} and {names[1]}" if py is not None else names[0]
     fig, axs = _panel_grid(n_ctrl, ncols, (5.0, 3.6), f"Failure map over {what} (the most influential parameters "
-                           "by |Spearman|)", legend_rows=1, extra_right=1.0 if colour_bar else 0.0)
+                           "by |Spearman|)", legend_rows=1, extra_right=1.0 if colour_bar else 0.0, panel_titles=True)
     mappable = None
 
     def xy(pts):
@@ -437,8 +456,9 @@ def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
     if not names:
         return None
     ctrls = list(campaign.controllers)
-    fig = Figure(figsize=(7.5, 0.28 * len(names) * max(1, len(ctrls) / 2) + 1.5), layout="constrained")
-    ax = fig.subplots()
+    right = 0.55 + 0.07 * max(len(c) for c in ctrls)  # the legend, beside the axes
+    fig, ax = _single_axes((5.0, 0.28 * len(names) * max(1, len(ctrls) / 2) + 0.3), top=0.35, bottom=0.6,
+                           left=0.3 + 0.085 * max(len(n) for n in names), right=right)
     h = 0.8 / len(ctrls)
     ypos = np.arange(len(names))
     for i, ctrl in enumerate(ctrls):
@@ -454,5 +474,6 @@ def sensitivity_bars(campaign, sensitivity: dict) -> Figure | None:
     ax.set_xlabel("Spearman rank correlation with the final error (diverged = +inf)")
     ax.set_title("Sensitivity ranking: which parameter matters", fontsize=10)
     ax.grid(alpha=0.3, axis="x")
-    fig.legend(fontsize=8, loc="outside right upper")
+    box = ax.get_position()
+    fig.legend(fontsize=8, loc="upper left", bbox_to_anchor=(box.x1 + 0.12 / fig.get_figwidth(), box.y1))
     return fig

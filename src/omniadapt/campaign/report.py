@@ -54,15 +54,7 @@ def _fmt(v) -> str:
 
 def _save(fig, stem: Path, pdf: bool) -> bytes:
     """Write stem.png (and stem.pdf if ``pdf``); return the PNG bytes (to embed). No dates in the files: reports
-    compare.
-
-    A constrained layout is solved once and kept for both files: savefig would solve it twice per file (once
-    in a draw without rendering, once in the draw), and solving it is most of a figure's cost. Its result is in
-    figure fractions, the same at any dpi."""
-    if fig.get_layout_engine() is not None:
-        fig.set_dpi(PNG_DPI)
-        fig.draw_without_rendering()
-        fig.set_layout_engine(None)
+    compare. (The figures have fixed layouts: a layout engine would be solved again in every savefig, twice.)"""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=PNG_DPI)
     png = buf.getvalue()
