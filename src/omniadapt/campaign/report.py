@@ -29,7 +29,8 @@ table{border-collapse:collapse;margin:.6em 0 1.4em;font-size:13px}th,td{border:1
 text-align:right}th{background:#f2f2f2}td.l,th.l{text-align:left}code{font-size:12px;background:#f6f6f6;
 padding:1px 3px}summary{cursor:pointer;color:#555}pre{background:#f6f6f6;padding:.8em;overflow-x:auto;
 font-size:12px}img{max-width:100%}.warn{color:#a00}
-h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}"""
+h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}
+table[id^=worst] td:last-child,table[id^=worst] th:last-child{text-align:left}"""
 
 
 def _corr(v) -> str:
