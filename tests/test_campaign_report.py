@@ -466,3 +466,16 @@ def test_an_axis_left_out_of_a_per_axis_metric_is_skipped(tmp_path):
     spec = {"controllers": ["proposed"], "runs": 3, "uncertain": {"m": {"dist": "uniform", "low": 5.0, "high": 9}}}
     summary = build_summary(tmp_path / "c", spec, lambda d, c, p: outcome("ok", rms_error=(None, 0.5 + d, None)))
     assert summary["controllers"]["proposed"]["rms_error"] == {"p50": 1.5, "p95": 2.5, "p99": 2.5, "max": 2.5}
+
+
+def test_a_grid_larger_than_the_table_bound_is_left_to_the_store(tmp_path, monkeypatch):
+    from omniadapt.campaign import report, summary
+
+    monkeypatch.setattr(summary, "GRID_CELLS_MAX", 2)
+    monkeypatch.setattr(report, "GRID_CELLS_MAX", 2)
+    spec = {"controllers": ["proposed"], "sampling": {"method": "grid"}, "uncertain": {"m": {"values": [5.0, 6, 7]}}}
+    out = build_store(tmp_path / "g", spec, lambda d, c, p: outcome("ok"))
+    write_report(out)
+    grid = check_complete(out)["grid"]
+    assert grid == {"parameters": ["m"], "n_cells": 3, "cells": None}
+    assert "The grid has 3 cells, more than 2: too many to list" in (out / "report.html").read_text()
