@@ -330,7 +330,7 @@ def _write(path: Path, data: dict) -> None:
 
 
 def write_boundary_report(out_dir: str | Path) -> Path:
-    """``report.html`` and ``figures/boundary.png`` (and .pdf) of the search in ``out_dir``, from boundary.json.
+    """``report.html`` and ``figures/boundary.png`` of the search in ``out_dir``, from boundary.json.
 
     Parameters
     ----------
@@ -351,7 +351,7 @@ def write_boundary_report(out_dir: str | Path) -> Path:
     result = json.loads((out / RESULT_NAME).read_text())
     s = result["settings"]
     (out / FIGURES_DIR).mkdir(exist_ok=True)
-    pngs = {"boundary": _save(figures.boundary_figure(result), out / FIGURES_DIR / "boundary")}
+    pngs = {"boundary": _save(figures.boundary_figure(result), out / FIGURES_DIR / "boundary", pdf=False)}
     head = ["controller", *(["level of " + s["across"]] if s["across"] else []), "status",
             f"boundary {s['parameter']}", "interval (>= 95 %)", "probes"]
     body = [[html.escape(c), *([_fmt(v["level"])] if s["across"] else []), html.escape(v["status"]),
