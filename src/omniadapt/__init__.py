@@ -5,15 +5,13 @@ with the corrections of ``shared/paper/ERRATA.md``.
 """
 
 # ruff: noqa: F401  (the TYPE_CHECKING imports at the end only tell static tools what __getattr__ serves)
-from __future__ import annotations
-
-import importlib
-from typing import TYPE_CHECKING
 
 __version__ = "0.2.1"
 
-# The public names, by the module that defines them. They are imported on first use (PEP 562), so that
-# ``import omniadapt`` is cheap and the command line imports NumPy, SciPy and Numba inside its Ctrl-C handler.
+# Nothing is imported here, not even typing: the command line imports this package before its Ctrl-C handler
+# is in place, and a Ctrl-C during an import then is a traceback. The public names, by the module that defines
+# them, are imported on first use (PEP 562), so NumPy, SciPy and Numba load inside the handler.
+TYPE_CHECKING = False  # typing.TYPE_CHECKING, which static tools read as True
 _EXPORTS = {
     "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "InverseKinematicsPID",
                     "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_lambda0", "paper_controller",
@@ -29,6 +27,8 @@ __all__ = sorted([*_MODULE_OF, "__version__"])
 
 
 def __getattr__(name: str):
+    import importlib
+
     module = _MODULE_OF.get(name)
     if module is not None:
         value = getattr(importlib.import_module(f".{module}", __name__), name)

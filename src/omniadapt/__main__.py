@@ -1,7 +1,5 @@
 """``python -m omniadapt`` is the ``omniadapt`` command."""
 
-import sys
+from .cli.main import run
 
-from .cli.main import main
-
-sys.exit(main())
+run()

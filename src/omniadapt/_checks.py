@@ -8,16 +8,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ._format import LONG_INT_BITS, short_int
+
 FLOAT_MAX = float(np.finfo(float).max)  # ~1.8e308: a larger integer has no float
 _SHOWN = 60  # characters of a value quoted in a message (a 400-digit integer must not fill the terminal)
 
 
 def describe(value: object, _depth: int = 0) -> str:
     """A short, always printable repr of ``value`` for an error message."""
-    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
-        digits = int((value.bit_length() - 1) * math.log10(2)) + 1  # str() of a huge int may itself be refused
-        digits += abs(value) >= 10**digits
-        return f"{'-' if value < 0 else ''}<an integer of {digits} digits>"
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > LONG_INT_BITS:
+        return short_int(value)
     if isinstance(value, (list, tuple)):  # element by element, so a huge entry is named, not spelled out
         if _depth >= 3:
             return "[...]"

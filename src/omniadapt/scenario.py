@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -248,17 +250,31 @@ def _text_nesting(text: str) -> int:
     return deepest
 
 
+_SPECIAL = {stat.S_IFIFO: "a FIFO (named pipe)", stat.S_IFCHR: "a character device",
+            stat.S_IFBLK: "a block device", stat.S_IFSOCK: "a socket"}
+
+
 def _read_text(path: Path, error: type[ScenarioError]) -> str:
     """At most MAX_SCENARIO_BYTES of ``path``, decoded as UTF-8 (a UTF-8 byte-order mark is allowed)."""
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_SCENARIO_BYTES + 1)
+        # O_NONBLOCK: opening a FIFO without a writer would wait for ever; what is opened is then checked
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
     except FileNotFoundError:
         raise error(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise error(f"{path}: is a folder, not a scenario file") from None
     except (OSError, ValueError) as exc:  # permissions, a path with a NUL byte, ...
         raise error(f"{path}: cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):  # a FIFO, a device, a socket: reading it may block or never end
+            kind = "a folder" if stat.S_ISDIR(mode) else _SPECIAL.get(stat.S_IFMT(mode), "not a regular file")
+            raise error(f"{path}: is {kind}, not a scenario file; give the path of a TOML file")
+        raw = b""
+        while len(raw) <= MAX_SCENARIO_BYTES and (more := os.read(fd, MAX_SCENARIO_BYTES + 1 - len(raw))):
+            raw += more
+    except OSError as exc:
+        raise error(f"{path}: cannot read it ({exc.strerror or exc})") from None
+    finally:
+        os.close(fd)
     if len(raw) > MAX_SCENARIO_BYTES:
         raise error(f"{path}: larger than {MAX_SCENARIO_BYTES / 2**20:g} MiB (read no further); a scenario "
                             "file is a few lines of TOML")

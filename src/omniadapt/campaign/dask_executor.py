@@ -38,6 +38,7 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
+from .._checks import describe
 from ..fast.soa_layout import L as LANES
 from .distributions import CampaignError
 from .executors import ChunkJob, ChunkResult, error_result, run_chunk, series_mode, whole_blocks
@@ -52,6 +53,7 @@ TASKS_PER_THREAD = 8  # at least this many tasks per worker thread when the camp
 # last tasks is then ~1/16 of the campaign (about half a task per thread)
 IN_FLIGHT_PER_THREAD = 2  # tasks submitted ahead per worker thread: bounded client and scheduler memory
 CONNECT_TIMEOUT = 10.0  # seconds to reach a --scheduler before giving up (exit 2)
+MAX_CONNECT_TIMEOUT = 3600.0  # seconds: a scheduler that has not answered within an hour is not starting
 WORKER_TIMEOUT = 60.0  # seconds to wait for a first worker to join a --scheduler that has none
 POLL = 0.005  # seconds between looks at the completed futures (and at a Ctrl-C): ~1 % of a core at most
 # A LocalCluster's scheduler hands a worker one task at a time (the default 1.1 sends a second one ahead): when a
@@ -211,10 +213,14 @@ class DaskExecutor:
         import dask
         from distributed import Client, LocalCluster
 
-        for name, value in (("connect_timeout", connect_timeout), ("worker_timeout", worker_timeout),
-                            ("task_seconds", task_seconds)):
+        for name, value, most in (("--connect-timeout", connect_timeout, MAX_CONNECT_TIMEOUT),
+                                  ("worker_timeout", worker_timeout, math.inf),
+                                  ("task_seconds", task_seconds, math.inf)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < math.inf:
-                raise ValueError(f"{name} = {value!r}: must be a positive number of seconds")
+                raise ValueError(f"{name} {describe(value)}: must be a positive number of seconds")
+            if value > most:  # a wait this long would look like a hang: say so at once
+                raise ValueError(f"{name} {describe(value)}: at most {most:g} s (an hour); start the scheduler "
+                                 "first, or check its address")
         max_workers = 4 * (os.cpu_count() or 1)
         if workers is not None:
             if scheduler is not None:

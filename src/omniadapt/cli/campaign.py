@@ -24,13 +24,20 @@ distribution {dist = "uniform" | "loguniform", low, high}, {dist = "normal", mea
 examples/campaigns/."""
 
 
-def add_parser(sub, epilog: str) -> None:
+def add_parser(sub) -> None:
     """Register ``campaign`` and its three verbs on the entry point's subparsers."""
+    from .parser import FOLDER_RULES, NOT_OK, exit_help
+
     p = sub.add_parser("campaign", help="robustness campaigns: run, report, replay",
                        description="Many uncertain robots, every controller on the same draws, a resumable "
-                                   "store (DIR/campaign.sqlite) and a report.", epilog=epilog)
-    verbs = p.add_subparsers(dest="verb", metavar="VERB", parser_class=type(p))
-    r = verbs.add_parser("run", help="run a campaign file into DIR", description=DESCRIPTION, epilog=epilog)
+                                   "store (DIR/campaign.sqlite) and a report.",
+                       epilog="See `omniadapt campaign VERB -h` for each verb's files and exit statuses.")
+    verbs = p.add_subparsers(dest="verb", metavar="VERB", parser_class=type(p), required=True)
+    r = verbs.add_parser("run", help="run a campaign file into DIR", description=DESCRIPTION,
+                         epilog=exit_help(done="the campaign finished, whatever its runs did",
+                                          stopped="every committed chunk is kept, and the --resume command that "
+                                                  "continues is printed",
+                                          overwrite="A folder holding a store is refused unless --resume."))
     r.add_argument("campaign", help="path of the campaign file")
     r.add_argument("--out", required=True, help="output folder (holds campaign.sqlite, report.html, ...)")
     r.add_argument("--resume", action="store_true", help="continue the store in --out (same campaign file)")
@@ -42,25 +49,26 @@ def add_parser(sub, epilog: str) -> None:
     r.add_argument("--workers", type=int, default=None,
                    help="with --executor dask and no --scheduler: LocalCluster processes (default: the core count)")
     r.add_argument("--connect-timeout", type=float, default=None, metavar="SECONDS",
-                   help="with --scheduler: seconds to reach it before giving up (default: 10)")
+                   help="with --scheduler: seconds to reach it before giving up (default: 10; at most an hour)")
     r.set_defaults(func=_run)
     r = verbs.add_parser("report", help="rebuild DIR/report.html from the store alone",
                          description="Write DIR/report.html, DIR/summary.json and DIR/figures/ from "
-                                     "DIR/campaign.sqlite.", epilog=epilog)
+                                     "DIR/campaign.sqlite.",
+                         epilog=exit_help(stopped="report.html and summary.json are not written (the earlier "
+                                                  "ones are removed first); run the command again"))
     r.add_argument("dir", help="the campaign's --out folder")
     r.set_defaults(func=_report)
     r = verbs.add_parser("replay", help="run one stored run again and write its outputs",
                          description="Write the scenario file of (draw, controller) to OUT/scenario.toml, run it "
                                      "(same parameters, same noise seed, same kernel: the stored metrics are "
                                      "reproduced bit for bit) and write run.csv, the figures and summary.json.",
-                         epilog=epilog)
+                         epilog=exit_help(three=NOT_OK, overwrite=FOLDER_RULES))
     r.add_argument("dir", help="the campaign's --out folder")
     r.add_argument("--draw", type=int, required=True, help="draw index")
     r.add_argument("--controller", required=True, help="controller name, as in the campaign's controllers")
     r.add_argument("--out", required=True, help="output folder of the replayed run")
     r.add_argument("--overwrite", action="store_true", help="replace an earlier replay in --out")
     r.set_defaults(func=_replay)
-    p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
 
 
 def _resume_command(args: argparse.Namespace) -> str:
@@ -81,12 +89,17 @@ def _executor_options(args: argparse.Namespace) -> dict:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from .._format import printable, short_int
+    from .._interrupt import exit_status, stop_word
     from ..campaign import CampaignError, CampaignInterrupted, load_campaign, run_campaign, write_report
     from ..campaign.runner import MAX_CHUNK
+    from .outdir import check_out, check_writable
 
     campaign = load_campaign(args.campaign)
     if args.chunk is not None and not 1 <= args.chunk <= MAX_CHUNK:
-        raise CampaignError(f"--chunk {args.chunk}: must be a whole number from 1 to {MAX_CHUNK:,}")
+        raise CampaignError(f"--chunk {short_int(args.chunk)}: must be a whole number from 1 to {MAX_CHUNK:,}")
+    if check_out(args.out).is_dir():
+        check_writable(Path(args.out))
     try:
         options = _executor_options(args)
         if options and args.executor != "dask":
@@ -95,48 +108,54 @@ def _run(args: argparse.Namespace) -> int:
                      **options).close()
         write_report(args.out)
     except CampaignInterrupted as exc:
-        print(f"omniadapt: stopped: {exc.done} of {exc.total} runs are committed in "
-              f"{Path(args.out) / 'campaign.sqlite'}", file=sys.stderr)
-        print(f"resume with: {_resume_command(args)}", file=sys.stderr)
-        return 130
-    except KeyboardInterrupt:  # a second Ctrl-C, or one after the runs: the store holds whole chunks only
-        print(f"omniadapt: stopped; every committed chunk is kept. resume with: {_resume_command(args)}",
-              file=sys.stderr)
-        return 130
+        print(printable(f"omniadapt: stopped: {exc.done} of {exc.total} runs are committed in "
+                        f"{Path(args.out) / 'campaign.sqlite'}"), file=sys.stderr)
+        print(printable(f"resume with: {_resume_command(args)}"), file=sys.stderr)
+        return exit_status(exc)
+    except KeyboardInterrupt as exc:  # a second Ctrl-C, SIGTERM, or one after the runs: whole chunks only
+        print(printable(f"omniadapt: {stop_word(exc, 'stopped')}; every committed chunk is kept. resume with: "
+                        f"{_resume_command(args)}"), file=sys.stderr)
+        return exit_status(exc)
     except ValueError as exc:  # e.g. an unknown executor
         if isinstance(exc, CampaignError):
             raise
         raise CampaignError(str(exc)) from None
     summary = json.loads((Path(args.out) / "summary.json").read_text())
     _print_summary(summary)
-    print(f"wrote {args.out}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
+    print(f"wrote {printable(args.out)}/: campaign.sqlite, report.html, summary.json, figures/ (PNG, PDF)")
     errors = sum(e.get("error", 0) for e in summary["controllers"].values())
     if errors:  # runs that could not run are not results: say so, and how to retry them
-        print(f"omniadapt: {errors} runs could not run (status error; their messages are in the store and the "
-              f"report); --resume runs them again: {_resume_command(args)}", file=sys.stderr)
+        print(printable(f"omniadapt: {errors} runs could not run (status error; their messages are in the store "
+                        f"and the report); --resume runs them again: {_resume_command(args)}"), file=sys.stderr)
     return 0
 
 
 def _print_summary(summary: dict) -> None:
-    rows = [["controller", "runs", "ok", "lost", "diverged", "error", "success [95% CI]", "final p50", "p99"]]
+    from .output import print_rows
+
+    rows = [["controller", "runs", "ok", "lost", "diverged", "error", "success [0-1, 95% CI]",
+             "final p50 [m|rad]", "p99 [m|rad]"]]
     for name, e in summary["controllers"].items():
         lo, hi = e["success_ci95"]
         f = lambda v: "-" if v is None else (v if isinstance(v, str) else f"{v:.3g}")
         rows.append([name, str(e["runs"]), str(e["ok"]), str(e["lost_track"]), str(e["diverged"]), str(e["error"]),
                      f"{f(e['success_rate'])} [{f(lo)}, {f(hi)}]", f(e["final_error"]["p50"]),
                      f(e["final_error"]["p99"])])
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    for i, r in enumerate(rows):
-        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
-        if i == 0:
-            print("  ".join("-" * w for w in widths))
+    print_rows(rows)
 
 
 def _report(args: argparse.Namespace) -> int:
+    from .._format import printable
+    from .._interrupt import exit_status, stop_word
     from ..campaign import write_report
 
-    path = write_report(args.dir)
-    print(f"wrote {path}, {Path(args.dir) / 'summary.json'}, {Path(args.dir) / 'figures'}/")
+    try:
+        path = write_report(args.dir)
+    except KeyboardInterrupt as exc:  # the figures written so far stay; report.html, written last, does not
+        print(printable(f"omniadapt: {stop_word(exc)}; no report.html was written: run `omniadapt campaign report "
+                        f"{shlex.quote(args.dir)}` again"), file=sys.stderr)
+        return exit_status(exc)
+    print(printable(f"wrote {path}, {Path(args.dir) / 'summary.json'}, {Path(args.dir) / 'figures'}/"))
     return 0
 
 
@@ -145,6 +164,7 @@ def _replay(args: argparse.Namespace) -> int:
 
     import tomli_w
 
+    from .._format import printable
     from ..campaign import CampaignError
     from ..campaign.replay import ReplayMismatchWarning, replay, scenario_of
     from .outdir import SIMULATE_FILES, OutputFolder
@@ -170,6 +190,6 @@ def _replay(args: argparse.Namespace) -> int:
     for w in caught:
         print(f"omniadapt: warning: {w.message}", file=sys.stderr)
     match = "reproduced exactly" if info["metrics_match"] else "NOT reproduced: " + ", ".join(info["differ"])
-    print(f"draw {args.draw}, {args.controller}: {result.status}; stored metrics {match}")
-    print(f"wrote {out.path}/: scenario.toml, run.csv, errors, voltages, path (.png, .pdf), summary.json")
+    print(printable(f"draw {args.draw}, {args.controller}: {result.status}; stored metrics {match}"))
+    print(printable(f"wrote {out.path}/: scenario.toml, run.csv, errors, voltages, path (.png, .pdf), summary.json"))
     return 0 if result.status == "ok" else 3

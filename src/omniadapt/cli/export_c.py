@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
+from pathlib import Path
 
 DESCRIPTION = (
     "Write <prefix>_controller.h, <prefix>_controller.c, example_main.c and README.md: the controller as C99 with "
@@ -16,37 +16,47 @@ DESCRIPTION = (
 
 def add_parser(sub) -> None:
     """Register the subcommand on the subparsers ``sub`` of the main parser."""
+    from .parser import exit_help
+
     p = sub.add_parser("export-c", help="write the controller as dependency-free C99", description=DESCRIPTION,
-                       epilog="exit status: 0 done; 2 bad input (the message names what is wrong).")
+                       epilog=exit_help(overwrite="The four files appear whole or not at all; a folder holding "
+                                                  "any of them is refused unless --overwrite."))
     p.add_argument("--out", required=True, help="output folder (created if needed)")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--scenario", metavar="FILE.toml", help="export the [controller] of this scenario file")
     which.add_argument("--controller", metavar="KIND",
                        help="export this kind with the Section IV gains (default: proposed)")
     p.add_argument("--prefix", default="oa", help="prefix of the C names and files (default: %(default)s)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier export (or a README.md) in --out; nothing else there is touched")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..export import SUPPORTED_KINDS, check_prefix, export_c, law_of
+    from .._format import printable
+    from ..export import SUPPORTED_KINDS, check_prefix, generate_c, law_of
     from .main import _BadInput
+    from .outdir import OutputFolder, check_out
 
     try:
         prefix = check_prefix(args.prefix)
     except ValueError:
         raise _BadInput(f"--prefix {args.prefix!r}: must be a lower-case C identifier of at most 31 characters "
                         "(letters, digits, single underscores, starting with a letter), e.g. oa") from None
-    if os.path.exists(args.out) and not os.path.isdir(args.out):  # as OutputFolder says it for the other commands
-        raise _BadInput(f"--out {args.out}: is a file, not a folder")
+    check_out(args.out)  # reported before the controller's errors, as every command does
     controller, source, option = _controller(args, SUPPORTED_KINDS)
     try:
         law_of(controller)
     except ValueError as exc:
         raise _BadInput(f"{option}: {exc}") from None
     command = shlex.join(["omniadapt", "export-c", *option.split(" ", 1), "--prefix", prefix, "--out", args.out])
-    paths = export_c(controller, args.out, prefix, source=source, command=command)
-    print(f"wrote {args.out}/: {', '.join(p.name for p in paths)}")
-    print(f"build: cc -std=c99 -O2 -c {paths[1]}")
+    files = generate_c(controller, prefix, source=source, command=command)
+    with OutputFolder(args.out, overwrite=args.overwrite, own=tuple(files)) as out:
+        paths = [out.write(name, lambda path, text=text: Path(path).write_text(text, encoding="utf-8",
+                                                                             newline="\n"))
+                 for name, text in files.items()]
+    print(f"wrote {printable(str(out.path))}/: {', '.join(p.name for p in paths)}")
+    print(f"build: cc -std=c99 -O2 -c {printable(shlex.quote(str(paths[1])))}")
     return 0
 
 

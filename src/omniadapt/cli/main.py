@@ -1,18 +1,27 @@
-"""Entry point of the ``omniadapt`` command. Bad input exits with status 2 and one message, no traceback."""
+"""Entry point of the ``omniadapt`` command. Bad input exits with status 2 and one message, no traceback.
+
+Ctrl-C and SIGTERM stop every command with one line and status 130 or 143, leaving no file of the run. At
+start-up this module imports only what Python has loaded anyway and the handler (:mod:`omniadapt._interrupt`):
+a signal that lands before :func:`main` installs it is Python's (a traceback), so the window is kept short, and
+argparse, NumPy and the rest are imported under the handler.
+"""
 
 from __future__ import annotations
 
-import argparse
+import os
+import signal
 import sys
 
-from .. import __version__  # cheap: NumPy and the rest are imported in main, under its Ctrl-C handler
-from .._interrupt import catching  # the standard library only
+from .._interrupt import catching, exit_status, held, honoured_signals, stop_word
 
-EPILOG = """exit status: 0 done; 2 bad input or an unusable output folder (the message names what is wrong);
-3 a run did not end "ok" (diverged or lost track: its files are still written, with status and time in
-summary.json); 130 interrupted (Ctrl-C: no file of the run is left; a campaign keeps its committed chunks).
-Output files appear whole or not at all, summary.json last; a folder holding an earlier run is refused unless
---overwrite."""
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (which is not cheap) at start-up
+if TYPE_CHECKING:
+    import argparse
+
+MAX_FRAMES = 600  # frames of a GIF: 30 s at its 20 fps. Pillow holds every frame (~1 MB each) until it is written
+#: A test hook: the path of a file that main() creates once its signal handlers are in place, so that a test
+#: waits for it instead of guessing how long the start-up takes.
+READY_FILE = "OMNIADAPT_READY_FILE"
 
 
 def _model(_: argparse.Namespace) -> int:
@@ -32,8 +41,11 @@ def _model(_: argparse.Namespace) -> int:
 
 
 def _check_frames(args: argparse.Namespace) -> None:
-    if args.frames < 2:
-        raise _BadInput(f"--frames {args.frames}: must be at least 2")
+    if not 2 <= args.frames <= MAX_FRAMES:
+        from .._format import short_int
+
+        raise _BadInput(f"--frames {short_int(args.frames)}: must be from 2 to {MAX_FRAMES} (at 20 frames a "
+                        f"second, {MAX_FRAMES} frames are {MAX_FRAMES // 20} s of GIF); choose fewer")
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -68,6 +80,8 @@ def _gif(plant, result, path, frames: int) -> str | None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from .._format import printable
+    from ..registry import controller_entry
     from ..scenario import load_scenario
     from ..simulation import simulate
     from .outdir import OutputFolder
@@ -107,12 +121,13 @@ def _simulate(args: argparse.Namespace) -> int:
         out.write("summary.json", lambda path: dump_json(
             path, {"scenario": str(args.scenario), "result": row, "options": options,
                    "plant": result.stats.get("plant", {}), "scenario_file": scenario.source}))
-    print_table({type(scenario.controller).__name__: row})
+    entry = controller_entry(scenario.controller)
+    print_table({entry.name if entry else type(scenario.controller).__name__: row})
     line = plant_line(result.stats.get("plant", {}))
     if line:
         print(f"\n{line}")
-    print(f"wrote {out.path}/: run.csv, errors, voltages, path (.png, .pdf), {'run.gif, ' * args.animate}"
-          "summary.json")
+    print(f"wrote {printable(str(out.path))}/: run.csv, errors, voltages, path (.png, .pdf), "
+          f"{'run.gif, ' * args.animate}summary.json")
     return 0 if result.status == "ok" else 3  # diverged, lost_track: any status but ok
 
 
@@ -120,96 +135,86 @@ class _BadInput(Exception):
     pass
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse's own usage errors: exit 2 with one line
-        self.print_usage(sys.stderr)
-        raise _BadInput(message)
+def _stopped_line(exc: BaseException) -> str:
+    return f"omniadapt: {stop_word(exc)}; no file of this run was left"
 
 
-def _animation_args(p: argparse.ArgumentParser, gif: str) -> None:
-    p.add_argument("--animate", action="store_true", help=f"also write {gif} of the robot moving")
-    p.add_argument("--frames", type=int, default=120, help="frames of the GIF (default: %(default)s)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace an earlier run in --out (its omniadapt files are removed first; nothing else is)")
+def _mark_ready() -> None:
+    path = os.environ.get(READY_FILE)
+    if path:
+        os.close(os.open(path, os.O_WRONLY | os.O_CREAT, 0o600))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="omniadapt",
-        description="Model, simulate and control uncertain three-wheel omnidirectional robots "
-                    "(Huang & Hung, singularity-free adaptive control).",
-        epilog=EPILOG,
-    )
-    parser.add_argument("--version", action="version", version=f"omniadapt {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    p = sub.add_parser("model", help="print the Section IV robot model summary",
-                       description="Print the Section IV robot, its parameter vector (23) and the bound of (25).")
-    p.set_defaults(func=_model)
-    p = sub.add_parser(
-        "reproduce", help="run Section IV and write Figs. 3-5, CSVs and summary.json",
-        description="Run Section IV (60 s) for the proposed law, Fig. 5's pure adaptive baseline and three "
-                    "extensions (certainty equivalence, computed-torque oracle, inverse-kinematics PID). Writes "
-                    "fig3/fig4/fig5/path/comparison as PNG and PDF, <controller>.csv, summary.json (metrics, "
-                    "every assumption the paper omits, the lambda_0 finding) and prints a table. Exit status 3 "
-                    "means the proposed law did not end ok; the baselines may fail (Fig. 5's does, by design).",
-        epilog=EPILOG)
-    p.add_argument("--out", default="reproduce-out", help="output folder (default: %(default)s)")
-    p.add_argument("--mode", choices=("continuous", "sampled"), default=None,
-                   help="continuous as in the paper (default) or sampled at 1 kHz (the only mode of --plant mujoco)")
-    p.add_argument("--plant", choices=("analytic", "mujoco"), default="analytic",
-                   help="the model of Section II (default), or the robot in MuJoCo with rollers, contact and "
-                        "friction: Figs. 3-5 on it, plus plants.png with both plants' errors")
-    _animation_args(p, "proposed.gif")
-    p.set_defaults(func=_reproduce)
-    p = sub.add_parser(
-        "simulate", help="run a scenario file (TOML)",
-        description="Run the scenario in SCENARIO.toml. Sections: [robot] ('paper', or preset = 'paper' plus any "
-                    "of r, l, alpha, m, J, d, phi, a, b); [controller] kind = proposed | pure_adaptive | "
-                    "certainty_equivalence | oracle | pid, plus its gains (Lam, k_s, delta, lam0, eps, Gamma_a, "
-                    "Gamma_theta, theta_hat0, a_hat0; robust options deadzone, theta_bounds, a_bounds, sigma; "
-                    "proposed: preset = paper | robust; a_min; K_pose, kp, ki, kd, tau_d, u_limit, k_aw); "
-                    "[reference] kind = circle | rotating_circle | figure_eight | quintic | spline, plus its "
-                    "parameters; [simulation] t_final, x0, mode, sample_time, method, rtol, atol, output_dt, "
-                    "u_max, noise_std = [std_xi, std_xi_dot], seed, plant_substeps, velocity_filter = { kind = "
-                    "'lowpass' | 'alpha_beta', cutoff = <Hz> }, backend, lost_track (m or rad: the error bound "
-                    "past which a finite run is reported as lost track, default 1); [plant] kind = analytic | "
-                    "mujoco, plus its options (rollers, friction, timestep, wheel_mass, com_height, "
-                    "contact_timeconst, noslip_iterations, settle_time). See examples/.",
-        epilog=EPILOG)
-    p.add_argument("scenario", help="path of the scenario file")
-    p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
-    _animation_args(p, "run.gif")
-    p.set_defaults(func=_simulate)
-    from .campaign import add_parser as add_campaign
-    from .export_c import add_parser as add_export_c
+def _command(argv: list[str] | None, final: bool) -> int:
+    """The command's exit status. ``final``: the process ends here if the command is interrupted (see run)."""
+    opened = None  # how many output folders this process had opened before the command
+    try:
+        with catching():  # before the imports of NumPy and the rest: they can lose a Ctrl-C (see _interrupt)
+            _mark_ready()
+            from ..errors import ScenarioError  # (outdir's import takes ~6 ms: a Ctrl-C then is caught too)
+            from .outdir import OutputError, folders_opened
 
-    add_campaign(sub, EPILOG)
-    add_export_c(sub)
-    return parser
+            opened = folders_opened()
+            from .parser import build_parser
+
+            args = build_parser().parse_args(argv)
+            return int(args.func(args))
+    except KeyboardInterrupt as exc:
+        with held():  # a second Ctrl-C must not cut the roll-back or the message short
+            status = exit_status(exc)
+            if opened is not None:  # also the folders that closed before the interrupt: the run is undone whole
+                from .outdir import roll_back_since
+
+                roll_back_since(opened)
+            print(_stopped_line(exc), file=sys.stderr)
+            if final:
+                _exit(status)
+        return status
+    except (_BadInput, ScenarioError, OutputError) as exc:
+        return _error(str(exc))
+    except OSError as exc:
+        return _error(f"{exc.strerror or exc}: {exc.filename or ''}")
+
+
+def _error(message: str) -> int:
+    from .._format import printable
+
+    print(f"omniadapt: error: {printable(message)}", file=sys.stderr)
+    return 2
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: ``sys.argv[1:]``) in this process and return its exit status."""
+    return _command(argv, final=False)
+
+
+def _exit(status: int):
+    """End the process now, after flushing the output: nothing is left to roll back, and tearing down the heap
+    (Numba's, LLVM's, Matplotlib's objects) took up to 17 s after a Ctrl-C on a loaded machine."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: there is no one left to tell
+            pass
+    os._exit(status)
+
+
+def run():
+    """The ``omniadapt`` command (the console script and ``python -m omniadapt``): :func:`main`, then exit.
+
+    Interrupted, the process ends as soon as the run is rolled back and the message is out. Otherwise Python
+    shuts down as usual, but a Ctrl-C or SIGTERM during that shutdown ends it at once with the command's status.
+    """
+    status = None
     try:
-        with catching():  # before the imports of NumPy and the rest: they can lose a Ctrl-C (see _interrupt)
-            from ..errors import ScenarioError  # (outdir's import takes ~6 ms: a Ctrl-C then is caught too)
-            from .outdir import OutputError
-
-            parser = build_parser()
-            args = parser.parse_args(argv)
-            if not getattr(args, "func", None):
-                parser.print_help()
-                return 0
-            return int(args.func(args))
-    except KeyboardInterrupt:  # the output folder has rolled back already (OutputFolder.__exit__)
-        print("omniadapt: interrupted; no file of this run was left", file=sys.stderr)
-        return 130
-    except (_BadInput, ScenarioError, OutputError) as exc:
-        print(f"omniadapt: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"omniadapt: error: {exc.strerror or exc}: {exc.filename or ''}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        status = _command(None, final=True)
+        if status > 128:  # a command that handled its own interrupt (a campaign): nothing is left to roll back
+            _exit(status)
+        for signum in honoured_signals():
+            signal.signal(signum, lambda *_: _exit(status))
+    except KeyboardInterrupt as exc:  # before main's handler was in place (nothing was done), or after it returned
+        if status is None:
+            print(_stopped_line(exc), file=sys.stderr)
+            status = exit_status(exc)
+        _exit(status)
+    sys.exit(status)

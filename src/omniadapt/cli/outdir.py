@@ -10,15 +10,13 @@ removed again: the folder holds a whole run or none of it. A folder that holds a
 from __future__ import annotations
 
 import os
-import secrets
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from .._files import replace_durably
+from .._files import PARTIAL, create_new, replace_durably, temp_path
 from .._interrupt import checkpoint, held
 
 FIGURE_EXTS = ("png", "pdf")
-PARTIAL = ".partial"  # marks a temporary file (left behind only if the process was killed outright)
 
 
 def figure_files(*stems: str) -> tuple[str, ...]:
@@ -48,6 +46,51 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+_opened: list[OutputFolder] = []  # every folder of this process, oldest first: see roll_back_since
+
+
+def folders_opened() -> int:
+    """How many output folders this process has opened: a mark for :func:`roll_back_since`."""
+    return len(_opened)
+
+
+def roll_back_since(mark: int) -> None:
+    """Take back the runs of the folders opened since ``mark``, also those that closed whole: a command
+    interrupted after its last file (while it prints its table) leaves no file either, as its message says."""
+    for folder in reversed(_opened[mark:]):
+        folder.rollback()
+    del _opened[mark:]
+
+
+def check_out(out: str | os.PathLike) -> Path:
+    """``out`` as a Path, if it can be an output folder: not empty, not a file, not a dangling symbolic link."""
+    if str(out) == "":
+        raise OutputError("--out '': give a folder name (--out . is the current folder)")
+    path = Path(out)
+    if path.is_symlink() and not path.exists():
+        raise OutputError(f"--out {path}: is a symbolic link to {os.readlink(path)}, which does not exist; create "
+                          "that folder, remove the link, or choose another folder")
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"--out {path}: is a file, not a folder")
+    return path
+
+
+def check_writable(folder: Path) -> None:
+    """OutputError unless a file can be created in the existing ``folder``: the only reliable test (os.access
+    says yes to root on a read-only mount). The message names the folder, not the probe."""
+    probe = temp_path(folder / "omniadapt-probe")
+    try:
+        try:
+            os.close(create_new(probe))
+        finally:
+            try:
+                probe.unlink(missing_ok=True)
+            except OSError:  # a read-only file system refuses even to remove what is not there
+                pass
+    except OSError as exc:
+        raise OutputError(f"--out {folder}: cannot write there ({_reason(exc)})") from None
+
+
 class OutputFolder:
     """Use as ``with OutputFolder(out, overwrite=...) as folder: ... folder.write(name, writer)``.
 
@@ -56,37 +99,30 @@ class OutputFolder:
     """
 
     def __init__(self, out: str | os.PathLike, *, overwrite: bool = False, own: Iterable[str] = OWN_FILES) -> None:
-        if str(out) == "":
-            raise OutputError("--out '': give a folder name (--out . is the current folder)")
-        self.path = Path(out)
+        self.path = check_out(out)
         self.overwrite = overwrite
         self.own = tuple(own)
         self.written: list[Path] = []
         self.created = False
         self._cleared = False
         self._temps: set[Path] = set()  # named before they are created, so no interrupt can orphan one
-        if self.path.exists() and not self.path.is_dir():
-            raise OutputError(f"--out {self.path}: is a file, not a folder")
         earlier = self.earlier_run()
         if earlier and not overwrite:
             shown = ", ".join(earlier[:3]) + (", ..." if len(earlier) > 3 else "")
             raise OutputError(f"--out {self.path}: holds an earlier run ({shown}); pass --overwrite to replace it, "
                               "or choose another folder")
+        _opened.append(self)  # from here an interrupt, even one after the `with`, takes back what was made
         if not self.path.exists():
+            self.created = True  # before mkdir: an interrupt right after it still removes the folder
             try:
                 self.path.mkdir(parents=True)
             except OSError as exc:
+                self.created = False
                 raise OutputError(f"--out {self.path}: cannot create the folder ({_reason(exc)})") from None
-            self.created = True
-        probe = self.path / f".omniadapt-probe-{secrets.token_hex(4)}{PARTIAL}"
-        try:  # the only reliable test of writability (os.access says yes to root on a read-only mount)
-            os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
-            probe.unlink()
-        except BaseException as exc:  # also Ctrl-C, before the caller's `with` could roll anything back
-            probe.unlink(missing_ok=True)
+        try:
+            check_writable(self.path)
+        except BaseException:  # also Ctrl-C, before the caller's `with` could roll anything back
             self._remove_if_created()
-            if isinstance(exc, OSError):
-                raise OutputError(f"--out {self.path}: cannot write there ({_reason(exc)})") from None
             raise
 
     def earlier_run(self) -> list[str]:
@@ -116,11 +152,10 @@ class OutputFolder:
         checkpoint()  # a Ctrl-C swallowed by a callback during the work before this file stops the run here
         self.clear_earlier_run()
         final = self.path / name
-        stem, suffix = os.path.splitext(name)
-        tmp = self.path / f".{stem}-{secrets.token_hex(4)}{PARTIAL}{suffix}"
+        tmp = temp_path(final)
         self._temps.add(tmp)
         try:
-            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # the umask applies, as for open()
+            os.close(create_new(tmp))
             if writer(tmp) is False:
                 return None
             self.written.append(final)  # before the rename: an interrupt right after it still rolls it back

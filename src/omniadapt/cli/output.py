@@ -73,15 +73,30 @@ def metrics_row(result) -> dict:
     return {k: _json_safe(v) for k, v in row.items()}
 
 
-def print_table(rows: dict) -> None:
-    cols = ("status", "diverged_at", "final_error", "rms_error", "max_abs_voltage", "settling_time",
-            "control_energy", "tv_per_second", "saturation_fraction")
-    table = [["controller", *cols]] + [[name, *(fmt(r[c]) for c in cols)] for name, r in rows.items()]
-    widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
-    for i, row in enumerate(table):
-        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))
+#: The terminal table's columns: metrics_row's key and its unit (errors per axis are x/y/theta in m/m/rad, and
+#: final_error, the largest |e_i|, is in m or rad).
+TABLE_COLUMNS = (("status", ""), ("diverged_at", "s"), ("final_error", "m|rad"), ("rms_error", "m/m/rad"),
+                 ("max_abs_voltage", "V"), ("settling_time", "s"), ("control_energy", "V^2 s"),
+                 ("tv_per_second", "V/s"), ("saturation_fraction", "0-1"))
+
+
+def header(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit else name
+
+
+def print_rows(rows: list[list[str]]) -> None:
+    """Print a table (its first row is the header) with aligned columns and a rule under the header."""
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    for i, row in enumerate(rows):
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip())
         if i == 0:
             print("  ".join("-" * w for w in widths))
+
+
+def print_table(rows: dict) -> None:
+    """One line per run: ``rows`` maps the controller's kind (or the run's name) to its metrics_row."""
+    print_rows([["controller", *(header(c, unit) for c, unit in TABLE_COLUMNS)]]
+               + [[name, *(fmt(r[c]) for c, _ in TABLE_COLUMNS)] for name, r in rows.items()])
 
 
 def plant_line(plant_stats: dict) -> str | None:

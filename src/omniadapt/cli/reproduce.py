@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 
+from .._format import printable
 from ..analysis.theorem1 import lambda0_finding, lyapunov_rate
 from ..controllers import (
     CertaintyEquivalenceAdaptive,
@@ -78,8 +79,8 @@ def reproduce(out: str | os.PathLike, *, mode: str = "continuous", animate: bool
           f"(factor {finding['violation_factor']:.2f}); (36) fails at {finding['adverse_states_violating_36']}"
           f"/{finding['adverse_states_checked']} adverse states, {finding['samples_violating_36']}"
           f"/{finding['samples_checked']} samples of the run.")
-    print(f"wrote {folder.path}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per controller, "
-          f"{'proposed.gif, ' * animate}summary.json")
+    print(f"wrote {printable(str(folder.path))}/: fig3, fig4, fig5, path, comparison (.png, .pdf), one CSV per "
+          f"controller, {'proposed.gif, ' * animate}summary.json")
     return summary
 
 
@@ -214,6 +215,6 @@ def reproduce_mujoco(out: OutputFolder | str | os.PathLike, *, animate: bool = F
     print(f"\n{plant_line(res.stats['plant'])}")
     if gif_note is not None:
         print(f"omniadapt: no proposed.gif: {gif_note}")
-    print(f"wrote {out.path}/: fig3, fig4, fig5, path, plants (.png, .pdf), one CSV per run, summary.json"
-          + (", proposed.gif" if animate and gif_note is None else ""))
+    print(f"wrote {printable(str(out.path))}/: fig3, fig4, fig5, path, plants (.png, .pdf), one CSV per run, "
+          "summary.json" + (", proposed.gif" if animate and gif_note is None else ""))
     return summary

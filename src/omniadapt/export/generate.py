@@ -6,7 +6,6 @@ import dataclasses
 import math
 import os
 import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import registry
-from .._files import replace_durably
+from .._files import create_new, replace_durably, temp_path
 from .._interrupt import held
 from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive, robust
 from ..controllers.gains import AdaptiveGains
@@ -324,13 +323,13 @@ def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_P
     files = generate_c(controller, prefix, source=source, command=command)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    temps: list[tuple[Path, str]] = []
+    temps: list[tuple[Path, Path]] = []
     try:
         for name, text in files.items():
             path = out / name
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out)
+            tmp = temp_path(path)
             temps.append((path, tmp))
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            with os.fdopen(create_new(tmp), "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
         with held():
             for path, tmp in temps:
