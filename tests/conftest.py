@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 
 import numpy as np
 import pytest
@@ -25,3 +26,12 @@ def robot():
     from omniadapt import paper_robot
 
     return paper_robot()
+
+
+@pytest.fixture
+def ctrl_c():
+    """SIGINT raises KeyboardInterrupt during the test, also when the suite was started with SIGINT ignored (in
+    the background): the in-process tests that raise it need Python's own handler in place."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

@@ -19,13 +19,13 @@ from pathlib import Path
 
 import pytest
 
+import commands
 import omniadapt
+from commands import ENV
 from omniadapt.cli import outdir
 from omniadapt.cli.main import main
 from omniadapt.cli.outdir import OWN_FILES, OutputError, OutputFolder
 
-SRC = str(Path(omniadapt.__file__).resolve().parents[1])  # the subprocesses run this very code
-ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
 SHORT = '[simulation]\nt_final = 1.0\noutput_dt = 0.05\n'
 
 
@@ -52,16 +52,14 @@ def leftovers(folder: Path) -> list[str]:
 def _interrupt_after_start(tmp_path: Path, scenario: str, wait_for: str | None = "", delay: float = 2.0):
     """Start `simulate` on a long run, SIGINT it `delay` s after its output folder appears (the folder is made
     just before the simulation starts, so interpreter start-up and imports do not eat into the delay), or
-    `delay` s after the start if `wait_for` is None."""
+    `delay` s after the command's handler is in place if `wait_for` is None (NumPy, SciPy, Numba still
+    import then). The delay only varies where the signal lands: what is asserted holds for any delay."""
     (tmp_path / "long.toml").write_text(scenario)
-    proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "simulate", "long.toml", "--out", "o"],
-                            cwd=tmp_path, env={**ENV, "PYTHONFAULTHANDLER": "1"}, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc, ready = commands.start(["simulate", "long.toml", "--out", "o"], tmp_path,
+                                 env={"PYTHONFAULTHANDLER": "1"})
     try:
-        deadline = time.monotonic() + 120
-        target = tmp_path / "o" / (wait_for or "")
-        while wait_for is not None and not target.exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
+        marks = [ready] if wait_for is None else [ready, tmp_path / "o" / wait_for]
+        assert commands.wait_for(proc, *marks), f"the run ended before the interrupt: {proc.stderr.read()}"
         time.sleep(delay)
         assert proc.poll() is None, f"the run ended before the interrupt: {proc.stderr.read()}"
         proc.send_signal(signal.SIGINT)
@@ -102,7 +100,8 @@ def test_the_lazy_package_still_serves_its_subpackages_and_names():
     code = ("import sys, omniadapt as o; assert 'numba' not in sys.modules; "
             "print(o.model.paper_robot().physics.m, o.campaign.run_campaign.__name__, o.simulate.__name__); "
             "o.nothing_of_the_kind")
-    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, preexec_fn=commands.default_signals,
+                          capture_output=True, text=True, timeout=120)
     assert done.stdout.split() == ["8.0", "run_campaign", "simulate"], done.stderr
     assert "AttributeError: module 'omniadapt' has no attribute 'nothing_of_the_kind'" in done.stderr
 
@@ -119,27 +118,26 @@ def test_simulate_and_reproduce_do_not_import_scipys_pybind11_modules():
             "for m in ('sampled', 'continuous')]; "
             "print(sorted(m for m in sys.modules if m.startswith(('scipy.optimize', 'scipy.interpolate', "
             "'scipy.integrate'))))")
-    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, preexec_fn=commands.default_signals,
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
 
 
-@pytest.mark.parametrize("delay", [0.15, 0.4, 0.8])
+@pytest.mark.parametrize("delay", [0.0, 0.15, 0.4, 0.8])
 def test_sigint_while_the_command_still_imports_exits_130_with_one_line(tmp_path, delay):
-    """Ctrl-C in the first second, while NumPy, SciPy and Numba load: still one line and status 130 (import
-    omniadapt is lazy, so the imports happen under the command's handler)."""
+    """Ctrl-C in the first second after the handler is in place, while NumPy, SciPy and Numba load: one line and
+    status 130 (import omniadapt is lazy, so the imports happen under the command's handler; the process then
+    ends at once, so CPython's exit never sees the KeyboardInterrupt that once left C code during an import)."""
     code, err = _interrupt_after_start(tmp_path, LONG_NUMBA, wait_for=None, delay=delay)
-    # 130, or death by SIGINT (a shell reads both as $? = 130): CPython's `-m` ends a process by SIGINT when a
-    # KeyboardInterrupt once left C-level code run during an import, even though main() caught it.
-    assert code in (130, -signal.SIGINT), err
+    assert code == 130, err
     assert err.strip().splitlines() == ["omniadapt: interrupted; no file of this run was left"], err
     assert leftovers(tmp_path / "o") == []
 
 
 def test_sigint_during_reproduce_rolls_back_the_files_already_written(tmp_path):
     """reproduce writes each controller's CSV as soon as its run ends: Ctrl-C after the first must take it back."""
-    proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "reproduce", "--out", "r"], cwd=tmp_path, env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc, _ = commands.start(["reproduce", "--out", "r"], tmp_path)
     try:
         deadline = time.monotonic() + 120
         while not (tmp_path / "r" / "proposed.csv").exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -182,7 +180,7 @@ def _plant(kind: str):
     ("continuous", "numba", "analytic"), ("sampled", "numpy", "mujoco"), ("sampled", "auto", "mujoco"),
     ("batch", "numba", "analytic"),
 ])
-def test_a_ctrl_c_python_lost_still_stops_each_simulation_loop(capsys, mode, backend, plant):
+def test_a_ctrl_c_python_lost_still_stops_each_simulation_loop(capsys, ctrl_c, mode, backend, plant):
     """Python loses a KeyboardInterrupt raised in a weakref callback (or in C code that clears errors: both were
     seen while NumPy and Numba import, and the run then carried on for minutes). Under the command's handler the
     interrupt is recorded, and every simulation loop raises it again at its next chunk; nothing is printed."""
@@ -224,7 +222,7 @@ def _catching_lines() -> list[int]:
 
 
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the lost Ctrl-C outside catching()
-def test_a_second_ctrl_c_anywhere_in_catching_leaves_no_stale_record():
+def test_a_second_ctrl_c_anywhere_in_catching_leaves_no_stale_record(ctrl_c):
     """A Ctrl-C raised at any line of catching()'s set-up or clean-up (as a second Ctrl-C would be) still
     leaves the SIGINT handler and the unraisable hook as they were, and nothing recorded: a later run of the same
     process (a library user, a second main()) is not stopped."""
@@ -297,11 +295,12 @@ def test_a_second_ctrl_c_inside_the_first_ones_handler_does_not_deadlock():
                 break
         print("stopped every time")
     """
-    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=60)
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, preexec_fn=commands.default_signals,
+                          capture_output=True, text=True, timeout=60)
     assert done.stdout.strip() == "stopped every time", done.stderr
 
 
-def test_a_ctrl_c_that_c_code_turned_into_another_error_is_still_an_interrupt(monkeypatch, capsys):
+def test_a_ctrl_c_that_c_code_turned_into_another_error_is_still_an_interrupt(monkeypatch, capsys, ctrl_c):
     """A pybind11 module whose import is interrupted raises ImportError("initialization failed") from the
     KeyboardInterrupt (seen under load: SciPy's _highspy, a traceback and exit 1). After a Ctrl-C, whatever error
     leaves the command is the interrupt: status 130, the one line. Without a Ctrl-C, errors are unchanged."""
@@ -338,12 +337,13 @@ def test_a_ctrl_c_while_main_imports_its_own_modules_exits_130_with_one_line():
         sys.meta_path.insert(0, Interrupt())
         sys.exit(main(["model"]))
     """
-    done = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True, timeout=60)
+    done = subprocess.run([sys.executable, "-c", code], env=ENV, preexec_fn=commands.default_signals,
+                          capture_output=True, text=True, timeout=60)
     assert done.returncode == 130, done.stderr
     assert done.stderr.splitlines() == ["omniadapt: interrupted; no file of this run was left"]
 
 
-def test_export_c_leaves_all_its_new_files_or_none_when_interrupted(tmp_path, monkeypatch):
+def test_export_c_leaves_all_its_new_files_or_none_when_interrupted(tmp_path, monkeypatch, ctrl_c):
     """export-c renames its four files with Ctrl-C held off: a Ctrl-C between two renames is ignored (all the
     new files, and the command ends); one while the temporary files are written leaves none, and no temporary."""
     from omniadapt._interrupt import catching
@@ -351,7 +351,7 @@ def test_export_c_leaves_all_its_new_files_or_none_when_interrupted(tmp_path, mo
     from omniadapt.export import export_c, generate
 
     names = sorted(generate.generate_c(paper_controller()))
-    real_rename, real_mkstemp = generate.replace_durably, generate.tempfile.mkstemp
+    real_rename, real_create = generate.replace_durably, generate.create_new
 
     def rename_then_ctrl_c(tmp, path):
         real_rename(tmp, path)
@@ -367,19 +367,19 @@ def test_export_c_leaves_all_its_new_files_or_none_when_interrupted(tmp_path, mo
 
     made = []
 
-    def ctrl_c_at_the_third(*args, **kw):
+    def ctrl_c_at_the_third(path):
         made.append(1)
         if len(made) == 3:
             signal.raise_signal(signal.SIGINT)
-        return real_mkstemp(*args, **kw)
+        return real_create(path)
 
-    monkeypatch.setattr(generate.tempfile, "mkstemp", ctrl_c_at_the_third)
+    monkeypatch.setattr(generate, "create_new", ctrl_c_at_the_third)
     with catching(), pytest.raises(KeyboardInterrupt):
         export_c(paper_controller(), tmp_path / "written")
     assert leftovers(tmp_path / "written") == []
 
 
-def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch):
+def test_ctrl_c_while_writing_leaves_nothing(tmp_path, monkeypatch, ctrl_c):
     """KeyboardInterrupt between two output files (after run.csv, in the figures): everything is taken back."""
     from omniadapt.cli import output
 
@@ -521,7 +521,7 @@ def test_full_disk_exits_2_naming_the_file_and_leaves_no_partial_file(tmp_path):
 # --- hostile scenario files through the real command ------------------------------------------------------------
 
 @pytest.mark.parametrize(("content", "message"), [
-    (None, "/dev/zero: larger than 1 MiB"),
+    (None, "/dev/zero: is a character device, not a scenario file"),  # endless: no file but a regular one is read
     ("[simulation]\nt_final = 1.0\n".encode("utf-16"), "is UTF-16 text"),
     (b"[robot]\npreset = 'paper'\nm = " + b"9" * 400, "[robot] m = <an integer of 400 digits>: too large"),
     (b"[simulation]\nx0 = " + b"[" * 1000 + b"]" * 1000, "nested 1000 deep"),

@@ -224,11 +224,11 @@ class DaskExecutor:
         max_workers = 4 * (os.cpu_count() or 1)
         if workers is not None:
             if scheduler is not None:
-                raise ValueError(f"--workers {workers} starts a LocalCluster: with --scheduler {scheduler} the "
-                                 "cluster's own workers run the chunks (drop --workers)")
+                raise ValueError(f"--workers {describe(workers)} starts a LocalCluster: with --scheduler "
+                                 f"{scheduler} the cluster's own workers run the chunks (drop --workers)")
             if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= max_workers:
-                raise ValueError(f"--workers {workers!r}: must be a whole number from 1 to {max_workers} (four per "
-                                 "core here)")
+                raise ValueError(f"--workers {describe(workers)}: must be a whole number from 1 to {max_workers} "
+                                 "(four per core here)")
         if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
             raise ValueError(f"--scheduler {scheduler!r}: must be an address such as tcp://host:8786")
         self.scheduler = scheduler

@@ -14,6 +14,7 @@ import math
 import warnings
 from pathlib import Path
 
+from .._checks import describe
 from ..simulation.batch import KERNELS
 from .build import RunBuilder
 from .chunk import METRIC_NAMES, run_batch, simulate_run
@@ -39,7 +40,7 @@ def stored_row(out_dir: str | Path, draw: int, controller: str) -> tuple[dict, o
     if controller not in c.controllers:
         raise ValueError(f"controller {controller!r}: the campaign ran {', '.join(c.controllers)}")
     if isinstance(draw, bool) or not isinstance(draw, int) or not 0 <= draw < c.runs:
-        raise ValueError(f"draw {draw!r}: must be a whole number from 0 to {c.runs - 1}")
+        raise ValueError(f"draw {describe(draw)}: must be a whole number from 0 to {c.runs - 1}")
     rows = store.runs(controller=controller, draw=draw)
     if not rows:
         raise ValueError(f"draw {draw}, controller {controller!r}: not in the store yet (resume the campaign)")

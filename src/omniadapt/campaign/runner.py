@@ -164,15 +164,22 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
                                 "another --out")
         store = CampaignStore(out)
         store.check_matches(campaign)
-    ex = make_executor(executor, **executor_options)  # before a new store is made: a bad executor leaves no file
+    ex = None
     try:
+        ex = make_executor(executor, **executor_options)  # before a new store is made: a bad one leaves no file
         if store is None:
             store = CampaignStore.create(out, campaign)
         stopped = _run_pending(campaign, store, ex, executor if isinstance(executor, str) else type(executor).__name__,
                                chunk, progress)
+    except BaseException:  # Ctrl-C, SIGTERM, an error: closed, the store folds its write-ahead log in
+        if store is not None:
+            store.close()
+        raise
     finally:
-        ex.close()
+        if ex is not None:
+            ex.close()
     if stopped is not None:
+        store.close()
         raise CampaignInterrupted(out, *stopped)
     if campaign.save_series == "worst":
         finalize_series(store)

@@ -12,7 +12,7 @@ import os
 import signal
 import sys
 
-from .._interrupt import catching, exit_status, held, honoured_signals, stop_word
+from .._interrupt import catching, exit_status, held, honoured_signals, interrupt_for, stop_word
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (which is not cheap) at start-up
 if TYPE_CHECKING:
@@ -135,8 +135,11 @@ class _BadInput(Exception):
     pass
 
 
-def _stopped_line(exc: BaseException) -> str:
-    return f"omniadapt: {stop_word(exc)}; no file of this run was left"
+def _stopped_line(stop: BaseException | int) -> str:
+    """The last line of an interrupted command; ``stop`` is the interrupt or the signal's number."""
+    if isinstance(stop, int):
+        stop = interrupt_for(stop)
+    return f"omniadapt: {stop_word(stop)}; no file of this run was left"
 
 
 def _mark_ready() -> None:
@@ -194,7 +197,7 @@ def _exit(status: int):
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except (OSError, ValueError):  # a closed pipe or stream: there is no one left to tell
+        except Exception:  # a closed pipe, or a write this signal cut into: there is no one left to tell
             pass
     os._exit(status)
 
@@ -206,15 +209,19 @@ def run():
     shuts down as usual, but a Ctrl-C or SIGTERM during that shutdown ends it at once with the command's status.
     """
     status = None
-    try:
-        status = _command(None, final=True)
-        if status > 128:  # a command that handled its own interrupt (a campaign): nothing is left to roll back
-            _exit(status)
-        for signum in honoured_signals():
-            signal.signal(signum, lambda *_: _exit(status))
-    except KeyboardInterrupt as exc:  # before main's handler was in place (nothing was done), or after it returned
-        if status is None:
-            print(_stopped_line(exc), file=sys.stderr)
-            status = exit_status(exc)
+
+    def outside(signum, frame):  # before main's handler is in place, or once it is gone again
+        if status is None:  # the command has not returned: whatever it wrote is taken back, as inside
+            outdir = sys.modules.get(f"{__package__}.outdir")
+            if outdir is not None:
+                outdir.roll_back_since(0)
+            os.write(2, f"{_stopped_line(signum)}\n".encode())  # not print: this may cut into one
+            _exit(128 + signum)
+        _exit(status)
+
+    for signum in honoured_signals():
+        signal.signal(signum, outside)
+    status = _command(None, final=True)
+    if status > 128:  # a command that handled its own interrupt (a campaign): nothing is left to roll back
         _exit(status)
     sys.exit(status)
