@@ -521,7 +521,7 @@ def test_full_disk_exits_2_naming_the_file_and_leaves_no_partial_file(tmp_path):
 # --- hostile scenario files through the real command ------------------------------------------------------------
 
 @pytest.mark.parametrize(("content", "message"), [
-    (None, "/dev/zero: is a character device, not a scenario file"),  # endless: no file but a regular one is read
+    (None, "/dev/zero: is a character device, not a regular file"),  # endless: no file but a regular one is read
     ("[simulation]\nt_final = 1.0\n".encode("utf-16"), "is UTF-16 text"),
     (b"[robot]\npreset = 'paper'\nm = " + b"9" * 400, "[robot] m = <an integer of 400 digits>: too large"),
     (b"[simulation]\nx0 = " + b"[" * 1000 + b"]" * 1000, "nested 1000 deep"),

@@ -180,7 +180,7 @@ def test_huge_and_endless_files_are_read_only_up_to_the_budget(tmp_path):
     assert "larger than 1 MiB" in _one_line(pytest.raises(ScenarioError, load_scenario, path).value)
     # /dev/zero never ends (reading it whole reached 2.7 GB before the bound), and a FIFO blocks for ever: no
     # file but a regular one is read
-    assert "/dev/zero: is a character device, not a scenario file" in _one_line(
+    assert "/dev/zero: is a character device, not a regular file" in _one_line(
         pytest.raises(ScenarioError, load_scenario, "/dev/zero").value)
 
 

@@ -267,7 +267,7 @@ def _read_text(path: Path, error: type[ScenarioError]) -> str:
         mode = os.fstat(fd).st_mode
         if not stat.S_ISREG(mode):  # a FIFO, a device, a socket: reading it may block or never end
             kind = "a folder" if stat.S_ISDIR(mode) else _SPECIAL.get(stat.S_IFMT(mode), "not a regular file")
-            raise error(f"{path}: is {kind}, not a scenario file; give the path of a TOML file")
+            raise error(f"{path}: is {kind}, not a regular file; give the path of a TOML file")
         raw = b""
         while len(raw) <= MAX_SCENARIO_BYTES and (more := os.read(fd, MAX_SCENARIO_BYTES + 1 - len(raw))):
             raw += more
