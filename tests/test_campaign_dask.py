@@ -23,6 +23,7 @@ import pytest
 import tomli_w
 from distributed import Client, LocalCluster
 
+from commands import default_signals
 from omniadapt.campaign import CampaignError, ChunkJob, open_store, parse_campaign, run_campaign
 from omniadapt.campaign.dask_executor import (
     CLIENT_TASK_SECONDS,
@@ -297,7 +298,8 @@ def test_ctrl_c_cancels_commits_what_arrived_and_prints_the_resume_command(setup
     out = root / "ctrl-c"
     proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "campaign", "run", "c.toml", "--out", str(out),
                              "--executor", "dask", "--workers", "2", "--chunk", "2"], cwd=root, env=_env(),
-                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=default_signals)
     deadline = time.monotonic() + 180
     while _stored(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.002)

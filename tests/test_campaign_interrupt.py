@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 import tomli_w
 
+from commands import default_signals
 from omniadapt.campaign import open_store, parse_campaign, run_campaign, write_report
 
 # 30 draws x 2 controllers in chunks of 2: 30 transactions of a few ms each, so a kill lands between commits.
@@ -41,7 +42,7 @@ def _env() -> dict:
 
 def _start(args: list[str], cwd: Path) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "omniadapt", *args], cwd=cwd, env=_env(), text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=default_signals)
 
 
 def _stored(out: Path) -> int:
