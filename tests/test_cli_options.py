@@ -98,11 +98,17 @@ def test_connect_timeout_is_bounded_before_anything_waits(place, capsys, monkeyp
             "--connect-timeout"]
     procs = [subprocess.Popen([sys.executable, "-m", "omniadapt", *argv, value], cwd=place, env=commands.ENV,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for value in ("1e300", "3601")]
-    for proc in procs:
-        code, _, err = commands.finish(proc)
-        assert code == 2 and err.splitlines()[-1].endswith(
-            ": at most 3600 s (an hour); start the scheduler first, or check its address"), err
-        assert len(err.splitlines()) == 1 and "--connect-timeout " in err, err
+    try:
+        for proc in procs:
+            code, _, err = commands.finish(proc)
+            assert code == 2 and err.splitlines()[-1].endswith(
+                ": at most 3600 s (an hour); start the scheduler first, or check its address"), err
+            assert len(err.splitlines()) == 1 and "--connect-timeout " in err, err
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
     monkeypatch.chdir(place)
     for value in ("inf", "nan", "-1", "0"):
         line = error_line(capsys, [*argv, value])

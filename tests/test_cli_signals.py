@@ -185,10 +185,21 @@ def test_signals_at_varied_points_of_every_command(campaign_dir):
     signums = {name: (signal.SIGINT, signal.SIGTERM)[i % 2 ^ seed % 2] for i, name in enumerate(jobs)}
     delays = {name: float(rng.uniform(0.0, span)) for name, (_, span) in jobs.items()}
     started = {name: commands.start(args, root, python=WRAPPED) for name, (args, _) in jobs.items()}
+    try:
+        _signal_when_due(started, signums, delays, seed, root)
+    finally:
+        for proc, _ in started.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+
+
+def _signal_when_due(started: dict, signums: dict, delays: dict, seed: int, root: Path) -> None:
+    """Send each command its signal once its delay after its mark has passed, then judge every outcome."""
     ready_at: dict[str, float] = {}
     sent: dict[str, bool] = {}
     deadline = time.monotonic() + commands.HANG
-    while len(sent) < len(jobs) and time.monotonic() < deadline:
+    while len(sent) < len(started) and time.monotonic() < deadline:
         for name, (proc, ready) in started.items():
             if name in sent:
                 continue
@@ -213,7 +224,7 @@ def test_signals_at_varied_points_of_every_command(campaign_dir):
             for folder, names in files.items():
                 assert all((folder / n).is_file() for n in names), case
         else:
-            assert sent[name] and code == 128 + signums[name], case
+            assert sent.get(name) and code == 128 + signums[name], case
             assert TEARDOWN not in lines, case  # ended before Python's shutdown
             if name == "run":  # a campaign keeps its committed chunks and says how to resume
                 assert "resume with: " in lines[-1] or lines == [STOPPED[signums[name]]], case
