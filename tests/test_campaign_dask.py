@@ -219,7 +219,9 @@ def test_bad_executor_options_leave_no_store(tmp_path):
     campaign = parse_campaign(CAMPAIGN)
     for options, match in (({"workers": 0}, "--workers 0"), ({"workers": 2, "scheduler": "tcp://x:1"}, "drop"),
                            ({"scheduler": ""}, "--scheduler"), ({"connect_timeout": -1, "scheduler": "tcp://x:1"},
-                                                                "connect_timeout")):
+                                                                "--connect-timeout -1: must be a positive"),
+                           ({"connect_timeout": 1e300, "scheduler": "tcp://x:1"},
+                            "--connect-timeout 1e\\+300: at most")):
         with pytest.raises(ValueError, match=match):
             run_campaign(campaign, tmp_path / "x", executor="dask", **options)
     with pytest.raises(ValueError, match="executor 'local' takes no options"):

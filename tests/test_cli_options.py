@@ -305,4 +305,5 @@ def test_the_folders_the_documented_commands_write_are_git_ignored():
     assert {"reproduce-out", "simulate-out", "motor-com", "run.csv"} <= outs, outs
     inside = [f"{name}/a-file" for name in sorted(outs)]  # a folder that does not exist yet: a file in it
     done = subprocess.run(["git", "check-ignore", "--no-index", *inside], cwd=REPO, capture_output=True, text=True)
-    assert sorted(done.stdout.split()) == sorted(inside), f"not ignored: {sorted(set(inside) - set(done.stdout.split()))}"
+    ignored = done.stdout.split()
+    assert sorted(ignored) == sorted(inside), f"not ignored: {sorted(set(inside) - set(ignored))}"
