@@ -23,6 +23,7 @@ import pytest
 import tomli_w
 from distributed import Client, LocalCluster
 
+from commands import default_signals
 from omniadapt.campaign import CampaignError, ChunkJob, open_store, parse_campaign, run_campaign
 from omniadapt.campaign.dask_executor import (
     CLIENT_TASK_SECONDS,
@@ -218,7 +219,9 @@ def test_bad_executor_options_leave_no_store(tmp_path):
     campaign = parse_campaign(CAMPAIGN)
     for options, match in (({"workers": 0}, "--workers 0"), ({"workers": 2, "scheduler": "tcp://x:1"}, "drop"),
                            ({"scheduler": ""}, "--scheduler"), ({"connect_timeout": -1, "scheduler": "tcp://x:1"},
-                                                                "connect_timeout")):
+                                                                "--connect-timeout -1: must be a positive"),
+                           ({"connect_timeout": 1e300, "scheduler": "tcp://x:1"},
+                            "--connect-timeout 1e\\+300: at most")):
         with pytest.raises(ValueError, match=match):
             run_campaign(campaign, tmp_path / "x", executor="dask", **options)
     with pytest.raises(ValueError, match="executor 'local' takes no options"):
@@ -297,7 +300,8 @@ def test_ctrl_c_cancels_commits_what_arrived_and_prints_the_resume_command(setup
     out = root / "ctrl-c"
     proc = subprocess.Popen([sys.executable, "-m", "omniadapt", "campaign", "run", "c.toml", "--out", str(out),
                              "--executor", "dask", "--workers", "2", "--chunk", "2"], cwd=root, env=_env(),
-                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=default_signals)
     deadline = time.monotonic() + 180
     while _stored(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.002)

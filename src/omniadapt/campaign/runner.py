@@ -243,6 +243,7 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, *, resume
             store.close()
         raise
     try:
+        ex = make_executor(executor, **executor_options)  # before a new store is made: a bad one leaves no file
         if store is None:
             store = CampaignStore.create(out, campaign)
         stopped = _run_pending(campaign, store, ex, executor if isinstance(executor, str) else type(executor).__name__,

@@ -19,7 +19,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser("inspect", help="derive the paper's parameters from a robot's MJCF/URDF and check it",
                        description=DESCRIPTION,
                        epilog="exit status: 0 done (whatever the findings); 2 a file that cannot be read or driven "
-                              "(not XML, no free body, no actuated wheel, two free bodies, no rank 3, ...).")
+                              "(not XML, no free body, no actuated wheel, two free bodies, no rank 3, ...); 130 "
+                              "interrupted (Ctrl-C), 143 terminated (SIGTERM): nothing is written.")
     p.add_argument("robot", metavar="ROBOT", help="path of the .xml (MJCF) or .urdf file")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--timestep", type=float, default=None, help="replace the model's timestep [s]")
