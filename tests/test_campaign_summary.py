@@ -239,8 +239,9 @@ def test_campaign_runs_terminal_table_prints_what_summary_json_holds(summary, ca
     stored = json.loads(json.dumps(json_safe(summary)))  # as the command reads it back from summary.json
     _print_summary(stored)
     lines = capsys.readouterr().out.splitlines()
-    header = lines[0].split()
-    assert header[:6] == ["controller", "runs", "ok", "lost", "diverged", "error"] and header[-2:] == ["p50", "p99"]
+    header = lines[0].split()  # the quantile columns carry their units: "final p50 [m|rad]", "p99 [m|rad]"
+    assert header[:6] == ["controller", "runs", "ok", "lost", "diverged", "error"]
+    assert header[-4:] == ["p50", "[m|rad]", "p99", "[m|rad]"]
     for line in lines[2:]:
         name, runs, ok, lost, div, err, rate, lo, hi, p50, p99 = line.replace("[", " ").replace("]", " ") \
             .replace(",", " ").split()

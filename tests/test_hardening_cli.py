@@ -553,8 +553,9 @@ def test_any_status_but_ok_exits_3(tmp_path, monkeypatch):
 
 
 def test_meaningless_metrics_are_null_not_zero():
-    """A run that ends before its first row: no error, no peak voltage, no energy. One row: no interval, so no
-    energy and no variation (0 would read as "no effort")."""
+    """A run that ends before its first row: no error, no peak voltage, no energy. A run shorter than its output
+    step records t = 0 and t_final (how it ended): over that one interval the energy and variation are those of
+    the recorded rows, never a 0 read as "no effort" when nothing was recorded."""
     import numpy as np
 
     from omniadapt.cli.output import metrics_row
@@ -569,7 +570,7 @@ def test_meaningless_metrics_are_null_not_zero():
     assert row["rms_error"] == [None, None, None]
     one = omniadapt.simulate(robot, omniadapt.paper_controller(), omniadapt.paper_reference(),
                              omniadapt.PAPER_INITIAL_STATE, 0.005, output_dt=0.01)
-    assert len(one.t) == 1
+    assert one.t.tolist() == [0.0, 0.005]
     row = metrics_row(one)
-    assert row["control_energy"] is None and row["total_variation"] is None
     assert row["max_abs_voltage"] > 0 and row["final_error"] > 0
+    assert row["control_energy"] > 0 and row["total_variation"] is not None

@@ -56,8 +56,11 @@ def _run(path: dict, x0: np.ndarray, track: float, t_final: float = 0.3):
 
 @pytest.mark.parametrize("path", list(PATHS))
 def test_a_run_that_starts_far_off_may_overshoot_its_initial_error(path):
-    """0.6 m off, track = 0.1: the bound is 1.2, the error peaks near 0.615 (above e(0), below twice it)."""
-    status, lost_at, res = _run(PATHS[path], _start(0.6), track=0.1)
+    """0.6 m off, track = 0.1: the bound is 1.2, the error peaks near 0.615 (above e(0), below twice it). The run
+    is long enough (14 s) for its final window (the last 10 s) to lie past the transient, within track: a run that
+    ends off the path is lost_track too (DivergenceLimits)."""
+    status, lost_at, res = _run(PATHS[path], _start(0.6), track=0.1, t_final=14.0)
+    assert res.metrics().final_error < 0.1
     err = np.max(np.abs(res.e), axis=1)
     assert err[0] == pytest.approx(0.6, abs=1e-12)
     assert err.max() > 0.6 + 0.01  # the overshoot that a bound of 1x the initial error would flag
