@@ -15,8 +15,9 @@ __version__ = "0.2.1"
 # The public names, by the module that defines them. They are imported on first use (PEP 562), so that
 # ``import omniadapt`` is cheap and the command line imports NumPy, SciPy and Numba inside its Ctrl-C handler.
 _EXPORTS = {
-    "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "InverseKinematicsPID",
-                    "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_lambda0", "paper_controller",
+    "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "DesignWarning",
+                    "InverseKinematicsPID", "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_design",
+                    "check_lambda0", "paper_controller",
                     "paper_gains", "robust_controller"),
     "model": ("Geometry", "Physics", "Robot", "paper_robot"),
     "references": ("PAPER_INITIAL_STATE", "Circle", "FigureEight", "QuinticMove", "RotatingCircle", "WaypointSpline",
@@ -54,9 +55,11 @@ if TYPE_CHECKING:  # what static tools and IDEs see
         AdaptiveGains,
         CertaintyEquivalenceAdaptive,
         ComputedTorqueOracle,
+        DesignWarning,
         InverseKinematicsPID,
         PureAdaptiveLinearizing,
         SingularityFreeAdaptive,
+        check_design,
         check_lambda0,
         paper_controller,
         paper_gains,

@@ -25,11 +25,29 @@ def add_parser(sub) -> None:
     p.add_argument("--timestep", type=float, default=None, help="replace the model's timestep [s]")
     p.add_argument("--integrator", choices=("euler", "rk4", "implicit", "implicitfast"), default=None,
                    help="replace the model's integrator")
+    p.add_argument("--sample-time", type=float, default=None,
+                   help="the controller's sample period of the design checks [s] (default: the plant's, 1e-3)")
     p.set_defaults(func=run)
 
 
-def report(plant) -> dict:
-    """The JSON-safe content of ``omniadapt inspect --json`` for ``plant`` (an MjcfPlant)."""
+def design_findings(plant, sample_time: float | None = None) -> list:
+    """:func:`omniadapt.check_design` of the paper's default controller (``paper_controller`` on the model's
+    geometry) on the model's derived robot, at ``sample_time`` (default: the plant's) and the model's u_max,
+    along Section IV's circle; empty for a robot that is not three-wheeled (the paper's law needs three)."""
+    from ..controllers import check_design, paper_controller
+    from ..references import paper_reference
+
+    robot = plant.robot
+    if robot.n_wheels != 3:
+        return []
+    T = plant.sample_time if sample_time is None else sample_time
+    return list(check_design(robot, paper_controller(robot.geometry), sample_time=T, u_max=plant.u_max,
+                             reference=paper_reference()))
+
+
+def report(plant, sample_time: float | None = None) -> dict:
+    """The JSON-safe content of ``omniadapt inspect --json`` for ``plant`` (an MjcfPlant); ``sample_time`` is the
+    design checks' (default: the plant's)."""
     g, p = plant.robot.geometry, plant.robot.physics
     return {
         "file": plant.source if isinstance(plant.source, str) else None,
@@ -42,6 +60,9 @@ def report(plant) -> dict:
         "u_max": plant.u_max,
         "wheels": [dict(w) for w in plant.wheel_map],
         "findings": [{"level": f.level, "code": f.code, "message": f.message} for f in plant.findings],
+        "design_sample_time": plant.sample_time if sample_time is None else sample_time,
+        "design_checks": [{"level": f.level, "code": f.code, "message": f.message}
+                          for f in design_findings(plant, sample_time)],
     }
 
 
@@ -50,12 +71,14 @@ def run(args: argparse.Namespace) -> int:
     from ..plants.mujoco import _require_mujoco
     from .main import _BadInput
 
+    if args.sample_time is not None and not (0.0 < args.sample_time <= 1.0):
+        raise _BadInput(f"--sample-time {args.sample_time:g}: must be within (0, 1] s")
     try:
         _require_mujoco()
         plant = MjcfPlant(args.robot, timestep=args.timestep, integrator=args.integrator)
     except (ImportError, ValueError) as exc:
         raise _BadInput(str(exc)) from None
-    data = report(plant)
+    data = report(plant, args.sample_time)
     if args.json:
         print(json.dumps(data, indent=2))
         return 0
@@ -78,6 +101,12 @@ def run(args: argparse.Namespace) -> int:
     findings = data["findings"]
     print(f"  findings: {len(findings) or 'none'}")
     for f in findings:
+        print(f"    {f['level']}: {f['code']}: {f['message']}")
+    checks = data["design_checks"]
+    if checks:
+        print(f"  design checks of paper_controller() at T = {data['design_sample_time']:g} s, u_max = "
+              f"{data['u_max']}, along Section IV's circle (docs/design.md):")
+    for f in checks:
         print(f"    {f['level']}: {f['code']}: {f['message']}")
     return 0
 

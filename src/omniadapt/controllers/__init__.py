@@ -9,6 +9,7 @@
 
 from .base import Controller, Reference, Tracking, tracking
 from .certainty_equivalence import CertaintyEquivalenceAdaptive
+from .feasibility import DesignWarning, check_design, gain_margin, reference_demand, velocity_time_constants
 from .gains import AdaptiveGains
 from .oracle import ComputedTorqueOracle
 from .paper import LambdaBoundWarning, check_lambda0, paper_controller, paper_gains, robust_controller
@@ -22,17 +23,22 @@ __all__ = [
     "CertaintyEquivalenceAdaptive",
     "ComputedTorqueOracle",
     "Controller",
+    "DesignWarning",
     "InverseKinematicsPID",
     "LambdaBoundWarning",
     "PureAdaptiveLinearizing",
     "Reference",
     "SingularityFreeAdaptive",
     "Tracking",
+    "check_design",
     "check_lambda0",
+    "gain_margin",
     "paper_controller",
     "paper_gains",
+    "reference_demand",
     "robust_controller",
     "rho",
     "rho_over_x",
     "tracking",
+    "velocity_time_constants",
 ]

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import finite_scalar, positive_scalar, whole_number
+from ..findings import LEVELS, Finding  # noqa: F401  (re-exported: omniadapt.plants.mjcf.Finding)
 from ..model import Geometry, Physics, Robot
 from .mujoco import GRAVITY, MujocoRun, Rig, _require_mujoco, damped_for_settling, static_loads
 
@@ -44,7 +45,6 @@ MAX_MODEL_BYTES = 16 << 20
 #: Bodies and joints a model may have: checked before anything loops over them per wheel angle.
 MAX_BODIES = 5000
 
-LEVELS = ("error", "warning", "info")
 INTEGRATORS = {"euler": 0, "rk4": 1, "implicit": 2, "implicitfast": 3}
 # Stability limit of each explicit integrator for a velocity feedback tau = -k omega on inertia I: the step is
 # stable while k dt / I stays below it (Euler: |1 - q| < 1; RK4: its real-axis stability interval).
@@ -58,32 +58,6 @@ _SIDE_SPEED = 1.0  # [m/s] the sideways speed at which roller damping must not e
 
 class MjcfError(ValueError):
     """A model file that cannot be driven as an omni robot, with a one-line reason and remedy."""
-
-
-@dataclass(frozen=True)
-class Finding:
-    """One thing found in a model.
-
-    Parameters
-    ----------
-    level : str
-        "error" (the plant cannot be trusted as it is), "warning" or "info".
-    code : str
-        A short name of the kind of finding, e.g. "rollers_locked" or "servo_unstable".
-    message : str
-        The numbers behind it and how to fix it.
-    """
-
-    level: str
-    code: str
-    message: str
-
-    def __post_init__(self) -> None:
-        if self.level not in LEVELS:
-            raise ValueError(f"level = {self.level!r}: must be one of {', '.join(LEVELS)}")
-
-    def __str__(self) -> str:
-        return f"{self.level}: {self.code}: {self.message}"
 
 
 def _load_spec(source):

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..controllers.feasibility import design_warnings
 from ..plants import as_plant
 from .backends import numba as numba_backend
 from .backends import numpy as numpy_backend
@@ -100,6 +101,14 @@ def simulate(
         combination); "auto" takes the compiled path when it supports the exact plant, controller and
         reference types, else the reference, and records why in ``backend_reason``.
 
+    Warns
+    -----
+    DesignWarning
+        At the start, the errors and warnings of :func:`omniadapt.check_design` for this run (sampled mode: the
+        sample-time checks; with ``u_max``: the voltage the reference needs), for the proposed law and the PID on
+        a three-wheel plant; never the lambda_0 bound (see ``docs/design.md``). The result is the same with or
+        without them.
+
     Returns
     -------
     SimResult
@@ -111,6 +120,8 @@ def simulate(
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
     rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
+    design_warnings(plant, controller, reference, sample_time=spec.sample_time if mode == "sampled" else None,
+                    u_max=spec.u_max, horizon=spec.t_final)  # DesignWarning only: the run is unchanged
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
