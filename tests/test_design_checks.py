@@ -244,3 +244,21 @@ def test_check_design_refuses_a_non_robot():
         oa.check_design(LIGHT.geometry, _section_iv_on_light(), sample_time=LIGHT_T, u_max=None)
     with pytest.raises(ValueError, match="sample_time"):
         oa.check_design(LIGHT, _section_iv_on_light(), sample_time=-1.0, u_max=None)
+
+
+def test_inspect_prints_the_design_checks_at_the_asked_sample_time(capsys):
+    pytest.importorskip("mujoco")
+    from pathlib import Path
+
+    from omniadapt.cli.main import main
+
+    model = Path(__file__).parent / "models" / "omni3_velocity.xml"
+    assert main(["inspect", str(model)]) == 0
+    out = capsys.readouterr().out
+    assert "design checks of paper_controller() at T = 0.001 s" in out
+    assert "error: lambda0_bound: lam0 = 0.1 exceeds" in out and "info: discrete_margin" in out
+    assert main(["inspect", str(model), "--sample-time", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "at T = 0.05 s" in out and "warning: time_constant" in out  # 57 ms is under 5 T = 250 ms
+    assert main(["inspect", str(model), "--sample-time", "-1"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
