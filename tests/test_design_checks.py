@@ -45,7 +45,7 @@ def _step_time_constant(robot, direction):
     tau_guess = velocity_time_constants(robot)[-1]
     t = np.linspace(0.0, 12 * tau_guess, 4001)
     sol = solve_ivp(rhs, (0.0, t[-1]), np.zeros(6), t_eval=t, rtol=1e-10, atol=1e-14)
-    v = sol.y[3:] .T @ np.asarray(direction)
+    v = sol.y[3:].T @ np.asarray(direction)
     return float(np.interp(1.0 - math.exp(-1.0), v / v[-1], t))
 
 
@@ -129,8 +129,9 @@ def _speed_after(kp, samples=150):
 def test_discrete_margin_predicts_the_sampled_loop():
     """The margin from the formula, then the sampled analytic plant (RK4 under the held u, 20 steps a sample: one
     RK4 step of 2 ms on a 1-ms lag would decay it by 0.31 instead of exp(-1.9) = 0.14, a different plant) with
-    the PID at 0.9 and at 1.1 times the limiting kp: inside, the speed decays (the pole is about -0.9: 150 samples shrink it
-    by more than 1e-3); outside, it grows (pole about -1.1) until the run diverges or ends far above its start."""
+    the PID at 0.9 and at 1.1 times the limiting kp: inside, the speed decays (the pole is about -0.9: 150 samples
+    shrink it by more than 1e-3); outside, it grows (pole about -1.1) until the run diverges or ends far above its
+    start."""
     kp0 = 1.0
     H = wheel_matrix(0.0, LIGHT)
     K_F = (kp0 / LIGHT.geometry.r**2) * H.T @ (np.asarray(LIGHT.physics.a)[:, None] * H)

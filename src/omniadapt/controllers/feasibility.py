@@ -203,13 +203,18 @@ def reference_demand(nominal: Robot, reference, horizon: float, theta_hat: np.nd
     u = np.empty((t.size, nominal.n_wheels))
     force = np.empty(t.size)
     y_theta = np.zeros(t.size)
+    at_heading: dict[float, tuple] = {}  # H, M and H^T I_a / r per heading: a held heading needs them once
     for k in range(t.size):
-        th = xi_d[k, 2]
-        H = wheel_matrix(th, nominal)
-        V = coriolis_matrix(th, v_d[k, 2], nominal, xy_dot=v_d[k, :2])
-        F = mass_matrix(th, nominal) @ a_d[k] + V @ v_d[k] + H.T @ (b * (H @ v_d[k])) / r**2  # (20)
-        u[k] = np.linalg.lstsq(H.T * a / r, F, rcond=None)[0] if H.shape[0] > 3 else np.linalg.solve(
-            H.T * a / r, F)  # H^T I_a u / r = F
+        th = float(xi_d[k, 2])
+        if th not in at_heading:
+            H = wheel_matrix(th, nominal)
+            at_heading[th] = (H, mass_matrix(th, nominal), H.T * a / r)
+        H, M, to_force = at_heading[th]
+        F = M @ a_d[k] + H.T @ (b * (H @ v_d[k])) / r**2  # (20)
+        if v_d[k, 2] != 0.0 or nominal.physics.I_w:  # V of (17) vanishes at theta_dot = 0 without I_w
+            F += coriolis_matrix(th, v_d[k, 2], nominal, xy_dot=v_d[k, :2]) @ v_d[k]
+        u[k] = (np.linalg.lstsq(to_force, F, rcond=None)[0] if nominal.n_wheels > 3
+                else np.linalg.solve(to_force, F))  # H^T I_a u / r = F
         force[k] = np.linalg.norm(F)
         if theta_hat is not None and theta_hat.any():  # on the track: psi = -xi_d_dot, psi_dot = -xi_d_ddot (23)
             y_theta[k] = np.linalg.norm(regressor(xi_d[k], v_d[k], -v_d[k], -a_d[k], nominal) @ theta_hat)
@@ -242,7 +247,8 @@ def _feedback(controller, nominal: Robot, y_theta: float) -> tuple[np.ndarray, s
     HaH = H.T @ (np.asarray(nominal.physics.a)[:, None] * H)
     if isinstance(controller, InverseKinematicsPID):
         note = "" if controller.ki == controller.kd == 0.0 else " (its ki and kd are not in the formula)"
-        return (controller.kp / nominal.geometry.r**2) * HaH, f"K_F = (kp / r^2) H^T I_a H, kp = {controller.kp:g}{note}"
+        how = f"K_F = (kp / r^2) H^T I_a H, kp = {controller.kp:g}{note}"
+        return (controller.kp / nominal.geometry.r**2) * HaH, how
     g = controller.gains
     c = g.k_s + y_theta / g.eps
     return (math.sqrt(nominal.n_wheels) / g.lam0) * c * HaH, (
