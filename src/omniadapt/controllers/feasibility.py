@@ -352,7 +352,7 @@ def check_design(nominal: Robot, controller, *, sample_time: float | None, u_max
     sample_time : float or None
         The controller's sample period [s]; None (continuous time) skips rules 1, 3 and 4.
     u_max : float or None
-        The supply's limit on |u_i| [V, or the set-point's unit for a velocity servo]; None skips rule 5.
+        The supply's limit on ``|u_i|`` [V, or the set-point's unit for a velocity servo]; None skips rule 5.
     reference : callable, optional
         ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)``: rule 5 and ||Y theta_hat|| in rules 3-4 need it.
     horizon : float, optional

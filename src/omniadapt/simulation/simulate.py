@@ -103,7 +103,7 @@ def simulate(
 
     Warns
     -----
-    DesignWarning
+    omniadapt.DesignWarning
         At the start, the errors and warnings of :func:`omniadapt.check_design` for this run (sampled mode: the
         sample-time checks; with ``u_max``: the voltage the reference needs), for the proposed law and the PID on
         a three-wheel plant; never the lambda_0 bound (see ``docs/design.md``). The result is the same with or
