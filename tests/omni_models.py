@@ -224,6 +224,8 @@ FILES = {
     "omni3_locked_rollers.xml": OmniModel(roller_frictionloss=0.5, roller_armature=1e-3),
     "omni3_stiff_servo.xml": OmniModel(integrator="Euler", kv=0.0, timestep=1e-3),  # kv set below
     "omni3.urdf": OmniModel(m=3.0, J=0.05, r=0.035, l=0.12, rollers=24),
+    # The design checks' light robot: 0.67 kg, r = 3.5 cm, stiff velocity servos (kv = 5, +-16 rad/s).
+    "omni3_light_servo.xml": OmniModel(m=0.67, J=0.0027, r=0.035, l=0.08, kv=5.0, ctrlrange=16.0),
 }
 # A servo that rings: kv dt / I = 1.5 with the model's own step (Euler treats the servo explicitly).
 FILES["omni3_stiff_servo.xml"] = replace(FILES["omni3_stiff_servo.xml"],

@@ -263,3 +263,22 @@ def test_inspect_prints_the_design_checks_at_the_asked_sample_time(capsys):
     assert "at T = 0.05 s" in out and "warning: time_constant" in out  # 57 ms is under 5 T = 250 ms
     assert main(["inspect", str(model), "--sample-time", "-1"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_the_light_robot_as_an_mjcf_model_is_flagged_the_same_way():
+    """The light robot written as a model file (tests/models/omni3_light_servo.xml: velocity servos kv = 5, no
+    reflected rotor, so a 0.11-ms lag): MjcfPlant derives the nominal robot, and the checks on it flag Section
+    IV's gains for the same reasons."""
+    pytest.importorskip("mujoco")
+    from pathlib import Path
+
+    from omniadapt.plants import MjcfPlant
+
+    plant = MjcfPlant(Path(__file__).parent / "models" / "omni3_light_servo.xml", sample_time=LIGHT_T)
+    robot = plant.robot
+    assert plant.u_max == LIGHT_U_MAX and robot.physics.a == robot.physics.b == pytest.approx((5.0,) * 3)
+    section_iv = oa.paper_controller(robot.geometry, lam0=0.9 * lambda0(robot))
+    levels = _levels(oa.check_design(robot, section_iv, sample_time=LIGHT_T, u_max=plant.u_max,
+                                     reference=LIGHT_REF))
+    assert levels["time_constant"] == "warning" and levels["discrete_margin"] == "error"
+    assert levels["lambda0_bound"] == "info"

@@ -320,9 +320,9 @@ def _voltage_finding(demand: dict, u_max: float) -> Finding:
     peak = np.abs(demand["u"])
     k, i = np.unravel_index(int(np.argmax(peak)), peak.shape)
     u_pk, t_pk = float(peak[k, i]), float(demand["t"][k])
-    head = (f"holding the reference takes |u| up to {u_pk:.3g} V (wheel {i + 1}, t = {t_pk:.3g} s; "
-            f"u = I_a^-1 (r H^-T (M xi_d_ddot + V xi_d_dot) + I_b H xi_d_dot / r) of (17)-(20), nominal parameters) "
-            f"against u_max = {u_max:g} V")
+    head = (f"holding the reference takes |u| up to {u_pk:.3g} (wheel {i + 1}, t = {t_pk:.3g} s; "
+            f"u = I_a^-1 (r H^-T (M xi_d_ddot + V xi_d_dot) + I_b H xi_d_dot / r) of (17)-(20), nominal parameters, "
+            f"in u's unit: V for the motors of (18), rad/s for a velocity servo) against u_max = {u_max:g}")
     if u_pk > u_max:
         return Finding("error", "saturation_ahead", f"{head}: saturation ahead, the reference cannot be held. "
                        f"Remedy: a slower reference (by about {u_pk / u_max:.2g}x in speed and acceleration) or "
