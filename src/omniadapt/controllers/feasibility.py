@@ -30,8 +30,8 @@ equation numbers, are in ``docs/design.md``; in short:
    adaptation heads), at its peak along the reference; without a reference, 0 (the gain at rest).
 4. **The adaptive part's peak gain.** u_a of (28) has zero slope at the track but an incremental gain up to
    0.638 r ||w|| / delta (rho(x)/x peaks at 0.638 / delta, at |x| = 1.12 delta), reached once |(H S)_i a_hat_i|
-   is about delta: a **warning** when K_F plus that gain fails the margin (a describing-function estimate of the
-   chatter of a sampled sliding mode, not a stability proof).
+   is about delta: a **warning** when K_F plus that gain makes the held loop unstable (a describing-function
+   estimate of the chatter of a sampled sliding mode, not a stability proof).
 5. **Voltage ahead.** Holding the reference needs H^T I_a u / r = M xi_d_ddot + (V + D) xi_d_dot by (20), so
    u = I_a^-1 (r H^-T (M xi_d_ddot + V xi_d_dot) + I_b H xi_d_dot / r) (least squares for N > 3), along the
    reference with nominal parameters: an **error** when its peak exceeds u_max (saturation ahead: the reference
@@ -287,8 +287,8 @@ def _margin_findings(controller, nominal: Robot, T: float, y_theta: float, where
     K_F, how = _feedback(controller, nominal, y_theta)
     radius, g_star = gain_margin(nominal, K_F, T)
     head = (f"discrete margin at T = {T:.3g} s: {how}{where}; the held loop s_k+1 = (Phi - G K_F) s_k has spectral "
-            f"radius {radius:.3g} and gain margin {g_star:.3g} (unstable at g* K_F; for one mode of rate a, "
-            "kappa < coth(a T/2))")
+            f"radius {radius:.3g} and gain margin g* = {g_star:.3g} (the factor on K_F at which it turns unstable; "
+            "for one mode of rate a: kappa = K_F/(M_eff a) < coth(a T/2))")
     if g_star < GAIN_MARGIN:
         T_ok = _stable_sample_time(nominal, K_F, T)
         level, what = ("error", "the sampled loop is unstable") if g_star <= 1.0 else (
@@ -310,7 +310,8 @@ def _margin_findings(controller, nominal: Robot, T: float, y_theta: float, where
             out.append(Finding("warning", "adaptive_gain", f"{msg}: once |(HS)_i a_hat_i| nears delta the sampled "
                                "law chatters or loses track. Remedy: a wider transition, delta >= "
                                f"{g.delta / g_a * GAIN_MARGIN if np.isfinite(g_a) and g_a > 0 else math.inf:.3g} "
-                               "(at most; K_F counts too), or a shorter sample time"))
+                               "(the margin asked if u_a's gain were all; K_F's own remedy first, if it has one), "
+                               "or a shorter sample time"))
         else:
             out.append(Finding("info", "adaptive_gain", msg))
     return out
