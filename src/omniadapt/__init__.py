@@ -13,8 +13,9 @@ __version__ = "0.2.1"
 # them, are imported on first use (PEP 562), so NumPy, SciPy and Numba load inside the handler.
 TYPE_CHECKING = False  # typing.TYPE_CHECKING, which static tools read as True
 _EXPORTS = {
-    "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "InverseKinematicsPID",
-                    "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_lambda0", "paper_controller",
+    "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "DesignWarning",
+                    "InverseKinematicsPID", "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_design",
+                    "check_lambda0", "paper_controller",
                     "paper_gains", "robust_controller"),
     "model": ("Geometry", "Physics", "Robot", "paper_robot"),
     "references": ("PAPER_INITIAL_STATE", "Circle", "FigureEight", "QuinticMove", "RotatingCircle", "WaypointSpline",
@@ -54,9 +55,11 @@ if TYPE_CHECKING:  # what static tools and IDEs see
         AdaptiveGains,
         CertaintyEquivalenceAdaptive,
         ComputedTorqueOracle,
+        DesignWarning,
         InverseKinematicsPID,
         PureAdaptiveLinearizing,
         SingularityFreeAdaptive,
+        check_design,
         check_lambda0,
         paper_controller,
         paper_gains,
