@@ -184,7 +184,7 @@ class MujocoPlant:
     settle_time : float
         Time the robot rests on the floor at ``start`` before t = 0 (to let the soft contacts reach their
         static depth); its planar pose is then reset exactly to x0. Its steps count against the run's budget
-        (``Budget.engine_steps``, see :meth:`engine_steps`) like the run's own.
+        (``Budget.engine_steps``, see ``engine_steps``) like the run's own.
     armature : float, optional
         Rotor inertia reflected through the gearbox (n^2 I_rotor) [kg m^2], >= 0, the wheel hinges' joint
         armature. Default: what the robot's I_w asks for beyond the hub and rollers' own spin inertia (0 for
