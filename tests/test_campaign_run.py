@@ -356,3 +356,30 @@ def test_the_first_chunk_is_sized_for_the_kernel_that_runs_it():
     assert chunk(["proposed", "oracle"]) == soa - soa % unit > chunk(["proposed", "pid"])
     assert chunk(["proposed", "oracle"], sample_time=2e-3) >= chunk(["proposed", "oracle"])  # half the samples
     assert next_chunk(576, 0.5, 2) == 1152 - 1152 % unit  # twice the runs for a 1-s chunk
+
+
+def test_a_campaigns_runs_emit_no_design_warning(stores):
+    """simulate warns about a design (DesignWarning) at its start; a campaign's runs are draws around one design,
+    and its report says how they did: none of them warns (a draw at a 50-ms sample time would: discrete_margin)."""
+    import warnings
+
+    from omniadapt import DesignWarning, check_design
+
+    store = open_store(stores["noisy7"])
+    builder = RunBuilder(store.campaign)
+    def warns(spec):  # what simulate would say of it: a warning or error besides lambda0's (never warned)
+        found = check_design(spec.plant, spec.controller, sample_time=spec.options["sample_time"],
+                             u_max=spec.options.get("u_max"))
+        return any(f.level != "info" and f.code != "lambda0_bound" for f in found)
+
+    row = next(r for r in store.runs() if r["controller"] == "proposed")
+    spec = builder.build({**row["params"], "sample_time": 0.05}, "proposed", row["noise_seed"])
+    assert warns(spec)  # 50 ms: the sampled loop's margin is gone
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        simulate_run(spec)
+        simulate_run(spec)
+    assert not [w for w in caught if issubclass(w.category, DesignWarning)]
+    with pytest.warns(DesignWarning):  # the same run through simulate does warn: the test above can fail
+        simulate(spec.plant, spec.controller, spec.reference, spec.x0, spec.t_final, backend=spec.backend,
+                 rng=np.random.default_rng(spec.seed), **spec.options)

@@ -8,10 +8,12 @@ one bad run becomes one ``"error"`` row and never takes its neighbours with it.
 from __future__ import annotations
 
 import operator
+import warnings
 from collections.abc import Mapping
 
 import numpy as np
 
+from ..controllers.feasibility import DesignWarning
 from ..simulation import simulate, simulate_batch
 from ..simulation.metrics import Metrics
 from .build import RunBuilder, RunSpec
@@ -45,8 +47,10 @@ def simulate_run(spec: RunSpec):
     """The run as one :func:`simulate` call on the compiled backend: the same kernel and the same noise as in its
     batch, so the same bits (this is what ``replay`` runs)."""
     rng = np.random.default_rng(spec.seed) if spec.seed is not None else None
-    return simulate(spec.plant, spec.controller, spec.reference, spec.x0, spec.t_final, backend=spec.backend,
-                    rng=rng, **spec.options)
+    with warnings.catch_warnings():  # a campaign's runs are draws around one design: its report says how they did
+        warnings.simplefilter("ignore", DesignWarning)
+        return simulate(spec.plant, spec.controller, spec.reference, spec.x0, spec.t_final, backend=spec.backend,
+                        rng=rng, **spec.options)
 
 
 def run_batch(specs: list[RunSpec], **extra):

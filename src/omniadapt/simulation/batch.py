@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -11,6 +12,7 @@ import numpy as np
 
 from .._checks import describe, positive_scalar, whole_number
 from .._interrupt import checkpoint
+from ..controllers.feasibility import DesignWarning
 from ..fast import loops, soa
 from ..model import Robot
 from .backends import numba as numba_backend
@@ -324,7 +326,9 @@ def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
     kw = dict(opts)  # already validated by check_run for this mode
     if kw["noise_std"] is not None:
         kw["rng"] = np.random.default_rng(seed)
-    res = simulate(plant, controller, reference, x0, t_final, **kw)
+    with warnings.catch_warnings():  # a batch is many draws of one design: check_design says it once, not per run
+        warnings.simplefilter("ignore", DesignWarning)
+        res = simulate(plant, controller, reference, x0, t_final, **kw)
     return BatchRun(index=j, status=res.status, message=res.message, diverged_at=res.diverged_at,
                     metrics=res.metrics(), result=res if keep else None, kernel="simulate")
 
