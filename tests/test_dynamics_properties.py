@@ -213,7 +213,10 @@ def test_P2_Mdot_minus_2V_skew_with_wheel_inertia(xi, xi_dot, robot):
     K = Mdot - 2 * coriolis_matrix(theta, theta_dot, robot, xy_dot=xi_dot[:2])
     p, g = robot.physics, robot.geometry
     scale = (p.m * max(p.d, 1e-3) + p.I_w / g.r**2) * max(float(np.max(np.abs(xi_dot))), 1e-3)
-    np.testing.assert_allclose(K + K.T, 0.0, atol=1e-8 * scale)
+    # The central difference's round-off, ~eps |M| / h per unit theta_dot (2e-9 on a 9-kg robot's M_11 with
+    # h = 1e-6), comes on top; its truncation error, h^2 |d3M/dtheta3| / 6, is far below both.
+    round_off = 8 * np.finfo(float).eps * float(np.max(np.abs(mass_matrix(theta, robot)))) / h * abs(theta_dot)
+    np.testing.assert_allclose(K + K.T, 0.0, atol=1e-8 * scale + round_off)
 
 
 def test_coriolis_needs_the_translation_rate_on_unbalanced_wheels():
