@@ -35,7 +35,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import replace_durably
 from .distributions import CampaignError, LogUniform
 from .spec import Campaign, from_normalized, load_campaign
 from .stats import wilson
@@ -322,11 +321,10 @@ def success_curve(campaign: Campaign | str | Path, out_dir: str | Path, paramete
 
 
 def _write(path: Path, data: dict) -> None:
+    from .report import write_whole
     from .summary import json_safe
 
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
-    replace_durably(tmp, path)
+    write_whole(path, json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
 
 
 def write_boundary_report(out_dir: str | Path) -> Path:

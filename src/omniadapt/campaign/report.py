@@ -76,13 +76,22 @@ def _table(header: list[str], rows: list[list], left: int = 1, id: str = "") -> 
     return f"<table id='{html.escape(id)}'><tr>{th}</tr>{body}</table>"
 
 
-def _atomic_write(path: Path, data: bytes | str) -> None:
+def write_whole(path: Path, data: bytes | str) -> None:
+    """``data`` to ``path`` through ``<name>.tmp`` beside it, renamed once complete and on disk: a reader sees
+    the old file or the new one, and an OSError (a full disk) leaves neither a half file nor the .tmp."""
     tmp = path.with_name(path.name + ".tmp")
     try:
         tmp.write_bytes(data.encode() if isinstance(data, str) else data)
         replace_durably(tmp, path)
-    except OSError as exc:  # a full disk: no half file; the store is untouched, so the report can be rebuilt
+    except OSError:
         tmp.unlink(missing_ok=True)
+        raise
+
+
+def _atomic_write(path: Path, data: bytes | str) -> None:
+    try:
+        write_whole(path, data)
+    except OSError as exc:  # the store is untouched, so the report can be rebuilt
         raise CampaignError(f"{path}: cannot be written ({exc.strerror or exc}); free some space, then rebuild the "
                             "report with `omniadapt campaign report DIR`") from None
 

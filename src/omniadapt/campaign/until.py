@@ -35,7 +35,6 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from .._files import replace_durably
 from .distributions import CampaignError
 from .spec import MAX_RUNS, Campaign, from_normalized, load_campaign
 from .stats import wilson
@@ -211,12 +210,10 @@ def run_until(campaign: Campaign | str | Path, out_dir: str | Path, until: str, 
 
 
 def write_state(out_dir: str | Path, state: dict) -> None:
+    from .report import write_whole
     from .summary import json_safe
 
-    path = Path(out_dir) / STATE_NAME
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(json_safe(state), indent=2, allow_nan=False) + "\n")
-    replace_durably(tmp, path)
+    write_whole(Path(out_dir) / STATE_NAME, json.dumps(json_safe(state), indent=2, allow_nan=False) + "\n")
 
 
 def read_state(out_dir: str | Path) -> dict | None:
