@@ -16,6 +16,7 @@ A distribution is an inline TOML table:
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,9 @@ REQUIRED = {"uniform": ("low", "high"), "loguniform": ("low", "high"), "normal":
 _U_EDGE = 2.0 ** -53  # 1 - 2**-53 is the largest double below 1
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")  # a TOML key written without quotes
+
+
 def _quote(text: str) -> str:
     """A TOML basic string, with every character that does not print escaped: a message stays one line, and no
     terminal escape in a file reaches the terminal."""
@@ -56,8 +60,7 @@ def _quote(text: str) -> str:
 def show(value: object) -> str:
     """A value as it reads in TOML: ``{dist = "uniform", low = 1, high = 2}``."""
     if isinstance(value, dict):
-        keys = [k if isinstance(k, str) and k and k.replace("_", "a").replace("-", "a").isascii()
-                and k.replace("_", "a").replace("-", "a").isalnum() else _quote(str(k)) for k in value]
+        keys = [k if isinstance(k, str) and _BARE_KEY.fullmatch(k) else _quote(str(k)) for k in value]
         return "{" + ", ".join(f"{k} = {show(v)}" for k, v in zip(keys, value.values(), strict=True)) + "}"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(show(v) for v in value) + "]"
