@@ -17,7 +17,7 @@ _EXPORTS = {
                     "InverseKinematicsPID", "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_design",
                     "check_lambda0", "paper_controller",
                     "paper_gains", "robust_controller"),
-    "model": ("Geometry", "Physics", "Robot", "paper_robot"),
+    "model": ("Geometry", "Physics", "Robot", "paper_robot", "Wheel", "omni4_robot", "mecanum4_robot"),
     "references": ("PAPER_INITIAL_STATE", "Circle", "FigureEight", "QuinticMove", "RotatingCircle", "WaypointSpline",
                    "paper_reference"),
     "simulation": ("BatchResult", "DivergenceLimits", "Metrics", "SimResult", "simulate", "simulate_batch"),
@@ -65,7 +65,7 @@ if TYPE_CHECKING:  # what static tools and IDEs see
         paper_gains,
         robust_controller,
     )
-    from .model import Geometry, Physics, Robot, paper_robot
+    from .model import Geometry, Physics, Robot, Wheel, mecanum4_robot, omni4_robot, paper_robot
     from .references import (
         PAPER_INITIAL_STATE,
         Circle,

@@ -14,9 +14,25 @@ def compiled_plant_refusal(robot: Robot) -> str:
     """Why the compiled plant cannot run ``robot`` ("" if it can): its right-hand side has the form of (17),
     which holds the wheels' spin inertia only where H^T H is constant (balanced wheels)."""
     p, g = robot.physics, robot.geometry
+    why = geometry_refusal(g)
+    if why:
+        return why
     if p.I_w and not balanced_wheels(g):
         return (f"I_w = {p.I_w:g} kg m^2 on unbalanced wheels (alpha = {tuple(round(a, 6) for a in g.alpha)}): "
                 "H^T H depends on theta there, which the compiled plant of (17) does not model")
+    return ""
+
+
+def geometry_refusal(geometry: object) -> str:
+    """Why the compiled kernels cannot take ``geometry`` ("" if they can, or if it is no Geometry): they hold three
+    wheels in the form (9), r, l and alpha."""
+    if not isinstance(geometry, Geometry):
+        return ""
+    if geometry.layout is not None:
+        return ("a general wheel layout (Geometry.from_wheels): the compiled kernels hold the rows of (9), from r, l "
+                "and alpha")
+    if geometry.n_wheels != 3:
+        return f"{geometry.n_wheels} wheels: the compiled kernels hold three"
     return ""
 
 

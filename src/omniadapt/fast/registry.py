@@ -68,6 +68,7 @@ def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Ke
                        f"define (known: {', '.join(table)})")
     kern = table[entry.kernel]
     why = kern.refusal(obj) if kern.refusal is not None else ""
+    why = why or encode.geometry_refusal(getattr(obj, "geometry", None))
     if why:
         return None, f"{what} {type(obj).__name__} has no compiled kernel for this instance: {why}"
     return kern, ""

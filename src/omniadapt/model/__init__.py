@@ -16,19 +16,24 @@ from .kinematics import (
     balanced_wheels,
     body_velocity,
     geometry_of,
+    wheel_gram,
     wheel_matrix,
     wheel_matrix_inverse,
     wheel_matrix_rate,
     wheel_speeds,
 )
+from .presets import OMNI4_WHEEL_ANGLES, mecanum4_robot, mecanum4_wheels, omni4_robot
 from .regressor import lambda0, parameter_vector, regressor, wheel_inertia_column
 from .robot import PAPER_WHEEL_ANGLES, Geometry, Physics, Robot, paper_geometry, paper_robot
+from .wheels import Wheel
 
 __all__ = [
+    "OMNI4_WHEEL_ANGLES",
     "PAPER_WHEEL_ANGLES",
     "Geometry",
     "Physics",
     "Robot",
+    "Wheel",
     "balanced_wheels",
     "body_velocity",
     "coriolis_matrix",
@@ -38,13 +43,17 @@ __all__ = [
     "kinetic_energy",
     "lambda0",
     "mass_matrix",
+    "mecanum4_robot",
+    "mecanum4_wheels",
     "motor_power",
     "motor_torques",
+    "omni4_robot",
     "paper_geometry",
     "paper_robot",
     "parameter_vector",
     "regressor",
     "wheel_coriolis_matrix",
+    "wheel_gram",
     "wheel_gram_rate",
     "wheel_inertia_column",
     "wheel_matrix",

@@ -3,9 +3,11 @@
 The wheels' spin inertia I_w (``Physics.I_w``, 0 in the paper, assumption (13)) enters (16) linearly, as
 (I_w / r^2)(W psi_dot + V_w psi) in Y theta (W = H^T H and V_w of :mod:`omniadapt.model.dynamics`): a regressor
 column of known geometry, :func:`wheel_inertia_column`. For balanced wheels (the paper's among them) that column
-is (N/2) Y[:, 0] + N l^2 Y[:, 1], divided by r^2, so (24) already carries I_w: it is folded into theta_1 and theta_2
-(:func:`parameter_vector`), and the paper's adaptive laws estimate it with no change. For other layouts it is a
-separate column (``regressor(..., wheel_inertia=True)``), which the seven-parameter laws do not have.
+is (N/2) Y[:, 0] + N l^2 Y[:, 1] (w Y[:, 0] + w_theta Y[:, 1] for a balanced layout of
+:meth:`~omniadapt.model.Geometry.from_wheels`, H^T H = diag(w, w, w_theta)), divided by r^2, so (24) already
+carries I_w: it is folded into theta_1 and theta_2 (:func:`parameter_vector`), and the paper's adaptive laws
+estimate it with no change. For other layouts it is a separate column (``regressor(..., wheel_inertia=True)``),
+which the seven-parameter laws do not have.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 
 from .._checks import vector
 from .dynamics import _check_robot, wheel_coriolis_matrix
-from .kinematics import balanced_wheels, geometry_of, wheel_matrix
+from .kinematics import balanced_wheels, geometry_of, wheel_gram, wheel_matrix
 from .robot import Geometry, Robot
 
 
@@ -52,9 +54,9 @@ def parameter_vector(robot: Robot, *, wheel_inertia: bool = False) -> np.ndarray
                              "(24) needs a column for I_w; use parameter_vector(robot, wheel_inertia=True) with "
                              "regressor(..., wheel_inertia=True)")
         k = p.I_w / g.r**2
-        n = g.n_wheels
-        theta[0] += 0.5 * n * k  # W = H^T H = diag(N/2, N/2, N l^2)
-        theta[1] += n * g.l**2 * k
+        W = wheel_gram(g)  # H^T H = diag(w, w, w_theta): diag(N/2, N/2, N l^2) for the form (9)
+        theta[0] += W[0, 0] * k
+        theta[1] += W[2, 2] * k
     return np.array(theta)
 
 

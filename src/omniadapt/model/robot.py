@@ -9,36 +9,50 @@ uncertain: only the true plant and the explicitly named oracle baseline may read
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .._checks import finite_floats, finite_scalar, finite_tuple, positive_scalar
+from .wheels import Wheel, as_wheels, body_rows, layout_rank_error
 
 #: Wheel axis angles of the paper's robot, wheels 1, 2, 3 (ERRATA 2).
 PAPER_WHEEL_ANGLES: tuple[float, float, float] = (0.0, 2.0 * math.pi / 3.0, -2.0 * math.pi / 3.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Geometry:
     """Known geometry of an omnidirectional platform with N >= 3 wheels.
+
+    ``Geometry(r, l, alpha)`` is the paper's symmetric case: omni wheels of one radius at one distance, each
+    driving along the tangent. :meth:`from_wheels` builds any layout (positions, drive directions, radii, omni or
+    mecanum rollers); its ``layout`` holds the wheels, and r, l, alpha then follow from them.
 
     Parameters
     ----------
     r : float
-        Wheel radius [m], > 0.
+        Wheel radius [m], > 0. For a layout: the reference radius that (8) divides by, wheel 1's (the rows of H
+        carry r / r_i, :mod:`omniadapt.model.wheels`).
     l : float
-        Distance from the geometric centre P to each wheel [m], > 0.
+        Distance from the geometric centre P to each wheel [m], > 0. For a layout: the largest distance.
     alpha : tuple of float
         Angle of each wheel's position vector from the body x-axis [rad]; row i of H is
         [sin(theta + alpha_i), -cos(theta + alpha_i), -l] (9), ERRATA 2. Default: the paper's (0, 2pi/3, -2pi/3).
+        For a layout: atan2(y_i, x_i), and H follows from the wheels instead.
+    layout : tuple of Wheel, optional
+        The wheels of a general layout (set by :meth:`from_wheels`); None, the default, for the form (9).
     """
 
     r: float
     l: float
     alpha: tuple[float, ...] = PAPER_WHEEL_ANGLES
+    layout: tuple[Wheel, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.layout is not None:
+            self._check_layout()
+            return
         object.__setattr__(self, "r", positive_scalar("r", self.r))
         object.__setattr__(self, "l", positive_scalar("l", self.l))
         alpha = finite_tuple("alpha", self.alpha)
@@ -54,10 +68,73 @@ class Geometry:
                 "(spread the wheel angles so the platform can move in every direction)"
             )
 
+    def _check_layout(self) -> None:
+        wheels = as_wheels(self.layout)
+        why = layout_rank_error(wheels)
+        if why:
+            raise ValueError(why)
+        r, l, alpha = _layout_summary(wheels)
+        if (self.r, self.l, tuple(self.alpha)) != (r, l, alpha):
+            raise ValueError(f"Geometry(r={self.r!r}, l={self.l!r}, alpha=...) with a wheel layout: r, l and alpha "
+                             "follow from the wheels; build it with Geometry.from_wheels(wheels)")
+        object.__setattr__(self, "layout", wheels)
+        object.__setattr__(self, "alpha", alpha)
+        object.__setattr__(self, "_rows", body_rows(wheels, r))
+
+    @classmethod
+    def from_wheels(cls, wheels: Sequence[Wheel]) -> Geometry:
+        """The geometry of any wheel layout; row i of H follows from wheel i's rolling constraint.
+
+        Parameters
+        ----------
+        wheels : sequence of Wheel
+            At least three wheels (a Wheel, or a dict of its fields, each), whose rows of H have rank 3.
+
+        Returns
+        -------
+        Geometry
+            With ``layout`` the wheels, r wheel 1's radius, l the largest distance, alpha the position angles.
+
+        Raises
+        ------
+        ValueError
+            A layout of rank < 3 (naming a wheel at the centre when that is the cause), or a bad wheel.
+        """
+        wheels = as_wheels(wheels)
+        why = layout_rank_error(wheels)
+        if why:
+            raise ValueError(why)
+        r, l, alpha = _layout_summary(wheels)
+        return cls(r=r, l=l, alpha=alpha, layout=wheels)
+
     @property
     def n_wheels(self) -> int:
         """Number of wheels N."""
         return len(self.alpha)
+
+    @property
+    def wheels(self) -> tuple[Wheel, ...]:
+        """The wheels, for either constructor: the symmetric case's wheel i is at l (cos alpha_i, sin alpha_i),
+        driving along alpha_i - pi/2 (the tangent of (9)), an omni wheel of radius r."""
+        if self.layout is not None:
+            return self.layout
+        return tuple(Wheel(self.l * math.cos(a), self.l * math.sin(a), a - math.pi / 2.0, self.r) for a in self.alpha)
+
+    def body_rows(self) -> np.ndarray:
+        """H(0), shape (N, 3): the rows of H in the body frame (H(theta) rotates their first two columns)."""
+        if self.layout is not None:
+            return self._rows.copy()
+        return _wheel_rows(self.alpha, self.l)
+
+    def __repr__(self) -> str:
+        if self.layout is not None:
+            return f"Geometry.from_wheels({list(self.layout)!r})"
+        return f"Geometry(r={self.r!r}, l={self.l!r}, alpha={self.alpha!r})"
+
+
+def _layout_summary(wheels: tuple[Wheel, ...]) -> tuple[float, float, tuple[float, ...]]:
+    """(r, l, alpha) of a layout: wheel 1's radius, the largest distance, the position angles."""
+    return (wheels[0].radius, max(w.distance for w in wheels), tuple(math.atan2(w.y, w.x) for w in wheels))
 
 
 def _floats(values: object) -> bool:

@@ -19,7 +19,7 @@ class AnalyticPlant:
     Parameters
     ----------
     robot : Robot
-        The true robot, with three wheels (ERRATA 14).
+        The true robot, any number N >= 3 of wheels, any layout (:meth:`omniadapt.model.Geometry.from_wheels`).
     substeps : int
         RK4 steps per sample, a whole number >= 1.
     """
@@ -30,8 +30,6 @@ class AnalyticPlant:
     def __post_init__(self) -> None:
         if not isinstance(self.robot, Robot):
             raise ValueError(f"AnalyticPlant needs an omniadapt Robot, got {type(self.robot).__name__}")
-        if self.robot.n_wheels != 3:
-            raise ValueError(f"the simulator drives three-wheel robots (ERRATA 14), got {self.robot.n_wheels} wheels")
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"plant_substeps = {self.substeps!r}: must be a whole number >= 1")
 

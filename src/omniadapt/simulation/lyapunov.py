@@ -33,8 +33,13 @@ def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_
                    + 2.0 * md * S[:, 2] * (-np.sin(ang) * S[:, 0] + np.cos(ang) * S[:, 1]))
         if p.I_w:
             g = robot.geometry
-            wheel = x[:, 2, None] + np.asarray(g.alpha)  # H S of (9), every sample and wheel at once
-            HS = np.sin(wheel) * S[:, :1] - np.cos(wheel) * S[:, 1:2] - g.l * S[:, 2:]
+            if g.layout is None:
+                wheel = x[:, 2, None] + np.asarray(g.alpha)  # H S of (9), every sample and wheel at once
+                HS = np.sin(wheel) * S[:, :1] - np.cos(wheel) * S[:, 1:2] - g.l * S[:, 2:]
+            else:  # H(theta) = H(0) blockdiag(R(theta)^T, 1): turn S into the body frame instead
+                c, s = np.cos(x[:, 2]), np.sin(x[:, 2])
+                S_body = np.column_stack([c * S[:, 0] + s * S[:, 1], -s * S[:, 0] + c * S[:, 1], S[:, 2]])
+                HS = S_body @ g.body_rows().T
             V += 0.5 * p.I_w / g.r**2 * np.einsum("ni,ni->n", HS, HS)
         th, a = state_index(controller, "theta_hat_"), state_index(controller, "a_hat_")
         if isinstance(gains, AdaptiveGains) and len(th) == 7 and len(a) == 3:
