@@ -257,7 +257,7 @@ class MujocoPlant:
             raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the triangle of wheel "
                              "contacts, so the robot would tip over; move it inside (smaller d)")
         self._layout()  # raises if the base inertia would be negative
-        _ = self.wheel_armature  # raises if the armature and the robot's I_w disagree
+        _ = self.wheel_armatures  # raises if the armature and the robot's I_w disagree
         self.model  # noqa: B018  (compiled now, ~10 ms: a model MuJoCo refuses is bad input, named here)
 
     def __getstate__(self):  # the compiled model is rebuilt on demand, never pickled
@@ -268,68 +268,82 @@ class MujocoPlant:
     # ------------------------------------------------------------------ layout and model
     def _layout(self) -> dict:
         """Masses, positions and inertias of base, hubs and rollers, so that the whole robot has mass m, centre
-        of mass (d, phi) and yaw inertia J about it (the convention of (12) and (17))."""
+        of mass (d, phi) and yaw inertia J about it (the convention of (12) and (17)). Per wheel (``wheels``): its
+        mount (centre, axle, wheel frame) and parts (:func:`_wheel_parts`)."""
         if "layout" in self._cache:
             return self._cache["layout"]
         g, p = self.robot.geometry, self.robot.physics
         n, N = self.robot.n_wheels, self.rollers
-        rho = _ROLLER_RADIUS_SHARE * g.r
-        R_c = g.r - rho
-        # Barrel rollers: ellipsoids with semi-axes (a, rho, rho), a along the roller's axis. a^2 = rho r makes the
-        # lowest point of a roller tilted by gamma lie at depth r - gamma^4 R_c r / (8 rho) + O(gamma^6) below
-        # the axle: the ring rolls like a wheel of radius r with a ripple of 6 um for 20 rollers (spheres: 0.5 mm).
-        a_roll = math.sqrt(rho * g.r)
-        m_r = _ROLLER_MASS_SHARE * self.wheel_mass / N
-        m_hub = self.wheel_mass - N * m_r
-        I_r = (0.2 * m_r * 2 * rho**2, 0.2 * m_r * (a_roll**2 + rho**2))  # solid ellipsoid: about its axis, across
-        I_hub = (0.25 * m_hub * R_c**2, 0.25 * m_hub * R_c**2, 0.5 * m_hub * R_c**2)  # a disc; local z = axle
-        al = np.asarray(g.alpha)
-        p_w = np.column_stack([g.l * np.cos(al), g.l * np.sin(al)])  # wheel centres, body frame
+        mounts = _wheel_mounts(g)
+        radii = [w.radius for w in g.wheels]
+        z0 = max(radii)  # the base frame at the largest wheel's axle height; the floor at z = -z0
+        wheels = [dict(_wheel_parts(r_i, gamma, self.wheel_mass, N), centre=centre, axle=axle, x_w=x_w,
+                       z=r_i - z0, gamma=gamma)
+                  for (centre, axle, x_w), r_i, gamma in zip(mounts, radii, (w.roller_angle for w in g.wheels),
+                                                             strict=True)]
+        if g.layout is None:
+            al = np.asarray(g.alpha)
+            p_w = np.column_stack([g.l * np.cos(al), g.l * np.sin(al)])  # wheel centres, body frame
+        else:
+            p_w = np.array([w["centre"] for w in wheels])
         com = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
         m_b = p.m - n * self.wheel_mass
         com_b = (p.m * com - self.wheel_mass * p_w.sum(axis=0)) / m_b
-        # The wheel frames sit at axle height z = 0 of the body frame, the floor at z = -(R_c + rho).
-        z0 = R_c + rho
         z_com = self.com_height - z0
-        z_b = p.m * z_com / m_b
-        # Yaw inertia of one wheel about its own vertical axis: hub, plus N rollers on a ring of radius R_c in a
-        # vertical plane (sum of sin^2 over a regular ring = N/2, whatever the wheel's angle).
-        I_w_yaw = I_hub[0] + N * (0.5 * (I_r[0] + I_r[1]) + 0.5 * m_r * R_c**2)
-        J_wheels = float(np.sum(self.wheel_mass * np.sum((p_w - com) ** 2, axis=1) + I_w_yaw))
+        z_b = (p.m * z_com - self.wheel_mass * sum(w["z"] for w in wheels)) / m_b
+        I_yaw = np.array([w["I_yaw"] for w in wheels])
+        J_wheels = float(np.sum(self.wheel_mass * np.sum((p_w - com) ** 2, axis=1) + I_yaw))
         Izz_b = p.J - J_wheels - m_b * float(np.sum((com_b - com) ** 2))
         if Izz_b <= 0.0:
             raise ValueError(f"J = {p.J!r}: too small for wheels of wheel_mass = {self.wheel_mass!r} kg at l = "
                              f"{g.l!r} m (their share alone is {J_wheels:.4g} kg m^2); lower wheel_mass")
-        # Spin inertia of one wheel about its axle (the hinge): the hub disc, and each roller at R_c, whose own
-        # inertia about the axle is its cross inertia (its spin axis is tangent to the ring).
-        I_spin = I_hub[2] + N * (m_r * R_c**2 + I_r[1])
-        layout = dict(rho=rho, a_roll=a_roll, R_c=R_c, m_r=m_r, m_hub=m_hub, I_r=I_r, I_hub=I_hub, p_w=p_w, m_b=m_b,
-                      com_b=np.array([*com_b, z_b]), Izz_b=Izz_b, z0=z0, J_wheels=J_wheels, I_spin=I_spin)
+        layout = dict(wheels=wheels, p_w=p_w, m_b=m_b, com_b=np.array([*com_b, z_b]), Izz_b=Izz_b, z0=z0,
+                      J_wheels=J_wheels)
         self._cache["layout"] = layout
         return layout
 
     @property
+    def wheel_armatures(self) -> tuple[float, ...]:
+        """The armature of each wheel hinge [kg m^2]: ``armature``, or what the robot's I_w asks for beyond the
+        wheel's own hub and rollers (wheels of other radii or roller angles have other own inertias)."""
+        I_w = self.robot.physics.I_w
+        out = []
+        for i, w in enumerate(self._layout()["wheels"]):
+            own = w["I_spin"]
+            if self.armature is None:
+                if I_w and I_w < own:
+                    raise ValueError(f"I_w = {I_w!r} kg m^2 is less than the spin inertia of the wheels themselves "
+                                     f"({own:.4g} kg m^2 with wheel_mass = {self.wheel_mass!r} kg); raise I_w or "
+                                     "lower wheel_mass")
+                out.append(max(I_w - own, 0.0))
+                continue
+            if I_w and abs(own + self.armature - I_w) > 1e-9 * I_w:
+                alike = len({v["I_spin"] for v in self._layout()["wheels"]}) == 1
+                wheel = "the wheels'" if alike else f"wheel {i + 1}'s"
+                raise ValueError(f"armature = {self.armature!r} and the robot's I_w = {I_w!r} kg m^2 disagree: {wheel} "
+                                 f"own spin inertia {own:.6g} plus the armature must be I_w (leave armature unset to "
+                                 "take it from I_w)")
+            out.append(self.armature)
+        return tuple(out)
+
+    @property
     def wheel_armature(self) -> float:
-        """The armature each wheel hinge gets [kg m^2]: ``armature``, or what the robot's I_w asks for beyond the
-        hub and rollers' own spin inertia."""
-        own, I_w = self._layout()["I_spin"], self.robot.physics.I_w
-        if self.armature is None:
-            if I_w and I_w < own:
-                raise ValueError(f"I_w = {I_w!r} kg m^2 is less than the spin inertia of the wheels themselves "
-                                 f"({own:.4g} kg m^2 with wheel_mass = {self.wheel_mass!r} kg); raise I_w or lower "
-                                 "wheel_mass")
-            return max(I_w - own, 0.0)
-        if I_w and abs(own + self.armature - I_w) > 1e-9 * I_w:
-            raise ValueError(f"armature = {self.armature!r} and the robot's I_w = {I_w!r} kg m^2 disagree: the wheels' "
-                             f"own spin inertia {own:.6g} plus the armature must be I_w (leave armature unset to "
-                             "take it from I_w)")
-        return self.armature
+        """The armature every wheel hinge gets [kg m^2] (:attr:`wheel_armatures`, when they are all alike)."""
+        return _common("wheel_armature", self.wheel_armatures)
+
+    @property
+    def wheel_inertias(self) -> tuple[float, ...]:
+        """Spin inertia of each wheel hinge about its axle: hub, rollers and armature [kg m^2]. All equal to the
+        robot's I_w when it is > 0."""
+        return tuple(w["I_spin"] + arm for w, arm in zip(self._layout()["wheels"], self.wheel_armatures, strict=True))
 
     @property
     def wheel_inertia(self) -> float:
         """Spin inertia of each wheel hinge about its axle: hub, rollers and armature [kg m^2]. The I_w of the
-        analytic model that has this plant's mass matrix."""
-        return self._layout()["I_spin"] + self.wheel_armature
+        analytic model that has this plant's mass matrix; their mean where the wheels differ (I_w = 0 on wheels
+        of other radii or roller angles: inertia the analytic model leaves out)."""
+        inertias = self.wheel_inertias
+        return inertias[0] if len(set(inertias)) == 1 else float(np.mean(inertias))
 
     @property
     def model(self):
@@ -360,8 +374,9 @@ class MujocoPlant:
         """Where a run finds base, wheels, rollers and sensors in :attr:`model` (built by :meth:`spec`)."""
         if "rig" not in self._cache:
             m, n = self.model, self.robot.n_wheels
-            rollers = tuple((b, int(m.body_jntadr[b]), self._layout()["rho"]) for b in range(m.nbody)
-                            if m.body(b).name.startswith("roller"))
+            rho = [w["rho"] for w in self._layout()["wheels"]]
+            rollers = tuple((b, int(m.body_jntadr[b]), rho[int(m.body(b).name[6:].split("_")[0]) - 1])
+                            for b in range(m.nbody) if m.body(b).name.startswith("roller"))
             self._cache["rig"] = Rig(
                 base=m.body("base").id, free_qpos=0, free_dof=0, P=(0.0, 0.0, 0.0),
                 R_bF=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
@@ -407,40 +422,47 @@ class MujocoPlant:
                       rgba=[0.85, 0.2, 0.15, 1])
         base.add_site(name="P", pos=[0, 0, 0])
 
-        for i, alpha in enumerate(g.alpha):
-            e = np.array([math.cos(alpha), math.sin(alpha), 0.0])  # the axle, radial
-            x_w = np.array([-math.sin(alpha), math.cos(alpha), 0.0])
-            y_w = np.array([0.0, 0.0, 1.0])
+        for i, W in enumerate(L["wheels"]):
             quat = np.zeros(4)
-            mujoco.mju_mat2Quat(quat, np.column_stack([x_w, y_w, e]).ravel())
-            wheel = base.add_body(name=f"wheel{i + 1}", pos=(g.l * e).tolist(), quat=quat.tolist())
+            mujoco.mju_mat2Quat(quat, np.column_stack([W["x_w"], [0.0, 0.0, 1.0], W["axle"]]).ravel())
+            wheel = base.add_body(name=f"wheel{i + 1}", pos=[*W["centre"], W["z"]], quat=quat.tolist())
             wheel.add_joint(name=f"wheel{i + 1}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                            armature=self.wheel_armature)
-            wheel.mass = L["m_hub"]
+                            armature=self.wheel_armatures[i])
+            wheel.mass = W["m_hub"]
             wheel.ipos = [0, 0, 0]
-            wheel.inertia = list(L["I_hub"])
+            wheel.inertia = list(W["I_hub"])
             wheel.explicitinertial = True
-            wheel.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[L["R_c"], 0.25 * L["rho"], 0],
+            wheel.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[W["R_c"], 0.25 * W["rho"], 0],
                            contype=0, conaffinity=0, mass=0, rgba=[0.25, 0.25, 0.25, 1])
             # A spoke, so that the wheel's spin shows in renderings.
-            wheel.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1 * L["R_c"], 0.9 * L["R_c"], 0.3 * L["rho"]],
+            wheel.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1 * W["R_c"], 0.9 * W["R_c"], 0.3 * W["rho"]],
                            contype=0, conaffinity=0, mass=0, rgba=[0.95, 0.75, 0.1, 1])
+            # A mecanum roller's axis lies at gamma to the axle: in the roller frame (x tangent to the ring, z
+            # along the axle) it is (sin gamma, 0, -cos gamma), x turned about y by pi/2 - gamma.
+            omni = W["gamma"] == math.pi / 2.0
+            tilt = 0.5 * (0.5 * math.pi - W["gamma"])
+            tilt_quat = [math.cos(tilt), 0.0, math.sin(tilt), 0.0]
+            roller_axis = [1, 0, 0] if omni else [math.sin(W["gamma"]), 0.0, -math.cos(W["gamma"])]
             for k in range(self.rollers):
                 beta = 2.0 * math.pi * k / self.rollers
-                # Roller 0 is at the bottom (-y of the wheel frame); the roller frame's x axis is its spin axis,
-                # tangent to the ring.
-                pos = L["R_c"] * np.array([math.sin(beta), -math.cos(beta), 0.0])
+                # Roller 0 is at the bottom (-y of the wheel frame); the roller frame's x axis is tangent to the
+                # ring (an omni roller's spin axis).
+                pos = W["R_c"] * np.array([math.sin(beta), -math.cos(beta), 0.0])
                 roller = wheel.add_body(name=f"roller{i + 1}_{k}", pos=pos.tolist(),
                                         quat=[math.cos(0.5 * beta), 0.0, 0.0, math.sin(0.5 * beta)])
-                roller.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=[1, 0, 0])
-                roller.mass = L["m_r"]
+                roller.add_joint(type=mujoco.mjtJoint.mjJNT_HINGE, axis=roller_axis)
+                roller.mass = W["m_r"]
                 roller.ipos = [0, 0, 0]
-                roller.inertia = [L["I_r"][0], L["I_r"][1], L["I_r"][1]]
+                roller.inertia = [W["I_r"][0], W["I_r"][1], W["I_r"][1]]
+                if not omni:
+                    roller.iquat = tilt_quat  # the principal axes along the roller's axis
                 roller.explicitinertial = True
-                roller.add_geom(name=f"roller{i + 1}_{k}", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-                                size=[L["a_roll"], L["rho"], L["rho"]], contype=_ROLLER_BITS[0],
-                                conaffinity=_ROLLER_BITS[1], condim=3, friction=[self.friction, 0.0, 0.0],
-                                solref=solref, solimp=_SOLIMP, mass=0, rgba=[0.1, 0.1, 0.1, 0.5])
+                geom = roller.add_geom(name=f"roller{i + 1}_{k}", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                                       size=[W["a_roll"], W["rho"], W["rho"]], contype=_ROLLER_BITS[0],
+                                       conaffinity=_ROLLER_BITS[1], condim=3, friction=[self.friction, 0.0, 0.0],
+                                       solref=solref, solimp=_SOLIMP, mass=0, rgba=[0.1, 0.1, 0.1, 0.5])
+                if not omni:
+                    geom.quat = tilt_quat
             act = spec.add_actuator(name=f"motor{i + 1}", target=f"wheel{i + 1}",
                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)
             act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
@@ -450,7 +472,7 @@ class MujocoPlant:
             if self.torque_limit is not None:
                 act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
                 act.forcerange = [-self.torque_limit, self.torque_limit]
-        for i in range(len(g.alpha)):
+        for i in range(len(L["wheels"])):
             # Per wheel: how many roller contacts it has with the floor, and their net force (world frame).
             sens = spec.add_sensor(name=f"contact{i + 1}", type=mujoco.mjtSensor.mjSENS_CONTACT,
                                    objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=f"wheel{i + 1}",
@@ -472,6 +494,58 @@ class MujocoPlant:
         return (f"MujocoPlant(rollers={self.rollers}, friction={self.friction:g}, timestep={self.timestep:g}, "
                 f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g}, settle_time={self.settle_time:g}"
                 f"{extra})")
+
+
+def _wheel_mounts(g) -> list[tuple[tuple[float, float], np.ndarray, np.ndarray]]:
+    """Per wheel: its centre (x, y) in the body frame, its axle a_i and the x axis of its frame, -d_i (the frame's
+    y axis is up, z the axle; a positive hinge speed then drives along d_i, :mod:`omniadapt.model.wheels`). The
+    form (9): wheel i at l (cos alpha_i, sin alpha_i) with the radial axle."""
+    if g.layout is None:
+        out = []
+        for alpha in g.alpha:
+            e = np.array([math.cos(alpha), math.sin(alpha), 0.0])  # the axle, radial
+            out.append(((g.l * e[0], g.l * e[1]), e, np.array([-math.sin(alpha), math.cos(alpha), 0.0])))
+        return out
+    return [((w.x, w.y), np.array([-math.sin(w.drive_angle), math.cos(w.drive_angle), 0.0]),
+             np.array([-math.cos(w.drive_angle), -math.sin(w.drive_angle), 0.0])) for w in g.layout]
+
+
+def _wheel_parts(r: float, gamma: float, wheel_mass: float, N: int) -> dict:
+    """Hub and rollers of one wheel of radius r with N rollers at gamma to the axle, and its inertias.
+
+    Barrel rollers: ellipsoids with semi-axes (a, rho, rho), a along the roller's axis, centred on a ring of radius
+    R_c = r - rho. The depth below the axle of the lowest point of a roller turned by delta from the bottom is
+    R_c cos(delta) + sqrt(rho^2 + (a^2 - rho^2) sin(gamma)^2 sin(delta)^2); a^2 = rho^2 + rho R_c / sin(gamma)^2
+    makes it r + O(delta^4), so that the ring rolls like a wheel of radius r (a^2 = rho r for an omni wheel: a
+    ripple of 6 um with 20 rollers; spheres would give R_c (1 - cos(pi/N)) = 0.5 mm). In the wheel frame (z the
+    axle) the ring's inertia is diagonal (N >= 3): per roller the axis term (I_axis - I_across) u u^T sums to
+    diag(N/2 sin^2 gamma, N/2 sin^2 gamma, N cos^2 gamma)."""
+    rho = _ROLLER_RADIUS_SHARE * r
+    R_c = r - rho
+    omni = gamma == math.pi / 2.0
+    a_roll = math.sqrt(rho * r) if omni else math.sqrt(rho * rho + rho * R_c / math.sin(gamma) ** 2)
+    m_r = _ROLLER_MASS_SHARE * wheel_mass / N
+    m_hub = wheel_mass - N * m_r
+    I_r = (0.2 * m_r * 2 * rho**2, 0.2 * m_r * (a_roll**2 + rho**2))  # solid ellipsoid: about its axis, across
+    I_hub = (0.25 * m_hub * R_c**2, 0.25 * m_hub * R_c**2, 0.5 * m_hub * R_c**2)  # a disc; local z = axle
+    if omni:
+        # About the wheel's own vertical axis: hub, plus N rollers on a ring of radius R_c in a vertical plane
+        # (sum of sin^2 over a regular ring = N/2, whatever the wheel's angle). About the axle (the hinge): the hub
+        # disc, and each roller at R_c, whose own inertia about the axle is its cross inertia.
+        I_yaw = I_hub[0] + N * (0.5 * (I_r[0] + I_r[1]) + 0.5 * m_r * R_c**2)
+        I_spin = I_hub[2] + N * (m_r * R_c**2 + I_r[1])
+    else:
+        s2, c2 = math.sin(gamma) ** 2, math.cos(gamma) ** 2
+        I_yaw = I_hub[0] + N * (I_r[1] + 0.5 * s2 * (I_r[0] - I_r[1]) + 0.5 * m_r * R_c**2)
+        I_spin = I_hub[2] + N * (m_r * R_c**2 + I_r[1] + c2 * (I_r[0] - I_r[1]))
+    return dict(rho=rho, R_c=R_c, a_roll=a_roll, m_r=m_r, m_hub=m_hub, I_r=I_r, I_hub=I_hub, I_yaw=I_yaw,
+                I_spin=I_spin)
+
+
+def _common(name: str, values: tuple[float, ...]) -> float:
+    if len(set(values)) != 1:
+        raise ValueError(f"{name}: the wheels differ ({', '.join(f'{v:.6g}' for v in values)}); see {name}s")
+    return values[0]
 
 
 def _yaw(quat: np.ndarray) -> float:
@@ -511,6 +585,8 @@ class MujocoRun:
         self._ctrl = np.array(rig.ctrl)
         self._ctrl_sign = np.array(rig.ctrl_sign)
         self._alpha_list = self._alpha.tolist()
+        # A general layout: H(0)'s rows (k_x, k_y, c x k), turned by theta at each sample (model.kinematics).
+        self._rows = None if g.layout is None else g.body_rows().tolist()
         self._base = rig.base
         self._qa, self._va = rig.free_qpos, rig.free_dof
         self._P = list(rig.P)
@@ -672,11 +748,19 @@ class MujocoRun:
     def wheel_slip(self) -> np.ndarray:
         """Slip speed of each wheel now, |r omega_i - (H xi_dot)_i| [m/s], shape (N,): how far the rolling
         constraint (8) is from holding (including the tiny rolling-radius ripple and contact compliance)."""
+        qvel, r = self.data.qvel, self._r
+        return np.array([abs(r * sg * qvel[dof] - h)  # (8)
+                         for dof, sg, h in zip(self._wheel_dof_list, self._wheel_sign_list, self._rolling(),
+                                               strict=True)])
+
+    def _rolling(self) -> list[float]:
+        """(H xi_dot)_i of (8)-(9) at the current output, per wheel: r omega_i when nothing slips."""
         _, _, th, xd, yd, thd = self._xl
-        qvel, r, l = self.data.qvel, self._r, self._l
-        return np.array([abs(r * sg * qvel[dof] - (math.sin(th + al) * xd - math.cos(th + al) * yd - l * thd))  # (8)
-                         for dof, sg, al in zip(self._wheel_dof_list, self._wheel_sign_list, self._alpha_list,
-                                                strict=True)])
+        if self._rows is None:
+            l = self._l
+            return [math.sin(th + al) * xd - math.cos(th + al) * yd - l * thd for al in self._alpha_list]
+        c, s = math.cos(th), math.sin(th)
+        return [(c * kx - s * ky) * xd + (s * kx + c * ky) * yd + q * thd for kx, ky, q in self._rows]
 
     def wheel_loads(self) -> np.ndarray:
         """Normal force of the floor on each wheel now [N], shape (N,) (from MuJoCo contact sensors)."""
@@ -691,13 +775,12 @@ class MujocoRun:
         d = self.data
         t = d.time
         qvel, sd = d.qvel, d.sensordata
-        _, _, th, xd, yd, thd = self._xl
-        r, l = self._r, self._l
+        r = self._r
         self._samples += 1
+        rolling = self._rolling()
         for i in range(self._n):
-            ang = th + self._alpha_list[i]
             omega = float(qvel[self._wheel_dof_list[i]]) * self._wheel_sign_list[i]
-            slip = abs(omega * r - (math.sin(ang) * xd - math.cos(ang) * yd - l * thd))
+            slip = abs(omega * r - rolling[i])
             self._slip_sq[i] += slip * slip
             if slip > self._slip_max[i]:
                 self._slip_max[i], self._slip_max_t[i] = slip, t

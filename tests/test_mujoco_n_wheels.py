@@ -1,0 +1,101 @@
+"""MujocoPlant on four- and five-wheel layouts, omni and mecanum rollers: the mass matrix against the model's to
+1e-12, the no-slip limit, and 2 s of open loop against the analytic plant."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from omniadapt.model import mass_matrix, wheel_matrix
+from omniadapt.plants import AnalyticPlant
+from wheel_layouts import N_WHEEL_ROBOTS
+
+mujoco = pytest.importorskip("mujoco")
+
+from omniadapt.plants.mujoco import MujocoPlant  # noqa: E402
+
+
+def _full_mass_matrix(model, data):
+    M = np.zeros((model.nv, model.nv))
+    try:
+        mujoco.mj_fullM(model, data, M)  # MuJoCo 4: (model, data, dst)
+    except TypeError:
+        mujoco.mj_fullM(model, M, data.qM)  # MuJoCo 3
+    return M
+
+
+@pytest.mark.parametrize("name", sorted(N_WHEEL_ROBOTS))
+def test_mass_matrix_is_the_models_to_1e_12(name):
+    """G^T M_full G, MuJoCo's inertia of base, hubs, rollers (tilted for mecanum) and armature in xi under the
+    rolling constraint (wheel i at (H xi_dot)_i / r, rollers held), is M(theta) with I_w; with the wheels locked,
+    the base's planar block is M of (17) without I_w. Round-off only: 1e-12 relative (measured < 1e-15)."""
+    robot = N_WHEEL_ROBOTS[name]()
+    plant = MujocoPlant(robot)
+    assert plant.wheel_inertias == pytest.approx([robot.physics.I_w] * robot.n_wheels, rel=1e-15)
+    bare = dataclasses.replace(robot, physics=dataclasses.replace(robot.physics, I_w=0.0))
+    m, d = plant.model, mujoco.MjData(plant.model)
+    rng = np.random.default_rng(7)
+    for theta in (0.0, 0.7, -2.4):
+        d.qpos[:] = m.qpos0
+        d.qpos[7:] = rng.uniform(-np.pi, np.pi, m.nq - 7)  # wheel and roller angles
+        d.qpos[3:7] = [math.cos(theta / 2), 0.0, 0.0, math.sin(theta / 2)]
+        mujoco.mj_forward(m, d)
+        M_full = _full_mass_matrix(m, d)
+        G = np.zeros((m.nv, 3))
+        G[0, 0] = G[1, 1] = 1.0
+        G[3:6, 2] = d.xmat[m.body("base").id].reshape(3, 3).T @ [0.0, 0.0, 1.0]  # free joint: body-frame spin
+        H = wheel_matrix(theta, robot)
+        for i in range(robot.n_wheels):
+            G[m.jnt_dofadr[m.joint(f"wheel{i + 1}").id]] = H[i] / robot.geometry.r  # (8)
+        M = mass_matrix(theta, robot)
+        np.testing.assert_allclose(G.T @ M_full @ G, M, rtol=1e-12, atol=1e-12 * np.max(np.abs(M)))
+        M0 = mass_matrix(theta, bare)
+        planar = M_full[np.ix_([0, 1, 5], [0, 1, 5])]
+        np.testing.assert_allclose(planar, M0, rtol=1e-12, atol=1e-12 * np.max(np.abs(M0)))
+
+
+@pytest.mark.parametrize("name", ["mecanum4", "five"])
+def test_each_wheel_alone_moves_the_robot_as_H_predicts(name):
+    """The no-slip limit (friction 10): u_i = 1 V on one wheel from rest; after 0.2 s the displacement of P
+    agrees with the analytic plant's in direction to cos > 0.999 and in size to 3 % (measured: cos > 0.9999,
+    size within 1 %), so each mecanum roller's hand and each wheel's drive direction are the model's."""
+    robot = N_WHEEL_ROBOTS[name]()
+    plant = MujocoPlant(robot, friction=10.0)
+    x0 = np.array([0.1, -0.2, 0.4, 0.0, 0.0, 0.0])
+    for wheel in range(robot.n_wheels):
+        u = np.zeros(robot.n_wheels)
+        u[wheel] = 1.0
+        a, mj = AnalyticPlant(robot, 4).start(x0), plant.start(x0)
+        for _ in range(200):
+            a.step(u, 1e-3)
+            mj.step(u, 1e-3)
+        da, dm = a.output()[:3] - x0[:3], mj.output()[:3] - x0[:3]
+        assert da @ dm / (np.linalg.norm(da) * np.linalg.norm(dm)) > 0.999, wheel
+        assert np.linalg.norm(dm - da) < 0.03 * np.linalg.norm(da), wheel
+
+
+@pytest.mark.parametrize(("name", "share"), [("omni4", 0.002), ("mecanum4", 0.015), ("five", 0.015)])
+def test_two_seconds_of_open_loop_agree_with_the_analytic_plant(name, share):
+    """2 s of sinusoidal voltages, one phase per wheel, at the default friction (1.0): the largest distance
+    between the MuJoCo and analytic positions of P stays below ``share`` of the distance travelled. Measured:
+    0.04 % for four omni wheels, 0.6 % for mecanum (the contact runs along each tilted roller as it passes, and
+    the rollers slip more) and for the five mixed wheels; the tolerances leave 2.5x to 5x of that."""
+    robot = N_WHEEL_ROBOTS[name]()
+    n = robot.n_wheels
+    x0 = np.array([0.1, -0.2, 0.4, 0.0, 0.0, 0.0])
+    a, mj = AnalyticPlant(robot, 4).start(x0), MujocoPlant(robot).start(x0)
+    travelled, worst, prev = 0.0, 0.0, x0[:2]
+    for k in range(2000):
+        u = np.array([3.0 * math.sin(1.3 * k * 1e-3 + i) + i - n / 2 for i in range(n)])
+        a.step(u, 1e-3)
+        mj.step(u, 1e-3)
+        xa, xm = a.output(), mj.output()
+        travelled += float(np.linalg.norm(xa[:2] - prev))
+        prev = xa[:2]
+        worst = max(worst, float(np.linalg.norm(xa[:2] - xm[:2])))
+    assert travelled > 0.1  # the robot went somewhere
+    assert worst < share * travelled
+    assert not mj.summary()["contact_lost"] and mj.summary()["failure"] is None
