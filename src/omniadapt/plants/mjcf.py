@@ -37,7 +37,7 @@ import numpy as np
 
 from .._checks import finite_scalar, positive_scalar, whole_number
 from ..findings import LEVELS, Finding  # noqa: F401  (re-exported: omniadapt.plants.mjcf.Finding)
-from ..model import Geometry, Physics, Robot
+from ..model import Geometry, Physics, Robot, Wheel, wheel_gram
 from .mujoco import GRAVITY, MujocoRun, Rig, _require_mujoco, damped_for_settling, static_loads
 
 #: The largest model file read [bytes]: a robot's MJCF or URDF is kilobytes (meshes are separate files).
@@ -455,9 +455,9 @@ class MjcfPlant:
         fz = np.array([0.0, 0.0, 1.0])
         R_F = np.column_stack([fx, np.cross(fz, fx), fz])  # F's axes, world frame
         n = len(joint_names)
-        if n != 3:
-            raise MjcfError(f"{where}: {n} actuated wheel{'s' * (n != 1)} ({', '.join(joint_names)}); the "
-                            "simulator drives three-wheel robots (ERRATA 14)")
+        if n < 3:
+            raise MjcfError(f"{where}: {n} actuated wheel{'s' * (n != 1)} ({', '.join(joint_names)}); an "
+                            "omnidirectional robot needs at least 3 (the platform has 3 degrees of freedom)")
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
         mu_floor = float(m.geom_friction[floor, 0])
@@ -482,22 +482,33 @@ class MjcfPlant:
             centre = anchor + axis * float(axis @ (centroid - anchor))
             wheels_raw.append(dict(joint=j, dof=int(m.jnt_dofadr[j]), body=wb, act=m.actuator(an).id, axis=axis,
                                    centre=centre, geoms=geoms, rollers=rollers, name=jn))
-        # Outward axles: from the wheels' middle towards each wheel.
         middle = np.mean([w["centre"] for w in wheels_raw], axis=0)
         for w in wheels_raw:
-            w["sign"] = 1.0 if float(w["axis"] @ (w["centre"] - middle)) >= 0.0 else -1.0
-            w["e"] = w["sign"] * w["axis"]
-        # P and l: e_i . (c_i - P) = l for every wheel.
-        E = np.array([[w["e"][0], w["e"][1], 1.0] for w in wheels_raw])
-        rhs = np.array([w["e"][:2] @ w["centre"][:2] for w in wheels_raw])
-        if np.linalg.matrix_rank(np.column_stack([E[:, :2], np.ones(3)]), tol=1e-6) < 3:
-            raise MjcfError(f"{where}: the wheels cannot give rank 3 (two axles are parallel, so the robot cannot "
-                            "turn and translate independently); the paper's wheels point in three directions")
-        sol = np.linalg.solve(E, rhs)
-        P_w, l = np.array([sol[0], sol[1], x_b[2]]), float(sol[2])
-        if l <= 0.0:
-            raise MjcfError(f"{where}: the wheels' contacts lie behind their axles' common point (l = {l:.4g} m); "
-                            "the paper's wheels surround the centre")
+            w["gamma"] = _roller_angle(d, w)
+        # Three omni wheels fit (9); any other layout is described wheel by wheel (Geometry.from_wheels), about
+        # the wheels' centre, each hinge's positive speed as the model has it.
+        general = n != 3 or any(w["gamma"] != math.pi / 2 for w in wheels_raw)
+        if general:
+            for w in wheels_raw:
+                w["sign"], w["e"] = 1.0, w["axis"]
+            P_w, l = np.array([middle[0], middle[1], x_b[2]]), 0.0
+        else:
+            # Outward axles: from the wheels' middle towards each wheel.
+            for w in wheels_raw:
+                w["sign"] = 1.0 if float(w["axis"] @ (w["centre"] - middle)) >= 0.0 else -1.0
+                w["e"] = w["sign"] * w["axis"]
+            # P and l: e_i . (c_i - P) = l for every wheel.
+            E = np.array([[w["e"][0], w["e"][1], 1.0] for w in wheels_raw])
+            rhs = np.array([w["e"][:2] @ w["centre"][:2] for w in wheels_raw])
+            if np.linalg.matrix_rank(np.column_stack([E[:, :2], np.ones(3)]), tol=1e-6) < 3:
+                raise MjcfError(f"{where}: the wheels cannot give rank 3 (two axles are parallel, so the robot "
+                                "cannot turn and translate independently); the paper's wheels point in three "
+                                "directions")
+            sol = np.linalg.solve(E, rhs)
+            P_w, l = np.array([sol[0], sol[1], x_b[2]]), float(sol[2])
+            if l <= 0.0:
+                raise MjcfError(f"{where}: the wheels' contacts lie behind their axles' common point (l = {l:.4g} "
+                                "m); the paper's wheels surround the centre")
         # Radii, ripple and gaps: the lowest point of each wheel's collision geoms as the wheel turns.
         for w in wheels_raw:
             w.update(self._rim(m, w, floor))
@@ -523,8 +534,13 @@ class MjcfPlant:
             w["kv"] = -gear * gear * b2  # the actuator's own velocity feedback (explicit in MuJoCo's Euler)
             w["inertia"] = float(M[w["dof"], w["dof"]])
             w["alpha"] = math.atan2(float(w["e"] @ R_F[:, 1]), float(w["e"] @ R_F[:, 0]))
-        order = (sorted(range(3), key=lambda i: wheels_raw[i]["alpha"] % (2 * math.pi)) if self.wheels is None
-                 else [0, 1, 2])
+            if general:  # the contact's angle about P, and the direction a positive speed drives it
+                c = to_F(w["centre"])
+                drive = R_F.T @ np.cross(w["e"], [0.0, 0.0, 1.0])
+                w["contact"], w["alpha"] = (float(c[0]), float(c[1])), math.atan2(c[1], c[0])
+                w["drive_angle"] = math.atan2(drive[1], drive[0])
+        order = (sorted(range(n), key=lambda i: wheels_raw[i]["alpha"] % (2 * math.pi)) if self.wheels is None
+                 else list(range(n)))
         ws = [wheels_raw[i] for i in order]
         names = [m.actuator(w["act"]).name for w in ws]
         for w, name in zip(ws, names, strict=True):
@@ -535,14 +551,19 @@ class MjcfPlant:
                                 "energy in (b < 0 in (18)); its biasprm[2] must be <= 0")
         r_all = np.array([w["r"] for w in ws])
         r = float(r_all.mean())
-        if np.ptp(r_all) > 0.01 * r:
+        if np.ptp(r_all) > 0.01 * r and not general:
             raise MjcfError(f"{where}: the wheels' radii differ ({', '.join(f'{x:.4g}' for x in r_all)} m, by "
                             f"{100 * np.ptp(r_all) / r:.1f} %); the paper's wheels share one r")
         alpha = tuple(_wrap_angle(w["alpha"]) for w in ws)
         inertias = np.array([w["inertia"] for w in ws])
         self._cache["wheel_inertia"] = float(inertias.mean())
         try:
-            geometry = Geometry(r=r, l=l, alpha=alpha)
+            if general:
+                geometry = Geometry.from_wheels([Wheel(*w["contact"], w["drive_angle"], w["r"], w["gamma"])
+                                                 for w in ws])
+                alpha = geometry.alpha
+            else:
+                geometry = Geometry(r=r, l=l, alpha=alpha)
             physics = Physics(m=mass, J=J, d=float(math.hypot(com[0], com[1])), phi=math.atan2(com[1], com[0]),
                               a=tuple(w["a"] for w in ws), b=tuple(w["b"] for w in ws),
                               I_w=self._cache["wheel_inertia"])
@@ -552,8 +573,9 @@ class MjcfPlant:
         self._cache["robot"] = robot
         self._cache["wheel_map"] = tuple(
             dict(wheel=i + 1, actuator=names[i], joint=ws[i]["name"], sign=int(ws[i]["sign"]), alpha=alpha[i],
-                 l=l, r=float(ws[i]["r"]), a=ws[i]["a"], b=ws[i]["b"], inertia=float(ws[i]["inertia"]))
-            for i in range(3))
+                 l=geometry.wheels[i].distance if general else l, r=float(ws[i]["r"]), a=ws[i]["a"], b=ws[i]["b"],
+                 inertia=float(ws[i]["inertia"]), **({"roller_angle": ws[i]["gamma"]} if general else {}))
+            for i in range(n))
         self._cache["input_meaning"] = self._meaning(m, ws)
         self._cache["u_max"] = self._ctrl_limit(m, ws, names, findings)
         # The run's rig: P and F in the base frame, and the pose the robot settles from (lowered onto the floor).
@@ -666,29 +688,22 @@ class MjcfPlant:
         g, p = robot.geometry, robot.physics
         weight = p.m * GRAVITY
         contacts = np.array([to_F(w["centre"])[:2] for w in ws])
-        loads = static_loads(contacts, com[:2], p.m)
-        # Centre of mass and the support triangle: its distance inside each edge.
-        margins = []
-        for i in range(3):
-            a, b = contacts[i], contacts[(i + 1) % 3]
-            other = contacts[(i + 2) % 3]
-            normal = np.array([b[1] - a[1], a[0] - b[0]])
-            normal /= np.linalg.norm(normal)
-            if normal @ (other - a) < 0:
-                normal = -normal
-            margins.append(float(normal @ (com[:2] - a)))
-        u, v = contacts[1] - contacts[0], contacts[2] - contacts[0]
-        inradius = abs(u[0] * v[1] - u[1] * v[0]) / sum(
-            np.linalg.norm(contacts[i] - contacts[(i + 1) % 3]) for i in range(3))
+        if len(ws) == 3:
+            loads = static_loads(contacts, com[:2], p.m)
+            margins, inradius, shape = _triangle_margins(contacts, com[:2])
+        else:  # statically indeterminate: the loads of equally stiff contacts (the least-squares solution)
+            A = np.vstack([np.ones(len(ws)), contacts.T])
+            loads = np.linalg.lstsq(A, p.m * GRAVITY * np.array([1.0, *com[:2]]), rcond=None)[0]
+            margins, inradius, shape = _polygon_margins(contacts, com[:2])
         worst = int(np.argmin(margins))
         if margins[worst] <= 0.0:
             findings.append(Finding("error", "com_outside", f"the centre of mass (d = {p.d:.4g} m, phi = "
                                     f"{math.degrees(p.phi):.1f} deg from P) lies {-margins[worst] * 1e3:.1f} mm "
-                                    "outside the triangle of wheel contacts: the robot tips over; move mass towards "
+                                    f"outside the {shape} of wheel contacts: the robot tips over; move mass towards "
                                     "the middle"))
         elif margins[worst] < 0.1 * inradius:
             findings.append(Finding("warning", "com_near_edge", f"the centre of mass lies {margins[worst] * 1e3:.1f} "
-                                    f"mm inside the triangle of wheel contacts ({100 * margins[worst] / inradius:.0f} "
+                                    f"mm inside the {shape} of wheel contacts ({100 * margins[worst] / inradius:.0f} "
                                     f"% of its inradius {inradius * 1e3:.0f} mm): accelerating outward tips it; move "
                                     "mass towards the middle"))
         for i, N in enumerate(loads):
@@ -753,7 +768,7 @@ class MjcfPlant:
                                         "it as damping (part of b)"))
             c = to_F(w["centre"])
             off = math.cos(g.alpha[i]) * c[1] - math.sin(g.alpha[i]) * c[0]  # the centre's distance beside the axle
-            if abs(off) > 1e-3 * g.l:
+            if g.layout is None and abs(off) > 1e-3 * g.l:
                 findings.append(Finding("info", "axle_offset", f"wheel {i + 1} ({name!r}): its axle passes "
                                         f"{off * 1e3:.1f} mm beside P; (9) holds exactly (only the axle's direction "
                                         "and the contact's distance along it enter), the normal loads use the true "
@@ -761,13 +776,14 @@ class MjcfPlant:
         u_max = self._cache["u_max"]
         if u_max is not None:
             for i, w in enumerate(ws):
-                push = w["a"] * u_max / g.r  # [N] the force a full-range step of u asks of the floor at rest
+                r_i = g.r if g.layout is None else w["r"]
+                push = w["a"] * u_max / r_i  # [N] the force a full-range step of u asks of the floor at rest
                 grip = mu_floor * max(float(loads[i]), 0.0)
                 if push > grip:
                     findings.append(Finding("warning", "torque_exceeds_grip", f"wheel {i + 1} ({names[i]!r}): a step "
                                             f"of u to u_max = {u_max:g} pushes a u / r = {push:.3g} N, more than the "
                                             f"floor holds (mu N = {grip:.3g} N): steps of u beyond "
-                                            f"{grip * g.r / w['a']:.3g} slip the wheel; lower the controller's gains "
+                                            f"{grip * r_i / w['a']:.3g} slip the wheel; lower the controller's gains "
                                             "or the actuator's gain, or narrow ctrlrange"))
         spread = float(np.ptp([w["inertia"] for w in ws]))
         I_w = float(np.mean([w["inertia"] for w in ws]))
@@ -779,10 +795,11 @@ class MjcfPlant:
         if abs(dt / ts - round(dt / ts)) > 1e-9 * (dt / ts) or round(dt / ts) < 1:
             findings.append(Finding("error", "timestep_sample", f"the timestep {ts:g} s does not divide the sample "
                                     f"time {dt:g} s; use MjcfPlant(..., timestep={dt / math.ceil(dt / ts):.3g})"))
-        share = 1.5 * I_w / (p.m * g.r**2)
+        w_xy = 1.5 if g.layout is None else float(wheel_gram(g)[0, 0])  # H^T H's translation share, N/2 for (9)
+        share = w_xy * I_w / (p.m * g.r**2)
         if share > 0.01:
             findings.append(Finding("info", "wheel_inertia", f"the wheels' spin inertia I_w = {I_w:.3g} kg m^2 adds "
-                                    f"about {100 * share:.1f} % (1.5 I_w / (m r^2)) to the robot's inertia in "
+                                    f"about {100 * share:.1f} % ({w_xy:g} I_w / (m r^2)) to the robot's inertia in "
                                     "translation; the paper neglects it (13), plant.robot keeps it as I_w"))
 
     @staticmethod
@@ -849,6 +866,55 @@ class MjcfPlant:
                 findings.append(Finding("warning", "rollers_heavy", f"{head}; its spin inertia {inertia:.3g} kg m^2 "
                                         f"(armature {arm:.3g}) lets it follow a sideways acceleration of only "
                                         f"{accel:.3g} m/s^2; lower the rollers' armature"))
+
+
+def _triangle_margins(contacts: np.ndarray, com: np.ndarray) -> tuple[list[float], float, str]:
+    """The centre of mass's distance inside each edge of the support triangle, and the triangle's inradius."""
+    margins = []
+    for i in range(3):
+        a, b = contacts[i], contacts[(i + 1) % 3]
+        other = contacts[(i + 2) % 3]
+        normal = np.array([b[1] - a[1], a[0] - b[0]])
+        normal /= np.linalg.norm(normal)
+        if normal @ (other - a) < 0:
+            normal = -normal
+        margins.append(float(normal @ (com - a)))
+    u, v = contacts[1] - contacts[0], contacts[2] - contacts[0]
+    inradius = abs(u[0] * v[1] - u[1] * v[0]) / sum(
+        np.linalg.norm(contacts[i] - contacts[(i + 1) % 3]) for i in range(3))
+    return margins, float(inradius), "triangle"
+
+
+def _polygon_margins(contacts: np.ndarray, com: np.ndarray) -> tuple[list[float], float, str]:
+    """The centre of mass's distance inside each edge of the contacts' convex hull, and the distance of the
+    contacts' centre from the nearest edge (the polygon's inradius for a regular one)."""
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(contacts)
+    normals, offsets = hull.equations[:, :2], hull.equations[:, 2]  # n . p + c <= 0 inside, |n| = 1
+    margins = [float(-(nv @ com + c)) for nv, c in zip(normals, offsets, strict=True)]
+    centre = contacts.mean(axis=0)
+    return margins, float(min(-(nv @ centre + c) for nv, c in zip(normals, offsets, strict=True))), "polygon"
+
+
+def _roller_angle(d, w: dict) -> float:
+    """The angle gamma between wheel ``w``'s rollers' axes and its hinge axis a, in (0, pi), as
+    :class:`~omniadapt.model.Wheel` takes it: for a roller at radial direction q from the axle, t = a x q is the
+    ring's tangent (-d_i at the contact), so cot(gamma) = -(u . a) / (u . t) for the roller's axis u, whatever
+    its sign or where it is on the ring. The median over the rollers; pi/2 (omni) within 1e-6 rad, or without
+    rollers."""
+    a = w["axis"]
+    angles = []
+    for k in w["rollers"]:
+        q = d.xanchor[k] - w["centre"]
+        q = q - a * float(a @ q)
+        if float(q @ q) < 1e-18:
+            continue
+        u, t = d.xaxis[k], np.cross(a, q / np.linalg.norm(q))
+        ut = float(u @ t)
+        angles.append(math.atan2(abs(ut), -math.copysign(1.0, ut) * float(u @ a)))
+    gamma = float(np.median(angles)) if angles else math.pi / 2
+    return math.pi / 2 if abs(gamma - math.pi / 2) < 1e-6 else gamma
 
 
 def _list(values) -> str:
