@@ -56,8 +56,8 @@ def mjcf() -> str:
              f'    <body name="chassis" pos="0 0 {R:.10g}">', "      <freejoint/>",
              f'      <inertial pos="{_f(-CHASSIS_OFFSET, 0.0, 0.0)}" mass="{M_CHASSIS:g}" '
              f'diaginertia="{_f(0.12, 0.25, 0.35)}"/>',
-             f'      <geom type="box" size="{_f(HALF_LENGTH, 0.7 * HALF_WIDTH, 0.01)}" pos="{_f(-CHASSIS_OFFSET, 0, 0.03)}"'
-             ' contype="0" conaffinity="0" mass="0" rgba="0.2 0.45 0.8 1"/>']
+             f'      <geom type="box" size="{_f(HALF_LENGTH, 0.7 * HALF_WIDTH, 0.01)}" '
+             f'pos="{_f(-CHASSIS_OFFSET, 0, 0.03)}" contype="0" conaffinity="0" mass="0" rgba="0.2 0.45 0.8 1"/>']
     for name, (x, y), contact_axis in WHEELS:
         left = y > 0.0
         tilt = -90.0 if left else 90.0  # the wheel frame's z (the hinge axis) along +y on the left, -y on the right

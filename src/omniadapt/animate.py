@@ -37,11 +37,18 @@ def animate(result, path: str | Path, *, frames: int = 120, fps: int = 20) -> Pa
     def draw(k):
         x, y, th = result.xi[k]
         body.set_data(x + g.l * np.cos(circle), y + g.l * np.sin(circle))
-        for wline, al in zip(wheels, g.alpha, strict=True):
-            cx, cy = x + g.l * np.cos(th + al), y + g.l * np.sin(th + al)
-            # The wheel rolls along its tangent: the direction [-sin, cos] of its position angle.
-            tx, ty = -np.sin(th + al) * g.r, np.cos(th + al) * g.r
-            wline.set_data([cx - tx, cx + tx], [cy - ty, cy + ty])
+        if g.layout is None:
+            for wline, al in zip(wheels, g.alpha, strict=True):
+                cx, cy = x + g.l * np.cos(th + al), y + g.l * np.sin(th + al)
+                # The wheel rolls along its tangent: the direction [-sin, cos] of its position angle.
+                tx, ty = -np.sin(th + al) * g.r, np.cos(th + al) * g.r
+                wline.set_data([cx - tx, cx + tx], [cy - ty, cy + ty])
+        else:  # a general layout: each wheel at its contact, along its drive direction
+            c, s = np.cos(th), np.sin(th)
+            for wline, w in zip(wheels, g.layout, strict=True):
+                cx, cy = x + c * w.x - s * w.y, y + s * w.x + c * w.y
+                tx, ty = np.cos(th + w.drive_angle) * w.radius, np.sin(th + w.drive_angle) * w.radius
+                wline.set_data([cx - tx, cx + tx], [cy - ty, cy + ty])
         com.set_data([x + p.d * np.cos(th + p.phi)], [y + p.d * np.sin(th + p.phi)])
         trail.set_data(result.xi[: k + 1, 0], result.xi[: k + 1, 1])
         label.set_text(f"t = {result.t[k]:.1f} s")

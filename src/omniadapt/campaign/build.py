@@ -17,7 +17,14 @@ import numpy as np
 from ..model import Physics, Robot, balanced_wheels
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
-from ..scenario import ScenarioError, controller_builder, parse_reference, parse_robot, parse_simulation
+from ..scenario import (
+    ScenarioError,
+    controller_builder,
+    geometry_table,
+    parse_reference,
+    parse_robot,
+    parse_simulation,
+)
 from .spec import Campaign, value_picker
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
@@ -159,7 +166,7 @@ class RunBuilder:
             sim["noise_std"] = noise
             sim["seed"] = int(seed)
         sim["backend"] = self.backend
-        robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
+        robot = {**geometry_table(g), **phys}
         mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
         return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),
                 "reference": self.reference_spec, "simulation": sim}

@@ -54,6 +54,7 @@ from ..plants.spec import DRAWABLE, PLANT_KEYS, parse_plant, resolve_file
 from ..scenario import (
     CONTROLLER_KEYS,
     ScenarioError,
+    geometry_table,
     parse_controller,
     parse_reference,
     parse_robot,
@@ -435,8 +436,8 @@ def _parse(data: dict) -> Campaign:
             raise CampaignError("[robot]: with [plant] kind = 'mjcf' the robot is the model file's; remove [robot]")
         robot = parse_plant(plant_spec, robot).robot
         g, p = robot.geometry, robot.physics
-        robot_spec = {"r": g.r, "l": g.l, "alpha": list(g.alpha), "m": p.m, "J": p.J, "d": p.d, "phi": p.phi,
-                      "a": list(p.a), "b": list(p.b)}
+        robot_spec = {**geometry_table(g), "m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a),
+                      "b": list(p.b)}
     overrides = _controller_tables(data.get("controller", {}), ctrls, robot)
     reference_spec = data.get("reference", {"kind": "circle"})
     parse_reference(reference_spec)

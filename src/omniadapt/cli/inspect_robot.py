@@ -11,7 +11,8 @@ DESCRIPTION = (
     "the paper's model needs: r, l, alpha, m, J, (d, phi), a, b of (18), the wheels' spin inertia, which actuator "
     "drives the paper's wheel i and with which sign, what u means for this robot, and the findings (errors, "
     "warnings, notes) with the numbers behind them and how to fix them. Use the file in a scenario with [plant] "
-    "kind = \"mjcf\", file = \"ROBOT\".")
+    "kind = \"mjcf\", file = \"ROBOT\". ROBOT may also be a preset (paper, omni4, mecanum4) or a scenario file "
+    "(.toml): then the analytic robot is shown, its wheel layout first.")
 
 
 def add_parser(sub) -> None:
@@ -21,7 +22,8 @@ def add_parser(sub) -> None:
                        epilog="exit status: 0 done (whatever the findings); 2 a file that cannot be read or driven "
                               "(not XML, no free body, no actuated wheel, two free bodies, no rank 3, ...); 130 "
                               "interrupted (Ctrl-C), 143 terminated (SIGTERM): nothing is written.")
-    p.add_argument("robot", metavar="ROBOT", help="path of the .xml (MJCF) or .urdf file")
+    p.add_argument("robot", metavar="ROBOT", help="path of the .xml (MJCF) or .urdf file, a preset (paper, omni4, "
+                   "mecanum4) or a scenario .toml")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--timestep", type=float, default=None, help="replace the model's timestep [s]")
     p.add_argument("--integrator", choices=("euler", "rk4", "implicit", "implicitfast"), default=None,
@@ -46,6 +48,81 @@ def design_findings(plant, sample_time: float | None = None) -> list:
                              reference=paper_reference()))
 
 
+def layout(geometry) -> list[dict]:
+    """Each wheel of ``geometry`` as {x, y, drive_angle, radius, roller_angle} (:class:`omniadapt.model.Wheel`)."""
+    import dataclasses
+
+    return [dataclasses.asdict(w) for w in geometry.wheels]
+
+
+def robot_report(robot) -> dict:
+    """The JSON-safe content of ``omniadapt inspect PRESET --json`` (or a scenario's robot): geometry, wheel layout,
+    physics, whether H^T H is constant (balanced), and the rank-3 margin (H's smallest singular value at theta = 0
+    over its largest)."""
+    import numpy as np
+
+    from ..model import balanced_wheels
+
+    g, p = robot.geometry, robot.physics
+    sv = np.linalg.svd(g.body_rows(), compute_uv=False)
+    return {
+        "geometry": {"r": g.r, "l": g.l, "alpha": list(g.alpha), "form": "(9)" if g.layout is None else "wheels"},
+        "wheels": layout(g),
+        "balanced": balanced_wheels(g),
+        "conditioning": float(sv[-1] / sv[0]),
+        "physics": {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b), "I_w": p.I_w},
+    }
+
+
+def _print_layout(wheels: list[dict]) -> None:
+    print("  wheel layout (contact from P in the body frame; drive direction from the body x-axis; rollers from the "
+          "axle):")
+    for i, w in enumerate(wheels):
+        gamma = math.degrees(w["roller_angle"])
+        kind = "omni" if abs(gamma - 90.0) < 1e-9 else "mecanum" if abs(abs(gamma) % 90.0 - 45.0) < 1e-6 else "rollers"
+        drive = math.degrees(math.remainder(w["drive_angle"], 2 * math.pi))
+        print(f"    {i + 1}: at ({1e3 * w['x']:.1f}, {1e3 * w['y']:.1f}) mm, drives along {drive:.2f} deg, "
+              f"r = {1e3 * w['radius']:.2f} mm, rollers at {gamma:.2f} deg ({kind})")
+
+
+def _analytic_robot(name: str):
+    """The robot of a preset name or of a scenario file's [robot] (nothing else of it is read), or None if
+    ``name`` is neither."""
+    from ..errors import ScenarioError
+    from ..scenario import ROBOT_PRESETS, parse_robot, read_toml
+    from .main import _BadInput
+
+    if name in ROBOT_PRESETS:
+        return ROBOT_PRESETS[name]()
+    if not name.endswith(".toml"):
+        return None
+    try:
+        data = read_toml(name)
+        if not isinstance(data, dict) or "robot" not in data:
+            raise ScenarioError(f"{name}: no [robot] section (or robot = \"<preset>\") to inspect")
+        return parse_robot(data["robot"])
+    except ScenarioError as exc:
+        raise _BadInput(str(exc)) from None
+
+
+def _run_analytic(robot, args: argparse.Namespace) -> int:
+    data = robot_report(robot)
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    g, p = data["geometry"], data["physics"]
+    print(f"{args.robot}: {len(data['wheels'])} wheels, " + (
+        f"the symmetric case of (9): r = {g['r']:.4g} m, l = {g['l']:.4g} m" if g["form"] == "(9)"
+        else "rows of H from each wheel's rolling constraint (docs/wheels.md)"))
+    _print_layout(data["wheels"])
+    print(f"  H^T H {'constant (balanced)' if data['balanced'] else 'depends on theta'}; smallest / largest singular "
+          f"value of H: {data['conditioning']:.3g}")
+    print(f"  physics:  m = {p['m']:.5g} kg, J = {p['J']:.5g} kg m^2 (about the centre of mass), d = {p['d']:.4g} m, "
+          f"phi = {math.degrees(p['phi']):.2f} deg, I_w = {p['I_w']:.4g} kg m^2")
+    print(f"            a = {_nums(p['a'])}, b = {_nums(p['b'])} (18)")
+    return 0
+
+
 def report(plant, sample_time: float | None = None) -> dict:
     """The JSON-safe content of ``omniadapt inspect --json`` for ``plant`` (an MjcfPlant); ``sample_time`` is the
     design checks' (default: the plant's)."""
@@ -60,6 +137,7 @@ def report(plant, sample_time: float | None = None) -> dict:
         "input_meaning": plant.input_meaning,
         "u_max": plant.u_max,
         "wheels": [dict(w) for w in plant.wheel_map],
+        "layout": layout(g),
         "findings": [{"level": f.level, "code": f.code, "message": f.message} for f in plant.findings],
         "design_sample_time": plant.sample_time if sample_time is None else sample_time,
         "design_checks": [{"level": f.level, "code": f.code, "message": f.message}
@@ -74,6 +152,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.sample_time is not None and not (0.0 < args.sample_time <= 1.0):
         raise _BadInput(f"--sample-time {args.sample_time:g}: must be within (0, 1] s")
+    robot = _analytic_robot(args.robot)
+    if robot is not None:
+        return _run_analytic(robot, args)
     try:
         _require_mujoco()
         plant = MjcfPlant(args.robot, timestep=args.timestep, integrator=args.integrator)
@@ -95,10 +176,13 @@ def run(args: argparse.Namespace) -> int:
     P = data["P"]
     print(f"  P (the output's reference point) in the base frame: ({P[0]:.4g}, {P[1]:.4g}, {P[2]:.4g}) m")
     print("  wheels (counter-clockwise from the base x-axis unless wheels=[...] named them):")
+    general = "roller_angle" in data["wheels"][0]
     for w in data["wheels"]:
-        turn = "outward" if w["sign"] > 0 else "inward (omega = -hinge speed)"
+        turn = ("as in the file" if general else "outward") if w["sign"] > 0 else "inward (omega = -hinge speed)"
         print(f"    {w['wheel']}: actuator {w['actuator']!r} on joint {w['joint']!r}, axis {turn}, "
               f"alpha = {math.degrees(w['alpha']):.2f} deg")
+    if general:
+        _print_layout(data["layout"])
     findings = data["findings"]
     print(f"  findings: {len(findings) or 'none'}")
     for f in findings:

@@ -156,6 +156,9 @@ def law_of(controller) -> Law:
                 if isinstance(controller, tuple(_LAWS)) else "")
         raise ValueError(f"cannot export {what} to C: supported are the adaptive laws {names}{hint}")
     _refuse_unknown_options(controller)
+    if controller.geometry.layout is not None:
+        raise ValueError(f"cannot export {type(controller).__name__} to C: its geometry is a general wheel layout "
+                         "(Geometry.from_wheels), and the C code holds the rows of (9) from r, l and alpha")
     return law
 
 
