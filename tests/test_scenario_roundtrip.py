@@ -20,6 +20,10 @@ from omniadapt.scenario import ScenarioError, load_scenario, parse_scenario
 
 ROBOT = {"preset": "paper", "r": 0.07, "l": 0.25, "alpha": [0.1, 2.2, -2.0], "m": 9.0, "J": 12.0, "d": 0.2,
          "phi": 1.0, "a": [0.15, 0.25, 0.35], "b": [0.3, 0.2, 0.1], "I_w": 0.002}
+# A wheel layout replaces r, l and alpha (the two cannot be given together): its round trip is separate.
+ROBOT_WHEELS = {"wheels": [{"x": 0.3, "y": 0.0, "drive_angle": -1.5, "radius": 0.07, "roller_angle": 1.2},
+                           {"x": -0.15, "y": 0.26, "drive_angle": 0.5, "radius": 0.08},
+                           {"x": -0.15, "y": -0.26, "drive_angle": 2.6, "radius": 0.06, "roller_angle": 0.7}]}
 
 LAM = [[3.0, 0.5, 0.0], [0.5, 2.0, 0.0], [0.0, 0.0, 1.5]]
 GAINS = {"Lam": LAM, "k_s": 3.5, "delta": 0.2, "lam0": 0.03, "eps": 0.02, "Gamma_a": [0.5, 0.6, 0.7],
@@ -64,7 +68,8 @@ def _accepted_controller_keys() -> dict[str, set[str]]:
 
 
 def test_accepted_keys_are_all_covered():
-    assert set(ROBOT) == set(scenario.ROBOT_KEYS)
+    assert set(ROBOT) | set(ROBOT_WHEELS) == set(scenario.ROBOT_KEYS)
+    assert {k for w in ROBOT_WHEELS["wheels"] for k in w} == set(scenario.WHEEL_KEYS)
     assert {kind: set(spec) for kind, spec in CONTROLLERS.items()} == _accepted_controller_keys()
     assert set(REFERENCES) == set(REFERENCE_KINDS)
     for kind, spec in REFERENCES.items():
@@ -77,6 +82,15 @@ def _scenario(**sections):
             "simulation": {"t_final": 0.1}}
     data.update(sections)
     return parse_scenario(data)
+
+
+def test_wheel_keys_reach_the_robot():
+    """Each wheel's x, y, drive_angle, radius and roller_angle reach its Wheel (roller_angle pi/2 if absent)."""
+    robot = _scenario(robot={"preset": "paper", **ROBOT_WHEELS}).robot
+    wheels = robot.geometry.layout
+    for w, spec in zip(wheels, ROBOT_WHEELS["wheels"], strict=True):
+        assert dataclasses.asdict(w) == {"roller_angle": math.pi / 2, **spec}
+    assert robot.physics == scenario.paper_robot().physics
 
 
 def test_robot_keys_reach_the_robot():

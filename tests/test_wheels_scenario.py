@@ -108,14 +108,20 @@ def test_inspect_shows_a_presets_wheel_layout(capsys, tmp_path):
 
 def test_a_general_layout_runs_on_numpy_and_reproduces_the_paper():
     """The paper's wheels through Geometry.from_wheels: the compiled path (rows of (9) from r, l, alpha) refuses
-    them and says why; the NumPy run equals the paper robot's to 1e-9 (H differs by round-off, 1e-16)."""
+    them and says why; the NumPy run equals the paper robot's to 1e-9 (H differs by round-off, 1e-16), and so does
+    its Lyapunov series V, whose wheel term (I_w / r^2) |H S|^2 takes the layout's own path."""
+    import dataclasses
+
     paper = paper_robot()
+    paper = dataclasses.replace(paper, physics=dataclasses.replace(paper.physics, I_w=0.004))
     general = Robot(Geometry.from_wheels(paper.geometry.wheels), paper.physics)
     args = (paper_reference(), PAPER_INITIAL_STATE, 1.0)
     res = simulate(general, paper_controller(general.geometry), *args)
     assert res.backend == "numpy" and "a general wheel layout (Geometry.from_wheels)" in res.backend_reason
     ref = simulate(paper, paper_controller(paper.geometry), *args, backend="numpy")
     np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-9)
+    assert res.V is not None and ref.V is not None
+    np.testing.assert_allclose(res.V, ref.V, rtol=1e-9, atol=1e-12)
     with pytest.raises(ValueError, match="backend='numba' does not support this: .*general wheel layout"):
         simulate(general, paper_controller(general.geometry), *args, backend="numba")
 
