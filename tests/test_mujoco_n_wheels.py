@@ -99,3 +99,13 @@ def test_two_seconds_of_open_loop_agree_with_the_analytic_plant(name, share):
     assert travelled > 0.1  # the robot went somewhere
     assert worst < share * travelled
     assert not mj.summary()["contact_lost"] and mj.summary()["failure"] is None
+
+
+def test_a_centre_of_mass_outside_the_support_polygon_is_refused():
+    """Four wheels are statically indeterminate, so the check is geometric: the centre of mass must lie inside the
+    convex hull of the contacts (the mecanum preset's reaches 0.235 m forward)."""
+    robot = N_WHEEL_ROBOTS["mecanum4"]()
+    moved = lambda d: dataclasses.replace(robot, physics=dataclasses.replace(robot.physics, d=d, phi=0.0))  # noqa: E731
+    with pytest.raises(ValueError, match="d = 0.3, phi = 0.0: the centre of mass lies outside the polygon of wheel"):
+        MujocoPlant(moved(0.3))
+    MujocoPlant(moved(0.2))

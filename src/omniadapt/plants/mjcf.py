@@ -38,7 +38,7 @@ import numpy as np
 from .._checks import finite_scalar, positive_scalar, whole_number
 from ..findings import LEVELS, Finding  # noqa: F401  (re-exported: omniadapt.plants.mjcf.Finding)
 from ..model import Geometry, Physics, Robot, Wheel, wheel_gram
-from .mujoco import GRAVITY, MujocoRun, Rig, _require_mujoco, damped_for_settling, static_loads
+from .mujoco import GRAVITY, MujocoRun, Rig, _require_mujoco, damped_for_settling, static_loads, support_margins
 
 #: The largest model file read [bytes]: a robot's MJCF or URDF is kilobytes (meshes are separate files).
 MAX_MODEL_BYTES = 16 << 20
@@ -694,7 +694,8 @@ class MjcfPlant:
         else:  # statically indeterminate: the loads of equally stiff contacts (the least-squares solution)
             A = np.vstack([np.ones(len(ws)), contacts.T])
             loads = np.linalg.lstsq(A, p.m * GRAVITY * np.array([1.0, *com[:2]]), rcond=None)[0]
-            margins, inradius, shape = _polygon_margins(contacts, com[:2])
+            margins, inradius = support_margins(contacts, com[:2])
+            shape = "polygon"
         worst = int(np.argmin(margins))
         if margins[worst] <= 0.0:
             findings.append(Finding("error", "com_outside", f"the centre of mass (d = {p.d:.4g} m, phi = "
@@ -883,18 +884,6 @@ def _triangle_margins(contacts: np.ndarray, com: np.ndarray) -> tuple[list[float
     inradius = abs(u[0] * v[1] - u[1] * v[0]) / sum(
         np.linalg.norm(contacts[i] - contacts[(i + 1) % 3]) for i in range(3))
     return margins, float(inradius), "triangle"
-
-
-def _polygon_margins(contacts: np.ndarray, com: np.ndarray) -> tuple[list[float], float, str]:
-    """The centre of mass's distance inside each edge of the contacts' convex hull, and the distance of the
-    contacts' centre from the nearest edge (the polygon's inradius for a regular one)."""
-    from scipy.spatial import ConvexHull
-
-    hull = ConvexHull(contacts)
-    normals, offsets = hull.equations[:, :2], hull.equations[:, 2]  # n . p + c <= 0 inside, |n| = 1
-    margins = [float(-(nv @ com + c)) for nv, c in zip(normals, offsets, strict=True)]
-    centre = contacts.mean(axis=0)
-    return margins, float(min(-(nv @ centre + c) for nv, c in zip(normals, offsets, strict=True))), "polygon"
 
 
 def _roller_angle(d, w: dict) -> float:

@@ -152,6 +152,30 @@ def static_loads(contacts: np.ndarray, com: np.ndarray, m: float, moment=None, g
     return np.linalg.solve(A, m * rhs)
 
 
+def support_margins(contacts: np.ndarray, com: np.ndarray) -> tuple[list[float], float]:
+    """The distance [m] of ``com`` (2,) inside each edge of the convex hull of ``contacts`` (N, 2) (negative:
+    outside), and the distance of the contacts' centre from the nearest edge (the inradius of a regular polygon).
+
+    Parameters
+    ----------
+    contacts : (N, 2) ndarray
+        Floor contacts, N >= 3 not on one line [m].
+    com : (2,) ndarray
+        The point whose margins are wanted, e.g. the centre of mass over the floor [m].
+
+    Returns
+    -------
+    tuple of (list of float, float)
+    """
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(np.asarray(contacts, dtype=float))
+    normals, offsets = hull.equations[:, :2], hull.equations[:, 2]  # n . p + c <= 0 inside, |n| = 1
+    margins = [float(-(n @ com + c)) for n, c in zip(normals, offsets, strict=True)]
+    centre = np.mean(contacts, axis=0)
+    return margins, float(min(-(n @ centre + c) for n, c in zip(normals, offsets, strict=True)))
+
+
 @dataclass(frozen=True)
 class MujocoPlant:
     """The robot in MuJoCo: a free base on passive-roller omni wheels over a flat floor with Coulomb friction.
@@ -256,6 +280,12 @@ class MujocoPlant:
         if n == 3 and np.min(normal_loads(self.robot)) <= 0.0:
             raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the triangle of wheel "
                              "contacts, so the robot would tip over; move it inside (smaller d)")
+        if n != 3:
+            contacts = np.array([[w.x, w.y] for w in self.robot.geometry.wheels])
+            com = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
+            if min(support_margins(contacts, com)[0]) <= 0.0:
+                raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the polygon of wheel "
+                                 "contacts, so the robot would tip over; move it inside (smaller d)")
         self._layout()  # raises if the base inertia would be negative
         _ = self.wheel_armatures  # raises if the armature and the robot's I_w disagree
         self.model  # noqa: B018  (compiled now, ~10 ms: a model MuJoCo refuses is bad input, named here)
