@@ -17,7 +17,7 @@ import numpy as np
 from omniadapt import Metrics
 
 ADAPTIVE_STATES = tuple(f"theta_hat_{i}" for i in range(1, 8)) + tuple(f"a_hat_{i}" for i in range(1, 4))
-STATE_NAMES = {  # the controllers' STATE_NAMES (issue 8), in the order of xc
+STATE_NAMES = {  # the controllers' STATE_NAMES, in the order of xc
     "SingularityFreeAdaptive": ADAPTIVE_STATES,
     "PureAdaptiveLinearizing": ADAPTIVE_STATES,
     "CertaintyEquivalenceAdaptive": ADAPTIVE_STATES,

@@ -1,4 +1,4 @@
-"""The contracts of issue 8: exact-type dispatch, a user's own controller and plant, one message per stop."""
+"""The architecture's contracts: exact-type dispatch, a user's own controller and plant, one message per stop."""
 
 from __future__ import annotations
 
@@ -180,7 +180,7 @@ def test_layouts_refuse_a_wrong_slot():
 
 def test_the_kernel_cache_is_keyed_by_the_sources(tmp_path):
     """Numba re-checks only a function's own file; the cache folder is named after a hash of every source the
-    compiled code depends on, so an edited kernels.py can never run with a stale loops.py (issue 10's trap)."""
+    compiled code depends on, so an edited kernels.py can never run with a stale loops.py."""
     import subprocess
     import sys
 

@@ -1,4 +1,4 @@
-"""Campaigns on another plant (issue 14): [plant] kind = "mujoco", with its friction, rollers and timestep drawn
+"""Campaigns on another plant: [plant] kind = "mujoco", with its friction, rollers and timestep drawn
 per run. Each stored row equals a run built by hand from the row's values, bit for bit; replay reproduces it and
 writes the drawn plant into its scenario file; bad plant parameters are refused before anything runs."""
 

@@ -1,4 +1,4 @@
-"""ControllerStep cannot be made to read memory it does not own (issue 9, item 1)."""
+"""ControllerStep cannot be made to read memory it does not own."""
 
 from __future__ import annotations
 

@@ -44,7 +44,7 @@ def category(message: str) -> str:
 def test_documented_defaults():
     d = DivergenceLimits()
     assert (d.state, d.voltage, d.min_step) == (1e6, 1e6, 1e-10)
-    # The step budget (steps_per_second, issue 9) and the lost-track bound are not pinned here.
+    # The step budget (steps_per_second) and the lost-track bound are not pinned here.
     assert {f.name for f in fields(DivergenceLimits)} >= {"state", "voltage", "min_step", "steps_per_second"}
 
 
@@ -85,7 +85,7 @@ def test_each_limit_trips_on_its_own(unlimited, mode, backend, limit, level):
         k = int(np.argmax(signal > level))
         assert res.diverged_at == pytest.approx(full.t[k], abs=1e-12)
         # Every sample before the one that tripped is kept. (A voltage trip also records the tripping sample; a
-        # state trip, found after the plant step, does not: see the note of issue 16.)
+        # state trip, found after the plant step, does not.)
         assert len(res.t) == (k + 1 if limit == "voltage" else k)
         grid = len(res.t)
     else:

@@ -2,7 +2,7 @@
 entry point's function): 0 done, 2 bad input, 3 a run of the command's own did not end ok (simulate, replay,
 and reproduce for the proposed law only: the baselines' fates are findings). A campaign's failed runs are
 findings too: `campaign run` exits 0 with them, and counts them in its report. Status 130 (Ctrl-C) is tested
-where the signal is sent: tests/test_hardening_cli.py and tests/test_campaign_interrupt.py; reproduce's 0, with
+where the signal is sent: tests/test_cli_faults.py and tests/test_campaign_interrupt.py; reproduce's 0, with
 its figures, in tests/test_cli.py (test_reproduce_writes_everything)."""
 
 from __future__ import annotations

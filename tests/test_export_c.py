@@ -342,7 +342,7 @@ def test_refuses_an_unknown_option_set_away_from_its_default():
     from omniadapt.export import generate
 
     @dataclass(frozen=True)
-    class WithOption(SingularityFreeAdaptive):  # e-modification: named by issue 10, not implemented
+    class WithOption(SingularityFreeAdaptive):  # e-modification: an option the export does not implement
         e_modification: float = 0.0
 
     g = paper_robot().geometry

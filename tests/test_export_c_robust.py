@@ -1,4 +1,4 @@
-"""The C export of the robust adaptation options (issue 10: deadzone, theta_bounds, a_bounds, sigma), compiled and
+"""The C export of the robust adaptation options (deadzone, theta_bounds, a_bounds, sigma), compiled and
 called through ctypes, against ControllerStep (the compiled kernel), the NumPy reference ``evaluate`` /
 ``project_state`` and a sampled closed loop; and the export-c command with the options in a scenario."""
 
@@ -188,7 +188,7 @@ def test_option_members_hold_the_controllers_values_and_switch_at_run_time(built
 
 
 def test_paper_controllers_carry_no_option_code():
-    """Options off cost nothing: no member, no code, no extra include (the exports of issue 15, unchanged)."""
+    """Options off cost nothing: no member, no code, no extra include (the same files as a law without options)."""
     g = paper_robot().geometry
     for ctrl in (paper_controller(g), PureAdaptiveLinearizing(g, paper_gains()),
                  CertaintyEquivalenceAdaptive(g, paper_gains())):

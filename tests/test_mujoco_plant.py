@@ -1,4 +1,4 @@
-"""MujocoPlant, the contact-rich plant (issue 14): its construction against (8)-(18), its agreement with the
+"""MujocoPlant, the contact-rich plant: its construction against (8)-(18), its agreement with the
 analytic model where the model's assumptions hold, and where they stop holding (slip, lift-off)."""
 
 from __future__ import annotations

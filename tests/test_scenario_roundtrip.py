@@ -25,7 +25,7 @@ LAM = [[3.0, 0.5, 0.0], [0.5, 2.0, 0.0], [0.0, 0.0, 1.5]]
 GAINS = {"Lam": LAM, "k_s": 3.5, "delta": 0.2, "lam0": 0.03, "eps": 0.02, "Gamma_a": [0.5, 0.6, 0.7],
          "Gamma_theta": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7], "theta_hat0": [1.0, 2.0, 0.1, -0.1, 0.2, 0.3, 0.4],
          "a_hat0": [0.2, 0.25, 0.3]}
-# The robust adaptation options (issue 10): theta_hat0, a_hat0 of GAINS lie inside these boxes.
+# The robust adaptation options: theta_hat0, a_hat0 of GAINS lie inside these boxes.
 ROBUST = {"deadzone": True, "theta_bounds": [-5.0, [10.0, 20.0, 3.0, 3.0, 1.0, 1.0, 1.0]],
           "a_bounds": [0.1, [0.5, 0.6, 0.7]], "sigma": 0.02}
 CONTROLLERS = {
@@ -55,7 +55,7 @@ SIMULATION_KEYS = set(SIM_CONTINUOUS) | set(SIM_SAMPLED)
 
 
 def _accepted_controller_keys() -> dict[str, set[str]]:
-    """What the parser accepts per controller kind: the registry's entries (issue 8), else scenario's table."""
+    """What the parser accepts per controller kind: the registry's entries, else scenario's table."""
     try:
         from omniadapt.registry import CONTROLLERS as entries
     except ImportError:

@@ -1,4 +1,4 @@
-"""The adaptive laws as dependency-free C99, for microcontrollers and real-time loops (issue 15).
+"""The adaptive laws as dependency-free C99, for microcontrollers and real-time loops.
 
 ``export_c(controller, out_dir, prefix="oa")`` (or ``omniadapt export-c``) writes ``oa_controller.h``,
 ``oa_controller.c``, ``example_main.c`` and a ``README.md`` with this interface::

@@ -303,7 +303,7 @@ CERTAINTY_EQUIVALENCE_PROJECTION = """\
     }
 """
 
-# -- the robust adaptation options (issue 10, ERRATA 15), only when the controller uses one -----------------------
+# -- the robust adaptation options (ERRATA 15), only when the controller uses one ---------------------------------
 
 ROBUST_HEADER_INCLUDES = """
 #include <math.h> /* INFINITY: the bound of a box the controller does not use */

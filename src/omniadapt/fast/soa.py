@@ -183,9 +183,8 @@ def blocks(nb: int) -> np.ndarray:
     """nb zeroed block buffers, (nb, BLOCK), starting on a 64-byte boundary. Every row of a block is L = 16
     floats (128 bytes), so each vector load and store of a lane loop then falls within one cache line. NumPy
     aligns only to 16 bytes (a large array sits 16 bytes into its pages), and a zmm access that straddles two
-    lines costs about two: main's kernel took 18 % less CPU per run in the same process when its buffer was
-    aligned (notes/soa4.md), and the process-to-process swings of earlier measurements came from this. The bits
-    do not depend on it."""
+    lines costs about two, so an unaligned buffer makes every run slower, by an amount that changes from process
+    to process with where the allocator put it. The bits do not depend on it."""
     buf = np.zeros(nb * BLOCK + 8)
     off = (-buf.ctypes.data % 64) // 8
     return buf[off:off + nb * BLOCK].reshape(nb, BLOCK)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from . import kernels as k
 
-L = 16  # lanes per block: measured best of 8 / 16 / 32 on this AVX-512 machine (notes/soa.md)
+L = 16  # lanes per block: two 512-bit vectors per row; 8 and 32 lanes measured slower on an AVX-512 machine
 
 N_P = k.ROBOT.size  # kernels.P_* layout (encode.robot_params)
 N_C = max(k.ADAPTIVE.size, k.ORACLE_LAYOUT.size)  # kernels.C_* or O_* layout

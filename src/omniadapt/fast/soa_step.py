@@ -105,7 +105,7 @@ jit = njit(cache=not FAST, error_model="numpy", fastmath=FASTMATH)
 lane = njit(inline="always", error_model="numpy", fastmath=FASTMATH)
 # Sums of products are written as explicit fused multiply-adds (vecmath.fma), in both builds: one instruction
 # instead of two, and the same bits wherever the expression is compiled (lanes, twin, any process), which
-# fastmath's 'contract' does not promise. Measured -11 % CPU per run on the IEEE build (notes/soa3.md).
+# fastmath's 'contract' does not promise. It also costs less CPU per run on the IEEE build.
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -183,7 +183,7 @@ def _heading_trig(B, nl, row):
     round; when some lane needs more (a heading within |x| 2^-16 of a multiple of pi/2 other than 0, beyond
     SINCOS_RANGE or NaN), the block takes the full sincos in a second pass. Either way each lane gets the bits
     of sincos(its heading), whatever its block mates do (lane independence; the twin runs the same code). A
-    heading held near k pi/2 (k != 0) so pays both passes, about +3 % of a sample (notes/soa3.md)."""
+    heading held near k pi/2 (k != 0) so pays both passes, a few per cent of a sample more."""
     far = 0
     for j in range(nl):
         st, ct, exact = sincos_round1(B[row * L + j])

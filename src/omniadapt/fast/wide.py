@@ -45,8 +45,8 @@ def inline_into_callers(typingctx):
     """Mark the calling function ``alwaysinline`` (a no-op value): LLVM inlines it into each compiled caller, where
     constant arguments specialise it (a flag that selects loads or stores folds away). This is the cheap way to
     write one lane loop out several times: Numba's own inline="always" copies the IR once per call site, and
-    its cost grew fast (the stage-angle trig, with its sincos fix-up, written out three times in rk4_L took
-    8 s more to compile, notes/soa4.md).
+    compile time grows fast with the copies (the stage-angle trig, with its sincos fix-up, written out three times
+    in rk4_L, takes seconds more to compile).
     The bits do not change: inlining moves no IEEE operation."""
 
     def codegen(context, builder, signature, args):

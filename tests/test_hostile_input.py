@@ -1,4 +1,4 @@
-"""Hostile input (issue 9): scenario decoding, float fields of the Python API, and a fuzz test of the parser.
+"""Hostile input: scenario decoding, float fields of the Python API, and a fuzz test of the parser.
 
 Every bad input gets one line naming what is wrong: ``ScenarioError`` from the parser, ``ValueError`` from the
 API. Nothing here simulates.

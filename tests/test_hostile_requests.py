@@ -1,7 +1,6 @@
-"""simulate / simulate_batch under hostile requests (issue 9): budgets, honest status, interrupts, small items.
+"""simulate / simulate_batch under hostile requests: budgets, honest status, interrupts, small items.
 
-Written ahead of the simulate-side work (the lead's part of issue 9) as xfail(strict=True) and unmarked when it
-landed. The reproducers are the issue's. Cases that used to hang run on the NumPy backend under an alarm, so that a
+Cases that could hang run on the NumPy backend under an alarm, so that a
 regression fails in seconds instead of hanging (a compiled loop would not see the alarm until it returns).
 """
 

@@ -1,4 +1,4 @@
-"""The command line under interrupts, bad output folders, full disks and hostile files (issue 9).
+"""The command line under interrupts, bad output folders, full disks and hostile files.
 
 The CLI cases run as real subprocesses of ``python -m omniadapt``; a few rollback cases call ``main()`` in-process
 with a fault injected where a subprocess could not reach.
@@ -525,7 +525,7 @@ def test_full_disk_exits_2_naming_the_file_and_leaves_no_partial_file(tmp_path):
     ("[simulation]\nt_final = 1.0\n".encode("utf-16"), "is UTF-16 text"),
     (b"[robot]\npreset = 'paper'\nm = " + b"9" * 400, "[robot] m = <an integer of 400 digits>: too large"),
     (b"[simulation]\nx0 = " + b"[" * 1000 + b"]" * 1000, "nested 1000 deep"),
-], ids=["dev-zero", "utf-16", "400-digit-m", "nested-1000"])  # binary and more: test_hardening_input, in-process
+], ids=["dev-zero", "utf-16", "400-digit-m", "nested-1000"])  # binary and more: test_hostile_input, in-process
 def test_hostile_scenario_files_exit_2_with_one_line(tmp_path, content, message):
     path = "/dev/zero"
     if content is not None:
