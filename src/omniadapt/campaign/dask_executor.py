@@ -39,7 +39,7 @@ from typing import Any
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from .._checks import describe
-from ..fast.soa_layout import L as LANES
+from ..simulation.batch import runs_to_fill
 from .distributions import CampaignError
 from .executors import ChunkJob, ChunkResult, error_result, run_chunk, series_mode, whole_blocks
 from .spec import Campaign
@@ -154,14 +154,15 @@ class LocalWorker(WorkerPlugin):
 
 
 def probe_jobs(campaign: Campaign, pairs: list[tuple[int, str]], n: int) -> list[ChunkJob]:
-    """Up to ``n`` jobs of LANES draws each, the first draws among ``pairs``: the first tasks, one per worker,
-    which time the per-run cost. A full block of the SoA kernel: one draw alone would time 16 lanes' work as one
-    run's and size the tasks 16 times too small."""
-    draws = sorted({d for d, _ in pairs})[:LANES * max(n, 1)]
+    """Up to ``n`` jobs of one SoA block's draws each (:func:`_lanes`), the first draws among ``pairs``: the first
+    tasks, one per worker, which time the per-run cost. A full block of the SoA kernel: one draw alone would time
+    16 lanes' work as one run's and size the tasks 16 times too small."""
+    lanes = _lanes()
+    draws = sorted({d for d, _ in pairs})[:lanes * max(n, 1)]
     design = campaign.design()
     jobs = []
-    for lo in range(0, len(draws), LANES):
-        block = set(draws[lo:lo + LANES])
+    for lo in range(0, len(draws), lanes):
+        block = set(draws[lo:lo + lanes])
         jobs.append(ChunkJob(campaign=campaign, chunk_id=-1 - len(jobs), pairs=tuple(p for p in pairs if p[0] in block),
                              params=campaign.draw_params(block, design), series=series_mode(campaign)))
     return jobs
@@ -185,7 +186,12 @@ def chunk_for(per_run: float, n_controllers: int, n_pending: int, threads: int,
     task_seconds = max(task_seconds, 2.0 * threads * CLIENT_TASK_SECONDS)
     by_time = task_seconds / max(per_run, 1e-6)
     balance = math.ceil(n_pending / (TASKS_PER_THREAD * max(threads, 1)))
-    return whole_blocks(int(min(by_time, balance, max_chunk)), n_controllers, LANES)  # one thread per worker
+    return whole_blocks(int(min(by_time, balance, max_chunk)), n_controllers, _lanes())
+
+
+def _lanes() -> int:
+    """Runs that fill the SoA kernel on one thread (a task runs on one thread of its worker)."""
+    return runs_to_fill("soa", threads=1)
 
 
 def _connect_reason(exc: BaseException) -> str:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import replace_durably
-from ..simulation.batch import runs_to_fill
+from ..simulation.batch import runs_to_fill, serving_kernel
 from .distributions import CampaignError
 from .executors import ChunkJob, make_executor, series_mode
 from .spec import Campaign, load_campaign
@@ -75,11 +75,14 @@ def default_chunk(campaign: Campaign) -> int:
 
 
 def campaign_kernel(campaign: Campaign) -> str:
-    """The batch kernel that sizes the campaign's chunks (see :func:`omniadapt.simulation.batch.runs_to_fill`):
-    "simulate" for a plant stepped from Python, "soa" when every run goes to the SoA kernel, else "scalar"."""
-    if campaign.normalized.get("plant") is not None:
-        return "simulate"
-    return "soa" if _soa_served(campaign) else "scalar"
+    """The batch kernel that sizes the campaign's chunks, as simulation answers it
+    (:func:`omniadapt.simulation.batch.serving_kernel`; :func:`~omniadapt.simulation.batch.runs_to_fill` its
+    unit)."""
+    from .. import registry
+
+    n = campaign.normalized
+    kernels = [registry.CONTROLLERS[c].kernel for c in campaign.controllers]
+    return serving_kernel(kernels, n["simulation"].get("mode", "continuous"), analytic=n.get("plant") is None)
 
 
 def chunk_unit(campaign: Campaign) -> int:
@@ -94,19 +97,6 @@ def chunk_unit(campaign: Campaign) -> int:
 def whole_units(runs: int, unit: int) -> int:
     """``runs`` rounded down to whole units, and at least one."""
     return max(unit, runs - runs % unit)
-
-
-def _soa_served(campaign: Campaign) -> bool:
-    """Whether every run of the campaign goes to the SoA kernel (sampled, analytic plant, SoA controller kinds)."""
-    from .. import registry
-    from ..fast import soa
-    from ..fast.registry import CONTROLLER_KERNELS
-
-    n = campaign.normalized
-    if n["simulation"].get("mode") != "sampled" or n.get("plant") is not None:
-        return False
-    kernels = [registry.CONTROLLERS[c].kernel for c in campaign.controllers]
-    return all(k in CONTROLLER_KERNELS and CONTROLLER_KERNELS[k].kind in soa.KINDS for k in kernels)
 
 
 def next_chunk(runs: int, seconds: float, n_controllers: int, unit: int | None = None) -> int:

@@ -255,6 +255,7 @@ def _replay(args: argparse.Namespace) -> int:
     from .._format import printable
     from ..campaign import CampaignError
     from ..campaign.replay import ReplayMismatchWarning, replay, scenario_of
+    from ..plots import plot_result
     from .outdir import SIMULATE_FILES, OutputFolder
     from .output import dump_json, metrics_row, save_figure
 
@@ -272,7 +273,7 @@ def _replay(args: argparse.Namespace) -> int:
             result = replay(args.dir, args.draw, args.controller)
         out.write("run.csv", result.to_csv)
         for kind in ("errors", "voltages", "path"):
-            save_figure(out, result.plot(kind), kind)
+            save_figure(out, plot_result(result, kind), kind)
         info = result.options["campaign"]
         options = {k: v for k, v in result.options.items() if k not in ("rng_state", "campaign")}
         out.write("summary.json", lambda path: dump_json(path, {"replay": info, "result": metrics_row(result),

@@ -103,10 +103,10 @@ def _simulate(args: argparse.Namespace) -> int:
         advance(bar, "run.csv")
         from pathlib import Path
 
-        from ..plots import default_title
+        from ..plots import default_title, plot_result
 
         for kind in ("errors", "voltages", "path"):
-            save_figure(out, result.plot(kind, default_title(kind, result, Path(args.scenario).name)), kind)
+            save_figure(out, plot_result(result, kind, default_title(kind, result, Path(args.scenario).name)), kind)
         advance(bar, "figures")
         if args.animate:
             skipped: list[str] = []

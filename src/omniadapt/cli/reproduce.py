@@ -100,9 +100,10 @@ def _reproduce(out: OutputFolder, mode: str, animate: bool, frames: int) -> dict
             out.write(f"{name}.csv", results[name].to_csv)
             advance(bar, name)
         proposed, pure = results["proposed"], results["pure_adaptive"]
-        save_figure(out, proposed.plot("errors", "Tracking errors of the proposed design (Fig. 3)"), "fig3")
-        save_figure(out, proposed.plot("voltages", "Driving voltages of the proposed design (Fig. 4)"), "fig4")
-        from ..plots import comparison, path, voltages
+        from ..plots import comparison, path, plot_result, voltages
+
+        save_figure(out, plot_result(proposed, "errors", "Tracking errors of the proposed design (Fig. 3)"), "fig3")
+        save_figure(out, plot_result(proposed, "voltages", "Driving voltages of the proposed design (Fig. 4)"), "fig4")
 
         save_figure(out, voltages(_closer_look(robot, ctrls["pure_adaptive"], pure, mode),
                                   "Driving voltages of pure adaptive control (Fig. 5)"), "fig5")
@@ -154,7 +155,7 @@ def reproduce_mujoco(out: OutputFolder | str | os.PathLike, *, animate: bool = F
         with OutputFolder(out, overwrite=overwrite) as folder:
             return reproduce_mujoco(folder, animate=animate, frames=frames, horizon=horizon, **plant_options)
     from ..plants.mujoco import MujocoPlant
-    from ..plots import path, plant_comparison, voltages
+    from ..plots import path, plant_comparison, plot_result, voltages
 
     robot = paper_robot()
     mj = MujocoPlant(robot, **plant_options)
@@ -173,8 +174,8 @@ def reproduce_mujoco(out: OutputFolder | str | os.PathLike, *, animate: bool = F
     for name, res in runs.items():
         out.write(f"{name}.csv", res.to_csv)
     res = runs["mujoco_proposed"]
-    save_figure(out, res.plot("errors", "Tracking errors on the MuJoCo plant (Fig. 3)"), "fig3")
-    save_figure(out, res.plot("voltages", "Driving voltages of the proposed design, MuJoCo plant (Fig. 4)"), "fig4")
+    save_figure(out, plot_result(res, "errors", "Tracking errors on the MuJoCo plant (Fig. 3)"), "fig3")
+    save_figure(out, plot_result(res, "voltages", "Driving voltages of the proposed design, MuJoCo plant (Fig. 4)"), "fig4")
     save_figure(out, voltages(_closer_look(mj, pure, runs["mujoco_pure_adaptive"], "sampled"),
                               "Driving voltages of pure adaptive control, MuJoCo plant (Fig. 5)"), "fig5")
     save_figure(out, path(res, "Section IV path on the MuJoCo plant, proposed design"), "path")

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-# Below |x/delta| = 1e-3 the series rho(x)/x = (x/delta^2)(1 - u^2/2 + u^4/6 - ...) is exact to u^6/24 < 1e-19
-# relative, while -expm1(-u^2)/x would lose all digits once u^2 underflows (|x| ~ 1e-300).
-_SERIES_BELOW = 1e-3
+from ..conventions import SERIES_BELOW
 
 
 def rho(x: np.ndarray | float, delta: float) -> np.ndarray:
@@ -49,4 +47,4 @@ def rho_over_x(x: np.ndarray | float, delta: float) -> np.ndarray:
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         direct = -np.expm1(-u * u) / x
         series = (u / delta) * (1.0 - u * u * (0.5 - u * u / 6.0))
-    return np.where(np.abs(u) < _SERIES_BELOW, series, direct)
+    return np.where(np.abs(u) < SERIES_BELOW, series, direct)

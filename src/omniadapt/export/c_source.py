@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import re
 
+from ..conventions import SERIES_BELOW
+
 #: The prefix the templates are written with.
 DEFAULT_PREFIX = "oa"
 
@@ -202,13 +204,13 @@ void oa_update(const oa_params *p, oa_state *s, double t,
 
 SINGULARITY_FREE_HELPERS = """
 /* rho(z)/z of (26) without dividing 0 by 0 (ERRATA 7), as controllers/switching.rho_over_x: below
- * |z/delta| = 1e-3 the series (z/delta^2)(1 - q^2/2 + q^4/6) is exact to q^6/24 < 1e-19 relative. */
+ * |z/delta| = @SERIES_BELOW@ the series (z/delta^2)(1 - q^2/2 + q^4/6) is exact to q^6/24 < 1e-19 relative. */
 static double rho_over_z(double z, double rho_bar, double delta)
 {
     double q = z / delta;
-    return fabs(q) < 1e-3 ? (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0)) : rho_bar / z;
+    return fabs(q) < @SERIES_BELOW@ ? (q / delta) * (1.0 - q * q * (0.5 - q * q / 6.0)) : rho_bar / z;
 }
-"""
+""".replace("@SERIES_BELOW@", repr(SERIES_BELOW))  # repr: the shortest literal that reads back as the same double
 
 SINGULARITY_FREE = """\
     /* u = u_a + u_r of (27)-(28) with the update laws (30), as controllers/singularity_free.py. */

@@ -13,6 +13,7 @@ from numba import njit
 
 from ..controllers import CertaintyEquivalenceAdaptive, paper_gains
 from ..controllers.robust import PROJECTION_BAND
+from ..conventions import SERIES_BELOW, Stop
 from ..model import paper_robot
 from .layout import Layout, Workspace, dataclass_slots
 
@@ -21,8 +22,9 @@ from .layout import Layout, Workspace, dataclass_slots
 SF, PURE, CE, ORACLE, PID = 0, 1, 2, 3, 4
 REF_CIRCLE, REF_EIGHT, REF_QUINTIC, REF_SPLINE = 0, 1, 2, 3
 
-# Why a run stopped: the values of omniadapt.simulation.status.Stop (a test checks they agree).
-OK, NONFINITE_U, BIG_U, BAD_STATE, SMALL_STEP, MAX_STEPS = 0, 1, 2, 3, 4, 5
+# Why a run stopped: conventions.Stop, as plain ints (module globals Numba compiles as constants).
+OK, NONFINITE_U, BIG_U, BAD_STATE, SMALL_STEP, MAX_STEPS = (int(s) for s in (Stop.OK, Stop.NONFINITE_U, Stop.BIG_U,
+                                                               Stop.BAD_STATE, Stop.SMALL_STEP, Stop.MAX_STEPS))
 
 # Layouts, derived from the dataclass fields they mirror (fast/layout.py). The robot: its physics and geometry,
 # then cos/sin of alpha_i and of phi, so that one sin and one cos of theta per call give every angle by the
@@ -77,7 +79,6 @@ WS_SIZE = Workspace.SIZE
 JIT = dict(cache=True, error_model="numpy", inline="always")
 KERNEL = dict(cache=True, error_model="numpy")
 
-SERIES_BELOW = 1e-3  # as controllers.switching._SERIES_BELOW
 MAX_DIAG = 18  # the most diagnostics any controller writes (SF: six 3-vectors)
 
 

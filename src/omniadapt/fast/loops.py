@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..conventions import FILTER_ALPHA_BETA, FILTER_LOWPASS, FILTER_NONE
 from .kernels import (
     BAD_STATE,
     BIG_U,
@@ -44,7 +45,6 @@ N_ACC = 24
 # Slots of a velocity filter's state (simulation/filters.py): v_hat (3), its rate (3), 1 once started.
 F_VHAT, F_RATE, F_STARTED = 0, 3, 6
 N_FILTER = 7
-FILTER_NONE, FILTER_LOWPASS, FILTER_ALPHA_BETA = 0, 1, 2  # VelocityFilter.code()
 
 # Slots of the continuous loop's carried state.
 K_T, K_H, K_STEPS, K_RHS, K_GRID, K_ROWS, K_STARTED, K_PEAK = 0, 1, 2, 3, 4, 5, 6, 7  # K_PEAK: |u| that tripped

@@ -44,6 +44,7 @@ import numba
 import numpy as np
 from numba import njit
 
+from ..conventions import draw_noise
 from . import kernels as k
 from . import loops, soa_step
 from .soa_layout import (
@@ -324,7 +325,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     with the whole horizon at once (``mstride``: the metrics' stride, default ``stride``; ``velocity_filter``: a
     simulation.filters.VelocityFilter or None): ``noise`` (the run's scale (std_xi, std_xi_dot), as RunSpec.noise) and
     ``rngs`` (one numpy Generator per run) give measurement noise, drawn window by window with
-    simulation.spec.draw_noise's formula, so each run sees the stream simulate() would draw. Returns
+    conventions.draw_noise, so each run sees the stream simulate() would draw. Returns
     (acc (m, loops.N_ACC), status codes, stop times, rows, series) with series None or (T, X, XC, U, D) as
     sampled_batch_chunk writes them.
     """
@@ -366,7 +367,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
             else:
                 ref = np.empty((k1 - k0, 9))
                 reference_table(rkind, R, Ts, k0, k1, ref)
-            nz = (np.stack([g.standard_normal((k1 - k0, 6)) * scale for g in rngs]) if scale is not None
+            nz = (np.stack([draw_noise(scale, g, k1 - k0) for g in rngs]) if scale is not None
                   else np.zeros((1, 0, 6)))
             args = (ref, nz, ridx, k0, k1, n, stride, mstride, sub, Ts, u_lim, fkind, fcoef, robust, lim_state,
                     lim_volt, settle_tol, final_from, series, nd, T, X, XC, U, D, done)

@@ -296,10 +296,49 @@ def simulate_batch(
 KERNELS = ("auto", "scalar", "soa", "soa_fast")
 
 
-def runs_to_fill(kernel: str) -> int:
-    """Runs of one kind that one batch call needs to keep every thread of ``kernel`` busy: the SoA kernels'
-    lanes on every thread (a padding lane costs as much as a run), one run per thread on the scalar kernel, and
-    one run where runs go one :func:`simulate` call after another (``"simulate"``: a plant stepped from Python)."""
+def serving_kernel(kernels: Sequence[str | None], mode: str, analytic: bool) -> str:
+    """The kernel that serves batches of these controllers by default (``kernel="auto"``), for sizing work
+    before any run is prepared (a campaign's chunks).
+
+    Parameters
+    ----------
+    kernels : sequence of str or None
+        The controllers' compiled kernel names (``registry.CONTROLLERS[kind].kernel``; None: none).
+    mode : str
+        "sampled" or "continuous".
+    analytic : bool
+        Whether the plants are analytic (Robots); any other plant is stepped from Python.
+
+    Returns
+    -------
+    str
+        "simulate" (a plant stepped from Python, or a controller without a compiled kernel: one :func:`simulate`
+        call after another), "soa" (sampled runs whose kinds the SoA kernel serves), else "scalar".
+    """
+    from ..fast.registry import CONTROLLER_KERNELS
+
+    if not analytic or any(name not in CONTROLLER_KERNELS for name in kernels):
+        return "simulate"
+    if mode == "sampled" and all(CONTROLLER_KERNELS[name].kind in soa.KINDS for name in kernels):
+        return "soa"
+    return "scalar"
+
+
+def runs_to_fill(kernel: str, threads: int | None = None) -> int:
+    """Runs of one kind that one batch call needs to keep every thread of ``kernel`` busy.
+
+    Parameters
+    ----------
+    kernel : str
+        "soa" or "soa_fast" (its lanes on every thread: a padding lane costs as much as a run), "scalar" (one run
+        per thread), or "simulate" (runs go one :func:`simulate` call after another: one run).
+    threads : int, optional
+        The batch threads; by default this process's (``numba.get_num_threads()``).
+
+    Returns
+    -------
+    int
+    """
     import numba
 
     from ..fast.soa_layout import L
@@ -308,7 +347,8 @@ def runs_to_fill(kernel: str) -> int:
         return 1
     if kernel not in KERNELS or kernel == "auto":
         raise ValueError(f"kernel = {describe(kernel)}: must be one of 'scalar', 'soa', 'soa_fast', 'simulate'")
-    return (L if kernel in ("soa", "soa_fast") else 1) * numba.get_num_threads()
+    threads = numba.get_num_threads() if threads is None else threads
+    return (L if kernel in ("soa", "soa_fast") else 1) * threads
 
 
 def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:

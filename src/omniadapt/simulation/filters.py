@@ -22,8 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import describe, positive_scalar
+from ..conventions import FILTER_CODES
 
-KINDS = ("lowpass", "alpha_beta")
+KINDS = tuple(FILTER_CODES)
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ class VelocityFilter:
 
     def code(self) -> int:
         """The kind as the compiled loop's integer (0 is no filter)."""
-        return KINDS.index(self.kind) + 1
+        return FILTER_CODES[self.kind]
 
     def record(self) -> dict:
         return {"kind": self.kind, "cutoff": self.cutoff}

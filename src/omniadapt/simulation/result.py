@@ -201,8 +201,23 @@ class SimResult:
         return path
 
     def plot(self, kind: str = "errors", title: str | None = None):
-        """A Matplotlib figure of this run (``kind``: errors, voltages, path; ``title`` defaults to one naming the
-        controller): see :mod:`omniadapt.plots`."""
-        from .. import plots
+        """A Matplotlib figure of this run: ``omniadapt.plots.plot_result(self, kind, title)``.
+
+        Kept as a method because the README and the tutorials promise ``res.plot("errors")``. The plotting lives in
+        the presentation layer (:mod:`omniadapt.plots`), imported here only when called, so that the simulation
+        layer neither loads Matplotlib nor depends on plots at import time.
+
+        Parameters
+        ----------
+        kind : str
+            "errors", "voltages" or "path".
+        title : str, optional
+            The figure's title; by default one naming the run's controller.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from .. import plots  # the one upward import of the simulation layer, at call time (see above)
 
         return plots.plot_result(self, kind, title)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .. import conventions
 from .._checks import broadcast_vector, positive_scalar, vector, whole_number
 from .filters import VelocityFilter, check_velocity_filter
 
@@ -280,4 +281,4 @@ def draw_noise(noise, rng, n: int) -> np.ndarray:
     the same however the run is chunked, so every backend and the batch see the same noise."""
     if noise is None:
         return np.zeros((0, 6))
-    return rng.standard_normal((n, 6)) * np.concatenate(noise)
+    return conventions.draw_noise(np.concatenate(noise), rng, n)
