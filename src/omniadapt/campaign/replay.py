@@ -54,8 +54,9 @@ def scenario_of(out_dir: str | Path, draw: int, controller: str) -> dict:
 
 
 def _kernel_option(kernel: str) -> dict:
-    """Ask simulate_batch for the compiled kernel that stored the row (a row replays bit for bit only on its own kernel). A row run one by one through
-    simulate ("simulate": a plant or controller without a batch kernel) gets that path again by itself."""
+    """Ask simulate_batch for the compiled kernel that stored the row (a row replays bit for bit only on its own
+    kernel). A row run one by one through simulate ("simulate": a plant or controller without a batch kernel) gets
+    that path again by itself."""
     if kernel in KERNELS and kernel != "auto":
         return {"kernel": kernel}
     return {}

@@ -175,7 +175,8 @@ def reproduce_mujoco(out: OutputFolder | str | os.PathLike, *, animate: bool = F
         out.write(f"{name}.csv", res.to_csv)
     res = runs["mujoco_proposed"]
     save_figure(out, plot_result(res, "errors", "Tracking errors on the MuJoCo plant (Fig. 3)"), "fig3")
-    save_figure(out, plot_result(res, "voltages", "Driving voltages of the proposed design, MuJoCo plant (Fig. 4)"), "fig4")
+    save_figure(out, plot_result(res, "voltages", "Driving voltages of the proposed design, MuJoCo plant (Fig. 4)"),
+                "fig4")
     save_figure(out, voltages(_closer_look(mj, pure, runs["mujoco_pure_adaptive"], "sampled"),
                               "Driving voltages of pure adaptive control, MuJoCo plant (Fig. 5)"), "fig5")
     save_figure(out, path(res, "Section IV path on the MuJoCo plant, proposed design"), "path")
