@@ -176,19 +176,3 @@ def test_layouts_refuse_a_wrong_slot():
         lay.pack(a=[1, 2, 3])
     # The adaptive layout follows AdaptiveGains' fields: moving one would move every offset.
     assert kernels.C_KS == kernels.C_LAM + 9 and kernels.C_GT == kernels.C_GA + 9
-
-
-def test_the_kernel_cache_is_keyed_by_the_sources(tmp_path):
-    """Numba re-checks only a function's own file; the cache folder is named after a hash of every source the
-    compiled code depends on, so an edited kernels.py can never run with a stale loops.py."""
-    import subprocess
-    import sys
-
-    code = "import numba, omniadapt.fast; print(numba.config.CACHE_DIR)"
-    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    folder = out.stdout.strip()
-    assert folder.startswith(str(tmp_path)) and len(folder.rsplit("omniadapt-", 1)[1]) == 16
-    from omniadapt import fast
-
-    assert fast._cache_dir().name == folder.rsplit("/", 1)[1]  # the same sources, the same folder

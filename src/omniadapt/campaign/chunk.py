@@ -13,13 +13,13 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from .. import metric_table
 from ..controllers.feasibility import DesignWarning
 from ..simulation import simulate, simulate_batch
-from ..simulation.metrics import Metrics
 from .build import RunBuilder, RunSpec
 from .spec import Campaign
 
-METRIC_NAMES = tuple(f for f in Metrics.__dataclass_fields__ if f not in ("status", "diverged_at"))
+METRIC_NAMES = tuple(m.name for m in metric_table.METRICS)  # the fields of Metrics after status and diverged_at
 
 
 # A row's keys: the run's, then what its outcome fills in (an outcome is a tuple of values until its row).

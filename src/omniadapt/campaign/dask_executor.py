@@ -103,8 +103,10 @@ def worker_info() -> dict[str, Any]:
     """What a worker reports before it gets work: pid, library versions, Numba's thread count and cache dir."""
     import numba
 
+    from .._numba_cache import cache_base
+
     return {"pid": os.getpid(), "versions": _versions(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
-            "numba_cache_dir": numba.config.CACHE_DIR}
+            "numba_cache_dir": str(cache_base())}
 
 
 def compile_job(job: ChunkJob) -> ChunkJob:

@@ -14,6 +14,7 @@ import json
 import math
 from pathlib import Path
 
+from .. import metric_table
 from .._files import replace_durably
 from . import figures
 from .distributions import CampaignError
@@ -22,8 +23,6 @@ from .store import open_store
 from .summary import GRID_CELLS_MAX, STATUSES, json_safe, summarize
 
 FIGURES_DIR = "figures"
-EFFORT_UNITS = {"rms_error": "m or rad", "max_abs_voltage": "V", "control_energy": "V² s", "total_variation": "V",
-                "saturation_fraction": "fraction of time"}
 PNG_DPI = 110
 CSS = """body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
 table{border-collapse:collapse;margin:.6em 0 1.4em;font-size:13px}th,td{border:1px solid #ccc;padding:3px 7px;
@@ -268,9 +267,19 @@ def _outcomes_table(s: dict) -> str:
     return _table(head, body, id="outcomes") + "<p>Final error in m or rad (max over axes).</p>"
 
 
+def _effort_unit(name: str) -> str:
+    """The unit of a summarised metric's percentiles, as the report prints it ("" for a name the table lacks: a
+    summary written by another version)."""
+    try:
+        unit = metric_table.metric(name).summary_unit()
+    except KeyError:
+        return ""
+    return "fraction" if unit == "1" else unit.replace("^2", "²")
+
+
 def _effort_table(campaign, s: dict) -> str:
     effort = s["effort_metrics"]
-    body = [[html.escape(name) if i == 0 else "", html.escape(label), EFFORT_UNITS.get(k, ""),
+    body = [[html.escape(name) if i == 0 else "", html.escape(label), html.escape(_effort_unit(k)),
              *[_fmt(e[k][q]) for q in ("p50", "p95", "p99", "max")]]
             for name, e in s["controllers"].items() for i, (k, label) in enumerate(effort.items())]
     out = ("<p>Effort and error over the runs that reached t_final:</p>"

@@ -23,15 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import metric_table
 from .distributions import CampaignError
 from .store import open_store
 
-METRICS = {
-    "final_error": "final error",
-    "rms_error": "RMS error (max over axes)",
-    "max_abs_voltage": "peak |u|",
-    "success": "success (1 ok, 0 otherwise)",
-}
+# The metrics analysed, with their labels (the metric table's; success is the run's status as 1 or 0).
+METRICS = {**{name: metric_table.metric(name).summary_label()
+              for name in ("final_error", "rms_error", "max_abs_voltage")},
+           "success": "success (1 ok, 0 otherwise)"}
 INDEX_KEYS = ("S1", "S1_conf", "ST", "ST_conf")
 CONF_LEVEL = 0.95
 RESAMPLES = 200  # bootstrap resamples of the base points: the interval's own error is a few % of its width

@@ -21,7 +21,6 @@ folder, released when the process ends however it ends), so a second ``--resume`
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import json
 import operator
@@ -29,13 +28,11 @@ import os
 import re
 import sqlite3
 import time
-import types
-import typing
 from importlib import metadata
 from pathlib import Path
 
+from .. import metric_table
 from .._files import replace_durably
-from ..simulation.metrics import Metrics
 from .distributions import CampaignError
 from .spec import MAX_RUNS, Campaign, canonical_hash, from_normalized, value_picker
 
@@ -47,13 +44,9 @@ except ImportError:  # not POSIX: no lock (two runs on one store then fail at th
 STORE_NAME = "campaign.sqlite"
 NAN = float("nan")
 FORMAT = "1"
-AXES = ("x", "y", "theta")
+AXES = metric_table.AXES
 LIBRARIES = ("omniadapt", "numpy", "numba", "scipy")
-# Errors are max_i |e_i| or per axis [x, y, theta]: metres for x, y and radians for theta.
-METRIC_UNITS = {"rms_error": "m, m, rad", "max_error": "m, m, rad", "final_error": "m or rad (max over axes)",
-                "final_error_axes": "m, m, rad", "settling_time": "s", "control_energy": "V^2 s",
-                "max_abs_voltage": "V", "total_variation": "V", "tv_per_second": "V/s", "saturation_fraction": "1",
-                "lost_track_at": "s", "diverged_at": "s"}
+METRIC_UNITS = {**{m.name: m.unit for m in metric_table.METRICS}, "diverged_at": "s"}
 
 
 @functools.cache  # reading package metadata takes milliseconds, and the versions do not change in a process
@@ -67,20 +60,13 @@ def versions() -> dict[str, str]:
     return dict(_versions())
 
 
-@functools.cache  # typing.get_type_hints takes about 0.5 ms, and the layout is fixed
+@functools.cache  # the layout is fixed in a process
 def metric_layout() -> tuple[tuple[str, int | None, str], ...]:
-    """(Metrics field, axis index or None, column) for every stored metric."""
-    hints = typing.get_type_hints(Metrics)
+    """(Metrics field, axis index or None, column) for every stored metric: the rows of the metric table, a per-axis
+    one as three columns ``name_x``, ``name_y``, ``name_theta``."""
     out = []
-    for f in dataclasses.fields(Metrics):
-        if f.name in ("status", "diverged_at"):
-            continue
-        hint = hints[f.name]  # tuple[float, float, float], possibly "| None"
-        options = typing.get_args(hint) if typing.get_origin(hint) in (typing.Union, types.UnionType) else (hint,)
-        if any(typing.get_origin(h) is tuple for h in options):
-            out += [(f.name, i, f"{f.name}_{ax}") for i, ax in enumerate(AXES)]
-        else:
-            out.append((f.name, None, f.name))
+    for m in metric_table.METRICS:
+        out += [(m.name, i, f"{m.name}_{ax}") for i, ax in enumerate(AXES)] if m.per_axis else [(m.name, None, m.name)]
     return tuple(out)
 
 

@@ -25,20 +25,23 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import metric_table
 from .chunk import METRIC_NAMES
 from .stats import percentiles, prcc, spearman, wilson
 
 STATUSES = ("ok", "lost_track", "diverged", "error")
 WORST = 10
 GRID_CELLS_MAX = 10_000  # a larger grid's cells are left to the store (a table nobody reads, megabytes of HTML)
-# Metrics summarised by percentiles over the runs that reached t_final: (label, getter).
-EFFORT = {
-    "rms_error": ("RMS error, max over axes", lambda r: _max_over_axes(r["rms_error"])),
-    "max_abs_voltage": ("peak |u|", lambda r: r["max_abs_voltage"]),
-    "control_energy": ("control energy", lambda r: r["control_energy"]),
-    "total_variation": ("total variation of u", lambda r: r["total_variation"]),
-    "saturation_fraction": ("time in saturation", lambda r: r["saturation_fraction"]),
-}
+
+
+def _getter(m: metric_table.Metric):
+    """A row's value of ``m``, one number: the largest axis of a per-axis metric."""
+    return (lambda r: _max_over_axes(r[m.name])) if m.per_axis else (lambda r: r[m.name])
+
+
+# Metrics summarised by percentiles over the runs that reached t_final (the table's summarised rows):
+# name -> (label, getter).
+EFFORT = {m.name: (m.summary_label(), _getter(m)) for m in metric_table.METRICS if m.summarised}
 
 
 def _max_over_axes(values) -> float | None:
@@ -80,8 +83,9 @@ def summarize(store, out_dir: str | Path | None = None) -> dict:
     out_dir = Path(out_dir) if out_dir is not None else store.out_dir
     rows = store.runs()
     names = list(campaign.parameter_names)
-    u_max_set = "u_max" in campaign.normalized["simulation"] or "u_max" in names
-    effort = {k: v for k, v in EFFORT.items() if k in METRIC_NAMES and (k != "saturation_fraction" or u_max_set)}
+    options = set(campaign.normalized["simulation"]) | set(names)  # a metric that needs an option: only with it
+    effort = {k: v for k, v in EFFORT.items()
+              if k in METRIC_NAMES and metric_table.metric(k).needs in (None, *options)}
     controllers, sensitivity, worst = {}, {}, {}
     for ctrl in campaign.controllers:
         sub = [r for r in rows if r["controller"] == ctrl]

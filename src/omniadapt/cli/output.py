@@ -6,14 +6,8 @@ import json
 import math
 from pathlib import Path
 
+from .. import metric_table
 from .._format import fmt
-
-# Metrics that need recorded rows: none without rows (errors, peak voltage), or an interval, i.e. two rows (an
-# integral or a variation over time). Where they mean nothing, summary.json says null, never 0.
-_NEED_ROWS = {"final_error": 1, "final_error_axes": 1, "max_error": 1, "rms_error": 1, "max_abs_voltage": 1,
-              "settling_time": 1, "control_energy": 2, "total_variation": 2}
-
-_AXES = ("final_error_axes", "max_error", "rms_error")  # per-axis fields: a list of three even when empty
 
 
 def save_figure(out, fig, stem: str) -> None:
@@ -48,36 +42,35 @@ def dump_json(path: Path, data: dict) -> None:
 
 
 def metrics_row(result) -> dict:
-    """The summary fields of one run (JSON-safe)."""
+    """The summary fields of one run (JSON-safe): its status, when it diverged, its message, then every metric of
+    the metric table. A metric that needs more recorded rows than the run has (none: errors, peak voltage; two: an
+    integral or a variation over time) is null, never 0, and a per-axis one then a list of three nulls."""
     m = result.metrics()
-    row = {
-        "status": result.status,
-        "diverged_at": result.diverged_at,
-        "message": result.message,
-        "lost_track_at": m.lost_track_at,
-        "final_error": m.final_error,
-        "final_error_axes": None if m.final_error_axes is None else list(m.final_error_axes),
-        "max_error": None if m.max_error is None else list(m.max_error),
-        "rms_error": None if m.rms_error is None else list(m.rms_error),
-        "max_abs_voltage": m.max_abs_voltage,
-        "settling_time": m.settling_time,
-        "control_energy": m.control_energy,
-        "total_variation": m.total_variation,
-        "tv_per_second": m.tv_per_second,
-        "saturation_fraction": m.saturation_fraction,
-    }
+    row = {"status": result.status, "diverged_at": result.diverged_at, "message": result.message}
     rows = len(result.t)
-    for key, need in _NEED_ROWS.items():
-        if rows < need:
-            row[key] = [None, None, None] if key in _AXES else None
+    for metric in metric_table.METRICS:
+        value = getattr(m, metric.name)
+        if rows < metric.rows:
+            value = [None] * len(metric_table.AXES) if metric.per_axis else None
+        elif metric.per_axis and value is not None:
+            value = list(value)
+        row[metric.name] = value
     return {k: _json_safe(v) for k, v in row.items()}
+
+
+def short_unit(unit: str) -> str:
+    """A unit of the metric table as a terminal column header writes it: "m, m, rad" -> "m/m/rad", "m or rad (max
+    over axes)" -> "m|rad", a fraction "1" -> "0-1"."""
+    unit = unit.split(" (")[0].replace(", ", "/").replace(" or ", "|")
+    return "0-1" if unit == "1" else unit
 
 
 #: The terminal table's columns: metrics_row's key and its unit (errors per axis are x/y/theta in m/m/rad, and
 #: final_error, the largest |e_i|, is in m or rad).
-TABLE_COLUMNS = (("status", ""), ("diverged_at", "s"), ("final_error", "m|rad"), ("rms_error", "m/m/rad"),
-                 ("max_abs_voltage", "V"), ("settling_time", "s"), ("control_energy", "V^2 s"),
-                 ("tv_per_second", "V/s"), ("saturation_fraction", "0-1"))
+TABLE_COLUMNS = (("status", ""), ("diverged_at", "s"), *(
+    (name, short_unit(metric_table.metric(name).unit))
+    for name in ("final_error", "rms_error", "max_abs_voltage", "settling_time", "control_energy", "tv_per_second",
+                 "saturation_fraction")))
 
 
 def header(name: str, unit: str) -> str:

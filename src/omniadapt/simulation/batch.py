@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import metric_table
 from .._checks import describe, positive_scalar, whole_number
 from .._interrupt import checkpoint
 from ..controllers.feasibility import DesignWarning
@@ -113,23 +114,42 @@ def _seeds(seed, n: int, noise_std) -> list:
     return list(np.random.SeedSequence(int(seed)).spawn(n))
 
 
+def _axes(acc: np.ndarray, slot: int) -> tuple[float, float, float]:
+    return tuple(float(v) for v in acc[slot:slot + 3])  # Metrics hold Python floats
+
+
+# How each metric of omniadapt.metric_table.METRICS is read out of the streaming accumulator of fast/loops (the
+# compiled twin of metrics_from_arrays), from (acc, rows, span [s], reached: not diverged, u_max). A row of the table
+# without its entry here is a KeyError at the first batch, never a metric silently missing.
+_FROM_ACCUMULATOR = {
+    "rms_error": lambda acc, rows, span, reached, u_max: tuple(
+        float(np.sqrt(v / rows)) for v in acc[loops.A_SUMSQ:loops.A_SUMSQ + 3]),
+    "max_error": lambda acc, rows, span, reached, u_max: _axes(acc, loops.A_MAXE),
+    "final_error": lambda acc, rows, span, reached, u_max: max(_axes(acc, loops.A_FINAL)) if reached else None,
+    "final_error_axes": lambda acc, rows, span, reached, u_max: _axes(acc, loops.A_FINAL) if reached else None,
+    "settling_time": lambda acc, rows, span, reached, u_max: (
+        float(acc[loops.A_SETTLE]) if reached and acc[loops.A_PENDING] != 1.0 else None),
+    "control_energy": lambda acc, rows, span, reached, u_max: float(acc[loops.A_ENERGY]),
+    "max_abs_voltage": lambda acc, rows, span, reached, u_max: float(acc[loops.A_MAXU]),
+    "total_variation": lambda acc, rows, span, reached, u_max: float(acc[loops.A_TV]),
+    "tv_per_second": lambda acc, rows, span, reached, u_max: float(acc[loops.A_TV]) / span if span > 0.0 else None,
+    "saturation_fraction": lambda acc, rows, span, reached, u_max: (
+        None if u_max is None else float(acc[loops.A_SAT] / rows)),
+}
+
+
 def _metrics_from_accumulator(acc: np.ndarray, status: str, t_div: float | None, t_lost: float | None,
                               u_max: float | None = None) -> Metrics:
-    """Metrics from the streaming accumulator of fast/loops (the compiled twin of metrics_from_arrays)."""
+    """Metrics from the streaming accumulator of fast/loops, one read-out per row of the metric table
+    (lost_track_at is the batch's own: ``t_lost``)."""
     rows = acc[loops.A_ROWS]
     if rows == 0:
-        return Metrics(status, t_div, None, None, None, None, None, None, None, None, t_lost)
-    span = float(acc[loops.A_PREV_T] - acc[loops.A_FIRST_T])  # Metrics hold Python floats
-    final = None if status == "diverged" else tuple(float(v) for v in acc[loops.A_FINAL:loops.A_FINAL + 3])
-    settle = None if status == "diverged" or acc[loops.A_PENDING] == 1.0 else float(acc[loops.A_SETTLE])
-    return Metrics(status=status, diverged_at=t_div,
-                   rms_error=tuple(float(np.sqrt(v / rows)) for v in acc[loops.A_SUMSQ:loops.A_SUMSQ + 3]),
-                   max_error=tuple(float(v) for v in acc[loops.A_MAXE:loops.A_MAXE + 3]),
-                   final_error=None if final is None else max(final), final_error_axes=final,
-                   settling_time=settle, control_energy=float(acc[loops.A_ENERGY]),
-                   max_abs_voltage=float(acc[loops.A_MAXU]), total_variation=float(acc[loops.A_TV]),
-                   lost_track_at=t_lost, tv_per_second=float(acc[loops.A_TV]) / span if span > 0.0 else None,
-                   saturation_fraction=None if u_max is None else float(acc[loops.A_SAT] / rows))
+        return Metrics(status, t_div, lost_track_at=t_lost)
+    span = float(acc[loops.A_PREV_T] - acc[loops.A_FIRST_T])
+    reached = status != "diverged"
+    values = {m.name: _FROM_ACCUMULATOR[m.name](acc, rows, span, reached, u_max)
+              for m in metric_table.METRICS if m.name != "lost_track_at"}
+    return Metrics(status, t_div, lost_track_at=t_lost, **values)
 
 
 def simulate_batch(

@@ -7,67 +7,37 @@ row (fast/loops.metrics_add) and is tested against it.
 from __future__ import annotations
 
 import functools
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, field, make_dataclass
 
 import numpy as np
+
+from .. import metric_table
 
 FINAL_WINDOW = 10.0  # [s] final_error is taken over the last FINAL_WINDOW seconds
 SETTLE_TOL = 0.01  # [m or rad] settling: max_i |e_i| stays below this
 
 
-@dataclass(frozen=True)
-class Metrics:
-    """Metrics of one run. Errors per axis are [x, y, theta] in [m, m, rad]. A field that means nothing for the
-    run is None: the final error and settling time of a diverged run, everything of a run with no rows.
-    Errors and effort of a diverged run cover only the time before it diverged.
+def _metrics_class(table) -> type:
+    """The frozen dataclass of a run's metrics: ``status``, ``diverged_at``, then one field per row of ``table``
+    (omniadapt.metric_table.METRICS), its docstring from the rows."""
+    lines = ["Metrics of one run. Errors per axis are [x, y, theta] in [m, m, rad]. A field that means nothing for the",
+             "run is None: the final error and settling time of a diverged run, everything of a run with no rows.",
+             "Errors and effort of a diverged run cover only the time before it diverged. The fields are those of",
+             "omniadapt.metric_table.METRICS, in its order.", "", "Parameters", "----------",
+             "status : str", '    "ok", "diverged" or "lost_track".',
+             "diverged_at : float or None", "    Time the run diverged [s], else None."]
+    fields_ = [("status", str), ("diverged_at", float | None, field(default=None))]
+    for m in table:
+        lines += [f"{m.name} : {'(x, y, theta)' if m.per_axis else 'float'} or None", f"    {m.doc} [{m.unit}]"]
+        fields_.append((m.name, tuple[float, float, float] | None if m.per_axis else float | None,
+                        field(default=None)))
+    cls = make_dataclass("Metrics", fields_, frozen=True, namespace={
+        "__doc__": "\n".join(lines) + "\n", "as_dict": lambda self: asdict(self)})
+    cls.__module__ = __name__  # pickled and documented as omniadapt.simulation.metrics.Metrics
+    return cls
 
-    Parameters
-    ----------
-    status : str
-        "ok", "diverged" or "lost_track".
-    diverged_at : float or None
-        Time the run diverged [s], else None.
-    rms_error : (x, y, theta) or None
-        Root-mean-square error per axis [m, m, rad].
-    max_error : (x, y, theta) or None
-        Largest ``|e_i|`` per axis [m, m, rad].
-    final_error : float or None
-        ``max_i |e_i|`` over the last ``final_window`` seconds (the whole run if shorter) [m or rad].
-    final_error_axes : (x, y, theta) or None
-        The same per axis [m, m, rad].
-    settling_time : float or None
-        The first time after which ``max_i |e_i|`` stays below ``settle_tol`` [s] (None if never).
-    control_energy : float or None
-        int ||u||^2 dt [V^2 s].
-    max_abs_voltage : float or None
-        The peak ``|u_i|`` applied [V], or, for a run stopped by the voltage limit, the ``|u|`` that tripped it.
-    total_variation : float or None
-        sum_k ||u_k+1 - u_k||_1 [V] (chattering). It is taken over the recorded rows, so it depends on the output
-        grid: a grid coarser than the sample time sees only part of a sample-to-sample chatter.
-    lost_track_at : float or None
-        The first time the error passed the lost-track bound [s] (status "lost_track"), else None.
-    tv_per_second : float or None
-        total_variation / (t_last - t_first) [V/s], the chattering per second of run (None with a single row).
-    saturation_fraction : float or None
-        The fraction of rows at which some ``|u_i|`` is at the limit u_max (None when the run had no u_max).
-    """
 
-    status: str
-    diverged_at: float | None
-    rms_error: tuple[float, float, float] | None
-    max_error: tuple[float, float, float] | None
-    final_error: float | None
-    final_error_axes: tuple[float, float, float] | None
-    settling_time: float | None
-    control_energy: float | None
-    max_abs_voltage: float | None
-    total_variation: float | None
-    lost_track_at: float | None = None
-    tv_per_second: float | None = None
-    saturation_fraction: float | None = None
-
-    def as_dict(self) -> dict[str, object]:
-        return asdict(self)
+Metrics = _metrics_class(metric_table.METRICS)
 
 
 def compute_metrics(result, *, final_window: float = FINAL_WINDOW, settle_tol: float = SETTLE_TOL) -> Metrics:
@@ -98,7 +68,7 @@ def metrics_from_arrays(t, e, u, status: str, diverged_at: float | None, *, peak
     """Metrics of recorded rows: times t (n,), errors e (n, 3), applied voltages u (n, 3) (saturated at u_max,
     if the run had one)."""
     if len(t) == 0:
-        return Metrics(status, diverged_at, None, None, None, None, None, None, peak_voltage, None, lost_track_at)
+        return Metrics(status, diverged_at, max_abs_voltage=peak_voltage, lost_track_at=lost_track_at)
     abs_e = np.abs(e)
     final_axes = settling = None
     if status != "diverged":
