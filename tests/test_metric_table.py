@@ -69,7 +69,8 @@ ADD_METRIC = textwrap.dedent("""
     metrics.metrics_from_arrays = with_mean
     batch._FROM_ACCUMULATOR["mean_abs_voltage"] = lambda acc, rows, span, reached, u_max: float(acc[loops.A_MAXU]) / 2
     from omniadapt.cli.main import main
-    sys.exit(main(sys.argv[1:]))
+    args = " ".join(sys.argv[1:]).split(" :: ")  # the commands, one after another in this process
+    sys.exit(max(main(command.split()) for command in args))
 """)
 
 SCENARIO = """robot = "paper"
@@ -103,6 +104,7 @@ m = {dist = "uniform", low = 9.0, high = 11.0}
 
 
 def _cli(tmp_path: Path, *args: str) -> None:
+    """The command lines ``args`` (joined by "::") in one process that has added the metric."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC), os.environ.get("PYTHONPATH", "")])}
     done = subprocess.run([sys.executable, "-c", ADD_METRIC, *args], cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=900)
@@ -112,10 +114,9 @@ def _cli(tmp_path: Path, *args: str) -> None:
 def test_a_metric_added_to_the_table_reaches_every_output(tmp_path):
     (tmp_path / "run.toml").write_text(SCENARIO)
     (tmp_path / "study.toml").write_text(CAMPAIGN)
-    _cli(tmp_path, "simulate", "run.toml", "--out", "run")
+    _cli(tmp_path, "simulate", "run.toml", "--out", "run", "::", "campaign", "run", "study.toml", "--out", "study")
     result = json.loads((tmp_path / "run" / "summary.json").read_text())["result"]
     assert result["mean_abs_voltage"] > 0.0  # computed on the run's rows, not a placeholder
-    _cli(tmp_path, "campaign", "run", "study.toml", "--out", "study")
     db = sqlite3.connect(tmp_path / "study" / "campaign.sqlite")
     try:
         columns = [row[1] for row in db.execute("PRAGMA table_info(runs)")]
