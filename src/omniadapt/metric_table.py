@@ -4,7 +4,8 @@ Everything that names a metric is derived from :data:`METRICS`: the fields of
 :class:`omniadapt.simulation.Metrics` (in this order), the read-out of the compiled accumulator
 (``simulation.batch``), the campaign store's columns and units, the campaign's ``summary.json`` and report, and the
 ``result`` of the command line's ``summary.json``. Adding a metric is one row here, its computation in
-``simulation.metrics.metrics_from_arrays`` and one accumulation line in the compiled loops.
+``simulation.metrics.metrics_from_arrays`` (the reference), one accumulation line in the compiled loops and its
+read-out of their accumulator (``simulation.batch._FROM_ACCUMULATOR``: a row without one is a KeyError).
 
 This module sits below every other one (it imports nothing of omniadapt), so any layer may read it.
 """
