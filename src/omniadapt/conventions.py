@@ -28,7 +28,7 @@ class Stop(IntEnum):
 
     @property
     def status(self) -> str:
-        """"ok" or "diverged" (lost_track is decided from the recorded errors, see simulation.result.run_status)."""
+        """"ok" or "diverged" (lost_track is decided from the recorded errors, by simulation.simulate.assemble)."""
         return "ok" if self is Stop.OK else "diverged"
 
     def message(self, limits, value: float | None = None) -> str:
