@@ -44,6 +44,7 @@ import numba
 import numpy as np
 from numba import njit
 
+from ..conventions import draw_noise
 from . import kernels as k
 from . import loops, soa_step
 from .soa_layout import (
@@ -183,9 +184,8 @@ def blocks(nb: int) -> np.ndarray:
     """nb zeroed block buffers, (nb, BLOCK), starting on a 64-byte boundary. Every row of a block is L = 16
     floats (128 bytes), so each vector load and store of a lane loop then falls within one cache line. NumPy
     aligns only to 16 bytes (a large array sits 16 bytes into its pages), and a zmm access that straddles two
-    lines costs about two: main's kernel took 18 % less CPU per run in the same process when its buffer was
-    aligned (notes/soa4.md), and the process-to-process swings of earlier measurements came from this. The bits
-    do not depend on it."""
+    lines costs about two, so an unaligned buffer makes every run slower, by an amount that changes from process
+    to process with where the allocator put it. The bits do not depend on it."""
     buf = np.zeros(nb * BLOCK + 8)
     off = (-buf.ctypes.data % 64) // 8
     return buf[off:off + nb * BLOCK].reshape(nb, BLOCK)
@@ -325,7 +325,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     with the whole horizon at once (``mstride``: the metrics' stride, default ``stride``; ``velocity_filter``: a
     simulation.filters.VelocityFilter or None): ``noise`` (the run's scale (std_xi, std_xi_dot), as RunSpec.noise) and
     ``rngs`` (one numpy Generator per run) give measurement noise, drawn window by window with
-    simulation.spec.draw_noise's formula, so each run sees the stream simulate() would draw. Returns
+    conventions.draw_noise, so each run sees the stream simulate() would draw. Returns
     (acc (m, loops.N_ACC), status codes, stop times, rows, series) with series None or (T, X, XC, U, D) as
     sampled_batch_chunk writes them.
     """
@@ -367,7 +367,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
             else:
                 ref = np.empty((k1 - k0, 9))
                 reference_table(rkind, R, Ts, k0, k1, ref)
-            nz = (np.stack([g.standard_normal((k1 - k0, 6)) * scale for g in rngs]) if scale is not None
+            nz = (np.stack([draw_noise(scale, g, k1 - k0) for g in rngs]) if scale is not None
                   else np.zeros((1, 0, 6)))
             args = (ref, nz, ridx, k0, k1, n, stride, mstride, sub, Ts, u_lim, fkind, fcoef, robust, lim_state,
                     lim_volt, settle_tol, final_from, series, nd, T, X, XC, U, D, done)
