@@ -39,7 +39,11 @@ CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items(
 ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b", "I_w")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
                    "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track", "budget")
-SECTIONS = ("robot", "plant", "controller", "reference", "simulation")
+SECTIONS = ("robot", "plant", "controller", "reference", "simulation", "sensing")
+# [sensing]: the keys of omniadapt.simulation.Sensing, with their TOML types.
+SENSING_TYPES = {"delay_samples": "int", "encoder_cpr": "int", "pose_rate": "number", "pose_latency": "number",
+                 "pose_std": "matrix", "imu_std": "number", "imu_bias": "number", "estimator": "string",
+                 "cutoff": "number", "process_std": "number"}
 
 
 @dataclass(frozen=True)
@@ -244,6 +248,39 @@ def parse_simulation(spec: dict) -> tuple[np.ndarray, float, dict[str, Any]]:
     return x0, t_final, opts
 
 
+def parse_sensing(spec: object, options: dict[str, Any], t_final: float):
+    """The [sensing] table as an ``omniadapt.simulation.Sensing`` (None if no element is on), checked against the
+    [simulation] options it needs (sampled mode; a seed for its noise; its sample time and horizon)."""
+    from .simulation.sensing import Sensing
+
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"[sensing] must be a table with keys {', '.join(SENSING_TYPES)}")
+    _unknown("sensing", spec, tuple(SENSING_TYPES))
+    for key, value in spec.items():
+        _check_type("sensing", key, value, SENSING_TYPES[key])
+    conv = {k: tuple(v) if isinstance(v, list) else v for k, v in spec.items()}
+
+    def build(factory, **kwargs):  # Sensing names its keys "sensing.<key>": the section prefix says it once
+        try:
+            return factory(**kwargs)
+        except (ValueError, TypeError) as exc:
+            raise ScenarioError(f"[sensing] {str(exc).removeprefix('sensing.')}") from None
+
+    sensing = build(Sensing, **conv)
+    if not sensing.active:
+        return None
+    if options.get("mode", "continuous") != "sampled":
+        raise ScenarioError("[sensing] needs [simulation] mode = \"sampled\": encoders, cameras, IMU, estimators "
+                            "and delays are sampled by nature")
+    if sensing.random and "seed" not in options:
+        raise ScenarioError("[sensing] pose_std and imu_std need [simulation] seed = <integer> so the noise is "
+                            "reproducible")
+    sample_time = options.get("sample_time", 1e-3)
+    if isinstance(sample_time, float) and sample_time > 0.0 and math.isfinite(t_final):
+        build(sensing.check, sample_time=sample_time, t_final=t_final)
+    return sensing
+
+
 # TOML strings and comments, whose brackets do not nest (multi-line forms first, so that they win).
 _NOT_CODE = re.compile(r'"""(?:[^"\\]|\\.|"(?!""))*"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*',
                        re.DOTALL)
@@ -370,6 +407,10 @@ def _parse(data: dict) -> Scenario:
     controller = parse_controller(data.get("controller", {"kind": "proposed"}), robot)
     reference = parse_reference(data.get("reference", {"kind": "circle"}))
     x0, t_final, options = parse_simulation(data.get("simulation", {}))
+    if "sensing" in data:
+        sensing = parse_sensing(data["sensing"], options, t_final)
+        if sensing is not None:
+            options["sensing"] = sensing
     if getattr(plant, "u_max", None) is not None and "u_max" not in options:
         options["u_max"] = plant.u_max  # the model's ctrlrange
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,

@@ -9,6 +9,8 @@ import numpy as np
 
 from ..model import Robot, forward_dynamics
 
+_RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
+
 
 @dataclass(frozen=True)
 class AnalyticPlant:
@@ -46,18 +48,37 @@ class AnalyticPlant:
 class _AnalyticRun:
     def __init__(self, plant: AnalyticPlant, x0: np.ndarray) -> None:
         self.plant, self.x = plant, x0
+        self.phi: np.ndarray | None = None  # wheel angles, integrated once wheel_angles() has been asked for
 
     def output(self) -> np.ndarray:
         return self.x.copy()
+
+    def wheel_angles(self) -> np.ndarray:
+        """The wheel angles [rad] (N,) since the first call (0 then): (8) integrated by the same RK4 stages as
+        the state (the rigid plant does not slip)."""
+        if self.phi is None:
+            self.phi = np.zeros(self.plant.robot.n_wheels)
+        return self.phi.copy()
+
+    def _wheel_speeds(self, Y: np.ndarray) -> np.ndarray:
+        """omega = H(theta) xi_dot / r of (8) at each row of the states Y (m, 6): (m, N)."""
+        g = self.plant.robot.geometry
+        ang = Y[:, 2:3] + np.asarray(g.alpha)
+        return (np.sin(ang) * Y[:, 3:4] - np.cos(ang) * Y[:, 4:5] - g.l * Y[:, 5:6]) / g.r
 
     def step(self, u: np.ndarray, dt: float) -> None:
         n = self.plant.substeps
         h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
         for _ in range(n):
             k1 = f(x)
-            k2 = f(x + 0.5 * h * k1)
-            k3 = f(x + 0.5 * h * k2)
-            k4 = f(x + h * k3)
+            x2 = x + 0.5 * h * k1
+            k2 = f(x2)
+            x3 = x + 0.5 * h * k2
+            k3 = f(x3)
+            x4 = x + h * k3
+            k4 = f(x4)
+            if self.phi is not None:
+                self.phi = self.phi + (h / 6.0) * (_RK4_WEIGHTS @ self._wheel_speeds(np.array([x, x2, x3, x4])))
             x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         self.x = x
 

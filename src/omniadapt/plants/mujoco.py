@@ -686,6 +686,13 @@ class MujocoRun:
         """Whether each wheel touches the floor now (some roller in contact), shape (N,) bool."""
         return self.data.sensordata[self._sensor] > 0.0
 
+    def wheel_angles(self) -> np.ndarray:
+        """Each wheel's hinge angle now [rad], shape (N,), signed as (8) (r d/dt = (H xi_dot)_i without slip):
+        what a wheel encoder reads, slip included."""
+        m = self.model
+        qpos = [int(m.jnt_qposadr[m.dof_jntid[dof]]) for dof in self._wheel_dof_list]
+        return self._wheel_sign * self.data.qpos[qpos]
+
     def _record(self) -> None:
         """Fold the current slip, contact and tilt into the run's diagnostics (plain floats: ~3 us a step)."""
         d = self.data

@@ -3,6 +3,7 @@
 from .batch import BatchResult, BatchRun, simulate_batch
 from .metrics import Metrics, compute_metrics
 from .result import SimResult
+from .sensing import Sensing
 from .simulate import Budget, DivergenceLimits, output_grid, simulate
 from .status import Stop
 
@@ -12,6 +13,7 @@ __all__ = [
     "Budget",
     "DivergenceLimits",
     "Metrics",
+    "Sensing",
     "SimResult",
     "Stop",
     "compute_metrics",

@@ -20,6 +20,7 @@ from .metrics import FINAL_WINDOW, lost_track_at, off_track_at
 from .raw import RawRun
 from .result import SimResult
 from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run, output_grid
+from .sensing import Sensing, as_sensing
 from .status import Stop, lost_track_message, off_track_message
 
 __all__ = ["DEFAULT_ATOL", "DEFAULT_RTOL", "Budget", "DivergenceLimits", "output_grid", "simulate"]
@@ -43,6 +44,7 @@ def simulate(
     rng: np.random.Generator | None = None,
     plant_substeps: int = 1,
     velocity_filter: dict | None = None,
+    sensing: Sensing | dict | None = None,
     limits: DivergenceLimits | None = None,
     budget: Budget | None = None,
     backend: str = "auto",
@@ -92,6 +94,11 @@ def simulate(
     velocity_filter : {"kind": "lowpass" | "alpha_beta", "cutoff": Hz}, optional
         Sampled mode only: filter the measured velocity before the controller sees it (see
         ``omniadapt.simulation.filters``). The recorded state is the plant's true state, never filtered.
+    sensing : Sensing or dict, optional
+        Sampled mode only: the sensing chain between plant and controller (encoders and odometry, a pose sensor,
+        an IMU, an estimator, a delay; see ``omniadapt.simulation.sensing``), with ``rng`` when it draws noise.
+        A run with any element on takes the NumPy path (a plant stepped from Python keeps its controller on the
+        compiled kernel), and ``backend_reason`` says so.
     limits : DivergenceLimits, optional
         When a run stops as diverged, or counts as having lost track (default: ``DivergenceLimits()``).
     budget : Budget, optional
@@ -115,10 +122,12 @@ def simulate(
         With ``status`` "ok", "diverged" or "lost_track" (and ``diverged_at``, ``message``); what was computed up
         to a divergence is kept.
     """
-    plant, fp, backend, reason = prepare(plant, controller, reference, mode, method, plant_substeps, backend)
+    plant, fp, backend, reason = prepare(plant, controller, reference, mode, method, plant_substeps, backend,
+                                         sensing=sensing)
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
-                     limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
+                     limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter,
+                     sensing=sensing)
     rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     design_warnings(plant, controller, reference, sample_time=spec.sample_time if mode == "sampled" else None,
                     u_max=spec.u_max, horizon=spec.t_final)  # DesignWarning only: the run is unchanged
@@ -146,9 +155,10 @@ def simulate(
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
-def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None):
+def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None, sensing=None):
     """Check the objects of a run and pick the backend: (plant, FastPlan or None, backend name, reason); ``memo``
-    as in :func:`omniadapt.simulation.backends.numba.plan`."""
+    as in :func:`omniadapt.simulation.backends.numba.plan`. A sensing chain with any element on runs on the NumPy
+    path (the compiled loops have no sensing chain)."""
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'auto', 'numba' or 'numpy'")
     check_controller(controller)
@@ -161,6 +171,11 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
         raise ValueError(str(exc)) from None
     if backend == "numpy":
         return plant, None, "numpy", ""
+    if mode == "sampled" and as_sensing(sensing) is not None:
+        reason = "the sensing chain runs on the NumPy path only (the compiled loops have none)"
+        if backend == "numba":
+            raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
+        return plant, None, "numpy", reason
     fp, reason = numba_backend.plan(plant, controller, reference, mode, method, memo)
     if fp is None and backend == "numba":
         raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")

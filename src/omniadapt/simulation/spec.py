@@ -13,6 +13,7 @@ import numpy as np
 
 from .._checks import broadcast_vector, positive_scalar, vector, whole_number
 from .filters import VelocityFilter, check_velocity_filter
+from .sensing import Sensing, as_sensing, check_sensing
 
 SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
 
@@ -128,6 +129,7 @@ class RunSpec:
     rtol: float | None = None
     atol: float | None = None
     velocity_filter: VelocityFilter | None = None
+    sensing: Sensing | None = None  # None unless some element is on
     extra: dict = field(default_factory=dict)
 
     @property
@@ -153,6 +155,8 @@ class RunSpec:
         else:
             out.update(sample_time=self.sample_time, plant_substeps=self.plant_substeps,
                        velocity_filter=None if self.velocity_filter is None else self.velocity_filter.record())
+            if self.sensing is not None:  # only then: a run without it records what it always did
+                out["sensing"] = self.sensing.record()
         return {**out, **self.extra}
 
 
@@ -190,7 +194,7 @@ def row_stride(output_dt: float, t_final: float, sample_time: float) -> int:
 
 def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45", rtol=DEFAULT_RTOL,
               atol=DEFAULT_ATOL, output_dt=0.01, u_max=None, noise_std=None, rng=None, plant_substeps=1,
-              limits=None, budget=None, numpy_path=False, velocity_filter=None) -> RunSpec:
+              limits=None, budget=None, numpy_path=False, velocity_filter=None, sensing=None) -> RunSpec:
     """Validate the options of a run (each failure a ValueError naming the argument) and check its budget."""
     if mode not in ("continuous", "sampled"):
         raise ValueError(f"mode = {mode!r}: must be 'continuous' or 'sampled'")
@@ -216,6 +220,9 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
             raise ValueError(f"plant_substeps = {plant_substeps!r} has no meaning in mode='continuous'")
         if velocity_filter is not None:
             raise ValueError("velocity_filter needs mode='sampled': it filters the measurement once per sample")
+        if as_sensing(sensing) is not None:
+            raise ValueError("sensing needs mode='sampled': encoders, cameras, IMU, estimators and delays are "
+                             "sampled by nature; set mode='sampled' (or drop sensing)")
         if method not in SOLVER_NAMES:
             raise ValueError(f"method = {method!r}: must be one of {', '.join(SOLVER_NAMES)}")
         rtol, atol = positive_scalar("rtol", rtol), positive_scalar("atol", atol)
@@ -243,7 +250,8 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
                   "use a larger output_dt or a shorter t_final")
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
                    budget=budget, sample_time=sample_time, plant_substeps=plant_substeps,
-                   velocity_filter=check_velocity_filter(velocity_filter, sample_time))
+                   velocity_filter=check_velocity_filter(velocity_filter, sample_time),
+                   sensing=check_sensing(sensing, sample_time, t_final, rng))
 
 
 def check_plant(plant, spec: RunSpec) -> None:

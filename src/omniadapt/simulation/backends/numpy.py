@@ -107,7 +107,8 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
 
 
 def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
-    """Sample k at t_k = k T: measure (true state + noise, then the velocity filter, if any), evaluate the
+    """Sample k at t_k = k T: measure (true state + noise, then the velocity filter, then the sensing chain, if
+    any: :mod:`omniadapt.simulation.sensing`), evaluate the
     controller, record (every stride-th sample, the last, and the one that diverges; the true state), hold u over
     [t_k, t_k+1] while the plant steps, advance xc by forward Euler (then the controller's projection, if it has
     one)."""
@@ -118,6 +119,7 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
     stop, t_stop, peak = Stop.OK, None, None
     noise = np.zeros((0, 6))
     vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
+    chain = start_sensing(spec, plant, run, rng)
     try:
         for k in range(n + 1):
             checkpoint()
@@ -128,6 +130,8 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
             meas = x + noise[k % NOISE_CHUNK] if len(noise) else x
             if vfilter is not None:  # only the measured velocity; x stays the true state
                 meas = np.concatenate([meas[:3], vfilter.update(meas[3:])])
+            if chain is not None:  # encoders, camera, IMU, estimator, delay: what the controller reads
+                meas = chain.read(x, meas, run)
             ref = _reference(reference, t)
             with np.errstate(all="ignore"):
                 sig = controller.evaluate(t, meas, xc, ref)
@@ -155,6 +159,17 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
     m = len(rows_t)
     diag = {key: np.array([d[key] for d in rows_d]).reshape(m, 3) for key in type(controller).DIAGNOSTICS}
     return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak)
+
+
+def start_sensing(spec: RunSpec, plant, run, rng):
+    """The sensing chain's run (None without one): encoders need the plant run's ``wheel_angles()``."""
+    if spec.sensing is None:
+        return None
+    if spec.sensing.encoder_cpr is not None and not hasattr(run, "wheel_angles"):
+        raise ValueError(f"sensing.encoder_cpr: plant {type(plant).__name__} has no wheel angles to count "
+                         "(its run has no wheel_angles()); drop the encoders")
+    noise_var = np.zeros(6) if spec.noise is None else np.concatenate(spec.noise) ** 2
+    return spec.sensing.start(plant.robot, spec.sample_time, noise_var, rng)
 
 
 def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak) -> RawRun:

@@ -24,7 +24,7 @@ from ...plants.analytic import AnalyticPlant
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
-from .numpy import NOISE_CHUNK, _saturate, divergence, sampled_raw
+from .numpy import NOISE_CHUNK, _saturate, divergence, sampled_raw, start_sensing
 
 
 def plan(plant, controller, reference) -> tuple[ControllerStep | None, str]:
@@ -56,6 +56,7 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
     noise = np.zeros((0, 6))
     refs = np.zeros((0, 9))
     vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
+    chain = start_sensing(spec, plant, run, rng)
     for k in range(n + 1):
         checkpoint()
         c = k % NOISE_CHUNK
@@ -75,6 +76,8 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
         meas = x + noise[c] if len(noise) else x
         if vfilter is not None:  # only the measured velocity, as in numpy.run_sampled
             meas = np.concatenate([meas[:3], vfilter.update(meas[3:])])
+        if chain is not None:  # as in numpy.run_sampled
+            meas = chain.read(x, meas, run)
         io_x[:] = meas
         io_xc[:] = xc
         step.run()
