@@ -17,8 +17,8 @@ import numpy as np
 from ..model import Physics, Robot, balanced_wheels
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
-from ..scenario import ScenarioError, controller_builder, parse_reference, parse_robot, parse_simulation
-from .spec import Campaign, value_picker
+from ..scenario import ScenarioError, controller_builder, parse_reference, parse_robot, parse_sensing, parse_simulation
+from .spec import SENSING_WHOLE, Campaign, value_picker
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
 BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps",
@@ -63,6 +63,11 @@ class RunBuilder:
         self.overrides = n["controller"]
         self.fixed = n.get("fixed", {})
         self.noisy = "noise_std" in self.sim or any(p.key == "noise_std" for p in campaign.parameters)
+        self.sensing_spec = n.get("sensing")  # None: no [sensing] table
+        sensing_keys = [p.key for p in campaign.parameters if p.key.startswith("sensing.")]
+        # Runs whose sensing chain may draw noise get a seed, as noisy runs do.
+        self.seeded = self.noisy or any(k in ("sensing.pose_std", "sensing.imu_std") for k in sensing_keys) or \
+            any((self.sensing_spec or {}).get(k) for k in ("pose_std", "imu_std"))
         x0 = self.sim.get("x0", PAPER_INITIAL_STATE.tolist())
         self.x0 = [float(v) for v in x0]
         self._robots: dict[tuple, Any] = {}
@@ -79,7 +84,7 @@ class RunBuilder:
                 names["robot"].append(prm.name)
             elif prm.key.startswith("plant."):
                 names["plant"].append(prm.name)
-            elif prm.key in ("x0", "noise_std", "sample_time", "u_max"):
+            elif prm.key in ("x0", "noise_std", "sample_time", "u_max") or prm.key.startswith("sensing."):
                 names["sim"].append(prm.name)
             else:  # "<controller kind>.<gain>"
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
@@ -93,12 +98,12 @@ class RunBuilder:
         # NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from Python ("auto").
         compiled = self.plant_spec is None and not (self._wheel_inertia
                                                     and not balanced_wheels(self.base_robot.geometry))
-        self.backend = "numba" if compiled else "auto"
+        self.backend = "numba" if compiled and not (self.sensing_spec or sensing_keys) else "auto"  # sensing: NumPy
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
         tables = self._draw_tables(params, seed)
-        order = ("robot", "plant", "controller", "reference", "simulation")  # as a scenario file reads
+        order = ("robot", "plant", "controller", "reference", "simulation", "sensing")  # as a scenario file reads
         tables["controller"] = self._controller_table(params, controller)
         return {k: tables[k] for k in order if k in tables}
 
@@ -139,6 +144,7 @@ class RunBuilder:
         noise = list(base_noise)
         sim = {k: v for k, v in self.sim.items() if k not in ("x0", "noise_std")}
         plant = None if self.plant_spec is None else dict(self.plant_spec)
+        sensing = dict(self.sensing_spec or {})
         vectors = {"x0": x0, "noise_std": noise}
         for key in vectors.keys() & self.fixed.keys():
             for i, v in self.fixed[key].items():
@@ -154,15 +160,23 @@ class RunBuilder:
             elif prm.key.startswith("plant."):
                 option = prm.key.split(".", 1)[1]
                 plant[option] = int(v) if PLANT_KEYS[plant["kind"]][option] == "int" else v
+            elif prm.key.startswith("sensing."):
+                sensing[prm.key.split(".", 1)[1]] = v
+        if "latency" in sensing:  # the pure delay in seconds, as whole samples
+            sensing["delay_samples"] = round(sensing.pop("latency") / sim.get("sample_time", 1e-3))
+        for key in SENSING_WHOLE:
+            if key in sensing:
+                sensing[key] = int(round(sensing[key]))
         sim["x0"] = x0
         if self.noisy:
             sim["noise_std"] = noise
+        if self.seeded:
             sim["seed"] = int(seed)
         sim["backend"] = self.backend
         robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
         mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
         return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),
-                "reference": self.reference_spec, "simulation": sim}
+                "reference": self.reference_spec, "simulation": sim, **({"sensing": sensing} if sensing else {})}
 
     def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
         """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""
@@ -186,7 +200,7 @@ class RunBuilder:
             if plant is None:
                 plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
             if sim is None:
-                sim = self._sims[skey] = self._simulation(sc["simulation"])
+                sim = self._sims[skey] = self._simulation(sc["simulation"], sc.get("sensing"))
         if ctrl is None:
             make = self._makers.get(ckey[:2])  # the table checked once per controller and gains, not per robot
             if make is None:
@@ -194,7 +208,7 @@ class RunBuilder:
             ctrl = self._controllers[ckey] = make(robot)
         x0, t_final, options, okey = sim
         return RunSpec(robot=robot, plant=plant, backend=self.backend, controller=ctrl, reference=self.reference,
-                       x0=x0, t_final=t_final, options=options, seed=int(seed) if self.noisy else None,
+                       x0=x0, t_final=t_final, options=options, seed=int(seed) if self.seeded else None,
                        group=(controller, okey))
 
     def _robot(self, table: dict) -> Robot:
@@ -209,9 +223,12 @@ class RunBuilder:
             raise ScenarioError(f"[robot] {exc}") from None
 
     @staticmethod
-    def _simulation(table: dict) -> tuple:
+    def _simulation(table: dict, sensing: dict | None = None) -> tuple:
         x0, t_final, opts = parse_simulation(table)
         options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
+        chain = None if sensing is None else parse_sensing(sensing, opts, t_final)
+        if chain is not None:
+            options["sensing"] = chain
         options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
         if "noise_std" in options:
             options["noise_std"] = tuple(options["noise_std"])

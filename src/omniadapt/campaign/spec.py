@@ -57,13 +57,14 @@ from ..scenario import (
     parse_controller,
     parse_reference,
     parse_robot,
+    parse_sensing,
     parse_simulation,
     read_toml,
 )
 from .distributions import CampaignError, Distribution, Levels, is_number, parse_distribution, show
 
 TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "plant", "controller",
-            "reference", "simulation", "sampling", "uncertain", "budget")
+            "reference", "simulation", "sampling", "uncertain", "budget", "sensing")
 METHODS = ("random", "sobol", "lhs", "grid", "saltelli")
 SAVE_SERIES = ("none", "worst", "all")
 MAX_RUNS = 10_000_000  # a bound checked before anything runs: the design alone is runs x dims floats
@@ -82,6 +83,13 @@ PLANT_OPTIONS = {"rollers": ("", "positive"), "friction": ("", "positive"), "tim
                  "wheel_mass": ("kg", "positive"), "com_height": ("m", "nonneg"),
                  "contact_timeconst": ("s", "positive"), "noslip_iterations": ("", "nonneg"),
                  "settle_time": ("s", "nonneg"), "armature": ("kg m^2", "nonneg"), "torque_limit": ("N m", "positive")}
+# [uncertain] sensing.<key>: the [sensing] keys that are numbers, and "latency", the pure delay in seconds
+# (delay_samples = round(latency / sample_time)). Whole-number keys are rounded to the nearest whole number.
+SENSING_PARAMS = {"delay_samples": ("samples", "nonneg"), "latency": ("s", "nonneg"),
+                  "encoder_cpr": ("counts/rev", "positive"), "pose_rate": ("Hz", "positive"),
+                  "pose_latency": ("s", "nonneg"), "pose_std": ("m or rad", "nonneg"), "imu_std": ("rad/s", "nonneg"),
+                  "imu_bias": ("rad/s", "any"), "cutoff": ("Hz", "positive"), "process_std": ("m/s^2", "positive")}
+SENSING_WHOLE = ("delay_samples", "encoder_cpr")
 GAIN_UNITS = {"Lam": "1/s", "k_s": "", "delta": "", "lam0": "", "eps": "", "Gamma_a": "", "Gamma_theta": "",
               "a_min": "N m/V", "kp": "V s/rad", "ki": "V/rad", "kd": "V s^2/rad", "tau_d": "s", "u_limit": "V",
               "k_aw": "", "K_pose": "1/s"}
@@ -457,7 +465,10 @@ def _parse(data: dict) -> Campaign:
     if plant_spec is not None and sim_opts.get("mode", "continuous") != "sampled":
         raise CampaignError(f"[plant] kind = {show(plant_spec['kind'])} runs only in sampled mode: set [simulation] "
                             "mode = \"sampled\"")
-    params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final, plant_spec)
+    sensing_spec = data.get("sensing")
+    if sensing_spec is not None:
+        parse_sensing(sensing_spec, {**sim_opts, "seed": 0}, t_final)  # the draws' seeds serve its noise
+    params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final, plant_spec, sensing_spec)
     if plant_spec is not None and plant_spec["kind"] == "mjcf":
         physical = [p.name for p in params if p.key in ("m", "J", "d", "phi", "a", "b")]
         if physical:
@@ -502,6 +513,7 @@ def _parse(data: dict) -> Campaign:
         "controller": overrides,
         "reference": reference_spec,
         "simulation": sim_spec,
+        **({"sensing": sensing_spec} if sensing_spec is not None else {}),
         "uncertain": {p.name: p.dist.as_dict() for p in params},
         "fixed": fixed,
         "parameters": [{"name": p.name, "key": p.key, "component": p.component, "unit": p.unit} for p in params],
@@ -594,6 +606,25 @@ def _plant_parameters(value: object, plant_spec: dict | None, sim_opts: dict, t_
     return out
 
 
+def _sensing_parameters(value: object, sensing_spec: dict, t_final: float) -> list[Parameter]:
+    """The [uncertain] sensing.<key> dimensions."""
+    if not isinstance(value, dict):
+        raise CampaignError(f"[uncertain] sensing = {show(value)}: must be a table of sensing keys, e.g. "
+                            "sensing.latency = {dist = \"uniform\", low = 0.0, high = 0.05}")
+    out = []
+    for key, table in value.items():
+        where = f"[uncertain] sensing.{key}"
+        if key not in SENSING_PARAMS:
+            raise CampaignError(f"{where}: not a drawable sensing key; accepted: {', '.join(SENSING_PARAMS)}")
+        same = ("delay_samples", "latency") if key in ("delay_samples", "latency") else (key,)
+        given = [k for k in same if k in sensing_spec] + [k for k in same if k != key and k in value]
+        if given:
+            raise CampaignError(f"{where}: sensing.{given[0]} sets the same quantity; give it in one place")
+        unit, rule = SENSING_PARAMS[key]
+        out.append(Parameter(f"sensing.{key}", f"sensing.{key}", None, _dist(where, table, key, rule, t_final), unit))
+    return out
+
+
 def _controller_tables(tables: object, ctrls: list[str], robot) -> dict:
     if not isinstance(tables, dict):
         raise CampaignError("[controller] must hold one table per controller, e.g. [controller.proposed]")
@@ -660,12 +691,14 @@ def _components(where: str, value: object, n: int, what: str, shared_ok: bool) -
 
 
 def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: float,
-                plant_spec: dict | None = None) -> tuple[list[Parameter], dict[str, dict[str, float]]]:
+                plant_spec: dict | None = None,
+                sensing_spec: dict | None = None) -> tuple[list[Parameter], dict[str, dict[str, float]]]:
     """The design's dimensions, and the numbers fixed by a vector's list form (key -> {index: value})."""
     params: list[Parameter] = []
     fixed: dict[str, dict[str, float]] = {}
     sampled = sim_opts.get("mode", "continuous") == "sampled"
-    accepted = (*SCALARS, *WHEELS, "x0", "noise_std", *(f"{c}.<gain>" for c in ctrls), "plant.<option>")
+    accepted = (*SCALARS, *WHEELS, "x0", "noise_std", *(f"{c}.<gain>" for c in ctrls), "plant.<option>",
+                "sensing.<key>")
     for key, value in uncertain.items():
         where = f"[uncertain] {key}"
         if key in ("r", "l", "alpha"):
@@ -693,6 +726,10 @@ def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: floa
                               ["m or rad", "m/s or rad/s"], "nonneg", fixed)
         elif key == "plant":
             params += _plant_parameters(value, plant_spec, sim_opts, t_final)
+        elif key == "sensing":
+            if not sampled:
+                raise CampaignError(f"{where}: needs [simulation] mode = \"sampled\"")
+            params += _sensing_parameters(value, sensing_spec or {}, t_final)
         elif key in ctrls:
             if not isinstance(value, dict):
                 raise CampaignError(f"{where} = {show(value)}: must be a table of gains, e.g. "

@@ -18,6 +18,7 @@ from ..model import Robot
 from .backends import numba as numba_backend
 from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics, off_track_at
 from .raw import RawRun
+from .sensing import as_sensing
 from .simulate import assemble, prepare, simulate
 from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, check_plant, check_run, draw_noise, row_stride
 from .status import Stop, lost_track_message, off_track_message
@@ -97,13 +98,14 @@ def _broadcast(name: str, value, n: int) -> list:
     return [value] * n
 
 
-def _seeds(seed, n: int, noise_std) -> list:
-    """One noise seed per run: SeedSequence(seed).spawn(n) for an int, or the given sequence."""
-    if noise_std is None:
+def _seeds(seed, n: int, drawn: bool) -> list:
+    """One noise seed per run (None for runs that draw no noise, ``drawn`` False): SeedSequence(seed).spawn(n)
+    for an int, or the given sequence."""
+    if not drawn:
         return [None] * n
     if seed is None:
-        raise ValueError("noise_std needs seed = <int> (run j draws from SeedSequence(seed).spawn(n_runs)[j]) or "
-                         "a sequence of one seed per run")
+        raise ValueError("noise_std (or sensing noise) needs seed = <int> (run j draws from "
+                         "SeedSequence(seed).spawn(n_runs)[j]) or a sequence of one seed per run")
     if isinstance(seed, (list, tuple)):
         if len(seed) != n:
             raise ValueError(f"seed has {len(seed)} entries, expected {n} (one per run) or a single int")
@@ -150,6 +152,7 @@ def simulate_batch(
     atol: float = DEFAULT_ATOL,
     plant_substeps: int = 1,
     velocity_filter: dict | None = None,
+    sensing=None,
     limits: DivergenceLimits | None = None,
     budget: Budget | None = None,
     keep_results: bool = False,
@@ -193,6 +196,9 @@ def simulate_batch(
         Sampled mode: RK4 steps of the plant per sample.
     velocity_filter : dict, optional
         Sampled mode: the measured velocity's filter, as in :func:`simulate`.
+    sensing : Sensing or dict, optional
+        Sampled mode: the sensing chain, as in :func:`simulate` (its runs go one :func:`simulate` call after
+        another; with pose or IMU noise it needs ``seed``, as ``noise_std`` does).
     limits : DivergenceLimits, optional
         When a run stops as diverged, or counts as having lost track.
     budget : Budget, optional
@@ -244,14 +250,16 @@ def simulate_batch(
     X0 = np.broadcast_to(X0, (n, 6)).copy()
     limits = limits or DivergenceLimits()
     budget = budget or Budget()
-    seeds = _seeds(seed, n, noise_std)
-    probe_rng = np.random.default_rng(0) if noise_std is not None else None  # lets the noise options pass
+    chain = as_sensing(sensing)
+    drawn = noise_std is not None or (chain is not None and chain.random)  # the runs draw noise: they need seeds
+    seeds = _seeds(seed, n, drawn)
+    probe_rng = np.random.default_rng(0) if drawn else None  # lets the noise options pass
     # simulate's own options: check_run validates them per run, and _one_by_one passes them on unchanged.
     opts = dict(mode=mode, sample_time=sample_time, method="RK45", rtol=rtol, atol=atol, output_dt=output_dt,
                 u_max=u_max, noise_std=noise_std, plant_substeps=plant_substeps, velocity_filter=velocity_filter,
-                limits=limits, budget=budget)
+                limits=limits, budget=budget, **({} if sensing is None else {"sensing": sensing}))
     memo: dict = {}  # one encoding per distinct robot, controller and reference object of the batch
-    prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto", memo)
+    prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto", memo, sensing)
                 for j in range(n)]
     specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
                        **opts) for j in range(n)]
@@ -324,7 +332,7 @@ def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:
 
 def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
     kw = dict(opts)  # already validated by check_run for this mode
-    if kw["noise_std"] is not None:
+    if seed is not None:  # the run draws noise (measurement or sensing)
         kw["rng"] = np.random.default_rng(seed)
     with warnings.catch_warnings():  # a batch is many draws of one design: check_design says it once, not per run
         warnings.simplefilter("ignore", DesignWarning)

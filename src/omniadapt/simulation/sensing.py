@@ -301,6 +301,7 @@ class SensingRun:
         self.phi0: np.ndarray | None = None  # the wheel angles the encoders count from
         self.counts = None
         self.odo_pose = None
+        self.start_pose: np.ndarray | None = None  # the pose read until the first frame arrives
         self.pose_hat = None
         self.poses: deque[np.ndarray] = deque(maxlen=max(self.lag, 1))  # the complementary filter's past poses
         self.kf: KalmanFilter | None = None
@@ -393,8 +394,10 @@ class SensingRun:
         elif cfg.estimator == "complementary":
             out = self._complementary(meas, v_b, gyro, fresh)
         else:
+            if self.start_pose is None:
+                self.start_pose = meas[:3].copy()
             if cfg.pose_rate is not None:
-                pose = self.frame[1] if self.frame is not None else meas[:3]
+                pose = self.frame[1] if self.frame is not None else self.start_pose
             else:
                 pose = self.odo_pose if cfg.encoder_cpr is not None else meas[:3]
             vel = self._velocity(pose[2], meas, v_b, gyro)

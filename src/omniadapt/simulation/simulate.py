@@ -19,8 +19,8 @@ from .lyapunov import lyapunov_series
 from .metrics import FINAL_WINDOW, lost_track_at, off_track_at
 from .raw import RawRun
 from .result import SimResult
-from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run, output_grid
 from .sensing import Sensing, as_sensing
+from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run, output_grid
 from .status import Stop, lost_track_message, off_track_message
 
 __all__ = ["DEFAULT_ATOL", "DEFAULT_RTOL", "Budget", "DivergenceLimits", "output_grid", "simulate"]
