@@ -321,3 +321,30 @@ def test_campaign_sensing_latency_becomes_whole_samples_and_replays_as_a_scenari
         parse_campaign({**data, "sensing": {"delay_samples": 2}})
     with pytest.raises(CampaignError, match="sensing.wheels"):
         parse_campaign({**data, "uncertain": {"sensing": {"wheels": {"values": [1, 2]}}}})
+
+
+# ---------------------------------------------------------------- slip on the MuJoCo plant
+def _odometry_drift(plant) -> float:
+    """Open loop, 1 s of constant voltages: |odometry pose - true pose| at the end (encoders of 4096 counts)."""
+    run = plant.start(np.zeros(6))
+    chain = _chain(Sensing(encoder_cpr=4096))
+    x = run.output()
+    chain.read(x, x, run)
+    for _ in range(1000):
+        run.step(np.array([6.0, -4.0, 3.0]), T)
+        x = run.output()
+        odo = chain.read(x, x, run)
+    return float(np.max(np.abs(odo[:3] - x[:3])))
+
+
+def test_wheel_slip_on_mujoco_makes_odometry_drift():
+    # The encoders count MuJoCo's hinge angles, so a slipping wheel's turns that do not move the robot show as
+    # drift; the rigid analytic plant, which cannot slip, keeps odometry within its quantization (a count is
+    # 1.5e-3 rad of wheel, ~5e-5 m of travel; 1000 samples accumulate well under a millimetre).
+    pytest.importorskip("mujoco")
+    from omniadapt.plants import MujocoPlant
+
+    rigid = _odometry_drift(AnalyticPlant(ROBOT))
+    slipping = _odometry_drift(MujocoPlant(ROBOT, friction=0.05))
+    assert rigid < 1e-3
+    assert slipping > 0.1  # 0.05 friction: every wheel slips (slip_rms 0.06-0.5 m/s), the pose is off by decimetres

@@ -32,6 +32,11 @@ A ``[plant]`` table (as in scenario files, e.g. ``kind = "mujoco"``) sets the pl
 ``plant.<option>`` draws one of its options (friction, rollers, timestep, ...). Whole-number options (rollers,
 noslip_iterations) and the timestep (which must divide the sample time) take ``{dist = "choice", values = [...]}``
 or grid levels.
+
+A ``[sensing]`` table (as in scenario files) gives every run the sensing chain, and ``sensing.<key>`` draws one of
+its numeric keys (``pose_rate``, ``pose_latency``, ``encoder_cpr``, ...), or ``sensing.latency``, the pure delay in
+seconds (``delay_samples = round(latency / sample_time)``); whole-number keys are rounded. Runs with the chain take
+the NumPy path (``omniadapt.simulation.sensing``).
 """
 
 from __future__ import annotations

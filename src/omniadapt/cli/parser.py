@@ -96,7 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "mujoco, plus its options (rollers, friction, timestep, wheel_mass, com_height, "
                     "contact_timeconst, noslip_iterations, settle_time, armature, torque_limit) | mjcf, file = "
                     "\"robot.xml\" (your robot; no [robot] then), plus wheels, timestep, integrator, friction, "
-                    "noslip_iterations, settle_time. See examples/.",
+                    "noslip_iterations, settle_time; [sensing] (sampled mode) delay_samples, encoder_cpr, pose_rate, "
+                    "pose_latency, pose_std, imu_std, imu_bias, estimator = none | alpha_beta | complementary | "
+                    "kalman, cutoff, process_std (see omniadapt.simulation.sensing). See examples/.",
         epilog=exit_help(three=NOT_OK, overwrite=FOLDER_RULES))
     p.add_argument("scenario", help="path of the scenario file")
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
