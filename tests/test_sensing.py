@@ -348,3 +348,22 @@ def test_wheel_slip_on_mujoco_makes_odometry_drift():
     slipping = _odometry_drift(MujocoPlant(ROBOT, friction=0.05))
     assert rigid < 1e-3
     assert slipping > 0.1  # 0.05 friction: every wheel slips (slip_rms 0.06-0.5 m/s), the pose is off by decimetres
+
+
+def test_the_plant_stepped_loop_runs_the_same_chain_as_the_numpy_loop():
+    # MuJoCo's loop with the controller compiled runs the chain line for line as the NumPy loop does: the same
+    # rows to round-off (the tolerance of tests/test_mujoco_plant.py's comparison of the two loops, 1e-8).
+    pytest.importorskip("mujoco")
+    from omniadapt.plants import MujocoPlant
+
+    plant = MujocoPlant(ROBOT)
+    sensing = Sensing(delay_samples=2, encoder_cpr=2048, pose_rate=100.0, pose_latency=0.01, pose_std=1e-3,
+                      imu_std=0.01, estimator="kalman")
+    kw = dict(mode="sampled", output_dt=T, sensing=sensing)
+    fast = simulate(plant, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.2,
+                    rng=np.random.default_rng(4), **kw)
+    slow = simulate(plant, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.2,
+                    rng=np.random.default_rng(4), backend="numpy", **kw)
+    assert "sensing chain" in fast.backend_reason and "compiled kernel" in fast.backend_reason
+    for a, b in ((fast.x, slow.x), (fast.xc, slow.xc), (fast.u, slow.u)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-8)
