@@ -43,7 +43,7 @@ class _Static:
 
 
 def _chain(sensing: Sensing, rng=None, noise_var=None, sample_time=T):
-    return sensing.start(ROBOT, sample_time, np.zeros(6) if noise_var is None else noise_var, rng)
+    return sensing.start(ROBOT.geometry, sample_time, np.zeros(6) if noise_var is None else noise_var, rng)
 
 
 # ---------------------------------------------------------------- off is today's run

@@ -184,13 +184,14 @@ class Sensing:
         out["pose_std"] = list(self.pose_std) if isinstance(self.pose_std, tuple) else self.pose_std
         return out
 
-    def start(self, robot, sample_time: float, noise_var: np.ndarray, rng) -> SensingRun:
+    def start(self, geometry, sample_time: float, noise_var: np.ndarray, rng) -> SensingRun:
         """The chain's working memory for one run.
 
         Parameters
         ----------
-        robot : Robot
-            The robot the controller knows (its geometry: r, l, alpha for odometry).
+        geometry : Geometry
+            The robot's known geometry (r, l, alpha, for odometry): like the controller, the chain never sees the
+            true m, J or motor constants.
         sample_time : float
             T [s].
         noise_var : (6,) ndarray
@@ -203,7 +204,7 @@ class Sensing:
         -------
         SensingRun
         """
-        return SensingRun(self, robot, sample_time, noise_var, rng)
+        return SensingRun(self, geometry, sample_time, noise_var, rng)
 
 
 SENSING_KEYS = tuple(f.name for f in fields(Sensing))
@@ -275,8 +276,8 @@ class SensingRun:
     ----------
     sensing : Sensing
         The chain.
-    robot : Robot
-        The known robot (geometry for odometry).
+    geometry : Geometry
+        The known geometry (for odometry).
     sample_time : float
         T [s].
     noise_var : (6,) ndarray
@@ -285,12 +286,12 @@ class SensingRun:
         The run's generator.
     """
 
-    def __init__(self, sensing: Sensing, robot, sample_time: float, noise_var: np.ndarray, rng) -> None:
+    def __init__(self, sensing: Sensing, geometry, sample_time: float, noise_var: np.ndarray, rng) -> None:
         self.cfg, self.T, self.k = sensing, sample_time, 0
         self.noise_var = np.asarray(noise_var, dtype=float)
         self.rng = np.random.default_rng(int(rng.integers(2 ** 63))) if sensing.random else None
-        self.r = robot.geometry.r
-        self.H0_inv = wheel_matrix_inverse(0.0, robot)  # (3, N): body velocity per unit r omega
+        self.r = geometry.r
+        self.H0_inv = wheel_matrix_inverse(0.0, geometry)  # (3, N): body velocity per unit r omega
         self.lag = sensing.latency_samples(sample_time)
         self.frames: deque[tuple[int, np.ndarray]] = deque()  # captured, not yet delivered
         self.frames_taken = 0

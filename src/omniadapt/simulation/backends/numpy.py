@@ -169,7 +169,7 @@ def start_sensing(spec: RunSpec, plant, run, rng):
         raise ValueError(f"sensing.encoder_cpr: plant {type(plant).__name__} has no wheel angles to count "
                          "(its run has no wheel_angles()); drop the encoders")
     noise_var = np.zeros(6) if spec.noise is None else np.concatenate(spec.noise) ** 2
-    return spec.sensing.start(plant.robot, spec.sample_time, noise_var, rng)
+    return spec.sensing.start(plant.robot.geometry, spec.sample_time, noise_var, rng)
 
 
 def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak) -> RawRun:
