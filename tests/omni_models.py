@@ -44,6 +44,7 @@ class OmniModel:
     friction: float = 1.0
     roller_frictionloss: float = 0.0
     roller_armature: float = 0.0
+    axle_armature: float = 0.0  # the rotor's inertia reflected through its gear, on each wheel's hinge
     floor: bool = True
     names: tuple[str, ...] = ("front", "left", "right")
     extra: dict = field(default_factory=dict)  # anything else: {"free_bodies": 2} etc.
@@ -135,7 +136,8 @@ def mjcf(p: OmniModel) -> str:
         axle = alpha if p.axle is None else p.axle[i]
         lines += [f'      <body name="{name}_wheel" pos="{_f(*at(p.l * math.cos(alpha), p.l * math.sin(alpha)), 0.0)}" '
                   f'xyaxes="{_wheel_frame(axle + fyaw)}">',
-                  f'        <joint name="{name}_axle" type="hinge" axis="0 0 {sign}"/>',
+                  f'        <joint name="{name}_axle" type="hinge" axis="0 0 {sign}"'
+                  + (f' armature="{p.axle_armature:.10g}"/>' if p.axle_armature else "/>"),
                   f'        <inertial pos="0 0 0" mass="{L["m_hub"]:.10g}" '
                   f'diaginertia="{_f(L["I_hub"][0], L["I_hub"][0], L["I_hub"][1])}"/>',
                   f'        <geom type="cylinder" size="{L["R_c"]:.10g} {0.25 * L["rho"]:.10g}" contype="0" '
@@ -226,7 +228,15 @@ FILES = {
     "omni3.urdf": OmniModel(m=3.0, J=0.05, r=0.035, l=0.12, rollers=24),
     # The design checks' light robot: 0.67 kg, r = 3.5 cm, stiff velocity servos (kv = 5, +-16 rad/s).
     "omni3_light_servo.xml": OmniModel(m=0.67, J=0.0027, r=0.035, l=0.08, kv=5.0, ctrlrange=16.0),
+    # The same robot with its rotors (I_w = 5e-3 kg m^2 per wheel, the hinge's armature adds what the hub and
+    # rollers lack), written another way: wheels listed clockwise, two axles pointing inward, the chassis' frame
+    # off the wheels' centre and turned (the design rules' MJCF plant, 1.1-ms lag).
+    "omni3_light_rotor.xml": OmniModel(m=0.67, J=0.0027, r=0.035, l=0.08, kv=5.0, ctrlrange=16.0,
+                                       alpha=(math.pi / 2, math.pi / 2 - 2 * math.pi / 3, math.pi / 2 + 2 * math.pi / 3),
+                                       axis_sign=(-1, 1, -1), frame=(0.01, -0.015, 0.6), names=("n", "se", "sw")),
 }
+FILES["omni3_light_rotor.xml"] = replace(FILES["omni3_light_rotor.xml"],
+                                         axle_armature=5e-3 - wheel_spin_inertia(FILES["omni3_light_rotor.xml"]))
 # A servo that rings: kv dt / I = 1.5 with the model's own step (Euler treats the servo explicitly).
 FILES["omni3_stiff_servo.xml"] = replace(FILES["omni3_stiff_servo.xml"],
                                          kv=1.5 * wheel_spin_inertia(FILES["omni3_stiff_servo.xml"]) / 1e-3)

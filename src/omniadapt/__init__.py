@@ -15,7 +15,7 @@ TYPE_CHECKING = False  # typing.TYPE_CHECKING, which static tools read as True
 _EXPORTS = {
     "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "DesignWarning",
                     "InverseKinematicsPID", "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_design",
-                    "check_lambda0", "paper_controller",
+                    "check_lambda0", "design_controller", "paper_controller",
                     "paper_gains", "robust_controller"),
     "model": ("Geometry", "Physics", "Robot", "paper_robot"),
     "references": ("PAPER_INITIAL_STATE", "Circle", "FigureEight", "QuinticMove", "RotatingCircle", "WaypointSpline",
@@ -61,6 +61,7 @@ if TYPE_CHECKING:  # what static tools and IDEs see
         SingularityFreeAdaptive,
         check_design,
         check_lambda0,
+        design_controller,
         paper_controller,
         paper_gains,
         robust_controller,

@@ -9,6 +9,7 @@
 
 from .base import Controller, Reference, Tracking, tracking
 from .certainty_equivalence import CertaintyEquivalenceAdaptive
+from .design import design_controller
 from .feasibility import DesignWarning, check_design, gain_margin, reference_demand, velocity_time_constants
 from .gains import AdaptiveGains
 from .oracle import ComputedTorqueOracle
@@ -32,6 +33,7 @@ __all__ = [
     "Tracking",
     "check_design",
     "check_lambda0",
+    "design_controller",
     "gain_margin",
     "paper_controller",
     "paper_gains",
