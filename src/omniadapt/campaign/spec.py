@@ -63,7 +63,7 @@ from ..scenario import (
 from .distributions import CampaignError, Distribution, Levels, is_number, parse_distribution, show
 
 TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "plant", "controller",
-            "reference", "simulation", "sampling", "uncertain", "budget")
+            "reference", "simulation", "sampling", "uncertain", "budget", "tune")  # [tune]: omniadapt tune's
 METHODS = ("random", "sobol", "lhs", "grid", "saltelli")
 SAVE_SERIES = ("none", "worst", "all")
 MAX_RUNS = 10_000_000  # a bound checked before anything runs: the design alone is runs x dims floats

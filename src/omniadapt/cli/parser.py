@@ -46,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .campaign import add_parser as add_campaign
     from .export_c import add_parser as add_export_c
     from .inspect_robot import add_parser as add_inspect
+    from .tune import add_parser as add_tune
     from .main import _model, _reproduce, _simulate
 
     parser = Parser(
@@ -105,4 +106,5 @@ def build_parser() -> argparse.ArgumentParser:
     add_campaign(sub)
     add_export_c(sub)
     add_inspect(sub)
+    add_tune(sub)
     return parser
