@@ -13,14 +13,13 @@ import os
 import signal
 import sqlite3
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 pytest.importorskip("optuna")
 
-from commands import ENV, default_signals, finish, start, wait_for  # noqa: E402
+from commands import finish, start, wait_for  # noqa: E402
 
 from omniadapt.campaign import CampaignError  # noqa: E402
 from omniadapt.campaign.tune import INFEASIBLE, _scores, parse_tune, pareto_front, tune  # noqa: E402
@@ -65,9 +64,14 @@ def _rows(folder: Path) -> int:
         return db.execute("select count(*) from runs").fetchone()[0]
 
 
-def _cli(args, cwd):
-    return subprocess.run([sys.executable, "-m", "omniadapt", *args], cwd=cwd, env=ENV, capture_output=True,
-                          text=True, timeout=600, preexec_fn=default_signals)
+def _cli(args, cwd, capsys, monkeypatch):
+    """The entry point in this process (its imports are done: under load a new interpreter takes seconds)."""
+    from omniadapt.cli.main import main
+
+    monkeypatch.chdir(cwd)
+    status = main(args)
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(args, status, out, err)
 
 
 def test_the_same_seed_gives_the_same_trials_and_result_and_another_seed_other_trials(tmp_path):
@@ -96,8 +100,7 @@ def test_a_sigkill_mid_tune_then_resume_repeats_and_loses_no_trial(tmp_path):
     done_before = {p.name: os.stat(p / "campaign.sqlite").st_ino for p in (tmp_path / "killed" / "trials").iterdir()
                    if (p / "campaign.sqlite").exists() and p.name < "0002"}
     assert done_before and not (tmp_path / "killed" / "tune.json").exists()
-    res = _cli(["tune", str(f), "--out", "killed", "--resume"], tmp_path)
-    assert res.returncode == 0, res.stderr
+    tune(f, tmp_path / "killed", resume=True, progress=False)
     resumed = json.loads((tmp_path / "killed" / "tune.json").read_text())
     assert resumed == json.loads((tmp_path / "whole" / "tune.json").read_text())
     assert [t["gains"] for t in resumed["trials"]] == [t["gains"] for t in reference["trials"]]
@@ -108,14 +111,14 @@ def test_a_sigkill_mid_tune_then_resume_repeats_and_loses_no_trial(tmp_path):
 
 
 def _row(status="ok", err=0.01, peak=10.0):
-    return {"status": status, "rms_error_x": err, "max_abs_voltage": peak}
+    return {"status": status, "rms_error": None if err is None else (err, 0.0, 0.0), "max_abs_voltage": peak}
 
 
 def test_scores_apply_the_constraints_and_rank_infeasible_candidates_last():
     t = parse_tune({"tune": {"trials": 3, "objective": "rms_error_x", "min_success": 0.75, "max_peak_voltage": 20.0,
                              "quantile": 0.5, "gains": {"k_s": {"low": 1.0, "high": 2.0}}}}, _campaign())
     ok = _scores([_row(err=e) for e in (0.01, 0.02, 0.03, 0.04)], t)
-    assert ok["feasible"] and ok["objective"] == 0.02 and ok["score"] == 0.02  # the "higher" median of 4
+    assert ok["feasible"] and ok["objective"] == 0.03 and ok["score"] == 0.03  # the upper median: a run's value
     few = _scores([_row(), _row(), _row("diverged", None), _row("lost_track")], t)  # success 0.5 < 0.75
     hot = _scores([_row(peak=p) for p in (5.0, 5.0, 5.0, 30.0)], t)  # the largest |u| 30 > 20 V
     assert not few["feasible"] and not hot["feasible"]
@@ -162,18 +165,18 @@ def _campaign():
     (GAINS, "quantile = 1.5", "quantile = 1.5"),
     (GAINS, "controller = \"pid\"", "not in the campaign's controllers"),
 ])
-def test_bad_tune_input_is_one_line_and_exit_2(tmp_path, gains, extra, needle):
+def test_bad_tune_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, gains, extra, needle):
     f = _file(tmp_path, gains=gains, extra=extra)
-    res = _cli(["tune", str(f), "--out", "out"], tmp_path)
+    res = _cli(["tune", str(f), "--out", "out"], tmp_path, capsys, monkeypatch)
     assert res.returncode == 2 and res.stdout == ""
     assert res.stderr.count("\n") == 1 and needle in res.stderr, res.stderr
     assert not (tmp_path / "out").exists()
 
 
-def test_a_campaign_without_tune_is_refused_and_campaign_run_ignores_tune(tmp_path):
+def test_a_campaign_without_tune_is_refused_and_campaign_run_ignores_tune(tmp_path, capsys, monkeypatch):
     bare = tmp_path / "bare.toml"
     bare.write_text(TINY.split("[tune]")[0].format())
-    res = _cli(["tune", str(bare), "--out", "out"], tmp_path)
+    res = _cli(["tune", str(bare), "--out", "out"], tmp_path, capsys, monkeypatch)
     assert res.returncode == 2 and "[tune]: missing" in res.stderr and res.stderr.count("\n") == 1
     with pytest.raises(CampaignError, match="trials: missing"):
         parse_tune({"tune": {"gains": {"k_s": {"low": 1.0, "high": 2.0}}}}, _campaign())

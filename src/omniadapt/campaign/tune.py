@@ -70,8 +70,9 @@ MAX_TRIALS = 1000
 INFEASIBLE = 1e6  # an infeasible candidate's score starts here: above any feasible objective
 TUNE_KEYS = ("controller", "trials", "runs", "seed", "objective", "quantile", "min_success", "max_peak_voltage",
              "peak_quantile", "gains")
-OBJECTIVES = ("final_error", "rms_error_x", "rms_error_y", "rms_error_theta", "settling_time", "control_energy",
-              "max_abs_voltage", "total_variation")
+AXES = ("x", "y", "theta")
+OBJECTIVES = ("final_error", *(f"rms_error_{a}" for a in AXES), *(f"max_error_{a}" for a in AXES), "settling_time",
+              "control_energy", "max_abs_voltage", "total_variation")
 EFFORT = "max_abs_voltage"  # the Pareto front's effort axis: the p95 of max |u| over the draws
 
 
@@ -267,11 +268,18 @@ def _rules_table(campaign: Campaign, spec: TuneSpec) -> dict | None:
     return {"K_pose": list(c.K_pose), "kp": c.kp, "ki": c.ki, "kd": c.kd, "u_limit": c.u_limit}
 
 
+def _metric(row: dict, name: str) -> float:
+    """A stored metric of one run (``rms_error_x``: axis x of rms_error); +inf when the run has none."""
+    base, _, axis = name.rpartition("_")
+    v = row.get(base)[AXES.index(axis)] if axis in AXES and isinstance(row.get(base), (tuple, list)) \
+        else row.get(name)
+    return math.inf if v is None or v != v else float(v)
+
+
 def _scores(rows: list[dict], spec: TuneSpec) -> dict:
     """A candidate's objective, success, peak and effort over its runs, and its feasibility."""
     n = len(rows)
-    vals = [r.get(spec.objective) for r in rows]
-    vals = np.array([math.inf if v is None or v != v else float(v) for v in vals], dtype=float)
+    vals = np.array([_metric(r, spec.objective) for r in rows], dtype=float)
     peaks = np.array([math.inf if r.get(EFFORT) is None else float(r[EFFORT]) for r in rows], dtype=float)
     quant = lambda x, q: float(np.quantile(x, q, method="higher")) if x.size else math.inf  # noqa: E731
     success = sum(r["status"] == "ok" for r in rows) / n if n else 0.0
@@ -384,8 +392,7 @@ def tune(campaign_file: str | Path, out_dir: str | Path, *, resume: bool = False
     result = {"settings": settings["tune"], "trials": history, "shipped": 0 if shipped is not None else None,
               "rules": rules, "pareto": pareto_front(history), "best": None if best is None else best["index"],
               "controller": None if best is None else {"kind": spec.controller, **own, **best["gains"]}}
-    _write_results(out, data, spec, result)
-    return result
+    return _write_results(out, data, spec, result)
 
 
 def pareto_front(trials: list[dict]) -> list[int]:
@@ -414,7 +421,9 @@ def _write(path: Path, text: str) -> None:
     write_whole(path, text)
 
 
-def _write_results(out: Path, data: dict, spec: TuneSpec, result: dict) -> None:
+def _write_results(out: Path, data: dict, spec: TuneSpec, result: dict) -> dict:
+    """Write controller.toml, campaign.toml (if a candidate was chosen), tune.json and the report; return what
+    tune.json holds (infinities as "inf", as JSON has none)."""
     import tomli_w
 
     from .summary import json_safe
@@ -427,8 +436,10 @@ def _write_results(out: Path, data: dict, spec: TuneSpec, result: dict) -> None:
         table = {k: v for k, v in result["controller"].items() if k != "kind"}
         tuned["controller"] = {**(tuned.get("controller") or {}), spec.controller: table}
         _write(out / CAMPAIGN_NAME, "# The campaign with the gains `omniadapt tune` chose.\n" + tomli_w.dumps(tuned))
-    _write(out / RESULT_NAME, json.dumps(json_safe(result), indent=2, allow_nan=False) + "\n")
+    text = json.dumps(json_safe(result), indent=2, allow_nan=False) + "\n"
+    _write(out / RESULT_NAME, text)
     write_tune_report(out)
+    return json.loads(text)
 
 
 def write_tune_report(out_dir: str | Path) -> Path:
@@ -494,7 +505,10 @@ def tune_figure(result: dict):
     """
     from matplotlib.figure import Figure
 
-    s, trials = result["settings"], result["trials"]
+    s = result["settings"]
+    number = ("objective", "effort", "peak")  # tune.json writes an infinity as "inf"
+    trials = [{**t, **{k: float(t[k]) for k in number}} for t in result["trials"]]
+    rules = None if result["rules"] is None else {**result["rules"], **{k: float(result["rules"][k]) for k in number}}
     fig = Figure(figsize=(13, 4.2))
     ax1, ax2, ax3 = fig.subplots(1, 3)
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.2, top=0.87, wspace=0.32)
@@ -519,8 +533,8 @@ def tune_figure(result: dict):
         if result[key] is not None:
             t = trials[result[key]]
             ax2.plot(t["effort"], t["objective"], marker, color="k", ms=10, mfc="none", label=label)
-    if result["rules"] is not None and math.isfinite(result["rules"]["objective"]):
-        ax2.plot(result["rules"]["effort"], result["rules"]["objective"], "D", color="C2", ms=8, mfc="none",
+    if rules is not None and math.isfinite(rules["objective"]) and math.isfinite(rules["effort"]):
+        ax2.plot(rules["effort"], rules["objective"], "D", color="C2", ms=8, mfc="none",
                  label="design rules")
     ax2.set_yscale("log")
     ax2.set(xlabel="max |u| p95 over the draws [V]", ylabel=obj, title="Error against effort")
