@@ -232,7 +232,7 @@ FILES = {
     # rollers lack), written another way: wheels listed clockwise, two axles pointing inward, the chassis' frame
     # off the wheels' centre and turned (the design rules' MJCF plant, 1.1-ms lag).
     "omni3_light_rotor.xml": OmniModel(m=0.67, J=0.0027, r=0.035, l=0.08, kv=5.0, ctrlrange=16.0,
-                                       alpha=(math.pi / 2, math.pi / 2 - 2 * math.pi / 3, math.pi / 2 + 2 * math.pi / 3),
+                                       alpha=(math.pi / 2, -math.pi / 6, 7 * math.pi / 6),
                                        axis_sign=(-1, 1, -1), frame=(0.01, -0.015, 0.6), names=("n", "se", "sw")),
 }
 FILES["omni3_light_rotor.xml"] = replace(FILES["omni3_light_rotor.xml"],

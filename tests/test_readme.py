@@ -155,6 +155,8 @@ def _workspace(tmp_path: Path, block: Block) -> tuple[Path, dict]:
                 spec["runs"] = dims * max(2, -(-spec["runs"] // dims))
         sim = spec.setdefault("simulation", {})
         sim["t_final"] = min(float(sim.get("t_final", 60.0)), 1.0)
+        if "tune" in spec:  # a gain search: three candidates
+            spec["tune"]["trials"] = min(spec["tune"]["trials"], 3)
         path.write_text(tomli_w.dumps(spec))
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()

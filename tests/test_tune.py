@@ -20,9 +20,8 @@ import pytest
 pytest.importorskip("optuna")
 
 from commands import finish, start, wait_for  # noqa: E402
-
 from omniadapt.campaign import CampaignError  # noqa: E402
-from omniadapt.campaign.tune import INFEASIBLE, _scores, parse_tune, pareto_front, tune  # noqa: E402
+from omniadapt.campaign.tune import INFEASIBLE, _scores, pareto_front, parse_tune, tune  # noqa: E402
 
 TINY = """controllers = ["proposed"]
 runs = 4

@@ -8,7 +8,8 @@
 - :func:`replay` runs one stored run again, bit for bit;
 - :func:`sobol_indices` reads Sobol indices from a saltelli store (``omniadapt.campaign.sobol``);
 - :func:`run_until` adds draws until a confidence rule holds (``omniadapt.campaign.until``);
-- :func:`find_boundary` finds where a success rate crosses a target (``omniadapt.campaign.boundary``).
+- :func:`find_boundary` finds where a success rate crosses a target (``omniadapt.campaign.boundary``);
+- :func:`tune` searches a controller's gains over the campaign's uncertainty (``omniadapt.campaign.tune``).
 """
 
 from .boundary import find_boundary, success_curve, write_boundary_report
@@ -20,6 +21,7 @@ from .runner import CampaignInterrupted, run_campaign
 from .sobol import sobol_indices
 from .spec import Campaign, Parameter, load_campaign, parse_campaign
 from .store import CampaignStore, open_store
+from .tune import tune
 from .until import run_until
 
 __all__ = [
@@ -42,6 +44,7 @@ __all__ = [
     "run_until",
     "sobol_indices",
     "success_curve",
+    "tune",
     "write_boundary_report",
     "write_report",
 ]

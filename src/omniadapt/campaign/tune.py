@@ -254,8 +254,8 @@ def _rules_table(campaign: Campaign, spec: TuneSpec) -> dict | None:
 
     reference = parse_reference(campaign.normalized["reference"])
     try:
-        c = design_controller(parse_robot(campaign.normalized["robot"]), sample_time=float(sim.get("sample_time", 1e-3)), u_max=float(supply),
-                              kind=spec.controller if spec.controller != "robust" else "proposed",
+        c = design_controller(parse_robot(campaign.normalized["robot"]), kind=spec.controller,
+                              sample_time=float(sim.get("sample_time", 1e-3)), u_max=float(supply),
                               reference=reference)
     except ValueError:
         return None

@@ -56,7 +56,7 @@ from .feasibility import (
     reference_demand,
 )
 from .gains import AdaptiveGains
-from .paper import ROBUST_A_FACTOR, ROBUST_A_FLOOR, ROBUST_SIGMA, ROBUST_THETA_UNCERTAINTY, PAPER_DELTA
+from .paper import PAPER_DELTA, ROBUST_A_FACTOR, ROBUST_A_FLOOR, ROBUST_SIGMA, ROBUST_THETA_UNCERTAINTY
 from .pid import InverseKinematicsPID
 from .singularity_free import SingularityFreeAdaptive
 
