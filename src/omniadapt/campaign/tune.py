@@ -74,6 +74,9 @@ AXES = ("x", "y", "theta")
 OBJECTIVES = ("final_error", *(f"rms_error_{a}" for a in AXES), *(f"max_error_{a}" for a in AXES), "settling_time",
               "control_energy", "max_abs_voltage", "total_variation")
 EFFORT = "max_abs_voltage"  # the Pareto front's effort axis: the p95 of max |u| over the draws
+UNITS = {"final_error": "m or rad", "settling_time": "s", "control_energy": "V² s", "max_abs_voltage": "V",
+         "total_variation": "V", **{f"{k}_{a}": "rad" if a == "theta" else "m" for k in ("rms_error", "max_error")
+                                    for a in AXES}}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -511,8 +514,8 @@ def tune_figure(result: dict):
     rules = None if result["rules"] is None else {**result["rules"], **{k: float(result["rules"][k]) for k in number}}
     fig = Figure(figsize=(13, 4.2))
     ax1, ax2, ax3 = fig.subplots(1, 3)
-    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.2, top=0.87, wspace=0.32)
-    obj = f"{s['objective']} q{s['quantile']:g}"
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.22, top=0.87, wspace=0.32)
+    obj = f"{s['objective']} q{s['quantile']:g} [{UNITS[s['objective']]}]"
     idx = [t["index"] for t in trials]
     ok = [t for t in trials if t["feasible"]]
     bad = [t for t in trials if not t["feasible"] and math.isfinite(t["objective"])]
@@ -553,7 +556,7 @@ def tune_figure(result: dict):
         ax3.plot([i - 0.45, i + 0.45], [g["low"]] * 2, color="0.5", lw=0.8)
         ax3.plot([i - 0.45, i + 0.45], [g["high"]] * 2, color="0.5", lw=0.8)
     ax3.set_yscale("log")
-    ax3.set_xticks(x, names)
+    ax3.set_xticks(x, names, rotation=25, ha="right")
     ax3.set(ylabel="gain (matrix gains: mean of the diagonal)", title="Gains (grey: the searched range)")
     ax3.legend(fontsize=8)
     return fig
