@@ -248,7 +248,7 @@ def test_a_missing_command_prints_the_usage_and_exits_2(capsys, argv):
 HELPS = {  # command: (has exit status 3, has --overwrite)
     ("model",): (False, False), ("simulate",): (True, True), ("reproduce",): (True, True),
     ("campaign", "run"): (False, False), ("campaign", "report"): (False, False),
-    ("campaign", "replay"): (True, True), ("export-c",): (False, True),
+    ("campaign", "replay"): (True, True), ("export-c",): (False, True), ("tune",): (False, False),
 }
 
 
