@@ -43,7 +43,7 @@ import scipy.linalg
 import scipy.optimize
 
 from .._checks import positive_scalar
-from ..model import Robot, lambda0, parameter_vector, regressor, wheel_matrix
+from ..model import Robot, lambda0, paper_robot, parameter_vector, regressor, wheel_matrix
 from . import robust
 from .certainty_equivalence import CertaintyEquivalenceAdaptive
 from .feasibility import (
@@ -56,7 +56,7 @@ from .feasibility import (
     reference_demand,
 )
 from .gains import AdaptiveGains
-from .paper import PAPER_DELTA, ROBUST_A_FACTOR, ROBUST_A_FLOOR, ROBUST_SIGMA, ROBUST_THETA_UNCERTAINTY
+from .paper import CHOSEN_A_HAT0, PAPER_DELTA, ROBUST_A_FACTOR, ROBUST_A_FLOOR, ROBUST_SIGMA, ROBUST_THETA_UNCERTAINTY
 from .pid import InverseKinematicsPID
 from .singularity_free import SingularityFreeAdaptive
 
@@ -118,7 +118,7 @@ def _transition_width(loop: _Loop, K_F: np.ndarray, w: float) -> float:
     the held loop's gain margin at GAIN_MARGIN; at least Section IV's 0.1 scaled by the motors' size."""
     H = wheel_matrix(0.0, loop.robot)
     a = np.asarray(loop.robot.physics.a)
-    floor = PAPER_DELTA * float(np.mean(a)) / 0.2  # 0.2: the mean a of Section IV's robot
+    floor = PAPER_DELTA * float(np.mean(a)) / float(np.mean(paper_robot().physics.a))
     K_unit = RHO_OVER_X_PEAK * w * (H.T * a)  # K_a = K_unit / delta
     margin = lambda delta: gain_margin(loop.robot, K_F + K_unit / delta, loop.T)[1] - GAIN_MARGIN  # noqa: E731
     if w == 0.0 or margin(floor) >= 0.0:
@@ -244,8 +244,8 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
         return SingularityFreeAdaptive(
             nominal.geometry, gains, deadzone=False, sigma=ROBUST_SIGMA,
             theta_bounds=_theta_box(nominal),
-            a_bounds=robust.motor_box(gains.a_hat0, ROBUST_A_FACTOR, ROBUST_A_FLOOR * float(np.min(gains.a_hat0))
-                                      / 0.15))
+            a_bounds=robust.motor_box(gains.a_hat0, ROBUST_A_FACTOR,  # the preset's floor, relative to its a_hat0
+                                      ROBUST_A_FLOOR * float(np.min(gains.a_hat0)) / CHOSEN_A_HAT0[0]))
     # certainty equivalence: its K_F is k_s I (force per unit S), rule 2 for K_1 = I
     k_s = _largest_gain(loop, np.eye(3))
     ce_gains = dataclasses.replace(gains, k_s=k_s, Lam=np.full(3, _pose_rate(loop, k_s * np.eye(3))))
