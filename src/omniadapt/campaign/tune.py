@@ -271,6 +271,11 @@ def _rules_table(campaign: Campaign, spec: TuneSpec) -> dict | None:
     return {"K_pose": list(c.K_pose), "kp": c.kp, "ki": c.ki, "kd": c.kd, "u_limit": c.u_limit}
 
 
+def quantile_name(q: float) -> str:
+    """How a quantile over the draws is named in the outputs: "max" for 1, "min" for 0, else "p95" and so on."""
+    return "max" if q == 1.0 else "min" if q == 0.0 else f"p{100 * q:g}"
+
+
 def _metric(row: dict, name: str) -> float:
     """A stored metric of one run (``rms_error_x``: axis x of rms_error); +inf when the run has none."""
     base, _, axis = name.rpartition("_")
@@ -432,8 +437,9 @@ def _write_results(out: Path, data: dict, spec: TuneSpec, result: dict) -> dict:
     from .summary import json_safe
 
     if result["controller"] is not None:
-        header = (f"# The gains `omniadapt tune` chose (trial {result['best']}, {spec.objective} q{spec.quantile:g} = "
-                  f"{result['trials'][result['best']]['objective']:.4g}); a scenario's [controller] table.\n")
+        value = result["trials"][result["best"]]["objective"]
+        header = (f"# The gains `omniadapt tune` chose (trial {result['best']}, {spec.objective} "
+                  f"{quantile_name(spec.quantile)} = {value:.4g}); a scenario's [controller] table.\n")
         _write(out / CONTROLLER_NAME, header + tomli_w.dumps({"controller": result["controller"]}))
         tuned = {k: v for k, v in copy.deepcopy(data).items() if k != "tune"}
         table = {k: v for k, v in result["controller"].items() if k != "kind"}
@@ -472,9 +478,9 @@ def write_tune_report(out_dir: str | Path) -> Path:
              _fmt(t["peak"]), _fmt(t["effort"]), "yes" if t["feasible"] else "no",
              ("best " if t["index"] == result["best"] else "") + ("shipped " if t["index"] == result["shipped"] else "")
              + ("Pareto" if t["index"] in result["pareto"] else "")] for t in result["trials"]]
-    obj = f"{s['objective']} q{s['quantile']:g}"
-    head = ["trial", *names, obj, "success", f"max |u| q{s['peak_quantile']:g} [V]", "max |u| p95 [V]", "feasible",
-            ""]
+    obj = f"{s['objective']} {quantile_name(s['quantile'])}"
+    peak = f"max |u| {quantile_name(s['peak_quantile'])}"
+    head = ["trial", *names, obj, "success", f"{peak} [V]", "max |u| p95 [V]", "feasible", ""]
     rules = result["rules"]
     rules_line = ("" if rules is None else
                   f"<p>The design rules' gains (docs/design.md) on the nominal robot: {html.escape(obj)} = "
@@ -482,7 +488,7 @@ def write_tune_report(out_dir: str | Path) -> Path:
                   f" ({'feasible' if rules['feasible'] else 'infeasible'}).</p>")
     title = f"Gain search: {s['controller']}, {len(result['trials'])} trials of {s['runs']} draws"
     cons = f"success >= {s['min_success']:g}" + ("" if s["max_peak_voltage"] is None else
-                                                 f", max |u| q{s['peak_quantile']:g} <= {s['max_peak_voltage']:g} V")
+                                                 f", {peak} <= {s['max_peak_voltage']:g} V")
     doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
            f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1><p>Objective: {html.escape(obj)} over "
            f"the draws (lower is better), constraints {html.escape(cons)}; TPE (Optuna), seed {s['seed']}; every "
@@ -515,7 +521,7 @@ def tune_figure(result: dict):
     fig = Figure(figsize=(13, 4.2))
     ax1, ax2, ax3 = fig.subplots(1, 3)
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.22, top=0.87, wspace=0.32)
-    obj = f"{s['objective']} q{s['quantile']:g} [{UNITS[s['objective']]}]"
+    obj = f"{s['objective']} {quantile_name(s['quantile'])} [{UNITS[s['objective']]}]"
     idx = [t["index"] for t in trials]
     ok = [t for t in trials if t["feasible"]]
     bad = [t for t in trials if not t["feasible"] and math.isfinite(t["objective"])]

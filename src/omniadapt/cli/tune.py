@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
 
 def _tune(args: argparse.Namespace) -> int:
     from ..campaign import CampaignInterrupted
-    from ..campaign.tune import tune
+    from ..campaign.tune import quantile_name, tune
 
     cmd = " ".join(shlex.quote(a) for a in sys.argv[1:] if a != "--resume")
     try:
@@ -52,8 +52,8 @@ def _tune(args: argparse.Namespace) -> int:
     else:
         t = result["trials"][best]
         gains = ", ".join(f"{k} = {v:.4g}" for k, v in t["gains"].items())
-        print(f"trial {best}: {s['objective']} q{s['quantile']:g} = {t['objective']:.4g}, success {t['success']:.3g}, "
-              f"peak {t['peak']:.3g} V; {gains}")
+        print(f"trial {best}: {s['objective']} {quantile_name(s['quantile'])} = {t['objective']:.4g}, "
+              f"success {t['success']:.3g}, peak {t['peak']:.3g} V; {gains}")
         if result["shipped"] is not None:
             sh = result["trials"][result["shipped"]]
             print(f"shipped gains (trial {result['shipped']}): {sh['objective']:.4g}, success {sh['success']:.3g}")
