@@ -294,3 +294,17 @@ def test_a_full_disk_during_a_run_is_one_line_with_the_committed_chunks_kept(tmp
         stored = store.count().get("error", 0)
     assert stored > 0 and stored % 2 == 0 and stored < 12  # whole chunks, not all of them
     assert not list((tmp_path / "out").glob("*.tmp"))
+
+
+def test_an_interrupt_while_a_new_store_opens_releases_its_lock_once(tmp_path, monkeypatch):
+    """A Ctrl-C inside the new store's own opening (its __init__ already owns the lock and closes it): create()
+    must not close the descriptor a second time (EBADF instead of the KeyboardInterrupt, or another file's fd
+    closed); the interrupt comes out as it is."""
+    campaign = parse_campaign({"controllers": ["proposed"], "runs": 1, "seed": 1})
+
+    def interrupted(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(CampaignStore, "_load", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        CampaignStore.create(tmp_path / "s", campaign)

@@ -194,3 +194,28 @@ def test_ctrl_c_stops_the_tune_with_130_and_no_partial_file(tmp_path):
     out = tmp_path / "out"
     assert not (out / "tune.json").exists() and not (out / "controller.toml").exists()
     assert not list(out.rglob("*.tmp"))
+
+
+def test_a_ctrl_c_the_runner_took_in_a_candidates_last_chunk_still_stops_the_tune(tmp_path, monkeypatch, ctrl_c):
+    """The campaign runner's first Ctrl-C lets the chunk in flight finish; when that was the candidate's last,
+    run_campaign returns normally. The tune stops there all the same (KeyboardInterrupt, no result file), after
+    the candidate whose store is complete. Here the runner's handler is stood in for by one that notes and
+    swallows the signal, raised as the candidate's run ends."""
+    from omniadapt.campaign import runner
+
+    real = runner.run_campaign
+
+    def swallowing(*args, **kwargs):
+        store = real(*args, **kwargs)
+        previous = signal.signal(signal.SIGINT, lambda *_: None)  # noted, not raised: as the runner's _Stop
+        try:
+            signal.raise_signal(signal.SIGINT)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        return store
+
+    monkeypatch.setattr(runner, "run_campaign", swallowing)
+    with pytest.raises(KeyboardInterrupt):
+        tune(_file(tmp_path), tmp_path / "o", progress=False)
+    assert sorted(p.name for p in (tmp_path / "o" / "trials").iterdir()) == ["0000"]
+    assert not (tmp_path / "o" / "tune.json").exists() and _rows(tmp_path / "o" / "trials" / "0000") == 4

@@ -327,10 +327,10 @@ class CampaignStore:
                 why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
                 raise CampaignError(f"{path}: cannot be created ({why}); free some space or choose another "
                                     "--out") from None
-            return cls(out_dir, writable=True, _lock_fd=lock)
         except BaseException:
             _unlock(lock)
             raise
+        return cls(out_dir, writable=True, _lock_fd=lock)  # it owns the lock from its first line (closes it on failure)
 
     def check_matches(self, campaign: Campaign) -> None:
         """Refuse (CampaignError) to resume ``campaign`` into this store unless it is the same configuration."""

@@ -51,7 +51,11 @@ import copy
 import dataclasses
 import json
 import math
+import signal
+import socket
+import threading
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -333,6 +337,34 @@ def _propose(spec: TuneSpec, history: list[dict], index: int) -> dict:
 # ------------------------------------------------------------------------------------------ the search
 
 
+@contextmanager
+def _stop_signals_seen():
+    """A function telling which stop signal (SIGINT, SIGTERM) arrived since its last call, or 0, whatever Python
+    handler took it. The campaign runner's first-Ctrl-C handler lets the chunk in flight finish, and when that
+    was a candidate's last chunk run_campaign returns normally: the tune must still stop. signal.set_wakeup_fd
+    writes every signal's number to a socket, whichever handler runs (main thread only; elsewhere: never 0)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: 0
+        return
+    reader, writer = socket.socketpair()
+    reader.setblocking(False)
+    writer.setblocking(False)
+    previous = signal.set_wakeup_fd(writer.fileno(), warn_on_full_buffer=False)
+    try:
+        def seen() -> int:
+            try:
+                data = reader.recv(512)
+            except BlockingIOError:
+                return 0
+            return next((b for b in data if b in (signal.SIGINT, signal.SIGTERM)), 0)
+
+        yield seen
+    finally:
+        signal.set_wakeup_fd(previous)
+        reader.close()
+        writer.close()
+
+
 def tune(campaign_file: str | Path, out_dir: str | Path, *, resume: bool = False, progress: bool | None = None,
          chunk: int | None = None) -> dict:
     """Search the ``[tune]`` section's gains over the campaign's uncertainty (module docstring: method, files).
@@ -383,17 +415,26 @@ def tune(campaign_file: str | Path, out_dir: str | Path, *, resume: bool = False
     else:
         out.mkdir(parents=True, exist_ok=True)
         _write(settings_path, json.dumps(settings, indent=2) + "\n")
+    from .._interrupt import interrupt_for
+
     shipped = _shipped_gains(campaign, spec)
     history: list[dict] = []
-    for i in range(spec.trials):
-        gains = shipped if (i == 0 and shipped is not None) else _propose(spec, history, i)
-        rows = _run_store(_candidate_data(data, spec, gains), out / TRIALS_DIR / f"{i:04d}", progress, chunk)
-        history.append({"index": i, "gains": gains, **_scores(rows, spec)})
     rules_table = _rules_table(campaign, spec)
     rules = None
-    if rules_table is not None:
-        rows = _run_store(_candidate_data(data, spec, rules_table), out / RULES_DIR, progress, chunk)
-        rules = {"gains": rules_table, **_scores(rows, spec)}
+    with _stop_signals_seen() as stopped:
+        for i in range(spec.trials):
+            gains = shipped if (i == 0 and shipped is not None) else _propose(spec, history, i)
+            rows = _run_store(_candidate_data(data, spec, gains), out / TRIALS_DIR / f"{i:04d}", progress, chunk)
+            signum = stopped()
+            if signum:  # a Ctrl-C that the runner took during the candidate's last chunk
+                raise interrupt_for(signum)
+            history.append({"index": i, "gains": gains, **_scores(rows, spec)})
+        if rules_table is not None:
+            rows = _run_store(_candidate_data(data, spec, rules_table), out / RULES_DIR, progress, chunk)
+            signum = stopped()
+            if signum:
+                raise interrupt_for(signum)
+            rules = {"gains": rules_table, **_scores(rows, spec)}
     feasible = [h for h in history if h["feasible"]]
     best = min(feasible, key=lambda h: (h["objective"], h["index"])) if feasible else None
     own = campaign.normalized.get("controller", {}).get(spec.controller, {})

@@ -34,6 +34,7 @@ def add_parser(sub) -> None:
 
 
 def _tune(args: argparse.Namespace) -> int:
+    from .._interrupt import exit_status
     from ..campaign import CampaignInterrupted
     from ..campaign.tune import quantile_name, tune
 
@@ -44,7 +45,7 @@ def _tune(args: argparse.Namespace) -> int:
         done = f"{exc.done} of {exc.total} runs of a candidate committed; " \
             if isinstance(exc, CampaignInterrupted) else ""
         print(f"omniadapt: stopped; {done}resume with: omniadapt {cmd} --resume", file=sys.stderr)
-        return 130
+        return exit_status(exc)
     s = result["settings"]
     best = result["best"]
     if best is None:
