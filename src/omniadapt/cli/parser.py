@@ -46,8 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .campaign import add_parser as add_campaign
     from .export_c import add_parser as add_export_c
     from .inspect_robot import add_parser as add_inspect
-    from .tune import add_parser as add_tune
     from .main import _model, _reproduce, _simulate
+    from .tune import add_parser as add_tune
 
     parser = Parser(
         prog="omniadapt",
