@@ -15,6 +15,7 @@ TYPE_CHECKING = False  # typing.TYPE_CHECKING, which static tools read as True
 _EXPORTS = {
     "controllers": ("AdaptiveGains", "CertaintyEquivalenceAdaptive", "ComputedTorqueOracle", "DesignWarning",
                     "InverseKinematicsPID", "PureAdaptiveLinearizing", "SingularityFreeAdaptive", "check_design",
+                    "SingularityFreeN",
                     "check_lambda0", "paper_controller",
                     "paper_gains", "robust_controller"),
     "model": ("Geometry", "Physics", "Robot", "paper_robot"),
@@ -59,6 +60,7 @@ if TYPE_CHECKING:  # what static tools and IDEs see
         InverseKinematicsPID,
         PureAdaptiveLinearizing,
         SingularityFreeAdaptive,
+        SingularityFreeN,
         check_design,
         check_lambda0,
         paper_controller,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers.base import tracking
+from ..controllers.gains import theta_size
 from ..model import Robot, forward_dynamics, lambda0, mass_matrix, parameter_vector, wheel_gram_rate, wheel_matrix
 
 
@@ -40,13 +41,14 @@ def lyapunov_terms(robot: Robot, controller, t: float, x: np.ndarray, xc: np.nda
     S = e_dot + g.Lam @ e
     S_dot = xi_ddot - xi_d_ddot + g.Lam @ e_dot
     dxc = controller.state_derivative(t, x, xc, ref)
-    a_tilde = xc[7:] - np.asarray(robot.physics.a)
-    th_tilde = xc[:7] - parameter_vector(robot)
+    k = theta_size(robot.n_wheels)  # theta_hat (4 + N), then a_hat (N)
+    a_tilde = xc[k:] - np.asarray(robot.physics.a)
+    th_tilde = xc[:k] - parameter_vector(robot)
     terms = np.array([
         S @ mass_matrix(x[2], robot) @ S_dot,
         0.5 * S @ mass_matrix_rate(x[2], x[5], robot) @ S,
-        a_tilde @ np.linalg.solve(g.Gamma_a, dxc[7:]),
-        th_tilde @ np.linalg.solve(g.Gamma_theta, dxc[:7]),
+        a_tilde @ np.linalg.solve(g.Gamma_a, dxc[k:]),
+        th_tilde @ np.linalg.solve(g.Gamma_theta, dxc[:k]),
     ])
     return terms, float(-g.k_s * (S @ S))
 

@@ -1,6 +1,7 @@
 """Controllers of Section III and the baselines needed to judge them.
 
 - :class:`SingularityFreeAdaptive`: the proposed law (26)-(30);
+- :class:`SingularityFreeN`: a singularity-free law for N >= 3 wheels (docs/n-wheel.md);
 - :class:`PureAdaptiveLinearizing`: Fig. 5's singular baseline;
 - :class:`CertaintyEquivalenceAdaptive`: the textbook adaptive law with projection;
 - :class:`ComputedTorqueOracle`: full knowledge of the true robot;
@@ -16,6 +17,7 @@ from .paper import LambdaBoundWarning, check_lambda0, paper_controller, paper_ga
 from .pid import InverseKinematicsPID
 from .pure_adaptive import PureAdaptiveLinearizing
 from .singularity_free import SingularityFreeAdaptive
+from .singularity_free_n import SingularityFreeN
 from .switching import rho, rho_over_x
 
 __all__ = [
@@ -29,6 +31,7 @@ __all__ = [
     "PureAdaptiveLinearizing",
     "Reference",
     "SingularityFreeAdaptive",
+    "SingularityFreeN",
     "Tracking",
     "check_design",
     "check_lambda0",

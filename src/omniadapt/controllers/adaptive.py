@@ -1,6 +1,6 @@
-"""What the three adaptive laws share: construction from the known geometry and AdaptiveGains, the state
-xc = [theta_hat (7), a_hat (3)], the robust adaptation options (controllers/robust.py) and the interface built on
-one ``_signals`` evaluation."""
+"""What the adaptive laws share: construction from the known geometry and AdaptiveGains, the state
+xc = [theta_hat (4 + N), a_hat (N)] (7 and 3 for the paper's robot), the robust adaptation options
+(controllers/robust.py) and the interface built on one ``_signals`` evaluation."""
 
 from __future__ import annotations
 
@@ -9,16 +9,82 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._checks import float_array
+from .._checks import finite_scalar, float_array
 from ..model import Geometry
 from . import robust
 from .base import ControllerViews, Reference, Signals, require_geometry, tracking
-from .gains import AdaptiveGains
+from .gains import AdaptiveGains, theta_size
+
+
+def adaptive_state_names(n_wheels: int) -> tuple[str, ...]:
+    """The state names of an adaptive law for N wheels: theta_hat_1..(4 + N), then a_hat_1..N.
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return (*(f"theta_hat_{i}" for i in range(1, theta_size(n_wheels) + 1)),
+            *(f"a_hat_{i}" for i in range(1, n_wheels + 1)))
+
+
+def check_floor(owner: str, gains: AdaptiveGains, a_min: object) -> float:
+    """A law's floor a_min on a_hat, validated: > 0, a diagonal Gamma_a (the floor is a Lyapunov projection only
+    then), and a_hat0 >= a_min.
+
+    Parameters
+    ----------
+    owner : str
+        The law's class name, for the messages.
+    gains : AdaptiveGains
+        Its gains.
+    a_min : float
+        The floor [N m / V].
+
+    Returns
+    -------
+    float
+    """
+    a_min = finite_scalar("a_min", a_min)
+    if a_min <= 0.0:
+        raise ValueError(f"a_min = {a_min!r}: must be > 0 (a_hat = 0 is the laws' singularity)")
+    Ga = gains.Gamma_a
+    if np.any(Ga != np.diag(np.diag(Ga))):
+        raise ValueError(f"Gamma_a must be diagonal for the projection of {owner}")
+    if np.any(gains.a_hat0 < a_min):
+        raise ValueError(f"a_hat0 = {gains.a_hat0.tolist()}: every entry must be >= a_min = {a_min}")
+    return a_min
+
+
+def floor_projection(a_hat: np.ndarray, update: np.ndarray, a_min: float) -> np.ndarray:
+    """The hard floor of a_hat: an update that would lower an a_hat_i at or below a_min is stopped.
+
+    When it acts, a_tilde_i = a_hat_i - a_i <= 0 (if a_min <= a_i) and the removed update was negative, so it only
+    adds a_tilde_i (-update_i) / gamma_i <= 0 to V_dot of (31) (a diagonal Gamma_a).
+
+    Parameters
+    ----------
+    a_hat : (N,) ndarray
+        The motor estimates.
+    update : (N,) ndarray
+        Their rates before the floor.
+    a_min : float
+        The floor, > 0.
+
+    Returns
+    -------
+    (N,) ndarray
+    """
+    return np.where((a_hat <= a_min) & (update < 0.0), 0.0, update)
 
 
 @dataclass(frozen=True)
 class AdaptiveLaw(ControllerViews):
-    """Base of SingularityFreeAdaptive, PureAdaptiveLinearizing and CertaintyEquivalenceAdaptive.
+    """Base of SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive and SingularityFreeN.
 
     A subclass implements ``_signals(t, x, xc, ref)`` returning at least ``u``, ``S``, ``theta_hat_dot``,
     ``a_hat_dot`` (its update laws (30)) and the names in ``DIAGNOSTICS``; :meth:`evaluate` applies the robust
@@ -27,19 +93,23 @@ class AdaptiveLaw(ControllerViews):
     The robust adaptation options (ERRATA 15) are all off by default and may be combined; their meaning and
     derivations from V of (31) are in ``omniadapt.controllers.robust``.
 
+    A law whose class sets ``ANY_WHEELS = True`` is defined for N >= 3 wheels (the gains' N must be the
+    geometry's); ``STATE_NAMES`` is then set on the instance, theta_hat_1..(4 + N), a_hat_1..N.
+
     Parameters
     ----------
     geometry : Geometry
-        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+        The known geometry (r, l, wheel angles) of the robot (three wheels unless ``ANY_WHEELS``); a full Robot is
+        refused.
     gains : AdaptiveGains
-        The design constants and initial estimates.
+        The design constants and initial estimates, for the geometry's number of wheels.
     deadzone : bool
         Adapt with S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``): the estimates freeze inside the layer.
     theta_bounds : (lower, upper) or None
-        Keep theta_hat in this box, each bound a number or 7 numbers (needs a diagonal Gamma_theta; theta_hat0
+        Keep theta_hat in this box, each bound a number or 4 + N numbers (needs a diagonal Gamma_theta; theta_hat0
         must lie inside). None: no box.
     a_bounds : (a_min, a_max) or None
-        Keep a_hat in this box, each bound a number or 3 numbers, 0 < a_min [N m / V] (needs a diagonal Gamma_a;
+        Keep a_hat in this box, each bound a number or N numbers, 0 < a_min [N m / V] (needs a diagonal Gamma_a;
         a_hat0 must lie inside). None: no box.
     sigma : float
         Leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates, >= 0 (0: none).
@@ -52,13 +122,21 @@ class AdaptiveLaw(ControllerViews):
     a_bounds: tuple | None = None
     sigma: float = 0.0
     DIAGNOSTICS: ClassVar[tuple[str, ...]] = ()
-    STATE_NAMES: ClassVar[tuple[str, ...]] = (*(f"theta_hat_{i}" for i in range(1, 8)),
-                                              *(f"a_hat_{i}" for i in range(1, 4)))
+    STATE_NAMES: ClassVar[tuple[str, ...]] = adaptive_state_names(3)
+    ANY_WHEELS: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        require_geometry(type(self).__name__, self.geometry)
+        require_geometry(type(self).__name__, self.geometry, any_wheels=self.ANY_WHEELS)
         if not isinstance(self.gains, AdaptiveGains):
             raise TypeError(f"gains must be an AdaptiveGains, got {type(self.gains).__name__}")
+        n = self.geometry.n_wheels
+        if self.gains.n_wheels != n:
+            raise ValueError(f"{type(self).__name__}: the gains are for {self.gains.n_wheels} wheels (a_hat0 has "
+                             f"{self.gains.n_wheels} entries), the geometry has {n}: build them with "
+                             f"paper_gains(n_wheels={n}, ...)")
+        if n != 3:  # the class's names are the paper's three wheels
+            object.__setattr__(self, "STATE_NAMES", adaptive_state_names(n))
+        object.__setattr__(self, "_n_theta", theta_size(n))
         self._check_own()
         opts = robust.check_options(type(self).__name__, self.gains, self.deadzone, self.theta_bounds, self.a_bounds,
                                     self.sigma, self._a_floor())
@@ -96,11 +174,12 @@ class AdaptiveLaw(ControllerViews):
 
     def _common(self, x: np.ndarray, xc: np.ndarray, ref: Reference):
         """(21)-(24) and the estimates: (tracking, a_hat, Y theta_hat, w = k_s S + Y theta_hat, theta_hat_dot),
-        with theta_hat_dot = Gamma_theta Y^T S of (30), shared by all three laws."""
+        with theta_hat_dot = Gamma_theta Y^T S of (30), shared by all the laws."""
         xc = np.asarray(xc, dtype=float)
         tr = tracking(x, ref, self.gains.Lam, self.geometry)
-        Y_theta = tr.Y @ xc[:7]
-        return tr, xc[7:], Y_theta, self.gains.k_s * tr.S + Y_theta, self.gains.Gamma_theta @ (tr.Y.T @ tr.S)
+        k = self._n_theta
+        Y_theta = tr.Y @ xc[:k]
+        return tr, xc[k:], Y_theta, self.gains.k_s * tr.S + Y_theta, self.gains.Gamma_theta @ (tr.Y.T @ tr.S)
 
     def _robust_rates(self, xc: np.ndarray, S: np.ndarray, theta_dot: np.ndarray, a_dot: np.ndarray):
         """The update laws (30) with the options applied, in the order of omniadapt.controllers.robust:
@@ -108,19 +187,19 @@ class AdaptiveLaw(ControllerViews):
         g = self.gains
         xc = np.asarray(xc, dtype=float)
         if self.sigma > 0.0:  # leakage towards the initial estimates (robust, item 3)
-            theta_dot = theta_dot - self.sigma * (g.Gamma_theta @ (xc[:7] - g.theta_hat0))
-            a_dot = a_dot - self.sigma * (g.Gamma_a @ (xc[7:] - g.a_hat0))
+            theta_dot = theta_dot - self.sigma * (g.Gamma_theta @ (xc[:self._n_theta] - g.theta_hat0))
+            a_dot = a_dot - self.sigma * (g.Gamma_a @ (xc[self._n_theta:] - g.a_hat0))
         if self.deadzone:  # adapt with S_Delta = c S (item 1)
             c = robust.deadzone_factor(S, g.eps)
             theta_dot, a_dot = c * theta_dot, c * a_dot
         if self._theta_box is not None:  # smooth projection (item 2)
-            theta_dot = robust.smooth_projection(xc[:7], theta_dot, *self._theta_box)
+            theta_dot = robust.smooth_projection(xc[:self._n_theta], theta_dot, *self._theta_box)
         if self._a_box is not None:
-            a_dot = robust.smooth_projection(xc[7:], a_dot, *self._a_box)
+            a_dot = robust.smooth_projection(xc[self._n_theta:], a_dot, *self._a_box)
         return theta_dot, a_dot
 
     def evaluate(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> Signals:
-        """u (3,) [V], dxc = [theta_hat_dot, a_hat_dot] (10,) and the diagnostics, from one evaluation."""
+        """u (N,) [V], dxc = [theta_hat_dot, a_hat_dot] (4 + 2N,) and the diagnostics, from one evaluation."""
         s = self._signals(t, x, xc, ref)
         theta_dot, a_dot = s["theta_hat_dot"], s["a_hat_dot"]
         if self._modified:
@@ -135,12 +214,13 @@ class AdaptiveLaw(ControllerViews):
         if self._theta_box is None and self._a_box is None and floor is None:
             return xc
         xc = np.array(xc, dtype=float)
+        k = self._n_theta
         if self._theta_box is not None:
-            xc[:7] = robust.clip_box(xc[:7], *self._theta_box)
+            xc[:k] = robust.clip_box(xc[:k], *self._theta_box)
         if self._a_box is not None:
-            xc[7:] = robust.clip_box(xc[7:], *self._a_box)
+            xc[k:] = robust.clip_box(xc[k:], *self._a_box)
         elif floor is not None:
-            xc[7:] = robust.clip_box(xc[7:], floor, np.inf)
+            xc[k:] = robust.clip_box(xc[k:], floor, np.inf)
         return xc
 
 
@@ -160,7 +240,7 @@ def build_adaptive(cls, params: dict, robot):
 
     gain_params = {k: float_array(k, v) for k, v in params.items() if k in GAIN_KEYS}  # named, even if ragged
     own = {k: v for k, v in params.items() if k not in GAIN_KEYS}
-    return cls(robot.geometry, paper_gains(**gain_params), **own)
+    return cls(robot.geometry, paper_gains(n_wheels=robot.geometry.n_wheels, **gain_params), **own)
 
 
 def build_proposed(cls, params: dict, robot):

@@ -25,8 +25,9 @@ Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 @dataclass(frozen=True)
 class Signals:
-    """Everything a controller computes at one instant, computed once: the voltages u (3,) [V], the state
-    derivative dxc (n_states,) and the diagnostics (each (3,), keys in the order of ``DIAGNOSTICS``)."""
+    """Everything a controller computes at one instant, computed once: the voltages u (N,) [V], one per wheel, the
+    state derivative dxc (n_states,) and the diagnostics (each a vector, (3,) or (N,), keys in the order of
+    ``DIAGNOSTICS``)."""
 
     u: np.ndarray
     dxc: np.ndarray
@@ -37,7 +38,8 @@ class Signals:
 class Controller(Protocol):
     """The controller contract used by the simulator: what a user-written controller implements.
 
-    ``STATE_NAMES`` and ``DIAGNOSTICS`` are class attributes; CSV headers, ``SimResult.theta_hat``/``a_hat``
+    ``STATE_NAMES`` and ``DIAGNOSTICS`` are class attributes (an N-wheel law refines ``STATE_NAMES`` on the
+    instance, to its N: read them from the object); CSV headers, ``SimResult.theta_hat``/``a_hat``
     and the Lyapunov function read them, never a shape. ``project_state(xc)`` is optional (the discrete
     projection after the sampled mode's Euler step).
 
@@ -67,7 +69,7 @@ class ControllerViews:
         return len(self.STATE_NAMES)
 
     def output(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
-        """Wheel voltages u, shape (3,) [V]."""
+        """Wheel voltages u, shape (N,) [V]."""
         return self.evaluate(t, x, xc, ref).u
 
     def state_derivative(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> np.ndarray:
@@ -75,18 +77,18 @@ class ControllerViews:
         return self.evaluate(t, x, xc, ref).dxc
 
     def diagnostics(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
-        """The internal signals named in ``DIAGNOSTICS`` (each shape (3,))."""
+        """The internal signals named in ``DIAGNOSTICS`` (each a vector, (3,) or (N,))."""
         return self.evaluate(t, x, xc, ref).diag
 
 
 def n_states(controller) -> int:
     """The number of controller states, from the contract's ``STATE_NAMES``."""
-    return len(type(controller).STATE_NAMES)
+    return len(controller.STATE_NAMES)
 
 
 def state_index(controller, prefix: str) -> list[int]:
     """Indices of the states whose names start with ``prefix`` (e.g. "theta_hat_")."""
-    return [i for i, name in enumerate(type(controller).STATE_NAMES) if name.startswith(prefix)]
+    return [i for i, name in enumerate(controller.STATE_NAMES) if name.startswith(prefix)]
 
 
 def project_state(controller: Controller, xc: np.ndarray) -> np.ndarray:
@@ -167,16 +169,70 @@ def tracking(x: np.ndarray, ref: Reference, Lam: np.ndarray, geometry: Geometry)
     return Tracking(e=e, e_dot=e_dot, S=S, psi=psi, psi_dot=psi_dot, H=H, HS=H @ S, Y=Y)
 
 
-def require_geometry(owner: str, geometry: object) -> Geometry:
-    """Controllers are built from the known geometry only; a full Robot (with its true physics) is refused."""
+def require_geometry(owner: str, geometry: object, *, any_wheels: bool = False) -> Geometry:
+    """Controllers are built from the known geometry only; a full Robot (with its true physics) is refused.
+
+    Parameters
+    ----------
+    owner : str
+        The controller's class name, for the messages.
+    geometry : Geometry
+        The known geometry it is built from.
+    any_wheels : bool
+        Whether the law is defined for N >= 3 wheels; False: exactly 3 (the paper's pairing of S_i with wheel i,
+        ERRATA 14), and another N is refused with a pointer to the N-wheel law.
+
+    Returns
+    -------
+    Geometry
+    """
     if not isinstance(geometry, Geometry):
         raise TypeError(
             f"{owner} takes the known geometry (omniadapt.model.Geometry), got {type(geometry).__name__}: "
             "pass robot.geometry -- a controller must not see the true m, J, d, phi, a, b"
         )
-    if geometry.n_wheels != 3:
+    if not any_wheels and geometry.n_wheels != 3:
         raise ValueError(
             f"{owner} pairs S_i with wheel i and is defined for exactly 3 wheels (ERRATA 14), "
-            f"got {geometry.n_wheels}"
+            f"got {geometry.n_wheels}: use SingularityFreeN (kind 'proposed_n'), the singularity-free law for N wheels"
         )
     return geometry
+
+
+def controller_wheels(controller: object) -> int | None:
+    """The number of wheels a controller is built for (its ``geometry``, or the oracle's ``true_robot``), or None.
+
+    Parameters
+    ----------
+    controller : Controller
+        Any controller.
+
+    Returns
+    -------
+    int or None
+        None if it carries no geometry.
+    """
+    geometry = getattr(controller, "geometry", None)
+    if geometry is None:
+        geometry = getattr(getattr(controller, "true_robot", None), "geometry", None)
+    return geometry.n_wheels if isinstance(geometry, Geometry) else None
+
+
+def compiled_wheels_refusal(controller: object) -> str:
+    """Why no compiled path (kernels, ControllerStep, C export) runs ``controller``: "" for three wheels (or no
+    geometry), else a sentence saying that N-wheel laws run on the NumPy reference.
+
+    Parameters
+    ----------
+    controller : Controller
+        Any controller.
+
+    Returns
+    -------
+    str
+    """
+    n = controller_wheels(controller)
+    if n is None or n == 3:
+        return ""
+    return (f"it is built for {n} wheels, and the compiled kernels, ControllerStep and the C export are written for "
+            "3; N-wheel laws run on the NumPy reference path")

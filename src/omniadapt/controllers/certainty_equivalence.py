@@ -1,4 +1,5 @@
-"""The textbook certainty-equivalence adaptive law: invert the estimated input matrix H^T I_a_hat / r."""
+"""The textbook certainty-equivalence adaptive law: invert the estimated input matrix H^T I_a_hat / r (least
+squares for N > 3 wheels)."""
 
 from __future__ import annotations
 
@@ -6,10 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import finite_scalar
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive, check_floor, floor_projection
 from .base import Reference
 
 
@@ -17,7 +17,12 @@ from .base import Reference
                      build=build_adaptive, kernel="certainty_equivalence", order=2)
 @dataclass(frozen=True)
 class CertaintyEquivalenceAdaptive(AdaptiveLaw):
-    """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 H^-T w.
+    """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 (H^T)^+ w.
+
+    For N > 3 wheels (H^T)^+ = H (H^T H)^-1 is the least-squares allocation: of the torques tau = I_a_hat u that
+    give the wrench -r w, the one of least ||tau||, with no component in the null space of H^T (no internal
+    force between the wheels under the nominal motors). H^T (H^T)^+ = I (rank 3), so the derivation below holds
+    for every N.
 
     Derivation of the a_hat law from V of (31). With I_a = I_a_hat - A_tilde and the control above,
     (1/r) S^T H^T I_a u = -S^T w - (1/r) a_tilde^T (H S * u), so, using (23), P2 and theta_hat_dot =
@@ -38,15 +43,15 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     Parameters
     ----------
     geometry : Geometry
-        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+        The known geometry (r, l, wheel angles) of a robot with N >= 3 wheels; a full Robot is refused.
     gains : AdaptiveGains
         The design constants and initial estimates.
     deadzone : bool
         Robust option (ERRATA 15): adapt with the dead zone S_Delta = S - eps sat(S/eps) (eps = ``gains.eps``).
     theta_bounds : (lower, upper) or None
-        Robust option: keep theta_hat in this box (numbers or 7-vectors; needs a diagonal Gamma_theta).
+        Robust option: keep theta_hat in this box (numbers or (4 + N)-vectors; needs a diagonal Gamma_theta).
     a_bounds : (a_min, a_max) or None
-        Robust option: keep a_hat in this box (numbers or 3-vectors, 0 < a_min [N m / V]; needs a diagonal Gamma_a).
+        Robust option: keep a_hat in this box (numbers or N-vectors, 0 < a_min [N m / V]; needs a diagonal Gamma_a).
     sigma : float
         Robust option: leakage -sigma Gamma (x_hat - x_hat0) towards the initial estimates, >= 0 (0: none).
     a_min : float
@@ -56,17 +61,10 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
 
     a_min: float = 0.01
     DIAGNOSTICS = ("S", "HS", "w")
+    ANY_WHEELS = True
 
     def _check_own(self) -> None:
-        a_min = finite_scalar("a_min", self.a_min)
-        if a_min <= 0.0:
-            raise ValueError(f"a_min = {a_min!r}: must be > 0 (it keeps I_a_hat invertible)")
-        object.__setattr__(self, "a_min", a_min)
-        Ga = self.gains.Gamma_a
-        if np.any(Ga != np.diag(np.diag(Ga))):
-            raise ValueError("Gamma_a must be diagonal for the projection of CertaintyEquivalenceAdaptive")
-        if np.any(self.gains.a_hat0 < a_min):
-            raise ValueError(f"a_hat0 = {self.gains.a_hat0.tolist()}: every entry must be >= a_min = {a_min}")
+        object.__setattr__(self, "a_min", check_floor(type(self).__name__, self.gains, self.a_min))
 
     def _a_floor(self) -> float:
         return self.a_min
@@ -78,6 +76,6 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             u = -r * (Hinv.T @ w) / a_hat
         update = np.diag(g.Gamma_a) * (tr.HS * u) / r
-        a_hat_dot = np.where((a_hat <= self.a_min) & (update < 0.0), 0.0, update)  # projection
+        a_hat_dot = floor_projection(a_hat, update, self.a_min)
         return {"S": tr.S, "HS": tr.HS, "w": w, "u": u, "a_hat_dot": a_hat_dot,
                 "theta_hat_dot": theta_hat_dot}

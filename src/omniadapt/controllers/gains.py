@@ -6,14 +6,33 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .._checks import finite_scalar, frozen, positive_scalar, spd_matrix, vector
+from .._checks import finite_scalar, float_array, frozen, positive_scalar, spd_matrix, vector
 
 N_THETA = 7  # entries of theta in (23) for three wheels
+
+
+def theta_size(n_wheels: int) -> int:
+    """Entries of theta in (23) for N wheels: [m, J + m d^2, m d C_phi, m d S_phi, b_1, ..., b_N].
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    int
+        4 + N.
+    """
+    return 4 + int(n_wheels)
 
 
 @dataclass(frozen=True, eq=False)
 class AdaptiveGains:
     """Design constants of the adaptive controllers.
+
+    The number of wheels N is that of ``a_hat0`` (3 by default): Gamma_a is then N x N and theta has 4 + N
+    entries, [m, J + m d^2, m d C_phi, m d S_phi, b_1, ..., b_N] (23).
 
     Parameters
     ----------
@@ -27,14 +46,14 @@ class AdaptiveGains:
         The lower bound lambda_0 > 0 of (25) the law assumes (check it with :func:`check_lambda0`).
     eps : float
         Remark 2 boundary layer: H S/||S|| becomes H S/max(||S||, eps); 0 is the exact law (ERRATA 9).
-    Gamma_a : (3,) or (3, 3)
+    Gamma_a : (N,) or (N, N)
         Adaptation gain of a_hat in (30), SPD.
-    Gamma_theta : (7,) or (7, 7)
+    Gamma_theta : (4 + N,) or (4 + N, 4 + N)
         Adaptation gain of theta_hat in (30), SPD.
-    theta_hat0 : (7,)
-        Initial estimate of theta of (23), order [m, J + m d^2, m d C_phi, m d S_phi, b1, b2, b3].
-    a_hat0 : (3,)
-        Initial estimate of the motor constants a.
+    theta_hat0 : (4 + N,)
+        Initial estimate of theta of (23), order [m, J + m d^2, m d C_phi, m d S_phi, b1, ..., bN].
+    a_hat0 : (N,)
+        Initial estimate of the motor constants a; its length sets N.
     """
 
     Lam: np.ndarray
@@ -56,13 +75,22 @@ class AdaptiveGains:
         if eps < 0.0:
             raise ValueError(f"eps = {eps!r}: must be >= 0 (0 is the exact law of (28))")
         set_("eps", eps)
-        set_("Gamma_a", spd_matrix("Gamma_a", self.Gamma_a, 3))
-        set_("Gamma_theta", spd_matrix("Gamma_theta", self.Gamma_theta, N_THETA))
-        for name, n in (("theta_hat0", N_THETA), ("a_hat0", 3)):
-            arr = vector(name, getattr(self, name), n)
+        a_hat0 = float_array("a_hat0", self.a_hat0)
+        if a_hat0.ndim != 1 or a_hat0.size < 3:
+            raise ValueError(f"a_hat0 must have shape (N,), one estimate per wheel, N >= 3; got {a_hat0.shape}")
+        n = a_hat0.size
+        set_("Gamma_a", spd_matrix("Gamma_a", self.Gamma_a, n))
+        set_("Gamma_theta", spd_matrix("Gamma_theta", self.Gamma_theta, theta_size(n)))
+        for name, size in (("theta_hat0", theta_size(n)), ("a_hat0", n)):
+            arr = vector(name, getattr(self, name), size)
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name} = {arr.tolist()}: must be finite")
             set_(name, frozen(arr))
+
+    @property
+    def n_wheels(self) -> int:
+        """The number of wheels N the gains are for (the length of ``a_hat0``)."""
+        return len(self.a_hat0)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, AdaptiveGains):

@@ -24,7 +24,8 @@ def _build(cls, params: dict, robot: Robot):
 @dataclass(frozen=True, eq=False)
 class ComputedTorqueOracle(ControllerViews):
     """u = -r I_a^-1 H^-T (k_s S + Y theta) with the true theta and a, so that in closed loop (23) becomes
-    M S_dot + (V + k_s I) S = 0: the best that full knowledge buys. No controller states.
+    M S_dot + (V + k_s I) S = 0: the best that full knowledge buys. No controller states. For N > 3 wheels H^-T
+    is the least-squares allocation (H^T)^+ (H^T (H^T)^+ = I, so the closed loop is the same).
 
     The true wheel inertia I_w is known too: folded into theta on balanced wheels (``parameter_vector``), and on
     other layouts added as I_w times its regressor column (``wheel_inertia_column``), so that (23) still closes
@@ -33,7 +34,7 @@ class ComputedTorqueOracle(ControllerViews):
     Parameters
     ----------
     true_robot : Robot
-        The true robot, physics included: the one controller allowed to read it.
+        The true robot (N >= 3 wheels), physics included: the one controller allowed to read it.
     Lam : float, (3,) or (3, 3) ndarray
         Sliding-surface gain Lambda of (22) [1/s], symmetric positive definite.
     k_s : float
@@ -49,7 +50,7 @@ class ComputedTorqueOracle(ControllerViews):
     def __post_init__(self) -> None:
         if not isinstance(self.true_robot, Robot):
             raise TypeError("ComputedTorqueOracle needs the true robot (an omniadapt Robot) as true_robot")
-        require_geometry(type(self).__name__, self.true_robot.geometry)
+        require_geometry(type(self).__name__, self.true_robot.geometry, any_wheels=True)
         object.__setattr__(self, "Lam", spd_matrix("Lam", self.Lam, 3))
         object.__setattr__(self, "k_s", positive_scalar("k_s", self.k_s))
 

@@ -7,9 +7,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from .._checks import whole_number
 from ..model import Geometry, Robot, lambda0, paper_geometry, paper_robot
 from . import robust
-from .gains import AdaptiveGains
+from .gains import AdaptiveGains, theta_size
 from .singularity_free import SingularityFreeAdaptive
 
 #: Printed in Section IV.
@@ -39,11 +40,16 @@ class LambdaBoundWarning(UserWarning):
     """A lambda_0 larger than the smallest eigenvalue of H^T I_a H: (25), and with it Theorem 1, fails."""
 
 
-def paper_gains(**overrides: object) -> AdaptiveGains:
+def paper_gains(*, n_wheels: int = 3, **overrides: object) -> AdaptiveGains:
     """The Section IV gains with the documented choices for what the paper omits; override any field.
+
+    For N wheels the per-wheel entries repeat Section IV's choice: Gamma_a = I_N, Gamma_theta = 0.1 I_(4+N),
+    theta_hat0 = 0 and a_hat0 = 0.15 for every wheel.
 
     Parameters
     ----------
+    n_wheels : int
+        The number of wheels N >= 3 (3: the paper's robot).
     **overrides
         Fields of :class:`AdaptiveGains` to replace, e.g. ``lam0=0.04``.
 
@@ -51,16 +57,17 @@ def paper_gains(**overrides: object) -> AdaptiveGains:
     -------
     AdaptiveGains
     """
+    n = whole_number("n_wheels", n_wheels, 3, 64)
     gains = AdaptiveGains(
         Lam=np.full(3, PAPER_LAM),
         k_s=PAPER_K_S,
         delta=PAPER_DELTA,
         lam0=PAPER_LAMBDA0,
         eps=CHOSEN_EPS,
-        Gamma_a=np.full(3, CHOSEN_GAMMA_A),
-        Gamma_theta=np.full(7, CHOSEN_GAMMA_THETA),
-        theta_hat0=np.array(CHOSEN_THETA_HAT0),
-        a_hat0=np.array(CHOSEN_A_HAT0),
+        Gamma_a=np.full(n, CHOSEN_GAMMA_A),
+        Gamma_theta=np.full(theta_size(n), CHOSEN_GAMMA_THETA),
+        theta_hat0=np.array(CHOSEN_THETA_HAT0 + (0.0,) * (n - 3)),
+        a_hat0=np.full(n, CHOSEN_A_HAT0[0]) if n != 3 else np.array(CHOSEN_A_HAT0),
     )
     return replace(gains, **overrides) if overrides else gains
 

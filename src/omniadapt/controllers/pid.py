@@ -27,6 +27,21 @@ def _build(cls, params: dict, robot):
         params["K_pose"] = tuple(np.broadcast_to(float_array("K_pose", K), (3,)).tolist())
     return cls(geometry=robot.geometry, **params)
 
+def pid_state_names(n_wheels: int) -> tuple[str, ...]:
+    """The states of the wheel PIDs: integral_1..N, then rate_filter_1..N.
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return (*(f"integral_{i}" for i in range(1, n_wheels + 1)), *(f"rate_filter_{i}" for i in range(1, n_wheels + 1)))
+
+
 @register_controller("pid", keys=_KEYS, build=_build, kernel="pid", order=4)
 @dataclass(frozen=True)
 class InverseKinematicsPID(ControllerViews):
@@ -38,12 +53,12 @@ class InverseKinematicsPID(ControllerViews):
        through a first-order filter (tau_d) so the derivative needs no acceleration measurement.
     4. u = clip(u_pid, -u_limit, u_limit); anti-windup by back-calculation: I_dot = e_w + k_aw (u - u_pid).
 
-    Controller state xc = [I (3), f (3)].
+    Controller state xc = [I (N), f (N)], one integrator and one filter per wheel.
 
     Parameters
     ----------
     geometry : Geometry
-        The known geometry (r, l, wheel angles) of a three-wheeled robot; a full Robot is refused.
+        The known geometry (r, l, wheel angles) of a robot with N >= 3 wheels; a full Robot is refused.
     K_pose : float or tuple of 3 float
         Pose-error gain of step 1 [1/s], each > 0.
     kp : float
@@ -68,12 +83,14 @@ class InverseKinematicsPID(ControllerViews):
     tau_d: float = 0.01
     u_limit: float = 24.0
     k_aw: float = 1.0
-    STATE_NAMES: ClassVar[tuple[str, ...]] = ("integral_1", "integral_2", "integral_3",
-                                              "rate_filter_1", "rate_filter_2", "rate_filter_3")
+    STATE_NAMES: ClassVar[tuple[str, ...]] = pid_state_names(3)
     DIAGNOSTICS: ClassVar[tuple[str, ...]] = ("omega_c", "e_w", "u_pid")
 
     def __post_init__(self) -> None:
-        require_geometry(type(self).__name__, self.geometry)
+        require_geometry(type(self).__name__, self.geometry, any_wheels=True)
+        n = self.geometry.n_wheels
+        if n != 3:  # the class's names are the paper's three wheels
+            object.__setattr__(self, "STATE_NAMES", pid_state_names(n))
         K_arr = float_array("K_pose", self.K_pose)
         if K_arr.shape not in ((), (3,)):
             raise ValueError(f"K_pose has shape {K_arr.shape}: must be a number or 3 numbers")
@@ -93,7 +110,7 @@ class InverseKinematicsPID(ControllerViews):
             object.__setattr__(self, name, value)
 
     def initial_state(self) -> np.ndarray:
-        return np.zeros(6)
+        return np.zeros(2 * self.geometry.n_wheels)
 
     def _signals(self, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         x, xc = np.asarray(x, dtype=float), np.asarray(xc, dtype=float)
@@ -102,7 +119,8 @@ class InverseKinematicsPID(ControllerViews):
         H = wheel_matrix(x[2], self.geometry)
         omega_c = H @ (xi_d_dot - np.asarray(self.K_pose) * e) / self.geometry.r  # (8)
         e_w = omega_c - H @ x[3:] / self.geometry.r
-        integ, filt = xc[:3], xc[3:]
+        n = self.geometry.n_wheels
+        integ, filt = xc[:n], xc[n:]
         u_pid = self.kp * e_w + self.ki * integ + self.kd * (e_w - filt) / self.tau_d
         u = np.clip(u_pid, -self.u_limit, self.u_limit)
         return {"e": e, "omega_c": omega_c, "e_w": e_w, "u_pid": u_pid, "u": u,

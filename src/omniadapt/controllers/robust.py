@@ -5,7 +5,7 @@ three adaptive laws. This module is the one place that defines what the options 
 Each option is off by default, so the paper's law is unchanged bit for bit; any combination is allowed.
 
     deadzone=True                adapt with S_Delta = S - eps sat(S/eps)          (Slotine & Li, Sec. 8.5)
-    theta_bounds=(lower, upper)  keep theta_hat in a box (scalars or 7-vectors)   (Ioannou & Sun, Sec. 4.11, 8.5)
+    theta_bounds=(lower, upper)  keep theta_hat in a box (scalars or (4+N)-vectors)  (Ioannou & Sun, Sec. 4.11, 8.5)
     a_bounds=(a_min, a_max)      keep a_hat in a box, 0 < a_min                   (smooth: Krstic, Kanellakopoulos
     sigma=0.0                    leakage towards the initial estimates             & Kokotovic, App. E)
 
@@ -73,6 +73,7 @@ import numpy as np
 
 from .._checks import broadcast_vector, describe, finite_scalar, positive_scalar
 from ..model import Robot, parameter_vector
+from .gains import theta_size
 
 #: Width of the projection's band, as a fraction of the box width: the true parameters should lie at least this
 #: far inside the box for the Lyapunov argument (item 2 above).
@@ -117,8 +118,8 @@ def check_options(owner: str, gains, deadzone, theta_bounds, a_bounds, sigma, a_
     sigma = finite_scalar("sigma", sigma)
     if sigma < 0.0:
         raise ValueError(f"sigma = {sigma!r}: must be >= 0 (0: no leakage)")
-    theta_bounds = box("theta_bounds", theta_bounds, 7)
-    a_bounds = box("a_bounds", a_bounds, 3, positive=True)
+    theta_bounds = box("theta_bounds", theta_bounds, theta_size(gains.n_wheels))
+    a_bounds = box("a_bounds", a_bounds, gains.n_wheels, positive=True)
     for name, bounds, G, x0 in (("theta_bounds", theta_bounds, gains.Gamma_theta, gains.theta_hat0),
                                 ("a_bounds", a_bounds, gains.Gamma_a, gains.a_hat0)):
         if bounds is None:
@@ -180,10 +181,11 @@ def motor_box(a_nominal, factor: float, floor: float | None = None) -> tuple[tup
     factor = positive_scalar("factor", factor)
     if factor <= 1.0:
         raise ValueError(f"factor = {factor!r}: must be > 1")
-    a = np.broadcast_to(np.asarray(a_nominal, dtype=float), (3,))
+    a = np.asarray(a_nominal, dtype=float)
+    a = np.broadcast_to(a, (3,)) if a.ndim == 0 else a  # a number: the paper's three wheels
     if floor is None:
         return tuple((a / factor).tolist()), tuple((a * factor).tolist())
     floor = positive_scalar("floor", floor)
     if np.any(floor >= a):
         raise ValueError(f"floor = {floor!r}: must be below the nominal a = {a.tolist()}")
-    return (floor,) * 3, tuple((a * factor).tolist())
+    return (floor,) * a.size, tuple((a * factor).tolist())

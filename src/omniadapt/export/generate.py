@@ -16,6 +16,7 @@ from .. import registry
 from .._files import create_new, replace_durably, temp_path
 from .._interrupt import held
 from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive, robust
+from ..controllers.base import compiled_wheels_refusal
 from ..controllers.gains import AdaptiveGains
 from . import c_source as src
 
@@ -155,6 +156,9 @@ def law_of(controller) -> Law:
         hint = (" (a subclass may change the law, so only these exact classes are exported)"
                 if isinstance(controller, tuple(_LAWS)) else "")
         raise ValueError(f"cannot export {what} to C: supported are the adaptive laws {names}{hint}")
+    why = compiled_wheels_refusal(controller)
+    if why:
+        raise ValueError(f"cannot export {type(controller).__name__} to C: {why}")
     _refuse_unknown_options(controller)
     return law
 
@@ -205,7 +209,7 @@ def _equal(a, b) -> bool:
 
 def state_names(controller) -> tuple[str, ...]:
     """Names of the controller states, in the order of ``xc`` (the contract's ``STATE_NAMES``)."""
-    return tuple(type(controller).STATE_NAMES)
+    return tuple(controller.STATE_NAMES)
 
 
 def fields(controller) -> list[Field]:

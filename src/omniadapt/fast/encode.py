@@ -14,6 +14,8 @@ def compiled_plant_refusal(robot: Robot) -> str:
     """Why the compiled plant cannot run ``robot`` ("" if it can): its right-hand side has the form of (17),
     which holds the wheels' spin inertia only where H^T H is constant (balanced wheels)."""
     p, g = robot.physics, robot.geometry
+    if g.n_wheels != 3:  # the kernels are written for three wheels; N wheels run on the NumPy reference
+        return f"{g.n_wheels} wheels: the compiled plant has 3 (N-wheel robots run on the NumPy reference path)"
     if p.I_w and not balanced_wheels(g):
         return (f"I_w = {p.I_w:g} kg m^2 on unbalanced wheels (alpha = {tuple(round(a, 6) for a in g.alpha)}): "
                 "H^T H depends on theta there, which the compiled plant of (17) does not model")

@@ -20,6 +20,7 @@ from ..controllers import (
     PureAdaptiveLinearizing,
     SingularityFreeAdaptive,
 )
+from ..controllers.base import compiled_wheels_refusal
 from . import encode
 from . import kernels as k
 
@@ -67,7 +68,7 @@ def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Ke
         raise KeyError(f"{what} {type(obj).__name__} names kernel {entry.kernel!r}, which omniadapt.fast does not "
                        f"define (known: {', '.join(table)})")
     kern = table[entry.kernel]
-    why = kern.refusal(obj) if kern.refusal is not None else ""
+    why = compiled_wheels_refusal(obj) or (kern.refusal(obj) if kern.refusal is not None else "")
     if why:
         return None, f"{what} {type(obj).__name__} has no compiled kernel for this instance: {why}"
     return kern, ""

@@ -165,7 +165,7 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
     ct = _control()
     dt = _check_dt(dt)
     n = n_states(controller)
-    names = tuple(type(controller).STATE_NAMES)
+    names = tuple(controller.STATE_NAMES)
     at = _RecentEvaluations(controller, reference)
 
     def output(t, xc, x, params):

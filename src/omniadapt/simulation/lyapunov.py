@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..controllers.base import state_index
-from ..controllers.gains import AdaptiveGains
+from ..controllers.gains import AdaptiveGains, theta_size
 from ..model import Robot, balanced_wheels, parameter_vector
 
 
@@ -37,7 +37,8 @@ def lyapunov_series(robot: Robot, controller, x: np.ndarray, xc: np.ndarray, xi_
             HS = np.sin(wheel) * S[:, :1] - np.cos(wheel) * S[:, 1:2] - g.l * S[:, 2:]
             V += 0.5 * p.I_w / g.r**2 * np.einsum("ni,ni->n", HS, HS)
         th, a = state_index(controller, "theta_hat_"), state_index(controller, "a_hat_")
-        if isinstance(gains, AdaptiveGains) and len(th) == 7 and len(a) == 3:
+        n = robot.n_wheels
+        if isinstance(gains, AdaptiveGains) and len(th) == theta_size(n) and len(a) == n:
             if p.I_w and not balanced_wheels(robot):
                 return None
             th_err = xc[:, th] - parameter_vector(robot)

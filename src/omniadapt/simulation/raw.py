@@ -12,7 +12,7 @@ from .status import Stop
 @dataclass
 class RawRun:
     """What a runner recorded: times t (n,), true states x (n, 6), controller states xc (n, n_states), why it
-    stopped and when; u_cmd (n, 3) and diag (name -> (n, 3)) when the runner recorded them (sampled mode: from
+    stopped and when; u_cmd (n, N) and diag (name -> (n, 3) or (n, N)) when the runner recorded them (sampled mode: from
     the measured state), else None (recomputed from the states); solver counters in stats."""
 
     t: np.ndarray
@@ -23,3 +23,22 @@ class RawRun:
     u_cmd: np.ndarray | None = None
     diag: dict[str, np.ndarray] | None = None
     stats: dict = field(default_factory=dict)
+
+
+def as_rows(values, n_rows: int) -> np.ndarray:
+    """Recorded vectors as an (n_rows, width) array, the width that of the vectors (u has N entries, a diagnostic
+    3 or N); no rows: shape (0, 3), whose width nothing reads.
+
+    Parameters
+    ----------
+    values : sequence of (width,) arrays, or an array
+        One vector per row.
+    n_rows : int
+        The number of rows.
+
+    Returns
+    -------
+    (n_rows, width) ndarray
+    """
+    arr = np.array(values, dtype=float)
+    return arr.reshape(n_rows, -1) if n_rows else np.zeros((0, 3))

@@ -127,7 +127,7 @@ class SimResult:
     @property
     def state_names(self) -> tuple[str, ...]:
         """Names of the controller states (the columns of ``xc``), from the controller's STATE_NAMES."""
-        return tuple(type(self.controller).STATE_NAMES)
+        return tuple(self.controller.STATE_NAMES)
 
     def _states(self, prefix: str) -> np.ndarray | None:
         idx = [i for i, name in enumerate(self.state_names) if name.startswith(prefix)]

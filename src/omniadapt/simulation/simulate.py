@@ -17,7 +17,7 @@ from .backends import numpy as numpy_backend
 from .backends import plant_loop
 from .lyapunov import lyapunov_series
 from .metrics import FINAL_WINDOW, lost_track_at, off_track_at
-from .raw import RawRun
+from .raw import RawRun, as_rows
 from .result import SimResult
 from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run, output_grid
 from .status import Stop, lost_track_message, off_track_message
@@ -197,8 +197,8 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
                 u_cmd.append(sig.u)
                 for key in diags:
                     diags[key].append(sig.diag[key])
-    u_cmd = np.array(u_cmd, dtype=float).reshape(-1, 3)
-    diags = {k: np.array(v, dtype=float).reshape(len(t), 3) for k, v in diags.items()}
+    u_cmd = np.array(u_cmd, dtype=float).reshape(-1, plant.robot.n_wheels)
+    diags = {k: as_rows(v, len(t)) for k, v in diags.items()}
     if raw.stop is not Stop.OK and len(t) and not np.all(np.isfinite(u_cmd[-1])):
         # Keep every row finite: a row recorded right at the singularity is dropped, never written as NaN.
         keep = np.all(np.isfinite(u_cmd), axis=1)

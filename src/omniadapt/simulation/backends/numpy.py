@@ -7,7 +7,7 @@ import numpy as np
 
 from ..._interrupt import checkpoint
 from ...controllers.base import n_states, project_state
-from ..raw import RawRun
+from ..raw import RawRun, as_rows
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
 
@@ -153,16 +153,16 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
     except _Stopped as exc:
         stop, t_stop, peak = exc.stop, float(exc.t), exc.peak
     m = len(rows_t)
-    diag = {key: np.array([d[key] for d in rows_d]).reshape(m, 3) for key in type(controller).DIAGNOSTICS}
+    diag = {key: as_rows([d[key] for d in rows_d], m) for key in type(controller).DIAGNOSTICS}
     return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak)
 
 
 def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak) -> RawRun:
-    """The RawRun of a sampled loop over a PlantRun, from its recorded rows (diag: name -> (rows, 3))."""
+    """The RawRun of a sampled loop over a PlantRun, from its recorded rows (diag: name -> (rows, 3 or N))."""
     m = len(rows_t)
     stats = {"plant": run.summary()}
     if peak is not None:
         stats["peak_voltage"] = peak
     return RawRun(t=np.array(rows_t), x=np.array(rows_x).reshape(m, 6),
                   xc=np.array(rows_xc).reshape(m, n_states(controller)), stop=stop, t_stop=t_stop,
-                  u_cmd=np.array(rows_u).reshape(m, 3), diag=diag, stats=stats)
+                  u_cmd=as_rows(rows_u, m), diag=diag, stats=stats)
