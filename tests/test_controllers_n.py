@@ -278,3 +278,38 @@ def test_compiled_paths_refuse_N_wheels_with_a_reason():
         ControllerStep(ce)
     with pytest.raises(ValueError, match="cannot export CertaintyEquivalenceAdaptive to C: .*4 wheels"):
         export_c(ce, "unused-folder")
+
+
+def test_robust_options_keep_their_inequality_for_N_wheels():
+    """The dead zone, the boxes and the leakage of omniadapt.controllers.robust keep their inequality (which is
+    (N36) without options) for the N-wheel law: outside the layer, or anywhere with the dead zone."""
+    from omniadapt.analysis.theorem1 import robust_inequality
+    from omniadapt.model import parameter_vector
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for trial in range(60):
+        robot, law = _design(rng)
+        n = robot.n_wheels
+        theta, a = parameter_vector(robot), np.asarray(robot.physics.a)
+        width = rng.uniform(0.5, 5.0, 4 + n) * (1 + np.abs(theta))
+        gains = replace(law.gains, eps=max(law.gains.eps, 0.01), Gamma_theta=rng.uniform(0.05, 2, 4 + n),
+                        theta_hat0=theta + rng.uniform(-0.5, 0.5, 4 + n) * width, a_hat0=a * rng.uniform(0.6, 1.5, n))
+        deadzone = bool(trial % 2)
+        ctrl = SingularityFreeN(robot.geometry, gains, a_min=0.25 * float(a.min()), deadzone=deadzone,
+                                sigma=float(rng.choice([0.0, 0.3])), theta_bounds=(theta - width, theta + width),
+                                a_bounds=(0.5 * a, 2.0 * a))
+        xi, xi_dot, ref, _ = _states(rng, robot, law, 10)
+        for k in range(10):
+            frac = rng.uniform(0, 1, 4 + 2 * n)
+            lo, hi = np.r_[theta - width, 0.5 * a], np.r_[theta + width, 2.0 * a]
+            xc = lo + frac * (hi - lo)
+            x, rk = np.concatenate([xi[k], xi_dot[k]]), ref_at(ref, k)
+            S = x[3:] - rk[1] + gains.Lam @ (x[:3] - rk[0])
+            if not deadzone and np.linalg.norm(S) < gains.eps:
+                continue  # (N36) has its excess there; the dead zone is the option that covers the inside
+            lhs, rhs, scale = robust_inequality(robot, ctrl, 0.0, x, xc, rk)
+            # Cancelling terms leave the bound, with ~1e-15 relative round-off of each.
+            assert lhs <= rhs + 1e-9 * (1.0 + scale)
+            checked += 1
+    assert checked > 300

@@ -89,10 +89,11 @@ class RunBuilder:
         self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
         self._gain_values = {kind: value_picker(n) for kind, n in self._gain_names.items()}
         self._wheel_inertia = bool(self.base_robot.physics.I_w) or any(prm.key == "I_w" for prm in campaign.parameters)
-        # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels keeps it on the
-        # NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from Python ("auto").
-        compiled = self.plant_spec is None and not (self._wheel_inertia
-                                                    and not balanced_wheels(self.base_robot.geometry))
+        # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels, or N != 3 wheels,
+        # keeps it on the NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from
+        # Python ("auto").
+        compiled = (self.plant_spec is None and self.base_robot.n_wheels == 3
+                    and not (self._wheel_inertia and not balanced_wheels(self.base_robot.geometry)))
         self.backend = "numba" if compiled else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:

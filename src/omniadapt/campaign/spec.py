@@ -25,8 +25,9 @@ same parser, same errors), and::
 Vector parameters (``a``, ``b`` per wheel, ``x0`` per component, ``noise_std`` = [pose, rate]) take either one
 table -- each component independent, with ``low``/``high``/``mean``/``std`` a number or one entry per component --
 or a list with a number (fixed) or a table per component. Each component is one dimension of the design, named
-``a_1`` .. ``a_3``, ``x0_x`` .. ``x0_theta_dot``, ``noise_std_xi``, ``noise_std_xi_dot``; ``shared = true`` on
-``a`` or ``b`` draws one value for every wheel (dimension ``a``). A gain is named ``<controller>.<key>``.
+``a_1`` .. ``a_N`` (N: the robot's wheels), ``x0_x`` .. ``x0_theta_dot``, ``noise_std_xi``, ``noise_std_xi_dot``;
+``shared = true`` on ``a`` or ``b`` draws one value for every wheel (dimension ``a``). A gain is named
+``<controller>.<key>``.
 
 A ``[plant]`` table (as in scenario files, e.g. ``kind = "mujoco"``) sets the plant every run drives, and
 ``plant.<option>`` draws one of its options (friction, rollers, timestep, ...). Whole-number options (rollers,
@@ -457,7 +458,7 @@ def _parse(data: dict) -> Campaign:
     if plant_spec is not None and sim_opts.get("mode", "continuous") != "sampled":
         raise CampaignError(f"[plant] kind = {show(plant_spec['kind'])} runs only in sampled mode: set [simulation] "
                             "mode = \"sampled\"")
-    params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final, plant_spec)
+    params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final, plant_spec, robot.n_wheels)
     if plant_spec is not None and plant_spec["kind"] == "mjcf":
         physical = [p.name for p in params if p.key in ("m", "J", "d", "phi", "a", "b")]
         if physical:
@@ -659,9 +660,10 @@ def _components(where: str, value: object, n: int, what: str, shared_ok: bool) -
     return out
 
 
-def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: float,
-                plant_spec: dict | None = None) -> tuple[list[Parameter], dict[str, dict[str, float]]]:
-    """The design's dimensions, and the numbers fixed by a vector's list form (key -> {index: value})."""
+def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: float, plant_spec: dict | None = None,
+                n_wheels: int = 3) -> tuple[list[Parameter], dict[str, dict[str, float]]]:
+    """The design's dimensions, and the numbers fixed by a vector's list form (key -> {index: value}); a wheel
+    parameter has ``n_wheels`` components, a_1 .. a_N."""
     params: list[Parameter] = []
     fixed: dict[str, dict[str, float]] = {}
     sampled = sim_opts.get("mode", "continuous") == "sampled"
@@ -678,12 +680,12 @@ def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: floa
             params.append(Parameter(key, key, None, _dist(where, value, key, rule, t_final), unit))
         elif key in WHEELS:
             unit, rule = WHEELS[key]
-            comps = _components(where, value, 3, "wheel", shared_ok=True)
+            comps = _components(where, value, n_wheels, "wheel", shared_ok=True)
             if comps is None:
                 params.append(Parameter(key, key, None, _dist(where, value, key, rule, t_final, ("shared",)), unit))
             else:
-                params += _vector(where, key, value, comps, [f"{key}_{i + 1}" for i in range(3)], [unit] * 3, rule,
-                                  fixed)
+                params += _vector(where, key, value, comps, [f"{key}_{i + 1}" for i in range(n_wheels)],
+                                  [unit] * n_wheels, rule, fixed)
         elif key == "x0":
             comps = _components(where, value, 6, "component of x0", shared_ok=False)
             params += _vector(where, key, value, comps, [f"x0_{n}" for n in X0_NAMES], list(X0_UNITS), "any", fixed)
