@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..controllers.base import n_states, project_state
+from ..controllers.base import controller_wheels, n_states, project_state
 from ..model import Robot
 from ..plants import AnalyticPlant
 
@@ -48,8 +48,23 @@ __all__ = ["closed_loop", "controller_system", "plant_system"]
 XI = ("x", "y", "theta")
 XI_DOT = ("x_dot", "y_dot", "theta_dot")
 STATE = XI + XI_DOT
-#: Names of the wheel voltages: the controller's outputs, the plant's inputs.
+#: Names of the wheel voltages of three wheels: the controller's outputs, the plant's inputs (voltage_names(N)).
 U = ("u[0]", "u[1]", "u[2]")
+
+
+def voltage_names(n_wheels: int) -> tuple[str, ...]:
+    """The signal names of N wheel voltages, u[0] .. u[N-1].
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(f"u[{i}]" for i in range(n_wheels))
 
 
 def _control():
@@ -93,7 +108,7 @@ def plant_system(plant: Robot | AnalyticPlant, dt: float = 0, *, substeps: int =
     Returns
     -------
     control.NonlinearIOSystem
-        Inputs u[0..2] [V]; states and outputs [x, y, theta, x_dot, y_dot, theta_dot].
+        Inputs u[0..N-1] [V], one per wheel; states and outputs [x, y, theta, x_dot, y_dot, theta_dot].
     """
     ct = _control()
     dt = _check_dt(dt)
@@ -110,7 +125,8 @@ def plant_system(plant: Robot | AnalyticPlant, dt: float = 0, *, substeps: int =
             run = plant.start(x)
             run.step(np.asarray(u, dtype=float), dt)
             return run.output()
-    return ct.nlsys(update, lambda t, x, u, params: x, inputs=U, outputs=STATE, states=STATE, dt=dt, name=name)
+    return ct.nlsys(update, lambda t, x, u, params: x, inputs=voltage_names(plant.robot.n_wheels), outputs=STATE,
+                    states=STATE, dt=dt, name=name)
 
 
 class _RecentEvaluations:
@@ -179,14 +195,15 @@ def controller_system(controller, reference, dt: float = 0, *, name: str = "cont
     else:
         def update(t, xc, x, params):
             return project_state(controller, np.asarray(xc, dtype=float) + dt * at(t, x, xc)[1])
-    return ct.nlsys(update, output, inputs=STATE, outputs=U, states=names if n else None, dt=dt, name=name)
+    outputs = voltage_names(controller_wheels(controller) or 3)
+    return ct.nlsys(update, output, inputs=STATE, outputs=outputs, states=names if n else None, dt=dt, name=name)
 
 
 def closed_loop(plant: Robot | AnalyticPlant, controller, reference, dt: float = 0, *, substeps: int = 1,
                 name: str = "closed_loop"):
     """Plant and controller joined by ``control.interconnect`` on the signal names; no external inputs.
 
-    States: the plant's (x ... theta_dot) then the controller's; outputs: x ... theta_dot and u[0..2]. Initial
+    States: the plant's (x ... theta_dot) then the controller's; outputs: x ... theta_dot and u[0..N-1]. Initial
     state for ``input_output_response``: ``[x0, controller.initial_state()]``.
 
     Parameters
@@ -210,5 +227,6 @@ def closed_loop(plant: Robot | AnalyticPlant, controller, reference, dt: float =
     """
     ct = _control()
     ctrl = controller_system(controller, reference, dt)
-    return ct.interconnect([plant_system(plant, dt, substeps=substeps), ctrl], inplist=[], outlist=[*STATE, *U],
-                           outputs=[*STATE, *U], name=name)
+    plant_sys = plant_system(plant, dt, substeps=substeps)
+    u = voltage_names(plant_sys.ninputs)
+    return ct.interconnect([plant_sys, ctrl], inplist=[], outlist=[*STATE, *u], outputs=[*STATE, *u], name=name)
