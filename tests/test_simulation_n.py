@@ -23,3 +23,27 @@ def test_proposed_n_runs_from_a_scenario_on_the_numpy_path_and_says_why():
                                np.einsum("ni,ni->n", res.diagnostics["S"], res.diagnostics["w"]), rtol=1e-12,
                                atol=1e-15)
     assert res.V is not None and res.V[-1] < res.V[0]
+
+
+def test_a_campaign_of_proposed_n_stores_its_series_and_replays_it(tmp_path):
+    """proposed_n has no compiled kernel: a campaign runs it on the NumPy path and asks the same backend for its
+    series and replays (asking for the compiled one, a replay failed and its series file was silently missing)."""
+    import tomli_w
+
+    from omniadapt.campaign import open_store, replay
+    from omniadapt.cli.main import main
+
+    path = tmp_path / "c.toml"
+    path.write_text(tomli_w.dumps({
+        "controllers": ["proposed_n", "pid"], "runs": 2, "seed": 3, "save_series": "all",
+        "simulation": {"t_final": 0.3, "mode": "sampled", "sample_time": 0.002},
+        "uncertain": {"a": {"dist": "loguniform", "low": [0.04, 0.08, 0.12], "high": [0.16, 0.32, 0.48]}},
+        "controller": {"proposed_n": {"lam0": 0.03}}}))
+    out = tmp_path / "out"
+    assert main(["campaign", "run", str(path), "--out", str(out)]) == 0
+    assert {p.name for p in (out / "series").iterdir()} == {f"draw{d:06d}_{c}.npz" for d in (0, 1)
+                                                             for c in ("proposed_n", "pid")}
+    row = next(r for r in open_store(out).runs() if r["controller"] == "proposed_n")
+    res = replay(out, row["draw"], "proposed_n")
+    assert res.backend == "numpy" and res.metrics().final_error == row["final_error"]
+    assert list(open_store(out).campaign.parameter_names) == ["a_1", "a_2", "a_3"]

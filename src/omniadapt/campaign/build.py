@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .. import registry
 from ..model import Physics, Robot, balanced_wheels
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
@@ -101,7 +102,15 @@ class RunBuilder:
         tables = self._draw_tables(params, seed)
         order = ("robot", "plant", "controller", "reference", "simulation")  # as a scenario file reads
         tables["controller"] = self._controller_table(params, controller)
+        tables["simulation"] = {**tables["simulation"], "backend": self._backend_of(controller)}
         return {k: tables[k] for k in order if k in tables}
+
+    def _backend_of(self, controller: str) -> str:
+        """The campaign's backend for one controller kind: a kind without a compiled kernel (the N-wheel law) runs
+        on the NumPy reference ("auto"), so that its replay, which asks for this backend, runs too."""
+        if self.backend == "numba" and registry.CONTROLLERS[controller].kernel is None:
+            return "auto"
+        return self.backend
 
     def _controller_table(self, params: Mapping[str, float], controller: str) -> dict:
         ctrl = {"kind": controller, **self.overrides.get(controller, {})}
@@ -194,9 +203,9 @@ class RunBuilder:
                 make = self._makers[ckey[:2]] = controller_builder(self._controller_table(params, controller))
             ctrl = self._controllers[ckey] = make(robot)
         x0, t_final, options, okey = sim
-        return RunSpec(robot=robot, plant=plant, backend=self.backend, controller=ctrl, reference=self.reference,
-                       x0=x0, t_final=t_final, options=options, seed=int(seed) if self.noisy else None,
-                       group=(controller, okey))
+        return RunSpec(robot=robot, plant=plant, backend=self._backend_of(controller), controller=ctrl,
+                       reference=self.reference, x0=x0, t_final=t_final, options=options,
+                       seed=int(seed) if self.noisy else None, group=(controller, okey))
 
     def _robot(self, table: dict) -> Robot:
         # The geometry is the campaign's own (never uncertain): only the physics of the [robot] table the scenario
