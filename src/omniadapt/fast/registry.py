@@ -20,7 +20,6 @@ from ..controllers import (
     PureAdaptiveLinearizing,
     SingularityFreeAdaptive,
 )
-from ..controllers.base import compiled_wheels_refusal
 from . import encode
 from . import kernels as k
 
@@ -68,7 +67,8 @@ def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Ke
         raise KeyError(f"{what} {type(obj).__name__} names kernel {entry.kernel!r}, which omniadapt.fast does not "
                        f"define (known: {', '.join(table)})")
     kern = table[entry.kernel]
-    why = compiled_wheels_refusal(obj) or (kern.refusal(obj) if kern.refusal is not None else "")
+    why = kern.refusal(obj) if kern.refusal is not None else ""
+    why = why or encode.geometry_refusal(getattr(obj, "geometry", None))
     if why:
         return None, f"{what} {type(obj).__name__} has no compiled kernel for this instance: {why}"
     return kern, ""
