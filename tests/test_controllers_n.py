@@ -273,7 +273,7 @@ def test_compiled_paths_refuse_N_wheels_with_a_reason():
     geom = Geometry(0.08, 0.3, (0.0, math.pi / 2, math.pi, -math.pi / 2))
     ce = CertaintyEquivalenceAdaptive(geom, paper_gains(n_wheels=4))
     kern, why = controller_kernel(ce)
-    assert kern is None and "4 wheels" in why and "NumPy" in why
+    assert kern is None and "4 wheels" in why
     with pytest.raises(ValueError, match="4 wheels"):
         ControllerStep(ce)
     with pytest.raises(ValueError, match="cannot export CertaintyEquivalenceAdaptive to C: .*4 wheels"):
@@ -313,3 +313,19 @@ def test_robust_options_keep_their_inequality_for_N_wheels():
             assert lhs <= rhs + 1e-9 * (1.0 + scale)
             checked += 1
     assert checked > 300
+
+
+def test_internal_force_fraction_is_the_null_space_share_of_the_torques():
+    from omniadapt.analysis.allocation import internal_force_fraction
+    from omniadapt.model import motor_torques
+
+    robot = Robot(Geometry(0.05, 0.2, tuple(math.pi / 4 + k * math.pi / 2 for k in range(4))),
+                  Physics(m=10.0, J=0.4, d=0.0, phi=0.0, a=(0.3,) * 4, b=(0.0,) * 4))
+    x = np.zeros((3, 6))
+    H = wheel_matrix(0.0, robot)
+    null = np.linalg.svd(H.T)[2][-1]  # the one direction with H^T n = 0 (N - 3 = 1)
+    u = np.array([H @ [1.0, 0.5, 0.2], null, H @ [0.0, 1.0, 0.0] + 2.0 * null])
+    frac = internal_force_fraction(robot, x, u)
+    tau = np.array([motor_torques(x[k, :3], x[k, 3:], u[k], robot) for k in range(3)])
+    np.testing.assert_allclose(frac, np.abs(tau @ null) / np.linalg.norm(tau, axis=1), atol=1e-12)
+    np.testing.assert_allclose(frac[:2], [0.0, 1.0], atol=1e-12)

@@ -25,7 +25,7 @@ import numpy as np
 from . import controllers as _controllers  # noqa: F401  (registers the controller kinds)
 from ._checks import describe, float_array, positive_scalar, to_float
 from .errors import ScenarioError
-from .model import Geometry, Physics, Robot, paper_robot
+from .model import Geometry, Physics, Robot, mecanum4_robot, omni4_robot, paper_robot
 from .plants.spec import parse_plant, resolve_file
 from .references import PAPER_INITIAL_STATE, REFERENCE_KINDS
 from .registry import CONTROLLERS
@@ -36,7 +36,9 @@ MAX_NODES = 1_000_000  # lists and tables in a dict given to parse_scenario (1 M
 
 #: Scenario keys per controller kind, read from the registry.
 CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
-ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b", "I_w")
+ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b", "I_w", "wheels")
+#: The [robot] presets: robot = "<name>", or preset = "<name>" in a [robot] table whose other keys override.
+ROBOT_PRESETS = {"paper": paper_robot, "omni4": omni4_robot, "mecanum4": mecanum4_robot}
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
                    "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track", "budget")
 SECTIONS = ("robot", "plant", "controller", "reference", "simulation")
@@ -103,32 +105,48 @@ def _build(section: str, factory, **kwargs):
 
 
 def parse_robot(spec: object) -> Robot:
-    if spec is None or (isinstance(spec, str) and spec == "paper"):
+    if spec is None:
         return paper_robot()
     if isinstance(spec, str):
-        raise ScenarioError(f"[robot] robot = {describe(spec)}: the only preset is 'paper' (or give a [robot] table)")
+        if spec not in ROBOT_PRESETS:
+            raise ScenarioError(f"[robot] robot = {describe(spec)}: accepted presets: {', '.join(ROBOT_PRESETS)} "
+                                "(or give a [robot] table)")
+        return ROBOT_PRESETS[spec]()
     if not isinstance(spec, dict):
-        raise ScenarioError(f"[robot] must be 'paper' or a table with keys {', '.join(ROBOT_KEYS)}")
+        raise ScenarioError(f"[robot] must be a preset ({', '.join(ROBOT_PRESETS)}) or a table with keys "
+                            f"{', '.join(ROBOT_KEYS)}")
     _unknown("robot", spec, ROBOT_KEYS)
     preset = spec.get("preset")
-    if not (preset is None or (isinstance(preset, str) and preset == "paper")):
-        raise ScenarioError(f"[robot] preset = {describe(preset)}: the only preset is 'paper'")
+    if not (preset is None or (isinstance(preset, str) and preset in ROBOT_PRESETS)):
+        raise ScenarioError(f"[robot] preset = {describe(preset)}: accepted: {', '.join(ROBOT_PRESETS)}")
     for key, value in spec.items():
-        if key != "preset":
+        if key == "wheels":
+            if not (isinstance(value, list) and all(isinstance(w, dict) for w in value)):
+                raise ScenarioError(f"[robot] wheels = {describe(value)}: must be a list of tables "
+                                    "{x, y, drive_angle, radius, roller_angle}")
+        elif key != "preset":
             _check_type("robot", key, value, "numbers" if key in ("alpha", "a", "b") else "number")
-    base = paper_robot() if preset == "paper" else None
+    if "wheels" in spec and any(k in spec for k in ("r", "l", "alpha")):
+        raise ScenarioError("[robot] wheels: r, l and alpha follow from the wheels; give either wheels or r, l, alpha")
+    base = ROBOT_PRESETS[preset]() if preset is not None else None
     g_fields = {k: spec[k] for k in ("r", "l", "alpha") if k in spec}
     p_fields = {k: spec[k] for k in ("m", "J", "d", "phi", "a", "b", "I_w") if k in spec}  # I_w: 0 if absent
+    if "wheels" in spec:
+        geometry = _build("robot", Geometry.from_wheels, wheels=spec["wheels"])
     if base is None:
-        missing = [k for k in ("r", "l", "m", "J", "d", "phi", "a", "b") if k not in spec]
+        geometric = () if "wheels" in spec else ("r", "l")
+        missing = [k for k in (*geometric, "m", "J", "d", "phi", "a", "b") if k not in spec]
         if missing:
             raise ScenarioError(f"[robot] missing {', '.join(missing)} (or set preset = 'paper' to start from "
                                 "the Section IV robot)")
-        geometry = _build("robot", Geometry, **{k: tuple(v) if isinstance(v, list) else v for k, v in g_fields.items()})
+        if "wheels" not in spec:
+            geometry = _build("robot", Geometry,
+                              **{k: tuple(v) if isinstance(v, list) else v for k, v in g_fields.items()})
         physics = _build("robot", Physics, **{k: tuple(v) if isinstance(v, list) else v for k, v in p_fields.items()})
     else:
-        geometry = _build("robot", lambda **kw: dataclasses.replace(base.geometry, **kw),
-                          **{k: tuple(v) if isinstance(v, list) else v for k, v in g_fields.items()})
+        if "wheels" not in spec:
+            geometry = _build("robot", lambda **kw: dataclasses.replace(base.geometry, **kw) if kw else base.geometry,
+                              **{k: tuple(v) if isinstance(v, list) else v for k, v in g_fields.items()})
         physics = _build("robot", lambda **kw: dataclasses.replace(base.physics, **kw),
                          **{k: tuple(v) if isinstance(v, list) else v for k, v in p_fields.items()})
     return _build("robot", Robot, geometry=geometry, physics=physics)

@@ -12,26 +12,29 @@ import numpy as np
 from ..model import motor_torques, wheel_matrix
 
 
-def internal_force_fraction(result) -> np.ndarray:
-    """||(I - H H^+) tau|| / ||tau|| at each recorded row: the share of the motor torques (18) in the null space of
-    H^T, with the true motors of the run's robot (0 for three wheels, where that null space is {0}).
+def internal_force_fraction(robot, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """||(I - H H^+) tau|| / ||tau|| at each row: the share of the motor torques (18) in the null space of H^T, with
+    the true motors of ``robot`` (0 for three wheels, where that null space is {0}).
 
     Parameters
     ----------
-    result : SimResult
-        A run; its robot's true motor constants give tau = a u - b omega.
+    robot : Robot
+        The true robot of the run: its motor constants give tau = a u - b omega.
+    x : (n, 6) ndarray
+        States [xi, xi_dot] (``SimResult.x``).
+    u : (n, N) ndarray
+        Applied voltages (``SimResult.u``).
 
     Returns
     -------
     (n,) ndarray
         In [0, 1]; 0 where tau = 0.
     """
-    robot = result.robot
-    out = np.zeros(len(result.t))
-    for k in range(len(result.t)):
-        xi, xi_dot = result.x[k, :3], result.x[k, 3:]
-        tau = motor_torques(xi, xi_dot, result.u[k], robot)
-        H = wheel_matrix(xi[2], robot)
+    x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+    out = np.zeros(len(x))
+    for k in range(len(x)):
+        tau = motor_torques(x[k, :3], x[k, 3:], u[k], robot)
+        H = wheel_matrix(x[k, 2], robot)
         along = H @ np.linalg.lstsq(H, tau, rcond=None)[0]  # the projection of tau onto range(H)
         norm = float(np.linalg.norm(tau))
         out[k] = float(np.linalg.norm(tau - along)) / norm if norm > 0.0 else 0.0

@@ -7,6 +7,7 @@ what the campaign ran. The tables a draw's controllers share are made once per d
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from types import MappingProxyType
@@ -169,7 +170,9 @@ class RunBuilder:
             sim["noise_std"] = noise
             sim["seed"] = int(seed)
         sim["backend"] = self.backend
-        robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
+        shape = ({"wheels": [dataclasses.asdict(w) for w in g.layout]} if g.layout is not None
+                 else {"r": g.r, "l": g.l, "alpha": list(g.alpha)})  # a general layout: its wheels
+        robot = {**shape, **phys}
         mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
         return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),
                 "reference": self.reference_spec, "simulation": sim}
