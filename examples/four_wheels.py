@@ -44,6 +44,15 @@ def _runs(out: Path):
     return preset, rows, series, robots
 
 
+def _mm(value) -> str:
+    """A final-error percentile of summary.json: "inf" once more runs diverged than the percentile leaves out."""
+    return "∞ (diverged)" if value == "inf" else f"{1e3 * float(value):.1f} mm"
+
+
+def _volts(value) -> str:
+    return "–" if value is None else f"{float(value):.0f} V"  # None: no run reached t_final
+
+
 def main(folders: list[str]) -> None:
     fig = Figure(figsize=(11, 4.2), layout="constrained")
     axs = fig.subplots(1, len(folders), sharey=True)
@@ -64,8 +73,8 @@ def main(folders: list[str]) -> None:
                 internal.append(float(np.mean(internal_force_fraction(robots[draw], s["x"], s["u"]))))
             sm = summary[ctrl]
             fe, v = sm["final_error"], sm["max_abs_voltage"]
-            print(f"| {preset} | {ctrl} | {sm['ok']}/{sm['runs']} | {1e3 * fe['p50']:.2f} mm | "
-                  f"{1e3 * fe['p95']:.2f} mm | {v['p50']:.1f} / {v['max']:.1f} V | "
+            print(f"| {preset} | {ctrl} | {sm['ok']}/{sm['runs']} | {_mm(fe['p50'])} | {_mm(fe['p95'])} | "
+                  f"{_volts(v['p50'])} / {_volts(v['max'])} | "
                   f"{100 * float(np.median(internal)) if internal else float('nan'):.1f} % |")
         ax.set_title(TITLES.get(preset, preset), fontsize=10)
         ax.set_xlabel("t [s]")
