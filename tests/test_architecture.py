@@ -158,8 +158,16 @@ def test_stop_codes_are_the_kernels_codes():
         assert getattr(kernels, name) == Stop[name].value
 
 
+# Registered kinds that run on the NumPy reference only (kernel=None), each with the reason; any other kind must
+# have its kernel.
+NUMPY_ONLY = {"proposed_n": "the N-wheel law: the compiled kernels hold three wheels (N-wheel laws run on NumPy)"}
+
+
 def test_every_registered_kind_has_its_kernel_and_builder():
     for entry in registry.CONTROLLERS.values():
+        if entry.name in NUMPY_ONLY:
+            assert entry.kernel is None
+            continue
         assert entry.kernel in CONTROLLER_KERNELS
         assert CONTROLLER_KERNELS[entry.kernel].diagnostics == entry.cls.DIAGNOSTICS
     for entry in registry.REFERENCES.values():

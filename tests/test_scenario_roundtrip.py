@@ -36,6 +36,7 @@ CONTROLLERS = {
     "proposed": {**GAINS, **ROBUST, "preset": "paper"},
     "pure_adaptive": {**GAINS, **ROBUST},
     "certainty_equivalence": {**GAINS, "a_min": 0.05, **ROBUST},
+    "proposed_n": {**GAINS, "a_min": 0.05, **ROBUST},
     "oracle": {"Lam": LAM, "k_s": 3.5},
     "pid": {"K_pose": [1.5, 2.5, 3.0], "kp": 5.0, "ki": 15.0, "kd": 0.2, "tau_d": 0.02, "u_limit": 12.0,
             "k_aw": 0.5},
@@ -133,6 +134,20 @@ def test_adaptive_gain_keys_reach_the_gains(kind):
     if kind == "certainty_equivalence":
         assert ctrl.a_min == 0.05  # not dropped (the default is 0.01)
         assert C[kernels.C_AMIN] == 0.05
+
+
+def test_n_wheel_law_keys_reach_the_law():
+    ctrl = _scenario(robot=ROBOT, controller={"kind": "proposed_n", **CONTROLLERS["proposed_n"]}).controller
+    g = ctrl.gains
+    assert type(ctrl).__name__ == "SingularityFreeN" and ctrl.a_min == 0.05  # not dropped (the default is 0.01)
+    np.testing.assert_array_equal(g.Lam, LAM)
+    assert (g.k_s, g.delta, g.lam0, g.eps) == (3.5, 0.2, 0.03, 0.02)
+    np.testing.assert_array_equal(g.Gamma_a, np.diag(GAINS["Gamma_a"]))
+    np.testing.assert_array_equal(g.Gamma_theta, np.diag(GAINS["Gamma_theta"]))
+    np.testing.assert_array_equal(ctrl.initial_state(), GAINS["theta_hat0"] + GAINS["a_hat0"])
+    assert ctrl.deadzone is True and ctrl.sigma == 0.02
+    assert ctrl.theta_bounds == ((-5.0,) * 7, (10.0, 20.0, 3.0, 3.0, 1.0, 1.0, 1.0))
+    assert ctrl.a_bounds == ((0.1,) * 3, (0.5, 0.6, 0.7))
 
 
 def test_the_robust_preset_key():
