@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .. import registry
 from ..model import Physics, Robot, balanced_wheels
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
@@ -102,18 +103,27 @@ class RunBuilder:
         self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
         self._gain_values = {kind: value_picker(n) for kind, n in self._gain_names.items()}
         self._wheel_inertia = bool(self.base_robot.physics.I_w) or any(prm.key == "I_w" for prm in campaign.parameters)
-        # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels keeps it on the
-        # NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from Python ("auto").
-        compiled = self.plant_spec is None and not (self._wheel_inertia
-                                                    and not balanced_wheels(self.base_robot.geometry))
-        self.backend = "numba" if compiled and not (self.sensing_spec or sensing_keys) else "auto"  # sensing: NumPy
+        # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels, or N != 3 wheels,
+        # keeps it on the NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from
+        # Python ("auto"). A sensing chain runs on the NumPy path.
+        compiled = (self.plant_spec is None and self.base_robot.n_wheels == 3
+                    and not (self._wheel_inertia and not balanced_wheels(self.base_robot.geometry)))
+        self.backend = "numba" if compiled and not (self.sensing_spec or sensing_keys) else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
         tables = self._draw_tables(params, seed)
         order = ("robot", "plant", "controller", "reference", "simulation", "sensing")  # as a scenario file reads
         tables["controller"] = self._controller_table(params, controller)
+        tables["simulation"] = {**tables["simulation"], "backend": self._backend_of(controller)}
         return {k: tables[k] for k in order if k in tables}
+
+    def _backend_of(self, controller: str) -> str:
+        """The campaign's backend for one controller kind: a kind without a compiled kernel (the N-wheel law) runs
+        on the NumPy reference ("auto"), so that its replay, which asks for this backend, runs too."""
+        if self.backend == "numba" and registry.CONTROLLERS[controller].kernel is None:
+            return "auto"
+        return self.backend
 
     def _controller_table(self, params: Mapping[str, float], controller: str) -> dict:
         ctrl = {"kind": controller, **self.overrides.get(controller, {})}
@@ -215,9 +225,9 @@ class RunBuilder:
                 make = self._makers[ckey[:2]] = controller_builder(self._controller_table(params, controller))
             ctrl = self._controllers[ckey] = make(robot)
         x0, t_final, options, okey = sim
-        return RunSpec(robot=robot, plant=plant, backend=self.backend, controller=ctrl, reference=self.reference,
-                       x0=x0, t_final=t_final, options=options, seed=int(seed) if self.seeded else None,
-                       group=(controller, okey))
+        return RunSpec(robot=robot, plant=plant, backend=self._backend_of(controller), controller=ctrl,
+                       reference=self.reference, x0=x0, t_final=t_final, options=options,
+                       seed=int(seed) if self.seeded else None, group=(controller, okey))
 
     def _robot(self, table: dict) -> Robot:
         # The geometry is the campaign's own (never uncertain): only the physics of the [robot] table the scenario
