@@ -20,7 +20,8 @@ _EXPORTS = {
     "model": ("Geometry", "Physics", "Robot", "paper_robot"),
     "references": ("PAPER_INITIAL_STATE", "Circle", "FigureEight", "QuinticMove", "RotatingCircle", "WaypointSpline",
                    "paper_reference"),
-    "simulation": ("BatchResult", "DivergenceLimits", "Metrics", "SimResult", "simulate", "simulate_batch"),
+    "simulation": ("Actuation", "BatchResult", "DivergenceLimits", "Metrics", "SimResult", "simulate",
+                   "simulate_batch"),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
@@ -75,4 +76,4 @@ if TYPE_CHECKING:  # what static tools and IDEs see
         WaypointSpline,
         paper_reference,
     )
-    from .simulation import BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch
+    from .simulation import Actuation, BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch

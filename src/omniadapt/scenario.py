@@ -40,6 +40,9 @@ ROBOT_KEYS = ("preset", "r", "l", "alpha", "m", "J", "d", "phi", "a", "b", "I_w"
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
                    "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track", "budget")
 SECTIONS = ("robot", "plant", "controller", "reference", "simulation")
+ROBOT_KEYS += ("inductance", "resistance")  # the motors' circuit: per wheel, or one number for every wheel
+ACTUATION_KEYS = ("delay_samples", "pwm_levels", "deadband")
+SECTIONS += ("actuation",)
 
 
 @dataclass(frozen=True)
@@ -114,11 +117,17 @@ def parse_robot(spec: object) -> Robot:
     if not (preset is None or (isinstance(preset, str) and preset == "paper")):
         raise ScenarioError(f"[robot] preset = {describe(preset)}: the only preset is 'paper'")
     for key, value in spec.items():
-        if key != "preset":
+        if key in ("inductance", "resistance"):
+            _check_type("robot", key, value, "number" if _is_number(value) else "numbers")
+        elif key != "preset":
             _check_type("robot", key, value, "numbers" if key in ("alpha", "a", "b") else "number")
     base = paper_robot() if preset == "paper" else None
     g_fields = {k: spec[k] for k in ("r", "l", "alpha") if k in spec}
     p_fields = {k: spec[k] for k in ("m", "J", "d", "phi", "a", "b", "I_w") if k in spec}  # I_w: 0 if absent
+    n_wheels = len(spec.get("alpha", base.geometry.alpha if base is not None else ()))
+    for key in ("inductance", "resistance"):  # one number: the same for every motor
+        if key in spec:
+            p_fields[key] = [spec[key]] * n_wheels if _is_number(spec[key]) else spec[key]
     if base is None:
         missing = [k for k in ("r", "l", "m", "J", "d", "phi", "a", "b") if k not in spec]
         if missing:
@@ -173,6 +182,19 @@ def parse_reference(spec: dict):
     conv = {k: (tuple(tuple(w) if isinstance(w, list) else w for w in v) if isinstance(v, list) else v)
             for k, v in params.items()}
     return _build("reference", cls, **conv)
+
+
+def parse_actuation(spec: object):
+    """The [actuation] table as an :class:`omniadapt.Actuation` (delay_samples, pwm_levels, deadband; each off
+    when absent). Raises ScenarioError."""
+    from .simulation.actuation import Actuation
+
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"[actuation] must be a table with keys {', '.join(ACTUATION_KEYS)}")
+    _unknown("actuation", spec, ACTUATION_KEYS)
+    for key, value in spec.items():
+        _check_type("actuation", key, value, "number" if key == "deadband" else "int")
+    return _build("actuation", Actuation, **spec)
 
 
 def _noise_std(ns: object) -> None:
@@ -372,5 +394,11 @@ def _parse(data: dict) -> Scenario:
     x0, t_final, options = parse_simulation(data.get("simulation", {}))
     if getattr(plant, "u_max", None) is not None and "u_max" not in options:
         options["u_max"] = plant.u_max  # the model's ctrlrange
+    if "actuation" in data:
+        options["actuation"] = parse_actuation(data["actuation"])
+        try:
+            options["actuation"].check(options.get("u_max"))
+        except ValueError as exc:
+            raise ScenarioError(f"[actuation] {exc}") from None
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
                     options=options, source=data, plant=plant)

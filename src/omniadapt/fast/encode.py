@@ -17,6 +17,9 @@ def compiled_plant_refusal(robot: Robot) -> str:
     if p.I_w and not balanced_wheels(g):
         return (f"I_w = {p.I_w:g} kg m^2 on unbalanced wheels (alpha = {tuple(round(a, 6) for a in g.alpha)}): "
                 "H^T H depends on theta there, which the compiled plant of (17) does not model")
+    if p.has_inductance:  # the compiled plant's state is [xi, xi_dot]: the motor currents are not in it
+        return (f"motor inductance (L/R = {max(p.electrical_time_constants):.3g} s) makes the currents states, "
+                "which the compiled plant does not have (the NumPy plant does)")
     return ""
 
 

@@ -189,10 +189,71 @@ def forward_dynamics(xi: np.ndarray, xi_dot: np.ndarray, u: np.ndarray, robot: R
     """
     xi = vector("xi", xi, 3)
     xi_dot = vector("xi_dot", xi_dot, 3)
-    tau = motor_torques(xi, xi_dot, u, robot)  # (18)-(19)
+    return _acceleration(xi, xi_dot, motor_torques(xi, xi_dot, u, robot), robot)  # (18)-(19)
+
+
+def _acceleration(xi: np.ndarray, xi_dot: np.ndarray, tau: np.ndarray, robot: Robot) -> np.ndarray:
+    """xi_ddot of (16) for the wheel torques ``tau``."""
     H = wheel_matrix(xi[2], robot)
     rhs = H.T @ tau / robot.geometry.r - coriolis_matrix(xi[2], xi_dot[2], robot, xy_dot=xi_dot[:2]) @ xi_dot  # (16)
     return np.linalg.solve(mass_matrix(xi[2], robot), rhs)
+
+
+def motor_current_rate(xi: np.ndarray, xi_dot: np.ndarray, current: np.ndarray, u: np.ndarray,
+                       robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The wheel torques and the currents' rates of motors with inductance (docs/actuation.md).
+
+    Each motor is L_i di_i/dt = u_i - R_i i_i - k_e,i omega_i with tau_i = k_t,i i_i, where k_t = a R and
+    k_e = b / a make its quasi-static limit (L -> 0, i = (u - k_e omega) / R) the torque law (18),
+    tau = a u - b omega. A motor with L_i = 0 follows (18) itself, its current's rate 0.
+
+    Parameters
+    ----------
+    xi, xi_dot : (3,) ndarray
+        Pose and its rate [m, m, rad], [m/s, m/s, rad/s].
+    current : (N,) ndarray
+        Motor currents i [A].
+    u : (N,) ndarray
+        Motor voltages [V].
+    robot : Robot
+        The true robot, with ``physics.inductance`` and ``resistance``.
+
+    Returns
+    -------
+    tau : (N,) ndarray
+        Wheel torques [N m].
+    di_dt : (N,) ndarray
+        Rates of the currents [A/s].
+    """
+    p = _check_robot(robot).physics
+    a, b = np.asarray(p.a), np.asarray(p.b)
+    L, R = np.asarray(p.inductance), np.asarray(p.resistance)
+    omega = wheel_matrix(xi[2], robot) @ xi_dot / robot.geometry.r  # (8)
+    inductive = L > 0.0
+    tau = np.where(inductive, a * R * current, a * u - b * omega)  # k_t i; (18) where L = 0
+    di_dt = np.where(inductive, (u - R * current - b / a * omega) / np.where(inductive, L, 1.0), 0.0)
+    return tau, di_dt
+
+
+def inductive_dynamics(x: np.ndarray, u: np.ndarray, robot: Robot) -> np.ndarray:
+    """d/dt [xi, xi_dot, i] of the robot whose motors have inductance (:func:`motor_current_rate`).
+
+    Parameters
+    ----------
+    x : (6 + N,) ndarray
+        [xi, xi_dot, i]: pose, its rate and the motor currents [A].
+    u : (N,) ndarray
+        Motor voltages [V].
+    robot : Robot
+        The true robot.
+
+    Returns
+    -------
+    (6 + N,) ndarray
+    """
+    xi, xi_dot = x[:3], x[3:6]
+    tau, di_dt = motor_current_rate(xi, xi_dot, x[6:], u, robot)
+    return np.concatenate([xi_dot, _acceleration(xi, xi_dot, tau, robot), di_dt])
 
 
 def kinetic_energy(xi: np.ndarray, xi_dot: np.ndarray, robot: Robot) -> float:

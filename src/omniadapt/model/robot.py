@@ -99,6 +99,14 @@ class Physics:
         included (n^2 I_rotor for a gear ratio n) [kg m^2], >= 0, the same for every wheel. The paper neglects it
         (assumption (13)): 0, the default, is the paper's model. It adds T_w = 1/2 I_w sum_i omega_i^2 to (12),
         so M of (17) gains (I_w / r^2) H^T H (see :func:`omniadapt.model.mass_matrix`).
+    inductance : tuple of float
+        Armature inductance L_i of each motor [H], >= 0, or () (the default): no inductance, the torque law (18)
+        holds at every instant. With L_i > 0 the motor's current is one more state, L_i di_i/dt = u_i - R_i i_i -
+        (b_i / a_i) omega_i, and tau_i = a_i R_i i_i (see :func:`omniadapt.model.motor_current_rate`); L_i = 0
+        is (18) exactly. Needs ``resistance``.
+    resistance : tuple of float
+        Armature resistance R_i of each motor [ohm], > 0, or () (the default). With (18)'s a_i and b_i it gives
+        the motor's torque constant k_t = a_i R_i and back-EMF constant k_e = b_i / a_i (docs/actuation.md).
     """
 
     m: float
@@ -108,8 +116,12 @@ class Physics:
     a: tuple[float, ...]
     b: tuple[float, ...]
     I_w: float = 0.0
+    inductance: tuple[float, ...] = ()
+    resistance: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.inductance or self.resistance:
+            _check_motor_circuit(self)
         if _normal_physics(self.m, self.J, self.d, self.phi, self.a, self.b, self.I_w):
             return  # already floats and tuples of floats, each within its rule: nothing to convert or refuse
         object.__setattr__(self, "m", positive_scalar("m", self.m))
@@ -139,6 +151,38 @@ class Physics:
             raise ValueError(f"I_w = {self.I_w!r}: must be >= 0 (a wheel's spin inertia, rotor included; 0 "
                              "neglects it as the paper does)")
         object.__setattr__(self, "I_w", I_w)
+
+
+    @property
+    def has_inductance(self) -> bool:
+        """Whether some motor has an inductance L_i > 0 (then its current is a state of the plant)."""
+        return any(L > 0.0 for L in self.inductance)
+
+    @property
+    def electrical_time_constants(self) -> tuple[float, ...]:
+        """L_i / R_i of each motor [s]; () without ``inductance``."""
+        return tuple(L / R for L, R in zip(self.inductance, self.resistance, strict=True))
+
+
+def _check_motor_circuit(p: Physics) -> None:
+    """Physics.inductance and resistance: both given, one entry per motor, L_i >= 0 and R_i > 0."""
+    L = finite_tuple("inductance", p.inductance)
+    R = finite_tuple("resistance", p.resistance)
+    if not L or not R:
+        given, missing = ("inductance", "resistance") if L else ("resistance", "inductance")
+        raise ValueError(f"{given} is given without {missing}: the motor's current needs both (L_i [H] and R_i "
+                         "[ohm] per motor)")
+    n = len(p.a) if hasattr(p.a, "__len__") else 0
+    for name, values in (("inductance", L), ("resistance", R)):
+        if len(values) != n:
+            raise ValueError(f"{name} has {len(values)} entries and a has {n}: give one per motor")
+    for i, (Li, Ri) in enumerate(zip(L, R, strict=True)):
+        if Li < 0.0:
+            raise ValueError(f"inductance[{i}] = {Li!r}: must be >= 0 [H] (0 is (18): no electrical lag)")
+        if Ri <= 0.0:
+            raise ValueError(f"resistance[{i}] = {Ri!r}: must be > 0 [ohm]")
+    object.__setattr__(p, "inductance", L)
+    object.__setattr__(p, "resistance", R)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model import Robot, forward_dynamics
+from ..model import Robot, forward_dynamics, inductive_dynamics
 
 
 @dataclass(frozen=True)
@@ -37,10 +37,16 @@ class AnalyticPlant:
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """d/dt [xi, xi_dot] of (20) with the motors (18)-(19)."""
+        if self.robot.physics.has_inductance:
+            raise ValueError("a robot whose motors have inductance runs in mode='sampled' only: the currents are "
+                             "states of the plant, which the continuous mode's [xi, xi_dot] does not hold")
         return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, self.robot)])
 
     def start(self, x0: np.ndarray) -> _AnalyticRun:
-        return _AnalyticRun(self, np.array(x0, dtype=float))
+        x = np.array(x0, dtype=float)
+        if self.robot.physics.has_inductance:  # [xi, xi_dot, i]: the currents start at 0 A
+            x = np.concatenate([x, np.zeros(self.robot.n_wheels)])
+        return _AnalyticRun(self, x)
 
 
 class _AnalyticRun:
@@ -48,11 +54,18 @@ class _AnalyticRun:
         self.plant, self.x = plant, x0
 
     def output(self) -> np.ndarray:
-        return self.x.copy()
+        return self.x[:6].copy()
+
+    def currents(self) -> np.ndarray:
+        """The motor currents now [A], shape (N,) (motors with inductance; else empty)."""
+        return self.x[6:].copy()
 
     def step(self, u: np.ndarray, dt: float) -> None:
         n = self.plant.substeps
-        h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
+        if len(self.x) > 6:
+            h, x, f = dt / n, self.x, lambda y: inductive_dynamics(y, u, self.plant.robot)
+        else:
+            h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
         for _ in range(n):
             k1 = f(x)
             k2 = f(x + 0.5 * h * k1)

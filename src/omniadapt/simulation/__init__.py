@@ -1,5 +1,6 @@
 """Closed-loop simulation (Section IV): :func:`simulate`, its :class:`SimResult` and metrics."""
 
+from .actuation import Actuation
 from .batch import BatchResult, BatchRun, simulate_batch
 from .metrics import Metrics, compute_metrics
 from .result import SimResult
@@ -7,6 +8,7 @@ from .simulate import Budget, DivergenceLimits, output_grid, simulate
 from .status import Stop
 
 __all__ = [
+    "Actuation",
     "BatchResult",
     "BatchRun",
     "Budget",

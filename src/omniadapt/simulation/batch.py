@@ -16,6 +16,7 @@ from ..controllers.feasibility import DesignWarning
 from ..fast import loops, soa
 from ..model import Robot
 from .backends import numba as numba_backend
+from .actuation import Actuation
 from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics, off_track_at
 from .raw import RawRun
 from .simulate import assemble, prepare, simulate
@@ -152,6 +153,7 @@ def simulate_batch(
     velocity_filter: dict | None = None,
     limits: DivergenceLimits | None = None,
     budget: Budget | None = None,
+    actuation: Actuation | None = None,
     keep_results: bool = False,
     metrics_dt: float | None = None,
     chunk: int = 64,
@@ -197,6 +199,9 @@ def simulate_batch(
         When a run stops as diverged, or counts as having lost track.
     budget : Budget, optional
         Resource limits, checked for every run before the batch starts.
+    actuation : Actuation, optional
+        Sampled mode: the actuation chain of every run, as in :func:`simulate`; with an element on, the runs go
+        one :func:`simulate` call after another (the compiled loops do not have it).
     keep_results : bool
         Also return each run's full :class:`SimResult` (counted against ``budget.output_rows`` over the batch).
     metrics_dt : float, optional
@@ -249,10 +254,10 @@ def simulate_batch(
     # simulate's own options: check_run validates them per run, and _one_by_one passes them on unchanged.
     opts = dict(mode=mode, sample_time=sample_time, method="RK45", rtol=rtol, atol=atol, output_dt=output_dt,
                 u_max=u_max, noise_std=noise_std, plant_substeps=plant_substeps, velocity_filter=velocity_filter,
-                limits=limits, budget=budget)
+                limits=limits, budget=budget, actuation=actuation)
     memo: dict = {}  # one encoding per distinct robot, controller and reference object of the batch
-    prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto", memo)
-                for j in range(n)]
+    prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto", memo,
+                        actuation=actuation) for j in range(n)]
     specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
                        **opts) for j in range(n)]
     for (plant, *_), spec in zip(prepared, specs, strict=True):

@@ -23,3 +23,4 @@ class RawRun:
     u_cmd: np.ndarray | None = None
     diag: dict[str, np.ndarray] | None = None
     stats: dict = field(default_factory=dict)
+    u_applied: np.ndarray | None = None  # (n, N) the voltage the plant received, when an actuation chain shaped it

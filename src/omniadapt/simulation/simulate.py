@@ -19,6 +19,7 @@ from .lyapunov import lyapunov_series
 from .metrics import FINAL_WINDOW, lost_track_at, off_track_at
 from .raw import RawRun
 from .result import SimResult
+from .actuation import Actuation
 from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run, output_grid
 from .status import Stop, lost_track_message, off_track_message
 
@@ -46,6 +47,7 @@ def simulate(
     limits: DivergenceLimits | None = None,
     budget: Budget | None = None,
     backend: str = "auto",
+    actuation: Actuation | None = None,
 ) -> SimResult:
     """Simulate ``controller`` on ``plant`` tracking ``reference`` from ``x0`` for ``t_final`` s.
 
@@ -100,6 +102,10 @@ def simulate(
         "numpy" is the readable reference; "numba" the compiled path (an error if it cannot run this
         combination); "auto" takes the compiled path when it supports the exact plant, controller and
         reference types, else the reference, and records why in ``backend_reason``.
+    actuation : Actuation, optional
+        Sampled mode only: the actuation chain between the command and the plant (command delay, PWM levels,
+        dead zone; see ``omniadapt.simulation.actuation``). Off by default; a chain with any element on runs on
+        the NumPy path. ``SimResult.u`` is then the voltage the plant received, ``u_cmd`` the controller's.
 
     Warns
     -----
@@ -115,13 +121,18 @@ def simulate(
         With ``status`` "ok", "diverged" or "lost_track" (and ``diverged_at``, ``message``); what was computed up
         to a divergence is kept.
     """
-    plant, fp, backend, reason = prepare(plant, controller, reference, mode, method, plant_substeps, backend)
+    plant, fp, backend, reason = prepare(plant, controller, reference, mode, method, plant_substeps, backend,
+                                         actuation=actuation)
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
-                     limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
+                     limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter,
+                     actuation=actuation)
     rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     design_warnings(plant, controller, reference, sample_time=spec.sample_time if mode == "sampled" else None,
                     u_max=spec.u_max, horizon=spec.t_final)  # DesignWarning only: the run is unchanged
+    if mode == "continuous" and plant.robot.physics.has_inductance:
+        raise ValueError("a robot whose motors have inductance runs in mode='sampled' only: the currents are states "
+                         "of the plant, which the continuous mode does not integrate")
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
@@ -146,9 +157,10 @@ def simulate(
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
-def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None):
+def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None, actuation=None):
     """Check the objects of a run and pick the backend: (plant, FastPlan or None, backend name, reason); ``memo``
-    as in :func:`omniadapt.simulation.backends.numba.plan`."""
+    as in :func:`omniadapt.simulation.backends.numba.plan`; an ``actuation`` chain with an element on keeps the
+    run on the NumPy path (the compiled loops do not have it)."""
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'auto', 'numba' or 'numpy'")
     check_controller(controller)
@@ -161,6 +173,11 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
         raise ValueError(str(exc)) from None
     if backend == "numpy":
         return plant, None, "numpy", ""
+    if isinstance(actuation, Actuation) and actuation.active:
+        reason = f"the actuation chain ({actuation.describe()}) runs on the NumPy loop only"
+        if backend == "numba":
+            raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
+        return plant, None, "numpy", reason
     fp, reason = numba_backend.plan(plant, controller, reference, mode, method, memo)
     if fp is None and backend == "numba":
         raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
@@ -199,6 +216,7 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
                     diags[key].append(sig.diag[key])
     u_cmd = np.array(u_cmd, dtype=float).reshape(-1, 3)
     diags = {k: np.array(v, dtype=float).reshape(len(t), 3) for k, v in diags.items()}
+    keep = None
     if raw.stop is not Stop.OK and len(t) and not np.all(np.isfinite(u_cmd[-1])):
         # Keep every row finite: a row recorded right at the singularity is dropped, never written as NaN.
         keep = np.all(np.isfinite(u_cmd), axis=1)
@@ -206,6 +224,8 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
         xi_d, xi_d_dot, xi_d_ddot = xi_d[keep], xi_d_dot[keep], xi_d_ddot[keep]
         diags = {k: v[keep] for k, v in diags.items()}
     u = u_cmd if spec.u_max is None else np.clip(u_cmd, -spec.u_max, spec.u_max)
+    if raw.u_applied is not None:  # an actuation chain shaped it: what the plant received
+        u = raw.u_applied[keep] if keep is not None else raw.u_applied
     status, message, t_div = raw.stop.status, raw.stop.message(spec.limits, raw.stats.get("peak_voltage")), raw.t_stop
     t_lost = None
     if raw.stop is Stop.OK:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .._checks import broadcast_vector, positive_scalar, vector, whole_number
+from .actuation import Actuation, check_actuation
 from .filters import VelocityFilter, check_velocity_filter
 
 SOLVER_NAMES = ("RK45", "DOP853", "RK23", "LSODA", "Radau", "BDF")
@@ -129,6 +130,7 @@ class RunSpec:
     atol: float | None = None
     velocity_filter: VelocityFilter | None = None
     extra: dict = field(default_factory=dict)
+    actuation: Actuation | None = None  # None: no actuation element on (the voltage reaches the plant at once)
 
     @property
     def n_samples(self) -> int:
@@ -153,6 +155,8 @@ class RunSpec:
         else:
             out.update(sample_time=self.sample_time, plant_substeps=self.plant_substeps,
                        velocity_filter=None if self.velocity_filter is None else self.velocity_filter.record())
+        if self.actuation is not None:
+            out["actuation"] = self.actuation.record()
         return {**out, **self.extra}
 
 
@@ -190,7 +194,7 @@ def row_stride(output_dt: float, t_final: float, sample_time: float) -> int:
 
 def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45", rtol=DEFAULT_RTOL,
               atol=DEFAULT_ATOL, output_dt=0.01, u_max=None, noise_std=None, rng=None, plant_substeps=1,
-              limits=None, budget=None, numpy_path=False, velocity_filter=None) -> RunSpec:
+              limits=None, budget=None, numpy_path=False, velocity_filter=None, actuation=None) -> RunSpec:
     """Validate the options of a run (each failure a ValueError naming the argument) and check its budget."""
     if mode not in ("continuous", "sampled"):
         raise ValueError(f"mode = {mode!r}: must be 'continuous' or 'sampled'")
@@ -208,6 +212,7 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     if not isinstance(budget, Budget):
         raise ValueError(f"budget = {budget!r}: must be a Budget")
     noise = _noise(noise_std, rng, mode)
+    actuation = check_actuation(actuation, u_max, mode)
     if mode == "continuous":
         if sample_time is not None:
             raise ValueError(f"sample_time = {sample_time!r} has no meaning in mode='continuous'; drop it, or use "
@@ -243,7 +248,7 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
                   "use a larger output_dt or a shorter t_final")
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
                    budget=budget, sample_time=sample_time, plant_substeps=plant_substeps,
-                   velocity_filter=check_velocity_filter(velocity_filter, sample_time))
+                   velocity_filter=check_velocity_filter(velocity_filter, sample_time), actuation=actuation)
 
 
 def check_plant(plant, spec: RunSpec) -> None:

@@ -118,6 +118,7 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
     stop, t_stop, peak = Stop.OK, None, None
     noise = np.zeros((0, 6))
     vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
+    chain, rows_ua = actuation_chain(plant, spec)
     try:
         for k in range(n + 1):
             checkpoint()
@@ -132,18 +133,21 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
             with np.errstate(all="ignore"):
                 sig = controller.evaluate(t, meas, xc, ref)
             reason = divergence(x, sig.u, limits)
+            u_applied = _saturate(sig.u, spec.u_max) if chain is None else chain(sig.u)
             if (k % stride == 0 or k == n or reason is not Stop.OK) and np.all(np.isfinite(sig.u)):
                 rows_t.append(t)
                 rows_x.append(x)
                 rows_xc.append(xc.copy())
                 rows_u.append(sig.u)
                 rows_d.append(sig.diag)
+                if chain is not None:
+                    rows_ua.append(u_applied)
             if reason is not Stop.OK:
                 raise _Stopped(t, reason, float(np.max(np.abs(sig.u))) if reason is Stop.BIG_U else None)
             if k == n:
                 break
             try:
-                run.step(_saturate(sig.u, spec.u_max), Ts)
+                run.step(u_applied, Ts)
             except np.linalg.LinAlgError:  # as in run_continuous: the plant blew up
                 raise _Stopped(t + Ts, Stop.BAD_STATE) from None
             xc = project_state(controller, xc + Ts * sig.dxc)
@@ -154,15 +158,26 @@ def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
         stop, t_stop, peak = exc.stop, float(exc.t), exc.peak
     m = len(rows_t)
     diag = {key: np.array([d[key] for d in rows_d]).reshape(m, 3) for key in type(controller).DIAGNOSTICS}
-    return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak)
+    return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak, rows_ua)
 
 
-def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak) -> RawRun:
-    """The RawRun of a sampled loop over a PlantRun, from its recorded rows (diag: name -> (rows, 3))."""
+def actuation_chain(plant, spec: RunSpec):
+    """(the run's actuation chain, its list of recorded applied voltages), or (None, None) with no chain on."""
+    if spec.actuation is None:
+        return None, None
+    return spec.actuation.start(plant.robot.n_wheels, spec.u_max), []
+
+
+def sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak,
+                rows_ua=None) -> RawRun:
+    """The RawRun of a sampled loop over a PlantRun, from its recorded rows (diag: name -> (rows, 3); rows_ua
+    the applied voltages of an actuation chain, None without one)."""
     m = len(rows_t)
     stats = {"plant": run.summary()}
     if peak is not None:
         stats["peak_voltage"] = peak
+    u_cmd = np.array(rows_u).reshape(m, 3)
     return RawRun(t=np.array(rows_t), x=np.array(rows_x).reshape(m, 6),
                   xc=np.array(rows_xc).reshape(m, n_states(controller)), stop=stop, t_stop=t_stop,
-                  u_cmd=np.array(rows_u).reshape(m, 3), diag=diag, stats=stats)
+                  u_cmd=u_cmd, diag=diag, stats=stats,
+                  u_applied=None if rows_ua is None else np.array(rows_ua, dtype=float).reshape(u_cmd.shape))

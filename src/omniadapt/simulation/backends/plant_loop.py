@@ -24,7 +24,7 @@ from ...plants.analytic import AnalyticPlant
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
-from .numpy import NOISE_CHUNK, _saturate, divergence, sampled_raw
+from .numpy import NOISE_CHUNK, _saturate, actuation_chain, divergence, sampled_raw
 
 
 def plan(plant, controller, reference) -> tuple[ControllerStep | None, str]:
@@ -56,6 +56,7 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
     noise = np.zeros((0, 6))
     refs = np.zeros((0, 9))
     vfilter = None if spec.velocity_filter is None else spec.velocity_filter.start(Ts)
+    chain, rows_ua = actuation_chain(plant, spec)
     for k in range(n + 1):
         checkpoint()
         c = k % NOISE_CHUNK
@@ -80,19 +81,22 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
         step.run()
         u = io_u.copy()
         reason = divergence(x, u, limits)
+        u_applied = _saturate(u, spec.u_max) if chain is None else chain(u)
         if (k % stride == 0 or k == n or reason is not Stop.OK) and np.all(np.isfinite(u)):
             rows_t.append(t)
             rows_x.append(x)
             rows_xc.append(xc.copy())
             rows_u.append(u)
             rows_d.append(io_diag[:3 * n_d].copy())
+            if chain is not None:
+                rows_ua.append(u_applied)
         if reason is not Stop.OK:
             stop, t_stop = reason, t
             peak = float(np.max(np.abs(u))) if reason is Stop.BIG_U else None
             break
         if k == n:
             break
-        run.step(_saturate(u, spec.u_max), Ts)
+        run.step(u_applied, Ts)
         xc = project_state(controller, xc + Ts * io_dxc)
         # max() of a NaN is NaN, which fails the comparison: one reduction checks finite and within the limit.
         if not (np.max(np.abs(run.output())) <= limits.state and math.isfinite(float(xc.sum()))):
@@ -100,4 +104,4 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
             break
     D = np.array(rows_d).reshape(len(rows_t), 3 * n_d)
     diag = {key: D[:, 3 * i:3 * i + 3] for i, key in enumerate(type(controller).DIAGNOSTICS)}
-    return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak)
+    return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak, rows_ua)
