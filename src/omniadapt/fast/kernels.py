@@ -30,8 +30,11 @@ OK, NONFINITE_U, BIG_U, BAD_STATE, SMALL_STEP, MAX_STEPS = 0, 1, 2, 3, 4, 5
 # The wheels' spin inertia I_w has no slot: the encoder folds it into m, d and J (exact on balanced wheels, where
 # it adds a constant mass and yaw inertia; other layouts run on the NumPy reference, encode.compiled_plant_refusal).
 _robot = paper_robot()
-ROBOT = Layout(*dataclass_slots(_robot.physics, skip=("I_w",)), *dataclass_slots(_robot.geometry), ("cos_alpha", 3),
-               ("sin_alpha", 3), ("cos_phi", 1), ("sin_phi", 1), ("inv_r", 1), ("inv_m", 1), ("inv_J", 1))
+# Nor have the motors' inductance and resistance: a robot with inductance runs on the NumPy plant (its currents
+# are states the compiled plant does not have).
+ROBOT = Layout(*dataclass_slots(_robot.physics, skip=("I_w", "inductance", "resistance")),
+               *dataclass_slots(_robot.geometry), ("cos_alpha", 3), ("sin_alpha", 3), ("cos_phi", 1),
+               ("sin_phi", 1), ("inv_r", 1), ("inv_m", 1), ("inv_J", 1))
 GEOMETRY = (("r", 1), ("l", 1), ("cos_alpha", 3), ("sin_alpha", 3))  # what a controller knows
 GEOMETRY_NAMES = tuple(name for name, _ in GEOMETRY)
 # The adaptive laws: their AdaptiveGains fields (the initial estimates are the leakage's targets), then the fields
