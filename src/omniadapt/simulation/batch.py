@@ -15,8 +15,8 @@ from .._interrupt import checkpoint
 from ..controllers.feasibility import DesignWarning
 from ..fast import loops, soa
 from ..model import Robot
-from .backends import numba as numba_backend
 from .actuation import Actuation
+from .backends import numba as numba_backend
 from .metrics import FINAL_WINDOW, SETTLE_TOL, Metrics, off_track_at
 from .raw import RawRun
 from .simulate import assemble, prepare, simulate

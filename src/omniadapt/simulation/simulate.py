@@ -12,6 +12,7 @@ import numpy as np
 
 from ..controllers.feasibility import design_warnings
 from ..plants import as_plant
+from .actuation import Actuation
 from .backends import numba as numba_backend
 from .backends import numpy as numpy_backend
 from .backends import plant_loop
@@ -19,7 +20,6 @@ from .lyapunov import lyapunov_series
 from .metrics import FINAL_WINDOW, lost_track_at, off_track_at
 from .raw import RawRun
 from .result import SimResult
-from .actuation import Actuation
 from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run, output_grid
 from .status import Stop, lost_track_message, off_track_message
 
