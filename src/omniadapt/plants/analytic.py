@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,7 +22,7 @@ class AnalyticPlant:
     robot : Robot
         The true robot, with three wheels (ERRATA 14).
     substeps : int
-        RK4 steps per sample, a whole number >= 1.
+        RK4 steps per sample, a whole number >= 1 (with motor inductance at least :func:`electrical_substeps`).
     """
 
     robot: Robot
@@ -63,6 +64,7 @@ class _AnalyticRun:
     def step(self, u: np.ndarray, dt: float) -> None:
         n = self.plant.substeps
         if len(self.x) > 6:
+            n = max(n, electrical_substeps(self.plant.robot, dt))
             h, x, f = dt / n, self.x, lambda y: inductive_dynamics(y, u, self.plant.robot)
         else:
             h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
@@ -76,3 +78,26 @@ class _AnalyticRun:
 
     def summary(self) -> dict[str, Any]:
         return {}
+
+
+def electrical_substeps(robot: Robot, dt: float) -> int:
+    """The fewest RK4 steps over ``dt`` that keep each step within the shortest electrical time constant L/R.
+
+    RK4 is unstable on a mode faster than 2.8 steps (its stability bound on the negative real axis), and the
+    currents' mode decays with L/R, often well below a millisecond sample: the plant takes at least this many
+    steps per sample (``plant_substeps`` more if asked), so the run is stable and the current resolved.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot, with inductance.
+    dt : float
+        The sample period [s].
+
+    Returns
+    -------
+    int
+        ceil(dt / min L_i/R_i) over the motors with L_i > 0 (1 without any).
+    """
+    taus = [tau for tau in robot.physics.electrical_time_constants if tau > 0.0]
+    return max(1, math.ceil(dt / min(taus) - 1e-9)) if taus else 1

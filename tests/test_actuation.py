@@ -1,0 +1,178 @@
+"""The actuation chain (command delay, PWM levels, dead zone) and motor inductance, against hand computations."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from omniadapt import PAPER_INITIAL_STATE, Physics, paper_controller, paper_reference, paper_robot, simulate
+from omniadapt.plants import AnalyticPlant
+from omniadapt.scenario import ScenarioError, parse_scenario
+from omniadapt.simulation import Actuation
+from omniadapt.simulation.actuation import dead_zone, quantize
+
+T_RUN = 0.3  # [s] 300 samples: long enough for the delay to matter, short enough for the NumPy loop
+
+
+def _run(**kw):
+    robot = kw.pop("robot", paper_robot())
+    return simulate(robot, paper_controller(robot.geometry), paper_reference(), PAPER_INITIAL_STATE, T_RUN,
+                    mode="sampled", sample_time=1e-3, output_dt=1e-3, **kw)
+
+
+def _inductive(robot, L, R):
+    return dataclasses.replace(robot, physics=dataclasses.replace(robot.physics, inductance=(L,) * 3,
+                                                                  resistance=(R,) * 3))
+
+
+def test_every_element_off_is_todays_run_bit_for_bit():
+    """Actuation() (all off) and L = 0 take today's path: the same bits, the compiled path still chosen."""
+    base = _run(backend="numpy")
+    off = _run(backend="numpy", actuation=Actuation())
+    zero_l = _run(backend="numpy", robot=_inductive(paper_robot(), 0.0, 2.0))
+    for res in (off, zero_l):
+        for name in ("x", "xc", "u", "u_cmd"):
+            assert np.array_equal(getattr(res, name), getattr(base, name)), name
+    assert "actuation" not in off.options  # the recorded options of today
+    assert _run(actuation=Actuation()).backend == "numba"
+
+
+def test_a_delay_of_k_samples_is_the_recorded_command_k_samples_late():
+    """Replaying the run's own commands into the plant k samples late (0 V before) gives its states to the bit."""
+    k = 7
+    res = _run(actuation=Actuation(delay_samples=k), u_max=20.0)
+    assert res.backend == "numpy" and "delay_samples = 7" in res.backend_reason
+    late = np.vstack([np.zeros((k, 3)), res.u_cmd[:-k]])
+    assert np.array_equal(res.u, np.clip(late, -20.0, 20.0))
+    run = AnalyticPlant(paper_robot()).start(PAPER_INITIAL_STATE)
+    states = [run.output()]
+    for j in range(len(res.t) - 1):
+        run.step(np.clip(late[j], -20.0, 20.0), 1e-3)
+        states.append(run.output())
+    assert np.array_equal(np.array(states), res.x)
+    assert not np.array_equal(res.x, _run(backend="numpy", u_max=20.0).x)  # the delay did change the run
+
+
+def test_the_quantizer_on_a_ramp_gives_the_hand_computed_levels():
+    """5 levels over [-1, 1] are -1, -0.5, 0, 0.5, 1; each ramp value goes to the nearest, a tie upwards."""
+    ramp = np.array([-1.3, -0.76, -0.74, -0.25, 0.0, 0.24, 0.25, 0.26, 0.9, 1.2])
+    want = np.array([-1.0, -1.0, -0.5, 0.0, 0.0, 0.0, 0.5, 0.5, 1.0, 1.0])
+    assert np.array_equal(quantize(ramp, 1.0, 5), want)
+    assert np.array_equal(quantize(np.array([-0.1, 0.1, 0.6]), 1.0, 2), [-1.0, 1.0, 1.0])  # 2 levels: bang-bang
+    # In the loop: every applied voltage is one of the levels -u_max + j q.
+    res = _run(actuation=Actuation(pwm_levels=11), u_max=10.0)
+    j = (res.u + 10.0) / 2.0
+    assert np.array_equal(j, np.round(j)) and len(np.unique(res.u)) > 3
+
+
+def test_the_dead_zone_on_a_hand_case():
+    u = np.array([-2.0, -0.5, -0.3, -0.1, 0.0, 0.1, 0.3, 0.5, 2.0])
+    want = np.array([-1.7, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.2, 1.7])
+    assert np.allclose(dead_zone(u, 0.3), want, rtol=0, atol=1e-15)  # u - 0.3: one rounding
+    # The chain's order: delay, saturation, levels, then the dead zone (1.4 -> 1 -> 1 -> 0.7; 0.6 -> 0.5 -> 0.2).
+    chain = Actuation(pwm_levels=5, deadband=0.3).start(2, 1.0)
+    assert np.allclose(chain(np.array([1.4, 0.6])), [0.7, 0.2], rtol=0, atol=1e-15)
+
+
+def _rotating_robot(L: float, R: float, J: float):
+    """Centre of mass at P, equal motors: a common voltage only turns the robot (H^T 1 = (0, 0, -3 l))."""
+    p = Physics(m=8.0, J=J, d=0.0, phi=0.0, a=(0.2,) * 3, b=(0.1,) * 3, inductance=(L,) * 3, resistance=(R,) * 3)
+    return dataclasses.replace(paper_robot(), physics=p)
+
+
+def _step_response(robot, U: float, t_final: float, substeps: int):
+    run = AnalyticPlant(robot, substeps).start(np.zeros(6))
+    rows = []
+    for _ in range(int(round(t_final / 1e-3))):
+        run.step(np.full(3, U), 1e-3)
+        rows.append(np.concatenate([run.output(), run.currents()]))
+    return np.array(rows)
+
+
+def test_a_locked_rotor_current_rises_with_the_electrical_time_constant():
+    """J so large the robot barely turns (a locked rotor): i(t) = U/R (1 - exp(-t R / L)), first order."""
+    L, R, U = 0.01, 2.0, 6.0
+    rows = _step_response(_rotating_robot(L, R, J=1e12), U, 0.05, substeps=10)
+    t = 1e-3 * np.arange(1, len(rows) + 1)
+    want = U / R * (1.0 - np.exp(-t * R / L))
+    # RK4 at h = 0.1 ms against tau_e = 5 ms: a global error ~ (h / tau_e)^4 ~ 2e-7 of U/R; the robot's motion
+    # (J = 1e12) feeds back ~1e-12 of it.
+    assert np.max(np.abs(rows[:, 6:] - want[:, None])) < 1e-6 * U / R
+    assert np.allclose(rows[:, :5], 0.0, atol=1e-12)
+
+
+def test_a_free_robot_step_response_is_the_second_order_closed_form():
+    """The turning robot and its currents: J Omega' = -(3 l a R / r) i, L i' = U - R i + (b/a)(l/r) Omega (the
+    wheel speed is omega = -l Omega / r), a linear system x' = A x + c solved as x = A^-1 (e^{At} - I) c."""
+    L, R, U, J = 0.02, 1.5, 4.0, 0.05
+    robot = _rotating_robot(L, R, J)
+    g, a, b = robot.geometry, 0.2, 0.1
+    A = np.array([[0.0, -3.0 * g.l * a * R / (g.r * J)], [b / a * g.l / g.r / L, -R / L]])
+    c = np.array([0.0, U / L])
+    rows = _step_response(robot, U, 0.2, substeps=20)
+    t = 1e-3 * np.arange(1, len(rows) + 1)
+    want = np.array([np.linalg.solve(A, (expm(A * ti) - np.eye(2)) @ c) for ti in t])
+    assert np.max(np.abs(np.linalg.eigvals(A).imag)) > 0  # underdamped here: the current overshoots
+    scale = np.max(np.abs(want), axis=0)
+    # RK4 at h = 0.05 ms against the faster time constant (~13 ms): ~1e-8 of each state's range.
+    assert np.max(np.abs(rows[:, 5] - want[:, 0])) < 1e-6 * scale[0]
+    assert np.allclose(rows[:, 6:], want[:, 1:2], rtol=0, atol=1e-6 * scale[1])
+    assert np.allclose(rows[:, 3:5], 0.0, atol=1e-12)  # it only turns
+
+
+def test_inductance_in_a_closed_loop_runs_on_the_numpy_plant_and_tends_to_today():
+    """The closed loop's departure from (18) is first order in L/R: ten times less inductance, ten times less."""
+    base = _run(backend="numpy")
+    err = []
+    for L in (1e-4, 1e-5):  # L/R = 50 us and 5 us, far below the 1-ms sample: 20 and 200 RK4 steps a sample
+        res = _run(robot=_inductive(paper_robot(), L, 2.0))
+        assert res.backend == "numpy" and "inductance" in res.backend_reason and res.ok
+        err.append(np.max(np.abs(res.x - base.x)))
+    assert 0 < err[1] < err[0] < 1e-3
+    assert err[0] / err[1] == pytest.approx(10.0, rel=0.05)  # O(L^2) terms: ~L/R over the run's time scale
+
+
+@pytest.mark.parametrize(("kwargs", "name"), [
+    ({"delay_samples": -1}, "actuation.delay_samples"), ({"delay_samples": 1.5}, "actuation.delay_samples"),
+    ({"pwm_levels": 0}, "actuation.pwm_levels"), ({"pwm_levels": 1}, "actuation.pwm_levels"),
+    ({"deadband": -0.1}, "actuation.deadband"), ({"deadband": math.nan}, "actuation.deadband"),
+])
+def test_bad_actuation_values_name_the_key(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        Actuation(**kwargs)
+
+
+def test_bad_motor_circuits_and_missing_u_max_are_refused():
+    p = paper_robot().physics
+    with pytest.raises(ValueError, match=r"inductance\[1\]"):
+        dataclasses.replace(p, inductance=(0.0, -1e-3, 0.0), resistance=(1.0,) * 3)
+    with pytest.raises(ValueError, match="without resistance"):
+        dataclasses.replace(p, inductance=(1e-3,) * 3)
+    with pytest.raises(ValueError, match="resistance has 2 entries"):
+        dataclasses.replace(p, inductance=(1e-3,) * 3, resistance=(1.0, 1.0))
+    with pytest.raises(ValueError, match="needs u_max"):
+        _run(actuation=Actuation(pwm_levels=9))
+    with pytest.raises(ValueError, match="needs mode='sampled'"):
+        simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.1,
+                 actuation=Actuation(deadband=0.1))
+    with pytest.raises(ValueError, match="backend='numba' does not support"):
+        _run(backend="numba", actuation=Actuation(delay_samples=1))
+
+
+def test_scenario_sections():
+    sc = parse_scenario({"robot": {"preset": "paper", "inductance": 1e-3, "resistance": [1.0, 2.0, 3.0]},
+                         "simulation": {"mode": "sampled", "u_max": 12.0},
+                         "actuation": {"delay_samples": 2, "pwm_levels": 255, "deadband": 0.05}})
+    assert sc.options["actuation"] == Actuation(2, 255, 0.05)
+    assert sc.robot.physics.electrical_time_constants == (1e-3, 5e-4, 1e-3 / 3.0)
+    for data, message in [({"actuation": {"delay": 2}, "simulation": {"mode": "sampled"}}, "unknown key 'delay'"),
+                          ({"actuation": {"delay_samples": 2}}, "mode = \"sampled\""),
+                          ({"actuation": {"pwm_levels": 3}, "simulation": {"mode": "sampled"}}, "needs u_max"),
+                          ({"actuation": {"deadband": "x"}, "simulation": {"mode": "sampled"}}, "must be a number"),
+                          ({"robot": {"preset": "paper", "inductance": 1e-3, "resistance": 1.0}}, "mode = \"sampled\"")]:
+        with pytest.raises(ScenarioError, match=message):
+            parse_scenario(data)
