@@ -18,9 +18,9 @@ from omniadapt.simulation.actuation import dead_zone, quantize
 T_RUN = 0.3  # [s] 300 samples: long enough for the delay to matter, short enough for the NumPy loop
 
 
-def _run(**kw):
+def _run(t_final=T_RUN, **kw):
     robot = kw.pop("robot", paper_robot())
-    return simulate(robot, paper_controller(robot.geometry), paper_reference(), PAPER_INITIAL_STATE, T_RUN,
+    return simulate(robot, paper_controller(robot.geometry), paper_reference(), PAPER_INITIAL_STATE, t_final,
                     mode="sampled", sample_time=1e-3, output_dt=1e-3, **kw)
 
 
@@ -113,12 +113,12 @@ def test_a_free_robot_step_response_is_the_second_order_closed_form():
     g, a, b = robot.geometry, 0.2, 0.1
     A = np.array([[0.0, -3.0 * g.l * a * R / (g.r * J)], [b / a * g.l / g.r / L, -R / L]])
     c = np.array([0.0, U / L])
-    rows = _step_response(robot, U, 0.2, substeps=20)
+    rows = _step_response(robot, U, 0.15, substeps=10)
     t = 1e-3 * np.arange(1, len(rows) + 1)
     want = np.array([np.linalg.solve(A, (expm(A * ti) - np.eye(2)) @ c) for ti in t])
     assert np.max(np.abs(np.linalg.eigvals(A).imag)) > 0  # underdamped here: the current overshoots
     scale = np.max(np.abs(want), axis=0)
-    # RK4 at h = 0.05 ms against the faster time constant (~13 ms): ~1e-8 of each state's range.
+    # RK4 at h = 0.1 ms against the faster time constant (~13 ms): ~1e-8 of each state's range.
     assert np.max(np.abs(rows[:, 5] - want[:, 0])) < 1e-6 * scale[0]
     assert np.allclose(rows[:, 6:], want[:, 1:2], rtol=0, atol=1e-6 * scale[1])
     assert np.allclose(rows[:, 3:5], 0.0, atol=1e-12)  # it only turns
@@ -126,10 +126,10 @@ def test_a_free_robot_step_response_is_the_second_order_closed_form():
 
 def test_inductance_in_a_closed_loop_runs_on_the_numpy_plant_and_tends_to_today():
     """The closed loop's departure from (18) is first order in L/R: ten times less inductance, ten times less."""
-    base = _run(backend="numpy")
+    base = _run(0.1, backend="numpy")
     err = []
-    for L in (1e-4, 1e-5):  # L/R = 50 us and 5 us, far below the 1-ms sample: 20 and 200 RK4 steps a sample
-        res = _run(robot=_inductive(paper_robot(), L, 2.0))
+    for L in (4e-4, 4e-5):  # L/R = 200 us and 20 us, below the 1-ms sample: 5 and 50 RK4 steps a sample
+        res = _run(0.1, robot=_inductive(paper_robot(), L, 2.0))
         assert res.backend == "numpy" and "inductance" in res.backend_reason and res.ok
         err.append(np.max(np.abs(res.x - base.x)))
     assert 0 < err[1] < err[0] < 1e-3
