@@ -159,6 +159,9 @@ def test_bad_motor_circuits_and_missing_u_max_are_refused():
     with pytest.raises(ValueError, match="needs mode='sampled'"):
         simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.1,
                  actuation=Actuation(deadband=0.1))
+    with pytest.raises(ValueError, match="inductance runs in mode='sampled' only"):
+        simulate(_inductive(paper_robot(), 1e-3, 1.0), paper_controller(), paper_reference(), PAPER_INITIAL_STATE,
+                 0.1)
     with pytest.raises(ValueError, match="backend='numba' does not support"):
         _run(backend="numba", actuation=Actuation(delay_samples=1))
 
@@ -172,7 +175,6 @@ def test_scenario_sections():
     for data, message in [({"actuation": {"delay": 2}, "simulation": {"mode": "sampled"}}, "unknown key 'delay'"),
                           ({"actuation": {"delay_samples": 2}}, "mode = \"sampled\""),
                           ({"actuation": {"pwm_levels": 3}, "simulation": {"mode": "sampled"}}, "needs u_max"),
-                          ({"actuation": {"deadband": "x"}, "simulation": {"mode": "sampled"}}, "must be a number"),
-                          ({"robot": {"preset": "paper", "inductance": 1e-3, "resistance": 1.0}}, "mode = \"sampled\"")]:
+                          ({"actuation": {"deadband": "x"}, "simulation": {"mode": "sampled"}}, "must be a number")]:
         with pytest.raises(ScenarioError, match=message):
             parse_scenario(data)

@@ -19,7 +19,8 @@ from omniadapt.references import REFERENCE_KINDS
 from omniadapt.scenario import ScenarioError, load_scenario, parse_scenario
 
 ROBOT = {"preset": "paper", "r": 0.07, "l": 0.25, "alpha": [0.1, 2.2, -2.0], "m": 9.0, "J": 12.0, "d": 0.2,
-         "phi": 1.0, "a": [0.15, 0.25, 0.35], "b": [0.3, 0.2, 0.1], "I_w": 0.002}
+         "phi": 1.0, "a": [0.15, 0.25, 0.35], "b": [0.3, 0.2, 0.1], "I_w": 0.002,
+         "inductance": [1e-3, 2e-3, 3e-3], "resistance": [1.0, 2.0, 4.0]}
 
 LAM = [[3.0, 0.5, 0.0], [0.5, 2.0, 0.0], [0.0, 0.0, 1.5]]
 GAINS = {"Lam": LAM, "k_s": 3.5, "delta": 0.2, "lam0": 0.03, "eps": 0.02, "Gamma_a": [0.5, 0.6, 0.7],
@@ -85,6 +86,7 @@ def test_robot_keys_reach_the_robot():
     assert (g.r, g.l, g.alpha) == (0.07, 0.25, (0.1, 2.2, -2.0))
     assert (p.m, p.J, p.d, p.phi, p.a, p.b, p.I_w) == (9.0, 12.0, 0.2, 1.0, (0.15, 0.25, 0.35), (0.3, 0.2, 0.1),
                                                        0.002)
+    assert (p.inductance, p.resistance) == ((1e-3, 2e-3, 3e-3), (1.0, 2.0, 4.0))
     # Without the preset every value must be given, and each is used as given.
     full = _scenario(robot={k: v for k, v in ROBOT.items() if k != "preset"}).robot
     assert full == robot
@@ -154,7 +156,7 @@ def test_reference_keys_reach_the_reference(kind):
 def test_simulation_keys_reach_the_run_continuous():
     import omniadapt
 
-    sc = _scenario(robot=ROBOT, simulation=SIM_CONTINUOUS)
+    sc = _scenario(robot={**ROBOT, "inductance": 0.0}, simulation=SIM_CONTINUOUS)  # currents: sampled mode only
     assert sc.t_final == 0.3 and sc.x0.tolist() == X0
     res = omniadapt.simulate(**sc.simulate_args())
     o = res.options
@@ -169,8 +171,9 @@ def test_simulation_keys_reach_the_run_continuous():
 def test_simulation_keys_reach_the_run_sampled():
     import omniadapt
 
-    # I_w on ROBOT's unbalanced wheels runs on the NumPy reference only: the keys go to the compiled loop without.
-    sc = _scenario(robot={**ROBOT, "I_w": 0.0}, simulation=SIM_SAMPLED)
+    # I_w on ROBOT's unbalanced wheels, and inductance, run on the NumPy reference only: the keys go to the
+    # compiled loop without.
+    sc = _scenario(robot={**ROBOT, "I_w": 0.0, "inductance": 0.0}, simulation=SIM_SAMPLED)
     res = omniadapt.simulate(**sc.simulate_args())
     o = res.options
     assert (o["mode"], o["sample_time"], o["output_dt"], o["u_max"], o["plant_substeps"]) == (

@@ -402,8 +402,5 @@ def _parse(data: dict) -> Scenario:
             raise ScenarioError(f"[actuation] {exc}") from None
         if options["actuation"].active and options.get("mode", "continuous") != "sampled":
             raise ScenarioError("[actuation] acts once per sample: set [simulation] mode = \"sampled\"")
-    if robot.physics.has_inductance and options.get("mode", "continuous") != "sampled":
-        raise ScenarioError("[robot] inductance: the motor currents are plant states of the sampled mode only; set "
-                            "[simulation] mode = \"sampled\"")
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
                     options=options, source=data, plant=plant)
