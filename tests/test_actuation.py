@@ -178,3 +178,22 @@ def test_scenario_sections():
                           ({"actuation": {"deadband": "x"}, "simulation": {"mode": "sampled"}}, "must be a number")]:
         with pytest.raises(ScenarioError, match=message):
             parse_scenario(data)
+
+
+def test_mujoco_motor_current_rises_with_the_electrical_time_constant():
+    """On the MuJoCo plant the current is the actuator's activation: from rest, one 1-ms sample of U gives
+    U/R (1 - exp(-T R / L)) (the wheels barely turn yet); a timestep beyond the free wheel's I_w / b is refused."""
+    pytest.importorskip("mujoco")
+    from omniadapt.plants.mujoco import MujocoPlant
+
+    L, R, U = 0.01, 2.0, 3.0
+    robot = _inductive(paper_robot(), L, R)
+    with pytest.raises(ValueError, match="mechanical time constant"):
+        MujocoPlant(robot).start(np.zeros(6))  # 1 ms against I_w / b = 0.38 ms
+    run = MujocoPlant(robot, timestep=2.5e-4).start(np.zeros(6))
+    run.step(np.full(3, U), 1e-3)
+    want = U / R * (1.0 - math.exp(-1e-3 * R / L))
+    # Less the back-EMF of the wheels' first turn, k_e omega / R: largest on the paper's nearly unloaded wheel 3,
+    # which spins up first (2e-3 of the current, 6e-4 A); the loaded wheels within 1e-4.
+    i = run.currents()
+    assert np.allclose(i[:2], want, rtol=1e-4, atol=0) and 0 < want - i[2] < 3e-3 * want

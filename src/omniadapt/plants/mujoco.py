@@ -26,7 +26,9 @@ plant uses, so the two cannot drift apart. What it keeps from the paper and what
   the loaded rollers sink ~0.08 mm.
 - **Motors.** A ``general`` actuator per wheel with gain a_i and velocity bias -b_i on the wheel hinge realises
   tau_i = a_i u_i - b_i omega_i of (18) exactly (omega_i the hinge speed: the motor's shaft speed), clipped to
-  +-``torque_limit`` if one is given (the actuator's force range).
+  +-``torque_limit`` if one is given (the actuator's force range). A motor with inductance
+  (``Physics.inductance``) is instead an actuator whose activation is its current i (filterexact, time constant
+  L/R, gain k_t = a R), driven each MuJoCo step towards (u - k_e omega) / R (docs/actuation.md).
 - **Wheel and rotor inertia.** Each wheel hinge spins the hub and rollers (``wheel_mass``) plus a joint
   ``armature``, the motor's rotor inertia reflected through the gearbox. Their sum, :attr:`MujocoPlant.wheel_inertia`,
   is the I_w of the analytic model (``Physics.I_w``): a robot with I_w > 0 gets the armature that makes the sum
@@ -447,6 +449,14 @@ class MujocoPlant:
             act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
             act.gainprm[0] = p.a[i]  # tau = a u ...
             act.biasprm[:3] = [0.0, 0.0, -p.b[i]]  # ... - b omega  (18)
+            if p.inductance and p.inductance[i] > 0.0:
+                # The motor's current is the actuator's activation: di/dt = ((u - k_e omega) / R - i) / (L/R),
+                # exact over a step (filterexact); the run sets ctrl = (u - k_e omega) / R each step, and
+                # tau = k_t i = a R i (docs/actuation.md).
+                act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+                act.dynprm[0] = p.inductance[i] / p.resistance[i]
+                act.gainprm[0] = p.a[i] * p.resistance[i]
+                act.biasprm[:3] = [0.0, 0.0, 0.0]
             if self.torque_limit is not None:
                 act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
                 act.forcerange = [-self.torque_limit, self.torque_limit]
@@ -472,6 +482,18 @@ class MujocoPlant:
         return (f"MujocoPlant(rollers={self.rollers}, friction={self.friction:g}, timestep={self.timestep:g}, "
                 f"wheel_mass={self.wheel_mass:g}, com_height={self.com_height:g}, settle_time={self.settle_time:g}"
                 f"{extra})")
+
+
+def _check_inductive_timestep(plant) -> None:
+    """ValueError unless the timestep is within every inductive motor's free-wheel mechanical time constant
+    I_w / b_i: a step drives the current from the wheel speed at its start (the back-EMF enters explicitly), which
+    a wheel off the floor, spun by its motor alone, follows stably only below that time constant."""
+    p = plant.robot.physics
+    taus = [plant.wheel_inertia / b for L, b in zip(p.inductance, p.b, strict=True) if L > 0.0 and b > 0.0]
+    if taus and plant.timestep > min(taus):
+        raise ValueError(f"timestep = {plant.timestep:g} s: with motor inductance the back-EMF enters MuJoCo's step "
+                         f"explicitly, stable only within a free wheel's mechanical time constant I_w / b = "
+                         f"{min(taus):.3g} s; use a timestep <= {min(taus):.3g} s that divides the sample time")
 
 
 def _yaw(quat: np.ndarray) -> float:
@@ -519,6 +541,12 @@ class MujocoRun:
         self._sensor = np.array(rig.sensor)
         self._sensor_list = list(rig.sensor)
         self._failed: str | None = None
+        p = plant.robot.physics
+        if p.has_inductance:
+            _check_inductive_timestep(plant)
+        # Motors with inductance: (which, k_e = b / a, R) per wheel, or None (the actuators realise (18) alone).
+        self._inductive = None if not p.has_inductance else (
+            np.asarray(p.inductance) > 0.0, np.asarray(p.b) / np.asarray(p.a), np.asarray(p.resistance))
         self._badqacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]  # live views: .number counts the events
         self._badctrl = d.warning[mujoco.mjtWarning.mjWARN_BADCTRL]
         # Settle at rest (u = 0): only the vertical sinks into the soft contacts; then place the robot at x0.
@@ -632,9 +660,12 @@ class MujocoRun:
             self._failed = f"non-finite voltage u = {u.tolist()} at t = {self.time:.6g} s"
             return
         d = self.data
-        d.ctrl[self._ctrl] = self._ctrl_sign * u
         t0, before, ctrl_before = d.time, self._badqacc.number, self._badctrl.number
-        self._mj.mj_step(self.model, d, nstep=nstep)
+        if self._inductive is None:
+            d.ctrl[self._ctrl] = self._ctrl_sign * u
+            self._mj.mj_step(self.model, d, nstep=nstep)
+        else:
+            self._step_inductive(u, nstep)
         if self._badctrl.number != ctrl_before:  # MuJoCo zeroes a control beyond 1e10 instead of applying it
             self._failed = f"voltage u = {u.tolist()} beyond what MuJoCo applies (1e10) at t = {t0:.6g} s"
             return
@@ -647,6 +678,21 @@ class MujocoRun:
         self._record()
         if self._tilt_max > _TIPPED:
             self._failed = f"the robot tipped over (tilt {math.degrees(self._tilt_max):.0f} deg) at t = {d.time:.6g} s"
+
+    def _step_inductive(self, u: np.ndarray, nstep: int) -> None:
+        """``nstep`` MuJoCo steps one at a time: a motor with inductance is driven by the current it tends to,
+        (u - k_e omega) / R, with omega its wheel's speed at the start of each step."""
+        d, inductive, k_e, R = self.data, *self._inductive
+        for _ in range(nstep):
+            omega = d.qvel[self._wheel_dof] * self._wheel_sign
+            d.ctrl[self._ctrl] = self._ctrl_sign * np.where(inductive, (u - k_e * omega) / R, u)
+            self._mj.mj_step(self.model, d)
+
+    def currents(self) -> np.ndarray:
+        """The motor currents now [A], shape (N,): the actuators' activations (NaN for a motor without
+        inductance, whose current has no state)."""
+        adr = self.model.actuator_actadr[self._ctrl]
+        return np.where(adr >= 0, self.data.act[np.maximum(adr, 0)] if self.model.na else np.nan, np.nan)
 
     def summary(self) -> dict:
         """JSON-safe diagnostics of the run so far, sampled at the end of each ``step``, per wheel: slip
