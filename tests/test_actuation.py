@@ -197,3 +197,17 @@ def test_mujoco_motor_current_rises_with_the_electrical_time_constant():
     # which spins up first (2e-3 of the current, 6e-4 A); the loaded wheels within 1e-4.
     i = run.currents()
     assert np.allclose(i[:2], want, rtol=1e-4, atol=0) and 0 < want - i[2] < 3e-3 * want
+
+
+def test_check_design_reports_the_electrical_time_constant_against_the_sample_time():
+    from omniadapt import check_design
+
+    def finding(L):
+        found = check_design(_inductive(paper_robot(), L, 2.0), paper_controller(), sample_time=1e-3, u_max=None)
+        return [f for f in found if f.code == "electrical_time_constant"]
+
+    assert [f.level for f in finding(2e-4)] == ["info"]  # L/R = 0.1 ms = 0.1 T
+    (slow,) = finding(4e-3)  # L/R = 2 ms = 2 T
+    assert slow.level == "warning" and "0.002 s" in str(slow) and "2 T" in str(slow)
+    assert not [f for f in check_design(paper_robot(), paper_controller(), sample_time=1e-3, u_max=None)
+                if f.code == "electrical_time_constant"]

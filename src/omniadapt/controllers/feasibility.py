@@ -241,6 +241,21 @@ def _time_constant_finding(nominal: Robot, T: float) -> Finding:
                    f"(>= {SAMPLES_PER_TIME_CONSTANT:g})")
 
 
+def _electrical_finding(nominal: Robot, T: float) -> Finding:
+    """The motors' electrical time constants L/R against the sample time (motors with inductance only)."""
+    tau = nominal.physics.electrical_time_constants
+    head = (f"electrical time constants L/R = {_fmt_tau(np.array(tau))} s (the motor current's lag behind the "
+            f"voltage, docs/actuation.md); sample time T = {T:.3g} s")
+    slowest = max(tau)
+    if slowest >= T:
+        return Finding("warning", "electrical_time_constant", f"{head}: the slowest is {slowest / T:.3g} T, so "
+                       "the torque of (18) lags the held voltage by about L/R, a delay the discrete margin (below) "
+                       "does not include. Remedy: check the loop with a run on the plant with inductance, or lower "
+                       "the gains until it keeps its margin")
+    return Finding("info", "electrical_time_constant", f"{head}: the slowest is {slowest / T:.3g} T, so the "
+                   "current settles within a sample and (18) describes the loop")
+
+
 def _feedback(controller, nominal: Robot, y_theta: float) -> tuple[np.ndarray, str]:
     """The law's proportional velocity feedback K_F near the track (rule 3) and how it was formed."""
     H = wheel_matrix(0.0, nominal)
@@ -339,7 +354,7 @@ def check_design(nominal: Robot, controller, *, sample_time: float | None, u_max
     """Check a controller's design against a nominal robot, a sample time and a supply, before anything runs.
 
     The checks, their formulas and their rules are in the module docstring and ``docs/design.md``: velocity time
-    constants against the sample time (rule 1), lambda_0 against (25) (rule 2), the discrete margin of the law's
+    constants against the sample time (rule 1; with motor inductance the electrical ones L/R too), lambda_0 against (25) (rule 2), the discrete margin of the law's
     proportional loop (rule 3) and the adaptive part's peak gain (rule 4), the voltage the reference needs
     against u_max (rule 5). Rules 2 and 4 apply to :class:`SingularityFreeAdaptive`, rule 3 to it and to
     :class:`InverseKinematicsPID`; other controllers get rules 1 and 5 only.
@@ -373,6 +388,8 @@ def check_design(nominal: Robot, controller, *, sample_time: float | None, u_max
     adaptive = isinstance(controller, SingularityFreeAdaptive)
     if T is not None:
         findings.append(_time_constant_finding(nominal, T))
+        if nominal.physics.has_inductance:
+            findings.append(_electrical_finding(nominal, T))
     if adaptive:
         lam0 = controller.gains.lam0
         bound = check_lambda0(lam0, nominal, warn=False)
