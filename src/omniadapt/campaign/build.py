@@ -17,14 +17,21 @@ import numpy as np
 from ..model import Physics, Robot, balanced_wheels
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
-from ..scenario import ScenarioError, controller_builder, parse_reference, parse_robot, parse_simulation
+from ..scenario import (
+    ScenarioError,
+    controller_builder,
+    parse_actuation,
+    parse_reference,
+    parse_robot,
+    parse_simulation,
+)
 from .spec import Campaign, value_picker
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
 BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps",
                  "limits")
 PHYSICS = ("m", "J", "d", "phi", "I_w")
-PHYSICS_KEYS = (*PHYSICS, "a", "b")
+PHYSICS_KEYS = (*PHYSICS, "a", "b", "inductance", "resistance")
 
 
 class RunSpec(NamedTuple):  # a campaign builds one per run: a tuple is built several times faster than a dataclass
@@ -61,6 +68,7 @@ class RunBuilder:
         self.plant_spec = n.get("plant")  # None: the analytic model
         self.sim = n["simulation"]
         self.overrides = n["controller"]
+        self.actuation_spec = n.get("actuation")  # the fixed [actuation] table, None without one
         self.fixed = n.get("fixed", {})
         self.noisy = "noise_std" in self.sim or any(p.key == "noise_std" for p in campaign.parameters)
         x0 = self.sim.get("x0", PAPER_INITIAL_STATE.tolist())
@@ -79,7 +87,7 @@ class RunBuilder:
                 names["robot"].append(prm.name)
             elif prm.key.startswith("plant."):
                 names["plant"].append(prm.name)
-            elif prm.key in ("x0", "noise_std", "sample_time", "u_max"):
+            elif prm.key in ("x0", "noise_std", "sample_time", "u_max") or prm.key.startswith("actuation."):
                 names["sim"].append(prm.name)
             else:  # "<controller kind>.<gain>"
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
@@ -93,12 +101,17 @@ class RunBuilder:
         # NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from Python ("auto").
         compiled = self.plant_spec is None and not (self._wheel_inertia
                                                     and not balanced_wheels(self.base_robot.geometry))
+        # An actuation chain, or motors with inductance, run on the NumPy loop only.
+        self._circuit = bool(self.base_robot.physics.inductance) or any(
+            prm.key in ("inductance", "resistance") for prm in campaign.parameters)
+        compiled = compiled and not (self._circuit or self.actuation_spec is not None
+                                     or any(prm.key.startswith("actuation.") for prm in campaign.parameters))
         self.backend = "numba" if compiled else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
         tables = self._draw_tables(params, seed)
-        order = ("robot", "plant", "controller", "reference", "simulation")  # as a scenario file reads
+        order = ("robot", "plant", "controller", "reference", "simulation", "actuation")  # as a scenario file reads
         tables["controller"] = self._controller_table(params, controller)
         return {k: tables[k] for k in order if k in tables}
 
@@ -117,6 +130,10 @@ class RunBuilder:
         phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
         if self._wheel_inertia:  # only then: the scenario a campaign without it writes stays as it was
             phys["I_w"] = p.I_w
+        if self._circuit:  # likewise: a drawn inductance on a robot without one starts from 0 H
+            n = len(p.a)
+            phys["inductance"] = list(p.inductance) or [0.0] * n
+            phys["resistance"] = list(p.resistance) or [1.0] * n
         for key in self._fixed_physics:
             for i, v in self.fixed[key].items():
                 phys[key][int(i)] = v
@@ -139,6 +156,7 @@ class RunBuilder:
         noise = list(base_noise)
         sim = {k: v for k, v in self.sim.items() if k not in ("x0", "noise_std")}
         plant = None if self.plant_spec is None else dict(self.plant_spec)
+        actuation = dict(self.actuation_spec or {})
         vectors = {"x0": x0, "noise_std": noise}
         for key in vectors.keys() & self.fixed.keys():
             for i, v in self.fixed[key].items():
@@ -154,6 +172,9 @@ class RunBuilder:
             elif prm.key.startswith("plant."):
                 option = prm.key.split(".", 1)[1]
                 plant[option] = int(v) if PLANT_KEYS[plant["kind"]][option] == "int" else v
+            elif prm.key.startswith("actuation."):
+                key = prm.key.split(".", 1)[1]
+                actuation[key] = v if key == "deadband" else int(v)
         sim["x0"] = x0
         if self.noisy:
             sim["noise_std"] = noise
@@ -162,7 +183,8 @@ class RunBuilder:
         robot = {"r": g.r, "l": g.l, "alpha": list(g.alpha), **phys}
         mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
         return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),
-                "reference": self.reference_spec, "simulation": sim}
+                "reference": self.reference_spec, "simulation": sim,
+                **({"actuation": actuation} if actuation else {})}
 
     def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
         """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""
@@ -186,7 +208,7 @@ class RunBuilder:
             if plant is None:
                 plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
             if sim is None:
-                sim = self._sims[skey] = self._simulation(sc["simulation"])
+                sim = self._sims[skey] = self._simulation(sc["simulation"], sc.get("actuation"))
         if ctrl is None:
             make = self._makers.get(ckey[:2])  # the table checked once per controller and gains, not per robot
             if make is None:
@@ -203,15 +225,19 @@ class RunBuilder:
         # draw). Same floats, same Robot: replaying the scenario file gives the same bits.
         try:
             physics = Physics(m=table["m"], J=table["J"], d=table["d"], phi=table["phi"], a=tuple(table["a"]),
-                              b=tuple(table["b"]), I_w=table.get("I_w", 0.0))
+                              b=tuple(table["b"]), I_w=table.get("I_w", 0.0),
+                              inductance=tuple(table.get("inductance", ())),
+                              resistance=tuple(table.get("resistance", ())))
             return Robot(geometry=self.base_robot.geometry, physics=physics)
         except (ValueError, TypeError) as exc:
             raise ScenarioError(f"[robot] {exc}") from None
 
     @staticmethod
-    def _simulation(table: dict) -> tuple:
+    def _simulation(table: dict, actuation: dict | None = None) -> tuple:
         x0, t_final, opts = parse_simulation(table)
         options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
+        if actuation:
+            options["actuation"] = parse_actuation(actuation)
         options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
         if "noise_std" in options:
             options["noise_std"] = tuple(options["noise_std"])

@@ -64,6 +64,7 @@ from .distributions import CampaignError, Distribution, Levels, is_number, parse
 
 TOP_KEYS = ("description", "controllers", "runs", "seed", "save_series", "robot", "plant", "controller",
             "reference", "simulation", "sampling", "uncertain", "budget")
+TOP_KEYS += ("actuation",)  # the actuation chain of every run, as in scenario files
 METHODS = ("random", "sobol", "lhs", "grid", "saltelli")
 SAVE_SERIES = ("none", "worst", "all")
 MAX_RUNS = 10_000_000  # a bound checked before anything runs: the design alone is runs x dims floats
@@ -77,7 +78,11 @@ NOISE_NAMES = ("xi", "xi_dot")
 # Domain of each uncertain quantity: (unit, rule), checked against a distribution's support before any run.
 SCALARS = {"m": ("kg", "positive"), "J": ("kg m^2", "positive"), "d": ("m", "nonneg"), "phi": ("rad", "any"),
            "I_w": ("kg m^2", "nonneg"), "sample_time": ("s", "positive"), "u_max": ("V", "positive")}
-WHEELS = {"a": ("N m/V", "nonzero"), "b": ("N m s/rad", "nonneg")}
+WHEELS = {"a": ("N m/V", "nonzero"), "b": ("N m s/rad", "nonneg"), "inductance": ("H", "nonneg"),
+          "resistance": ("ohm", "positive")}
+# The actuation chain's keys a campaign can draw ([uncertain] actuation.<key>): unit, rule, whole number or not.
+ACTUATION_OPTIONS = {"delay_samples": ("samples", "nonneg", True), "pwm_levels": ("", "positive", True),
+                     "deadband": ("V", "nonneg", False)}
 PLANT_OPTIONS = {"rollers": ("", "positive"), "friction": ("", "positive"), "timestep": ("s", "positive"),
                  "wheel_mass": ("kg", "positive"), "com_height": ("m", "nonneg"),
                  "contact_timeconst": ("s", "positive"), "noslip_iterations": ("", "nonneg"),
@@ -458,8 +463,16 @@ def _parse(data: dict) -> Campaign:
         raise CampaignError(f"[plant] kind = {show(plant_spec['kind'])} runs only in sampled mode: set [simulation] "
                             "mode = \"sampled\"")
     params, fixed = _parameters(uncertain, ctrls, sim_opts, t_final, plant_spec)
+    actuation_spec = data.get("actuation")
+    if actuation_spec is not None:
+        from ..scenario import parse_actuation
+
+        parse_actuation(actuation_spec)
+        for p in params:
+            if p.key.startswith("actuation.") and p.key.split(".", 1)[1] in actuation_spec:
+                raise CampaignError(f"[uncertain] {p.name}: also set in [actuation]; give it in one place")
     if plant_spec is not None and plant_spec["kind"] == "mjcf":
-        physical = [p.name for p in params if p.key in ("m", "J", "d", "phi", "a", "b")]
+        physical = [p.name for p in params if p.key in ("m", "J", "d", "phi", "a", "b", "inductance", "resistance")]
         if physical:
             raise CampaignError(f"[uncertain] {physical[0]}: with [plant] kind = 'mjcf' the robot's physics is the "
                                 "model file's; draw plant options instead (plant.friction, plant.timestep, ...)")
@@ -499,6 +512,7 @@ def _parse(data: dict) -> Campaign:
         "sampling": {"method": method},
         "robot": robot_spec,
         **({"plant": plant_spec} if plant_spec is not None else {}),
+        **({"actuation": dict(actuation_spec)} if actuation_spec is not None else {}),
         "controller": overrides,
         "reference": reference_spec,
         "simulation": sim_spec,
@@ -594,6 +608,28 @@ def _plant_parameters(value: object, plant_spec: dict | None, sim_opts: dict, t_
     return out
 
 
+def _actuation_parameters(value: object, sampled: bool, t_final: float) -> list[Parameter]:
+    """The [uncertain] actuation.<key> dimensions (delay_samples, pwm_levels, deadband)."""
+    if not sampled:
+        raise CampaignError("[uncertain] actuation: the actuation chain acts once per sample; set [simulation] mode "
+                            "= \"sampled\"")
+    if not isinstance(value, dict):
+        raise CampaignError(f"[uncertain] actuation = {show(value)}: must be a table of its keys, e.g. "
+                            "actuation.delay_samples = {dist = \"choice\", values = [0, 2, 4]}")
+    out = []
+    for key, table in value.items():
+        where = f"[uncertain] actuation.{key}"
+        if key not in ACTUATION_OPTIONS:
+            raise CampaignError(f"{where}: not a key of [actuation]; accepted: {', '.join(ACTUATION_OPTIONS)}")
+        unit, rule, whole = ACTUATION_OPTIONS[key]
+        dist = _dist(where, table, key, rule, t_final)
+        if whole and not (hasattr(dist, "values") and all(v == int(v) for v in dist.values)):
+            raise CampaignError(f"{where} = {show(table)}: {key} is a whole number; use {{dist = \"choice\", "
+                                "values = [...]} (or grid levels) of whole numbers")
+        out.append(Parameter(f"actuation.{key}", f"actuation.{key}", None, dist, unit))
+    return out
+
+
 def _controller_tables(tables: object, ctrls: list[str], robot) -> dict:
     if not isinstance(tables, dict):
         raise CampaignError("[controller] must hold one table per controller, e.g. [controller.proposed]")
@@ -665,7 +701,8 @@ def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: floa
     params: list[Parameter] = []
     fixed: dict[str, dict[str, float]] = {}
     sampled = sim_opts.get("mode", "continuous") == "sampled"
-    accepted = (*SCALARS, *WHEELS, "x0", "noise_std", *(f"{c}.<gain>" for c in ctrls), "plant.<option>")
+    accepted = (*SCALARS, *WHEELS, "x0", "noise_std", *(f"{c}.<gain>" for c in ctrls), "plant.<option>",
+                "actuation.<key>")
     for key, value in uncertain.items():
         where = f"[uncertain] {key}"
         if key in ("r", "l", "alpha"):
@@ -693,6 +730,8 @@ def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: floa
                               ["m or rad", "m/s or rad/s"], "nonneg", fixed)
         elif key == "plant":
             params += _plant_parameters(value, plant_spec, sim_opts, t_final)
+        elif key == "actuation":
+            params += _actuation_parameters(value, sampled, t_final)
         elif key in ctrls:
             if not isinstance(value, dict):
                 raise CampaignError(f"{where} = {show(value)}: must be a table of gains, e.g. "

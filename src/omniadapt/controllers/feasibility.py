@@ -354,10 +354,11 @@ def check_design(nominal: Robot, controller, *, sample_time: float | None, u_max
     """Check a controller's design against a nominal robot, a sample time and a supply, before anything runs.
 
     The checks, their formulas and their rules are in the module docstring and ``docs/design.md``: velocity time
-    constants against the sample time (rule 1; with motor inductance the electrical ones L/R too), lambda_0 against (25) (rule 2), the discrete margin of the law's
-    proportional loop (rule 3) and the adaptive part's peak gain (rule 4), the voltage the reference needs
-    against u_max (rule 5). Rules 2 and 4 apply to :class:`SingularityFreeAdaptive`, rule 3 to it and to
-    :class:`InverseKinematicsPID`; other controllers get rules 1 and 5 only.
+    constants against the sample time (rule 1; with motor inductance the electrical ones L/R too), lambda_0 against
+    (25) (rule 2), the discrete margin of the law's proportional loop (rule 3) and the adaptive part's peak gain
+    (rule 4), the voltage the reference needs against u_max (rule 5). Rules 2 and 4 apply to
+    :class:`SingularityFreeAdaptive`, rule 3 to it and to :class:`InverseKinematicsPID`; other controllers get rules
+    1 and 5 only.
 
     Parameters
     ----------
