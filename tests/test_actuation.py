@@ -211,3 +211,50 @@ def test_check_design_reports_the_electrical_time_constant_against_the_sample_ti
     assert slow.level == "warning" and "0.002 s" in str(slow) and "2 T" in str(slow)
     assert not [f for f in check_design(paper_robot(), paper_controller(), sample_time=1e-3, u_max=None)
                 if f.code == "electrical_time_constant"]
+
+
+def _campaign(**extra):
+    from omniadapt.campaign.spec import parse_campaign
+
+    data = {"controllers": ["proposed", "pid"], "runs": 4, "seed": 1, "save_series": "none",
+            "simulation": {"mode": "sampled", "t_final": 0.2, "u_max": 24.0}}
+    for key, value in extra.items():
+        data[key] = {**data.get(key, {}), **value}
+    return parse_campaign(data)
+
+
+def test_campaign_draws_the_actuation_chain_and_the_motor_circuit():
+    from omniadapt.campaign.build import RunBuilder
+
+    c = _campaign(actuation={"pwm_levels": 255},
+                  uncertain={"actuation": {"delay_samples": {"dist": "choice", "values": [0, 3]},
+                                           "deadband": {"dist": "uniform", "low": 0.0, "high": 0.5}},
+                             "inductance": {"dist": "uniform", "low": 1e-4, "high": 1e-3, "shared": True},
+                             "resistance": [1.0, {"dist": "uniform", "low": 1.0, "high": 2.0}, 3.0]})
+    assert set(c.parameter_names) == {"actuation.delay_samples", "actuation.deadband", "inductance", "resistance_2"}
+    params = {"actuation.delay_samples": 3.0, "actuation.deadband": 0.25, "inductance": 5e-4, "resistance_2": 1.5}
+    builder = RunBuilder(c)
+    run = builder.build(params, "pid", 0)
+    assert run.options["actuation"] == Actuation(delay_samples=3, pwm_levels=255, deadband=0.25)
+    assert run.robot.physics.inductance == (5e-4,) * 3 and run.robot.physics.resistance == (1.0, 1.5, 3.0)
+    assert run.backend == "auto"  # such runs take the NumPy path; replay writes the same tables
+    sc = parse_scenario(builder.scenario(params, "pid", 0))
+    assert sc.options["actuation"] == run.options["actuation"] and sc.robot == run.robot
+
+
+@pytest.mark.parametrize(("extra", "message"), [
+    ({"uncertain": {"actuation": {"delay_samples": {"dist": "uniform", "low": 0, "high": 3}}}}, "whole number"),
+    ({"uncertain": {"actuation": {"lag": {"dist": "choice", "values": [1]}}}}, "not a key of \\[actuation\\]"),
+    ({"actuation": {"delay_samples": 2}, "uncertain": {"actuation": {"delay_samples": {"dist": "choice",
+                                                                                      "values": [1]}}}},
+     "give it in one place"),
+    ({"actuation": {"delay_samples": -2}}, "actuation.delay_samples = -2"),
+    ({"uncertain": {"inductance": {"dist": "uniform", "low": -1e-3, "high": 1e-3, "shared": True}}}, ">= 0"),
+    ({"simulation": {"mode": "continuous"}, "uncertain": {"actuation": {"delay_samples": {
+        "dist": "choice", "values": [1]}}}}, "mode = \"sampled\""),
+])
+def test_campaign_refuses_bad_actuation_values(extra, message):
+    from omniadapt.campaign.distributions import CampaignError
+
+    with pytest.raises((CampaignError, ScenarioError), match=message):
+        _campaign(**extra)

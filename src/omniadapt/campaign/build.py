@@ -94,7 +94,7 @@ class RunBuilder:
         self._robot_values, self._plant_values, self._sim_values = map(value_picker, names.values())
         self._physics_parameters = [prm for prm in campaign.parameters if prm.key in PHYSICS_KEYS]
         self._all_values = value_picker([prm.name for prm in campaign.parameters])
-        self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
+        self._fixed_physics = [key for key in ("a", "b", "inductance", "resistance") if key in self.fixed]
         self._gain_values = {kind: value_picker(n) for kind, n in self._gain_names.items()}
         self._wheel_inertia = bool(self.base_robot.physics.I_w) or any(prm.key == "I_w" for prm in campaign.parameters)
         # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels keeps it on the
