@@ -4,9 +4,9 @@ Section IV (the paper's robot and circle), sampled at 1 kHz with u_max = 24 V, o
 with the chain): one element at a time -- a command delay, PWM levels, motor inductance (L/R at R = 2 ohm) --
 each controller's status and final error (max |e| over the last 10 s). The README's table is
 
-    python examples/actuation_study.py --t-final 30
+    python examples/actuation_study.py --t-final 15
 
-(about 25 s of CPU a run, 52 runs); ``--t-final 11`` is a quicker look, ``--only delay`` one element.
+(about 8 s of CPU a run, 32 runs; ``--only delay`` one element; the unperturbed run is the delay's 0).
 """
 
 from __future__ import annotations
@@ -29,9 +29,9 @@ from omniadapt.simulation import Actuation
 U_MAX = 24.0  # [V] the supply the PWM levels span
 RESISTANCE = 2.0  # [ohm] the motors' R: L = tau_e R
 ELEMENTS = {
-    "delay": [0, 5, 10, 20, 40],  # samples (ms at 1 kHz)
-    "pwm": [None, 255, 63, 15],  # levels over [-24, 24] V: steps of 0.19, 0.77 and 3.4 V
-    "inductance": [0.0, 1e-3, 5e-3, 20e-3],  # tau_e = L / R [s]
+    "delay": [0, 10, 25, 50],  # samples (ms at 1 kHz)
+    "pwm": [63, 15],  # levels over [-24, 24] V: steps of 0.77 and 3.4 V
+    "inductance": [5e-3, 20e-3],  # tau_e = L / R [s]
 }
 
 
@@ -58,7 +58,7 @@ def one_run(element: str, value, name: str, t_final: float):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--t-final", type=float, default=30.0, help="length of each run [s] (default 30)")
+    parser.add_argument("--t-final", type=float, default=15.0, help="length of each run [s] (default 15)")
     parser.add_argument("--only", choices=list(ELEMENTS), help="one element only")
     args = parser.parse_args()
     names = list(controllers(paper_robot()))

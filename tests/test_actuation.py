@@ -258,3 +258,18 @@ def test_campaign_refuses_bad_actuation_values(extra, message):
 
     with pytest.raises((CampaignError, ScenarioError), match=message):
         _campaign(**extra)
+
+
+def test_the_chain_on_the_mujoco_loop_delays_and_quantizes_what_the_plant_receives():
+    """MuJoCo's loop (the controller on its compiled kernel) applies the same chain: u is u_cmd k samples late,
+    clipped and on the levels."""
+    pytest.importorskip("mujoco")
+    from omniadapt.plants.mujoco import MujocoPlant
+
+    k, levels = 4, 33
+    res = simulate(MujocoPlant(paper_robot(), settle_time=0.05), paper_controller(), paper_reference(),
+                   PAPER_INITIAL_STATE, 0.05, mode="sampled", output_dt=1e-3, u_max=6.0,
+                   actuation=Actuation(delay_samples=k, pwm_levels=levels))
+    assert "delay_samples = 4" in res.backend_reason and "compiled kernel" in res.backend_reason
+    late = np.vstack([np.zeros((k, 3)), res.u_cmd[:-k]])
+    assert np.array_equal(res.u, quantize(np.clip(late, -6.0, 6.0), 6.0, levels))

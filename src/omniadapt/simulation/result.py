@@ -30,7 +30,7 @@ class SimResult:
     xc : (n, n_states) ndarray
         Controller states (theta_hat, a_hat for the adaptive laws).
     u : (n, 3) ndarray
-        Voltages applied to the motors (after saturation) [V].
+        Voltages applied to the motors (after saturation, and the actuation chain if any) [V].
     u_cmd : (n, 3) ndarray
         Voltages the controller asked for [V].
     xi_d, xi_d_dot, xi_d_ddot : (n, 3) ndarray
