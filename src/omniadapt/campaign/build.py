@@ -130,10 +130,10 @@ class RunBuilder:
         phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
         if self._wheel_inertia:  # only then: the scenario a campaign without it writes stays as it was
             phys["I_w"] = p.I_w
-        if self._circuit:  # likewise: a drawn inductance on a robot without one starts from 0 H
-            n = len(p.a)
-            phys["inductance"] = list(p.inductance) or [0.0] * n
-            phys["resistance"] = list(p.resistance) or [1.0] * n
+        if self._circuit:  # likewise; a drawn resistance on a robot without inductance gets 0 H (no lag), while
+            # a drawn inductance without a resistance is refused by Physics (the campaign's build check names it)
+            phys["inductance"] = list(p.inductance) or [0.0] * len(p.a)
+            phys["resistance"] = list(p.resistance)
         for key in self._fixed_physics:
             for i, v in self.fixed[key].items():
                 phys[key][int(i)] = v
