@@ -8,6 +8,7 @@ what the campaign ran. The tables a draw's controllers share are made once per d
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any, NamedTuple
@@ -104,6 +105,8 @@ class RunBuilder:
         # An actuation chain, or motors with inductance, run on the NumPy loop only.
         self._circuit = bool(self.base_robot.physics.inductance) or any(
             prm.key in ("inductance", "resistance") for prm in campaign.parameters)
+        # Every entry of a drawn resistance is set by the draw or the list's fixed numbers (NaN until then).
+        self._drawn_resistance = any(prm.key == "resistance" for prm in campaign.parameters)
         compiled = compiled and not (self._circuit or self.actuation_spec is not None
                                      or any(prm.key.startswith("actuation.") for prm in campaign.parameters))
         self.backend = "numba" if compiled else "auto"
@@ -132,8 +135,9 @@ class RunBuilder:
             phys["I_w"] = p.I_w
         if self._circuit:  # likewise; a drawn resistance on a robot without inductance gets 0 H (no lag), while
             # a drawn inductance without a resistance is refused by Physics (the campaign's build check names it)
-            phys["inductance"] = list(p.inductance) or [0.0] * len(p.a)
-            phys["resistance"] = list(p.resistance)
+            n = len(p.a)
+            phys["inductance"] = list(p.inductance) or [0.0] * n
+            phys["resistance"] = list(p.resistance) or ([math.nan] * n if self._drawn_resistance else [])
         for key in self._fixed_physics:
             for i, v in self.fixed[key].items():
                 phys[key][int(i)] = v
