@@ -6,7 +6,7 @@ each controller's status and final error (max |e| over the last 10 s). The READM
 
     python examples/actuation_study.py --t-final 15
 
-(about 8 s of CPU a run, 32 runs; ``--only delay`` one element; the unperturbed run is the delay's 0).
+(about 8 s of CPU a run, 40 runs; ``--only delay`` one element; the unperturbed run is the delay's 0).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from omniadapt.simulation import Actuation
 U_MAX = 24.0  # [V] the supply the PWM levels span
 RESISTANCE = 2.0  # [ohm] the motors' R: L = tau_e R
 ELEMENTS = {
-    "delay": [0, 10, 25, 50],  # samples (ms at 1 kHz)
+    "delay": [0, 10, 25, 50, 100, 200],  # samples (ms at 1 kHz)
     "pwm": [63, 15],  # levels over [-24, 24] V: steps of 0.77 and 3.4 V
     "inductance": [5e-3, 20e-3],  # tau_e = L / R [s]
 }
