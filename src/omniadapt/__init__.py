@@ -21,7 +21,8 @@ _EXPORTS = {
     "model": ("Geometry", "Physics", "Robot", "paper_robot", "Wheel", "omni4_robot", "mecanum4_robot"),
     "references": ("PAPER_INITIAL_STATE", "Circle", "FigureEight", "QuinticMove", "RotatingCircle", "WaypointSpline",
                    "paper_reference"),
-    "simulation": ("BatchResult", "DivergenceLimits", "Metrics", "SimResult", "simulate", "simulate_batch"),
+    "simulation": ("Actuation", "BatchResult", "DivergenceLimits", "Metrics", "SimResult", "simulate",
+                   "simulate_batch"),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
@@ -78,4 +79,4 @@ if TYPE_CHECKING:  # what static tools and IDEs see
         WaypointSpline,
         paper_reference,
     )
-    from .simulation import BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch
+    from .simulation import Actuation, BatchResult, DivergenceLimits, Metrics, SimResult, simulate, simulate_batch

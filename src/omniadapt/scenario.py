@@ -47,6 +47,9 @@ SECTIONS = ("robot", "plant", "controller", "reference", "simulation", "sensing"
 SENSING_TYPES = {"delay_samples": "int", "encoder_cpr": "int", "pose_rate": "number", "pose_latency": "number",
                  "pose_std": "matrix", "imu_std": "number", "imu_bias": "number", "estimator": "string",
                  "cutoff": "number", "process_std": "number"}
+ROBOT_KEYS += ("inductance", "resistance")  # the motors' circuit: per wheel, or one number for every wheel
+ACTUATION_KEYS = ("delay_samples", "pwm_levels", "deadband")
+SECTIONS += ("actuation",)
 
 
 @dataclass(frozen=True)
@@ -152,7 +155,9 @@ def parse_robot(spec: object) -> Robot:
     if not (preset is None or (isinstance(preset, str) and preset in ROBOT_PRESETS)):
         raise ScenarioError(f"[robot] preset = {describe(preset)}: accepted: {', '.join(ROBOT_PRESETS)}")
     for key, value in spec.items():
-        if key not in ("preset", "wheels"):
+        if key in ("inductance", "resistance"):
+            _check_type("robot", key, value, "number" if _is_number(value) else "numbers")
+        elif key not in ("preset", "wheels"):
             _check_type("robot", key, value, "numbers" if key in ("alpha", "a", "b") else "number")
     if "wheels" in spec and any(k in spec for k in ("r", "l", "alpha")):
         raise ScenarioError("[robot] wheels describes the whole layout: remove r, l and alpha (each wheel has its "
@@ -161,6 +166,10 @@ def parse_robot(spec: object) -> Robot:
     layout = _wheels(spec["wheels"]) if "wheels" in spec else None
     g_fields = {k: spec[k] for k in ("r", "l", "alpha") if k in spec}
     p_fields = {k: spec[k] for k in ("m", "J", "d", "phi", "a", "b", "I_w") if k in spec}  # I_w: 0 if absent
+    n_wheels = len(spec.get("alpha", base.geometry.alpha if base is not None else ()))
+    for key in ("inductance", "resistance"):  # one number: the same for every motor
+        if key in spec:
+            p_fields[key] = [spec[key]] * n_wheels if _is_number(spec[key]) else spec[key]
     if base is None:
         needed = ("m", "J", "d", "phi", "a", "b") if layout is not None else ("r", "l", "m", "J", "d", "phi", "a", "b")
         missing = [k for k in needed if k not in spec]
@@ -221,6 +230,19 @@ def parse_reference(spec: dict):
     conv = {k: (tuple(tuple(w) if isinstance(w, list) else w for w in v) if isinstance(v, list) else v)
             for k, v in params.items()}
     return _build("reference", cls, **conv)
+
+
+def parse_actuation(spec: object):
+    """The [actuation] table as an :class:`omniadapt.Actuation` (delay_samples, pwm_levels, deadband; each off
+    when absent). Raises ScenarioError."""
+    from .simulation.actuation import Actuation
+
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"[actuation] must be a table with keys {', '.join(ACTUATION_KEYS)}")
+    _unknown("actuation", spec, ACTUATION_KEYS)
+    for key, value in spec.items():
+        _check_type("actuation", key, value, "number" if key == "deadband" else "int")
+    return _build("actuation", Actuation, **spec)
 
 
 def _noise_std(ns: object) -> None:
@@ -457,5 +479,13 @@ def _parse(data: dict) -> Scenario:
             options["sensing"] = sensing
     if getattr(plant, "u_max", None) is not None and "u_max" not in options:
         options["u_max"] = plant.u_max  # the model's ctrlrange
+    if "actuation" in data:
+        options["actuation"] = parse_actuation(data["actuation"])
+        try:
+            options["actuation"].check(options.get("u_max"))
+        except ValueError as exc:
+            raise ScenarioError(f"[actuation] {exc}") from None
+        if options["actuation"].active and options.get("mode", "continuous") != "sampled":
+            raise ScenarioError("[actuation] acts once per sample: set [simulation] mode = \"sampled\"")
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
                     options=options, source=data, plant=plant)

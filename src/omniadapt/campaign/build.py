@@ -8,6 +8,7 @@ what the campaign ran. The tables a draw's controllers share are made once per d
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any, NamedTuple
@@ -22,6 +23,7 @@ from ..scenario import (
     ScenarioError,
     controller_builder,
     geometry_table,
+    parse_actuation,
     parse_reference,
     parse_robot,
     parse_sensing,
@@ -33,7 +35,7 @@ from .spec import SENSING_WHOLE, Campaign, value_picker
 BATCH_OPTIONS = ("mode", "sample_time", "output_dt", "u_max", "noise_std", "rtol", "atol", "plant_substeps",
                  "limits")
 PHYSICS = ("m", "J", "d", "phi", "I_w")
-PHYSICS_KEYS = (*PHYSICS, "a", "b")
+PHYSICS_KEYS = (*PHYSICS, "a", "b", "inductance", "resistance")
 
 
 class RunSpec(NamedTuple):  # a campaign builds one per run: a tuple is built several times faster than a dataclass
@@ -70,6 +72,7 @@ class RunBuilder:
         self.plant_spec = n.get("plant")  # None: the analytic model
         self.sim = n["simulation"]
         self.overrides = n["controller"]
+        self.actuation_spec = n.get("actuation")  # the fixed [actuation] table, None without one
         self.fixed = n.get("fixed", {})
         self.noisy = "noise_std" in self.sim or any(p.key == "noise_std" for p in campaign.parameters)
         self.sensing_spec = n.get("sensing")  # None: no [sensing] table
@@ -93,27 +96,35 @@ class RunBuilder:
                 names["robot"].append(prm.name)
             elif prm.key.startswith("plant."):
                 names["plant"].append(prm.name)
-            elif prm.key in ("x0", "noise_std", "sample_time", "u_max") or prm.key.startswith("sensing."):
+            elif prm.key in ("x0", "noise_std", "sample_time", "u_max") or prm.key.startswith(("sensing.",
+                                                                                                 "actuation.")):
                 names["sim"].append(prm.name)
             else:  # "<controller kind>.<gain>"
                 self._gain_names.setdefault(prm.key.split(".", 1)[0], []).append(prm.name)
         self._robot_values, self._plant_values, self._sim_values = map(value_picker, names.values())
         self._physics_parameters = [prm for prm in campaign.parameters if prm.key in PHYSICS_KEYS]
         self._all_values = value_picker([prm.name for prm in campaign.parameters])
-        self._fixed_physics = [key for key in ("a", "b") if key in self.fixed]
+        self._fixed_physics = [key for key in ("a", "b", "inductance", "resistance") if key in self.fixed]
         self._gain_values = {kind: value_picker(n) for kind, n in self._gain_names.items()}
         self._wheel_inertia = bool(self.base_robot.physics.I_w) or any(prm.key == "I_w" for prm in campaign.parameters)
         # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels, or N != 3 wheels,
         # keeps it on the NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from
-        # Python ("auto"). A sensing chain runs on the NumPy path.
+        # Python ("auto"). A sensing chain, an actuation chain, or motors with inductance run on the NumPy loop only.
         compiled = (self.plant_spec is None and self.base_robot.n_wheels == 3
                     and not (self._wheel_inertia and not balanced_wheels(self.base_robot.geometry)))
+        self._circuit = bool(self.base_robot.physics.inductance) or any(
+            prm.key in ("inductance", "resistance") for prm in campaign.parameters)
+        # Every entry of a drawn resistance is set by the draw or the list's fixed numbers (NaN until then).
+        self._drawn_resistance = any(prm.key == "resistance" for prm in campaign.parameters)
+        compiled = compiled and not (self._circuit or self.actuation_spec is not None
+                                     or any(prm.key.startswith("actuation.") for prm in campaign.parameters))
         self.backend = "numba" if compiled and not (self.sensing_spec or sensing_keys) else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
         tables = self._draw_tables(params, seed)
-        order = ("robot", "plant", "controller", "reference", "simulation", "sensing")  # as a scenario file reads
+        order = ("robot", "plant", "controller", "reference", "simulation", "sensing",
+                 "actuation")  # as a scenario file reads
         tables["controller"] = self._controller_table(params, controller)
         tables["simulation"] = {**tables["simulation"], "backend": self._backend_of(controller)}
         return {k: tables[k] for k in order if k in tables}
@@ -140,6 +151,11 @@ class RunBuilder:
         phys: dict[str, Any] = {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b)}
         if self._wheel_inertia:  # only then: the scenario a campaign without it writes stays as it was
             phys["I_w"] = p.I_w
+        if self._circuit:  # likewise; a drawn resistance on a robot without inductance gets 0 H (no lag), while
+            # a drawn inductance without a resistance is refused by Physics (the campaign's build check names it)
+            n = len(p.a)
+            phys["inductance"] = list(p.inductance) or [0.0] * n
+            phys["resistance"] = list(p.resistance) or ([math.nan] * n if self._drawn_resistance else [])
         for key in self._fixed_physics:
             for i, v in self.fixed[key].items():
                 phys[key][int(i)] = v
@@ -163,6 +179,7 @@ class RunBuilder:
         sim = {k: v for k, v in self.sim.items() if k not in ("x0", "noise_std")}
         plant = None if self.plant_spec is None else dict(self.plant_spec)
         sensing = dict(self.sensing_spec or {})
+        actuation = dict(self.actuation_spec or {})
         vectors = {"x0": x0, "noise_std": noise}
         for key in vectors.keys() & self.fixed.keys():
             for i, v in self.fixed[key].items():
@@ -180,6 +197,9 @@ class RunBuilder:
                 plant[option] = int(v) if PLANT_KEYS[plant["kind"]][option] == "int" else v
             elif prm.key.startswith("sensing."):
                 sensing[prm.key.split(".", 1)[1]] = v
+            elif prm.key.startswith("actuation."):
+                key = prm.key.split(".", 1)[1]
+                actuation[key] = v if key == "deadband" else int(v)
         if "latency" in sensing:  # the pure delay in seconds, as whole samples
             sensing["delay_samples"] = round(sensing.pop("latency") / sim.get("sample_time", 1e-3))
         for key in SENSING_WHOLE:
@@ -194,7 +214,8 @@ class RunBuilder:
         robot = {**geometry_table(g), **phys}
         mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
         return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),
-                "reference": self.reference_spec, "simulation": sim, **({"sensing": sensing} if sensing else {})}
+                "reference": self.reference_spec, "simulation": sim, **({"sensing": sensing} if sensing else {}),
+                **({"actuation": actuation} if actuation else {})}
 
     def build(self, params: Mapping[str, float], controller: str, seed: int) -> RunSpec:
         """The objects of the run :meth:`scenario` describes (ValueError if a value is refused)."""
@@ -218,7 +239,8 @@ class RunBuilder:
             if plant is None:
                 plant = self._plants[pkey] = parse_plant(sc.get("plant"), robot)
             if sim is None:
-                sim = self._sims[skey] = self._simulation(sc["simulation"], sc.get("sensing"))
+                sim = self._sims[skey] = self._simulation(sc["simulation"], sc.get("sensing"),
+                                                          sc.get("actuation"))
         if ctrl is None:
             make = self._makers.get(ckey[:2])  # the table checked once per controller and gains, not per robot
             if make is None:
@@ -235,18 +257,22 @@ class RunBuilder:
         # draw). Same floats, same Robot: replaying the scenario file gives the same bits.
         try:
             physics = Physics(m=table["m"], J=table["J"], d=table["d"], phi=table["phi"], a=tuple(table["a"]),
-                              b=tuple(table["b"]), I_w=table.get("I_w", 0.0))
+                              b=tuple(table["b"]), I_w=table.get("I_w", 0.0),
+                              inductance=tuple(table.get("inductance", ())),
+                              resistance=tuple(table.get("resistance", ())))
             return Robot(geometry=self.base_robot.geometry, physics=physics)
         except (ValueError, TypeError) as exc:
             raise ScenarioError(f"[robot] {exc}") from None
 
     @staticmethod
-    def _simulation(table: dict, sensing: dict | None = None) -> tuple:
+    def _simulation(table: dict, sensing: dict | None = None, actuation: dict | None = None) -> tuple:
         x0, t_final, opts = parse_simulation(table)
         options = {k: opts[k] for k in BATCH_OPTIONS if k in opts}
         chain = None if sensing is None else parse_sensing(sensing, opts, t_final)
         if chain is not None:
             options["sensing"] = chain
+        if actuation:
+            options["actuation"] = parse_actuation(actuation)
         options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
         if "noise_std" in options:
             options["noise_std"] = tuple(options["noise_std"])

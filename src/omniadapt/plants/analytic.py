@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..model import Robot, forward_dynamics
+from ..model import Robot, forward_dynamics, inductive_dynamics
 
 _RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
 
@@ -23,7 +24,7 @@ class AnalyticPlant:
     robot : Robot
         The true robot, any number N >= 3 of wheels, any layout (:meth:`omniadapt.model.Geometry.from_wheels`).
     substeps : int
-        RK4 steps per sample, a whole number >= 1.
+        RK4 steps per sample, a whole number >= 1 (with motor inductance at least :func:`electrical_substeps`).
     """
 
     robot: Robot
@@ -37,10 +38,16 @@ class AnalyticPlant:
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """d/dt [xi, xi_dot] of (20) with the motors (18)-(19)."""
+        if self.robot.physics.has_inductance:
+            raise ValueError("a robot whose motors have inductance runs in mode='sampled' only: the currents are "
+                             "states of the plant, which the continuous mode's [xi, xi_dot] does not hold")
         return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, self.robot)])
 
     def start(self, x0: np.ndarray) -> _AnalyticRun:
-        return _AnalyticRun(self, np.array(x0, dtype=float))
+        x = np.array(x0, dtype=float)
+        if self.robot.physics.has_inductance:  # [xi, xi_dot, i]: the currents start at 0 A
+            x = np.concatenate([x, np.zeros(self.robot.n_wheels)])
+        return _AnalyticRun(self, x)
 
 
 class _AnalyticRun:
@@ -49,7 +56,11 @@ class _AnalyticRun:
         self.phi: np.ndarray | None = None  # wheel angles, integrated once wheel_angles() has been asked for
 
     def output(self) -> np.ndarray:
-        return self.x.copy()
+        return self.x[:6].copy()
+
+    def currents(self) -> np.ndarray:
+        """The motor currents now [A], shape (N,) (motors with inductance; else empty)."""
+        return self.x[6:].copy()
 
     def wheel_angles(self) -> np.ndarray:
         """The wheel angles [rad] (N,) since the first call (0 then): (8) integrated by the same RK4 stages as
@@ -66,7 +77,11 @@ class _AnalyticRun:
 
     def step(self, u: np.ndarray, dt: float) -> None:
         n = self.plant.substeps
-        h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
+        if len(self.x) > 6:
+            n = max(n, electrical_substeps(self.plant.robot, dt))
+            h, x, f = dt / n, self.x, lambda y: inductive_dynamics(y, u, self.plant.robot)
+        else:
+            h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
         for _ in range(n):
             k1 = f(x)
             x2 = x + 0.5 * h * k1
@@ -82,3 +97,26 @@ class _AnalyticRun:
 
     def summary(self) -> dict[str, Any]:
         return {}
+
+
+def electrical_substeps(robot: Robot, dt: float) -> int:
+    """The fewest RK4 steps over ``dt`` that keep each step within the shortest electrical time constant L/R.
+
+    RK4 is unstable on a mode faster than 2.8 steps (its stability bound on the negative real axis), and the
+    currents' mode decays with L/R, often well below a millisecond sample: the plant takes at least this many
+    steps per sample (``plant_substeps`` more if asked), so the run is stable and the current resolved.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot, with inductance.
+    dt : float
+        The sample period [s].
+
+    Returns
+    -------
+    int
+        ceil(dt / min L_i/R_i) over the motors with L_i > 0 (1 without any).
+    """
+    taus = [tau for tau in robot.physics.electrical_time_constants if tau > 0.0]
+    return max(1, math.ceil(dt / min(taus) - 1e-9)) if taus else 1

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..controllers.feasibility import design_warnings
 from ..plants import as_plant
+from .actuation import Actuation
 from .backends import numba as numba_backend
 from .backends import numpy as numpy_backend
 from .backends import plant_loop
@@ -48,6 +49,7 @@ def simulate(
     limits: DivergenceLimits | None = None,
     budget: Budget | None = None,
     backend: str = "auto",
+    actuation: Actuation | None = None,
 ) -> SimResult:
     """Simulate ``controller`` on ``plant`` tracking ``reference`` from ``x0`` for ``t_final`` s.
 
@@ -107,6 +109,10 @@ def simulate(
         "numpy" is the readable reference; "numba" the compiled path (an error if it cannot run this
         combination); "auto" takes the compiled path when it supports the exact plant, controller and
         reference types, else the reference, and records why in ``backend_reason``.
+    actuation : Actuation, optional
+        Sampled mode only: the actuation chain between the command and the plant (command delay, PWM levels,
+        dead zone; see ``omniadapt.simulation.actuation``). Off by default; a chain with any element on runs on
+        the NumPy path. ``SimResult.u`` is then the voltage the plant received, ``u_cmd`` the controller's.
 
     Warns
     -----
@@ -123,14 +129,17 @@ def simulate(
         to a divergence is kept.
     """
     plant, fp, backend, reason = prepare(plant, controller, reference, mode, method, plant_substeps, backend,
-                                         sensing=sensing)
+                                         sensing=sensing, actuation=actuation)
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter,
-                     sensing=sensing)
+                     sensing=sensing, actuation=actuation)
     rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     design_warnings(plant, controller, reference, sample_time=spec.sample_time if mode == "sampled" else None,
                     u_max=spec.u_max, horizon=spec.t_final)  # DesignWarning only: the run is unchanged
+    if mode == "continuous" and getattr(getattr(plant.robot, "physics", None), "has_inductance", False):
+        raise ValueError("a robot whose motors have inductance runs in mode='sampled' only: the currents are states "
+                         "of the plant, which the continuous mode does not integrate")
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")
@@ -155,10 +164,11 @@ def simulate(
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
-def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None, sensing=None):
+def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None, sensing=None,
+            actuation=None):
     """Check the objects of a run and pick the backend: (plant, FastPlan or None, backend name, reason); ``memo``
-    as in :func:`omniadapt.simulation.backends.numba.plan`. A sensing chain with any element on runs on the NumPy
-    path (the compiled loops have no sensing chain)."""
+    as in :func:`omniadapt.simulation.backends.numba.plan`. A sensing chain or an ``actuation`` chain with any
+    element on keeps the run on the NumPy path (the compiled loops have neither)."""
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'auto', 'numba' or 'numpy'")
     check_controller(controller)
@@ -171,8 +181,12 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
         raise ValueError(str(exc)) from None
     if backend == "numpy":
         return plant, None, "numpy", ""
+    reason = ""
     if mode == "sampled" and as_sensing(sensing) is not None:
         reason = "the sensing chain runs on the NumPy path only (the compiled loops have none)"
+    elif isinstance(actuation, Actuation) and actuation.active:
+        reason = f"the actuation chain ({actuation.describe()}) runs on the NumPy loop only"
+    if reason:
         if backend == "numba":
             raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
         return plant, None, "numpy", reason
@@ -214,6 +228,7 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
                     diags[key].append(sig.diag[key])
     u_cmd = np.array(u_cmd, dtype=float).reshape(-1, plant.robot.n_wheels)
     diags = {k: as_rows(v, len(t)) for k, v in diags.items()}
+    keep = None
     if raw.stop is not Stop.OK and len(t) and not np.all(np.isfinite(u_cmd[-1])):
         # Keep every row finite: a row recorded right at the singularity is dropped, never written as NaN.
         keep = np.all(np.isfinite(u_cmd), axis=1)
@@ -221,6 +236,8 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
         xi_d, xi_d_dot, xi_d_ddot = xi_d[keep], xi_d_dot[keep], xi_d_ddot[keep]
         diags = {k: v[keep] for k, v in diags.items()}
     u = u_cmd if spec.u_max is None else np.clip(u_cmd, -spec.u_max, spec.u_max)
+    if raw.u_applied is not None:  # an actuation chain shaped it: what the plant received
+        u = raw.u_applied[keep] if keep is not None else raw.u_applied
     status, message, t_div = raw.stop.status, raw.stop.message(spec.limits, raw.stats.get("peak_voltage")), raw.t_stop
     t_lost = None
     if raw.stop is Stop.OK:
