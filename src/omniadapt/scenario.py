@@ -166,7 +166,9 @@ def parse_robot(spec: object) -> Robot:
     layout = _wheels(spec["wheels"]) if "wheels" in spec else None
     g_fields = {k: spec[k] for k in ("r", "l", "alpha") if k in spec}
     p_fields = {k: spec[k] for k in ("m", "J", "d", "phi", "a", "b", "I_w") if k in spec}  # I_w: 0 if absent
-    n_wheels = len(spec.get("alpha", base.geometry.alpha if base is not None else ()))
+    # one inductance or resistance for every motor: as many as the wheels list, else alpha, else the preset's
+    n_wheels = len(layout.alpha) if layout is not None else len(
+        spec.get("alpha", base.geometry.alpha if base is not None else ()))
     for key in ("inductance", "resistance"):  # one number: the same for every motor
         if key in spec:
             p_fields[key] = [spec[key]] * n_wheels if _is_number(spec[key]) else spec[key]

@@ -91,6 +91,22 @@ class Actuation:
                              "u_max]): set u_max = <supply voltage> ([simulation] u_max in a scenario), or drop "
                              "pwm_levels")
 
+    def check_horizon(self, sample_time: float, t_final: float) -> None:
+        """ValueError if the command delay reaches past the run's horizon (the plant would never receive a
+        command).
+
+        Parameters
+        ----------
+        sample_time : float
+            The controller's sample period T [s].
+        t_final : float
+            The run's horizon [s].
+        """
+        if self.delay_samples * sample_time >= t_final:
+            raise ValueError(f"actuation.delay_samples = {self.delay_samples}: {self.delay_samples} samples of "
+                             f"{sample_time:g} s reach past t_final = {t_final:g} s; the plant would never receive "
+                             "a command")
+
     def record(self) -> dict:
         """The options as plain values, as a result records them."""
         return {"delay_samples": self.delay_samples, "pwm_levels": self.pwm_levels, "deadband": self.deadband}
@@ -129,14 +145,16 @@ class ActuationRun:
 
     def __init__(self, actuation: Actuation, n_wheels: int, u_max: float | None) -> None:
         self.actuation, self.u_max = actuation, u_max
-        k = actuation.delay_samples
-        self._line = deque([np.zeros(n_wheels) for _ in range(k)]) if k else None
+        # The line holds the commands sent so far, at most delay_samples of them: its memory grows with the run
+        # (which the budget bounds), never with a delay longer than the run.
+        self._line: deque[np.ndarray] = deque()
+        self._idle = np.zeros(n_wheels)  # what the plant receives before the first command arrives
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         u = np.array(u, dtype=float)  # a copy: the line keeps it
-        if self._line is not None:
+        if self.actuation.delay_samples:
             self._line.append(u)
-            u = self._line.popleft()
+            u = self._line.popleft() if len(self._line) > self.actuation.delay_samples else self._idle.copy()
         if self.u_max is not None:
             u = np.clip(u, -self.u_max, self.u_max)
         a = self.actuation

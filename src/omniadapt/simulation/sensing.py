@@ -48,6 +48,14 @@ from .estimators import VARIANCE_FLOOR, KalmanFilter, complementary_gain
 from .filters import VelocityFilter, check_velocity_filter
 
 ESTIMATORS = ("none", "alpha_beta", "complementary", "kalman")
+#: The largest std a sensor or the Kalman filter's process noise may have: the estimators square the stds and
+#: multiply the squares (a std near 1e154 overflows), and a million metres or radians is no sensor at all.
+STD_MAX = 1e6
+
+
+def _std(name: str, value: float) -> None:
+    if value > STD_MAX:
+        raise ValueError(f"sensing.{name} = {value:g}: must be <= {STD_MAX:g} (the estimators square it)")
 
 
 def _nonneg(name: str, value: object) -> float:
@@ -110,12 +118,14 @@ class Sensing:
         std = broadcast_vector("sensing.pose_std", self.pose_std, 3)
         if not (np.all(np.isfinite(std)) and np.all(std >= 0.0)):
             raise ValueError(f"sensing.pose_std = {describe(self.pose_std)}: every entry must be finite and >= 0")
+        _std("pose_std", float(np.max(std)))
         set_("pose_std", float(std[0]) if np.all(std == std[0]) else tuple(float(s) for s in std))
         if self.pose_rate is None and (self.pose_latency or np.any(std)):
             raise ValueError("sensing.pose_latency and sensing.pose_std need sensing.pose_rate (the pose sensor's "
                              "frame rate [Hz])")
         if self.imu_std is not None:
             set_("imu_std", _nonneg("imu_std", self.imu_std))
+            _std("imu_std", self.imu_std)
         set_("imu_bias", finite_scalar("sensing.imu_bias", self.imu_bias))
         if self.imu_std is None and self.imu_bias:
             raise ValueError("sensing.imu_bias needs sensing.imu_std (the IMU's noise std [rad/s]; 0 for a "
@@ -128,6 +138,7 @@ class Sensing:
             if value <= 0.0:
                 raise ValueError(f"sensing.{name} = {describe(getattr(self, name))}: must be > 0")
             set_(name, value)
+        _std("process_std", self.process_std)
 
     @property
     def active(self) -> bool:

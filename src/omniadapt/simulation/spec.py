@@ -255,6 +255,8 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
     rows = t_final / sample_time / row_stride(output_dt, t_final, sample_time) + 3
     budget.refuse(lambda: f"t_final = {t_final:g} s at output_dt = {output_dt:g} s", rows, "output_rows",
                   "use a larger output_dt or a shorter t_final")
+    if actuation is not None:
+        actuation.check_horizon(sample_time, t_final)
     return RunSpec(mode=mode, x0=x0, t_final=t_final, output_dt=output_dt, u_max=u_max, noise=noise, limits=limits,
                    budget=budget, sample_time=sample_time, plant_substeps=plant_substeps,
                    velocity_filter=check_velocity_filter(velocity_filter, sample_time),
