@@ -56,3 +56,18 @@ def test_a_huge_std_is_refused_with_its_name(key):
     with pytest.raises(ValueError, match=rf"sensing.{key} = 1e\+300: must be <= 1e\+06"):
         Sensing(estimator="kalman", **extra, **{key: 1e300})
 
+
+
+def test_the_simulate_help_names_every_section_preset_and_controller_kind(capsys):
+    """The help is where a new user looks first: each scenario section, robot preset, [robot] key, controller
+    kind and [actuation] key a scenario file accepts is named there."""
+    from omniadapt.cli.main import main
+    from omniadapt.registry import CONTROLLERS
+    from omniadapt.scenario import ACTUATION_KEYS, ROBOT_KEYS, ROBOT_PRESETS, SECTIONS
+
+    with pytest.raises(SystemExit):
+        main(["simulate", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for word in ([f"[{s}]" for s in SECTIONS] + [f"'{p}'" for p in ROBOT_PRESETS] + list(CONTROLLERS)
+                 + list(ROBOT_KEYS) + list(ACTUATION_KEYS)):
+        assert word in text, word

@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = Parser(
         prog="omniadapt",
-        description="Model, simulate and control uncertain three-wheel omnidirectional robots "
+        description="Model, simulate and control uncertain omnidirectional robots of three or more wheels "
                     "(Huang & Hung, singularity-free adaptive control).",
         epilog=exit_help(three='a run did not end "ok" (simulate, reproduce, campaign replay)',
                          stopped="no file of the run is left (a campaign keeps its committed chunks)")
@@ -82,9 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_reproduce)
     p = sub.add_parser(
         "simulate", help="run a scenario file (TOML)",
-        description="Run the scenario in SCENARIO.toml. Sections: [robot] ('paper', or preset = 'paper' plus any "
-                    "of r, l, alpha, m, J, d, phi, a, b); [controller] kind = proposed | pure_adaptive | "
-                    "certainty_equivalence | oracle | pid, plus its gains (Lam, k_s, delta, lam0, eps, Gamma_a, "
+        description="Run the scenario in SCENARIO.toml. Sections: [robot] ('paper' | 'omni4' | 'mecanum4', or "
+                    "preset = one of them plus any of r, l, alpha (three wheels) or wheels = [{x, y, drive_angle, "
+                    "radius, roller_angle}, ...], m, J, d, phi, a, b, I_w, inductance, resistance); [controller] "
+                    "kind = proposed | pure_adaptive | certainty_equivalence | oracle | pid | proposed_n (the "
+                    "law for N wheels), plus its gains (Lam, k_s, delta, lam0, eps, Gamma_a, "
                     "Gamma_theta, theta_hat0, a_hat0; robust options deadzone, theta_bounds, a_bounds, sigma; "
                     "proposed: preset = paper | robust; a_min; K_pose, kp, ki, kd, tau_d, u_limit, k_aw); "
                     "[reference] kind = circle | rotating_circle | figure_eight | quintic | spline, plus its "
@@ -99,7 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "\"robot.xml\" (your robot; no [robot] then), plus wheels, timestep, integrator, friction, "
                     "noslip_iterations, settle_time; [sensing] (sampled mode) delay_samples, encoder_cpr, pose_rate, "
                     "pose_latency, pose_std, imu_std, imu_bias, estimator = none | alpha_beta | complementary | "
-                    "kalman, cutoff, process_std (see omniadapt.simulation.sensing). See examples/.",
+                    "kalman, cutoff, process_std (see omniadapt.simulation.sensing); [actuation] (sampled mode) "
+                    "delay_samples, pwm_levels, deadband (see omniadapt.simulation.actuation). See examples/.",
         epilog=exit_help(three=NOT_OK, overwrite=FOLDER_RULES))
     p.add_argument("scenario", help="path of the scenario file")
     p.add_argument("--out", default="simulate-out", help="output folder (default: %(default)s)")
