@@ -71,3 +71,11 @@ def test_the_simulate_help_names_every_section_preset_and_controller_kind(capsys
     for word in ([f"[{s}]" for s in SECTIONS] + [f"'{p}'" for p in ROBOT_PRESETS] + list(CONTROLLERS)
                  + list(ROBOT_KEYS) + list(ACTUATION_KEYS)):
         assert word in text, word
+
+
+def test_design_controller_on_four_wheels_points_to_what_exists():
+    """The N-wheel law has landed without a design: the refusal names it and the tool that finds its gains."""
+    import omniadapt as oa
+
+    with pytest.raises(ValueError, match=r"4 wheels: .*'proposed_n'.*omniadapt tune"):
+        oa.design_controller(oa.omni4_robot(), sample_time=2e-3, u_max=24.0)

@@ -73,7 +73,7 @@ FEEDBACK_SPLIT = 40.0
 #: Rule 6: the adaptation's rate under the pose loop's.
 ADAPTATION_SEPARATION = 6.0
 
-#: The kinds with a design; the N-wheel law joins when it lands.
+#: The kinds with a design (three wheels; the N-wheel law, proposed_n, has none: omniadapt tune searches its gains).
 KINDS = ("proposed", "robust", "certainty_equivalence", "pid")
 
 
@@ -224,8 +224,8 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
     if not isinstance(nominal, Robot):
         raise ValueError(f"nominal = {nominal!r}: must be an omniadapt Robot (a model's: MjcfPlant(...).robot)")
     if nominal.n_wheels != 3:
-        raise ValueError(f"nominal has {nominal.n_wheels} wheels: the designs are for three (the N-wheel law's "
-                         "design comes with it)")
+        raise ValueError(f"nominal has {nominal.n_wheels} wheels: the designs are for three; search the N-wheel "
+                         "law's gains (kind 'proposed_n') with omniadapt tune (docs/design.md, 'Tuning')")
     T = positive_scalar("sample_time", sample_time)
     u_lim = positive_scalar("u_max", u_max)
     M, D = _velocity_matrices(nominal)
