@@ -24,18 +24,18 @@ class SimResult:
     Parameters
     ----------
     t : (n,) ndarray
-        Time [s].
+        Time [s]. N below is the robot's number of wheels.
     x : (n, 6) ndarray
         True state [xi, xi_dot] [m, m, rad, m/s, m/s, rad/s].
     xc : (n, n_states) ndarray
         Controller states (theta_hat, a_hat for the adaptive laws).
-    u : (n, 3) ndarray
+    u : (n, N) ndarray
         Voltages applied to the motors (after saturation, and the actuation chain if any) [V].
-    u_cmd : (n, 3) ndarray
+    u_cmd : (n, N) ndarray
         Voltages the controller asked for [V].
     xi_d, xi_d_dot, xi_d_ddot : (n, 3) ndarray
         Reference and its derivatives.
-    diagnostics : dict of str to (n, 3) ndarray
+    diagnostics : dict of str to (n, 3) or (n, N) ndarray
         The controller's internal signals (rho_bar, u_a, u_r, ...).
     V : (n,) ndarray or None
         Lyapunov function (31) with the true parameters, or None for a controller it does not apply to.
@@ -135,12 +135,12 @@ class SimResult:
 
     @property
     def theta_hat(self) -> np.ndarray | None:
-        """Estimates of theta (23), (n, 7): the states named theta_hat_*, or None."""
+        """Estimates of theta (23), (n, 4 + N): the states named theta_hat_*, or None."""
         return self._states("theta_hat_")
 
     @property
     def a_hat(self) -> np.ndarray | None:
-        """Estimates of the motor constants a, (n, 3): the states named a_hat_*, or None."""
+        """Estimates of the motor constants a, (n, N): the states named a_hat_*, or None."""
         return self._states("a_hat_")
 
     def metrics(self, **kwargs: Any):
