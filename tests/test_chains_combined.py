@@ -79,3 +79,28 @@ def test_design_controller_on_four_wheels_points_to_what_exists():
 
     with pytest.raises(ValueError, match=r"4 wheels: .*'proposed_n'.*omniadapt tune"):
         oa.design_controller(oa.omni4_robot(), sample_time=2e-3, u_max=24.0)
+
+
+def test_sensing_and_actuation_together_in_one_scenario_on_four_wheels():
+    """Both chains in one scenario file: the run records both, the controller's command reaches the plant two
+    samples late on the PWM levels, and the same file (same seed) gives the same run."""
+    import omniadapt as oa
+    from omniadapt.scenario import parse_scenario
+
+    u_max, levels = 12.0, 25
+    data = {"robot": "omni4", "controller": {"kind": "proposed_n"},
+            "simulation": {"t_final": 0.05, "mode": "sampled", "sample_time": 0.001, "output_dt": 0.001,
+                           "seed": 3, "u_max": u_max},
+            "sensing": {"encoder_cpr": 1024, "imu_std": 0.01, "estimator": "kalman", "delay_samples": 1},
+            "actuation": {"delay_samples": 2, "pwm_levels": levels}}
+    runs = [oa.simulate(**parse_scenario(data).simulate_args()) for _ in range(2)]
+    res = runs[0]
+    assert res.ok and res.u.shape == res.u_cmd.shape == (51, 4)
+    assert res.options["sensing"]["delay_samples"] == 1 and res.options["actuation"]["delay_samples"] == 2
+    assert "sensing" in res.backend_reason
+    np.testing.assert_array_equal(res.u[:2], 0.0)  # no command has arrived yet
+    q = 2 * u_max / (levels - 1)
+    expected = -u_max + q * np.floor((np.clip(res.u_cmd[:-2], -u_max, u_max) + u_max) / q + 0.5)
+    np.testing.assert_allclose(res.u[2:], expected, atol=1e-12)
+    np.testing.assert_array_equal(runs[1].u, res.u)
+    np.testing.assert_array_equal(runs[1].x, res.x)
