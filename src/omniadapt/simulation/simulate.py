@@ -181,11 +181,12 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
         raise ValueError(str(exc)) from None
     if backend == "numpy":
         return plant, None, "numpy", ""
-    reason = ""
+    reasons = []  # every chain that is on: a run with both says both
     if mode == "sampled" and as_sensing(sensing) is not None:
-        reason = "the sensing chain runs on the NumPy path only (the compiled loops have none)"
-    elif isinstance(actuation, Actuation) and actuation.active:
-        reason = f"the actuation chain ({actuation.describe()}) runs on the NumPy loop only"
+        reasons.append("the sensing chain runs on the NumPy path only (the compiled loops have none)")
+    if isinstance(actuation, Actuation) and actuation.active:
+        reasons.append(f"the actuation chain ({actuation.describe()}) runs on the NumPy loop only")
+    reason = "; ".join(reasons)
     if reason:
         if backend == "numba":
             raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
