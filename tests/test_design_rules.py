@@ -43,11 +43,12 @@ def _K_F(robot, controller):
         return g.k_s * np.eye(3)  # (1/r) H^T I_a u = -(k_s S + Y theta_hat) with the nominal a
     ref = CASES["paper" if robot.physics.m == 8.0 else "light"][1]["reference"]
     y_theta = float(reference_demand(robot, ref, 2 * math.pi / ref.omega)["force"].max())
-    return math.sqrt(3) / g.lam0 * (g.k_s + y_theta / g.eps) * HaH
+    weight = 1.0 if isinstance(controller, oa.SingularityFreeN) else math.sqrt(3)  # (N28b)'s g = 1, (28)'s sqrt(3)
+    return weight / g.lam0 * (g.k_s + y_theta / g.eps) * HaH
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-@pytest.mark.parametrize("kind", ["proposed", "certainty_equivalence", "pid"])
+@pytest.mark.parametrize("kind", ["proposed", "certainty_equivalence", "pid", "proposed_n"])
 def test_the_designed_held_loop_keeps_its_discrete_margin(case, kind):
     """Rule 2: g* >= DESIGN_MARGIN = 4 (it binds, or the closed-loop rate cap 1/(10 T) does, then g* is larger);
     lam0 is 0.9 of (25)'s bound; check_design finds no error and no warning but the plant's time constant."""
@@ -159,8 +160,8 @@ def test_the_light_robot_as_an_mjcf_model_of_another_convention_tracks_with_the_
 
 
 def test_bad_input_is_refused_with_what_to_do():
-    with pytest.raises(ValueError, match="proposed, robust, certainty_equivalence, pid"):
-        oa.design_controller(LIGHT, sample_time=LIGHT_T, u_max=LIGHT_U_MAX, kind="proposed_n")
+    with pytest.raises(ValueError, match="proposed, robust, certainty_equivalence, pid, proposed_n"):
+        oa.design_controller(LIGHT, sample_time=LIGHT_T, u_max=LIGHT_U_MAX, kind="sliding_mode")
     with pytest.raises(ValueError, match="slower reference"):
         oa.design_controller(oa.paper_robot(), sample_time=1e-3, u_max=24.0, reference=oa.Circle(radius=0.5,
                                                                                                    omega=2.5))

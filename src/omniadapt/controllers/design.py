@@ -30,12 +30,17 @@ around the same nominal robot; ``certainty_equivalence`` the same gains with its
 unit S, since (1/r) H^T I_a_hat u = -(k_s S + Y theta_hat)), so k_s = c' from rule 2 for K_1 = I;
 ``pid`` kp from rule 2 for K_1 = H^T I_a H / r^2, K_pose = Lam, ki = kp Lam (the integral's corner at the pose
 loop's rate), kd = 0 (the held loop's margin leaves no room for a derivative) and u_limit = u_max.
+
+``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes three rules: K_1 = H^T I_a H / lam0 (its
+robust term's weight at the track is g = 1, not sqrt(N)); delta from its own adaptive gain bound
+K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H, without Section IV's floor; theta_hat0 = the nominal theta
+(the 1/r^2 friction columns make rule 6's Gamma_theta too slow to learn the feedforward from 0) and the floor
+a_min = FLOOR_SHARE min(a). Certainty equivalence on N != 3 wheels takes these gains as its base.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,13 +57,16 @@ from .feasibility import (
     _reference_horizon,
     _reference_rows,
     _velocity_matrices,
+    adaptive_gain_unit,
     gain_margin,
     reference_demand,
+    robust_weight,
 )
-from .gains import AdaptiveGains
+from .gains import AdaptiveGains, theta_size
 from .paper import CHOSEN_A_HAT0, PAPER_DELTA, ROBUST_A_FACTOR, ROBUST_A_FLOOR, ROBUST_SIGMA, ROBUST_THETA_UNCERTAINTY
 from .pid import InverseKinematicsPID
 from .singularity_free import SingularityFreeAdaptive
+from .singularity_free_n import SingularityFreeN
 
 #: Rule 1: lam0 as a share of the bound of (25).
 LAMBDA0_SHARE = 0.9
@@ -73,8 +81,13 @@ FEEDBACK_SPLIT = 40.0
 #: Rule 6: the adaptation's rate under the pose loop's.
 ADAPTATION_SEPARATION = 6.0
 
-#: The kinds with a design; the N-wheel law joins when it lands.
-KINDS = ("proposed", "robust", "certainty_equivalence", "pid")
+#: Rule 7 (N-wheel law): its floor a_min as a share of the smallest nominal a (the proof needs a_min <= a_i).
+FLOOR_SHARE = 0.1
+
+#: The kinds with a design.
+KINDS = ("proposed", "robust", "certainty_equivalence", "pid", "proposed_n")
+#: The kinds whose law is the paper's, defined for three wheels only (ERRATA 14).
+THREE_WHEEL_KINDS = ("proposed", "robust")
 
 
 @dataclass(frozen=True)
@@ -113,20 +126,32 @@ def _regressor_peak(nominal: Robot, reference, horizon: float) -> float:
                for k in range(t.size))
 
 
-def _transition_width(loop: _Loop, K_F: np.ndarray, w: float) -> float:
-    """Rule 5: the smallest delta whose peak incremental gain 0.638 ||w|| / delta H^T I_a, added to K_F, keeps
-    the held loop's gain margin at GAIN_MARGIN; at least Section IV's 0.1 scaled by the motors' size."""
-    H = wheel_matrix(0.0, loop.robot)
+def _transition_width(loop: _Loop, law: type, K_F: np.ndarray, w: float) -> float:
+    """Rule 5: the smallest delta whose peak incremental gain (||w|| / delta) K (K = 0.638 H^T I_a for the paper's
+    law, 0.638 H^T I_a H / sigma_min(H) for the N-wheel law: adaptive_gain_unit), added to K_F, keeps the held
+    loop's gain margin at GAIN_MARGIN. For the paper's law at least Section IV's 0.1 scaled by the motors' size
+    (so that its robot gets Section IV's delta); the N-wheel law has no printed delta to keep, and the width is the
+    margin's alone (below it, its only feedforward, u_a, stays off: rho(z) ~ 0 for |z| << delta)."""
     a = np.asarray(loop.robot.physics.a)
-    floor = PAPER_DELTA * float(np.mean(a)) / float(np.mean(paper_robot().physics.a))
-    K_unit = RHO_OVER_X_PEAK * w * (H.T * a)  # K_a = K_unit / delta
+    scaled = PAPER_DELTA * float(np.mean(a)) / float(np.mean(paper_robot().physics.a))
+    K_unit = w * adaptive_gain_unit(law, loop.robot)  # K_a = K_unit / delta
     margin = lambda delta: gain_margin(loop.robot, K_F + K_unit / delta, loop.T)[1] - GAIN_MARGIN  # noqa: E731
-    if w == 0.0 or margin(floor) >= 0.0:
-        return floor
-    hi = floor
+    floored = not issubclass(law, SingularityFreeN)
+    if w == 0.0:
+        return scaled
+    if margin(scaled) >= 0.0:
+        if floored:
+            return scaled
+        lo = scaled
+        while margin(lo) >= 0.0:  # K_F alone keeps the margin (rule 2), so a small enough delta breaks it
+            lo /= 10.0
+            if lo < 1e-12 * scaled:
+                return lo
+        return float(scipy.optimize.brentq(margin, lo, lo * 10.0, rtol=1e-6))
+    hi = scaled
     while margin(hi) < 0.0:
         hi *= 10.0
-        if hi > 1e12 * floor:
+        if hi > 1e12 * scaled:
             raise ValueError("no transition width delta keeps the adaptive part's gain inside the sampled loop's "
                              "margin: shorten the sample time")
     return float(scipy.optimize.brentq(margin, hi / 10.0, hi, rtol=1e-6))
@@ -149,26 +174,32 @@ def _demand(nominal: Robot, reference, u_max: float) -> tuple[float, float]:
     return float(demand["force"].max()), _regressor_peak(nominal, reference, horizon)
 
 
-def _proposed_gains(nominal: Robot, loop: _Loop, y_theta: float, y_norm: float) -> AdaptiveGains:
+def _proposed_gains(nominal: Robot, loop: _Loop, y_theta: float, y_norm: float,
+                    law: type = SingularityFreeAdaptive) -> AdaptiveGains:
+    """Rules 1-7 for the paper's law or (law = SingularityFreeN) the N-wheel law: they differ in the robust term's
+    weight at the track (sqrt(N) against 1, so K_1) and the adaptive part's peak gain (rule 5)."""
     H = wheel_matrix(0.0, nominal)
     a = np.asarray(nominal.physics.a, dtype=float)
     HaH = H.T @ (a[:, None] * H)
     lam0 = LAMBDA0_SHARE * lambda0(nominal)  # rule 1, (25)
-    K_1 = (math.sqrt(nominal.n_wheels) / lam0) * HaH  # (28) inside the boundary layer
+    K_1 = (robust_weight(law, nominal.n_wheels) / lam0) * HaH  # (28) or (N28b) inside the boundary layer
     c = _largest_gain(loop, K_1)  # rule 2
     K_F = c * K_1
     Lam = _pose_rate(loop, K_F)  # rule 3
     k_s = c / FEEDBACK_SPLIT  # rule 4
     eps = y_theta / (c - k_s) if y_theta > 0.0 else 0.05
     w = y_theta + k_s * eps
-    delta = _transition_width(loop, K_F, w)  # rule 5
+    delta = _transition_width(loop, law, K_F, w)  # rule 5
     rate = Lam / ADAPTATION_SEPARATION  # rule 6
     K_min = float(np.linalg.eigvalsh(K_F)[0])
     Gamma_theta = rate * K_min / max(y_norm, 1e-12) ** 2
     Gamma_a = rate * a**2 / (RHO_OVER_X_PEAK * max(eps * w, 1e-12))
+    n_theta = theta_size(nominal.n_wheels)
+    # rule 7: theta_hat0 = 0 for the paper's law (Section IV), the nominal theta for the N-wheel law
+    theta_hat0 = parameter_vector(nominal) if issubclass(law, SingularityFreeN) else np.zeros(n_theta)
     return AdaptiveGains(Lam=np.full(3, Lam), k_s=k_s, delta=delta, lam0=lam0, eps=eps,
-                         Gamma_a=Gamma_a, Gamma_theta=np.full(7, Gamma_theta),
-                         theta_hat0=np.zeros(7), a_hat0=a)  # rule 7
+                         Gamma_a=Gamma_a, Gamma_theta=np.full(n_theta, Gamma_theta),
+                         theta_hat0=theta_hat0, a_hat0=a)
 
 
 def _theta_box(nominal: Robot) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -195,14 +226,15 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
     Parameters
     ----------
     nominal : Robot
-        The nominal robot (a model's derived one: ``MjcfPlant(...).robot``), three wheels.
+        The nominal robot (a model's derived one: ``MjcfPlant(...).robot``); N >= 3 wheels for ``proposed_n``,
+        ``certainty_equivalence`` and ``pid``, three for ``proposed`` and ``robust``.
     sample_time : float
         The controller's sample period T [s], > 0.
     u_max : float
         The supply's limit on ``|u_i|`` [V, or the set-point's unit for a velocity servo], > 0.
     kind : str
         ``"proposed"`` (the singularity-free law), ``"robust"`` (it with the robust preset's options),
-        ``"certainty_equivalence"`` or ``"pid"``.
+        ``"certainty_equivalence"``, ``"pid"`` or ``"proposed_n"`` (the N-wheel law).
     reference : callable, optional
         ``reference(t) -> (xi_d, xi_d_dot, xi_d_ddot)`` the controller will track; it sizes the boundary layer
         and the adaptation. Default: a 1-m circle at a tenth of the motors' no-load wheel speed at u_max.
@@ -210,22 +242,23 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
     Returns
     -------
     Controller
-        A :class:`SingularityFreeAdaptive`, :class:`CertaintyEquivalenceAdaptive` or
+        A :class:`SingularityFreeAdaptive`, :class:`SingularityFreeN`, :class:`CertaintyEquivalenceAdaptive` or
         :class:`InverseKinematicsPID` on the nominal robot's geometry.
 
     Raises
     ------
     ValueError
-        For an unknown kind, a robot that is not a three-wheeled Robot, a bad sample time or supply, or a reference
+        For an unknown kind, a robot that is not a Robot, the paper's law on N != 3 wheels, a bad sample time or
+        supply, or a reference
         that needs more than u_max (no gains can track it).
     """
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r}: design_controller knows {', '.join(KINDS)}")
     if not isinstance(nominal, Robot):
         raise ValueError(f"nominal = {nominal!r}: must be an omniadapt Robot (a model's: MjcfPlant(...).robot)")
-    if nominal.n_wheels != 3:
-        raise ValueError(f"nominal has {nominal.n_wheels} wheels: the designs are for three (the N-wheel law's "
-                         "design comes with it)")
+    if nominal.n_wheels != 3 and kind in THREE_WHEEL_KINDS:
+        raise ValueError(f"kind = {kind!r} is the paper's law, for three wheels (ERRATA 14); nominal has "
+                         f"{nominal.n_wheels}: use kind = 'proposed_n', the N-wheel law")
     T = positive_scalar("sample_time", sample_time)
     u_lim = positive_scalar("u_max", u_max)
     M, D = _velocity_matrices(nominal)
@@ -237,7 +270,13 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
         kp = _largest_gain(loop, HaH / nominal.geometry.r**2)  # rule 2 for K_F = (kp / r^2) H^T I_a H
         Lam = _pose_rate(loop, kp * HaH / nominal.geometry.r**2)  # rule 3
         return InverseKinematicsPID(nominal.geometry, K_pose=(Lam,) * 3, kp=kp, ki=kp * Lam, kd=0.0, u_limit=u_lim)
-    gains = _proposed_gains(nominal, loop, y_theta, y_norm)
+    if kind == "proposed_n" or nominal.n_wheels != 3:  # CE on N != 3 wheels: the N-wheel law's rules as its base
+        gains = _proposed_gains(nominal, loop, y_theta, y_norm, SingularityFreeN)
+        if kind == "proposed_n":
+            return SingularityFreeN(nominal.geometry, gains,
+                                    a_min=FLOOR_SHARE * float(np.min(gains.a_hat0)))  # rule 7
+    else:
+        gains = _proposed_gains(nominal, loop, y_theta, y_norm)
     if kind == "proposed":
         return SingularityFreeAdaptive(nominal.geometry, gains)
     if kind == "robust":

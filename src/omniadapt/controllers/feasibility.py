@@ -18,9 +18,11 @@ equation numbers, are in ``docs/design.md``; in short:
 3. **Discrete margin.** Each law near the track is a proportional feedback F = -K_F s on a velocity error s
    (force per unit s, world frame): the proposed law's robust term inside its boundary layer (||S|| < eps, where
    rho_bar = 0 and the adaptive term u_a has zero slope, P4), K_F = (sqrt(N)/lam0) (k_s + ||Y theta_hat||/eps)
-   H^T I_a H of (28); the PID's proportional wheel-speed loop, K_F = (kp / r^2) H^T I_a H. With the voltage held
-   over each sample, the exact discrete closed loop of the linearised velocity dynamics is
-   s_k+1 = (Phi - G K_F) s_k, Phi = exp(-A T), G = int_0^T exp(-A t) dt M_eff^-1, A = M_eff^-1 D. For one mode
+   H^T I_a H of (28), (1/lam0) (...) H^T I_a H for the N-wheel law's (N28b) (its weight g is 1 at the track,
+   where the paper's ||1 - rho_bar|| is sqrt(N)); the PID's proportional wheel-speed loop,
+   K_F = (kp / r^2) H^T I_a H. With the voltage held over each sample, the exact discrete closed loop of the
+   linearised velocity dynamics is s_k+1 = (Phi - G K_F) s_k, Phi = exp(-A T), G = int_0^T exp(-A t) dt M_eff^-1,
+   A = M_eff^-1 D. For one mode
    (rate a, a scalar loop gain kappa = K_F / (M_eff a), the feedback's damping over the plant's) the pole is
    p = exp(-a T) - kappa (1 - exp(-a T)), and |p| < 1 if and only if kappa < coth(a T / 2) (-> 2 / (a T),
    Euler's K_F T / M_eff < 2, as a T -> 0). The gain margin g* is the factor on K_F at which the spectral
@@ -55,6 +57,10 @@ from ..model import Robot, coriolis_matrix, mass_matrix, regressor, wheel_matrix
 from .paper import check_lambda0
 from .pid import InverseKinematicsPID
 from .singularity_free import SingularityFreeAdaptive
+from .singularity_free_n import SingularityFreeN
+
+#: The singularity-free laws the checks know: the paper's (three wheels) and the N-wheel one.
+SINGULARITY_FREE = (SingularityFreeAdaptive, SingularityFreeN)
 
 #: Rule 1: the fastest velocity time constant should span this many sample times.
 SAMPLES_PER_TIME_CONSTANT = 5.0
@@ -78,6 +84,28 @@ def _velocity_matrices(nominal: Robot) -> tuple[np.ndarray, np.ndarray]:
     H = wheel_matrix(0.0, nominal)
     D = H.T @ (np.asarray(nominal.physics.b)[:, None] * H) / nominal.geometry.r**2  # (20)
     return mass_matrix(0.0, nominal), D
+
+
+def robust_weight(law: type, n_wheels: int) -> float:
+    """The weight of the robust term u_r at the track (rho_bar = 0): ||1 - rho_bar|| = sqrt(N) in the paper's (28),
+    g = 1 - sum_i rho_bar_i pi_i = 1 in the N-wheel law's (N28b); K_F = (weight / lam0) c H^T I_a H."""
+    return 1.0 if issubclass(law, SingularityFreeN) else math.sqrt(n_wheels)
+
+
+def adaptive_gain_unit(law: type, nominal: Robot) -> np.ndarray:
+    """The adaptive part's peak incremental force gain per unit ||w|| / delta (rule 4): K_a = (||w|| / delta) K.
+
+    The paper's u_a,i = -r R_i S_i w_i with R_i <= 0.638 / delta (P6) gives K = 0.638 H^T I_a (S_i w_i bounded by
+    ||w|| |S_i|). The N-wheel law's u_a,i = -r R_i p_i has |p_i| = pi_i |S^T w| <= ||w|| q_i^2 ||S|| / ||q||^2
+    <= ||w|| |q_i| / sigma_min(H) (q = H S, |q_i| <= ||q||, ||q|| >= sigma_min(H) ||S||), so |u_a,i| is at most a
+    proportional law on q_i with gain 0.638 r ||w|| / (delta sigma_min(H)), whose force gain is
+    K = 0.638 H^T I_a H / sigma_min(H). sigma_min(H) does not depend on theta (H(theta) = H(0) R(theta))."""
+    H = wheel_matrix(0.0, nominal)
+    a = np.asarray(nominal.physics.a, dtype=float)
+    if issubclass(law, SingularityFreeN):
+        sigma_min = float(np.linalg.svd(H, compute_uv=False)[-1])
+        return (RHO_OVER_X_PEAK / sigma_min) * (H.T @ (a[:, None] * H))
+    return RHO_OVER_X_PEAK * (H.T * a)
 
 
 def velocity_time_constants(nominal: Robot) -> np.ndarray:
@@ -266,9 +294,11 @@ def _feedback(controller, nominal: Robot, y_theta: float) -> tuple[np.ndarray, s
         return (controller.kp / nominal.geometry.r**2) * HaH, how
     g = controller.gains
     c = g.k_s + y_theta / g.eps
-    return (math.sqrt(nominal.n_wheels) / g.lam0) * c * HaH, (
-        f"K_F = (sqrt(N)/lam0)(k_s + ||Y theta_hat||/eps) H^T I_a H (28) with lam0 = {g.lam0:g}, k_s = {g.k_s:g}, "
-        f"eps = {g.eps:g}, ||Y theta_hat|| = {y_theta:.3g} N")
+    weight = robust_weight(type(controller), nominal.n_wheels)
+    name, eq = ("(1/lam0)", "N28b") if isinstance(controller, SingularityFreeN) else ("(sqrt(N)/lam0)", "28")
+    return (weight / g.lam0) * c * HaH, (
+        f"K_F = {name}(k_s + ||Y theta_hat||/eps) H^T I_a H ({eq}) with "
+        f"lam0 = {g.lam0:g}, k_s = {g.k_s:g}, eps = {g.eps:g}, ||Y theta_hat|| = {y_theta:.3g} N")
 
 
 def _stable_sample_time(nominal: Robot, K_F: np.ndarray, T: float) -> float:
@@ -295,7 +325,7 @@ def _remedy(controller, g_star: float, y_theta: float) -> str:
 
 def _margin_findings(controller, nominal: Robot, T: float, y_theta: float, where: str) -> list[Finding]:
     out = []
-    if isinstance(controller, SingularityFreeAdaptive) and controller.gains.eps == 0.0:
+    if isinstance(controller, SINGULARITY_FREE) and controller.gains.eps == 0.0:
         return [Finding("warning", "discrete_margin", "eps = 0: the robust term of (28) switches (infinite gain at "
                         "S = 0), so no sampled loop can hold a margin; it chatters at the sample rate. Remedy: a "
                         "boundary layer eps > 0 (Remark 2, ERRATA 9)")]
@@ -312,13 +342,13 @@ def _margin_findings(controller, nominal: Robot, T: float, y_theta: float, where
                            + (f", or sample at T <= {T_ok:.3g} s" if T_ok > 0.0 else "")))
     else:
         out.append(Finding("info", "discrete_margin", f"{head}: >= {GAIN_MARGIN:g}"))
-    if isinstance(controller, SingularityFreeAdaptive):
+    if isinstance(controller, SINGULARITY_FREE):
         g = controller.gains
         w = y_theta + g.k_s * g.eps  # ||w|| = ||k_s S + Y theta_hat|| at ||S|| = eps
-        H = wheel_matrix(0.0, nominal)
-        K_a = (RHO_OVER_X_PEAK * w / g.delta) * (H.T * np.asarray(nominal.physics.a))
+        K_a = (w / g.delta) * adaptive_gain_unit(type(controller), nominal)
         radius_a, g_a = gain_margin(nominal, K_F + K_a, T)
-        msg = (f"the adaptive term u_a of (28): peak incremental gain 0.638 ||w|| / delta H^T I_a with delta = "
+        form = ("H^T I_a H / sigma_min(H) (N28a)" if isinstance(controller, SingularityFreeN) else "H^T I_a (28)")
+        msg = (f"the adaptive term u_a: peak incremental gain 0.638 ||w|| / delta {form} with delta = "
                f"{g.delta:g}, ||w|| = {w:.3g} N (at |(HS)_i a_hat_i| = 1.12 delta); with K_F the held loop's "
                f"radius is {radius_a:.3g}, gain margin {g_a:.3g}")
         if g_a <= 1.0:
@@ -357,7 +387,8 @@ def check_design(nominal: Robot, controller, *, sample_time: float | None, u_max
     constants against the sample time (rule 1; with motor inductance the electrical ones L/R too), lambda_0 against
     (25) (rule 2), the discrete margin of the law's proportional loop (rule 3) and the adaptive part's peak gain
     (rule 4), the voltage the reference needs against u_max (rule 5). Rules 2 and 4 apply to
-    :class:`SingularityFreeAdaptive`, rule 3 to it and to :class:`InverseKinematicsPID`; other controllers get rules
+    :class:`SingularityFreeAdaptive` and :class:`SingularityFreeN` (any N), rule 3 to them and to
+    :class:`InverseKinematicsPID`; other controllers get rules
     1 and 5 only.
 
     Parameters
@@ -386,7 +417,7 @@ def check_design(nominal: Robot, controller, *, sample_time: float | None, u_max
     T = None if sample_time is None else positive_scalar("sample_time", sample_time)
     u_lim = None if u_max is None else positive_scalar("u_max", u_max)
     findings: list[Finding] = []
-    adaptive = isinstance(controller, SingularityFreeAdaptive)
+    adaptive = isinstance(controller, SINGULARITY_FREE)
     if T is not None:
         findings.append(_time_constant_finding(nominal, T))
         if nominal.physics.has_inductance:
@@ -453,10 +484,10 @@ def design_warnings(plant, controller, reference, *, sample_time: float | None, 
     horizon : float
         The run's length [s].
     """
-    if not isinstance(controller, (SingularityFreeAdaptive, InverseKinematicsPID)):
+    if not isinstance(controller, (*SINGULARITY_FREE, InverseKinematicsPID)):
         return
     nominal = plant if isinstance(plant, Robot) else getattr(plant, "robot", None)
-    if not isinstance(nominal, Robot) or nominal.n_wheels != 3:
+    if not isinstance(nominal, Robot) or nominal.n_wheels != controller.geometry.n_wheels:
         return
     if sample_time is None and u_max is None:
         return

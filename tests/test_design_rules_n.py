@@ -1,0 +1,146 @@
+"""The design rules for N wheels (docs/design.md, "N wheels"): the N-wheel law's held loop keeps the designed
+margin, its transition width and adaptive-gain bound, mass scaling, and check_design on SingularityFreeN.
+
+Everything here is linear algebra on the nominal robots and single evaluations of the law: no runs."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import omniadapt as oa
+from omniadapt.controllers import design
+from omniadapt.controllers.feasibility import GAIN_MARGIN, RHO_OVER_X_PEAK, gain_margin, reference_demand
+from omniadapt.model import parameter_vector, wheel_matrix
+
+REF = oa.FigureEight(amplitude=0.8, omega=0.3)
+PRESETS = {"omni4": (oa.omni4_robot(), 12.0), "mecanum4": (oa.mecanum4_robot(), 24.0)}
+T = 0.002
+
+
+def _kw(u_max):
+    return dict(sample_time=T, u_max=u_max, reference=REF)
+
+
+def _HaH(robot):
+    H = wheel_matrix(0.0, robot)
+    return H.T @ np.diag(robot.physics.a) @ H
+
+
+def _y_theta(robot):
+    """||Y theta||_pk: the force the figure-eight needs at its peak (on the track Y theta = -F, (20), (24))."""
+    return float(reference_demand(robot, REF, 2 * np.pi / REF.omega)["force"].max())
+
+
+def _K_F(robot, c):
+    """The law's near-track feedback, written out again: (N28b) with g = 1 (no sqrt(N)), CE's k_s I, the PID's."""
+    if isinstance(c, oa.InverseKinematicsPID):
+        return c.kp / robot.geometry.r**2 * _HaH(robot)
+    g = c.gains
+    if isinstance(c, oa.CertaintyEquivalenceAdaptive):
+        return g.k_s * np.eye(3)
+    return (g.k_s + _y_theta(robot) / g.eps) / g.lam0 * _HaH(robot)
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+@pytest.mark.parametrize("kind", ["proposed_n", "certainty_equivalence", "pid"])
+def test_the_designed_n_wheel_held_loop_keeps_its_discrete_margin(preset, kind):
+    """Rule 2 for N = 4: g* >= DESIGN_MARGIN = 4; rule 1: lam0 = 0.9 lambda_min(H^T I_a H) (the N-wheel (25));
+    check_design finds no error and no warning but the plant's time constant (mecanum4's 5.9 ms at 2 ms)."""
+    robot, u_max = PRESETS[preset]
+    c = oa.design_controller(robot, kind=kind, **_kw(u_max))
+    assert c.geometry.n_wheels == 4
+    assert gain_margin(robot, _K_F(robot, c), T)[1] >= design.DESIGN_MARGIN * (1 - 1e-6)
+    if kind != "pid":
+        assert c.gains.lam0 == pytest.approx(0.9 * np.linalg.eigvalsh(_HaH(robot))[0], rel=1e-12)
+        assert c.gains.Gamma_theta.shape == (8, 8) and c.gains.Gamma_a.shape == (4, 4)
+    else:
+        assert c.u_limit == u_max
+    found = oa.check_design(robot, c, **_kw(u_max))
+    assert {f.code for f in found if f.level != "info"} <= {"time_constant"}
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_the_n_wheel_law_gets_its_own_law_its_floor_and_the_nominal_theta(preset):
+    """kind = 'proposed_n' builds SingularityFreeN with a_min = 0.1 min(a) and theta_hat0 = the nominal theta
+    (rule 7 for N wheels), a_hat0 = the nominal a."""
+    robot, u_max = PRESETS[preset]
+    c = oa.design_controller(robot, kind="proposed_n", **_kw(u_max))
+    assert isinstance(c, oa.SingularityFreeN)
+    assert c.a_min == pytest.approx(0.1 * min(robot.physics.a))
+    np.testing.assert_array_equal(c.gains.theta_hat0, parameter_vector(robot))
+    np.testing.assert_array_equal(c.gains.a_hat0, robot.physics.a)
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_the_n_wheel_transition_width_keeps_the_margin_with_the_adaptive_parts_peak_gain(preset):
+    """Rule 5 for the N-wheel law: K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H (written out here), added to
+    K_F, leaves the held loop at g* = 2 exactly (no Section IV floor binds on these robots), and a delta 10 %
+    narrower breaks it."""
+    robot, u_max = PRESETS[preset]
+    g = oa.design_controller(robot, kind="proposed_n", **_kw(u_max)).gains
+    K_F = (g.k_s + _y_theta(robot) / g.eps) / g.lam0 * _HaH(robot)
+    w = _y_theta(robot) + g.k_s * g.eps
+    sigma_min = np.linalg.svd(wheel_matrix(0.0, robot), compute_uv=False)[-1]
+    K_a = lambda delta: RHO_OVER_X_PEAK * w / (delta * sigma_min) * _HaH(robot)  # noqa: E731
+    assert gain_margin(robot, K_F + K_a(g.delta), T)[1] == pytest.approx(GAIN_MARGIN, rel=1e-4)
+    assert gain_margin(robot, K_F + K_a(0.9 * g.delta), T)[1] < GAIN_MARGIN
+
+
+def test_the_n_wheel_laws_adaptive_part_is_bounded_by_the_proportional_law_rule_5_assumes():
+    """The bound behind rule 5: |u_a,i| <= 0.638 r ||w|| |(H S)_i| / (delta sigma_min(H)) at random states of
+    the designed law on both presets (it checks the derivation, not the design)."""
+    rng = np.random.default_rng(5)
+    for robot, u_max in PRESETS.values():
+        law = oa.design_controller(robot, kind="proposed_n", **_kw(u_max))
+        sigma_min = np.linalg.svd(wheel_matrix(0.0, robot), compute_uv=False)[-1]
+        xc = law.initial_state()
+        for _ in range(300):
+            x = np.concatenate([rng.uniform(-1, 1, 3), rng.normal(0, 10.0 ** rng.uniform(-3, 0), 3)])
+            ref = (rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.5, 0.5, 3))
+            s = law.evaluate(0.0, x, xc, ref).diag
+            bound = RHO_OVER_X_PEAK * robot.geometry.r * np.linalg.norm(s["w"]) * np.abs(s["HS"])
+            assert np.all(np.abs(s["u_a"]) <= bound / (law.gains.delta * sigma_min) * (1 + 1e-9) + 1e-15)
+
+
+@pytest.mark.parametrize("k", [0.1, 2.0])
+def test_scaling_an_n_wheel_robots_inertias_and_damping_by_k_scales_the_gains_as_the_rules_say(k):
+    """As for three wheels: m, J, I_w and b times k scale k_s, Gamma_theta and the PID's kp by k, Gamma_a by 1/k,
+    and keep Lam, eps, delta, lam0; theta_hat0 (the nominal theta: m, J + m d^2, m d, b) scales by k. omni4 at
+    12 V (the figure-eight needs 4.1 V, so 2x the damping still fits)."""
+    robot, u_max = PRESETS["omni4"]
+    p = robot.physics
+    heavy = replace(robot, physics=replace(p, m=k * p.m, J=k * p.J, I_w=k * p.I_w, b=tuple(k * np.asarray(p.b))))
+    g1 = oa.design_controller(robot, kind="proposed_n", **_kw(u_max)).gains
+    gk = oa.design_controller(heavy, kind="proposed_n", **_kw(u_max)).gains
+    assert gk.k_s == pytest.approx(k * g1.k_s, rel=1e-6)
+    np.testing.assert_allclose(gk.Gamma_theta, k * g1.Gamma_theta, rtol=1e-6)
+    np.testing.assert_allclose(gk.Gamma_a, g1.Gamma_a / k, rtol=1e-6)
+    np.testing.assert_allclose(gk.theta_hat0, k * g1.theta_hat0, rtol=1e-12)
+    for name in ("eps", "delta", "lam0"):
+        assert getattr(gk, name) == pytest.approx(getattr(g1, name), rel=1e-6), name
+    np.testing.assert_allclose(gk.Lam, g1.Lam, rtol=1e-6)
+    kp1 = oa.design_controller(robot, kind="pid", **_kw(u_max)).kp
+    assert oa.design_controller(heavy, kind="pid", **_kw(u_max)).kp == pytest.approx(k * kp1, rel=1e-6)
+
+
+def test_check_design_reads_the_n_wheel_laws_margin_and_flags_section_iv_gains():
+    """check_design on SingularityFreeN: its K_F has no sqrt(N) (the weight g is 1 at the track), and Section IV's
+    gains (lam0 inside (25)) on mecanum4 at 500 Hz break the held loop: an error with a remedy."""
+    robot, u_max = PRESETS["mecanum4"]
+    lam0 = 0.4 * np.linalg.eigvalsh(_HaH(robot))[0]
+    law = oa.SingularityFreeN(robot.geometry, oa.paper_gains(n_wheels=4, lam0=lam0, a_hat0=list(robot.physics.a)))
+    found = {f.code: f for f in oa.check_design(robot, law, **_kw(u_max))}
+    assert found["lambda0_bound"].level == "info"
+    assert found["discrete_margin"].level == "error" and "(1/lam0)" in found["discrete_margin"].message
+    assert "Remedy" in found["discrete_margin"].message
+    assert "adaptive_gain" in found
+
+
+def test_the_three_wheel_kinds_refuse_n_wheels_and_name_proposed_n():
+    robot, u_max = PRESETS["omni4"]
+    for kind in design.THREE_WHEEL_KINDS:
+        with pytest.raises(ValueError, match="proposed_n"):
+            oa.design_controller(robot, kind=kind, **_kw(u_max))
