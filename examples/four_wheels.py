@@ -81,8 +81,8 @@ def main(folders: list[str]) -> None:
         ax.grid(alpha=0.3, which="both")
     np.atleast_1d(axs)[0].set_ylabel("max_i |e_i|  [m or rad]")
     np.atleast_1d(axs)[0].legend(fontsize=8, loc="upper right")
-    fig.suptitle("Figure-eight under the motor-and-centre-of-mass uncertainty: every draw of the campaign "
-                 "(a, b 0.4-1.6x per wheel, d up to l, m +-40 %; 500 Hz)", fontsize=10)
+    fig.suptitle("Figure-eight under the motor-and-centre-of-mass uncertainty, design_controller's gains: every draw\n"
+                 "(a, b 0.4-1.6x per wheel, d up to l, m +-40 %; 500 Hz; u_max = the motors' 12 V / 24 V)", fontsize=10)
     fig.savefig(OUT, dpi=110)
     print(f"wrote {OUT}")
 
