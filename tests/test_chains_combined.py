@@ -74,11 +74,13 @@ def test_the_simulate_help_names_every_section_preset_and_controller_kind(capsys
 
 
 def test_design_controller_on_four_wheels_points_to_what_exists():
-    """The N-wheel law has landed without a design: the refusal names it and the tool that finds its gains."""
+    """On four wheels the paper's law is refused with the name of the law that takes them, which has a design."""
     import omniadapt as oa
 
-    with pytest.raises(ValueError, match=r"4 wheels: .*'proposed_n'.*omniadapt tune"):
+    with pytest.raises(ValueError, match=r"nominal has 4: use kind = 'proposed_n'"):
         oa.design_controller(oa.omni4_robot(), sample_time=2e-3, u_max=24.0)
+    law = oa.design_controller(oa.omni4_robot(), sample_time=2e-3, u_max=24.0, kind="proposed_n")
+    assert isinstance(law, oa.SingularityFreeN) and len(law.gains.a_hat0) == 4
 
 
 def test_sensing_and_actuation_together_in_one_scenario_on_four_wheels():
