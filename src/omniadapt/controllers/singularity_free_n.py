@@ -52,7 +52,7 @@ class SingularityFreeN(AdaptiveLaw):
         u_r = -(r/lam0) g (k_s q + ||Y theta_hat|| q / max(||S||, eps))  (Remark 2, ERRATA 9)
         a_hat_dot = -Gamma_a (rho(z)/z * q * p),   theta_hat_dot = Gamma_theta Y^T S                (30)
 
-    Every term is bounded for every state and every a_hat: |u_a,i| <= 0.639 r |P| / delta (P6), and u_r has no
+    Every term is bounded for every state and every a_hat: ``|u_a,i| <= 0.639 r |P| / delta`` (P6), and u_r has no
     division at all once eps > 0. The floor stops a_hat_i from falling below a_min (the hard projection of the CE
     law): a_hat_i -> 0 would switch wheel i out of u_a (rho -> 0), and a_hat_i < 0 would turn it the wrong way.
     For N = 3 the law differs from the paper's in the split (p_i instead of S_i w_i) and in the weight of u_r (g

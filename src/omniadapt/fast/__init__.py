@@ -5,7 +5,7 @@ and a real-time controller step (:class:`ControllerStep`).
 This package depends on the model, the controllers and the references, never on the simulation layer, which
 drives it through omniadapt.simulation.backends.numba.
 
-Importing it installs the cache locator of :mod:`omniadapt._numba_cache` before any kernel is defined (Numba binds
+Importing it installs the cache locator of ``omniadapt._numba_cache`` before any kernel is defined (Numba binds
 a function's locator when it is decorated): each compiled module's machine code is keyed by the sources it depends
 on. A module outside fast/ that defines cached kernels imports omniadapt._numba_cache first, the same way.
 """

@@ -1,7 +1,7 @@
 """Kinematics of Section II-A: the wheel matrix H(theta) of (9), its inverse (10), and the map (8).
 
-A general layout (:meth:`Geometry.from_wheels`) has H(theta) = H(0) blockdiag(R(theta)^T, 1), H(0) from the wheels'
-rolling constraints (:mod:`omniadapt.model.wheels`); the paper's (9) is the symmetric case, computed as printed.
+A general layout (``Geometry.from_wheels``) has H(theta) = H(0) blockdiag(R(theta)^T, 1), H(0) from the wheels'
+rolling constraints (``omniadapt.model.wheels``); the paper's (9) is the symmetric case, computed as printed.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def geometry_of(robot: Robot | Geometry) -> Geometry:
 
 def wheel_matrix(theta: float, robot: Robot | Geometry) -> np.ndarray:
     """H(theta) of (9): row i is [sin(theta + alpha_i), -cos(theta + alpha_i), -l] (ERRATA 2); for a general
-    layout, H(0) (:meth:`Geometry.body_rows`) with its first two columns turned by theta.
+    layout, H(0) (``Geometry.body_rows``) with its first two columns turned by theta.
 
     Parameters
     ----------

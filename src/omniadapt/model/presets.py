@@ -70,7 +70,8 @@ def mecanum4_wheels(r: float = 0.0475, half_length: float = 0.235, half_width: f
 
 
 def mecanum4_robot() -> Robot:
-    """Four mecanum wheels (:func:`mecanum4_wheels`: r = 0.0475 m, half-length 0.235 m, half-width 0.15 m).
+    """Four mecanum wheels (:func:`~omniadapt.model.mecanum4_wheels`: r = 0.0475 m, half-length 0.235 m,
+    half-width 0.15 m).
 
     m = 20 kg, J = 0.76 kg m^2 (a 0.57 m x 0.36 m plate), d = 0.02 m at phi = 0.3; 24 V motors with
     k_t = 0.035 N m/A, R = 1 ohm, n = 26 (a = 0.91 N m/V, b = 0.83 N m s/rad, +-5 % between motors);

@@ -4,7 +4,7 @@ The wheels' spin inertia I_w (``Physics.I_w``, 0 in the paper, assumption (13)) 
 (I_w / r^2)(W psi_dot + V_w psi) in Y theta (W = H^T H and V_w of :mod:`omniadapt.model.dynamics`): a regressor
 column of known geometry, :func:`wheel_inertia_column`. For balanced wheels (the paper's among them) that column
 is (N/2) Y[:, 0] + N l^2 Y[:, 1] (w Y[:, 0] + w_theta Y[:, 1] for a balanced layout of
-:meth:`~omniadapt.model.Geometry.from_wheels`, H^T H = diag(w, w, w_theta)), divided by r^2, so (24) already
+``Geometry.from_wheels``, H^T H = diag(w, w, w_theta)), divided by r^2, so (24) already
 carries I_w: it is folded into theta_1 and theta_2 (:func:`parameter_vector`), and the paper's adaptive laws
 estimate it with no change. For other layouts it is a separate column (``regressor(..., wheel_inertia=True)``),
 which the seven-parameter laws do not have.

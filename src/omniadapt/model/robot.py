@@ -26,14 +26,14 @@ class Geometry:
     """Known geometry of an omnidirectional platform with N >= 3 wheels.
 
     ``Geometry(r, l, alpha)`` is the paper's symmetric case: omni wheels of one radius at one distance, each
-    driving along the tangent. :meth:`from_wheels` builds any layout (positions, drive directions, radii, omni or
+    driving along the tangent. ``Geometry.from_wheels`` builds any layout (positions, drive directions, radii, omni or
     mecanum rollers); its ``layout`` holds the wheels, and r, l, alpha then follow from them.
 
     Parameters
     ----------
     r : float
         Wheel radius [m], > 0. For a layout: the reference radius that (8) divides by, wheel 1's (the rows of H
-        carry r / r_i, :mod:`omniadapt.model.wheels`).
+        carry r / r_i, ``omniadapt.model.wheels``).
     l : float
         Distance from the geometric centre P to each wheel [m], > 0. For a layout: the largest distance.
     alpha : tuple of float
@@ -41,7 +41,7 @@ class Geometry:
         [sin(theta + alpha_i), -cos(theta + alpha_i), -l] (9), ERRATA 2. Default: the paper's (0, 2pi/3, -2pi/3).
         For a layout: atan2(y_i, x_i), and H follows from the wheels instead.
     layout : tuple of Wheel, optional
-        The wheels of a general layout (set by :meth:`from_wheels`); None, the default, for the form (9).
+        The wheels of a general layout (set by ``Geometry.from_wheels``); None, the default, for the form (9).
     """
 
     r: float

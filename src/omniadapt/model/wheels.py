@@ -46,7 +46,7 @@ class Wheel:
     radius : float
         Wheel radius r_i [m], > 0.
     roller_angle : float
-        Angle gamma between the rollers' axes and the axle [rad], 0 < |gamma| < pi: pi/2 for an omni wheel,
+        Angle gamma between the rollers' axes and the axle [rad], ``0 < |gamma| < pi``: pi/2 for an omni wheel,
         pi/4 or 3 pi/4 (equivalently -pi/4) for the two hands of a mecanum wheel.
     """
 

@@ -22,9 +22,9 @@ class AnalyticPlant:
     Parameters
     ----------
     robot : Robot
-        The true robot, any number N >= 3 of wheels, any layout (:meth:`omniadapt.model.Geometry.from_wheels`).
+        The true robot, any number N >= 3 of wheels, any layout (``Geometry.from_wheels``).
     substeps : int
-        RK4 steps per sample, a whole number >= 1 (with motor inductance at least :func:`electrical_substeps`).
+        RK4 steps per sample, a whole number >= 1 (with motor inductance at least ``electrical_substeps``).
     """
 
     robot: Robot

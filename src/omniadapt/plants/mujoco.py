@@ -538,7 +538,7 @@ class MujocoPlant:
 
 def _wheel_mounts(g) -> list[tuple[tuple[float, float], np.ndarray, np.ndarray]]:
     """Per wheel: its centre (x, y) in the body frame, its axle a_i and the x axis of its frame, -d_i (the frame's
-    y axis is up, z the axle; a positive hinge speed then drives along d_i, :mod:`omniadapt.model.wheels`). The
+    y axis is up, z the axle; a positive hinge speed then drives along d_i, ``omniadapt.model.wheels``). The
     form (9): wheel i at l (cos alpha_i, sin alpha_i) with the radial axle."""
     if g.layout is None:
         out = []
