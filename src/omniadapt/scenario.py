@@ -36,20 +36,19 @@ MAX_NODES = 1_000_000  # lists and tables in a dict given to parse_scenario (1 M
 
 #: Scenario keys per controller kind, read from the registry.
 CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
-ROBOT_KEYS = ("preset", "r", "l", "alpha", "wheels", "m", "J", "d", "phi", "a", "b", "I_w")
+# inductance, resistance: the motors' circuit, per wheel or one number for every wheel.
+ROBOT_KEYS = ("preset", "r", "l", "alpha", "wheels", "m", "J", "d", "phi", "a", "b", "I_w", "inductance", "resistance")
 #: [robot] preset = "...", or robot = "...": the robots a scenario can start from (omniadapt.model).
 ROBOT_PRESETS = {"paper": paper_robot, "omni4": omni4_robot, "mecanum4": mecanum4_robot}
 WHEEL_KEYS = ("x", "y", "drive_angle", "radius", "roller_angle")
 SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "atol", "output_dt", "u_max",
                    "noise_std", "seed", "plant_substeps", "velocity_filter", "backend", "lost_track", "budget")
-SECTIONS = ("robot", "plant", "controller", "reference", "simulation", "sensing")
+SECTIONS = ("robot", "plant", "controller", "reference", "simulation", "sensing", "actuation")
 # [sensing]: the keys of omniadapt.simulation.Sensing, with their TOML types.
 SENSING_TYPES = {"delay_samples": "int", "encoder_cpr": "int", "pose_rate": "number", "pose_latency": "number",
                  "pose_std": "matrix", "imu_std": "number", "imu_bias": "number", "estimator": "string",
                  "cutoff": "number", "process_std": "number"}
-ROBOT_KEYS += ("inductance", "resistance")  # the motors' circuit: per wheel, or one number for every wheel
 ACTUATION_KEYS = ("delay_samples", "pwm_levels", "deadband")
-SECTIONS += ("actuation",)
 
 
 @dataclass(frozen=True)
