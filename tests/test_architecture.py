@@ -10,10 +10,11 @@ import pytest
 
 import omniadapt as oa
 from omniadapt import registry
+from omniadapt.controllers.adaptive import adaptive_layout
 from omniadapt.controllers.base import Signals
-from omniadapt.fast import kernels
+from omniadapt.fast import dispatch, kernels
 from omniadapt.fast.layout import Layout
-from omniadapt.fast.registry import CONTROLLER_KERNELS, REFERENCE_KERNELS
+from omniadapt.lawspec import LawSpec, ReferenceSpec
 from omniadapt.model import forward_dynamics, wheel_matrix
 from omniadapt.simulation import Stop
 
@@ -160,10 +161,12 @@ def test_stop_codes_are_the_kernels_codes():
 
 def test_every_registered_kind_has_its_kernel_and_builder():
     for entry in registry.CONTROLLERS.values():
-        assert entry.kernel in CONTROLLER_KERNELS
-        assert CONTROLLER_KERNELS[entry.kernel].diagnostics == entry.cls.DIAGNOSTICS
+        assert isinstance(entry.kernel, LawSpec)
+        assert isinstance(entry.kernel.params(), Layout)
+        assert callable(dispatch.compiled(entry.kernel, "law")) and callable(dispatch.compiled(entry.kernel, "encode"))
     for entry in registry.REFERENCES.values():
-        assert entry.kernel in REFERENCE_KERNELS
+        assert isinstance(entry.kernel, ReferenceSpec)
+        assert callable(dispatch.compiled(entry.kernel, "evaluate"))
     assert list(registry.CONTROLLERS)[:2] == ["proposed", "pure_adaptive"]
 
 
@@ -175,7 +178,8 @@ def test_layouts_refuse_a_wrong_slot():
     with pytest.raises(ValueError, match="missing"):
         lay.pack(a=[1, 2, 3])
     # The adaptive layout follows AdaptiveGains' fields: moving one would move every offset.
-    assert kernels.C_KS == kernels.C_LAM + 9 and kernels.C_GT == kernels.C_GA + 9
+    lay = adaptive_layout()
+    assert lay["k_s"] == lay["Lam"] + 9 and lay["Gamma_theta"] == lay["Gamma_a"] + 9
 
 
 def test_the_kernel_cache_is_keyed_by_the_sources(tmp_path):

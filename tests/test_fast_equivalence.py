@@ -22,8 +22,8 @@ from omniadapt import (
     paper_robot,
     simulate,
 )
-from omniadapt.fast import ControllerStep, kernels
-from omniadapt.fast.encode import DIAGNOSTICS, controller_params, reference_params, robot_params
+from omniadapt.fast import ControllerStep, kernels, loops
+from omniadapt.fast.encode import controller_params, reference_params, robot_params
 from omniadapt.model import Geometry, Physics, Robot, forward_dynamics
 
 # Same formulas, different operation order (e.g. sin(theta + alpha) vs closed-form inverses): agreement to a
@@ -72,8 +72,8 @@ def test_controller_step_matches_reference(name, rng):
         _close(u, ctrl.output(0.0, x, xc, ref))
         _close(dxc, ctrl.state_derivative(0.0, x, xc, ref))
         diags = ctrl.diagnostics(0.0, x, xc, ref)
-        assert tuple(diags) == DIAGNOSTICS[step.kind]
-        expected = np.concatenate([diags[k] for k in DIAGNOSTICS[step.kind]])
+        assert tuple(diags) == step.diagnostic_names
+        expected = np.concatenate([diags[k] for k in step.diagnostic_names])
         _close(step.diag[: len(expected)], expected)
 
 
@@ -95,12 +95,13 @@ def test_proposed_step_at_the_singular_set_is_finite():
     WaypointSpline(),
 ], ids=lambda r: type(r).__name__)
 def test_reference_kernels_match(reference):
-    kind, R = reference_params(reference)
+    kern, R = reference_params(reference)
+    evaluate = loops.reference_eval_for(kern.family)
     t = np.linspace(-1.0, 40.0, 997)
     p, v, a = reference.evaluate(t)
     out = np.empty(9)
     for i, ti in enumerate(t):
-        kernels.reference_eval(kind, R, ti, out)
+        evaluate(kern.index, R, ti, out)
         _close(out, np.concatenate([p[i], v[i], a[i]]))
 
 

@@ -34,9 +34,9 @@ def test_each_kernel_name_runs_its_own_build(monkeypatch, kernel, controller):
     used = []
     real = soa.driver
 
-    def spy(kind, fast, lockstep=True):
-        drive = real(kind, fast, lockstep)
-        used.append((kind, lockstep, drive))
+    def spy(law, fast, lockstep=True):
+        drive = real(law, fast, lockstep)
+        used.append((law, lockstep, drive))
         return drive
 
     monkeypatch.setattr(soa, "driver", spy)
@@ -46,16 +46,15 @@ def test_each_kernel_name_runs_its_own_build(monkeypatch, kernel, controller):
     assert [run.kernel for run in batch.runs] == [kernel, kernel]
     flags, module = BUILDS[kernel]
     assert used, "simulate_batch ran no SoA loop"
-    for kind, lockstep, drive in used:
-        assert kind == controller_kernel(ctrl)[0].kind and lockstep
+    for law, lockstep, drive in used:
+        assert law.name == controller_kernel(ctrl)[0].name and lockstep
         assert _fastmath(drive) == flags
         assert drive.py_func.__module__ == module
 
 
 @pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_the_twin_and_the_stages_of_each_build_are_compiled_as_that_build(controller):
-    kind = controller_kernel(CONTROLLERS[controller])[0].kind
-    twin = soa.driver(kind, False, lockstep=False)
+    twin = soa.driver(controller_kernel(CONTROLLERS[controller])[0], False, lockstep=False)
     assert _fastmath(twin) is False and twin.py_func.__module__ == "omniadapt.fast.soa_step"
     for fast, (flags, module) in ((False, BUILDS["soa"]), (True, BUILDS["soa_fast"])):
         step = soa.step_module(fast)

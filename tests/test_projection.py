@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import omniadapt as oa
-from omniadapt.fast import kernels
+from omniadapt.fast import loops
 from omniadapt.fast.registry import controller_kernel
 
 ROBOT = oa.paper_robot()
@@ -79,7 +79,7 @@ def test_every_bound_clips_from_both_sides_on_every_path(name):
         expected = np.minimum(np.maximum(xc, lo), hi)  # the documented clip, by hand
         np.testing.assert_array_equal(ctrl.project_state(xc), expected)
         compiled = xc.copy()
-        kernels.controller_project(kern.kind, C, compiled)
+        loops.project_for(kern.family)(kern.index, C, compiled)
         np.testing.assert_array_equal(compiled, expected)
     # Both sides were exercised: some rows were moved up onto lower bounds, some down onto upper bounds.
     rows = _states(lo, hi)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from omniadapt import Circle, FigureEight, QuinticMove, RotatingCircle, WaypointSpline
-from omniadapt.fast import kernels
+from omniadapt.fast import loops
 from omniadapt.fast.encode import reference_params
 
 PI = math.pi
@@ -28,9 +28,9 @@ def _numpy(ref, t):
 
 
 def _kernel(ref, t):
-    kind, R = reference_params(ref)
+    kern, R = reference_params(ref)
     out = np.empty(9)
-    kernels.reference_eval(kind, R, float(t), out)
+    loops.reference_eval_for(kern.family)(kern.index, R, float(t), out)
     return out
 
 

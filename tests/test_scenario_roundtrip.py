@@ -111,14 +111,15 @@ def test_adaptive_gain_keys_reach_the_gains(kind):
     assert ctrl.deadzone is True and ctrl.sigma == 0.02
     assert ctrl.theta_bounds == ((-5.0,) * 7, (10.0, 20.0, 3.0, 3.0, 1.0, 1.0, 1.0))
     assert ctrl.a_bounds == ((0.1,) * 3, (0.5, 0.6, 0.7))
-    from omniadapt.fast import kernels
+    from omniadapt.controllers.adaptive import adaptive_layout
     from omniadapt.fast.encode import controller_params
 
-    C = controller_params(ctrl)[1]  # the options reach the compiled kernel too
-    assert (C[kernels.C_DZ], C[kernels.C_SIG], C[kernels.C_THB + 8], C[kernels.C_AB + 5]) == (1.0, 0.02, 20.0, 0.7)
+    C, lay = controller_params(ctrl)[1], adaptive_layout()  # the options reach the compiled kernel too
+    assert (C[lay["deadzone"]], C[lay["sigma"]], C[lay["theta_bounds"] + 8], C[lay["a_bounds"] + 5]) == \
+        (1.0, 0.02, 20.0, 0.7)
     if kind == "certainty_equivalence":
         assert ctrl.a_min == 0.05  # not dropped (the default is 0.01)
-        assert C[kernels.C_AMIN] == 0.05
+        assert C[lay["a_min"]] == 0.05
 
 
 def test_the_robust_preset_key():

@@ -25,7 +25,9 @@ import omniadapt as oa
 from omniadapt.fast import soa
 from omniadapt.fast.encode import robot_params
 from omniadapt.fast.registry import controller_kernel, reference_kernel
-from omniadapt.fast.soa_layout import BLOCK, RDIAG, RDXC, RMEAS, RTH, RTST, RU, RX, RXN, RYS, L
+from omniadapt.controllers.adaptive_kernels import RYS
+from omniadapt.fast import dispatch
+from omniadapt.fast.soa_layout import BLOCK, RDIAG, RDXC, RMEAS, RTH, RTST, RU, RX, RXN, L
 from omniadapt.fast.vecmath import sincos_array
 from omniadapt.model import Geometry, Physics, Robot, forward_dynamics
 from omniadapt.simulation.spec import DivergenceLimits
@@ -90,7 +92,7 @@ def random_block(kind, rng, robust=False):
             xc[:, 7:] = rng.uniform(0.05, 0.5, (L, 3))
             xc[::4, 0], xc[1::4, 8] = 0.995, 0.052
     Bs = np.zeros((1, BLOCK))
-    soa.pack(Bs, P, soa.plant_derived(P), C, soa.derived(kern.kind, C), x, xc, np.ones(L),
+    soa.pack(Bs, P, soa.plant_derived(P), C, soa.derived(kern, C), x, xc, np.ones(L),
              np.arange(L).reshape(1, L))
     B = Bs[0]
     for i in range(6):
@@ -112,14 +114,12 @@ def lane_alone(B, j):
     return B1
 
 
-STAGES = {"proposed": "sf", "pure": "pure", "ce": "ce", "oracle": "oracle"}
-
-
-def controller_step(mod, kind, B, ref, lanes, robust=False):
+def controller_step(mod, ctrl, B, ref, lanes, robust=False):
     """Measurement (no noise, no filter), the controller with its diagnostics, the update laws with the robust
     options, the divergence test."""
-    getattr(mod, f"{STAGES[kind]}_{lanes}")(B, np.zeros((1, 0, 6)), np.zeros(L, np.int64), 0, False, 0, 0.0, 0.0,
-                                             1.0, True, True, robust, 1e6, 1e6, *ref)
+    stage = mod.controller_stage(dispatch.family([controller_kernel(ctrl)[0].spec]), lanes == "1")
+    stage(B, np.zeros((1, 0, 6)), np.zeros(L, np.int64), 0, False, 0, 0.0, 0.0, 1.0, True, True, robust, 1e6, 1e6,
+          *ref)
 
 
 @pytest.mark.parametrize("kind, robust", [("proposed", False), ("pure", False), ("ce", False), ("oracle", False),
@@ -133,7 +133,7 @@ def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
     if robust:
         assert sum(c.modified for c in ctrls) == L // 2
     Be = B.copy()
-    controller_step(exact, kind, Be, ref, "L", robust)
+    controller_step(exact, ctrls[0], Be, ref, "L", robust)
     s, c = np.empty(L), np.empty(L)
     sincos_array(x[:, 2].copy(), s, c)  # the heading's sin/cos are vecmath.sincos's, in every lane
     np.testing.assert_array_equal(rows(Be, RTH, 2), [s, c])
@@ -145,10 +145,10 @@ def test_controller_step_matches_the_numpy_reference(kind, robust, rng):
         close(rows(Be, RDIAG, nd, j), np.concatenate([sig.diag[k] for k in ctrl.DIAGNOSTICS]), 1e-10)
     if kind == "proposed":  # the twin (one kind: compile time)
         Bf = B.copy()
-        controller_step(fast, kind, Bf, ref, "L", robust)
+        controller_step(fast, ctrls[0], Bf, ref, "L", robust)
         for j in range(L):
             B1 = lane_alone(B, j)
-            controller_step(exact, kind, B1, ref, "1", robust)
+            controller_step(exact, ctrls[0], B1, ref, "1", robust)
             for first, n in ((RU, 3), (RDXC, nc), (RDIAG, nd), (RYS, 7)):
                 np.testing.assert_array_equal(rows(Be, first, n, j), rows(B1, first, n, 0))
                 close(rows(Bf, first, n, j), rows(B1, first, n, 0), 1e-12)
@@ -247,18 +247,18 @@ def test_ieee_build_equals_the_twin_run_by_run(noisy):
     ckern, rkern = controller_kernel(ctrl)[0], reference_kernel(REF)[0]
     P = np.array([robot_params(r) for r in robots])
     C = np.tile(ckern.encode(ctrl), (18, 1))
-    ckind, rkind, R, nd = ckern.kind, rkern.kind, rkern.encode(REF), 3 * len(ckern.diagnostics)
+    R, nd = rkern.encode(REF), 3 * len(ckern.diagnostics)
     XC = np.tile(ctrl.initial_state(), (18, 1))
     n, Ts, stride = 1500, 1e-3, 10
     scale = np.concatenate([np.full(3, 1e-3), np.full(3, 1e-2)])
     noise = [np.random.default_rng(j).standard_normal((n + 1, 6)) * scale for j in range(18)]
     args = (Ts, n, stride, 1, 6.0, 1e6, 500.0, 0.01, n * Ts - 10.0)  # the others stay below 100 V
     acc, codes, tstop, nrows, series = soa.run(
-        P, ckind, C, rkind, R, x0s, XC, np.ones(18), *args, noise=(scale[:3], scale[3:]) if noisy else None,
+        P, ckern, C, rkern, R, x0s, XC, np.ones(18), *args, noise=(scale[:3], scale[3:]) if noisy else None,
         rngs=[np.random.default_rng(j) for j in range(18)] if noisy else None, series=True, nd=nd, fast=False)
     assert codes[5] == Stop.BIG_U and 0.0 < tstop[5] < 1.0 and np.sum(codes == Stop.OK) == 17  # an off-grid stop
     for j in range(18):
-        a1, c1, t1, r1, s1 = soa.run_twin(P[j], ckind, C[j], rkind, R, x0s[j], XC[j], 1.0, *args,
+        a1, c1, t1, r1, s1 = soa.run_twin(P[j], ckern, C[j], rkern, R, x0s[j], XC[j], 1.0, *args,
                                           noise=noise[j] if noisy else None, series=True, nd=nd)
         np.testing.assert_array_equal(acc[j], a1[0])
         assert (codes[j], tstop[j], nrows[j]) == (c1[0], t1[0], r1[0])

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._checks import describe, finite_scalar, finite_tuple, positive_scalar
+from .lawspec import ReferenceSpec
 from .registry import REFERENCES, register_reference
 
 if TYPE_CHECKING:
@@ -46,7 +47,15 @@ def _check_planar(ref, size: str) -> None:
     object.__setattr__(ref, "heading", finite_scalar("heading", ref.heading))
 
 
-@register_reference("circle", kernel="circle")
+def _compiled(name: str) -> ReferenceSpec:
+    """The compiled form ``name`` of reference_kernels.py, encoded by its ``name_params``."""
+    return ReferenceSpec(name, "omniadapt.reference_kernels", evaluate=name, encode=f"{name}_params")
+
+
+CIRCLE, FIGURE_EIGHT, QUINTIC, SPLINE = (_compiled(n) for n in ("circle", "figure_eight", "quintic", "spline"))
+
+
+@register_reference("circle", kernel=CIRCLE)
 @dataclass(frozen=True)
 class Circle(_Reference):
     """centre + radius [cos(omega t + phase), sin(omega t + phase)], heading held at ``heading`` [rad].
@@ -87,7 +96,7 @@ class Circle(_Reference):
         return p, v, a
 
 
-@register_reference("rotating_circle", kernel="circle")
+@register_reference("rotating_circle", kernel=CIRCLE)
 @dataclass(frozen=True)
 class RotatingCircle(Circle):
     """A circle whose heading turns at ``heading_rate`` [rad/s] from ``heading``: exercises the rotation DOF.
@@ -122,7 +131,7 @@ class RotatingCircle(Circle):
         return p, v, a
 
 
-@register_reference("figure_eight", kernel="figure_eight")
+@register_reference("figure_eight", kernel=FIGURE_EIGHT)
 @dataclass(frozen=True)
 class FigureEight(_Reference):
     """Lemniscate of Gerono: x = A sin(omega t), y = (A/2) sin(2 omega t), heading held at ``heading``.
@@ -159,7 +168,7 @@ class FigureEight(_Reference):
         return p, v, a
 
 
-@register_reference("quintic", kernel="quintic")
+@register_reference("quintic", kernel=QUINTIC)
 @dataclass(frozen=True)
 class QuinticMove(_Reference):
     """Rest-to-rest move from ``start`` to ``goal`` (each [x, y, theta]) over ``duration`` from ``t0``:
@@ -205,7 +214,7 @@ class QuinticMove(_Reference):
         return np.asarray(self.start)[None, :] + delta * s, delta * ds, delta * dds
 
 
-@register_reference("spline", kernel="spline")
+@register_reference("spline", kernel=SPLINE)
 @dataclass(frozen=True)
 class WaypointSpline(_Reference):
     """C2 cubic spline through ``waypoints`` (K x [x, y, theta]) at strictly increasing ``times``, at rest at

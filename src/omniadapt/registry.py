@@ -18,31 +18,32 @@ from typing import Any
 @dataclass(frozen=True)
 class ControllerEntry:
     """A controller kind: its scenario name, class, scenario keys (name -> "number" | "matrix"), the builder
-    ``build(cls, params, robot)`` used by scenario files, and the name of its compiled kernel (None: NumPy
-    only)."""
+    ``build(cls, params, robot)`` used by scenario files, and the declaration of its compiled law
+    (an omniadapt.lawspec.LawSpec; None: NumPy only)."""
 
     name: str
     cls: type
     keys: dict[str, str]
     build: Callable[[dict[str, Any], Any], Any]
-    kernel: str | None
+    kernel: Any
     order: int = 100
 
 
 @dataclass(frozen=True)
 class ReferenceEntry:
-    """A reference kind: its scenario name, class and compiled kernel name (None: NumPy only)."""
+    """A reference kind: its scenario name, class and the declaration of its compiled form (an
+    omniadapt.lawspec.ReferenceSpec; None: NumPy only)."""
 
     name: str
     cls: type
-    kernel: str | None
+    kernel: Any
 
 
 CONTROLLERS: dict[str, ControllerEntry] = {}
 REFERENCES: dict[str, ReferenceEntry] = {}
 
 
-def register_controller(name: str, *, keys: dict[str, str], build: Callable, kernel: str | None = None,
+def register_controller(name: str, *, keys: dict[str, str], build: Callable, kernel: Any = None,
                         order: int = 100):
     """Class decorator: register a controller kind under the scenario name ``name`` (``order`` places it in
     listings such as the CLI help and error messages)."""
@@ -60,7 +61,7 @@ def register_controller(name: str, *, keys: dict[str, str], build: Callable, ker
     return deco
 
 
-def register_reference(name: str, *, kernel: str | None = None):
+def register_reference(name: str, *, kernel: Any = None):
     """Class decorator: register a reference kind under the scenario name ``name``."""
 
     def deco(cls: type) -> type:

@@ -98,15 +98,12 @@ def whole_units(runs: int, unit: int) -> int:
 
 def _soa_served(campaign: Campaign) -> bool:
     """Whether every run of the campaign goes to the SoA kernel (sampled, analytic plant, SoA controller kinds)."""
-    from .. import registry
-    from ..fast import soa
-    from ..fast.registry import CONTROLLER_KERNELS
+    from ..fast.registry import soa_serves
 
     n = campaign.normalized
     if n["simulation"].get("mode") != "sampled" or n.get("plant") is not None:
         return False
-    kernels = [registry.CONTROLLERS[c].kernel for c in campaign.controllers]
-    return all(k in CONTROLLER_KERNELS and CONTROLLER_KERNELS[k].kind in soa.KINDS for k in kernels)
+    return all(soa_serves(c) for c in campaign.controllers)
 
 
 def next_chunk(runs: int, seconds: float, n_controllers: int, unit: int | None = None) -> int:

@@ -4,15 +4,17 @@ one ``_signals`` evaluation."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 from typing import ClassVar
 
 import numpy as np
 
 from .._checks import float_array
+from ..lawspec import LawSpec, Layout, dataclass_slots
 from ..model import Geometry
 from . import robust
-from .base import ControllerViews, Reference, Signals, require_geometry, tracking
+from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, require_geometry, tracking
 from .gains import AdaptiveGains
 
 
@@ -177,3 +179,26 @@ def build_proposed(cls, params: dict, robot):
     gain_params = {k: np.asarray(v, dtype=float) for k, v in params.items() if k in GAIN_KEYS}
     own = {k: v for k, v in params.items() if k not in GAIN_KEYS}
     return robust_controller(robot.geometry, **gain_params, **own)
+
+
+@functools.cache
+def adaptive_layout() -> Layout:
+    """The flat parameters of the three adaptive laws' compiled forms: their AdaptiveGains fields (the initial
+    estimates are the leakage's targets), then the fields of the law itself (the robust options and the CE law's
+    a_min; a law with every option on gives their sizes: bounds are lower then upper, -inf/+inf when absent; a_min
+    is -inf for the laws without one), then the geometry."""
+    from ..model import paper_robot
+    from .certainty_equivalence import CertaintyEquivalenceAdaptive
+    from .paper import paper_gains
+
+    law = CertaintyEquivalenceAdaptive(paper_robot().geometry, paper_gains(), deadzone=True,
+                                       theta_bounds=(-1.0, 1.0), a_bounds=(0.01, 1.0), sigma=1.0)
+    return Layout(*dataclass_slots(paper_gains()), *dataclass_slots(law, skip=("geometry", "gains")), *GEOMETRY_SLOTS)
+
+
+def adaptive_law_spec(name: str) -> LawSpec:
+    """The declaration of one of the three adaptive laws, whose compiled forms (``name`` and ``name_lane`` in
+    controllers/adaptive_kernels.py) share the layout, the encoder, the projection and the robust options."""
+    return LawSpec(name, "omniadapt.controllers.adaptive_kernels", law=name, encode="encode", params=adaptive_layout,
+                   project="project", lane=f"{name}_lane", lane_rates="rates_lane", lane_project="project_lane",
+                   derived="derived", robust="robust", n_derived=4, lane_rows=8)

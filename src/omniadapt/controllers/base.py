@@ -10,6 +10,7 @@ It is evaluated as pure functions of (t, x, xc, ref):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -180,3 +181,19 @@ def require_geometry(owner: str, geometry: object) -> Geometry:
             f"got {geometry.n_wheels}"
         )
     return geometry
+
+
+#: The slots of what a controller knows of the geometry, at the end of every compiled law's parameters:
+#: r, l and cos/sin of the wheel angles alpha_i (so that one sin and one cos of theta give every angle).
+GEOMETRY_SLOTS = (("r", 1), ("l", 1), ("cos_alpha", 3), ("sin_alpha", 3))
+
+
+def geometry_values(geometry: Geometry) -> dict:
+    """The GEOMETRY_SLOTS of ``geometry``, for Layout.pack."""
+    return dict(_geometry_values(geometry))
+
+
+@functools.lru_cache(maxsize=64)  # a campaign's robots and controllers share one geometry
+def _geometry_values(g: Geometry) -> tuple:
+    al = np.asarray(g.alpha)
+    return ("r", g.r), ("l", g.l), ("cos_alpha", tuple(np.cos(al).tolist())), ("sin_alpha", tuple(np.sin(al).tolist()))

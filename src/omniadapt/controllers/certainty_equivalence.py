@@ -9,12 +9,15 @@ import numpy as np
 from .._checks import finite_scalar
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, adaptive_law_spec, build_adaptive
 from .base import Reference
+
+#: Its compiled form: controllers/adaptive_kernels.py, certainty_equivalence and certainty_equivalence_lane.
+LAW = adaptive_law_spec("certainty_equivalence")
 
 
 @register_controller("certainty_equivalence", keys={**ADAPTIVE_KEYS, "a_min": "number"},
-                     build=build_adaptive, kernel="certainty_equivalence", order=2)
+                     build=build_adaptive, kernel=LAW, order=2)
 @dataclass(frozen=True)
 class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 H^-T w.

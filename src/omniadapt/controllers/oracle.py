@@ -9,10 +9,11 @@ from typing import ClassVar
 import numpy as np
 
 from .._checks import positive_scalar, spd_matrix
+from ..lawspec import LawSpec, Layout
 from ..model import Robot, balanced_wheels, parameter_vector, wheel_inertia_column
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
-from .base import ControllerViews, Reference, Signals, require_geometry, tracking
+from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, require_geometry, tracking
 
 
 def _build(cls, params: dict, robot: Robot):
@@ -20,7 +21,18 @@ def _build(cls, params: dict, robot: Robot):
     return cls(true_robot=robot, Lam=params.get("Lam", 2.0), k_s=params.get("k_s", 2.0))
 
 
-@register_controller("oracle", keys={"Lam": "matrix", "k_s": "number"}, build=_build, kernel="oracle", order=3)
+def oracle_layout() -> Layout:
+    """The compiled oracle's flat parameters: its gains, the seven parameters theta of (23) and the motor
+    constants a of the true robot, the geometry."""
+    return Layout(("Lam", 9), ("k_s", 1), ("theta", 7), ("a", 3), *GEOMETRY_SLOTS)
+
+
+#: Its compiled form: controllers/oracle_kernels.py.
+LAW = LawSpec("oracle", "omniadapt.controllers.oracle_kernels", law="oracle", encode="encode", params=oracle_layout,
+              refusal="refusal", lane="oracle_lane", derived="derived", n_derived=4)
+
+
+@register_controller("oracle", keys={"Lam": "matrix", "k_s": "number"}, build=_build, kernel=LAW, order=3)
 @dataclass(frozen=True, eq=False)
 class ComputedTorqueOracle(ControllerViews):
     """u = -r I_a^-1 H^-T (k_s S + Y theta) with the true theta and a, so that in closed loop (23) becomes

@@ -8,10 +8,11 @@ from typing import ClassVar
 import numpy as np
 
 from .._checks import describe, finite_scalar, finite_tuple, float_array, to_float
+from ..lawspec import LawSpec, Layout
 from ..model import Geometry
 from ..model.kinematics import wheel_matrix
 from ..registry import register_controller
-from .base import ControllerViews, Reference, Signals, require_geometry
+from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, require_geometry
 
 _KEYS = {"K_pose": "matrix", "kp": "number", "ki": "number", "kd": "number", "tau_d": "number",
          "u_limit": "number", "k_aw": "number"}
@@ -27,7 +28,18 @@ def _build(cls, params: dict, robot):
         params["K_pose"] = tuple(np.broadcast_to(float_array("K_pose", K), (3,)).tolist())
     return cls(geometry=robot.geometry, **params)
 
-@register_controller("pid", keys=_KEYS, build=_build, kernel="pid", order=4)
+
+def pid_layout() -> Layout:
+    """The compiled PID's flat parameters: its fields, then the geometry."""
+    return Layout(("K_pose", 3), ("kp", 1), ("ki", 1), ("kd", 1), ("tau_d", 1), ("u_limit", 1), ("k_aw", 1),
+                  *GEOMETRY_SLOTS)
+
+
+#: Its compiled form: controllers/pid_kernels.py (scalar form only: the SoA kernel does not run it).
+LAW = LawSpec("pid", "omniadapt.controllers.pid_kernels", law="pid", encode="encode", params=pid_layout)
+
+
+@register_controller("pid", keys=_KEYS, build=_build, kernel=LAW, order=4)
 @dataclass(frozen=True)
 class InverseKinematicsPID(ControllerViews):
     """Kinematic outer loop, PID inner loops, no dynamic model.

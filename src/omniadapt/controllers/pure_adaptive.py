@@ -7,11 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, adaptive_law_spec, build_adaptive
 from .base import Reference
 
+#: Its compiled form: controllers/adaptive_kernels.py, pure_adaptive and pure_adaptive_lane.
+LAW = adaptive_law_spec("pure_adaptive")
 
-@register_controller("pure_adaptive", keys=ADAPTIVE_KEYS, build=build_adaptive, kernel="pure_adaptive",
+
+@register_controller("pure_adaptive", keys=ADAPTIVE_KEYS, build=build_adaptive, kernel=LAW,
                      order=1)
 @dataclass(frozen=True)
 class PureAdaptiveLinearizing(AdaptiveLaw):

@@ -7,13 +7,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_proposed
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, adaptive_law_spec, build_proposed
 from .base import Reference
 from .switching import rho, rho_over_x
 
+#: Its compiled form: controllers/adaptive_kernels.py, singularity_free and singularity_free_lane.
+LAW = adaptive_law_spec("singularity_free")
 
-@register_controller("proposed", keys={**ADAPTIVE_KEYS, "preset": "string"}, build=build_proposed,
-                     kernel="singularity_free", order=0)
+
+@register_controller("proposed", keys={**ADAPTIVE_KEYS, "preset": "string"}, build=build_proposed, kernel=LAW,
+                     order=0)
 @dataclass(frozen=True)
 class SingularityFreeAdaptive(AdaptiveLaw):
     """u = u_a + u_r of (27)-(29) with the update laws (30).

@@ -4,15 +4,23 @@ streaming metrics, and their parallel batch versions.
 Every loop advances a bounded chunk per call (samples, or solver steps) and keeps its state in arrays the caller
 owns, so a long run is many short calls: Ctrl-C is honoured between them, and measurement noise is drawn per
 chunk, never for a whole run. Mirrors simulation/backends/numpy.py; tested against it.
+
+The loops are written once, as generic bodies (:func:`omniadapt.fast.dispatch.generic`) that take a controller
+family and a reference family as constants; :func:`loops_for` makes the compiled entry points for one pair of
+families (the package's laws and references share one set).
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
+from types import SimpleNamespace
 
 import numpy as np
 from numba import njit, prange
 
+from .dispatch import generic, law_eval, law_project, ref_eval
 from .kernels import (
     BAD_STATE,
     BIG_U,
@@ -23,14 +31,13 @@ from .kernels import (
     NONFINITE_U,
     OK,
     SMALL_STEP,
-    WS_SIZE,
     _check,
     _saturate,
-    controller_eval,
-    controller_project,
     plant_rhs,
-    reference_eval,
 )
+from .layout import Workspace
+
+WS_SIZE = Workspace.SIZE  # the laws' scratch array (a module constant: Numba compiles it as one)
 
 # Slots of a streaming-metrics accumulator (simulation.metrics.compute_metrics over the recorded rows).
 A_SUMSQ, A_MAXE, A_FINAL = 0, 3, 6        # sum of e_i^2, max |e_i|, max |e_i| in the final window (3 each)
@@ -155,8 +162,8 @@ def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
             x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(**KERNEL)
-def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind, fcoef,
+@generic
+def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind, fcoef,
                   fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from,
                   settle_tol, track_bound):
     """Samples k0 <= k < k1 (k1 <= n + 1) of the sampled-data loop, advancing x and xc in place.
@@ -179,8 +186,8 @@ def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, 
             meas[i] = x[i] + noise[k - k0, i] if has_noise else x[i]
         if fkind != FILTER_NONE:  # here, not in the filter: the unfiltered loop pays no refcounting (kernels.JIT)
             _filter_velocity(fkind, fcoef, fstate, meas)
-        reference_eval(rkind, R, t, ref)
-        controller_eval(ckind, C, t, meas, xc, ref, u, dxc, diag, w)
+        ref_eval(rf, rkind, R, t, ref)
+        law_eval(cf, ckind, C, t, meas, xc, ref, u, dxc, diag, w)
         code = _check(u, x, lim_state, lim_volt)
         edge = (k == n or code != OK) and code != NONFINITE_U
         if metrics and (edge or (k % mstride == 0 and code != NONFINITE_U)):
@@ -209,7 +216,7 @@ def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, 
         _rk4(P, x, us, Ts / sub, sub, k1_, k2_, k3_, k4_, tmp)
         for i in range(nc):
             xc[i] += Ts * dxc[i]
-        controller_project(ckind, C, xc)
+        law_project(cf, ckind, C, xc)
         for i in range(6):
             if not (abs(x[i]) <= lim_state):
                 return rows, BAD_STATE, t + Ts
@@ -219,32 +226,15 @@ def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, 
     return rows, OK, (k1 - 1) * Ts
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def sampled_batch_chunk(P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, mstride, sub, u_max,
-                        noise_all, fkind, fcoef, fstate_all, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
-                        out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
-    """sampled_chunk over runs in parallel (prange); runs whose code is no longer OK are skipped."""
-    for j in prange(P_all.shape[0]):
-        if codes[j] != OK:
-            continue
-        r, c, ts = sampled_chunk(P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts, stride, mstride,
-                                 sub, u_max, noise_all[j], fkind, fcoef, fstate_all[j], lim_state, lim_volt,
-                                 out_t[j], out_x[j], out_xc[j], out_u[j], out_diag[j], rows[j], acc_all[j],
-                                 final_from, settle_tol, bounds[j])
-        rows[j] = r
-        codes[j] = c
-        tstop[j] = ts
-
-
-@njit(**KERNEL)
-def _closed_rhs(P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
+@generic
+def _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
     """d/dt [x, xc] of the continuous closed loop; returns a status code (nonzero: diverged)."""
     for i in range(6):  # a stage state gone bad is the integration of the plant blowing up; the controller,
         if not (abs(z[i]) <= lim_state):  # evaluated there, would only be blamed for the voltage that follows
             return BAD_STATE
-    reference_eval(rkind, R, t, ref)
+    ref_eval(rf, rkind, R, t, ref)
     xc = z[6:]
-    controller_eval(ckind, C, t, z, xc, ref, u, dxc, diag, w)
+    law_eval(cf, ckind, C, t, z, xc, ref, u, dxc, diag, w)
     code = _check(u, z, lim_state, lim_volt)
     if code != OK:
         return code
@@ -298,8 +288,8 @@ def _last_row(t, y, rows, out_t, out_z):
     return rows
 
 
-@njit(**KERNEL)
-def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max, lim_state, lim_volt,
+@generic
+def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max, lim_state, lim_volt,
                      min_step, steps_per_second, max_steps_call, out_t, out_z):
     """Up to ``max_steps_call`` accepted steps of adaptive Dormand-Prince 5(4) with scipy's RK45 step control and
     initial step, dense output on ``grid``. ``y`` (state), ``f`` (its derivative) and ``carry`` (N_CARRY: t,
@@ -319,7 +309,7 @@ def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, gr
     g, rows = int(carry[K_GRID]), int(carry[K_ROWS])
     if carry[K_STARTED] == 0.0:
         carry[K_STARTED] = 1.0
-        code = _closed_rhs(P, ckind, C, rkind, R, t, y, nc, u_max, lim_state, lim_volt, f, ref, u, us, dxc, diag,
+        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, y, nc, u_max, lim_state, lim_volt, f, ref, u, us, dxc, diag,
                            w)
         carry[K_RHS] = 1.0
         if code != OK:
@@ -338,7 +328,7 @@ def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, gr
         h0 = min(h0, t_final)
         for i in range(nz):
             ytmp[i] = y[i] + h0 * f[i]
-        code = _closed_rhs(P, ckind, C, rkind, R, h0, ytmp, nc, u_max, lim_state, lim_volt, f1, ref, u, us, dxc,
+        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, h0, ytmp, nc, u_max, lim_state, lim_volt, f1, ref, u, us, dxc,
                            diag, w)
         n_rhs += 1
         carry[K_RHS], carry[K_ROWS], carry[K_GRID] = n_rhs, rows, g
@@ -378,7 +368,7 @@ def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, gr
                     for j in range(s):
                         acc += K[j, i] * DP_A[s, j]
                     ytmp[i] = y[i] + h * acc
-                code = _closed_rhs(P, ckind, C, rkind, R, t + DP_C[s] * h, ytmp, nc, u_max, lim_state, lim_volt,
+                code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t + DP_C[s] * h, ytmp, nc, u_max, lim_state, lim_volt,
                                    K[s], ref, u, us, dxc, diag, w)
                 n_rhs += 1
                 if code != OK:
@@ -391,7 +381,7 @@ def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, gr
                 for j in range(6):
                     acc += K[j, i] * DP_B[j]
                 y_new[i] = y[i] + h * acc
-            code = _closed_rhs(P, ckind, C, rkind, R, t_new, y_new, nc, u_max, lim_state, lim_volt, K[6], ref, u,
+            code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t_new, y_new, nc, u_max, lim_state, lim_volt, K[6], ref, u,
                                us, dxc, diag, w)
             n_rhs += 1
             if code != OK:
@@ -460,35 +450,140 @@ def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, gr
     return code, t_stop
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def continuous_batch_chunk(P_all, ckind, C_all, rkind, R, Y, F, CARRY, t_final, rtol, atol, grid, u_max, lim_state,
-                           lim_volt, min_step, steps_per_second, max_steps_call, out_t, out_z, codes, tstop):
-    """continuous_chunk over runs in parallel; runs that stopped (code not OK, or t_final reached) are skipped."""
-    for j in prange(P_all.shape[0]):
-        if codes[j] != OK or CARRY[j, K_T] >= t_final:
-            continue
-        c, ts = continuous_chunk(P_all[j], ckind, C_all[j], rkind, R, Y[j], F[j], CARRY[j], t_final, rtol, atol,
-                                 grid, u_max, lim_state, lim_volt, min_step, steps_per_second, max_steps_call,
-                                 out_t[j], out_z[j])
-        codes[j] = c
-        tstop[j] = ts
-
-
-@njit(**KERNEL)
-def outputs_on_rows(ckind, C, rkind, R, t, z, rows, out_u, out_diag):
+@generic
+def _outputs_on_rows(cf, rf, ckind, C, rkind, R, t, z, rows, out_u, out_diag):
     """Controller voltages and diagnostics at recorded rows of the continuous mode (from the true state)."""
     nc = z.shape[1] - 6
     _, ref, u, _, dxc, diag, w = _workspace(nc)
     for k in range(rows):
-        reference_eval(rkind, R, t[k], ref)
-        controller_eval(ckind, C, t[k], z[k, :6], z[k, 6:], ref, u, dxc, diag, w)
+        ref_eval(rf, rkind, R, t[k], ref)
+        law_eval(cf, ckind, C, t[k], z[k, :6], z[k, 6:], ref, u, dxc, diag, w)
         for i in range(3):
             out_u[k, i] = u[i]
         for i in range(out_diag.shape[1]):
             out_diag[k, i] = diag[i]
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def outputs_on_rows_batch(ckind, C_all, rkind, R, T, Z, rows, out_u, out_diag):
-    for j in prange(T.shape[0]):
-        outputs_on_rows(ckind, C_all[j], rkind, R, T[j], Z[j], rows[j], out_u[j], out_diag[j])
+@functools.cache
+def loops_for(cf: str, rf: str) -> SimpleNamespace:
+    """The compiled loops for controller family ``cf`` and reference family ``rf`` (fast/dispatch): one run's
+    ``sampled_chunk``, ``continuous_chunk`` and ``outputs_on_rows``, and their parallel batch
+    versions ``sampled_batch_chunk``, ``continuous_batch_chunk``, ``outputs_on_rows_batch`` (runs whose code is
+    no longer OK, or that reached t_final, are skipped). Arguments after the families are those of the generic
+    bodies above."""
+    CF, RF = cf, rf
+
+    def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind, fcoef,
+                      fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from,
+                      settle_tol, track_bound):
+        return _sampled_chunk(CF, RF, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max,
+                              noise, fkind, fcoef, fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
+                              out_diag, rows, acc, final_from, settle_tol, track_bound)
+
+    def sampled_batch_chunk(P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, mstride, sub, u_max,
+                            noise_all, fkind, fcoef, fstate_all, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
+                            out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
+        for j in prange(P_all.shape[0]):
+            if codes[j] != OK:
+                continue
+            r, c, ts = _sampled_chunk(CF, RF, P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts,
+                                      stride, mstride, sub, u_max, noise_all[j], fkind, fcoef, fstate_all[j],
+                                      lim_state, lim_volt, out_t[j], out_x[j], out_xc[j], out_u[j], out_diag[j],
+                                      rows[j], acc_all[j], final_from, settle_tol, bounds[j])
+            rows[j] = r
+            codes[j] = c
+            tstop[j] = ts
+
+    def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max, lim_state, lim_volt,
+                         min_step, steps_per_second, max_steps_call, out_t, out_z):
+        return _continuous_chunk(CF, RF, P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max,
+                                 lim_state, lim_volt, min_step, steps_per_second, max_steps_call, out_t, out_z)
+
+    def continuous_batch_chunk(P_all, ckind, C_all, rkind, R, Y, F, CARRY, t_final, rtol, atol, grid, u_max,
+                               lim_state, lim_volt, min_step, steps_per_second, max_steps_call, out_t, out_z, codes,
+                               tstop):
+        for j in prange(P_all.shape[0]):
+            if codes[j] != OK or CARRY[j, K_T] >= t_final:
+                continue
+            c, ts = _continuous_chunk(CF, RF, P_all[j], ckind, C_all[j], rkind, R, Y[j], F[j], CARRY[j], t_final,
+                                      rtol, atol, grid, u_max, lim_state, lim_volt, min_step, steps_per_second,
+                                      max_steps_call, out_t[j], out_z[j])
+            codes[j] = c
+            tstop[j] = ts
+
+    def outputs_on_rows(ckind, C, rkind, R, t, z, rows, out_u, out_diag):
+        _outputs_on_rows(CF, RF, ckind, C, rkind, R, t, z, rows, out_u, out_diag)
+
+    def outputs_on_rows_batch(ckind, C_all, rkind, R, T, Z, rows, out_u, out_diag):
+        for j in prange(T.shape[0]):
+            _outputs_on_rows(CF, RF, ckind, C_all[j], rkind, R, T[j], Z[j], rows[j], out_u[j], out_diag[j])
+
+    # One cache file per entry point and family pair: Numba names a cache file after the function's qualified
+    # name and keeps one index per file; processes that compile two entries of one index at once (campaign
+    # workers on a cold cache) can pick the same data file for both, and a later load would run the other's code.
+    tag = hashlib.sha256(f"{cf}|{rf}".encode()).hexdigest()[:12]
+    out = {}
+    for fn, parallel in ((sampled_chunk, False), (sampled_batch_chunk, True), (continuous_chunk, False),
+                         (continuous_batch_chunk, True), (outputs_on_rows, False), (outputs_on_rows_batch, True)):
+        fn.__qualname__ = f"{fn.__name__}_{tag}"
+        out[fn.__name__] = njit(cache=True, parallel=parallel, error_model="numpy")(fn)
+    return SimpleNamespace(**out)
+
+
+@functools.cache
+def step_for(cf: str):
+    """``controller_step_io(ckind, C, io, work)`` for controller family ``cf``: law_eval on one packed buffer
+    io = [t, x (6), xc (nc), ref (9) | u (3), dxc (nc), diag (MAX_DIAG)]; four arguments keep the
+    Python-to-Numba call overhead near its floor (ControllerStep.run)."""
+    CF = cf
+
+    def controller_step_io(ckind, C, io, work):
+        nc = (io.shape[0] - 19 - MAX_DIAG) // 2
+        a = 7 + nc
+        law_eval(CF, ckind, C, io[0], io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc],
+                 io[a + 12 + nc:], work)
+
+    controller_step_io.__qualname__ = f"controller_step_io_{hashlib.sha256(cf.encode()).hexdigest()[:12]}"
+    return njit(cache=True, error_model="numpy")(controller_step_io)
+
+
+@functools.cache
+def reference_table_for(rf: str):
+    """``reference_table(rkind, R, Ts, k0, k1, out)`` for reference family ``rf``: out[k - k0] = [xi_d, xi_d_dot,
+    xi_d_ddot] at t = k Ts (libm), the table the SoA kernel reads."""
+    RF = rf
+
+    def reference_table(rkind, R, Ts, k0, k1, out):
+        ref = np.empty(9)
+        for kk in range(k1 - k0):
+            ref_eval(RF, rkind, R, (k0 + kk) * Ts, ref)
+            for i in range(9):
+                out[kk, i] = ref[i]
+
+    reference_table.__qualname__ = f"reference_table_{hashlib.sha256(rf.encode()).hexdigest()[:12]}"
+    return njit(cache=True, error_model="numpy")(reference_table)
+
+
+@functools.cache
+def reference_eval_for(rf: str):
+    """``reference_eval(rkind, R, t, out)`` for reference family ``rf``: out (9) at one time t (tests, tools)."""
+    RF = rf
+
+    def reference_eval(rkind, R, t, out):
+        ref_eval(RF, rkind, R, t, out)
+
+    reference_eval.__qualname__ = f"reference_eval_{hashlib.sha256(rf.encode()).hexdigest()[:12]}"
+    return njit(cache=True, error_model="numpy")(reference_eval)
+
+
+@functools.cache
+def project_for(cf: str):
+    """``project(ckind, C, xc)`` for controller family ``cf``: the projection after the sampled mode's Euler
+    step, in place, as the sampled loop applies it (tests, tools)."""
+    CF = cf
+
+    def project(ckind, C, xc):
+        law_project(CF, ckind, C, xc)
+
+    project.__qualname__ = f"project_{hashlib.sha256(cf.encode()).hexdigest()[:12]}"
+    return njit(cache=True, error_model="numpy")(project)

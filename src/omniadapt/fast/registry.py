@@ -1,61 +1,91 @@
-"""The fast path's registry: which exact classes have a compiled kernel, with their kind, encoder, diagnostics
-and projection.
+"""The fast path's view of the declarations: which exact classes have a compiled form, and where it runs.
 
-A controller or reference class names its kernel where it is defined (``@register_controller(...,
-kernel="singularity_free")`` in omniadapt.registry); this table says what that name means here. Lookups use the
-exact type, so a subclass, or any class without a kernel, takes the NumPy reference path, and the reason is
-recorded on the result.
+A controller or reference class declares its compiled form where it is defined (a LawSpec or ReferenceSpec of
+omniadapt.lawspec, registered with ``@register_controller(..., kernel=LAW)``); this module turns a declaration
+into a :class:`Kernel`: its family (fast/dispatch), its position there, its encoder, its state count and
+diagnostics. Lookups use the exact type, so a subclass, or any class without a declaration, takes the NumPy
+reference path, and the reason is recorded on the result.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .. import registry
-from ..controllers import (
-    CertaintyEquivalenceAdaptive,
-    ComputedTorqueOracle,
-    InverseKinematicsPID,
-    PureAdaptiveLinearizing,
-    SingularityFreeAdaptive,
-)
-from . import encode
-from . import kernels as k
+from .. import controllers, references, registry  # noqa: F401  (importing them registers the package's classes)
+from . import dispatch
+
+PACKAGE = "omniadapt."  # declarations whose compiled module is in the package form one family
 
 
 @dataclass(frozen=True)
 class Kernel:
-    """One compiled kernel: the kind the dispatch switches on, the encoder of its parameter layout, the names of
-    the diagnostics it writes (3 each, in order), whether the sampled loop applies its projection, and
-    ``refusal(obj) -> str``, why it cannot run an instance of its class ("" when it can; None: it runs them all)."""
+    """One compiled form: its declaration, the family literal its drivers are made for and its position there
+    (what the family's dispatch switches on), the encoder of its flat parameters, the names of the diagnostics
+    it writes (3 each, in order), its state count, and ``refusal(obj) -> str``, why it cannot run an instance of
+    its class ("" when it can; None: it runs them all)."""
 
-    kind: int
+    spec: object
+    family: str
+    index: int
     encode: Callable
     diagnostics: tuple[str, ...] = ()
-    projection: bool = False
+    n_states: int = 0
     refusal: Callable[[object], str] | None = None
 
+    @property
+    def name(self) -> str:
+        return self.spec.name
 
-CONTROLLER_KERNELS: dict[str, Kernel] = {
-    "singularity_free": Kernel(k.SF, encode.adaptive_params, SingularityFreeAdaptive.DIAGNOSTICS),
-    "pure_adaptive": Kernel(k.PURE, encode.adaptive_params, PureAdaptiveLinearizing.DIAGNOSTICS),
-    "certainty_equivalence": Kernel(k.CE, encode.adaptive_params, CertaintyEquivalenceAdaptive.DIAGNOSTICS,
-                                    projection=True),
-    "oracle": Kernel(k.ORACLE, encode.oracle_params, ComputedTorqueOracle.DIAGNOSTICS,
-                     refusal=encode.oracle_refusal),
-    "pid": Kernel(k.PID, encode.pid_params, InverseKinematicsPID.DIAGNOSTICS),
-}
-
-REFERENCE_KERNELS: dict[str, Kernel] = {
-    "circle": Kernel(k.REF_CIRCLE, encode.circle_params),
-    "figure_eight": Kernel(k.REF_EIGHT, encode.figure_eight_params),
-    "quintic": Kernel(k.REF_QUINTIC, encode.quintic_params),
-    "spline": Kernel(k.REF_SPLINE, encode.spline_params),
-}
+    @property
+    def lane(self) -> bool:
+        """Whether it has a lane form (the SoA kernel runs it)."""
+        return getattr(self.spec, "lane", None) is not None
 
 
-def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Kernel | None, str]:
+def _entries(table: dict) -> list:
+    return [e for e in table.values() if e.kernel is not None]
+
+
+@functools.cache
+def _family_of(names: tuple[str, ...], what: str) -> str:
+    entries = {e.kernel.name: e for e in _entries(registry.CONTROLLERS if what == "controller" else
+                                                  registry.REFERENCES)}
+    specs = []
+    for name in names:  # one spec per name (RotatingCircle and Circle share one)
+        if entries[name].kernel not in specs:
+            specs.append(entries[name].kernel)
+    states = {s.name: len(entries[s.name].cls.STATE_NAMES) for s in specs} if what == "controller" else None
+    return dispatch.family(specs, states)
+
+
+_KERNELS: dict = {}  # (what, name, id(entry)) -> Kernel: a batch looks every run's classes up
+
+
+def _kernel(entry, what: str) -> Kernel:
+    key = (what, entry.name, id(entry))
+    if key not in _KERNELS:
+        _KERNELS[key] = _make_kernel(entry, what)
+    return _KERNELS[key]
+
+
+def _make_kernel(entry, what: str) -> Kernel:
+    spec = entry.kernel
+    table = registry.CONTROLLERS if what == "controller" else registry.REFERENCES
+    if spec.module.startswith(PACKAGE):
+        names = tuple(dict.fromkeys(e.kernel.name for e in _entries(table) if e.kernel.module.startswith(PACKAGE)))
+    else:
+        names = (spec.name,)
+    fam = _family_of(names, what)
+    diagnostics = tuple(entry.cls.DIAGNOSTICS) if what == "controller" else ()
+    n_states = len(entry.cls.STATE_NAMES) if what == "controller" else 0
+    refusal = dispatch.compiled(spec, "refusal") if what == "controller" else None
+    return Kernel(spec=spec, family=fam, index=names.index(spec.name), encode=dispatch.compiled(spec, "encode"),
+                  diagnostics=diagnostics, n_states=n_states, refusal=refusal)
+
+
+def _lookup(entry, obj: object, what: str) -> tuple[Kernel | None, str]:
     if entry is None:
         registered = [e.cls for e in (registry.CONTROLLERS if what == "controller" else registry.REFERENCES).values()]
         parent = next((c.__name__ for c in registered if isinstance(obj, c)), None)
@@ -63,10 +93,7 @@ def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Ke
         return None, f"{what} {type(obj).__name__} has no compiled kernel ({why})"
     if entry.kernel is None:
         return None, f"{what} {type(obj).__name__} has no compiled kernel"
-    if entry.kernel not in table:
-        raise KeyError(f"{what} {type(obj).__name__} names kernel {entry.kernel!r}, which omniadapt.fast does not "
-                       f"define (known: {', '.join(table)})")
-    kern = table[entry.kernel]
+    kern = _kernel(entry, what)
     why = kern.refusal(obj) if kern.refusal is not None else ""
     if why:
         return None, f"{what} {type(obj).__name__} has no compiled kernel for this instance: {why}"
@@ -74,7 +101,7 @@ def _lookup(entry, table: dict[str, Kernel], obj: object, what: str) -> tuple[Ke
 
 
 def controller_kernel(controller: object) -> tuple[Kernel | None, str]:
-    """(kernel, "") for a controller whose exact type has one, else (None, why not).
+    """(kernel, "") for a controller whose exact type has a compiled form, else (None, why not).
 
     Parameters
     ----------
@@ -85,11 +112,11 @@ def controller_kernel(controller: object) -> tuple[Kernel | None, str]:
     -------
     tuple of (Kernel or None, str)
     """
-    return _lookup(registry.controller_entry(controller), CONTROLLER_KERNELS, controller, "controller")
+    return _lookup(registry.controller_entry(controller), controller, "controller")
 
 
 def reference_kernel(reference: object) -> tuple[Kernel | None, str]:
-    """(kernel, "") for a reference whose exact type has one, else (None, why not).
+    """(kernel, "") for a reference whose exact type has a compiled form, else (None, why not).
 
     Parameters
     ----------
@@ -100,4 +127,10 @@ def reference_kernel(reference: object) -> tuple[Kernel | None, str]:
     -------
     tuple of (Kernel or None, str)
     """
-    return _lookup(registry.reference_entry(reference), REFERENCE_KERNELS, reference, "reference")
+    return _lookup(registry.reference_entry(reference), reference, "reference")
+
+
+def soa_serves(name: str) -> bool:
+    """Whether the registered controller kind ``name`` (a scenario name) runs on the SoA kernel."""
+    entry = registry.CONTROLLERS.get(name)
+    return entry is not None and entry.kernel is not None and entry.kernel.lane is not None

@@ -44,11 +44,14 @@ import numba
 import numpy as np
 from numba import njit
 
+from . import dispatch, loops, soa_step
 from . import kernels as k
-from . import loops, soa_step
 from .soa_layout import (
     BLOCK,
+    N_C,
     N_DER,
+    N_W,
+    N_XC,
     RALIVE,
     RBOUND,
     RC,
@@ -78,8 +81,6 @@ from .soa_layout import (
     L,
 )
 from .vecmath import SINCOS_RANGE  # |theta| beyond it is NaN: limits.state must stay below
-
-KINDS = (k.SF, k.PURE, k.CE, k.ORACLE)  # the controller kinds served (the PID runs on the scalar kernel)
 
 WINDOW = 16384  # samples per kernel call at most: Ctrl-C is honoured between calls, noise is drawn per window
 CALL_BLOCK_SAMPLES = 1 << 18  # block-samples per thread and call: ~0.25 s at ~1 us each
@@ -112,21 +113,27 @@ def step_module(fast: bool):
     return mod
 
 
-_DRIVERS: dict[tuple[int, bool, bool], object] = {}
+_DRIVERS: dict[tuple[str, bool, bool], object] = {}
 
 
-def driver(kind: int, fast: bool, lockstep: bool = True):
-    """The compiled loop of one (controller kind, build, SoA or twin), made on first use."""
-    key = (kind, fast, lockstep)
+def driver(law, fast: bool, lockstep: bool = True):
+    """The compiled loop of one (law, build, SoA or twin), made on first use; ``law`` a fast.registry.Kernel."""
+    name = dispatch.family([law.spec])  # the law alone, with its module's digest
+    key = (name, fast, lockstep)
     if key not in _DRIVERS:
-        _DRIVERS[key] = step_module(fast).make_driver(kind, lockstep)
+        _DRIVERS[key] = step_module(fast).make_driver(name, lockstep)
     return _DRIVERS[key]
 
 
-def unsupported(ckind: int, lim_state: float) -> str:
-    """Why the SoA kernel cannot run this batch, or ""."""
-    if ckind not in KINDS:
-        return "the SoA kernel serves the three adaptive laws and the oracle, not this controller"
+def unsupported(law, lim_state: float) -> str:
+    """Why the SoA kernel cannot run this batch of ``law`` (a fast.registry.Kernel), or ""."""
+    spec = law.spec
+    if spec.lane is None:
+        return f"the SoA kernel runs laws with a lane form, and {spec.name} declares none"
+    needs = (spec.params().size, law.n_states, spec.n_derived, spec.lane_rows)
+    if any(a > b for a, b in zip(needs, (N_C, N_XC, N_DER, N_W), strict=True)):
+        return (f"{spec.name} needs {needs} (parameters, states, derived rows, scratch rows), more than the SoA "
+                f"block holds ({N_C}, {N_XC}, {N_DER}, {N_W})")
     if not lim_state < SINCOS_RANGE:
         return (f"DivergenceLimits.state = {lim_state:g} lets the heading pass {SINCOS_RANGE:g} rad, beyond the "
                 "range of the SoA kernel's sin/cos")
@@ -135,18 +142,14 @@ def unsupported(ckind: int, lim_state: float) -> str:
 
 # ---------------------------------------------------------------------------------------------------------
 # Packing, the reference table and the metrics at the end (one build: nothing here is worth vectorising).
-def derived(ckind: int, C_all: np.ndarray) -> np.ndarray:
-    """The reciprocals the lane loops multiply by (rows RDER..: 1/delta, 1/r^2, r/lam0, 1/r, 1/a), per run."""
+def derived(law, C_all: np.ndarray) -> np.ndarray:
+    """The per-run constants of the rows RDER.. (the law's declared ``derived``, e.g. reciprocals the lane loops
+    multiply by), (runs, N_DER)."""
     D = np.zeros((C_all.shape[0], N_DER))
-    if ckind == k.ORACLE:
-        r = C_all[:, k.O_R]
-        D[:, 4:7] = 1.0 / C_all[:, k.O_A:k.O_A + 3]
-    else:
-        r = C_all[:, k.C_R]
-        D[:, 0] = 1.0 / C_all[:, k.C_DELTA]
-        D[:, 2] = r / C_all[:, k.C_LAM0]
-    D[:, 1] = 1.0 / (r * r)
-    D[:, 3] = 1.0 / r
+    fn = dispatch.compiled(law.spec, "derived")
+    if fn is not None:
+        own = fn(C_all)
+        D[:, :own.shape[1]] = own
     return D
 
 
@@ -219,14 +222,10 @@ def pack(Bs, P_all, Q_all, C_all, D_all, X0, XC0, bounds, ridx):
             B[RLOST * L + j] = -1.0
 
 
-@njit(cache=True, error_model="numpy")
-def reference_table(rkind, R, Ts, k0, k1, out):
-    """out[k - k0] = [xi_d, xi_d_dot, xi_d_ddot] at t = k Ts, by the scalar kernel (libm)."""
-    ref = np.empty(9)
-    for kk in range(k1 - k0):
-        k.reference_eval(rkind, R, (k0 + kk) * Ts, ref)
-        for i in range(9):
-            out[kk, i] = ref[i]
+def reference_table(ref, R, Ts, k0, k1, out):
+    """out[k - k0] = [xi_d, xi_d_dot, xi_d_ddot] at t = k Ts for reference ``ref`` (a fast.registry.Kernel), by
+    its scalar form (libm)."""
+    loops.reference_table_for(ref.family)(ref.index, R, Ts, k0, k1, out)
 
 
 @njit(cache=True, error_model="numpy")
@@ -259,12 +258,12 @@ def unpack(Bs, n_runs, acc, codes, tstop, rows):
 
 # ---------------------------------------------------------------------------------------------------------
 # The drivers.
-def reference_full(rkind: int, R: np.ndarray, Ts: float, n: int) -> np.ndarray | None:
+def reference_full(ref, R: np.ndarray, Ts: float, n: int) -> np.ndarray | None:
     """The reference at every sample 0..n if that table is small enough to keep for a whole batch, else None."""
     if (n + 1) * 9 * 8 > REF_CACHE_BYTES:
         return None
     out = np.empty((n + 1, 9))
-    reference_table(rkind, R, Ts, 0, n + 1, out)
+    reference_table(ref, R, Ts, 0, n + 1, out)
     return out
 
 
@@ -276,13 +275,11 @@ def _series_arrays(m, n, stride, nc, nd, series):
     return np.zeros((0, 0)), np.zeros((0, 0, 6)), np.zeros((0, 0, 0)), np.zeros((0, 0, 3)), np.zeros((0, 0, 0))
 
 
-def robust_options(ckind: int, C_all: np.ndarray) -> bool:
-    """Whether any run uses a robust adaptation option (the SoA loop skips their lane loop otherwise: with every
-    option off it would leave each rate unchanged, bit for bit)."""
-    if ckind == k.ORACLE:
-        return False
-    return bool(np.any((C_all[:, k.C_SIG] > 0.0) | (C_all[:, k.C_DZ] != 0.0) | (C_all[:, k.C_THB] > -np.inf)
-                       | (C_all[:, k.C_AB] > -np.inf)))
+def robust_options(law, C_all: np.ndarray) -> bool:
+    """Whether the optional part of the law's lane rates runs for this batch (its declared ``robust``: e.g. the
+    adaptive laws' robust options, whose lane loop, with every option off, would leave each rate unchanged)."""
+    fn = dispatch.compiled(law.spec, "robust")
+    return False if fn is None else fn(C_all)
 
 
 _POOL: dict = {}  # process id -> the ThreadPoolExecutor of run(): see _thread_pool
@@ -315,13 +312,14 @@ def _after_fork_in_child() -> None:
 os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
-def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
+def run(P_all, law, C_all, ref, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
         settle_tol, final_from, *, mstride=None, velocity_filter=None, noise=None, rngs=None, series=False, nd=0,
         fast=False, ref_full=None):
     """Run m sampled-mode closed loops in blocks of L lanes, the blocks split over numba.get_num_threads()
     threads.
 
-    Arguments are those of fast/loops.sampled_batch_chunk, per run (P_all, C_all, X0, XC0, bounds with m rows),
+    ``law`` and ``ref`` are the fast.registry.Kernel of the controllers and the reference; the other arguments are
+    those of fast/loops' sampled_batch_chunk, per run (P_all, C_all, X0, XC0, bounds with m rows),
     with the whole horizon at once (``mstride``: the metrics' stride, default ``stride``; ``velocity_filter``: a
     simulation.filters.VelocityFilter or None): ``noise`` (the run's scale (std_xi, std_xi_dot), as RunSpec.noise) and
     ``rngs`` (one numpy Generator per run) give measurement noise, drawn window by window with
@@ -329,7 +327,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     (acc (m, loops.N_ACC), status codes, stop times, rows, series) with series None or (T, X, XC, U, D) as
     sampled_batch_chunk writes them.
     """
-    why = unsupported(ckind, lim_state)
+    why = unsupported(law, lim_state)
     if why:
         raise ValueError(why)
     m = P_all.shape[0]
@@ -339,15 +337,15 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     XC0 = np.ascontiguousarray(XC0, dtype=float).reshape(m, -1)
     C_all = np.ascontiguousarray(C_all, float)
     P_all = np.ascontiguousarray(P_all, float)
-    pack(Bs, P_all, plant_derived(P_all), C_all, derived(ckind, C_all), np.ascontiguousarray(X0, float), XC0,
+    pack(Bs, P_all, plant_derived(P_all), C_all, derived(law, C_all), np.ascontiguousarray(X0, float), XC0,
          np.ascontiguousarray(bounds, float), ridx)
     T, X, XC, U, D = _series_arrays(m, n, stride, XC0.shape[1], nd, series)
-    drive = driver(ckind, fast)
+    drive = driver(law, fast)
     done = np.zeros(nb, dtype=np.bool_)
     scale = None if noise is None else np.concatenate(noise)
     u_lim = -1.0 if u_max is None else float(u_max)
     fkind, fcoef = loops.filter_args(velocity_filter, Ts)
-    robust = robust_options(ckind, C_all)
+    robust = robust_options(law, C_all)
     mstride = stride if mstride is None else int(mstride)
     n_threads = min(numba.get_num_threads(), nb)
     # Samples per call: each thread's share of blocks times the window stays near CALL_BLOCK_SAMPLES (~0.25 s,
@@ -363,13 +361,13 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
         for k0 in range(0, n + 1, window):
             k1 = min(n + 1, k0 + window)
             if ref_full is not None:
-                ref = ref_full[k0:k1]
+                tab = ref_full[k0:k1]
             else:
-                ref = np.empty((k1 - k0, 9))
-                reference_table(rkind, R, Ts, k0, k1, ref)
+                tab = np.empty((k1 - k0, 9))
+                reference_table(ref, R, Ts, k0, k1, tab)
             nz = (np.stack([g.standard_normal((k1 - k0, 6)) * scale for g in rngs]) if scale is not None
                   else np.zeros((1, 0, 6)))
-            args = (ref, nz, ridx, k0, k1, n, stride, mstride, sub, Ts, u_lim, fkind, fcoef, robust, lim_state,
+            args = (tab, nz, ridx, k0, k1, n, stride, mstride, sub, Ts, u_lim, fkind, fcoef, robust, lim_state,
                     lim_volt, settle_tol, final_from, series, nd, T, X, XC, U, D, done)
             if pool is None:
                 drive(Bs, 0, nb, *args)
@@ -389,7 +387,7 @@ def run(P_all, ckind, C_all, rkind, R, X0, XC0, bounds, Ts, n, stride, sub, u_ma
     return acc, codes, tstop, rows, ((T, X, XC, U, D) if series else None)
 
 
-def run_twin(P, ckind, C, rkind, R, x0, xc0, bound, Ts, n, stride, sub, u_max, lim_state, lim_volt, settle_tol,
+def run_twin(P, law, C, ref, R, x0, xc0, bound, Ts, n, stride, sub, u_max, lim_state, lim_volt, settle_tol,
              final_from, *, mstride=None, velocity_filter=None, noise=None, series=False, nd=0):
     """One run through the scalar twin (IEEE build, lane 0, stopping where run_sampled stops): what
     run(..., fast=False) equals bit for bit. ``noise`` is the run's (n + 1, 6) scaled noise, or None.
@@ -399,16 +397,16 @@ def run_twin(P, ckind, C, rkind, R, x0, xc0, bound, Ts, n, stride, sub, u_max, l
     xc0 = np.asarray(xc0, dtype=float).reshape(1, -1)
     C = np.asarray(C, float)[None]
     P = np.asarray(P, float)[None]
-    pack(Bs, P, plant_derived(P), C, derived(ckind, C), np.asarray(x0, float)[None], xc0,
+    pack(Bs, P, plant_derived(P), C, derived(law, C), np.asarray(x0, float)[None], xc0,
          np.array([float(bound)]), ridx)
-    ref = np.empty((n + 1, 9))
-    reference_table(rkind, R, Ts, 0, n + 1, ref)
+    tab = np.empty((n + 1, 9))
+    reference_table(ref, R, Ts, 0, n + 1, tab)
     T, X, XC, U, D = _series_arrays(1, n, stride, xc0.shape[1], nd, series)
     nz = np.zeros((1, 0, 6)) if noise is None else np.ascontiguousarray(noise, dtype=float)[None]
-    twin = driver(ckind, False, lockstep=False)
+    twin = driver(law, False, lockstep=False)
     fkind, fcoef = loops.filter_args(velocity_filter, Ts)
-    twin(Bs, 0, 1, ref, nz, ridx, 0, n + 1, n, stride, stride if mstride is None else int(mstride), sub, Ts,
-         -1.0 if u_max is None else float(u_max), fkind, fcoef, robust_options(ckind, C), lim_state,
+    twin(Bs, 0, 1, tab, nz, ridx, 0, n + 1, n, stride, stride if mstride is None else int(mstride), sub, Ts,
+         -1.0 if u_max is None else float(u_max), fkind, fcoef, robust_options(law, C), lim_state,
          lim_volt, settle_tol, final_from, series, nd, T, X, XC, U, D, np.zeros(1, dtype=np.bool_))
     acc = np.zeros((1, loops.N_ACC))
     codes, tstop, rows = np.zeros(1, np.int64), np.zeros(1), np.zeros(1, np.int64)

@@ -6,22 +6,30 @@ and LLVM can prove that the rows of a lane loop never alias.
 
 from __future__ import annotations
 
+from .. import controllers, registry  # noqa: F401  (importing the controllers registers their declarations)
 from . import kernels as k
 
-L = 16  # lanes per block: measured best of 8 / 16 / 32 on this AVX-512 machine (notes/soa.md)
+L = 16  # lanes per block: measured best of 8 / 16 / 32 on this AVX-512 machine
 
+# The rows a law's lane form may use, sized for the package's declarations with a lane form (a declaration
+# from outside the package that needs more runs on the scalar loops, and soa.unsupported says why).
+_LANE_LAWS = [(e.kernel, e.cls) for e in registry.CONTROLLERS.values()
+              if e.kernel is not None and e.kernel.lane is not None]
 N_P = k.ROBOT.size  # kernels.P_* layout (encode.robot_params)
-N_C = max(k.ADAPTIVE.size, k.ORACLE_LAYOUT.size)  # kernels.C_* or O_* layout
+N_C = max(spec.params().size for spec, _ in _LANE_LAWS)  # a law's flat parameters (its declaration's layout)
+N_XC = max(len(cls.STATE_NAMES) for _, cls in _LANE_LAWS)  # controller states
+N_DER = max(spec.n_derived for spec, _ in _LANE_LAWS)  # a law's per-run constants
+N_W = max(spec.lane_rows for spec, _ in _LANE_LAWS)  # a law's scratch rows
 RP = 0
 RC = RP + N_P
 RX = RC + N_C  # true state x (6)
-RXC = RX + 6  # controller state (10)
-RMEAS = RXC + 10  # measured state (6)
+RXC = RX + 6  # controller state (N_XC)
+RMEAS = RXC + N_XC  # measured state (6)
 RU = RMEAS + 6  # commanded voltage (3)
-RDXC = RU + 3  # d/dt xc (10), then the candidate new xc
-RDIAG = RDXC + 10  # diagnostics (kernels.MAX_DIAG)
-RYS = RDIAG + k.MAX_DIAG  # Y^T S (7), the input of the Gamma_theta product
-RXN = RYS + 7  # RK4: the substep's start state (6)
+RDXC = RU + 3  # d/dt xc (N_XC), then the candidate new xc
+RDIAG = RDXC + N_XC  # diagnostics (kernels.MAX_DIAG)
+RW = RDIAG + k.MAX_DIAG  # the law's scratch rows (N_W)
+RXN = RW + N_W  # RK4: the substep's start state (6)
 RSTG = RXN + 6  # RK4: the stage state (6; entries 2..5 are read)
 RACC = RSTG + 6  # RK4: k1 + 2 k2 + 2 k3 + k4 so far (6)
 RALIVE = RACC + 6  # 1.0 while the run goes on
@@ -30,15 +38,12 @@ RSTATUS = RCODE + 1  # final status code
 RTDIV = RSTATUS + 1  # when it stopped
 RREC = RTDIV + 1  # 1.0 if this sample is a recorded row of the series
 ROK = RREC + 1  # scratch: the new state passed its checks
-RNS = ROK + 1  # ||S|| of this sample (the dead zone's c)
-RFV = RNS + 1  # the velocity filter's state: v_hat (3), its rate (3) (simulation/filters.py)
+RFV = ROK + 1  # the velocity filter's state: v_hat (3), its rate (3) (simulation/filters.py)
 RFR = RFV + 3
 RBOUND = RFR + 3  # the run's lost-track bound (DivergenceLimits.track_bound)
-# Reciprocals of controller parameters, computed once per run (fast/soa.derived): the lane loops multiply
-# instead of dividing (a vector division costs ~10 multiplications).
+# Per-run constants of the law (its declaration's ``derived``, e.g. reciprocals of parameters: the lane loops
+# multiply instead of dividing, and a vector division costs ~10 multiplications).
 RDER = RBOUND + 1
-RIDELTA, RIR2, RRLAM0, RIR, RIA = RDER, RDER + 1, RDER + 2, RDER + 3, RDER + 4  # 1/delta, 1/r^2, r/lam0, 1/r, 1/a
-N_DER = 7
 # The plant (20) in the body frame (H(theta) = H0 Q(theta), ERRATA 2; M(theta) = Q^T M0 Q with M0 = M(0) of (17)),
 # per run (fast/soa.plant_derived), row-major 3x3: N = M0^-1 K with K = H0^T diag(b) H0 / r^2, P = M0^-1 G with
 # G = H0^T diag(a) / r, and the centripetal term's d cos(phi), d sin(phi) (M0^-1 m d (cos phi, sin phi, 0)).
@@ -73,12 +78,7 @@ RSROWS = RFIRST + 1  # rows of the series written
 N_ROWS = RSROWS + 1
 BLOCK = N_ROWS * L  # floats per block
 
-# Absolute rows of the robot and controller parameters (kernels.P_*, C_*, O_*).
+# Absolute rows of the robot's parameters (kernels.P_*); a law's own are RC + its layout's offsets.
 PM, PD, PA, PB, PL = RP + k.P_M, RP + k.P_D, RP + k.P_A, RP + k.P_B, RP + k.P_L
 PCA, PSA, PCPHI, PSPHI = RP + k.P_CA, RP + k.P_SA, RP + k.P_CPHI, RP + k.P_SPHI
 PIR, PIM, PIJ = RP + k.P_IR, RP + k.P_IM, RP + k.P_IJ
-CLAM, CKS, CDELTA, CLAM0, CEPS = RC + k.C_LAM, RC + k.C_KS, RC + k.C_DELTA, RC + k.C_LAM0, RC + k.C_EPS
-CGA, CGT, CAMIN, CR, CL, CCA = RC + k.C_GA, RC + k.C_GT, RC + k.C_AMIN, RC + k.C_R, RC + k.C_L, RC + k.C_CA
-CTH0, CA0, CDZ, CTHB, CAB, CSIG = (RC + k.C_TH0, RC + k.C_A0, RC + k.C_DZ, RC + k.C_THB, RC + k.C_AB,
-                                   RC + k.C_SIG)  # the robust options (controllers/robust.py)
-OKS, OTH, OA, OR, OL, OCA = RC + k.O_KS, RC + k.O_TH, RC + k.O_A, RC + k.O_R, RC + k.O_L, RC + k.O_CA

@@ -7,29 +7,14 @@ from operator import attrgetter
 
 import numpy as np
 
-from ..controllers import (
-    CertaintyEquivalenceAdaptive,
-    ComputedTorqueOracle,
-    InverseKinematicsPID,
-    PureAdaptiveLinearizing,
-    SingularityFreeAdaptive,
-)
-from . import kernels as k
-from .encode import DIAGNOSTICS, controller_params
+from .kernels import MAX_DIAG
+from .layout import Workspace
+from .loops import step_for
 from .registry import controller_kernel
-
-# What the kernel reads for each controller kind: the length of the flat parameters C (the named layouts of
-# kernels.py) and the number of controller states in io (the class's STATE_NAMES, which the kernel mirrors).
-_C_LEN = {k.SF: k.ADAPTIVE.size, k.PURE: k.ADAPTIVE.size, k.CE: k.ADAPTIVE.size, k.ORACLE: k.ORACLE_LAYOUT.size,
-          k.PID: k.PID_LAYOUT.size}
-_N_STATES = {k.SF: len(SingularityFreeAdaptive.STATE_NAMES), k.PURE: len(PureAdaptiveLinearizing.STATE_NAMES),
-             k.CE: len(CertaintyEquivalenceAdaptive.STATE_NAMES), k.ORACLE: len(ComputedTorqueOracle.STATE_NAMES),
-             k.PID: len(InverseKinematicsPID.STATE_NAMES)}
-_WORK = k.WS_SIZE  # the kernels' scratch array w (fast/layout.Workspace)
 
 # The public buffers: each a view into private memory that only this object owns.
 _BUFFERS = ("io", "x", "xc", "ref", "u", "dxc", "diag")
-_FIXED = ("kind", "C", "n_states", "initial_state", "diagnostic_names", "work")
+_FIXED = ("law", "C", "n_states", "initial_state", "diagnostic_names", "work")
 
 
 class ControllerStep:
@@ -66,28 +51,29 @@ class ControllerStep:
         If it has none.
     """
 
-    __slots__ = ("_run", "_n_states", "_initial_state", "_diagnostic_names", "_inner",
+    __slots__ = ("_run", "_n_states", "_initial_state", "_diagnostic_names", "_inner", "_law",
                  *(f"_v_{name}" for name in _BUFFERS))
 
     def __init__(self, controller) -> None:
-        enc = controller_params(controller)
-        if enc is None:
-            raise ValueError(f"no compiled kernel for {type(controller).__name__}: {controller_kernel(controller)[1]}")
-        kind, C = enc
+        kern, why = controller_kernel(controller)
+        if kern is None:
+            raise ValueError(f"no compiled kernel for {type(controller).__name__}: {why}")
+        C = np.ascontiguousarray(kern.encode(controller), dtype=np.float64)
         nc = int(controller.n_states)
-        C = np.ascontiguousarray(C, dtype=np.float64)
-        if kind not in _C_LEN or C.shape != (_C_LEN[kind],) or nc != _N_STATES[kind]:
-            raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape} and n_states "
-                             f"{nc} do not match the kernel's layout")  # a bug in encode.py, never the user's
+        n_params = kern.spec.params().size
+        if C.shape != (n_params,) or nc != kern.n_states or 3 * len(kern.diagnostics) > MAX_DIAG:
+            raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape}, n_states {nc} "
+                             f"and {len(kern.diagnostics)} diagnostics do not match its declaration ({n_params} "
+                             f"parameters, {kern.n_states} states, at most {MAX_DIAG // 3} diagnostics)")
         x0c = np.array(controller.initial_state(), dtype=np.float64)
         if x0c.shape != (nc,):
             raise ValueError(f"{type(controller).__name__}.initial_state() has shape {x0c.shape}, want ({nc},)")
-        io = np.zeros(37 + 2 * nc)
+        io = np.zeros(19 + MAX_DIAG + 2 * nc)
         a = 7 + nc
         views = dict(io=io[:], x=io[1:7], xc=io[7:a], ref=io[a:a + 9], u=io[a + 9:a + 12],
                      dxc=io[a + 12:a + 12 + nc], diag=io[a + 12 + nc:])
         put = object.__setattr__
-        put(self, "_run", partial(k.controller_step_io, int(kind), C, io, np.zeros(_WORK)))
+        put(self, "_run", partial(step_for(kern.family), kern.index, C, io, np.zeros(Workspace.SIZE)))
         for name, view in views.items():
             put(self, f"_v_{name}", view)
         # __call__'s own views, never handed out: a caller reshaping a public view cannot break it
@@ -95,7 +81,8 @@ class ControllerStep:
         put(self, "_n_states", nc)
         x0c.setflags(write=False)
         put(self, "_initial_state", x0c)
-        put(self, "_diagnostic_names", DIAGNOSTICS[kind])
+        put(self, "_diagnostic_names", kern.diagnostics)
+        put(self, "_law", kern.name)
 
     def run(self) -> None:
         """Evaluate at the inputs in ``io``; results land in ``u``, ``dxc`` and ``diag``."""
@@ -135,8 +122,7 @@ class ControllerStep:
     u = property(attrgetter("_v_u"), doc="Wheel voltages (3,) [V], output.")
     dxc = property(attrgetter("_v_dxc"), doc="d/dt of the controller state (n_states,), output.")
     diag = property(attrgetter("_v_diag"), doc="Diagnostics (18,): diagnostic_names in order, 3 entries each.")
-    kind = property(lambda self: self._run.args[0], doc="The kernel's controller kind (kernels.SF, PURE, CE, "
-                    "ORACLE, PID).")
+    law = property(attrgetter("_law"), doc="The name of the compiled law it runs (its LawSpec's name).")
     n_states = property(attrgetter("_n_states"))
     initial_state = property(attrgetter("_initial_state"), doc="The controller's initial state (read-only).")
     diagnostic_names = property(attrgetter("_diagnostic_names"))

@@ -266,7 +266,7 @@ def simulate_batch(
         budget.refuse(f"keep_results for {n} runs", rows, "output_rows", "keep fewer runs or use a larger output_dt")
     options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run",
                "metrics_dt": metrics_dt}
-    kinds = {fp.ckind if fp is not None else None for _, fp, _, _ in prepared}
+    kinds = {fp.law.name if fp is not None else None for _, fp, _, _ in prepared}
     if None in kinds or len(kinds) != 1:
         if kernel in ("soa", "soa_fast"):
             raise ValueError(f"kernel = {kernel!r} needs runs of one controller kind with a compiled kernel on "
@@ -277,11 +277,12 @@ def simulate_batch(
         runs = [_one_by_one(j, plants[j], controllers[j], reference, X0[j], t_final, opts, seeds[j], keep_results)
                 for j in range(n)]
         return BatchResult(runs=tuple(runs), options=options)
-    chosen = _choose_kernel(kernel, mode, kinds.pop(), specs[0], keep_results)
+    kinds.pop()
+    chosen = _choose_kernel(kernel, mode, prepared[0][1].law, specs[0], keep_results)
     options["kernel"] = chosen
     if chosen != "scalar":
         runner = partial(_soa_chunk, fast=chosen == "soa_fast", ref=soa.reference_full(
-            prepared[0][1].rkind, prepared[0][1].R, specs[0].sample_time, specs[0].n_samples))
+            prepared[0][1].ref, prepared[0][1].R, specs[0].sample_time, specs[0].n_samples))
     else:
         runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
     runs = []
@@ -311,10 +312,10 @@ def runs_to_fill(kernel: str) -> int:
     return (L if kernel in ("soa", "soa_fast") else 1) * numba.get_num_threads()
 
 
-def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:
+def _choose_kernel(kernel: str, mode: str, law, spec, keep: bool) -> str:
     """The compiled loop a batch runs on; a kernel asked for by name that cannot serve it is a ValueError."""
     why = "the SoA kernel runs the sampled mode only" if mode != "sampled" else \
-        soa.unsupported(ckind, spec.limits.state)
+        soa.unsupported(law, spec.limits.state)
     if kernel == "auto":
         return "soa" if not why and not keep else "scalar"
     if kernel != "scalar" and why:
@@ -393,7 +394,7 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
         k1 = min(n + 1, k0 + numba_backend.CHUNK)
         noise = (np.stack([draw_noise(spec.noise, r, k1 - k0) for r in rngs]) if spec.noise is not None
                  else np.zeros((m, 0, 6)))
-        loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride, mstride,
+        fp0.loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride, mstride,
                                   spec.plant_substeps, u_lim, noise, fkind, fcoef, fstate, spec.limits.state,
                                   spec.limits.voltage, T, XR, XCR, U, D, rows, codes, tstop, acc,
                                   n * Ts - FINAL_WINDOW, SETTLE_TOL, bounds)
@@ -430,7 +431,7 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
     n, Ts = spec.n_samples, spec.sample_time
     mstride = spec.stride if metrics_dt is None else row_stride(metrics_dt, spec.t_final, Ts)
     acc, codes, tstop, rows, series = soa.run(
-        P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, bounds, Ts, n, spec.stride, spec.plant_substeps, spec.u_max,
+        P, fp0.law, C, fp0.ref, fp0.R, X, XC, bounds, Ts, n, spec.stride, spec.plant_substeps, spec.u_max,
         spec.limits.state, spec.limits.voltage, SETTLE_TOL, n * Ts - FINAL_WINDOW, mstride=mstride,
         velocity_filter=spec.velocity_filter, noise=spec.noise, rngs=rngs, series=keep, nd=fp0.n_diag, fast=fast,
         ref_full=ref)
@@ -460,14 +461,14 @@ def _continuous_chunk(idx, prepared, controllers, reference, specs, seeds, keep)
     u_lim = -1.0 if spec.u_max is None else spec.u_max
     lim = spec.limits
     while True:
-        loops.continuous_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, Y, F, CARRY, spec.t_final, spec.rtol,
+        fp0.loops.continuous_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, Y, F, CARRY, spec.t_final, spec.rtol,
                                      spec.atol, grid, u_lim, lim.state, lim.voltage, lim.min_step,
                                      lim.steps_per_second, numba_backend.STEPS_PER_CALL, T, Z, codes, tstop)
         if np.all((codes != Stop.OK) | (CARRY[:, loops.K_T] >= spec.t_final)):
             break
     rows = CARRY[:, loops.K_ROWS].astype(np.int64)
     U, D = np.zeros((m, T.shape[1], 3)), np.zeros((m, T.shape[1], fp0.n_diag))
-    loops.outputs_on_rows_batch(fp0.ckind, C, fp0.rkind, fp0.R, T, Z, rows, U, D)
+    fp0.loops.outputs_on_rows_batch(fp0.ckind, C, fp0.rkind, fp0.R, T, Z, rows, U, D)
     out = []
     for i, j in enumerate(idx):
         r = rows[i]

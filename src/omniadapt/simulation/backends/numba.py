@@ -13,7 +13,7 @@ import numpy as np
 from ..._interrupt import checkpoint
 from ...fast import loops
 from ...fast.encode import compiled_plant_refusal, robot_params
-from ...fast.registry import controller_kernel, reference_kernel
+from ...fast.registry import Kernel, controller_kernel, reference_kernel
 from ...plants.analytic import AnalyticPlant
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
@@ -25,14 +25,31 @@ STEPS_PER_CALL = 2_000  # accepted Dormand-Prince steps per compiled call
 
 @dataclass(frozen=True)
 class FastPlan:
-    """Encoded robot, controller and reference, ready for the kernels."""
+    """Encoded robot, controller and reference, ready for the loops made for their families."""
 
     P: np.ndarray
-    ckind: int
+    law: Kernel
     C: np.ndarray
-    rkind: int
+    ref: Kernel
     R: np.ndarray
-    diagnostics: tuple[str, ...]
+
+    @property
+    def ckind(self) -> int:
+        """The law's position in its family: what the loops' dispatch switches on."""
+        return self.law.index
+
+    @property
+    def rkind(self) -> int:
+        return self.ref.index
+
+    @property
+    def diagnostics(self) -> tuple[str, ...]:
+        return self.law.diagnostics
+
+    @property
+    def loops(self):
+        """The compiled loops of this law's and reference's families (fast.loops.loops_for)."""
+        return loops.loops_for(self.law.family, self.ref.family)
 
     @property
     def n_diag(self) -> int:
@@ -61,9 +78,8 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
     rkern, why = reference_kernel(reference)
     if rkern is None:
         return None, why
-    return FastPlan(P=_encoded(robot_params, plant.robot, memo), ckind=ckern.kind,
-                    C=_encoded(ckern.encode, controller, memo), rkind=rkern.kind,
-                    R=_encoded(rkern.encode, reference, memo), diagnostics=ckern.diagnostics), ""
+    return FastPlan(P=_encoded(robot_params, plant.robot, memo), law=ckern, C=_encoded(ckern.encode, controller, memo),
+                    ref=rkern, R=_encoded(rkern.encode, reference, memo)), ""
 
 
 def _encoded(encode, obj, memo: dict | None) -> np.ndarray:
@@ -89,7 +105,7 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
         checkpoint()
         k1 = min(n + 1, k0 + CHUNK)
         noise = draw_noise(spec.noise, rng, k1 - k0)
-        rows, code, t_stop = loops.sampled_chunk(
+        rows, code, t_stop = fp.loops.sampled_chunk(
             fp.P, fp.ckind, fp.C, fp.rkind, fp.R, x, xc, k0, k1, n, Ts, stride, stride, spec.plant_substeps, u_lim,
             noise, fkind, fcoef, fstate, spec.limits.state, spec.limits.voltage, T, X, XC, U, D, rows, np.zeros(0),
             0.0, 0.0, 0.0)
@@ -114,14 +130,14 @@ def run_continuous(fp: FastPlan, plant, controller, spec: RunSpec) -> RawRun:
     lim = spec.limits
     while True:
         checkpoint()
-        code, t_stop = loops.continuous_chunk(
+        code, t_stop = fp.loops.continuous_chunk(
             fp.P, fp.ckind, fp.C, fp.rkind, fp.R, y, f, carry, spec.t_final, spec.rtol, spec.atol, grid, u_lim,
             lim.state, lim.voltage, lim.min_step, lim.steps_per_second, STEPS_PER_CALL, T, Z)
         if code != Stop.OK or carry[loops.K_T] >= spec.t_final:
             break
     rows = int(carry[loops.K_ROWS])
     U, D = np.zeros((rows, 3)), np.zeros((rows, fp.n_diag))
-    loops.outputs_on_rows(fp.ckind, fp.C, fp.rkind, fp.R, T[:rows], Z[:rows], rows, U, D)
+    fp.loops.outputs_on_rows(fp.ckind, fp.C, fp.rkind, fp.R, T[:rows], Z[:rows], rows, U, D)
     stop = Stop(code)
     stats = {"rhs_evaluations": int(carry[loops.K_RHS]), "steps": int(carry[loops.K_STEPS])}
     if stop is Stop.BIG_U:  # the voltage that tripped, at a solver trial point

@@ -1,0 +1,199 @@
+"""How the compiled drivers reach a declared law or reference (omniadapt.lawspec) without naming it.
+
+A *family* is a constant string that lists declarations by name, with a digest of the modules that define their
+compiled functions: ``"singularity_free,pure_adaptive,...#3f2a..."``. A driver (a loop, ControllerStep, an SoA
+stage) is made by a factory for one family, which it holds as a closure constant; Numba sees the constant as a
+string literal, and the functions below are Numba overloads that turn it, at compile time, into calls of the
+declared functions: :func:`law_eval` and :func:`law_project` dispatch on the law's position in its family, which
+the runs pass at run time, so the laws of one family share one compiled loop; :func:`ref_eval` does the same for
+references. Numba keys a cached driver by its closure constants, so each family has its own cache entries, and an
+edit of a declaring module changes the digest and so recompiles its drivers.
+
+The package's own declarations form one family (one set of loops compiled for all of them); a declaration from
+outside the package forms its own.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import inspect
+
+from numba import njit, types
+from numba.core import errors
+from numba.extending import overload
+
+_SPECS: dict[str, object] = {}  # name -> LawSpec or ReferenceSpec of every family made
+_N_STATES: dict[str, int] = {}  # law name -> its state count (the class's STATE_NAMES)
+INLINE = dict(inline="always", error_model="numpy")
+
+
+def compiled(spec, attr: str):
+    """The function that ``spec.<attr>`` names in ``spec.module``, or None when the declaration has none."""
+    name = getattr(spec, attr)
+    return None if name is None else getattr(importlib.import_module(spec.module), name)
+
+
+@functools.cache
+def _module_digest(module: str) -> str:
+    return hashlib.sha256(inspect.getsource(importlib.import_module(module)).encode()).hexdigest()
+
+
+def family(specs, n_states: dict[str, int] | None = None) -> str:
+    """The family literal of ``specs`` (in order), registering them for the overloads below."""
+    digest = hashlib.sha256()
+    for spec in specs:
+        known = _SPECS.get(spec.name)
+        if known is not None and known != spec:
+            raise ValueError(f"two compiled declarations are named {spec.name!r}: {known} and {spec}")
+        _SPECS[spec.name] = spec
+        digest.update(repr(spec).encode() + _module_digest(spec.module).encode())
+    if n_states:
+        _N_STATES.update(n_states)
+    return ",".join(s.name for s in specs) + "#" + digest.hexdigest()[:16]
+
+
+def members(literal: str) -> list:
+    """The declarations of a family (or of a single law's literal ``name#digest``)."""
+    return [_SPECS[name] for name in literal.split("#")[0].split(",")]
+
+
+def n_states(name: str) -> int:
+    return _N_STATES[name]
+
+
+def literal(ty, what: str) -> str:
+    """The value of a string-literal type, or a TypingError: the drivers pass families as constants."""
+    if not isinstance(ty, types.StringLiteral):
+        raise errors.TypingError(f"{what} must be a constant string (a family literal of omniadapt.fast.dispatch)")
+    return ty.literal_value
+
+
+def generic(fn):
+    """``fn`` as a Numba overload, compiled once per literal value of its family arguments (and argument types).
+
+    A driver's body written once, whose calls of :func:`law_eval` and friends take the family arguments it was
+    given: a factory's closure calls it with its constants."""
+
+    def stub(*args):
+        raise NotImplementedError(f"{fn.__name__} runs inside compiled code only")
+
+    def typer(*args):
+        return fn
+
+    typer.__signature__ = stub.__signature__ = inspect.signature(fn)
+    stub.__name__, stub.__qualname__, stub.__doc__ = fn.__name__, fn.__qualname__, fn.__doc__
+    overload(stub, prefer_literal=True, jit_options=dict(error_model="numpy"))(typer)
+    return stub
+
+
+def _law_chain(fns, k=0):
+    f = fns[k]
+    K = k
+    if k == len(fns) - 1:
+        def ev(i, C, t, x, xc, ref, u, dxc, diag, w):
+            if i == K:
+                f(C, t, x, xc, ref, u, dxc, diag, w)
+            else:
+                raise ValueError("unknown controller index for this family")
+    else:
+        rest = _law_chain(fns, k + 1)
+
+        def ev(i, C, t, x, xc, ref, u, dxc, diag, w):
+            if i == K:
+                f(C, t, x, xc, ref, u, dxc, diag, w)
+            else:
+                rest(i, C, t, x, xc, ref, u, dxc, diag, w)
+    return njit(**INLINE)(ev)
+
+
+@njit(**INLINE)
+def _no_projection(C, xc):
+    pass
+
+
+def _project_chain(fns, k=0):
+    f = fns[k] if fns[k] is not None else _no_projection
+    K = k
+    if k == len(fns) - 1:
+        def pr(i, C, xc):
+            if i == K:
+                f(C, xc)
+    else:
+        rest = _project_chain(fns, k + 1)
+
+        def pr(i, C, xc):
+            if i == K:
+                f(C, xc)
+            else:
+                rest(i, C, xc)
+    return njit(**INLINE)(pr)
+
+
+def _ref_chain(fns, k=0):
+    f = fns[k]
+    K = k
+    if k == len(fns) - 1:
+        def ev(i, R, t, ref):
+            if i == K:
+                f(R, t, ref)
+            else:
+                raise ValueError("unknown reference index for this family")
+    else:
+        rest = _ref_chain(fns, k + 1)
+
+        def ev(i, R, t, ref):
+            if i == K:
+                f(R, t, ref)
+            else:
+                rest(i, R, t, ref)
+    return njit(**INLINE)(ev)
+
+
+def law_eval(family, i, C, t, x, xc, ref, u, dxc, diag, w):
+    """u, dxc and diag of law ``i`` of ``family``, as its class's ``evaluate`` (compiled code only)."""
+    raise NotImplementedError("law_eval runs inside compiled code only")
+
+
+@overload(law_eval, prefer_literal=True, jit_options=dict(error_model="numpy"))
+def _law_eval(family, i, C, t, x, xc, ref, u, dxc, diag, w):
+    chain = _law_chain([compiled(s, "law") for s in members(literal(family, "family"))])
+
+    def impl(family, i, C, t, x, xc, ref, u, dxc, diag, w):
+        chain(i, C, t, x, xc, ref, u, dxc, diag, w)
+
+    return impl
+
+
+def law_project(family, i, C, xc):
+    """The projection of law ``i`` of ``family`` after the sampled mode's Euler step (its class's
+    ``project_state``; nothing for a law without one)."""
+    raise NotImplementedError("law_project runs inside compiled code only")
+
+
+@overload(law_project, prefer_literal=True, inline="always", jit_options=dict(error_model="numpy"))
+def _law_project(family, i, C, xc):
+    chain = _project_chain([compiled(s, "project") for s in members(literal(family, "family"))])
+
+    def impl(family, i, C, xc):
+        chain(i, C, xc)
+
+    return impl
+
+
+def ref_eval(family, i, R, t, ref):
+    """ref (9) = [xi_d, xi_d_dot, xi_d_ddot] at t of reference ``i`` of ``family`` (compiled code only)."""
+    raise NotImplementedError("ref_eval runs inside compiled code only")
+
+
+@overload(ref_eval, prefer_literal=True, inline="always", jit_options=dict(error_model="numpy"))
+def _ref_eval(family, i, R, t, ref):
+    chain = _ref_chain([compiled(s, "evaluate") for s in members(literal(family, "family"))])
+
+    def impl(family, i, R, t, ref):
+        for k in range(9):
+            ref[k] = 0.0
+        chain(i, R, t, ref)
+
+    return impl
