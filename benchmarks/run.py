@@ -109,11 +109,12 @@ def solve_ivp_runs(robot, ctrl, horizon):
         return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], sig.u, robot), sig.dxc])
 
     fp, _ = plan(AnalyticPlant(robot), ctrl, ref, "continuous")
+    closed_rhs = _closed_rhs_for(fp)
     bufs = [np.empty(9), np.empty(3), np.empty(3), np.empty(10), np.zeros(18), np.zeros(64)]
 
     def rhs_compiled(t, z):
         out = np.empty_like(z)
-        loops._closed_rhs(fp.P, fp.ckind, fp.C, fp.rkind, fp.R, t, z, len(z) - 6, -1.0, 1e6, 1e6, out, *bufs)
+        closed_rhs(fp.ckind, fp.C, fp.rkind, fp.R, t, z, len(z) - 6, -1.0, 1e6, 1e6, out, *bufs)
         return out
 
     def numpy_rk45():
@@ -317,15 +318,31 @@ def batch_kernels(n_runs: int, reps: int, kernels=("scalar", "soa", "soa_fast"))
     return {kern: n_runs / statistics.median(t) for kern, t in times.items()}
 
 
+def _closed_rhs_for(fp):
+    """The continuous loop's right-hand side for fp's families, callable from Python (for solve_ivp)."""
+    from numba import njit
+
+    cf, rf = fp.law.family, fp.ref.family
+    P = fp.P
+
+    @njit(error_model="numpy")
+    def closed_rhs(ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
+        return loops._closed_rhs(cf, rf, P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u,
+                                 us, dxc, diag, w)
+
+    return closed_rhs
+
+
 def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[tuple[str, float]]:
     """CPU time per run and sample of each stage of the SoA kernel (one build, proposed law), from one block of
     L lanes called n_calls times in a compiled loop; the minimum over reps (the machine is shared)."""
     from numba import njit
 
-    from omniadapt.fast import soa
+    from omniadapt.controllers import adaptive_kernels as ak
+    from omniadapt.fast import dispatch, soa
     from omniadapt.fast.encode import robot_params
-    from omniadapt.fast.registry import controller_kernel
-    from omniadapt.fast.soa_layout import CCA, CL, RMEAS, ROK, RX, RXC, L
+    from omniadapt.fast.registry import controller_kernel, reference_kernel
+    from omniadapt.fast.soa_layout import RMEAS, ROK, RX, RXC, L
 
     mod = soa.step_module(fast)
     flags = dict(error_model="numpy", fastmath=mod.FASTMATH)
@@ -335,13 +352,15 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
     C = np.tile(kern.encode(ctrl), (L, 1))
     X = np.tile(PAPER_INITIAL_STATE, (L, 1)) + 0.05 * np.random.default_rng(1).normal(size=(L, 6))
     Bs = soa.blocks(1)  # 64-byte aligned, as the kernel's
-    soa.pack(Bs, P, soa.plant_derived(P), C, soa.derived(kern.kind, C), X, np.tile(ctrl.initial_state(), (L, 1)),
+    soa.pack(Bs, P, soa.plant_derived(P), C, soa.derived(kern, C), X, np.tile(ctrl.initial_state(), (L, 1)),
              np.ones(L), np.arange(L).reshape(1, L))
     B0 = Bs[0]
     B0[RMEAS * L:(RMEAS + 6) * L] = B0[RX * L:(RX + 6) * L]
     r = np.concatenate(paper_reference()(0.3))
-    sf_L, rk4_L, rows_L, commit_L = mod.sf_L, mod.rk4_L, mod.rows_L, mod.commit_adaptive_L
-    tracking, gamma_theta, lane_sf, heading_trig = mod._tracking, mod._gamma_theta, mod._sf, mod._heading_trig
+    name = dispatch.family([kern.spec])
+    sf_L, rk4_L, rows_L, commit_L = mod.controller_stage(name, False), mod.rk4_L, mod.rows_L, mod.commit_L
+    tracking, gamma_theta, lane_sf, heading_trig = (ak.tracking_lane, ak._gamma_theta, ak.singularity_free_lane,
+                                                    mod._heading_trig)
 
     @njit(**flags)
     def p_tracking(B, n, r):
@@ -349,7 +368,8 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
         for _ in range(n):
             heading_trig(B, L, RMEAS + 2)  # sin, cos of the measured heading, which _tracking reads
             for j in range(L):
-                out = tracking(B, j, RXC, CL, CCA, True, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+                out = tracking(B, j, ak.CLAM, RXC, ak.CL, ak.CCA, ak.RIR2, ak.RYS, r[0], r[1], r[2], r[3], r[4], r[5],
+                               r[6], r[7], r[8])
                 B[ROK * L + j] = out[9] + out[12]  # keep the results live
         return acc
 
@@ -378,17 +398,20 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
         for _ in range(n):
             rk4_L(B, True, -1.0, 1e-3, True)
 
+    NAME = name
+
     @njit(**flags)
     def p_rows_commit(B, n):
         k = 0
         for i in range(n):
             if i % 10 == 0:  # a recorded row every 10th sample, as at output_dt = 0.01 s
                 rows_L(B, 0.5, False, True, False, -1.0, 0.01, 90.0, 0.1, 0.2, 0.3)
-            k += commit_L(B, 0.0, 1e-3, 1e6)
+            k += commit_L(NAME, B, 0.0, 1e-3, 1e6)
         return k
 
     ref_tab = np.empty((100_001, 9))
-    kind_r, R = soa.k.REF_CIRCLE, np.array([0.5, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    circle = reference_kernel(paper_reference())[0]
+    R = np.array([0.5, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
     noise, ridx = np.zeros((1, 0, 6)), np.arange(L)
     cases = [("tracking and regressor Y theta_hat, Y^T S: (21)-(24)", lambda B: p_tracking(B, n_calls, r)),
              ("... with the control law (27)-(29) and a_hat_dot (30)", lambda B: p_law(B, n_calls, r)),
@@ -404,8 +427,8 @@ def soa_stage_profile(fast: bool, reps: int = 7, n_calls: int = 20_000) -> list[
         fn(B)  # compile
         best = min(_cpu(lambda fn=fn: fn(B0.copy())) for _ in range(reps))
         out.append((label, best / n_calls / L))
-    soa.reference_table(kind_r, R, 1e-3, 0, 100_001, ref_tab)
-    best = min(_cpu(lambda: soa.reference_table(kind_r, R, 1e-3, 0, 100_001, ref_tab)) for _ in range(reps))
+    soa.reference_table(circle, R, 1e-3, 0, 100_001, ref_tab)
+    best = min(_cpu(lambda: soa.reference_table(circle, R, 1e-3, 0, 100_001, ref_tab)) for _ in range(reps))
     out.append(("reference, tabulated once per batch (per run of a 256-run batch)", best / 100_001 / 256))
     return out
 

@@ -27,7 +27,7 @@ from omniadapt import registry
 from omniadapt.controllers.base import GEOMETRY_SLOTS, ControllerViews, Signals, geometry_values
 from omniadapt.fast import ControllerStep
 from omniadapt.fast.soa_layout import RC, RDIAG, RMEAS, RTH, RU, L
-from omniadapt.lawspec import Layout, LawSpec
+from omniadapt.lawspec import LawSpec, Layout
 from omniadapt.model import Geometry
 from omniadapt.model.kinematics import wheel_matrix
 

@@ -22,11 +22,10 @@ import numpy as np
 import pytest
 
 import omniadapt as oa
-from omniadapt.fast import soa
+from omniadapt.controllers.adaptive_kernels import RYS
+from omniadapt.fast import dispatch, soa
 from omniadapt.fast.encode import robot_params
 from omniadapt.fast.registry import controller_kernel, reference_kernel
-from omniadapt.controllers.adaptive_kernels import RYS
-from omniadapt.fast import dispatch
 from omniadapt.fast.soa_layout import BLOCK, RDIAG, RDXC, RMEAS, RTH, RTST, RU, RX, RXN, L
 from omniadapt.fast.vecmath import sincos_array
 from omniadapt.model import Geometry, Physics, Robot, forward_dynamics

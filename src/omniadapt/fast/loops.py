@@ -163,9 +163,9 @@ def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
 
 
 @generic
-def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind, fcoef,
-                  fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from,
-                  settle_tol, track_bound):
+def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind,
+                   fcoef, fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from,
+                   settle_tol, track_bound):
     """Samples k0 <= k < k1 (k1 <= n + 1) of the sampled-data loop, advancing x and xc in place.
 
     ``noise`` is (k1 - k0, 6) of scaled measurement noise, or (0, 6). ``fkind`` (FILTER_*), ``fcoef`` (gain, beta,
@@ -309,8 +309,8 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
     g, rows = int(carry[K_GRID]), int(carry[K_ROWS])
     if carry[K_STARTED] == 0.0:
         carry[K_STARTED] = 1.0
-        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, y, nc, u_max, lim_state, lim_volt, f, ref, u, us, dxc, diag,
-                           w)
+        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, y, nc, u_max, lim_state, lim_volt, f, ref, u, us, dxc,
+                           diag, w)
         carry[K_RHS] = 1.0
         if code != OK:
             carry[K_PEAK] = max(abs(u[0]), max(abs(u[1]), abs(u[2])))
@@ -381,8 +381,8 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
                 for j in range(6):
                     acc += K[j, i] * DP_B[j]
                 y_new[i] = y[i] + h * acc
-            code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t_new, y_new, nc, u_max, lim_state, lim_volt, K[6], ref, u,
-                               us, dxc, diag, w)
+            code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t_new, y_new, nc, u_max, lim_state, lim_volt, K[6], ref,
+                               u, us, dxc, diag, w)
             n_rhs += 1
             if code != OK:
                 t_stop, failed = t_new, True
