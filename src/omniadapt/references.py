@@ -27,6 +27,11 @@ PAPER_INITIAL_STATE.setflags(write=False)
 class _Reference:
     kind: str = ""
 
+    @classmethod
+    def example(cls):
+        """An instance for tests that run every registered kind: the defaults."""
+        return cls()
+
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(xi_d, xi_d_dot, xi_d_ddot) at the times ``t``, each of shape (len(t), 3)."""
         raise NotImplementedError

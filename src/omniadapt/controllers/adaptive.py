@@ -90,6 +90,14 @@ class AdaptiveLaw(ControllerViews):
         """True if any robust adaptation option is on (False: the paper's update laws (30))."""
         return self._modified
 
+    @classmethod
+    def example(cls):
+        """An instance for tests that run every registered kind: Section IV's geometry and gains."""
+        from ..model import paper_robot
+        from .paper import paper_gains
+
+        return cls(paper_robot().geometry, paper_gains())
+
     def initial_state(self) -> np.ndarray:
         return np.concatenate([self.gains.theta_hat0, self.gains.a_hat0])
 

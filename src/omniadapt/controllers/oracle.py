@@ -65,6 +65,13 @@ class ComputedTorqueOracle(ControllerViews):
         object.__setattr__(self, "Lam", spd_matrix("Lam", self.Lam, 3))
         object.__setattr__(self, "k_s", positive_scalar("k_s", self.k_s))
 
+    @classmethod
+    def example(cls):
+        """An instance for tests that run every registered kind: Section IV's robot, a diagonal Lambda."""
+        from ..model import paper_robot
+
+        return cls(true_robot=paper_robot(), Lam=np.array([2.0, 1.0, 3.0]), k_s=2.0)
+
     def initial_state(self) -> np.ndarray:
         return np.zeros(0)
 

@@ -104,6 +104,13 @@ class InverseKinematicsPID(ControllerViews):
                 raise ValueError(f"{name} = {value!r}: must be > 0")
             object.__setattr__(self, name, value)
 
+    @classmethod
+    def example(cls):
+        """An instance for tests that run every registered kind: Section IV's geometry, a derivative term."""
+        from ..model import paper_robot
+
+        return cls(paper_robot().geometry, kd=0.3)
+
     def initial_state(self) -> np.ndarray:
         return np.zeros(6)
 

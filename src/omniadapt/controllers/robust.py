@@ -1,6 +1,7 @@
 """Robust adaptation (ERRATA 15): the dead zone, projection onto parameter boxes and leakage, as options of the
 three adaptive laws. This module is the one place that defines what the options mean; the NumPy laws
-(controllers/adaptive.py) call these functions and the compiled kernel (fast/kernels._robust_rates) mirrors them.
+(controllers/adaptive.py) call these functions and their compiled forms (controllers/adaptive_kernels.py)
+mirror them.
 
 Each option is off by default, so the paper's law is unchanged bit for bit; any combination is allowed.
 
