@@ -27,7 +27,7 @@ attempts = [
     lambda: setattr(s, "x", np.zeros(1)),
     lambda: setattr(s, "C", np.zeros(1)),
     lambda: setattr(s, "work", np.zeros(1)),
-    lambda: setattr(s, "kind", 4),
+    lambda: setattr(s, "law", "pid"),
     lambda: delattr(s, "io"),
     lambda: s.io.resize(3, refcheck=False),
     lambda: s.C.__setitem__(0, 1e300),
@@ -62,7 +62,7 @@ def test_rebinding_a_buffer_says_how_to_write_into_it():
                                              r"\(step.io\[:\] = \.\.\.\)"):
         s.io = np.zeros(3)
     with pytest.raises(AttributeError, match="fixed at construction"):
-        s.kind = 0
+        s.law = "pid"
     with pytest.raises(AttributeError, match="no attribute 'xs' to set"):
         s.xs = np.zeros(6)  # a typo must not silently create an attribute
 
@@ -132,7 +132,7 @@ def test_no_attribute_holds_what_the_kernel_reads():
             object.__setattr__(s, name, np.zeros(3))
     s.run()
     np.testing.assert_array_equal(s.u, u)
-    assert s.C.shape == (s.C.size,) and s.work.size > 0 and s.kind == step_module.k.SF
+    assert s.C.shape == (s.C.size,) and s.work.size > 0 and s.law == "singularity_free"
 
 
 @pytest.mark.parametrize(("args", "match"), [

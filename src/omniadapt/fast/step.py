@@ -7,6 +7,7 @@ from operator import attrgetter
 
 import numpy as np
 
+from .encode import controller_params
 from .kernels import MAX_DIAG
 from .layout import Workspace
 from .loops import step_for
@@ -55,16 +56,20 @@ class ControllerStep:
                  *(f"_v_{name}" for name in _BUFFERS))
 
     def __init__(self, controller) -> None:
-        kern, why = controller_kernel(controller)
-        if kern is None:
-            raise ValueError(f"no compiled kernel for {type(controller).__name__}: {why}")
-        C = np.ascontiguousarray(kern.encode(controller), dtype=np.float64)
+        enc = controller_params(controller)
+        if enc is None:
+            raise ValueError(f"no compiled kernel for {type(controller).__name__}: {controller_kernel(controller)[1]}")
+        kern, C = enc
+        C = np.ascontiguousarray(C, dtype=np.float64)
         nc = int(controller.n_states)
         n_params = kern.spec.params().size
-        if C.shape != (n_params,) or nc != kern.n_states or 3 * len(kern.diagnostics) > MAX_DIAG:
-            raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape}, n_states {nc} "
-                             f"and {len(kern.diagnostics)} diagnostics do not match its declaration ({n_params} "
-                             f"parameters, {kern.n_states} states, at most {MAX_DIAG // 3} diagnostics)")
+        if C.shape != (n_params,) or nc != kern.n_states:
+            raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape} and n_states "
+                             f"{nc} do not match the kernel's layout ({n_params} parameters, {kern.n_states} states "
+                             "in its declaration)")  # a bug in its encoder, never the user's
+        if 3 * len(kern.diagnostics) > MAX_DIAG:
+            raise ValueError(f"{type(controller).__name__} has {len(kern.diagnostics)} diagnostics: a compiled law "
+                             f"writes at most {MAX_DIAG // 3}")
         x0c = np.array(controller.initial_state(), dtype=np.float64)
         if x0c.shape != (nc,):
             raise ValueError(f"{type(controller).__name__}.initial_state() has shape {x0c.shape}, want ({nc},)")
