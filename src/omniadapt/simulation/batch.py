@@ -253,10 +253,10 @@ def simulate_batch(
     memo: dict = {}  # one encoding per distinct robot, controller and reference object of the batch
     prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto", memo)
                 for j in range(n)]
-    specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
+    specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j].plan is None,
                        **opts) for j in range(n)]
-    for (plant, *_), spec in zip(prepared, specs, strict=True):
-        check_plant(plant, spec)
+    for prep, spec in zip(prepared, specs, strict=True):
+        check_plant(prep.plant, spec)
     if metrics_dt is not None:
         metrics_dt = positive_scalar("metrics_dt", metrics_dt)
         if mode != "sampled":
@@ -266,7 +266,7 @@ def simulate_batch(
         budget.refuse(f"keep_results for {n} runs", rows, "output_rows", "keep fewer runs or use a larger output_dt")
     options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run",
                "metrics_dt": metrics_dt}
-    kinds = {fp.law.name if fp is not None else None for _, fp, _, _ in prepared}
+    kinds = {p.plan.law.name if p.plan is not None else None for p in prepared}
     if None in kinds or len(kinds) != 1:
         if kernel in ("soa", "soa_fast"):
             raise ValueError(f"kernel = {kernel!r} needs runs of one controller kind with a compiled kernel on "
@@ -278,11 +278,11 @@ def simulate_batch(
                 for j in range(n)]
         return BatchResult(runs=tuple(runs), options=options)
     kinds.pop()
-    chosen = _choose_kernel(kernel, mode, prepared[0][1].law, specs[0], keep_results)
+    chosen = _choose_kernel(kernel, mode, prepared[0].plan.law, specs[0], keep_results)
     options["kernel"] = chosen
     if chosen != "scalar":
         runner = partial(_soa_chunk, fast=chosen == "soa_fast", ref=soa.reference_full(
-            prepared[0][1].ref, prepared[0][1].R, specs[0].sample_time, specs[0].n_samples))
+            prepared[0].plan.ref, prepared[0].plan.R, specs[0].sample_time, specs[0].n_samples))
     else:
         runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
     runs = []
@@ -366,17 +366,17 @@ def _kept_result(j, prepared, controllers, reference, specs, code: int, t_stop: 
     """The SimResult of run j from the rows a compiled sampled loop recorded."""
     stats = {"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[-1])))} if code == Stop.BIG_U else {})}
     raw = RawRun(t=T, x=X, xc=XC, stop=Stop(int(code)), t_stop=None if code == Stop.OK else float(t_stop),
-                 u_cmd=U, diag=prepared[j][1].diag_dict(D), stats=stats)
-    return assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+                 u_cmd=U, diag=prepared[j].plan.diag_dict(D), stats=stats)
+    return assemble(prepared[j].plant, controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
 
 
 def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metrics_dt=None):
     """Runs ``idx`` on the compiled sampled loop, in parallel, CHUNK samples per call."""
-    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
+    m, fp0, spec = len(idx), prepared[idx[0]].plan, specs[idx[0]]
     n, stride, Ts = spec.n_samples, spec.stride, spec.sample_time
     mstride = stride if metrics_dt is None else row_stride(metrics_dt, spec.t_final, Ts)
-    P = np.array([prepared[j][1].P for j in idx])
-    C = np.array([prepared[j][1].C for j in idx])
+    P = np.array([prepared[j].plan.P for j in idx])
+    C = np.array([prepared[j].plan.C for j in idx])
     X = np.array([specs[j].x0 for j in idx])
     XC = np.array([controllers[j].initial_state() for j in idx], dtype=float).reshape(m, -1)
     nc = XC.shape[1]
@@ -387,7 +387,7 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
     acc = np.array([loops.new_accumulator() for _ in idx])
     bounds = _bounds(idx, specs, reference)
     rngs = [np.random.default_rng(seeds[j]) if spec.noise is not None else None for j in idx]
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = numba_backend.u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros((m, loops.N_FILTER))
     for k0 in range(0, n + 1, numba_backend.CHUNK):
@@ -421,9 +421,9 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
     The metrics are the kernel's accumulator with or without ``keep``, so a run replayed alone gives the same
     metrics to the last bit; with ``keep`` the result also holds the series (its own .metrics() agrees to
     round-off)."""
-    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
-    P = np.array([prepared[j][1].P for j in idx])
-    C = np.array([prepared[j][1].C for j in idx])
+    m, fp0, spec = len(idx), prepared[idx[0]].plan, specs[idx[0]]
+    P = np.array([prepared[j].plan.P for j in idx])
+    C = np.array([prepared[j].plan.C for j in idx])
     X = np.array([specs[j].x0 for j in idx])
     XC = np.array([controllers[j].initial_state() for j in idx], dtype=float).reshape(m, -1)
     bounds = _bounds(idx, specs, reference)
@@ -450,15 +450,15 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
 
 def _continuous_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
     """Runs ``idx`` on the compiled continuous loop, in parallel, STEPS_PER_CALL steps per call."""
-    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
+    m, fp0, spec = len(idx), prepared[idx[0]].plan, specs[idx[0]]
     grid = spec.grid()
-    P = np.array([prepared[j][1].P for j in idx])
-    C = np.array([prepared[j][1].C for j in idx])
+    P = np.array([prepared[j].plan.P for j in idx])
+    C = np.array([prepared[j].plan.C for j in idx])
     Y = np.array([np.concatenate([specs[j].x0, controllers[j].initial_state()]) for j in idx], dtype=float)
     F, CARRY = np.zeros_like(Y), np.zeros((m, loops.N_CARRY))
     T, Z = np.zeros((m, len(grid) + 1)), np.zeros((m, len(grid) + 1, Y.shape[1]))
     codes, tstop = np.zeros(m, np.int64), np.zeros(m)
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = numba_backend.u_limit(spec.u_max)
     lim = spec.limits
     while True:
         fp0.loops.continuous_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, Y, F, CARRY, spec.t_final, spec.rtol,
@@ -477,8 +477,8 @@ def _continuous_chunk(idx, prepared, controllers, reference, specs, seeds, keep)
             stats["peak_voltage"] = float(CARRY[i, loops.K_PEAK])
         raw = RawRun(t=T[i, :r], x=Z[i, :r, :6], xc=Z[i, :r, 6:], stop=Stop(int(codes[i])),
                      t_stop=None if codes[i] == Stop.OK else float(tstop[i]), u_cmd=U[i, :r],
-                     diag=prepared[j][1].diag_dict(D[i, :r]), stats=stats)
-        res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+                     diag=prepared[j].plan.diag_dict(D[i, :r]), stats=stats)
+        res = assemble(prepared[j].plant, controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
         out.append(BatchRun(index=j, status=res.status, message=res.message, diverged_at=res.diverged_at,
                             metrics=res.metrics(), result=res if keep else None))
     return out

@@ -6,6 +6,7 @@ assembles the one immutable :class:`SimResult` from the backend's :class:`RawRun
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -115,7 +116,8 @@ def simulate(
         With ``status`` "ok", "diverged" or "lost_track" (and ``diverged_at``, ``message``); what was computed up
         to a divergence is kept.
     """
-    plant, fp, backend, reason = prepare(plant, controller, reference, mode, method, plant_substeps, backend)
+    prep = prepare(plant, controller, reference, mode, method, plant_substeps, backend)
+    plant, fp, backend, reason = prep.plant, prep.plan, prep.backend, prep.reason
     spec = check_run(x0, t_final, mode=mode, sample_time=sample_time, method=method, rtol=rtol, atol=atol,
                      output_dt=output_dt, u_max=u_max, noise_std=noise_std, rng=rng, plant_substeps=plant_substeps,
                      limits=limits, budget=budget, numpy_path=fp is None, velocity_filter=velocity_filter)
@@ -146,9 +148,20 @@ def simulate(
     return assemble(plant, controller, reference, spec, options, raw, backend, reason)
 
 
-def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None):
-    """Check the objects of a run and pick the backend: (plant, FastPlan or None, backend name, reason); ``memo``
-    as in :func:`omniadapt.simulation.backends.numba.plan`."""
+@dataclass(frozen=True)
+class Prepared:
+    """What :func:`prepare` decided for one run: the plant (a Robot made an AnalyticPlant), the compiled plan
+    (None: the NumPy path), the backend's name and why the compiled path does not run it ("" when it does)."""
+
+    plant: Any
+    plan: Any
+    backend: str
+    reason: str
+
+
+def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None) -> Prepared:
+    """Check the objects of a run and pick the backend; ``memo`` as in
+    :func:`omniadapt.simulation.backends.numba.plan`."""
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'auto', 'numba' or 'numpy'")
     check_controller(controller)
@@ -160,11 +173,11 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
     except ValueError as exc:
         raise ValueError(str(exc)) from None
     if backend == "numpy":
-        return plant, None, "numpy", ""
+        return Prepared(plant, None, "numpy", "")
     fp, reason = numba_backend.plan(plant, controller, reference, mode, method, memo)
     if fp is None and backend == "numba":
         raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
-    return plant, fp, ("numba" if fp is not None else "numpy"), reason
+    return Prepared(plant, fp, "numba" if fp is not None else "numpy", reason)
 
 
 def check_controller(controller) -> None:

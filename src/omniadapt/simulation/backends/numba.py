@@ -82,6 +82,11 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
                     ref=rkern, R=_encoded(rkern.encode, reference, memo)), ""
 
 
+def u_limit(u_max: float | None) -> float:
+    """The compiled loops' saturation argument: u_max, or -1 for none (they saturate only at a limit > 0)."""
+    return -1.0 if u_max is None else float(u_max)
+
+
 def _encoded(encode, obj, memo: dict | None) -> np.ndarray:
     if memo is None:
         return encode(obj)
@@ -97,7 +102,7 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
     x, xc = spec.x0.copy(), controller.initial_state().astype(float)
     T, X = np.zeros(n_rows), np.zeros((n_rows, 6))
     XC, U, D = np.zeros((n_rows, len(xc))), np.zeros((n_rows, 3)), np.zeros((n_rows, fp.n_diag))
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros(loops.N_FILTER)
     rows, code, t_stop = 0, Stop.OK, None
@@ -126,7 +131,7 @@ def run_continuous(fp: FastPlan, plant, controller, spec: RunSpec) -> RawRun:
     carry = np.zeros(loops.N_CARRY)
     n = len(grid) + 1  # room for the last accepted state of a diverged run
     T, Z = np.zeros(n), np.zeros((n, len(y)))
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = u_limit(spec.u_max)
     lim = spec.limits
     while True:
         checkpoint()
