@@ -3,7 +3,8 @@ kind is tested here through its class's ``example()`` without anyone editing a l
 
 Tolerances. One evaluation: the compiled forms compute sin(theta + alpha_i) by the addition formula and sums in
 another order, a few ulps of the largest term, so 1e-10 relative (as tests/test_fast_equivalence.py). Short
-closed loops (0.05 s) carry that round-off through time constants of ~0.1 s: 1e-8 sampled; in continuous mode a
+closed loops (0.03 s: the pure adaptive law, sampled at 1 kHz, grows round-off ~1e4-fold per 10 ms after that, as
+tests/test_fast_equivalence.py notes) carry that round-off: 1e-8 sampled; in continuous mode a
 law that switches (a projection, a clip) may take its switch on values that differ by round-off, which parts the
 step sequences to the solver's accuracy, so 1e-5 there. The SoA kernel's IEEE build equals its one-lane twin bit
 for bit, and a run of a batch replays alone bit for bit (tests/test_soa.py explains why).
@@ -64,7 +65,7 @@ def test_controller_step_matches_evaluate(name, rng):
 @pytest.mark.parametrize("mode", ["sampled", "continuous"])
 def test_simulate_compiled_matches_numpy(name, mode):
     ctrl = example(name)
-    kw = dict(mode=mode, t_final=0.05, output_dt=0.001)
+    kw = dict(mode=mode, t_final=0.03, output_dt=0.001)
     fast = oa.simulate(ROBOT, ctrl, REF, X0, backend="numba", **kw)
     ref = oa.simulate(ROBOT, ctrl, REF, X0, backend="numpy", **kw)
     assert fast.backend == "numba" and fast.status == ref.status
@@ -115,8 +116,8 @@ def test_soa_ieee_build_equals_its_one_lane_twin(name):
 def test_soa_runs_replay_alone_and_match_numpy(name):
     ctrl = example(name)
     robots = _robots(3)
-    batch = oa.simulate_batch(robots, ctrl, REF, X0, 0.05, kernel="soa")
-    alone = oa.simulate_batch([robots[1]], ctrl, REF, X0, 0.05, kernel="soa")[0]
+    batch = oa.simulate_batch(robots, ctrl, REF, X0, 0.03, kernel="soa")
+    alone = oa.simulate_batch([robots[1]], ctrl, REF, X0, 0.03, kernel="soa")[0]
     assert batch[1].kernel == alone.kernel == "soa" and alone.metrics == batch[1].metrics
-    numpy = oa.simulate(robots[1], ctrl, REF, X0, 0.05, backend="numpy").metrics()
+    numpy = oa.simulate(robots[1], ctrl, REF, X0, 0.03, backend="numpy").metrics()
     close(batch[1].metrics.rms_error, numpy.rms_error, 1e-8)
