@@ -119,5 +119,5 @@ def test_soa_runs_replay_alone_and_match_numpy(name):
     batch = oa.simulate_batch(robots, ctrl, REF, X0, 0.03, kernel="soa")
     alone = oa.simulate_batch([robots[1]], ctrl, REF, X0, 0.03, kernel="soa")[0]
     assert batch[1].kernel == alone.kernel == "soa" and alone.metrics == batch[1].metrics
-    numpy = oa.simulate(robots[1], ctrl, REF, X0, 0.03, backend="numpy").metrics()
+    numpy = oa.simulate(robots[1], ctrl, REF, X0, 0.03, mode="sampled", backend="numpy").metrics()
     close(batch[1].metrics.rms_error, numpy.rms_error, 1e-8)

@@ -155,7 +155,7 @@ def test_simulate_batch_runs_it_on_the_soa_kernel_and_replays_alone():
     for j, robot in enumerate(robots):
         alone = oa.simulate_batch([robot], CTRL, REF, X0, 0.5, kernel="soa")[0]
         assert alone.metrics == soa[j].metrics  # bit for bit, one lane of a fresh block
-        one = oa.simulate(robot, CTRL, REF, X0, 0.5, backend="numpy").metrics()
+        one = oa.simulate(robot, CTRL, REF, X0, 0.5, mode="sampled", backend="numpy").metrics()
         close(soa[j].metrics.rms_error, one.rms_error, 1e-9)
         close(scalar[j].metrics.rms_error, one.rms_error, 1e-9)
 
