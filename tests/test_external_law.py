@@ -109,7 +109,7 @@ class SlidingPD(ControllerViews):
 def registered():
     """The kind, registered for this file's tests only (other files list the package's kinds)."""
     registry.register_controller("sliding_pd", keys={"lam": "number", "k_d": "number"},
-                                 build=lambda cls, p, robot: cls(robot.geometry, **p), kernel=LAW)(SlidingPD)
+                                 build=lambda cls, params, robot: cls(robot.geometry, **params), kernel=LAW)(SlidingPD)
     yield
     del registry.CONTROLLERS["sliding_pd"]
 

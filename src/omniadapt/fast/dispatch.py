@@ -88,23 +88,45 @@ def generic(fn):
     return stub
 
 
-def _law_chain(fns, k=0):
-    f = fns[k]
-    K = k
-    if k == len(fns) - 1:
-        def ev(i, C, t, x, xc, ref, u, dxc, diag, w):
-            if i == K:
-                f(C, t, x, xc, ref, u, dxc, diag, w)
-            else:
-                raise ValueError("unknown controller index for this family")
-    else:
-        rest = _law_chain(fns, k + 1)
+MAX_FAMILY = 8  # declarations per family: the dispatch is one flat if-chain of this many branches
 
-        def ev(i, C, t, x, xc, ref, u, dxc, diag, w):
-            if i == K:
-                f(C, t, x, xc, ref, u, dxc, diag, w)
-            else:
-                rest(i, C, t, x, xc, ref, u, dxc, diag, w)
+
+def _padded(fns, missing):
+    """``fns`` padded to MAX_FAMILY with ``missing``: a flat chain inlines each branch once (a nested chain would
+    inline each level into the one above, and Numba's inlining is superlinear in the size it inlines into)."""
+    if len(fns) > MAX_FAMILY:
+        raise ValueError(f"a family holds at most {MAX_FAMILY} declarations, got {len(fns)}")
+    return [f if f is not None else missing for f in fns] + [missing] * (MAX_FAMILY - len(fns))
+
+
+@njit(**INLINE)
+def _unknown_law(C, t, x, xc, ref, u, dxc, diag, w):
+    raise ValueError("unknown controller index for this family")
+
+
+def _law_chain(fns):
+    f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _unknown_law)
+
+    def ev(i, C, t, x, xc, ref, u, dxc, diag, w):
+        if i == 0:
+            f0(C, t, x, xc, ref, u, dxc, diag, w)
+        elif i == 1:
+            f1(C, t, x, xc, ref, u, dxc, diag, w)
+        elif i == 2:
+            f2(C, t, x, xc, ref, u, dxc, diag, w)
+        elif i == 3:
+            f3(C, t, x, xc, ref, u, dxc, diag, w)
+        elif i == 4:
+            f4(C, t, x, xc, ref, u, dxc, diag, w)
+        elif i == 5:
+            f5(C, t, x, xc, ref, u, dxc, diag, w)
+        elif i == 6:
+            f6(C, t, x, xc, ref, u, dxc, diag, w)
+        elif i == 7:
+            f7(C, t, x, xc, ref, u, dxc, diag, w)
+        else:
+            raise ValueError("unknown controller index for this family")
+
     return njit(**INLINE)(ev)
 
 
@@ -113,41 +135,58 @@ def _no_projection(C, xc):
     pass
 
 
-def _project_chain(fns, k=0):
-    f = fns[k] if fns[k] is not None else _no_projection
-    K = k
-    if k == len(fns) - 1:
-        def pr(i, C, xc):
-            if i == K:
-                f(C, xc)
-    else:
-        rest = _project_chain(fns, k + 1)
+def _project_chain(fns):
+    f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _no_projection)
 
-        def pr(i, C, xc):
-            if i == K:
-                f(C, xc)
-            else:
-                rest(i, C, xc)
+    def pr(i, C, xc):
+        if i == 0:
+            f0(C, xc)
+        elif i == 1:
+            f1(C, xc)
+        elif i == 2:
+            f2(C, xc)
+        elif i == 3:
+            f3(C, xc)
+        elif i == 4:
+            f4(C, xc)
+        elif i == 5:
+            f5(C, xc)
+        elif i == 6:
+            f6(C, xc)
+        elif i == 7:
+            f7(C, xc)
+
     return njit(**INLINE)(pr)
 
 
-def _ref_chain(fns, k=0):
-    f = fns[k]
-    K = k
-    if k == len(fns) - 1:
-        def ev(i, R, t, ref):
-            if i == K:
-                f(R, t, ref)
-            else:
-                raise ValueError("unknown reference index for this family")
-    else:
-        rest = _ref_chain(fns, k + 1)
+@njit(**INLINE)
+def _unknown_reference(R, t, ref):
+    raise ValueError("unknown reference index for this family")
 
-        def ev(i, R, t, ref):
-            if i == K:
-                f(R, t, ref)
-            else:
-                rest(i, R, t, ref)
+
+def _ref_chain(fns):
+    f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _unknown_reference)
+
+    def ev(i, R, t, ref):
+        if i == 0:
+            f0(R, t, ref)
+        elif i == 1:
+            f1(R, t, ref)
+        elif i == 2:
+            f2(R, t, ref)
+        elif i == 3:
+            f3(R, t, ref)
+        elif i == 4:
+            f4(R, t, ref)
+        elif i == 5:
+            f5(R, t, ref)
+        elif i == 6:
+            f6(R, t, ref)
+        elif i == 7:
+            f7(R, t, ref)
+        else:
+            raise ValueError("unknown reference index for this family")
+
     return njit(**INLINE)(ev)
 
 
