@@ -1,7 +1,7 @@
 """How the compiled drivers reach a declared law or reference (omniadapt.lawspec) without naming it.
 
 A *family* is a constant string that lists declarations by name, with a digest of the modules that define their
-compiled functions: ``"singularity_free,pure_adaptive,...#3f2a..."``. A driver (a loop, ControllerStep, an SoA
+compiled functions: ``"law_a,law_b,...#3f2a..."``. A driver (a loop, ControllerStep, an SoA
 stage) is made by a factory for one family, which it holds as a closure constant; Numba sees the constant as a
 string literal, and the functions below are Numba overloads that turn it, at compile time, into calls of the
 declared functions: :func:`law_eval` and :func:`law_project` dispatch on the law's position in its family, which

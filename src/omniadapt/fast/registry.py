@@ -53,7 +53,7 @@ def _family_of(names: tuple[str, ...], what: str) -> str:
     entries = {e.kernel.name: e for e in _entries(registry.CONTROLLERS if what == "controller" else
                                                   registry.REFERENCES)}
     specs = []
-    for name in names:  # one spec per name (RotatingCircle and Circle share one)
+    for name in names:  # one spec per name (two classes may share one declaration)
         if entries[name].kernel not in specs:
             specs.append(entries[name].kernel)
     states = {s.name: len(entries[s.name].cls.STATE_NAMES) for s in specs} if what == "controller" else None

@@ -213,7 +213,7 @@ def simulate_batch(
         process, so it replays alone. "soa_fast" is its fastmath build (fused multiply-adds, reciprocals), ~10 %
         faster again, but its last bits depend on how it was compiled (a fresh compile and a cached one differ by
         an ulp here and there), so it replays exactly only within one process. "auto" takes "soa" for sampled
-        batches without ``keep_results`` that it serves (the adaptive laws and the oracle), else "scalar".
+        batches without ``keep_results`` that it serves (laws with a lane form), else "scalar".
 
     Returns
     -------
