@@ -24,6 +24,8 @@ from numba import njit, types
 from numba.core import errors
 from numba.extending import overload
 
+from .wide import inline_into_callers
+
 _SPECS: dict[str, object] = {}  # name -> LawSpec or ReferenceSpec of every family made
 _N_STATES: dict[str, int] = {}  # law name -> its state count (the class's STATE_NAMES)
 INLINE = dict(inline="always", error_model="numpy")
@@ -104,7 +106,13 @@ def _unknown_law(C, t, x, xc, ref, u, dxc, diag, w):
     raise ValueError("unknown controller index for this family")
 
 
-def _law_chain(fns):
+@functools.cache
+def _law_chain(family: str):
+    """The dispatch of ``family``'s laws as one compiled function (not inlined), made once per family: a Numba
+    overload's implementation is compiled again for every set of caller flags (its cache key holds them), so an
+    implementation holding the laws themselves was compiled anew for ControllerStep, each loop and each parallel
+    batch, where a dispatcher compiles once per signature for all of them."""
+    fns = [compiled(s, "law") for s in members(family)]
     f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _unknown_law)
 
     def ev(i, C, t, x, xc, ref, u, dxc, diag, w):
@@ -127,7 +135,7 @@ def _law_chain(fns):
         else:
             raise ValueError("unknown controller index for this family")
 
-    return njit(**INLINE)(ev)
+    return njit(error_model="numpy", fastmath=False)(ev)  # fastmath set: a caller's flags are not inherited
 
 
 @njit(**INLINE)
@@ -135,10 +143,13 @@ def _no_projection(C, xc):
     pass
 
 
-def _project_chain(fns):
-    f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _no_projection)
+@functools.cache
+def _project_chain(family: str):
+    """As :func:`_law_chain`, but marked for LLVM to inline it into each caller (the loops call it every sample)."""
+    f0, f1, f2, f3, f4, f5, f6, f7 = _padded([compiled(s, "project") for s in members(family)], _no_projection)
 
     def pr(i, C, xc):
+        inline_into_callers()
         if i == 0:
             f0(C, xc)
         elif i == 1:
@@ -156,7 +167,7 @@ def _project_chain(fns):
         elif i == 7:
             f7(C, xc)
 
-    return njit(**INLINE)(pr)
+    return njit(error_model="numpy", fastmath=False)(pr)
 
 
 @njit(**INLINE)
@@ -164,10 +175,14 @@ def _unknown_reference(R, t, ref):
     raise ValueError("unknown reference index for this family")
 
 
-def _ref_chain(fns):
-    f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _unknown_reference)
+@functools.cache
+def _ref_chain(family: str):
+    """As :func:`_project_chain`, for references."""
+    f0, f1, f2, f3, f4, f5, f6, f7 = _padded([compiled(s, "evaluate") for s in members(family)],
+                                             _unknown_reference)
 
     def ev(i, R, t, ref):
+        inline_into_callers()
         if i == 0:
             f0(R, t, ref)
         elif i == 1:
@@ -187,7 +202,7 @@ def _ref_chain(fns):
         else:
             raise ValueError("unknown reference index for this family")
 
-    return njit(**INLINE)(ev)
+    return njit(error_model="numpy", fastmath=False)(ev)
 
 
 def law_eval(family, i, C, t, x, xc, ref, u, dxc, diag, w):
@@ -197,7 +212,7 @@ def law_eval(family, i, C, t, x, xc, ref, u, dxc, diag, w):
 
 @overload(law_eval, prefer_literal=True, jit_options=dict(error_model="numpy"))
 def _law_eval(family, i, C, t, x, xc, ref, u, dxc, diag, w):
-    chain = _law_chain([compiled(s, "law") for s in members(literal(family, "family"))])
+    chain = _law_chain(literal(family, "family"))
 
     def impl(family, i, C, t, x, xc, ref, u, dxc, diag, w):
         chain(i, C, t, x, xc, ref, u, dxc, diag, w)
@@ -213,7 +228,7 @@ def law_project(family, i, C, xc):
 
 @overload(law_project, prefer_literal=True, inline="always", jit_options=dict(error_model="numpy"))
 def _law_project(family, i, C, xc):
-    chain = _project_chain([compiled(s, "project") for s in members(literal(family, "family"))])
+    chain = _project_chain(literal(family, "family"))
 
     def impl(family, i, C, xc):
         chain(i, C, xc)
@@ -228,7 +243,7 @@ def ref_eval(family, i, R, t, ref):
 
 @overload(ref_eval, prefer_literal=True, inline="always", jit_options=dict(error_model="numpy"))
 def _ref_eval(family, i, R, t, ref):
-    chain = _ref_chain([compiled(s, "evaluate") for s in members(literal(family, "family"))])
+    chain = _ref_chain(literal(family, "family"))
 
     def impl(family, i, R, t, ref):
         for k in range(9):
