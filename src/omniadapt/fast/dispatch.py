@@ -8,8 +8,9 @@ declared functions: :func:`law_eval` and :func:`law_project` dispatch on the law
 the runs pass at run time, so the laws of one family share one compiled loop; :func:`ref_eval` does the same for
 references. The if-chain over a family is one dispatcher per family (compiled once per process for every
 driver; the law's is called, the projection's and the reference's are inlined by LLVM), because Numba compiles an
-overload's implementation again for each caller's compile flags. Numba keys a cached driver by its closure constants, so each family has its own cache entries, and an
-edit of a declaring module changes the digest and so recompiles its drivers.
+overload's implementation again for each caller's compile flags. Numba keys a cached driver by its closure
+constants, so each family has its own cache entries, and an edit of a declaring module changes the digest and so
+recompiles its drivers.
 
 The package's own declarations form one family (one set of loops compiled for all of them); a declaration from
 outside the package forms its own.
