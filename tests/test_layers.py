@@ -70,13 +70,14 @@ def import_graph(package: Path) -> dict[str, list[tuple[str, bool]]]:
 
 def layers(text: str) -> list[list[str]]:
     """The layers of the architecture's diagram, top first: each line of the first code block under "## Layers" that
-    starts in the first column lists its modules ("cli/" a package, "plots.py" a module) before two spaces."""
+    starts in the first column lists its modules ("cli/" a package, "plots.py" or "fast/layout.py" a module) before
+    two spaces; a module's own line places it apart from its package's."""
     block = text.split("## Layers", 1)[1].split("```", 2)[1]
     found = []
     for line in block.splitlines():
         if line and not line[0].isspace():
             names = re.split(r"\s{2,}", line.strip())[0]
-            found.append([n.strip().removesuffix("/").removesuffix(".py") for n in names.split(",")])
+            found.append([n.strip().removesuffix("/").removesuffix(".py").replace("/", ".") for n in names.split(",")])
     return found
 
 

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from omniadapt import Circle, FigureEight, QuinticMove, RotatingCircle, WaypointSpline
-from omniadapt.fast import kernels
-from omniadapt.fast.encode import reference_params
+from omniadapt.fast import loops
+from omniadapt.fast.registry import reference_params
 
 PI = math.pi
 R2 = math.sqrt(0.5)
@@ -28,9 +28,9 @@ def _numpy(ref, t):
 
 
 def _kernel(ref, t):
-    kind, R = reference_params(ref)
+    kern, R = reference_params(ref)
     out = np.empty(9)
-    kernels.reference_eval(kind, R, float(t), out)
+    loops.reference_eval_for(kern.family)(kern.index, R, float(t), out)
     return out
 
 

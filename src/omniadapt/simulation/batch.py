@@ -244,7 +244,7 @@ def simulate_batch(
         process, so it replays alone. "soa_fast" is its fastmath build (fused multiply-adds, reciprocals), ~10 %
         faster again, but its last bits depend on how it was compiled (a fresh compile and a cached one differ by
         an ulp here and there), so it replays exactly only within one process. "auto" takes "soa" for sampled
-        batches without ``keep_results`` that it serves (the adaptive laws and the oracle), else "scalar".
+        batches without ``keep_results`` that it serves (laws with a lane form), else "scalar".
 
     Returns
     -------
@@ -287,10 +287,10 @@ def simulate_batch(
     memo: dict = {}  # one encoding per distinct robot, controller and reference object of the batch
     prepared = [prepare(plants[j], controllers[j], reference, mode, "RK45", plant_substeps, "auto", memo, sensing,
                         actuation) for j in range(n)]
-    specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j][1] is None,
+    specs = [check_run(X0[j], t_final, rng=probe_rng, numpy_path=prepared[j].plan is None,
                        **opts) for j in range(n)]
-    for (plant, *_), spec in zip(prepared, specs, strict=True):
-        check_plant(plant, spec)
+    for prep, spec in zip(prepared, specs, strict=True):
+        check_plant(prep.plant, spec)
     if metrics_dt is not None:
         metrics_dt = positive_scalar("metrics_dt", metrics_dt)
         if mode != "sampled":
@@ -300,7 +300,7 @@ def simulate_batch(
         budget.refuse(f"keep_results for {n} runs", rows, "output_rows", "keep fewer runs or use a larger output_dt")
     options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run",
                "metrics_dt": metrics_dt}
-    kinds = {fp.ckind if fp is not None else None for _, fp, _, _ in prepared}
+    kinds = {p.plan.law.name if p.plan is not None else None for p in prepared}
     if None in kinds or len(kinds) != 1:
         if kernel in ("soa", "soa_fast"):
             raise ValueError(f"kernel = {kernel!r} needs runs of one controller kind with a compiled kernel on "
@@ -311,11 +311,12 @@ def simulate_batch(
         runs = [_one_by_one(j, plants[j], controllers[j], reference, X0[j], t_final, opts, seeds[j], keep_results)
                 for j in range(n)]
         return BatchResult(runs=tuple(runs), options=options)
-    chosen = _choose_kernel(kernel, mode, kinds.pop(), specs[0], keep_results)
+    kinds.pop()
+    chosen = _choose_kernel(kernel, mode, prepared[0].plan.law, specs[0], keep_results)
     options["kernel"] = chosen
     if chosen != "scalar":
         runner = partial(_soa_chunk, fast=chosen == "soa_fast", ref=soa.reference_full(
-            prepared[0][1].rkind, prepared[0][1].R, specs[0].sample_time, specs[0].n_samples))
+            prepared[0].plan.ref, prepared[0].plan.R, specs[0].sample_time, specs[0].n_samples))
     else:
         runner = _sampled_chunk if mode == "sampled" else _continuous_chunk
     runs = []
@@ -330,14 +331,14 @@ def simulate_batch(
 KERNELS = ("auto", "scalar", "soa", "soa_fast")
 
 
-def serving_kernel(kernels: Sequence[str | None], mode: str, analytic: bool) -> str:
+def serving_kernel(kernels: Sequence[object], mode: str, analytic: bool) -> str:
     """The kernel that serves batches of these controllers by default (``kernel="auto"``), for sizing work
     before any run is prepared (a campaign's chunks).
 
     Parameters
     ----------
-    kernels : sequence of str or None
-        The controllers' compiled kernel names (``registry.CONTROLLERS[kind].kernel``; None: none).
+    kernels : sequence of LawSpec or None
+        The controllers' compiled declarations (``registry.CONTROLLERS[kind].kernel``; None: none).
     mode : str
         "sampled" or "continuous".
     analytic : bool
@@ -346,14 +347,12 @@ def serving_kernel(kernels: Sequence[str | None], mode: str, analytic: bool) -> 
     Returns
     -------
     str
-        "simulate" (a plant stepped from Python, or a controller without a compiled kernel: one :func:`simulate`
-        call after another), "soa" (sampled runs whose kinds the SoA kernel serves), else "scalar".
+        "simulate" (a plant stepped from Python, or a controller without a compiled form: one :func:`simulate`
+        call after another), "soa" (sampled runs whose laws all have a lane form), else "scalar".
     """
-    from ..fast.registry import CONTROLLER_KERNELS
-
-    if not analytic or any(name not in CONTROLLER_KERNELS for name in kernels):
+    if not analytic or any(spec is None for spec in kernels):
         return "simulate"
-    if mode == "sampled" and all(CONTROLLER_KERNELS[name].kind in soa.KINDS for name in kernels):
+    if mode == "sampled" and all(getattr(spec, "lane", None) is not None for spec in kernels):
         return "soa"
     return "scalar"
 
@@ -385,10 +384,10 @@ def runs_to_fill(kernel: str, threads: int | None = None) -> int:
     return (L if kernel in ("soa", "soa_fast") else 1) * threads
 
 
-def _choose_kernel(kernel: str, mode: str, ckind: int, spec, keep: bool) -> str:
+def _choose_kernel(kernel: str, mode: str, law, spec, keep: bool) -> str:
     """The compiled loop a batch runs on; a kernel asked for by name that cannot serve it is a ValueError."""
     why = "the SoA kernel runs the sampled mode only" if mode != "sampled" else \
-        soa.unsupported(ckind, spec.limits.state)
+        soa.unsupported(law, spec.limits.state)
     if kernel == "auto":
         return "soa" if not why and not keep else "scalar"
     if kernel != "scalar" and why:
@@ -439,17 +438,17 @@ def _kept_result(j, prepared, controllers, reference, specs, code: int, t_stop: 
     """The SimResult of run j from the rows a compiled sampled loop recorded."""
     stats = {"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[-1])))} if code == Stop.BIG_U else {})}
     raw = RawRun(t=T, x=X, xc=XC, stop=Stop(int(code)), t_stop=None if code == Stop.OK else float(t_stop),
-                 u_cmd=U, diag=prepared[j][1].diag_dict(D), stats=stats)
-    return assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+                 u_cmd=U, diag=prepared[j].plan.diag_dict(D), stats=stats)
+    return assemble(prepared[j].plant, controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
 
 
 def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metrics_dt=None):
     """Runs ``idx`` on the compiled sampled loop, in parallel, CHUNK samples per call."""
-    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
+    m, fp0, spec = len(idx), prepared[idx[0]].plan, specs[idx[0]]
     n, stride, Ts = spec.n_samples, spec.stride, spec.sample_time
     mstride = stride if metrics_dt is None else row_stride(metrics_dt, spec.t_final, Ts)
-    P = np.array([prepared[j][1].P for j in idx])
-    C = np.array([prepared[j][1].C for j in idx])
+    P = np.array([prepared[j].plan.P for j in idx])
+    C = np.array([prepared[j].plan.C for j in idx])
     X = np.array([specs[j].x0 for j in idx])
     XC = np.array([controllers[j].initial_state() for j in idx], dtype=float).reshape(m, -1)
     nc = XC.shape[1]
@@ -460,14 +459,14 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
     acc = np.array([loops.new_accumulator() for _ in idx])
     bounds = _bounds(idx, specs, reference)
     rngs = [np.random.default_rng(seeds[j]) if spec.noise is not None else None for j in idx]
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = numba_backend.u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros((m, loops.N_FILTER))
     for k0 in range(0, n + 1, numba_backend.CHUNK):
         k1 = min(n + 1, k0 + numba_backend.CHUNK)
         noise = (np.stack([draw_noise(spec.noise, r, k1 - k0) for r in rngs]) if spec.noise is not None
                  else np.zeros((m, 0, 6)))
-        loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride, mstride,
+        fp0.loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride, mstride,
                                   spec.plant_substeps, u_lim, noise, fkind, fcoef, fstate, spec.limits.state,
                                   spec.limits.voltage, T, XR, XCR, U, D, rows, codes, tstop, acc,
                                   n * Ts - FINAL_WINDOW, SETTLE_TOL, bounds)
@@ -494,9 +493,9 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
     The metrics are the kernel's accumulator with or without ``keep``, so a run replayed alone gives the same
     metrics to the last bit; with ``keep`` the result also holds the series (its own .metrics() agrees to
     round-off)."""
-    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
-    P = np.array([prepared[j][1].P for j in idx])
-    C = np.array([prepared[j][1].C for j in idx])
+    m, fp0, spec = len(idx), prepared[idx[0]].plan, specs[idx[0]]
+    P = np.array([prepared[j].plan.P for j in idx])
+    C = np.array([prepared[j].plan.C for j in idx])
     X = np.array([specs[j].x0 for j in idx])
     XC = np.array([controllers[j].initial_state() for j in idx], dtype=float).reshape(m, -1)
     bounds = _bounds(idx, specs, reference)
@@ -504,7 +503,7 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
     n, Ts = spec.n_samples, spec.sample_time
     mstride = spec.stride if metrics_dt is None else row_stride(metrics_dt, spec.t_final, Ts)
     acc, codes, tstop, rows, series = soa.run(
-        P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, bounds, Ts, n, spec.stride, spec.plant_substeps, spec.u_max,
+        P, fp0.law, C, fp0.ref, fp0.R, X, XC, bounds, Ts, n, spec.stride, spec.plant_substeps, spec.u_max,
         spec.limits.state, spec.limits.voltage, SETTLE_TOL, n * Ts - FINAL_WINDOW, mstride=mstride,
         velocity_filter=spec.velocity_filter, noise=spec.noise, rngs=rngs, series=keep, nd=fp0.n_diag, fast=fast,
         ref_full=ref)
@@ -523,25 +522,25 @@ def _soa_chunk(idx, prepared, controllers, reference, specs, seeds, keep, metric
 
 def _continuous_chunk(idx, prepared, controllers, reference, specs, seeds, keep):
     """Runs ``idx`` on the compiled continuous loop, in parallel, STEPS_PER_CALL steps per call."""
-    m, fp0, spec = len(idx), prepared[idx[0]][1], specs[idx[0]]
+    m, fp0, spec = len(idx), prepared[idx[0]].plan, specs[idx[0]]
     grid = spec.grid()
-    P = np.array([prepared[j][1].P for j in idx])
-    C = np.array([prepared[j][1].C for j in idx])
+    P = np.array([prepared[j].plan.P for j in idx])
+    C = np.array([prepared[j].plan.C for j in idx])
     Y = np.array([np.concatenate([specs[j].x0, controllers[j].initial_state()]) for j in idx], dtype=float)
     F, CARRY = np.zeros_like(Y), np.zeros((m, loops.N_CARRY))
     T, Z = np.zeros((m, len(grid) + 1)), np.zeros((m, len(grid) + 1, Y.shape[1]))
     codes, tstop = np.zeros(m, np.int64), np.zeros(m)
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = numba_backend.u_limit(spec.u_max)
     lim = spec.limits
     while True:
-        loops.continuous_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, Y, F, CARRY, spec.t_final, spec.rtol,
+        fp0.loops.continuous_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, Y, F, CARRY, spec.t_final, spec.rtol,
                                      spec.atol, grid, u_lim, lim.state, lim.voltage, lim.min_step,
                                      lim.steps_per_second, numba_backend.STEPS_PER_CALL, T, Z, codes, tstop)
         if np.all((codes != Stop.OK) | (CARRY[:, loops.K_T] >= spec.t_final)):
             break
     rows = CARRY[:, loops.K_ROWS].astype(np.int64)
     U, D = np.zeros((m, T.shape[1], 3)), np.zeros((m, T.shape[1], fp0.n_diag))
-    loops.outputs_on_rows_batch(fp0.ckind, C, fp0.rkind, fp0.R, T, Z, rows, U, D)
+    fp0.loops.outputs_on_rows_batch(fp0.ckind, C, fp0.rkind, fp0.R, T, Z, rows, U, D)
     out = []
     for i, j in enumerate(idx):
         r = rows[i]
@@ -550,8 +549,8 @@ def _continuous_chunk(idx, prepared, controllers, reference, specs, seeds, keep)
             stats["peak_voltage"] = float(CARRY[i, loops.K_PEAK])
         raw = RawRun(t=T[i, :r], x=Z[i, :r, :6], xc=Z[i, :r, 6:], stop=Stop(int(codes[i])),
                      t_stop=None if codes[i] == Stop.OK else float(tstop[i]), u_cmd=U[i, :r],
-                     diag=prepared[j][1].diag_dict(D[i, :r]), stats=stats)
-        res = assemble(prepared[j][0], controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
+                     diag=prepared[j].plan.diag_dict(D[i, :r]), stats=stats)
+        res = assemble(prepared[j].plant, controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
         out.append(BatchRun(index=j, status=res.status, message=res.message, diverged_at=res.diverged_at,
                             metrics=res.metrics(), result=res if keep else None))
     return out

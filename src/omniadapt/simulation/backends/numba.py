@@ -13,7 +13,7 @@ import numpy as np
 from ..._interrupt import checkpoint
 from ...fast import loops
 from ...fast.encode import compiled_plant_refusal, robot_params
-from ...fast.registry import controller_kernel, reference_kernel
+from ...fast.registry import Kernel, controller_kernel, reference_kernel
 from ...plants.analytic import AnalyticPlant
 from ..raw import RawRun
 from ..spec import RunSpec, draw_noise
@@ -25,14 +25,31 @@ STEPS_PER_CALL = 2_000  # accepted Dormand-Prince steps per compiled call
 
 @dataclass(frozen=True)
 class FastPlan:
-    """Encoded robot, controller and reference, ready for the kernels."""
+    """Encoded robot, controller and reference, ready for the loops made for their families."""
 
     P: np.ndarray
-    ckind: int
+    law: Kernel
     C: np.ndarray
-    rkind: int
+    ref: Kernel
     R: np.ndarray
-    diagnostics: tuple[str, ...]
+
+    @property
+    def ckind(self) -> int:
+        """The law's position in its family: what the loops' dispatch switches on."""
+        return self.law.index
+
+    @property
+    def rkind(self) -> int:
+        return self.ref.index
+
+    @property
+    def diagnostics(self) -> tuple[str, ...]:
+        return self.law.diagnostics
+
+    @property
+    def loops(self):
+        """The compiled loops of this law's and reference's families (fast.loops.loops_for)."""
+        return loops.loops_for(self.law.family, self.ref.family)
 
     @property
     def n_diag(self) -> int:
@@ -61,9 +78,13 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
     rkern, why = reference_kernel(reference)
     if rkern is None:
         return None, why
-    return FastPlan(P=_encoded(robot_params, plant.robot, memo), ckind=ckern.kind,
-                    C=_encoded(ckern.encode, controller, memo), rkind=rkern.kind,
-                    R=_encoded(rkern.encode, reference, memo), diagnostics=ckern.diagnostics), ""
+    return FastPlan(P=_encoded(robot_params, plant.robot, memo), law=ckern, C=_encoded(ckern.encode, controller, memo),
+                    ref=rkern, R=_encoded(rkern.encode, reference, memo)), ""
+
+
+def u_limit(u_max: float | None) -> float:
+    """The compiled loops' saturation argument: u_max, or -1 for none (they saturate only at a limit > 0)."""
+    return -1.0 if u_max is None else float(u_max)
 
 
 def _encoded(encode, obj, memo: dict | None) -> np.ndarray:
@@ -81,7 +102,7 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
     x, xc = spec.x0.copy(), controller.initial_state().astype(float)
     T, X = np.zeros(n_rows), np.zeros((n_rows, 6))
     XC, U, D = np.zeros((n_rows, len(xc))), np.zeros((n_rows, 3)), np.zeros((n_rows, fp.n_diag))
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros(loops.N_FILTER)
     rows, code, t_stop = 0, Stop.OK, None
@@ -89,7 +110,7 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
         checkpoint()
         k1 = min(n + 1, k0 + CHUNK)
         noise = draw_noise(spec.noise, rng, k1 - k0)
-        rows, code, t_stop = loops.sampled_chunk(
+        rows, code, t_stop = fp.loops.sampled_chunk(
             fp.P, fp.ckind, fp.C, fp.rkind, fp.R, x, xc, k0, k1, n, Ts, stride, stride, spec.plant_substeps, u_lim,
             noise, fkind, fcoef, fstate, spec.limits.state, spec.limits.voltage, T, X, XC, U, D, rows, np.zeros(0),
             0.0, 0.0, 0.0)
@@ -110,18 +131,18 @@ def run_continuous(fp: FastPlan, plant, controller, spec: RunSpec) -> RawRun:
     carry = np.zeros(loops.N_CARRY)
     n = len(grid) + 1  # room for the last accepted state of a diverged run
     T, Z = np.zeros(n), np.zeros((n, len(y)))
-    u_lim = -1.0 if spec.u_max is None else spec.u_max
+    u_lim = u_limit(spec.u_max)
     lim = spec.limits
     while True:
         checkpoint()
-        code, t_stop = loops.continuous_chunk(
+        code, t_stop = fp.loops.continuous_chunk(
             fp.P, fp.ckind, fp.C, fp.rkind, fp.R, y, f, carry, spec.t_final, spec.rtol, spec.atol, grid, u_lim,
             lim.state, lim.voltage, lim.min_step, lim.steps_per_second, STEPS_PER_CALL, T, Z)
         if code != Stop.OK or carry[loops.K_T] >= spec.t_final:
             break
     rows = int(carry[loops.K_ROWS])
     U, D = np.zeros((rows, 3)), np.zeros((rows, fp.n_diag))
-    loops.outputs_on_rows(fp.ckind, fp.C, fp.rkind, fp.R, T[:rows], Z[:rows], rows, U, D)
+    fp.loops.outputs_on_rows(fp.ckind, fp.C, fp.rkind, fp.R, T[:rows], Z[:rows], rows, U, D)
     stop = Stop(code)
     stats = {"rhs_evaluations": int(carry[loops.K_RHS]), "steps": int(carry[loops.K_STEPS])}
     if stop is Stop.BIG_U:  # the voltage that tripped, at a solver trial point
