@@ -429,7 +429,7 @@ def test_auto_choice_and_bad_kernels():
     assert oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, limits=big)[0].kernel == "scalar"
     with pytest.raises(ValueError, match="kernel = 'fast'"):
         oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, kernel="fast")
-    with pytest.raises(ValueError, match="adaptive laws and the oracle"):
+    with pytest.raises(ValueError, match="laws with a lane form, and pid declares none"):
         oa.simulate_batch(robot, ctrl_pid, REF, X0, 0.1, n_runs=2, kernel="soa")
     with pytest.raises(ValueError, match="sampled mode only"):
         oa.simulate_batch(robot, sf, REF, X0, 0.1, n_runs=2, mode="continuous", kernel="soa")

@@ -16,6 +16,7 @@ import os
 import re
 import stat
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,8 +35,24 @@ MAX_SCENARIO_BYTES = 1 << 20  # 1 MiB: read no more than this (``/dev/zero`` mus
 MAX_NESTING = 16  # arrays/tables inside one another: checked before tomllib or any other code recurses
 MAX_NODES = 1_000_000  # lists and tables in a dict given to parse_scenario (1 MiB of TOML holds fewer)
 
+
+
+class _ControllerKeys(Mapping):
+    """Scenario keys per controller kind, read from the registry on each look-up, so that a kind registered after
+    this module's import (a law declared outside the package) is a scenario and campaign kind too."""
+
+    def __getitem__(self, name: str) -> tuple[str, ...]:
+        return tuple(CONTROLLERS[name].keys)
+
+    def __iter__(self):
+        return iter(CONTROLLERS)
+
+    def __len__(self) -> int:
+        return len(CONTROLLERS)
+
+
 #: Scenario keys per controller kind, read from the registry.
-CONTROLLER_KEYS = {name: tuple(entry.keys) for name, entry in CONTROLLERS.items()}
+CONTROLLER_KEYS = _ControllerKeys()
 # inductance, resistance: the motors' circuit, per wheel or one number for every wheel.
 ROBOT_KEYS = ("preset", "r", "l", "alpha", "wheels", "m", "J", "d", "phi", "a", "b", "I_w", "inductance", "resistance")
 #: [robot] preset = "...", or robot = "...": the robots a scenario can start from (omniadapt.model).

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..fast.kernels import SERIES_BELOW
+from ..conventions import SERIES_BELOW
 from ..fast.layout import WS_A_UPDATE, WS_COS, WS_HS, WS_RHO_OVER_Z, WS_S, WS_SIN, WS_V, WS_W, WS_Y_THETA, WS_YT_S
 from ..fast.soa_layout import RC, RDER, RDIAG, RDXC, RU, RW, RXC, L
 from ..fast.vecmath import expm1, fma

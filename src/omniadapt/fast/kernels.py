@@ -12,7 +12,7 @@ import math
 
 from numba import njit
 
-from ..conventions import SERIES_BELOW, Stop
+from ..conventions import Stop
 from ..model import paper_robot
 from .layout import Layout, dataclass_slots
 
