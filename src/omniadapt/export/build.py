@@ -7,6 +7,8 @@ For tests, benchmarks and hardware-in-the-loop checks of the very C a robot will
     cc.init()
     u = cc.output(t, x, ref9); cc.update(t, x, ref9, dt)
     cc.xc                                            # a NumPy view of oa_state.xc
+    ce = CEstimator(lib, estimator_export(...))      # an export with an estimator: the same library holds it
+    ce.init(x0); x = ce.update(counts, frame, age, gyro)
 """
 
 from __future__ import annotations
@@ -54,12 +56,14 @@ def compile_c(sources: list[Path], output: Path, *, flags: tuple[str, ...] = (),
 
 def compile_shared(export_dir: str | os.PathLike, prefix: str = DEFAULT_PREFIX, *, output: str | os.PathLike | None
                    = None, opt: str = "-O2", cc: str | None = None) -> Path:
-    """Compile ``<prefix>_controller.c`` of an export into a shared library (beside it unless ``output``)."""
+    """Compile ``<prefix>_controller.c`` of an export, and ``<prefix>_estimator.c`` if it has one, into a shared
+    library (beside them unless ``output``)."""
     prefix = check_prefix(prefix)
     d = Path(export_dir)
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
     out = Path(output) if output else d / f"lib{prefix}_controller{suffix}"
-    return compile_c([d / f"{prefix}_controller.c"], out, flags=(opt, "-fPIC", "-shared"), cc=cc)
+    sources = [d / f"{prefix}_controller.c", d / f"{prefix}_estimator.c"]
+    return compile_c([s for s in sources if s.exists()], out, flags=(opt, "-fPIC", "-shared"), cc=cc)
 
 
 _D = ctypes.POINTER(ctypes.c_double)
@@ -124,3 +128,65 @@ class CController:
         self._xv[:] = x
         self._rv[:] = ref
         self._update(self._params, self._state, t, self._x, self._ref, dt)
+
+
+_CTYPES = {"double": ctypes.c_double, "long": ctypes.c_long, "int": ctypes.c_int}
+
+
+class CEstimator:
+    """An exported state estimator loaded from its shared library (:func:`compile_shared` of an export made with
+    an estimator). ``oa_estimator_state`` is mirrored as a ctypes structure from the export's own member list, so
+    its layout (and padding) is the C compiler's.
+
+    Parameters
+    ----------
+    library : str or os.PathLike
+        The shared library.
+    export : EstimatorExport
+        What was exported (``omniadapt.export.estimator.estimator_export``).
+    prefix : str
+        The export's prefix.
+    """
+
+    def __init__(self, library: str | os.PathLike, export, prefix: str = DEFAULT_PREFIX) -> None:
+        prefix = check_prefix(prefix)
+        self.lib = ctypes.CDLL(str(library))
+        self.export = export
+
+        def ctype(m):
+            t = _CTYPES[m.ctype]
+            for n in reversed(m.dims(export.history)):
+                t = t * n
+            return t
+
+        State = type("State", (ctypes.Structure,), {"_fields_": [(m.name, ctype(m)) for m in export.state]})
+        self._params = (ctypes.c_double * sum(f.size for f in export.fields))()
+        self.params = np.frombuffer(self._params, dtype=np.float64)
+        self.state = State()
+        self._x0, self._counts = (ctypes.c_double * 6)(), (ctypes.c_long * 3)()
+        self._frame, self._x = (ctypes.c_double * 3)(), (ctypes.c_double * 6)()
+        self._xv = np.frombuffer(self._x, dtype=np.float64)
+        fn = lambda name: getattr(self.lib, f"{prefix}_estimator_{name}")
+        self._default, self._init, self._update = fn("default_params"), fn("init"), fn("update")
+        S = ctypes.POINTER(State)
+        self._default.argtypes = [_D]
+        self._init.argtypes = [_D, S, _D]
+        self._update.argtypes = [_D, S, ctypes.POINTER(ctypes.c_long), _D, ctypes.c_int, ctypes.c_double, _D]
+        for f in (self._default, self._init, self._update):
+            f.restype = None
+        self._default(self._params)
+
+    def init(self, x0) -> None:
+        """``oa_estimator_init`` at the first sample's state ``x0`` (6,)."""
+        self._x0[:] = [float(v) for v in x0]
+        self._init(self._params, ctypes.byref(self.state), self._x0)
+
+    def update(self, counts, frame, frame_age: int, gyro: float) -> np.ndarray:
+        """``oa_estimator_update``: the estimate (6,) from the counts (3,), the newest frame (3,) or None with its
+        age (-1: none), and the gyro's rate."""
+        self._counts[:] = [int(c) for c in counts]
+        if frame is not None:
+            self._frame[:] = [float(v) for v in frame]
+        self._update(self._params, ctypes.byref(self.state), self._counts, self._frame if frame is not None else None,
+                     int(frame_age), float(gyro), self._x)
+        return self._xv.copy()

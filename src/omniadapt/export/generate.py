@@ -309,7 +309,8 @@ def _initialiser(fs: Sequence[Field]) -> str:
 
 
 def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | None = None,
-               command: str | None = None) -> dict[str, str]:
+               command: str | None = None, estimator: str | None = None, sensing=None,
+               sample_time: float | None = None) -> dict[str, str]:
     """The exported files of ``controller`` as ``{file name: text}``.
 
     Parameters
@@ -320,12 +321,33 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
         Names of the C symbols and files: ``oa`` gives ``oa_params``, ``OA_NXC``, ``oa_controller.h``.
     source, command : str, optional
         What the controller was built from and the command that regenerates it, for the file headers.
+    estimator : str, optional
+        Add ``<prefix>_estimator.h/.c``: this state estimator of the sensing chain (``"none"``,
+        ``"alpha_beta"``, ``"complementary"``; :mod:`omniadapt.export.estimator`), which turns the encoder
+        counts, the pose frames and the gyro into the [xi, xi_dot] that ``oa_output`` reads.
+    sensing : Sensing or dict, optional
+        With ``estimator``: the robot's sensors and the estimator's parameters (a scenario's ``[sensing]``);
+        it must have ``encoder_cpr``.
+    sample_time : float, optional
+        With ``estimator``: the sample period T [s] it runs at.
+
+    Raises
+    ------
+    ValueError
+        For a controller or an option the export does not support, or an estimator its sensors cannot serve.
     """
     from .. import __version__
+    from .estimator import estimator_export, estimator_files
     from .readme import readme
 
     prefix = check_prefix(prefix)
     law = law_of(controller)
+    est = None
+    if estimator is not None or sensing is not None or sample_time is not None:
+        if estimator is None:
+            raise ValueError("sensing and sample_time describe an exported estimator: give estimator = "
+                             "'alpha_beta', 'complementary' or 'none' too")
+        est = estimator_export(estimator, sensing, sample_time, controller.geometry)
     fs = fields(controller)
     names = state_names(controller)
     expected = (*(f"theta_hat_{i}" for i in range(1, 8)), *(f"a_hat_{i}" for i in range(1, 4)))
@@ -367,16 +389,26 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
             text = text.replace(key, value)
         return re.sub(r"[ \t]+\n", "\n", src.rename(text, prefix))  # no trailing blanks where a doc breaks a line
 
-    return {
+    files = {
         f"{prefix}_controller.h": render(src.HEADER),
         f"{prefix}_controller.c": render(src.SOURCE),
-        "example_main.c": render(src.EXAMPLE_MAIN),
-        "README.md": readme(law, fs, names, prefix, source, command, __version__),
     }
+    if est is not None:
+        for name, text in estimator_files(est, render_fields, source, command, __version__).items():
+            files[name.replace("oa_", f"{prefix}_", 1)] = render(text)
+    files["example_main.c"] = render(src.EXAMPLE_MAIN)
+    files["README.md"] = readme(law, fs, names, prefix, source, command, __version__, estimator=est)
+    return files
+
+
+def render_fields(fs: Sequence[Field]) -> tuple[str, str]:
+    """(the struct members, the initialiser) of the parameter fields ``fs``."""
+    return _members(fs), _initialiser(fs)
 
 
 def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_PREFIX, *, source: str | None = None,
-             command: str | None = None) -> list[Path]:
+             command: str | None = None, estimator: str | None = None, sensing=None,
+             sample_time: float | None = None) -> list[Path]:
     """Write the files of :func:`generate_c` into ``out_dir`` (created if needed); return their paths.
 
     Everything is rendered, then written to temporary names, before anything is renamed, and the renames run
@@ -393,13 +425,17 @@ def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_P
         Names of the C symbols and files, as in :func:`generate_c`.
     source, command : str, optional
         What the controller was built from and the command that regenerates it, for the file headers.
+    estimator, sensing, sample_time : optional
+        Add the state estimator ``estimator`` of the chain ``sensing`` at the sample period ``sample_time``, as
+        in :func:`generate_c`.
 
     Returns
     -------
     list of Path
         The files written.
     """
-    files = generate_c(controller, prefix, source=source, command=command)
+    files = generate_c(controller, prefix, source=source, command=command, estimator=estimator, sensing=sensing,
+                       sample_time=sample_time)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     temps: list[tuple[Path, Path]] = []

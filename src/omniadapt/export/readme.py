@@ -23,8 +23,9 @@ def _value(values: Sequence[float]) -> str:
     return "[" + ", ".join(f"{d:.6g}" for d in v) + "]"
 
 
-def readme(law, fields, state_names, prefix: str, source: str, command: str, version: str) -> str:
-    """Markdown: the files, how to build and call them, the state order and the exported parameter values."""
+def readme(law, fields, state_names, prefix: str, source: str, command: str, version: str, estimator=None) -> str:
+    """Markdown: the files, how to build and call them, the state order and the exported parameter values, and
+    the state estimator's section when ``estimator`` (an ``export.estimator.EstimatorExport``) is exported."""
     params = "\n".join(f"| `{f.name}` | {_value(f.values)} | {f.doc} |" for f in fields)
     states = "\n".join(f"| {i} | `{n}` |" for i, n in enumerate(state_names))
     singular = ""
@@ -79,7 +80,7 @@ estimates. Integrating the estimates faster than they change matters: simulate y
 {params}
 
 Matrices are row-major. Changing a value in `oa_params` at run time is allowed (e.g. gain scheduling).
-{options}"""
+{options}{_estimator_section(estimator) if estimator is not None else ""}"""
     return rename(text, prefix)
 
 
@@ -120,4 +121,44 @@ The clip is a comparison, so a nan stays nan (the caller sees a blow-up). `oa_ou
 finite; the clip with an infinite bound does nothing. Every option is a member, so it can be switched at run
 time: `sigma = 0`, `deadzone = 0` or bounds of +-INFINITY give exactly the law without that option. Keep a
 box's bounds finite or infinite as a whole, and the initial estimates inside the box.
+"""
+
+
+def _estimator_section(ex) -> str:
+    """The exported state estimator: its files, its call at each sample, what it reads, its parameters."""
+    from .estimator import describe_estimator
+
+    params = "\n".join(f"| `{f.name}` | {_value(f.values)} | {f.doc} |" for f in ex.fields)
+    s = ex.sensing
+    frames = (f"the pose sensor's frames ({s.pose_rate:g} Hz, latency {s.pose_latency:g} s = "
+              f"{s.latency_samples(ex.sample_time)} samples)" if s.pose_rate is not None else "no pose sensor")
+    gyro = "the IMU's yaw rate" if s.imu_std is not None else "no IMU (`gyro` is not read)"
+    return f"""
+## State estimator `oa_estimator` ("{ex.name}")
+
+`oa_estimator.h`, `oa_estimator.c`: the "{ex.name}" estimator of omniadapt's sensing chain
+(`omniadapt.simulation.sensing`), C99 with `math.h` only, no heap, no mutable globals. From the encoders
+({s.encoder_cpr} counts per revolution), {frames} and {gyro}, it writes the `x` that `oa_output` reads:
+{describe_estimator(ex)}.
+
+    oa_estimator_params ep;  oa_estimator_state es;
+    oa_estimator_default_params(&ep);
+    oa_estimator_init(&ep, &es, x0);       /* x0: the state at the first sample */
+    every T = ep.T seconds, at t = k T, from k = 0:
+        counts: the wheel encoders' counts (long[3]; any fixed origin, no wrap within a run)
+        frame, age: the newest pose frame [x, y, theta] if one arrived since the last tick, with the samples
+                    since its capture (0: this sample); else age = OA_NO_FRAME
+        oa_estimator_update(&ep, &es, counts, frame, age, gyro, x);
+        oa_output(&p, &s, t, x, ref, u);  ...  oa_update(&p, &s, t, x, ref, T);
+
+One tick is one sample of omniadapt's sampled mode with `sensing = {{encoder_cpr, pose_rate, pose_latency,
+imu_std, estimator = "{ex.name}", cutoff}}` and no `delay_samples`: the pure delay, the frames' noise and the
+gyro's bias are the robot's, not the firmware's, and are not exported. The tests feed the C the readings the
+simulated chain took and hold its estimate to the chain's, sample by sample, and the C estimator with the C law
+to the simulated loop's voltages.
+`OA_EST_HISTORY` = {ex.history}: the past estimates kept for a frame's capture time.
+
+| member | exported value | meaning |
+|---|---|---|
+{params}
 """

@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import asdict, dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -275,13 +276,29 @@ def check_sensing(spec, sample_time: float, t_final: float, rng) -> Sensing | No
     return spec
 
 
+#: ``Readings.frame_age`` of a sample at which no frame arrived.
+NO_FRAME = -1
+
+
+class Readings(NamedTuple):
+    """What the sensors delivered at one sample, as a robot's firmware sees it (``SensingRun.readings``): the
+    encoder counts (N,) (None without encoders), the frame [x, y, theta] that arrived at this sample (None if
+    none) with the samples since its capture (``NO_FRAME``: none), the gyro's yaw rate (None without an IMU)."""
+
+    counts: np.ndarray | None
+    frame: np.ndarray | None
+    frame_age: int
+    gyro: float | None
+
+
 def _rotation(theta: float) -> np.ndarray:
     c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class SensingRun:
-    """The chain over one run: :meth:`read` once per sample, in order (see the module).
+    """The chain over one run: :meth:`read` once per sample, in order (see the module). After each,
+    :attr:`readings` holds what its sensors delivered at that sample (what an exported estimator reads).
 
     Parameters
     ----------
@@ -317,6 +334,7 @@ class SensingRun:
         self.pose_hat = None
         self.poses: deque[np.ndarray] = deque(maxlen=max(self.lag, 1))  # the complementary filter's past poses
         self.kf: KalmanFilter | None = None
+        self.readings: Readings | None = None  # the last sample's, set by read()
         cpr = sensing.encoder_cpr
         if cpr is not None:
             # Wheel speed from two floor-quantized angles: each reading's error uniform over one count, independent
@@ -401,6 +419,8 @@ class SensingRun:
         v_b = self._odometry(run.wheel_angles(), meas) if cfg.encoder_cpr is not None else None
         fresh = self._camera(x) if cfg.pose_rate is not None else False
         gyro = self._gyro(x) if cfg.imu_std is not None else None
+        self.readings = Readings(self.counts, self.frame[1] if fresh else None,
+                                 self.k - self.frame[0] if fresh else NO_FRAME, gyro)
         if cfg.estimator == "kalman":
             out = self._kalman(meas, v_b, gyro, fresh)
         elif cfg.estimator == "complementary":

@@ -1,0 +1,271 @@
+"""The exported state estimator (omniadapt.export.estimator), compiled and called through ctypes: against the
+sensing chain's own estimator on the readings it took in a sampled NumPy run, sample by sample; with the exported
+law in the loop against that run's voltages; ControllerStep fed by the chain; the option's bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from omniadapt import PAPER_INITIAL_STATE, paper_controller, paper_reference, paper_robot, simulate
+from omniadapt.export import export_c, generate_c
+from omniadapt.export.build import CController, CEstimator, compile_c, compile_shared, find_compiler
+from omniadapt.export.estimator import estimator_export
+from omniadapt.fast import ControllerStep
+from omniadapt.plants import AnalyticPlant
+from omniadapt.simulation import Sensing
+
+CC = find_compiler()
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc, gcc or clang on PATH, or $CC): "
+                                                  "the exported C cannot be compiled and checked here")
+
+T = 1e-3
+T_FINAL = 0.5  # s: 30 camera frames at 60 Hz, each delivered 15 samples late; the loop converging meanwhile
+SEED = 3
+ROBOT, REFERENCE = paper_robot(), paper_reference()
+# A robot's sensors as examples/sensing.toml has them (encoders, a 60-Hz motion capture with 15 ms latency and
+# noise, a biased noisy gyro), without its pure delay: the C estimator is the firmware's, the delay the world's.
+SENSORS = dict(encoder_cpr=2048, pose_rate=60.0, pose_latency=0.015, pose_std=(1e-3, 1e-3, 2e-3), imu_std=0.01,
+               imu_bias=0.02)
+CHAINS = {
+    "none": Sensing(**SENSORS, estimator="none"),
+    "alpha_beta": Sensing(**SENSORS, estimator="alpha_beta", cutoff=40.0),
+    "complementary": Sensing(**SENSORS, estimator="complementary", cutoff=5.0),
+    "complementary_no_imu_no_latency": Sensing(encoder_cpr=512, pose_rate=100.0, pose_std=2e-3,
+                                               estimator="complementary"),
+    "alpha_beta_odometry_only": Sensing(encoder_cpr=1024, estimator="alpha_beta"),
+}
+
+
+def sampled_run(sensing: Sensing):
+    """simulate's sampled NumPy run with the chain: the voltages at every sample."""
+    res = simulate(ROBOT, paper_controller(ROBOT.geometry), REFERENCE, PAPER_INITIAL_STATE, T_FINAL, mode="sampled",
+                   sample_time=T, output_dt=T, sensing=sensing, rng=np.random.default_rng(SEED))
+    assert res.status == "ok" and res.backend == "numpy" and len(res.t) == round(T_FINAL / T) + 1
+    return res
+
+
+def loop(sensing: Sensing, controller_of_estimate):
+    """The sampled loop of simulate, written out: the analytic plant, the chain reading it (seeded as simulate
+    seeds it: one draw of the run's generator), and ``controller_of_estimate(k, readings, x_hat) -> u``.
+    Returns the voltages, the chain's readings and its estimates at every sample."""
+    n = round(T_FINAL / T)
+    plant = AnalyticPlant(ROBOT).start(PAPER_INITIAL_STATE)
+    chain = sensing.start(ROBOT.geometry, T, np.zeros(6), np.random.default_rng(SEED))
+    us, readings, estimates = [], [], []
+    for k in range(n + 1):
+        x = plant.output()
+        x_hat = chain.read(x, x, plant)  # no noise_std: the measured state is the true one
+        readings.append(chain.readings)
+        estimates.append(x_hat)
+        us.append(controller_of_estimate(k, chain.readings, x_hat))
+        if k < n:
+            plant.step(us[-1], T)
+    return np.array(us), readings, np.array(estimates)
+
+
+def references():
+    return np.hstack(REFERENCE.evaluate(np.arange(round(T_FINAL / T) + 1) * T))
+
+
+def step_controller():
+    """ControllerStep fed the chain's estimate, the sampled mode's Euler step after it (the proposed law has no
+    projection)."""
+    ctrl = paper_controller(ROBOT.geometry)
+    step, R, xc = ControllerStep(ctrl), references(), [ctrl.initial_state().copy()]
+
+    def control(k, readings, x_hat):
+        u, dxc = step(k * T, x_hat, xc[0], R[k])
+        xc[0] = xc[0] + T * dxc
+        return u
+
+    return control
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """Each chain's estimator exported with the proposed law, compiled strictly into one shared library."""
+    if CC is None:
+        pytest.skip("no C compiler")
+    ctrl = paper_controller(ROBOT.geometry)
+    out = {}
+    for name, sensing in CHAINS.items():
+        d = tmp_path_factory.mktemp(name)
+        export_c(ctrl, d, estimator=sensing.estimator, sensing=sensing, sample_time=T)
+        lib = compile_shared(d)
+        ex = estimator_export(sensing.estimator, sensing, T, ctrl.geometry)
+        out[name] = (CController(lib, ctrl), CEstimator(lib, ex), d)
+    return out
+
+
+def feed(ce: CEstimator, readings, x0) -> np.ndarray:
+    """The C estimator over a recorded stream of readings: its estimate at every sample."""
+    ce.init(x0)
+    return np.array([ce.update(r.counts, r.frame, r.frame_age, 0.0 if r.gyro is None else r.gyro)
+                     for r in readings])
+
+
+# The C is the chain's arithmetic in its order, with the same libm (cos, sin) and the same parameter doubles
+# (shortest round-trip literals), so most samples agree to the bit (the odometry pose at every sample). Where a
+# NumPy 3 x 3 product goes through BLAS, its sum may round differently (fused multiply-adds, another order): a
+# velocity, formed afresh each sample from the counts (exact integers), then differs by an ulp or two of its
+# largest term. 1e-15 of the run's largest velocity is 4.5 ulps of it. The complementary pose integrates those
+# differences (T dv a sample) and rounds its own sums: 500 samples of (1e-19 + 1.1e-16) stay below 1e-13.
+ATOL_POSE, RTOL_VEL = 1e-13, 1e-15
+
+
+@needs_cc
+@pytest.mark.parametrize("name", list(CHAINS))
+def test_c_estimator_matches_the_chain_on_its_recorded_readings(built, name):
+    _, ce, _ = built[name]
+    _, readings, estimates = loop(CHAINS[name], step_controller())
+    c = feed(ce, readings, PAPER_INITIAL_STATE)
+    np.testing.assert_allclose(c[:, :3], estimates[:, :3], rtol=0, atol=ATOL_POSE)
+    np.testing.assert_allclose(c[:, 3:], estimates[:, 3:], rtol=0,
+                               atol=RTOL_VEL * np.max(np.abs(estimates[:, 3:])))
+    assert np.mean(np.all(c == estimates, axis=1)) > 0.3  # a third of the samples bit for bit, at least
+    # the stream reached what the estimator is for: frames arrived late, and the velocity is not the start's
+    ages = {r.frame_age for r in readings}
+    if CHAINS[name].pose_rate is not None:
+        assert len(ages) == 2 and max(ages) == CHAINS[name].latency_samples(T)
+    assert np.ptp(estimates[:, 3]) > 0.0
+
+
+@needs_cc
+@pytest.mark.parametrize("name", list(CHAINS))
+def test_c_estimator_and_c_law_reproduce_the_sampled_run(built, name):
+    """The C pipeline in the loop (the chain only as the robot's sensors) against simulate, u at every sample."""
+    cc, ce, _ = built[name]
+    R = references()
+    cc.init()
+    ce.init(PAPER_INITIAL_STATE)
+    seen = []
+
+    def control(k, r, x_hat):
+        x = ce.update(r.counts, r.frame, r.frame_age, 0.0 if r.gyro is None else r.gyro)
+        seen.append(np.max(np.abs(x - x_hat)))
+        u = cc.output(k * T, x, R[k])
+        cc.update(k * T, x, R[k], T)
+        return u
+
+    u, _, _ = loop(CHAINS[name], control)
+    res = sampled_run(CHAINS[name])
+    # The C law agrees with the NumPy one to 1e-10 relative at a sample (test_export_c's bar against the
+    # reference); here its estimate is the chain's to 1e-13, and 500 samples of a stable loop do not grow it.
+    np.testing.assert_allclose(u, res.u_cmd, rtol=0, atol=1e-10 * np.max(np.abs(res.u_cmd)))
+    assert max(seen) < 1e-12  # the C estimator saw the chain's readings and agreed with its estimate all along
+
+
+@pytest.mark.parametrize("sensing", [
+    CHAINS["complementary"],
+    Sensing(**SENSORS, estimator="kalman", delay_samples=2),  # every estimator, and the world's delay
+    Sensing(**SENSORS, estimator="alpha_beta", delay_samples=1),
+], ids=["complementary", "kalman_delayed", "alpha_beta_delayed"])
+def test_controller_step_fed_by_the_chain_reproduces_the_sampled_run(sensing):
+    u, _, _ = loop(sensing, step_controller())
+    res = sampled_run(sensing)
+    # ControllerStep is the compiled law, the NumPy run the reference law: 1e-10 relative at a sample (the fast
+    # path's bar); the same chain with the same seed reads the same plant states, so nothing else differs.
+    np.testing.assert_allclose(u, res.u_cmd, rtol=0, atol=1e-10 * np.max(np.abs(res.u_cmd)))
+
+
+# -- what is exported, and the bad input -----------------------------------------------------------------------
+
+def test_files_and_symbols_only_with_an_estimator():
+    ctrl = paper_controller()
+    plain = generate_c(ctrl)
+    with_est = generate_c(ctrl, "bot", estimator="alpha_beta", sensing=CHAINS["alpha_beta"], sample_time=T)
+    assert set(with_est) == {"bot_controller.h", "bot_controller.c", "bot_estimator.h", "bot_estimator.c",
+                             "example_main.c", "README.md"}
+    assert "oa_estimator" not in "".join(plain.values())  # no estimator asked: today's export
+    h = with_est["bot_estimator.h"]
+    for symbol in ("bot_estimator_params", "bot_estimator_state", "BOT_ESTIMATOR_DEFAULTS", "BOT_EST_HISTORY 15",
+                   "BOT_NO_FRAME", "void bot_estimator_init(", "void bot_estimator_update(", ".count_rad = "):
+        assert symbol in h
+    assert "oa_" not in h and "OA_" not in h
+    assert "## State estimator `bot_estimator` (\"alpha_beta\")" in with_est["README.md"]
+    assert with_est["bot_controller.c"] == generate_c(ctrl, "bot")["bot_controller.c"]  # the law is untouched
+
+
+@needs_cc
+def test_estimator_compiles_strictly_alone_and_with_a_prefix(built, tmp_path):
+    for _, _, d in built.values():
+        compile_c([d / "oa_estimator.c"], tmp_path / "e.o", flags=("-c",), libs=())  # the strict flags
+    files = generate_c(paper_controller(), "bot", estimator="complementary", sensing=CHAINS["complementary"],
+                       sample_time=T)
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    compile_c([tmp_path / "bot_estimator.c"], tmp_path / "b.o", flags=("-c",), libs=())
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(estimator="ekf", sensing=CHAINS["none"]), "estimator = 'ekf': the C export writes none, alpha_beta, "
+                                                    "complementary"),
+    (dict(estimator="kalman", sensing=CHAINS["none"]), "'kalman' runs in simulate only"),
+    (dict(estimator="none"), "needs the robot's sensors"),
+    (dict(estimator="none", sensing=Sensing(pose_rate=30.0)), "needs sensing.encoder_cpr"),
+    (dict(estimator="complementary", sensing=Sensing(encoder_cpr=100)), "needs sensing.pose_rate"),
+    (dict(estimator="alpha_beta", sensing=dataclasses.replace(CHAINS["none"], cutoff=600.0)), "Nyquist"),
+    (dict(estimator="none", sensing=Sensing(encoder_cpr=100), sample_time=0.0), "sample_time = 0.0"),
+    (dict(sensing=Sensing(encoder_cpr=100)), "give estimator ="),
+])
+def test_python_refuses_what_the_sensors_cannot_serve(kwargs, message):
+    kwargs.setdefault("sample_time", T)
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        generate_c(paper_controller(), **kwargs)
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "omniadapt", "export-c", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=120)
+
+
+SCENARIO = """robot = "paper"
+[controller]
+kind = "proposed"
+[simulation]
+t_final = 2.0
+mode = "sampled"
+sample_time = 0.002
+seed = 1
+[sensing]
+"""
+
+
+@needs_cc
+def test_cli_exports_the_scenarios_estimator(tmp_path):
+    (tmp_path / "s.toml").write_text(SCENARIO + "encoder_cpr = 4096\npose_rate = 50.0\npose_latency = 0.01\n"
+                                     "imu_std = 0.01\ncutoff = 8.0\nestimator = \"kalman\"\ndelay_samples = 2\n")
+    proc = _cli("--out", "c", "--scenario", "s.toml", "--estimator", "complementary", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    d = tmp_path / "c"
+    h = (d / "oa_estimator.h").read_text()
+    # the scenario's sample time, encoders and latency (0.01 s = 5 samples of 2 ms); the gain of its cutoff
+    assert ".T = 0.002," in h and "OA_EST_HISTORY 5 " in h and "2 pi / 4096 counts" in h
+    assert "crossover 8 Hz at 50 frames/s" in h and "--estimator complementary" in h
+    compile_shared(d)
+
+
+@pytest.mark.parametrize("sensing, args, message", [
+    ("encoder_cpr = 100\n", ("--estimator", "ekf"), "--estimator ekf with --scenario s.toml: estimator = 'ekf': "
+                                                    "the C export writes"),
+    ("pose_rate = 30.0\n", ("--estimator", "none"), "needs sensing.encoder_cpr"),
+    ("encoder_cpr = 100\n", ("--estimator", "complementary"), "needs sensing.pose_rate"),
+    ("", ("--estimator", "alpha_beta"), "needs the robot's sensors"),
+    (None, ("--estimator", "alpha_beta"), "--estimator alpha_beta with --controller proposed: "),
+])
+def test_cli_bad_estimator_exits_2_with_one_line(tmp_path, sensing, args, message):
+    if sensing is None:
+        which = ("--controller", "proposed")
+    else:
+        (tmp_path / "s.toml").write_text(SCENARIO + sensing)
+        which = ("--scenario", "s.toml")
+    proc = _cli("--out", "c", *which, *args, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert message in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "c").exists()
