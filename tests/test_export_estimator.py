@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from omniadapt import PAPER_INITIAL_STATE, paper_controller, paper_reference, paper_robot, simulate
+from omniadapt.controllers.base import project_state
 from omniadapt.export import export_c, generate_c
 from omniadapt.export.build import CController, CEstimator, compile_c, compile_shared, find_compiler
 from omniadapt.export.estimator import estimator_export
@@ -38,6 +39,9 @@ CHAINS = {
     "complementary_no_imu_no_latency": Sensing(encoder_cpr=512, pose_rate=100.0, pose_std=2e-3,
                                                estimator="complementary"),
     "alpha_beta_odometry_only": Sensing(encoder_cpr=1024, estimator="alpha_beta"),
+    "kalman": Sensing(**SENSORS, estimator="kalman"),
+    "kalman_no_imu_no_latency": Sensing(encoder_cpr=512, pose_rate=100.0, pose_std=2e-3, estimator="kalman",
+                                        process_std=5.0),
 }
 
 
@@ -86,6 +90,20 @@ def step_controller():
     return control
 
 
+def numpy_controller():
+    """The NumPy reference law fed the chain's estimate, as simulate's sampled NumPy loop runs it: with it, the
+    written-out loop is simulate's run to the bit (checked below), so its readings are that run's."""
+    ctrl = paper_controller(ROBOT.geometry)
+    xc = [ctrl.initial_state()]
+
+    def control(k, readings, x_hat):
+        sig = ctrl.evaluate(k * T, x_hat, xc[0], REFERENCE(k * T))
+        xc[0] = project_state(ctrl, xc[0] + T * sig.dxc)
+        return sig.u
+
+    return control
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     """Each chain's estimator exported with the proposed law, compiled strictly into one shared library."""
@@ -110,24 +128,31 @@ def feed(ce: CEstimator, readings, x0) -> np.ndarray:
 
 
 # The C is the chain's arithmetic in its order, with the same libm (cos, sin) and the same parameter doubles
-# (shortest round-trip literals), so most samples agree to the bit (the odometry pose at every sample). Where a
-# NumPy 3 x 3 product goes through BLAS, its sum may round differently (fused multiply-adds, another order): a
-# velocity, formed afresh each sample from the counts (exact integers), then differs by an ulp or two of its
-# largest term. 1e-15 of the run's largest velocity is 4.5 ulps of it. The complementary pose integrates those
-# differences (T dv a sample) and rounds its own sums: 500 samples of (1e-19 + 1.1e-16) stay below 1e-13.
-ATOL_POSE, RTOL_VEL = 1e-13, 1e-15
+# (shortest round-trip literals), so many samples agree to the bit (for none and alpha_beta, the pose at every
+# sample). Where a NumPy product goes through BLAS, its sum may round differently (fused multiply-adds, another
+# order), and LAPACK's solve is not the C's elimination step for step: a velocity, formed afresh each sample from
+# the counts (exact integers), differs by an ulp or two of its largest term; 1e-15 of the run's largest velocity
+# is 4.5 ulps of it. The Kalman filter's velocity passes through some 200 products and a 3 x 3 solve a sample,
+# a few ulps each, which its update damps instead of accumulating ((I - K H) F contracts the difference): 1e-14
+# (45 ulps). A pose integrates those differences (T dv a sample) and rounds its own sums: 500 samples of
+# (1e-19 + 1.1e-16) stay below 1e-13.
+ATOL_POSE = 1e-13
+RTOL_VEL = {"kalman": 1e-14}  # others: 1e-15
 
 
 @needs_cc
 @pytest.mark.parametrize("name", list(CHAINS))
 def test_c_estimator_matches_the_chain_on_its_recorded_readings(built, name):
     _, ce, _ = built[name]
-    _, readings, estimates = loop(CHAINS[name], step_controller())
+    u, readings, estimates = loop(CHAINS[name], numpy_controller())
+    np.testing.assert_array_equal(u, sampled_run(CHAINS[name]).u_cmd)  # the readings of simulate's own run
     c = feed(ce, readings, PAPER_INITIAL_STATE)
     np.testing.assert_allclose(c[:, :3], estimates[:, :3], rtol=0, atol=ATOL_POSE)
+    kind = CHAINS[name].estimator
     np.testing.assert_allclose(c[:, 3:], estimates[:, 3:], rtol=0,
-                               atol=RTOL_VEL * np.max(np.abs(estimates[:, 3:])))
-    assert np.mean(np.all(c == estimates, axis=1)) > 0.3  # a third of the samples bit for bit, at least
+                               atol=RTOL_VEL.get(kind, 1e-15) * np.max(np.abs(estimates[:, 3:])))
+    if kind != "kalman":
+        assert np.mean(np.all(c == estimates, axis=1)) > 0.3  # a third of the samples bit for bit, at least
     # the stream reached what the estimator is for: frames arrived late, and the velocity is not the start's
     ages = {r.frame_age for r in readings}
     if CHAINS[name].pose_rate is not None:
@@ -204,8 +229,7 @@ def test_estimator_compiles_strictly_alone_and_with_a_prefix(built, tmp_path):
 
 @pytest.mark.parametrize("kwargs, message", [
     (dict(estimator="ekf", sensing=CHAINS["none"]), "estimator = 'ekf': the C export writes none, alpha_beta, "
-                                                    "complementary"),
-    (dict(estimator="kalman", sensing=CHAINS["none"]), "'kalman' runs in simulate only"),
+                                                    "complementary, kalman"),
     (dict(estimator="none"), "needs the robot's sensors"),
     (dict(estimator="none", sensing=Sensing(pose_rate=30.0)), "needs sensing.encoder_cpr"),
     (dict(estimator="complementary", sensing=Sensing(encoder_cpr=100)), "needs sensing.pose_rate"),

@@ -155,7 +155,7 @@ class CEstimator:
 
         def ctype(m):
             t = _CTYPES[m.ctype]
-            for n in reversed(m.dims(export.history)):
+            for n in reversed(m.dims(export.macros)):
                 t = t * n
             return t
 

@@ -28,7 +28,7 @@ extern "C" {
 
 #define OA_EST_HISTORY @HISTORY@ /* samples of past estimates kept: the oldest frame_age a frame may have */
 #define OA_NO_FRAME (-1) /* frame_age of a sample at which no new pose frame arrived */
-
+@DEFINES@
 /* What the estimator knows: the sample time, the encoders, the known geometry, its own gains. */
 typedef struct {
 @FIELDS@
@@ -108,16 +108,6 @@ static int odometry(const oa_estimator_params *p, oa_estimator_state *s, const l
     return 1;
 }
 
-/* The velocity reading (SensingRun._velocity): odometry rotated by theta (the start's velocity at the first
- * sample), the gyro's theta_dot if the robot has one. */
-static void velocity(const oa_estimator_params *p, const oa_estimator_state *s, int moving, double theta,
-                     const double v_b[3], double gyro, double vel[3])
-{
-    int i;
-    if (moving) rotate(theta, v_b, vel);
-    else for (i = 0; i < 3; ++i) vel[i] = s->x0[3 + i];
-    if (p->use_gyro != 0.0) vel[2] = gyro;
-}
 @HELPERS@
 void oa_estimator_default_params(oa_estimator_params *p)
 {
@@ -147,6 +137,19 @@ void oa_estimator_update(const oa_estimator_params *p, oa_estimator_state *s, co
     int i;
 @BODY@
     s->started = 1;
+}
+"""
+
+VELOCITY = """
+/* The velocity reading (SensingRun._velocity): odometry rotated by theta (the start's velocity at the first
+ * sample), the gyro's theta_dot if the robot has one. */
+static void velocity(const oa_estimator_params *p, const oa_estimator_state *s, int moving, double theta,
+                     const double v_b[3], double gyro, double vel[3])
+{
+    int i;
+    if (moving) rotate(theta, v_b, vel);
+    else for (i = 0; i < 3; ++i) vel[i] = s->x0[3 + i];
+    if (p->use_gyro != 0.0) vel[2] = gyro;
 }
 """
 
@@ -234,3 +237,189 @@ COMPLEMENTARY = """\
         x[i] = s->pose[i];
         x[3 + i] = vel[i];
     }"""
+
+# -- "kalman": the white-noise-acceleration Kalman filter of simulation/estimators.py ---------------------------
+
+KALMAN_DOC = ("a Kalman filter on the planar kinematics (each of x, y, theta a double integrator driven by white "
+              "acceleration; with an IMU, the gyro's bias a seventh state), updated each sample with the odometry "
+              "velocity and the gyro, and with each frame against the estimate at its capture")
+
+KALMAN_HELPERS = """
+/* The estimate kept age samples ago (1 <= age <= OA_EST_HISTORY): the ring holds the last OA_EST_HISTORY. */
+static const double *past(const oa_estimator_state *s, int age)
+{
+    return s->past[(s->next - age + OA_EST_HISTORY) % OA_EST_HISTORY];
+}
+
+/* Keep this sample's pose estimate, for frames that arrive later (KalmanFilter.remember). */
+static void remember(oa_estimator_state *s, const double pose[3])
+{
+    int i;
+    for (i = 0; i < 3; ++i) s->past[s->next][i] = pose[i];
+    s->next = (s->next + 1) % OA_EST_HISTORY;
+}
+
+/* s <- F s, P <- F P F^T + Q, F = [[I, T I], [0, I]] (and 1 for the bias): KalmanFilter.predict. */
+static void predict(const oa_estimator_params *p, oa_estimator_state *s)
+{
+    double FP[OA_EST_NS][OA_EST_NS];
+    int i, j;
+    for (i = 0; i < 3; ++i) s->mean[i] = s->mean[i] + p->T * s->mean[3 + i];
+    for (i = 0; i < OA_EST_NS; ++i) {
+        for (j = 0; j < OA_EST_NS; ++j) FP[i][j] = i < 3 ? s->P[i][j] + p->T * s->P[3 + i][j] : s->P[i][j];
+    }
+    for (i = 0; i < OA_EST_NS; ++i) {
+        for (j = 0; j < OA_EST_NS; ++j) {
+            double FPFt = j < 3 ? FP[i][j] + p->T * FP[i][3 + j] : FP[i][j];
+            s->P[i][j] = FPFt + p->Q[OA_EST_NS * i + j];
+        }
+    }
+}
+
+/* X <- S^-1 X for the m x m S (m <= 3) and the m x OA_EST_NS X: Gaussian elimination with partial pivoting. */
+static void solve(int m, double S[3][3], double X[3][OA_EST_NS])
+{
+    int i, j, k;
+    for (k = 0; k < m; ++k) {
+        int piv = k;
+        for (i = k + 1; i < m; ++i) if (fabs(S[i][k]) > fabs(S[piv][k])) piv = i;
+        if (piv != k) {
+            for (j = 0; j < 3; ++j) { double t = S[k][j]; S[k][j] = S[piv][j]; S[piv][j] = t; }
+            for (j = 0; j < OA_EST_NS; ++j) { double t = X[k][j]; X[k][j] = X[piv][j]; X[piv][j] = t; }
+        }
+        for (i = k + 1; i < m; ++i) {
+            double f = S[i][k] / S[k][k];
+            for (j = k; j < m; ++j) S[i][j] -= f * S[k][j];
+            for (j = 0; j < OA_EST_NS; ++j) X[i][j] -= f * X[k][j];
+        }
+    }
+    for (k = m - 1; k >= 0; --k) {
+        for (j = 0; j < OA_EST_NS; ++j) {
+            double acc = X[k][j];
+            for (i = k + 1; i < m; ++i) acc -= S[k][i] * X[i][j];
+            X[k][j] = acc / S[k][k];
+        }
+    }
+}
+
+/* KalmanFilter.update: the m measurements z = H s + noise(R), given the innovation z - H s; the Joseph form
+ * P = (I - K H) P (I - K H)^T + K R K^T keeps P symmetric positive semi-definite in floating point. */
+static void correct(oa_estimator_state *s, int m, double H[3][OA_EST_NS], const double innovation[3],
+                    double R[3][3])
+{
+    double HP[3][OA_EST_NS], S[3][3], K[OA_EST_NS][3], IKH[OA_EST_NS][OA_EST_NS], A[OA_EST_NS][OA_EST_NS];
+    double KR[OA_EST_NS][3];
+    int i, j, k;
+    for (i = 0; i < m; ++i) {
+        for (j = 0; j < OA_EST_NS; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < OA_EST_NS; ++k) acc += H[i][k] * s->P[k][j];
+            HP[i][j] = acc;
+        }
+    }
+    for (i = 0; i < m; ++i) {
+        for (j = 0; j < m; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < OA_EST_NS; ++k) acc += HP[i][k] * H[j][k];
+            S[i][j] = acc + R[i][j];
+        }
+    }
+    solve(m, S, HP); /* HP <- S^-1 H P = K^T (S and P symmetric) */
+    for (j = 0; j < OA_EST_NS; ++j) {
+        double acc = 0.0;
+        for (i = 0; i < m; ++i) {
+            K[j][i] = HP[i][j];
+            acc += K[j][i] * innovation[i];
+        }
+        s->mean[j] = s->mean[j] + acc;
+    }
+    for (i = 0; i < OA_EST_NS; ++i) {
+        for (j = 0; j < OA_EST_NS; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < m; ++k) acc += K[i][k] * H[k][j];
+            IKH[i][j] = (i == j ? 1.0 : 0.0) - acc;
+        }
+    }
+    for (i = 0; i < OA_EST_NS; ++i) {
+        for (j = 0; j < OA_EST_NS; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < OA_EST_NS; ++k) acc += IKH[i][k] * s->P[k][j];
+            A[i][j] = acc;
+        }
+        for (j = 0; j < m; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < m; ++k) acc += K[i][k] * R[k][j];
+            KR[i][j] = acc;
+        }
+    }
+    for (i = 0; i < OA_EST_NS; ++i) {
+        for (j = 0; j < OA_EST_NS; ++j) {
+            double a = 0.0, b = 0.0;
+            for (k = 0; k < OA_EST_NS; ++k) a += A[i][k] * IKH[j][k];
+            for (k = 0; k < m; ++k) b += KR[i][k] * K[j][k];
+            s->P[i][j] = a + b;
+        }
+    }
+}
+"""
+
+KALMAN_INIT = """\
+    for (i = 0; i < OA_EST_NS; ++i) {
+        int j;
+        s->mean[i] = i < 6 ? x0[i] : 0.0; /* the gyro's bias starts at 0 */
+        for (j = 0; j < OA_EST_NS; ++j) s->P[i][j] = i == j ? p->P0[i] : 0.0;
+    }
+    s->next = 0;
+    for (i = 0; i < OA_EST_HISTORY; ++i) remember(s, x0); /* a frame's capture is never before the start */
+"""
+
+KALMAN = """\
+    /* SensingRun._kalman: predict, then the velocity reading (odometry in the world frame at the predicted
+     * heading, its covariance from the counts' quantization), the gyro, and a frame against the estimate at its
+     * capture. The first sample only starts the filter. */
+    double H[3][OA_EST_NS], z[3], R[3][3], Rot[3][3], RC[3][3];
+    int j, k;
+    (void)vel;
+    if (moving) {
+        predict(p, s);
+        for (i = 0; i < 3; ++i) {
+            for (j = 0; j < OA_EST_NS; ++j) H[i][j] = j == 3 + i ? 1.0 : 0.0;
+        }
+        rotate(s->mean[2], v_b, z);
+        Rot[0][0] = cos(s->mean[2]); Rot[0][1] = -sin(s->mean[2]); Rot[0][2] = 0.0;
+        Rot[1][0] = sin(s->mean[2]); Rot[1][1] = cos(s->mean[2]); Rot[1][2] = 0.0;
+        Rot[2][0] = 0.0; Rot[2][1] = 0.0; Rot[2][2] = 1.0;
+        for (i = 0; i < 3; ++i) {
+            for (j = 0; j < 3; ++j) {
+                double acc = 0.0;
+                for (k = 0; k < 3; ++k) acc += Rot[i][k] * p->odo_cov[3 * k + j];
+                RC[i][j] = acc;
+            }
+        }
+        for (i = 0; i < 3; ++i) {
+            for (j = 0; j < 3; ++j) {
+                double acc = 0.0;
+                for (k = 0; k < 3; ++k) acc += RC[i][k] * Rot[j][k];
+                R[i][j] = acc + (i == j ? p->variance_floor : 0.0);
+            }
+            z[i] = z[i] - s->mean[3 + i];
+        }
+        correct(s, 3, H, z, R);
+        if (p->use_gyro != 0.0) {
+            for (j = 0; j < OA_EST_NS; ++j) H[0][j] = j == 5 || j == 6 ? 1.0 : 0.0;
+            z[0] = gyro - (OA_EST_NS == 7 ? s->mean[5] + s->mean[OA_EST_NS - 1] : s->mean[5]);
+            R[0][0] = p->gyro_var;
+            correct(s, 1, H, z, R);
+        }
+        if (fresh && frame_age <= OA_EST_HISTORY) { /* an older frame has no estimate of its time to compare with */
+            const double *then = frame_age == 0 ? s->mean : past(s, frame_age);
+            for (i = 0; i < 3; ++i) {
+                for (j = 0; j < OA_EST_NS; ++j) H[i][j] = j == i ? 1.0 : 0.0;
+                for (j = 0; j < 3; ++j) R[i][j] = i == j ? p->pose_var[i] : 0.0;
+                z[i] = frame[i] - then[i];
+            }
+            correct(s, 3, H, z, R);
+        }
+    }
+    remember(s, s->mean);
+    for (i = 0; i < 6; ++i) x[i] = s->mean[i];"""

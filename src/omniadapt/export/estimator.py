@@ -15,17 +15,20 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..model.kinematics import wheel_matrix_inverse
-from ..simulation.estimators import complementary_gain
+from ..simulation.estimators import VARIANCE_FLOOR, KalmanFilter, complementary_gain
 from ..simulation.filters import VelocityFilter
-from ..simulation.sensing import ESTIMATORS, Sensing, as_sensing
+from ..simulation.sensing import Sensing, as_sensing, odometry_covariance
 from . import c_estimator as est_src
 from .generate import Field
 
 HISTORY = "OA_EST_HISTORY"  # the header's macro: samples of past estimates kept
+NS = "OA_EST_NS"  # the header's macro: the Kalman filter's states (7 with the gyro's bias, else 6)
 
 #: The estimators the C export writes.
-EXPORTED_ESTIMATORS = ("none", "alpha_beta", "complementary")
+EXPORTED_ESTIMATORS = ("none", "alpha_beta", "complementary", "kalman")
 
 
 @dataclass(frozen=True)
@@ -34,28 +37,34 @@ class Member:
 
     name: str
     ctype: str
-    shape: tuple[int | str, ...] = ()  # a str: a macro of the header (HISTORY, OA_EST_HISTORY)
+    shape: tuple[int | str, ...] = ()  # a str: a macro of the header (HISTORY, NS)
     doc: str = ""
 
     def declaration(self) -> str:
         return f"{self.ctype} {self.name}{''.join(f'[{n}]' for n in self.shape)};"
 
-    def dims(self, history: int) -> tuple[int, ...]:
-        """The shape in numbers, with OA_EST_HISTORY = ``history``."""
-        return tuple(history if n == HISTORY else n for n in self.shape)
+    def dims(self, macros: dict[str, int]) -> tuple[int, ...]:
+        """The shape in numbers, the header's ``macros`` replaced by their values."""
+        return tuple(macros.get(n, n) for n in self.shape)
 
 
 @dataclass(frozen=True)
 class EstimatorExport:
     """What the C estimator is made of: its name, its ``oa_estimator_params`` members with their values, its
-    ``oa_estimator_state`` members, and the history length ``OA_EST_HISTORY``."""
+    ``oa_estimator_state`` members, and the header's sizes (``OA_EST_HISTORY``, and ``OA_EST_NS`` for the Kalman
+    filter)."""
 
     name: str
     fields: tuple[Field, ...]
     state: tuple[Member, ...]
-    history: int
+    macros: dict[str, int]
     sensing: Sensing
     sample_time: float
+
+    @property
+    def history(self) -> int:
+        """OA_EST_HISTORY: the samples of past estimates kept for a late frame."""
+        return self.macros[HISTORY]
 
 
 def check_estimator(name: str, sensing, sample_time) -> tuple[Sensing, float]:
@@ -77,9 +86,7 @@ def check_estimator(name: str, sensing, sample_time) -> tuple[Sensing, float]:
         The chain with ``estimator = name``, and T.
     """
     if not isinstance(name, str) or name not in EXPORTED_ESTIMATORS:
-        other = (f" ({name!r} runs in simulate only: its C export is not written yet)"
-                 if isinstance(name, str) and name in ESTIMATORS else "")
-        raise ValueError(f"estimator = {name!r}{other}: the C export writes {', '.join(EXPORTED_ESTIMATORS)}")
+        raise ValueError(f"estimator = {name!r}: the C export writes {', '.join(EXPORTED_ESTIMATORS)}")
     if sensing is None or as_sensing(sensing) is None:
         raise ValueError(f"estimator = {name!r} needs the robot's sensors: a sensing chain with encoder_cpr (the "
                          "wheel encoders, its velocity reading), e.g. a scenario's [sensing] table")
@@ -149,7 +156,28 @@ def estimator_export(name: str, sensing, sample_time, geometry) -> EstimatorExpo
                      f"pose correction per frame: crossover {sensing.cutoff:g} Hz at {sensing.pose_rate:g} frames/s")]
         state += [Member("past", "double", (HISTORY, 3), "the last OA_EST_HISTORY pose estimates (a ring)"),
                   Member("next", "int", (), "the ring's slot for this sample's estimate")]
-    return EstimatorExport(name, tuple(fs), tuple(state), history, sensing, T)
+    macros = {HISTORY: history}
+    if name == "kalman":
+        gyro_bias = sensing.imu_std is not None
+        kf = KalmanFilter(np.zeros(6), np.zeros(6), T, sensing.process_std, gyro_bias=gyro_bias)
+        n = len(kf.s)
+        macros[NS] = n
+        fs += [Field("Q", tuple(float(v) for v in kf.Q.ravel()), f"process noise covariance, row-major {n} x {n}: "
+                     f"white acceleration of std {sensing.process_std:g} held over a sample", row=n),
+               Field("P0", tuple(float(v) for v in np.diag(kf.P)), "initial variances of [xi, xi_dot"
+                     + (", gyro bias" if gyro_bias else "") + "] (the start is known: the variance floor)"),
+               Field("odo_cov", tuple(float(v) for v in odometry_covariance(geometry, sensing.encoder_cpr, T).ravel()),
+                     "covariance of the odometry's body velocity (counts' quantization), row-major 3 x 3", row=3),
+               Field("pose_var", tuple(float(v) for v in np.maximum(sensing.pose_std_vector ** 2, VARIANCE_FLOOR)),
+                     "variances of a frame's [x, y, theta] [m^2, m^2, rad^2]"),
+               Field("gyro_var", (max((sensing.imu_std or 0.0) ** 2, VARIANCE_FLOOR),),
+                     "variance of the gyro's yaw rate [rad^2/s^2]"),
+               Field("variance_floor", (VARIANCE_FLOOR,), "an exact reading's variance: keeps S invertible")]
+        state += [Member("mean", "double", (NS,), "the filter's estimate [xi, xi_dot" + (", b]" if gyro_bias else "]")),
+                  Member("P", "double", (NS, NS), "its error covariance"),
+                  Member("past", "double", (HISTORY, 3), "the last OA_EST_HISTORY pose estimates (a ring)"),
+                  Member("next", "int", (), "the ring's slot for this sample's estimate")]
+    return EstimatorExport(name, tuple(fs), tuple(state), macros, sensing, T)
 
 
 def _state_members(state) -> str:
@@ -170,11 +198,17 @@ def estimator_files(ex: EstimatorExport, render_fields, source: str, command: st
         parts.append("an IMU's yaw rate")
     sensors = " and ".join(parts) or "nothing else"
     if ex.name == "complementary":
-        body, helpers, init = est_src.COMPLEMENTARY, est_src.COMPLEMENTARY_HELPERS, est_src.COMPLEMENTARY_INIT
+        body, init = est_src.COMPLEMENTARY, est_src.COMPLEMENTARY_INIT
+        helpers = est_src.VELOCITY + est_src.COMPLEMENTARY_HELPERS
+    elif ex.name == "kalman":
+        body, helpers, init = est_src.KALMAN, est_src.KALMAN_HELPERS, est_src.KALMAN_INIT
     else:
         body = est_src.DIRECT.replace("@FILTER@", est_src.ALPHA_BETA_FILTER if ex.name == "alpha_beta" else "")
-        helpers, init = "", ""
-    age_rule = (" (a frame older than OA_EST_HISTORY samples is ignored)" if ex.name == "complementary" else "")
+        helpers, init = est_src.VELOCITY, ""
+    age_rule = (" (a frame older than OA_EST_HISTORY samples is ignored)"
+                if ex.name in ("complementary", "kalman") else "")
+    defines = (f"#define OA_EST_NS {ex.macros[NS]} /* the Kalman filter's states: [xi, xi_dot"
+               + (", gyro bias]" if ex.macros[NS] == 7 else "]") + " */\n") if NS in ex.macros else ""
     subst = {
         "@ESTIMATOR@": f'"{ex.name}"',
         "@VERSION@": version,
@@ -182,6 +216,7 @@ def estimator_files(ex: EstimatorExport, render_fields, source: str, command: st
         "@COMMAND@": command,
         "@SENSORS@": sensors,
         "@HISTORY@": str(ex.history),
+        "@DEFINES@": defines,
         "@FIELDS@": members,
         "@STATE@": _state_members(ex.state),
         "@DEFAULTS@": defaults,
@@ -203,4 +238,4 @@ def estimator_files(ex: EstimatorExport, render_fields, source: str, command: st
 def describe_estimator(ex: EstimatorExport) -> str:
     """One sentence: what the exported estimator does (for the READMEs)."""
     return {"none": est_src.DIRECT_DOC, "alpha_beta": est_src.ALPHA_BETA_DOC,
-            "complementary": est_src.COMPLEMENTARY_DOC}[ex.name]
+            "complementary": est_src.COMPLEMENTARY_DOC, "kalman": est_src.KALMAN_DOC}[ex.name]

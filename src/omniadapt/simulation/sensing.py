@@ -291,6 +291,30 @@ class Readings(NamedTuple):
     gyro: float | None
 
 
+def odometry_covariance(geometry, encoder_cpr: int, sample_time: float) -> np.ndarray:
+    """The covariance (3, 3) of the odometry's body velocity r H^+(0) omega, as the Kalman filter assumes it.
+
+    Each wheel speed comes from two floor-quantized angles: each reading's error is uniform over one count and
+    independent, so a speed's variance is 2 count^2 / 12 / T^2; r H^+ maps it to the body frame.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        The known geometry (r, l, alpha).
+    encoder_cpr : int
+        Counts per wheel revolution.
+    sample_time : float
+        T [s].
+
+    Returns
+    -------
+    (3, 3) ndarray
+    """
+    H0_inv = wheel_matrix_inverse(0.0, geometry)
+    count = 2.0 * math.pi / encoder_cpr
+    return (geometry.r ** 2 * (2.0 * count ** 2 / 12.0) / sample_time ** 2) * (H0_inv @ H0_inv.T)
+
+
 def _rotation(theta: float) -> np.ndarray:
     c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -335,13 +359,8 @@ class SensingRun:
         self.poses: deque[np.ndarray] = deque(maxlen=max(self.lag, 1))  # the complementary filter's past poses
         self.kf: KalmanFilter | None = None
         self.readings: Readings | None = None  # the last sample's, set by read()
-        cpr = sensing.encoder_cpr
-        if cpr is not None:
-            # Wheel speed from two floor-quantized angles: each reading's error uniform over one count, independent
-            # (2 x count^2 / 12 / T^2), mapped to the world frame by r H^+.
-            count = 2.0 * math.pi / cpr
-            self.odo_cov_body = (self.r ** 2 * (2.0 * count ** 2 / 12.0) / sample_time ** 2) * (
-                self.H0_inv @ self.H0_inv.T)
+        if sensing.encoder_cpr is not None:
+            self.odo_cov_body = odometry_covariance(geometry, sensing.encoder_cpr, sample_time)
         self.gain = (complementary_gain(sensing.cutoff, sensing.pose_rate) if sensing.pose_rate is not None
                      else 0.0)
 
