@@ -23,7 +23,7 @@ def add_parser(sub) -> None:
     from .parser import exit_help
 
     p = sub.add_parser("export-c", help="write the controller as dependency-free C99", description=DESCRIPTION,
-                       epilog=exit_help(overwrite="The four files appear whole or not at all; a folder holding "
+                       epilog=exit_help(overwrite="The files appear whole or not at all; a folder holding "
                                                   "any of them is refused unless --overwrite."))
     p.add_argument("--out", required=True, help="output folder (created if needed)")
     which = p.add_mutually_exclusive_group()
@@ -32,8 +32,8 @@ def add_parser(sub) -> None:
                        help="export this kind with the Section IV gains (default: proposed)")
     p.add_argument("--prefix", default="oa", help="prefix of the C names and files (default: %(default)s)")
     p.add_argument("--estimator", metavar="NAME",
-                   help="also write <prefix>_estimator.h/.c: this state estimator (none, alpha_beta, complementary) "
-                        "of the --scenario's [sensing], which must have encoder_cpr, at its sample_time")
+                   help="also write <prefix>_estimator.h/.c: this state estimator (none, alpha_beta, complementary, "
+                        "kalman) of the --scenario's [sensing], which must have encoder_cpr, at its sample_time")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier export (or a README.md) in --out; nothing else there is touched")
     p.set_defaults(func=run)

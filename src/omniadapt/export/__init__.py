@@ -40,8 +40,23 @@ the parameter values (shortest round-trip decimal literals, so each double reads
 own members, body and projection, chosen from a table (``generate._LAWS``): an option of a law (e.g. a
 dead zone) is one more member, one more fragment in that table.
 
+With ``estimator=NAME, sensing=Sensing(...), sample_time=T`` (``omniadapt export-c --estimator NAME`` with a
+scenario's ``[sensing]``), the export also holds the sensing chain's state estimator (``none``, ``alpha_beta``,
+``complementary``, ``kalman``; ``omniadapt.export.estimator``) as ``oa_estimator.h`` and ``oa_estimator.c``::
+
+    typedef struct { ...T, count_rad, r, H0_inv, use_frames, use_gyro, the estimator's gains... } oa_estimator_params;
+    typedef struct { ...odometry, the estimate, the last OA_EST_HISTORY pose estimates... } oa_estimator_state;
+    void oa_estimator_default_params(oa_estimator_params *p);
+    void oa_estimator_init(const oa_estimator_params *p, oa_estimator_state *s, const double x0[6]);
+    void oa_estimator_update(const oa_estimator_params *p, oa_estimator_state *s, const long counts[3],
+                             const double frame[3], int frame_age, double gyro, double x[6]);
+
+It turns what a robot's firmware has at a sample (the encoder counts, the newest pose frame and its age in samples
+or ``OA_NO_FRAME``, the gyro's yaw rate) into the ``x`` that ``oa_output`` reads, in the chain's operation order.
+
 Compiling and loading the export from Python (tests, benchmarks, hardware-in-the-loop checks):
-``omniadapt.export.build.compile_shared`` and ``omniadapt.export.build.CController``.
+``omniadapt.export.build.compile_shared``, ``omniadapt.export.build.CController`` and
+``omniadapt.export.build.CEstimator``.
 """
 
 from .generate import SUPPORTED_KINDS, Field, check_prefix, export_c, fields, generate_c, law_of

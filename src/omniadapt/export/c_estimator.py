@@ -13,8 +13,8 @@ HEADER = """\
 /* oa_estimator.h: the @ESTIMATOR@ state estimator of omniadapt's sensing chain, exported by omniadapt @VERSION@.
  *
  * @SOURCE@
- * It fuses wheel encoders (odometry through H^-1 of (8)-(9)) with
- * @SENSORS@, into the x = [xi, xi_dot] that oa_output and oa_update (oa_controller.h) read.
+ * It fuses wheel encoders (odometry through H^-1 of (8)-(9)) with @SENSORS@
+ * into the x = [xi, xi_dot] that oa_output and oa_update (oa_controller.h) read.
  *
  * Dependency-free C99: no heap, no mutable globals, math.h only. All state lives in the caller's
  * oa_estimator_state. Regenerate rather than edit: @COMMAND@

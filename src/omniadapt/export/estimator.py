@@ -192,8 +192,8 @@ def estimator_files(ex: EstimatorExport, render_fields, source: str, command: st
     s = ex.sensing
     parts = []
     if s.pose_rate is not None:
-        parts.append(f"a pose sensor at {s.pose_rate:g} Hz with {s.latency_samples(ex.sample_time)} samples of "
-                     "latency")
+        parts.append(f"a pose sensor\n * at {s.pose_rate:g} Hz with {s.latency_samples(ex.sample_time)} samples "
+                     "of latency")
     if s.imu_std is not None:
         parts.append("an IMU's yaw rate")
     sensors = " and ".join(parts) or "nothing else"

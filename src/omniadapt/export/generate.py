@@ -323,7 +323,7 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
         What the controller was built from and the command that regenerates it, for the file headers.
     estimator : str, optional
         Add ``<prefix>_estimator.h/.c``: this state estimator of the sensing chain (``"none"``,
-        ``"alpha_beta"``, ``"complementary"``; :mod:`omniadapt.export.estimator`), which turns the encoder
+        ``"alpha_beta"``, ``"complementary"``; ``omniadapt.export.estimator``), which turns the encoder
         counts, the pose frames and the gyro into the [xi, xi_dot] that ``oa_output`` reads.
     sensing : Sensing or dict, optional
         With ``estimator``: the robot's sensors and the estimator's parameters (a scenario's ``[sensing]``);

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 
 import numpy as np
@@ -133,13 +134,16 @@ def _estimator_section(ex) -> str:
     frames = (f"the pose sensor's frames ({s.pose_rate:g} Hz, latency {s.pose_latency:g} s = "
               f"{s.latency_samples(ex.sample_time)} samples)" if s.pose_rate is not None else "no pose sensor")
     gyro = "the IMU's yaw rate" if s.imu_std is not None else "no IMU (`gyro` is not read)"
+    intro = textwrap.fill(
+        f"`oa_estimator.h`, `oa_estimator.c`: the \"{ex.name}\" estimator of omniadapt's sensing chain "
+        "(`omniadapt.simulation.sensing`), C99 with `math.h` only, no heap, no mutable globals. From the encoders "
+        f"({s.encoder_cpr} counts per revolution), {frames} and {gyro}, it writes the `x` that `oa_output` reads: "
+        f"{describe_estimator(ex)}.", width=115, break_on_hyphens=False)
+    own = "process_std" if ex.name == "kalman" else "cutoff"
     return f"""
 ## State estimator `oa_estimator` ("{ex.name}")
 
-`oa_estimator.h`, `oa_estimator.c`: the "{ex.name}" estimator of omniadapt's sensing chain
-(`omniadapt.simulation.sensing`), C99 with `math.h` only, no heap, no mutable globals. From the encoders
-({s.encoder_cpr} counts per revolution), {frames} and {gyro}, it writes the `x` that `oa_output` reads:
-{describe_estimator(ex)}.
+{intro}
 
     oa_estimator_params ep;  oa_estimator_state es;
     oa_estimator_default_params(&ep);
@@ -152,7 +156,7 @@ def _estimator_section(ex) -> str:
         oa_output(&p, &s, t, x, ref, u);  ...  oa_update(&p, &s, t, x, ref, T);
 
 One tick is one sample of omniadapt's sampled mode with `sensing = {{encoder_cpr, pose_rate, pose_latency,
-imu_std, estimator = "{ex.name}", cutoff}}` and no `delay_samples`: the pure delay, the frames' noise and the
+imu_std, estimator = "{ex.name}", {own}}}` and no `delay_samples`: the pure delay, the frames' noise and the
 gyro's bias are the robot's, not the firmware's, and are not exported. The tests feed the C the readings the
 simulated chain took and hold its estimate to the chain's, sample by sample, and the C estimator with the C law
 to the simulated loop's voltages.
