@@ -274,22 +274,59 @@ def test_cli_exports_the_scenarios_estimator(tmp_path):
     compile_shared(d)
 
 
-@pytest.mark.parametrize("sensing, args, message", [
+BAD_ESTIMATOR = [
     ("encoder_cpr = 100\n", ("--estimator", "ekf"), "--estimator ekf with --scenario s.toml: estimator = 'ekf': "
                                                     "the C export writes"),
     ("pose_rate = 30.0\n", ("--estimator", "none"), "needs sensing.encoder_cpr"),
     ("encoder_cpr = 100\n", ("--estimator", "complementary"), "needs sensing.pose_rate"),
     ("", ("--estimator", "alpha_beta"), "needs the robot's sensors"),
     (None, ("--estimator", "alpha_beta"), "--estimator alpha_beta with --controller proposed: "),
-])
-def test_cli_bad_estimator_exits_2_with_one_line(tmp_path, sensing, args, message):
+]
+
+
+def _bad_estimator_args(tmp_path, sensing, args):
     if sensing is None:
-        which = ("--controller", "proposed")
-    else:
-        (tmp_path / "s.toml").write_text(SCENARIO + sensing)
-        which = ("--scenario", "s.toml")
-    proc = _cli("--out", "c", *which, *args, cwd=tmp_path)
+        return ("--out", "c", "--controller", "proposed", *args)
+    (tmp_path / "s.toml").write_text(SCENARIO + sensing)
+    return ("--out", "c", "--scenario", "s.toml", *args)
+
+
+def test_cli_bad_estimator_exits_2_with_one_line(tmp_path):
+    """Through the real entry point: one line on stderr, exit 2, no traceback, no folder."""
+    proc = _cli(*_bad_estimator_args(tmp_path, *BAD_ESTIMATOR[2][:2]), cwd=tmp_path)
     assert proc.returncode == 2, proc.stderr
-    assert message in proc.stderr and "Traceback" not in proc.stderr
+    assert BAD_ESTIMATOR[2][2] in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "c").exists()
+
+
+@pytest.mark.parametrize("sensing, args, message", BAD_ESTIMATOR)
+def test_cli_bad_estimator_in_process(tmp_path, monkeypatch, capsys, sensing, args, message):
+    from omniadapt.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["export-c", *_bad_estimator_args(tmp_path, sensing, args)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "c").exists()
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["complementary", "kalman"])
+def test_a_frame_older_than_the_history_is_ignored_and_a_kept_one_is_not(built, name):
+    """A frame whose capture is more than OA_EST_HISTORY samples ago has no estimate of its time to compare with:
+    the C ignores it (the chain never delivers one); at the oldest kept age it corrects the estimate."""
+    _, ce, _ = built[name]
+    history = ce.export.history
+    x0 = np.array(PAPER_INITIAL_STATE, dtype=float)
+    counts = np.array([0, 0, 0])
+
+    def run(frame_age):
+        ce.init(x0)
+        for k in range(history + 2):
+            ce.update(counts + k, None, -1, 0.05)  # turning in place, the frame's capture among the kept samples
+        return ce.update(counts + history + 2, x0[:3] + 0.01, frame_age, 0.05)
+
+    too_old, none, kept = run(history + 1), run(-1), run(history)
+    np.testing.assert_array_equal(too_old, none)
+    assert np.all(kept[:3] != none[:3])

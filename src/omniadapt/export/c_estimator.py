@@ -197,7 +197,8 @@ ALPHA_BETA_FILTER = """\
 COMPLEMENTARY_DOC = ("the pose integrated from the velocity reading (odometry, theta_dot from the gyro), each frame "
                      "moving it the fraction gain of its error at the frame's capture")
 
-COMPLEMENTARY_HELPERS = """
+# The ring of past pose estimates, which a late frame is compared with (complementary and Kalman).
+HISTORY_HELPERS = """
 /* The estimate kept age samples ago (1 <= age <= OA_EST_HISTORY): the ring holds the last OA_EST_HISTORY. */
 static const double *past(const oa_estimator_state *s, int age)
 {
@@ -213,7 +214,7 @@ static void remember(oa_estimator_state *s, const double pose[3])
 }
 """
 
-COMPLEMENTARY_INIT = """\
+HISTORY_INIT = """\
     s->next = 0;
     for (i = 0; i < OA_EST_HISTORY; ++i) remember(s, x0); /* a frame's capture is never before the start */
 """
@@ -245,20 +246,6 @@ KALMAN_DOC = ("a Kalman filter on the planar kinematics (each of x, y, theta a d
               "velocity and the gyro, and with each frame against the estimate at its capture")
 
 KALMAN_HELPERS = """
-/* The estimate kept age samples ago (1 <= age <= OA_EST_HISTORY): the ring holds the last OA_EST_HISTORY. */
-static const double *past(const oa_estimator_state *s, int age)
-{
-    return s->past[(s->next - age + OA_EST_HISTORY) % OA_EST_HISTORY];
-}
-
-/* Keep this sample's pose estimate, for frames that arrive later (KalmanFilter.remember). */
-static void remember(oa_estimator_state *s, const double pose[3])
-{
-    int i;
-    for (i = 0; i < 3; ++i) s->past[s->next][i] = pose[i];
-    s->next = (s->next + 1) % OA_EST_HISTORY;
-}
-
 /* s <- F s, P <- F P F^T + Q, F = [[I, T I], [0, I]] (and 1 for the bias): KalmanFilter.predict. */
 static void predict(const oa_estimator_params *p, oa_estimator_state *s)
 {
@@ -369,8 +356,6 @@ KALMAN_INIT = """\
         s->mean[i] = i < 6 ? x0[i] : 0.0; /* the gyro's bias starts at 0 */
         for (j = 0; j < OA_EST_NS; ++j) s->P[i][j] = i == j ? p->P0[i] : 0.0;
     }
-    s->next = 0;
-    for (i = 0; i < OA_EST_HISTORY; ++i) remember(s, x0); /* a frame's capture is never before the start */
 """
 
 KALMAN = """\

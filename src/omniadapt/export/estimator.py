@@ -198,10 +198,11 @@ def estimator_files(ex: EstimatorExport, render_fields, source: str, command: st
         parts.append("an IMU's yaw rate")
     sensors = " and ".join(parts) or "nothing else"
     if ex.name == "complementary":
-        body, init = est_src.COMPLEMENTARY, est_src.COMPLEMENTARY_INIT
-        helpers = est_src.VELOCITY + est_src.COMPLEMENTARY_HELPERS
+        body, init = est_src.COMPLEMENTARY, est_src.HISTORY_INIT
+        helpers = est_src.VELOCITY + est_src.HISTORY_HELPERS
     elif ex.name == "kalman":
-        body, helpers, init = est_src.KALMAN, est_src.KALMAN_HELPERS, est_src.KALMAN_INIT
+        body, init = est_src.KALMAN, est_src.KALMAN_INIT + est_src.HISTORY_INIT
+        helpers = est_src.HISTORY_HELPERS + est_src.KALMAN_HELPERS
     else:
         body = est_src.DIRECT.replace("@FILTER@", est_src.ALPHA_BETA_FILTER if ex.name == "alpha_beta" else "")
         helpers, init = est_src.VELOCITY, ""
