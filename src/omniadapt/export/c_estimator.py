@@ -53,7 +53,7 @@ void oa_estimator_init(const oa_estimator_params *p, oa_estimator_state *s, cons
 /* One sample, every T = p->T seconds from the first (call it before oa_output, with x going there):
  *   counts     the wheel encoders' counts (any fixed origin; only differences are used; must not wrap),
  *   frame      the newest pose frame [x, y, theta] of the absolute pose sensor, if one arrived since the last
- *              call (else NULL, or anything: it is not read),
+ *              call (else a null pointer),
  *   frame_age  the samples between that frame's capture and now (0: captured at this sample), OA_NO_FRAME
  *              when none arrived@AGE_RULE@,
  *   gyro       the IMU's yaw rate [rad/s]@GYRO_RULE@,
@@ -133,7 +133,7 @@ void oa_estimator_update(const oa_estimator_params *p, oa_estimator_state *s, co
 {
     double v_b[3] = {0.0, 0.0, 0.0}, vel[3];
     int moving = odometry(p, s, counts, v_b);
-    int fresh = p->use_frames != 0.0 && frame_age != OA_NO_FRAME && frame_age >= 0;
+    int fresh = p->use_frames != 0.0 && frame != 0 && frame_age >= 0; /* OA_NO_FRAME < 0; 0: a null frame */
     int i;
 @BODY@
     s->started = 1;
