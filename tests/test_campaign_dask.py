@@ -255,10 +255,13 @@ def test_a_cluster_that_goes_away_ends_the_campaign_in_bounded_time_and_resume_c
     ex = DaskExecutor(scheduler=cluster.scheduler_address, connect_timeout=2 if loss == "scheduler" else 10,
                       worker_timeout=2 if loss == "workers" else 30)
 
+    lost_at = []  # when the cluster went away: the bound is on the time from there, not on the start-up before
+
     def remove():
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 600
         while _stored(out) == 0 and time.monotonic() < deadline:
             time.sleep(0.01)
+        lost_at.append(time.monotonic())
         if loss == "scheduler":
             cluster.close()
         else:
@@ -266,12 +269,11 @@ def test_a_cluster_that_goes_away_ends_the_campaign_in_bounded_time_and_resume_c
 
     thread = threading.Thread(target=remove, daemon=True)
     thread.start()
-    t0 = time.monotonic()
     try:
         with pytest.raises(CampaignError, match="lost the Dask scheduler" if loss == "scheduler" else
                            "has had no worker for 2 s") as err:
             run_campaign(parse_campaign(CAMPAIGN), out, executor=ex, chunk=2, progress=False)
-        assert "--resume" in str(err.value) and time.monotonic() - t0 < 60
+        assert "--resume" in str(err.value) and lost_at and time.monotonic() - lost_at[0] < 60
     finally:
         thread.join(timeout=60)
         cluster.close()

@@ -121,3 +121,18 @@ def test_soa_runs_replay_alone_and_match_numpy(name):
     assert batch[1].kernel == alone.kernel == "soa" and alone.metrics == batch[1].metrics
     numpy = oa.simulate(robots[1], ctrl, REF, X0, 0.03, mode="sampled", backend="numpy").metrics()
     close(batch[1].metrics.rms_error, numpy.rms_error, 1e-8)
+
+
+def test_a_family_literal_is_the_same_in_every_process():
+    """The family literal is a closure constant of every driver, so Numba's on-disk cache keys them by it: text
+    that changed from one process to the next (a repr showing an address) would recompile every driver in each
+    new process, with the cache warm."""
+    import subprocess
+    import sys
+
+    code = ("import omniadapt as oa; from omniadapt.fast.registry import controller_kernel, reference_kernel; "
+            "print(controller_kernel(oa.paper_controller())[0].family, "
+            "reference_kernel(oa.paper_reference())[0].family)")
+    seen = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+            for _ in range(2)}
+    assert len(seen) == 1, seen

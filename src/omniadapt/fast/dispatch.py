@@ -18,6 +18,7 @@ outside the package forms its own.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import importlib
@@ -50,6 +51,19 @@ def _module_digest(module: str) -> str:
     return _numba_cache.key(_numba_cache.dependencies(path))
 
 
+def _stable_repr(spec) -> str:
+    """The declaration's fields as text that is the same in every process (a callable by its qualified name, not
+    by the address its repr shows): the family literal is a cache key of the drivers, read again by the next
+    process."""
+    def text(value):
+        if callable(value):
+            return f"{getattr(value, '__module__', '')}.{getattr(value, '__qualname__', repr(value))}"
+        return repr(value)
+
+    return type(spec).__name__ + "(" + ", ".join(f"{f.name}={text(getattr(spec, f.name))}"
+                                                 for f in dataclasses.fields(spec)) + ")"
+
+
 def family(specs, n_states: dict[str, int] | None = None) -> str:
     """The family literal of ``specs`` (in order), registering them for the overloads below."""
     digest = hashlib.sha256()
@@ -58,7 +72,7 @@ def family(specs, n_states: dict[str, int] | None = None) -> str:
         if known is not None and known != spec:
             raise ValueError(f"two compiled declarations are named {spec.name!r}: {known} and {spec}")
         _SPECS[spec.name] = spec
-        digest.update(repr(spec).encode() + _module_digest(spec.module).encode())
+        digest.update(_stable_repr(spec).encode() + _module_digest(spec.module).encode())
     if n_states:
         _N_STATES.update(n_states)
     return ",".join(s.name for s in specs) + "#" + digest.hexdigest()[:16]
