@@ -340,16 +340,19 @@ def write_boundary_report(out_dir: str | Path) -> Path:
     Path
         The report written.
     """
+    from . import figures
+    from .report import write_study_report
+
+    return write_study_report(out_dir, RESULT_NAME, "boundary", figures.boundary_figure, _report_page)
+
+
+def _report_page(result: dict, pngs: dict) -> tuple[str, str]:
+    """The boundary report's title and body (HTML)."""
     import html
 
-    from . import figures
-    from .report import CSS, FIGURES_DIR, _atomic_write, _fmt, _img, _save, _table
+    from .report import _fmt, _img, _table
 
-    out = Path(out_dir)
-    result = json.loads((out / RESULT_NAME).read_text())
     s = result["settings"]
-    (out / FIGURES_DIR).mkdir(exist_ok=True)
-    pngs = {"boundary": _save(figures.boundary_figure(result), out / FIGURES_DIR / "boundary", pdf=False)}
     head = ["controller", *(["level of " + s["across"]] if s["across"] else []), "status",
             f"boundary {s['parameter']}", "interval (>= 95 %)", "probes"]
     body = [[html.escape(c), *([_fmt(v["level"])] if s["across"] else []), html.escape(v["status"]),
@@ -360,17 +363,15 @@ def write_boundary_report(out_dir: str | Path) -> Path:
             f"{_fmt(p['rate'])} [{_fmt(p['ci95'][0])}, {_fmt(p['ci95'][1])}]"]
            for c, searches in result["controllers"].items() for v in searches for p in v["points"]]
     title = f"Boundary search: {s['parameter']} at success rate {s['target']:g}"
-    doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-           f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1><p>Range [{_fmt(s['range'][0])}, "
-           f"{_fmt(s['range'][1])}] {html.escape(s.get('unit', ''))}, {s['runs_per_probe']} draws of the "
-           f"campaign's other uncertainties per probe, doubled while its interval holds the target, up to "
-           f"{s['max_draws']} (the same draws at every probe), {s['steps']} bisection "
-           f"steps; {result['runs']} runs in all. The interval lies between the nearest probes whose Wilson 95 % "
-           "interval is wholly above and wholly below the target (valid if success is monotone in the "
-           "parameter); open: no such probe on a side, the range end stands in.</p>"
-           + _table(head, body) + _img(pngs, "boundary", "boundary") + "<h2>Probes</h2>"
-           + _table(["controller", *(["level"] if s["across"] else []), s["parameter"], "ok", "runs",
-                     "success [95 % CI]"], pts) + "</body></html>\n")
-    _atomic_write(out / "report.html", doc)
-    return out / "report.html"
+    text = (f"<p>Range [{_fmt(s['range'][0])}, "
+            f"{_fmt(s['range'][1])}] {html.escape(s.get('unit', ''))}, {s['runs_per_probe']} draws of the "
+            f"campaign's other uncertainties per probe, doubled while its interval holds the target, up to "
+            f"{s['max_draws']} (the same draws at every probe), {s['steps']} bisection "
+            f"steps; {result['runs']} runs in all. The interval lies between the nearest probes whose Wilson 95 % "
+            "interval is wholly above and wholly below the target (valid if success is monotone in the "
+            "parameter); open: no such probe on a side, the range end stands in.</p>"
+            + _table(head, body) + _img(pngs, "boundary", "boundary") + "<h2>Probes</h2>"
+            + _table(["controller", *(["level"] if s["across"] else []), s["parameter"], "ok", "runs",
+                      "success [95 % CI]"], pts))
+    return title, text
 

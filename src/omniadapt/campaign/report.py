@@ -95,6 +95,46 @@ def _atomic_write(path: Path, data: bytes | str) -> None:
                             "report with `omniadapt campaign report DIR`") from None
 
 
+PAGE_END = "</body></html>\n"
+
+
+def page_head(title: str) -> str:
+    """The start of a report page, up to its heading: ``title`` as the page's title and h1, the report's style."""
+    return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>")
+
+
+def write_study_report(out_dir: str | Path, result_name: str, figure: str, draw, page) -> Path:
+    """``report.html`` and ``figures/<figure>.png`` of a search over campaigns (a boundary search, a tune) in
+    ``out_dir``, from its result file ``result_name`` (JSON).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The search's folder.
+    result_name : str
+        Its result file, e.g. "boundary.json".
+    figure : str
+        The figure's name (its file stem, and its key in the PNGs given to ``page``).
+    draw : callable
+        result -> the Matplotlib figure.
+    page : callable
+        (result, {figure: PNG bytes}) -> (title, the page's body after its heading, as HTML).
+
+    Returns
+    -------
+    Path
+        The report written.
+    """
+    out = Path(out_dir)
+    result = json.loads((out / result_name).read_text())
+    (out / FIGURES_DIR).mkdir(exist_ok=True)
+    pngs = {figure: _save(draw(result), out / FIGURES_DIR / figure, pdf=False)}
+    title, body = page(result, pngs)
+    _atomic_write(out / "report.html", page_head(title) + body + PAGE_END)
+    return out / "report.html"
+
+
 def write_report(out_dir: str | Path, *, pdf: bool = False) -> Path:
     """Write ``report.html``, ``summary.json`` and ``figures/*.png`` (and ``figures/*.pdf`` with ``pdf=True``:
     they take as long as the rest of the report) for the store in ``out_dir``; return the HTML path.
@@ -213,8 +253,7 @@ def _img(pngs: dict, name: str, alt: str) -> str:
 def _html(campaign, s: dict, pngs: dict) -> str:
     c, prog = s["campaign"], s["progress"]
     title = "Campaign report" + (f": {c['description']}" if c["description"] else "")
-    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>"]
+    parts = [page_head(title)]
     params = ", ".join(f"{p['name']}" for p in c["parameters"]) or "none"
     parts.append(f"<p>{c['runs']} draws ({html.escape(c['method'])} design, seed {c['seed']}) × "
                  f"{len(c['controllers'])} controllers on the same draws. Uncertain: {html.escape(params)}. "
@@ -250,7 +289,7 @@ def _html(campaign, s: dict, pngs: dict) -> str:
     manifest = json.dumps(json_safe(s["manifest"]), indent=2, sort_keys=True)
     parts.append(f"<h2>Manifest</h2><details><summary>The campaign as stored (normalized, with its hash and the "
                  f"library versions): {len(manifest.splitlines())} lines of JSON</summary>"
-                 f"<pre>{html.escape(manifest)}</pre></details></body></html>\n")
+                 f"<pre>{html.escape(manifest)}</pre></details>{PAGE_END}")
     return "".join(parts)
 
 

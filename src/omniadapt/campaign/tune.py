@@ -505,15 +505,18 @@ def write_tune_report(out_dir: str | Path) -> Path:
     Path
         The report written.
     """
+    from .report import write_study_report
+
+    return write_study_report(out_dir, RESULT_NAME, "tune", tune_figure, _report_page)
+
+
+def _report_page(result: dict, pngs: dict) -> tuple[str, str]:
+    """The tune report's title and body (HTML)."""
     import html
 
-    from .report import CSS, FIGURES_DIR, _atomic_write, _fmt, _img, _save, _table
+    from .report import _fmt, _img, _table
 
-    out = Path(out_dir)
-    result = json.loads((out / RESULT_NAME).read_text())
     s = result["settings"]
-    (out / FIGURES_DIR).mkdir(exist_ok=True)
-    pngs = {"tune": _save(tune_figure(result), out / FIGURES_DIR / "tune", pdf=False)}
     names = [g["name"] for g in s["gains"]]
     rows = [[t["index"], *[_fmt(t["gains"][n]) for n in names], _fmt(t["objective"]), _fmt(t["success"]),
              _fmt(t["peak"]), _fmt(t["effort"]), "yes" if t["feasible"] else "no",
@@ -530,14 +533,12 @@ def write_tune_report(out_dir: str | Path) -> Path:
     title = f"Gain search: {s['controller']}, {len(result['trials'])} trials of {s['runs']} draws"
     cons = f"success >= {s['min_success']:g}" + ("" if s["max_peak_voltage"] is None else
                                                  f", {peak} <= {s['max_peak_voltage']:g} V")
-    doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-           f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1><p>Objective: {html.escape(obj)} over "
-           f"the draws (lower is better), constraints {html.escape(cons)}; TPE (Optuna), seed {s['seed']}; every "
-           "trial on the same draws and noise seeds (common random numbers). Trial 0 is the campaign file's own "
-           "gains when they lie in the ranges.</p>" + rules_line + _img(pngs, "tune", "the search")
-           + _table(head, rows) + "</body></html>\n")
-    _atomic_write(out / "report.html", doc)
-    return out / "report.html"
+    text = (f"<p>Objective: {html.escape(obj)} over "
+            f"the draws (lower is better), constraints {html.escape(cons)}; TPE (Optuna), seed {s['seed']}; every "
+            "trial on the same draws and noise seeds (common random numbers). Trial 0 is the campaign file's own "
+            "gains when they lie in the ranges.</p>" + rules_line + _img(pngs, "tune", "the search")
+            + _table(head, rows))
+    return title, text
 
 
 def tune_figure(result: dict):
