@@ -145,3 +145,18 @@ def whole_number(name: str, value: object, least: int, most: float = 1e15) -> in
     if not least <= value <= most:
         raise ValueError(f"{name} = {describe(value)}: must be a whole number in [{least}, {most:.0e}]")
     return int(value)
+
+
+def check_delay(name: str, samples: int, sample_time: float, t_final: float, lost: str) -> None:
+    """ValueError naming ``name`` if a delay of ``samples`` samples of ``sample_time`` [s] reaches the horizon
+    ``t_final`` [s]: nothing would get through it during the run (``lost`` says what, e.g. "the plant would never
+    receive a command"). The message gives the longest delay the run allows."""
+    if not samples or samples * sample_time < t_final:
+        return
+    most = int(t_final // sample_time)  # the largest k with k T < t_final, in the float products the rule uses
+    while most > 0 and most * sample_time >= t_final:
+        most -= 1
+    while (most + 1) * sample_time < t_final:
+        most += 1
+    raise ValueError(f"{name} = {samples}: {samples} x {sample_time:g} s = {samples * sample_time:g} s reaches past "
+                     f"t_final = {t_final:g} s, so {lost}; give at most {most} samples (or a longer t_final)")

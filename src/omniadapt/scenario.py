@@ -46,7 +46,7 @@ SIMULATION_KEYS = ("t_final", "x0", "mode", "sample_time", "method", "rtol", "at
 SECTIONS = ("robot", "plant", "controller", "reference", "simulation", "sensing", "actuation")
 # [sensing]: the keys of omniadapt.simulation.Sensing, with their TOML types.
 SENSING_TYPES = {"delay_samples": "int", "encoder_cpr": "int", "pose_rate": "number", "pose_latency": "number",
-                 "pose_std": "matrix", "imu_std": "number", "imu_bias": "number", "estimator": "string",
+                 "pose_std": "number_or_numbers", "imu_std": "number", "imu_bias": "number", "estimator": "string",
                  "cutoff": "number", "process_std": "number"}
 ACTUATION_KEYS = ("delay_samples", "pwm_levels", "deadband")
 
@@ -86,6 +86,7 @@ def _check_type(section: str, key: str, value: object, kind: str) -> None:
         "numbers": isinstance(value, list) and all(_is_number(v) for v in value),
         "matrix": _is_number(value) or (isinstance(value, list) and all(
             _is_number(v) or (isinstance(v, list) and all(_is_number(w) for w in v)) for v in value)),
+        "number_or_numbers": _is_number(value) or (isinstance(value, list) and all(_is_number(v) for v in value)),
         "string": isinstance(value, str),
         "int": isinstance(value, int) and not isinstance(value, bool),
         "bool": isinstance(value, bool),
@@ -93,8 +94,8 @@ def _check_type(section: str, key: str, value: object, kind: str) -> None:
     }[kind]
     if not ok:
         want = {"number": "a number", "numbers": "a list of numbers", "matrix": "a number, a list or a matrix",
-                "string": "a string", "int": "a whole number", "bool": "true or false",
-                "table": "a table"}[kind]
+                "number_or_numbers": "a number or a list of numbers", "string": "a string", "int": "a whole number",
+                "bool": "true or false", "table": "a table"}[kind]
         raise ScenarioError(f"[{section}] {key} = {describe(value)}: must be {want}")
 
 
@@ -105,10 +106,14 @@ def _unknown(section: str, table: dict, accepted: tuple[str, ...]) -> None:
 
 
 def _build(section: str, factory, **kwargs):
+    """``factory(**kwargs)``, its ValueError a ScenarioError of ``section``. A class that names its keys
+    "<section>.<key>" (Sensing, Actuation: they are options of simulate too) is read with the key alone, after
+    the section's name."""
     try:
         return factory(**kwargs)
     except (ValueError, TypeError, ArithmeticError) as exc:
-        raise ScenarioError(f"[{section}] {exc}") from None
+        message = re.sub(rf"(?<![\w.]){section}\.(?=\w)", "", str(exc))  # sensing.cutoff: cutoff
+        raise ScenarioError(f"[{section}] {message}") from None
 
 
 def _wheels(value: object) -> Geometry:
@@ -233,9 +238,11 @@ def parse_reference(spec: dict):
     return _build("reference", cls, **conv)
 
 
-def parse_actuation(spec: object):
+def parse_actuation(spec: object, options: dict[str, Any] | None = None, t_final: float = math.inf):
     """The [actuation] table as an :class:`omniadapt.Actuation` (delay_samples, pwm_levels, deadband; each off
-    when absent). Raises ScenarioError."""
+    when absent). With the [simulation] ``options`` and ``t_final``, also checked against the run they describe:
+    an active chain needs the sampled mode, pwm_levels needs u_max, the command delay must end before t_final.
+    Raises ScenarioError."""
     from .simulation.actuation import Actuation
 
     if not isinstance(spec, dict):
@@ -243,7 +250,24 @@ def parse_actuation(spec: object):
     _unknown("actuation", spec, ACTUATION_KEYS)
     for key, value in spec.items():
         _check_type("actuation", key, value, "number" if key == "deadband" else "int")
-    return _build("actuation", Actuation, **spec)
+    actuation = _build("actuation", Actuation, **spec)
+    if options is None:
+        return actuation
+    _build("actuation", actuation.check, u_max=options.get("u_max"))
+    if actuation.active and options.get("mode", "continuous") != "sampled":
+        raise ScenarioError("[actuation] acts once per sample: set [simulation] mode = \"sampled\"")
+    sample_time = _sample_time(options, t_final)
+    if sample_time is not None:
+        _build("actuation", actuation.check_horizon, sample_time=sample_time, t_final=t_final)
+    return actuation
+
+
+def _sample_time(options: dict[str, Any], t_final: float) -> float | None:
+    """The run's sample time, if it and ``t_final`` are valid (a chain is checked against them), else None:
+    simulate refuses a bad one in its own words."""
+    sample_time = options.get("sample_time", 1e-3)
+    valid = isinstance(sample_time, float) and math.isfinite(sample_time) and sample_time > 0.0
+    return sample_time if valid and math.isfinite(t_final) and t_final > 0.0 else None
 
 
 def _noise_std(ns: object) -> None:
@@ -325,26 +349,20 @@ def parse_sensing(spec: object, options: dict[str, Any], t_final: float):
     _unknown("sensing", spec, tuple(SENSING_TYPES))
     for key, value in spec.items():
         _check_type("sensing", key, value, SENSING_TYPES[key])
-    conv = {k: tuple(v) if isinstance(v, list) else v for k, v in spec.items()}
-
-    def build(factory, **kwargs):  # Sensing names its keys "sensing.<key>": the section prefix says it once
-        try:
-            return factory(**kwargs)
-        except (ValueError, TypeError) as exc:
-            raise ScenarioError(f"[sensing] {str(exc).removeprefix('sensing.')}") from None
-
-    sensing = build(Sensing, **conv)
+    sensing = _build("sensing", Sensing, **spec)  # a pose_std list is made a tuple there
     if not sensing.active:
         return None
     if options.get("mode", "continuous") != "sampled":
         raise ScenarioError("[sensing] needs [simulation] mode = \"sampled\": encoders, cameras, IMU, estimators "
                             "and delays are sampled by nature")
     if sensing.random and "seed" not in options:
-        raise ScenarioError("[sensing] pose_std and imu_std need [simulation] seed = <integer> so the noise is "
-                            "reproducible")
-    sample_time = options.get("sample_time", 1e-3)
-    if isinstance(sample_time, float) and sample_time > 0.0 and math.isfinite(t_final):
-        build(sensing.check, sample_time=sample_time, t_final=t_final)
+        noisy = [key for key, on in (("pose_std", np.any(sensing.pose_std_vector)), ("imu_std", sensing.imu_std))
+                 if on]
+        raise ScenarioError(f"[sensing] {' and '.join(noisy)} draw{'s' * (len(noisy) == 1)} noise: set "
+                            "[simulation] seed = <integer> so that it is reproducible")
+    sample_time = _sample_time(options, t_final)
+    if sample_time is not None:
+        _build("sensing", sensing.check, sample_time=sample_time, t_final=t_final)
     return sensing
 
 
@@ -481,12 +499,6 @@ def _parse(data: dict) -> Scenario:
     if getattr(plant, "u_max", None) is not None and "u_max" not in options:
         options["u_max"] = plant.u_max  # the model's ctrlrange
     if "actuation" in data:
-        options["actuation"] = parse_actuation(data["actuation"])
-        try:
-            options["actuation"].check(options.get("u_max"))
-        except ValueError as exc:
-            raise ScenarioError(f"[actuation] {exc}") from None
-        if options["actuation"].active and options.get("mode", "continuous") != "sampled":
-            raise ScenarioError("[actuation] acts once per sample: set [simulation] mode = \"sampled\"")
+        options["actuation"] = parse_actuation(data["actuation"], options, t_final)
     return Scenario(robot=robot, controller=controller, reference=reference, x0=x0, t_final=t_final,
                     options=options, source=data, plant=plant)

@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .. import registry
-from ..model import Physics, Robot, balanced_wheels
+from ..model import Physics, Robot
 from ..plants.spec import PLANT_KEYS, parse_plant
 from ..references import PAPER_INITIAL_STATE
 from ..scenario import (
@@ -29,6 +29,7 @@ from ..scenario import (
     parse_sensing,
     parse_simulation,
 )
+from ..simulation.simulate import compiled_serves
 from .spec import SENSING_WHOLE, Campaign, value_picker
 
 # Keyword options of simulate_batch that a scenario's [simulation] table may set.
@@ -107,18 +108,17 @@ class RunBuilder:
         self._fixed_physics = [key for key in ("a", "b", "inductance", "resistance") if key in self.fixed]
         self._gain_values = {kind: value_picker(n) for kind, n in self._gain_names.items()}
         self._wheel_inertia = bool(self.base_robot.physics.I_w) or any(prm.key == "I_w" for prm in campaign.parameters)
-        # The analytic plant runs on the compiled loop, unless wheel inertia on unbalanced wheels, or N != 3 wheels,
-        # keeps it on the NumPy reference (fast.encode.compiled_plant_refusal); another plant is stepped from
-        # Python ("auto"). A sensing chain, an actuation chain, or motors with inductance run on the NumPy loop only.
-        compiled = (self.plant_spec is None and self.base_robot.n_wheels == 3
-                    and not (self._wheel_inertia and not balanced_wheels(self.base_robot.geometry)))
         self._circuit = bool(self.base_robot.physics.inductance) or any(
             prm.key in ("inductance", "resistance") for prm in campaign.parameters)
         # Every entry of a drawn resistance is set by the draw or the list's fixed numbers (NaN until then).
         self._drawn_resistance = any(prm.key == "resistance" for prm in campaign.parameters)
-        compiled = compiled and not (self._circuit or self.actuation_spec is not None
-                                     or any(prm.key.startswith("actuation.") for prm in campaign.parameters))
-        self.backend = "numba" if compiled and not (self.sensing_spec or sensing_keys) else "auto"
+        chains = bool(self.sensing_spec or sensing_keys or self.actuation_spec is not None
+                      or any(prm.key.startswith("actuation.") for prm in campaign.parameters))
+        # The compiled loops where they serve every run, else the NumPy reference or a plant stepped from Python
+        # ("auto" picks): one backend for all runs, so that a replay asks for what its run had.
+        compiled = compiled_serves(self.base_robot.geometry, analytic=self.plant_spec is None,
+                                   wheel_inertia=self._wheel_inertia, motor_circuit=self._circuit, chains=chains)
+        self.backend = "numba" if compiled else "auto"
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
@@ -272,7 +272,7 @@ class RunBuilder:
         if chain is not None:
             options["sensing"] = chain
         if actuation:
-            options["actuation"] = parse_actuation(actuation)
+            options["actuation"] = parse_actuation(actuation, opts, t_final)
         options["mode"] = opts.get("mode", "continuous")  # simulate's default; simulate_batch's differs
         if "noise_std" in options:
             options["noise_std"] = tuple(options["noise_std"])

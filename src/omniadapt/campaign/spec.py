@@ -646,11 +646,8 @@ def _sensing_parameters(value: object, sensing_spec: dict, t_final: float) -> li
     return out
 
 
-def _actuation_parameters(value: object, sampled: bool, t_final: float) -> list[Parameter]:
+def _actuation_parameters(value: object, t_final: float) -> list[Parameter]:
     """The [uncertain] actuation.<key> dimensions (delay_samples, pwm_levels, deadband)."""
-    if not sampled:
-        raise CampaignError("[uncertain] actuation: the actuation chain acts once per sample; set [simulation] mode "
-                            "= \"sampled\"")
     if not isinstance(value, dict):
         raise CampaignError(f"[uncertain] actuation = {show(value)}: must be a table of its keys, e.g. "
                             "actuation.delay_samples = {dist = \"choice\", values = [0, 2, 4]}")
@@ -770,12 +767,13 @@ def _parameters(uncertain: dict, ctrls: list[str], sim_opts: dict, t_final: floa
                               ["m or rad", "m/s or rad/s"], "nonneg", fixed)
         elif key == "plant":
             params += _plant_parameters(value, plant_spec, sim_opts, t_final)
+        elif key in ("sensing", "actuation") and not sampled:
+            raise CampaignError(f"{where}: needs [simulation] mode = \"sampled\" (the {key} chain acts once per "
+                                "sample)")
         elif key == "sensing":
-            if not sampled:
-                raise CampaignError(f"{where}: needs [simulation] mode = \"sampled\"")
             params += _sensing_parameters(value, sensing_spec or {}, t_final)
         elif key == "actuation":
-            params += _actuation_parameters(value, sampled, t_final)
+            params += _actuation_parameters(value, t_final)
         elif key in ctrls:
             if not isinstance(value, dict):
                 raise CampaignError(f"{where} = {show(value)}: must be a table of gains, e.g. "
@@ -837,10 +835,14 @@ def _check_builds(campaign: Campaign) -> None:
 
     builder = RunBuilder(campaign)
     nominal = {p.name: float(p.dist.ppf(np.array([0.5]))[0]) for p in campaign.parameters}
+    first = campaign.controllers[0]
     try:
-        _check_simulation(builder.build(nominal, campaign.controllers[0], 0))
-    except ValueError as exc:
-        raise CampaignError(f"[simulation] {exc}") from None
+        _check_simulation(builder.build(nominal, first, 0))
+    except (ValueError, TypeError) as exc:
+        medians = ", ".join(f"{name} = {value:g}" for name, value in list(nominal.items())[:6])
+        medians += ", ..." if len(nominal) > 6 else ""
+        at = f"[uncertain] at the medians ({medians}) the {first} run cannot be built: " if nominal else ""
+        raise CampaignError(at + _run_error(exc)) from None
     for p in campaign.parameters:
         for u in (0.0, 1.0):
             value = float(p.dist.ppf(np.array([u]))[0])
@@ -848,7 +850,13 @@ def _check_builds(campaign: Campaign) -> None:
             for c in campaign.controllers:
                 try:
                     _check_simulation(builder.build(trial, c, 0))  # domains, and simulate's budgets
-                except (ScenarioError, ValueError, TypeError) as exc:
-                    msg = str(exc)
+                except (ValueError, TypeError) as exc:
                     raise CampaignError(f"[uncertain] {p.name} = {show(campaign.normalized['uncertain'][p.name])}: "
-                                        f"at {p.name} = {value:g} the {c} run cannot be built: {msg}") from None
+                                        f"at {p.name} = {value:g} the {c} run cannot be built: "
+                                        f"{_run_error(exc)}") from None
+
+
+def _run_error(exc: Exception) -> str:
+    """Why a run cannot be built, in the campaign file's words: a ScenarioError names its section already; what
+    simulate's own checks refuse are [simulation] options."""
+    return str(exc) if isinstance(exc, ScenarioError) else f"[simulation] {exc}"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 DESCRIPTION = (
     "Load ROBOT (an MJCF or URDF file with a free base and actuated omni wheels) as MuJoCo does, and print what "
@@ -85,6 +86,26 @@ def _print_layout(wheels: list[dict]) -> None:
               f"r = {1e3 * w['radius']:.2f} mm, rollers at {gamma:.2f} deg ({kind})")
 
 
+def accepted() -> str:
+    """What ROBOT may be, for a message: the file kinds inspect reads and the presets."""
+    from ..scenario import ROBOT_PRESETS
+
+    return (f"ROBOT is an MJCF (.xml) or URDF (.urdf) model file, a scenario file (.toml) or a preset "
+            f"({', '.join(ROBOT_PRESETS)})")
+
+
+def _refuse_unknown(name: str) -> None:
+    """_BadInput for a ROBOT that is no preset and no file, saying what ROBOT may be."""
+    from ..scenario import ROBOT_PRESETS
+    from .main import _BadInput
+
+    path = Path(name)
+    if name in ROBOT_PRESETS or (name and path.exists() and not path.is_dir()):
+        return
+    what = "is a folder" if name and path.is_dir() else "is neither a preset nor a file"
+    raise _BadInput(f"{name or repr(name)}: {what}; {accepted()}")
+
+
 def _analytic_robot(name: str):
     """The robot of a preset name or of a scenario file's [robot] (nothing else of it is read), or None if
     ``name`` is neither."""
@@ -99,10 +120,20 @@ def _analytic_robot(name: str):
     try:
         data = read_toml(name)
         if not isinstance(data, dict) or "robot" not in data:
-            raise ScenarioError(f"{name}: no [robot] section (or robot = \"<preset>\") to inspect")
+            raise ScenarioError(f"{name}: {_no_robot(name, data)}")
         return parse_robot(data["robot"])
     except ScenarioError as exc:
         raise _BadInput(str(exc)) from None
+
+
+def _no_robot(name: str, data: object) -> str:
+    """Why a scenario file without [robot] has no analytic robot to show, and what to inspect instead."""
+    plant = data.get("plant") if isinstance(data, dict) else None
+    if isinstance(plant, dict) and plant.get("kind") == "mjcf" and isinstance(plant.get("file"), str):
+        model = Path(name).parent / plant["file"]
+        return f"no [robot] section: its robot is [plant]'s model file; inspect that: omniadapt inspect {model}"
+    return ("no [robot] section (or robot = \"<preset>\") to inspect; without one the scenario runs the paper "
+            "robot: omniadapt inspect paper")
 
 
 def _run_analytic(robot, args: argparse.Namespace) -> int:
@@ -152,8 +183,14 @@ def run(args: argparse.Namespace) -> int:
 
     if args.sample_time is not None and not (0.0 < args.sample_time <= 1.0):
         raise _BadInput(f"--sample-time {args.sample_time:g}: must be within (0, 1] s")
+    _refuse_unknown(args.robot)
     robot = _analytic_robot(args.robot)
     if robot is not None:
+        given = [flag for flag, value in (("--timestep", args.timestep), ("--integrator", args.integrator),
+                                          ("--sample-time", args.sample_time)) if value is not None]
+        if given:
+            raise _BadInput(f"{given[0]}: {args.robot} is an analytic robot (a preset or a scenario's [robot]); "
+                            "--timestep, --integrator and --sample-time apply to a model file (MJCF or URDF)")
         return _run_analytic(robot, args)
     try:
         _require_mujoco()

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import describe, finite_scalar, whole_number
+from .._checks import check_delay, describe, finite_scalar, whole_number
 
 
 @dataclass(frozen=True)
@@ -102,10 +102,8 @@ class Actuation:
         t_final : float
             The run's horizon [s].
         """
-        if self.delay_samples * sample_time >= t_final:
-            raise ValueError(f"actuation.delay_samples = {self.delay_samples}: {self.delay_samples} samples of "
-                             f"{sample_time:g} s reach past t_final = {t_final:g} s; the plant would never receive "
-                             "a command")
+        check_delay("actuation.delay_samples", self.delay_samples, sample_time, t_final,
+                    "the plant would never receive a command")
 
     def record(self) -> dict:
         """The options as plain values, as a result records them."""

@@ -78,9 +78,10 @@ class VelocityFilterRun:
         return self.v_hat.copy()
 
 
-def check_velocity_filter(spec, sample_time: float) -> VelocityFilter | None:
+def check_velocity_filter(spec, sample_time: float, name: str = "velocity_filter cutoff") -> VelocityFilter | None:
     """Validate the ``velocity_filter`` option: None, a VelocityFilter, or a dict {kind, cutoff}; its cutoff
-    must lie below the Nyquist frequency 1 / (2 sample_time)."""
+    must lie below the Nyquist frequency 1 / (2 sample_time). ``name``: the cutoff's name in the message (the
+    sensing chain's alpha-beta estimator calls it sensing.cutoff)."""
     if spec is None:
         return None
     if isinstance(spec, dict):
@@ -94,6 +95,6 @@ def check_velocity_filter(spec, sample_time: float) -> VelocityFilter | None:
                          "VelocityFilter")
     nyquist = 0.5 / sample_time
     if spec.cutoff >= nyquist:
-        raise ValueError(f"velocity_filter cutoff = {spec.cutoff:g} Hz: must be below the Nyquist frequency "
-                         f"1 / (2 sample_time) = {nyquist:g} Hz")
+        raise ValueError(f"{name} = {spec.cutoff:g} Hz: must be below the Nyquist frequency "
+                         f"1 / (2 sample_time) = {nyquist:g} Hz; lower it, or shorten sample_time")
     return spec

@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from .._checks import broadcast_vector, describe, finite_scalar, whole_number
+from .._checks import broadcast_vector, check_delay, describe, finite_scalar, whole_number
 from ..model.kinematics import wheel_matrix_inverse
 from .estimators import VARIANCE_FLOOR, KalmanFilter, complementary_gain
 from .filters import VelocityFilter, check_velocity_filter
@@ -170,10 +170,8 @@ class Sensing:
         t_final : float
             The run's horizon [s].
         """
-        if self.delay_samples * sample_time >= t_final:
-            raise ValueError(f"sensing.delay_samples = {self.delay_samples}: {self.delay_samples} samples of "
-                             f"{sample_time:g} s reach past t_final = {t_final:g} s; the controller would never "
-                             "read a measurement")
+        check_delay("sensing.delay_samples", self.delay_samples, sample_time, t_final,
+                    "the controller would never read a measurement")
         if self.pose_rate is not None:
             if self.pose_rate * t_final < 1.0:
                 raise ValueError(f"sensing.pose_rate = {self.pose_rate:g} Hz: one frame every "
@@ -187,7 +185,7 @@ class Sensing:
                 raise ValueError(f"sensing.pose_latency = {self.pose_latency:g} s: not below t_final = "
                                  f"{t_final:g} s; no frame would arrive")
         if self.estimator == "alpha_beta":
-            check_velocity_filter(VelocityFilter("alpha_beta", self.cutoff), sample_time)
+            check_velocity_filter(VelocityFilter("alpha_beta", self.cutoff), sample_time, "sensing.cutoff")
 
     def record(self) -> dict:
         """The chain as plain values (what a result's options record)."""

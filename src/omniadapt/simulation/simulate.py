@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 
 from ..controllers.feasibility import design_warnings
+from ..fast.encode import geometry_refusal
+from ..model import balanced_wheels
 from ..plants import as_plant
 from .actuation import Actuation
 from .backends import numba as numba_backend
@@ -208,6 +210,32 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
     if fp is None and backend == "numba":
         raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
     return Prepared(plant, fp, "numba" if fp is not None else "numpy", reason)
+
+
+def compiled_serves(geometry, *, analytic: bool, wheel_inertia: bool, motor_circuit: bool, chains: bool) -> bool:
+    """Whether the compiled loops can run every run of a kind, answered before any run is built (a campaign picks
+    one backend for all of its runs): what :func:`prepare` finds for each of them, from what the runs may hold.
+
+    Parameters
+    ----------
+    geometry : Geometry
+        The robots' geometry (the same in every run).
+    analytic : bool
+        Whether the plant is the analytic model (any other plant is stepped from Python).
+    wheel_inertia : bool
+        Whether a run's robot may have wheel inertia I_w > 0: the compiled plant holds it on balanced wheels only.
+    motor_circuit : bool
+        Whether a run's motors may have a circuit (inductance, resistance): the compiled plant has no currents.
+    chains : bool
+        Whether a run may have a sensing or an actuation chain: the compiled loops have neither.
+
+    Returns
+    -------
+    bool
+    """
+    if not analytic or motor_circuit or chains or geometry_refusal(geometry):  # three wheels in the form (9)
+        return False
+    return not (wheel_inertia and not balanced_wheels(geometry))
 
 
 def check_controller(controller) -> None:
