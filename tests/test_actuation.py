@@ -248,7 +248,7 @@ def test_campaign_draws_the_actuation_chain_and_the_motor_circuit():
     ({"actuation": {"delay_samples": 2}, "uncertain": {"actuation": {"delay_samples": {"dist": "choice",
                                                                                       "values": [1]}}}},
      "give it in one place"),
-    ({"actuation": {"delay_samples": -2}}, "actuation.delay_samples = -2"),
+    ({"actuation": {"delay_samples": -2}}, r"^\[actuation\] delay_samples = -2: "),
     ({"uncertain": {"inductance": {"dist": "uniform", "low": -1e-3, "high": 1e-3, "shared": True}}}, ">= 0"),
     ({"uncertain": {"inductance": {"dist": "uniform", "low": 0.0, "high": 1e-3, "shared": True}}},
      "without resistance"),

@@ -255,7 +255,8 @@ def parse_actuation(spec: object, options: dict[str, Any] | None = None, t_final
         return actuation
     _build("actuation", actuation.check, u_max=options.get("u_max"))
     if actuation.active and options.get("mode", "continuous") != "sampled":
-        raise ScenarioError("[actuation] acts once per sample: set [simulation] mode = \"sampled\"")
+        raise ScenarioError("[actuation] needs [simulation] mode = \"sampled\": delays, PWM levels and dead zones act "
+                            "once per sample")
     sample_time = _sample_time(options, t_final)
     if sample_time is not None:
         _build("actuation", actuation.check_horizon, sample_time=sample_time, t_final=t_final)

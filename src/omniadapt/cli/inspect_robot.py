@@ -86,7 +86,7 @@ def _print_layout(wheels: list[dict]) -> None:
               f"r = {1e3 * w['radius']:.2f} mm, rollers at {gamma:.2f} deg ({kind})")
 
 
-def accepted() -> str:
+def _accepted() -> str:
     """What ROBOT may be, for a message: the file kinds inspect reads and the presets."""
     from ..scenario import ROBOT_PRESETS
 
@@ -103,7 +103,7 @@ def _refuse_unknown(name: str) -> None:
     if name in ROBOT_PRESETS or (name and path.exists() and not path.is_dir()):
         return
     what = "is a folder" if name and path.is_dir() else "is neither a preset nor a file"
-    raise _BadInput(f"{name or repr(name)}: {what}; {accepted()}")
+    raise _BadInput(f"{name or repr(name)}: {what}; {_accepted()}")
 
 
 def _analytic_robot(name: str):
