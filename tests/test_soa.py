@@ -23,7 +23,7 @@ import pytest
 
 import omniadapt as oa
 from omniadapt.controllers.adaptive_kernels import RYS
-from omniadapt.fast import dispatch, soa
+from omniadapt.fast import dispatch, soa, threads
 from omniadapt.fast.encode import robot_params
 from omniadapt.fast.registry import controller_kernel, reference_kernel
 from omniadapt.fast.soa_layout import BLOCK, RDIAG, RDXC, RMEAS, RTH, RTST, RU, RX, RXN, L
@@ -455,10 +455,10 @@ def test_the_kept_threads_serve_later_calls_and_a_forked_child():
         pytest.skip("one thread: the blocks run in the calling thread")
     robots, x0s = batch_inputs(40, seed=9)  # three blocks: both threads get work
     first = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 0.5)
-    pool = soa._thread_pool()
+    pool = threads.thread_pool()
     small = oa.simulate_batch(robots[:16], oa.paper_controller(), REF, x0s[:16], 0.5)  # one block: one thread
     again = oa.simulate_batch(robots, oa.paper_controller(), REF, x0s, 0.5)
-    assert soa._thread_pool() is pool and [r.metrics for r in again.runs] == [r.metrics for r in first.runs]
+    assert threads.thread_pool() is pool and [r.metrics for r in again.runs] == [r.metrics for r in first.runs]
     assert [r.metrics for r in small.runs] == [r.metrics for r in first.runs[:16]]
     ctx = multiprocessing.get_context("fork")
     parent, child = ctx.Pipe()

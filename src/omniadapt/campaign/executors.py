@@ -172,7 +172,8 @@ def error_result(job: ChunkJob, message: str) -> ChunkResult:
 
 
 class LocalExecutor:
-    """Runs chunks one after another in this process; each chunk's batches use every core (Numba prange)."""
+    """Runs chunks one after another in this process; each chunk's batches use every core (the batch kernels'
+    threads)."""
 
     def map(self, jobs: Iterable[ChunkJob]) -> Iterator[ChunkResult]:
         for job in jobs:

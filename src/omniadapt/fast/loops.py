@@ -1,5 +1,5 @@
 """Compiled simulation loops: the sampled-data loop, the adaptive Dormand-Prince loop of the continuous mode,
-streaming metrics, and their parallel batch versions.
+streaming metrics, and their batch versions (one run at a time on each kept thread, fast/threads).
 
 Every loop advances a bounded chunk per call (samples, or solver steps) and keeps its state in arrays the caller
 owns, so a long run is many short calls: Ctrl-C is honoured between them, and measurement noise is drawn per
@@ -18,9 +18,10 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..conventions import FILTER_ALPHA_BETA, FILTER_LOWPASS, FILTER_NONE
+from . import threads
 from .dispatch import generic, law_eval, law_project, ref_eval
 from .kernels import (
     BAD_STATE,
@@ -467,10 +468,10 @@ def _outputs_on_rows(cf, rf, ckind, C, rkind, R, t, z, rows, out_u, out_diag):
 @functools.cache
 def loops_for(cf: str, rf: str) -> SimpleNamespace:
     """The compiled loops for controller family ``cf`` and reference family ``rf`` (fast/dispatch): one run's
-    ``sampled_chunk``, ``continuous_chunk`` and ``outputs_on_rows``, and their parallel batch
-    versions ``sampled_batch_chunk``, ``continuous_batch_chunk``, ``outputs_on_rows_batch`` (runs whose code is
-    no longer OK, or that reached t_final, are skipped). Arguments after the families are those of the generic
-    bodies above."""
+    ``sampled_chunk``, ``continuous_chunk`` and ``outputs_on_rows``, and their batch versions
+    ``sampled_batch_chunk``, ``continuous_batch_chunk``, ``outputs_on_rows_batch`` (one run at a time on each of
+    the kept threads; runs whose code is no longer OK, or that reached t_final, are skipped). Arguments after
+    the families are those of the generic bodies above."""
     CF, RF = cf, rf
 
     def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind, fcoef,
@@ -480,54 +481,60 @@ def loops_for(cf: str, rf: str) -> SimpleNamespace:
                               noise, fkind, fcoef, fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
                               out_diag, rows, acc, final_from, settle_tol, track_bound)
 
-    def sampled_batch_chunk(P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, mstride, sub, u_max,
-                            noise_all, fkind, fcoef, fstate_all, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
-                            out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
-        for j in prange(P_all.shape[0]):
-            if codes[j] != OK:
-                continue
-            r, c, ts = _sampled_chunk(CF, RF, P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts,
-                                      stride, mstride, sub, u_max, noise_all[j], fkind, fcoef, fstate_all[j],
-                                      lim_state, lim_volt, out_t[j], out_x[j], out_xc[j], out_u[j], out_diag[j],
-                                      rows[j], acc_all[j], final_from, settle_tol, bounds[j])
-            rows[j] = r
-            codes[j] = c
-            tstop[j] = ts
-
     def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max, lim_state, lim_volt,
                          min_step, steps_per_second, max_steps_call, out_t, out_z):
         return _continuous_chunk(CF, RF, P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max,
                                  lim_state, lim_volt, min_step, steps_per_second, max_steps_call, out_t, out_z)
 
-    def continuous_batch_chunk(P_all, ckind, C_all, rkind, R, Y, F, CARRY, t_final, rtol, atol, grid, u_max,
-                               lim_state, lim_volt, min_step, steps_per_second, max_steps_call, out_t, out_z, codes,
-                               tstop):
-        for j in prange(P_all.shape[0]):
-            if codes[j] != OK or CARRY[j, K_T] >= t_final:
-                continue
-            c, ts = _continuous_chunk(CF, RF, P_all[j], ckind, C_all[j], rkind, R, Y[j], F[j], CARRY[j], t_final,
-                                      rtol, atol, grid, u_max, lim_state, lim_volt, min_step, steps_per_second,
-                                      max_steps_call, out_t[j], out_z[j])
-            codes[j] = c
-            tstop[j] = ts
-
     def outputs_on_rows(ckind, C, rkind, R, t, z, rows, out_u, out_diag):
         _outputs_on_rows(CF, RF, ckind, C, rkind, R, t, z, rows, out_u, out_diag)
-
-    def outputs_on_rows_batch(ckind, C_all, rkind, R, T, Z, rows, out_u, out_diag):
-        for j in prange(T.shape[0]):
-            _outputs_on_rows(CF, RF, ckind, C_all[j], rkind, R, T[j], Z[j], rows[j], out_u[j], out_diag[j])
 
     # One cache file per entry point and family pair: Numba names a cache file after the function's qualified
     # name and keeps one index per file; processes that compile two entries of one index at once (campaign
     # workers on a cold cache) can pick the same data file for both, and a later load would run the other's code.
     tag = hashlib.sha256(f"{cf}|{rf}".encode()).hexdigest()[:12]
     out = {}
-    for fn, parallel in ((sampled_chunk, False), (sampled_batch_chunk, True), (continuous_chunk, False),
-                         (continuous_batch_chunk, True), (outputs_on_rows, False), (outputs_on_rows_batch, True)):
+    for fn in (sampled_chunk, continuous_chunk, outputs_on_rows):
         fn.__qualname__ = f"{fn.__name__}_{tag}"
-        out[fn.__name__] = njit(cache=True, parallel=parallel, error_model="numpy")(fn)
+        out[fn.__name__] = njit(cache=True, nogil=True, error_model="numpy")(fn)
+    out["sampled_batch_chunk"] = functools.partial(_sampled_batch_chunk, out["sampled_chunk"])
+    out["continuous_batch_chunk"] = functools.partial(_continuous_batch_chunk, out["continuous_chunk"])
+    out["outputs_on_rows_batch"] = functools.partial(_outputs_on_rows_batch, out["outputs_on_rows"])
     return SimpleNamespace(**out)
+
+
+# The batch versions: one run's compiled loop per run, on the kept threads (fast/threads), in place of a
+# parallel=True loop that would compile the whole loop a second time.
+def _sampled_batch_chunk(one, P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, mstride, sub, u_max,
+                         noise_all, fkind, fcoef, fstate_all, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
+                         out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
+    def run(j):
+        if codes[j] != OK:
+            return
+        rows[j], codes[j], tstop[j] = one(P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts, stride,
+                                          mstride, sub, u_max, noise_all[j], fkind, fcoef, fstate_all[j], lim_state,
+                                          lim_volt, out_t[j], out_x[j], out_xc[j], out_u[j], out_diag[j], rows[j],
+                                          acc_all[j], final_from, settle_tol, bounds[j])
+
+    threads.each_item(run, P_all.shape[0])
+
+
+def _continuous_batch_chunk(one, P_all, ckind, C_all, rkind, R, Y, F, CARRY, t_final, rtol, atol, grid, u_max,
+                            lim_state, lim_volt, min_step, steps_per_second, max_steps_call, out_t, out_z, codes,
+                            tstop):
+    def run(j):
+        if codes[j] != OK or CARRY[j, K_T] >= t_final:
+            return
+        codes[j], tstop[j] = one(P_all[j], ckind, C_all[j], rkind, R, Y[j], F[j], CARRY[j], t_final, rtol, atol,
+                                 grid, u_max, lim_state, lim_volt, min_step, steps_per_second, max_steps_call,
+                                 out_t[j], out_z[j])
+
+    threads.each_item(run, P_all.shape[0])
+
+
+def _outputs_on_rows_batch(one, ckind, C_all, rkind, R, T, Z, rows, out_u, out_diag):
+    threads.each_item(lambda j: one(ckind, C_all[j], rkind, R, T[j], Z[j], rows[j], out_u[j], out_diag[j]),
+                      T.shape[0])
 
 
 @functools.cache

@@ -34,10 +34,8 @@ run replays alone, through the same build, with one live lane.
 from __future__ import annotations
 
 import importlib.util
-import os
 import sys
-import threading
-from concurrent.futures import ThreadPoolExecutor, wait
+from concurrent.futures import wait
 from pathlib import Path
 
 import numba
@@ -45,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from ..conventions import draw_noise
-from . import dispatch, loops, soa_step
+from . import dispatch, loops, soa_step, threads
 from . import kernels as k
 from .soa_layout import (
     BLOCK,
@@ -282,36 +280,6 @@ def robust_options(law, C_all: np.ndarray) -> bool:
     return False if fn is None else fn(C_all)
 
 
-_POOL: dict = {}  # process id -> the ThreadPoolExecutor of run(): see _thread_pool
-_POOL_LOCK = threading.Lock()
-
-
-def _thread_pool() -> ThreadPoolExecutor:
-    """The threads that run the blocks, kept between calls (starting them cost about 2 ms per call, a tenth of a
-    256-run batch of 20-s runs). One pool per process, as large as Numba's thread count can be: a call submits
-    as many blocks as it uses threads, so calls from several threads, each with its own thread count, share it
-    (their blocks queue) and none ever shuts it down under another. A forked child makes its own."""
-    pid = os.getpid()
-    pool = _POOL.get(pid)
-    if pool is None:
-        with _POOL_LOCK:
-            pool = _POOL.get(pid)
-            if pool is None:
-                _POOL.clear()  # a parent's pool: its threads do not exist in this process
-                pool = _POOL[pid] = ThreadPoolExecutor(numba.config.NUMBA_NUM_THREADS,
-                                                       thread_name_prefix="omniadapt-soa")
-    return pool
-
-
-def _after_fork_in_child() -> None:
-    global _POOL_LOCK
-    _POOL_LOCK = threading.Lock()  # another thread may have held it at the fork
-    _POOL.clear()
-
-
-os.register_at_fork(after_in_child=_after_fork_in_child)
-
-
 def run(P_all, law, C_all, ref, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, lim_state, lim_volt,
         settle_tol, final_from, *, mstride=None, velocity_filter=None, noise=None, rngs=None, series=False, nd=0,
         fast=False, ref_full=None):
@@ -353,9 +321,7 @@ def run(P_all, law, C_all, ref, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, l
     window = max(64, min(WINDOW, CALL_BLOCK_SAMPLES // -(-nb // n_threads)))
     if scale is not None:
         window = max(64, min(window, NOISE_FLOATS // (6 * m)))
-    cuts = np.linspace(0, nb, n_threads + 1).round().astype(int)
-    spans = [(int(lo), int(hi)) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
-    pool = _thread_pool() if n_threads > 1 else None
+    pool = threads.thread_pool() if n_threads > 1 else None
     futures = []
     try:
         for k0 in range(0, n + 1, window):
@@ -373,7 +339,8 @@ def run(P_all, law, C_all, ref, R, X0, XC0, bounds, Ts, n, stride, sub, u_max, l
                 drive(Bs, 0, nb, *args)
             else:
                 futures.clear()  # the last window's have finished
-                for lo, hi in spans:  # appended one by one: Ctrl-C in between still waits for those submitted
+                # appended one by one: Ctrl-C in between still waits for those submitted
+                for lo, hi in threads.spans(nb, n_threads):
                     futures.append(pool.submit(drive, Bs, lo, hi, *args))
                 for f in futures:
                     f.result()

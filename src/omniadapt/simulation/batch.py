@@ -1,4 +1,5 @@
-"""Many closed-loop runs in one call, in parallel over the cores (Numba ``prange``), for campaigns."""
+"""Many closed-loop runs in one call, in parallel over the cores (the threads of omniadapt.fast.threads), for
+campaigns."""
 
 from __future__ import annotations
 
