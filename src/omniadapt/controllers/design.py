@@ -73,10 +73,14 @@ LAMBDA0_SHARE = 0.9
 DESIGN_MARGIN = 2.0 * GAIN_MARGIN
 #: Rules 2(b) and 3: samples per closed-loop time constant, at least.
 SAMPLES_PER_LOOP = 10.0
+#: Rule 2(b): the closed loop's fastest velocity rate may be up to MOTOR_SPEEDUP times the motors' own.
+MOTOR_SPEEDUP = 10.0
 #: Rule 3: the pose loop's rate under the slowest closed-loop velocity mode's.
 POSE_SEPARATION = 4.0
 #: Rule 4: the share 1 / FEEDBACK_SPLIT of c that k_s carries (Section IV: c / k_s = 43).
 FEEDBACK_SPLIT = 40.0
+#: Rule 4 (N-wheel law): k_s carries 1 / N_WHEEL_SPLIT of c, the boundary layer the rest.
+N_WHEEL_SPLIT = 2.0
 #: Rule 6: the adaptation's rate under the pose loop's.
 ADAPTATION_SEPARATION = 6.0
 
@@ -108,13 +112,14 @@ def _brentq(f, a: float, b: float, **tolerances) -> float:
     return float(brentq(f, a, b, **tolerances))
 
 def _largest_gain(loop: _Loop, K_1: np.ndarray) -> float:
-    """Rule 2: the largest c for K_F = c K_1: the held loop's margin DESIGN_MARGIN and, unless the motors alone
-    are faster, the fastest closed-loop velocity rate 1 / (SAMPLES_PER_LOOP T)."""
+    """Rule 2: the largest c for K_F = c K_1: the held loop's margin DESIGN_MARGIN, and the fastest closed-loop
+    velocity rate at most 1 / (SAMPLES_PER_LOOP T) or MOTOR_SPEEDUP times the motors' own, whichever is faster
+    (a cap continuous in T and in the motors: docs/design.md, rule 2)."""
     _, g_unit = gain_margin(loop.robot, K_1, loop.T)  # g* is the largest stable c for K_1
     c = g_unit / DESIGN_MARGIN
-    rate_cap = 1.0 / (SAMPLES_PER_LOOP * loop.T)
     fastest = lambda c_: float(scipy.linalg.eigh(loop.D + c_ * K_1, loop.M, eigvals_only=True)[-1])  # noqa: E731
-    if fastest(0.0) < rate_cap and fastest(c) > rate_cap:
+    rate_cap = max(1.0 / (SAMPLES_PER_LOOP * loop.T), MOTOR_SPEEDUP * fastest(0.0))
+    if fastest(c) > rate_cap:
         c = _brentq(lambda c_: fastest(c_) - rate_cap, 0.0, c, xtol=1e-12 * c, rtol=1e-10)
     return float(c)
 
@@ -193,7 +198,10 @@ def _proposed_gains(nominal: Robot, loop: _Loop, y_theta: float, y_norm: float,
     c = _largest_gain(loop, K_1)  # rule 2
     K_F = c * K_1
     Lam = _pose_rate(loop, K_F)  # rule 3
-    k_s = c / FEEDBACK_SPLIT  # rule 4
+    n_wheel = issubclass(law, SingularityFreeN)
+    # rule 4: the paper's law puts most of c in the layer (eps); the N-wheel law's layer term is weighted by g,
+    # which vanishes once |(H S)_i a_hat_i| >> delta, so off that band k_s is its only feedback and carries half
+    k_s = c / (N_WHEEL_SPLIT if n_wheel else FEEDBACK_SPLIT)
     eps = y_theta / (c - k_s) if y_theta > 0.0 else 0.05
     w = y_theta + k_s * eps
     delta = _transition_width(loop, law, K_F, w)  # rule 5
