@@ -1,7 +1,8 @@
 """The design rules for N wheels (docs/design.md, "N wheels"): the N-wheel law's held loop keeps the designed
 margin, its transition width and adaptive-gain bound, mass scaling, and check_design on SingularityFreeN.
 
-Everything here is linear algebra on the nominal robots and single evaluations of the law: no runs."""
+Everything here is linear algebra on the nominal robots and single evaluations of the law, but one run: the
+designed law on omni4 with motors at 0.4x, the campaign's weakest, along the figure-eight."""
 
 from __future__ import annotations
 
@@ -9,10 +10,17 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import omniadapt as oa
 from omniadapt.controllers import design
-from omniadapt.controllers.feasibility import GAIN_MARGIN, RHO_OVER_X_PEAK, gain_margin, reference_demand
+from omniadapt.controllers.feasibility import (
+    GAIN_MARGIN,
+    RHO_OVER_X_PEAK,
+    _velocity_matrices,
+    gain_margin,
+    reference_demand,
+)
 from omniadapt.model import parameter_vector, wheel_matrix
 
 REF = oa.FigureEight(amplitude=0.8, omega=0.3)
@@ -144,3 +152,64 @@ def test_the_three_wheel_kinds_refuse_n_wheels_and_name_proposed_n():
     for kind in design.THREE_WHEEL_KINDS:
         with pytest.raises(ValueError, match="proposed_n"):
             oa.design_controller(robot, kind=kind, **_kw(u_max))
+
+
+@pytest.mark.parametrize("kind", ["proposed_n", "pid"])
+def test_rule_2s_gain_is_continuous_in_the_sample_time_where_the_motors_cross_the_rate_cap(kind):
+    """omni4's fastest motor mode is 33 /s, so 1/(10 T) crosses it at T = 3.0 ms: at 2.9 and 3.1 ms the velocity
+    loop's gain c must be nearly the same (the margin's c scales about as 1/T: 3.1/2.9 = 1.07; 1.2 leaves room),
+    and the closed loop's fastest rate stays within max(1/(10 T), 10 x the motors' own)."""
+    robot, u_max = PRESETS["omni4"]
+    M, D = _velocity_matrices(robot)
+    open_fastest = scipy.linalg.eigh(D, M, eigvals_only=True)[-1]
+    assert 1 / (design.SAMPLES_PER_LOOP * 3.1e-3) < open_fastest < 1 / (design.SAMPLES_PER_LOOP * 2.9e-3)
+    gains = {}
+    for T_ in (2.9e-3, 3.1e-3):
+        c = oa.design_controller(robot, kind=kind, sample_time=T_, u_max=u_max, reference=REF)
+        K_F = _K_F(robot, c)
+        gains[T_] = np.linalg.eigvalsh(K_F)[0]
+        cap = max(1 / (design.SAMPLES_PER_LOOP * T_), design.MOTOR_SPEEDUP * open_fastest)
+        assert scipy.linalg.eigh(D + K_F, M, eigvals_only=True)[-1] <= cap * (1 + 1e-9)
+    assert 1.0 <= gains[2.9e-3] / gains[3.1e-3] < 1.2
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_off_the_transition_band_the_n_wheel_law_keeps_half_its_near_track_damping(preset):
+    """Rule 4 for the N-wheel law: where every |(H S)_i a_hat_i| >> delta, g ~ 0 and u_r is off, and the law's
+    damping along S (-S^T F / ||S||^2, F = H^T I_a u / r, with theta_hat = 0 so that w = k_s S) is about k_s;
+    the design makes that at least 0.45 x the smallest eigenvalue of its near-track K_F (k_s = c / 2, and
+    K_F >= c / 0.9 I since lam0 = 0.9 lambda_min(H^T I_a H)). 1 % for the residual g at the sampled states."""
+    robot, u_max = PRESETS[preset]
+    law = oa.design_controller(robot, kind="proposed_n", **_kw(u_max))
+    H = wheel_matrix(0.0, robot)
+    a = np.asarray(robot.physics.a)
+    near = np.linalg.eigvalsh(_K_F(robot, law))[0]
+    xc = law.initial_state()
+    xc[: len(law.gains.theta_hat0)] = 0.0  # Y theta_hat = 0: w = k_s S
+    rng = np.random.default_rng(7)
+    at_rest = (np.zeros(3), np.zeros(3), np.zeros(3))
+    for _ in range(50):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        q = H @ direction
+        size = 30 * law.gains.delta / np.min(np.abs(q[np.abs(q) > 0.2 * np.abs(q).max()]) * a.max())
+        x = np.concatenate([np.zeros(3), -size * direction])  # S = e_dot + Lam e = xi_dot (e = 0, reference at rest)
+        s = law.evaluate(0.0, x, xc, at_rest)
+        S = s.diag["S"]
+        F = H.T @ (a * s.u) / robot.geometry.r
+        damping = -S @ F / (S @ S)
+        assert damping >= 0.45 * near * 0.99
+
+
+def test_the_designed_n_wheel_law_tracks_omni4_with_its_weakest_motors():
+    """The campaign's weakest motors (a at 0.4x nominal on every wheel, b nominal: the figure-eight then needs
+    10.3 V of the 12) with the nominal robot's designed gains, 12 s sampled at 500 Hz from Section IV's initial
+    state: the error over 2-12 s stays under 10 mm (measured 2.1 mm; the rate-capped gains with k_s = c / 40 left
+    0.67 m)."""
+    robot, u_max = PRESETS["omni4"]
+    law = oa.design_controller(robot, kind="proposed_n", **_kw(u_max))
+    weak = replace(robot, physics=replace(robot.physics, a=tuple(0.4 * np.asarray(robot.physics.a))))
+    with pytest.warns(oa.DesignWarning, match="saturation_ahead"):  # 86 % of the supply: the run still tracks
+        res = oa.simulate(weak, law, REF, oa.PAPER_INITIAL_STATE, 12.0, mode="sampled", sample_time=T, u_max=u_max)
+    assert res.status == "ok"
+    assert np.abs(res.e[res.t >= 2.0]).max() < 0.010
