@@ -8,12 +8,14 @@ K_F of (28) is c K_1 with K_1 = (sqrt(N) / lam0) H^T I_a H and c = k_s + ||Y the
 1. lam0 = LAMBDA0_SHARE x the bound of (25) (ERRATA 8).
 2. c, the velocity loop's gain: the smaller of (a) the c at which the held loop's gain margin g* is DESIGN_MARGIN
    (twice check_design's 2, so a motor up to twice its nominal a keeps the asked margin: K_F is proportional to
-   the true a), and (b) the c at which the fastest closed-loop velocity rate eig(M_eff^-1 (D + K_F)) is
-   1 / (SAMPLES_PER_LOOP T), unless the motors alone are faster than that (a servo: (b) then does not bind).
+   the true a), and (b) the c at which the fastest closed-loop velocity rate eig(M_eff^-1 (D + K_F)) reaches
+   max(1 / (SAMPLES_PER_LOOP T), MOTOR_SPEEDUP x the motors' own fastest rate): ten samples per closed-loop time
+   constant, or a loop up to ten times faster than the motors alone (continuous in T and in the motors).
 3. Lam = min(omega_slow / POSE_SEPARATION, 1 / (SAMPLES_PER_LOOP T)): the pose loop POSE_SEPARATION times slower
    than the slowest closed-loop velocity mode, and at least SAMPLES_PER_LOOP samples per time constant.
 4. k_s = c / FEEDBACK_SPLIT, eps = ||Y theta||_pk / (c - k_s): the boundary layer takes the rest of c, with
-   ||Y theta||_pk the force the reference needs at its peak (on the track Y theta = -F of (20), (24)).
+   ||Y theta||_pk the force the reference needs at its peak (on the track Y theta = -F of (20), (24)); for the
+   N-wheel law k_s = c / N_WHEEL_SPLIT (below).
 5. delta: the smallest transition width at which the adaptive part's peak incremental gain, with K_F, keeps the
    held loop's gain margin at check_design's 2 (rule 4 of the checks), and not below Section IV's 0.1 scaled
    by the nominal a's size.
@@ -31,8 +33,9 @@ unit S, since (1/r) H^T I_a_hat u = -(k_s S + Y theta_hat)), so k_s = c' from ru
 ``pid`` kp from rule 2 for K_1 = H^T I_a H / r^2, K_pose = Lam, ki = kp Lam (the integral's corner at the pose
 loop's rate), kd = 0 (the held loop's margin leaves no room for a derivative) and u_limit = u_max.
 
-``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes three rules: K_1 = H^T I_a H / lam0 (its
-robust term's weight at the track is g = 1, not sqrt(N)); delta from its own adaptive gain bound
+``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes four rules: K_1 = H^T I_a H / lam0 (its
+robust term's weight at the track is g = 1, not sqrt(N)); k_s = c / N_WHEEL_SPLIT (its layer term is weighted by
+g, which vanishes once every |(H S)_i a_hat_i| >> delta, and there k_s is its only feedback); delta from its own adaptive gain bound
 K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H, without Section IV's floor; theta_hat0 = the nominal theta
 (the 1/r^2 friction columns make rule 6's Gamma_theta too slow to learn the feedforward from 0) and the floor
 a_min = FLOOR_SHARE min(a). Certainty equivalence on N != 3 wheels takes these gains as its base.
@@ -234,7 +237,7 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
 
     The rules and their derivations are in the module docstring and ``docs/design.md``: lam0 inside (25), the
     velocity loop's gain from the held loop's discrete margin (twice check_design's) and a closed-loop rate of
-    at most 1 / (10 T), the pose loop 5x slower, the boundary layer from the force the reference needs, the
+    at most max(1 / (10 T), 10x the motors' own), the pose loop 5x slower, the boundary layer from the force the reference needs, the
     transition width from the adaptive part's peak gain, adaptation 6x slower than the pose loop, theta_hat0 = 0
     and the nominal a as a_hat0. Only the nominal robot is read (a designer's knowledge).
 
