@@ -213,3 +213,21 @@ def test_the_designed_n_wheel_law_tracks_omni4_with_its_weakest_motors():
         res = oa.simulate(weak, law, REF, oa.PAPER_INITIAL_STATE, 12.0, mode="sampled", sample_time=T, u_max=u_max)
     assert res.status == "ok"
     assert np.abs(res.e[res.t >= 2.0]).max() < 0.010
+
+
+def test_the_designed_n_wheel_law_does_not_chatter_once_its_estimates_are_kicked():
+    """Rule 8: theta_hat in the robust preset's box. One draw of the omni4 campaign (motors 0.7-1.6x, friction
+    0.4-0.7x, the centre of mass 16 cm off): the approach from 0.3 m off (S = Lam e, about 7 m/s) drives the
+    friction estimates to 30x their value without the box, the layer's gain ||Y theta_hat|| / eps follows, and
+    the held loop rings sample to sample at the supply (u changes sign in 32 % of the wheel-samples of 6-12 s,
+    16 % of them at 12 V). With the box: under 2 % sign changes (the figure-eight's own reversals are 0.2 %)
+    and no sample at the supply."""
+    robot, u_max = PRESETS["omni4"]
+    law = oa.design_controller(robot, kind="proposed_n", **_kw(u_max))
+    draw = replace(robot, physics=replace(robot.physics, m=12.9, d=0.157, phi=-0.668, a=(0.293, 0.448, 0.209, 0.235),
+                                          b=(0.081, 0.093, 0.122, 0.077)))
+    res = oa.simulate(draw, law, REF, oa.PAPER_INITIAL_STATE, 12.0, mode="sampled", sample_time=T, u_max=u_max)
+    late = res.u[res.t >= 6.0]
+    assert (np.diff(np.sign(late), axis=0) != 0).mean() < 0.02
+    assert np.abs(late).max() < u_max
+    assert np.abs(res.e[res.t >= 2.0]).max() < 0.010

@@ -35,7 +35,8 @@ loop's rate), kd = 0 (the held loop's margin leaves no room for a derivative) an
 
 ``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes four rules: K_1 = H^T I_a H / lam0 (its
 robust term's weight at the track is g = 1, not sqrt(N)); k_s = c / N_WHEEL_SPLIT (its layer term is weighted by
-g, which vanishes once every |(H S)_i a_hat_i| >> delta, and there k_s is its only feedback); delta from its own adaptive gain bound
+g, which vanishes once every |(H S)_i a_hat_i| >> delta, and there k_s is its only feedback); theta_hat kept in
+the robust preset's box (rule 8: the layer's gain ||Y theta_hat|| / eps grows with theta_hat); delta from its own adaptive gain bound
 K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H, without Section IV's floor; theta_hat0 = the nominal theta
 (the 1/r^2 friction columns make rule 6's Gamma_theta too slow to learn the feedforward from 0) and the floor
 a_min = FLOOR_SHARE min(a). Certainty equivalence on N != 3 wheels takes these gains as its base.
@@ -290,9 +291,9 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
         return InverseKinematicsPID(nominal.geometry, K_pose=(Lam,) * 3, kp=kp, ki=kp * Lam, kd=0.0, u_limit=u_lim)
     if kind == "proposed_n" or nominal.n_wheels != 3:  # CE on N != 3 wheels: the N-wheel law's rules as its base
         gains = _proposed_gains(nominal, loop, y_theta, y_norm, SingularityFreeN)
-        if kind == "proposed_n":
-            return SingularityFreeN(nominal.geometry, gains,
-                                    a_min=FLOOR_SHARE * float(np.min(gains.a_hat0)))  # rule 7
+        if kind == "proposed_n":  # rule 7: the floor a_min; rule 8: theta_hat in the robust preset's box
+            return SingularityFreeN(nominal.geometry, gains, a_min=FLOOR_SHARE * float(np.min(gains.a_hat0)),
+                                    theta_bounds=_theta_box(nominal))
     else:
         gains = _proposed_gains(nominal, loop, y_theta, y_norm)
     if kind == "proposed":
