@@ -33,13 +33,14 @@ unit S, since (1/r) H^T I_a_hat u = -(k_s S + Y theta_hat)), so k_s = c' from ru
 ``pid`` kp from rule 2 for K_1 = H^T I_a H / r^2, K_pose = Lam, ki = kp Lam (the integral's corner at the pose
 loop's rate), kd = 0 (the held loop's margin leaves no room for a derivative) and u_limit = u_max.
 
-``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes four rules: K_1 = H^T I_a H / lam0 (its
+``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes five rules: K_1 = H^T I_a H / lam0 (its
 robust term's weight at the track is g = 1, not sqrt(N)); k_s = c / N_WHEEL_SPLIT (its layer term is weighted by
-g, which vanishes once every |(H S)_i a_hat_i| >> delta, and there k_s is its only feedback); theta_hat kept in
-the robust preset's box (rule 8: the layer's gain ||Y theta_hat|| / eps grows with theta_hat); delta from its own adaptive gain bound
-K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H, without Section IV's floor; theta_hat0 = the nominal theta
-(the 1/r^2 friction columns make rule 6's Gamma_theta too slow to learn the feedforward from 0) and the floor
-a_min = FLOOR_SHARE min(a). Certainty equivalence on N != 3 wheels takes these gains as its base.
+g, which vanishes once every |(H S)_i a_hat_i| >> delta, and there k_s is its only feedback); delta from its own
+adaptive gain bound K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H, without Section IV's floor;
+theta_hat0 = the nominal theta (the 1/r^2 friction columns make rule 6's Gamma_theta slow to learn the
+feedforward from 0) and the floor a_min = FLOOR_SHARE min(a); and (rule 8) theta_hat kept in the robust preset's
+box, since the layer's gain ||Y theta_hat|| / eps grows with theta_hat. Certainty equivalence on N != 3 wheels
+takes these gains as its base (without the box).
 """
 
 from __future__ import annotations
@@ -238,9 +239,9 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
 
     The rules and their derivations are in the module docstring and ``docs/design.md``: lam0 inside (25), the
     velocity loop's gain from the held loop's discrete margin (twice check_design's) and a closed-loop rate of
-    at most max(1 / (10 T), 10x the motors' own), the pose loop 5x slower, the boundary layer from the force the reference needs, the
-    transition width from the adaptive part's peak gain, adaptation 6x slower than the pose loop, theta_hat0 = 0
-    and the nominal a as a_hat0. Only the nominal robot is read (a designer's knowledge).
+    at most max(1 / (10 T), 10x the motors' own), the pose loop 5x slower, the boundary layer from the force the
+    reference needs, the transition width from the adaptive part's peak gain, adaptation 6x slower than the pose
+    loop, theta_hat0 = 0 and the nominal a as a_hat0. Only the nominal robot is read (a designer's knowledge).
 
     Parameters
     ----------
