@@ -8,12 +8,14 @@ K_F of (28) is c K_1 with K_1 = (sqrt(N) / lam0) H^T I_a H and c = k_s + ||Y the
 1. lam0 = LAMBDA0_SHARE x the bound of (25) (ERRATA 8).
 2. c, the velocity loop's gain: the smaller of (a) the c at which the held loop's gain margin g* is DESIGN_MARGIN
    (twice check_design's 2, so a motor up to twice its nominal a keeps the asked margin: K_F is proportional to
-   the true a), and (b) the c at which the fastest closed-loop velocity rate eig(M_eff^-1 (D + K_F)) is
-   1 / (SAMPLES_PER_LOOP T), unless the motors alone are faster than that (a servo: (b) then does not bind).
+   the true a), and (b) the c at which the fastest closed-loop velocity rate eig(M_eff^-1 (D + K_F)) reaches
+   max(1 / (SAMPLES_PER_LOOP T), MOTOR_SPEEDUP x the motors' own fastest rate): ten samples per closed-loop time
+   constant, or a loop up to ten times faster than the motors alone (continuous in T and in the motors).
 3. Lam = min(omega_slow / POSE_SEPARATION, 1 / (SAMPLES_PER_LOOP T)): the pose loop POSE_SEPARATION times slower
    than the slowest closed-loop velocity mode, and at least SAMPLES_PER_LOOP samples per time constant.
 4. k_s = c / FEEDBACK_SPLIT, eps = ||Y theta||_pk / (c - k_s): the boundary layer takes the rest of c, with
-   ||Y theta||_pk the force the reference needs at its peak (on the track Y theta = -F of (20), (24)).
+   ||Y theta||_pk the force the reference needs at its peak (on the track Y theta = -F of (20), (24)); for the
+   N-wheel law k_s = c / N_WHEEL_SPLIT (below).
 5. delta: the smallest transition width at which the adaptive part's peak incremental gain, with K_F, keeps the
    held loop's gain margin at check_design's 2 (rule 4 of the checks), and not below Section IV's 0.1 scaled
    by the nominal a's size.
@@ -31,11 +33,14 @@ unit S, since (1/r) H^T I_a_hat u = -(k_s S + Y theta_hat)), so k_s = c' from ru
 ``pid`` kp from rule 2 for K_1 = H^T I_a H / r^2, K_pose = Lam, ki = kp Lam (the integral's corner at the pose
 loop's rate), kd = 0 (the held loop's margin leaves no room for a derivative) and u_limit = u_max.
 
-``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes three rules: K_1 = H^T I_a H / lam0 (its
-robust term's weight at the track is g = 1, not sqrt(N)); delta from its own adaptive gain bound
-K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H, without Section IV's floor; theta_hat0 = the nominal theta
-(the 1/r^2 friction columns make rule 6's Gamma_theta too slow to learn the feedforward from 0) and the floor
-a_min = FLOOR_SHARE min(a). Certainty equivalence on N != 3 wheels takes these gains as its base.
+``proposed_n``, the N-wheel law (docs/design.md, "N wheels"), changes five rules: K_1 = H^T I_a H / lam0 (its
+robust term's weight at the track is g = 1, not sqrt(N)); k_s = c / N_WHEEL_SPLIT (its layer term is weighted by
+g, which vanishes once every |(H S)_i a_hat_i| >> delta, and there k_s is its only feedback); delta from its own
+adaptive gain bound K_a = 0.638 ||w|| / (delta sigma_min(H)) H^T I_a H, without Section IV's floor;
+theta_hat0 = the nominal theta (the 1/r^2 friction columns make rule 6's Gamma_theta slow to learn the
+feedforward from 0) and the floor a_min = FLOOR_SHARE min(a); and (rule 8) theta_hat kept in the robust preset's
+box, since the layer's gain ||Y theta_hat|| / eps grows with theta_hat. Certainty equivalence on N != 3 wheels
+takes these gains as its base (without the box).
 """
 
 from __future__ import annotations
@@ -73,10 +78,14 @@ LAMBDA0_SHARE = 0.9
 DESIGN_MARGIN = 2.0 * GAIN_MARGIN
 #: Rules 2(b) and 3: samples per closed-loop time constant, at least.
 SAMPLES_PER_LOOP = 10.0
+#: Rule 2(b): the closed loop's fastest velocity rate may be up to MOTOR_SPEEDUP times the motors' own.
+MOTOR_SPEEDUP = 10.0
 #: Rule 3: the pose loop's rate under the slowest closed-loop velocity mode's.
 POSE_SEPARATION = 4.0
 #: Rule 4: the share 1 / FEEDBACK_SPLIT of c that k_s carries (Section IV: c / k_s = 43).
 FEEDBACK_SPLIT = 40.0
+#: Rule 4 (N-wheel law): k_s carries 1 / N_WHEEL_SPLIT of c, the boundary layer the rest.
+N_WHEEL_SPLIT = 2.0
 #: Rule 6: the adaptation's rate under the pose loop's.
 ADAPTATION_SEPARATION = 6.0
 
@@ -108,13 +117,14 @@ def _brentq(f, a: float, b: float, **tolerances) -> float:
     return float(brentq(f, a, b, **tolerances))
 
 def _largest_gain(loop: _Loop, K_1: np.ndarray) -> float:
-    """Rule 2: the largest c for K_F = c K_1: the held loop's margin DESIGN_MARGIN and, unless the motors alone
-    are faster, the fastest closed-loop velocity rate 1 / (SAMPLES_PER_LOOP T)."""
+    """Rule 2: the largest c for K_F = c K_1: the held loop's margin DESIGN_MARGIN, and the fastest closed-loop
+    velocity rate at most 1 / (SAMPLES_PER_LOOP T) or MOTOR_SPEEDUP times the motors' own, whichever is faster
+    (a cap continuous in T and in the motors: docs/design.md, rule 2)."""
     _, g_unit = gain_margin(loop.robot, K_1, loop.T)  # g* is the largest stable c for K_1
     c = g_unit / DESIGN_MARGIN
-    rate_cap = 1.0 / (SAMPLES_PER_LOOP * loop.T)
     fastest = lambda c_: float(scipy.linalg.eigh(loop.D + c_ * K_1, loop.M, eigvals_only=True)[-1])  # noqa: E731
-    if fastest(0.0) < rate_cap and fastest(c) > rate_cap:
+    rate_cap = max(1.0 / (SAMPLES_PER_LOOP * loop.T), MOTOR_SPEEDUP * fastest(0.0))
+    if fastest(c) > rate_cap:
         c = _brentq(lambda c_: fastest(c_) - rate_cap, 0.0, c, xtol=1e-12 * c, rtol=1e-10)
     return float(c)
 
@@ -193,7 +203,10 @@ def _proposed_gains(nominal: Robot, loop: _Loop, y_theta: float, y_norm: float,
     c = _largest_gain(loop, K_1)  # rule 2
     K_F = c * K_1
     Lam = _pose_rate(loop, K_F)  # rule 3
-    k_s = c / FEEDBACK_SPLIT  # rule 4
+    n_wheel = issubclass(law, SingularityFreeN)
+    # rule 4: the paper's law puts most of c in the layer (eps); the N-wheel law's layer term is weighted by g,
+    # which vanishes once |(H S)_i a_hat_i| >> delta, so off that band k_s is its only feedback and carries half
+    k_s = c / (N_WHEEL_SPLIT if n_wheel else FEEDBACK_SPLIT)
     eps = y_theta / (c - k_s) if y_theta > 0.0 else 0.05
     w = y_theta + k_s * eps
     delta = _transition_width(loop, law, K_F, w)  # rule 5
@@ -226,9 +239,9 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
 
     The rules and their derivations are in the module docstring and ``docs/design.md``: lam0 inside (25), the
     velocity loop's gain from the held loop's discrete margin (twice check_design's) and a closed-loop rate of
-    at most 1 / (10 T), the pose loop 5x slower, the boundary layer from the force the reference needs, the
-    transition width from the adaptive part's peak gain, adaptation 6x slower than the pose loop, theta_hat0 = 0
-    and the nominal a as a_hat0. Only the nominal robot is read (a designer's knowledge).
+    at most max(1 / (10 T), 10x the motors' own), the pose loop 5x slower, the boundary layer from the force the
+    reference needs, the transition width from the adaptive part's peak gain, adaptation 6x slower than the pose
+    loop, theta_hat0 = 0 and the nominal a as a_hat0. Only the nominal robot is read (a designer's knowledge).
 
     Parameters
     ----------
@@ -279,9 +292,9 @@ def design_controller(nominal: Robot, *, sample_time: float, u_max: float, kind:
         return InverseKinematicsPID(nominal.geometry, K_pose=(Lam,) * 3, kp=kp, ki=kp * Lam, kd=0.0, u_limit=u_lim)
     if kind == "proposed_n" or nominal.n_wheels != 3:  # CE on N != 3 wheels: the N-wheel law's rules as its base
         gains = _proposed_gains(nominal, loop, y_theta, y_norm, SingularityFreeN)
-        if kind == "proposed_n":
-            return SingularityFreeN(nominal.geometry, gains,
-                                    a_min=FLOOR_SHARE * float(np.min(gains.a_hat0)))  # rule 7
+        if kind == "proposed_n":  # rule 7: the floor a_min; rule 8: theta_hat in the robust preset's box
+            return SingularityFreeN(nominal.geometry, gains, a_min=FLOOR_SHARE * float(np.min(gains.a_hat0)),
+                                    theta_bounds=_theta_box(nominal))
     else:
         gains = _proposed_gains(nominal, loop, y_theta, y_norm)
     if kind == "proposed":
