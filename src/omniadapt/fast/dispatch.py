@@ -7,7 +7,7 @@ string literal, and the functions below are Numba overloads that turn it, at com
 declared functions: :func:`law_eval` and :func:`law_project` dispatch on the law's position in its family, which
 the runs pass at run time, so the laws of one family share one compiled loop; :func:`ref_eval` does the same for
 references. The if-chain over a family is one dispatcher per family (compiled once per process for every
-driver; the law's is called, the projection's and the reference's are inlined by LLVM), because Numba compiles an
+driver, each inlined by LLVM), because Numba compiles an
 overload's implementation again for each caller's compile flags. Numba keys a cached driver by its closure
 constants, so each family has its own cache entries, and an edit of a declaring module changes the digest and so
 recompiles its drivers.
@@ -130,14 +130,17 @@ def _unknown_law(C, t, x, xc, ref, u, dxc, diag, w):
 
 @functools.cache
 def _law_chain(family: str):
-    """The dispatch of ``family``'s laws as one compiled function (not inlined), made once per family: a Numba
-    overload's implementation is compiled again for every set of caller flags (its cache key holds them), so an
-    implementation holding the laws themselves was compiled anew for ControllerStep, each loop and each parallel
-    batch, where a dispatcher compiles once per signature for all of them."""
+    """The dispatch of ``family``'s laws as one compiled function, made once per family and inlined by LLVM into
+    each caller: a Numba overload's implementation is compiled again for every set of caller flags (its cache key
+    holds them), so an implementation holding the laws themselves (Numba's inline="always") was compiled anew for
+    ControllerStep and each loop (measured: 100 s of cold compile against 59 s), where a dispatcher compiles once
+    per signature for all of them. LLVM's inlining saves the call (measured: a tenth of a Section IV sampled
+    run's time), but not the reference counts of its eight array arguments, which Numba's inlining avoided."""
     fns = [compiled(s, "law") for s in members(family)]
     f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _unknown_law)
 
     def ev(i, C, t, x, xc, ref, u, dxc, diag, w):
+        inline_into_callers()
         if i == 0:
             f0(C, t, x, xc, ref, u, dxc, diag, w)
         elif i == 1:
