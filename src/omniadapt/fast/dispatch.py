@@ -134,8 +134,9 @@ def _law_chain(family: str):
     each caller: a Numba overload's implementation is compiled again for every set of caller flags (its cache key
     holds them), so an implementation holding the laws themselves (Numba's inline="always") was compiled anew for
     ControllerStep and each loop (measured: 100 s of cold compile against 59 s), where a dispatcher compiles once
-    per signature for all of them. LLVM's inlining saves the call (measured: a tenth of a Section IV sampled
-    run's time), but not the reference counts of its eight array arguments, which Numba's inlining avoided."""
+    per signature for all of them. LLVM's inlining saves the call, but not the reference counts of its eight array
+    arguments, which Numba's inlining avoided: a Section IV sampled run takes about 10 % longer than with the laws
+    inlined by Numba."""
     fns = [compiled(s, "law") for s in members(family)]
     f0, f1, f2, f3, f4, f5, f6, f7 = _padded(fns, _unknown_law)
 
