@@ -72,7 +72,7 @@ def layers(text: str) -> list[list[str]]:
     """The layers of the architecture's diagram, top first: each line of the first code block under "## Layers" that
     starts in the first column lists its modules ("cli/" a package, "plots.py" or "fast/layout.py" a module) before
     two spaces; a module's own line places it apart from its package's."""
-    block = text.split("## Layers", 1)[1].split("```", 2)[1]
+    block = text.split("## Layers", 1)[1].split("```", 2)[1].split("\n", 1)[1]  # after the fence's info string
     found = []
     for line in block.splitlines():
         if line and not line[0].isspace():
