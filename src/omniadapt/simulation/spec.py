@@ -84,11 +84,11 @@ class Budget:
         Steps of a plant's own physics engine (MuJoCo's mj_step, ~50 us each), its settling before t = 0
         included (``plant.engine_steps(t_final)``): 5e6 is ~5-10 min.
     output_rows : float
-        Rows recorded per run, and rows kept over a whole batch. A row kept costs ~0.25 kB (the oracle) to
-        ~0.4 kB (the adaptive laws, with their states and diagnostics); a run holds ~2.4x that at its peak, while
-        its result is assembled, and ``to_csv`` adds one block of rows (``result.CSV_BLOCK``). Measured peak RSS
-        (``getrusage``, sampled runs): the oracle's 2e6 rows 1.4 GB, the proposed law's 0.9e6 rows 1.0 GB; so
-        2e6 rows of an adaptive law peak at ~2.1 GB.
+        Rows recorded per run, and rows kept over a whole batch. A row kept costs ~0.25 kB (a law without states)
+        to ~0.4 kB (a law with 10 states and 18 diagnostics); a run holds ~2.4x that at its peak, while its result
+        is assembled, and ``to_csv`` adds one block of rows (``result.CSV_BLOCK``). Measured peak RSS
+        (``getrusage``, sampled runs): 2e6 rows of a law without states 1.4 GB, 0.9e6 rows of one with 10 states
+        1.0 GB; so 2e6 rows of the latter peak at ~2.1 GB.
     """
 
     plant_steps: float = 1e9
