@@ -2,8 +2,7 @@
 
 The batch kernels (the SoA blocks, and the scalar loops one run at a time) are compiled ``nogil`` and called from
 these threads, rather than compiled again as ``parallel=True`` loops: a parallel loop inlines and compiles its
-whole body a second time, and Numba cannot keep it in its disk cache once its body reaches a family's law
-through a dispatcher.
+whole body a second time (measured: 82-88 CPU-s of cold compile with them, 47-59 without).
 """
 
 from __future__ import annotations
