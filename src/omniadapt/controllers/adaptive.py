@@ -157,11 +157,14 @@ class AdaptiveLaw(ControllerViews):
                            or a_box is not None)
 
     def _check_own(self) -> None:
-        """A subclass's own field checks, run before the options are checked."""
+        """A subclass's own field checks, run before the options are checked: a law with a floor ``a_min`` on
+        a_hat (certainty equivalence, the N-wheel law) has it validated by :func:`check_floor`."""
+        if hasattr(self, "a_min"):
+            object.__setattr__(self, "a_min", check_floor(type(self).__name__, self.gains, self.a_min))
 
     def _a_floor(self) -> float | None:
-        """A law's own lower bound on a_hat (the CE law's a_min), or None."""
-        return None
+        """A law's own lower bound on a_hat (its field ``a_min``), or None."""
+        return getattr(self, "a_min", None)
 
     @property
     def modified(self) -> bool:

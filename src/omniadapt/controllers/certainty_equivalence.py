@@ -9,7 +9,7 @@ import numpy as np
 
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, adaptive_law_spec, build_adaptive, check_floor, floor_projection
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, adaptive_law_spec, build_adaptive, floor_projection
 from .base import Reference
 
 #: Its compiled form: controllers/adaptive_kernels.py, certainty_equivalence and certainty_equivalence_lane.
@@ -65,12 +65,6 @@ class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     a_min: float = 0.01
     DIAGNOSTICS = ("S", "HS", "w")
     ANY_WHEELS = True
-
-    def _check_own(self) -> None:
-        object.__setattr__(self, "a_min", check_floor(type(self).__name__, self.gains, self.a_min))
-
-    def _a_floor(self) -> float:
-        return self.a_min
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r

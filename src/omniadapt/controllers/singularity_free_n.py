@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive, check_floor, floor_projection
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive, floor_projection
 from .base import Reference
 from .switching import rho, rho_over_x
 
@@ -82,12 +82,6 @@ class SingularityFreeN(AdaptiveLaw):
     a_min: float = 0.01
     DIAGNOSTICS = ("S", "HS", "w", "share", "rho_bar", "u_a", "u_r")
     ANY_WHEELS = True
-
-    def _check_own(self) -> None:
-        object.__setattr__(self, "a_min", check_floor(type(self).__name__, self.gains, self.a_min))
-
-    def _a_floor(self) -> float:
-        return self.a_min
 
     def _signals(self, t: float, x: np.ndarray, xc: np.ndarray, ref: Reference) -> dict[str, np.ndarray]:
         g, r = self.gains, self.geometry.r
