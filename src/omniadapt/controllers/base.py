@@ -220,8 +220,8 @@ def controller_wheels(controller: object) -> int | None:
 
 
 def compiled_wheels_refusal(controller: object) -> str:
-    """Why no compiled path (kernels, ControllerStep, C export) runs ``controller``: "" for three wheels (or no
-    geometry), else a sentence saying that N-wheel laws run on the NumPy reference.
+    """Why no compiled path (kernels, ControllerStep) runs ``controller``: "" for three wheels (or no geometry),
+    else a sentence saying that N-wheel laws run on the NumPy reference (the C export takes any wheel count).
 
     Parameters
     ----------
@@ -235,8 +235,8 @@ def compiled_wheels_refusal(controller: object) -> str:
     n = controller_wheels(controller)
     if n is None or n == 3:
         return ""
-    return (f"it is built for {n} wheels, and the compiled kernels, ControllerStep and the C export are written for "
-            "3; N-wheel laws run on the NumPy reference path")
+    return (f"it is built for {n} wheels, and the compiled kernels and ControllerStep are written for 3; N-wheel "
+            "laws run on the NumPy reference path")
 
 
 #: The slots of what a controller knows of the geometry, at the end of every compiled law's parameters:

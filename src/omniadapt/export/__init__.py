@@ -3,29 +3,32 @@
 ``export_c(controller, out_dir, prefix="oa")`` (or ``omniadapt export-c``) writes ``oa_controller.h``,
 ``oa_controller.c``, ``example_main.c`` and a ``README.md`` with this interface::
 
-    #define OA_NXC 10
+    #define OA_NU 3      /* wheels */
+    #define OA_NXC 10    /* 4 + 2 OA_NU */
     typedef struct { ...gains, geometry, bounds... } oa_params;   /* nothing of the true robot */
     typedef struct { double xc[OA_NXC]; } oa_state;               /* xc in the Python controller's order */
     void oa_default_params(oa_params *p);
     void oa_init(const oa_params *p, oa_state *s);
     void oa_output(const oa_params *p, const oa_state *s, double t, const double x[6], const double ref[9],
-                   double u[3]);
+                   double u[OA_NU]);
     void oa_update(const oa_params *p, oa_state *s, double t, const double x[6], const double ref[9], double dt);
 
 ``x = [xi, xi_dot]``, ``ref = [xi_d, xi_d_dot, xi_d_ddot]``. ``oa_update`` is the sampled mode's step
 xc += dt dxc/dt followed by the controller's projection (``simulate`` in ``mode="sampled"``). A prefix renames
 every symbol and file consistently (``foo`` gives ``FOO_NXC``, ``foo_params``, ``foo_controller.h``).
-Supported: SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive (exactly these
-classes); anything else, or an option the generator does not know set away from its default, is refused.
+Supported: SingularityFreeAdaptive, PureAdaptiveLinearizing (three wheels), CertaintyEquivalenceAdaptive and
+SingularityFreeN (any wheel count; a general layout of ``Geometry.from_wheels`` is exported as ``H0``, the rows of
+H(0)), exactly these classes; anything else, or an option the generator does not know set away from its default,
+is refused.
 
 The robust adaptation options of the three laws (``deadzone``, ``theta_bounds``, ``a_bounds``, ``sigma``; defined
 in ``omniadapt.controllers.robust``) are exported in any combination. When one is on, ``oa_params`` gains the
-members ``deadzone`` (1/0), ``sigma``, ``theta_lower/theta_upper[7]``, ``a_lower/a_upper[3]`` (an absent box is
+members ``deadzone`` (1/0), ``sigma``, ``theta_lower/theta_upper[4 + N]``, ``a_lower/a_upper[N]`` (an absent box is
 -INFINITY/INFINITY, so the header includes math.h) and, for the pure and CE laws, the dead zone's ``eps``; the
 law's rates pass through one ``robust_rates`` (r = Proj(c(S)(tau - sigma Gamma (x_hat - x_hat0))), mirrored from
 ``fast/kernels._robust_rates``), and ``oa_update`` clips the estimates into their boxes after the Euler step
-(``controller_project``; the CE law's a_min is the floor of the a_hat box). With every option off nothing of this
-is generated: a paper controller's files are byte for byte those of the export before the options existed.
+(``controller_project``; the CE and N-wheel laws' a_min is the floor of the a_hat box). With every option off
+nothing of this is generated.
 
 Why a hand-written template and not SymPy's C code printer
 ----------------------------------------------------------

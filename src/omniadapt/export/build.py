@@ -86,7 +86,7 @@ class CController:
         self._state = (ctypes.c_double * self.n_states)()
         self._x = (ctypes.c_double * 6)()
         self._ref = (ctypes.c_double * 9)()
-        self._u = (ctypes.c_double * 3)()
+        self._u = (ctypes.c_double * controller.geometry.n_wheels)()
         self.params = np.frombuffer(self._params, dtype=np.float64)
         self.xc = np.frombuffer(self._state, dtype=np.float64)
         self._xv = np.frombuffer(self._x, dtype=np.float64)
@@ -117,7 +117,7 @@ class CController:
         self._init(self._params, self._state)
 
     def output(self, t: float, x, ref) -> np.ndarray:
-        """``oa_output``: wheel voltages (3,) at the measured ``x`` (6,) and ``ref`` (9,)."""
+        """``oa_output``: wheel voltages (N,) at the measured ``x`` (6,) and ``ref`` (9,)."""
         self._xv[:] = x
         self._rv[:] = ref
         self._output(self._params, self._state, t, self._x, self._ref, self._u)

@@ -39,9 +39,11 @@ extern "C" {
 
 /* Controller states, in the order of the Python controller's state:
 @STATE_NAMES@ */
+#define OA_NU @NU@         /* wheels: the entries of u and of a_hat */
+#define OA_NTH (4 + OA_NU) /* entries of theta_hat: theta of (23), one friction b_i per wheel */
 #define OA_NXC @NXC@
-#define OA_THETA_HAT 0 /* index of theta_hat_1 in xc: estimates of theta of (23) */
-#define OA_A_HAT 7     /* index of a_hat_1 in xc: estimates of the motor constants a_i of (18) */
+#define OA_THETA_HAT 0      /* index of theta_hat_1 in xc: estimates of theta of (23) */
+#define OA_A_HAT OA_NTH     /* index of a_hat_1 in xc: estimates of the motor constants a_i of (18) */
 
 /* What the controller knows: gains, geometry, bounds. Nothing of the true robot (m, J, d, phi, a, b). */
 typedef struct {
@@ -67,7 +69,7 @@ void oa_init(const oa_params *p, oa_state *s);
 /* Wheel voltages u [V] at time t [s] from the measured x = [xi, xi_dot] = [x, y, theta, x_dot, y_dot,
  * theta_dot] (world frame; m, rad, m/s, rad/s) and ref = [xi_d, xi_d_dot, xi_d_ddot]. Does not change *s. */
 void oa_output(const oa_params *p, const oa_state *s, double t,
-               const double x[6], const double ref[9], double u[3]);
+               const double x[6], const double ref[9], double u[OA_NU]);
 
 /* Advance the estimates over one sample of dt seconds: xc += dt * dxc/dt(t, x, xc, ref) (forward Euler, as
  * omniadapt's sampled mode); then the projection: @PROJECTION_DOC@.
@@ -88,24 +90,23 @@ SOURCE = """\
 
 #include "oa_controller.h"
 
-/* The signals of (21)-(24) at one instant, shared by the three adaptive laws. */
+/* The signals of (21)-(24) at one instant, shared by the adaptive laws. */
 typedef struct {
-    double S[3];       /* S = e_dot + Lam e (22) */
-    double HS[3];      /* H(theta) S, H of (9): row i = [sin(theta + alpha_i), -cos(theta + alpha_i), -l] */
-    double Y_theta[3]; /* Y theta_hat, Y of (24) corrected per ERRATA 5 */
-    double w[3];       /* w = k_s S + Y theta_hat */
-    double sa[3];      /* sin(theta + alpha_i) */
-    double ca[3];      /* cos(theta + alpha_i) */
+    double S[3];         /* S = e_dot + Lam e (22) */
+    double HS[OA_NU];    /* H(theta) S */
+    double Y_theta[3];   /* Y theta_hat, Y of (24) corrected per ERRATA 5 */
+    double w[3];         /* w = k_s S + Y theta_hat */
+    double H[OA_NU][3];  /* H(theta): @H_ROW_DOC@ */
 } signals;
 
 /* (21)-(24), w, and theta_hat_dot = Gamma_theta Y^T S of (30), as controllers/base.tracking,
  * model/regressor.regressor and AdaptiveLaw._common. Y of (24) is written out by its nonzero entries, in the
  * operation order of the compiled kernel (fast/kernels._adaptive_common), so that sums that cancel round alike. */
 static void tracking(const oa_params *p, const double xc[OA_NXC], const double x[6], const double ref[9],
-                     signals *g, double theta_hat_dot[7])
+                     signals *g, double theta_hat_dot[OA_NTH])
 {
     const double *th = xc + OA_THETA_HAT;
-    double e[3], e_dot[3], psi[3], psi_dot[3], YtS[7];
+    double e[3], e_dot[3], psi[3], psi_dot[3], YtS[OA_NTH];
     double s = sin(x[2]), c = cos(x[2]), thd = x[5], inv_r2 = 1.0 / (p->r * p->r);
     double y02, y03, y12, y13, y22, y23, yt0, yt1, yt2;
     int i, j;
@@ -123,7 +124,7 @@ static void tracking(const oa_params *p, const double xc[OA_NXC], const double x
         psi_dot[i] = -ref[6 + i] + Le_dot;
     }
     /* Y of (24), ERRATA 5: Y theta = M psi_dot + V psi - H^T I_b H xi_dot / r^2 with V at the measured
-     * theta_dot, theta = [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, b_2, b_3]. Columns 0-3 (inertia): */
+     * theta_dot, theta = [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, ..., b_NU]. Columns 0-3 (inertia): */
     y02 = -s * psi_dot[2] - c * thd * psi[2]; /* Y[0][0] = psi_dot[0], Y[1][0] = psi_dot[1], Y[2][1] = psi_dot[2] */
     y03 = -c * psi_dot[2] + s * thd * psi[2];
     y12 = c * psi_dot[2] - s * thd * psi[2];
@@ -137,33 +138,32 @@ static void tracking(const oa_params *p, const double xc[OA_NXC], const double x
     YtS[1] = psi_dot[2] * g->S[2];
     YtS[2] = y02 * g->S[0] + y12 * g->S[1] + y22 * g->S[2];
     YtS[3] = y03 * g->S[0] + y13 * g->S[1] + y23 * g->S[2];
-    for (i = 0; i < 3; ++i) { /* H(theta) by the addition formulas: one sin and one cos per call */
-        double hx, f;
-        g->sa[i] = s * p->cos_alpha[i] + c * p->sin_alpha[i];
-        g->ca[i] = c * p->cos_alpha[i] - s * p->sin_alpha[i];
-        g->HS[i] = g->sa[i] * g->S[0] - g->ca[i] * g->S[1] - p->l * g->S[2];
+    for (i = 0; i < OA_NU; ++i) { /* H(theta) from one sin and one cos of theta */
+        double *h = g->H[i], hx, f;
+@H_ROW@
+        g->HS[i] = h[0] * g->S[0] + h[1] * g->S[1] + h[2] * g->S[2];
         /* column 4 + i (friction b_i): -(H_i xi_dot / r^2) H_i^T */
-        hx = g->sa[i] * x[3] - g->ca[i] * x[4] - p->l * x[5];
+        hx = h[0] * x[3] + h[1] * x[4] + h[2] * x[5];
         f = hx * inv_r2 * th[4 + i];
-        yt0 -= f * g->sa[i];
-        yt1 += f * g->ca[i];
-        yt2 += f * p->l;
+        yt0 -= f * h[0];
+        yt1 -= f * h[1];
+        yt2 -= f * h[2];
         YtS[4 + i] = -hx * inv_r2 * g->HS[i];
     }
     g->Y_theta[0] = yt0;
     g->Y_theta[1] = yt1;
     g->Y_theta[2] = yt2;
     for (i = 0; i < 3; ++i) g->w[i] = p->k_s * g->S[i] + g->Y_theta[i];
-    for (j = 0; j < 7; ++j) { /* (30) */
+    for (j = 0; j < OA_NTH; ++j) { /* (30) */
         double acc = 0.0;
-        for (i = 0; i < 7; ++i) acc += p->Gamma_theta[7 * j + i] * YtS[i];
+        for (i = 0; i < OA_NTH; ++i) acc += p->Gamma_theta[OA_NTH * j + i] * YtS[i];
         theta_hat_dot[j] = acc;
     }
 }
 @HELPERS@@ROBUST_HELPERS@
-/* The wheel voltages u (3) and the state derivative dxc (OA_NXC) of @LAW@. */
+/* The wheel voltages u (OA_NU) and the state derivative dxc (OA_NXC) of @LAW@. */
 static void law(const oa_params *p, const double xc[OA_NXC], const double x[6], const double ref[9],
-                double u[3], double dxc[OA_NXC])
+                double u[OA_NU], double dxc[OA_NXC])
 {
 @LAW_BODY@@ROBUST_CALL@
 }
@@ -177,12 +177,12 @@ void oa_default_params(oa_params *p)
 void oa_init(const oa_params *p, oa_state *s)
 {
     int k;
-    for (k = 0; k < 7; ++k) s->xc[OA_THETA_HAT + k] = p->theta_hat0[k];
-    for (k = 0; k < 3; ++k) s->xc[OA_A_HAT + k] = p->a_hat0[k];
+    for (k = 0; k < OA_NTH; ++k) s->xc[OA_THETA_HAT + k] = p->theta_hat0[k];
+    for (k = 0; k < OA_NU; ++k) s->xc[OA_A_HAT + k] = p->a_hat0[k];
 }
 
 void oa_output(const oa_params *p, const oa_state *s, double t,
-               const double x[6], const double ref[9], double u[3])
+               const double x[6], const double ref[9], double u[OA_NU])
 {
     double dxc[OA_NXC];
     (void)t; /* the adaptive laws are time-invariant: t enters through ref */
@@ -192,7 +192,7 @@ void oa_output(const oa_params *p, const oa_state *s, double t,
 void oa_update(const oa_params *p, oa_state *s, double t,
                const double x[6], const double ref[9], double dt)
 {
-    double u[3], dxc[OA_NXC];
+    double u[OA_NU], dxc[OA_NXC];
     int k;
     (void)t;
     law(p, s->xc, x, ref, u, dxc);
@@ -265,42 +265,99 @@ PURE_ADAPTIVE = """\
         dxc[OA_A_HAT + i] = -acc;
     }"""
 
+SINGULARITY_FREE_N = """\
+    /* The N-wheel singularity-free law, as controllers/singularity_free_n.py (docs/n-wheel.md): the power
+     * P = S^T w split over the wheels by the weights (H S)_i^2 / ||H S||^2, u = u_a + u_r, the update laws (30)
+     * with p_i in place of S_i w_i, and a_hat_dot_i = 0 while a_hat_i <= a_min would decrease (the floor). */
+    signals g;
+    const double *a_hat = xc + OA_A_HAT;
+    double share[OA_NU], ro[OA_NU], P, q2 = 0.0, rq2 = 0.0, nS, nY, layer, gap, coef;
+    int i;
+
+    tracking(p, xc, x, ref, &g, dxc);
+    P = g.S[0] * g.w[0] + g.S[1] * g.w[1] + g.S[2] * g.w[2]; /* the power the adaptive part removes */
+    for (i = 0; i < OA_NU; ++i) q2 += g.HS[i] * g.HS[i];
+    for (i = 0; i < OA_NU; ++i) {
+        double z = g.HS[i] * a_hat[i], q = z / p->delta;
+        double rho_bar = -expm1(-q * q);                            /* (29): rho_bar_i = rho(z_i), rho of (26) */
+        share[i] = q2 > 0.0 ? g.HS[i] * g.HS[i] * (P / q2) : 0.0;  /* p_i; all 0 at H S = 0 (then S = 0) */
+        ro[i] = rho_over_z(z, rho_bar, p->delta);                   /* rho_bar_i / z_i, ERRATA 7 */
+        rq2 += rho_bar * (g.HS[i] * g.HS[i]);
+    }
+    gap = q2 > 0.0 ? 1.0 - rq2 / q2 : 1.0; /* g = 1 - sum_i rho_bar_i q_i^2 / ||q||^2, in (0, 1]; 1 at S = 0 */
+    nS = sqrt(g.S[0] * g.S[0] + g.S[1] * g.S[1] + g.S[2] * g.S[2]);
+    nY = sqrt(g.Y_theta[0] * g.Y_theta[0] + g.Y_theta[1] * g.Y_theta[1] + g.Y_theta[2] * g.Y_theta[2]);
+    layer = p->eps > nS ? p->eps : nS; /* Remark 2: max(||S||, eps), ERRATA 9; eps = 0 is the exact law */
+    coef = -(p->r / p->lam0) * gap;
+    for (i = 0; i < OA_NU; ++i) {
+        double unit = layer > 0.0 ? g.HS[i] / layer : 0.0; /* S = 0 exactly: H S = 0, the zero selection */
+        double u_a = -p->r * ro[i] * share[i];
+        double u_r = coef * (p->k_s * g.HS[i] + nY * unit);
+        double update = -(p->Gamma_a_diag[i] * (ro[i] * g.HS[i] * share[i]));
+        u[i] = u_a + u_r;
+        dxc[OA_A_HAT + i] = (a_hat[i] <= p->a_min && update < 0.0) ? 0.0 : update;
+    }"""
+
 CERTAINTY_EQUIVALENCE_HELPERS = """
-/* v = H(theta)^-T w by Cramer's rule on H^T (det H = -(3 sqrt(3)/2) l for the paper's wheels, never 0). */
-static void solve_HT(const signals *g, double l, const double w[3], double v[3])
+/* v = H(theta)^-T w by Cramer's rule on A = H^T (3 x 3; det H = -(3 sqrt(3)/2) l for the paper's wheels,
+ * never 0 for a layout of rank 3). */
+static void solve_3(double A[3][3], const double w[3], double v[3]) /* reads A only (const A[3][3]: not C99) */
 {
-    /* A = H^T: column i of A is row i of H = [sa_i, -ca_i, -l]. */
-    double a00 = g->sa[0], a01 = g->sa[1], a02 = g->sa[2];
-    double a10 = -g->ca[0], a11 = -g->ca[1], a12 = -g->ca[2];
-    double a20 = -l, a21 = -l, a22 = -l;
+    double a00 = A[0][0], a01 = A[0][1], a02 = A[0][2];
+    double a10 = A[1][0], a11 = A[1][1], a12 = A[1][2];
+    double a20 = A[2][0], a21 = A[2][1], a22 = A[2][2];
     double c0 = a11 * a22 - a12 * a21, c1 = a10 * a22 - a12 * a20, c2 = a10 * a21 - a11 * a20;
     double det = a00 * c0 - a01 * c1 + a02 * c2;
     v[0] = (w[0] * c0 - a01 * (w[1] * a22 - a12 * w[2]) + a02 * (w[1] * a21 - a11 * w[2])) / det;
     v[1] = (a00 * (w[1] * a22 - a12 * w[2]) - w[0] * c1 + a02 * (a10 * w[2] - w[1] * a20)) / det;
     v[2] = (a00 * (a11 * w[2] - w[1] * a21) - a01 * (a10 * w[2] - w[1] * a20) + w[0] * c2) / det;
 }
+
+/* v = (H^T)^+ w: H^-T w for three wheels; for more, the least-squares split H (H^T H)^-1 w (the
+ * Moore-Penrose pseudo-inverse of H^T, as model.wheel_matrix_inverse; H has rank 3, so H^T H is invertible). */
+static void solve_HT(const signals *g, const double w[3], double v[OA_NU])
+{
+    double A[3][3];
+    int i, j;
+#if OA_NU == 3
+    for (i = 0; i < 3; ++i)
+        for (j = 0; j < 3; ++j) A[i][j] = g->H[j][i]; /* A = H^T */
+    solve_3(A, w, v);
+#else
+    double y[3];
+    int k;
+    for (i = 0; i < 3; ++i) /* A = H^T H */
+        for (j = 0; j < 3; ++j) {
+            double acc = 0.0;
+            for (k = 0; k < OA_NU; ++k) acc += g->H[k][i] * g->H[k][j];
+            A[i][j] = acc;
+        }
+    solve_3(A, w, y);
+    for (k = 0; k < OA_NU; ++k) v[k] = g->H[k][0] * y[0] + g->H[k][1] * y[1] + g->H[k][2] * y[2];
+#endif
+}
 """
 
 CERTAINTY_EQUIVALENCE = """\
-    /* The certainty-equivalence law, as controllers/certainty_equivalence.py: u = -r I_a_hat^-1 H^-T w,
+    /* The certainty-equivalence law, as controllers/certainty_equivalence.py: u = -r I_a_hat^-1 (H^T)^+ w,
      * a_hat_dot = Gamma_a (H S * u) / r with Gamma_a diagonal, and a_hat_dot_i = 0 while a_hat_i <= a_min
      * would decrease (the projection). */
     signals g;
     const double *a_hat = xc + OA_A_HAT;
-    double v[3];
+    double v[OA_NU];
     int i;
 
     tracking(p, xc, x, ref, &g, dxc);
-    solve_HT(&g, p->l, g.w, v);
-    for (i = 0; i < 3; ++i) {
+    solve_HT(&g, g.w, v);
+    for (i = 0; i < OA_NU; ++i) {
         double update;
         u[i] = -p->r * v[i] / a_hat[i];
         update = p->Gamma_a_diag[i] * (g.HS[i] * u[i]) / p->r;
         dxc[OA_A_HAT + i] = (a_hat[i] <= p->a_min && update < 0.0) ? 0.0 : update;
     }"""
 
-CERTAINTY_EQUIVALENCE_PROJECTION = """\
-    for (k = 0; k < 3; ++k) { /* CertaintyEquivalenceAdaptive.project_state: a_hat = max(a_hat, a_min) */
+FLOOR_PROJECTION = """\
+    for (k = 0; k < OA_NU; ++k) { /* AdaptiveLaw.project_state: a_hat = max(a_hat, a_min) */
         if (s->xc[OA_A_HAT + k] < p->a_min) s->xc[OA_A_HAT + k] = p->a_min; /* nan stays nan, as np.maximum */
     }
 """
@@ -349,12 +406,13 @@ static void robust_rates(const oa_params *p, const double xc[OA_NXC], const doub
 {
     int i, j, k;
     if (p->sigma > 0.0) { /* item 3: leakage towards the initial estimates theta_hat0, a_hat0 */
-        for (j = 0; j < 7; ++j) {
+        for (j = 0; j < OA_NTH; ++j) {
             double acc = 0.0;
-            for (k = 0; k < 7; ++k) acc += p->Gamma_theta[7 * j + k] * (xc[OA_THETA_HAT + k] - p->theta_hat0[k]);
+            for (k = 0; k < OA_NTH; ++k)
+                acc += p->Gamma_theta[OA_NTH * j + k] * (xc[OA_THETA_HAT + k] - p->theta_hat0[k]);
             dxc[OA_THETA_HAT + j] = dxc[OA_THETA_HAT + j] - p->sigma * acc;
         }
-        for (i = 0; i < 3; ++i) {
+        for (i = 0; i < OA_NU; ++i) {
 @A_LEAK@
             dxc[OA_A_HAT + i] = dxc[OA_A_HAT + i] - p->sigma * acc;
         }
@@ -364,12 +422,12 @@ static void robust_rates(const oa_params *p, const double xc[OA_NXC], const doub
         double c = nS <= p->eps ? 0.0 : 1.0 - p->eps / nS;
         for (k = 0; k < OA_NXC; ++k) dxc[k] = c * dxc[k];
     }
-    for (j = 0; j < 7; ++j) { /* item 2: the smooth projection onto the boxes */
+    for (j = 0; j < OA_NTH; ++j) { /* item 2: the smooth projection onto the boxes */
         double lo = p->theta_lower[j], hi = p->theta_upper[j];
         k = OA_THETA_HAT + j;
         if (hi - lo < INFINITY) dxc[k] = smooth_projection(xc[k], dxc[k], lo, hi);
     }
-    for (i = 0; i < 3; ++i) {
+    for (i = 0; i < OA_NU; ++i) {
         double lo = a_floor(p, i), hi = p->a_upper[i];
         k = OA_A_HAT + i;
         if (hi - lo < INFINITY) dxc[k] = smooth_projection(xc[k], dxc[k], lo, hi);
@@ -382,7 +440,7 @@ ROBUST_CALL = """
 
 ROBUST_A_LEAK_FULL = """\
             double acc = 0.0;
-            for (k = 0; k < 3; ++k) acc += p->Gamma_a[3 * i + k] * (xc[OA_A_HAT + k] - p->a_hat0[k]);"""
+            for (k = 0; k < OA_NU; ++k) acc += p->Gamma_a[OA_NU * i + k] * (xc[OA_A_HAT + k] - p->a_hat0[k]);"""
 
 ROBUST_A_LEAK_DIAG = """\
             double acc = p->Gamma_a_diag[i] * (xc[OA_A_HAT + i] - p->a_hat0[i]); /* Gamma_a is diagonal */"""
@@ -391,12 +449,12 @@ ROBUST_A_FLOOR = "    return p->a_lower[i];"
 ROBUST_A_FLOOR_CE = "    return p->a_min > p->a_lower[i] ? p->a_min : p->a_lower[i];"
 
 ROBUST_PROJECTION = """\
-    for (k = 0; k < 7; ++k) { /* AdaptiveLaw.project_state: theta_hat clipped into its box (robust, item 2) */
+    for (k = 0; k < OA_NTH; ++k) { /* AdaptiveLaw.project_state: theta_hat clipped into its box (robust, item 2) */
         double *v = s->xc + OA_THETA_HAT + k;
         if (*v < p->theta_lower[k]) *v = p->theta_lower[k]; /* comparisons: nan stays nan, +-INFINITY no box */
         else if (*v > p->theta_upper[k]) *v = p->theta_upper[k];
     }
-    for (k = 0; k < 3; ++k) { /* ... and a_hat into [a_floor, a_upper] */
+    for (k = 0; k < OA_NU; ++k) { /* ... and a_hat into [a_floor, a_upper] */
         double *v = s->xc + OA_A_HAT + k, lo = a_floor(p, k);
         if (*v < lo) *v = lo;
         else if (*v > p->a_upper[k]) *v = p->a_upper[k];
@@ -436,7 +494,7 @@ static void read_state(double t, double x[6])
 }
 
 /* Stand-in actuator: replace with your motor driver (clip to the supply voltage there). */
-static void write_voltages(const double u[3])
+static void write_voltages(const double u[OA_NU])
 {
     (void)u;
 }
@@ -445,8 +503,9 @@ int main(void)
 {
     oa_params p;
     oa_state s;
-    double x[6], ref[9], u[3] = {0.0, 0.0, 0.0};
+    double x[6], ref[9], u[OA_NU] = {0.0};
     long k;
+    int i, finite = 1;
 
     oa_default_params(&p);
     oa_init(&p, &s);
@@ -458,9 +517,13 @@ int main(void)
         write_voltages(u);
         oa_update(&p, &s, t, x, ref, T_SAMPLE);
     }
-    printf("after 1 s: u = [%.6g, %.6g, %.6g] V, a_hat = [%.6g, %.6g, %.6g]\\n", u[0], u[1], u[2],
-           s.xc[OA_A_HAT], s.xc[OA_A_HAT + 1], s.xc[OA_A_HAT + 2]);
-    return (isfinite(u[0]) && isfinite(u[1]) && isfinite(u[2])) ? 0 : 1;
+    printf("after 1 s: u = [");
+    for (i = 0; i < OA_NU; ++i) printf(i ? ", %.6g" : "%.6g", u[i]);
+    printf("] V, a_hat = [");
+    for (i = 0; i < OA_NU; ++i) printf(i ? ", %.6g" : "%.6g", s.xc[OA_A_HAT + i]);
+    printf("]\\n");
+    for (i = 0; i < OA_NU; ++i) finite = finite && isfinite(u[i]);
+    return finite ? 0 : 1;
 }
 """
 

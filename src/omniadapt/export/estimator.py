@@ -123,6 +123,10 @@ def estimator_export(name: str, sensing, sample_time, geometry) -> EstimatorExpo
     -------
     EstimatorExport
     """
+    if geometry.n_wheels != 3:
+        raise ValueError(f"estimator = {name!r}: the exported estimator reads three wheel encoders, and this robot "
+                         f"has {geometry.n_wheels} wheels; export the controller alone (no estimator) and run "
+                         "omniadapt's sensing chain in simulation, which takes any wheel count")
     sensing, T = check_estimator(name, sensing, sample_time)
     H0_inv = wheel_matrix_inverse(0.0, geometry)
     fs = [

@@ -15,8 +15,13 @@ import numpy as np
 from .. import registry
 from .._files import create_new, replace_durably, temp_path
 from .._interrupt import held
-from ..controllers import CertaintyEquivalenceAdaptive, PureAdaptiveLinearizing, SingularityFreeAdaptive, robust
-from ..controllers.base import compiled_wheels_refusal
+from ..controllers import (
+    CertaintyEquivalenceAdaptive,
+    PureAdaptiveLinearizing,
+    SingularityFreeAdaptive,
+    SingularityFreeN,
+    robust,
+)
 from ..controllers.gains import AdaptiveGains
 from . import c_source as src
 
@@ -88,8 +93,15 @@ _LAWS: dict[type, Law] = {law.cls: law for law in (
     Law(
         CertaintyEquivalenceAdaptive, (*_COMMON_HEAD, "Gamma_a_diag", *_COMMON_TAIL),
         src.CERTAINTY_EQUIVALENCE, helpers=src.CERTAINTY_EQUIVALENCE_HELPERS,
-        projection=src.CERTAINTY_EQUIVALENCE_PROJECTION,
+        projection=src.FLOOR_PROJECTION,
         projection_doc="a_hat_i = max(a_hat_i, a_min) (CertaintyEquivalenceAdaptive.project_state)",
+        extra=("a_min",), a_leak=src.ROBUST_A_LEAK_DIAG, a_floor=src.ROBUST_A_FLOOR_CE,
+        a_floor_doc="max(a_lower[i], a_min): the law's own a_min is the floor of the a_hat box."),
+    Law(
+        SingularityFreeN, (*_COMMON_HEAD, "delta", "lam0", "eps", "Gamma_a_diag", *_COMMON_TAIL),
+        src.SINGULARITY_FREE_N, helpers=src.SINGULARITY_FREE_HELPERS,
+        projection=src.FLOOR_PROJECTION,
+        projection_doc="a_hat_i = max(a_hat_i, a_min) (SingularityFreeN.project_state)",
         extra=("a_min",), a_leak=src.ROBUST_A_LEAK_DIAG, a_floor=src.ROBUST_A_FLOOR_CE,
         a_floor_doc="max(a_lower[i], a_min): the law's own a_min is the floor of the a_hat box."),
 )}
@@ -97,22 +109,24 @@ _LAWS: dict[type, Law] = {law.cls: law for law in (
 #: Scenario kinds that can be exported.
 SUPPORTED_KINDS = tuple(law.kind for law in _LAWS.values())
 
+# Texts with @N@ (the wheels) and @NTH@ (4 + N) are filled in per export.
 _DOCS = {
     "Lam": "Lambda of the sliding surface (22), row-major 3 x 3 [1/s]",
     "k_s": "feedback gain k_s of (28)",
     "delta": "transition width delta of rho (26) (ERRATA 11)",
     "lam0": "lambda_0 of (25), as assumed by u_r of (28) (ERRATA 8)",
     "eps": "Remark 2 boundary layer: H S / max(||S||, eps); 0 is the exact law (ERRATA 9)",
-    "Gamma_a": "adaptation gain Gamma_a of a_hat (30), row-major 3 x 3",
+    "Gamma_a": "adaptation gain Gamma_a of a_hat (30), row-major @N@ x @N@",
     "Gamma_a_diag": "diagonal of the adaptation gain Gamma_a of a_hat (the projection needs it diagonal)",
-    "Gamma_theta": "adaptation gain Gamma_theta of theta_hat (30), row-major 7 x 7",
-    "theta_hat0": "initial theta_hat: [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, b_2, b_3] (23)",
+    "Gamma_theta": "adaptation gain Gamma_theta of theta_hat (30), row-major @NTH@ x @NTH@",
+    "theta_hat0": "initial theta_hat: [m, J + m d^2, m d cos(phi), m d sin(phi), b_1, ..., b_@N@] (23)",
     "a_hat0": "initial a_hat: motor torque-per-volt constants a_i (18) [N m / V]",
     "a_min": "lower bound that the projection keeps a_hat_i above [N m / V]",
-    "r": "wheel radius [m]",
+    "r": "wheel radius [m] (of a general layout: the reference radius that (8) divides by)",
     "l": "distance from the centre P to each wheel [m]",
     "cos_alpha": "cos(alpha_i): direction of wheel i from the body x-axis (ERRATA 2)",
     "sin_alpha": "sin(alpha_i)",
+    "H0": "H(0), row-major @N@ x 3: row i = (r / r_i) [k_ix, k_iy, x_i k_iy - y_i k_ix] (docs/wheels.md)",
     # the robust adaptation options (ERRATA 15; omniadapt.controllers.robust), present when the controller uses one
     "eps_deadzone": "boundary layer of the dead zone [same units as S]",
     "deadzone": "1: adapt with S_Delta = S - eps sat(S/eps) (estimates frozen while ||S|| <= eps); 0: off",
@@ -136,7 +150,7 @@ def law_of(controller) -> Law:
 
     Parameters
     ----------
-    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive or SingularityFreeN
         Exactly one of these classes (a subclass may change the law and is refused).
 
     Returns
@@ -156,13 +170,7 @@ def law_of(controller) -> Law:
         hint = (" (a subclass may change the law, so only these exact classes are exported)"
                 if isinstance(controller, tuple(_LAWS)) else "")
         raise ValueError(f"cannot export {what} to C: supported are the adaptive laws {names}{hint}")
-    why = compiled_wheels_refusal(controller)
-    if why:
-        raise ValueError(f"cannot export {type(controller).__name__} to C: {why}")
     _refuse_unknown_options(controller)
-    if controller.geometry.layout is not None:
-        raise ValueError(f"cannot export {type(controller).__name__} to C: its geometry is a general wheel layout "
-                         "(Geometry.from_wheels), and the C code holds the rows of (9) from r, l and alpha")
     return law
 
 
@@ -220,7 +228,7 @@ def fields(controller) -> list[Field]:
 
     Parameters
     ----------
-    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive or SingularityFreeN
         Exactly one of these classes (a subclass may change the law and is refused).
 
     Returns
@@ -229,28 +237,58 @@ def fields(controller) -> list[Field]:
     """
     law = law_of(controller)
     g: AdaptiveGains = controller.gains
+    geo = controller.geometry
+    n = geo.n_wheels
     values = {
         "Lam": (g.Lam.ravel(), 3),
         "k_s": ([g.k_s], 0),
         "delta": ([g.delta], 0),
         "lam0": ([g.lam0], 0),
         "eps": ([g.eps], 0),
-        "Gamma_a": (g.Gamma_a.ravel(), 3),
+        "Gamma_a": (g.Gamma_a.ravel(), n),
         "Gamma_a_diag": (np.diag(g.Gamma_a), 0),
-        "Gamma_theta": (g.Gamma_theta.ravel(), 7),
+        "Gamma_theta": (g.Gamma_theta.ravel(), 4 + n),
         "theta_hat0": (g.theta_hat0, 0),
         "a_hat0": (g.a_hat0, 0),
     }
-    geo = controller.geometry
-    al = np.asarray(geo.alpha, dtype=float)
-    out = [Field(name, tuple(float(v) for v in values[name][0]), _DOCS[name], values[name][1]) for name in law.gains]
-    out += [Field(name, (float(getattr(controller, name)),), _DOCS[name]) for name in law.extra]
+    out = [Field(name, tuple(float(v) for v in values[name][0]), _doc(name, n), values[name][1])
+           for name in law.gains]
+    out += [Field(name, (float(getattr(controller, name)),), _doc(name, n)) for name in law.extra]
     if uses_robust_options(controller):
         out += _robust_fields(controller, law)
-    out += [Field("r", (geo.r,), _DOCS["r"]), Field("l", (geo.l,), _DOCS["l"]),
-            Field("cos_alpha", tuple(np.cos(al).tolist()), _DOCS["cos_alpha"]),
-            Field("sin_alpha", tuple(np.sin(al).tolist()), _DOCS["sin_alpha"])]
+    out.append(Field("r", (geo.r,), _doc("r", n)))
+    if geo.layout is not None:  # a general layout: H(0)'s rows, turned by theta in the C (model.wheel_matrix)
+        out.append(Field("H0", tuple(float(v) for v in geo.body_rows().ravel()), _doc("H0", n), row=3))
+    else:
+        al = np.asarray(geo.alpha, dtype=float)
+        out += [Field("l", (geo.l,), _DOCS["l"]),
+                Field("cos_alpha", tuple(np.cos(al).tolist()), _DOCS["cos_alpha"]),
+                Field("sin_alpha", tuple(np.sin(al).tolist()), _DOCS["sin_alpha"])]
     return out
+
+
+def _doc(name: str, n: int) -> str:
+    """The comment of member ``name`` for ``n`` wheels."""
+    return _DOCS[name].replace("@NTH@", str(4 + n)).replace("@N@", str(n))
+
+
+# Row i of H(theta), in the tracking step: from r, l and alpha (the form (9)) by the addition formulas, in the
+# operation order of the compiled kernel; or H(0)'s rows of a general layout turned by theta (model.wheel_matrix).
+_H_ROW_ALPHA = """\
+        h[0] = s * p->cos_alpha[i] + c * p->sin_alpha[i];    /* sin(theta + alpha_i) */
+        h[1] = -(c * p->cos_alpha[i] - s * p->sin_alpha[i]); /* -cos(theta + alpha_i) */
+        h[2] = -p->l;"""
+_H_ROW_LAYOUT = """\
+        h[0] = c * p->H0[3 * i] - s * p->H0[3 * i + 1]; /* R(theta) k_i: H(0)'s row turned by theta */
+        h[1] = s * p->H0[3 * i] + c * p->H0[3 * i + 1];
+        h[2] = p->H0[3 * i + 2];"""
+
+
+def _h_row(geometry) -> tuple[str, str]:
+    """(the C of row i of H(theta), its comment) for ``geometry``."""
+    if geometry.layout is not None:
+        return _H_ROW_LAYOUT, "row i = [R(theta) k_i, c_i x k_i], H(0) of the layout turned by theta"
+    return _H_ROW_ALPHA, "row i = [sin(theta + alpha_i), -cos(theta + alpha_i), -l] (9), ERRATA 2"
 
 
 def uses_robust_options(controller) -> bool:
@@ -265,7 +303,8 @@ def _robust_fields(controller, law: Law) -> list[Field]:
     out = [] if "eps" in law.gains else [Field("eps", (float(controller.gains.eps),), _DOCS["eps_deadzone"])]
     out += [Field("deadzone", (1.0 if controller.deadzone else 0.0,), _DOCS["deadzone"]),
             Field("sigma", (float(controller.sigma),), _DOCS["sigma"])]
-    for name, bounds, n in (("theta", controller.theta_bounds, 7), ("a", controller.a_bounds, 3)):
+    nu = controller.geometry.n_wheels
+    for name, bounds, n in (("theta", controller.theta_bounds, 4 + nu), ("a", controller.a_bounds, nu)):
         lower, upper = bounds if bounds is not None else ((-inf,) * n, (inf,) * n)
         out += [Field(f"{name}_{side}", tuple(map(float, values)), _DOCS[f"{name}_{side}"], row=4, unbounded=True)
                 for side, values in (("lower", lower), ("upper", upper))]
@@ -315,7 +354,7 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
 
     Parameters
     ----------
-    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive or SingularityFreeN
         Exactly one of these classes (a subclass may change the law and is refused).
     prefix : str
         Names of the C symbols and files: ``oa`` gives ``oa_params``, ``OA_NXC``, ``oa_controller.h``.
@@ -350,9 +389,11 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
         est = estimator_export(estimator, sensing, sample_time, controller.geometry)
     fs = fields(controller)
     names = state_names(controller)
-    expected = (*(f"theta_hat_{i}" for i in range(1, 8)), *(f"a_hat_{i}" for i in range(1, 4)))
-    if names != expected:  # the templates index theta_hat at 0..6 (OA_THETA_HAT) and a_hat at 7..9 (OA_A_HAT)
+    nu = controller.geometry.n_wheels
+    expected = (*(f"theta_hat_{i}" for i in range(1, 5 + nu)), *(f"a_hat_{i}" for i in range(1, 1 + nu)))
+    if names != expected:  # the templates index theta_hat at 0..3 + N (OA_THETA_HAT), a_hat after it (OA_A_HAT)
         raise ValueError(f"{law.name} has the states {names}; the C templates expect {expected}")
+    h_row, h_row_doc = _h_row(controller.geometry)
     source = source or f"Built from {law.name} with the gains and geometry exported in OA_DEFAULTS."
     command = command or f"omniadapt export-c --controller {law.kind} --prefix {prefix} --out DIR"
     rb = uses_robust_options(controller)
@@ -367,7 +408,10 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
         "@VERSION@": __version__,
         "@SOURCE@": source,
         "@COMMAND@": command,
+        "@NU@": str(nu),
         "@NXC@": str(len(names)),
+        "@H_ROW@": h_row,
+        "@H_ROW_DOC@": h_row_doc,
         "@STATE_NAMES@": "\n".join(f" *   xc[{i}] {n}" for i, n in enumerate(names)),
         "@FIELDS@": _members(fs),
         "@DEFAULTS@": _initialiser(fs),
@@ -417,7 +461,7 @@ def export_c(controller, out_dir: str | os.PathLike, prefix: str = src.DEFAULT_P
 
     Parameters
     ----------
-    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing or CertaintyEquivalenceAdaptive
+    controller : SingularityFreeAdaptive, PureAdaptiveLinearizing, CertaintyEquivalenceAdaptive or SingularityFreeN
         Exactly one of these classes (a subclass may change the law and is refused).
     out_dir : str or os.PathLike
         The folder to write into.

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -11,15 +10,15 @@ from ..controllers.robust import PROJECTION_BAND
 from .c_source import rename
 
 
-def _value(values: Sequence[float]) -> str:
+def _value(field) -> str:
     """Compact text for a table cell: a number, diag(...) for a diagonal square matrix, else a list."""
-    v = np.asarray(values, dtype=float)
+    v = np.asarray(field.values, dtype=float)
     if np.all(np.isinf(v)) and np.all(v == v[0]):  # an absent box
         return f"{'-' if v[0] < 0 else ''}INFINITY (no box)"
     if v.size == 1:
         return f"{v[0]:.6g}"
-    n = int(round(np.sqrt(v.size)))
-    if v.size in (9, 49) and np.count_nonzero(v.reshape(n, n) - np.diag(np.diag(v.reshape(n, n)))) == 0:
+    n = field.row  # values per row: a matrix's side when it is square
+    if n > 1 and v.size == n * n and np.count_nonzero(v.reshape(n, n) - np.diag(np.diag(v.reshape(n, n)))) == 0:
         return "diag(" + ", ".join(f"{d:.6g}" for d in np.diag(v.reshape(n, n))) + ")"
     return "[" + ", ".join(f"{d:.6g}" for d in v) + "]"
 
@@ -27,7 +26,7 @@ def _value(values: Sequence[float]) -> str:
 def readme(law, fields, state_names, prefix: str, source: str, command: str, version: str, estimator=None) -> str:
     """Markdown: the files, how to build and call them, the state order and the exported parameter values, and
     the state estimator's section when ``estimator`` (an ``export.estimator.EstimatorExport``) is exported."""
-    params = "\n".join(f"| `{f.name}` | {_value(f.values)} | {f.doc} |" for f in fields)
+    params = "\n".join(f"| `{f.name}` | {_value(f)} | {f.doc} |" for f in fields)
     states = "\n".join(f"| {i} | `{n}` |" for i, n in enumerate(state_names))
     singular = ""
     if law.kind == "pure_adaptive":
@@ -54,7 +53,7 @@ Regenerate (do not edit by hand): `{command}`
 
 ## Use
 
-    oa_params p;  oa_state s;  double x[6], ref[9], u[3];
+    oa_params p;  oa_state s;  double x[6], ref[9], u[OA_NU];
     oa_default_params(&p);                 /* or: static const oa_params p = OA_DEFAULTS; */
     oa_init(&p, &s);                       /* xc = [theta_hat0, a_hat0] */
     every T seconds, at t = k T:
@@ -129,7 +128,7 @@ def _estimator_section(ex) -> str:
     """The exported state estimator: its files, its call at each sample, what it reads, its parameters."""
     from .estimator import describe_estimator
 
-    params = "\n".join(f"| `{f.name}` | {_value(f.values)} | {f.doc} |" for f in ex.fields)
+    params = "\n".join(f"| `{f.name}` | {_value(f)} | {f.doc} |" for f in ex.fields)
     s = ex.sensing
     frames = (f"the pose sensor's frames ({s.pose_rate:g} Hz, latency {s.pose_latency:g} s = "
               f"{s.latency_samples(ex.sample_time)} samples)" if s.pose_rate is not None else "no pose sensor")
