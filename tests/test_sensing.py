@@ -367,3 +367,31 @@ def test_the_plant_stepped_loop_runs_the_same_chain_as_the_numpy_loop():
     assert "sensing chain" in fast.backend_reason and "compiled kernel" in fast.backend_reason
     for a, b in ((fast.x, slow.x), (fast.xc, slow.xc), (fast.u, slow.u)):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("robot", ["paper", "mecanum4", "five"])
+def test_the_analytic_plants_wheel_angles_are_8_integrated_on_every_layout(robot):
+    """run.wheel_angles() (what the encoders count) against omega = H(theta) xi_dot / r of (8) integrated by the
+    trapezoid rule on the plant's own steps, h = T/40 (model.wheel_speeds: its own H). A layout of
+    Geometry.from_wheels (mecanum rollers, unequal distances and radii) has no r, l, alpha form: the rows of (9)
+    put the angles 0.1-1 rad off there. Tolerance: the trapezoid's error, which falls as h^2 (mecanum4's light,
+    fast wheels: 1.3e-6 rad at h = T/10, 8e-8 at T/40, measured); RK4's own is far smaller."""
+    from wheel_layouts import N_WHEEL_ROBOTS
+
+    rob = ROBOT if robot == "paper" else N_WHEEL_ROBOTS[robot]()
+    n = rob.n_wheels
+    run = AnalyticPlant(rob, 1).start(np.array([0.1, -0.2, 0.3, 0.2, -0.1, 0.8]))
+    run.wheel_angles()
+    fine, steps = 40, 200
+    h = T / fine
+    phi, w_prev = np.zeros(n), wheel_speeds(0.3, np.array([0.2, -0.1, 0.8]), rob)
+    for k in range(steps):
+        u = np.array([3.0 * math.sin(2e-2 * k + i) for i in range(n)])
+        for _ in range(fine):
+            run.step(u, h)
+            x = run.output()
+            w = wheel_speeds(x[2], x[3:], rob)
+            phi = phi + 0.5 * h * (w + w_prev)
+            w_prev = w
+    assert np.ptp(phi) > 0.05  # the wheels turned
+    np.testing.assert_allclose(run.wheel_angles(), phi, rtol=0, atol=2e-7)

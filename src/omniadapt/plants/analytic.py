@@ -70,10 +70,16 @@ class _AnalyticRun:
         return self.phi.copy()
 
     def _wheel_speeds(self, Y: np.ndarray) -> np.ndarray:
-        """omega = H(theta) xi_dot / r of (8) at each row of the states Y (m, 6): (m, N)."""
+        """omega = H(theta) xi_dot / r of (8) at each row of the states Y (m, 6): (m, N). Rows of the form (9)
+        from r, l and alpha; those of a general layout are H(0)'s turned by theta (model.wheel_matrix)."""
         g = self.plant.robot.geometry
-        ang = Y[:, 2:3] + np.asarray(g.alpha)
-        return (np.sin(ang) * Y[:, 3:4] - np.cos(ang) * Y[:, 4:5] - g.l * Y[:, 5:6]) / g.r
+        if g.layout is None:
+            ang = Y[:, 2:3] + np.asarray(g.alpha)
+            return (np.sin(ang) * Y[:, 3:4] - np.cos(ang) * Y[:, 4:5] - g.l * Y[:, 5:6]) / g.r
+        K = g.body_rows()
+        c, s = np.cos(Y[:, 2:3]), np.sin(Y[:, 2:3])
+        hx, hy = c * K[:, 0] - s * K[:, 1], s * K[:, 0] + c * K[:, 1]
+        return (hx * Y[:, 3:4] + hy * Y[:, 4:5] + K[:, 2] * Y[:, 5:6]) / g.r
 
     def step(self, u: np.ndarray, dt: float) -> None:
         n = self.plant.substeps
