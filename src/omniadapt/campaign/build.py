@@ -61,6 +61,20 @@ def _key(value: object) -> str:
     return json.dumps(value, sort_keys=True, default=repr)
 
 
+def campaign_chains(campaign: Campaign) -> str:
+    """The chains a campaign's runs may have, as :func:`omniadapt.simulation.batch.serving_kernel` takes them:
+    "" none; "numpy" a sensing element the compiled loops lack (any [sensing] key or drawn ``sensing.<key>`` but
+    the pure delay, ``delay_samples`` or ``latency`` drawn in seconds); else "compiled" (the pure delay, the
+    actuation chain whatever it holds)."""
+    n = campaign.normalized
+    keys = set(n.get("sensing") or {}) | {p.key.split(".", 1)[1] for p in campaign.parameters
+                                          if p.key.startswith("sensing.")}
+    if keys - {"delay_samples", "latency"}:
+        return "numpy"
+    actuated = n.get("actuation") is not None or any(p.key.startswith("actuation.") for p in campaign.parameters)
+    return "compiled" if keys or actuated else ""
+
+
 class RunBuilder:
     """Builds the runs of one campaign, caching robots and controllers shared by several runs of a chunk."""
 
@@ -112,8 +126,7 @@ class RunBuilder:
             prm.key in ("inductance", "resistance") for prm in campaign.parameters)
         # Every entry of a drawn resistance is set by the draw or the list's fixed numbers (NaN until then).
         self._drawn_resistance = any(prm.key == "resistance" for prm in campaign.parameters)
-        chains = bool(self.sensing_spec or sensing_keys or self.actuation_spec is not None
-                      or any(prm.key.startswith("actuation.") for prm in campaign.parameters))
+        chains = campaign_chains(campaign) == "numpy"
         # The compiled loops where they serve every run, else the NumPy reference or a plant stepped from Python
         # ("auto" picks): one backend for all runs, so that a replay asks for what its run had.
         compiled = compiled_serves(self.base_robot.geometry, analytic=self.plant_spec is None,

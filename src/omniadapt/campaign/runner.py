@@ -79,10 +79,12 @@ def campaign_kernel(campaign: Campaign) -> str:
     (:func:`omniadapt.simulation.batch.serving_kernel`; :func:`~omniadapt.simulation.batch.runs_to_fill` its
     unit)."""
     from .. import registry
+    from .build import campaign_chains
 
     n = campaign.normalized
     kernels = [registry.CONTROLLERS[c].kernel for c in campaign.controllers]
-    return serving_kernel(kernels, n["simulation"].get("mode", "continuous"), analytic=n.get("plant") is None)
+    return serving_kernel(kernels, n["simulation"].get("mode", "continuous"), analytic=n.get("plant") is None,
+                          chains=campaign_chains(campaign))
 
 
 def chunk_unit(campaign: Campaign) -> int:

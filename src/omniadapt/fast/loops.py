@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
+from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
@@ -73,6 +74,33 @@ def filter_args(vfilter, sample_time: float) -> tuple[int, np.ndarray]:
     return vfilter.code(), np.array([gain, beta, sample_time])
 
 
+@dataclass(frozen=True)
+class Chains:
+    """The sensing delay and the actuation chain of the sampled loops' runs, as they take them (see
+    :func:`new_chains`): the delay lines ``sline`` and ``aline`` (one run's, or (m, ...) for m runs), carried
+    between calls, the PWM ``levels`` (0: none), the ``deadband`` [V], and ``chained`` (the actuation chain is
+    on)."""
+
+    sline: np.ndarray
+    aline: np.ndarray
+    levels: int
+    deadband: float
+    chained: bool
+
+
+def new_chains(sensing, actuation, runs: int | None = None) -> Chains:
+    """The loops' chain arguments for a Sensing with only its pure delay on (or None) and an Actuation (or None),
+    their lines zero; ``runs`` m gives each of m runs its own lines (the batch loop)."""
+    d = 0 if sensing is None else sensing.delay_samples
+    delay = 0 if actuation is None else actuation.delay_samples
+    lead = () if runs is None else (runs,)
+    sline = np.zeros(lead + ((d + 1 if d else 0), 6))
+    aline = np.zeros(lead + (delay, 3))
+    if actuation is None:
+        return Chains(sline, aline, 0, 0.0, False)
+    return Chains(sline, aline, actuation.pwm_levels or 0, float(actuation.deadband), True)
+
+
 @njit(**JIT)
 def _workspace(nc):
     """Scratch for one loop: measurement, reference, u, saturated u, dxc, diagnostics, controller workspace."""
@@ -104,6 +132,47 @@ def _filter_velocity(fkind, fcoef, fstate, meas):
         raise ValueError("unknown velocity filter kind")
     for i in range(3):
         meas[3 + i] = fstate[F_VHAT + i]
+
+
+@njit(**JIT)
+def _delay_measurement(k, line, meas):
+    """The sensing chain's pure delay of d = line.shape[0] - 1 samples on meas (6) in place: SensingRun.read's
+    output line (simulation/sensing.py) with only the delay on. ``line`` (d + 1, 6), carried between calls, holds
+    the measurements of samples k - d .. k by slot k % (d + 1); the controller reads sample k - d's (sample 0's
+    before sample d)."""
+    d = line.shape[0] - 1
+    slot = k % (d + 1)
+    for i in range(6):
+        line[slot, i] = meas[i]
+    src = (k - d if k >= d else 0) % (d + 1)
+    for i in range(6):
+        meas[i] = line[src, i]
+
+
+@njit(**JIT)
+def _actuate(k, u, line, u_max, levels, deadband, out):
+    """ActuationRun.__call__ (simulation/actuation.py, operation for operation) at sample k: the voltage applied
+    over [t_k, t_k+1] for the command u (3), into out. ``line`` (delay, 3), carried between calls and zero at the
+    start, holds the last ``delay`` commands by slot k % delay: the plant receives u_k-delay, 0 V before the
+    first command arrives. Then the saturation (u_max > 0), the PWM levels (levels > 0) and the dead zone
+    (deadband > 0)."""
+    delay = line.shape[0]
+    for i in range(3):
+        v = u[i]
+        if delay > 0:
+            slot = k % delay
+            v = line[slot, i]
+            line[slot, i] = u[i]
+        if u_max > 0.0:
+            v = min(max(v, -u_max), u_max)
+        if levels > 0:  # quantize: the nearest of levels evenly spaced voltages over [-u_max, u_max], ties upwards
+            q = 2.0 * u_max / (levels - 1)
+            j = min(max(np.floor((v + u_max) / q + 0.5), 0.0), levels - 1.0)
+            v = -u_max + j * q
+        if deadband > 0.0:  # dead_zone: sign(v) max(|v| - deadband, 0)
+            sign = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+            v = sign * max(abs(v) - deadband, 0.0)
+        out[i] = v
 
 
 @njit(**JIT)
@@ -165,8 +234,8 @@ def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
 
 @generic
 def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind,
-                   fcoef, fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from,
-                   settle_tol, track_bound):
+                   fcoef, fstate, sline, aline, levels, deadband, chained, lim_state, lim_volt, out_t, out_x, out_xc,
+                   out_u, out_ua, out_diag, rows, acc, final_from, settle_tol, track_bound):
     """Samples k0 <= k < k1 (k1 <= n + 1) of the sampled-data loop, advancing x and xc in place.
 
     ``noise`` is (k1 - k0, 6) of scaled measurement noise, or (0, 6). ``fkind`` (FILTER_*), ``fcoef`` (gain, beta,
@@ -174,25 +243,37 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
     the last, and the one that diverges) are written to out_* from index ``rows`` when out_t has room (a
     zero-length out_t records none); ``acc`` (N_ACC, or length 0) accumulates the metrics of the rows of the
     same rule with ``mstride`` (= stride: the metrics of the recorded rows). u_max <= 0 means no saturation.
+    The chains' delays, both carried between calls (see new_chains): ``sline`` (d + 1, 6) the sensing chain's
+    pure delay of d samples ((0, 6): none); ``aline`` (delay, 3), ``levels`` (0: none) and ``deadband`` the
+    actuation chain, on when ``chained`` (else the plant receives the saturated command). With it, the applied
+    voltages are what the plant, the metrics and ``out_ua`` (rows like out_u, or length 0) see; the divergence
+    checks see the command, as on the NumPy path.
     Returns (rows, code, t_stop)."""
     nc = xc.shape[0]
     meas, ref, u, us, dxc, diag, w = _workspace(nc)
     k1_, k2_, k3_, k4_, tmp = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     has_noise = noise.shape[0] > 0
     record = out_t.shape[0] > 0
+    record_applied = record and out_ua.shape[0] > 0
     metrics = acc.shape[0] > 0
+    delayed = sline.shape[0] > 0
     for k in range(k0, k1):
         t = k * Ts
         for i in range(6):
             meas[i] = x[i] + noise[k - k0, i] if has_noise else x[i]
         if fkind != FILTER_NONE:  # here, not in the filter: the unfiltered loop pays no refcounting (kernels.JIT)
             _filter_velocity(fkind, fcoef, fstate, meas)
+        if delayed:
+            _delay_measurement(k, sline, meas)
         ref_eval(rf, rkind, R, t, ref)
         law_eval(cf, ckind, C, t, meas, xc, ref, u, dxc, diag, w)
         code = _check(u, x, lim_state, lim_volt)
+        if chained:  # every sample, the one that stops included: the delay line advances as on the NumPy path
+            _actuate(k, u, aline, u_max, levels, deadband, us)
         edge = (k == n or code != OK) and code != NONFINITE_U
         if metrics and (edge or (k % mstride == 0 and code != NONFINITE_U)):
-            _saturate(u, u_max, us)
+            if not chained:
+                _saturate(u, u_max, us)
             metrics_add(acc, t, x, ref, us, final_from, settle_tol, track_bound, u_max)
             if code == BIG_U:  # the peak voltage records the value that tripped the limit
                 for i in range(3):
@@ -206,6 +287,9 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
                     out_xc[rows, i] = xc[i]
                 for i in range(3):
                     out_u[rows, i] = u[i]
+                if record_applied:
+                    for i in range(3):
+                        out_ua[rows, i] = us[i]
                 for i in range(out_diag.shape[1]):
                     out_diag[rows, i] = diag[i]
             rows += 1
@@ -213,7 +297,8 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
             return rows, code, t
         if k == n:
             break
-        _saturate(u, u_max, us)
+        if not chained:
+            _saturate(u, u_max, us)
         _rk4(P, x, us, Ts / sub, sub, k1_, k2_, k3_, k4_, tmp)
         for i in range(nc):
             xc[i] += Ts * dxc[i]
@@ -475,11 +560,12 @@ def loops_for(cf: str, rf: str) -> SimpleNamespace:
     CF, RF = cf, rf
 
     def sampled_chunk(P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max, noise, fkind, fcoef,
-                      fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u, out_diag, rows, acc, final_from,
-                      settle_tol, track_bound):
+                      fstate, sline, aline, levels, deadband, chained, lim_state, lim_volt, out_t, out_x, out_xc,
+                      out_u, out_ua, out_diag, rows, acc, final_from, settle_tol, track_bound):
         return _sampled_chunk(CF, RF, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, mstride, sub, u_max,
-                              noise, fkind, fcoef, fstate, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
-                              out_diag, rows, acc, final_from, settle_tol, track_bound)
+                              noise, fkind, fcoef, fstate, sline, aline, levels, deadband, chained, lim_state,
+                              lim_volt, out_t, out_x, out_xc, out_u, out_ua, out_diag, rows, acc, final_from,
+                              settle_tol, track_bound)
 
     def continuous_chunk(P, ckind, C, rkind, R, y, f, carry, t_final, rtol, atol, grid, u_max, lim_state, lim_volt,
                          min_step, steps_per_second, max_steps_call, out_t, out_z):
@@ -506,15 +592,18 @@ def loops_for(cf: str, rf: str) -> SimpleNamespace:
 # The batch versions: one run's compiled loop per run, on the kept threads (fast/threads), in place of a
 # parallel=True loop that would compile the whole loop a second time.
 def _sampled_batch_chunk(one, P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, mstride, sub, u_max,
-                         noise_all, fkind, fcoef, fstate_all, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
-                         out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
+                         noise_all, fkind, fcoef, fstate_all, chains, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
+                         out_ua, out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
+    """``chains`` is a Chains of per-run lines (sline (m, d + 1, 6), aline (m, delay, 3))."""
     def run(j):
         if codes[j] != OK:
             return
         rows[j], codes[j], tstop[j] = one(P_all[j], ckind, C_all[j], rkind, R, X[j], XC[j], k0, k1, n, Ts, stride,
-                                          mstride, sub, u_max, noise_all[j], fkind, fcoef, fstate_all[j], lim_state,
-                                          lim_volt, out_t[j], out_x[j], out_xc[j], out_u[j], out_diag[j], rows[j],
-                                          acc_all[j], final_from, settle_tol, bounds[j])
+                                          mstride, sub, u_max, noise_all[j], fkind, fcoef, fstate_all[j],
+                                          chains.sline[j], chains.aline[j], chains.levels, chains.deadband,
+                                          chains.chained, lim_state, lim_volt, out_t[j], out_x[j], out_xc[j],
+                                          out_u[j], out_ua[j], out_diag[j], rows[j], acc_all[j], final_from,
+                                          settle_tol, bounds[j])
 
     threads.each_item(run, P_all.shape[0])
 

@@ -313,7 +313,7 @@ def simulate_batch(
                 for j in range(n)]
         return BatchResult(runs=tuple(runs), options=options)
     kinds.pop()
-    chosen = _choose_kernel(kernel, mode, prepared[0].plan.law, specs[0], keep_results)
+    chosen, options["kernel_reason"] = _choose_kernel(kernel, mode, prepared[0].plan.law, specs[0], keep_results)
     options["kernel"] = chosen
     if chosen != "scalar":
         runner = partial(_soa_chunk, fast=chosen == "soa_fast", ref=soa.reference_full(
@@ -332,7 +332,7 @@ def simulate_batch(
 KERNELS = ("auto", "scalar", "soa", "soa_fast")
 
 
-def serving_kernel(kernels: Sequence[object], mode: str, analytic: bool) -> str:
+def serving_kernel(kernels: Sequence[object], mode: str, analytic: bool, chains: str = "") -> str:
     """The kernel that serves batches of these controllers by default (``kernel="auto"``), for sizing work
     before any run is prepared (a campaign's chunks).
 
@@ -344,16 +344,21 @@ def serving_kernel(kernels: Sequence[object], mode: str, analytic: bool) -> str:
         "sampled" or "continuous".
     analytic : bool
         Whether the plants are analytic (Robots); any other plant is stepped from Python.
+    chains : str
+        "" when the runs have no sensing or actuation chain; "compiled" when they may have only the chains the
+        scalar kernel runs (the sensing chain's pure delay, the actuation chain), which the SoA kernel has not;
+        "numpy" when a sensing element may run on the NumPy path only (:func:`.simulate.sensing_refusal`).
 
     Returns
     -------
     str
-        "simulate" (a plant stepped from Python, or a controller without a compiled form: one :func:`simulate`
-        call after another), "soa" (sampled runs whose laws all have a lane form), else "scalar".
+        "simulate" (a plant stepped from Python, a controller without a compiled form, or a sensing element of
+        the NumPy path: one :func:`simulate` call after another), "soa" (sampled runs whose laws all have a lane
+        form, without chains), else "scalar".
     """
-    if not analytic or any(spec is None for spec in kernels):
+    if not analytic or any(spec is None for spec in kernels) or chains == "numpy":
         return "simulate"
-    if mode == "sampled" and all(getattr(spec, "lane", None) is not None for spec in kernels):
+    if mode == "sampled" and not chains and all(getattr(spec, "lane", None) is not None for spec in kernels):
         return "soa"
     return "scalar"
 
@@ -385,15 +390,24 @@ def runs_to_fill(kernel: str, threads: int | None = None) -> int:
     return (L if kernel in ("soa", "soa_fast") else 1) * threads
 
 
-def _choose_kernel(kernel: str, mode: str, law, spec, keep: bool) -> str:
-    """The compiled loop a batch runs on; a kernel asked for by name that cannot serve it is a ValueError."""
+def _choose_kernel(kernel: str, mode: str, law, spec, keep: bool) -> tuple[str, str]:
+    """(the compiled loop a batch runs on, why the SoA kernel does not run it, "" when it could); a kernel asked
+    for by name that cannot serve it is a ValueError."""
     why = "the SoA kernel runs the sampled mode only" if mode != "sampled" else \
-        soa.unsupported(law, spec.limits.state)
+        soa.unsupported(law, spec.limits.state) or soa_chain_refusal(spec)
     if kernel == "auto":
-        return "soa" if not why and not keep else "scalar"
+        return ("soa", "") if not why and not keep else ("scalar", why)
     if kernel != "scalar" and why:
         raise ValueError(f"kernel = {kernel!r}: {why}; use kernel='scalar' or 'auto'")
-    return kernel
+    return kernel, why
+
+
+def soa_chain_refusal(spec) -> str:
+    """Why the SoA kernel cannot run a sampled run's chains ("" without any): it has neither the sensing delay
+    nor the actuation chain, which the scalar kernel runs."""
+    parts = ([f"sensing.delay_samples = {spec.sensing.delay_samples}"] if spec.sensing is not None else []) + \
+        ([f"the actuation chain ({spec.actuation.describe()})"] if spec.actuation is not None else [])
+    return f"the SoA kernel has no delay lines for {' and '.join(parts)}: the scalar kernel runs them" if parts else ""
 
 
 def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
@@ -435,11 +449,12 @@ def _row_result(acc_i, code: int, t_stop: float, bound: float, limits):
     return status, message, t_div, float(lost) if status == "lost_track" else None
 
 
-def _kept_result(j, prepared, controllers, reference, specs, code: int, t_stop: float, T, X, XC, U, D):
-    """The SimResult of run j from the rows a compiled sampled loop recorded."""
+def _kept_result(j, prepared, controllers, reference, specs, code: int, t_stop: float, T, X, XC, U, D, UA=None):
+    """The SimResult of run j from the rows a compiled sampled loop recorded (UA: the applied voltages of an
+    actuation chain, None without one)."""
     stats = {"plant": {}, **({"peak_voltage": float(np.max(np.abs(U[-1])))} if code == Stop.BIG_U else {})}
     raw = RawRun(t=T, x=X, xc=XC, stop=Stop(int(code)), t_stop=None if code == Stop.OK else float(t_stop),
-                 u_cmd=U, diag=prepared[j].plan.diag_dict(D), stats=stats)
+                 u_cmd=U, diag=prepared[j].plan.diag_dict(D), stats=stats, u_applied=UA)
     return assemble(prepared[j].plant, controllers[j], reference, specs[j], specs[j].record(), raw, "numba", "")
 
 
@@ -463,13 +478,15 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
     u_lim = numba_backend.u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros((m, loops.N_FILTER))
+    chains = loops.new_chains(spec.sensing, spec.actuation, m)
+    UA = np.zeros((m, cap if chains.chained else 0, 3))
     for k0 in range(0, n + 1, numba_backend.CHUNK):
         k1 = min(n + 1, k0 + numba_backend.CHUNK)
         noise = (np.stack([draw_noise(spec.noise, r, k1 - k0) for r in rngs]) if spec.noise is not None
                  else np.zeros((m, 0, 6)))
         fp0.loops.sampled_batch_chunk(P, fp0.ckind, C, fp0.rkind, fp0.R, X, XC, k0, k1, n, Ts, stride, mstride,
-                                  spec.plant_substeps, u_lim, noise, fkind, fcoef, fstate, spec.limits.state,
-                                  spec.limits.voltage, T, XR, XCR, U, D, rows, codes, tstop, acc,
+                                  spec.plant_substeps, u_lim, noise, fkind, fcoef, fstate, chains, spec.limits.state,
+                                  spec.limits.voltage, T, XR, XCR, U, UA, D, rows, codes, tstop, acc,
                                   n * Ts - FINAL_WINDOW, SETTLE_TOL, bounds)
         if np.all(codes != Stop.OK):
             break
@@ -480,7 +497,7 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
         if keep:
             r = int(rows[i])
             res = _kept_result(j, prepared, controllers, reference, specs, codes[i], tstop[i], T[i, :r], XR[i, :r],
-                               XCR[i, :r], U[i, :r], D[i, :r])
+                               XCR[i, :r], U[i, :r], D[i, :r], UA[i, :r] if chains.chained else None)
         metrics = (res.metrics() if keep and mstride == stride
                    else _metrics_from_accumulator(acc[i], status, t_div, t_lost, spec.u_max))
         out.append(BatchRun(index=j, status=status, message=message, diverged_at=t_div, metrics=metrics,

@@ -218,6 +218,8 @@ class Sensing:
 
 
 SENSING_KEYS = tuple(f.name for f in fields(Sensing))
+#: Each key's value in ``Sensing().record()``: the chain with every element off.
+SENSING_DEFAULTS = Sensing().record()
 
 
 def as_sensing(spec) -> Sensing | None:

@@ -6,7 +6,7 @@ assembles the one immutable :class:`SimResult` from the backend's :class:`RawRun
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,7 @@ from .lyapunov import lyapunov_series
 from .metrics import FINAL_WINDOW, lost_track_at, off_track_at
 from .raw import RawRun, as_rows
 from .result import SimResult
-from .sensing import Sensing, as_sensing
+from .sensing import SENSING_DEFAULTS, Sensing, as_sensing
 from .spec import DEFAULT_ATOL, DEFAULT_RTOL, Budget, DivergenceLimits, RunSpec, check_plant, check_run, output_grid
 from .status import Stop, lost_track_message, off_track_message
 
@@ -102,8 +102,9 @@ def simulate(
     sensing : Sensing or dict, optional
         Sampled mode only: the sensing chain between plant and controller (encoders and odometry, a pose sensor,
         an IMU, an estimator, a delay; see ``omniadapt.simulation.sensing``), with ``rng`` when it draws noise.
-        A run with any element on takes the NumPy path (a plant stepped from Python keeps its controller on the
-        compiled kernel), and ``backend_reason`` says so.
+        A run with only the pure delay (``delay_samples``) on runs on the compiled loop; one with any other
+        element on takes the NumPy path (a plant stepped from Python keeps its controller on the compiled
+        kernel), and ``backend_reason`` says so.
     limits : DivergenceLimits, optional
         When a run stops as diverged, or counts as having lost track (default: ``DivergenceLimits()``).
     budget : Budget, optional
@@ -114,8 +115,8 @@ def simulate(
         reference types, else the reference, and records why in ``backend_reason``.
     actuation : Actuation, optional
         Sampled mode only: the actuation chain between the command and the plant (command delay, PWM levels,
-        dead zone; see ``omniadapt.simulation.actuation``). Off by default; a chain with any element on runs on
-        the NumPy path. ``SimResult.u`` is then the voltage the plant received, ``u_cmd`` the controller's.
+        dead zone; see ``omniadapt.simulation.actuation``). Off by default; it runs on the compiled loop and on
+        the NumPy path alike. ``SimResult.u`` is then the voltage the plant received, ``u_cmd`` the controller's.
 
     Warns
     -----
@@ -182,8 +183,9 @@ class Prepared:
 def prepare(plant, controller, reference, mode, method, plant_substeps, backend, memo=None, sensing=None,
             actuation=None) -> Prepared:
     """Check the objects of a run and pick the backend; ``memo`` as in
-    :func:`omniadapt.simulation.backends.numba.plan`. A sensing chain or an ``actuation`` chain with any
-    element on keeps the run on the NumPy path (the compiled loops have neither)."""
+    :func:`omniadapt.simulation.backends.numba.plan`. A sensing chain with an element other than its pure delay
+    keeps the run on the NumPy path (:func:`sensing_refusal`); the pure delay and the ``actuation`` chain run
+    compiled."""
     if backend not in ("auto", "numba", "numpy"):
         raise ValueError(f"backend = {backend!r}: must be 'auto', 'numba' or 'numpy'")
     check_controller(controller)
@@ -196,12 +198,7 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
         raise ValueError(str(exc)) from None
     if backend == "numpy":
         return Prepared(plant, None, "numpy", "")
-    reasons = []  # every chain that is on: a run with both says both
-    if mode == "sampled" and as_sensing(sensing) is not None:
-        reasons.append("the sensing chain runs on the NumPy path only (the compiled loops have none)")
-    if isinstance(actuation, Actuation) and actuation.active:
-        reasons.append(f"the actuation chain ({actuation.describe()}) runs on the NumPy loop only")
-    reason = "; ".join(reasons)
+    reason = sensing_refusal(sensing) if mode == "sampled" else ""
     if reason:
         if backend == "numba":
             raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
@@ -210,6 +207,29 @@ def prepare(plant, controller, reference, mode, method, plant_substeps, backend,
     if fp is None and backend == "numba":
         raise ValueError(f"backend='numba' does not support this: {reason}; use backend='numpy' or 'auto'")
     return Prepared(plant, fp, "numba" if fp is not None else "numpy", reason)
+
+
+def sensing_refusal(sensing) -> str:
+    """Why the compiled sampled loops cannot run a run's sensing chain, "" when they can: they have its pure
+    delay (``Sensing(delay_samples=d)`` with every other element off); encoders, a pose sensor, an IMU and the
+    estimators run on the NumPy path only. (They have the whole actuation chain too: delay, PWM, dead zone,
+    memoryless but for the delay.)
+
+    Parameters
+    ----------
+    sensing : Sensing, dict or None
+        The run's ``sensing`` option.
+
+    Returns
+    -------
+    str
+    """
+    chain = as_sensing(sensing)
+    if chain is None or not replace(chain, delay_samples=0).active:
+        return ""
+    on = [k for k, v in chain.record().items() if k != "delay_samples" and v != SENSING_DEFAULTS[k]]
+    return (f"the sensing chain's {', '.join(on)} run on the NumPy path only (the compiled loops have its pure "
+            "delay, delay_samples, and the actuation chain)")
 
 
 def compiled_serves(geometry, *, analytic: bool, wheel_inertia: bool, motor_circuit: bool, chains: bool) -> bool:
@@ -227,7 +247,9 @@ def compiled_serves(geometry, *, analytic: bool, wheel_inertia: bool, motor_circ
     motor_circuit : bool
         Whether a run's motors may have a circuit (inductance, resistance): the compiled plant has no currents.
     chains : bool
-        Whether a run may have a sensing or an actuation chain: the compiled loops have neither.
+        Whether a run may have a sensing element other than the pure measurement delay (encoders, a pose sensor,
+        an IMU, an estimator: :func:`sensing_refusal`); the compiled loops have the pure delay and the whole
+        actuation chain, so neither counts here.
 
     Returns
     -------

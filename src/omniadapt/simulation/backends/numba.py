@@ -105,6 +105,8 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
     u_lim = u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros(loops.N_FILTER)
+    chains = loops.new_chains(spec.sensing, spec.actuation)
+    UA = np.zeros((n_rows if chains.chained else 0, 3))  # the applied voltages, with an actuation chain
     rows, code, t_stop = 0, Stop.OK, None
     for k0 in range(0, n + 1, CHUNK):
         checkpoint()
@@ -112,8 +114,8 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
         noise = draw_noise(spec.noise, rng, k1 - k0)
         rows, code, t_stop = fp.loops.sampled_chunk(
             fp.P, fp.ckind, fp.C, fp.rkind, fp.R, x, xc, k0, k1, n, Ts, stride, stride, spec.plant_substeps, u_lim,
-            noise, fkind, fcoef, fstate, spec.limits.state, spec.limits.voltage, T, X, XC, U, D, rows, np.zeros(0),
-            0.0, 0.0, 0.0)
+            noise, fkind, fcoef, fstate, chains.sline, chains.aline, chains.levels, chains.deadband, chains.chained,
+            spec.limits.state, spec.limits.voltage, T, X, XC, U, UA, D, rows, np.zeros(0), 0.0, 0.0, 0.0)
         if code != Stop.OK:
             break
     stop = Stop(code)
@@ -121,7 +123,8 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
     if stop is Stop.BIG_U:
         stats["peak_voltage"] = float(np.max(np.abs(U[rows - 1])))
     return RawRun(t=T[:rows], x=X[:rows], xc=XC[:rows], stop=stop, t_stop=None if stop is Stop.OK else float(t_stop),
-                  u_cmd=U[:rows], diag=fp.diag_dict(D[:rows]), stats=stats)
+                  u_cmd=U[:rows], diag=fp.diag_dict(D[:rows]), stats=stats,
+                  u_applied=UA[:rows] if chains.chained else None)
 
 
 def run_continuous(fp: FastPlan, plant, controller, spec: RunSpec) -> RawRun:
