@@ -44,8 +44,8 @@ def test_every_element_off_is_todays_run_bit_for_bit():
 def test_a_delay_of_k_samples_is_the_recorded_command_k_samples_late():
     """Replaying the run's own commands into the plant k samples late (0 V before) gives its states to the bit."""
     k = 7
-    res = _run(actuation=Actuation(delay_samples=k), u_max=20.0)
-    assert res.backend == "numpy" and "delay_samples = 7" in res.backend_reason
+    res = _run(actuation=Actuation(delay_samples=k), u_max=20.0, backend="numpy")  # replayed on the NumPy plant
+    assert res.backend == "numpy"
     late = np.vstack([np.zeros((k, 3)), res.u_cmd[:-k]])
     assert np.array_equal(res.u, np.clip(late, -20.0, 20.0))
     run = AnalyticPlant(paper_robot()).start(PAPER_INITIAL_STATE)
@@ -162,8 +162,8 @@ def test_bad_motor_circuits_and_missing_u_max_are_refused():
     with pytest.raises(ValueError, match="inductance runs in mode='sampled' only"):
         simulate(_inductive(paper_robot(), 1e-3, 1.0), paper_controller(), paper_reference(), PAPER_INITIAL_STATE,
                  0.1)
-    with pytest.raises(ValueError, match="backend='numba' does not support"):
-        _run(backend="numba", actuation=Actuation(delay_samples=1))
+    with pytest.raises(ValueError, match="backend='numba' does not support"):  # the compiled plant has no currents
+        _run(backend="numba", robot=_inductive(paper_robot(), 1e-3, 1.0), actuation=Actuation(delay_samples=1))
 
 
 def test_scenario_sections():
@@ -272,6 +272,6 @@ def test_the_chain_on_the_mujoco_loop_delays_and_quantizes_what_the_plant_receiv
     res = simulate(MujocoPlant(paper_robot(), settle_time=0.05), paper_controller(), paper_reference(),
                    PAPER_INITIAL_STATE, 0.05, mode="sampled", output_dt=1e-3, u_max=6.0,
                    actuation=Actuation(delay_samples=k, pwm_levels=levels))
-    assert "delay_samples = 4" in res.backend_reason and "compiled kernel" in res.backend_reason
+    assert "MujocoPlant" in res.backend_reason and "compiled kernel" in res.backend_reason
     late = np.vstack([np.zeros((k, 3)), res.u_cmd[:-k]])
     assert np.array_equal(res.u, quantize(np.clip(late, -6.0, 6.0), 6.0, levels))

@@ -56,7 +56,13 @@ def test_a_campaign_runs_compiled_only_where_every_run_can():
     assert _backend(robot={"preset": "paper", "inductance": 1e-3, "resistance": 2.0},
                     uncertain={"resistance": {"dist": "uniform", "low": 1.0, "high": 3.0, "shared": True}}) == "auto"
     assert _backend(sensing={"encoder_cpr": 512}) == "auto"
-    assert _backend(actuation={}) == "auto"  # a chain table, even with nothing on: as before
+    assert _backend(sensing={"encoder_cpr": 512, "delay_samples": 2}) == "auto"
+    # The pure measurement delay and the actuation chain run on the compiled loop.
+    assert _backend(sensing={"delay_samples": 2}) == "numba"
+    assert _backend(uncertain={"sensing": {"latency": {"dist": "choice", "values": [0.0, 0.01]}}}) == "numba"
+    assert _backend(actuation={"delay_samples": 2, "pwm_levels": 255}, simulation={
+        "mode": "sampled", "t_final": 0.2, "sample_time": 0.002, "u_max": 12.0}) == "numba"
+    assert _backend(uncertain={"sensing": {"encoder_cpr": {"dist": "choice", "values": [512, 1024]}}}) == "auto"
     assert _backend(robot="omni4", controllers=["proposed_n"]) == "auto"
 
 

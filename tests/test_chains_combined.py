@@ -99,7 +99,7 @@ def test_sensing_and_actuation_together_in_one_scenario_on_four_wheels():
     res = runs[0]
     assert res.ok and res.u.shape == res.u_cmd.shape == (51, 4)
     assert res.options["sensing"]["delay_samples"] == 1 and res.options["actuation"]["delay_samples"] == 2
-    assert "sensing chain" in res.backend_reason and "actuation chain (delay_samples = 2" in res.backend_reason
+    assert "sensing chain with encoder_cpr = 1024" in res.backend_reason  # the actuation chain would run compiled
     np.testing.assert_array_equal(res.u[:2], 0.0)  # no command has arrived yet
     q = 2 * u_max / (levels - 1)
     expected = -u_max + q * np.floor((np.clip(res.u_cmd[:-2], -u_max, u_max) + u_max) / q + 0.5)

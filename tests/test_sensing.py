@@ -267,8 +267,8 @@ def test_bad_values_raise_a_value_error_naming_the_key(kwargs, words):
 def test_continuous_mode_and_the_numba_backend_refuse_sensing():
     with pytest.raises(ValueError, match="sampled by nature"):
         simulate(ROBOT, paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.3, sensing={"delay_samples": 1})
-    with pytest.raises(ValueError, match="sensing chain"):
-        _run({"delay_samples": 1}, backend="numba")
+    with pytest.raises(ValueError, match="sensing chain with encoder_cpr = 512"):  # the pure delay alone runs there
+        _run({"delay_samples": 1, "encoder_cpr": 512}, backend="numba")
 
 
 def test_scenario_sensing_section_and_its_errors():

@@ -227,9 +227,9 @@ def sensing_refusal(sensing) -> str:
     chain = as_sensing(sensing)
     if chain is None or not replace(chain, delay_samples=0).active:
         return ""
-    on = [k for k, v in chain.record().items() if k != "delay_samples" and v != SENSING_DEFAULTS[k]]
-    return (f"the sensing chain's {', '.join(on)} run on the NumPy path only (the compiled loops have its pure "
-            "delay, delay_samples, and the actuation chain)")
+    on = [f"{k} = {v!r}" for k, v in chain.record().items() if k != "delay_samples" and v != SENSING_DEFAULTS[k]]
+    return (f"the sensing chain with {', '.join(on)} runs on the NumPy path only (of the sensing chain, the "
+            "compiled loops have the pure delay, delay_samples, alone)")
 
 
 def compiled_serves(geometry, *, analytic: bool, wheel_inertia: bool, motor_circuit: bool, chains: bool) -> bool:
