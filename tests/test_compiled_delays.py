@@ -21,7 +21,6 @@ import pytest
 
 import omniadapt as oa
 from omniadapt import registry
-from omniadapt.campaign.build import campaign_chains
 from omniadapt.campaign.spec import parse_campaign
 from omniadapt.fast import loops
 from omniadapt.fast.registry import controller_kernel, reference_kernel
@@ -29,7 +28,7 @@ from omniadapt.simulation.actuation import Actuation
 from omniadapt.simulation.backends import numba as numba_backend
 from omniadapt.simulation.batch import serving_kernel, simulate_batch
 from omniadapt.simulation.sensing import Sensing
-from omniadapt.simulation.simulate import compiled_serves, sensing_refusal
+from omniadapt.simulation.simulate import compiled_serves
 
 CONTROLLERS = [name for name, e in registry.CONTROLLERS.items() if e.kernel is not None]
 PAPER = oa.paper_robot()
@@ -161,6 +160,8 @@ def test_batches_with_chains_run_on_the_scalar_kernel_and_say_why():
 
 
 def test_other_sensing_elements_stay_on_the_numpy_path_and_say_so():
+    from omniadapt.simulation.simulate import sensing_refusal
+
     enc = Sensing(delay_samples=2, encoder_cpr=1024)
     assert sensing_refusal(Sensing(delay_samples=2)) == "" and sensing_refusal(None) == ""
     assert "encoder_cpr = 1024" in sensing_refusal(enc)
@@ -177,9 +178,12 @@ def test_other_sensing_elements_stay_on_the_numpy_path_and_say_so():
     ({}, "", "soa"),
     ({"uncertain": {"sensing": {"latency": {"dist": "uniform", "low": 0.0, "high": 0.02}}}}, "compiled", "scalar"),
     ({"actuation": {"pwm_levels": 255}}, "compiled", "scalar"),
+    ({"uncertain": {"actuation": {"latency": {"dist": "uniform", "low": 0.0, "high": 0.02}}}}, "compiled", "scalar"),
     ({"sensing": {"encoder_cpr": 512}}, "numpy", "simulate"),
 ])
 def test_a_campaign_with_delays_is_served_by_the_scalar_kernel(tables, chains, kernel):
+    from omniadapt.campaign.build import campaign_chains
+
     base = {"controllers": ["proposed"], "runs": 4, "seed": 1,
             "simulation": {"mode": "sampled", "t_final": 1.0, "u_max": 12.0}}
     uncertain = {"m": {"dist": "uniform", "low": 8.0, "high": 12.0}, **tables.pop("uncertain", {})}
@@ -187,3 +191,19 @@ def test_a_campaign_with_delays_is_served_by_the_scalar_kernel(tables, chains, k
     assert campaign_chains(campaign) == chains
     kernels = [registry.CONTROLLERS["proposed"].kernel]
     assert serving_kernel(kernels, "sampled", analytic=True, chains=chains) == kernel
+
+
+def test_a_campaign_draws_the_command_delay_in_seconds_as_whole_samples():
+    """actuation.latency (what a boundary search bisects) becomes delay_samples = round(latency / sample_time),
+    and its runs go on the compiled loop."""
+    from omniadapt.campaign.build import RunBuilder
+
+    c = parse_campaign({"controllers": ["proposed"], "runs": 2, "seed": 1,
+                        "simulation": {"mode": "sampled", "t_final": 1.0, "sample_time": 0.002},
+                        "uncertain": {"actuation": {"latency": {"dist": "uniform", "low": 0.0, "high": 0.02}}}})
+    builder = RunBuilder(c)
+    assert builder.backend == "numba"
+    for latency, samples in ((0.006, 3), (0.0069, 3), (0.0071, 4), (0.0, 0)):
+        run = builder.build({"actuation.latency": latency}, "proposed", 0)
+        got = run.options.get("actuation")
+        assert (got.delay_samples if got is not None else 0) == samples, latency

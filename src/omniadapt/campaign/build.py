@@ -212,9 +212,11 @@ class RunBuilder:
                 sensing[prm.key.split(".", 1)[1]] = v
             elif prm.key.startswith("actuation."):
                 key = prm.key.split(".", 1)[1]
-                actuation[key] = v if key == "deadband" else int(v)
+                actuation[key] = v if key in ("deadband", "latency") else int(v)
         if "latency" in sensing:  # the pure delay in seconds, as whole samples
             sensing["delay_samples"] = round(sensing.pop("latency") / sim.get("sample_time", 1e-3))
+        if "latency" in actuation:  # the command delay in seconds, likewise
+            actuation["delay_samples"] = round(actuation.pop("latency") / sim.get("sample_time", 1e-3))
         for key in SENSING_WHOLE:
             if key in sensing:
                 sensing[key] = int(round(sensing[key]))

@@ -36,8 +36,9 @@ or grid levels.
 
 A ``[sensing]`` table (as in scenario files) gives every run the sensing chain, and ``sensing.<key>`` draws one of
 its numeric keys (``pose_rate``, ``pose_latency``, ``encoder_cpr``, ...), or ``sensing.latency``, the pure delay in
-seconds (``delay_samples = round(latency / sample_time)``); whole-number keys are rounded. Runs with the chain take
-the NumPy path (``omniadapt.simulation.sensing``).
+seconds (``delay_samples = round(latency / sample_time)``); whole-number keys are rounded. Runs with the pure delay
+alone go on the compiled scalar kernel, runs with any other element on the NumPy path
+(``omniadapt.simulation.sensing``).
 """
 
 from __future__ import annotations
@@ -88,9 +89,11 @@ SCALARS = {"m": ("kg", "positive"), "J": ("kg m^2", "positive"), "d": ("m", "non
            "I_w": ("kg m^2", "nonneg"), "sample_time": ("s", "positive"), "u_max": ("V", "positive")}
 WHEELS = {"a": ("N m/V", "nonzero"), "b": ("N m s/rad", "nonneg"), "inductance": ("H", "nonneg"),
           "resistance": ("ohm", "positive")}
-# The actuation chain's keys a campaign can draw ([uncertain] actuation.<key>): unit, rule, whole number or not.
+# The actuation chain's keys a campaign can draw ([uncertain] actuation.<key>): unit, rule, whole number or not;
+# "latency" is the command delay in seconds (delay_samples = round(latency / sample_time)), which a boundary
+# search can bisect.
 ACTUATION_OPTIONS = {"delay_samples": ("samples", "nonneg", True), "pwm_levels": ("", "positive", True),
-                     "deadband": ("V", "nonneg", False)}
+                     "deadband": ("V", "nonneg", False), "latency": ("s", "nonneg", False)}
 PLANT_OPTIONS = {"rollers": ("", "positive"), "friction": ("", "positive"), "timestep": ("s", "positive"),
                  "wheel_mass": ("kg", "positive"), "com_height": ("m", "nonneg"),
                  "contact_timeconst": ("s", "positive"), "noslip_iterations": ("", "nonneg"),
@@ -647,7 +650,7 @@ def _sensing_parameters(value: object, sensing_spec: dict, t_final: float) -> li
 
 
 def _actuation_parameters(value: object, t_final: float) -> list[Parameter]:
-    """The [uncertain] actuation.<key> dimensions (delay_samples, pwm_levels, deadband)."""
+    """The [uncertain] actuation.<key> dimensions (delay_samples, pwm_levels, deadband, latency)."""
     if not isinstance(value, dict):
         raise CampaignError(f"[uncertain] actuation = {show(value)}: must be a table of its keys, e.g. "
                             "actuation.delay_samples = {dist = \"choice\", values = [0, 2, 4]}")

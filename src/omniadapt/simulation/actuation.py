@@ -16,8 +16,9 @@ sample (zero-order hold), clipped to ``u_max`` if one is given. A real drive add
 
 Every element is off by default (:class:`Actuation` ``()``), and a run with none on is today's run bit for bit.
 The chain is applied once per sample on the NumPy reference loops (``simulation/backends/numpy.py`` and
-``plant_loop.py``); the compiled loops do not have it, so a run with any element on takes the NumPy path and
-``SimResult.backend_reason`` says so. See ``docs/actuation.md``.
+``plant_loop.py``) and, operation for operation, on the compiled sampled loop (``fast/loops.py``, its delay line
+carried between chunks; the SoA kernel has none, so batches with the chain run on the scalar kernel). See
+``docs/actuation.md``.
 """
 
 from __future__ import annotations

@@ -27,6 +27,8 @@ with all of them off the chain is absent and a run is exactly what it was withou
      quantization, or the measured velocity with ``noise_std``'s), the gyro (its bias a state) and each frame.
      Without camera or encoders, the measured pose updates it every sample.
 5. **Delay** (``delay_samples`` = d): the controller reads the chain's output of sample k - d (of sample 0 before).
+   With every other element off, the compiled sampled loop runs it too (``fast/loops.py``); the other elements
+   run on the NumPy path only.
 
 "The measured state" is today's measurement: the true state plus ``noise_std`` noise, through ``velocity_filter``
 if one is set. Every estimate starts at the measured state of sample 0 (the controller knows where it starts).
