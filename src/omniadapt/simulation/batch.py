@@ -220,15 +220,17 @@ def simulate_batch(
     velocity_filter : dict, optional
         Sampled mode: the measured velocity's filter, as in :func:`simulate`.
     sensing : Sensing or dict, optional
-        Sampled mode: the sensing chain, as in :func:`simulate` (its runs go one :func:`simulate` call after
-        another; with pose or IMU noise it needs ``seed``, as ``noise_std`` does).
+        Sampled mode: the sensing chain, as in :func:`simulate`. The pure delay alone runs on the compiled scalar
+        kernel; with any other element on, the runs go one :func:`simulate` call after another (with pose or IMU
+        noise it needs ``seed``, as ``noise_std`` does).
     limits : DivergenceLimits, optional
         When a run stops as diverged, or counts as having lost track.
     budget : Budget, optional
         Resource limits, checked for every run before the batch starts.
     actuation : Actuation, optional
-        Sampled mode: the actuation chain of every run, as in :func:`simulate`; with an element on, the runs go
-        one :func:`simulate` call after another (the compiled loops do not have it).
+        Sampled mode: the actuation chain of every run, as in :func:`simulate`; it runs on the compiled scalar
+        kernel (the SoA kernel has no delay lines: "auto" takes "scalar", and ``options["kernel_reason"]`` says
+        why).
     keep_results : bool
         Also return each run's full :class:`SimResult` (counted against ``budget.output_rows`` over the batch).
     metrics_dt : float, optional
@@ -245,7 +247,8 @@ def simulate_batch(
         process, so it replays alone. "soa_fast" is its fastmath build (fused multiply-adds, reciprocals), ~10 %
         faster again, but its last bits depend on how it was compiled (a fresh compile and a cached one differ by
         an ulp here and there), so it replays exactly only within one process. "auto" takes "soa" for sampled
-        batches without ``keep_results`` that it serves (laws with a lane form), else "scalar".
+        batches without ``keep_results`` that it serves (laws with a lane form, no sensing delay or actuation
+        chain), else "scalar"; ``options["kernel_reason"]`` says why the SoA kernel does not serve a batch.
 
     Returns
     -------
