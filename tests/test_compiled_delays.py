@@ -83,6 +83,19 @@ def test_compiled_delays_match_the_numpy_reference(name, robot, chain):
             close(mf[key], value, 1e-8)
 
 
+@pytest.mark.parametrize("name", ["proposed", "pid"])
+def test_the_delay_reads_the_noisy_filtered_measurement_as_on_the_numpy_path(name):
+    """Noise and the velocity filter act before the delay on both paths (the delay line holds what the filter
+    gave); the noise stream is the same on both, so the runs agree to the round-off above."""
+    kw = dict(noise_std=(1e-4, 1e-3), velocity_filter={"kind": "alpha_beta", "cutoff": 40.0})
+    act = Actuation(delay_samples=2, pwm_levels=255)
+    fast = _run(ROBOTS["heavy"], example(name), 3, act, "numba", rng=np.random.default_rng(9), **kw)
+    ref = _run(ROBOTS["heavy"], example(name), 3, act, "numpy", rng=np.random.default_rng(9), **kw)
+    assert fast.backend == "numba" and (fast.status, fast.diverged_at) == (ref.status, ref.diverged_at)
+    for field in ("x", "xc", "u_cmd", "u"):
+        close(getattr(fast, field), getattr(ref, field), 1e-8)
+
+
 def test_the_chains_change_the_compiled_run():
     """Each chain of the table changes the run (the comparisons above are not of one run with itself)."""
     ctrl = example("proposed")
