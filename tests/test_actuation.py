@@ -136,6 +136,62 @@ def test_inductance_in_a_closed_loop_runs_on_the_numpy_plant_and_tends_to_today(
     assert err[0] / err[1] == pytest.approx(10.0, rel=0.05)  # O(L^2) terms: ~L/R over the run's time scale
 
 
+class _Constant:
+    """An open-loop controller: the same voltage U on every wheel, no states."""
+
+    STATE_NAMES: tuple[str, ...] = ()
+    DIAGNOSTICS: tuple[str, ...] = ()
+
+    def __init__(self, U: float, n: int = 3):
+        self.u = np.full(n, U)
+
+    def initial_state(self):
+        return np.zeros(0)
+
+    def evaluate(self, t, x, xc, ref):
+        from omniadapt.controllers.base import Signals
+
+        return Signals(u=self.u.copy(), dxc=np.zeros(0), diag={})
+
+
+def test_the_continuous_mode_integrates_the_currents_the_second_order_closed_form():
+    """The turning robot of the sampled test above in mode="continuous": the solver integrates [xi, xi_dot, i]
+    with the controller's states, and Omega(t) is the closed form's. Tolerance: rtol = 1e-10 asked of the
+    solver, 1e-7 of Omega's range allowed (the global error of a run is a few hundred times the local bar)."""
+    L, R, U, J = 0.02, 1.5, 4.0, 0.05
+    robot = _rotating_robot(L, R, J)
+    g, a, b = robot.geometry, 0.2, 0.1
+    A = np.array([[0.0, -3.0 * g.l * a * R / (g.r * J)], [b / a * g.l / g.r / L, -R / L]])
+    c = np.array([0.0, U / L])
+    res = simulate(robot, _Constant(U), paper_reference(), np.zeros(6), 0.15, mode="continuous", rtol=1e-10,
+                   atol=1e-12, output_dt=1e-3)
+    assert res.ok and res.backend == "numpy"
+    want = np.array([np.linalg.solve(A, (expm(A * ti) - np.eye(2)) @ c) for ti in res.t])
+    assert np.max(np.abs(res.x[:, 5] - want[:, 0])) < 1e-7 * np.max(np.abs(want[:, 0]))
+    assert np.allclose(res.x[:, 3:5], 0.0, atol=1e-12)  # it only turns
+    lagless = simulate(_rotating_robot(0.0, R, J), _Constant(U), paper_reference(), np.zeros(6), 0.15,
+                       mode="continuous", rtol=1e-10, atol=1e-12, output_dt=1e-3)
+    assert np.max(np.abs(lagless.x[:, 5] - want[:, 0])) > 1e-2 * np.max(np.abs(want[:, 0]))  # L mattered
+
+
+def test_the_continuous_closed_loop_with_inductance_tends_to_todays_run():
+    """As in sampled mode: the departure from (18) is first order in L/R, in mode="continuous" too."""
+    robot = paper_robot()
+
+    def run(r):
+        return simulate(r, paper_controller(robot.geometry), paper_reference(), PAPER_INITIAL_STATE, 0.1,
+                        mode="continuous", output_dt=1e-3, method="Radau")  # implicit: the currents are stiff
+
+    base = run(robot)
+    err = []
+    for L in (4e-4, 4e-5):
+        res = run(_inductive(robot, L, 2.0))
+        assert res.ok and "inductance" in res.backend_reason
+        err.append(np.max(np.abs(res.x - base.x)))
+    assert 0 < err[1] < err[0] < 1e-3
+    assert err[0] / err[1] == pytest.approx(10.0, rel=0.05)
+
+
 @pytest.mark.parametrize(("kwargs", "name"), [
     ({"delay_samples": -1}, "actuation.delay_samples"), ({"delay_samples": 1.5}, "actuation.delay_samples"),
     ({"pwm_levels": 0}, "actuation.pwm_levels"), ({"pwm_levels": 1}, "actuation.pwm_levels"),
@@ -159,9 +215,6 @@ def test_bad_motor_circuits_and_missing_u_max_are_refused():
     with pytest.raises(ValueError, match="needs mode='sampled'"):
         simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.1,
                  actuation=Actuation(deadband=0.1))
-    with pytest.raises(ValueError, match="inductance runs in mode='sampled' only"):
-        simulate(_inductive(paper_robot(), 1e-3, 1.0), paper_controller(), paper_reference(), PAPER_INITIAL_STATE,
-                 0.1)
     with pytest.raises(ValueError, match="backend='numba' does not support"):  # the compiled plant has no currents
         _run(backend="numba", robot=_inductive(paper_robot(), 1e-3, 1.0), actuation=Actuation(delay_samples=1))
 

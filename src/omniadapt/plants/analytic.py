@@ -36,18 +36,25 @@ class AnalyticPlant:
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"plant_substeps = {self.substeps!r}: must be a whole number >= 1")
 
+    @property
+    def state_size(self) -> int:
+        """Entries of the plant's state: [xi, xi_dot], and the N motor currents i when the motors have
+        inductance."""
+        return 6 + (self.robot.n_wheels if self.robot.physics.has_inductance else 0)
+
+    def initial_state(self, x0: np.ndarray) -> np.ndarray:
+        """The plant's state (``state_size``,) at [xi, xi_dot] = ``x0``: the currents start at 0 A."""
+        return np.concatenate([np.asarray(x0, dtype=float), np.zeros(self.state_size - 6)])
+
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """d/dt [xi, xi_dot] of (20) with the motors (18)-(19)."""
+        """d/dt of the plant's state: [xi, xi_dot] of (20) with the motors (18)-(19), or, with inductance,
+        [xi, xi_dot, i] with the currents' ODE (model.inductive_dynamics)."""
         if self.robot.physics.has_inductance:
-            raise ValueError("a robot whose motors have inductance runs in mode='sampled' only: the currents are "
-                             "states of the plant, which the continuous mode's [xi, xi_dot] does not hold")
+            return inductive_dynamics(x, u, self.robot)
         return np.concatenate([x[3:], forward_dynamics(x[:3], x[3:], u, self.robot)])
 
     def start(self, x0: np.ndarray) -> _AnalyticRun:
-        x = np.array(x0, dtype=float)
-        if self.robot.physics.has_inductance:  # [xi, xi_dot, i]: the currents start at 0 A
-            x = np.concatenate([x, np.zeros(self.robot.n_wheels)])
-        return _AnalyticRun(self, x)
+        return _AnalyticRun(self, self.initial_state(x0))
 
 
 class _AnalyticRun:
@@ -85,9 +92,7 @@ class _AnalyticRun:
         n = self.plant.substeps
         if len(self.x) > 6:
             n = max(n, electrical_substeps(self.plant.robot, dt))
-            h, x, f = dt / n, self.x, lambda y: inductive_dynamics(y, u, self.plant.robot)
-        else:
-            h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
+        h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
         for _ in range(n):
             k1 = f(x)
             x2 = x + 0.5 * h * k1

@@ -60,6 +60,10 @@ class Plant(Protocol):
 class ContinuousPlant(Plant, Protocol):
     """A plant for the continuous mode as well: d/dt [xi, xi_dot] as a pure function.
 
+    Optional: a plant with states beyond [xi, xi_dot] (the analytic plant's motor currents) gives
+    ``state_size`` (> 6) and ``initial_state(x0)``; its ``rhs`` then maps that whole state, whose first six
+    entries are [xi, xi_dot], and the solver integrates it with the controller's.
+
     Parameters
     ----------
     *args, **kwargs

@@ -142,9 +142,6 @@ def simulate(
     rng_state = rng.bit_generator.state if rng is not None else None  # before any draw: it replays the run
     design_warnings(plant, controller, reference, sample_time=spec.sample_time if mode == "sampled" else None,
                     u_max=spec.u_max, horizon=spec.t_final)  # DesignWarning only: the run is unchanged
-    if mode == "continuous" and getattr(getattr(plant.robot, "physics", None), "has_inductance", False):
-        raise ValueError("a robot whose motors have inductance runs in mode='sampled' only: the currents are states "
-                         "of the plant, which the continuous mode does not integrate")
     if mode == "continuous" and not hasattr(plant, "rhs"):
         raise ValueError(f"plant {type(plant).__name__} has no right-hand side (rhs), so it runs only in "
                          "mode='sampled'")

@@ -43,15 +43,20 @@ def _saturate(u: np.ndarray, u_max: float | None) -> np.ndarray:
 
 
 def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
-    """Plant and controller states integrated together by SciPy's ``spec.method``; outputs by dense output."""
+    """Plant and controller states integrated together by SciPy's ``spec.method``; outputs by dense output.
+
+    z = [the plant's state, xc]: [xi, xi_dot], and whatever more the plant holds (``state_size``, e.g. the
+    motor currents), which only the plant reads."""
     limits = spec.limits
     n_c = n_states(controller)
-    z0 = np.concatenate([spec.x0, controller.initial_state()])
+    n_p = getattr(plant, "state_size", 6)
+    x0 = plant.initial_state(spec.x0) if n_p > 6 else spec.x0
+    z0 = np.concatenate([x0, controller.initial_state()])
     evals = [0]
 
     def rhs(t, z):
         evals[0] += 1
-        x, xc = z[:6], z[6:]
+        x, xc = z[:6], z[n_p:]
         if not np.all(np.abs(x) <= limits.state):  # a stage state gone bad: the plant blew up (as compiled)
             raise _Stopped(t, Stop.BAD_STATE)
         sig = controller.evaluate(t, x, xc, _reference(reference, t))
@@ -59,7 +64,7 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
         if stop is not Stop.OK:
             raise _Stopped(t, stop, float(np.max(np.abs(sig.u))) if stop is Stop.BIG_U else None)
         try:
-            dx = plant.rhs(t, x, _saturate(sig.u, spec.u_max))
+            dx = plant.rhs(t, z[:n_p], _saturate(sig.u, spec.u_max))
         except np.linalg.LinAlgError:  # a mass matrix that overflowed to singular: the plant, not the input
             raise _Stopped(t, Stop.BAD_STATE) from None
         return np.concatenate([dx, sig.dxc])
@@ -99,11 +104,11 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
         if solver is not None and solver.t > rows_t[-1]:  # keep the last accepted state: closest to the blow-up
             rows_t.append(float(solver.t))
             rows_z.append(solver.y.copy())
-    Z = np.array(rows_z).reshape(len(rows_t), 6 + n_c)
+    Z = np.array(rows_z).reshape(len(rows_t), n_p + n_c)
     stats = {"rhs_evaluations": evals[0], "steps": steps}
     if peak is not None:
         stats["peak_voltage"] = peak
-    return RawRun(t=np.array(rows_t), x=Z[:, :6], xc=Z[:, 6:], stop=stop, t_stop=t_stop, stats=stats)
+    return RawRun(t=np.array(rows_t), x=Z[:, :6], xc=Z[:, n_p:], stop=stop, t_stop=t_stop, stats=stats)
 
 
 def run_sampled(plant, controller, reference, spec: RunSpec, rng) -> RawRun:
