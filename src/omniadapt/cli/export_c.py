@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         law_of(controller)
     except ValueError as exc:
         raise _BadInput(f"{option}: {exc}") from None
-    estimator = _estimator(args, option, options)
+    estimator = _estimator(args, option, options, controller.geometry)
     extra = ["--estimator", args.estimator] if args.estimator is not None else []
     command = shlex.join(["omniadapt", "export-c", *option.split(" ", 1), *extra, "--prefix", prefix, "--out",
                           args.out])
@@ -93,17 +93,17 @@ def _controller(args: argparse.Namespace, supported: tuple[str, ...]):
             {})
 
 
-def _estimator(args: argparse.Namespace, option: str, options: dict) -> dict:
+def _estimator(args: argparse.Namespace, option: str, options: dict, geometry) -> dict:
     """generate_c's estimator keywords from --estimator and the scenario's [sensing] and sample time ({} without
-    --estimator); a bad choice is one line (exit 2)."""
-    from ..export.estimator import check_estimator
+    --estimator); a bad choice, or a robot the estimator cannot serve (``geometry``), is one line (exit 2)."""
+    from ..export.estimator import estimator_export
     from .main import _BadInput
 
     if args.estimator is None:
         return {}
     sensing, sample_time = options.get("sensing"), options.get("sample_time", DEFAULT_SAMPLE_TIME)
     try:
-        check_estimator(args.estimator, sensing, sample_time)
+        estimator_export(args.estimator, sensing, sample_time, geometry)
     except ValueError as exc:
         raise _BadInput(f"--estimator {args.estimator} with {option}: {exc}") from None
     return {"estimator": args.estimator, "sensing": sensing, "sample_time": sample_time}
