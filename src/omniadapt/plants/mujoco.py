@@ -128,7 +128,8 @@ def normal_loads(robot: Robot, com_acceleration=(0.0, 0.0), com_height: float = 
     """Normal force the floor must exert on each wheel of a three-wheel robot [N], shape (3,).
 
     Force balance and moment balance about the two horizontal axes, for contacts below the wheel centres
-    l (cos alpha_i, sin alpha_i), the weight at the centre of mass (d, phi) and its d'Alembert force
+    (x_i, y_i) (l (cos alpha_i, sin alpha_i) in the form (9)), the weight at the centre of mass (d, phi) and its
+    d'Alembert force
     -m a_c at height ``com_height``: sum N_i = m g, sum N_i p_i = m g c - m h a_c. At rest (a_c = 0), or with the
     centre of mass at floor level (h = 0), these are the static loads: they depend only on m and (d, phi), not
     on how the mass is split between base and wheels. Neglected: the spin angular momentum of wheels and rollers
@@ -139,8 +140,7 @@ def normal_loads(robot: Robot, com_acceleration=(0.0, 0.0), com_height: float = 
     g, p = robot.geometry, robot.physics
     a_c = vector("com_acceleration", com_acceleration, 2)
     h = finite_scalar("com_height", com_height)
-    al = np.asarray(g.alpha)
-    contacts = g.l * np.column_stack([np.cos(al), np.sin(al)])
+    contacts = np.array([(w.x, w.y) for w in g.wheels])  # a general layout's own positions, not l at alpha
     c = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
     return static_loads(contacts, c, p.m, gravity * c - h * a_c, gravity)
 
