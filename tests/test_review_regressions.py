@@ -8,10 +8,14 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from commands import ENV
+from omniadapt import Circle, SingularityFreeAdaptive, paper_gains, paper_robot, simulate
 from omniadapt.model import Geometry, Physics, Robot, Wheel
 from omniadapt.plants.mujoco import GRAVITY, normal_loads
+from omniadapt.scenario import ScenarioError, parse_scenario
+from omniadapt.simulation import Actuation
 
 
 def test_export_c_refuses_an_estimator_for_four_wheels_in_one_line(tmp_path):
@@ -45,3 +49,19 @@ def test_normal_loads_of_a_three_wheel_layout_stand_on_its_own_wheels():
     np.testing.assert_allclose(loads.sum(), weight, rtol=1e-12)
     np.testing.assert_allclose(loads @ contacts, 0.0, atol=1e-12 * weight)
     np.testing.assert_allclose(loads, [weight / 4, 3 * weight / 8, 3 * weight / 8], rtol=1e-12)
+
+
+@pytest.mark.parametrize("deadband", [2.0, 1.0])
+def test_a_dead_zone_as_wide_as_the_supply_is_refused(deadband):
+    """deadband >= u_max: every applied voltage would be 0 (the run reported "ok" with a robot that never moved);
+    refused in one line naming both values, on simulate and in a scenario."""
+    robot = paper_robot()
+    controller = SingularityFreeAdaptive(robot.geometry, paper_gains())
+    with pytest.raises(ValueError, match=r"actuation.deadband = .* >= u_max = 1 V") as exc:
+        simulate(robot, controller, Circle(), np.zeros(6), 0.1, mode="sampled", sample_time=0.01, u_max=1.0,
+                 actuation=Actuation(deadband=deadband))
+    assert "\n" not in str(exc.value)
+    with pytest.raises(ScenarioError, match=r"\[actuation\] deadband = .* >= u_max = 1 V"):
+        parse_scenario({"simulation": {"mode": "sampled", "sample_time": 0.01, "u_max": 1.0},
+                        "actuation": {"deadband": deadband}})
+    Actuation(deadband=0.99).check(1.0)  # a narrower one leaves the drive 0.01 V

@@ -80,7 +80,8 @@ class Actuation:
         return ", ".join(p for p in parts if p)
 
     def check(self, u_max: float | None) -> None:
-        """ValueError if the chain cannot run with this saturation (PWM levels span [-u_max, u_max]).
+        """ValueError if the chain cannot run with this saturation (PWM levels span [-u_max, u_max]; a dead zone
+        as wide as u_max leaves no voltage).
 
         Parameters
         ----------
@@ -91,6 +92,10 @@ class Actuation:
             raise ValueError(f"actuation.pwm_levels = {self.pwm_levels} needs u_max (the levels span [-u_max, "
                              "u_max]): set u_max = <supply voltage> ([simulation] u_max in a scenario), or drop "
                              "pwm_levels")
+        if u_max is not None and self.deadband >= u_max:
+            raise ValueError(f"actuation.deadband = {self.deadband:g} V >= u_max = {u_max:g} V: the dead zone would "
+                             "swallow every voltage the drive can apply (the motors never move); give a deadband "
+                             "below u_max")
 
     def check_horizon(self, sample_time: float, t_final: float) -> None:
         """ValueError if the command delay reaches past the run's horizon (the plant would never receive a
