@@ -3,6 +3,7 @@ the continuous mode with motor inductance found, each pinned by the command or c
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -15,7 +16,7 @@ from omniadapt import Circle, SingularityFreeAdaptive, paper_gains, paper_robot,
 from omniadapt.model import Geometry, Physics, Robot, Wheel
 from omniadapt.plants.mujoco import GRAVITY, normal_loads
 from omniadapt.scenario import ScenarioError, parse_scenario
-from omniadapt.simulation import Actuation
+from omniadapt.simulation import Actuation, Budget
 
 
 def test_export_c_refuses_an_estimator_for_four_wheels_in_one_line(tmp_path):
@@ -65,3 +66,23 @@ def test_a_dead_zone_as_wide_as_the_supply_is_refused(deadband):
         parse_scenario({"simulation": {"mode": "sampled", "sample_time": 0.01, "u_max": 1.0},
                         "actuation": {"deadband": deadband}})
     Actuation(deadband=0.99).check(1.0)  # a narrower one leaves the drive 0.01 V
+
+
+def _inductive(robot, inductance):
+    return dataclasses.replace(robot, physics=dataclasses.replace(robot.physics, inductance=inductance,
+                                                                 resistance=(1.0,) * len(inductance)))
+
+
+@pytest.mark.parametrize("inductance", [(1e-6, 0.0, 0.0), (5e-324, 0.0, 0.0)])
+def test_the_budget_counts_the_electrical_substeps_of_a_sampled_run(inductance):
+    """The plant takes ceil(T / (L/R)) RK4 steps a sample with inductance: the budget counts those, not
+    plant_substeps alone (L = 1e-12 H on one wheel ran 1e9 steps a sample, unbounded); a subnormal L/R is refused
+    the same way (it raised OverflowError)."""
+    robot = _inductive(paper_robot(), inductance)
+    controller = SingularityFreeAdaptive(robot.geometry, paper_gains())
+    # 1e-6 s of L/R at 1 ms: 1,000 RK4 steps a sample, 11 samples: 11,000 steps against a budget of 1,000 (the
+    # budget without the electrical steps counted 11)
+    with pytest.raises(ValueError, match=r"with motor inductance: .* RK4 steps a sample.*plant_steps_numpy") as exc:
+        simulate(robot, controller, Circle(), np.zeros(6), 0.01, mode="sampled", sample_time=1e-3,
+                 budget=Budget(plant_steps_numpy=1000.0))
+    assert "\n" not in str(exc.value)

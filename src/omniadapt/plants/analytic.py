@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,6 +46,13 @@ class AnalyticPlant:
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         """The plant's state (``state_size``,) at [xi, xi_dot] = ``x0``: the currents start at 0 A."""
         return np.concatenate([np.asarray(x0, dtype=float), np.zeros(self.state_size - 6)])
+
+    def steps_per_sample(self, dt: float) -> int:
+        """RK4 steps the plant takes over a sample of ``dt`` seconds: ``substeps``, and with motor inductance at
+        least :func:`electrical_substeps` (what a run's budget must count)."""
+        if self.robot.physics.has_inductance:
+            return max(self.substeps, electrical_substeps(self.robot, dt))
+        return self.substeps
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """d/dt of the plant's state: [xi, xi_dot] of (20) with the motors (18)-(19), or, with inductance,
@@ -89,9 +97,7 @@ class _AnalyticRun:
         return (hx * Y[:, 3:4] + hy * Y[:, 4:5] + K[:, 2] * Y[:, 5:6]) / g.r
 
     def step(self, u: np.ndarray, dt: float) -> None:
-        n = self.plant.substeps
-        if len(self.x) > 6:
-            n = max(n, electrical_substeps(self.plant.robot, dt))
+        n = self.plant.steps_per_sample(dt)
         h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
         for _ in range(n):
             k1 = f(x)
@@ -130,4 +136,7 @@ def electrical_substeps(robot: Robot, dt: float) -> int:
         ceil(dt / min L_i/R_i) over the motors with L_i > 0 (1 without any).
     """
     taus = [tau for tau in robot.physics.electrical_time_constants if tau > 0.0]
-    return max(1, math.ceil(dt / min(taus) - 1e-9)) if taus else 1
+    if not taus:
+        return 1
+    ratio = min(dt / min(taus), sys.float_info.max)  # not inf for a subnormal L/R: the run's budget refuses it
+    return max(1, math.ceil(ratio - 1e-9))

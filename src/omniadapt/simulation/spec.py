@@ -265,7 +265,17 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
 
 def check_plant(plant, spec: RunSpec) -> None:
     """A plant with its own physics engine (``plant.engine_steps(t_final)``, e.g. MuJoCo's) against
-    ``Budget.engine_steps``, its settling before t = 0 included."""
+    ``Budget.engine_steps``, its settling before t = 0 included; a sampled plant that takes more steps a sample
+    than ``plant_substeps`` (``plant.steps_per_sample``: motor inductance) against ``Budget.plant_steps_numpy``
+    (only the NumPy plant has the currents)."""
+    per_sample = getattr(plant, "steps_per_sample", None)
+    if spec.mode == "sampled" and per_sample is not None and per_sample(spec.sample_time) > spec.plant_substeps:
+        n = per_sample(spec.sample_time)
+        spec.budget.refuse(lambda: f"t_final = {spec.t_final:g} s at sample_time = {spec.sample_time:g} s with motor "
+                           f"inductance: {n:.3g} RK4 steps a sample to resolve the shortest L/R of the motors",
+                           (spec.t_final / spec.sample_time + 1) * n, "plant_steps_numpy",
+                           "use a shorter t_final, or inductance = 0 for a motor whose L/R is far below the sample "
+                           "time (its limit is (18))")
     steps = getattr(plant, "engine_steps", None)
     if steps is not None:
         spec.budget.refuse(lambda: f"t_final = {spec.t_final:g} s on {plant!r}", steps(spec.t_final),
