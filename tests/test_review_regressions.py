@@ -86,3 +86,18 @@ def test_the_budget_counts_the_electrical_substeps_of_a_sampled_run(inductance):
         simulate(robot, controller, Circle(), np.zeros(6), 0.01, mode="sampled", sample_time=1e-3,
                  budget=Budget(plant_steps_numpy=1000.0))
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("dt", [0.0, 0.01])
+def test_python_control_refuses_a_plant_with_motor_currents(dt):
+    """plant_system's states are [xi, xi_dot]: with inductance the continuous form failed on a broadcast, and the
+    discrete one restarted the currents at 0 A every sample (0.057 m/s after 10 samples where the plant reaches
+    0.090 m/s); both are refused in one line."""
+    pytest.importorskip("control")
+    from omniadapt.interop.control import plant_system
+
+    robot = _inductive(paper_robot(), (5e-3,) * 3)
+    with pytest.raises(ValueError, match="plant_system: the motors have inductance") as exc:
+        plant_system(robot, dt)
+    assert "\n" not in str(exc.value)
+    plant_system(paper_robot(), dt)  # without inductance, as before

@@ -95,8 +95,8 @@ def plant_system(plant: Robot | AnalyticPlant, dt: float = 0, *, substeps: int =
     ----------
     plant : Robot or AnalyticPlant
         The true robot (its physics drives the plant; a controller never sees it); a Robot means
-        ``AnalyticPlant(robot, substeps)``. Plants with hidden states (e.g. a MuJoCo model) have no such
-        state-space form and are refused.
+        ``AnalyticPlant(robot, substeps)``. Plants with hidden states (e.g. a MuJoCo model, or motor currents of
+        a robot with inductance) have no such state-space form and are refused.
     dt : float
         0: continuous time, d/dt [xi, xi_dot] = ``plant.rhs``. T > 0: discrete time, one sample of T with u held,
         by the plant's own step (``substeps`` classical RK4 steps, as simulate's sampled mode).
@@ -117,6 +117,10 @@ def plant_system(plant: Robot | AnalyticPlant, dt: float = 0, *, substeps: int =
     if type(plant) is not AnalyticPlant:
         raise ValueError(f"plant = {type(plant).__name__}: must be an omniadapt Robot or AnalyticPlant (its state "
                          "is [xi, xi_dot]; a plant with hidden states has no python-control state-space form here)")
+    if plant.state_size != len(STATE):
+        raise ValueError("plant_system: the motors have inductance (physics.inductance), so the plant's state holds "
+                         "their currents too, which this [xi, xi_dot] form does not carry; use omniadapt.simulate "
+                         "(sampled or continuous mode), or inductance = () for the torque law (18)")
     if dt == 0.0:
         def update(t, x, u, params):
             return plant.rhs(t, x, u)
