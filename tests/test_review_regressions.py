@@ -13,6 +13,7 @@ import pytest
 
 from commands import ENV
 from omniadapt import Circle, SingularityFreeAdaptive, paper_gains, paper_robot, simulate
+from omniadapt.campaign import CampaignError, parse_campaign
 from omniadapt.model import Geometry, Physics, Robot, Wheel
 from omniadapt.plants.mujoco import GRAVITY, normal_loads
 from omniadapt.scenario import ScenarioError, parse_scenario
@@ -101,3 +102,21 @@ def test_python_control_refuses_a_plant_with_motor_currents(dt):
         plant_system(robot, dt)
     assert "\n" not in str(exc.value)
     plant_system(paper_robot(), dt)  # without inductance, as before
+
+
+@pytest.mark.parametrize(("fixed", "uncertain"), [
+    ({"delay_samples": 3}, {"latency": {"dist": "uniform", "low": 0.0, "high": 0.04}}),
+    ({}, {"latency": {"dist": "uniform", "low": 0.0, "high": 0.04},
+          "delay_samples": {"dist": "choice", "values": [0, 2]}}),
+])
+def test_a_campaigns_command_delay_is_given_in_one_place(fixed, uncertain):
+    """actuation.latency and actuation.delay_samples are one quantity (delay_samples = round(latency / T)): both
+    given is refused in one line, as for sensing (the drawn latency silently replaced [actuation] delay_samples)."""
+    data = {"controllers": ["proposed"], "runs": 2, "seed": 1,
+            "simulation": {"t_final": 0.5, "mode": "sampled", "sample_time": 0.01},
+            "uncertain": {"actuation": uncertain}}
+    if fixed:
+        data["actuation"] = fixed
+    with pytest.raises(CampaignError, match=r"^\[uncertain\] actuation\.latency: .*delay_samples sets the same "
+                                            r"quantity; give it in one place$"):
+        parse_campaign(data)

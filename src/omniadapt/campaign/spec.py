@@ -490,8 +490,11 @@ def _parse(data: dict) -> Campaign:
 
         parse_actuation(actuation_spec)
         for p in params:
-            if p.key.startswith("actuation.") and p.key.split(".", 1)[1] in actuation_spec:
-                raise CampaignError(f"[uncertain] {p.name}: also set in [actuation]; give it in one place")
+            key = p.key.split(".", 1)[1] if p.key.startswith("actuation.") else None
+            given = [k for k in _COMMAND_DELAY.get(key, (key,)) if k in actuation_spec]
+            if given:
+                raise CampaignError(f"[uncertain] {p.name}: [actuation] {given[0]} sets the same quantity; give it "
+                                    "in one place")
     if plant_spec is not None and plant_spec["kind"] == "mjcf":
         physical = [p.name for p in params if p.key in ("m", "J", "d", "phi", "a", "b", "inductance", "resistance")]
         if physical:
@@ -649,6 +652,10 @@ def _sensing_parameters(value: object, sensing_spec: dict, t_final: float) -> li
     return out
 
 
+# The command delay in whole samples or in seconds: one quantity, given in one place.
+_COMMAND_DELAY = {"delay_samples": ("delay_samples", "latency"), "latency": ("delay_samples", "latency")}
+
+
 def _actuation_parameters(value: object, t_final: float) -> list[Parameter]:
     """The [uncertain] actuation.<key> dimensions (delay_samples, pwm_levels, deadband, latency)."""
     if not isinstance(value, dict):
@@ -659,6 +666,9 @@ def _actuation_parameters(value: object, t_final: float) -> list[Parameter]:
         where = f"[uncertain] actuation.{key}"
         if key not in ACTUATION_OPTIONS:
             raise CampaignError(f"{where}: not a key of [actuation]; accepted: {', '.join(ACTUATION_OPTIONS)}")
+        other = [k for k in _COMMAND_DELAY.get(key, ()) if k != key and k in value]
+        if other:
+            raise CampaignError(f"{where}: actuation.{other[0]} sets the same quantity; give it in one place")
         unit, rule, whole = ACTUATION_OPTIONS[key]
         dist = _dist(where, table, key, rule, t_final)
         if whole and not (hasattr(dist, "values") and all(v == int(v) for v in dist.values)):
