@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from commands import ENV
 from omniadapt import PAPER_INITIAL_STATE, Physics, paper_controller, paper_reference, paper_robot, simulate
 from omniadapt.plants import AnalyticPlant
 from omniadapt.scenario import ScenarioError, parse_scenario
@@ -217,6 +220,23 @@ def test_bad_motor_circuits_and_missing_u_max_are_refused():
                  actuation=Actuation(deadband=0.1))
     with pytest.raises(ValueError, match="backend='numba' does not support"):  # the compiled plant has no currents
         _run(backend="numba", robot=_inductive(paper_robot(), 1e-3, 1.0), actuation=Actuation(delay_samples=1))
+
+
+def test_an_inductance_far_below_the_sample_time_is_refused_before_the_run_starts(tmp_path):
+    """L/R = 1e-12 s would take 1e9 RK4 steps a sample on the NumPy plant: the budget refuses it before any
+    step (naming the budget and the remedy), in Python and, one line and exit 2, from the CLI."""
+    tiny = _inductive(paper_robot(), 1e-12, 1.0)
+    with pytest.raises(ValueError, match=r"1000000000 RK4 steps a sample .* plant_steps_numpy .* inductance = 0"):
+        _run(1.0, robot=tiny)
+    scenario = tmp_path / "tiny.toml"
+    scenario.write_text('[robot]\npreset = "paper"\ninductance = 1e-12\nresistance = 1.0\n\n'
+                        '[simulation]\nmode = "sampled"\nt_final = 1.0\n', encoding="utf-8")
+    proc = subprocess.run([sys.executable, "-m", "omniadapt", "simulate", str(scenario), "--out",
+                           str(tmp_path / "out")], env=ENV, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "plant_steps_numpy" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
 def test_scenario_sections():

@@ -56,6 +56,13 @@ class AnalyticPlant:
     def start(self, x0: np.ndarray) -> _AnalyticRun:
         return _AnalyticRun(self, self.initial_state(x0))
 
+    def steps_per_sample(self, sample_time: float) -> int:
+        """RK4 steps a sample of ``sample_time`` takes: ``substeps``, and with inductance at least
+        :func:`electrical_substeps` (what a run's budget is checked against before it starts)."""
+        if not self.robot.physics.has_inductance:
+            return self.substeps
+        return max(self.substeps, electrical_substeps(self.robot, sample_time))
+
 
 class _AnalyticRun:
     def __init__(self, plant: AnalyticPlant, x0: np.ndarray) -> None:
@@ -89,9 +96,7 @@ class _AnalyticRun:
         return (hx * Y[:, 3:4] + hy * Y[:, 4:5] + K[:, 2] * Y[:, 5:6]) / g.r
 
     def step(self, u: np.ndarray, dt: float) -> None:
-        n = self.plant.substeps
-        if len(self.x) > 6:
-            n = max(n, electrical_substeps(self.plant.robot, dt))
+        n = self.plant.steps_per_sample(dt)
         h, x, f = dt / n, self.x, lambda y: self.plant.rhs(0.0, y, u)
         for _ in range(n):
             k1 = f(x)

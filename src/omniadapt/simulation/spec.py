@@ -264,12 +264,24 @@ def check_run(x0, t_final, *, mode="continuous", sample_time=None, method="RK45"
 
 
 def check_plant(plant, spec: RunSpec) -> None:
-    """A plant with its own physics engine (``plant.engine_steps(t_final)``, e.g. MuJoCo's) against
-    ``Budget.engine_steps``, its settling before t = 0 included."""
+    """What the plant itself adds to a run's cost, before it starts: its own physics engine's steps
+    (``plant.engine_steps(t_final)``, e.g. MuJoCo's, its settling before t = 0 included) against
+    ``Budget.engine_steps``; and, sampled, its integration steps a sample (``plant.steps_per_sample(T)``: the
+    analytic plant's motor currents, whose L/R may be far below a sample) against ``Budget.plant_steps_numpy``
+    (a plant with currents runs on the NumPy path)."""
     steps = getattr(plant, "engine_steps", None)
     if steps is not None:
         spec.budget.refuse(lambda: f"t_final = {spec.t_final:g} s on {plant!r}", steps(spec.t_final),
                            "engine_steps", "use a shorter t_final or settle_time, or a larger timestep")
+    per_sample = getattr(plant, "steps_per_sample", None)
+    if per_sample is not None and spec.mode == "sampled":
+        n, T = per_sample(spec.sample_time), spec.sample_time
+        if n > spec.plant_substeps:  # more than check_run counted: the motors' electrical time constant
+            spec.budget.refuse(
+                lambda: f"t_final = {spec.t_final:g} s at sample_time = {T:g} s x {n} RK4 steps a sample (the "
+                        "motors' shortest L/R resolved)", (spec.t_final / T + 1) * n, "plant_steps_numpy",
+                "use inductance = 0 for motors whose L/R is far below the sample time (their current settles "
+                "within L/R, so (18) describes them), or a shorter t_final")
 
 
 def _noise(noise_std, rng, mode):
