@@ -227,6 +227,24 @@ def test_estimator_compiles_strictly_alone_and_with_a_prefix(built, tmp_path):
     compile_c([tmp_path / "bot_estimator.c"], tmp_path / "b.o", flags=("-c",), libs=())
 
 
+@needs_cc
+def test_the_example_reads_its_state_through_the_estimator_and_runs(tmp_path):
+    """With an estimator, example_main.c feeds the estimator stand-in sensors and the controller its estimate,
+    at the estimator's sample time; it builds with the strict flags (and a prefix) and runs."""
+    files = generate_c(paper_controller(), "bot", estimator="kalman", sensing=CHAINS["kalman"], sample_time=T)
+    example = files["example_main.c"]
+    assert '#include "bot_estimator.h"' in example and "bot_estimator_update(&ep, &es, counts" in example
+    assert f"#define T_SAMPLE {T!r}" in example and "read_state(" not in example
+    assert "bot_estimator.c" in example and "bot_estimator.c" in files["README.md"]
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    exe = compile_c([tmp_path / n for n in ("example_main.c", "bot_controller.c", "bot_estimator.c")],
+                    tmp_path / "example", flags=("-O2",))
+    proc = subprocess.run([str(exe)], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0 and f"after {1000 * T:g} s: u = [" in proc.stdout, proc.stdout + proc.stderr
+    assert "nan" not in proc.stdout
+
+
 @pytest.mark.parametrize("kwargs, message", [
     (dict(estimator="ekf", sensing=CHAINS["none"]), "estimator = 'ekf': the C export writes none, alpha_beta, "
                                                     "complementary, kalman"),

@@ -466,14 +466,14 @@ EXAMPLE_MAIN = """\
  * it is (the sensor and motor functions below are stand-ins); on a robot, replace them with your drivers and
  * call one tick per timer interrupt.
  *
- *   cc -std=c99 -O2 example_main.c oa_controller.c -lm -o example && ./example
+ *   cc -std=c99 -O2 example_main.c oa_controller.c@EXAMPLE_SOURCES@ -lm -o example && ./example
  */
 #include <math.h>
 #include <stdio.h>
 
-#include "oa_controller.h"
+#include "oa_controller.h"@EXAMPLE_INCLUDES@
 
-#define T_SAMPLE 1e-3 /* s: the period the controller was simulated with */
+#define T_SAMPLE @EXAMPLE_T@
 
 /* Stand-in trajectory: the Section IV circle xi_d = (0.5 cos 0.2t, 0.5 sin 0.2t, 0). */
 static void trajectory(double t, double ref[9])
@@ -484,15 +484,7 @@ static void trajectory(double t, double ref[9])
     for (k = 0; k < 9; ++k) ref[k] = r[k];
 }
 
-/* Stand-in sensor: the robot sits 2 cm off the trajectory. Replace with your pose estimator. */
-static void read_state(double t, double x[6])
-{
-    double ref[9];
-    int k;
-    trajectory(t, ref);
-    for (k = 0; k < 6; ++k) x[k] = ref[k] + (k < 2 ? 0.02 : 0.0);
-}
-
+@EXAMPLE_SENSORS@
 /* Stand-in actuator: replace with your motor driver (clip to the supply voltage there). */
 static void write_voltages(const double u[OA_NU])
 {
@@ -508,16 +500,16 @@ int main(void)
     int i, finite = 1;
 
     oa_default_params(&p);
-    oa_init(&p, &s);
+    oa_init(&p, &s);@EXAMPLE_SETUP@
     for (k = 0; k < 1000; ++k) { /* on a robot: one iteration per T_SAMPLE timer tick */
         double t = k * T_SAMPLE;
-        read_state(t, x);
+@EXAMPLE_READ@
         trajectory(t, ref);
         oa_output(&p, &s, t, x, ref, u);
         write_voltages(u);
         oa_update(&p, &s, t, x, ref, T_SAMPLE);
     }
-    printf("after 1 s: u = [");
+    printf("after %g s: u = [", k * T_SAMPLE);
     for (i = 0; i < OA_NU; ++i) printf(i ? ", %.6g" : "%.6g", u[i]);
     printf("] V, a_hat = [");
     for (i = 0; i < OA_NU; ++i) printf(i ? ", %.6g" : "%.6g", s.xc[OA_A_HAT + i]);
@@ -526,6 +518,56 @@ int main(void)
     return finite ? 0 : 1;
 }
 """
+
+# The example's sensor side: the state read directly, or the exported estimator fed by stand-in sensors.
+EXAMPLE_STATE = {
+    "@EXAMPLE_SOURCES@": "",
+    "@EXAMPLE_INCLUDES@": "",
+    "@EXAMPLE_T@": "1e-3 /* s: your loop's period (omniadapt's default sample time): simulate the controller at it */",
+    "@EXAMPLE_SENSORS@": """/* Stand-in sensor: the robot sits 2 cm off the trajectory. Replace with your pose estimator. */
+static void read_state(double t, double x[6])
+{
+    double ref[9];
+    int k;
+    trajectory(t, ref);
+    for (k = 0; k < 6; ++k) x[k] = ref[k] + (k < 2 ? 0.02 : 0.0);
+}
+""",
+    "@EXAMPLE_SETUP@": "",
+    "@EXAMPLE_READ@": "        read_state(t, x);",
+}
+
+EXAMPLE_ESTIMATOR = {
+    "@EXAMPLE_SOURCES@": " oa_estimator.c",
+    "@EXAMPLE_INCLUDES@": '\n#include "oa_estimator.h"',
+    "@EXAMPLE_T@": "@EST_T@ /* s: the period the estimator and the controller were exported for (ep.T) */",
+    "@EXAMPLE_SENSORS@": """/* Stand-in sensors: a robot standing still at X0 (its encoders never move, the pose sensor sees X0 in every
+ * frame, the gyro reads 0). Replace with your drivers: the encoders' counts, the newest pose frame with its age
+ * in samples (OA_NO_FRAME when none arrived), the IMU's yaw rate. */
+static const double X0[6] = {0.5, 0.0, 0.0, 0.0, 0.0, 0.0};
+
+static void read_sensors(long counts[3], double frame[3], int *frame_age, double *gyro)
+{
+    int k;
+    for (k = 0; k < 3; ++k) {
+        counts[k] = 0;
+        frame[k] = X0[k];
+    }
+    *frame_age = 0;
+    *gyro = 0.0;
+}
+""",
+    "@EXAMPLE_SETUP@": """
+    oa_estimator_params ep;
+    oa_estimator_state es;
+    long counts[3];
+    double frame[3], gyro;
+    int frame_age;
+    oa_estimator_default_params(&ep);
+    oa_estimator_init(&ep, &es, X0); /* the state at the first sample */""",
+    "@EXAMPLE_READ@": """        read_sensors(counts, frame, &frame_age, &gyro);
+        oa_estimator_update(&ep, &es, counts, frame_age == OA_NO_FRAME ? 0 : frame, frame_age, gyro, x);""",
+}
 
 
 def rename(text: str, prefix: str) -> str:

@@ -440,7 +440,12 @@ def generate_c(controller, prefix: str = src.DEFAULT_PREFIX, *, source: str | No
     if est is not None:
         for name, text in estimator_files(est, render_fields, source, command, __version__).items():
             files[name.replace("oa_", f"{prefix}_", 1)] = render(text)
-    files["example_main.c"] = render(src.EXAMPLE_MAIN)
+    example = src.EXAMPLE_MAIN
+    for key, value in (src.EXAMPLE_STATE if est is None else src.EXAMPLE_ESTIMATOR).items():
+        example = example.replace(key, value)
+    if est is not None:
+        example = example.replace("@EST_T@", c_double(est.sample_time))
+    files["example_main.c"] = render(example)
     files["README.md"] = readme(law, fs, names, prefix, source, command, __version__, estimator=est)
     return files
 

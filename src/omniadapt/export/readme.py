@@ -49,7 +49,7 @@ Regenerate (do not edit by hand): `{command}`
 ## Build
 
     cc -std=c99 -O2 -c oa_controller.c                                  # into your firmware
-    cc -std=c99 -O2 example_main.c oa_controller.c -lm -o example && ./example
+    cc -std=c99 -O2 example_main.c oa_controller.c{" oa_estimator.c" if estimator is not None else ""} -lm -o example && ./example
 
 ## Use
 
