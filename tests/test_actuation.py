@@ -177,6 +177,22 @@ def test_the_continuous_mode_integrates_the_currents_the_second_order_closed_for
     assert np.max(np.abs(lagless.x[:, 5] - want[:, 0])) > 1e-2 * np.max(np.abs(want[:, 0]))  # L mattered
 
 
+@pytest.mark.parametrize("method", ["BDF", "LSODA"])
+def test_the_variable_order_solvers_integrate_the_stiff_currents(method):
+    """BDF and LSODA start at order 1 with steps of ~1e-11 s on the currents (L/R = 20 us), under
+    DivergenceLimits.min_step, and grow them: that ramp is no collapse. They agree with Radau to the tolerances
+    asked (rtol 1e-8, atol 1e-10 by default; 1e-8 m leaves room for 0.1 s of global error)."""
+    robot = _inductive(paper_robot(), 4e-5, 2.0)
+
+    def run(m):
+        return simulate(robot, paper_controller(robot.geometry), paper_reference(), PAPER_INITIAL_STATE, 0.1,
+                        mode="continuous", output_dt=1e-3, method=m)
+
+    res, radau = run(method), run("Radau")
+    assert res.ok, res.message
+    np.testing.assert_allclose(res.x, radau.x, rtol=0, atol=1e-8)
+
+
 def test_the_continuous_closed_loop_with_inductance_tends_to_todays_run():
     """As in sampled mode: the departure from (18) is first order in L/R, in mode="continuous" too."""
     robot = paper_robot()

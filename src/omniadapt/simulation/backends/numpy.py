@@ -72,6 +72,10 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
     grid = spec.grid()
     rows_t, rows_z = [0.0], [z0]
     k, steps = 1, 0
+    # LSODA and BDF start at order 1 with a step far below the problem's scale on stiff systems (the motor
+    # currents: 1e-11 s) and grow it: a step under min_step counts as a collapse there only while it shrinks.
+    # (Any method stuck at a tiny step still ends at DivergenceLimits.steps_per_second.)
+    ramping, h_prev = spec.method in ("LSODA", "BDF"), 0.0
     stop, t_stop, peak = Stop.OK, None, None
     solver = None
     try:
@@ -95,7 +99,10 @@ def run_continuous(plant, controller, reference, spec: RunSpec) -> RawRun:
                 rows_t.append(grid[k])
                 rows_z.append(dense(grid[k]))
                 k += 1
-            if solver.status == "running" and solver.t - t_prev < limits.min_step:
+            h = solver.t - t_prev
+            shrinking = not ramping or h < h_prev
+            h_prev = h
+            if solver.status == "running" and h < limits.min_step and shrinking:
                 raise _Stopped(solver.t, Stop.SMALL_STEP)
             if steps > limits.steps_per_second * (solver.t + 1.0):
                 raise _Stopped(solver.t, Stop.MAX_STEPS)
