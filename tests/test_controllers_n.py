@@ -266,7 +266,9 @@ def ref_at(ref, k):
 
 
 def test_compiled_paths_refuse_N_wheels_with_a_reason():
-    from omniadapt.export import export_c
+    """The compiled kernels and ControllerStep hold three wheels and say so; the C export takes N wheels
+    (tests/test_export_c_n_wheels.py)."""
+    from omniadapt.export import generate_c
     from omniadapt.fast.registry import controller_kernel
     from omniadapt.fast.step import ControllerStep
 
@@ -276,8 +278,7 @@ def test_compiled_paths_refuse_N_wheels_with_a_reason():
     assert kern is None and "4 wheels" in why
     with pytest.raises(ValueError, match="4 wheels"):
         ControllerStep(ce)
-    with pytest.raises(ValueError, match="cannot export CertaintyEquivalenceAdaptive to C: .*4 wheels"):
-        export_c(ce, "unused-folder")
+    assert "#define OA_NU 4 " in generate_c(ce)["oa_controller.h"]
 
 
 def test_robust_options_keep_their_inequality_for_N_wheels():

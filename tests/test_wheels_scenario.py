@@ -136,9 +136,11 @@ def test_n_wheels_are_refused_by_the_compiled_plant_with_a_reason():
         assert fp is None and reason.startswith("the compiled plant cannot run this robot: ") and why in reason
 
 
-def test_the_c_export_refuses_a_general_layout():
-    from omniadapt.export.generate import law_of
+def test_the_c_export_takes_a_general_layout_as_its_rows():
+    """A layout of Geometry.from_wheels is exported as H(0)'s rows (H0), not as r, l, alpha, which it may not
+    have (tests/test_export_c_n_wheels.py holds its numbers to the alpha form's)."""
+    from omniadapt.export import generate_c
 
     geometry = Geometry.from_wheels(paper_robot().geometry.wheels)
-    with pytest.raises(ValueError, match="general wheel layout .Geometry.from_wheels.*rows of .9."):
-        law_of(paper_controller(geometry))
+    h = generate_c(paper_controller(geometry))["oa_controller.h"]
+    assert "double H0[9];" in h and "double cos_alpha" not in h
