@@ -1,5 +1,6 @@
 """MujocoPlant on four- and five-wheel layouts, omni and mecanum rollers: the mass matrix against the model's to
-1e-12, the no-slip limit, and 2 s of open loop against the analytic plant."""
+1e-12, the no-slip limit, 2 s of open loop against the analytic plant, and the wheel loads at rest against
+normal_loads' equal springs."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from wheel_layouts import N_WHEEL_ROBOTS
 
 mujoco = pytest.importorskip("mujoco")
 
-from omniadapt.plants.mujoco import MujocoPlant  # noqa: E402
+from omniadapt.plants.mujoco import GRAVITY, MujocoPlant, normal_loads  # noqa: E402
 
 
 def _full_mass_matrix(model, data):
@@ -109,3 +110,34 @@ def test_a_centre_of_mass_outside_the_support_polygon_is_refused():
     with pytest.raises(ValueError, match="d = 0.3, phi = 0.0: the centre of mass lies outside the polygon of wheel"):
         MujocoPlant(moved(0.3))
     MujocoPlant(moved(0.2))
+
+
+@pytest.mark.parametrize(("name", "share"), [("omni4", 0.01), ("mecanum4", 0.01)])
+def test_rests_on_the_equal_stiffness_loads(name, share):
+    """At rest, MuJoCo's contact normal forces balance the weight and its moment (to 1e-6 of m g and 1e-4 of
+    m g |p|; measured 1e-9 and 2e-6: the rolling contact sits a few um off the wheel's centre line), and they are
+    normal_loads' equal springs to ``share`` of m g. Measured: 0.55 N of 118 N (0.46 %) on omni4, 0.17 N of
+    196 N (0.09 %) on mecanum4, so 1 % leaves 2x to 10x. The difference lies wholly in the one load pattern the
+    balance leaves free (+-1/2 alternating around the rectangle): MuJoCo's soft contacts are not quite equal
+    linear springs. Their impedance rises over the first 0.1 mm of penetration (the loaded rollers sink
+    ~0.08 mm), so a more loaded wheel is stiffer; with a constant impedance the difference shrinks to 40-70 %,
+    the rest being MuJoCo's constraint softness, which scales with each contact's effective mass."""
+    robot = N_WHEEL_ROBOTS[name]()
+    run = MujocoPlant(robot).start(np.array([0.2, -0.1, 1.0, 0.0, 0.0, 0.0]))
+    for _ in range(50):
+        run.step(np.zeros(robot.n_wheels), 1e-3)
+    assert run.wheel_contacts().all()
+    measured, model = run.wheel_loads(), normal_loads(robot)
+    p = robot.physics
+    weight = p.m * GRAVITY
+    P = np.array([[w.x, w.y] for w in robot.geometry.wheels])
+    A = np.vstack([np.ones(robot.n_wheels), P.T])
+    com = p.d * np.array([math.cos(p.phi), math.sin(p.phi)])
+    assert abs(measured.sum() - weight) < 1e-6 * weight
+    reach = np.max(np.linalg.norm(P, axis=1))
+    np.testing.assert_allclose(P.T @ measured, weight * com, rtol=0, atol=1e-4 * weight * reach)
+    np.testing.assert_allclose(measured, model, rtol=0, atol=share * weight)
+    twist = np.linalg.svd(A)[2][-1]  # the balance's null space (one pattern for four wheels), unit norm
+    np.testing.assert_allclose(np.abs(twist), 0.5, rtol=1e-12)  # a rectangle: +-1/2 on every wheel
+    residual = measured - model
+    assert np.linalg.norm(residual - (twist @ residual) * twist) < 0.02 * np.linalg.norm(residual) + 1e-6 * weight

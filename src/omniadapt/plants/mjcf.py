@@ -688,12 +688,10 @@ class MjcfPlant:
         g, p = robot.geometry, robot.physics
         weight = p.m * GRAVITY
         contacts = np.array([to_F(w["centre"])[:2] for w in ws])
+        loads = static_loads(contacts, com[:2], p.m)  # N > 3: the loads of equally stiff contacts
         if len(ws) == 3:
-            loads = static_loads(contacts, com[:2], p.m)
             margins, inradius, shape = _triangle_margins(contacts, com[:2])
-        else:  # statically indeterminate: the loads of equally stiff contacts (the least-squares solution)
-            A = np.vstack([np.ones(len(ws)), contacts.T])
-            loads = np.linalg.lstsq(A, p.m * GRAVITY * np.array([1.0, *com[:2]]), rcond=None)[0]
+        else:
             margins, inradius = support_margins(contacts, com[:2])
             shape = "polygon"
         worst = int(np.argmin(margins))

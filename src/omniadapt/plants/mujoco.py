@@ -125,33 +125,47 @@ def damped_for_settling(model, rig: Rig, m: float, J: float):
 
 def normal_loads(robot: Robot, com_acceleration=(0.0, 0.0), com_height: float = 0.0,
                  gravity: float = GRAVITY) -> np.ndarray:
-    """Normal force the floor must exert on each wheel of a three-wheel robot [N], shape (3,).
+    """Normal force the floor must exert on each wheel [N], shape (N,), for a robot of N >= 3 wheels.
 
     Force balance and moment balance about the two horizontal axes, for contacts below the wheel centres
-    l (cos alpha_i, sin alpha_i), the weight at the centre of mass (d, phi) and its d'Alembert force
-    -m a_c at height ``com_height``: sum N_i = m g, sum N_i p_i = m g c - m h a_c. At rest (a_c = 0), or with the
-    centre of mass at floor level (h = 0), these are the static loads: they depend only on m and (d, phi), not
-    on how the mass is split between base and wheels. Neglected: the spin angular momentum of wheels and rollers
-    and the base's yaw-tilt products of inertia. A negative entry means that wheel would lift (the robot tips).
+    (x_i, y_i) (each wheel's own, ``Geometry.wheels``), the weight at the centre of mass (d, phi) and its
+    d'Alembert force -m a_c at height ``com_height``: sum N_i = m g, sum N_i p_i = m g c - m h a_c. At rest
+    (a_c = 0), or with the centre of mass at floor level (h = 0), these are the static loads: they depend only on m
+    and (d, phi), not on how the mass is split between base and wheels. Three wheels are statically determinate;
+    for N > 3 the loads are those of a rigid base on equally stiff vertical wheel springs (:func:`static_loads`).
+    Neglected: the spin angular momentum of wheels and rollers and the base's yaw-tilt products of inertia. A
+    negative entry means that wheel would lift: for N = 3 the robot tips; for N > 3 it rests on the others
+    instead, and these loads no longer hold.
     """
-    if robot.n_wheels != 3:
-        raise ValueError(f"normal_loads needs 3 wheels (statically determinate), got {robot.n_wheels}")
     g, p = robot.geometry, robot.physics
     a_c = vector("com_acceleration", com_acceleration, 2)
     h = finite_scalar("com_height", com_height)
-    al = np.asarray(g.alpha)
-    contacts = g.l * np.column_stack([np.cos(al), np.sin(al)])
+    contacts = np.array([[w.x, w.y] for w in g.wheels])
     c = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
     return static_loads(contacts, c, p.m, gravity * c - h * a_c, gravity)
 
 
 def static_loads(contacts: np.ndarray, com: np.ndarray, m: float, moment=None, gravity: float = GRAVITY):
-    """Normal forces [N] (3,) at three floor contacts ``contacts`` (3, 2) carrying mass m with its centre of mass
+    """Normal forces [N] (N,) at N >= 3 floor contacts ``contacts`` (N, 2) carrying mass m with its centre of mass
     over ``com`` (2,): sum N_i = m g and sum N_i p_i = m g com (or m ``moment`` if given, the d'Alembert form).
-    Statically determinate for three contacts not on one line; a negative entry is a wheel that would lift."""
-    A = np.vstack([np.ones(3), np.asarray(contacts, dtype=float).T])
+
+    Three contacts not on one line are statically determinate. More are not: the closure is a rigid base on equal
+    vertical contact stiffnesses k, so that wheel i sinks by w + beta . p_i (heave w, tilt beta) and carries
+    N_i = k (w + beta . p_i) = c0 + c . p_i, affine in its contact position, with (c0, c) fixed by the three
+    balance equations A N = m rhs, A = [1; p^T] (3, N). Then N = A^T z with A A^T z = m rhs: the minimum-norm
+    solution of the balance (least squares); for N = 3 it is the determinate A^-1 m rhs (to round-off). Identical
+    wheels on MuJoCo's soft contacts are nearly such springs (at rest within 0.5 % of the weight on the four-wheel
+    presets, tests/test_mujoco_n_wheels.py). A negative entry is a wheel that would lift. ValueError if the
+    contacts lie on one line (no third balance equation can hold: the robot tips over that line)."""
+    P = np.asarray(contacts, dtype=float)
+    centred = P - P.mean(axis=0)
+    sv = np.linalg.svd(centred, compute_uv=False)
+    if sv[-1] <= 1e-9 * max(sv[0], np.finfo(float).tiny):
+        raise ValueError(f"the {len(P)} wheel contacts lie on one line, so no load can balance a moment about it "
+                         "(the robot tips over it); place at least three wheels off one line")
+    A = np.vstack([np.ones(len(P)), P.T])
     rhs = np.concatenate([[gravity], gravity * np.asarray(com) if moment is None else moment])
-    return np.linalg.solve(A, m * rhs)
+    return A.T @ np.linalg.solve(A @ A.T, m * rhs)
 
 
 def support_margins(contacts: np.ndarray, com: np.ndarray) -> tuple[list[float], float]:
@@ -279,10 +293,11 @@ class MujocoPlant:
         if n * self.wheel_mass >= p.m:
             raise ValueError(f"wheel_mass = {self.wheel_mass!r}: the {n} wheels would weigh at least the whole "
                              f"robot (m = {p.m!r} kg); give each wheel less than m / {n}")
-        if n == 3 and np.min(normal_loads(self.robot)) <= 0.0:
+        loads = normal_loads(self.robot)  # raises for contacts on one line
+        if n == 3 and np.min(loads) <= 0.0:
             raise ValueError(f"d = {p.d!r}, phi = {p.phi!r}: the centre of mass lies outside the triangle of wheel "
                              "contacts, so the robot would tip over; move it inside (smaller d)")
-        if n != 3:
+        if n != 3:  # a negative equal-stiffness load lifts a wheel onto the others' support: tipping is geometric
             contacts = np.array([[w.x, w.y] for w in self.robot.geometry.wheels])
             com = np.array([p.d * math.cos(p.phi), p.d * math.sin(p.phi)])
             if min(support_margins(contacts, com)[0]) <= 0.0:
