@@ -141,3 +141,15 @@ def test_rests_on_the_equal_stiffness_loads(name, share):
     np.testing.assert_allclose(np.abs(twist), 0.5, rtol=1e-12)  # a rectangle: +-1/2 on every wheel
     residual = measured - model
     assert np.linalg.norm(residual - (twist @ residual) * twist) < 0.02 * np.linalg.norm(residual) + 1e-6 * weight
+
+
+def test_contacts_on_one_line_are_refused_by_name():
+    """Four wheels on the x-axis (rank 3: their drive directions differ): the plant names the fault before it
+    builds anything (not the convex hull's own error)."""
+    from omniadapt.model import Geometry, Physics, Robot, Wheel
+
+    wheels = [Wheel(-0.3, 0.0, 0.3, 0.05), Wheel(0.1, 0.0, 1.5, 0.05), Wheel(0.3, 0.0, 2.5, 0.05),
+              Wheel(0.5, 0.0, -1.0, 0.05)]
+    robot = Robot(Geometry.from_wheels(wheels), Physics(m=10.0, J=0.5, d=0.0, phi=0.0, a=(0.3,) * 4, b=(0.2,) * 4))
+    with pytest.raises(ValueError, match="the 4 wheel contacts lie on one line"):
+        MujocoPlant(robot)

@@ -6,6 +6,7 @@ tests/test_mujoco_n_wheels.py.)"""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -14,6 +15,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from omniadapt import paper_robot
+from omniadapt.cli.main import main
 from omniadapt.model import Geometry, Physics, Robot, Wheel, mecanum4_robot, omni4_robot
 from omniadapt.plants.mujoco import GRAVITY, normal_loads, static_loads
 from wheel_layouts import five_wheel_robot, layout_robots
@@ -123,3 +125,19 @@ def test_contacts_on_one_line_are_refused():
         normal_loads(robot)
     with pytest.raises(ValueError, match="the 3 wheel contacts lie on one line"):
         static_loads(np.array([[0.0, 0.0], [0.1, 0.1], [0.3, 0.3]]), np.zeros(2), 5.0)
+
+
+def test_inspect_reports_the_static_loads_and_the_support_margin(capsys):
+    """omniadapt inspect on a preset prints each wheel's static load (the closure named) and how far the centre of
+    mass lies inside the support polygon; --json carries normal_loads' numbers."""
+    assert main(["inspect", "mecanum4"]) == 0
+    out = capsys.readouterr().out
+    assert "static wheel loads (a rigid base on equal wheel springs): 54.97, 51.11, 46.99, 43.13 N of 196.2 N" in out
+    assert "the centre of mass lies 144.1 mm inside the support polygon" in out  # 0.15 m - d sin(phi), edge y = b
+    assert main(["inspect", "omni4", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    np.testing.assert_array_equal(data["static_loads"], normal_loads(omni4_robot()))
+    p = omni4_robot().physics
+    assert data["support_margin"] == pytest.approx(0.2 / math.sqrt(2) - p.d * math.cos(p.phi), rel=1e-12)  # x = a
+    assert main(["inspect", "paper"]) == 0
+    assert "(statically determinate): 44.66, 32.93, 0.8914 N of 78.48 N" in capsys.readouterr().out

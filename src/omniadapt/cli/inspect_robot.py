@@ -58,20 +58,31 @@ def layout(geometry) -> list[dict]:
 
 def robot_report(robot) -> dict:
     """The JSON-safe content of ``omniadapt inspect PRESET --json`` (or a scenario's robot): geometry, wheel layout,
-    physics, whether H^T H is constant (balanced), and the rank-3 margin (H's smallest singular value at theta = 0
-    over its largest)."""
+    physics, whether H^T H is constant (balanced), the rank-3 margin (H's smallest singular value at theta = 0
+    over its largest), the wheels' static loads at rest [N] (``normal_loads``: for N > 3 a rigid base on equal
+    wheel springs) and how far [m] the centre of mass lies inside the support polygon (negative: outside); both
+    None for contacts on one line."""
     import numpy as np
 
     from ..model import balanced_wheels
+    from ..plants.mujoco import normal_loads, support_margins
 
     g, p = robot.geometry, robot.physics
     sv = np.linalg.svd(g.body_rows(), compute_uv=False)
+    try:
+        loads = normal_loads(robot).tolist()
+        contacts = np.array([[w.x, w.y] for w in g.wheels])
+        margin = min(support_margins(contacts, p.d * np.array([math.cos(p.phi), math.sin(p.phi)]))[0])
+    except ValueError:  # contacts on one line: no load balances a moment about it
+        loads, margin = None, None
     return {
         "geometry": {"r": g.r, "l": g.l, "alpha": list(g.alpha), "form": "(9)" if g.layout is None else "wheels"},
         "wheels": layout(g),
         "balanced": balanced_wheels(g),
         "conditioning": float(sv[-1] / sv[0]),
         "physics": {"m": p.m, "J": p.J, "d": p.d, "phi": p.phi, "a": list(p.a), "b": list(p.b), "I_w": p.I_w},
+        "static_loads": loads,
+        "support_margin": margin,
     }
 
 
@@ -151,6 +162,16 @@ def _run_analytic(robot, args: argparse.Namespace) -> int:
     print(f"  physics:  m = {p['m']:.5g} kg, J = {p['J']:.5g} kg m^2 (about the centre of mass), d = {p['d']:.4g} m, "
           f"phi = {math.degrees(p['phi']):.2f} deg, I_w = {p['I_w']:.4g} kg m^2")
     print(f"            a = {_nums(p['a'])}, b = {_nums(p['b'])} (18)")
+    if data["static_loads"] is None:
+        print("  wheel contacts on one line: the robot tips over it (no static loads)")
+    else:
+        from ..plants.mujoco import GRAVITY
+
+        closure = "statically determinate" if len(data["wheels"]) == 3 else "a rigid base on equal wheel springs"
+        margin = 1e3 * data["support_margin"]
+        where = f"{margin:.1f} mm inside" if margin > 0.0 else f"{-margin:.1f} mm outside (the robot tips)"
+        print(f"  static wheel loads ({closure}): {', '.join(f'{v:.4g}' for v in data['static_loads'])} N of "
+              f"{p['m'] * GRAVITY:.4g} N\n  the centre of mass lies {where} the support polygon of the wheel contacts")
     return 0
 
 
