@@ -29,10 +29,13 @@ OUT = Path("four_wheels.png")  # the README's copy is docs/figures/four_wheels.p
 
 
 def _runs(out: Path):
-    """(preset, rows, series by (draw, controller), robots by draw) of one campaign folder."""
+    """(preset, panel title, rows, series by (draw, controller), robots by draw) of one campaign folder."""
     store = open_store(out)
     campaign = store.campaign
     preset = campaign.normalized["robot"]
+    plant = {"mujoco": "MuJoCo", "mjcf": "MJCF"}.get((campaign.normalized.get("plant") or {}).get("kind"), "analytic")
+    d_max = campaign.normalized["uncertain"]["d"]["high"]
+    title = f"{TITLES.get(preset, preset)}, {plant} plant\n(d up to {d_max:g} m)"
     builder = RunBuilder(campaign)
     rows = list(store.runs())
     robots = {r["draw"]: builder.build(r["params"], r["controller"], r["noise_seed"]).robot for r in rows}
@@ -41,7 +44,7 @@ def _runs(out: Path):
         path = out / "series" / f"draw{r['draw']:06d}_{r['controller']}.npz"
         if path.exists():
             series[(r["draw"], r["controller"])] = dict(np.load(path))
-    return preset, rows, series, robots
+    return preset, title, rows, series, robots
 
 
 def _mm(value) -> str:
@@ -60,7 +63,7 @@ def main(folders: list[str]) -> None:
     print("|---|---|---|---|---|---|---|")
     for ax, folder in zip(np.atleast_1d(axs), folders, strict=True):
         out = Path(folder)
-        preset, rows, series, robots = _runs(out)
+        preset, title, rows, series, robots = _runs(out)
         summary = json.loads((out / "summary.json").read_text())["controllers"]
         for j, (ctrl, label) in enumerate(LAWS.items()):
             internal = []
@@ -76,13 +79,14 @@ def main(folders: list[str]) -> None:
             print(f"| {preset} | {ctrl} | {sm['ok']}/{sm['runs']} | {_mm(fe['p50'])} | {_mm(fe['p95'])} | "
                   f"{_volts(v['p50'])} / {_volts(v['max'])} | "
                   f"{100 * float(np.median(internal)) if internal else float('nan'):.1f} % |")
-        ax.set_title(TITLES.get(preset, preset), fontsize=10)
+        ax.set_title(title, fontsize=10)
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3, which="both")
     np.atleast_1d(axs)[0].set_ylabel("max_i |e_i|  [m or rad]")
     np.atleast_1d(axs)[0].legend(fontsize=8, loc="upper right")
     fig.suptitle("Figure-eight under the motor-and-centre-of-mass uncertainty, design_controller's gains: every draw\n"
-                 "(a, b 0.4-1.6x per wheel, d up to l, m +-40 %; 500 Hz; u_max = the motors' 12 V / 24 V)", fontsize=10)
+                 "(a, b 0.4-1.6x per wheel, m +-40 %, the centre of mass d off the centre; 500 Hz; u_max = the motors' "
+                 "12 V / 24 V)", fontsize=10)
     fig.savefig(OUT, dpi=110)
     print(f"wrote {OUT}")
 
