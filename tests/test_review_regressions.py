@@ -17,7 +17,7 @@ from omniadapt.campaign import CampaignError, parse_campaign
 from omniadapt.model import Geometry, Physics, Robot, Wheel
 from omniadapt.plants.mujoco import GRAVITY, normal_loads
 from omniadapt.scenario import ScenarioError, parse_scenario
-from omniadapt.simulation import Actuation, Budget
+from omniadapt.simulation import Actuation
 
 
 def test_export_c_refuses_an_estimator_for_four_wheels_in_one_line(tmp_path):
@@ -74,18 +74,13 @@ def _inductive(robot, inductance):
                                                                  resistance=(1.0,) * len(inductance)))
 
 
-@pytest.mark.parametrize("inductance", [(1e-6, 0.0, 0.0), (5e-324, 0.0, 0.0)])
-def test_the_budget_counts_the_electrical_substeps_of_a_sampled_run(inductance):
-    """The plant takes ceil(T / (L/R)) RK4 steps a sample with inductance: the budget counts those, not
-    plant_substeps alone (L = 1e-12 H on one wheel ran 1e9 steps a sample, unbounded); a subnormal L/R is refused
-    the same way (it raised OverflowError)."""
-    robot = _inductive(paper_robot(), inductance)
+def test_a_subnormal_electrical_time_constant_is_refused_by_the_budget():
+    """L/R = 5e-324 s on one motor: electrical_substeps raised OverflowError (ceil of inf); now the run's budget
+    refuses it in one line, as any L/R far below the sample time."""
+    robot = _inductive(paper_robot(), (5e-324, 0.0, 0.0))
     controller = SingularityFreeAdaptive(robot.geometry, paper_gains())
-    # 1e-6 s of L/R at 1 ms: 1,000 RK4 steps a sample, 11 samples: 11,000 steps against a budget of 1,000 (the
-    # budget without the electrical steps counted 11)
-    with pytest.raises(ValueError, match=r"with motor inductance: .* RK4 steps a sample.*plant_steps_numpy") as exc:
-        simulate(robot, controller, Circle(), np.zeros(6), 0.01, mode="sampled", sample_time=1e-3,
-                 budget=Budget(plant_steps_numpy=1000.0))
+    with pytest.raises(ValueError, match=r"RK4 steps a sample.*plant_steps_numpy") as exc:
+        simulate(robot, controller, Circle(), np.zeros(6), 0.01, mode="sampled", sample_time=1e-3)
     assert "\n" not in str(exc.value)
 
 

@@ -47,13 +47,6 @@ class AnalyticPlant:
         """The plant's state (``state_size``,) at [xi, xi_dot] = ``x0``: the currents start at 0 A."""
         return np.concatenate([np.asarray(x0, dtype=float), np.zeros(self.state_size - 6)])
 
-    def steps_per_sample(self, dt: float) -> int:
-        """RK4 steps the plant takes over a sample of ``dt`` seconds: ``substeps``, and with motor inductance at
-        least :func:`electrical_substeps` (what a run's budget must count)."""
-        if self.robot.physics.has_inductance:
-            return max(self.substeps, electrical_substeps(self.robot, dt))
-        return self.substeps
-
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """d/dt of the plant's state: [xi, xi_dot] of (20) with the motors (18)-(19), or, with inductance,
         [xi, xi_dot, i] with the currents' ODE (model.inductive_dynamics)."""
@@ -63,6 +56,13 @@ class AnalyticPlant:
 
     def start(self, x0: np.ndarray) -> _AnalyticRun:
         return _AnalyticRun(self, self.initial_state(x0))
+
+    def steps_per_sample(self, sample_time: float) -> int:
+        """RK4 steps a sample of ``sample_time`` takes: ``substeps``, and with inductance at least
+        :func:`electrical_substeps` (what a run's budget is checked against before it starts)."""
+        if not self.robot.physics.has_inductance:
+            return self.substeps
+        return max(self.substeps, electrical_substeps(self.robot, sample_time))
 
 
 class _AnalyticRun:
