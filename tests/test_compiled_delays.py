@@ -161,13 +161,13 @@ def test_batches_with_chains_run_on_the_scalar_kernel_and_say_why():
     kw = dict(sample_time=TS, u_max=U_MAX, sensing=Sensing(delay_samples=3), actuation=act)
     batch = simulate_batch(list(ROBOTS.values()), ctrl, REF, X0, T_RUN, **kw)
     assert batch.options["kernel"] == "scalar" and [r.kernel for r in batch.runs] == ["scalar", "scalar"]
-    assert "SoA kernel has no delay lines" in batch.options["kernel_reason"]
+    assert "SoA kernel has no sensing delay or actuation chain" in batch.options["kernel_reason"]
     assert "sensing.delay_samples = 3" in batch.options["kernel_reason"]
     for run, robot in zip(batch.runs, ROBOTS.values(), strict=True):  # the streaming metrics of simulate's run
         alone = _run(robot, ctrl, 3, act, "numba", output_dt=0.01)
         assert run.status == alone.status
         close(run.metrics.rms_error, alone.metrics().rms_error, 1e-12)
-    with pytest.raises(ValueError, match="SoA kernel has no delay lines"):
+    with pytest.raises(ValueError, match="SoA kernel has no sensing delay or actuation chain"):
         simulate_batch([PAPER], ctrl, REF, X0, T_RUN, kernel="soa", **kw)
     assert simulate_batch([PAPER], ctrl, REF, X0, T_RUN, sample_time=TS).options["kernel_reason"] == ""
 

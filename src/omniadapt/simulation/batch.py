@@ -229,7 +229,7 @@ def simulate_batch(
         Resource limits, checked for every run before the batch starts.
     actuation : Actuation, optional
         Sampled mode: the actuation chain of every run, as in :func:`simulate`; it runs on the compiled scalar
-        kernel (the SoA kernel has no delay lines: "auto" takes "scalar", and ``options["kernel_reason"]`` says
+        kernel (the SoA kernel has no actuation chain: "auto" takes "scalar", and ``options["kernel_reason"]`` says
         why).
     keep_results : bool
         Also return each run's full :class:`SimResult` (counted against ``budget.output_rows`` over the batch).
@@ -410,7 +410,8 @@ def soa_chain_refusal(spec) -> str:
     nor the actuation chain, which the scalar kernel runs."""
     parts = ([f"sensing.delay_samples = {spec.sensing.delay_samples}"] if spec.sensing is not None else []) + \
         ([f"the actuation chain ({spec.actuation.describe()})"] if spec.actuation is not None else [])
-    return f"the SoA kernel has no delay lines for {' and '.join(parts)}: the scalar kernel runs them" if parts else ""
+    return (f"the SoA kernel has no sensing delay or actuation chain ({' and '.join(parts)}): the scalar kernel "
+            "runs them") if parts else ""
 
 
 def _one_by_one(j, plant, controller, reference, x0, t_final, opts, seed, keep):
