@@ -12,7 +12,18 @@ import pytest
 from scipy.linalg import expm
 
 from commands import ENV
-from omniadapt import PAPER_INITIAL_STATE, Physics, paper_controller, paper_reference, paper_robot, simulate
+from omniadapt import (
+    PAPER_INITIAL_STATE,
+    Circle,
+    Physics,
+    SingularityFreeAdaptive,
+    paper_controller,
+    paper_gains,
+    paper_reference,
+    paper_robot,
+    simulate,
+)
+from omniadapt.campaign import CampaignError, parse_campaign
 from omniadapt.plants import AnalyticPlant
 from omniadapt.scenario import ScenarioError, parse_scenario
 from omniadapt.simulation import Actuation
@@ -364,3 +375,48 @@ def test_the_chain_on_the_mujoco_loop_delays_and_quantizes_what_the_plant_receiv
     assert "MujocoPlant" in res.backend_reason and "compiled kernel" in res.backend_reason
     late = np.vstack([np.zeros((k, 3)), res.u_cmd[:-k]])
     assert np.array_equal(res.u, quantize(np.clip(late, -6.0, 6.0), 6.0, levels))
+
+
+@pytest.mark.parametrize("deadband", [2.0, 1.0])
+def test_a_dead_zone_as_wide_as_the_supply_is_refused(deadband):
+    """deadband >= u_max: every applied voltage would be 0 (the run reported "ok" with a robot that never moved);
+    refused in one line naming both values, on simulate and in a scenario."""
+    robot = paper_robot()
+    controller = SingularityFreeAdaptive(robot.geometry, paper_gains())
+    with pytest.raises(ValueError, match=r"actuation.deadband = .* >= u_max = 1 V") as exc:
+        simulate(robot, controller, Circle(), np.zeros(6), 0.1, mode="sampled", sample_time=0.01, u_max=1.0,
+                 actuation=Actuation(deadband=deadband))
+    assert "\n" not in str(exc.value)
+    with pytest.raises(ScenarioError, match=r"\[actuation\] deadband = .* >= u_max = 1 V"):
+        parse_scenario({"simulation": {"mode": "sampled", "sample_time": 0.01, "u_max": 1.0},
+                        "actuation": {"deadband": deadband}})
+    Actuation(deadband=0.99).check(1.0)  # a narrower one leaves the drive 0.01 V
+
+
+def test_a_subnormal_electrical_time_constant_is_refused_by_the_budget():
+    """L/R = 5e-324 s on one motor: electrical_substeps raised OverflowError (ceil of inf); now the run's budget
+    refuses it in one line, as any L/R far below the sample time."""
+    robot = dataclasses.replace(paper_robot(), physics=dataclasses.replace(
+        paper_robot().physics, inductance=(5e-324, 0.0, 0.0), resistance=(1.0,) * 3))
+    controller = SingularityFreeAdaptive(robot.geometry, paper_gains())
+    with pytest.raises(ValueError, match=r"RK4 steps a sample.*plant_steps_numpy") as exc:
+        simulate(robot, controller, Circle(), np.zeros(6), 0.01, mode="sampled", sample_time=1e-3)
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize(("fixed", "uncertain"), [
+    ({"delay_samples": 3}, {"latency": {"dist": "uniform", "low": 0.0, "high": 0.04}}),
+    ({}, {"latency": {"dist": "uniform", "low": 0.0, "high": 0.04},
+          "delay_samples": {"dist": "choice", "values": [0, 2]}}),
+])
+def test_a_campaigns_command_delay_is_given_in_one_place(fixed, uncertain):
+    """actuation.latency and actuation.delay_samples are one quantity (delay_samples = round(latency / T)): both
+    given is refused in one line, as for sensing (the drawn latency silently replaced [actuation] delay_samples)."""
+    data = {"controllers": ["proposed"], "runs": 2, "seed": 1,
+            "simulation": {"t_final": 0.5, "mode": "sampled", "sample_time": 0.01},
+            "uncertain": {"actuation": uncertain}}
+    if fixed:
+        data["actuation"] = fixed
+    with pytest.raises(CampaignError, match=r"^\[uncertain\] actuation\.latency: .*delay_samples sets the same "
+                                            r"quantity; give it in one place$"):
+        parse_campaign(data)

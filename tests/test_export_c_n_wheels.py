@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from commands import ENV
 from omniadapt import (
     CertaintyEquivalenceAdaptive,
     FigureEight,
@@ -248,3 +249,19 @@ def test_cli_exports_a_four_wheel_scenario(tmp_path):
     x, ref = np.array([0.1, 0.0, 0.2, 0.0, 0.1, 0.0]), np.zeros(9)
     np.testing.assert_allclose(cc.output(0.0, x, ref), ctrl.output(0.0, x, ctrl.initial_state(), (ref[:3],) * 3),
                                rtol=1e-12, atol=1e-15)
+
+
+def test_export_c_refuses_an_estimator_for_four_wheels_in_one_line(tmp_path):
+    """--estimator on a four-wheel scenario: one line naming the option and the wheel count, exit 2, no files
+    (it was a ValueError traceback, exit 1)."""
+    scenario = tmp_path / "omni4.toml"
+    scenario.write_text('robot = "omni4"\n\n[controller]\nkind = "proposed_n"\n\n[simulation]\nmode = "sampled"\n'
+                        'sample_time = 0.002\n\n[sensing]\nencoder_cpr = 2048\n', encoding="utf-8")
+    out = tmp_path / "fw"
+    proc = subprocess.run([sys.executable, "-m", "omniadapt", "export-c", "--scenario", str(scenario), "--estimator",
+                           "alpha_beta", "--out", str(out)], capture_output=True, text=True, timeout=120, env=ENV)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "--estimator alpha_beta" in lines[0] and "4 wheels" in lines[0]
+    assert not out.exists() or not any(out.iterdir())

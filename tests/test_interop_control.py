@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -125,3 +127,16 @@ def test_bad_arguments():
         plant_system(robot, 0.01, substeps=0)
     with pytest.raises(ValueError, match="must be an omniadapt Robot or AnalyticPlant"):
         plant_system(robot.geometry)
+
+
+@pytest.mark.parametrize("dt", [0.0, 0.01])
+def test_python_control_refuses_a_plant_with_motor_currents(dt):
+    """plant_system's states are [xi, xi_dot]: with inductance the continuous form failed on a broadcast, and the
+    discrete one restarted the currents at 0 A every sample (0.057 m/s after 10 samples where the plant reaches
+    0.090 m/s); both are refused in one line."""
+    robot = dataclasses.replace(paper_robot(), physics=dataclasses.replace(
+        paper_robot().physics, inductance=(5e-3,) * 3, resistance=(1.0,) * 3))
+    with pytest.raises(ValueError, match="plant_system: the motors have inductance") as exc:
+        plant_system(robot, dt)
+    assert "\n" not in str(exc.value)
+    plant_system(paper_robot(), dt)  # without inductance, as before

@@ -141,3 +141,20 @@ def test_inspect_reports_the_static_loads_and_the_support_margin(capsys):
     assert data["support_margin"] == pytest.approx(0.2 / math.sqrt(2) - p.d * math.cos(p.phi), rel=1e-12)  # x = a
     assert main(["inspect", "paper"]) == 0
     assert "(statically determinate): 44.66, 32.93, 0.8914 N of 78.48 N" in capsys.readouterr().out
+
+
+def test_normal_loads_of_a_three_wheel_layout_stand_on_its_own_wheels():
+    """A three-wheel general layout whose wheels sit at different distances: the loads balance the weight about
+    the true contacts (x_i, y_i); they were computed at l (cos alpha_i, sin alpha_i), l the largest distance
+    (30.3 N on the far wheel instead of m g / 4 = 24.5 N)."""
+    robot = Robot(Geometry.from_wheels([Wheel(0.3, 0.0, math.pi / 2, 0.05),
+                                        Wheel(-0.1, 0.2, math.pi / 2 + 2.0, 0.05),
+                                        Wheel(-0.1, -0.2, -math.pi / 2 - 2.0, 0.05)]),
+                  Physics(m=10.0, J=0.5, d=0.0, phi=0.0, a=(0.5,) * 3, b=(0.01,) * 3))
+    loads = normal_loads(robot)
+    contacts = np.array([(0.3, 0.0), (-0.1, 0.2), (-0.1, -0.2)])
+    weight = 10.0 * GRAVITY
+    # the two balances of the statics, independently: sum N = m g and sum N p = m g c with c = 0 here
+    np.testing.assert_allclose(loads.sum(), weight, rtol=1e-12)
+    np.testing.assert_allclose(loads @ contacts, 0.0, atol=1e-12 * weight)
+    np.testing.assert_allclose(loads, [weight / 4, 3 * weight / 8, 3 * weight / 8], rtol=1e-12)

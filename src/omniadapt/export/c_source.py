@@ -524,7 +524,8 @@ EXAMPLE_STATE = {
     "@EXAMPLE_SOURCES@": "",
     "@EXAMPLE_INCLUDES@": "",
     "@EXAMPLE_T@": "1e-3 /* s: your loop's period (omniadapt's default sample time): simulate the controller at it */",
-    "@EXAMPLE_SENSORS@": """/* Stand-in sensor: the robot sits 2 cm off the trajectory. Replace with your pose estimator. */
+    "@EXAMPLE_SENSORS@": """\
+/* Stand-in sensor: the robot sits 2 cm off the trajectory. Replace with your pose estimator. */
 static void read_state(double t, double x[6])
 {
     double ref[9];
@@ -541,7 +542,8 @@ EXAMPLE_ESTIMATOR = {
     "@EXAMPLE_SOURCES@": " oa_estimator.c",
     "@EXAMPLE_INCLUDES@": '\n#include "oa_estimator.h"',
     "@EXAMPLE_T@": "@EST_T@ /* s: the period the estimator and the controller were exported for (ep.T) */",
-    "@EXAMPLE_SENSORS@": """/* Stand-in sensors: a robot standing still at X0 (its encoders never move, the pose sensor sees X0 in every
+    "@EXAMPLE_SENSORS@": """\
+/* Stand-in sensors: a robot standing still at X0 (its encoders never move, the pose sensor sees X0 in every
  * frame, the gyro reads 0). Replace with your drivers: the encoders' counts, the newest pose frame with its age
  * in samples (OA_NO_FRAME when none arrived), the IMU's yaw rate. */
 static const double X0[6] = {0.5, 0.0, 0.0, 0.0, 0.0, 0.0};

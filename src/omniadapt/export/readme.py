@@ -34,6 +34,7 @@ def readme(law, fields, state_names, prefix: str, source: str, command: str, ver
                     "(H S)_i a_hat_i, which crosses zero during ordinary tracking: it then returns huge, inf or nan "
                     "voltages, never a clipped value. Check `isfinite(u[i])` before driving motors.\n")
     options = _robust_section(fields, law) if any(f.name == "sigma" for f in fields) else ""
+    est_source = " oa_estimator.c" if estimator is not None else ""
     text = f"""# oa_controller: {law.name} in dependency-free C99
 
 Exported by omniadapt {version}. {source}
@@ -49,7 +50,7 @@ Regenerate (do not edit by hand): `{command}`
 ## Build
 
     cc -std=c99 -O2 -c oa_controller.c                                  # into your firmware
-    cc -std=c99 -O2 example_main.c oa_controller.c{" oa_estimator.c" if estimator is not None else ""} -lm -o example && ./example
+    cc -std=c99 -O2 example_main.c oa_controller.c{est_source} -lm -o example && ./example
 
 ## Use
 
