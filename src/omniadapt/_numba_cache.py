@@ -21,6 +21,7 @@ import ast
 import functools
 import hashlib
 import os
+import threading
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
@@ -61,10 +62,24 @@ def _stat(path: Path) -> tuple[str, int, int]:
     return str(path.resolve()), st.st_mtime_ns, st.st_size
 
 
+# CPython before 3.11.8 / 3.12.1 keeps ast's recursion-depth count per interpreter, not per thread
+# (python/cpython#106905): two threads building ASTs at once can fail with "SystemError: AST constructor
+# recursion depth mismatch". Our parses take turns (a Dask worker's threads, the kept batch threads), and one
+# that still meets another library's parse is retried.
+_PARSE_LOCK = threading.Lock()
+_PARSE_TRIES = 3
+
+
 @functools.cache
 def _parsed(path: str, mtime: int, size: int) -> tuple[ast.Module, bytes]:
     data = Path(path).read_bytes()
-    return ast.parse(data), data
+    with _PARSE_LOCK:
+        for _ in range(_PARSE_TRIES - 1):
+            try:
+                return ast.parse(data), data
+            except SystemError:
+                continue
+        return ast.parse(data), data
 
 
 def _imports(path: Path, root: Path) -> list[tuple[str, str | None, str | None]]:
