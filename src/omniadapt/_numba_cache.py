@@ -21,6 +21,7 @@ import ast
 import functools
 import hashlib
 import os
+import sys
 import threading
 from pathlib import Path
 
@@ -63,23 +64,35 @@ def _stat(path: Path) -> tuple[str, int, int]:
 
 
 # CPython before 3.11.8 / 3.12.1 keeps ast's recursion-depth count per interpreter, not per thread
-# (python/cpython#106905): two threads building ASTs at once can fail with "SystemError: AST constructor
-# recursion depth mismatch". Our parses take turns (a Dask worker's threads, the kept batch threads), and one
-# that still meets another library's parse is retried.
+# (python/cpython#106905). A thread switch in the middle of one thread's AST construction (a garbage collection
+# running a finalizer lets another thread in) can then make either parse fail with "SystemError: AST constructor
+# recursion depth mismatch", as a Dask worker's run did once in CI (not reproduced here since). So our parses take
+# turns, run without a thread switch (a long switch interval for their milliseconds: another thread's parse,
+# e.g. Numba's while it compiles, then finds its count balanced), and one that still meets another is retried.
 _PARSE_LOCK = threading.Lock()
 _PARSE_TRIES = 3
+_NO_SWITCH = 10.0  # [s] the switch interval while we parse
+
+
+def _parse(data: bytes) -> ast.Module:
+    with _PARSE_LOCK:
+        interval = sys.getswitchinterval()
+        sys.setswitchinterval(_NO_SWITCH)
+        try:
+            for _ in range(_PARSE_TRIES - 1):
+                try:
+                    return ast.parse(data)
+                except SystemError:
+                    continue
+            return ast.parse(data)
+        finally:
+            sys.setswitchinterval(interval)
 
 
 @functools.cache
 def _parsed(path: str, mtime: int, size: int) -> tuple[ast.Module, bytes]:
     data = Path(path).read_bytes()
-    with _PARSE_LOCK:
-        for _ in range(_PARSE_TRIES - 1):
-            try:
-                return ast.parse(data), data
-            except SystemError:
-                continue
-        return ast.parse(data), data
+    return _parse(data), data
 
 
 def _imports(path: Path, root: Path) -> list[tuple[str, str | None, str | None]]:
