@@ -95,6 +95,18 @@ def test_encoder_counts_on_a_ramp_are_the_floor_by_hand():
         assert chain.encoder_counts(np.full(3, phi))[0] == want  # the first call zeroes at 0
 
 
+def _steps_integrating_8(run, robot, u, h, fine, phi, w_prev):
+    """``fine`` plant steps of h with u held, and phi advanced by omega = H xi_dot / r of (8), the trapezoid rule
+    on the plant's own states (model.wheel_speeds: independent of the plant's RK4 stages). Returns (phi, omega)."""
+    for _ in range(fine):
+        run.step(u, h)
+        x = run.output()
+        w = wheel_speeds(x[2], x[3:], robot)
+        phi = phi + 0.5 * h * (w + w_prev)
+        w_prev = w
+    return phi, w_prev
+
+
 def test_encoder_counts_reproduce_the_true_wheel_angle_within_one_count():
     # True angle: (8) integrated by the trapezoid rule from the plant's own states on a fine grid (independent of
     # the plant's RK4 stages; its error, ~T^2 |omega''| t / 12 ~ 1e-8 rad, is far below a count of 1.5e-3 rad).
@@ -108,12 +120,7 @@ def test_encoder_counts_reproduce_the_true_wheel_angle_within_one_count():
     angles = [phi_true.copy()]
     for k in range(1, 301):
         u = np.array([3.0 * math.sin(2e-2 * k), -2.0, 1.5 * math.cos(3e-2 * k)])
-        for _ in range(fine):
-            run.step(u, h)
-            x = run.output()
-            w = wheel_speeds(x[2], x[3:], ROBOT)
-            phi_true = phi_true + 0.5 * h * (w + w_prev)
-            w_prev = w
+        phi_true, w_prev = _steps_integrating_8(run, ROBOT, u, h, fine, phi_true, w_prev)
         counts.append(chain.encoder_counts(run.wheel_angles()))
         angles.append(phi_true.copy())
     read = np.array(counts) * (2 * math.pi / cpr)
@@ -387,11 +394,6 @@ def test_the_analytic_plants_wheel_angles_are_8_integrated_on_every_layout(robot
     phi, w_prev = np.zeros(n), wheel_speeds(0.3, np.array([0.2, -0.1, 0.8]), rob)
     for k in range(steps):
         u = np.array([3.0 * math.sin(2e-2 * k + i) for i in range(n)])
-        for _ in range(fine):
-            run.step(u, h)
-            x = run.output()
-            w = wheel_speeds(x[2], x[3:], rob)
-            phi = phi + 0.5 * h * (w + w_prev)
-            w_prev = w
+        phi, w_prev = _steps_integrating_8(run, rob, u, h, fine, phi, w_prev)
     assert np.ptp(phi) > 0.05  # the wheels turned
     np.testing.assert_allclose(run.wheel_angles(), phi, rtol=0, atol=2e-7)
