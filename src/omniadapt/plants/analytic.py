@@ -69,6 +69,8 @@ class _AnalyticRun:
     def __init__(self, plant: AnalyticPlant, x0: np.ndarray) -> None:
         self.plant, self.x = plant, x0
         self.phi: np.ndarray | None = None  # wheel angles, integrated once wheel_angles() has been asked for
+        g = plant.robot.geometry
+        self._rows = None if g.layout is None else g.body_rows()  # a general layout's H(0), read every RK4 step
 
     def output(self) -> np.ndarray:
         return self.x[:6].copy()
@@ -91,7 +93,7 @@ class _AnalyticRun:
         if g.layout is None:
             ang = Y[:, 2:3] + np.asarray(g.alpha)
             return (np.sin(ang) * Y[:, 3:4] - np.cos(ang) * Y[:, 4:5] - g.l * Y[:, 5:6]) / g.r
-        K = g.body_rows()
+        K = self._rows
         c, s = np.cos(Y[:, 2:3]), np.sin(Y[:, 2:3])
         hx, hy = c * K[:, 0] - s * K[:, 1], s * K[:, 0] + c * K[:, 1]
         return (hx * Y[:, 3:4] + hy * Y[:, 4:5] + K[:, 2] * Y[:, 5:6]) / g.r
