@@ -14,9 +14,13 @@ by the factories of :mod:`omniadapt.fast.dispatch`; no compiled file names a par
 
 The contract of the functions a declaration names (all Numba-jitted, ``inline="always"``):
 
-- ``law(C, t, x, xc, ref, u, dxc, diag, w)``: u (3), dxc (n_states) and diag (3 per diagnostic) at the measured
-  state x (6) and the reference ref (9), from the flat parameters C (``encode(controller)``); w is a scratch
-  array of fast.layout.Workspace.SIZE.
+- ``law(C, t, x, xc, ref, u, dxc, diag, w)``: u (N, one voltage per wheel), dxc (n_states) and diag at the
+  measured state x (6) and the reference ref (9), from the flat parameters C (``encode(controller)``). diag holds
+  the diagnostics in ``DIAGNOSTICS`` order, each contiguous: N entries for those in ``wheel_diagnostics``, 3 for
+  the others (``diagnostic_sizes``); it has room for ``diagnostic_capacity(N)``. w is a scratch array of
+  ``workspace_size(N)``. A law declared with ``any_wheels=False`` runs three wheels in the form (9) only (N = 3);
+  one with ``any_wheels=True`` runs any N >= 3 and any layout, reads N from ``u.shape[0]``, and its ``params``
+  takes N.
 - ``project(C, xc)`` (optional): the sampled mode's projection after its Euler step (``project_state``).
 - the lane form, for the SoA kernel (optional): ``lane(B, j, diag, r0, ..., r8)`` writes u, dxc and the
   diagnostics of lane j of a block (fast/soa_layout rows); ``lane_rates(B, nl, robust)`` finishes the rates of
@@ -102,6 +106,11 @@ class LawSpec:
     n_derived, lane_rows : int
         Lane form: how many per-run constants ``derived`` gives (rows RDER..), and how many rows of scratch
         (rows RW..) the lane functions use.
+    any_wheels : bool
+        The law runs N >= 3 wheels of any layout (``params(n_wheels)``), on the plant in rows form; False: three
+        wheels in the form (9) (``params()``). Declarations of either kind form separate families.
+    wheel_diagnostics : tuple of str
+        The diagnostics with one entry per wheel (the others are 3-vectors).
     """
 
     name: str
@@ -118,6 +127,28 @@ class LawSpec:
     robust: str | None = None
     n_derived: int = 0
     lane_rows: int = 0
+    any_wheels: bool = False
+    wheel_diagnostics: tuple[str, ...] = ()
+
+    def layout(self, n_wheels: int) -> Layout:
+        """The parameters' layout for ``n_wheels`` wheels."""
+        return self.params(n_wheels) if self.any_wheels else self.params()
+
+    def diagnostic_sizes(self, names: tuple[str, ...], n_wheels: int) -> tuple[int, ...]:
+        """How many entries each of the diagnostics ``names`` (the class's ``DIAGNOSTICS``) has in diag."""
+        return tuple(n_wheels if name in self.wheel_diagnostics else 3 for name in names)
+
+
+def workspace_size(n_wheels: int) -> int:
+    """The length of the laws' scratch array w for N wheels: the three-wheel laws' slots
+    (fast.layout.Workspace, 64) and 32 per wheel for the N-wheel laws."""
+    return 64 + 32 * n_wheels
+
+
+def diagnostic_capacity(n_wheels: int) -> int:
+    """The length of diag for N wheels: two 3-vectors and six N-vectors (the three-wheel laws write at most six
+    3-vectors, 18 <= 6 + 6 * 3)."""
+    return 6 + 6 * n_wheels
 
 
 @dataclass(frozen=True)

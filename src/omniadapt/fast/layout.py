@@ -8,7 +8,7 @@ names cost nothing at run time. The encoders pack the same layouts, so the two c
 
 from __future__ import annotations
 
-from ..lawspec import Layout, dataclass_slots
+from ..lawspec import Layout, dataclass_slots, workspace_size
 
 __all__ = ["Layout", "Workspace", "dataclass_slots"]
 
@@ -32,6 +32,9 @@ class Workspace:
     A_UPDATE = 61   # the vector Gamma_a multiplies in (30), 3
     SIZE = 64
 
+
+# The N-wheel laws' scratch follows these slots (lawspec.workspace_size, which cannot import this module).
+assert Workspace.SIZE == workspace_size(0), "lawspec.workspace_size must start at Workspace.SIZE"
 
 # The slots as module constants (Numba compiles a module's int globals as constants, not a class's attributes).
 WS_S, WS_PSI, WS_PSI_DOT, WS_SIN, WS_COS, WS_HS, WS_Y, WS_E = (Workspace.S, Workspace.PSI, Workspace.PSI_DOT,
