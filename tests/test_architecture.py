@@ -159,19 +159,17 @@ def test_stop_codes_are_the_kernels_codes():
         assert getattr(kernels, name) == Stop[name].value
 
 
-# Registered kinds that run on the NumPy reference only (kernel=None), each with the reason; any other kind must
-# have its kernel.
-NUMPY_ONLY = {"proposed_n": "the N-wheel law: the compiled kernels hold three wheels (N-wheel laws run on NumPy)"}
-
-
 def test_every_registered_kind_has_its_kernel_and_builder():
+    """Every kind declares a compiled form; one that runs N wheels declares an any-wheel form (its layout takes N),
+    tried after a three-wheel one."""
     for entry in registry.CONTROLLERS.values():
-        if entry.name in NUMPY_ONLY:
-            assert entry.kernel is None
-            continue
-        assert isinstance(entry.kernel, LawSpec)
-        assert isinstance(entry.kernel.params(), Layout)
-        assert callable(dispatch.compiled(entry.kernel, "law")) and callable(dispatch.compiled(entry.kernel, "encode"))
+        assert entry.specs, entry.name
+        for spec in entry.specs:
+            assert isinstance(spec, LawSpec)
+            assert isinstance(spec.layout(3), Layout) and (not spec.any_wheels or spec.layout(5).size
+                                                           > spec.layout(3).size)
+            assert callable(dispatch.compiled(spec, "law")) and callable(dispatch.compiled(spec, "encode"))
+        assert [s.any_wheels for s in entry.specs] in ([False], [True], [False, True]), entry.name
     for entry in registry.REFERENCES.values():
         assert isinstance(entry.kernel, ReferenceSpec)
         assert callable(dispatch.compiled(entry.kernel, "evaluate"))

@@ -24,6 +24,7 @@ from omniadapt import registry
 from omniadapt.campaign.spec import parse_campaign
 from omniadapt.fast import loops
 from omniadapt.fast.registry import controller_kernel, reference_kernel
+from omniadapt.lawspec import workspace_size
 from omniadapt.simulation.actuation import Actuation
 from omniadapt.simulation.backends import numba as numba_backend
 from omniadapt.simulation.batch import serving_kernel, simulate_batch
@@ -116,8 +117,8 @@ def test_a_delay_of_d_samples_reads_the_recorded_state_d_samples_late_to_the_bit
     C, R = kern.encode(ctrl), rkern.encode(REF)
     step = loops.step_for(kern.family)
     ref_eval = loops.reference_eval_for(rkern.family)
-    nc, n_diag = res.xc.shape[1], loops.MAX_DIAG
-    io, work = np.zeros(19 + 2 * nc + n_diag), np.zeros(loops.WS_SIZE)
+    nc = res.xc.shape[1]
+    io, work = np.zeros(loops.step_buffer_size(nc, 3)), np.zeros(workspace_size(3))
     ref = np.empty(9)
     for k, t in enumerate(res.t):
         ref_eval(rkern.index, R, t, ref)

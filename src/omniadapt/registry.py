@@ -18,8 +18,9 @@ from typing import Any
 @dataclass(frozen=True)
 class ControllerEntry:
     """A controller kind: its scenario name, class, scenario keys (name -> "number" | "matrix"), the builder
-    ``build(cls, params, robot)`` used by scenario files, and the declaration of its compiled law
-    (an omniadapt.lawspec.LawSpec; None: NumPy only)."""
+    ``build(cls, params, robot)`` used by scenario files, and the declarations of its compiled law
+    (an omniadapt.lawspec.LawSpec, or a tuple of them tried in order, e.g. a three-wheel form then an any-wheel
+    one; None: NumPy only)."""
 
     name: str
     cls: type
@@ -27,6 +28,11 @@ class ControllerEntry:
     build: Callable[[dict[str, Any], Any], Any]
     kernel: Any
     order: int = 100
+
+    @property
+    def specs(self) -> tuple:
+        """The compiled declarations, in the order they are tried (empty: NumPy only)."""
+        return as_specs(self.kernel)
 
 
 @dataclass(frozen=True)
@@ -37,6 +43,18 @@ class ReferenceEntry:
     name: str
     cls: type
     kernel: Any
+
+    @property
+    def specs(self) -> tuple:
+        """The compiled declaration as a tuple (empty: NumPy only)."""
+        return as_specs(self.kernel)
+
+
+def as_specs(kernel: Any) -> tuple:
+    """A ``kernel=`` argument (a declaration, a tuple of them, or None) as a tuple."""
+    if kernel is None:
+        return ()
+    return tuple(kernel) if isinstance(kernel, tuple) else (kernel,)
 
 
 CONTROLLERS: dict[str, ControllerEntry] = {}

@@ -7,6 +7,7 @@ what the campaign ran. The tables a draw's controllers share are made once per d
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Mapping
@@ -127,11 +128,14 @@ class RunBuilder:
         # Every entry of a drawn resistance is set by the draw or the list's fixed numbers (NaN until then).
         self._drawn_resistance = any(prm.key == "resistance" for prm in campaign.parameters)
         chains = campaign_chains(campaign) == "numpy"
-        # The compiled loops where they serve every run, else the NumPy reference or a plant stepped from Python
-        # ("auto" picks): one backend for all runs, so that a replay asks for what its run had.
-        compiled = compiled_serves(self.base_robot.geometry, analytic=self.plant_spec is None,
+        # Per kind, the compiled loops where they serve every run, else the NumPy reference or a plant stepped
+        # from Python ("auto" picks): one backend for all runs of a kind, so that a replay asks for what its run
+        # had. A kind's any-wheel form serves any layout; its three-wheel form, three wheels in the form (9).
+        serves = functools.partial(compiled_serves, self.base_robot.geometry, analytic=self.plant_spec is None,
                                    wheel_inertia=self._wheel_inertia, motor_circuit=self._circuit, chains=chains)
-        self.backend = "numba" if compiled else "auto"
+        self._backends = {kind: "numba" if specs and (serves() or (any(s.any_wheels for s in specs)
+                                                                     and serves(any_wheels=True))) else "auto"
+                          for kind, specs in ((k, registry.CONTROLLERS[k].specs) for k in campaign.controllers)}
 
     def scenario(self, params: Mapping[str, float], controller: str, seed: int) -> dict:
         """The scenario file (as a dict) of the run of ``controller`` on the draw with values ``params``."""
@@ -143,11 +147,10 @@ class RunBuilder:
         return {k: tables[k] for k in order if k in tables}
 
     def _backend_of(self, controller: str) -> str:
-        """The campaign's backend for one controller kind: a kind without a compiled kernel (the N-wheel law) runs
-        on the NumPy reference ("auto"), so that its replay, which asks for this backend, runs too."""
-        if self.backend == "numba" and registry.CONTROLLERS[controller].kernel is None:
-            return "auto"
-        return self.backend
+        """The campaign's backend for one controller kind: "numba" where its compiled form serves every run,
+        else "auto" (the NumPy reference, or a plant stepped from Python), so that its replay, which asks for this
+        backend, runs too."""
+        return self._backends[controller]
 
     def _controller_table(self, params: Mapping[str, float], controller: str) -> dict:
         ctrl = {"kind": controller, **self.overrides.get(controller, {})}
@@ -225,7 +228,7 @@ class RunBuilder:
             sim["noise_std"] = noise
         if self.seeded:
             sim["seed"] = int(seed)
-        sim["backend"] = self.backend
+        sim["backend"] = None  # its place in the table; scenario() writes the kind's own (_backend_of)
         robot = {**geometry_table(g), **phys}
         mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
         return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import replace_durably
+from ..scenario import parse_robot
 from ..simulation.batch import runs_to_fill, serving_kernel
 from .distributions import CampaignError
 from .executors import ChunkJob, make_executor, series_mode
@@ -84,7 +85,7 @@ def campaign_kernel(campaign: Campaign) -> str:
     n = campaign.normalized
     kernels = [registry.CONTROLLERS[c].kernel for c in campaign.controllers]
     return serving_kernel(kernels, n["simulation"].get("mode", "continuous"), analytic=n.get("plant") is None,
-                          chains=campaign_chains(campaign))
+                          chains=campaign_chains(campaign), geometry=parse_robot(n["robot"]).geometry)
 
 
 def chunk_unit(campaign: Campaign) -> int:

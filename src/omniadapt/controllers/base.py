@@ -219,26 +219,6 @@ def controller_wheels(controller: object) -> int | None:
     return geometry.n_wheels if isinstance(geometry, Geometry) else None
 
 
-def compiled_wheels_refusal(controller: object) -> str:
-    """Why no compiled path (kernels, ControllerStep) runs ``controller``: "" for three wheels (or no geometry),
-    else a sentence saying that N-wheel laws run on the NumPy reference (the C export takes any wheel count).
-
-    Parameters
-    ----------
-    controller : Controller
-        Any controller.
-
-    Returns
-    -------
-    str
-    """
-    n = controller_wheels(controller)
-    if n is None or n == 3:
-        return ""
-    return (f"it is built for {n} wheels, and the compiled kernels and ControllerStep are written for 3; N-wheel "
-            "laws run on the NumPy reference path")
-
-
 #: The slots of what a controller knows of the geometry, at the end of every compiled law's parameters:
 #: r, l and cos/sin of the wheel angles alpha_i (so that one sin and one cos of theta give every angle).
 GEOMETRY_SLOTS = (("r", 1), ("l", 1), ("cos_alpha", 3), ("sin_alpha", 3))

@@ -30,6 +30,7 @@ from numba.core import errors
 from numba.extending import overload
 
 from .. import _numba_cache
+from .kernels import Q_N
 from .wide import inline_into_callers
 
 _SPECS: dict[str, object] = {}  # name -> LawSpec or ReferenceSpec of every family made
@@ -65,7 +66,10 @@ def _stable_repr(spec) -> str:
 
 
 def family(specs, n_states: dict[str, int] | None = None) -> str:
-    """The family literal of ``specs`` (in order), registering them for the overloads below."""
+    """The family literal of ``specs`` (in order), registering them for the overloads below. Its laws all run
+    three wheels in the form (9), or all any wheels (``LawSpec.any_wheels``): that decides the plant of its loops."""
+    if len({getattr(s, "any_wheels", False) for s in specs}) > 1:
+        raise ValueError(f"a family's laws run three wheels or any wheels, not both: {[s.name for s in specs]}")
     digest = hashlib.sha256()
     for spec in specs:
         known = _SPECS.get(spec.name)
@@ -81,6 +85,11 @@ def family(specs, n_states: dict[str, int] | None = None) -> str:
 def members(literal: str) -> list:
     """The declarations of a family (or of a single law's literal ``name#digest``)."""
     return [_SPECS[name] for name in literal.split("#")[0].split(",")]
+
+
+def any_wheels(literal: str) -> bool:
+    """Whether the laws of a family run any number of wheels (on the plant in rows form, kernels.ROWS)."""
+    return bool(getattr(members(literal)[0], "any_wheels", False))
 
 
 def n_states(name: str) -> int:
@@ -276,4 +285,39 @@ def _ref_eval(family, i, R, t, ref):
             ref[k] = 0.0
         chain(i, R, t, ref)
 
+    return impl
+
+
+def rows_form(family):
+    """Whether the laws of ``family`` run on the plant in rows form (kernels.plant_rhs_rows: any N, any layout),
+    not in the form (9) of three wheels (kernels.plant_rhs): a constant of the compiled code, so that the loops'
+    branch between the two folds away (compiled code only)."""
+    raise NotImplementedError("rows_form runs inside compiled code only")
+
+
+@overload(rows_form, prefer_literal=True, inline="always", jit_options=dict(error_model="numpy"))
+def _rows_form(family):
+    if any_wheels(literal(family, "family")):
+        def impl(family):
+            return True
+    else:
+        def impl(family):
+            return False
+    return impl
+
+
+def n_inputs(family, P):
+    """N, the number of wheel voltages of the plant P for ``family``'s laws (compiled code only): the constant 3
+    for a three-wheel family (its loops unroll), P's own count for an any-wheel one."""
+    raise NotImplementedError("n_inputs runs inside compiled code only")
+
+
+@overload(n_inputs, prefer_literal=True, inline="always", jit_options=dict(error_model="numpy"))
+def _n_inputs(family, P):
+    if any_wheels(literal(family, "family")):
+        def impl(family, P):
+            return int(P[Q_N])
+    else:
+        def impl(family, P):
+            return 3
     return impl

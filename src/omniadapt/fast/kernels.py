@@ -37,13 +37,20 @@ P_M, P_J, P_D, P_PHI, P_A, P_B, P_R, P_L, P_ALPHA = (ROBOT[k] for k in ("m", "J"
 P_CA, P_SA, P_CPHI, P_SPHI, P_IR, P_IM, P_IJ = (ROBOT[k] for k in ("cos_alpha", "sin_alpha", "cos_phi", "sin_phi",
                                                                     "inv_r", "inv_m", "inv_J"))
 
+# A robot in rows form (any N >= 3 wheels, any layout; the plant of the N-wheel laws' family): a head of fixed
+# slots, then a (N), b (N) and H(0) (N x 3, row-major) from ROWS.size on, at offsets that follow from N.
+ROWS = Layout(*dataclass_slots(_robot.physics, skip=("I_w", "inductance", "resistance", "a", "b")), ("r", 1),
+              ("cos_phi", 1), ("sin_phi", 1), ("inv_r", 1), ("inv_m", 1), ("inv_J", 1), ("n_wheels", 1))
+Q_M, Q_J, Q_D, Q_CPHI, Q_SPHI, Q_IR, Q_IM, Q_IJ, Q_N = (ROWS[k] for k in ("m", "J", "d", "cos_phi", "sin_phi",
+                                                                         "inv_r", "inv_m", "inv_J", "n_wheels"))
+Q_WHEELS = ROWS.size  # a_1..a_N, b_1..b_N, then the rows of H(0)
+
 # Small helpers are inlined at the Numba IR level: calls between jitted functions that pass many arrays are
 # not free (measured: the split controllers ran 1.8x slower without it). The dispatch on a law
 # (fast/dispatch.law_eval) is not: each call site that inlined it would pay its ~4 s compile again.
 JIT = dict(cache=True, error_model="numpy", inline="always")
 KERNEL = dict(cache=True, error_model="numpy")
 
-MAX_DIAG = 18  # the most diagnostics any controller writes (SF: six 3-vectors)
 
 
 @njit(**JIT)
@@ -81,11 +88,48 @@ def plant_rhs(P, x, u, out):
 
 
 @njit(**JIT)
-def _check(u, x, lim_state, lim_volt):
-    for i in range(3):
+def plant_rhs_rows(P, x, u, out):
+    """plant_rhs for a robot in rows form (ROWS): N wheels whose rows of H are H(0)'s with their first two
+    columns turned by theta (model.kinematics.wheel_matrix), omega = H xi_dot / r (8), tau of (18) per wheel."""
+    th, xd, yd, thd = x[2], x[3], x[4], x[5]
+    n = int(P[Q_N])
+    ir = P[Q_IR]
+    st, ct = math.sin(th), math.cos(th)
+    f1 = 0.0
+    f2 = 0.0
+    f3 = 0.0
+    rows = Q_WHEELS + 2 * n
+    for i in range(n):
+        kx, ky, q = P[rows + 3 * i], P[rows + 3 * i + 1], P[rows + 3 * i + 2]
+        hx = ct * kx - st * ky  # R(theta) k_i
+        hy = st * kx + ct * ky
+        omega = (hx * xd + hy * yd + q * thd) * ir  # (8)
+        tau = P[Q_WHEELS + i] * u[i] - P[Q_WHEELS + n + i] * omega  # (18)
+        f1 += hx * tau
+        f2 += hy * tau
+        f3 += q * tau
+    m, d = P[Q_M], P[Q_D]
+    S = st * P[Q_CPHI] + ct * P[Q_SPHI]  # sin(theta + phi)
+    C = ct * P[Q_CPHI] - st * P[Q_SPHI]
+    md = m * d
+    f1 = f1 * ir + md * C * thd * thd  # -V xi_dot, (17)
+    f2 = f2 * ir + md * S * thd * thd
+    f3 = f3 * ir
+    thdd = (f3 + d * S * f1 - d * C * f2) * P[Q_IJ]
+    out[0] = xd
+    out[1] = yd
+    out[2] = thd
+    out[3] = f1 * P[Q_IM] + d * S * thdd
+    out[4] = f2 * P[Q_IM] - d * C * thdd
+    out[5] = thdd
+
+
+@njit(**JIT)
+def _check(u, nu, x, lim_state, lim_volt):
+    for i in range(nu):
         if not math.isfinite(u[i]):
             return NONFINITE_U
-    for i in range(3):
+    for i in range(nu):
         if abs(u[i]) > lim_volt:
             return BIG_U
     for i in range(6):
@@ -95,6 +139,15 @@ def _check(u, x, lim_state, lim_volt):
 
 
 @njit(**JIT)
-def _saturate(u, u_max, out):
-    for i in range(3):
+def _saturate(u, nu, u_max, out):
+    for i in range(nu):
         out[i] = u[i] if u_max <= 0.0 else min(max(u[i], -u_max), u_max)
+
+
+@njit(**JIT)
+def _peak(u, nu):
+    """max_i |u_i|."""
+    peak = abs(u[0])
+    for i in range(1, nu):
+        peak = max(peak, abs(u[i]))
+    return peak

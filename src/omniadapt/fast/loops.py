@@ -22,34 +22,47 @@ import numpy as np
 from numba import njit
 
 from ..conventions import FILTER_ALPHA_BETA, FILTER_LOWPASS, FILTER_NONE
-from . import threads
-from .dispatch import generic, law_eval, law_project, ref_eval
+from ..lawspec import diagnostic_capacity, workspace_size
+from . import dispatch, threads
+from .dispatch import generic, law_eval, law_project, n_inputs, ref_eval, rows_form
 from .kernels import (
     BAD_STATE,
     BIG_U,
     JIT,
     KERNEL,
-    MAX_DIAG,
     MAX_STEPS,
     NONFINITE_U,
     OK,
     SMALL_STEP,
     _check,
+    _peak,
     _saturate,
     plant_rhs,
+    plant_rhs_rows,
 )
-from .layout import Workspace
-
-WS_SIZE = Workspace.SIZE  # the laws' scratch array (a module constant: Numba compiles it as one)
 
 # Slots of a streaming-metrics accumulator (simulation.metrics.compute_metrics over the recorded rows).
 A_SUMSQ, A_MAXE, A_FINAL = 0, 3, 6        # sum of e_i^2, max |e_i|, max |e_i| in the final window (3 each)
 A_SETTLE, A_PENDING = 9, 10               # settling time so far; 1 while the last row was above the tolerance
 A_ENERGY, A_MAXU, A_TV, A_ROWS = 11, 12, 13, 14
-A_PREV_T, A_PREV_SQ, A_PREV_U = 15, 16, 17  # the previous row: time, ||u||^2, u (3)
-A_LOST = 20                               # first time max|e_i| passed the tracking bound, -1 if never
-A_SAT, A_FIRST_T = 21, 22                 # rows with some |u_i| at u_max; the first row's time
-N_ACC = 24
+A_PREV_T, A_PREV_SQ = 15, 16              # the previous row: time, ||u||^2
+A_LOST = 17                               # first time max|e_i| passed the tracking bound, -1 if never
+A_SAT, A_FIRST_T = 18, 19                 # rows with some |u_i| at u_max; the first row's time
+A_PREV_U = 20                             # the previous row's u (N)
+
+
+def accumulator_size(n_wheels: int) -> int:
+    """The length of a metrics accumulator for N wheel voltages."""
+    return A_PREV_U + n_wheels
+
+
+N_ACC = accumulator_size(3)
+
+# lawspec's sizes of diag and w for N wheels, base + N * per wheel, as module constants for the compiled code.
+DIAG_BASE, DIAG_PER_WHEEL = diagnostic_capacity(0), diagnostic_capacity(1) - diagnostic_capacity(0)
+WS_BASE, WS_PER_WHEEL = workspace_size(0), workspace_size(1) - workspace_size(0)
+assert all(diagnostic_capacity(n) == DIAG_BASE + n * DIAG_PER_WHEEL and workspace_size(n) == WS_BASE + n * WS_PER_WHEEL
+           for n in range(3, 17)), "lawspec's sizes must be affine in N"
 
 # Slots of a velocity filter's state (simulation/filters.py): v_hat (3), its rate (3), 1 once started.
 F_VHAT, F_RATE, F_STARTED = 0, 3, 6
@@ -60,8 +73,8 @@ K_T, K_H, K_STEPS, K_RHS, K_GRID, K_ROWS, K_STARTED, K_PEAK = 0, 1, 2, 3, 4, 5, 
 N_CARRY = 8
 
 
-def new_accumulator() -> np.ndarray:
-    acc = np.zeros(N_ACC)
+def new_accumulator(n_wheels: int = 3) -> np.ndarray:
+    acc = np.zeros(accumulator_size(n_wheels))
     acc[A_LOST] = -1.0
     return acc
 
@@ -88,24 +101,26 @@ class Chains:
     chained: bool
 
 
-def new_chains(sensing, actuation, runs: int | None = None) -> Chains:
+def new_chains(sensing, actuation, runs: int | None = None, n_wheels: int = 3) -> Chains:
     """The loops' chain arguments for a Sensing with only its pure delay on (or None) and an Actuation (or None),
-    their lines zero; ``runs`` m gives each of m runs its own lines (the batch loop)."""
+    their lines zero; ``runs`` m gives each of m runs its own lines (the batch loop); the actuation line holds
+    ``n_wheels`` voltages a sample."""
     d = 0 if sensing is None else sensing.delay_samples
     delay = 0 if actuation is None else actuation.delay_samples
     lead = () if runs is None else (runs,)
     sline = np.zeros(lead + ((d + 1 if d else 0), 6))
-    aline = np.zeros(lead + (delay, 3))
+    aline = np.zeros(lead + (delay, n_wheels))
     if actuation is None:
         return Chains(sline, aline, 0, 0.0, False)
     return Chains(sline, aline, actuation.pwm_levels or 0, float(actuation.deadband), True)
 
 
 @njit(**JIT)
-def _workspace(nc):
-    """Scratch for one loop: measurement, reference, u, saturated u, dxc, diagnostics, controller workspace."""
-    return (np.empty(6), np.empty(9), np.empty(3), np.empty(3), np.empty(max(nc, 1)), np.zeros(MAX_DIAG),
-            np.zeros(WS_SIZE))
+def _workspace(nc, nu):
+    """Scratch for one loop of nu wheels: measurement, reference, u, saturated u, dxc, diagnostics, controller
+    workspace (lawspec's sizes)."""
+    return (np.empty(6), np.empty(9), np.empty(nu), np.empty(nu), np.empty(max(nc, 1)),
+            np.zeros(DIAG_BASE + DIAG_PER_WHEEL * nu), np.zeros(WS_BASE + WS_PER_WHEEL * nu))
 
 
 @njit(**JIT)
@@ -150,14 +165,14 @@ def _delay_measurement(k, line, meas):
 
 
 @njit(**JIT)
-def _actuate(k, u, line, u_max, levels, deadband, out):
+def _actuate(k, u, nu, line, u_max, levels, deadband, out):
     """ActuationRun.__call__ (simulation/actuation.py, operation for operation) at sample k: the voltage applied
-    over [t_k, t_k+1] for the command u (3), into out. ``line`` (delay, 3), carried between calls and zero at the
+    over [t_k, t_k+1] for the command u (nu), into out. ``line`` (delay, nu), carried between calls and zero at the
     start, holds the last ``delay`` commands by slot k % delay: the plant receives u_k-delay, 0 V before the
     first command arrives. Then the saturation (u_max > 0), the PWM levels (levels > 0) and the dead zone
     (deadband > 0)."""
     delay = line.shape[0]
-    for i in range(3):
+    for i in range(nu):
         v = u[i]
         if delay > 0:
             slot = k % delay
@@ -176,9 +191,9 @@ def _actuate(k, u, line, u_max, levels, deadband, out):
 
 
 @njit(**JIT)
-def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound, u_max):
-    """Add one recorded row (time t, true state x, reference, applied voltages u) to the accumulator; u_max > 0
-    counts the rows in saturation."""
+def metrics_add(acc, t, x, ref, u, nu, final_from, settle_tol, track_bound, u_max):
+    """Add one recorded row (time t, true state x, reference, applied voltages u (nu)) to the accumulator;
+    u_max > 0 counts the rows in saturation."""
     first = acc[A_ROWS] == 0.0
     worst = 0.0
     for i in range(3):
@@ -191,7 +206,7 @@ def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound, u_max):
     if first:
         acc[A_SETTLE] = t
         acc[A_FIRST_T] = t
-    if u_max > 0.0 and max(abs(u[0]), max(abs(u[1]), abs(u[2]))) >= u_max:
+    if u_max > 0.0 and _peak(u, nu) >= u_max:
         acc[A_SAT] += 1.0
     if worst >= settle_tol:
         acc[A_PENDING] = 1.0
@@ -201,7 +216,7 @@ def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound, u_max):
     if acc[A_LOST] < 0.0 and not (worst <= track_bound):
         acc[A_LOST] = t
     sq = 0.0
-    for i in range(3):
+    for i in range(nu):
         sq += u[i] * u[i]
         acc[A_MAXU] = max(acc[A_MAXU], abs(u[i]))
         if not first:
@@ -215,19 +230,29 @@ def metrics_add(acc, t, x, ref, u, final_from, settle_tol, track_bound, u_max):
 
 
 @njit(**JIT)
-def _rk4(P, x, u, h, n, k1, k2, k3, k4, tmp):
-    """Classical RK4, n steps of h, with u held (the sampled mode's plant)."""
+def _plant(rows, P, x, u, out):
+    """The plant's right-hand side: in rows form (rows, any N) or in the form (9) of three wheels; ``rows`` is a
+    constant of each compiled loop (dispatch.rows_form), so the branch folds away."""
+    if rows:
+        plant_rhs_rows(P, x, u, out)
+    else:
+        plant_rhs(P, x, u, out)
+
+
+@njit(**JIT)
+def _rk4(rows, P, x, u, h, n, k1, k2, k3, k4, tmp):
+    """Classical RK4, n steps of h, with u held (the sampled mode's plant, in rows form or not: _plant)."""
     for _ in range(n):
-        plant_rhs(P, x, u, k1)
+        _plant(rows, P, x, u, k1)
         for i in range(6):
             tmp[i] = x[i] + 0.5 * h * k1[i]
-        plant_rhs(P, tmp, u, k2)
+        _plant(rows, P, tmp, u, k2)
         for i in range(6):
             tmp[i] = x[i] + 0.5 * h * k2[i]
-        plant_rhs(P, tmp, u, k3)
+        _plant(rows, P, tmp, u, k3)
         for i in range(6):
             tmp[i] = x[i] + h * k3[i]
-        plant_rhs(P, tmp, u, k4)
+        _plant(rows, P, tmp, u, k4)
         for i in range(6):
             x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -244,13 +269,14 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
     zero-length out_t records none); ``acc`` (N_ACC, or length 0) accumulates the metrics of the rows of the
     same rule with ``mstride`` (= stride: the metrics of the recorded rows). u_max <= 0 means no saturation.
     The chains' delays, both carried between calls (see new_chains): ``sline`` (d + 1, 6) the sensing chain's
-    pure delay of d samples ((0, 6): none); ``aline`` (delay, 3), ``levels`` (0: none) and ``deadband`` the
+    pure delay of d samples ((0, 6): none); ``aline`` (delay, N), ``levels`` (0: none) and ``deadband`` the
     actuation chain, on when ``chained`` (else the plant receives the saturated command). With it, the applied
     voltages are what the plant, the metrics and ``out_ua`` (rows like out_u, or length 0) see; the divergence
     checks see the command, as on the NumPy path.
     Returns (rows, code, t_stop)."""
     nc = xc.shape[0]
-    meas, ref, u, us, dxc, diag, w = _workspace(nc)
+    nu = n_inputs(cf, P)
+    meas, ref, u, us, dxc, diag, w = _workspace(nc, nu)
     k1_, k2_, k3_, k4_, tmp = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
     has_noise = noise.shape[0] > 0
     record = out_t.shape[0] > 0
@@ -267,16 +293,16 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
             _delay_measurement(k, sline, meas)
         ref_eval(rf, rkind, R, t, ref)
         law_eval(cf, ckind, C, t, meas, xc, ref, u, dxc, diag, w)
-        code = _check(u, x, lim_state, lim_volt)
+        code = _check(u, nu, x, lim_state, lim_volt)
         if chained:  # every sample, the one that stops included: the delay line advances as on the NumPy path
-            _actuate(k, u, aline, u_max, levels, deadband, us)
+            _actuate(k, u, nu, aline, u_max, levels, deadband, us)
         edge = (k == n or code != OK) and code != NONFINITE_U
         if metrics and (edge or (k % mstride == 0 and code != NONFINITE_U)):
             if not chained:
-                _saturate(u, u_max, us)
-            metrics_add(acc, t, x, ref, us, final_from, settle_tol, track_bound, u_max)
+                _saturate(u, nu, u_max, us)
+            metrics_add(acc, t, x, ref, us, nu, final_from, settle_tol, track_bound, u_max)
             if code == BIG_U:  # the peak voltage records the value that tripped the limit
-                for i in range(3):
+                for i in range(nu):
                     acc[A_MAXU] = max(acc[A_MAXU], abs(u[i]))
         if edge or (k % stride == 0 and code != NONFINITE_U):
             if record:
@@ -285,10 +311,10 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
                     out_x[rows, i] = x[i]
                 for i in range(nc):
                     out_xc[rows, i] = xc[i]
-                for i in range(3):
+                for i in range(nu):
                     out_u[rows, i] = u[i]
                 if record_applied:
-                    for i in range(3):
+                    for i in range(nu):
                         out_ua[rows, i] = us[i]
                 for i in range(out_diag.shape[1]):
                     out_diag[rows, i] = diag[i]
@@ -298,8 +324,8 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
         if k == n:
             break
         if not chained:
-            _saturate(u, u_max, us)
-        _rk4(P, x, us, Ts / sub, sub, k1_, k2_, k3_, k4_, tmp)
+            _saturate(u, nu, u_max, us)
+        _rk4(rows_form(cf), P, x, us, Ts / sub, sub, k1_, k2_, k3_, k4_, tmp)
         for i in range(nc):
             xc[i] += Ts * dxc[i]
         law_project(cf, ckind, C, xc)
@@ -313,7 +339,8 @@ def _sampled_chunk(cf, rf, P, ckind, C, rkind, R, x, xc, k0, k1, n, Ts, stride, 
 
 
 @generic
-def _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
+def _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, z, nc, nu, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag,
+                w):
     """d/dt [x, xc] of the continuous closed loop; returns a status code (nonzero: diverged)."""
     for i in range(6):  # a stage state gone bad is the integration of the plant blowing up; the controller,
         if not (abs(z[i]) <= lim_state):  # evaluated there, would only be blamed for the voltage that follows
@@ -321,11 +348,11 @@ def _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_v
     ref_eval(rf, rkind, R, t, ref)
     xc = z[6:]
     law_eval(cf, ckind, C, t, z, xc, ref, u, dxc, diag, w)
-    code = _check(u, z, lim_state, lim_volt)
+    code = _check(u, nu, z, lim_state, lim_volt)
     if code != OK:
         return code
-    _saturate(u, u_max, us)
-    plant_rhs(P, z, us, out)
+    _saturate(u, nu, u_max, us)
+    _plant(rows_form(cf), P, z, us, out)
     for i in range(nc):
         out[6 + i] = dxc[i]
     return OK
@@ -384,7 +411,8 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
     state is appended as a final row. Returns (code, t_stop); code OK with carry[K_T] < t_final: call again."""
     nz = y.shape[0]
     nc = nz - 6
-    _, ref, u, us, dxc, diag, w = _workspace(nc)
+    nu = n_inputs(cf, P)
+    _, ref, u, us, dxc, diag, w = _workspace(nc, nu)
     K = np.zeros((7, nz))
     y_new = np.empty(nz)
     ytmp = np.empty(nz)
@@ -395,11 +423,11 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
     g, rows = int(carry[K_GRID]), int(carry[K_ROWS])
     if carry[K_STARTED] == 0.0:
         carry[K_STARTED] = 1.0
-        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, y, nc, u_max, lim_state, lim_volt, f, ref, u, us, dxc,
-                           diag, w)
+        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, y, nc, nu, u_max, lim_state, lim_volt, f, ref, u, us,
+                           dxc, diag, w)
         carry[K_RHS] = 1.0
         if code != OK:
-            carry[K_PEAK] = max(abs(u[0]), max(abs(u[1]), abs(u[2])))
+            carry[K_PEAK] = _peak(u, nu)
             return code, t
         out_t[0] = 0.0  # the first grid row is the initial state
         for i in range(nz):
@@ -414,12 +442,12 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
         h0 = min(h0, t_final)
         for i in range(nz):
             ytmp[i] = y[i] + h0 * f[i]
-        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, h0, ytmp, nc, u_max, lim_state, lim_volt, f1, ref, u, us, dxc,
-                           diag, w)
+        code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, h0, ytmp, nc, nu, u_max, lim_state, lim_volt, f1, ref, u,
+                           us, dxc, diag, w)
         n_rhs += 1
         carry[K_RHS], carry[K_ROWS], carry[K_GRID] = n_rhs, rows, g
         if code != OK:
-            carry[K_PEAK] = max(abs(u[0]), max(abs(u[1]), abs(u[2])))
+            carry[K_PEAK] = _peak(u, nu)
             return code, h0
         for i in range(nz):
             err[i] = f1[i] - f[i]
@@ -454,8 +482,8 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
                     for j in range(s):
                         acc += K[j, i] * DP_A[s, j]
                     ytmp[i] = y[i] + h * acc
-                code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t + DP_C[s] * h, ytmp, nc, u_max, lim_state, lim_volt,
-                                   K[s], ref, u, us, dxc, diag, w)
+                code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t + DP_C[s] * h, ytmp, nc, nu, u_max, lim_state,
+                                   lim_volt, K[s], ref, u, us, dxc, diag, w)
                 n_rhs += 1
                 if code != OK:
                     t_stop, failed = t + DP_C[s] * h, True
@@ -467,8 +495,8 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
                 for j in range(6):
                     acc += K[j, i] * DP_B[j]
                 y_new[i] = y[i] + h * acc
-            code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t_new, y_new, nc, u_max, lim_state, lim_volt, K[6], ref,
-                               u, us, dxc, diag, w)
+            code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t_new, y_new, nc, nu, u_max, lim_state, lim_volt, K[6],
+                               ref, u, us, dxc, diag, w)
             n_rhs += 1
             if code != OK:
                 t_stop, failed = t_new, True
@@ -530,7 +558,7 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
             rows = _last_row(t, y, rows, out_t, out_z)
             break
     if code == BIG_U:
-        carry[K_PEAK] = max(abs(u[0]), max(abs(u[1]), abs(u[2])))
+        carry[K_PEAK] = _peak(u, nu)
     carry[K_T], carry[K_H], carry[K_STEPS], carry[K_RHS] = t, h_abs, steps, n_rhs
     carry[K_GRID], carry[K_ROWS] = g, rows
     return code, t_stop
@@ -540,11 +568,12 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
 def _outputs_on_rows(cf, rf, ckind, C, rkind, R, t, z, rows, out_u, out_diag):
     """Controller voltages and diagnostics at recorded rows of the continuous mode (from the true state)."""
     nc = z.shape[1] - 6
-    _, ref, u, _, dxc, diag, w = _workspace(nc)
+    nu = out_u.shape[1]
+    _, ref, u, _, dxc, diag, w = _workspace(nc, nu)
     for k in range(rows):
         ref_eval(rf, rkind, R, t[k], ref)
         law_eval(cf, ckind, C, t[k], z[k, :6], z[k, 6:], ref, u, dxc, diag, w)
-        for i in range(3):
+        for i in range(nu):
             out_u[k, i] = u[i]
         for i in range(out_diag.shape[1]):
             out_diag[k, i] = diag[i]
@@ -594,7 +623,7 @@ def loops_for(cf: str, rf: str) -> SimpleNamespace:
 def _sampled_batch_chunk(one, P_all, ckind, C_all, rkind, R, X, XC, k0, k1, n, Ts, stride, mstride, sub, u_max,
                          noise_all, fkind, fcoef, fstate_all, chains, lim_state, lim_volt, out_t, out_x, out_xc, out_u,
                          out_ua, out_diag, rows, codes, tstop, acc_all, final_from, settle_tol, bounds):
-    """``chains`` is a Chains of per-run lines (sline (m, d + 1, 6), aline (m, delay, 3))."""
+    """``chains`` is a Chains of per-run lines (sline (m, d + 1, 6), aline (m, delay, N))."""
     def run(j):
         if codes[j] != OK:
             return
@@ -626,18 +655,26 @@ def _outputs_on_rows_batch(one, ckind, C_all, rkind, R, T, Z, rows, out_u, out_d
                       T.shape[0])
 
 
+def step_buffer_size(n_states: int, n_wheels: int) -> int:
+    """The length of ControllerStep's buffer [t, x (6), xc (nc), ref (9) | u (N), dxc (nc), diag]."""
+    return 16 + 2 * n_states + n_wheels + diagnostic_capacity(n_wheels)
+
+
 @functools.cache
 def step_for(cf: str):
     """``controller_step_io(ckind, C, io, work)`` for controller family ``cf``: law_eval on one packed buffer
-    io = [t, x (6), xc (nc), ref (9) | u (3), dxc (nc), diag (MAX_DIAG)]; four arguments keep the
+    io = [t, x (6), xc (nc), ref (9) | u (N), dxc (nc), diag] (step_buffer_size) with work of
+    lawspec.workspace_size(N), from which N follows (3 for a three-wheel family); four arguments keep the
     Python-to-Numba call overhead near its floor (ControllerStep.run)."""
     CF = cf
+    THREE = not dispatch.any_wheels(cf)
 
     def controller_step_io(ckind, C, io, work):
-        nc = (io.shape[0] - 19 - MAX_DIAG) // 2
+        nu = 3 if THREE else (work.shape[0] - WS_BASE) // WS_PER_WHEEL
+        nc = (io.shape[0] - 16 - nu - DIAG_BASE - DIAG_PER_WHEEL * nu) // 2
         a = 7 + nc
-        law_eval(CF, ckind, C, io[0], io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc],
-                 io[a + 12 + nc:], work)
+        b = a + 9 + nu
+        law_eval(CF, ckind, C, io[0], io[1:7], io[7:a], io[a:a + 9], io[a + 9:b], io[b:b + nc], io[b + nc:], work)
 
     controller_step_io.__qualname__ = f"controller_step_io_{hashlib.sha256(cf.encode()).hexdigest()[:12]}"
     return njit(cache=True, error_model="numpy")(controller_step_io)

@@ -23,8 +23,9 @@ PACKAGE = "omniadapt."  # declarations whose compiled module is in the package f
 class Kernel:
     """One compiled form: its declaration, the family literal its drivers are made for and its position there
     (what the family's dispatch switches on), the encoder of its flat parameters, the names of the diagnostics
-    it writes (3 each, in order), its state count, and ``refusal(obj) -> str``, why it cannot run an instance of
-    its class ("" when it can; None: it runs them all)."""
+    it writes (in order; ``diagnostic_sizes`` says how many entries each), its class's state count (an any-wheel
+    law's instances set their own), and ``refusal(obj) -> str``, why it cannot run an instance of its class (""
+    when it can; None: it runs them all)."""
 
     spec: object
     family: str
@@ -39,42 +40,54 @@ class Kernel:
         return self.spec.name
 
     @property
+    def any_wheels(self) -> bool:
+        """Whether it runs any number of wheels (on the plant in rows form), not only three in the form (9)."""
+        return bool(self.spec.any_wheels)
+
+    def diagnostic_sizes(self, n_wheels: int) -> tuple[int, ...]:
+        """The entries of each diagnostic in diag, for N wheels."""
+        return self.spec.diagnostic_sizes(self.diagnostics, n_wheels)
+
+    @property
     def lane(self) -> bool:
         """Whether it has a lane form (the SoA kernel runs it)."""
         return getattr(self.spec, "lane", None) is not None
 
 
-def _entries(table: dict) -> list:
-    return [e for e in table.values() if e.kernel is not None]
+def _specs(table: dict) -> list:
+    """(spec, entry) of every declaration in ``table``."""
+    return [(spec, e) for e in table.values() for spec in e.specs]
 
 
 @functools.cache
 def _family_of(names: tuple[str, ...], what: str) -> str:
-    entries = {e.kernel.name: e for e in _entries(registry.CONTROLLERS if what == "controller" else
-                                                  registry.REFERENCES)}
+    entries = {spec.name: (spec, e) for spec, e in _specs(registry.CONTROLLERS if what == "controller" else
+                                                        registry.REFERENCES)}
     specs = []
     for name in names:  # one spec per name (two classes may share one declaration)
-        if entries[name].kernel not in specs:
-            specs.append(entries[name].kernel)
-    states = {s.name: len(entries[s.name].cls.STATE_NAMES) for s in specs} if what == "controller" else None
+        if entries[name][0] not in specs:
+            specs.append(entries[name][0])
+    states = ({s.name: len(entries[s.name][1].cls.STATE_NAMES) for s in specs if not getattr(s, "any_wheels", False)}
+              if what == "controller" else None)
     return dispatch.family(specs, states)
 
 
-_KERNELS: dict = {}  # (what, name, id(entry)) -> Kernel: a batch looks every run's classes up
+_KERNELS: dict = {}  # (what, spec name, id(entry)) -> Kernel: a batch looks every run's classes up
 
 
-def _kernel(entry, what: str) -> Kernel:
-    key = (what, entry.name, id(entry))
+def _kernel(entry, spec, what: str) -> Kernel:
+    key = (what, spec.name, id(entry))
     if key not in _KERNELS:
-        _KERNELS[key] = _make_kernel(entry, what)
+        _KERNELS[key] = _make_kernel(entry, spec, what)
     return _KERNELS[key]
 
 
-def _make_kernel(entry, what: str) -> Kernel:
-    spec = entry.kernel
+def _make_kernel(entry, spec, what: str) -> Kernel:
     table = registry.CONTROLLERS if what == "controller" else registry.REFERENCES
-    if spec.module.startswith(PACKAGE):
-        names = tuple(dict.fromkeys(e.kernel.name for e in _entries(table) if e.kernel.module.startswith(PACKAGE)))
+    if spec.module.startswith(PACKAGE):  # the package's declarations: one family of each wheel kind
+        kind = getattr(spec, "any_wheels", False)
+        names = tuple(dict.fromkeys(s.name for s, _ in _specs(table) if s.module.startswith(PACKAGE)
+                                    and getattr(s, "any_wheels", False) == kind))
     else:
         names = (spec.name,)
     fam = _family_of(names, what)
@@ -91,14 +104,19 @@ def _lookup(entry, obj: object, what: str) -> tuple[Kernel | None, str]:
         parent = next((c.__name__ for c in registered if isinstance(obj, c)), None)
         why = f"a subclass of {parent}, and the fast path is keyed by exact type" if parent else "not registered"
         return None, f"{what} {type(obj).__name__} has no compiled kernel ({why})"
-    if entry.kernel is None:
+    specs = entry.specs
+    if not specs:
         return None, f"{what} {type(obj).__name__} has no compiled kernel"
-    kern = _kernel(entry, what)
-    why = kern.refusal(obj) if kern.refusal is not None else ""
-    why = why or encode.geometry_refusal(getattr(obj, "geometry", None))
-    if why:
-        return None, f"{what} {type(obj).__name__} has no compiled kernel for this instance: {why}"
-    return kern, ""
+    reasons = []
+    for spec in specs:  # the first declaration that accepts the instance runs it
+        kern = _kernel(entry, spec, what)
+        why = kern.refusal(obj) if kern.refusal is not None else ""
+        if not (why or getattr(spec, "any_wheels", False)):
+            why = encode.geometry_refusal(getattr(obj, "geometry", None))
+        if not why:
+            return kern, ""
+        reasons.append(why)
+    return None, f"{what} {type(obj).__name__} has no compiled kernel for this instance: {'; '.join(reasons)}"
 
 
 def controller_kernel(controller: object) -> tuple[Kernel | None, str]:

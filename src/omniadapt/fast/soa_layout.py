@@ -11,15 +11,16 @@ from . import kernels as k
 
 L = 16  # lanes per block: two 512-bit vectors per row; 8 and 32 lanes measured slower on an AVX-512 machine
 
-# The rows a law's lane form may use, sized for the package's declarations with a lane form (a declaration
-# from outside the package that needs more runs on the scalar loops, and soa.unsupported says why).
-_LANE_LAWS = [(e.kernel, e.cls) for e in registry.CONTROLLERS.values()
-              if e.kernel is not None and e.kernel.lane is not None]
+# The rows a law's lane form may use (three wheels in the form (9)), sized for the package's declarations with a
+# lane form (a declaration from outside the package that needs more runs on the scalar loops, and
+# soa.unsupported says why).
+_LANE_LAWS = [(spec, e.cls) for e in registry.CONTROLLERS.values() for spec in e.specs if spec.lane is not None]
 N_P = k.ROBOT.size  # kernels.P_* layout (encode.robot_params)
 N_C = max(spec.params().size for spec, _ in _LANE_LAWS)  # a law's flat parameters (its declaration's layout)
 N_XC = max(len(cls.STATE_NAMES) for _, cls in _LANE_LAWS)  # controller states
 N_DER = max(spec.n_derived for spec, _ in _LANE_LAWS)  # a law's per-run constants
 N_W = max(spec.lane_rows for spec, _ in _LANE_LAWS)  # a law's scratch rows
+N_DIAG = max(3 * len(cls.DIAGNOSTICS) for _, cls in _LANE_LAWS)  # diagnostics, 3 entries each
 RP = 0
 RC = RP + N_P
 RX = RC + N_C  # true state x (6)
@@ -27,8 +28,8 @@ RXC = RX + 6  # controller state (N_XC)
 RMEAS = RXC + N_XC  # measured state (6)
 RU = RMEAS + 6  # commanded voltage (3)
 RDXC = RU + 3  # d/dt xc (N_XC), then the candidate new xc
-RDIAG = RDXC + N_XC  # diagnostics (kernels.MAX_DIAG)
-RW = RDIAG + k.MAX_DIAG  # the law's scratch rows (N_W)
+RDIAG = RDXC + N_XC  # diagnostics (N_DIAG)
+RW = RDIAG + N_DIAG  # the law's scratch rows (N_W)
 RXN = RW + N_W  # RK4: the substep's start state (6)
 RSTG = RXN + 6  # RK4: the stage state (6; entries 2..5 are read)
 RACC = RSTG + 6  # RK4: k1 + 2 k2 + 2 k3 + k4 so far (6)

@@ -7,9 +7,9 @@ from operator import attrgetter
 
 import numpy as np
 
-from .kernels import MAX_DIAG
-from .layout import Workspace
-from .loops import step_for
+from ..controllers.base import controller_wheels
+from ..lawspec import diagnostic_capacity, workspace_size
+from .loops import step_buffer_size, step_for
 from .registry import controller_kernel, controller_params
 
 # The public buffers: each a view into private memory that only this object owns.
@@ -32,7 +32,8 @@ class ControllerStep:
     Convenience use: ``u, dxc = step(t, x, xc, ref9)`` copies its inputs in first (slower, same numbers).
 
     The arrays ``io, x, xc, ref, u, dxc, diag`` are views into one private buffer ``[t, x (6), xc (n_states),
-    ref (9) | u (3), dxc (n_states), diag (18)]``; write into them, they cannot be rebound (``AttributeError``).
+    ref (9) | u (N), dxc (n_states), diag (6 + 6 N)]`` for N wheels; write into them, they cannot be rebound
+    (``AttributeError``).
     The kernel only ever sees the private buffer, the parameters and the scratch array, checked at construction
     and bound to it once (a ``functools.partial``: no attribute holds them, so not even ``object.__setattr__``
     can swap one), so nothing a caller does to the views (rebinding, reshaping, resizing) can make it read
@@ -61,27 +62,30 @@ class ControllerStep:
         kern, C = enc
         C = np.ascontiguousarray(C, dtype=np.float64)
         nc = int(controller.n_states)
-        n_params = kern.spec.params().size
-        if C.shape != (n_params,) or nc != kern.n_states:
+        nu = controller_wheels(controller) if kern.any_wheels else 3
+        n_params = kern.spec.layout(nu).size
+        n_states = nc if kern.any_wheels else kern.n_states  # an any-wheel law's state count follows N
+        if C.shape != (n_params,) or nc != n_states:
             raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape} and n_states "
-                             f"{nc} do not match the kernel's layout ({n_params} parameters, {kern.n_states} states "
+                             f"{nc} do not match the kernel's layout ({n_params} parameters, {n_states} states "
                              "in its declaration)")  # a bug in its encoder, never the user's
-        if 3 * len(kern.diagnostics) > MAX_DIAG:
+        if sum(kern.diagnostic_sizes(nu)) > diagnostic_capacity(nu):
             raise ValueError(f"{type(controller).__name__} has {len(kern.diagnostics)} diagnostics: a compiled law "
-                             f"writes at most {MAX_DIAG // 3}")
+                             f"writes at most {diagnostic_capacity(nu)} entries (lawspec.diagnostic_capacity)")
         x0c = np.array(controller.initial_state(), dtype=np.float64)
         if x0c.shape != (nc,):
             raise ValueError(f"{type(controller).__name__}.initial_state() has shape {x0c.shape}, want ({nc},)")
-        io = np.zeros(19 + MAX_DIAG + 2 * nc)
+        io = np.zeros(step_buffer_size(nc, nu))
         a = 7 + nc
-        views = dict(io=io[:], x=io[1:7], xc=io[7:a], ref=io[a:a + 9], u=io[a + 9:a + 12],
-                     dxc=io[a + 12:a + 12 + nc], diag=io[a + 12 + nc:])
+        b = a + 9 + nu
+        views = dict(io=io[:], x=io[1:7], xc=io[7:a], ref=io[a:a + 9], u=io[a + 9:b], dxc=io[b:b + nc],
+                     diag=io[b + nc:])
         put = object.__setattr__
-        put(self, "_run", partial(step_for(kern.family), kern.index, C, io, np.zeros(Workspace.SIZE)))
+        put(self, "_run", partial(step_for(kern.family), kern.index, C, io, np.zeros(workspace_size(nu))))
         for name, view in views.items():
             put(self, f"_v_{name}", view)
         # __call__'s own views, never handed out: a caller reshaping a public view cannot break it
-        put(self, "_inner", (io[:1], io[1:7], io[7:a], io[a:a + 9], io[a + 9:a + 12], io[a + 12:a + 12 + nc]))
+        put(self, "_inner", (io[:1], io[1:7], io[7:a], io[a:a + 9], io[a + 9:b], io[b:b + nc]))
         put(self, "_n_states", nc)
         x0c.setflags(write=False)
         put(self, "_initial_state", x0c)
@@ -123,9 +127,10 @@ class ControllerStep:
     x = property(attrgetter("_v_x"), doc="Measured state [xi, xi_dot] (6,), input.")
     xc = property(attrgetter("_v_xc"), doc="Controller state (n_states,), input.")
     ref = property(attrgetter("_v_ref"), doc="Reference [xi_d, xi_d_dot, xi_d_ddot] (9,), input.")
-    u = property(attrgetter("_v_u"), doc="Wheel voltages (3,) [V], output.")
+    u = property(attrgetter("_v_u"), doc="Wheel voltages (N,) [V], output.")
     dxc = property(attrgetter("_v_dxc"), doc="d/dt of the controller state (n_states,), output.")
-    diag = property(attrgetter("_v_diag"), doc="Diagnostics (18,): diagnostic_names in order, 3 entries each.")
+    diag = property(attrgetter("_v_diag"), doc="Diagnostics (6 + 6 N,): diagnostic_names in order, each its "
+                    "entries (3, or N for a per-wheel one), then unused zeros.")
     law = property(attrgetter("_law"), doc="The name of the compiled law it runs (its LawSpec's name).")
     n_states = property(attrgetter("_n_states"))
     initial_state = property(attrgetter("_initial_state"), doc="The controller's initial state (read-only).")

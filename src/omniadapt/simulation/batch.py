@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import metric_table
+from .. import metric_table, registry
 from .._checks import describe, positive_scalar, whole_number
 from .._interrupt import checkpoint
 from ..controllers.feasibility import DesignWarning
 from ..fast import loops, soa
+from ..fast.encode import geometry_refusal
 from ..model import Robot
 from .actuation import Actuation
 from .backends import numba as numba_backend
@@ -304,7 +305,7 @@ def simulate_batch(
         budget.refuse(f"keep_results for {n} runs", rows, "output_rows", "keep fewer runs or use a larger output_dt")
     options = {**specs[0].record(), "x0": None, "seed": seed if isinstance(seed, (int, type(None))) else "per run",
                "metrics_dt": metrics_dt}
-    kinds = {p.plan.law.name if p.plan is not None else None for p in prepared}
+    kinds = {(p.plan.law.name, p.plan.n_wheels) if p.plan is not None else None for p in prepared}
     if None in kinds or len(kinds) != 1:
         if kernel in ("soa", "soa_fast"):
             raise ValueError(f"kernel = {kernel!r} needs runs of one controller kind with a compiled kernel on "
@@ -335,13 +336,13 @@ def simulate_batch(
 KERNELS = ("auto", "scalar", "soa", "soa_fast")
 
 
-def serving_kernel(kernels: Sequence[object], mode: str, analytic: bool, chains: str = "") -> str:
+def serving_kernel(kernels: Sequence[object], mode: str, analytic: bool, chains: str = "", geometry=None) -> str:
     """The kernel that serves batches of these controllers by default (``kernel="auto"``), for sizing work
     before any run is prepared (a campaign's chunks).
 
     Parameters
     ----------
-    kernels : sequence of LawSpec or None
+    kernels : sequence of LawSpec, tuple of LawSpec, or None
         The controllers' compiled declarations (``registry.CONTROLLERS[kind].kernel``; None: none).
     mode : str
         "sampled" or "continuous".
@@ -352,16 +353,22 @@ def serving_kernel(kernels: Sequence[object], mode: str, analytic: bool, chains:
         scalar kernel runs (the sensing chain's pure delay, the actuation chain), which the SoA kernel has not;
         "numpy" when a sensing element may run on the NumPy path only (:func:`.simulate.sensing_refusal`).
 
+    geometry : Geometry, optional
+        The robots' geometry: a three-wheel form of a law serves three wheels in the form (9) only, an any-wheel
+        form (``LawSpec.any_wheels``) every layout. None: three wheels in the form (9).
+
     Returns
     -------
     str
-        "simulate" (a plant stepped from Python, a controller without a compiled form, or a sensing element of
-        the NumPy path: one :func:`simulate` call after another), "soa" (sampled runs whose laws all have a lane
-        form, without chains), else "scalar".
+        "simulate" (a plant stepped from Python, a controller without a compiled form for these wheels, or a
+        sensing element of the NumPy path: one :func:`simulate` call after another), "soa" (sampled runs whose laws
+        all have a lane form, without chains), else "scalar".
     """
-    if not analytic or any(spec is None for spec in kernels) or chains == "numpy":
+    three = geometry is None or not geometry_refusal(geometry)
+    serving = [next((s for s in registry.as_specs(k) if three or s.any_wheels), None) for k in kernels]
+    if not analytic or any(spec is None for spec in serving) or chains == "numpy":
         return "simulate"
-    if mode == "sampled" and not chains and all(getattr(spec, "lane", None) is not None for spec in kernels):
+    if mode == "sampled" and not chains and all(getattr(spec, "lane", None) is not None for spec in serving):
         return "soa"
     return "scalar"
 
@@ -474,16 +481,17 @@ def _sampled_chunk(idx, prepared, controllers, reference, specs, seeds, keep, me
     nc = XC.shape[1]
     cap = n // stride + 3 if keep else 0
     T, XR = np.zeros((m, cap)), np.zeros((m, cap, 6))
-    XCR, U, D = np.zeros((m, cap, nc)), np.zeros((m, cap, 3)), np.zeros((m, cap, fp0.n_diag))
+    nu = fp0.n_wheels
+    XCR, U, D = np.zeros((m, cap, nc)), np.zeros((m, cap, nu)), np.zeros((m, cap, fp0.n_diag))
     rows, codes, tstop = np.zeros(m, np.int64), np.zeros(m, np.int64), np.zeros(m)
-    acc = np.array([loops.new_accumulator() for _ in idx])
+    acc = np.array([loops.new_accumulator(nu) for _ in idx])
     bounds = _bounds(idx, specs, reference)
     rngs = [np.random.default_rng(seeds[j]) if spec.noise is not None else None for j in idx]
     u_lim = numba_backend.u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros((m, loops.N_FILTER))
-    chains = loops.new_chains(spec.sensing, spec.actuation, m)
-    UA = np.zeros((m, cap if chains.chained else 0, 3))
+    chains = loops.new_chains(spec.sensing, spec.actuation, m, nu)
+    UA = np.zeros((m, cap if chains.chained else 0, nu))
     for k0 in range(0, n + 1, numba_backend.CHUNK):
         k1 = min(n + 1, k0 + numba_backend.CHUNK)
         noise = (np.stack([draw_noise(spec.noise, r, k1 - k0) for r in rngs]) if spec.noise is not None
@@ -561,7 +569,7 @@ def _continuous_chunk(idx, prepared, controllers, reference, specs, seeds, keep)
         if np.all((codes != Stop.OK) | (CARRY[:, loops.K_T] >= spec.t_final)):
             break
     rows = CARRY[:, loops.K_ROWS].astype(np.int64)
-    U, D = np.zeros((m, T.shape[1], 3)), np.zeros((m, T.shape[1], fp0.n_diag))
+    U, D = np.zeros((m, T.shape[1], fp0.n_wheels)), np.zeros((m, T.shape[1], fp0.n_diag))
     fp0.loops.outputs_on_rows_batch(fp0.ckind, C, fp0.rkind, fp0.R, T, Z, rows, U, D)
     out = []
     for i, j in enumerate(idx):

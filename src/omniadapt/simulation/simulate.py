@@ -229,7 +229,8 @@ def sensing_refusal(sensing) -> str:
             "compiled loops have the pure delay, delay_samples, alone)")
 
 
-def compiled_serves(geometry, *, analytic: bool, wheel_inertia: bool, motor_circuit: bool, chains: bool) -> bool:
+def compiled_serves(geometry, *, analytic: bool, wheel_inertia: bool, motor_circuit: bool, chains: bool,
+                    any_wheels: bool = False) -> bool:
     """Whether the compiled loops can run every run of a kind, answered before any run is built (a campaign picks
     one backend for all of its runs): what :func:`prepare` finds for each of them, from what the runs may hold.
 
@@ -247,12 +248,15 @@ def compiled_serves(geometry, *, analytic: bool, wheel_inertia: bool, motor_circ
         Whether a run may have a sensing element other than the pure measurement delay (encoders, a pose sensor,
         an IMU, an estimator: :func:`sensing_refusal`); the compiled loops have the pure delay and the whole
         actuation chain, so neither counts here.
+    any_wheels : bool
+        Whether the kind has a compiled form for any wheels and layout (``LawSpec.any_wheels``); else its compiled
+        form holds three wheels in the form (9).
 
     Returns
     -------
     bool
     """
-    if not analytic or motor_circuit or chains or geometry_refusal(geometry):  # three wheels in the form (9)
+    if not analytic or motor_circuit or chains or (not any_wheels and geometry_refusal(geometry)):
         return False
     return not (wheel_inertia and not balanced_wheels(geometry))
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._interrupt import checkpoint
+from ...controllers.base import controller_wheels
 from ...fast import loops
 from ...fast.encode import compiled_plant_refusal, robot_params
 from ...fast.registry import Kernel, controller_kernel, reference_kernel
@@ -25,13 +26,14 @@ STEPS_PER_CALL = 2_000  # accepted Dormand-Prince steps per compiled call
 
 @dataclass(frozen=True)
 class FastPlan:
-    """Encoded robot, controller and reference, ready for the loops made for their families."""
+    """Encoded robot, controller and reference, ready for the loops made for their families, for N wheels."""
 
     P: np.ndarray
     law: Kernel
     C: np.ndarray
     ref: Kernel
     R: np.ndarray
+    n_wheels: int = 3
 
     @property
     def ckind(self) -> int:
@@ -52,11 +54,19 @@ class FastPlan:
         return loops.loops_for(self.law.family, self.ref.family)
 
     @property
+    def diagnostic_sizes(self) -> tuple[int, ...]:
+        return self.law.diagnostic_sizes(self.n_wheels)
+
+    @property
     def n_diag(self) -> int:
-        return 3 * len(self.diagnostics)
+        return sum(self.diagnostic_sizes)
 
     def diag_dict(self, D: np.ndarray) -> dict[str, np.ndarray]:
-        return {name: D[:, 3 * i:3 * i + 3] for i, name in enumerate(self.diagnostics)}
+        out, at = {}, 0
+        for name, size in zip(self.diagnostics, self.diagnostic_sizes, strict=True):
+            out[name] = D[:, at:at + size]
+            at += size
+        return out
 
 
 def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
@@ -67,19 +77,24 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
     object met before: a batch's runs often share one controller and always share the reference."""
     if type(plant) is not AnalyticPlant:
         return None, f"plant {type(plant).__name__} has no compiled loop (only the analytic plant has)"
-    why = compiled_plant_refusal(plant.robot)
-    if why:
-        return None, f"the compiled plant cannot run this robot: {why}"
     if mode == "continuous" and method != "RK45":
         return None, f"method {method!r}: the compiled continuous loop is Dormand-Prince 5(4) (RK45) only"
     ckern, why = controller_kernel(controller)
     if ckern is None:
         return None, why
+    rows = ckern.any_wheels  # an any-wheel law's loops step the plant in rows form
+    why = compiled_plant_refusal(plant.robot, rows)
+    if why:
+        return None, f"the compiled plant cannot run this robot: {why}"
+    n = plant.robot.n_wheels
+    if controller_wheels(controller) not in (None, n):
+        return None, f"the controller drives {controller_wheels(controller)} wheels and the robot has {n}"
     rkern, why = reference_kernel(reference)
     if rkern is None:
         return None, why
-    return FastPlan(P=_encoded(robot_params, plant.robot, memo), law=ckern, C=_encoded(ckern.encode, controller, memo),
-                    ref=rkern, R=_encoded(rkern.encode, reference, memo)), ""
+    P = _encoded(lambda robot: robot_params(robot, rows), plant.robot, memo, ("rows", rows))
+    return FastPlan(P=P, law=ckern, C=_encoded(ckern.encode, controller, memo), ref=rkern,
+                    R=_encoded(rkern.encode, reference, memo), n_wheels=n), ""
 
 
 def u_limit(u_max: float | None) -> float:
@@ -87,10 +102,10 @@ def u_limit(u_max: float | None) -> float:
     return -1.0 if u_max is None else float(u_max)
 
 
-def _encoded(encode, obj, memo: dict | None) -> np.ndarray:
+def _encoded(encode, obj, memo: dict | None, form: object = None) -> np.ndarray:
     if memo is None:
         return encode(obj)
-    key = id(obj)  # the objects outlive the memo (the caller holds them), so an id is not reused meanwhile
+    key = (id(obj), form)  # the objects outlive the memo (the caller holds them), so an id is not reused meanwhile
     if key not in memo:
         memo[key] = encode(obj)
     return memo[key]
@@ -101,12 +116,12 @@ def run_sampled(fp: FastPlan, plant, controller, spec: RunSpec, rng) -> RawRun:
     n_rows = n // stride + 3  # strided rows, the last sample, a divergence row
     x, xc = spec.x0.copy(), controller.initial_state().astype(float)
     T, X = np.zeros(n_rows), np.zeros((n_rows, 6))
-    XC, U, D = np.zeros((n_rows, len(xc))), np.zeros((n_rows, 3)), np.zeros((n_rows, fp.n_diag))
+    XC, U, D = np.zeros((n_rows, len(xc))), np.zeros((n_rows, fp.n_wheels)), np.zeros((n_rows, fp.n_diag))
     u_lim = u_limit(spec.u_max)
     fkind, fcoef = loops.filter_args(spec.velocity_filter, Ts)
     fstate = np.zeros(loops.N_FILTER)
-    chains = loops.new_chains(spec.sensing, spec.actuation)
-    UA = np.zeros((n_rows if chains.chained else 0, 3))  # the applied voltages, with an actuation chain
+    chains = loops.new_chains(spec.sensing, spec.actuation, n_wheels=fp.n_wheels)
+    UA = np.zeros((n_rows if chains.chained else 0, fp.n_wheels))  # the applied voltages, with an actuation chain
     rows, code, t_stop = 0, Stop.OK, None
     for k0 in range(0, n + 1, CHUNK):
         checkpoint()
@@ -144,7 +159,7 @@ def run_continuous(fp: FastPlan, plant, controller, spec: RunSpec) -> RawRun:
         if code != Stop.OK or carry[loops.K_T] >= spec.t_final:
             break
     rows = int(carry[loops.K_ROWS])
-    U, D = np.zeros((rows, 3)), np.zeros((rows, fp.n_diag))
+    U, D = np.zeros((rows, fp.n_wheels)), np.zeros((rows, fp.n_diag))
     fp.loops.outputs_on_rows(fp.ckind, fp.C, fp.rkind, fp.R, T[:rows], Z[:rows], rows, U, D)
     stop = Stop(code)
     stats = {"rhs_evaluations": int(carry[loops.K_RHS]), "steps": int(carry[loops.K_STEPS])}
