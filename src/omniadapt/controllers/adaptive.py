@@ -14,7 +14,7 @@ from .._checks import finite_scalar, float_array
 from ..lawspec import LawSpec, Layout, dataclass_slots
 from ..model import Geometry
 from . import robust
-from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, require_geometry, tracking
+from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, body_rows_slot, require_geometry, tracking
 from .gains import AdaptiveGains, theta_size
 
 
@@ -293,3 +293,33 @@ def adaptive_law_spec(name: str) -> LawSpec:
     return LawSpec(name, "omniadapt.controllers.adaptive_kernels", law=name, encode="encode", params=adaptive_layout,
                    project="project", lane=f"{name}_lane", lane_rates="rates_lane", lane_project="project_lane",
                    derived="derived", robust="robust", n_derived=4, lane_rows=8)
+
+
+@functools.cache
+def adaptive_layout_n(n_wheels: int) -> Layout:
+    """The flat parameters of the N-wheel compiled forms of SingularityFreeN and CertaintyEquivalenceAdaptive
+    (controllers/n_wheel_kernels.py): a head of fixed size (the scalar gains, the options' scalars, a_min, r), then
+    the N-sized slots in this order, K = 4 + N: Gamma_a (N x N), Gamma_theta (K x K), theta_hat0 (K), a_hat0 (N),
+    theta_bounds (2 K: lower then upper, -inf/+inf when absent), a_bounds (2 N, likewise) and H(0) (N x 3).
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    Layout
+    """
+    n, k = int(n_wheels), theta_size(n_wheels)
+    return Layout(("Lam", 9), ("k_s", 1), ("delta", 1), ("lam0", 1), ("eps", 1), ("deadzone", 1), ("sigma", 1),
+                  ("a_min", 1), ("r", 1), ("Gamma_a", n * n), ("Gamma_theta", k * k), ("theta_hat0", k),
+                  ("a_hat0", n), ("theta_bounds", 2 * k), ("a_bounds", 2 * n), body_rows_slot(n))
+
+
+def adaptive_law_spec_n(name: str, wheel_diagnostics: tuple[str, ...]) -> LawSpec:
+    """The declaration of the N-wheel compiled form ``name`` (controllers/n_wheel_kernels.py) of SingularityFreeN or
+    CertaintyEquivalenceAdaptive: the two share the layout, the encoder, the projection and the robust options."""
+    return LawSpec(name, "omniadapt.controllers.n_wheel_kernels", law=name, encode="encode_adaptive_n",
+                   params=adaptive_layout_n, project="project_adaptive_n", any_wheels=True,
+                   wheel_diagnostics=wheel_diagnostics)

@@ -253,3 +253,20 @@ def geometry_values(geometry: Geometry) -> dict:
 def _geometry_values(g: Geometry) -> tuple:
     al = np.asarray(g.alpha)
     return ("r", g.r), ("l", g.l), ("cos_alpha", tuple(np.cos(al).tolist())), ("sin_alpha", tuple(np.sin(al).tolist()))
+
+
+def body_rows_slot(n_wheels: int) -> tuple[str, int]:
+    """The geometry slot of the N-wheel laws' parameters (their head holds r): H(0) = ``Geometry.body_rows()``,
+    N x 3 row-major. Row i of H(theta) is [c kx_i - s ky_i, s kx_i + c ky_i, q_i] with (kx_i, ky_i, q_i) row i of
+    H(0) (``model.kinematics.wheel_matrix``), so one sin and one cos of theta serve the form (9) and any layout.
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    tuple of (str, int)
+    """
+    return ("H0", 3 * int(n_wheels))

@@ -9,11 +9,20 @@ import numpy as np
 
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, adaptive_law_spec, build_adaptive, floor_projection
+from .adaptive import (
+    ADAPTIVE_KEYS,
+    AdaptiveLaw,
+    adaptive_law_spec,
+    adaptive_law_spec_n,
+    build_adaptive,
+    floor_projection,
+)
 from .base import Reference
 
 #: Its compiled form: controllers/adaptive_kernels.py, certainty_equivalence and certainty_equivalence_lane.
 LAW = adaptive_law_spec("certainty_equivalence")
+#: ... and for N wheels and any layout: controllers/n_wheel_kernels.py, certainty_equivalence_n (scalar form only).
+LAW_N = adaptive_law_spec_n("certainty_equivalence_n", ("HS",))
 
 
 @register_controller("certainty_equivalence", keys={**ADAPTIVE_KEYS, "a_min": "number"},

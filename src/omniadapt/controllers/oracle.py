@@ -13,7 +13,7 @@ from ..lawspec import LawSpec, Layout
 from ..model import Robot, balanced_wheels, parameter_vector, wheel_inertia_column
 from ..model.kinematics import wheel_matrix_inverse
 from ..registry import register_controller
-from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, require_geometry, tracking
+from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, body_rows_slot, require_geometry, tracking
 
 
 def _build(cls, params: dict, robot: Robot):
@@ -30,6 +30,29 @@ def oracle_layout() -> Layout:
 #: Its compiled form: controllers/oracle_kernels.py.
 LAW = LawSpec("oracle", "omniadapt.controllers.oracle_kernels", law="oracle", encode="encode", params=oracle_layout,
               refusal="refusal", lane="oracle_lane", derived="derived", n_derived=4)
+
+
+def oracle_layout_n(n_wheels: int) -> Layout:
+    """The flat parameters of the N-wheel compiled oracle: Lam, k_s and r, then the 4 + N parameters theta of
+    (23) (I_w folded in, balanced wheels), the N motor constants a and H(0) (N x 3) of the true robot.
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    Layout
+    """
+    n = int(n_wheels)
+    return Layout(("Lam", 9), ("k_s", 1), ("r", 1), ("theta", 4 + n), ("a", n), body_rows_slot(n))
+
+
+#: ... and for N wheels and any layout: controllers/n_wheel_kernels.py, oracle_n (scalar form only).
+LAW_N = LawSpec("oracle_n", "omniadapt.controllers.n_wheel_kernels", law="oracle_n", encode="encode_oracle_n",
+                params=oracle_layout_n, refusal="refusal_oracle_n", any_wheels=True,
+                wheel_diagnostics=("HS",))
 
 
 @register_controller("oracle", keys={"Lam": "matrix", "k_s": "number"}, build=_build, kernel=LAW, order=3)

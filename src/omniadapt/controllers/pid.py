@@ -12,7 +12,7 @@ from ..lawspec import LawSpec, Layout
 from ..model import Geometry
 from ..model.kinematics import wheel_matrix
 from ..registry import register_controller
-from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, require_geometry
+from .base import GEOMETRY_SLOTS, ControllerViews, Reference, Signals, body_rows_slot, require_geometry
 
 _KEYS = {"K_pose": "matrix", "kp": "number", "ki": "number", "kd": "number", "tau_d": "number",
          "u_limit": "number", "k_aw": "number"}
@@ -52,6 +52,27 @@ def pid_layout() -> Layout:
 
 #: Its compiled form: controllers/pid_kernels.py (scalar form only: the SoA kernel does not run it).
 LAW = LawSpec("pid", "omniadapt.controllers.pid_kernels", law="pid", encode="encode", params=pid_layout)
+
+
+def pid_layout_n(n_wheels: int) -> Layout:
+    """The flat parameters of the N-wheel compiled PID: its fields and r, then H(0) (N x 3).
+
+    Parameters
+    ----------
+    n_wheels : int
+        The number of wheels N.
+
+    Returns
+    -------
+    Layout
+    """
+    return Layout(("K_pose", 3), ("kp", 1), ("ki", 1), ("kd", 1), ("tau_d", 1), ("u_limit", 1), ("k_aw", 1), ("r", 1),
+                  body_rows_slot(n_wheels))
+
+
+#: ... and for N wheels and any layout: controllers/n_wheel_kernels.py, pid_n.
+LAW_N = LawSpec("pid_n", "omniadapt.controllers.n_wheel_kernels", law="pid_n", encode="encode_pid_n",
+                params=pid_layout_n, any_wheels=True, wheel_diagnostics=("omega_c", "e_w", "u_pid"))
 
 
 @register_controller("pid", keys=_KEYS, build=_build, kernel=LAW, order=4)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..registry import register_controller
-from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, build_adaptive, floor_projection
+from .adaptive import ADAPTIVE_KEYS, AdaptiveLaw, adaptive_law_spec_n, build_adaptive, floor_projection
 from .base import Reference
 from .switching import rho, rho_over_x
 
@@ -37,6 +37,10 @@ def power_shares(HS: np.ndarray, power: float) -> np.ndarray:
     q2 = HS * HS
     total = float(q2.sum())
     return q2 * (power / total) if total > 0.0 else np.zeros_like(HS)
+
+
+#: Its compiled form for N wheels: controllers/n_wheel_kernels.py, singularity_free_n (scalar form only).
+LAW_N = adaptive_law_spec_n("singularity_free_n", ("HS", "share", "rho_bar", "u_a", "u_r"))
 
 
 @register_controller("proposed_n", keys={**ADAPTIVE_KEYS, "a_min": "number"}, build=build_adaptive, order=5)
