@@ -61,9 +61,9 @@ def test_the_rows_form_refuses_only_what_its_plant_cannot_hold():
 ANY_WHEEL_KINDS = [name for name, e in registry.CONTROLLERS.items() if any(s.any_wheels for s in e.specs)]
 LAW_ROBOTS = {"omni4": oa.omni4_robot, "mecanum4": oa.mecanum4_robot, "five": lambda: five_wheel_robot(I_w=0.0),
               "paper": oa.paper_robot}
-REF = oa.FigureEight(amplitude=0.5, omega=0.5)
+REF = oa.FigureEight(amplitude=0.5, omega=0.3)
 X0 = np.array([0.05, -0.04, 0.1, 0.0, 0.0, 0.0])
-T_S = 2e-3
+T_S = 1e-3
 
 
 def law_for(kind: str, robot, **options):

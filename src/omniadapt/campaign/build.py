@@ -228,7 +228,7 @@ class RunBuilder:
             sim["noise_std"] = noise
         if self.seeded:
             sim["seed"] = int(seed)
-        sim["backend"] = None  # its place in the table; scenario() writes the kind's own (_backend_of)
+        sim["backend"] = "auto"  # its place in the table: scenario() and build() take the kind's own (_backend_of)
         robot = {**geometry_table(g), **phys}
         mjcf = plant is not None and plant["kind"] == "mjcf"  # the model file is the robot: no [robot] table
         return {**({} if mjcf else {"robot": robot}), **({"plant": plant} if plant is not None else {}),

@@ -26,7 +26,7 @@ LAW_N = adaptive_law_spec_n("certainty_equivalence_n", ("HS",))
 
 
 @register_controller("certainty_equivalence", keys={**ADAPTIVE_KEYS, "a_min": "number"},
-                     build=build_adaptive, kernel=LAW, order=2)
+                     build=build_adaptive, kernel=(LAW, LAW_N), order=2)
 @dataclass(frozen=True)
 class CertaintyEquivalenceAdaptive(AdaptiveLaw):
     """(1/r) H^T I_a_hat u = -(k_s S + Y theta_hat), i.e. u = -r I_a_hat^-1 (H^T)^+ w.

@@ -55,7 +55,8 @@ LAW_N = LawSpec("oracle_n", "omniadapt.controllers.n_wheel_kernels", law="oracle
                 wheel_diagnostics=("HS",))
 
 
-@register_controller("oracle", keys={"Lam": "matrix", "k_s": "number"}, build=_build, kernel=LAW, order=3)
+@register_controller("oracle", keys={"Lam": "matrix", "k_s": "number"}, build=_build, kernel=(LAW, LAW_N),
+                     order=3)
 @dataclass(frozen=True, eq=False)
 class ComputedTorqueOracle(ControllerViews):
     """u = -r I_a^-1 H^-T (k_s S + Y theta) with the true theta and a, so that in closed loop (23) becomes

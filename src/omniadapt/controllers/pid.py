@@ -75,7 +75,7 @@ LAW_N = LawSpec("pid_n", "omniadapt.controllers.n_wheel_kernels", law="pid_n", e
                 params=pid_layout_n, any_wheels=True, wheel_diagnostics=("omega_c", "e_w", "u_pid"))
 
 
-@register_controller("pid", keys=_KEYS, build=_build, kernel=LAW, order=4)
+@register_controller("pid", keys=_KEYS, build=_build, kernel=(LAW, LAW_N), order=4)
 @dataclass(frozen=True)
 class InverseKinematicsPID(ControllerViews):
     """Kinematic outer loop, PID inner loops, no dynamic model.

@@ -43,7 +43,8 @@ def power_shares(HS: np.ndarray, power: float) -> np.ndarray:
 LAW_N = adaptive_law_spec_n("singularity_free_n", ("HS", "share", "rho_bar", "u_a", "u_r"))
 
 
-@register_controller("proposed_n", keys={**ADAPTIVE_KEYS, "a_min": "number"}, build=build_adaptive, order=5)
+@register_controller("proposed_n", keys={**ADAPTIVE_KEYS, "a_min": "number"}, build=build_adaptive,
+                     kernel=LAW_N, order=5)
 @dataclass(frozen=True)
 class SingularityFreeN(AdaptiveLaw):
     """u = u_a + u_r for N >= 3 wheels, the update laws of docs/n-wheel.md, and a floor a_min on a_hat.

@@ -14,7 +14,7 @@ from .registry import controller_kernel, controller_params
 
 # The public buffers: each a view into private memory that only this object owns.
 _BUFFERS = ("io", "x", "xc", "ref", "u", "dxc", "diag")
-_FIXED = ("law", "C", "n_states", "initial_state", "diagnostic_names", "work")
+_FIXED = ("law", "C", "n_states", "initial_state", "diagnostic_names", "diagnostic_sizes", "work")
 
 
 class ControllerStep:
@@ -52,7 +52,7 @@ class ControllerStep:
         If it has none.
     """
 
-    __slots__ = ("_run", "_n_states", "_initial_state", "_diagnostic_names", "_inner", "_law",
+    __slots__ = ("_run", "_n_states", "_initial_state", "_diagnostic_names", "_diagnostic_sizes", "_inner", "_law",
                  *(f"_v_{name}" for name in _BUFFERS))
 
     def __init__(self, controller) -> None:
@@ -90,6 +90,7 @@ class ControllerStep:
         x0c.setflags(write=False)
         put(self, "_initial_state", x0c)
         put(self, "_diagnostic_names", kern.diagnostics)
+        put(self, "_diagnostic_sizes", kern.diagnostic_sizes(nu))
         put(self, "_law", kern.name)
 
     def run(self) -> None:
@@ -135,6 +136,7 @@ class ControllerStep:
     n_states = property(attrgetter("_n_states"))
     initial_state = property(attrgetter("_initial_state"), doc="The controller's initial state (read-only).")
     diagnostic_names = property(attrgetter("_diagnostic_names"))
+    diagnostic_sizes = property(attrgetter("_diagnostic_sizes"), doc="Entries of each diagnostic in diag (3, or N).")
 
     @property
     def C(self) -> np.ndarray:

@@ -48,7 +48,7 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
     limits, Ts, n, stride = spec.limits, spec.sample_time, spec.n_samples, spec.stride
     run = plant.start(spec.x0)
     xc = controller.initial_state().astype(float)
-    n_d = len(type(controller).DIAGNOSTICS)
+    n_d = sum(step.diagnostic_sizes)
     io_t, io_x, io_xc, io_ref, io_u, io_dxc, io_diag = step.io[:1], step.x, step.xc, step.ref, step.u, step.dxc, \
         step.diag
     rows_t, rows_x, rows_xc, rows_u, rows_d = [], [], [], [], []
@@ -90,7 +90,7 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
             rows_x.append(x)
             rows_xc.append(xc.copy())
             rows_u.append(u)
-            rows_d.append(io_diag[:3 * n_d].copy())
+            rows_d.append(io_diag[:n_d].copy())
             if drive is not None:
                 rows_ua.append(u_applied)
         if reason is not Stop.OK:
@@ -105,6 +105,8 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
         if not (np.max(np.abs(run.output())) <= limits.state and math.isfinite(float(xc.sum()))):
             stop, t_stop = Stop.BAD_STATE, t + Ts
             break
-    D = np.array(rows_d).reshape(len(rows_t), 3 * n_d)
-    diag = {key: D[:, 3 * i:3 * i + 3] for i, key in enumerate(type(controller).DIAGNOSTICS)}
+    D = np.array(rows_d).reshape(len(rows_t), n_d)
+    ends = np.cumsum(step.diagnostic_sizes)
+    diag = {key: D[:, end - size:end] for key, size, end in zip(step.diagnostic_names, step.diagnostic_sizes, ends,
+                                                                strict=True)}
     return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak, rows_ua)
