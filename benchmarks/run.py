@@ -840,6 +840,54 @@ def dask_lines(sc: dict, writer: dict[int, float]) -> list[str]:
     return lines
 
 
+FOUR_WHEEL_T = 12.0  # the four-wheel campaigns' horizon [s], sampled at 500 Hz
+STEP_CALLS = 20_000  # ControllerStep.run() calls per repeat
+ZERO_REF = (np.zeros(3), np.zeros(3), np.zeros(3))
+
+
+def four_wheel_section(reps: int, quick: bool) -> list[str]:
+    """The N-wheel laws on mecanum4 (the four-wheel campaigns' run: a figure-eight, 500 Hz, the designed gains):
+    simulate on the compiled loops against the NumPy reference, ControllerStep against evaluate, and the MuJoCo
+    plant's loop with the controller compiled against the NumPy controller."""
+    from omniadapt import FigureEight, design_controller, mecanum4_robot
+    from omniadapt.plants import MujocoPlant
+
+    robot, ref = mecanum4_robot(), FigureEight(amplitude=0.8, omega=0.3)
+    kw = dict(mode="sampled", sample_time=0.002, u_max=24.0)
+    slow_t = 2.0 if quick else FOUR_WHEEL_T
+    rows = ["## Four wheels: the N-wheel laws on mecanum4", "",
+            f"A {FOUR_WHEEL_T:g}-s figure-eight at 500 Hz on `mecanum4_robot()`, design_controller's gains (the "
+            "four-wheel campaigns' run). The compiled loops run the any-wheel forms of controllers/n_wheel_kernels.py "
+            "on the plant in rows form; the SoA kernel holds three wheels, so a batch runs on the scalar kernel."
+            + ("" if slow_t == FOUR_WHEEL_T else f" The NumPy rows are measured on {slow_t:g} s and scaled."), "",
+            "| controller | compiled [ms] | NumPy reference [ms] | reference / compiled | ControllerStep.run() [us] | "
+            "evaluate [us] |", "|---|---|---|---|---|---|"]
+    laws = {}
+    for kind in ("proposed_n", "certainty_equivalence", "pid"):
+        law = laws[kind] = design_controller(robot, sample_time=0.002, u_max=24.0, kind=kind, reference=ref)
+        fast = median_time(lambda c=law: simulate(robot, c, ref, PAPER_INITIAL_STATE, FOUR_WHEEL_T, **kw), reps)
+        slow = once(lambda c=law: simulate(robot, c, ref, PAPER_INITIAL_STATE, slow_t, backend="numpy", **kw))
+        slow *= FOUR_WHEEL_T / slow_t
+        step = ControllerStep(law)
+        step.xc[:] = step.initial_state
+        step.x[:] = PAPER_INITIAL_STATE
+        t_step = median_time(lambda st=step: [st.run() for _ in range(STEP_CALLS)], reps) / STEP_CALLS
+        t_eval = median_time(lambda c=law: [c.evaluate(0.0, PAPER_INITIAL_STATE, c.initial_state(), ZERO_REF)
+                                            for _ in range(200)], reps) / 200
+        rows.append(f"| {kind} | {fast * 1e3:.1f} | {slow * 1e3:.0f} (one run) | {slow / fast:.0f}x | "
+                    f"{t_step * 1e6:.2f} | {t_eval * 1e6:.0f} |")
+    rows.append("")
+    law = laws["proposed_n"]
+    mj_t = 2.0 if quick else 4.0
+    plant = MujocoPlant(robot)
+    compiled = _cpu(lambda: simulate(plant, law, ref, PAPER_INITIAL_STATE, mj_t, **kw))
+    reference = _cpu(lambda: simulate(plant, law, ref, PAPER_INITIAL_STATE, mj_t, backend="numpy", **kw))
+    rows += [f"On `MujocoPlant(mecanum4_robot())` ({mj_t:g} s, proposed_n, CPU time, one run each): the controller "
+             f"on ControllerStep {compiled:.2f} s, on the NumPy reference {reference:.2f} s "
+             f"({reference / compiled:.1f}x); MuJoCo's stepping is the rest.", ""]
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer repeats, short horizon for the slow paths")
@@ -852,6 +900,8 @@ def main() -> None:
                     help="only measure the exported C controller beside ControllerStep; print, write nothing")
     ap.add_argument("--only-campaign", action="store_true",
                     help="only measure the campaign overhead against simulate_batch; print, write nothing")
+    ap.add_argument("--only-four-wheels", action="store_true",
+                    help="only the four-wheel section (the N-wheel laws on mecanum4); print, write nothing")
     ap.add_argument("--only-dask", action="store_true",
                     help="only measure the Dask executor against the local one, and the writer; print, write nothing")
     args = ap.parse_args()
@@ -868,6 +918,9 @@ def main() -> None:
         sc, wr = dask_scaling(reps), writer_rows_per_second()
         print("\n".join(dask_lines(sc, wr)))
         print("raw:", json.dumps({"scaling": sc, "writer": wr}))
+        return
+    if args.only_four_wheels:
+        print("\n".join(four_wheel_section(reps, args.quick)))
         return
     if args.only_campaign:
         print("\n".join(campaign_lines([campaign_overhead(campaign_reps(reps, n), n) for n in CAMPAIGN_DRAWS])))
@@ -990,6 +1043,9 @@ def main() -> None:
     print("controller step ...", flush=True)
     step_lines, t_step = controller_step_section(ctrls["proposed"], ref, reps)
     lines += step_lines
+
+    print("four wheels ...", flush=True)
+    lines += four_wheel_section(reps, args.quick)
 
     # 4. start-up and end to end
     print("start-up and reproduce ...", flush=True)

@@ -1,31 +1,45 @@
-"""The README's four-wheel figure and table, from the two four-wheel campaigns' stores and series.
+"""The README's four-wheel figure and table, from the four-wheel campaigns' stores.
 
     omniadapt campaign run examples/campaigns/four_wheels_omni4.toml --out four-omni4
     omniadapt campaign run examples/campaigns/four_wheels_mecanum4.toml --out four-mecanum4
     python examples/four_wheels.py four-omni4 four-mecanum4         # writes four_wheels.png
 
-Per preset and law: the tracking error of every draw against time, and a table of success, final error (p50,
-p95), peak voltage and the share of the motor torques that the wheels spend against each other
-(omniadapt.analysis.allocation.internal_force_fraction, mean over the run, median over the draws).
+Per preset and law: the tracking error against time (the median over the draws, the 5-95 % band of the draws and
+the worst draw), and a table of success, final error (p50, p95), peak voltage and the share of the motor torques
+that the wheels spend against each other (omniadapt.analysis.allocation.internal_force_fraction, mean over the
+run, median over the draws). A run's series is its stored one where the campaign saved it, else its replay (the
+same run again, bit for bit: a few milliseconds on the compiled loops, seconds on the MuJoCo plant).
 """
 
 from __future__ import annotations
 
 import json
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from omniadapt.analysis.allocation import internal_force_fraction
-from omniadapt.campaign import open_store
+from omniadapt.campaign import open_store, replay
 from omniadapt.campaign.build import RunBuilder
 
 LAWS = {"proposed_n": "N-wheel law (proposed_n)", "certainty_equivalence": "certainty equivalence, (H^T)^+",
         "pid": "inverse kinematics + PID"}
 TITLES = {"omni4": "four omni wheels in an X (omni4_robot)", "mecanum4": "four mecanum wheels (mecanum4_robot)"}
 OUT = Path("four_wheels.png")  # the README's copy is docs/figures/four_wheels.png
+
+
+def _series(out: Path, row: dict) -> dict:
+    """t, e, x and u of one run: the stored series, or the run replayed."""
+    path = out / "series" / f"draw{row['draw']:06d}_{row['controller']}.npz"
+    if path.exists():
+        return dict(np.load(path))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the design checks' warnings, once per draw
+        res = replay(out, row["draw"], row["controller"])
+    return {"t": res.t, "e": res.e, "x": res.x, "u": res.u}
 
 
 def _runs(out: Path):
@@ -35,16 +49,26 @@ def _runs(out: Path):
     preset = campaign.normalized["robot"]
     plant = {"mujoco": "MuJoCo", "mjcf": "MJCF"}.get((campaign.normalized.get("plant") or {}).get("kind"), "analytic")
     d_max = campaign.normalized["uncertain"]["d"]["high"]
-    title = f"{TITLES.get(preset, preset)}, {plant} plant\n(d up to {d_max:g} m)"
     builder = RunBuilder(campaign)
-    rows = list(store.runs())
+    rows = [r for r in store.runs() if r["status"] != "error"]
+    draws = len({r["draw"] for r in rows})
+    title = f"{TITLES.get(preset, preset)}, {plant} plant\n({draws} draws, d up to {d_max:g} m)"
     robots = {r["draw"]: builder.build(r["params"], r["controller"], r["noise_seed"]).robot for r in rows}
-    series = {}
-    for r in rows:
-        path = out / "series" / f"draw{r['draw']:06d}_{r['controller']}.npz"
-        if path.exists():
-            series[(r["draw"], r["controller"])] = dict(np.load(path))
+    series = {(r["draw"], r["controller"]): _series(out, r) for r in rows}
     return preset, title, rows, series, robots
+
+
+def _band(ax, curves: list, color: str, label: str) -> None:
+    """The median, the 5-95 % band and the worst of max_i |e_i| over the draws, on the common grid of the runs
+    that reached t_final (a diverged run's curve ends early: it is the worst drawn alone)."""
+    n = max(len(t) for t, _ in curves)
+    full = np.array([err for t, err in curves if len(t) == n])
+    t = next(t for t, _ in curves if len(t) == n)
+    lo, mid, hi = np.percentile(full, [5, 50, 95], axis=0)
+    ax.fill_between(t, np.maximum(lo, 1e-7), hi, color=color, alpha=0.2, lw=0)
+    ax.semilogy(t, mid, color=color, lw=1.4, label=f"{label}: median, 5-95 %")
+    worst_t, worst = max(curves, key=lambda c: (len(c[0]) < n, c[1][-1]))
+    ax.semilogy(worst_t, worst, color=color, lw=0.7, ls=":", label="  worst draw")
 
 
 def _mm(value) -> str:
@@ -66,14 +90,11 @@ def main(folders: list[str]) -> None:
         preset, title, rows, series, robots = _runs(out)
         summary = json.loads((out / "summary.json").read_text())["controllers"]
         for j, (ctrl, label) in enumerate(LAWS.items()):
-            internal = []
-            for (draw, c), s in sorted(series.items()):
-                if c != ctrl:
-                    continue
-                err = np.max(np.abs(s["e"]), axis=1)
-                ax.semilogy(s["t"], err, color=f"C{j}", lw=0.8, alpha=0.7,
-                            label=label if not internal else None)
-                internal.append(float(np.mean(internal_force_fraction(robots[draw], s["x"], s["u"]))))
+            runs = [(d, s) for (d, c), s in sorted(series.items()) if c == ctrl]
+            if not runs:
+                continue
+            _band(ax, [(s["t"], np.max(np.abs(s["e"]), axis=1)) for _, s in runs], f"C{j}", label)
+            internal = [float(np.mean(internal_force_fraction(robots[d], s["x"], s["u"]))) for d, s in runs]
             sm = summary[ctrl]
             fe, v = sm["final_error"], sm["max_abs_voltage"]
             print(f"| {preset} | {ctrl} | {sm['ok']}/{sm['runs']} | {_mm(fe['p50'])} | {_mm(fe['p95'])} | "
@@ -83,8 +104,9 @@ def main(folders: list[str]) -> None:
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3, which="both")
     np.atleast_1d(axs)[0].set_ylabel("max_i |e_i|  [m or rad]")
-    np.atleast_1d(axs)[0].legend(fontsize=8, loc="upper right")
-    fig.suptitle("Figure-eight under the motor-and-centre-of-mass uncertainty, design_controller's gains: every draw\n"
+    np.atleast_1d(axs)[-1].legend(fontsize=8, loc="lower left")  # an empty corner: no error is below 1e-5 there
+    fig.suptitle("Figure-eight under the motor-and-centre-of-mass uncertainty, design_controller's gains: the draws' "
+                 "median, 5-95 % band and worst\n"
                  "(a, b 0.4-1.6x per wheel, m +-40 %, the centre of mass d off the centre; 500 Hz; u_max = the motors' "
                  "12 V / 24 V)", fontsize=10)
     fig.savefig(OUT, dpi=110)
