@@ -63,13 +63,19 @@ def test_a_campaign_runs_compiled_only_where_every_run_can():
     assert _backend(actuation={"delay_samples": 2, "pwm_levels": 255}, simulation={
         "mode": "sampled", "t_final": 0.2, "sample_time": 0.002, "u_max": 12.0}) == "numba"
     assert _backend(uncertain={"sensing": {"encoder_cpr": {"dist": "choice", "values": [512, 1024]}}}) == "auto"
-    assert _backend(robot="omni4", controllers=["proposed_n"]) == "auto"
+    assert _backend(robot="omni4", controllers=["proposed_n"]) == "numba"  # its any-wheel form
 
 
 def test_a_three_wheel_robot_given_as_a_wheel_list_runs_on_the_numpy_path():
-    """The compiled kernels hold (9), from r, l and alpha: a wheels = [...] layout of three wheels is not that,
-    so its runs cannot be compiled (asking for numba failed every run)."""
+    """The paper's law's compiled form holds (9), from r, l and alpha: a wheels = [...] layout of three wheels is
+    not that, so its runs cannot be compiled (asking for numba failed every run)."""
     p = PAPER.physics
     robot = {"wheels": [dataclasses.asdict(w) for w in PAPER.geometry.wheels], "m": p.m, "J": p.J, "d": p.d,
              "phi": p.phi, "a": list(p.a), "b": list(p.b)}
     assert _backend(robot=robot) == "auto"
+    # A kind with an any-wheel form runs the same list compiled; the campaign picks the backend per kind.
+    assert _backend(robot=robot, controllers=["proposed_n", "pid"]) == "numba"
+    builder = RunBuilder(parse_campaign({"controllers": ["proposed", "pid"], "runs": 2, "seed": 1, "robot": robot,
+                                         "simulation": {"mode": "sampled", "t_final": 0.2, "sample_time": 0.002}}))
+    assert builder.backend == "auto" and builder._backend_of("pid") == "numba"
+    assert builder._backend_of("proposed") == "auto"

@@ -23,8 +23,8 @@ from omniadapt.fast import ControllerStep, loops, soa
 from omniadapt.fast.encode import robot_params
 from omniadapt.fast.registry import controller_kernel, reference_kernel
 
-CONTROLLERS = [name for name, e in registry.CONTROLLERS.items() if e.kernel is not None]
-LANE = [name for name in CONTROLLERS if registry.CONTROLLERS[name].kernel.lane is not None]
+CONTROLLERS = [name for name, e in registry.CONTROLLERS.items() if e.specs]
+LANE = [name for name in CONTROLLERS if any(s.lane is not None for s in registry.CONTROLLERS[name].specs)]
 REFERENCES = [name for name, e in registry.REFERENCES.items() if e.kernel is not None]
 ROBOT, REF, X0 = oa.paper_robot(), oa.paper_reference(), oa.PAPER_INITIAL_STATE
 

@@ -21,7 +21,7 @@ from omniadapt.controllers import (
     paper_gains,
 )
 from omniadapt.controllers.singularity_free_n import power_shares
-from omniadapt.model import Geometry, Physics, Robot, forward_dynamics, lambda0, regressor, wheel_matrix
+from omniadapt.model import Geometry, Physics, Robot, forward_dynamics, lambda0, paper_robot, regressor, wheel_matrix
 
 DESIGNS, STATES = 20, 500  # 10,000 states in all
 RHO_OVER_X_MAX = 0.6382  # max_x rho(x)/x = 0.63817.../delta, at x = 1.1209 delta (P6)
@@ -265,9 +265,10 @@ def ref_at(ref, k):
     return tuple(r_[k] for r_ in ref)
 
 
-def test_compiled_paths_refuse_N_wheels_with_a_reason():
-    """The compiled kernels and ControllerStep hold three wheels and say so; the C export takes N wheels
-    (tests/test_export_c_n_wheels.py)."""
+def test_the_compiled_paths_take_N_wheels_through_the_any_wheel_forms():
+    """A kind with two compiled forms runs its three-wheel form on the paper's robot and its any-wheel form on N
+    wheels; ControllerStep and the C export take N wheels (tests/test_n_wheel_compiled.py,
+    tests/test_export_c_n_wheels.py hold their numbers)."""
     from omniadapt.export import generate_c
     from omniadapt.fast.registry import controller_kernel
     from omniadapt.fast.step import ControllerStep
@@ -275,9 +276,10 @@ def test_compiled_paths_refuse_N_wheels_with_a_reason():
     geom = Geometry(0.08, 0.3, (0.0, math.pi / 2, math.pi, -math.pi / 2))
     ce = CertaintyEquivalenceAdaptive(geom, paper_gains(n_wheels=4))
     kern, why = controller_kernel(ce)
-    assert kern is None and "4 wheels" in why
-    with pytest.raises(ValueError, match="4 wheels"):
-        ControllerStep(ce)
+    assert kern.name == "certainty_equivalence_n" and kern.any_wheels and why == ""
+    assert controller_kernel(CertaintyEquivalenceAdaptive(paper_robot().geometry, paper_gains()))[0].name == \
+        "certainty_equivalence"
+    assert ControllerStep(ce).u.shape == (4,)
     assert "#define OA_NU 4 " in generate_c(ce)["oa_controller.h"]
 
 

@@ -1,5 +1,5 @@
 """N-wheel laws through the simulator, scenario files and campaign files: u has one entry per wheel everywhere,
-and the compiled paths say why they do not run them."""
+and the compiled paths run them (tests/test_n_wheel_compiled.py holds their numbers to the NumPy reference)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ import omniadapt as oa
 from omniadapt.scenario import parse_scenario
 
 
-def test_proposed_n_runs_from_a_scenario_on_the_numpy_path_and_says_why():
+def test_proposed_n_runs_from_a_scenario_on_the_compiled_path():
     sc = parse_scenario({"controller": {"kind": "proposed_n", "lam0": 0.04, "a_min": 0.02},
                          "simulation": {"t_final": 0.2, "mode": "sampled", "sample_time": 1e-3}})
     assert type(sc.controller) is oa.SingularityFreeN and sc.controller.a_min == 0.02
     res = oa.simulate(sc.robot, sc.controller, sc.reference, sc.x0, sc.t_final, **sc.options)
-    assert res.backend == "numpy" and "SingularityFreeN has no compiled kernel" in res.backend_reason
+    assert res.backend == "numba" and res.backend_reason == ""
     assert res.u.shape == (len(res.t), 3) and res.diagnostics["share"].shape == (len(res.t), 3)
     cols = res.columns()
     assert {"u1", "u3", "share1", "a_hat_3", "theta_hat_7"} <= set(cols) and "u4" not in cols
@@ -26,8 +26,8 @@ def test_proposed_n_runs_from_a_scenario_on_the_numpy_path_and_says_why():
 
 
 def test_a_campaign_of_proposed_n_stores_its_series_and_replays_it(tmp_path):
-    """proposed_n has no compiled kernel: a campaign runs it on the NumPy path and asks the same backend for its
-    series and replays (asking for the compiled one, a replay failed and its series file was silently missing)."""
+    """A campaign runs proposed_n on the compiled loops and asks the same backend for its series and replays (a
+    replay asking for another backend had failed, and its series file was silently missing)."""
     import tomli_w
 
     from omniadapt.campaign import open_store, replay
@@ -45,7 +45,7 @@ def test_a_campaign_of_proposed_n_stores_its_series_and_replays_it(tmp_path):
                                                              for c in ("proposed_n", "pid")}
     row = next(r for r in open_store(out).runs() if r["controller"] == "proposed_n")
     res = replay(out, row["draw"], "proposed_n")
-    assert res.backend == "numpy" and res.metrics().final_error == row["final_error"]
+    assert res.backend == "numba" and res.metrics().final_error == row["final_error"]
     assert list(open_store(out).campaign.parameter_names) == ["a_1", "a_2", "a_3"]
 
 
@@ -59,7 +59,7 @@ def test_four_wheel_runs_record_one_voltage_per_wheel(tmp_path):
         law = oa.SingularityFreeN(robot.geometry, gains)
         res = oa.simulate(robot, law, oa.FigureEight(amplitude=0.8, omega=0.3), np.zeros(6), 0.1, mode="sampled",
                           sample_time=2e-3)
-        assert res.ok and res.backend == "numpy" and "the compiled plant cannot run this robot" in res.backend_reason
+        assert res.ok and res.backend == "numba", res.backend_reason
         assert res.u.shape == (len(res.t), 4) and res.a_hat.shape == (len(res.t), 4)
         assert res.theta_hat.shape == (len(res.t), 8) and res.V is not None
         header = res.to_csv(tmp_path / "run.csv").read_text().splitlines()[0].split(",")
@@ -95,4 +95,4 @@ def test_a_campaign_on_a_mecanum_layout_writes_scenarios_of_the_same_robot():
     spec = builder.build(params, "proposed_n", 0)
     again = parse_scenario(builder.scenario(params, "proposed_n", 0))
     assert again.robot == spec.robot and again.robot.geometry.layout is not None
-    assert spec.backend == "auto"
+    assert spec.backend == "numba"  # the any-wheel forms run the layout

@@ -146,9 +146,13 @@ def workspace_size(n_wheels: int) -> int:
 
 
 def diagnostic_capacity(n_wheels: int) -> int:
-    """The length of diag for N wheels: two 3-vectors and six N-vectors (the three-wheel laws write at most six
-    3-vectors, 18 <= 6 + 6 * 3)."""
+    """The length of diag for N wheels: two 3-vectors and six N-vectors (the three-wheel laws write at most
+    THREE_WHEEL_DIAGNOSTICS <= 6 + 6 * 3)."""
     return 6 + 6 * n_wheels
+
+
+#: The length of diag that ControllerStep gives a three-wheel law: at most six 3-vectors.
+THREE_WHEEL_DIAGNOSTICS = 18
 
 
 @dataclass(frozen=True)

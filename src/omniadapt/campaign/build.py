@@ -146,6 +146,12 @@ class RunBuilder:
         tables["simulation"] = {**tables["simulation"], "backend": self._backend_of(controller)}
         return {k: tables[k] for k in order if k in tables}
 
+    @property
+    def backend(self) -> str:
+        """"numba" when the compiled loops serve every run of every kind, else "auto" (some kind's runs go to the
+        NumPy reference or to a plant stepped from Python)."""
+        return "numba" if all(b == "numba" for b in self._backends.values()) else "auto"
+
     def _backend_of(self, controller: str) -> str:
         """The campaign's backend for one controller kind: "numba" where its compiled form serves every run,
         else "auto" (the NumPy reference, or a plant stepped from Python), so that its replay, which asks for this

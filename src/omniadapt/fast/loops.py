@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from ..conventions import FILTER_ALPHA_BETA, FILTER_LOWPASS, FILTER_NONE
-from ..lawspec import diagnostic_capacity, workspace_size
+from ..lawspec import THREE_WHEEL_DIAGNOSTICS, diagnostic_capacity, workspace_size
 from . import dispatch, threads
 from .dispatch import generic, law_eval, law_project, n_inputs, ref_eval, rows_form
 from .kernels import (
@@ -655,9 +655,11 @@ def _outputs_on_rows_batch(one, ckind, C_all, rkind, R, T, Z, rows, out_u, out_d
                       T.shape[0])
 
 
-def step_buffer_size(n_states: int, n_wheels: int) -> int:
-    """The length of ControllerStep's buffer [t, x (6), xc (nc), ref (9) | u (N), dxc (nc), diag]."""
-    return 16 + 2 * n_states + n_wheels + diagnostic_capacity(n_wheels)
+def step_buffer_size(n_states: int, n_wheels: int, any_wheels: bool) -> int:
+    """The length of ControllerStep's buffer [t, x (6), xc (nc), ref (9) | u (N), dxc (nc), diag] for a law of a
+    three-wheel family (diag of lawspec.THREE_WHEEL_DIAGNOSTICS) or of an any-wheel one (diagnostic_capacity(N))."""
+    n_diag = diagnostic_capacity(n_wheels) if any_wheels else THREE_WHEEL_DIAGNOSTICS
+    return 16 + 2 * n_states + n_wheels + n_diag
 
 
 @functools.cache
@@ -671,7 +673,8 @@ def step_for(cf: str):
 
     def controller_step_io(ckind, C, io, work):
         nu = 3 if THREE else (work.shape[0] - WS_BASE) // WS_PER_WHEEL
-        nc = (io.shape[0] - 16 - nu - DIAG_BASE - DIAG_PER_WHEEL * nu) // 2
+        n_diag = THREE_WHEEL_DIAGNOSTICS if THREE else DIAG_BASE + DIAG_PER_WHEEL * nu
+        nc = (io.shape[0] - 16 - nu - n_diag) // 2
         a = 7 + nc
         b = a + 9 + nu
         law_eval(CF, ckind, C, io[0], io[1:7], io[7:a], io[a:a + 9], io[a + 9:b], io[b:b + nc], io[b + nc:], work)

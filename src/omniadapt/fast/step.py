@@ -8,7 +8,8 @@ from operator import attrgetter
 import numpy as np
 
 from ..controllers.base import controller_wheels
-from ..lawspec import diagnostic_capacity, workspace_size
+from ..lawspec import THREE_WHEEL_DIAGNOSTICS, diagnostic_capacity, workspace_size
+from .layout import Workspace
 from .loops import step_buffer_size, step_for
 from .registry import controller_kernel, controller_params
 
@@ -32,8 +33,8 @@ class ControllerStep:
     Convenience use: ``u, dxc = step(t, x, xc, ref9)`` copies its inputs in first (slower, same numbers).
 
     The arrays ``io, x, xc, ref, u, dxc, diag`` are views into one private buffer ``[t, x (6), xc (n_states),
-    ref (9) | u (N), dxc (n_states), diag (6 + 6 N)]`` for N wheels; write into them, they cannot be rebound
-    (``AttributeError``).
+    ref (9) | u (N), dxc (n_states), diag]`` for N wheels (diag: 18 entries for a three-wheel law, 6 + 6 N for an
+    any-wheel one); write into them, they cannot be rebound (``AttributeError``).
     The kernel only ever sees the private buffer, the parameters and the scratch array, checked at construction
     and bound to it once (a ``functools.partial``: no attribute holds them, so not even ``object.__setattr__``
     can swap one), so nothing a caller does to the views (rebinding, reshaping, resizing) can make it read
@@ -69,19 +70,21 @@ class ControllerStep:
             raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape} and n_states "
                              f"{nc} do not match the kernel's layout ({n_params} parameters, {n_states} states "
                              "in its declaration)")  # a bug in its encoder, never the user's
-        if sum(kern.diagnostic_sizes(nu)) > diagnostic_capacity(nu):
+        capacity = diagnostic_capacity(nu) if kern.any_wheels else THREE_WHEEL_DIAGNOSTICS
+        if sum(kern.diagnostic_sizes(nu)) > capacity:
             raise ValueError(f"{type(controller).__name__} has {len(kern.diagnostics)} diagnostics: a compiled law "
-                             f"writes at most {diagnostic_capacity(nu)} entries (lawspec.diagnostic_capacity)")
+                             f"writes at most {capacity} entries (lawspec.diagnostic_capacity)")
         x0c = np.array(controller.initial_state(), dtype=np.float64)
         if x0c.shape != (nc,):
             raise ValueError(f"{type(controller).__name__}.initial_state() has shape {x0c.shape}, want ({nc},)")
-        io = np.zeros(step_buffer_size(nc, nu))
+        io = np.zeros(step_buffer_size(nc, nu, kern.any_wheels))
         a = 7 + nc
         b = a + 9 + nu
         views = dict(io=io[:], x=io[1:7], xc=io[7:a], ref=io[a:a + 9], u=io[a + 9:b], dxc=io[b:b + nc],
                      diag=io[b + nc:])
         put = object.__setattr__
-        put(self, "_run", partial(step_for(kern.family), kern.index, C, io, np.zeros(workspace_size(nu))))
+        work = np.zeros(workspace_size(nu) if kern.any_wheels else Workspace.SIZE)
+        put(self, "_run", partial(step_for(kern.family), kern.index, C, io, work))
         for name, view in views.items():
             put(self, f"_v_{name}", view)
         # __call__'s own views, never handed out: a caller reshaping a public view cannot break it
@@ -130,8 +133,8 @@ class ControllerStep:
     ref = property(attrgetter("_v_ref"), doc="Reference [xi_d, xi_d_dot, xi_d_ddot] (9,), input.")
     u = property(attrgetter("_v_u"), doc="Wheel voltages (N,) [V], output.")
     dxc = property(attrgetter("_v_dxc"), doc="d/dt of the controller state (n_states,), output.")
-    diag = property(attrgetter("_v_diag"), doc="Diagnostics (6 + 6 N,): diagnostic_names in order, each its "
-                    "entries (3, or N for a per-wheel one), then unused zeros.")
+    diag = property(attrgetter("_v_diag"), doc="Diagnostics (18, or 6 + 6 N for an any-wheel law): "
+                    "diagnostic_names in order, each its entries (3, or N for a per-wheel one), then unused zeros.")
     law = property(attrgetter("_law"), doc="The name of the compiled law it runs (its LawSpec's name).")
     n_states = property(attrgetter("_n_states"))
     initial_state = property(attrgetter("_initial_state"), doc="The controller's initial state (read-only).")

@@ -77,15 +77,15 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
     object met before: a batch's runs often share one controller and always share the reference."""
     if type(plant) is not AnalyticPlant:
         return None, f"plant {type(plant).__name__} has no compiled loop (only the analytic plant has)"
-    if mode == "continuous" and method != "RK45":
-        return None, f"method {method!r}: the compiled continuous loop is Dormand-Prince 5(4) (RK45) only"
-    ckern, why = controller_kernel(controller)
-    if ckern is None:
-        return None, why
-    rows = ckern.any_wheels  # an any-wheel law's loops step the plant in rows form
+    ckern, why_law = controller_kernel(controller)
+    rows = ckern is not None and ckern.any_wheels  # an any-wheel law's loops step the plant in rows form
     why = compiled_plant_refusal(plant.robot, rows)
     if why:
         return None, f"the compiled plant cannot run this robot: {why}"
+    if mode == "continuous" and method != "RK45":
+        return None, f"method {method!r}: the compiled continuous loop is Dormand-Prince 5(4) (RK45) only"
+    if ckern is None:
+        return None, why_law
     n = plant.robot.n_wheels
     if controller_wheels(controller) not in (None, n):
         return None, f"the controller drives {controller_wheels(controller)} wheels and the robot has {n}"
