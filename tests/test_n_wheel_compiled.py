@@ -210,3 +210,91 @@ def test_a_four_wheel_campaign_runs_compiled_and_replays(tmp_path):
         res = replay(out, row["draw"], row["controller"])
         assert res.backend == "numba", res.backend_reason
         assert res.metrics().final_error == row["final_error"]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# A declaration whose diagnostics do not fit the loops' diag (lawspec.diagnostic_capacity(N))
+
+def _wide_params(n_wheels: int = 3):
+    from omniadapt.lawspec import Layout
+    return Layout(("k_d", 1), ("r", 1), ("H0", 3 * n_wheels))
+
+
+def _wide_encode(c) -> np.ndarray:
+    return _wide_params(c.geometry.n_wheels).pack(k_d=c.k_d, r=c.geometry.r, H0=c.geometry.body_rows())
+
+
+def _wide_law(C, t, x, xc, ref, u, dxc, diag, w):  # never compiled: its declaration is refused first
+    raise NotImplementedError
+
+
+def _wide_kind(any_wheels: bool):
+    """A law u = -(k_d / r) H xi_dot with nine diagnostics: per wheel in an any-wheel declaration (9 N entries, more
+    than the 6 + 6 N of diag), 3-vectors in a three-wheel one (27 entries, more than 24)."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from omniadapt.controllers.base import ControllerViews, Signals
+    from omniadapt.lawspec import LawSpec
+    from omniadapt.model import Geometry
+    from omniadapt.model.kinematics import wheel_matrix
+
+    names = tuple(f"d{k}" for k in range(9))
+    spec = LawSpec(f"wide_{'n' if any_wheels else '3'}", __name__, law="_wide_law", encode="_wide_encode",
+                   params=_wide_params, any_wheels=any_wheels, wheel_diagnostics=names if any_wheels else ())
+
+    @dataclass(frozen=True)
+    class Wide(ControllerViews):
+        geometry: Geometry
+        k_d: float = 0.5
+        STATE_NAMES: ClassVar[tuple[str, ...]] = ()
+        DIAGNOSTICS: ClassVar[tuple[str, ...]] = names
+
+        def initial_state(self) -> np.ndarray:
+            return np.zeros(0)
+
+        def evaluate(self, t, x, xc, ref):
+            v = wheel_matrix(float(np.asarray(x)[2]), self.geometry) @ np.asarray(x, float)[3:]
+            return Signals(u=-self.k_d * v / self.geometry.r, dxc=np.zeros(0),
+                           diag={k: v if any_wheels else np.asarray(x, float)[3:] for k in names})
+
+    return spec, Wide
+
+
+@pytest.fixture
+def wide_kinds():
+    """The two kinds, registered for one test only."""
+    kinds = {}
+    for any_wheels in (True, False):
+        spec, cls = _wide_kind(any_wheels)
+        registry.register_controller(spec.name, keys={"k_d": "number"},
+                                     build=lambda cls, params, robot: cls(robot.geometry, **params), kernel=spec)(cls)
+        kinds[any_wheels] = cls
+    yield kinds
+    for name in ("wide_n", "wide_3"):
+        del registry.CONTROLLERS[name]
+
+
+@pytest.mark.parametrize("any_wheels, robot", [(True, oa.omni4_robot), (False, oa.paper_robot)])
+def test_a_law_whose_diagnostics_do_not_fit_the_loops_is_refused_before_it_runs(wide_kinds, any_wheels, robot):
+    """The compiled loops give a law a diag of lawspec.diagnostic_capacity(N) entries: a declaration that writes
+    more has no compiled kernel (else it writes past the array: heap corruption, the process aborts), so simulate
+    and simulate_batch run it on the NumPy path and say why, backend='numba' and ControllerStep refuse it; the NumPy
+    run is the class's own evaluate."""
+    from omniadapt.fast.registry import controller_kernel
+
+    robot = robot()
+    law = wide_kinds[any_wheels](robot.geometry)
+    kern, why = controller_kernel(law)
+    assert kern is None and "diagnostic_capacity" in why, why
+    res = oa.simulate(robot, law, REF, X0, 0.05, mode="sampled", sample_time=T_S, output_dt=T_S)
+    assert res.backend == "numpy" and "diagnostic_capacity" in res.backend_reason
+    assert res.u.shape == (len(res.t), robot.n_wheels) and res.diagnostics["d0"].shape[0] == len(res.t)
+    slow = oa.simulate(robot, law, REF, X0, 0.05, mode="sampled", sample_time=T_S, output_dt=T_S, backend="numpy")
+    assert np.array_equal(res.x, slow.x) and np.array_equal(res.u, slow.u)
+    batch = simulate_batch([robot] * 2, [law] * 2, REF, X0, 0.05, mode="sampled", sample_time=T_S)
+    assert [r.kernel for r in batch.runs] == ["simulate"] * 2
+    with pytest.raises(ValueError, match="diagnostic_capacity"):
+        oa.simulate(robot, law, REF, X0, 0.05, mode="sampled", backend="numba")
+    with pytest.raises(ValueError, match="diagnostic_capacity"):
+        ControllerStep(law)

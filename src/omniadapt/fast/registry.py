@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .. import controllers, references, registry  # noqa: F401  (importing them registers the package's classes)
+from ..controllers.base import controller_wheels
+from ..lawspec import diagnostic_capacity
 from . import dispatch, encode
 
 PACKAGE = "omniadapt."  # declarations whose compiled module is in the package form one family
@@ -47,6 +49,15 @@ class Kernel:
     def diagnostic_sizes(self, n_wheels: int) -> tuple[int, ...]:
         """The entries of each diagnostic in diag, for N wheels."""
         return self.spec.diagnostic_sizes(self.diagnostics, n_wheels)
+
+    def diagnostics_refusal(self, n_wheels: int) -> str:
+        """Why the compiled loops' diag cannot hold this law's diagnostics on N wheels ("" if it can): it has
+        ``lawspec.diagnostic_capacity(N)`` entries, and a law that wrote more would write past it."""
+        size, room = sum(self.diagnostic_sizes(n_wheels)), diagnostic_capacity(n_wheels)
+        if size <= room:
+            return ""
+        return (f"its {len(self.diagnostics)} diagnostics take {size} entries on {n_wheels} wheels, more than the "
+                f"{room} of the compiled loops' diag (lawspec.diagnostic_capacity)")
 
     @property
     def lane(self) -> bool:
@@ -113,6 +124,9 @@ def _lookup(entry, obj: object, what: str) -> tuple[Kernel | None, str]:
         why = kern.refusal(obj) if kern.refusal is not None else ""
         if not (why or getattr(spec, "any_wheels", False)):
             why = encode.geometry_refusal(getattr(obj, "geometry", None))
+        if not why and what == "controller":  # N: the controller's own (the robot's is checked in the plan)
+            n = controller_wheels(obj) if kern.any_wheels else 3
+            why = kern.diagnostics_refusal(n) if n is not None else ""
         if not why:
             return kern, ""
         reasons.append(why)

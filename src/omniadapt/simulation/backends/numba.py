@@ -89,6 +89,9 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
     n = plant.robot.n_wheels
     if controller_wheels(controller) not in (None, n):
         return None, f"the controller drives {controller_wheels(controller)} wheels and the robot has {n}"
+    why = ckern.diagnostics_refusal(n)  # a controller without a geometry: checked here on the robot's N
+    if why:
+        return None, f"controller {type(controller).__name__} has no compiled kernel for this instance: {why}"
     rkern, why = reference_kernel(reference)
     if rkern is None:
         return None, why
