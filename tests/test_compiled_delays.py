@@ -118,7 +118,7 @@ def test_a_delay_of_d_samples_reads_the_recorded_state_d_samples_late_to_the_bit
     step = loops.step_for(kern.family)
     ref_eval = loops.reference_eval_for(rkern.family)
     nc = res.xc.shape[1]
-    io, work = np.zeros(loops.step_buffer_size(nc, 3, False)), np.zeros(workspace_size(3))
+    io, work = np.zeros(loops.step_buffer_size(nc, 3, kern.any_wheels)), np.zeros(workspace_size(3))
     ref = np.empty(9)
     for k, t in enumerate(res.t):
         ref_eval(rkern.index, R, t, ref)

@@ -101,6 +101,21 @@ def test_each_limit_trips_on_its_own(unlimited, mode, backend, limit, level):
     np.testing.assert_allclose(res.u[:grid], full.u[:grid], rtol=0, atol=1e-10)
 
 
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_a_run_that_diverges_at_its_first_evaluation_keeps_its_initial_row(mode):
+    """A 0.5 V limit trips at t = 0 (the proposed law asks 1.57 V there): both backends keep the initial state as
+    the one row, with its voltage, and give the same metrics (the compiled continuous loop had returned no row)."""
+    runs = {be: simulate(paper_robot(), paper_controller(), paper_reference(), PAPER_INITIAL_STATE, 0.5, mode=mode,
+                         backend=be, limits=DivergenceLimits(voltage=0.5)) for be in BACKENDS}
+    fast, slow = runs["numba"], runs["numpy"]
+    assert fast.status == slow.status == "diverged" and fast.diverged_at == slow.diverged_at == 0.0
+    assert len(fast.t) == len(slow.t) == 1
+    np.testing.assert_array_equal(fast.x, slow.x)
+    np.testing.assert_allclose(fast.u, slow.u, rtol=1e-12)
+    mf, ms = fast.metrics(), slow.metrics()
+    assert mf.rms_error == ms.rms_error and mf.max_abs_voltage == pytest.approx(ms.max_abs_voltage, rel=1e-12)
+
+
 def _rk45_steps(n: int) -> list[float]:
     """Where SciPy's RK45 ends its first n steps on Section IV at the default tolerances (rtol 1e-8, atol 1e-10)."""
     ctrl = paper_controller()

@@ -164,7 +164,7 @@ def test_the_scalar_batch_kernel_runs_them_and_replays_alone(kind):
     x0s = [X0 * s for s in (1.0, 0.5, -1.0, 2.0)]
     kw = dict(mode="sampled", sample_time=T_S, u_max=12.0)
     batch = simulate_batch([robot] * 4, [law] * 4, REF, x0s, 0.6, **kw)
-    assert batch.options["kernel"] == "scalar" and "lane" in batch.options["kernel_reason"]
+    assert batch.options["kernel"] == "scalar" and "three wheels" in batch.options["kernel_reason"]
     alone = simulate_batch([robot], [law], REF, [x0s[2]], 0.6, kernel="scalar", **kw)
     assert alone.runs[0].metrics == batch.runs[2].metrics
     res = oa.simulate(robot, law, REF, x0s[2], 0.6, backend="numba", **kw)

@@ -426,13 +426,14 @@ def _continuous_chunk(cf, rf, P, ckind, C, rkind, R, y, f, carry, t_final, rtol,
         code = _closed_rhs(cf, rf, P, ckind, C, rkind, R, t, y, nc, nu, u_max, lim_state, lim_volt, f, ref, u, us,
                            dxc, diag, w)
         carry[K_RHS] = 1.0
-        if code != OK:
-            carry[K_PEAK] = _peak(u, nu)
-            return code, t
-        out_t[0] = 0.0  # the first grid row is the initial state
+        out_t[0] = 0.0  # the first grid row is the initial state, kept when its evaluation diverges (as NumPy's)
         for i in range(nz):
             out_z[0, i] = y[i]
         rows, g, n_rhs = 1, 1, 1
+        carry[K_ROWS], carry[K_GRID] = rows, g
+        if code != OK:
+            carry[K_PEAK] = _peak(u, nu)
+            return code, t
         # select_initial_step (scipy.integrate._ivp.common), error-estimator order 4
         for i in range(nz):
             scale[i] = atol + abs(y[i]) * rtol

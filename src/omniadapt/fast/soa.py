@@ -127,6 +127,9 @@ def driver(law, fast: bool, lockstep: bool = True):
 def unsupported(law, lim_state: float) -> str:
     """Why the SoA kernel cannot run this batch of ``law`` (a fast.registry.Kernel), or ""."""
     spec = law.spec
+    if spec.any_wheels:
+        return (f"the SoA kernel holds three wheels in the form (9), and {spec.name} is the any-wheel form (the "
+                "scalar kernel runs it)")
     if spec.lane is None:
         return f"the SoA kernel runs laws with a lane form, and {spec.name} declares none"
     needs = (spec.params().size, law.n_states, spec.n_derived, spec.lane_rows)
