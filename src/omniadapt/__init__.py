@@ -6,7 +6,7 @@ with the corrections of ``docs/errata.md`` (cited as ERRATA n).
 
 # ruff: noqa: F401  (the TYPE_CHECKING imports at the end only tell static tools what __getattr__ serves)
 
-__version__ = "0.3.1"
+__version__ = "0.4.0"
 
 # Nothing is imported here, not even typing: the command line imports this package before its Ctrl-C handler
 # is in place, and a Ctrl-C during an import then is a traceback. The public names, by the module that defines
