@@ -3,6 +3,7 @@
     omniadapt campaign run examples/campaigns/four_wheels_omni4.toml --out four-omni4
     omniadapt campaign run examples/campaigns/four_wheels_mecanum4.toml --out four-mecanum4
     python examples/four_wheels.py four-omni4 four-mecanum4         # writes four_wheels.png
+    python examples/four_wheels.py --analytic-twin four-omni4-mujoco   # a MuJoCo campaign against the analytic plant
 
 Per preset and law: the tracking error against time (the median over the draws, the 5-95 % band of the draws and
 the worst draw), and a table of success, final error (p50, p95), peak voltage and the share of the motor torques
@@ -113,5 +114,40 @@ def main(folders: list[str]) -> None:
     print(f"wrote {OUT}")
 
 
+def analytic_twin(folder: str) -> None:
+    """Run the campaign of ``folder`` (a MuJoCo one) again without its [plant], on the analytic plant and the same
+    draws, into ``folder``-analytic, and print the comparison columns of the README's MuJoCo table: the analytic
+    success, final-error p50 and p95, and per draw the ratio of the MuJoCo final error to the analytic one."""
+    import subprocess
+
+    import tomli_w
+
+    store = open_store(folder)
+    data = {k: v for k, v in store.campaign.normalized.items() if k != "plant"}
+    mujoco = {(r["draw"], r["controller"]): r for r in store.runs()}
+    out = Path(f"{folder}-analytic")
+    if not out.exists():
+        spec = Path(f"{folder}-analytic.toml")
+        spec.write_text(tomli_w.dumps(data))
+        subprocess.run([sys.executable, "-m", "omniadapt", "campaign", "run", str(spec), "--out", str(out)],
+                       check=True, stdout=subprocess.DEVNULL)
+    summary = json.loads((out / "summary.json").read_text())["controllers"]
+    analytic = {(r["draw"], r["controller"]): r for r in open_store(out).runs()}
+    print("| robot | controller | analytic: success | p50 | p95 | MuJoCo / analytic, per draw: p50 (max) |")
+    print("|---|---|---|---|---|---|")
+    for ctrl in LAWS:
+        ratios = [mujoco[k]["final_error"] / analytic[k]["final_error"] for k in analytic
+                  if k[1] == ctrl and k in mujoco and mujoco[k]["final_error"] is not None
+                  and analytic[k]["final_error"]]
+        sm = summary[ctrl]
+        fe = sm["final_error"]
+        print(f"| {data['robot']} | {ctrl} | {sm['ok']}/{sm['runs']} | {_mm(fe['p50'])} | {_mm(fe['p95'])} | "
+              f"{np.median(ratios):.2g} ({np.max(ratios):.2g}) |")
+
+
 if __name__ == "__main__":
-    main(sys.argv[1:] or ["four-omni4", "four-mecanum4"])
+    if sys.argv[1:2] == ["--analytic-twin"]:
+        for name in sys.argv[2:]:
+            analytic_twin(name)
+    else:
+        main(sys.argv[1:] or ["four-omni4", "four-mecanum4"])

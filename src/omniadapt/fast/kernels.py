@@ -54,9 +54,28 @@ KERNEL = dict(cache=True, error_model="numpy")
 
 
 @njit(**JIT)
-def plant_rhs(P, x, u, out):
-    """d/dt [xi, xi_dot] of (20), as model.forward_dynamics: M solved in closed form,
+def _rigid_body(m, d, cphi, sphi, inv_m, inv_J, st, ct, ir, xd, yd, thd, f1, f2, f3, out):
+    """out = d/dt [xi, xi_dot] of (20) from H^T tau = (f1, f2, f3) (before the 1/r): M solved in closed form,
     J theta_ddot = f3 + d S f1 - d C f2 with f = H^T tau / r - V xi_dot, then the two translational rows."""
+    S = st * cphi + ct * sphi  # sin(theta + phi)
+    C = ct * cphi - st * sphi
+    md = m * d
+    f1 = f1 * ir + md * C * thd * thd  # -V xi_dot, (17)
+    f2 = f2 * ir + md * S * thd * thd
+    f3 = f3 * ir
+    thdd = (f3 + d * S * f1 - d * C * f2) * inv_J
+    out[0] = xd
+    out[1] = yd
+    out[2] = thd
+    out[3] = f1 * inv_m + d * S * thdd
+    out[4] = f2 * inv_m - d * C * thdd
+    out[5] = thdd
+
+
+@njit(**JIT)
+def plant_rhs(P, x, u, out):
+    """d/dt [xi, xi_dot] of (20), as model.forward_dynamics, for three wheels in the form (9): H^T tau from the
+    rows [sin(theta + alpha_i), -cos(theta + alpha_i), -l], then _rigid_body."""
     th, xd, yd, thd = x[2], x[3], x[4], x[5]
     ir, l = P[P_IR], P[P_L]
     st, ct = math.sin(th), math.cos(th)
@@ -71,20 +90,7 @@ def plant_rhs(P, x, u, out):
         f1 += s * tau
         f2 -= c * tau
         f3 -= l * tau
-    m, d = P[P_M], P[P_D]
-    S = st * P[P_CPHI] + ct * P[P_SPHI]  # sin(theta + phi)
-    C = ct * P[P_CPHI] - st * P[P_SPHI]
-    md = m * d
-    f1 = f1 * ir + md * C * thd * thd  # -V xi_dot, (17)
-    f2 = f2 * ir + md * S * thd * thd
-    f3 = f3 * ir
-    thdd = (f3 + d * S * f1 - d * C * f2) * P[P_IJ]
-    out[0] = xd
-    out[1] = yd
-    out[2] = thd
-    out[3] = f1 * P[P_IM] + d * S * thdd
-    out[4] = f2 * P[P_IM] - d * C * thdd
-    out[5] = thdd
+    _rigid_body(P[P_M], P[P_D], P[P_CPHI], P[P_SPHI], P[P_IM], P[P_IJ], st, ct, ir, xd, yd, thd, f1, f2, f3, out)
 
 
 @njit(**JIT)
@@ -108,20 +114,7 @@ def plant_rhs_rows(P, x, u, out):
         f1 += hx * tau
         f2 += hy * tau
         f3 += q * tau
-    m, d = P[Q_M], P[Q_D]
-    S = st * P[Q_CPHI] + ct * P[Q_SPHI]  # sin(theta + phi)
-    C = ct * P[Q_CPHI] - st * P[Q_SPHI]
-    md = m * d
-    f1 = f1 * ir + md * C * thd * thd  # -V xi_dot, (17)
-    f2 = f2 * ir + md * S * thd * thd
-    f3 = f3 * ir
-    thdd = (f3 + d * S * f1 - d * C * f2) * P[Q_IJ]
-    out[0] = xd
-    out[1] = yd
-    out[2] = thd
-    out[3] = f1 * P[Q_IM] + d * S * thdd
-    out[4] = f2 * P[Q_IM] - d * C * thdd
-    out[5] = thdd
+    _rigid_body(P[Q_M], P[Q_D], P[Q_CPHI], P[Q_SPHI], P[Q_IM], P[Q_IJ], st, ct, ir, xd, yd, thd, f1, f2, f3, out)
 
 
 @njit(**JIT)
