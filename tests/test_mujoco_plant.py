@@ -327,6 +327,19 @@ def test_physical_failure_is_reported_not_hidden(robot, volts, match, tmp_path, 
     assert match in run.summary()["failure"]
 
 
+def test_a_run_stopped_by_the_plant_says_what_the_plant_found(robot, tmp_path, monkeypatch):
+    """A run whose plant fails (here it tips over under 3e4 V) is diverged, and its message names the plant's own
+    finding after the generic one (a campaign's stored message had said only that the state was non-finite)."""
+    from omniadapt import InverseKinematicsPID
+
+    monkeypatch.chdir(tmp_path)
+    pid = InverseKinematicsPID(robot.geometry, kp=3e4, u_limit=3e4)
+    res = simulate(MujocoPlant(robot), pid, paper_reference(), PAPER_INITIAL_STATE, 1.0, mode="sampled",
+                   sample_time=1e-3)
+    assert res.status == "diverged" and res.message.startswith("state non-finite")
+    assert res.message.endswith(res.stats["plant"]["failure"]) and "tipped over" in res.message
+
+
 def test_plant_pickles_without_its_compiled_model(robot):
     plant = MujocoPlant(robot, friction=0.7)
     _ = plant.model

@@ -304,6 +304,9 @@ def assemble(plant, controller, reference, spec: RunSpec, options: dict, raw: Ra
     if raw.u_applied is not None:  # an actuation chain shaped it: what the plant received
         u = raw.u_applied[keep] if keep is not None else raw.u_applied
     status, message, t_div = raw.stop.status, raw.stop.message(spec.limits, raw.stats.get("peak_voltage")), raw.t_stop
+    failure = (raw.stats.get("plant") or {}).get("failure")
+    if raw.stop is Stop.BAD_STATE and failure:  # the plant says why its state went bad (MuJoCo: it tipped over)
+        message = f"{message}: {failure}"
     t_lost = None
     if raw.stop is Stop.OK:
         xi_d0 = _reference_rows(reference, np.array([0.0]))[0][0]
