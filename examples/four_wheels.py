@@ -3,7 +3,8 @@
     omniadapt campaign run examples/campaigns/four_wheels_omni4.toml --out four-omni4
     omniadapt campaign run examples/campaigns/four_wheels_mecanum4.toml --out four-mecanum4
     python examples/four_wheels.py four-omni4 four-mecanum4         # writes four_wheels.png
-    python examples/four_wheels.py --analytic-twin four-omni4-mujoco   # a MuJoCo campaign against the analytic plant
+    python examples/four_wheels.py --analytic-twin examples/campaigns/four_wheels_omni4_mujoco.toml four-omni4-mujoco
+                                     # that MuJoCo campaign's draws on the analytic plant, and the comparison
 
 Per preset and law: the tracking error against time (the median over the draws, the 5-95 % band of the draws and
 the worst draw), and a table of success, final error (p50, p95), peak voltage and the share of the motor torques
@@ -114,17 +115,20 @@ def main(folders: list[str]) -> None:
     print(f"wrote {OUT}")
 
 
-def analytic_twin(folder: str) -> None:
-    """Run the campaign of ``folder`` (a MuJoCo one) again without its [plant], on the analytic plant and the same
-    draws, into ``folder``-analytic, and print the comparison columns of the README's MuJoCo table: the analytic
-    success, final-error p50 and p95, and per draw the ratio of the MuJoCo final error to the analytic one."""
+def analytic_twin(campaign_file: str, folder: str) -> None:
+    """Run the MuJoCo campaign ``campaign_file`` (its store in ``folder``) again without its [plant], on the
+    analytic plant and the same draws, into ``folder``-analytic, and print the comparison columns of the README's
+    MuJoCo table: the analytic success, final-error p50 and p95, and per draw the ratio of the MuJoCo final error to
+    the analytic one."""
     import subprocess
+    import tomllib
 
     import tomli_w
 
-    store = open_store(folder)
-    data = {k: v for k, v in store.campaign.normalized.items() if k != "plant"}
-    mujoco = {(r["draw"], r["controller"]): r for r in store.runs()}
+    data = tomllib.loads(Path(campaign_file).read_text())
+    data.pop("plant")
+    data["uncertain"] = {k: v for k, v in data["uncertain"].items() if not k.startswith("plant.")}
+    mujoco = {(r["draw"], r["controller"]): r for r in open_store(folder).runs()}
     out = Path(f"{folder}-analytic")
     if not out.exists():
         spec = Path(f"{folder}-analytic.toml")
@@ -147,7 +151,6 @@ def analytic_twin(folder: str) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--analytic-twin"]:
-        for name in sys.argv[2:]:
-            analytic_twin(name)
+        analytic_twin(*sys.argv[2:4])
     else:
         main(sys.argv[1:] or ["four-omni4", "four-mecanum4"])
