@@ -83,7 +83,7 @@ def _volts(value) -> str:
 
 
 def main(folders: list[str]) -> None:
-    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    fig = Figure(figsize=(11, 4.8), layout="constrained")
     axs = fig.subplots(1, len(folders), sharey=True)
     print("| robot | controller | success | final error p50 | p95 | peak \\|u\\| p50 / max | internal force |")
     print("|---|---|---|---|---|---|---|")
@@ -106,7 +106,8 @@ def main(folders: list[str]) -> None:
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3, which="both")
     np.atleast_1d(axs)[0].set_ylabel("max_i |e_i|  [m or rad]")
-    np.atleast_1d(axs)[-1].legend(fontsize=8, loc="lower left")  # an empty corner: no error is below 1e-5 there
+    handles, labels = np.atleast_1d(axs)[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="outside lower center", ncol=3)  # below the panels: hides no curve
     fig.suptitle("Figure-eight under the motor-and-centre-of-mass uncertainty, design_controller's gains: the draws' "
                  "median, 5-95 % band and worst\n"
                  "(a, b 0.4-1.6x per wheel, m +-40 %, the centre of mass d off the centre; 500 Hz; u_max = the motors' "
