@@ -78,7 +78,9 @@ def plan(plant, controller, reference, mode: str, method: str | None = "RK45",
     if type(plant) is not AnalyticPlant:
         return None, f"plant {type(plant).__name__} has no compiled loop (only the analytic plant has)"
     ckern, why_law = controller_kernel(controller)
-    rows = ckern is not None and ckern.any_wheels  # an any-wheel law's loops step the plant in rows form
+    # An any-wheel law's loops step the plant in rows form; without a kernel, the plant's reason comes first only if
+    # no compiled plant could take the robot (rows form, the wider one).
+    rows = ckern is None or ckern.any_wheels
     why = compiled_plant_refusal(plant.robot, rows)
     if why:
         return None, f"the compiled plant cannot run this robot: {why}"
