@@ -327,8 +327,8 @@ def _closed_rhs_for(fp):
 
     @njit(error_model="numpy")
     def closed_rhs(ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u, us, dxc, diag, w):
-        return loops._closed_rhs(cf, rf, P, ckind, C, rkind, R, t, z, nc, u_max, lim_state, lim_volt, out, ref, u,
-                                 us, dxc, diag, w)
+        return loops._closed_rhs(cf, rf, P, ckind, C, rkind, R, t, z, nc, u.shape[0], u_max, lim_state, lim_volt,
+                                 out, ref, u, us, dxc, diag, w)
 
     return closed_rhs
 
