@@ -43,6 +43,17 @@ def _wheel_slot(n, k):
     return W_YTS + 4 + n * (k + 1)
 
 
+@law
+def _diag_S_HS_w(diag, w, n):
+    """The diagnostics S (3), H S (N) and w (3) that the adaptive laws and the oracle begin with, from w."""
+    hs = _wheel_slot(n, WH_HS)
+    for i in range(3):
+        diag[i] = w[W_S + i]
+        diag[3 + n + i] = w[W_W + i]
+    for i in range(n):
+        diag[3 + i] = w[hs + i]
+
+
 def body_rows_values(geometry) -> dict:
     """The geometry slots r and H0 of ``geometry``, for Layout.pack."""
     return {"r": geometry.r, "H0": geometry.body_rows()}
@@ -184,12 +195,7 @@ def _adaptive_common_n(C, x, xc, ref, dxc, diag, w, n):
         for m in range(k):
             acc += C[gt + k * j + m] * w[W_YTS + m]
         dxc[j] = acc
-    hs = _wheel_slot(n, WH_HS)
-    for i in range(3):
-        diag[i] = w[W_S + i]
-        diag[3 + n + i] = w[W_W + i]
-    for i in range(n):
-        diag[3 + i] = w[hs + i]
+    _diag_S_HS_w(diag, w, n)
     return ga, gt, th0, a0, thb, ab, h0
 
 
@@ -411,9 +417,4 @@ def oracle_n(C, t, x, xc, ref, u, dxc, diag, w):
     for i in range(3):
         w[W_W + i] = ks * w[W_S + i] + w[W_Y_THETA + i]
     _pinv_T(C, h0, w, n, u, -C[O_R], C, a)
-    hs = _wheel_slot(n, WH_HS)
-    for i in range(3):
-        diag[i] = w[W_S + i]
-        diag[3 + n + i] = w[W_W + i]
-    for i in range(n):
-        diag[3 + i] = w[hs + i]
+    _diag_S_HS_w(diag, w, n)
