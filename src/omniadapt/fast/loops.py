@@ -656,11 +656,15 @@ def _outputs_on_rows_batch(one, ckind, C_all, rkind, R, T, Z, rows, out_u, out_d
                       T.shape[0])
 
 
+def step_diagnostics(n_wheels: int, any_wheels: bool) -> int:
+    """The length of ControllerStep's diag: lawspec.THREE_WHEEL_DIAGNOSTICS for a law of a three-wheel family,
+    diagnostic_capacity(N) for an any-wheel one (controller_step_io below reads the same rule)."""
+    return diagnostic_capacity(n_wheels) if any_wheels else THREE_WHEEL_DIAGNOSTICS
+
+
 def step_buffer_size(n_states: int, n_wheels: int, any_wheels: bool) -> int:
-    """The length of ControllerStep's buffer [t, x (6), xc (nc), ref (9) | u (N), dxc (nc), diag] for a law of a
-    three-wheel family (diag of lawspec.THREE_WHEEL_DIAGNOSTICS) or of an any-wheel one (diagnostic_capacity(N))."""
-    n_diag = diagnostic_capacity(n_wheels) if any_wheels else THREE_WHEEL_DIAGNOSTICS
-    return 16 + 2 * n_states + n_wheels + n_diag
+    """The length of ControllerStep's buffer [t, x (6), xc (nc), ref (9) | u (N), dxc (nc), diag]."""
+    return 16 + 2 * n_states + n_wheels + step_diagnostics(n_wheels, any_wheels)
 
 
 @functools.cache

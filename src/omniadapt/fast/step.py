@@ -8,9 +8,9 @@ from operator import attrgetter
 import numpy as np
 
 from ..controllers.base import controller_wheels
-from ..lawspec import THREE_WHEEL_DIAGNOSTICS, diagnostic_capacity, workspace_size
+from ..lawspec import workspace_size
 from .layout import Workspace
-from .loops import step_buffer_size, step_for
+from .loops import step_buffer_size, step_diagnostics, step_for
 from .registry import controller_kernel, controller_params
 
 # The public buffers: each a view into private memory that only this object owns.
@@ -70,7 +70,7 @@ class ControllerStep:
             raise ValueError(f"{type(controller).__name__}: encoded parameters of shape {C.shape} and n_states "
                              f"{nc} do not match the kernel's layout ({n_params} parameters, {n_states} states "
                              "in its declaration)")  # a bug in its encoder, never the user's
-        capacity = diagnostic_capacity(nu) if kern.any_wheels else THREE_WHEEL_DIAGNOSTICS
+        capacity = step_diagnostics(nu, kern.any_wheels)
         if sum(kern.diagnostic_sizes(nu)) > capacity:
             raise ValueError(f"{type(controller).__name__} has {len(kern.diagnostics)} diagnostics: a compiled law "
                              f"writes at most {capacity} entries (lawspec.diagnostic_capacity)")

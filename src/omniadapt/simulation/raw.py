@@ -26,6 +26,16 @@ class RawRun:
     u_applied: np.ndarray | None = None  # (n, N) the voltage the plant received, when an actuation chain shaped it
 
 
+def split_diagnostics(D: np.ndarray, names, sizes) -> dict[str, np.ndarray]:
+    """The recorded diagnostic columns D (n, sum(sizes)) as {name: (n, size)}, in order (a compiled law writes its
+    diagnostics one after another: 3 entries, or N for a per-wheel one)."""
+    out, at = {}, 0
+    for name, size in zip(names, sizes, strict=True):
+        out[name] = D[:, at:at + size]
+        at += size
+    return out
+
+
 def as_rows(values, n_rows: int) -> np.ndarray:
     """Recorded vectors as an (n_rows, width) array, the width that of the vectors (u has N entries, a diagnostic
     3 or N); no rows: shape (0, 3), whose width nothing reads.

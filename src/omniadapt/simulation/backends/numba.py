@@ -16,7 +16,7 @@ from ...fast import loops
 from ...fast.encode import compiled_plant_refusal, robot_params
 from ...fast.registry import Kernel, controller_kernel, reference_kernel
 from ...plants.analytic import AnalyticPlant
-from ..raw import RawRun
+from ..raw import RawRun, split_diagnostics
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
 
@@ -62,11 +62,7 @@ class FastPlan:
         return sum(self.diagnostic_sizes)
 
     def diag_dict(self, D: np.ndarray) -> dict[str, np.ndarray]:
-        out, at = {}, 0
-        for name, size in zip(self.diagnostics, self.diagnostic_sizes, strict=True):
-            out[name] = D[:, at:at + size]
-            at += size
-        return out
+        return split_diagnostics(D, self.diagnostics, self.diagnostic_sizes)
 
 
 def plan(plant, controller, reference, mode: str, method: str | None = "RK45",

@@ -21,7 +21,7 @@ from ...controllers.base import project_state
 from ...fast import ControllerStep
 from ...fast.registry import controller_kernel, reference_kernel
 from ...plants.analytic import AnalyticPlant
-from ..raw import RawRun
+from ..raw import RawRun, split_diagnostics
 from ..spec import RunSpec, draw_noise
 from ..status import Stop
 from .numpy import NOISE_CHUNK, _saturate, actuation_chain, divergence, sampled_raw, start_sensing
@@ -105,8 +105,6 @@ def run_sampled(step: ControllerStep, plant, controller, reference, spec: RunSpe
         if not (np.max(np.abs(run.output())) <= limits.state and math.isfinite(float(xc.sum()))):
             stop, t_stop = Stop.BAD_STATE, t + Ts
             break
-    D = np.array(rows_d).reshape(len(rows_t), n_d)
-    ends = np.cumsum(step.diagnostic_sizes)
-    diag = {key: D[:, end - size:end] for key, size, end in zip(step.diagnostic_names, step.diagnostic_sizes, ends,
-                                                                strict=True)}
+    diag = split_diagnostics(np.array(rows_d).reshape(len(rows_t), n_d), step.diagnostic_names,
+                             step.diagnostic_sizes)
     return sampled_raw(controller, run, rows_t, rows_x, rows_xc, rows_u, diag, stop, t_stop, peak, rows_ua)
